@@ -1,0 +1,82 @@
+//! `mavid diff A B`: terms added, removed, changed; geometry and mass changes.
+
+use super::{g6, print_json, table, unusable, Status};
+use crate::model::diff::diff;
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Compare two aircraft files. Exit status 0 when they are the same model, 1 when they differ.
+#[derive(Debug, Args)]
+pub struct DiffArgs {
+    pub a: PathBuf,
+    pub b: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: &DiffArgs) -> Status {
+    let load = |p: &PathBuf| crate::model::load(p).map(|x| x.0);
+    let (a, b) = match (load(&args.a), load(&args.b)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => return unusable(e),
+    };
+    let d = diff(&a, &b);
+    if args.json {
+        print_json(&json!({
+            "a": args.a.display().to_string(),
+            "b": args.b.display().to_string(),
+            "identical": d.is_empty(),
+            "added": d.added,
+            "removed": d.removed,
+            "changed": d.changed,
+            "fields": d.fields,
+        }));
+    } else if d.is_empty() {
+        println!(
+            "{} and {} are the same model",
+            args.a.display(),
+            args.b.display()
+        );
+    } else {
+        let o = |v: Option<f64>| v.map_or("-".to_string(), g6);
+        let mut rows = Vec::new();
+        for (kind, list) in [
+            ("added", &d.added),
+            ("removed", &d.removed),
+            ("changed", &d.changed),
+        ] {
+            for t in list.iter() {
+                rows.push(vec![
+                    kind.to_string(),
+                    format!("{} {}", t.coef, t.term),
+                    format!("{} -> {}", o(t.old_value), o(t.new_value)),
+                    format!("{} -> {}", o(t.old_sigma), o(t.new_sigma)),
+                    format!(
+                        "{} -> {}",
+                        t.old_source.as_deref().unwrap_or("-"),
+                        t.new_source.as_deref().unwrap_or("-")
+                    ),
+                ]);
+            }
+        }
+        for f in &d.fields {
+            rows.push(vec![
+                "changed".into(),
+                f.field.clone(),
+                format!("{} -> {}", f.old, f.new),
+                String::new(),
+                String::new(),
+            ]);
+        }
+        print!(
+            "{}",
+            table(&["", "what", "value", "sigma", "source"], &rows)
+        );
+    }
+    if d.is_empty() {
+        Status::Success
+    } else {
+        Status::Failed
+    }
+}

@@ -1,0 +1,134 @@
+//! `mavid inspect AIRCRAFT [--json]`: validate an aircraft file and summarise it.
+
+use super::{g6, print_json, table, Status};
+use crate::model::{check_str, Coef};
+use clap::Args;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// Validate an aircraft file and summarise it (geometry, mass, terms, warnings).
+///
+/// Exit status 0 when valid, 1 when it has errors, 2 when it cannot be read.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    pub aircraft: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &InspectArgs) -> Status {
+    let text = match std::fs::read_to_string(&a.aircraft) {
+        Ok(t) => t,
+        Err(e) => return super::unusable(format!("{}: cannot read: {e}", a.aircraft.display())),
+    };
+    let r = check_str(&text, &a.aircraft);
+    let file = a.aircraft.display().to_string();
+    if a.json {
+        let mut v = json!({
+            "file": file,
+            "valid": r.errors.is_empty(),
+            "errors": r.errors,
+            "warnings": r.warnings,
+        });
+        if let Some(ac) = &r.aircraft {
+            let mut terms = serde_json::Map::new();
+            for c in Coef::ALL {
+                let list: Vec<Value> = ac
+                    .terms_of(c)
+                    .map(|t| json!({"term": t.term.to_string(), "value": t.value, "sigma": t.sigma, "source": t.source}))
+                    .collect();
+                terms.insert(c.to_string(), Value::Array(list));
+            }
+            let g = ac.geometry;
+            let m = ac.mass;
+            let p = ac.propulsion;
+            let act = ac.actuators;
+            let extra = json!({
+                "name": ac.name,
+                "revision": ac.revision,
+                "parent": ac.parent,
+                "hash": crate::model::revision::content_hash(ac),
+                "geometry": {"S": g.s, "b": g.b, "c": g.c, "aspect_ratio": g.b * g.b / g.s},
+                "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz},
+                "propulsion": {"T0": p.t0, "T1": p.t1, "T2": p.t2},
+                "actuators": {"de_limit": act.de_limit, "dr_limit": act.dr_limit, "rate_limit": act.rate_limit, "delay": act.delay},
+                "terms": terms,
+                "history": ac.history.iter().map(|h| json!({"revision": h.revision, "time": h.time, "command": h.command, "inputs": h.inputs, "changes": h.changes})).collect::<Vec<_>>(),
+            });
+            if let (Value::Object(dst), Value::Object(src)) = (&mut v, extra) {
+                dst.extend(src);
+            }
+        }
+        print_json(&v);
+    } else {
+        match &r.aircraft {
+            Some(ac) => {
+                let g = ac.geometry;
+                let m = ac.mass;
+                println!(
+                    "{file}: {} revision {}{}",
+                    ac.name,
+                    ac.revision,
+                    if ac.parent.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" (parent {})", &ac.parent[..12])
+                    }
+                );
+                println!(
+                    "geometry  S = {} m^2, b = {} m, c = {} m, aspect ratio {:.2}",
+                    g6(g.s),
+                    g6(g.b),
+                    g6(g.c),
+                    g.b * g.b / g.s
+                );
+                println!(
+                    "mass      m = {} kg; Ixx {} Iyy {} Izz {} Ixy {} Ixz {} Iyz {} kg m^2",
+                    g6(m.m),
+                    g6(m.ixx),
+                    g6(m.iyy),
+                    g6(m.izz),
+                    g6(m.ixy),
+                    g6(m.ixz),
+                    g6(m.iyz)
+                );
+                let p = ac.propulsion;
+                println!(
+                    "thrust    T = thr ({} + {} V + {} V^2) N\n",
+                    g6(p.t0),
+                    g6(p.t1),
+                    g6(p.t2)
+                );
+                let rows: Vec<Vec<String>> = ac
+                    .aero
+                    .iter()
+                    .map(|t| {
+                        vec![
+                            t.coef.to_string(),
+                            t.term.to_string(),
+                            g6(t.value),
+                            t.sigma.map_or("-".into(), g6),
+                            t.source.clone().unwrap_or_default(),
+                        ]
+                    })
+                    .collect();
+                print!(
+                    "{}",
+                    table(&["coef", "term", "value", "sigma", "source"], &rows)
+                );
+            }
+            None => println!("{file}: not a usable aircraft file"),
+        }
+        for e in &r.errors {
+            println!("error: {e}");
+        }
+        for w in &r.warnings {
+            println!("warning: {w}");
+        }
+    }
+    if r.errors.is_empty() {
+        Status::Success
+    } else {
+        Status::Failed
+    }
+}

@@ -1,0 +1,140 @@
+//! What each `mavid` subcommand does. Each takes its parsed arguments and returns the exit
+//! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
+
+pub mod diff;
+pub mod inspect;
+pub mod simulate;
+
+use std::fmt::Display;
+
+/// Exit status across mavid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Success = 0,
+    Failed = 1,
+    Unusable = 2,
+}
+
+impl Status {
+    pub fn code(self) -> i32 {
+        self as i32
+    }
+}
+
+/// Prints an error for unusable input and returns [`Status::Unusable`].
+pub fn unusable(e: impl Display) -> Status {
+    eprintln!("mavid: error: {e}");
+    Status::Unusable
+}
+
+/// Prints a value as pretty JSON on stdout.
+pub fn print_json(v: &impl serde::Serialize) {
+    match serde_json::to_string_pretty(v) {
+        Ok(s) => println!("{s}"),
+        Err(e) => eprintln!("mavid: error: cannot write JSON: {e}"),
+    }
+}
+
+/// Parses an angle: a plain number is radians, a number followed by "deg" is degrees
+/// ("0.16", "9.24deg").
+pub fn parse_angle(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, deg) = match t.strip_suffix("deg") {
+        Some(n) => (n.trim(), true),
+        None => (t, false),
+    };
+    let v: f64 = num.parse().map_err(|_| {
+        format!("\"{s}\" is not an angle (radians, or degrees with a deg suffix: 5deg)")
+    })?;
+    if !v.is_finite() {
+        return Err(format!("\"{s}\" is not finite"));
+    }
+    Ok(if deg { v.to_radians() } else { v })
+}
+
+/// Parses "N,E,D" (three numbers).
+pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("\"{s}\": expected three numbers N,E,D"));
+    }
+    let mut v = [0.0; 3];
+    for (i, p) in parts.iter().enumerate() {
+        v[i] = p
+            .parse()
+            .map_err(|_| format!("\"{p}\" in \"{s}\" is not a number"))?;
+    }
+    Ok(v)
+}
+
+/// A simple fixed-width text table.
+pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut w: Vec<usize> = header.iter().map(|h| h.len()).collect();
+    for r in rows {
+        for (i, c) in r.iter().enumerate() {
+            if i < w.len() {
+                w[i] = w[i].max(c.chars().count());
+            }
+        }
+    }
+    let line = |cells: Vec<String>| {
+        cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if i == 0 {
+                    format!("{c:<w$}", w = w[i])
+                } else {
+                    format!("{c:>w$}", w = w[i])
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("  ")
+            .trim_end()
+            .to_string()
+    };
+    let mut out = line(header.iter().map(|s| s.to_string()).collect());
+    out.push('\n');
+    out.push_str(
+        &w.iter()
+            .map(|&n| "-".repeat(n))
+            .collect::<Vec<_>>()
+            .join("  "),
+    );
+    out.push('\n');
+    for r in rows {
+        out.push_str(&line(r.clone()));
+        out.push('\n');
+    }
+    out
+}
+
+/// Formats a number with 6 significant digits.
+pub fn g6(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&mag) {
+        format!("{v:.5e}")
+    } else {
+        let dec = (5 - mag).max(0) as usize;
+        format!("{v:.dec$}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_parse_in_both_units() {
+        assert_eq!(parse_angle("0.5").unwrap(), 0.5);
+        assert!((parse_angle("90deg").unwrap() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!(parse_angle("abc").is_err());
+        assert_eq!(parse_vec3("1, 2,-3").unwrap(), [1.0, 2.0, -3.0]);
+        assert!(parse_vec3("1,2").is_err());
+        assert_eq!(g6(13.0), "13.0000");
+        assert_eq!(g6(0.161288), "0.161288");
+    }
+}

@@ -1,0 +1,227 @@
+//! `mavid simulate AIRCRAFT --inputs controls.csv --out sim.csv`
+
+use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
+use crate::atmosphere::Atmosphere;
+use crate::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
+use crate::ingest::{ControlSchedule, FlightLog};
+use crate::model::revision::write_atomic;
+use clap::{Args, ValueEnum};
+use nalgebra::Vector3;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum AtmosphereArg {
+    /// U.S. Standard Atmosphere 1976.
+    Standard,
+    /// Thesis Table 2-1 (-200 m to 1000 m, linear interpolation).
+    Table,
+}
+
+impl From<AtmosphereArg> for Atmosphere {
+    fn from(a: AtmosphereArg) -> Atmosphere {
+        match a {
+            AtmosphereArg::Standard => Atmosphere::Standard1976,
+            AtmosphereArg::Table => Atmosphere::Table2_1,
+        }
+    }
+}
+
+/// Fly control time histories through the nonlinear 6-DOF plant.
+///
+/// Angles are radians, or degrees with a "deg" suffix (--alpha 9.24deg).
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Aircraft file (mavid-aircraft TOML).
+    pub aircraft: PathBuf,
+    /// Control time histories: CSV with t, de_l, de_r, dr, thr (or de_sym, de_asy instead of
+    /// de_l, de_r); linear interpolation between rows. A flight log works as it is.
+    #[arg(long)]
+    pub inputs: PathBuf,
+    /// Output CSV with every flight-log column of conventions.md (written atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Take the initial state from the first row of this flight log (V, alpha, beta, p, q, r,
+    /// phi, theta, psi, and n, e, d or h). Options given as well override single values.
+    #[arg(long, value_name = "LOG.csv")]
+    pub initial_from: Option<PathBuf>,
+    /// Initial true airspeed (m/s) [default: 13].
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Initial angle of attack [default: 0].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub alpha: Option<f64>,
+    /// Initial sideslip [default: 0].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub beta: Option<f64>,
+    /// Initial pitch angle [default: alpha, i.e. level flight in still air].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub theta: Option<f64>,
+    /// Initial roll angle [default: 0].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub phi: Option<f64>,
+    /// Initial heading [default: 0, north].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub psi: Option<f64>,
+    /// Initial body rates p, q, r (rad/s) as "p,q,r" [default: 0,0,0].
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub rates: Option<[f64; 3]>,
+    /// Initial altitude (m) [default: 100].
+    #[arg(long, allow_hyphen_values = true)]
+    pub altitude: Option<f64>,
+    /// Length of the run (s) [default: the span of the inputs].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Output sample rate (Hz).
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Integration step (s), fixed-step RK4.
+    #[arg(long, default_value_t = 0.001)]
+    pub dt: f64,
+    /// Density model.
+    #[arg(long, value_enum, default_value = "standard")]
+    pub atmosphere: AtmosphereArg,
+    /// Constant wind "N,E,D" (m/s, the velocity of the air in NED).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub wind: Option<[f64; 3]>,
+    /// The inputs are measured surface positions: skip the [actuators] model.
+    #[arg(long)]
+    pub bypass_actuators: bool,
+    /// Print a JSON summary instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &SimulateArgs) -> Status {
+    let (aircraft, warnings) = match crate::model::load(&a.aircraft) {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    for w in &warnings {
+        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
+    }
+    let mut inputs = match ControlSchedule::read(&a.inputs) {
+        Ok(s) => s,
+        Err(e) => return unusable(e),
+    };
+    let mut init = InitialCondition::default();
+    if let Some(path) = &a.initial_from {
+        match FlightLog::read(path) {
+            Ok(log) if !log.is_empty() => init = InitialCondition::from_log(&log, 0, init.altitude),
+            Ok(_) => return unusable(format!("{}: the log has no rows", path.display())),
+            Err(e) => return unusable(e),
+        }
+    }
+    let set = |dst: &mut f64, v: Option<f64>| {
+        if let Some(v) = v {
+            *dst = v;
+        }
+    };
+    set(&mut init.v, a.speed);
+    set(&mut init.alpha, a.alpha);
+    set(&mut init.beta, a.beta);
+    set(&mut init.phi, a.phi);
+    set(&mut init.psi, a.psi);
+    set(&mut init.altitude, a.altitude);
+    init.theta = a.theta.unwrap_or(if a.initial_from.is_some() {
+        init.theta
+    } else {
+        init.alpha
+    });
+    if let Some([p, q, r]) = a.rates {
+        (init.p, init.q, init.r) = (p, q, r);
+    }
+    if !(init.v > 0.0 && init.v.is_finite()) {
+        return unusable(format!("--speed must be positive, got {}", init.v));
+    }
+    let (t0, t1) = inputs.span();
+    let cfg = SimConfig {
+        dt: a.dt,
+        rate: a.rate,
+        duration: a.duration.unwrap_or(t1 - t0),
+        atmosphere: a.atmosphere.into(),
+        wind_ned: a.wind.map_or(Vector3::zeros(), Vector3::from),
+        bypass_actuators: a.bypass_actuators,
+    };
+    let res = match simulate(&aircraft, &init, &mut inputs, &cfg) {
+        Ok(r) => r,
+        Err(e) => return unusable(e),
+    };
+    if let Some(out) = &a.out {
+        let mut buf = Vec::with_capacity(res.samples.len() * 300);
+        let written = write_csv(&res.samples, &mut buf).and_then(|_| write_atomic(out, &buf));
+        if let Err(e) = written {
+            return unusable(format!("{}: cannot write: {e}", out.display()));
+        }
+    }
+    let last = res.samples.last().copied().unwrap_or_default();
+    let (amin, amax) = res
+        .samples
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+            (lo.min(s.alpha), hi.max(s.alpha))
+        });
+    if a.json {
+        print_json(&json!({
+            "aircraft": a.aircraft.display().to_string(),
+            "out": a.out.as_ref().map(|p| p.display().to_string()),
+            "duration": res.duration,
+            "steps": res.steps,
+            "dt": cfg.dt,
+            "samples": res.samples.len(),
+            "alpha_min": amin,
+            "alpha_max": amax,
+            "final": {
+                "t": last.t, "V": last.v, "alpha": last.alpha, "beta": last.beta,
+                "p": last.p, "q": last.q, "r": last.r,
+                "phi": last.phi, "theta": last.theta, "psi": last.psi,
+                "n": last.n, "e": last.e, "d": last.d, "h": -last.d,
+            },
+        }));
+    } else {
+        println!(
+            "simulated {} s in {} steps of {} s; {} samples{}",
+            res.duration,
+            res.steps,
+            cfg.dt,
+            res.samples.len(),
+            a.out
+                .as_ref()
+                .map_or(String::new(), |p| format!(" written to {}", p.display()))
+        );
+        println!(
+            "alpha range {:.3} .. {:.3} deg\n",
+            amin.to_degrees(),
+            amax.to_degrees()
+        );
+        let rows: Vec<Vec<String>> = [
+            ("V", last.v, "m/s"),
+            ("alpha", last.alpha.to_degrees(), "deg"),
+            ("beta", last.beta.to_degrees(), "deg"),
+            ("p", last.p, "rad/s"),
+            ("q", last.q, "rad/s"),
+            ("r", last.r, "rad/s"),
+            ("phi", last.phi.to_degrees(), "deg"),
+            ("theta", last.theta.to_degrees(), "deg"),
+            ("psi", last.psi.to_degrees(), "deg"),
+            ("north", last.n, "m"),
+            ("east", last.e, "m"),
+            ("altitude", -last.d, "m"),
+        ]
+        .iter()
+        .map(|(n, v, u)| vec![n.to_string(), g6(*v), u.to_string()])
+        .collect();
+        print!(
+            "{}",
+            table(
+                &[
+                    &format!("final state (t = {} s)", g6(last.t)),
+                    "value",
+                    "unit"
+                ],
+                &rows
+            )
+        );
+    }
+    Status::Success
+}

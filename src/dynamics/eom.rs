@@ -1,0 +1,327 @@
+//! The nonlinear equations of motion (thesis ch. 3, for an asymmetric aircraft) with the
+//! conventions.md aerodynamic and thrust model. `Plant::evaluate` is the one pure function
+//! `state, surfaces, air -> derivative` that every stage (simulation, trim, linearization,
+//! identification) uses.
+
+use super::state::{dcm_body_from_ned, ix, StateVec};
+use crate::atmosphere::Atmosphere;
+use crate::model::term::{ipow, Coef, Regressor};
+use crate::model::{Aircraft, Geometry, MassProps, Propulsion};
+use crate::G0;
+use nalgebra::{Matrix3, Vector3};
+
+/// Surface positions and throttle the aerodynamics see (after the actuators).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Surfaces {
+    /// Left elevator, trailing edge down positive (rad).
+    pub de_l: f64,
+    /// Right elevator, trailing edge down positive (rad).
+    pub de_r: f64,
+    /// Rudder, trailing edge left positive (rad).
+    pub dr: f64,
+    /// Throttle 0..1.
+    pub thr: f64,
+}
+
+impl Surfaces {
+    /// de_sym = (de_l + de_r) / 2 (conventions.md).
+    pub fn de_sym(&self) -> f64 {
+        0.5 * (self.de_l + self.de_r)
+    }
+    /// de_asy = (de_l - de_r) / 2 (conventions.md).
+    pub fn de_asy(&self) -> f64 {
+        0.5 * (self.de_l - self.de_r)
+    }
+    /// From symmetric and anti-symmetric elevator: de_l = de_sym + de_asy, de_r = de_sym - de_asy.
+    pub fn from_sym(de_sym: f64, de_asy: f64, dr: f64, thr: f64) -> Surfaces {
+        Surfaces {
+            de_l: de_sym + de_asy,
+            de_r: de_sym - de_asy,
+            dr,
+            thr,
+        }
+    }
+}
+
+/// The air the aircraft flies through at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Air {
+    /// Wind velocity in the earth frame (m/s, NED).
+    pub wind_ned: Vector3<f64>,
+    /// Time derivative of the wind seen by the aircraft (m/s^2, NED); zero for a steady wind.
+    pub wind_ned_dot: Vector3<f64>,
+    /// Rotational gust (rad/s, body): the aerodynamic rates are the body rates minus these.
+    pub gust_rates: Vector3<f64>,
+}
+
+/// One compiled term: value times the product of factors[start..start+len].
+#[derive(Debug, Clone, Copy)]
+struct CTerm {
+    value: f64,
+    start: u16,
+    len: u16,
+}
+
+/// The aerodynamic model compiled for fast evaluation: flat arrays, no allocation per call.
+#[derive(Debug, Clone)]
+pub struct AeroModel {
+    terms: [Vec<CTerm>; 6],
+    factors: Vec<(u8, u8)>,
+    uses_alpha_dot: bool,
+}
+
+impl AeroModel {
+    pub fn new(a: &Aircraft) -> AeroModel {
+        let mut terms: [Vec<CTerm>; 6] = Default::default();
+        let mut factors = Vec::new();
+        let mut uses_alpha_dot = false;
+        for t in &a.aero {
+            let start = factors.len() as u16;
+            for &(r, p) in t.term.factors() {
+                uses_alpha_dot |= r == Regressor::AlphaDotHat;
+                factors.push((r.index() as u8, p as u8));
+            }
+            terms[t.coef.index()].push(CTerm {
+                value: t.value,
+                start,
+                len: t.term.factors().len() as u16,
+            });
+        }
+        AeroModel {
+            terms,
+            factors,
+            uses_alpha_dot,
+        }
+    }
+
+    /// Whether any term uses alpha_dot_hat (the force equations are then implicit).
+    pub fn uses_alpha_dot(&self) -> bool {
+        self.uses_alpha_dot
+    }
+
+    /// The six coefficients (CL, CD, CY, Cl, Cm, Cn) at regressor values `x`.
+    #[inline]
+    pub fn coefficients(&self, x: &[f64; Regressor::COUNT]) -> [f64; 6] {
+        let mut c = [0.0; 6];
+        for (k, terms) in self.terms.iter().enumerate() {
+            let mut s = 0.0;
+            for t in terms {
+                let mut v = t.value;
+                for &(r, p) in &self.factors[t.start as usize..(t.start + t.len) as usize] {
+                    v *= ipow(x[r as usize], p as u32);
+                }
+                s += v;
+            }
+            c[k] = s;
+        }
+        c
+    }
+
+    /// One coefficient.
+    pub fn coefficient(&self, coef: Coef, x: &[f64; Regressor::COUNT]) -> f64 {
+        self.coefficients(x)[coef.index()]
+    }
+}
+
+/// Everything the plant computes at one state: the derivative and the quantities that
+/// outputs, trim and identification read.
+#[derive(Debug, Clone, Copy)]
+pub struct Eval {
+    pub xdot: StateVec,
+    /// Air-relative velocity in body axes (m/s).
+    pub v_air: Vector3<f64>,
+    pub airspeed: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub alpha_dot: f64,
+    pub rho: f64,
+    pub qbar: f64,
+    /// Regressor values (alpha, beta, p_hat, ..., thr), indexed by `Regressor::index`.
+    pub regressors: [f64; Regressor::COUNT],
+    /// CL, CD, CY, Cl, Cm, Cn.
+    pub coefficients: [f64; 6],
+    pub thrust: f64,
+    /// Aerodynamic plus thrust force in body axes (N).
+    pub force: Vector3<f64>,
+    /// Aerodynamic moment about the CG in body axes (N m).
+    pub moment: Vector3<f64>,
+    /// Specific force at the CG in body axes: (aero + thrust) / m, what an accelerometer reads.
+    pub specific_force: Vector3<f64>,
+}
+
+/// The aircraft as the equations of motion need it.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    pub geometry: Geometry,
+    pub mass: MassProps,
+    pub propulsion: Propulsion,
+    pub aero: AeroModel,
+    pub atmosphere: Atmosphere,
+    /// Inertia tensor (thesis eqs. 3.22-3.24) and its inverse.
+    pub inertia: Matrix3<f64>,
+    pub inertia_inv: Matrix3<f64>,
+}
+
+/// Below this airspeed (m/s) angles and non-dimensional rates are set to zero (no division by 0).
+const V_MIN: f64 = 1e-6;
+
+impl Plant {
+    pub fn new(a: &Aircraft, atmosphere: Atmosphere) -> Plant {
+        let inertia = a.mass.tensor();
+        let inertia_inv = inertia
+            .try_inverse()
+            .expect("a validated inertia tensor is positive definite");
+        Plant {
+            geometry: a.geometry,
+            mass: a.mass,
+            propulsion: a.propulsion,
+            aero: AeroModel::new(a),
+            atmosphere,
+            inertia,
+            inertia_inv,
+        }
+    }
+
+    /// The state derivative (the equations of motion).
+    #[inline]
+    pub fn derivative(&self, x: &StateVec, s: &Surfaces, air: &Air) -> StateVec {
+        self.evaluate(x, s, air).xdot
+    }
+
+    /// Forces, moments and the state derivative at state `x`.
+    ///
+    /// alpha_dot_hat terms make the equations implicit: alpha_dot depends on w_dot, which
+    /// depends on the lift, which depends on alpha_dot. Instead of using a stale alpha_dot (the
+    /// previous step's, as JSBSim and Simulink memory blocks do), mavid solves the scalar
+    /// equation alpha_dot = f(alpha_dot) at every evaluation by secant iteration from 0. The
+    /// forces are affine in alpha_dot when alpha_dot_hat enters linearly, so one secant step is
+    /// exact; higher powers take a few more. Models without alpha_dot_hat skip this entirely.
+    pub fn evaluate(&self, x: &StateVec, s: &Surfaces, air: &Air) -> Eval {
+        if !self.aero.uses_alpha_dot() {
+            return self.evaluate_with(x, s, air, 0.0);
+        }
+        let g = |ad: f64| {
+            let e = self.evaluate_with(x, s, air, ad);
+            (e.alpha_dot - ad, e)
+        };
+        let (mut a0, (mut g0, mut e)) = (0.0, g(0.0));
+        let mut a1 = e.alpha_dot;
+        for _ in 0..8 {
+            let (g1, e1) = g(a1);
+            e = e1;
+            if g1.abs() <= 1e-12 * (1.0 + a1.abs()) || g1 == g0 {
+                break;
+            }
+            let a2 = a1 - g1 * (a1 - a0) / (g1 - g0);
+            (a0, g0, a1) = (a1, g1, a2);
+        }
+        e
+    }
+
+    /// Evaluation with a given alpha_dot in the aerodynamic regressors.
+    pub fn evaluate_with(&self, x: &StateVec, s: &Surfaces, air: &Air, alpha_dot_in: f64) -> Eval {
+        let quat = [x[ix::Q0], x[ix::Q0 + 1], x[ix::Q0 + 2], x[ix::Q0 + 3]];
+        let vel = Vector3::new(x[ix::U], x[ix::U + 1], x[ix::U + 2]);
+        let omega = Vector3::new(x[ix::P], x[ix::P + 1], x[ix::P + 2]);
+        let cbn = dcm_body_from_ned(&quat);
+        let wind_b = cbn * air.wind_ned;
+        let v_air = vel - wind_b;
+        let airspeed = v_air.norm();
+        let (alpha, beta) = if airspeed > V_MIN {
+            (
+                v_air.z.atan2(v_air.x),
+                (v_air.y / airspeed).clamp(-1.0, 1.0).asin(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        let rho = self.atmosphere.density(-x[ix::N + 2]);
+        let qbar = 0.5 * rho * airspeed * airspeed;
+        let Geometry { s: area, b, c } = self.geometry;
+
+        // Non-dimensional rates (conventions.md) from the aerodynamic (air-relative) rates.
+        let w_aero = omega - air.gust_rates;
+        let (kb, kc) = if airspeed > V_MIN {
+            (b / (2.0 * airspeed), c / (2.0 * airspeed))
+        } else {
+            (0.0, 0.0)
+        };
+        let mut reg = [0.0; Regressor::COUNT];
+        reg[Regressor::Alpha.index()] = alpha;
+        reg[Regressor::Beta.index()] = beta;
+        reg[Regressor::PHat.index()] = w_aero.x * kb;
+        reg[Regressor::QHat.index()] = w_aero.y * kc;
+        reg[Regressor::RHat.index()] = w_aero.z * kb;
+        reg[Regressor::AlphaDotHat.index()] = alpha_dot_in * kc;
+        reg[Regressor::DeSym.index()] = s.de_sym();
+        reg[Regressor::DeAsy.index()] = s.de_asy();
+        reg[Regressor::Dr.index()] = s.dr;
+        reg[Regressor::Thr.index()] = s.thr;
+        let coefficients = self.aero.coefficients(&reg);
+        let [cl, cd, cy, croll, cm, cn] = coefficients;
+
+        // Forces (conventions.md): CL, CD in stability axes, CY along body y, thrust along x.
+        let (sa, ca) = alpha.sin_cos();
+        let thrust = self.propulsion.thrust(s.thr, airspeed);
+        let qs = qbar * area;
+        let force = Vector3::new(
+            qs * (cl * sa - cd * ca) + thrust,
+            qs * cy,
+            -qs * (cl * ca + cd * sa),
+        );
+        let moment = Vector3::new(qs * b * croll, qs * c * cm, qs * b * cn);
+
+        let m = self.mass.m;
+        let specific_force = force / m;
+        // Thesis eqs. 3.7-3.9: F = m (v_dot + omega x v), plus gravity in body axes.
+        let g_body = cbn.column(2) * G0;
+        let vdot = specific_force + g_body - omega.cross(&vel);
+        // Thesis eqs. 3.25-3.30: M = J omega_dot + omega x J omega.
+        let h = self.inertia * omega;
+        let wdot = self.inertia_inv * (moment - omega.cross(&h));
+        // Quaternion kinematics: q_dot = q (x) (0, omega) / 2.
+        let [q0, q1, q2, q3] = quat;
+        let (p, q, r) = (omega.x, omega.y, omega.z);
+        let qdot = [
+            0.5 * (-q1 * p - q2 * q - q3 * r),
+            0.5 * (q0 * p + q2 * r - q3 * q),
+            0.5 * (q0 * q - q1 * r + q3 * p),
+            0.5 * (q0 * r + q1 * q - q2 * p),
+        ];
+        // Position: body velocity rotated into NED.
+        let pdot = cbn.transpose() * vel;
+
+        // alpha_dot from the air-relative acceleration: d/dt(v - C W) = v_dot + omega x (C W) - C W_dot.
+        let vair_dot = vdot + omega.cross(&wind_b) - cbn * air.wind_ned_dot;
+        let uw2 = v_air.x * v_air.x + v_air.z * v_air.z;
+        let alpha_dot = if uw2 > V_MIN * V_MIN {
+            (v_air.x * vair_dot.z - v_air.z * vair_dot.x) / uw2
+        } else {
+            0.0
+        };
+
+        let mut xdot = StateVec::zeros();
+        xdot.fixed_rows_mut::<3>(ix::N).copy_from(&pdot);
+        xdot.fixed_rows_mut::<3>(ix::U).copy_from(&vdot);
+        for i in 0..4 {
+            xdot[ix::Q0 + i] = qdot[i];
+        }
+        xdot.fixed_rows_mut::<3>(ix::P).copy_from(&wdot);
+        Eval {
+            xdot,
+            v_air,
+            airspeed,
+            alpha,
+            beta,
+            alpha_dot,
+            rho,
+            qbar,
+            regressors: reg,
+            coefficients,
+            thrust,
+            force,
+            moment,
+            specific_force,
+        }
+    }
+}

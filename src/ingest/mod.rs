@@ -1,0 +1,7 @@
+//! Reading measured and computed data: CSV tables, flight logs, control schedules.
+
+pub mod log;
+pub mod table;
+
+pub use log::{ControlSchedule, FlightLog};
+pub use table::{Table, TableError};

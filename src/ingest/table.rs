@@ -1,0 +1,247 @@
+//! Numeric CSV tables read with polars. Column names follow conventions.md: `NAME_deg` holds
+//! NAME in degrees and is converted to radians under the name NAME; every other column is SI.
+
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("{file}: {reason}")]
+    Read { file: String, reason: String },
+    #[error("{file}: line {line}, column \"{column}\": \"{text}\" is not a number")]
+    NotNumber {
+        file: String,
+        line: usize,
+        column: String,
+        text: String,
+    },
+    #[error("{file}: missing column(s) {}; the file has: {}", missing.join(", "), present.join(", "))]
+    Missing {
+        file: String,
+        missing: Vec<String>,
+        present: Vec<String>,
+    },
+    #[error("{file}: both \"{name}\" and \"{name}_deg\" are present; keep one")]
+    BothUnits { file: String, name: String },
+    #[error("{file}: column \"t\": time must increase, but line {line} has t = {t} after {prev}")]
+    TimeNotIncreasing {
+        file: String,
+        line: usize,
+        t: f64,
+        prev: f64,
+    },
+}
+
+/// A table of f64 columns (empty fields are NaN). Angles from `_deg` columns are in radians.
+#[derive(Debug, Clone)]
+pub struct Table {
+    pub path: PathBuf,
+    names: Vec<String>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// Reads a CSV with a header row.
+    pub fn read_csv(path: &Path) -> Result<Table, TableError> {
+        let file = path.display().to_string();
+        let rerr = |e: PolarsError| TableError::Read {
+            file: file.clone(),
+            reason: e.to_string(),
+        };
+        if !path.is_file() {
+            return Err(TableError::Read {
+                file: file.clone(),
+                reason: "no such file".into(),
+            });
+        }
+        let df = CsvReadOptions::default()
+            .with_has_header(true)
+            .with_infer_schema_length(None)
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .map_err(rerr)?
+            .finish()
+            .map_err(rerr)?;
+        let mut names = Vec::new();
+        let mut cols = Vec::new();
+        for c in df.columns() {
+            let name = c.name().trim().to_string();
+            let s = c.as_materialized_series();
+            let values: Vec<f64> = match s.dtype() {
+                DataType::String => {
+                    let ca = s.str().map_err(rerr)?;
+                    let mut v = Vec::with_capacity(ca.len());
+                    for (i, x) in ca.iter().enumerate() {
+                        match x.map(str::trim) {
+                            None | Some("") => v.push(f64::NAN),
+                            Some(t) => match t.parse::<f64>() {
+                                Ok(f) => v.push(f),
+                                Err(_) => {
+                                    return Err(TableError::NotNumber {
+                                        file,
+                                        line: i + 2,
+                                        column: name,
+                                        text: t.to_string(),
+                                    })
+                                }
+                            },
+                        }
+                    }
+                    v
+                }
+                _ => {
+                    let f = s.cast(&DataType::Float64).map_err(rerr)?;
+                    let ca = f.f64().map_err(rerr)?.rechunk();
+                    ca.iter().map(|x| x.unwrap_or(f64::NAN)).collect()
+                }
+            };
+            names.push(name);
+            cols.push(values);
+        }
+        Table::from_columns(path, names, cols)
+    }
+
+    /// Builds a table, applying the `_deg` rule.
+    pub fn from_columns(
+        path: &Path,
+        names: Vec<String>,
+        mut cols: Vec<Vec<f64>>,
+    ) -> Result<Table, TableError> {
+        let mut out_names = names.clone();
+        for (i, n) in names.iter().enumerate() {
+            if let Some(base) = n.strip_suffix("_deg") {
+                if names.iter().any(|m| m == base) {
+                    return Err(TableError::BothUnits {
+                        file: path.display().to_string(),
+                        name: base.to_string(),
+                    });
+                }
+                for v in cols[i].iter_mut() {
+                    *v = v.to_radians();
+                }
+                out_names[i] = base.to_string();
+            }
+        }
+        Ok(Table {
+            path: path.to_path_buf(),
+            names: out_names,
+            cols,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.cols.first().map_or(0, Vec::len)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.cols[i].as_slice())
+    }
+
+    pub fn has(&self, name: &str) -> bool {
+        self.get(name).is_some()
+    }
+
+    /// Errors naming every column of `required` that is absent.
+    pub fn require(&self, required: &[&str]) -> Result<(), TableError> {
+        let missing: Vec<String> = required
+            .iter()
+            .filter(|c| !self.has(c))
+            .map(|c| c.to_string())
+            .collect();
+        if missing.is_empty() {
+            Ok(())
+        } else {
+            Err(TableError::Missing {
+                file: self.path.display().to_string(),
+                missing,
+                present: self.names.clone(),
+            })
+        }
+    }
+
+    /// The time column, checked to be present, finite and strictly increasing.
+    pub fn time(&self) -> Result<&[f64], TableError> {
+        self.require(&["t"])?;
+        let t = self.get("t").unwrap_or_default();
+        for i in 0..t.len() {
+            let bad_prev =
+                i > 0 && t[i].partial_cmp(&t[i - 1]) != Some(std::cmp::Ordering::Greater);
+            if !t[i].is_finite() || bad_prev {
+                return Err(TableError::TimeNotIncreasing {
+                    file: self.path.display().to_string(),
+                    line: i + 2,
+                    t: t[i],
+                    prev: if i > 0 { t[i - 1] } else { f64::NAN },
+                });
+            }
+        }
+        Ok(t)
+    }
+
+    /// Rows (1-based file lines) where any of `cols` is NaN.
+    pub fn nan_lines(&self, cols: &[&str]) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| {
+                cols.iter()
+                    .any(|c| self.get(c).is_some_and(|v| v[i].is_nan()))
+            })
+            .map(|i| i + 2)
+            .collect()
+    }
+}
+
+/// Linear interpolation in a sampled signal (`t` increasing), held constant outside.
+pub fn interp(t: &[f64], y: &[f64], at: f64) -> f64 {
+    let n = t.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if at <= t[0] {
+        return y[0];
+    }
+    if at >= t[n - 1] {
+        return y[n - 1];
+    }
+    let i = t.partition_point(|&x| x <= at);
+    let (t0, t1) = (t[i - 1], t[i]);
+    y[i - 1] + (y[i] - y[i - 1]) * (at - t0) / (t1 - t0)
+}
+
+/// A cursor for interpolating many increasing times in one pass (O(1) per call).
+#[derive(Debug, Clone, Default)]
+pub struct Cursor {
+    i: usize,
+}
+
+impl Cursor {
+    pub fn interp(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
+        let n = t.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        if at <= t[0] {
+            return y[0];
+        }
+        if at >= t[n - 1] {
+            return y[n - 1];
+        }
+        if self.i >= n || t[self.i] > at {
+            self.i = 0;
+        }
+        while self.i + 1 < n && t[self.i + 1] <= at {
+            self.i += 1;
+        }
+        let i = self.i;
+        y[i] + (y[i + 1] - y[i]) * (at - t[i]) / (t[i + 1] - t[i])
+    }
+}

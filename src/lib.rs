@@ -1,0 +1,15 @@
+//! mavid: characterize micro air vehicles and identify their flight-dynamics models.
+//!
+//! The library mirrors the pipeline: [`model`] (aircraft file), [`atmosphere`], [`dynamics`]
+//! (equations of motion, integrator, actuators, simulation), [`ingest`] (CSV tables, flight
+//! logs), [`commands`] (what each `mavid` subcommand does). Frames, units and signs follow
+//! `conventions.md` (SI inside; NED earth frame; body x forward, y right, z down).
+
+pub mod atmosphere;
+pub mod commands;
+pub mod dynamics;
+pub mod ingest;
+pub mod model;
+
+/// Standard gravity (m/s^2), conventions.md.
+pub const G0: f64 = 9.80665;

@@ -1,0 +1,39 @@
+//! The `mavid` command line: parses arguments and calls the library.
+
+use clap::{Parser, Subcommand};
+use mavid::commands;
+
+#[derive(Parser)]
+#[command(
+    name = "mavid",
+    version,
+    about = "Characterize micro air vehicles and identify their flight-dynamics models"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Simulate(Box<commands::simulate::SimulateArgs>),
+    Inspect(commands::inspect::InspectArgs),
+    Diff(commands::diff::DiffArgs),
+}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let status = match &cli.command {
+        Command::Simulate(a) => commands::simulate::run(a),
+        Command::Inspect(a) => commands::inspect::run(a),
+        Command::Diff(a) => commands::diff::run(a),
+    };
+    std::process::exit(status.code());
+}

@@ -1,0 +1,120 @@
+//! `mavid diff A B`: what changed between two models.
+
+use super::aircraft::Aircraft;
+use super::term::Coef;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct TermChange {
+    pub coef: String,
+    pub term: String,
+    pub old_value: Option<f64>,
+    pub new_value: Option<f64>,
+    pub old_sigma: Option<f64>,
+    pub new_sigma: Option<f64>,
+    pub old_source: Option<String>,
+    pub new_source: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FieldChange {
+    pub field: String,
+    pub old: String,
+    pub new: String,
+}
+
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Diff {
+    pub added: Vec<TermChange>,
+    pub removed: Vec<TermChange>,
+    pub changed: Vec<TermChange>,
+    /// Header, geometry, mass, propulsion and actuator fields that differ.
+    pub fields: Vec<FieldChange>,
+}
+
+impl Diff {
+    pub fn is_empty(&self) -> bool {
+        self.added.is_empty()
+            && self.removed.is_empty()
+            && self.changed.is_empty()
+            && self.fields.is_empty()
+    }
+}
+
+pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
+    let mut d = Diff::default();
+    let mut field = |name: &str, x: String, y: String| {
+        if x != y {
+            d.fields.push(FieldChange {
+                field: name.into(),
+                old: x,
+                new: y,
+            });
+        }
+    };
+    let o = |v: Option<f64>| v.map_or("none".to_string(), |x| x.to_string());
+    field("name", a.name.clone(), b.name.clone());
+    field("revision", a.revision.to_string(), b.revision.to_string());
+    for (k, x, y) in [
+        ("geometry.S", a.geometry.s, b.geometry.s),
+        ("geometry.b", a.geometry.b, b.geometry.b),
+        ("geometry.c", a.geometry.c, b.geometry.c),
+        ("mass.m", a.mass.m, b.mass.m),
+        ("mass.Ixx", a.mass.ixx, b.mass.ixx),
+        ("mass.Iyy", a.mass.iyy, b.mass.iyy),
+        ("mass.Izz", a.mass.izz, b.mass.izz),
+        ("mass.Ixy", a.mass.ixy, b.mass.ixy),
+        ("mass.Ixz", a.mass.ixz, b.mass.ixz),
+        ("mass.Iyz", a.mass.iyz, b.mass.iyz),
+        ("propulsion.T0", a.propulsion.t0, b.propulsion.t0),
+        ("propulsion.T1", a.propulsion.t1, b.propulsion.t1),
+        ("propulsion.T2", a.propulsion.t2, b.propulsion.t2),
+    ] {
+        field(k, x.to_string(), y.to_string());
+    }
+    let (aa, ba) = (a.actuators, b.actuators);
+    for (k, x, y) in [
+        ("actuators.de_limit", aa.de_limit, ba.de_limit),
+        ("actuators.dr_limit", aa.dr_limit, ba.dr_limit),
+        ("actuators.rate_limit", aa.rate_limit, ba.rate_limit),
+        ("actuators.delay", aa.delay, ba.delay),
+    ] {
+        field(k, o(x), o(y));
+    }
+    for coef in Coef::ALL {
+        for t in a.terms_of(coef) {
+            let change = |n: Option<&super::aircraft::AeroTerm>| TermChange {
+                coef: coef.to_string(),
+                term: t.term.to_string(),
+                old_value: Some(t.value),
+                new_value: n.map(|n| n.value),
+                old_sigma: t.sigma,
+                new_sigma: n.and_then(|n| n.sigma),
+                old_source: t.source.clone(),
+                new_source: n.and_then(|n| n.source.clone()),
+            };
+            match b.term(coef, &t.term) {
+                None => d.removed.push(change(None)),
+                Some(n) if n.value != t.value || n.sigma != t.sigma || n.source != t.source => {
+                    d.changed.push(change(Some(n)))
+                }
+                Some(_) => {}
+            }
+        }
+        for n in b.terms_of(coef) {
+            if a.term(coef, &n.term).is_none() {
+                d.added.push(TermChange {
+                    coef: coef.to_string(),
+                    term: n.term.to_string(),
+                    old_value: None,
+                    new_value: Some(n.value),
+                    old_sigma: None,
+                    new_sigma: n.sigma,
+                    old_source: None,
+                    new_source: n.source.clone(),
+                });
+            }
+        }
+    }
+    d
+}

@@ -1,0 +1,114 @@
+//! Revisions: every model mavid writes is a child of the one it came from (revision + 1,
+//! `parent` = sha256 of the parent's canonical TOML, a [[history]] record), and files are
+//! written atomically and never replaced without `force`.
+
+use super::aircraft::{Aircraft, HistoryEntry};
+use super::load::ModelError;
+use sha2::{Digest, Sha256};
+use std::io::Write;
+use std::path::Path;
+
+/// sha256 (lower-case hex) of the model's canonical content ([`Aircraft::to_toml`]).
+pub fn content_hash(a: &Aircraft) -> String {
+    let digest = Sha256::digest(a.to_toml().as_bytes());
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A new revision made from `parent`: the caller changes the returned copy's contents.
+pub fn child_of(
+    parent: &Aircraft,
+    command: &str,
+    inputs: &[String],
+    changes: Vec<String>,
+) -> Aircraft {
+    let mut a = parent.clone();
+    a.revision = parent.revision + 1;
+    a.parent = content_hash(parent);
+    a.history.push(HistoryEntry {
+        revision: a.revision,
+        time: utc_now(),
+        command: command.to_string(),
+        inputs: inputs.to_vec(),
+        changes,
+    });
+    a
+}
+
+/// Writes the model; an existing file is replaced only with `force`.
+pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
+    if path.exists() && !force {
+        return Err(ModelError::Exists {
+            file: path.display().to_string(),
+        });
+    }
+    write_atomic(path, a.to_toml().as_bytes()).map_err(|e| ModelError::Io {
+        file: path.display().to_string(),
+        source: e,
+    })
+}
+
+/// Writes to a temporary file beside `path`, flushes it, then renames it over `path`, so a
+/// reader sees the old content or the new, never a part.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Current UTC time as ISO 8601 ("2026-12-13T09:30:00Z").
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    format_utc(secs)
+}
+
+/// Seconds since 1970 as ISO 8601 UTC (civil-from-days, H. Hinnant's algorithm).
+pub fn format_utc(secs: i64) -> String {
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_known_dates() {
+        assert_eq!(format_utc(0), "1970-01-01T00:00:00Z");
+        assert_eq!(format_utc(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(format_utc(1_796_891_445), "2026-12-10T08:30:45Z");
+    }
+}
