@@ -15,6 +15,15 @@ pub struct DiffArgs {
     pub json: bool,
 }
 
+/// "old -> new" where they differ, the value alone where they agree.
+fn pair(old: String, new: String) -> String {
+    if old == new {
+        old
+    } else {
+        format!("{old} -> {new}")
+    }
+}
+
 pub fn run(args: &DiffArgs) -> Status {
     let load = |p: &PathBuf| crate::model::load(p).map(|x| x.0);
     let (a, b) = match (load(&args.a), load(&args.b)) {
@@ -50,12 +59,11 @@ pub fn run(args: &DiffArgs) -> Status {
                 rows.push(vec![
                     kind.to_string(),
                     format!("{} {}", t.coef, t.term),
-                    format!("{} -> {}", o(t.old_value), o(t.new_value)),
-                    format!("{} -> {}", o(t.old_sigma), o(t.new_sigma)),
-                    format!(
-                        "{} -> {}",
-                        t.old_source.as_deref().unwrap_or("-"),
-                        t.new_source.as_deref().unwrap_or("-")
+                    pair(o(t.old_value), o(t.new_value)),
+                    pair(o(t.old_sigma), o(t.new_sigma)),
+                    pair(
+                        t.old_source.clone().unwrap_or("-".into()),
+                        t.new_source.clone().unwrap_or("-".into()),
                     ),
                 ]);
             }

@@ -105,7 +105,16 @@ pub struct Aircraft {
 }
 
 impl Aircraft {
-    /// Terms of one coefficient, in file order.
+    /// Puts the terms in canonical order: by coefficient (CL, CD, CY, Cl, Cm, Cn), then by
+    /// degree, then by regressor. Loading does this, so a model's identity does not depend on
+    /// the order its file lists terms in.
+    pub fn canonicalize(&mut self) {
+        self.aero.sort_by(|a, b| {
+            (a.coef, a.term.degree(), &a.term).cmp(&(b.coef, b.term.degree(), &b.term))
+        });
+    }
+
+    /// Terms of one coefficient, in canonical order once loaded.
     pub fn terms_of(&self, coef: Coef) -> impl Iterator<Item = &AeroTerm> {
         self.aero.iter().filter(move |t| t.coef == coef)
     }
@@ -115,7 +124,7 @@ impl Aircraft {
         self.aero.iter().find(|t| t.coef == coef && &t.term == term)
     }
 
-    /// The canonical TOML text: fixed key order, terms grouped by coefficient in file order,
+    /// The canonical TOML text: fixed key order, terms in canonical order,
     /// floats in shortest round-trip form. Hashes (`parent`) are taken of this text, so
     /// comments and layout of a hand-written file do not change a model's identity.
     pub fn to_toml(&self) -> String {
@@ -168,9 +177,11 @@ impl Aircraft {
                 }
             }
         }
+        let mut sorted = self.clone();
+        sorted.canonicalize();
         for coef in Coef::ALL {
             let mut first = true;
-            for t in self.terms_of(coef) {
+            for t in sorted.terms_of(coef) {
                 if first {
                     o.push('\n');
                     first = false;

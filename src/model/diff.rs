@@ -77,7 +77,12 @@ pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
         ("actuators.de_limit", aa.de_limit, ba.de_limit),
         ("actuators.dr_limit", aa.dr_limit, ba.dr_limit),
         ("actuators.rate_limit", aa.rate_limit, ba.rate_limit),
-        ("actuators.delay", aa.delay, ba.delay),
+        // An absent delay is no delay.
+        (
+            "actuators.delay",
+            aa.delay.or(Some(0.0)),
+            ba.delay.or(Some(0.0)),
+        ),
     ] {
         field(k, o(x), o(y));
     }

@@ -281,7 +281,7 @@ fn read(root: &Table, cx: &mut Cx) -> Option<Aircraft> {
         .unwrap_or_default();
     let aero = read_aero(root, cx);
     let history = read_history(root, cx);
-    Some(Aircraft {
+    let mut a = Aircraft {
         name,
         revision,
         parent,
@@ -291,7 +291,9 @@ fn read(root: &Table, cx: &mut Cx) -> Option<Aircraft> {
         actuators,
         aero,
         history,
-    })
+    };
+    a.canonicalize();
+    Some(a)
 }
 
 fn read_mass(t: &Table, cx: &mut Cx) -> Option<MassProps> {

@@ -1,0 +1,235 @@
+//! The command line as a user meets it: exit statuses (0 ok, 1 check failed, 2 unusable
+//! input), errors that name the file and field, JSON with stable keys.
+
+mod common;
+
+use common::{repo, shared};
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn mavid(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stdout_json(o: &Output) -> Value {
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+#[test]
+fn inspect_reports_a_valid_file() {
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let o = mavid(&["inspect", truth.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = stdout_json(&o);
+    assert_eq!(v["valid"], true);
+    assert_eq!(v["errors"].as_array().unwrap().len(), 0);
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 0);
+    assert_eq!(v["geometry"]["S"], 0.0567);
+    assert_eq!(v["mass"]["Ixz"], 3.798e-4);
+    assert_eq!(v["terms"]["Cm"].as_array().unwrap().len(), 6);
+    assert_eq!(v["terms"]["Cm"][1]["term"], "alpha");
+    let human = mavid(&["inspect", truth.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&human.stdout);
+    assert!(
+        text.contains("AVCAAF revision 1") && text.contains("q_hat"),
+        "{text}"
+    );
+}
+
+#[test]
+fn inspect_lists_every_error_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(shared("flight_tests/avcaaf_truth.toml"))
+        .unwrap()
+        .replacen("m = 0.540", "m = 0", 1)
+        .replacen("term = \"dr\"", "term = \"rudder\"", 1)
+        .replacen("S = 0.0567", "S = 5.67e-4", 1);
+    std::fs::write(&bad, text).unwrap();
+    let o = mavid(&["inspect", bad.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = stdout_json(&o);
+    assert_eq!(v["valid"], false);
+    let errors: Vec<String> = v["errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.contains("[mass].m") && e.contains("positive")),
+        "{errors:?}"
+    );
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.contains("unknown regressor \"rudder\"")),
+        "{errors:?}"
+    );
+    // Any other command refuses the file with status 2 and says why on stderr.
+    let o = mavid(&[
+        "simulate",
+        bad.to_str().unwrap(),
+        "--inputs",
+        repo("examples/avcaaf/maneuver.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.toml") && stderr(&o).contains("[mass].m"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn unreadable_input_exits_2() {
+    let o = mavid(&["inspect", "/nonexistent/aircraft.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/nonexistent/aircraft.toml"));
+    let o = mavid(&["simulate", "--bogus-flag"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn simulate_writes_every_log_column_and_a_json_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim.csv");
+    let o = mavid(&[
+        "simulate",
+        repo("examples/avcaaf/aircraft.toml").to_str().unwrap(),
+        "--inputs",
+        repo("examples/avcaaf/maneuver.csv").to_str().unwrap(),
+        "--speed",
+        "13",
+        "--alpha",
+        "9.2411deg",
+        "--duration",
+        "5",
+        "--rate",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = stdout_json(&o);
+    assert_eq!(v["steps"], 5000);
+    assert_eq!(v["samples"], 251);
+    assert_eq!(v["duration"], 5.0);
+    for k in [
+        "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "n", "e", "d", "h",
+    ] {
+        assert!(v["final"][k].is_number(), "final.{k} missing");
+    }
+    let (amin, amax) = (
+        v["alpha_min"].as_f64().unwrap(),
+        v["alpha_max"].as_f64().unwrap(),
+    );
+    assert!(amin < 9.2411f64.to_radians() && amax > 9.2411f64.to_radians());
+    // The CSV reads back as a flight log with all the required columns.
+    let log = mavid::ingest::FlightLog::read(&out).unwrap();
+    assert_eq!(log.len(), 251);
+    for c in mavid::ingest::log::OPTIONAL
+        .iter()
+        .filter(|c| !["lat", "lon"].contains(c))
+    {
+        assert!(log.table.has(c), "column {c} missing");
+    }
+    // Trimmed start: level flight, about -9.7 m/s^2 on the accelerometer's z axis.
+    assert!(
+        (log.col("az")[0] + 9.68).abs() < 0.02,
+        "az = {}",
+        log.col("az")[0]
+    );
+    assert!(log.col("ax")[0].abs() < 2.0);
+}
+
+#[test]
+fn simulate_names_a_missing_input_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in.csv");
+    std::fs::write(&inputs, "t,de_l,de_r,thr\n0,0,0,0.3\n1,0,0,0.3\n").unwrap();
+    let o = mavid(&[
+        "simulate",
+        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        "--inputs",
+        inputs.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("in.csv") && e.contains("missing column(s) dr"),
+        "{e}"
+    );
+    std::fs::write(&inputs, "t,de_l,de_r,dr,thr\n0,0,0,0,0.3\n1,0,x,0,0.3\n").unwrap();
+    let o = mavid(&[
+        "simulate",
+        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        "--inputs",
+        inputs.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("line 3") && e.contains("\"de_r\""), "{e}");
+}
+
+#[test]
+fn table_atmosphere_refuses_altitudes_outside_table_2_1() {
+    let o = mavid(&[
+        "simulate",
+        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        "--inputs",
+        repo("examples/avcaaf/maneuver.csv").to_str().unwrap(),
+        "--altitude",
+        "1500",
+        "--atmosphere",
+        "table",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("outside the thesis Table 2-1 range"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn diff_exits_1_on_differences_and_0_on_the_same_model() {
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let base = shared("flight_tests/no_pitch_damping/base.toml");
+    let o = mavid(&[
+        "diff",
+        truth.to_str().unwrap(),
+        base.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = stdout_json(&o);
+    assert_eq!(v["identical"], false);
+    let removed = v["removed"].as_array().unwrap();
+    assert_eq!(removed.len(), 1);
+    assert_eq!(removed[0]["coef"], "Cm");
+    assert_eq!(removed[0]["term"], "q_hat");
+    assert_eq!(removed[0]["old_value"], -6.0391);
+    assert!(
+        v["added"].as_array().unwrap().is_empty() && v["changed"].as_array().unwrap().is_empty()
+    );
+    let same = mavid(&[
+        "diff",
+        truth.to_str().unwrap(),
+        shared("flight_tests/no_pitch_damping/truth.toml")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert_eq!(same.status.code(), Some(0));
+}

@@ -1,0 +1,58 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use mavid::model::{
+    Actuators, AeroTerm, Aircraft, Coef, Geometry, MassProps, Monomial, Propulsion,
+};
+use std::path::PathBuf;
+
+/// A path under ../shared (the project's reference data, read in place).
+pub fn shared(rel: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")).join(rel)
+}
+
+/// A path under the repository.
+pub fn repo(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// An AVCAAF-sized body with the given aero terms, no thrust, no actuator limits.
+pub fn body(mass: MassProps, terms: &[(Coef, &str, f64)]) -> Aircraft {
+    Aircraft {
+        name: "test body".into(),
+        revision: 1,
+        parent: String::new(),
+        geometry: Geometry {
+            s: 0.0567,
+            b: 0.6096,
+            c: 0.093,
+        },
+        mass,
+        propulsion: Propulsion::default(),
+        actuators: Actuators::default(),
+        aero: terms
+            .iter()
+            .map(|&(coef, term, value)| AeroTerm {
+                coef,
+                term: Monomial::parse(term).unwrap(),
+                value,
+                sigma: None,
+                source: None,
+            })
+            .collect(),
+        history: Vec::new(),
+    }
+}
+
+/// The AVCAAF inertia (thesis Table 5-2 in body axes): all three products non-zero.
+pub fn avcaaf_mass() -> MassProps {
+    MassProps {
+        m: 0.54,
+        ixx: 1.127e-3,
+        iyy: 6.604e-3,
+        izz: 7.130e-3,
+        ixy: 3.920e-5,
+        ixz: 3.798e-4,
+        iyz: -9.670e-6,
+    }
+}
