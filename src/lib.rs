@@ -13,3 +13,4 @@ pub mod model;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;
+pub mod ident;

@@ -7,17 +7,18 @@ mod common;
 use common::shared;
 use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
-use mavid::ingest::{ControlSchedule, FlightLog};
+use mavid::ingest::{Between, ControlSchedule, FlightLog};
 use nalgebra::Vector3;
 
-#[test]
-fn replay_of_clean_log_tracks_jsbsim() {
+/// Replays the first 10 s; returns the worst error as a share of the channel's swing.
+fn replay(between: Between, bypass_actuators: bool, limit: f64) -> f64 {
     let log_path = shared("flight_tests/clean.csv");
     let (aircraft, warnings) =
         mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     let log = FlightLog::read(&log_path).unwrap();
     let mut inputs = ControlSchedule::from_table(&log.table).unwrap();
+    inputs.between = between;
     let init = InitialCondition::from_log(&log, 0, 100.0);
     let cfg = SimConfig {
         dt: 1e-3,
@@ -25,14 +26,22 @@ fn replay_of_clean_log_tracks_jsbsim() {
         duration: 10.0,
         atmosphere: Atmosphere::Standard1976,
         wind_ned: Vector3::zeros(),
-        // The log holds measured surface positions (after JSBSim's actuators).
-        bypass_actuators: true,
+        bypass_actuators,
     };
     let sim = simulate(&aircraft, &init, &mut inputs, &cfg).unwrap();
     assert_eq!(sim.samples.len(), 1001);
     let t = log.t();
     let n = t.iter().take_while(|&&x| x <= 10.0 + 1e-9).count();
     assert_eq!(n, 1001);
+    println!(
+        "surfaces between samples: {}{}",
+        between.name(),
+        if bypass_actuators {
+            ", no actuator model"
+        } else {
+            ", through the file's actuator model"
+        }
+    );
     println!("channel   max |mavid - JSBSim|   log swing   error/swing");
     let mut worst: f64 = 0.0;
     for ch in [
@@ -69,7 +78,7 @@ fn replay_of_clean_log_tracks_jsbsim() {
         // (flight_tests/README.md); rebuilding its 1 kHz surface motion from 100 Hz samples
         // adds about as much again. A sign, frame or unit error gives tens of percent.
         assert!(
-            rel < 0.025,
+            rel < limit,
             "{ch}: max error {err:.3e} is {:.1}% of the swing {swing:.3e}",
             100.0 * rel
         );
@@ -82,5 +91,20 @@ fn replay_of_clean_log_tracks_jsbsim() {
     }
     println!("psi       {psi_err:>20.3e}   (wrapped difference)");
     assert!(psi_err < 0.01);
-    println!("worst channel: {:.2}% of its swing", 100.0 * worst);
+    println!("worst channel: {:.2}% of its swing\n", 100.0 * worst);
+    worst
+}
+
+#[test]
+fn replay_of_clean_log_tracks_jsbsim() {
+    // JSBSim's own integrator differs from plain RK4 by about 0.4% of the swing over 10 s
+    // (flight_tests/README.md); a sign, frame or unit error gives tens of percent.
+    // Linear interpolation of the 100 Hz surface samples (the simulate default) adds the error
+    // of guessing the 1 kHz surface motion between samples:
+    let linear = replay(Between::Linear, true, 0.025);
+    // JSBSim moved each surface to a new position once per 100 Hz sample, at its rate limit,
+    // and logged it on arrival: each sample is the position over the interval that ends at it.
+    // Rebuilt that way, through the truth's actuator model, the replay comes closer still.
+    let next = replay(Between::Next, false, 0.015);
+    assert!(next < linear);
 }

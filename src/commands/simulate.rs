@@ -3,7 +3,7 @@
 use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
 use crate::atmosphere::Atmosphere;
 use crate::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
-use crate::ingest::{ControlSchedule, FlightLog};
+use crate::ingest::{Between, ControlSchedule, FlightLog};
 use crate::model::revision::write_atomic;
 use clap::{Args, ValueEnum};
 use nalgebra::Vector3;
@@ -23,6 +23,27 @@ impl From<AtmosphereArg> for Atmosphere {
         match a {
             AtmosphereArg::Standard => Atmosphere::Standard1976,
             AtmosphereArg::Table => Atmosphere::Table2_1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum BetweenArg {
+    /// Linear interpolation between samples.
+    Linear,
+    /// Each sample held until the next (a log of commands sent at each sample).
+    Hold,
+    /// Each sample is the value over the interval ending at it (positions logged on arrival;
+    /// through a rate-limited actuator: a ramp to the next sample, then a hold).
+    Next,
+}
+
+impl From<BetweenArg> for Between {
+    fn from(b: BetweenArg) -> Between {
+        match b {
+            BetweenArg::Linear => Between::Linear,
+            BetweenArg::Hold => Between::Hold,
+            BetweenArg::Next => Between::Next,
         }
     }
 }
@@ -84,6 +105,9 @@ pub struct SimulateArgs {
     /// Constant wind "N,E,D" (m/s, the velocity of the air in NED).
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub wind: Option<[f64; 3]>,
+    /// How input values between samples are reconstructed.
+    #[arg(long, value_enum, default_value = "linear")]
+    pub between_samples: BetweenArg,
     /// The inputs are measured surface positions: skip the [actuators] model.
     #[arg(long)]
     pub bypass_actuators: bool,
@@ -104,6 +128,7 @@ pub fn run(a: &SimulateArgs) -> Status {
         Ok(s) => s,
         Err(e) => return unusable(e),
     };
+    inputs.between = a.between_samples.into();
     let mut init = InitialCondition::default();
     if let Some(path) = &a.initial_from {
         match FlightLog::read(path) {

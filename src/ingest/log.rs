@@ -106,7 +106,34 @@ pub struct ControlSchedule {
     pub de_r: Vec<f64>,
     pub dr: Vec<f64>,
     pub thr: Vec<f64>,
+    /// How values between samples are reconstructed.
+    pub between: Between,
     cursor: Cursor,
+}
+
+/// Reconstruction of a sampled control signal between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Between {
+    /// Linear interpolation between neighbouring samples.
+    #[default]
+    Linear,
+    /// Each sample holds until the next one (a command log: the value sent at t_k acts on
+    /// [t_k, t_k+1)).
+    Hold,
+    /// Each sample is the value over the interval that ends at it ((t_k-1, t_k]): a log that
+    /// records a commanded position once the servo has reached it. Through a rate-limited
+    /// actuator this is a ramp towards the next sample, then a hold.
+    Next,
+}
+
+impl Between {
+    pub fn name(self) -> &'static str {
+        match self {
+            Between::Linear => "linear",
+            Between::Hold => "hold",
+            Between::Next => "next",
+        }
+    }
 }
 
 impl ControlSchedule {
@@ -150,6 +177,7 @@ impl ControlSchedule {
             de_r,
             dr: g("dr"),
             thr: g("thr"),
+            between: Between::Linear,
             cursor: Cursor::default(),
         })
     }
@@ -159,14 +187,21 @@ impl ControlSchedule {
         (self.t[0], self.t[self.t.len() - 1])
     }
 
-    /// The controls at time `at` (linear interpolation; held outside the span).
+    /// The controls at time `at` (linear interpolation or hold; held outside the span).
     pub fn at(&mut self, at: f64) -> Surfaces {
         let mut c = self.cursor.clone();
+        let mode = self.between;
+        let t = &self.t;
+        let mut f = |y: &[f64]| match mode {
+            Between::Linear => c.interp(t, y, at),
+            Between::Hold => c.hold(t, y, at),
+            Between::Next => c.next(t, y, at),
+        };
         let s = Surfaces {
-            de_l: c.interp(&self.t, &self.de_l, at),
-            de_r: c.interp(&self.t, &self.de_r, at),
-            dr: c.interp(&self.t, &self.dr, at),
-            thr: c.interp(&self.t, &self.thr, at),
+            de_l: f(&self.de_l),
+            de_r: f(&self.de_r),
+            dr: f(&self.dr),
+            thr: f(&self.thr),
         };
         self.cursor = c;
         s

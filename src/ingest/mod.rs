@@ -3,5 +3,5 @@
 pub mod log;
 pub mod table;
 
-pub use log::{ControlSchedule, FlightLog};
+pub use log::{Between, ControlSchedule, FlightLog};
 pub use table::{Table, TableError};

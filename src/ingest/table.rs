@@ -224,6 +224,47 @@ pub struct Cursor {
 }
 
 impl Cursor {
+    /// The sample in force at `at` (zero-order hold: each value held until the next sample).
+    pub fn hold(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
+        let n = t.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        if at <= t[0] {
+            return y[0];
+        }
+        if self.i >= n || t[self.i] > at {
+            self.i = 0;
+        }
+        while self.i + 1 < n && t[self.i + 1] <= at {
+            self.i += 1;
+        }
+        y[self.i]
+    }
+
+    /// The value of the first sample at or after `at` (each sample stands for the interval
+    /// that ends at it).
+    pub fn next(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
+        let n = t.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        if at <= t[0] {
+            return y[0];
+        }
+        if at > t[n - 1] {
+            return y[n - 1];
+        }
+        if self.i >= n || t[self.i] > at {
+            self.i = 0;
+        }
+        while self.i + 1 < n && t[self.i + 1] < at {
+            self.i += 1;
+        }
+        // t[i] < at <= t[i + 1]
+        y[(self.i + 1).min(n - 1)]
+    }
+
     pub fn interp(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
         let n = t.len();
         if n == 0 {

@@ -1,0 +1,332 @@
+//! Smoothing and differentiation of measured signals.
+//!
+//! Two methods, both documented in Klein & Morelli, "Aircraft System Identification" (ch. 11):
+//!
+//! * **Global Fourier smoothing** (the default; Morelli 1995, "Estimating noise characteristics
+//!   from flight test data using optimal Fourier smoothing"). The straight line through the end
+//!   points is removed, so the odd periodic extension of the rest is continuous with a continuous
+//!   first derivative; the remainder is expanded in a Fourier sine series (a DST-I, done with an
+//!   FFT of the odd extension). White noise puts a flat floor under the sine coefficients: its
+//!   level is estimated from the upper part of the spectrum (median of the squared coefficients),
+//!   and each coefficient is scaled by a Wiener gain 1 - floor / P_k, where P_k is the mean power
+//!   over a band around bin k that widens with frequency (+-max(4, k/8) bins); the gain is zero where the local power is below twice the floor and above the
+//!   highest frequency whose power stands three times above it (the cutoff, chosen from the
+//!   data and reported). The derivative is
+//!   the term-by-term derivative of the filtered series plus the slope of the end-point line:
+//!   there is no finite-difference lag and no attenuation below the cutoff.
+//! * **Savitzky-Golay** local polynomial fits (order 2 or more over a window of 2h+1 samples,
+//!   with the window shrunk at the ends): simple and local, but it attenuates content near and
+//!   above its bandwidth, which is what biases roll-damping estimates with a naive smoother.
+
+use rustfft::{num_complex::Complex, FftPlanner};
+
+/// A smoothed signal with its time derivative.
+#[derive(Debug, Clone)]
+pub struct Smoothed {
+    pub value: Vec<f64>,
+    pub derivative: Vec<f64>,
+    /// Cutoff frequency (Hz) the data chose (Fourier method); NaN for Savitzky-Golay.
+    pub cutoff_hz: f64,
+    /// Estimated white-noise standard deviation of the raw signal.
+    pub noise_sigma: f64,
+}
+
+/// Global Fourier smoothing and differentiation of `x` sampled every `dt` seconds.
+pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
+    let n1 = x.len();
+    if n1 < 8 {
+        return savitzky_golay(x, dt, 2, (n1.saturating_sub(1) / 2).max(1));
+    }
+    let n = n1 - 1; // intervals; DST-I of the n-1 interior points
+    let t_end = n as f64 * dt;
+    let (x0, xn) = (x[0], x[n]);
+    let slope = (xn - x0) / t_end;
+    // Odd extension of the detrended interior: y[0] = 0, y[i] = r[i], y[n] = 0, y[2n - i] = -r[i].
+    let m = 2 * n;
+    let mut buf: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    for i in 1..n {
+        let r = x[i] - (x0 + (xn - x0) * i as f64 / n as f64);
+        buf[i] = Complex::new(r, 0.0);
+        buf[m - i] = Complex::new(-r, 0.0);
+    }
+    let mut planner = FftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(m);
+    fft.process(&mut buf);
+    // For an odd sequence the transform is -2i * sum r_i sin(pi k i / n): b_k = -Im(X_k) / n
+    // gives r_i = sum_k b_k sin(pi k i / n), k = 1..n-1.
+    let mut b: Vec<f64> = (0..n).map(|k| -buf[k].im / n as f64).collect();
+    b[0] = 0.0;
+    let power: Vec<f64> = b.iter().map(|v| v * v).collect();
+    // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
+    let mut upper: Vec<f64> = power[(n * 6 / 10).max(1)..n].to_vec();
+    upper.sort_by(f64::total_cmp);
+    // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
+    // 0.4549 s^2.
+    let floor = if upper.is_empty() {
+        0.0
+    } else {
+        upper[upper.len() / 2] / 0.4549
+    };
+    // Local mean power over a band that widens with frequency (+-max(4, k/8) bins): narrow where
+    // the signal lives, wide enough at high frequency that noise alone never stands out.
+    let mut prefix = vec![0.0; n + 1];
+    for k in 0..n {
+        prefix[k + 1] = prefix[k] + power[k];
+    }
+    let local = |k: usize| {
+        let half = (k / 8).max(4);
+        let lo = k.saturating_sub(half).max(1);
+        let hi = (k + half + 1).min(n);
+        (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+    };
+    // Cutoff: just above the highest frequency whose local power stands clear of the floor.
+    let cutoff_k = (1..n)
+        .rev()
+        .find(|&k| local(k) > 3.0 * floor)
+        .map_or(1, |k| k + 1)
+        .min(n);
+    let mut gain = vec![0.0; n];
+    for (k, g) in gain.iter_mut().enumerate().take(cutoff_k).skip(1) {
+        let p = local(k);
+        // Bins at the noise level carry no signal worth keeping.
+        *g = if p > 2.0 * floor {
+            1.0 - floor / p
+        } else {
+            0.0
+        };
+    }
+    for k in 0..n {
+        b[k] *= gain[k];
+    }
+    // Synthesis: value r_i = sum b_k sin(pi k i / n); derivative sum b_k (pi k / T) cos(pi k i / n).
+    // Both through one complex FFT of length 2n: sum_k b_k e^{i pi k i / n}.
+    let mut spec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    let mut dspec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    for k in 1..n {
+        spec[k] = Complex::new(b[k], 0.0);
+        dspec[k] = Complex::new(b[k] * std::f64::consts::PI * k as f64 / t_end, 0.0);
+    }
+    let ifft = planner.plan_fft_inverse(m);
+    ifft.process(&mut spec);
+    ifft.process(&mut dspec);
+    let mut value = Vec::with_capacity(n1);
+    let mut derivative = Vec::with_capacity(n1);
+    for i in 0..n1 {
+        let trend = x0 + (xn - x0) * i as f64 / n as f64;
+        let (s, c) = if i < m {
+            (spec[i].im, dspec[i].re)
+        } else {
+            (0.0, dspec[0].re)
+        };
+        value.push(trend + s);
+        derivative.push(slope + c);
+    }
+    // Noise sigma of the raw samples from the floor: var(b_k) = 2 sigma^2 / n.
+    let noise_sigma = (floor * n as f64 / 2.0).sqrt();
+    Smoothed {
+        value,
+        derivative,
+        cutoff_hz: cutoff_k as f64 / (2.0 * t_end),
+        noise_sigma,
+    }
+}
+
+/// Savitzky-Golay smoothing and first derivative: least-squares polynomial of `order` over
+/// 2 `half` + 1 samples centred on each point (shifted windows at the ends).
+pub fn savitzky_golay(x: &[f64], dt: f64, order: usize, half: usize) -> Smoothed {
+    let n = x.len();
+    let w = 2 * half + 1;
+    let mut value = vec![0.0; n];
+    let mut derivative = vec![0.0; n];
+    if n == 0 {
+        return Smoothed {
+            value,
+            derivative,
+            cutoff_hz: f64::NAN,
+            noise_sigma: f64::NAN,
+        };
+    }
+    if n < w || n <= order {
+        // Too short for the window: a straight line through the data.
+        let tm = (n - 1) as f64 / 2.0;
+        let xm = x.iter().sum::<f64>() / n as f64;
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for (i, v) in x.iter().enumerate() {
+            sxy += (i as f64 - tm) * (v - xm);
+            sxx += (i as f64 - tm).powi(2);
+        }
+        let s = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+        for i in 0..n {
+            value[i] = xm + s * (i as f64 - tm);
+            derivative[i] = s / dt;
+        }
+        return Smoothed {
+            value,
+            derivative,
+            cutoff_hz: f64::NAN,
+            noise_sigma: f64::NAN,
+        };
+    }
+    let order = order.min(w - 1);
+    // Weights for evaluating the fitted polynomial and its slope at offset `at` in a window
+    // whose samples sit at offsets -half..=half: rows of (J^T J)^-1 J^T.
+    let weights = |at: f64| -> (Vec<f64>, Vec<f64>) {
+        let p = order + 1;
+        let offs: Vec<f64> = (0..w).map(|j| j as f64 - half as f64).collect();
+        let mut ata = nalgebra::DMatrix::<f64>::zeros(p, p);
+        for &o in &offs {
+            for a in 0..p {
+                for c in 0..p {
+                    ata[(a, c)] += o.powi((a + c) as i32);
+                }
+            }
+        }
+        let inv = ata
+            .try_inverse()
+            .expect("Savitzky-Golay normal matrix is regular");
+        let mut wv = vec![0.0; w];
+        let mut wd = vec![0.0; w];
+        for (j, &o) in offs.iter().enumerate() {
+            for a in 0..p {
+                for c in 0..p {
+                    let coef = inv[(a, c)] * o.powi(c as i32);
+                    wv[j] += at.powi(a as i32) * coef;
+                    if a >= 1 {
+                        wd[j] += a as f64 * at.powi(a as i32 - 1) * coef;
+                    }
+                }
+            }
+        }
+        (wv, wd)
+    };
+    let (cv, cd) = weights(0.0);
+    for i in half..n - half {
+        let win = &x[i - half..=i + half];
+        value[i] = win.iter().zip(&cv).map(|(a, b)| a * b).sum();
+        derivative[i] = win.iter().zip(&cd).map(|(a, b)| a * b).sum::<f64>() / dt;
+    }
+    for e in 0..half {
+        let (wv, wd) = weights(e as f64 - half as f64);
+        let win = &x[0..w];
+        value[e] = win.iter().zip(&wv).map(|(a, b)| a * b).sum();
+        derivative[e] = win.iter().zip(&wd).map(|(a, b)| a * b).sum::<f64>() / dt;
+        let (wv, wd) = weights(half as f64 - e as f64);
+        let win = &x[n - w..n];
+        let i = n - 1 - e;
+        value[i] = win.iter().zip(&wv).map(|(a, b)| a * b).sum();
+        derivative[i] = win.iter().zip(&wd).map(|(a, b)| a * b).sum::<f64>() / dt;
+    }
+    Smoothed {
+        value,
+        derivative,
+        cutoff_hz: f64::NAN,
+        noise_sigma: f64::NAN,
+    }
+}
+
+/// Deterministic Gaussian noise for tests (Box-Muller on a 64-bit LCG).
+#[cfg(test)]
+pub(crate) fn tests_noise(n: usize, sigma: f64, seed: u64) -> Vec<f64> {
+    tests::noise(n, sigma, seed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn noise(n: usize, sigma: f64, seed: u64) -> Vec<f64> {
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut u = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| sigma * (-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos())
+            .collect()
+    }
+
+    fn rms(a: &[f64], b: &[f64]) -> f64 {
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn fourier_recovers_a_known_derivative_under_noise() {
+        // A roll-rate-like signal: 0.3 sin(2 pi 0.7 t) + 0.1 sin(2 pi 2.3 t + 1) + a ramp.
+        let dt = 0.01;
+        let t: Vec<f64> = (0..9001).map(|i| i as f64 * dt).collect();
+        let f = |t: f64| {
+            0.3 * (std::f64::consts::TAU * 0.7 * t).sin()
+                + 0.1 * (std::f64::consts::TAU * 2.3 * t + 1.0).sin()
+                + 0.01 * t
+        };
+        let df = |t: f64| {
+            0.3 * std::f64::consts::TAU * 0.7 * (std::f64::consts::TAU * 0.7 * t).cos()
+                + 0.1 * std::f64::consts::TAU * 2.3 * (std::f64::consts::TAU * 2.3 * t + 1.0).cos()
+                + 0.01
+        };
+        let truth: Vec<f64> = t.iter().map(|&t| f(t)).collect();
+        let dtruth: Vec<f64> = t.iter().map(|&t| df(t)).collect();
+        let e = noise(t.len(), 0.003, 7);
+        let x: Vec<f64> = truth.iter().zip(&e).map(|(a, b)| a + b).collect();
+        let s = fourier(&x, dt);
+        let amp = 0.3 * std::f64::consts::TAU * 0.7;
+        let err_v = rms(&s.value, &truth);
+        let err_d = rms(&s.derivative, &dtruth);
+        // Interior (the end points carry the series' Gibbs error).
+        let k = 300;
+        let err_di = rms(&s.derivative[k..9001 - k], &dtruth[k..9001 - k]);
+        let sg = savitzky_golay(&x, dt, 2, 10);
+        let err_sg = rms(&sg.derivative[k..9001 - k], &dtruth[k..9001 - k]);
+        println!(
+            "interior derivative rms: fourier {err_di:.2e}, savitzky-golay(2, 21) {err_sg:.2e}"
+        );
+        assert!(err_di < 0.01 * amp, "interior derivative rms {err_di}");
+        println!("fourier: cutoff {:.2} Hz, noise {:.4}, value rms {err_v:.2e}, derivative rms {err_d:.2e}", s.cutoff_hz, s.noise_sigma);
+        assert!(
+            err_v < 0.3 * 0.003,
+            "smoothing should remove most of the noise: {err_v}"
+        );
+        assert!(
+            err_d < 0.02 * amp,
+            "derivative rms error {err_d} vs amplitude {amp}"
+        );
+        assert!(
+            (s.noise_sigma - 0.003).abs() < 0.0006,
+            "noise estimate {}",
+            s.noise_sigma
+        );
+        assert!(
+            s.cutoff_hz > 2.3 && s.cutoff_hz < 20.0,
+            "cutoff {}",
+            s.cutoff_hz
+        );
+        // Noise-free input comes back unchanged.
+        let s0 = fourier(&truth, dt);
+        assert!(rms(&s0.derivative, &dtruth) < 1e-3 * amp);
+    }
+
+    #[test]
+    fn savitzky_golay_is_exact_for_polynomials() {
+        let dt = 0.02;
+        let x: Vec<f64> = (0..50)
+            .map(|i| {
+                let t = i as f64 * dt;
+                1.0 + 2.0 * t - 3.0 * t * t
+            })
+            .collect();
+        let s = savitzky_golay(&x, dt, 2, 4);
+        for (i, xi) in x.iter().enumerate() {
+            let t = i as f64 * dt;
+            assert!((s.value[i] - xi).abs() < 1e-10);
+            assert!(
+                (s.derivative[i] - (2.0 - 6.0 * t)).abs() < 1e-8,
+                "{i}: {}",
+                s.derivative[i]
+            );
+        }
+    }
+}
