@@ -1,5 +1,7 @@
 //! Reading measured and computed data: CSV tables, flight logs, control schedules.
 
+pub mod colmap;
+pub mod kinematics;
 pub mod log;
 pub mod table;
 

@@ -43,6 +43,23 @@ pub struct Table {
 impl Table {
     /// Reads a CSV with a header row.
     pub fn read_csv(path: &Path) -> Result<Table, TableError> {
+        let (names, cols) = Table::read_columns(path)?;
+        Table::from_columns(path, names, cols)
+    }
+
+    /// Reads a CSV with a header row as it is: names untouched, no `_deg` conversion (for
+    /// logs in another layout, translated through a column map).
+    pub fn read_csv_raw(path: &Path) -> Result<Table, TableError> {
+        let (names, cols) = Table::read_columns(path)?;
+        Ok(Table {
+            path: path.to_path_buf(),
+            names,
+            cols,
+        })
+    }
+
+    /// The header names and f64 columns of a CSV (no unit rule applied).
+    fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), TableError> {
         let file = path.display().to_string();
         let rerr = |e: PolarsError| TableError::Read {
             file: file.clone(),
@@ -97,7 +114,7 @@ impl Table {
             names.push(name);
             cols.push(values);
         }
-        Table::from_columns(path, names, cols)
+        Ok((names, cols))
     }
 
     /// Builds a table, applying the `_deg` rule.
