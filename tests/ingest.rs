@@ -59,3 +59,46 @@ fn ethz_fixedwing_csv_through_its_column_map() {
         assert!(c(name).iter().all(|x| x.is_finite()), "{name}");
     }
 }
+
+const ULG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/data/ulog/pyulog_sample_log_small.ulg"
+);
+
+#[test]
+fn pyulog_sample_topics_counts_and_parameters() {
+    use mavid::ingest::ulog::{ULog, Value};
+    let u = ULog::read(std::path::Path::new(ULG)).unwrap();
+    assert_eq!(u.version, 1);
+    assert_eq!(u.topic_names().len(), 56);
+    let n = |name: &str| u.topic(name, 0).unwrap().len();
+    assert_eq!(n("airspeed"), 595);
+    assert_eq!(n("airspeed_validated"), 8);
+    assert_eq!(n("vehicle_angular_velocity"), 1812);
+    assert_eq!(n("vehicle_attitude"), 1298);
+    assert_eq!(u.param("MAV_TYPE"), Some(22.0));
+    assert_eq!(u.param("SYS_AUTOSTART"), Some(13014.0));
+    assert_eq!(u.param("FW_AIRSPD_TRIM"), Some(23.0));
+    assert_eq!(
+        u.info.get("ver_hw"),
+        Some(&Value::Str("CUBEPILOT_CUBEORANGE".into()))
+    );
+    assert!(u.warnings.is_empty(), "{:?}", u.warnings);
+    // Attitude quaternions are unit quaternions (float32 in the log).
+    let att = u.topic("vehicle_attitude", 0).unwrap();
+    let q: Vec<&[f64]> = (0..4)
+        .map(|i| att.field(&format!("q[{i}]")).unwrap())
+        .collect();
+    for k in 0..att.len() {
+        let norm = (0..4).map(|i| q[i][k] * q[i][k]).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-5, "row {k}: |q| = {norm}");
+    }
+    // Timestamps increase within a topic; on the ground, armed: accelerometer z near -g.
+    assert!(att.timestamp.windows(2).all(|w| w[1] > w[0]));
+    let sc = u.topic("sensor_combined", 0).unwrap();
+    let az = sc.field("accelerometer_m_s2[2]").unwrap();
+    assert!(az.iter().all(|&a| (-9.9..-9.4).contains(&a)));
+    // The ground-test airspeed is slightly negative, as the README says.
+    let tas = u.topic("airspeed", 0).unwrap().field("true_airspeed_m_s").unwrap();
+    assert!(tas.iter().all(|&v| (-4.0..0.0).contains(&v)));
+}

@@ -3,7 +3,9 @@
 pub mod colmap;
 pub mod kinematics;
 pub mod log;
+pub mod px4;
 pub mod table;
+pub mod ulog;
 
 pub use log::{ControlSchedule, FlightLog};
 pub use table::{Table, TableError};

@@ -1,0 +1,904 @@
+//! PX4 ULog → conventions.md flight log, for fixed-wing identification.
+//!
+//! Topics (instance 0 unless said otherwise):
+//! - `vehicle_attitude.q` (body-to-NED quaternion) → phi, theta, psi;
+//! - `vehicle_angular_velocity.xyz` (else `sensor_combined.gyro_rad`) → p, q, r;
+//! - `sensor_combined.accelerometer_m_s2` (else `vehicle_acceleration.xyz`) → ax, ay, az;
+//! - `airspeed_validated` or `airspeed` (`true_airspeed_m_s`, the one with more messages
+//!   unless the servo map names one) → V;
+//! - `airflow_aoa.aoa_rad` / `airflow_slip.slip_rad` → alpha, beta when logged, otherwise
+//!   derived from `vehicle_local_position` (vx, vy, vz) and the attitude under still air
+//!   (or minus `wind_estimate` when the map says `wind = "estimate"`), with a warning;
+//! - `vehicle_local_position` x, y, z → n, e, d and the derived u, v, w;
+//! - `vehicle_air_data` rho, baro_alt_meter → rho, h;
+//! - the servo map's actuator topic (`actuator_outputs` by default) → de_l, de_r (or
+//!   de_sym/de_asy), dr, thr.
+//!
+//! All signals are put on one time base (t in s since boot, as the log's timestamps) at
+//! `rate` Hz over the span every required topic covers. Measurements are interpolated
+//! linearly (quaternions component-wise with sign continuity, then normalised), actuator
+//! commands held (zero-order hold, as conventions.md says commands are). Where a topic has
+//! no sample for longer than its gap threshold (default 5 of its median intervals) the rows
+//! in between are NaN, not interpolated; outside a topic's span they are NaN too.
+
+use super::kinematics::{air_angles, ned_to_body, quat_to_euler};
+use super::log::{FlightLog, OPTIONAL, REQUIRED};
+use super::table::{Table, TableError};
+use super::ulog::{Topic, ULog, UlogError};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum Px4Error {
+    #[error(transparent)]
+    Ulog(#[from] UlogError),
+    #[error("{map}: cannot read: {reason}")]
+    MapRead { map: String, reason: String },
+    #[error("{map}: {reason}")]
+    Map { map: String, reason: String },
+    #[error("{map}: channel \"{channel}\", field \"{field}\": {reason}")]
+    MapField {
+        map: String,
+        channel: String,
+        field: String,
+        reason: String,
+    },
+    #[error("{file}: cannot make a flight log, missing: {}", missing.join("; "))]
+    Missing { file: String, missing: Vec<String> },
+    #[error("{file}: {reason}")]
+    Other { file: String, reason: String },
+    #[error(transparent)]
+    Table(#[from] TableError),
+}
+
+/// One servo-map channel: an actuator output mapped linearly onto a deflection.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoChannel {
+    /// 0-based index into the topic's array field (`output[i]`, `control[i]`).
+    pub channel: usize,
+    /// Output values [a, b] ...
+    pub range: [f64; 2],
+    /// ... that mean these deflections in rad (surfaces; or `deg`). Throttle maps range to
+    /// 0..1 and takes neither.
+    pub rad: Option<[f64; 2]>,
+    pub deg: Option<[f64; 2]>,
+    /// +1 or -1, applied after the linear map.
+    pub sign: Option<f64>,
+    /// Topic and instance for this channel, if not the map's.
+    pub topic: Option<String>,
+    pub instance: Option<u8>,
+}
+
+/// A servo-to-surface map (TOML) plus the ULog ingest options.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoMap {
+    pub format: Option<String>,
+    pub description: Option<String>,
+    /// Actuator topic, default "actuator_outputs".
+    pub topic: Option<String>,
+    /// Its multi_id, default 0.
+    pub instance: Option<u8>,
+    /// Array field, default "output" for actuator_outputs, otherwise "control".
+    pub field: Option<String>,
+    /// Default resampling rate (Hz) when no --rate is given.
+    pub rate: Option<f64>,
+    /// Gap threshold (s) for every topic, instead of 5 median intervals.
+    pub gap: Option<f64>,
+    /// "airspeed" or "airspeed_validated" instead of the one with more messages.
+    pub airspeed_topic: Option<String>,
+    /// "none" (still air, default) or "estimate" (subtract wind_estimate) for derived
+    /// alpha/beta.
+    pub wind: Option<String>,
+    pub de_l: Option<ServoChannel>,
+    pub de_r: Option<ServoChannel>,
+    pub de_sym: Option<ServoChannel>,
+    pub de_asy: Option<ServoChannel>,
+    pub dr: Option<ServoChannel>,
+    pub thr: Option<ServoChannel>,
+    #[serde(skip)]
+    pub path: PathBuf,
+}
+
+impl ServoMap {
+    pub fn read(path: &Path) -> Result<ServoMap, Px4Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Px4Error::MapRead {
+            map: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        ServoMap::from_str(&text, path)
+    }
+
+    pub fn from_str(text: &str, path: &Path) -> Result<ServoMap, Px4Error> {
+        let mut m: ServoMap = toml::from_str(text).map_err(|e| Px4Error::Map {
+            map: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        m.path = path.to_path_buf();
+        m.check()?;
+        Ok(m)
+    }
+
+    fn err(&self, channel: &str, field: &str, reason: impl Into<String>) -> Px4Error {
+        Px4Error::MapField {
+            map: self.path.display().to_string(),
+            channel: channel.into(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn channels(&self) -> Vec<(&'static str, &ServoChannel)> {
+        [
+            ("de_l", &self.de_l),
+            ("de_r", &self.de_r),
+            ("de_sym", &self.de_sym),
+            ("de_asy", &self.de_asy),
+            ("dr", &self.dr),
+            ("thr", &self.thr),
+        ]
+        .into_iter()
+        .filter_map(|(n, c)| c.as_ref().map(|c| (n, c)))
+        .collect()
+    }
+
+    fn check(&self) -> Result<(), Px4Error> {
+        if let Some(f) = &self.format {
+            if f != "mavid-servo-map" {
+                return Err(Px4Error::Map {
+                    map: self.path.display().to_string(),
+                    reason: format!("format = \"{f}\": expected \"mavid-servo-map\""),
+                });
+            }
+        }
+        if let Some(r) = self.rate {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(self.err("rate", "rate", format!("{r}: must be > 0 Hz")));
+            }
+        }
+        if let Some(g) = self.gap {
+            if !(g.is_finite() && g > 0.0) {
+                return Err(self.err("gap", "gap", format!("{g}: must be > 0 s")));
+            }
+        }
+        match self.wind.as_deref() {
+            None | Some("none") | Some("estimate") => {}
+            Some(w) => {
+                return Err(self.err(
+                    "wind",
+                    "wind",
+                    format!("\"{w}\": expected \"none\" or \"estimate\""),
+                ))
+            }
+        }
+        match self.airspeed_topic.as_deref() {
+            None | Some("airspeed") | Some("airspeed_validated") => {}
+            Some(a) => {
+                return Err(self.err(
+                    "airspeed_topic",
+                    "airspeed_topic",
+                    format!("\"{a}\": expected \"airspeed\" or \"airspeed_validated\""),
+                ))
+            }
+        }
+        for (name, c) in self.channels() {
+            let [a, b] = c.range;
+            if !(a.is_finite() && b.is_finite()) || a == b {
+                return Err(self.err(
+                    name,
+                    "range",
+                    format!("[{a}, {b}]: need two different finite values"),
+                ));
+            }
+            if let Some(s) = c.sign {
+                if s != 1.0 && s != -1.0 {
+                    return Err(self.err(name, "sign", format!("{s}: must be 1 or -1")));
+                }
+            }
+            if name == "thr" {
+                if c.rad.is_some() || c.deg.is_some() {
+                    return Err(self.err(
+                        name,
+                        "rad",
+                        "throttle maps range to 0..1; give no rad/deg",
+                    ));
+                }
+            } else {
+                match (c.rad, c.deg) {
+                    (Some(_), Some(_)) => return Err(self.err(name, "deg", "give rad or deg, not both")),
+                    (None, None) => {
+                        return Err(self.err(name, "rad", "missing: the deflections [at range[0], at range[1]] in rad (or deg = [...])"))
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let (l, r, s, a) = (
+            self.de_l.is_some(),
+            self.de_r.is_some(),
+            self.de_sym.is_some(),
+            self.de_asy.is_some(),
+        );
+        if (l || r) && (s || a) {
+            return Err(self.err(
+                "de_sym",
+                "channel",
+                "give either de_l/de_r or de_sym/de_asy, not both",
+            ));
+        }
+        if s != a {
+            return Err(self.err(
+                if s { "de_asy" } else { "de_sym" },
+                "channel",
+                "de_sym and de_asy come together",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The linear map of a surface channel: (deflection at range[0], at range[1]) in rad.
+    fn rad(c: &ServoChannel) -> [f64; 2] {
+        c.rad
+            .or(c.deg.map(|d| d.map(f64::to_radians)))
+            .unwrap_or([0.0, 1.0])
+    }
+}
+
+/// Options of the ULog conversion.
+#[derive(Debug, Clone, Default)]
+pub struct UlogOptions {
+    /// Resampling rate (Hz); default the map's, else 100.
+    pub rate: Option<f64>,
+    /// Gap threshold (s) for every topic; default the map's, else 5 median intervals.
+    pub gap: Option<f64>,
+}
+
+/// What one topic contributed.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TopicReport {
+    pub topic: String,
+    pub instance: u8,
+    pub messages: usize,
+    /// Mean rate over the topic's span (Hz).
+    pub rate_hz: f64,
+    pub median_interval: f64,
+    pub gap_threshold: f64,
+    /// Gaps: (start time, length) in s.
+    pub gaps: Vec<(f64, f64)>,
+    pub channels: Vec<String>,
+}
+
+/// A ULog converted into a flight log, with what each topic contributed.
+#[derive(Debug, Clone)]
+pub struct UlogFlightLog {
+    pub log: FlightLog,
+    pub rate: f64,
+    pub topics: Vec<TopicReport>,
+}
+
+/// A topic's samples prepared for resampling: times (s, increasing), gap threshold.
+struct Src<'a> {
+    topic: &'a Topic,
+    t: Vec<f64>,
+    order: Option<Vec<usize>>,
+    gap: f64,
+    median: f64,
+}
+
+impl<'a> Src<'a> {
+    fn new(topic: &'a Topic, t: Vec<f64>, gap: Option<f64>) -> Src<'a> {
+        let sorted = t.windows(2).all(|w| w[1] >= w[0]);
+        let (t, order) = if sorted {
+            (t, None)
+        } else {
+            let mut idx: Vec<usize> = (0..t.len()).collect();
+            idx.sort_by(|&a, &b| t[a].total_cmp(&t[b]));
+            (idx.iter().map(|&i| t[i]).collect(), Some(idx))
+        };
+        let mut d: Vec<f64> = t
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d > 0.0)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        let median = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
+        let gap = gap.unwrap_or(5.0 * median);
+        Src {
+            topic,
+            t,
+            order,
+            gap,
+            median,
+        }
+    }
+
+    fn values(&self, field: &str) -> Option<Vec<f64>> {
+        let v = self.topic.field(field)?;
+        Some(match &self.order {
+            None => v.to_vec(),
+            Some(o) => o.iter().map(|&i| v[i]).collect(),
+        })
+    }
+
+    fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    fn gaps(&self) -> Vec<(f64, f64)> {
+        self.t
+            .windows(2)
+            .filter(|w| w[1] - w[0] > self.gap)
+            .map(|w| (w[0], w[1] - w[0]))
+            .collect()
+    }
+
+    /// `y` on the time base: linear (or held), NaN across gaps and outside the span.
+    fn resample(&self, y: &[f64], base: &[f64], hold: bool) -> Vec<f64> {
+        let t = &self.t;
+        let n = t.len();
+        let mut out = Vec::with_capacity(base.len());
+        let mut i = 0usize;
+        for &at in base {
+            if n == 0 || at < t[0] || at > t[n - 1] {
+                out.push(f64::NAN);
+                continue;
+            }
+            while i + 1 < n && t[i + 1] <= at {
+                i += 1;
+            }
+            if t[i] == at || i + 1 >= n {
+                out.push(y[i]);
+                continue;
+            }
+            let (t0, t1) = (t[i], t[i + 1]);
+            if t1 - t0 > self.gap {
+                out.push(f64::NAN);
+            } else if hold {
+                out.push(y[i]);
+            } else {
+                out.push(y[i] + (y[i + 1] - y[i]) * (at - t0) / (t1 - t0));
+            }
+        }
+        out
+    }
+}
+
+/// Reads a .ulg and converts it (servo map optional: without it the controls are missing
+/// and the error says so).
+pub fn read_ulog(
+    path: &Path,
+    map: Option<&Path>,
+    opts: &UlogOptions,
+) -> Result<UlogFlightLog, Px4Error> {
+    let u = ULog::read(path)?;
+    let m = map.map(ServoMap::read).transpose()?;
+    ulog_flight_log(&u, m.as_ref(), opts)
+}
+
+/// Converts a parsed ULog into a flight log.
+pub fn ulog_flight_log(
+    u: &ULog,
+    map: Option<&ServoMap>,
+    opts: &UlogOptions,
+) -> Result<UlogFlightLog, Px4Error> {
+    let file = u.path.display().to_string();
+    let gap_opt = opts.gap.or(map.and_then(|m| m.gap));
+    let rate = opts.rate.or(map.and_then(|m| m.rate)).unwrap_or(100.0);
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(Px4Error::Other {
+            file,
+            reason: format!("rate {rate} Hz: must be > 0"),
+        });
+    }
+    let mut missing: Vec<String> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
+    fn strs(v: &[String]) -> Vec<&str> {
+        v.iter().map(String::as_str).collect()
+    }
+    let has = |name: &str, fields: &[&str]| {
+        u.topic(name, 0)
+            .filter(|t| t.len() >= 2 && fields.iter().all(|f| t.field(f).is_some()))
+            .is_some()
+    };
+    let arr =
+        |base: &str, n: usize| -> Vec<String> { (0..n).map(|i| format!("{base}[{i}]")).collect() };
+
+    // Which topic gives what: (channel names, topic, instance, fields).
+    struct Use {
+        channels: Vec<&'static str>,
+        topic: String,
+        instance: u8,
+        fields: Vec<String>,
+        hold: bool,
+    }
+    let mut uses: Vec<Use> = Vec::new();
+    let q = arr("q", 4);
+    if has("vehicle_attitude", &strs(&q)) {
+        uses.push(Use {
+            channels: vec!["phi", "theta", "psi"],
+            topic: "vehicle_attitude".into(),
+            instance: 0,
+            fields: q,
+            hold: false,
+        });
+    } else {
+        missing.push("phi, theta, psi: topic vehicle_attitude (q[4])".into());
+    }
+    let xyz = arr("xyz", 3);
+    let gyro = arr("gyro_rad", 3);
+    if has("vehicle_angular_velocity", &strs(&xyz)) {
+        uses.push(Use {
+            channels: vec!["p", "q", "r"],
+            topic: "vehicle_angular_velocity".into(),
+            instance: 0,
+            fields: xyz.clone(),
+            hold: false,
+        });
+    } else if has("sensor_combined", &strs(&gyro)) {
+        uses.push(Use {
+            channels: vec!["p", "q", "r"],
+            topic: "sensor_combined".into(),
+            instance: 0,
+            fields: gyro,
+            hold: false,
+        });
+    } else {
+        missing.push(
+            "p, q, r: topic vehicle_angular_velocity (xyz[3]) or sensor_combined (gyro_rad[3])"
+                .into(),
+        );
+    }
+    let acc = arr("accelerometer_m_s2", 3);
+    if has("sensor_combined", &strs(&acc)) {
+        uses.push(Use {
+            channels: vec!["ax", "ay", "az"],
+            topic: "sensor_combined".into(),
+            instance: 0,
+            fields: acc,
+            hold: false,
+        });
+    } else if has("vehicle_acceleration", &strs(&xyz)) {
+        uses.push(Use {
+            channels: vec!["ax", "ay", "az"],
+            topic: "vehicle_acceleration".into(),
+            instance: 0,
+            fields: xyz,
+            hold: false,
+        });
+    } else {
+        missing.push("ax, ay, az: topic sensor_combined (accelerometer_m_s2[3]) or vehicle_acceleration (xyz[3])".into());
+    }
+    let tas = "true_airspeed_m_s".to_string();
+    let airspeed = match map.and_then(|m| m.airspeed_topic.clone()) {
+        Some(a) => {
+            if !has(&a, &[tas.as_str()]) {
+                missing.push(format!(
+                    "V: topic {a} (true_airspeed_m_s), named by the servo map"
+                ));
+            }
+            Some(a)
+        }
+        None => {
+            let n = |name: &str| {
+                if has(name, &[tas.as_str()]) {
+                    u.topic(name, 0).map_or(0, Topic::len)
+                } else {
+                    0
+                }
+            };
+            match (n("airspeed_validated"), n("airspeed")) {
+                (0, 0) => None,
+                (a, b) if a >= b => Some("airspeed_validated".to_string()),
+                _ => Some("airspeed".to_string()),
+            }
+        }
+    };
+    if let Some(a) = &airspeed {
+        uses.push(Use {
+            channels: vec!["V"],
+            topic: a.clone(),
+            instance: 0,
+            fields: vec![tas.clone()],
+            hold: false,
+        });
+    }
+    let lpos_fields: Vec<String> = ["x", "y", "z", "vx", "vy", "vz"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let lpos = has("vehicle_local_position", &strs(&lpos_fields));
+    let aoa = has("airflow_aoa", &["aoa_rad"]);
+    let slip = has("airflow_slip", &["slip_rad"]);
+    if aoa {
+        uses.push(Use {
+            channels: vec!["alpha"],
+            topic: "airflow_aoa".into(),
+            instance: 0,
+            fields: vec!["aoa_rad".into()],
+            hold: false,
+        });
+    }
+    if slip {
+        uses.push(Use {
+            channels: vec!["beta"],
+            topic: "airflow_slip".into(),
+            instance: 0,
+            fields: vec!["slip_rad".into()],
+            hold: false,
+        });
+    }
+    let need_velocity = !(aoa && slip) || airspeed.is_none();
+    if lpos {
+        uses.push(Use {
+            channels: vec!["n", "e", "d", "u", "v", "w"],
+            topic: "vehicle_local_position".into(),
+            instance: 0,
+            fields: lpos_fields,
+            hold: false,
+        });
+    } else if need_velocity {
+        let what: Vec<&str> = [(airspeed.is_none(), "V"), (!aoa, "alpha"), (!slip, "beta")]
+            .iter()
+            .filter(|(m, _)| *m)
+            .map(|(_, c)| *c)
+            .collect();
+        missing.push(format!(
+            "{}: topics {}, or vehicle_local_position (vx, vy, vz) to derive them",
+            what.join(", "),
+            [
+                (airspeed.is_none(), "airspeed/airspeed_validated"),
+                (!aoa, "airflow_aoa"),
+                (!slip, "airflow_slip")
+            ]
+            .iter()
+            .filter(|(m, _)| *m)
+            .map(|(_, c)| *c)
+            .collect::<Vec<_>>()
+            .join(", ")
+        ));
+    }
+    let wind_est = map.and_then(|m| m.wind.as_deref()) == Some("estimate");
+    if wind_est && need_velocity {
+        if has("wind_estimate", &["windspeed_north", "windspeed_east"]) {
+            uses.push(Use {
+                channels: vec!["wind"],
+                topic: "wind_estimate".into(),
+                instance: 0,
+                fields: vec!["windspeed_north".into(), "windspeed_east".into()],
+                hold: false,
+            });
+        } else {
+            missing.push("wind = \"estimate\" in the servo map: topic wind_estimate (windspeed_north, windspeed_east)".into());
+        }
+    }
+    if has("vehicle_air_data", &["rho", "baro_alt_meter"]) {
+        uses.push(Use {
+            channels: vec!["rho", "h"],
+            topic: "vehicle_air_data".into(),
+            instance: 0,
+            fields: vec!["rho".into(), "baro_alt_meter".into()],
+            hold: false,
+        });
+    }
+    // Controls.
+    let mut servo_uses: Vec<(&'static str, usize)> = Vec::new();
+    match map {
+        None => missing.push("de_l, de_r, dr, thr: no servo map given (a TOML file mapping actuator outputs to surfaces, --map)".into()),
+        Some(m) => {
+            let chans = m.channels();
+            let names: Vec<&str> = chans.iter().map(|(n, _)| *n).collect();
+            let mut lack = Vec::new();
+            if !(names.contains(&"de_l") && names.contains(&"de_r") || names.contains(&"de_sym")) {
+                lack.push("de_l, de_r (or de_sym, de_asy)");
+            }
+            if !names.contains(&"dr") {
+                lack.push("dr");
+            }
+            if !names.contains(&"thr") {
+                lack.push("thr");
+            }
+            if !lack.is_empty() {
+                missing.push(format!("{}: not in the servo map {}", lack.join(", "), m.path.display()));
+            }
+            for (name, c) in chans {
+                let topic = c.topic.clone().or(m.topic.clone()).unwrap_or("actuator_outputs".into());
+                let instance = c.instance.or(m.instance).unwrap_or(0);
+                let base = m.field.clone().unwrap_or(if topic == "actuator_outputs" { "output".into() } else { "control".into() });
+                let field = format!("{base}[{}]", c.channel);
+                match u.topic(&topic, instance) {
+                    Some(t) if t.len() >= 2 && t.field(&field).is_some() => {}
+                    Some(t) if t.len() >= 2 => missing.push(format!(
+                        "{name}: field {field} not in topic {topic} instance {instance} (servo map {})",
+                        m.path.display()
+                    )),
+                    _ => missing.push(format!(
+                        "{name}: topic {topic} instance {instance} (servo map {})",
+                        m.path.display()
+                    )),
+                }
+                servo_uses.push((name, uses.len()));
+                uses.push(Use { channels: vec![name], topic, instance, fields: vec![field], hold: true });
+            }
+        }
+    }
+    if !missing.is_empty() {
+        return Err(Px4Error::Missing { file, missing });
+    }
+
+    // Sources and the common span of the required ones.
+    let srcs: Vec<Src> = uses
+        .iter()
+        .map(|us| {
+            let t = u.topic(&us.topic, us.instance).expect("checked above");
+            let mut ts = t.t();
+            // sensor_combined: the accelerometer sample time is timestamp + relative.
+            if us.channels[0] == "ax" && us.topic == "sensor_combined" {
+                if let Some(rel) = t.field("accelerometer_timestamp_relative") {
+                    for (x, r) in ts.iter_mut().zip(rel) {
+                        if r.abs() < 1e6 {
+                            *x += r * 1e-6;
+                        }
+                    }
+                }
+            }
+            Src::new(t, ts, gap_opt)
+        })
+        .collect();
+    let required = |us: &Use| {
+        us.channels.iter().any(|c| REQUIRED.contains(c)) || (us.channels[0] == "n" && need_velocity)
+    };
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (us, s) in uses.iter().zip(&srcs) {
+        if required(us) {
+            let (a, b) = s.span();
+            t0 = t0.max(a);
+            t1 = t1.min(b);
+        }
+    }
+    if !(t1 > t0) {
+        return Err(Px4Error::Other {
+            file,
+            reason: format!("the required topics have no common time span (latest start {t0:.3} s, earliest end {t1:.3} s)"),
+        });
+    }
+    let dt = 1.0 / rate;
+    let nrows = ((t1 - t0) / dt + 1e-9).floor() as usize + 1;
+    let base: Vec<f64> = (0..nrows).map(|k| t0 + k as f64 * dt).collect();
+
+    let mut out: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    let mut reports = Vec::new();
+    let mut vel: Option<[Vec<f64>; 3]> = None;
+    let mut wind: Option<[Vec<f64>; 2]> = None;
+    for (us, s) in uses.iter().zip(&srcs) {
+        let get = |f: &str| s.values(f).expect("checked above");
+        match us.channels[0] {
+            "phi" => {
+                let mut q: Vec<Vec<f64>> = us.fields.iter().map(|f| get(f)).collect();
+                // Sign continuity: q and -q are one attitude; interpolate the near one.
+                for k in 1..q[0].len() {
+                    let dot: f64 = (0..4).map(|c| q[c][k] * q[c][k - 1]).sum();
+                    if dot < 0.0 {
+                        for qc in q.iter_mut() {
+                            qc[k] = -qc[k];
+                        }
+                    }
+                }
+                let r: Vec<Vec<f64>> = q.iter().map(|c| s.resample(c, &base, false)).collect();
+                let (mut f, mut th, mut p) = (Vec::new(), Vec::new(), Vec::new());
+                for k in 0..nrows {
+                    let e = quat_to_euler([r[0][k], r[1][k], r[2][k], r[3][k]]);
+                    f.push(e.0);
+                    th.push(e.1);
+                    p.push(e.2);
+                }
+                out.insert("phi", f);
+                out.insert("theta", th);
+                out.insert("psi", p);
+            }
+            "n" => {
+                let r: Vec<Vec<f64>> = us
+                    .fields
+                    .iter()
+                    .map(|f| s.resample(&get(f), &base, false))
+                    .collect();
+                out.insert("n", r[0].clone());
+                out.insert("e", r[1].clone());
+                out.insert("d", r[2].clone());
+                vel = Some([r[3].clone(), r[4].clone(), r[5].clone()]);
+            }
+            "wind" => {
+                let r: Vec<Vec<f64>> = us
+                    .fields
+                    .iter()
+                    .map(|f| s.resample(&get(f), &base, false))
+                    .collect();
+                wind = Some([r[0].clone(), r[1].clone()]);
+            }
+            "h" | "rho" => {
+                out.insert("rho", s.resample(&get("rho"), &base, false));
+                out.insert("h", s.resample(&get("baro_alt_meter"), &base, false));
+            }
+            name if us.hold => {
+                let m = map.expect("servo channels come from a map");
+                let c = m
+                    .channels()
+                    .into_iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, c)| c.clone())
+                    .expect("listed");
+                let raw = s.resample(&get(&us.fields[0]), &base, true);
+                let [a, b] = c.range;
+                let sign = c.sign.unwrap_or(1.0);
+                let v: Vec<f64> = if name == "thr" {
+                    let mut clamped = 0usize;
+                    let v = raw
+                        .iter()
+                        .map(|&x| {
+                            let y = sign * (x - a) / (b - a);
+                            if y < 0.0 || y > 1.0 {
+                                clamped += 1;
+                            }
+                            y.clamp(0.0, 1.0)
+                        })
+                        .collect();
+                    if clamped > 0 {
+                        warnings.push(format!("{file}: thr: {clamped} row(s) outside 0..1 (output outside [{a}, {b}], e.g. a disarmed PWM value) clamped"));
+                    }
+                    v
+                } else {
+                    let [ra, rb] = ServoMap::rad(&c);
+                    raw.iter()
+                        .map(|&x| sign * (ra + (x - a) * (rb - ra) / (b - a)))
+                        .collect()
+                };
+                out.insert(name, v);
+            }
+            _ => {
+                for (ch, f) in us.channels.iter().zip(&us.fields) {
+                    out.insert(ch, s.resample(&get(f), &base, false));
+                }
+            }
+        }
+        reports.push(TopicReport {
+            topic: us.topic.clone(),
+            instance: us.instance,
+            messages: s.t.len(),
+            rate_hz: if s.t.len() > 1 {
+                (s.t.len() - 1) as f64 / (s.span().1 - s.span().0)
+            } else {
+                0.0
+            },
+            median_interval: s.median,
+            gap_threshold: s.gap,
+            gaps: s.gaps(),
+            channels: us.channels.iter().map(|c| c.to_string()).collect(),
+        });
+    }
+    // Merge reports of one topic used for several channels (servo channels).
+    let mut merged: Vec<TopicReport> = Vec::new();
+    for r in reports {
+        match merged
+            .iter_mut()
+            .find(|m| m.topic == r.topic && m.instance == r.instance)
+        {
+            Some(m) => {
+                for c in r.channels {
+                    if !m.channels.contains(&c) {
+                        m.channels.push(c);
+                    }
+                }
+            }
+            None => merged.push(r),
+        }
+    }
+    for r in &merged {
+        if !r.gaps.is_empty() {
+            let shown: Vec<String> = r
+                .gaps
+                .iter()
+                .take(3)
+                .map(|(t, d)| format!("{d:.3} s at t = {t:.3}"))
+                .collect();
+            warnings.push(format!(
+                "{file}: {} {}: {} gap(s) longer than {:.4} s ({}{}); rows inside are NaN",
+                r.topic,
+                r.instance,
+                r.gaps.len(),
+                r.gap_threshold,
+                shown.join(", "),
+                if r.gaps.len() > 3 { ", ..." } else { "" }
+            ));
+        }
+    }
+    for (ts, ms) in &u.dropouts {
+        warnings.push(format!(
+            "{file}: logger dropout of {ms} ms after t = {:.3} s",
+            *ts as f64 * 1e-6
+        ));
+    }
+
+    // Elevators from sym/asy.
+    if let (Some(s), Some(a)) = (out.remove("de_sym"), out.remove("de_asy")) {
+        out.insert("de_l", s.iter().zip(&a).map(|(s, a)| s + a).collect());
+        out.insert("de_r", s.iter().zip(&a).map(|(s, a)| s - a).collect());
+    }
+
+    // Body velocity and derived air data.
+    if let Some([vn, ve, vd]) = &vel {
+        let (phi, th, psi) = (&out["phi"], &out["theta"], &out["psi"]);
+        let mut uvw = [
+            Vec::with_capacity(nrows),
+            Vec::with_capacity(nrows),
+            Vec::with_capacity(nrows),
+        ];
+        for k in 0..nrows {
+            let (wn, we) = wind.as_ref().map_or((0.0, 0.0), |w| (w[0][k], w[1][k]));
+            let b = ned_to_body([vn[k] - wn, ve[k] - we, vd[k]], phi[k], th[k], psi[k]);
+            for c in 0..3 {
+                uvw[c].push(b[c]);
+            }
+        }
+        let mut derived = Vec::new();
+        let (mut dv, mut da, mut db) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..nrows {
+            let (v, a, b) = air_angles(uvw[0][k], uvw[1][k], uvw[2][k]);
+            dv.push(v);
+            da.push(a);
+            db.push(b);
+        }
+        if !out.contains_key("V") {
+            out.insert("V", dv);
+            derived.push("V");
+        }
+        if !out.contains_key("alpha") {
+            out.insert("alpha", da);
+            derived.push("alpha");
+        }
+        if !out.contains_key("beta") {
+            out.insert("beta", db);
+            derived.push("beta");
+        }
+        let [uu, vv, ww] = uvw;
+        out.insert("u", uu);
+        out.insert("v", vv);
+        out.insert("w", ww);
+        let air = if wind.is_some() {
+            "minus the EKF wind estimate (wind_estimate, horizontal)"
+        } else {
+            "assuming still air (no wind)"
+        };
+        if !derived.is_empty() {
+            warnings.push(format!(
+                "{file}: {} derived from vehicle_local_position velocity and attitude {air}; u, v, w likewise",
+                derived.join(", ")
+            ));
+        } else {
+            warnings.push(format!(
+                "{file}: u, v, w from vehicle_local_position velocity and attitude {air}"
+            ));
+        }
+    }
+
+    let mut names = vec!["t".to_string()];
+    let mut cols = vec![base];
+    for c in REQUIRED.iter().skip(1).chain(OPTIONAL.iter()) {
+        if let Some(v) = out.remove(*c) {
+            names.push(c.to_string());
+            cols.push(v);
+        }
+    }
+    let table = Table::from_columns(&u.path, names, cols)?;
+    let mut log = FlightLog::from_table(table)?;
+    for w in &u.warnings {
+        warnings.push(format!("{file}: {w}"));
+    }
+    warnings.append(&mut log.warnings);
+    log.warnings = warnings;
+    Ok(UlogFlightLog {
+        log,
+        rate,
+        topics: merged,
+    })
+}
