@@ -90,7 +90,7 @@ fn pyulog_sample_topics_counts_and_parameters() {
         .map(|i| att.field(&format!("q[{i}]")).unwrap())
         .collect();
     for k in 0..att.len() {
-        let norm = (0..4).map(|i| q[i][k] * q[i][k]).sum::<f64>().sqrt();
+        let norm = q.iter().map(|c| c[k] * c[k]).sum::<f64>().sqrt();
         assert!((norm - 1.0).abs() < 1e-5, "row {k}: |q| = {norm}");
     }
     // Timestamps increase within a topic; on the ground, armed: accelerometer z near -g.
@@ -99,6 +99,202 @@ fn pyulog_sample_topics_counts_and_parameters() {
     let az = sc.field("accelerometer_m_s2[2]").unwrap();
     assert!(az.iter().all(|&a| (-9.9..-9.4).contains(&a)));
     // The ground-test airspeed is slightly negative, as the README says.
-    let tas = u.topic("airspeed", 0).unwrap().field("true_airspeed_m_s").unwrap();
+    let tas = u
+        .topic("airspeed", 0)
+        .unwrap()
+        .field("true_airspeed_m_s")
+        .unwrap();
     assert!(tas.iter().all(|&v| (-4.0..0.0).contains(&v)));
+}
+
+/// A servo map for the sample log's AUX outputs (actuator_outputs instance 1). Which
+/// output drives which surface on this airframe is not documented in the log; this map is
+/// for checking the conversion (shapes, time base, values passed through unaltered), not a
+/// statement about the aircraft.
+const SAMPLE_SERVO_MAP: &str = r#"
+format = "mavid-servo-map"
+topic = "actuator_outputs"
+instance = 1
+[thr]
+channel = 0
+range = [1000, 2000]
+[de_l]
+channel = 1
+range = [1000, 2000]
+deg = [-25, 25]
+[de_r]
+channel = 2
+range = [1000, 2000]
+deg = [25, -25]
+[dr]
+channel = 3
+range = [1000, 2000]
+rad = [-0.3, 0.3]
+sign = -1
+"#;
+
+fn sample_map(dir: &tempfile::TempDir) -> std::path::PathBuf {
+    let p = dir.path().join("servo.toml");
+    std::fs::write(&p, SAMPLE_SERVO_MAP).unwrap();
+    p
+}
+
+#[test]
+fn pyulog_sample_as_a_flight_log() {
+    use mavid::ingest::kinematics::quat_to_euler;
+    use mavid::ingest::px4::{read_ulog, ulog_flight_log, ServoMap, UlogOptions};
+    use mavid::ingest::table::interp;
+    use mavid::ingest::ulog::ULog;
+    let dir = tempfile::tempdir().unwrap();
+    let map = sample_map(&dir);
+    let path = std::path::Path::new(ULG);
+    let u = ULog::read(path).unwrap();
+    let r = read_ulog(path, Some(&map), &UlogOptions::default()).unwrap();
+    let log = &r.log;
+    assert_eq!(r.rate, 100.0);
+    // Time base: from the latest first sample of the used topics (actuator_outputs 1 at
+    // 20.329151 s) in 0.01 s steps to the earliest last sample: 640 rows.
+    let aux = u.topic("actuator_outputs", 1).unwrap();
+    let t = log.t();
+    assert_eq!(t[0], aux.timestamp[0] as f64 * 1e-6);
+    assert_eq!(log.len(), 640);
+    for (k, &tk) in t.iter().enumerate() {
+        assert!((tk - (t[0] + k as f64 * 0.01)).abs() < 1e-9);
+    }
+    let end = |name: &str| *u.topic(name, 0).unwrap().timestamp.last().unwrap() as f64 * 1e-6;
+    assert!(
+        t[639] <= end("vehicle_attitude") && t[639] <= *aux.timestamp.last().unwrap() as f64 * 1e-6
+    );
+    // Every topic has a 0.16 s hole after its first sample: vehicle_attitude from 20.3267
+    // to 20.4880 s (rows 0-15 NaN), vehicle_angular_velocity to 20.4909 s (rows 0-16):
+    // not interpolated across, and reported.
+    let phi = log.col("phi");
+    assert!(phi[..16].iter().all(|x| x.is_nan()));
+    assert!(phi[16..].iter().all(|x| x.is_finite()));
+    let p = log.col("p");
+    assert!(p[..17].iter().all(|x| x.is_nan()));
+    assert!(p[17..].iter().all(|x| x.is_finite()));
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("vehicle_attitude 0: 1 gap(s)")),
+        "{:?}",
+        log.warnings
+    );
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("17 row(s) with missing or NaN")),
+        "{:?}",
+        log.warnings
+    );
+    let att = r
+        .topics
+        .iter()
+        .find(|t| t.topic == "vehicle_attitude")
+        .unwrap();
+    assert_eq!(att.messages, 1298);
+    assert!((att.rate_hz - 199.66).abs() < 0.01, "{}", att.rate_hz);
+    assert_eq!(att.gaps.len(), 1);
+    assert!((att.gaps[0].1 - 0.1613).abs() < 1e-3);
+    // Values pass through unaltered: p is the linear interpolation of xyz[0], V of the
+    // (denser) airspeed topic, the attitude that of the quaternion.
+    let av = u.topic("vehicle_angular_velocity", 0).unwrap();
+    let tav = av.t();
+    let tas = u.topic("airspeed", 0).unwrap();
+    let ttas = tas.t();
+    let va = u.topic("vehicle_attitude", 0).unwrap();
+    let tva = va.t();
+    for k in [17, 100, 333, 639] {
+        let p = interp(&tav, av.field("xyz[0]").unwrap(), t[k]);
+        assert!((log.col("p")[k] - p).abs() < 1e-12, "row {k}");
+        let v = interp(&ttas, tas.field("true_airspeed_m_s").unwrap(), t[k]);
+        assert!((log.col("V")[k] - v).abs() < 1e-12, "row {k}");
+        let q: Vec<f64> = (0..4)
+            .map(|i| interp(&tva, va.field(&format!("q[{i}]")).unwrap(), t[k]))
+            .collect();
+        let (f, th, ps) = quat_to_euler([q[0], q[1], q[2], q[3]]);
+        assert!(
+            (phi[k] - f).abs() < 1e-12
+                && (log.col("theta")[k] - th).abs() < 1e-12
+                && (log.col("psi")[k] - ps).abs() < 1e-12
+        );
+    }
+    // On the ground: V slightly negative (-3.6 .. -1.1 m/s), level within 2 deg, az ~ -g.
+    assert!(log.col("V")[17..].iter().all(|v| (-3.7..-1.1).contains(v)));
+    assert!(phi[17..].iter().all(|f| f.abs() < 2f64.to_radians()));
+    assert!(log.col("az")[17..].iter().all(|a| (-9.8..-9.4).contains(a)));
+    // Controls: AUX1 held at 1000 (-> thr 0), AUX2-4 at 1500 (mid-range -> 0 rad).
+    for c in ["thr", "de_l", "de_r", "dr"] {
+        assert!(log.col(c).iter().all(|&x| x == 0.0), "{c}");
+    }
+    // Air data and position are optional columns, present here.
+    let rho = log.table.get("rho").unwrap();
+    assert!(
+        rho.iter().all(|&r| (1.1916..1.1918).contains(&r)),
+        "{:?}",
+        &rho[..3]
+    );
+    assert!(log.table.get("h").unwrap()[17..]
+        .iter()
+        .all(|&h| (85.7..86.4).contains(&h)));
+    assert!(log.table.has("n") && log.table.has("u"));
+    // alpha/beta are not logged: derived, and the warning says under which assumption.
+    assert!(log
+        .warnings
+        .iter()
+        .any(|w| w.contains("alpha, beta derived") && w.contains("still air")));
+
+    // A different rate changes the time base only.
+    let opts = UlogOptions {
+        rate: Some(50.0),
+        gap: None,
+    };
+    let r50 = read_ulog(path, Some(&map), &opts).unwrap();
+    assert_eq!(r50.log.len(), 320);
+    assert_eq!(r50.log.t()[0], t[0]);
+
+    // Missing pieces are named, each with the file.
+    let e = read_ulog(path, None, &UlogOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pyulog_sample_log_small.ulg")
+            && e.contains("de_l, de_r, dr, thr")
+            && e.contains("servo map"),
+        "{e}"
+    );
+    let mut no_att = u.clone();
+    no_att
+        .topics
+        .retain(|t| t.name != "vehicle_attitude" && t.name != "airspeed");
+    no_att.topics.retain(|t| t.name != "airspeed_validated");
+    let m = ServoMap::read(&map).unwrap();
+    let e = ulog_flight_log(&no_att, Some(&m), &UlogOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pyulog_sample_log_small.ulg")
+            && e.contains("phi, theta, psi: topic vehicle_attitude"),
+        "{e}"
+    );
+    let bad = ServoMap::from_str(
+        &SAMPLE_SERVO_MAP.replace("channel = 3", "channel = 20"),
+        &map,
+    )
+    .unwrap();
+    let e = ulog_flight_log(&u, Some(&bad), &UlogOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("dr: field output[20] not in topic actuator_outputs instance 1"),
+        "{e}"
+    );
+    let e = ServoMap::from_str(&SAMPLE_SERVO_MAP.replace("deg = [-25, 25]\n", ""), &map)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("servo.toml") && e.contains("\"de_l\"") && e.contains("\"rad\""),
+        "{e}"
+    );
 }

@@ -657,7 +657,7 @@ pub fn ulog_flight_log(
             t1 = t1.min(b);
         }
     }
-    if !(t1 > t0) {
+    if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
         return Err(Px4Error::Other {
             file,
             reason: format!("the required topics have no common time span (latest start {t0:.3} s, earliest end {t1:.3} s)"),
@@ -687,6 +687,7 @@ pub fn ulog_flight_log(
                 }
                 let r: Vec<Vec<f64>> = q.iter().map(|c| s.resample(c, &base, false)).collect();
                 let (mut f, mut th, mut p) = (Vec::new(), Vec::new(), Vec::new());
+                #[allow(clippy::needless_range_loop)]
                 for k in 0..nrows {
                     let e = quat_to_euler([r[0][k], r[1][k], r[2][k], r[3][k]]);
                     f.push(e.0);
@@ -737,7 +738,7 @@ pub fn ulog_flight_log(
                         .iter()
                         .map(|&x| {
                             let y = sign * (x - a) / (b - a);
-                            if y < 0.0 || y > 1.0 {
+                            if !(0.0..=1.0).contains(&y) {
                                 clamped += 1;
                             }
                             y.clamp(0.0, 1.0)
@@ -842,8 +843,8 @@ pub fn ulog_flight_log(
         }
         let mut derived = Vec::new();
         let (mut dv, mut da, mut db) = (Vec::new(), Vec::new(), Vec::new());
-        for k in 0..nrows {
-            let (v, a, b) = air_angles(uvw[0][k], uvw[1][k], uvw[2][k]);
+        for ((u, v), w) in uvw[0].iter().zip(&uvw[1]).zip(&uvw[2]) {
+            let (v, a, b) = air_angles(*u, *v, *w);
             dv.push(v);
             da.push(a);
             db.push(b);
