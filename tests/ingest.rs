@@ -33,7 +33,7 @@ fn ethz_fixedwing_csv_through_its_column_map() {
     // ... and -0.29935 at the end: +0.1587 rad.
     assert!((c("de_l")[1999] - 0.53 * 0.29935).abs() < 1e-4);
     assert!(c("thr").iter().all(|&x| x == 0.0));
-    // The dive at the end: 44 m/s down, pitch -65 deg, alpha small (-1.9 deg); V = 50.4 m/s.
+    // The dive at the end: 44 m/s down, pitch -65 deg, alpha small (-1.9 deg); V = 49.81 m/s.
     let last = 1999;
     assert!(c("theta")[last].to_degrees() < -60.0);
     assert!(
@@ -297,4 +297,207 @@ fn pyulog_sample_as_a_flight_log() {
         e.contains("servo.toml") && e.contains("\"de_l\"") && e.contains("\"rad\""),
         "{e}"
     );
+}
+
+#[test]
+fn segments_cut_by_time_and_report_afresh() {
+    use mavid::ingest::load::{load_log, load_logs, LoadOptions, LogSpec};
+    let csv = shared("data/flight_csv/ethz_ddd_fixedwing_model.csv");
+    let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
+    let log = read_mapped_csv(&csv, &map).unwrap();
+    // 40 <= t <= 50 with t = 30 + 0.03 k: k = 334 .. 666 (40.02 .. 49.98 s), 333 rows.
+    let seg = log.segment(40.0, 50.0).unwrap();
+    assert_eq!(seg.len(), 333);
+    assert!((seg.t()[0] - 40.02).abs() < 1e-9 && (seg.t()[332] - 49.98).abs() < 1e-9);
+    assert_eq!(seg.col("theta")[0], log.col("theta")[334]);
+    // The still-air note survives; the segment is stated.
+    assert!(seg.warnings.iter().any(|w| w.contains("still air")));
+    assert!(seg
+        .warnings
+        .iter()
+        .any(|w| w.contains("segment t = 40.02 .. 49.98 s (333 of 2000 rows")));
+    // Open ends and exact sample times are inclusive.
+    assert_eq!(log.segment(f64::NEG_INFINITY, 30.0).unwrap().len(), 1);
+    assert_eq!(log.segment(89.97, f64::INFINITY).unwrap().len(), 1);
+    // Errors: reversed, outside, empty; each names the file.
+    let e = |a: f64, b: f64| log.segment(a, b).unwrap_err().to_string();
+    assert!(e(50.0, 40.0).contains("from must be <= to"));
+    let m = e(100.0, 110.0);
+    assert!(
+        m.contains("outside the log")
+            && m.contains("30 .. 89.97")
+            && m.contains("ethz_ddd_fixedwing_model.csv"),
+        "{m}"
+    );
+    assert!(e(40.001, 40.002).contains("holds no sample"));
+
+    // A NaN row outside the segment is not reported for it.
+    let names: Vec<String> = log.table.names().to_vec();
+    let mut cols: Vec<Vec<f64>> = names
+        .iter()
+        .map(|n| log.table.get(n).unwrap().to_vec())
+        .collect();
+    let vi = names.iter().position(|n| n == "V").unwrap();
+    cols[vi][10] = f64::NAN;
+    let table = mavid::ingest::Table::from_columns(&log.table.path, names, cols).unwrap();
+    let holed = mavid::ingest::FlightLog::from_table(table).unwrap();
+    assert!(holed
+        .warnings
+        .iter()
+        .any(|w| w.contains("1 row(s) with missing or NaN")));
+    let seg = holed.segment(40.0, 50.0).unwrap();
+    assert!(
+        !seg.warnings.iter().any(|w| w.contains("NaN")),
+        "{:?}",
+        seg.warnings
+    );
+    let seg = holed.segment(30.0, 31.0).unwrap();
+    assert!(
+        seg.warnings
+            .iter()
+            .any(|w| w
+                .contains("1 row(s) with missing or NaN values in required columns (lines 12)")),
+        "{:?}",
+        seg.warnings
+    );
+
+    // Several logs: a conventions CSV, the mapped CSV (path:map), the .ulg with --map.
+    let clean = shared("flight_tests/clean.csv");
+    let specs = vec![
+        LogSpec::parse(clean.to_str().unwrap()),
+        LogSpec::parse(&format!("{}:{}", csv.display(), map.display())),
+    ];
+    let logs = load_logs(&specs, &LoadOptions::default()).unwrap();
+    assert_eq!(logs.len(), 2);
+    assert_eq!(logs[1].len(), 2000);
+    assert_eq!(
+        logs[0].len(),
+        mavid::ingest::FlightLog::read(&clean).unwrap().len()
+    );
+    let opts = LoadOptions {
+        from: Some(40.0),
+        to: Some(50.0),
+        ..LoadOptions::default()
+    };
+    assert_eq!(load_log(&specs[1], &opts).unwrap().len(), 333);
+    // The same map given for all logs.
+    let opts = LoadOptions {
+        map: Some(map.clone()),
+        ..LoadOptions::default()
+    };
+    assert_eq!(
+        load_log(&LogSpec::parse(csv.to_str().unwrap()), &opts)
+            .unwrap()
+            .len(),
+        2000
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let servo = sample_map(&dir);
+    let opts = LoadOptions {
+        map: Some(servo),
+        ..LoadOptions::default()
+    };
+    assert_eq!(load_log(&LogSpec::parse(ULG), &opts).unwrap().len(), 640);
+    // A ULog without a map: the missing controls are named.
+    let e = load_log(&LogSpec::parse(ULG), &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("de_l, de_r, dr, thr"), "{e}");
+}
+
+fn mavid(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn log_info_command() {
+    let csv = shared("data/flight_csv/ethz_ddd_fixedwing_model.csv");
+    let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
+    let spec = format!("{}:{}", csv.display(), map.display());
+    let o = mavid(&["log-info", &spec, "--json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "mapped-csv");
+    assert_eq!(v["rows"], 2000);
+    assert_eq!(v["t_start"], 30.0);
+    assert!((v["duration"].as_f64().unwrap() - 59.97).abs() < 1e-9);
+    assert!((v["rate_hz"].as_f64().unwrap() - 1.0 / 0.03).abs() < 1e-6);
+    assert_eq!(v["nan_rows"], 0);
+    assert_eq!(v["gaps"].as_array().unwrap().len(), 0);
+    assert!((v["channels"]["V"]["min"].as_f64().unwrap() - 7.5462).abs() < 1e-3);
+    assert!((v["channels"]["V"]["max"].as_f64().unwrap() - 49.81).abs() < 0.01);
+    assert!(v["channels"]["az"]["min"].as_f64().unwrap() < -9.0);
+    assert_eq!(v["channels"]["thr"]["max"], 0.0);
+
+    // --map and a segment, human output.
+    let o = mavid(&[
+        "log-info",
+        csv.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "--from",
+        "40",
+        "--to",
+        "50",
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("333 rows") && text.contains("channel") && text.contains("still air"),
+        "{text}"
+    );
+
+    // ULog with a servo map at 50 Hz: per-topic table in the JSON.
+    let dir = tempfile::tempdir().unwrap();
+    let servo = sample_map(&dir);
+    let o = mavid(&[
+        "log-info",
+        &format!("{ULG}:{}", servo.display()),
+        "--rate",
+        "50",
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "ulog");
+    assert_eq!(v["rows"], 320);
+    let topics = v["topics"].as_array().unwrap();
+    let att = topics
+        .iter()
+        .find(|t| t["topic"] == "vehicle_attitude")
+        .unwrap();
+    assert_eq!(att["messages"], 1298);
+    assert_eq!(att["gaps"].as_array().unwrap().len(), 1);
+    assert!(v["nan_rows"].as_u64().unwrap() > 0);
+    let w = v["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("(t = 20.329")),
+        "{w:?}"
+    );
+
+    // Unusable input: exit 2, the error names the file and what is missing.
+    let o = mavid(&["log-info", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("ethz_ddd_fixedwing_model.csv") && e.contains("missing column(s) t, V"),
+        "{e}"
+    );
+    let o = mavid(&["log-info", &spec, "--from", "200"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("outside the log"));
 }

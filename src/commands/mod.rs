@@ -3,6 +3,7 @@
 
 pub mod diff;
 pub mod inspect;
+pub mod log_info;
 pub mod simulate;
 
 use std::fmt::Display;

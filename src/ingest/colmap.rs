@@ -653,7 +653,7 @@ impl ColumnMap {
             warnings.push(format!(
                 "{}: u, v, w are the {} velocity ({}){} {air}",
                 self.name(),
-                vs.frame,
+                vs.frame.to_uppercase(),
                 vs.columns.join(", "),
                 if vs.frame == "ned" {
                     " rotated into body axes,"

@@ -2,6 +2,7 @@
 
 pub mod colmap;
 pub mod kinematics;
+pub mod load;
 pub mod log;
 pub mod px4;
 pub mod table;

@@ -892,6 +892,24 @@ pub fn ulog_flight_log(
     }
     let table = Table::from_columns(&u.path, names, cols)?;
     let mut log = FlightLog::from_table(table)?;
+    // A .ulg has no lines: say which times the NaN rows are at instead.
+    let nan = log.table.nan_lines(&REQUIRED);
+    for w in log.warnings.iter_mut() {
+        if w.contains("row(s) with missing or NaN values in required columns") {
+            let t = log.table.get("t").unwrap_or_default();
+            let shown: Vec<String> = nan
+                .iter()
+                .take(5)
+                .map(|&l| format!("{:.3}", t[l - 2]))
+                .collect();
+            *w = format!(
+                "{file}: {} row(s) with missing or NaN values in required columns (t = {}{} s)",
+                nan.len(),
+                shown.join(", "),
+                if nan.len() > 5 { ", ..." } else { "" }
+            );
+        }
+    }
     for w in &u.warnings {
         warnings.push(format!("{file}: {w}"));
     }

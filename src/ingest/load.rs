@@ -1,0 +1,235 @@
+//! Loading flight logs as the command line names them, and cutting segments out of them.
+//!
+//! A log is `LOG.csv` (conventions.md layout), `LOG.csv:MAP.toml` (another layout through a
+//! column map), `LOG.ulg` or `LOG.ulg:SERVO.toml` (PX4 ULog with a servo map). A map given
+//! with the log wins over one given for all logs (`--map`).
+
+use super::colmap::{ColumnMap, MapError};
+use super::log::FlightLog;
+use super::px4::{ulog_flight_log, Px4Error, ServoMap, TopicReport, UlogOptions};
+use super::table::{Table, TableError};
+use super::ulog::ULog;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error(transparent)]
+    Table(#[from] TableError),
+    #[error(transparent)]
+    Map(#[from] MapError),
+    #[error(transparent)]
+    Px4(#[from] Px4Error),
+}
+
+/// A log as named on the command line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogSpec {
+    pub path: PathBuf,
+    pub map: Option<PathBuf>,
+}
+
+impl LogSpec {
+    /// "log.csv", "log.csv:map.toml", "f.ulg:servo.toml" (the map part must end in .toml,
+    /// so other colons in a path are left alone).
+    pub fn parse(s: &str) -> LogSpec {
+        if let Some((p, m)) = s.rsplit_once(':') {
+            if m.ends_with(".toml") && !p.is_empty() {
+                return LogSpec {
+                    path: PathBuf::from(p),
+                    map: Some(PathBuf::from(m)),
+                };
+            }
+        }
+        LogSpec {
+            path: PathBuf::from(s),
+            map: None,
+        }
+    }
+}
+
+impl std::str::FromStr for LogSpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<LogSpec, String> {
+        if s.is_empty() {
+            return Err("empty log name".into());
+        }
+        Ok(LogSpec::parse(s))
+    }
+}
+
+/// How logs are loaded.
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// Map for logs given without their own.
+    pub map: Option<PathBuf>,
+    /// ULog resampling options.
+    pub ulog: UlogOptions,
+    /// Segment to keep (s); None = from the start / to the end.
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+}
+
+/// What kind of file a log was read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LogKind {
+    Csv,
+    MappedCsv,
+    Ulog,
+}
+
+/// A loaded log with what the reader found on the way.
+#[derive(Debug, Clone)]
+pub struct LoadedLog {
+    pub log: FlightLog,
+    pub kind: LogKind,
+    pub map: Option<PathBuf>,
+    /// ULog: per-topic rates and gaps.
+    pub topics: Vec<TopicReport>,
+}
+
+fn is_ulog(path: &Path) -> bool {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ulg"))
+    {
+        return true;
+    }
+    use std::io::Read;
+    let mut magic = [0u8; 7];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok()
+        && magic == [0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35]
+}
+
+/// Loads one log (and cuts the segment of `opts`, if any).
+pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog, LoadError> {
+    let map = spec.map.clone().or(opts.map.clone());
+    let mut loaded = if is_ulog(&spec.path) {
+        let u = ULog::read(&spec.path).map_err(Px4Error::from)?;
+        let m = map.as_deref().map(ServoMap::read).transpose()?;
+        let r = ulog_flight_log(&u, m.as_ref(), &opts.ulog)?;
+        LoadedLog {
+            log: r.log,
+            kind: LogKind::Ulog,
+            map,
+            topics: r.topics,
+        }
+    } else if let Some(m) = &map {
+        let cm = ColumnMap::read(m)?;
+        let raw = Table::read_csv_raw(&spec.path)?;
+        LoadedLog {
+            log: cm.apply(&raw)?,
+            kind: LogKind::MappedCsv,
+            map,
+            topics: Vec::new(),
+        }
+    } else {
+        LoadedLog {
+            log: FlightLog::read(&spec.path)?,
+            kind: LogKind::Csv,
+            map: None,
+            topics: Vec::new(),
+        }
+    };
+    if opts.from.is_some() || opts.to.is_some() {
+        loaded.log = loaded.log.segment(
+            opts.from.unwrap_or(f64::NEG_INFINITY),
+            opts.to.unwrap_or(f64::INFINITY),
+        )?;
+    }
+    Ok(loaded)
+}
+
+/// Loads one log.
+pub fn load_log(spec: &LogSpec, opts: &LoadOptions) -> Result<FlightLog, LoadError> {
+    Ok(load_log_detailed(spec, opts)?.log)
+}
+
+/// Loads several logs (each its own file; the segment applies to each).
+pub fn load_logs(specs: &[LogSpec], opts: &LoadOptions) -> Result<Vec<FlightLog>, LoadError> {
+    specs.iter().map(|s| load_log(s, opts)).collect()
+}
+
+/// Is this one of the warnings `FlightLog::from_table` writes (recomputed for a segment)?
+fn from_table_warning(w: &str) -> bool {
+    w.contains("row(s) with missing or NaN values in required columns")
+        || w.contains("time gap(s) longer than")
+}
+
+impl FlightLog {
+    /// The rows with `from <= t <= to` (s) as a log of their own; NaN rows and gaps are
+    /// reported afresh for the segment, other warnings (derivations, assumptions) kept.
+    /// Errors when the window is reversed, outside the log, or holds no sample.
+    pub fn segment(&self, from: f64, to: f64) -> Result<FlightLog, TableError> {
+        let file = self.table.path.display().to_string();
+        let err = |reason: String| TableError::Read {
+            file: file.clone(),
+            reason,
+        };
+        if from.is_nan() || to.is_nan() || from > to {
+            return Err(err(format!(
+                "segment --from {from} --to {to}: from must be <= to"
+            )));
+        }
+        let t = self.t();
+        if t.is_empty() {
+            return Err(err("the log has no rows to cut a segment from".into()));
+        }
+        let (t0, t1) = (t[0], t[t.len() - 1]);
+        if to < t0 || from > t1 {
+            return Err(err(format!(
+                "segment t = {from} .. {to} s is outside the log, which spans t = {t0} .. {t1} s"
+            )));
+        }
+        let i0 = t.partition_point(|&x| x < from);
+        let i1 = t.partition_point(|&x| x <= to);
+        if i1 <= i0 {
+            return Err(err(format!(
+                "segment t = {from} .. {to} s holds no sample (the log spans t = {t0} .. {t1} s)"
+            )));
+        }
+        let names: Vec<String> = self.table.names().to_vec();
+        let cols: Vec<Vec<f64>> = names
+            .iter()
+            .map(|n| self.table.get(n).unwrap_or_default()[i0..i1].to_vec())
+            .collect();
+        let table = Table::from_columns(&self.table.path, names, cols)?;
+        let mut seg = FlightLog::from_table(table)?;
+        let mut warnings: Vec<String> = self
+            .warnings
+            .iter()
+            .filter(|w| !from_table_warning(w))
+            .cloned()
+            .collect();
+        warnings.push(format!(
+            "{file}: segment t = {} .. {} s ({} of {} rows; line numbers in the warnings below count the segment's first row as line 2)",
+            t[i0],
+            t[i1 - 1],
+            i1 - i0,
+            t.len()
+        ));
+        warnings.append(&mut seg.warnings);
+        seg.warnings = warnings;
+        Ok(seg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_specs_split_at_a_toml_map() {
+        assert_eq!(
+            LogSpec::parse("a/b.csv:maps/m.toml"),
+            LogSpec {
+                path: "a/b.csv".into(),
+                map: Some("maps/m.toml".into())
+            }
+        );
+        assert_eq!(LogSpec::parse("C:/x.csv").map, None);
+        assert_eq!(LogSpec::parse("f.ulg").path, PathBuf::from("f.ulg"));
+    }
+}
