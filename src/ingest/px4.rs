@@ -921,3 +921,245 @@ pub fn ulog_flight_log(
         topics: merged,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::kinematics::euler_to_quat;
+
+    fn topic(name: &str, t_us: &[u64], fields: &[(&str, Vec<f64>)]) -> Topic {
+        Topic {
+            name: name.into(),
+            multi_id: 0,
+            timestamp: t_us.to_vec(),
+            fields: fields
+                .iter()
+                .map(|(n, v)| (n.to_string(), v.clone()))
+                .collect(),
+        }
+    }
+
+    /// 2 s of level flight at 200 Hz on every topic, pitched 5 deg, flying north at 20 m/s
+    /// against a 2 m/s wind from the north; controls at 50 Hz.
+    fn synthetic() -> ULog {
+        let n = 401;
+        let t: Vec<u64> = (0..n).map(|k| 10_000_000 + 5_000 * k as u64).collect();
+        let th = 5f64.to_radians();
+        let q = euler_to_quat(0.0, th, 0.0);
+        let c = |x: f64| vec![x; n];
+        let tc: Vec<u64> = (0..101).map(|k| 10_000_000 + 20_000 * k as u64).collect();
+        let ramp: Vec<f64> = (0..101).map(|k| 1000.0 + 10.0 * k as f64).collect();
+        let mut out = vec![
+            topic(
+                "vehicle_attitude",
+                &t,
+                &[
+                    ("q[0]", c(q[0])),
+                    ("q[1]", c(q[1])),
+                    ("q[2]", c(q[2])),
+                    ("q[3]", c(q[3])),
+                ],
+            ),
+            topic(
+                "vehicle_angular_velocity",
+                &t,
+                &[("xyz[0]", c(0.1)), ("xyz[1]", c(0.2)), ("xyz[2]", c(0.3))],
+            ),
+            topic(
+                "sensor_combined",
+                &t,
+                &[
+                    ("accelerometer_m_s2[0]", c(0.0)),
+                    ("accelerometer_m_s2[1]", c(0.0)),
+                    ("accelerometer_m_s2[2]", c(-9.8)),
+                ],
+            ),
+            topic("airspeed", &t, &[("true_airspeed_m_s", c(22.0))]),
+            topic(
+                "vehicle_local_position",
+                &t,
+                &[
+                    ("x", c(0.0)),
+                    ("y", c(0.0)),
+                    ("z", c(-50.0)),
+                    ("vx", c(20.0)),
+                    ("vy", c(0.0)),
+                    ("vz", c(0.0)),
+                ],
+            ),
+            topic(
+                "wind_estimate",
+                &t,
+                &[("windspeed_north", c(-2.0)), ("windspeed_east", c(0.0))],
+            ),
+            topic(
+                "actuator_controls_0",
+                &tc,
+                &[
+                    (
+                        "control[1]",
+                        ramp.iter().map(|r| (r - 1500.0) / 500.0).collect(),
+                    ),
+                    ("control[0]", vec![0.0; 101]),
+                ],
+            ),
+            topic(
+                "actuator_outputs",
+                &tc,
+                &[
+                    ("output[0]", ramp.clone()),
+                    ("output[1]", vec![1500.0; 101]),
+                    ("output[2]", vec![900.0; 101]),
+                ],
+            ),
+        ];
+        // A 0.1 s hole in the airspeed topic (samples 1.0 .. 1.1 s missing).
+        let a = &mut out[3];
+        let keep: Vec<usize> = (0..n).filter(|&k| !(201..220).contains(&k)).collect();
+        a.timestamp = keep.iter().map(|&k| t[k]).collect();
+        a.fields[0].1 = keep.iter().map(|_| 22.0).collect();
+        ULog {
+            path: "synthetic.ulg".into(),
+            topics: out,
+            ..ULog::default()
+        }
+    }
+
+    const MAP: &str = r#"
+        topic = "actuator_controls_0"
+        [de_sym]
+        channel = 1
+        range = [-1, 1]
+        rad = [0.3, -0.3]
+        [de_asy]
+        channel = 0
+        range = [-1, 1]
+        rad = [-0.2, 0.2]
+        [dr]
+        channel = 0
+        topic = "actuator_outputs"
+        range = [1000, 2000]
+        deg = [-10, 10]
+        [thr]
+        channel = 2
+        topic = "actuator_outputs"
+        range = [1000, 2000]
+    "#;
+
+    #[test]
+    fn synthetic_log_resampling_holds_commands_and_marks_gaps() {
+        let u = synthetic();
+        let m = ServoMap::from_str(MAP, Path::new("s.toml")).unwrap();
+        let r = ulog_flight_log(
+            &u,
+            Some(&m),
+            &UlogOptions {
+                rate: Some(100.0),
+                gap: None,
+            },
+        )
+        .unwrap();
+        let log = &r.log;
+        assert_eq!(log.len(), 201);
+        assert_eq!(log.t()[0], 10.0);
+        // still air: alpha = theta, V from the airspeed topic.
+        let a = log.col("alpha");
+        assert!((a[50] - 5f64.to_radians()).abs() < 1e-9);
+        assert_eq!(log.col("V")[50], 22.0);
+        // The airspeed hole (1.000 .. 1.100 s after start, > 5 x 5 ms): rows strictly inside
+        // are NaN, the rows at its ends are samples.
+        let v = log.col("V");
+        assert_eq!(v[100], 22.0);
+        assert!(v[101..110].iter().all(|x| x.is_nan()), "{:?}", &v[99..112]);
+        assert_eq!(v[110], 22.0);
+        assert!(
+            log.warnings
+                .iter()
+                .any(|w| w.contains("airspeed 0: 1 gap(s)")),
+            "{:?}",
+            log.warnings
+        );
+        // Commands held: de_sym from control[1] = (ramp - 1500) / 500 at 50 Hz, mapped
+        // [-1, 1] -> [0.3, -0.3]; at t = 10.01 s (between the 10.00 and 10.02 samples) the
+        // 10.00 value is held, not interpolated.
+        let de_l = log.col("de_l");
+        let de_sym_at = |k: usize| -0.3 * ((1000.0 + 10.0 * k as f64) - 1500.0) / 500.0;
+        assert!((de_l[0] - de_sym_at(0)).abs() < 1e-12);
+        assert!((de_l[1] - de_sym_at(0)).abs() < 1e-12);
+        assert!((de_l[2] - de_sym_at(1)).abs() < 1e-12);
+        assert_eq!(log.col("de_r")[2], de_l[2]);
+        // dr from another topic with a degree map; thr: 900 us is below the range, clamped
+        // to 0 and said so.
+        assert!((log.col("dr")[0] - (-10f64).to_radians()).abs() < 1e-12);
+        assert!(log.col("thr").iter().all(|&x| x == 0.0));
+        assert!(log
+            .warnings
+            .iter()
+            .any(|w| w.contains("thr: 201 row(s) outside 0..1")));
+        // Still air by default; with wind = "estimate" the 2 m/s headwind is removed.
+        assert!((log.col("V")[0] - 22.0).abs() < 1e-12);
+        let u_body = log.table.get("u").unwrap()[0];
+        assert!((u_body - 20.0 * 5f64.to_radians().cos()).abs() < 1e-9);
+        let m2 = ServoMap::from_str(&format!("wind = \"estimate\"\n{MAP}"), Path::new("s.toml"))
+            .unwrap();
+        let r2 = ulog_flight_log(&u, Some(&m2), &UlogOptions::default()).unwrap();
+        let u_air = r2.log.table.get("u").unwrap()[0];
+        assert!((u_air - 22.0 * 5f64.to_radians().cos()).abs() < 1e-9);
+        assert!(r2.log.warnings.iter().any(|w| w.contains("wind estimate")));
+        // An explicit gap threshold larger than the hole interpolates across it.
+        let r3 = ulog_flight_log(
+            &u,
+            Some(&m),
+            &UlogOptions {
+                rate: None,
+                gap: Some(0.2),
+            },
+        )
+        .unwrap();
+        assert!(r3.log.col("V").iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn logged_angles_are_used_and_missing_pieces_listed() {
+        let mut u = synthetic();
+        let t = u.topics[0].timestamp.clone();
+        let n = t.len();
+        u.topics
+            .push(topic("airflow_aoa", &t, &[("aoa_rad", vec![0.07; n])]));
+        u.topics
+            .push(topic("airflow_slip", &t, &[("slip_rad", vec![-0.01; n])]));
+        let m = ServoMap::from_str(MAP, Path::new("s.toml")).unwrap();
+        let r = ulog_flight_log(&u, Some(&m), &UlogOptions::default()).unwrap();
+        assert_eq!(r.log.col("alpha")[3], 0.07);
+        assert_eq!(r.log.col("beta")[3], -0.01);
+        assert!(!r.log.warnings.iter().any(|w| w.contains("derived")));
+        // Take away the rates, the accelerometer and the position (no airflow either).
+        let mut u = synthetic();
+        u.topics.retain(|t| {
+            !matches!(
+                t.name.as_str(),
+                "vehicle_angular_velocity" | "sensor_combined" | "vehicle_local_position"
+            )
+        });
+        let e = ulog_flight_log(&u, Some(&m), &UlogOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("synthetic.ulg: cannot make a flight log"),
+            "{e}"
+        );
+        assert!(e.contains("p, q, r: topic vehicle_angular_velocity"), "{e}");
+        assert!(e.contains("ax, ay, az: topic sensor_combined"), "{e}");
+        assert!(
+            e.contains("alpha, beta: topics airflow_aoa, airflow_slip, or vehicle_local_position"),
+            "{e}"
+        );
+        // A map without dr and thr.
+        let short =
+            ServoMap::from_str(&MAP[..MAP.find("[dr]").unwrap()], Path::new("s.toml")).unwrap();
+        let e = ulog_flight_log(&synthetic(), Some(&short), &UlogOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("dr, thr: not in the servo map s.toml"), "{e}");
+    }
+}

@@ -853,6 +853,53 @@ mod tests {
     }
 
     #[test]
+    fn appended_data_and_resubscription() {
+        let mut f = MAGIC.to_vec();
+        f.push(1);
+        f.extend_from_slice(&0u64.to_le_bytes());
+        let b_at = f.len();
+        let mut b = vec![0u8; 40];
+        b[8] = 1; // incompat bit 0: data appended
+        f.extend(msg(b'B', &b));
+        f.extend(msg(b'F', b"t:uint64_t timestamp;float x;"));
+        let add = |id: u16| {
+            let mut a = vec![0u8];
+            a.extend_from_slice(&id.to_le_bytes());
+            a.extend_from_slice(b"t");
+            msg(b'A', &a)
+        };
+        let data = |id: u16, ts: u64, x: f32| {
+            let mut d = id.to_le_bytes().to_vec();
+            d.extend_from_slice(&ts.to_le_bytes());
+            d.extend_from_slice(&x.to_le_bytes());
+            msg(b'D', &d)
+        };
+        f.extend(add(3));
+        f.extend(data(3, 100, 1.0));
+        // Unsubscribe, then subscribe again under another id: same topic instance.
+        f.extend(msg(b'R', &3u16.to_le_bytes()));
+        f.extend(add(4));
+        f.extend(data(4, 200, 2.0));
+        // A message cut off where the appended data starts.
+        f.extend_from_slice(&data(4, 300, 3.0)[..7]);
+        let off = f.len() as u64;
+        f[b_at + 3 + 16..b_at + 3 + 24].copy_from_slice(&off.to_le_bytes());
+        f.extend(data(4, 400, 4.0));
+        let u = ULog::parse(&f, Path::new("a.ulg")).unwrap();
+        let t = u.topic("t", 0).unwrap();
+        assert_eq!(u.topics.len(), 1);
+        assert_eq!(t.timestamp, vec![100, 200, 400]);
+        assert_eq!(t.field("x").unwrap(), &[1.0, 2.0, 4.0]);
+        assert!(
+            u.warnings
+                .iter()
+                .any(|w| w.contains("cut by appended data")),
+            "{:?}",
+            u.warnings
+        );
+    }
+
+    #[test]
     fn bad_files_are_refused_with_the_byte_and_reason() {
         let e = ULog::parse(b"not a ulog file at all", Path::new("x.ulg")).unwrap_err();
         assert!(e.to_string().contains("x.ulg") && e.to_string().contains("magic"));
