@@ -68,6 +68,9 @@ pub fn run(a: &LogInfoArgs) -> Status {
     let log = &loaded.log;
     let t = log.t();
     let n = t.len();
+    if n == 0 {
+        return super::unusable(format!("{}: the log has no rows", log.table.path.display()));
+    }
     let (t0, t1) = (t[0], t[n - 1]);
     let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     d.sort_by(f64::total_cmp);

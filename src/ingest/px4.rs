@@ -11,6 +11,7 @@
 //!   (or minus `wind_estimate` when the map says `wind = "estimate"`), with a warning;
 //! - `vehicle_local_position` x, y, z → n, e, d and the derived u, v, w;
 //! - `vehicle_air_data` rho, baro_alt_meter → rho, h;
+//! - `vehicle_global_position` lat, lon (deg) → lat, lon;
 //! - the servo map's actuator topic (`actuator_outputs` by default) → de_l, de_r (or
 //!   de_sym/de_asy), dr, thr.
 //!
@@ -582,8 +583,16 @@ pub fn ulog_flight_log(
             hold: false,
         });
     }
+    if has("vehicle_global_position", &["lat", "lon"]) {
+        uses.push(Use {
+            channels: vec!["lat", "lon"],
+            topic: "vehicle_global_position".into(),
+            instance: 0,
+            fields: vec!["lat".into(), "lon".into()],
+            hold: false,
+        });
+    }
     // Controls.
-    let mut servo_uses: Vec<(&'static str, usize)> = Vec::new();
     match map {
         None => missing.push("de_l, de_r, dr, thr: no servo map given (a TOML file mapping actuator outputs to surfaces, --map)".into()),
         Some(m) => {
@@ -618,7 +627,6 @@ pub fn ulog_flight_log(
                         m.path.display()
                     )),
                 }
-                servo_uses.push((name, uses.len()));
                 uses.push(Use { channels: vec![name], topic, instance, fields: vec![field], hold: true });
             }
         }
@@ -647,7 +655,8 @@ pub fn ulog_flight_log(
         })
         .collect();
     let required = |us: &Use| {
-        us.channels.iter().any(|c| REQUIRED.contains(c)) || (us.channels[0] == "n" && need_velocity)
+        us.channels.iter().any(|c| REQUIRED.contains(c))
+            || (matches!(us.channels[0], "n" | "wind") && need_velocity)
     };
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
     for (us, s) in uses.iter().zip(&srcs) {
@@ -976,6 +985,11 @@ mod tests {
             ),
             topic("airspeed", &t, &[("true_airspeed_m_s", c(22.0))]),
             topic(
+                "vehicle_global_position",
+                &t,
+                &[("lat", c(47.3977)), ("lon", c(8.5456))],
+            ),
+            topic(
                 "vehicle_local_position",
                 &t,
                 &[
@@ -1066,6 +1080,8 @@ mod tests {
         let a = log.col("alpha");
         assert!((a[50] - 5f64.to_radians()).abs() < 1e-9);
         assert_eq!(log.col("V")[50], 22.0);
+        assert_eq!(log.table.get("lat").unwrap()[7], 47.3977);
+        assert_eq!(log.table.get("lon").unwrap()[7], 8.5456);
         // The airspeed hole (1.000 .. 1.100 s after start, > 5 x 5 ms): rows strictly inside
         // are NaN, the rows at its ends are samples.
         let v = log.col("V");
