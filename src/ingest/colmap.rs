@@ -224,8 +224,9 @@ fn default_unit(kind: Kind) -> &'static str {
 /// The resolved conversion of one channel: raw -> SI.
 #[derive(Debug, Clone, Copy)]
 struct Conversion {
-    /// raw -> normalised or SI: (raw - centre) / half  (centre 0, half 1 for plain units
-    /// given as a factor 1/half).
+    /// SI = sign * scale * ((raw - centre) * factor) + offset. Plain units: centre 0,
+    /// factor = the unit's SI factor. PWM surfaces: centre = trim, factor = 1 / the larger
+    /// half-range (so full command is +-1); PWM throttle: centre = low, factor = 1/(high-low).
     centre: f64,
     factor: f64,
     scale: f64,
@@ -687,9 +688,14 @@ impl ColumnMap {
                 }
             }
             warnings.push(format!(
-                "{}: {} derived from u, v, w (air-relative only as far as the velocity is: see above)",
+                "{}: {} derived from u, v, w ({})",
                 self.name(),
-                derive.join(", ")
+                derive.join(", "),
+                if self.velocity.is_some() {
+                    "the [velocity] columns, under the air assumption above"
+                } else {
+                    "the mapped u, v, w channels, taken as air-relative"
+                }
             ));
         }
 

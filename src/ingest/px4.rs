@@ -243,7 +243,7 @@ impl ServoMap {
     fn rad(c: &ServoChannel) -> [f64; 2] {
         c.rad
             .or(c.deg.map(|d| d.map(f64::to_radians)))
-            .unwrap_or([0.0, 1.0])
+            .expect("a surface channel has rad or deg (checked at read)")
     }
 }
 
@@ -747,7 +747,7 @@ pub fn ulog_flight_log(
                         .iter()
                         .map(|&x| {
                             let y = sign * (x - a) / (b - a);
-                            if !(0.0..=1.0).contains(&y) {
+                            if y.is_finite() && !(0.0..=1.0).contains(&y) {
                                 clamped += 1;
                             }
                             y.clamp(0.0, 1.0)
