@@ -184,7 +184,7 @@ fn pyulog_sample_as_a_flight_log() {
     assert!(
         log.warnings
             .iter()
-            .any(|w| w.contains("17 row(s) with missing or NaN")),
+            .any(|w| w.contains("640 row(s) with missing or NaN")),
         "{:?}",
         log.warnings
     );
@@ -244,6 +244,26 @@ fn pyulog_sample_as_a_flight_log() {
         .warnings
         .iter()
         .any(|w| w.contains("alpha, beta derived") && w.contains("still air")));
+    // ... but on the ground without GPS the EKF flags its horizontal position and velocity
+    // invalid (xy_valid = v_xy_valid = false in all 636 messages): those are not used, so
+    // n, e and the derived alpha, beta are NaN in every row (hence all 640 rows counted
+    // above); the vertical ones are valid and used.
+    for w in [
+        "vx, vy flagged invalid (v_xy_valid = false) in 636 of 636",
+        "x, y flagged invalid (xy_valid = false) in 636 of 636",
+    ] {
+        assert!(
+            log.warnings.iter().any(|x| x.contains(w)),
+            "{w}: {:?}",
+            log.warnings
+        );
+    }
+    for c in ["n", "e", "u", "v", "alpha", "beta"] {
+        assert!(log.table.get(c).unwrap().iter().all(|x| x.is_nan()), "{c}");
+    }
+    let lp = u.topic("vehicle_local_position", 0).unwrap();
+    let d = interp(&lp.t(), lp.field("z").unwrap(), t[200]);
+    assert!((log.table.get("d").unwrap()[200] - d).abs() < 1e-12);
 
     // A different rate changes the time base only.
     let opts = UlogOptions {

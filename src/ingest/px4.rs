@@ -708,11 +708,44 @@ pub fn ulog_flight_log(
                 out.insert("psi", p);
             }
             "n" => {
+                // PX4 flags position and velocity estimates it does not trust: those
+                // samples are NaN here, not used.
+                let flag_of = |f: &str| match f {
+                    "x" | "y" => "xy_valid",
+                    "z" => "z_valid",
+                    "vx" | "vy" => "v_xy_valid",
+                    _ => "v_z_valid",
+                };
+                let mut invalid: BTreeMap<&str, (Vec<&str>, usize)> = BTreeMap::new();
                 let r: Vec<Vec<f64>> = us
                     .fields
                     .iter()
-                    .map(|f| s.resample(&get(f), &base, false))
+                    .map(|f| {
+                        let mut y = get(f);
+                        if let Some(flag) = s.values(flag_of(f)) {
+                            let mut k = 0;
+                            for (v, ok) in y.iter_mut().zip(&flag) {
+                                if *ok == 0.0 {
+                                    *v = f64::NAN;
+                                    k += 1;
+                                }
+                            }
+                            if k > 0 {
+                                let e = invalid.entry(flag_of(f)).or_default();
+                                e.0.push(f);
+                                e.1 = k;
+                            }
+                        }
+                        s.resample(&y, &base, false)
+                    })
                     .collect();
+                for (flag, (fields, k)) in invalid {
+                    warnings.push(format!(
+                        "{file}: vehicle_local_position: {} flagged invalid ({flag} = false) in {k} of {} messages; those samples are NaN",
+                        fields.join(", "),
+                        s.t.len()
+                    ));
+                }
                 out.insert("n", r[0].clone());
                 out.insert("e", r[1].clone());
                 out.insert("d", r[2].clone());
