@@ -9,7 +9,8 @@
 //! - `airflow_aoa.aoa_rad` / `airflow_slip.slip_rad` → alpha, beta when logged, otherwise
 //!   derived from `vehicle_local_position` (vx, vy, vz) and the attitude under still air
 //!   (or minus `wind_estimate` when the map says `wind = "estimate"`), with a warning;
-//! - `vehicle_local_position` x, y, z → n, e, d and the derived u, v, w;
+//! - `vehicle_local_position` x, y, z → n, e, d and the derived u, v, w (samples PX4 flags
+//!   invalid through xy_valid, z_valid, v_xy_valid, v_z_valid are NaN, with a warning);
 //! - `vehicle_air_data` rho, baro_alt_meter → rho, h;
 //! - `vehicle_global_position` lat, lon (deg) → lat, lon;
 //! - the servo map's actuator topic (`actuator_outputs` by default) → de_l, de_r (or
