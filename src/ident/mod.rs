@@ -2,5 +2,6 @@
 
 pub mod data;
 pub mod equation_error;
+pub mod output_error;
 pub mod regression;
 pub mod smooth;

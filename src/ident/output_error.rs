@@ -1,0 +1,433 @@
+//! Output-error identification (Klein & Morelli ch. 6): the nonlinear plant is flown with the
+//! logged surfaces and throttle, and the term values are adjusted by Levenberg-Marquardt until
+//! the simulated outputs match the measured ones, weighted by the inverse residual variances
+//! (re-estimated every iteration, the maximum-likelihood weighting). Sensitivities by forward
+//! finite differences, one simulation per parameter, in parallel.
+//!
+//! The AVCAAF spiral mode is unstable (time to double about 1 s), so a whole 90 s log cannot
+//! be flown open loop: the log is cut into segments (default 2.5 s), each started from the
+//! smoothed measured state at its first sample. Segment starts carry the measurement's noise
+//! after smoothing; short segments keep its effect small.
+
+use super::data::InputModel;
+use super::smooth::fourier;
+use crate::atmosphere::Atmosphere;
+use crate::dynamics::{rk4_step, ActuatorModel, Air, InitialCondition, Plant, Sample};
+use crate::ingest::{ControlSchedule, FlightLog};
+use crate::model::{Aircraft, Coef, Monomial};
+use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
+
+/// Output channels compared, in this order.
+pub const OUTPUTS: [&str; 11] = [
+    "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "ax", "ay", "az",
+];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OeConfig {
+    /// Segment length (s).
+    pub segment: f64,
+    /// Integration substeps per log sample.
+    pub substeps: usize,
+    pub max_iterations: usize,
+    /// Stop when the relative cost decrease is below this.
+    pub tolerance: f64,
+    pub input: InputModel,
+    pub atmosphere: Atmosphere,
+}
+
+impl Default for OeConfig {
+    fn default() -> Self {
+        OeConfig {
+            segment: 2.5,
+            substeps: 5,
+            max_iterations: 15,
+            tolerance: 1e-5,
+            input: InputModel::default(),
+            atmosphere: Atmosphere::Standard1976,
+        }
+    }
+}
+
+/// One segment of one log: samples i0..=i1, its initial condition.
+#[derive(Debug, Clone)]
+struct Segment {
+    log: usize,
+    i0: usize,
+    i1: usize,
+    init: InitialCondition,
+}
+
+/// The data of one log as output error needs it.
+#[derive(Debug, Clone)]
+struct LogData {
+    t: Vec<f64>,
+    /// Surfaces held over each integration substep (substeps per sample, the whole log): the
+    /// mean over the substep of the rebuilt surface motion (through the actuators if asked).
+    surfaces: Vec<crate::dynamics::Surfaces>,
+    /// Measured outputs, OUTPUTS order, per sample.
+    z: Vec<[f64; 11]>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OeEstimate {
+    pub coef: String,
+    pub term: String,
+    pub value: f64,
+    pub sigma: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct OeResult {
+    pub aircraft: Aircraft,
+    pub estimates: Vec<OeEstimate>,
+    pub correlation: DMatrix<f64>,
+    pub iterations: usize,
+    /// Maximum-likelihood cost N/2 sum_k ln(residual variance_k) per iteration.
+    pub costs: Vec<f64>,
+    /// RMS output residual per channel at the end.
+    pub residual_rms: Vec<(String, f64)>,
+    pub segments: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum OeError {
+    #[error("{0}")]
+    Data(String),
+}
+
+/// The parameters: which (coef, term) values are estimated.
+pub type ParamSet = Vec<(Coef, Monomial)>;
+
+pub fn output_error(
+    start: &Aircraft,
+    logs: &[FlightLog],
+    params: &ParamSet,
+    cfg: &OeConfig,
+) -> Result<OeResult, OeError> {
+    let (data, segments) = build(logs, start.actuators, cfg)?;
+    if segments.is_empty() {
+        return Err(OeError::Data(
+            "no segment long enough to fly (logs shorter than one segment?)".into(),
+        ));
+    }
+    let np = params.len();
+    let mut theta: Vec<f64> = params
+        .iter()
+        .map(|(c, m)| start.term(*c, m).map(|t| t.value).unwrap_or(0.0))
+        .collect();
+    let nobs: usize = segments.iter().map(|s| s.i1 - s.i0).sum();
+    let run = |th: &[f64]| -> Vec<[f64; 11]> {
+        let ac = with_params(start, params, th);
+        simulate_all(&ac, &data, &segments, cfg)
+    };
+    let mut y = run(&theta);
+    let measured: Vec<[f64; 11]> = segments
+        .iter()
+        .flat_map(|s| (s.i0 + 1..=s.i1).map(move |i| (s.log, i)))
+        .map(|(l, i)| data[l].z[i])
+        .collect();
+    let resid = |y: &[[f64; 11]]| -> Vec<[f64; 11]> {
+        y.iter()
+            .zip(&measured)
+            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
+            .collect()
+    };
+    let variances = |r: &[[f64; 11]]| -> [f64; 11] {
+        std::array::from_fn(|k| {
+            (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / r.len() as f64).max(1e-12)
+        })
+    };
+    let cost = |r: &[[f64; 11]], w: &[f64; 11]| -> f64 {
+        0.5 * r
+            .iter()
+            .map(|v| (0..11).map(|k| v[k] * v[k] / w[k]).sum::<f64>())
+            .sum::<f64>()
+    };
+    let mut r = resid(&y);
+    let mut w = variances(&r);
+    let mut j_cost = cost(&r, &w);
+    let ml_cost = |w: &[f64; 11], n: usize| 0.5 * n as f64 * w.iter().map(|v| v.ln()).sum::<f64>();
+    let mut costs = vec![ml_cost(&w, nobs)];
+    let mut lambda = 1e-3;
+    let mut info = DMatrix::<f64>::identity(np, np);
+    let mut iterations = 0;
+    for _ in 0..cfg.max_iterations {
+        iterations += 1;
+        // Sensitivities dy/dtheta by forward differences.
+        let steps: Vec<f64> = theta.iter().map(|v| 1e-3 * v.abs().max(0.01)).collect();
+        let cols: Vec<Vec<[f64; 11]>> = (0..np)
+            .into_par_iter()
+            .map(|j| {
+                let mut th = theta.clone();
+                th[j] += steps[j];
+                let yj = run(&th);
+                yj.iter()
+                    .zip(&y)
+                    .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / steps[j]))
+                    .collect()
+            })
+            .collect();
+        // Normal equations with weights 1/w_k.
+        let mut m = DMatrix::<f64>::zeros(np, np);
+        let mut g = DVector::<f64>::zeros(np);
+        for i in 0..nobs {
+            for a in 0..np {
+                let sa = &cols[a][i];
+                g[a] += (0..11).map(|k| sa[k] * r[i][k] / w[k]).sum::<f64>();
+                for b in a..np {
+                    let sb = &cols[b][i];
+                    m[(a, b)] += (0..11).map(|k| sa[k] * sb[k] / w[k]).sum::<f64>();
+                }
+            }
+        }
+        for a in 0..np {
+            for b in 0..a {
+                m[(a, b)] = m[(b, a)];
+            }
+        }
+        info = m.clone();
+        // Levenberg-Marquardt: try steps with decreasing damping until the cost falls.
+        let mut improved = false;
+        let mut decrease = 0.0;
+        for _ in 0..8 {
+            let mut md = m.clone();
+            for a in 0..np {
+                md[(a, a)] *= 1.0 + lambda;
+            }
+            let Some(delta) = md.cholesky().map(|c| c.solve(&g)) else {
+                if std::env::var("OE_DEBUG").is_ok() {
+                    eprintln!("lambda {lambda:e}: not positive definite");
+                }
+                lambda *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
+            let yt = run(&trial);
+            let rt = resid(&yt);
+            let ct = cost(&rt, &w);
+            if std::env::var("OE_DEBUG").is_ok() {
+                eprintln!("lambda {lambda:e}: cost {j_cost:.6e} -> {ct:.6e}, g.delta {:.3e}, |delta| {:.3e}", g.dot(&delta), delta.norm());
+            }
+            if ct.is_finite() && ct < j_cost {
+                decrease = (j_cost - ct) / j_cost;
+                theta = trial;
+                y = yt;
+                r = rt;
+                lambda = (lambda / 10.0).max(1e-9);
+                improved = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        // Re-weight with the new residual variances (after which the weighted cost is always
+        // N * 11 / 2: progress is judged before re-weighting, and the maximum-likelihood cost
+        // N/2 sum(ln w_k) is what is recorded).
+        w = variances(&r);
+        j_cost = cost(&r, &w);
+        costs.push(ml_cost(&w, nobs));
+        if !improved || decrease < cfg.tolerance {
+            break;
+        }
+    }
+    let cov = info
+        .clone()
+        .try_inverse()
+        .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
+    let sig: Vec<f64> = (0..np).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+    let correlation = DMatrix::from_fn(np, np, |a, b| cov[(a, b)] / (sig[a] * sig[b]));
+    let estimates = params
+        .iter()
+        .zip(theta.iter().zip(&sig))
+        .map(|((c, m), (v, s))| OeEstimate {
+            coef: c.to_string(),
+            term: m.to_string(),
+            value: *v,
+            sigma: *s,
+        })
+        .collect();
+    let residual_rms = OUTPUTS
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.to_string(), w[k].sqrt()))
+        .collect();
+    Ok(OeResult {
+        aircraft: with_params(start, params, &theta),
+        estimates,
+        correlation,
+        iterations,
+        costs,
+        residual_rms,
+        segments: segments.len(),
+    })
+}
+
+/// A copy of `ac` with the parameter values set (terms added where missing).
+pub fn with_params(ac: &Aircraft, params: &ParamSet, theta: &[f64]) -> Aircraft {
+    let mut a = ac.clone();
+    for ((c, m), v) in params.iter().zip(theta) {
+        match a.aero.iter_mut().find(|t| t.coef == *c && t.term == *m) {
+            Some(t) => t.value = *v,
+            None => a.aero.push(crate::model::AeroTerm {
+                coef: *c,
+                term: m.clone(),
+                value: *v,
+                sigma: None,
+                source: None,
+            }),
+        }
+    }
+    a
+}
+
+/// Micro-steps per substep for averaging the surface motion.
+const MICRO: usize = 8;
+
+fn substep_surfaces(
+    actuators: crate::model::Actuators,
+    schedule: &mut ControlSchedule,
+    t0: f64,
+    dt: f64,
+    n: usize,
+    cfg: &OeConfig,
+) -> Vec<crate::dynamics::Surfaces> {
+    let h = dt / cfg.substeps as f64;
+    let u = h / MICRO as f64;
+    let mut act = ActuatorModel::new(actuators, t0, schedule.at(t0));
+    let total = (n - 1) * cfg.substeps;
+    let mut out = Vec::with_capacity(total);
+    for j in 0..total {
+        let mut acc = [0.0; 4];
+        for m in 0..MICRO {
+            let tm = t0 + j as f64 * h + (m as f64 + 0.5) * u;
+            let cmd = schedule.at(tm);
+            let s = if cfg.input.actuators {
+                act.step(tm, cmd, u)
+            } else {
+                cmd
+            };
+            for (a, v) in acc.iter_mut().zip([s.de_l, s.de_r, s.dr, s.thr]) {
+                *a += v / MICRO as f64;
+            }
+        }
+        out.push(crate::dynamics::Surfaces {
+            de_l: acc[0],
+            de_r: acc[1],
+            dr: acc[2],
+            thr: acc[3],
+        });
+    }
+    out
+}
+
+fn build(
+    logs: &[FlightLog],
+    actuators: crate::model::Actuators,
+    cfg: &OeConfig,
+) -> Result<(Vec<LogData>, Vec<Segment>), OeError> {
+    let mut data = Vec::new();
+    let mut segments = Vec::new();
+    for (li, log) in logs.iter().enumerate() {
+        let t = log.t().to_vec();
+        let n = t.len();
+        if n < 10 {
+            return Err(OeError::Data(format!(
+                "{}: too few samples",
+                log.table.path.display()
+            )));
+        }
+        let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+        let mut schedule =
+            ControlSchedule::from_table(&log.table).map_err(|e| OeError::Data(e.to_string()))?;
+        schedule.between = cfg.input.between;
+        let surfaces = substep_surfaces(actuators, &mut schedule, t[0], dt, n, cfg);
+        let z: Vec<[f64; 11]> = (0..n)
+            .map(|i| std::array::from_fn(|k| log.col(OUTPUTS[k])[i]))
+            .collect();
+        // Smoothed states for the segment starts.
+        let sm = |c: &str| fourier(log.col(c), dt).value;
+        let (v, a, b, p, q, r, phi, th, psi) = (
+            sm("V"),
+            sm("alpha"),
+            sm("beta"),
+            sm("p"),
+            sm("q"),
+            sm("r"),
+            sm("phi"),
+            sm("theta"),
+            sm("psi"),
+        );
+        let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
+            (Some(h), _) => h.to_vec(),
+            (_, Some(d)) => d.iter().map(|d| -d).collect(),
+            _ => vec![100.0; n],
+        };
+        let per = ((cfg.segment / dt).round() as usize).max(2);
+        let mut i0 = 0;
+        while i0 + per < n {
+            let init = InitialCondition {
+                v: v[i0],
+                alpha: a[i0],
+                beta: b[i0],
+                phi: phi[i0],
+                theta: th[i0],
+                psi: psi[i0],
+                p: p[i0],
+                q: q[i0],
+                r: r[i0],
+                north: 0.0,
+                east: 0.0,
+                altitude: alt[i0],
+            };
+            segments.push(Segment {
+                log: li,
+                i0,
+                i1: i0 + per,
+                init,
+            });
+            i0 += per;
+        }
+        data.push(LogData { t, surfaces, z });
+    }
+    Ok((data, segments))
+}
+
+/// Simulated outputs at samples i0+1..=i1 of every segment, concatenated.
+fn simulate_all(
+    ac: &Aircraft,
+    data: &[LogData],
+    segments: &[Segment],
+    cfg: &OeConfig,
+) -> Vec<[f64; 11]> {
+    let plant = Plant::new(ac, cfg.atmosphere);
+    let air = Air::default();
+    let mut out = Vec::with_capacity(segments.iter().map(|s| s.i1 - s.i0).sum());
+    for s in segments {
+        let d = &data[s.log];
+        let t0 = d.t[s.i0];
+        let dt = (d.t[s.i1] - t0) / (s.i1 - s.i0) as f64;
+        let h = dt / cfg.substeps as f64;
+        let mut x = s.init.state(Vector3::zeros()).to_vec();
+        let mut surf = d.surfaces[s.i0 * cfg.substeps];
+        for k in 1..=(s.i1 - s.i0) {
+            for j in 0..cfg.substeps {
+                surf = d.surfaces[(s.i0 + k - 1) * cfg.substeps + j];
+                x = rk4_step(&plant, &x, &surf, &air, h);
+            }
+            let smp = Sample::of(&plant, t0 + k as f64 * dt, &x, &surf, &air);
+            let o = [
+                smp.v, smp.alpha, smp.beta, smp.p, smp.q, smp.r, smp.phi, smp.theta, smp.ax,
+                smp.ay, smp.az,
+            ];
+            // A diverged segment gives large, finite residuals rather than NaN.
+            out.push(std::array::from_fn(|i| {
+                if o[i].is_finite() {
+                    o[i]
+                } else {
+                    1e3
+                }
+            }));
+        }
+    }
+    out
+}
