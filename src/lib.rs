@@ -8,6 +8,7 @@
 pub mod atmosphere;
 pub mod commands;
 pub mod dynamics;
+pub mod fit;
 pub mod ingest;
 pub mod model;
 

@@ -19,6 +19,7 @@ enum Command {
     Simulate(Box<commands::simulate::SimulateArgs>),
     Inspect(commands::inspect::InspectArgs),
     Diff(commands::diff::DiffArgs),
+    Fit(commands::fit::FitArgs),
 }
 
 fn main() {
@@ -34,6 +35,7 @@ fn main() {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Diff(a) => commands::diff::run(a),
+        Command::Fit(a) => commands::fit::run(a),
     };
     std::process::exit(status.code());
 }

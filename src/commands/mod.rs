@@ -2,6 +2,7 @@
 //! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
 
 pub mod diff;
+pub mod fit;
 pub mod inspect;
 pub mod simulate;
 
