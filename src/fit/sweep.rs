@@ -413,10 +413,12 @@ pub fn fit_coef(data: &SweepData, coef: Coef, opt: &FitOptions) -> Result<CoefFi
     for k in 0..=kmax {
         sols.push(model.solve(&build(k, &[])).map_err(lserr)?);
     }
-    // PSE (Klein & Morelli, eq. 5.92): mean square fit error + sigma_max^2 p / n, with
-    // sigma_max^2 the variance of the data about its mean (their conservative choice).
-    let ybar = model.y.iter().sum::<f64>() / n as f64;
-    let s2max = model.y.iter().map(|v| (v - ybar).powi(2)).sum::<f64>() / n as f64;
+    // PSE (Klein & Morelli, eq. 5.92): mean square fit error + sigma_max^2 p / n. For
+    // sigma_max^2 they suggest the data variance about the mean; with several conditions in one
+    // sweep that swamps the alpha terms, so mavid uses the residual variance of the largest
+    // model (which makes PSE a scaled Mallows Cp). The F-tests decide; PSE is shown alongside.
+    let top = &sols[kmax as usize];
+    let s2max = top.rss / (n - build(kmax, &[]).len()) as f64;
     let pse: Vec<(usize, f64)> = (0..=kmax)
         .map(|k| {
             let p = build(k, &[]).len() as f64;
