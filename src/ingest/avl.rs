@@ -1,0 +1,394 @@
+//! AVL stability output: the `.st` file of AVL's ST command, both the human-readable layout of
+//! AVL 3.3x/3.40 (`NAME = value` pairs; control derivatives `CLd1` or `CLd01`, names in the
+//! `slat d1 flap d2 ...` header) and the machine-readable `DERMATS` layout of AVL 3.52 (values
+//! followed by `| label : names`, control derivatives as `CLd*` rows).
+//!
+//! AVL prints these derivatives in its stability axes, "Standard axis orientation, X fwd,
+//! Z down": CL, CD, CY, Cm are what mavid uses; Cl' and Cn' are about the stability x and z
+//! axes, and p', r' are stability-axis rates. mavid's Cl, Cn and p_hat, r_hat are body-axis, so
+//! they are rotated by the run's alpha: [Cl; Cn] = R [Cl'; Cn'], d/d[p, r] = d/d[p', r'] R^T,
+//! R = [[cos a, -sin a], [sin a, cos a]]. Alpha and beta in the file are in degrees; alpha/beta
+//! and rate derivatives are per radian and per non-dimensional rate (AVL's own); control
+//! derivatives are per unit of AVL's deflection variable, which is degrees in AVL: the manifest
+//! declares the unit. Xref, Yref, Zref are in AVL's geometry frame (x aft, y right, z up).
+
+use super::derivs::{AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
+use crate::model::{Coef, Monomial, Regressor};
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum AvlError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: line {line}, field \"{field}\": \"{text}\" is not a number")]
+    NotNumber {
+        file: String,
+        line: usize,
+        field: String,
+        text: String,
+    },
+    #[error("{file}: field \"{field}\" missing: not an AVL stability (.st) file?")]
+    Missing { file: String, field: String },
+}
+
+/// Raw name -> value pairs of an AVL output file, in file order (first occurrence wins), plus
+/// the control names by number.
+#[derive(Debug, Clone, Default)]
+pub struct AvlRaw {
+    pub values: HashMap<String, f64>,
+    pub order: Vec<String>,
+    /// Control names, index 0 = d1 / d01.
+    pub controls: Vec<String>,
+}
+
+fn is_dnum(t: &str) -> bool {
+    t.len() > 1 && t.starts_with('d') && t[1..].bytes().all(|b| b.is_ascii_digit())
+}
+
+impl AvlRaw {
+    fn put(&mut self, k: &str, v: f64) {
+        if !self.values.contains_key(k) {
+            self.values.insert(k.to_string(), v);
+            self.order.push(k.to_string());
+        }
+    }
+    pub fn get(&self, k: &str) -> Option<f64> {
+        self.values.get(k).copied()
+    }
+}
+
+/// Parses either layout.
+pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
+    let mut raw = AvlRaw::default();
+    let bad = |line: usize, field: &str, tok: &str| AvlError::NotNumber {
+        file: file.to_string(),
+        line,
+        field: field.to_string(),
+        text: tok.to_string(),
+    };
+    if text.trim_start().starts_with("DERMAT") {
+        let lines: Vec<&str> = text.lines().collect();
+        let mut i = 0;
+        while i < lines.len() {
+            let l = lines[i];
+            if let Some((vals, label)) = l.split_once('|') {
+                let label = label.trim();
+                if label.starts_with("# control vars") {
+                    let n: usize = vals.trim().parse().unwrap_or(0);
+                    for k in 0..n {
+                        if let Some(name) = lines.get(i + 1 + k) {
+                            raw.controls.push(name.trim().to_string());
+                        }
+                    }
+                    i += 1 + n;
+                    continue;
+                }
+                let names_part = label.rsplit_once(':').map_or(label, |x| x.1);
+                let names: Vec<&str> = names_part.split(',').map(str::trim).collect();
+                let nums: Vec<&str> = vals.split_whitespace().collect();
+                if names.len() == 1 && names[0].ends_with('*') {
+                    let stem = names[0].trim_end_matches('*');
+                    for (k, t) in nums.iter().enumerate() {
+                        let key = format!("{stem}{:02}", k + 1);
+                        let v: f64 = t.parse().map_err(|_| bad(i + 1, &key, t))?;
+                        raw.put(&key, v);
+                    }
+                } else if names.len() == nums.len() {
+                    for (n, t) in names.iter().zip(&nums) {
+                        let v: f64 = t.parse().map_err(|_| bad(i + 1, n, t))?;
+                        raw.put(n, v);
+                    }
+                }
+            }
+            i += 1;
+        }
+        return Ok(raw);
+    }
+    for (i, line) in text.lines().enumerate() {
+        let toks: Vec<&str> = line.split_whitespace().collect();
+        // Control header "slat d1 flap d2 ...".
+        if toks.len() >= 2
+            && toks.len() % 2 == 0
+            && toks.iter().skip(1).step_by(2).all(|t| is_dnum(t))
+        {
+            for pair in toks.chunks(2) {
+                let k: usize = pair[1][1..].parse().unwrap_or(0);
+                if k >= 1 {
+                    if raw.controls.len() < k {
+                        raw.controls.resize(k, String::new());
+                    }
+                    raw.controls[k - 1] = pair[0].to_string();
+                }
+            }
+            continue;
+        }
+        let mut j = 0;
+        while j < toks.len() {
+            let t = toks[j];
+            let (name, val) = if t == "=" && j >= 1 && j + 1 < toks.len() {
+                (toks[j - 1], toks[j + 1])
+            } else if let Some(v) = t.strip_prefix('=').filter(|v| !v.is_empty()) {
+                if j == 0 {
+                    j += 1;
+                    continue;
+                }
+                (toks[j - 1], v)
+            } else {
+                j += 1;
+                continue;
+            };
+            // Multi-word labels such as "Clb Cnr / Clr Cnb =" are not derivatives.
+            let multi = j >= 2 && toks[j - 2] == "/";
+            if !multi && !name.starts_with('|') {
+                let v: f64 = val.parse().map_err(|_| bad(i + 1, name, val))?;
+                raw.put(name, v);
+            }
+            j += 2;
+        }
+    }
+    Ok(raw)
+}
+
+/// Reads an AVL `.st` file into mavid terms. `controls` maps AVL controls (by name, "d1" or
+/// "d01") to mavid controls; `control_unit` is the unit of AVL's deflection variable (degrees
+/// unless the user's AVL setup says otherwise).
+pub fn read(
+    path: &Path,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, AvlError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| AvlError::Io {
+        file: file.clone(),
+        source: e,
+    })?;
+    let raw = parse_raw(&text, &file)?;
+    convert(&raw, &file, controls, control_unit)
+}
+
+pub fn convert(
+    raw: &AvlRaw,
+    file: &str,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, AvlError> {
+    let need = |k: &str| {
+        raw.get(k).ok_or_else(|| AvlError::Missing {
+            file: file.to_string(),
+            field: k.to_string(),
+        })
+    };
+    let alpha = need("Alpha")?.to_radians();
+    let beta = need("Beta")?.to_radians();
+    need("CLa")?;
+    let (ca, sa) = (alpha.cos(), alpha.sin());
+    let mut set = DerivativeSet {
+        file: file.to_string(),
+        reference: Reference {
+            s: raw.get("Sref"),
+            b: raw.get("Bref"),
+            c: raw.get("Cref"),
+            point: match (raw.get("Xref"), raw.get("Yref"), raw.get("Zref")) {
+                (Some(x), Some(y), Some(z)) => Some([x, y, z]),
+                _ => None,
+            },
+            alpha,
+            beta,
+            v: None,
+        },
+        ..Default::default()
+    };
+    let add = |set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: String| {
+        set.derivatives.push(Derivative {
+            coef,
+            term,
+            value: v,
+            field,
+        });
+    };
+    let m = |r: Regressor| Monomial::of(&[(r, 1)]);
+    // Stability-axis name of each mavid coefficient.
+    let stab = [
+        (Coef::CL, "CL"),
+        (Coef::CD, "CD"),
+        (Coef::CY, "CY"),
+        (Coef::Cm, "Cm"),
+    ];
+    // Variables: alpha, beta and controls rotate nothing; rates rotate.
+    let mut vars: Vec<(String, Monomial, f64)> = vec![
+        ("a".into(), m(Regressor::Alpha), 1.0),
+        ("b".into(), m(Regressor::Beta), 1.0),
+    ];
+    let mut unmapped = Vec::new();
+    let ncontrols = raw
+        .order
+        .iter()
+        .filter_map(|k| k.strip_prefix("CLd"))
+        .filter(|s| s.bytes().all(|b| b.is_ascii_digit()))
+        .count()
+        .max(raw.controls.len());
+    for k in 1..=ncontrols {
+        let name = raw.controls.get(k - 1).cloned().unwrap_or_default();
+        let map = controls
+            .iter()
+            .find(|c| c.key == name || c.key == format!("d{k}") || c.key == format!("d{k:02}"));
+        let suffix = if raw.get(&format!("CLd{k:02}")).is_some() {
+            format!("d{k:02}")
+        } else {
+            format!("d{k}")
+        };
+        match map {
+            Some(c) => vars.push((suffix, m(c.to), c.sign * control_unit.to_per_rad())),
+            None => unmapped.push(format!("{suffix} ({name})")),
+        }
+    }
+    for (suf, term, scale) in &vars {
+        for (coef, nm) in stab {
+            if let Some(v) = raw.get(&format!("{nm}{suf}")) {
+                add(
+                    &mut set,
+                    coef,
+                    term.clone(),
+                    v * scale,
+                    format!("{nm}{suf}"),
+                );
+            }
+        }
+        if let (Some(l), Some(n)) = (raw.get(&format!("Cl{suf}")), raw.get(&format!("Cn{suf}"))) {
+            add(
+                &mut set,
+                Coef::Cl,
+                term.clone(),
+                scale * (ca * l - sa * n),
+                format!("Cl'{suf}, Cn'{suf} rotated to body axes"),
+            );
+            add(
+                &mut set,
+                Coef::Cn,
+                term.clone(),
+                scale * (sa * l + ca * n),
+                format!("Cl'{suf}, Cn'{suf} rotated to body axes"),
+            );
+        }
+    }
+    // Rates: q' = q; p', r' rotate.
+    for (coef, nm) in stab {
+        if let Some(v) = raw.get(&format!("{nm}q")) {
+            add(&mut set, coef, m(Regressor::QHat), v, format!("{nm}q"));
+        }
+    }
+    if let (Some(lq), Some(nq)) = (raw.get("Clq"), raw.get("Cnq")) {
+        add(
+            &mut set,
+            Coef::Cl,
+            m(Regressor::QHat),
+            ca * lq - sa * nq,
+            "Clq, Cnq rotated".into(),
+        );
+        add(
+            &mut set,
+            Coef::Cn,
+            m(Regressor::QHat),
+            sa * lq + ca * nq,
+            "Clq, Cnq rotated".into(),
+        );
+    }
+    for (coef, nm) in stab {
+        if let (Some(p), Some(r)) = (raw.get(&format!("{nm}p")), raw.get(&format!("{nm}r"))) {
+            add(
+                &mut set,
+                coef,
+                m(Regressor::PHat),
+                ca * p - sa * r,
+                format!("{nm}p, {nm}r rotated"),
+            );
+            add(
+                &mut set,
+                coef,
+                m(Regressor::RHat),
+                sa * p + ca * r,
+                format!("{nm}p, {nm}r rotated"),
+            );
+        }
+    }
+    if let (Some(lp), Some(lr), Some(np), Some(nr)) = (
+        raw.get("Clp"),
+        raw.get("Clr"),
+        raw.get("Cnp"),
+        raw.get("Cnr"),
+    ) {
+        // D_body = R M R^T with M = [[Clp, Clr], [Cnp, Cnr]].
+        let mm = [[lp, lr], [np, nr]];
+        let r = [[ca, -sa], [sa, ca]];
+        let mut rm = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                rm[i][j] = (0..2).map(|k| r[i][k] * mm[k][j]).sum();
+            }
+        }
+        let mut d = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                d[i][j] = (0..2).map(|k| rm[i][k] * r[j][k]).sum();
+            }
+        }
+        let f = "Clp, Clr, Cnp, Cnr rotated to body axes".to_string();
+        add(&mut set, Coef::Cl, m(Regressor::PHat), d[0][0], f.clone());
+        add(&mut set, Coef::Cl, m(Regressor::RHat), d[0][1], f.clone());
+        add(&mut set, Coef::Cn, m(Regressor::PHat), d[1][0], f.clone());
+        add(&mut set, Coef::Cn, m(Regressor::RHat), d[1][1], f);
+    }
+    // Totals at the run state -> constant terms (C0 = C - C_alpha alpha - C_beta beta).
+    let tot = |k: &str| raw.get(k);
+    let lt = tot("Cl'tot").or(tot("Cltot"));
+    let nt = tot("Cn'tot").or(tot("Cntot"));
+    let body_l = match (lt, nt, tot("Cl'tot")) {
+        (Some(l), Some(n), Some(_)) => Some((ca * l - sa * n, sa * l + ca * n)),
+        (Some(l), Some(n), None) => Some((l, n)),
+        _ => None,
+    };
+    let mut totals: Vec<(Coef, f64)> = Vec::new();
+    for (coef, k) in [
+        (Coef::CL, "CLtot"),
+        (Coef::CD, "CDtot"),
+        (Coef::CY, "CYtot"),
+        (Coef::Cm, "Cmtot"),
+    ] {
+        if let Some(v) = tot(k) {
+            totals.push((coef, v));
+        }
+    }
+    if let Some((l, n)) = body_l {
+        totals.push((Coef::Cl, l));
+        totals.push((Coef::Cn, n));
+    }
+    for (coef, v) in totals {
+        let s = |r: Regressor| set.get(coef, &m(r)).map_or(0.0, |d| d.value);
+        let c0 = v - s(Regressor::Alpha) * alpha - s(Regressor::Beta) * beta;
+        add(
+            &mut set,
+            coef,
+            Monomial::constant(),
+            c0,
+            format!("{coef}tot at the run state minus the alpha and beta terms"),
+        );
+    }
+    if !unmapped.is_empty() {
+        set.notes.push(format!(
+            "AVL control(s) {} not mapped to de_sym/de_asy/dr by the manifest: ignored",
+            unmapped.join(", ")
+        ));
+    }
+    set.controls = unmapped;
+    set.notes.push(format!(
+        "stability-axis Cl', Cn', p', r' rotated to body axes at the run alpha {:.4} deg; control derivatives x {} (declared {:?})",
+        alpha.to_degrees(),
+        control_unit.to_per_rad(),
+        control_unit
+    ));
+    Ok(set)
+}

@@ -1,0 +1,133 @@
+//! What the aerodynamic importers (Tornado, AVL) produce: derivatives already converted to
+//! mavid's terms (body axes x fwd, y right, z down; CL and CD in stability axes; rates
+//! non-dimensional; per radian), with the field each came from.
+
+use crate::model::{Coef, Monomial};
+
+/// One imported term.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derivative {
+    pub coef: Coef,
+    pub term: Monomial,
+    pub value: f64,
+    /// The field it came from, as the tool names it ("Cm_Q", "Clb", "CLd01").
+    pub field: String,
+}
+
+/// A tool's reference values (lengths in the tool's units, as written).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Reference {
+    pub s: Option<f64>,
+    pub b: Option<f64>,
+    pub c: Option<f64>,
+    /// Moment reference point in the tool's geometry frame.
+    pub point: Option<[f64; 3]>,
+    /// Run state: alpha, beta (rad), airspeed.
+    pub alpha: f64,
+    pub beta: f64,
+    pub v: Option<f64>,
+}
+
+/// A set of derivatives from one file.
+#[derive(Debug, Clone, Default)]
+pub struct DerivativeSet {
+    pub file: String,
+    pub reference: Reference,
+    pub derivatives: Vec<Derivative>,
+    /// Control-derivative columns that no manifest mapping claimed (name, index).
+    pub controls: Vec<String>,
+    pub notes: Vec<String>,
+}
+
+impl DerivativeSet {
+    pub fn get(&self, coef: Coef, term: &Monomial) -> Option<&Derivative> {
+        self.derivatives
+            .iter()
+            .find(|d| d.coef == coef && &d.term == term)
+    }
+}
+
+/// How a tool's control column maps onto mavid's controls.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlMap {
+    /// The tool's name or number for the control ("elevator", "d01", "1").
+    pub key: String,
+    pub to: crate::model::Regressor,
+    /// Multiplies the derivative (e.g. -1 when the tool's positive deflection is mavid's
+    /// negative).
+    pub sign: f64,
+}
+
+/// Units of derivatives with respect to angles, declared per source, never guessed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AngleUnit {
+    PerRad,
+    PerDeg,
+}
+
+impl AngleUnit {
+    pub fn parse(s: &str) -> Option<AngleUnit> {
+        match s {
+            "per_rad" | "1/rad" | "rad" => Some(AngleUnit::PerRad),
+            "per_deg" | "1/deg" | "deg" => Some(AngleUnit::PerDeg),
+            _ => None,
+        }
+    }
+    /// Factor that turns a derivative in this unit into per radian.
+    pub fn to_per_rad(self) -> f64 {
+        match self {
+            AngleUnit::PerRad => 1.0,
+            AngleUnit::PerDeg => 180.0 / std::f64::consts::PI,
+        }
+    }
+}
+
+/// Moves moment derivatives from the tool's reference point to the CG (small-angle forms):
+/// with d = reference point - CG in body axes,
+/// Cm += (d_x CL - d_z CD) / c, Cn += d_x CY / b, Cl -= d_z CY / b, term by term.
+pub fn transfer_to_cg(set: &mut DerivativeSet, d: [f64; 3], b: f64, c: f64) {
+    if d == [0.0; 3] {
+        return;
+    }
+    let snapshot = set.derivatives.clone();
+    let find = |coef: Coef, term: &Monomial| {
+        snapshot
+            .iter()
+            .find(|x| x.coef == coef && &x.term == term)
+            .map_or(0.0, |x| x.value)
+    };
+    let mut added: Vec<Derivative> = Vec::new();
+    let mut terms: Vec<Monomial> = snapshot.iter().map(|x| x.term.clone()).collect();
+    terms.sort();
+    terms.dedup();
+    for t in terms {
+        let (cl, cd, cy) = (find(Coef::CL, &t), find(Coef::CD, &t), find(Coef::CY, &t));
+        for (coef, delta) in [
+            (Coef::Cm, (d[0] * cl - d[2] * cd) / c),
+            (Coef::Cn, d[0] * cy / b),
+            (Coef::Cl, -d[2] * cy / b),
+        ] {
+            if delta == 0.0 {
+                continue;
+            }
+            match set
+                .derivatives
+                .iter_mut()
+                .find(|x| x.coef == coef && x.term == t)
+            {
+                Some(x) => x.value += delta,
+                None => added.push(Derivative {
+                    coef,
+                    term: t.clone(),
+                    value: delta,
+                    field: format!("moment transfer of {t} terms"),
+                }),
+            }
+        }
+    }
+    set.derivatives.extend(added);
+    set.notes.push(format!(
+        "moment derivatives moved from the reference point to the CG (d = [{:.4}, {:.4}, {:.4}] in body axes)",
+        d[0], d[1], d[2]
+    ));
+}

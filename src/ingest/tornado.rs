@@ -1,0 +1,300 @@
+//! Tornado VLM results as written by its `texport.m` ("Export simple state results to
+//! textfile"): `%`-comment section headers, one value per line followed by TAB and `% name`,
+//! control derivatives as TAB-separated rows (one column per control surface).
+//!
+//! Tornado's frame is its geometry frame, x aft, y right (starboard), z up: its Cl and Cn are
+//! about x aft and z up, and its roll and yaw rates P, R likewise. mavid's body axes are x fwd,
+//! y right, z down, so Cl and Cn change sign, and so does every derivative with respect to P or
+//! R (Cl_P, Cl_R, Cn_P, Cn_R change twice and keep theirs). CL, CD (wind axes), CY (along y) and
+//! Cm (about y) keep their signs, as do alpha, beta and Q. (Check on the shipped C182 case:
+//! Tornado's Cn_b = -0.115, Cl_b = +0.022 become the stable +0.115, -0.022.) Rate derivatives
+//! are per non-dimensional rate (p b / 2V, q c / 2V, r b / 2V). Known Tornado bug: the "Pitch
+//! rate derivatives" block repeats the roll-rate values and `_P` labels; when it does, mavid
+//! drops that block and says so.
+
+use super::derivs::{AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
+use crate::model::{Coef, Monomial, Regressor};
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum TornadoError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: line {line}, field \"{field}\": \"{text}\" is not a number")]
+    NotNumber {
+        file: String,
+        line: usize,
+        field: String,
+        text: String,
+    },
+    #[error("{file}: not a Tornado texport file (no \"%Tornado exported result data\" header and no \"% CL_a\" line)")]
+    NotTornado { file: String },
+    #[error("{file}: section \"{section}\" field \"{field}\" missing")]
+    Missing {
+        file: String,
+        section: String,
+        field: String,
+    },
+}
+
+/// A raw line of values with its label, section and line number.
+#[derive(Debug, Clone)]
+struct Entry {
+    section: String,
+    label: String,
+    values: Vec<f64>,
+    line: usize,
+}
+
+fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>, TornadoError> {
+    let mut section = String::new();
+    let mut out = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim_end();
+        let t = line.trim_start();
+        if t.is_empty() || t.starts_with("%--") {
+            continue;
+        }
+        if let Some(h) = t.strip_prefix('%') {
+            let h = h.trim();
+            if h.ends_with(':') {
+                section = h.trim_end_matches(':').trim().to_string();
+            }
+            continue;
+        }
+        let Some((vals, label)) = line.split_once('%') else {
+            continue; // "End of file"
+        };
+        let label = label.trim().to_string();
+        let mut values = Vec::new();
+        for tok in vals.split_whitespace() {
+            match tok.parse::<f64>() {
+                Ok(v) => values.push(v),
+                Err(_) => {
+                    return Err(TornadoError::NotNumber {
+                        file: file.to_string(),
+                        line: i + 1,
+                        field: label,
+                        text: tok.to_string(),
+                    })
+                }
+            }
+        }
+        out.push(Entry {
+            section: section.clone(),
+            label,
+            values,
+            line: i + 1,
+        });
+    }
+    Ok(out)
+}
+
+fn coef_of(name: &str) -> Option<Coef> {
+    Coef::parse(name)
+}
+
+/// Sign of a Tornado coefficient in mavid's body axes.
+fn coef_sign(c: Coef) -> f64 {
+    match c {
+        Coef::Cl | Coef::Cn => -1.0,
+        _ => 1.0,
+    }
+}
+
+/// Reads a Tornado texport file. `controls` maps control-surface columns ("1", "2", ...) to
+/// mavid controls; `control_unit` declares the control derivatives' unit (Tornado's own are per
+/// radian); alpha/beta derivatives are per radian in Tornado and read as such.
+pub fn read(
+    path: &Path,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, TornadoError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| TornadoError::Io {
+        file: file.clone(),
+        source: e,
+    })?;
+    parse(&text, &file, controls, control_unit)
+}
+
+pub fn parse(
+    text: &str,
+    file: &str,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, TornadoError> {
+    let entries = parse_entries(text, file)?;
+    if !text.contains("Tornado exported result data") && !entries.iter().any(|e| e.label == "CL_a")
+    {
+        return Err(TornadoError::NotTornado {
+            file: file.to_string(),
+        });
+    }
+    let find = |section: &str, prefix: &str| {
+        entries
+            .iter()
+            .find(|e| e.section == section && e.label.starts_with(prefix))
+            .and_then(|e| e.values.first().copied())
+    };
+    let mut set = DerivativeSet {
+        file: file.to_string(),
+        ..Default::default()
+    };
+    let alpha = find("State", "Angle of attack").unwrap_or(0.0);
+    let beta = find("State", "Angle of sideslip").unwrap_or(0.0);
+    set.reference = Reference {
+        s: find("Reference units", "Reference area"),
+        b: find("Reference units", "Reference span"),
+        c: find("Reference units", "Mean Aero Chord"),
+        point: None,
+        alpha,
+        beta,
+        v: find("State", "Airspeed"),
+    };
+    let push = |set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: &str| {
+        if v.is_nan() {
+            set.notes
+                .push(format!("{field}: NaN in the file (not given), no term"));
+            return;
+        }
+        set.derivatives.push(Derivative {
+            coef,
+            term,
+            value: v,
+            field: field.to_string(),
+        });
+    };
+    // Derivative blocks: (section, label suffix, regressor, sign of the variable).
+    let blocks: [(&str, &str, Regressor, f64); 5] = [
+        ("Alpha derivatives", "_a", Regressor::Alpha, 1.0),
+        ("Beta derivatives", "_b", Regressor::Beta, 1.0),
+        ("Roll rate derivatives", "_P", Regressor::PHat, -1.0),
+        ("Pitch rate derivatives", "_Q", Regressor::QHat, 1.0),
+        ("Yaw rate derivatives", "_R", Regressor::RHat, -1.0),
+    ];
+    let roll: Vec<(String, f64)> = entries
+        .iter()
+        .filter(|e| e.section == "Roll rate derivatives")
+        .map(|e| {
+            (
+                e.label.clone(),
+                e.values.first().copied().unwrap_or(f64::NAN),
+            )
+        })
+        .collect();
+    for (section, suffix, reg, vsign) in blocks {
+        let mut rows: Vec<&Entry> = entries.iter().filter(|e| e.section == section).collect();
+        if section == "Pitch rate derivatives" && rows.iter().any(|e| e.label.ends_with("_P")) {
+            let same: Vec<(String, f64)> = rows
+                .iter()
+                .map(|e| {
+                    (
+                        e.label.clone(),
+                        e.values.first().copied().unwrap_or(f64::NAN),
+                    )
+                })
+                .collect();
+            if same == roll {
+                set.notes.push("\"Pitch rate derivatives\" repeats the roll-rate block (Tornado texport bug): no q_hat derivatives from this file".into());
+                continue;
+            }
+            set.notes.push("\"Pitch rate derivatives\" block is labelled *_P but differs from the roll-rate block: read as q derivatives".into());
+        }
+        rows.retain(|e| !e.values.is_empty());
+        for e in rows {
+            let name = e.label.split_whitespace().next().unwrap_or("");
+            let base = name
+                .strip_suffix(suffix)
+                .or_else(|| name.strip_suffix(&suffix.to_lowercase()))
+                .or_else(|| name.strip_suffix("_P"));
+            let Some(coef) = base.and_then(coef_of) else {
+                continue;
+            };
+            push(
+                &mut set,
+                coef,
+                Monomial::of(&[(reg, 1)]),
+                e.values[0] * coef_sign(coef) * vsign,
+                name,
+            );
+        }
+    }
+    // Coefficients at the run state -> constant terms: C0 = C - C_a alpha - C_b beta.
+    let coef_rows: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| e.section == "Coefficients")
+        .collect();
+    for c in Coef::ALL {
+        let Some(e) = coef_rows.iter().find(|e| e.label == c.name()) else {
+            continue;
+        };
+        let v = e.values.first().copied().unwrap_or(f64::NAN) * coef_sign(c);
+        let slope = |r: Regressor| {
+            set.get(c, &Monomial::of(&[(r, 1)]))
+                .map_or(0.0, |d| d.value)
+        };
+        let mut c0 = v;
+        if alpha != 0.0 {
+            c0 -= slope(Regressor::Alpha) * alpha;
+        }
+        if beta != 0.0 {
+            c0 -= slope(Regressor::Beta) * beta;
+        }
+        let field = if alpha != 0.0 || beta != 0.0 {
+            format!("{} - {}_a alpha - {}_b beta", c.name(), c.name(), c.name())
+        } else {
+            c.name().to_string()
+        };
+        push(&mut set, c, Monomial::constant(), c0, &field);
+    }
+    // Control derivatives: rows "CL_d" ... with one column per surface.
+    let ctrl_rows: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| {
+            e.section
+                .starts_with("Control surface deflection derivatives")
+        })
+        .collect();
+    let ncols = ctrl_rows.iter().map(|e| e.values.len()).max().unwrap_or(0);
+    for k in 0..ncols {
+        let key = (k + 1).to_string();
+        let Some(map) = controls.iter().find(|m| m.key == key) else {
+            set.controls.push(format!("#{key}"));
+            continue;
+        };
+        for e in &ctrl_rows {
+            let name = e.label.split_whitespace().next().unwrap_or("");
+            let Some(coef) = name.strip_suffix("_d").and_then(coef_of) else {
+                continue;
+            };
+            if let Some(v) = e.values.get(k) {
+                push(
+                    &mut set,
+                    coef,
+                    Monomial::of(&[(map.to, 1)]),
+                    v * coef_sign(coef) * map.sign * control_unit.to_per_rad(),
+                    &format!("{name} #{key}"),
+                );
+            }
+        }
+    }
+    if !set.controls.is_empty() {
+        set.notes.push(format!(
+            "control surface column(s) {} not mapped to de_sym/de_asy/dr by the manifest: ignored",
+            set.controls.join(", ")
+        ));
+    }
+    if set.derivatives.is_empty() {
+        return Err(TornadoError::Missing {
+            file: file.to_string(),
+            section: "Alpha derivatives".into(),
+            field: "CL_a".into(),
+        });
+    }
+    let _ = entries.iter().map(|e| e.line).max();
+    Ok(set)
+}
