@@ -6,6 +6,7 @@
 //! `conventions.md` (SI inside; NED earth frame; body x forward, y right, z down).
 
 pub mod atmosphere;
+pub mod build;
 pub mod commands;
 pub mod dynamics;
 pub mod fit;

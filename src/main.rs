@@ -20,6 +20,8 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
     Diff(commands::diff::DiffArgs),
     Fit(commands::fit::FitArgs),
+    Build(commands::build::BuildArgs),
+    Sources(commands::sources::SourcesArgs),
 }
 
 fn main() {
@@ -36,6 +38,8 @@ fn main() {
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Diff(a) => commands::diff::run(a),
         Command::Fit(a) => commands::fit::run(a),
+        Command::Build(a) => commands::build::run(a),
+        Command::Sources(a) => commands::sources::run(a),
     };
     std::process::exit(status.code());
 }

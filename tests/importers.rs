@@ -171,7 +171,7 @@ fn avl_classic_st() {
 fn avl_352_machine_readable_st() {
     let p = shared("avl/AVLWrapper_avl352_supra.st");
     let raw = avl::parse_raw(&std::fs::read_to_string(&p).unwrap(), "supra").unwrap();
-    assert_eq!(raw.get("CLa"), Some(5.888838331295490));
+    assert_eq!(raw.get("CLa"), "5.888838331295490".parse().ok());
     assert_eq!(raw.get("Cmq"), Some(-1.700620677501793E+01));
     assert_eq!(raw.get("Sref"), Some(1.034e3));
     assert_eq!(raw.get("CLd03"), Some(7.092245908174205E-03));
@@ -183,7 +183,7 @@ fn avl_352_machine_readable_st() {
     )
     .unwrap();
     assert!((val(&s, Coef::CL, "de_sym") - 7.092245908174205E-03f64.to_degrees()).abs() < 1e-12);
-    assert_eq!(val(&s, Coef::CD, "alpha"), 1.520627308869970E-01);
+    assert_eq!(Some(val(&s, Coef::CD, "alpha")), "1.520627308869970E-01".parse().ok());
     assert!((s.reference.alpha - 3.709608961378886f64.to_radians()).abs() < 1e-15);
     let e = avl::parse_raw("  Alpha =  abc\n", "x.st")
         .unwrap_err()

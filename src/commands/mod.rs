@@ -1,10 +1,12 @@
 //! What each `mavid` subcommand does. Each takes its parsed arguments and returns the exit
 //! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
 
+pub mod build;
 pub mod diff;
 pub mod fit;
 pub mod inspect;
 pub mod simulate;
+pub mod sources;
 
 use std::fmt::Display;
 

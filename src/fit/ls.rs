@@ -64,7 +64,7 @@ pub fn wls(cols: &Columns, y: &[f64], w: &[f64]) -> Result<Solution, LsError> {
         return Err(LsError::TooFewPoints { n, p });
     }
     let d = col_norms(cols, w);
-    if let Some(j) = d.iter().position(|v| !(*v > 0.0)) {
+    if let Some(j) = d.iter().position(|v| v.is_nan() || *v <= 0.0) {
         return Err(LsError::Collinear(j + 1));
     }
     let sw: Vec<f64> = w.iter().map(|v| v.sqrt()).collect();
@@ -138,7 +138,7 @@ pub fn huber(cols: &Columns, y: &[f64]) -> Result<Solution, LsError> {
     for _ in 0..50 {
         let abs: Vec<f64> = sol.resid.iter().map(|r| r.abs()).collect();
         let scale = median(&abs) / 0.6745;
-        if !(scale > 0.0) {
+        if scale.is_nan() || scale <= 0.0 {
             break;
         }
         let new_w: Vec<f64> = sol

@@ -88,7 +88,7 @@ fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
 
 /// P(F > f) for an F distribution with (d1, d2) degrees of freedom.
 pub fn f_sf(f: f64, d1: f64, d2: f64) -> f64 {
-    if !(f > 0.0) {
+    if f.is_nan() || f <= 0.0 {
         return 1.0;
     }
     beta_inc(d2 / 2.0, d1 / 2.0, d2 / (d2 + d1 * f))

@@ -36,6 +36,8 @@ pub struct DerivativeSet {
     pub derivatives: Vec<Derivative>,
     /// Control-derivative columns that no manifest mapping claimed (name, index).
     pub controls: Vec<String>,
+    /// Fields the file gives as NaN (not given).
+    pub nan_fields: Vec<String>,
     pub notes: Vec<String>,
 }
 

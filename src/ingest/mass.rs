@@ -315,7 +315,7 @@ pub fn read_components(
             parts.push((m, r, tensor_from(vals, products)));
         }
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Err(MassError::Format {
             file,
             why: "no component with positive mass".into(),

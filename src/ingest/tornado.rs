@@ -157,8 +157,7 @@ pub fn parse(
     };
     let push = |set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: &str| {
         if v.is_nan() {
-            set.notes
-                .push(format!("{field}: NaN in the file (not given), no term"));
+            set.nan_fields.push(field.to_string());
             return;
         }
         set.derivatives.push(Derivative {
@@ -281,6 +280,13 @@ pub fn parse(
                 );
             }
         }
+    }
+    if !set.nan_fields.is_empty() {
+        set.notes.push(format!(
+            "{} field(s) are NaN in the file (not given) and make no term: {}",
+            set.nan_fields.len(),
+            set.nan_fields.join(", ")
+        ));
     }
     if !set.controls.is_empty() {
         set.notes.push(format!(

@@ -1,0 +1,176 @@
+//! `mavid build MANIFEST.toml -o aircraft.toml [--force]`: one versioned aircraft file from
+//! the characterization sources a manifest names (rules in [`crate::build`]).
+
+use super::{g6, print_json, table, unusable, Status};
+use crate::model::{self, revision, HistoryEntry};
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Build an aircraft file from a manifest: sources (wind-tunnel sweeps or fits, Tornado, AVL,
+/// CAD mass data, fixed values), the model's terms, and per term the source that wins.
+///
+/// Exit status 0 when written, 1 when the built model fails validation (nothing written),
+/// 2 for unusable input or an existing output without --force.
+#[derive(Debug, Args)]
+pub struct BuildArgs {
+    pub manifest: PathBuf,
+    /// The aircraft file to write.
+    #[arg(short = 'o', long = "out")]
+    pub out: PathBuf,
+    /// Replace an existing output (the new model becomes its child revision).
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &BuildArgs) -> Status {
+    if a.out.exists() && !a.force {
+        return unusable(format!(
+            "{}: already exists; pass --force to replace it",
+            a.out.display()
+        ));
+    }
+    let loaded = match crate::build::load(&a.manifest) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
+    let (built, choices, mut notes) = match loaded.build() {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    let command = format!(
+        "mavid build {} -o {}{}",
+        a.manifest.display(),
+        a.out.display(),
+        if a.force { " --force" } else { "" }
+    );
+    let inputs = loaded.inputs.clone();
+    let ac = match (a.out.exists(), model::load(&a.out)) {
+        (true, Ok((parent, _))) => {
+            let d = model::diff::diff(&parent, &built);
+            let o = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
+            let mut changes: Vec<String> = Vec::new();
+            for t in &d.added {
+                changes.push(format!("added {} {} = {}", t.coef, t.term, o(t.new_value)));
+            }
+            for t in &d.removed {
+                changes.push(format!("removed {} {}", t.coef, t.term));
+            }
+            for t in &d.changed {
+                changes.push(format!(
+                    "{} {}: {} -> {}",
+                    t.coef,
+                    t.term,
+                    o(t.old_value),
+                    o(t.new_value)
+                ));
+            }
+            for f in d.fields.iter().filter(|f| f.field != "revision") {
+                changes.push(format!("{}: {} -> {}", f.field, f.old, f.new));
+            }
+            if changes.is_empty() {
+                changes.push("rebuilt from the manifest; no change".into());
+            }
+            let mut child = revision::child_of(&parent, &command, &inputs, changes);
+            child.name = built.name.clone();
+            child.geometry = built.geometry;
+            child.mass = built.mass;
+            child.propulsion = built.propulsion;
+            child.actuators = built.actuators;
+            child.aero = built.aero.clone();
+            child
+        }
+        (exists, _) => {
+            if exists {
+                notes.push(format!(
+                    "{} was not a valid aircraft file: replaced as revision 1",
+                    a.out.display()
+                ));
+            }
+            let mut ac = built.clone();
+            ac.history.push(HistoryEntry {
+                revision: 1,
+                time: revision::utc_now(),
+                command: command.clone(),
+                inputs: inputs.clone(),
+                changes: vec![format!(
+                    "first revision: {} terms from {}",
+                    ac.aero.len(),
+                    a.manifest.display()
+                )],
+            });
+            ac
+        }
+    };
+    let report = model::check_str(&ac.to_toml(), &a.out);
+    if !report.errors.is_empty() {
+        for e in &report.errors {
+            eprintln!("mavid: built model is invalid: {e}");
+        }
+        return Status::Failed;
+    }
+    if let Err(e) = revision::save(&ac, &a.out, a.force) {
+        return unusable(e);
+    }
+    let m = ac.mass;
+    if a.json {
+        print_json(&json!({
+            "manifest": a.manifest.display().to_string(),
+            "out": a.out.display().to_string(),
+            "revision": ac.revision,
+            "hash": revision::content_hash(&ac),
+            "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz,
+                     "m_source": loaded.mass_value.1, "inertia_source": format!("{}: {}", loaded.inertia.1, loaded.inertia.0.file)},
+            "terms": choices.iter().map(|c| json!({
+                "coef": c.coef.to_string(), "term": c.term.to_string(),
+                "value": c.offer.as_ref().map(|o| o.value), "sigma": c.offer.as_ref().and_then(|o| o.sigma),
+                "from": c.source, "why": c.why,
+                "source": c.offer.as_ref().map(|o| o.source.clone()),
+            })).collect::<Vec<_>>(),
+            "notes": notes,
+            "warnings": report.warnings,
+        }));
+    } else {
+        println!(
+            "{}: {} revision {} from {}",
+            a.out.display(),
+            ac.name,
+            ac.revision,
+            a.manifest.display()
+        );
+        println!(
+            "mass m = {} kg ({}); inertia from {} ({}), body axes: Ixx {} Iyy {} Izz {} Ixy {} Ixz {} Iyz {} kg m^2",
+            g6(m.m), loaded.mass_value.1, loaded.inertia.1, loaded.inertia.0.file,
+            g6(m.ixx), g6(m.iyy), g6(m.izz), g6(m.ixy), g6(m.ixz), g6(m.iyz)
+        );
+        let rows: Vec<Vec<String>> = choices
+            .iter()
+            .map(|c| {
+                vec![
+                    c.coef.to_string(),
+                    c.term.to_string(),
+                    c.offer.as_ref().map_or("-".into(), |o| g6(o.value)),
+                    c.offer
+                        .as_ref()
+                        .and_then(|o| o.sigma)
+                        .map_or("-".into(), g6),
+                    c.source.clone().unwrap_or_else(|| "(left out)".into()),
+                    c.why.clone(),
+                ]
+            })
+            .collect();
+        print!(
+            "{}",
+            table(&["coef", "term", "value", "sigma", "from", "why"], &rows)
+        );
+        for n in &notes {
+            println!("note: {n}");
+        }
+        for w in &report.warnings {
+            println!("warning: {w}");
+        }
+    }
+    Status::Success
+}

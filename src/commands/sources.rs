@@ -1,0 +1,110 @@
+//! `mavid sources MANIFEST.toml`: every source's value of every derivative side by side (the
+//! form of thesis Table 5-4), the one the build would take, and disagreements flagged.
+
+use super::{g6, print_json, table, unusable, Status};
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Print all sources of a manifest side by side for every derivative, mark the chosen one
+/// (`*`), and flag values that disagree beyond their uncertainties (2 combined sigmas; a source
+/// without a sigma counts as +-10% unless [choose].relative_uncertainty says otherwise).
+///
+/// Exit status 0 (disagreements are reported, not failures), 2 for unusable input.
+#[derive(Debug, Args)]
+pub struct SourcesArgs {
+    pub manifest: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &SourcesArgs) -> Status {
+    let l = match crate::build::load(&a.manifest) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
+    let rows = crate::build::side_by_side(&l);
+    let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
+    if a.json {
+        print_json(&json!({
+            "manifest": a.manifest.display().to_string(),
+            "sources": names,
+            "relative_uncertainty": l.relative_uncertainty,
+            "derivatives": rows.iter().map(|r| json!({
+                "coef": r.coef.to_string(),
+                "term": r.term.to_string(),
+                "values": r.offers.iter().map(|(n, o)| (n.clone(), json!({"value": o.value, "sigma": o.sigma}))).collect::<serde_json::Map<_, _>>(),
+                "chosen": r.chosen,
+                "in_model": r.in_model,
+                "disagree": !r.disagree.is_empty(),
+                "disagreements": r.disagree.iter().map(|(x, y, k)| json!({"a": x, "b": y, "sigmas": k})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "anomalies": l.aero.iter().flat_map(|s| s.anomalies.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
+            "notes": l.aero.iter().flat_map(|s| s.notes.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
+        }));
+        return Status::Success;
+    }
+    let mut header: Vec<String> = vec!["derivative".into()];
+    header.extend(names.iter().cloned());
+    header.push("flag".into());
+    let rows_txt: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let mut v = vec![format!("{} {}", r.coef, r.term)];
+            for n in &names {
+                let cell = match r.offers.iter().find(|(m, _)| m == n) {
+                    None => "-".to_string(),
+                    Some((_, o)) => {
+                        let mut s = g6(o.value);
+                        if let Some(sg) = o.sigma {
+                            s.push_str(&format!(" +- {}", g6(sg)));
+                        }
+                        if r.chosen.as_deref() == Some(n.as_str()) {
+                            s.push_str(" *");
+                        }
+                        s
+                    }
+                };
+                v.push(cell);
+            }
+            let mut flag = String::new();
+            if !r.disagree.is_empty() {
+                flag = r
+                    .disagree
+                    .iter()
+                    .map(|(x, y, k)| format!("{x}/{y} differ {k:.1} sigma"))
+                    .collect::<Vec<_>>()
+                    .join("; ");
+            }
+            if !r.in_model {
+                flag = if flag.is_empty() {
+                    "not in model".into()
+                } else {
+                    format!("{flag}; not in model")
+                };
+            }
+            v.push(flag);
+            v
+        })
+        .collect();
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    println!(
+        "{}: per radian, mavid body axes; * = used by `mavid build`",
+        a.manifest.display()
+    );
+    print!("{}", table(&h, &rows_txt));
+    let n_dis = rows.iter().filter(|r| !r.disagree.is_empty()).count();
+    println!(
+        "{n_dis} of {} derivatives have sources that disagree beyond their uncertainties",
+        rows.len()
+    );
+    for s in &l.aero {
+        for an in &s.anomalies {
+            println!("anomaly ({}): {an}", s.name);
+        }
+        for n in &s.notes {
+            println!("note ({}): {n}", s.name);
+        }
+    }
+    Status::Success
+}

@@ -1,0 +1,321 @@
+//! `mavid build` of the repo's AVCAAF manifest reproduces Table 5-4's chosen values, Table 5-3's
+//! rate derivatives and Table 5-2's inertias (after the frame conversion), i.e. the aerodynamic
+//! and mass content of ../shared/flight_tests/avcaaf_truth.toml, which was written from the same
+//! tables. Wind-tunnel terms come from fitting the reconstructed sweeps, so they match within
+//! their fit sigmas rather than exactly.
+
+use mavid::build;
+use mavid::model::{self, Coef, Monomial};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+#[test]
+fn avcaaf_build_matches_the_thesis_tables_and_the_truth_file() {
+    let l = build::load(&repo("avcaaf.toml")).unwrap();
+    let (ac, _choices, notes) = l.build().unwrap();
+    for n in &notes {
+        println!("note: {n}");
+    }
+    let (truth, _) = model::load(&repo("../shared/flight_tests/avcaaf_truth.toml")).unwrap();
+    // Same term structure.
+    let keys = |a: &model::Aircraft| {
+        let mut v: Vec<String> = a
+            .aero
+            .iter()
+            .map(|t| format!("{} {}", t.coef, t.term))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(keys(&ac), keys(&truth));
+    println!("coef term         built      sigma      truth   (b-t)/sigma  source");
+    for t in &truth.aero {
+        let b = ac.term(t.coef, &t.term).unwrap();
+        let src = b.source.as_deref().unwrap_or("");
+        match b.sigma {
+            Some(s) => {
+                let k = (b.value - t.value) / s;
+                println!(
+                    "{:4} {:8} {:10.5} {:10.5} {:10.5} {:8.2}  {}",
+                    t.coef,
+                    t.term.to_string(),
+                    b.value,
+                    s,
+                    t.value,
+                    k,
+                    &src[..src.len().min(40)]
+                );
+                assert!(
+                    k.abs() < 3.0,
+                    "{} {}: {} +- {} vs {}",
+                    t.coef,
+                    t.term,
+                    b.value,
+                    s,
+                    t.value
+                );
+                assert!(src.starts_with("tunnel"), "{src}");
+            }
+            None => {
+                println!(
+                    "{:4} {:8} {:10.5} {:>10} {:10.5}     exact  {}",
+                    t.coef,
+                    t.term.to_string(),
+                    b.value,
+                    "-",
+                    t.value,
+                    &src[..src.len().min(40)]
+                );
+                assert!(
+                    (b.value - t.value).abs() < 1e-12,
+                    "{} {}: {} vs {}",
+                    t.coef,
+                    t.term,
+                    b.value,
+                    t.value
+                );
+            }
+        }
+    }
+    // Table 5-4's bold choices and Table 5-3, exact where they come from Tornado.
+    let tornado = [
+        ("CD", "de_sym", 0.0274),
+        ("CY", "beta", -0.7121),
+        ("Cl", "beta", -0.0769),
+        ("Cn", "beta", 0.31274),
+        ("Cm", "q_hat", -6.0391),
+        ("CY", "p_hat", -0.2920),
+        ("CY", "r_hat", 0.7587),
+        ("Cn", "p_hat", 0.0190),
+        ("Cn", "r_hat", -0.3061),
+        ("Cl", "p_hat", -0.3857),
+        ("Cl", "r_hat", 0.3178),
+    ];
+    for (c, t, v) in tornado {
+        let x = ac
+            .term(Coef::parse(c).unwrap(), &Monomial::parse(t).unwrap())
+            .unwrap();
+        assert_eq!(x.value, v, "{c} {t}");
+        assert!(x
+            .source
+            .as_deref()
+            .unwrap()
+            .contains("tornado/avcaaf_texport.txt"));
+    }
+    // Tunnel choices of Table 5-4 within 3 sigma of the published tunnel column.
+    for (c, t, v) in [
+        ("CL", "de_sym", 0.7833),
+        ("Cm", "de_sym", -1.4177),
+        ("CY", "dr", 0.1377),
+        ("Cl", "dr", 0.0753),
+        ("Cn", "dr", -0.3312),
+        ("CY", "de_asy", 0.1556),
+        ("Cl", "de_asy", -0.0675),
+        ("Cn", "de_asy", -0.2920),
+    ] {
+        let x = ac
+            .term(Coef::parse(c).unwrap(), &Monomial::parse(t).unwrap())
+            .unwrap();
+        let s = x.sigma.unwrap();
+        assert!(
+            (x.value - v).abs() < 3.0 * s,
+            "{c} {t}: {} +- {s} vs {v}",
+            x.value
+        );
+    }
+    // Table 5-2 after the frame conversion; Table 1-1 mass and geometry.
+    let (m, tm) = (ac.mass, truth.mass);
+    println!(
+        "mass: m {} Ixx {} Iyy {} Izz {} Ixy {} Ixz {} Iyz {}",
+        m.m, m.ixx, m.iyy, m.izz, m.ixy, m.ixz, m.iyz
+    );
+    for (a, b) in [
+        (m.m, tm.m),
+        (m.ixx, tm.ixx),
+        (m.iyy, tm.iyy),
+        (m.izz, tm.izz),
+        (m.ixy, tm.ixy),
+        (m.ixz, tm.ixz),
+        (m.iyz, tm.iyz),
+    ] {
+        assert!((a - b).abs() <= 1e-15, "{a} vs {b}");
+    }
+    assert_eq!(ac.geometry, truth.geometry);
+    assert_eq!(ac.propulsion, truth.propulsion);
+    assert_eq!(ac.actuators, truth.actuators);
+}
+
+#[test]
+fn committed_example_aircraft_is_what_the_manifest_builds() {
+    let (ac, _, _) = build::load(&repo("avcaaf.toml")).unwrap().build().unwrap();
+    let (committed, warnings) = model::load(&repo("models/avcaaf.toml")).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(committed.aero, ac.aero);
+    assert_eq!(committed.mass, ac.mass);
+    assert_eq!(committed.geometry, ac.geometry);
+    assert_eq!(committed.history.len(), 1);
+}
+
+#[test]
+fn sources_flag_the_disagreements_table_5_4_shows() {
+    let l = build::load(&repo("avcaaf.toml")).unwrap();
+    let rows = build::side_by_side(&l);
+    let row = |c: &str, t: &str| {
+        rows.iter()
+            .find(|r| r.coef == Coef::parse(c).unwrap() && r.term == Monomial::parse(t).unwrap())
+            .unwrap()
+    };
+    // The tunnel's beta derivatives against Tornado's: far apart.
+    for (c, t) in [
+        ("Cl", "beta"),
+        ("Cn", "beta"),
+        ("CY", "beta"),
+        ("CY", "dr"),
+        ("CD", "de_sym"),
+    ] {
+        assert!(!row(c, t).disagree.is_empty(), "{c} {t}");
+    }
+    // Within 10%: Cn dr (-0.3304 vs -0.3239), Cn de_asy, Cm de_sym (-1.418 vs -1.646 is 15%: 2 sigma
+    // of 10% each is 0.31, so not flagged either).
+    for (c, t) in [("Cn", "dr"), ("Cn", "de_asy"), ("Cm", "de_sym")] {
+        assert!(
+            row(c, t).disagree.is_empty(),
+            "{c} {t}: {:?}",
+            row(c, t).disagree
+        );
+    }
+    assert_eq!(row("Cl", "beta").chosen.as_deref(), Some("tornado"));
+    assert_eq!(row("Cl", "dr").chosen.as_deref(), Some("tunnel"));
+    assert!(!row("CY", "alpha").in_model);
+}
+
+#[test]
+fn build_cli_writes_revisions_and_never_overwrites_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("a.toml");
+    let bin = env!("CARGO_BIN_EXE_mavid");
+    let run = |extra: &[&str]| {
+        let mut c = Command::new(bin);
+        c.arg("build")
+            .arg(repo("avcaaf.toml"))
+            .arg("-o")
+            .arg(&out)
+            .args(extra);
+        c.output().unwrap()
+    };
+    let o = run(&["--json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["revision"], 1);
+    let first = std::fs::read_to_string(&out).unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), first);
+    let o = run(&["--force"]);
+    assert_eq!(o.status.code(), Some(0));
+    let (a1, _) = model::load(&repo("models/avcaaf.toml")).unwrap();
+    let (a2, _) = model::load(&out).unwrap();
+    assert_eq!(a2.revision, 2);
+    assert_eq!(a2.history.len(), 2);
+    assert_eq!(a2.aero, a1.aero);
+    let parent_text = first.parse::<toml::Table>().unwrap();
+    assert_eq!(parent_text["revision"].as_integer(), Some(1));
+    let (p, _) = {
+        let f = dir.path().join("p.toml");
+        std::fs::write(&f, &first).unwrap();
+        model::load(&f).unwrap()
+    };
+    assert_eq!(a2.parent, model::revision::content_hash(&p));
+}
+
+#[test]
+fn fit_cli_json_keys() {
+    let bin = env!("CARGO_BIN_EXE_mavid");
+    let o = Command::new(bin)
+        .arg("fit")
+        .arg(repo("wind_tunnel/avcaaf_alpha_sweeps.csv"))
+        .arg("--json")
+        .arg("--constrain")
+        .arg("Cm:alpha<=-0.9")
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["fits"]["CL"]["order"], 2);
+    assert_eq!(v["fits"]["Cm"]["order"], 3);
+    assert!(v["fits"]["CL"]["r2"].as_f64().unwrap() > 0.99);
+    let terms = v["fits"]["Cm"]["terms"].as_array().unwrap();
+    let alpha = terms.iter().find(|t| t["term"] == "alpha").unwrap();
+    assert!(alpha["value"].as_f64().unwrap() <= -0.9 + 1e-9);
+    assert!(alpha["sigma"].as_f64().unwrap() > 0.0);
+    assert_eq!(alpha["at_bound"], true);
+    // A missing sweep file is unusable input, named.
+    let o = Command::new(bin)
+        .arg("fit")
+        .arg("/nonexistent/s.csv")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/s.csv"));
+}
+
+#[test]
+fn manifest_errors_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("avcaaf.toml")).unwrap();
+    let base = repo("");
+    let fix = |t: &str| {
+        t.replace(
+            "\"wind_tunnel/",
+            &format!("\"{}/wind_tunnel/", base.display()),
+        )
+        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
+        .replace("\"mass/", &format!("\"{}/mass/", base.display()))
+    };
+    let cases = [
+        (
+            text.replace("control_units = \"per_rad\"\n", ""),
+            "control_units",
+        ),
+        (text.replace("products = \"integral\"\n", ""), "products"),
+        (
+            text.replace("\"Cl beta\" = \"tornado\"", "\"Cl beta\" = \"avl\""),
+            "no aerodynamic source named \"avl\"",
+        ),
+        (
+            text.replace("CL = [\"1\",", "CL = [\"CL_a\","),
+            "[model].CL",
+        ),
+        (
+            text.replace(
+                "frame = \"x=fwd y=left z=up\"",
+                "frame = \"x=fwd y=right z=up\"",
+            ),
+            "left-handed",
+        ),
+    ];
+    for (i, (t, want)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("m{i}.toml"));
+        std::fs::write(&p, fix(t)).unwrap();
+        let e = build::load(&p).unwrap_err();
+        assert!(
+            e.contains(want) && e.contains(&format!("m{i}.toml")),
+            "{want}: {e}"
+        );
+    }
+}
