@@ -183,7 +183,10 @@ fn avl_352_machine_readable_st() {
     )
     .unwrap();
     assert!((val(&s, Coef::CL, "de_sym") - 7.092245908174205E-03f64.to_degrees()).abs() < 1e-12);
-    assert_eq!(Some(val(&s, Coef::CD, "alpha")), "1.520627308869970E-01".parse().ok());
+    assert_eq!(
+        Some(val(&s, Coef::CD, "alpha")),
+        "1.520627308869970E-01".parse().ok()
+    );
     assert!((s.reference.alpha - 3.709608961378886f64.to_radians()).abs() < 1e-15);
     let e = avl::parse_raw("  Alpha =  abc\n", "x.st")
         .unwrap_err()
