@@ -293,3 +293,67 @@ fn bad_sweep_input_names_file_line_and_column() {
     assert!(Constraint::parse("Cm alpha<0").is_err());
     assert!(Constraint::parse("Cx:alpha<=0").is_err());
 }
+
+#[test]
+fn robust_fit_shrugs_off_a_bad_point() {
+    // CL = 0.1 + 5 a with scatter 0.005 and one reading off by +0.3 (a balance glitch).
+    let mut rng = Rng::new(17);
+    let mut csv = String::from("alpha_deg,CL\n");
+    for i in -4..=12 {
+        let a = (i as f64).to_radians();
+        let glitch = if i == 6 { 0.3 } else { 0.0 };
+        csv.push_str(&format!(
+            "{i},{}\n",
+            0.1 + 5.0 * a + 0.005 * rng.normal() + glitch
+        ));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "g.csv", &csv);
+    let data = SweepData::read(&[p]).unwrap();
+    let opt = FitOptions {
+        max_order: 1,
+        ..FitOptions::default()
+    };
+    let ols = fit_coef(&data, Coef::CL, &opt).unwrap();
+    let rob = fit_coef(
+        &data,
+        Coef::CL,
+        &FitOptions {
+            robust: true,
+            ..opt
+        },
+    )
+    .unwrap();
+    let (v0, _) = term(&ols, "1");
+    let (v1, s1) = term(&rob, "1");
+    let (a1, sa) = term(&rob, "alpha");
+    println!("constant: OLS {v0:.4}, Huber {v1:.4} +- {s1:.4}; slope Huber {a1:.3} +- {sa:.3}");
+    assert!(
+        (v0 - 0.1).abs() > 0.012,
+        "OLS should be pulled by the glitch: {v0}"
+    );
+    assert!((v1 - 0.1).abs() < 3.0 * s1 && (a1 - 5.0).abs() < 3.0 * sa);
+    assert!(rob.robust);
+}
+
+#[test]
+fn fits_file_round_trip() {
+    let data = SweepData::read(&[repo("wind_tunnel/avcaaf_alpha_sweeps.csv")]).unwrap();
+    let fits = fit_all(&data, &FitOptions::default()).unwrap();
+    let text = mavid::fit::fits_file::to_toml(&["a.csv".into()], &fits);
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "fits.toml", &text);
+    let back = mavid::fit::fits_file::read(&p).unwrap();
+    assert_eq!(back.len(), fits.len());
+    for (a, b) in fits.iter().zip(&back) {
+        assert_eq!(a.coef, b.coef);
+        assert_eq!(a.order, b.order);
+        assert_eq!(a.anomalies, b.anomalies);
+        for (x, y) in a.terms.iter().zip(&b.terms) {
+            assert_eq!(
+                (x.name.as_str(), x.value, x.sigma),
+                (y.name.as_str(), y.value, y.sigma)
+            );
+        }
+    }
+}

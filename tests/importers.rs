@@ -358,3 +358,29 @@ fn report_units_and_tensor_convention() {
     // Tensor entry -50 kg mm^2 means integral(x y dm) = +5e-5 kg m^2.
     assert!((b.ixy - 5e-5).abs() < 1e-15, "{}", b.ixy);
 }
+
+#[test]
+fn moments_move_from_the_reference_point_to_the_cg() {
+    use mavid::ingest::derivs::{transfer_to_cg, Derivative};
+    let d = |c: Coef, t: &str, v: f64| Derivative {
+        coef: c,
+        term: Monomial::parse(t).unwrap(),
+        value: v,
+        field: String::new(),
+    };
+    let mut s = DerivativeSet {
+        derivatives: vec![
+            d(Coef::CL, "alpha", 5.0),
+            d(Coef::Cm, "alpha", -0.5),
+            d(Coef::CY, "beta", -0.7),
+            d(Coef::Cn, "beta", 0.3),
+        ],
+        ..Default::default()
+    };
+    // Reference point 0.01 m ahead of the CG, chord 0.1: lift there pitches the nose up,
+    // Cm_alpha += 0.1 * 5 = 0.5; side force there yaws: Cn_beta += (0.01 / 0.6) * -0.7.
+    transfer_to_cg(&mut s, [0.01, 0.0, 0.0], 0.6, 0.1);
+    assert!((val(&s, Coef::Cm, "alpha") - 0.0).abs() < 1e-12);
+    assert!((val(&s, Coef::Cn, "beta") - (0.3 - 0.7 * 0.01 / 0.6)).abs() < 1e-12);
+    assert!((val(&s, Coef::CL, "alpha") - 5.0).abs() < 1e-15);
+}
