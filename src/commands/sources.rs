@@ -14,8 +14,34 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct SourcesArgs {
     pub manifest: PathBuf,
+    /// Also print each source's local slope dC/dalpha at this angle of attack (radians, or
+    /// degrees with a deg suffix: 5deg), the form of Table 5-4's alpha rows.
+    #[arg(long, value_parser = super::parse_angle)]
+    pub alpha: Option<f64>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// dC/dalpha at `a0` from a source's alpha-power terms (other conditions at zero).
+fn local_slopes(l: &crate::build::Loaded, a0: f64) -> Vec<(String, String, f64)> {
+    use crate::model::{Coef, Regressor};
+    let mut out = Vec::new();
+    for c in Coef::ALL {
+        for s in &l.aero {
+            let mut slope = None;
+            for ((coef, term), o) in &s.terms {
+                let k = term.power_of(Regressor::Alpha);
+                if *coef != c || k == 0 || term.degree() != k {
+                    continue;
+                }
+                *slope.get_or_insert(0.0) += o.value * k as f64 * a0.powi(k as i32 - 1);
+            }
+            if let Some(v) = slope {
+                out.push((format!("d{c}/dalpha"), s.name.clone(), v));
+            }
+        }
+    }
+    out
 }
 
 pub fn run(a: &SourcesArgs) -> Status {
@@ -25,6 +51,7 @@ pub fn run(a: &SourcesArgs) -> Status {
     };
     let rows = crate::build::side_by_side(&l);
     let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
+    let slopes = a.alpha.map(|a0| local_slopes(&l, a0)).unwrap_or_default();
     if a.json {
         print_json(&json!({
             "manifest": a.manifest.display().to_string(),
@@ -39,6 +66,10 @@ pub fn run(a: &SourcesArgs) -> Status {
                 "disagree": !r.disagree.is_empty(),
                 "disagreements": r.disagree.iter().map(|(x, y, k)| json!({"a": x, "b": y, "sigmas": k})).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
+            "local_slopes": a.alpha.map(|a0| json!({
+                "alpha": a0,
+                "slopes": slopes.iter().map(|(d, s, v)| json!({"derivative": d, "source": s, "value": v})).collect::<Vec<_>>(),
+            })),
             "anomalies": l.aero.iter().flat_map(|s| s.anomalies.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
             "notes": l.aero.iter().flat_map(|s| s.notes.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
         }));
@@ -93,6 +124,29 @@ pub fn run(a: &SourcesArgs) -> Status {
         a.manifest.display()
     );
     print!("{}", table(&h, &rows_txt));
+    if let Some(a0) = a.alpha {
+        println!("\nlocal slopes at alpha = {:.4} deg (polynomials differentiated; a VLM slope is its own, at its run state):", a0.to_degrees());
+        let mut derivs: Vec<String> = slopes.iter().map(|x| x.0.clone()).collect();
+        derivs.dedup();
+        let rows2: Vec<Vec<String>> = derivs
+            .iter()
+            .map(|d| {
+                let mut v = vec![d.clone()];
+                for n in &names {
+                    v.push(
+                        slopes
+                            .iter()
+                            .find(|x| &x.0 == d && &x.1 == n)
+                            .map_or("-".into(), |x| g6(x.2)),
+                    );
+                }
+                v
+            })
+            .collect();
+        let mut h2: Vec<&str> = vec!["derivative"];
+        h2.extend(names.iter().map(String::as_str));
+        print!("{}", table(&h2, &rows2));
+    }
     let n_dis = rows.iter().filter(|r| !r.disagree.is_empty()).count();
     println!(
         "{n_dis} of {} derivatives have sources that disagree beyond their uncertainties",
