@@ -319,3 +319,74 @@ fn manifest_errors_name_the_field() {
         );
     }
 }
+
+#[test]
+fn overrides_none_and_zero_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = repo("");
+    let text = std::fs::read_to_string(repo("avcaaf.toml"))
+        .unwrap()
+        .replace("\"wind_tunnel/", &format!("\"{}/wind_tunnel/", base.display()))
+        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
+        .replace("\"mass/", &format!("\"{}/mass/", base.display()))
+        .replace("CY = [\"beta\",", "CY = [\"alpha\", \"beta\",")
+        .replace(
+            "\"CD de_sym\" = \"tornado\"",
+            "\"CD de_sym\" = \"tornado\"\n\"CL alpha\" = \"tornado\"\n\"Cm q_hat\" = \"none\"\n\"CY alpha\" = \"tornado\"",
+        );
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, text).unwrap();
+    let (ac, choices, notes) = build::load(&p).unwrap().build().unwrap();
+    let get = |c: &str, t: &str| ac.term(Coef::parse(c).unwrap(), &Monomial::parse(t).unwrap());
+    assert_eq!(get("CL", "alpha").unwrap().value, 4.4486);
+    assert!(get("CL", "alpha").unwrap().sigma.is_none());
+    assert!(get("Cm", "q_hat").is_none());
+    // Tornado's CY_alpha is 0: no term, and a note says so.
+    assert!(get("CY", "alpha").is_none());
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("CY alpha") && n.contains("exactly 0")),
+        "{notes:?}"
+    );
+    assert!(choices
+        .iter()
+        .any(|c| c.coef == Coef::Cm && c.source.is_none()));
+}
+
+#[test]
+fn sources_cli_json() {
+    let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .arg("sources")
+        .arg(repo("avcaaf.toml"))
+        .arg("--alpha")
+        .arg("5deg")
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let d = v["derivatives"].as_array().unwrap();
+    let clb = d
+        .iter()
+        .find(|r| r["coef"] == "Cl" && r["term"] == "beta")
+        .unwrap();
+    assert_eq!(clb["disagree"], true);
+    assert_eq!(clb["chosen"], "tornado");
+    assert_eq!(clb["values"]["tornado"]["value"], -0.0769);
+    // dCL/dalpha of the tunnel polynomial at 5 deg: 4.9726 + 2 * 10.848 * 0.0873 = 6.87.
+    let s = v["local_slopes"]["slopes"].as_array().unwrap();
+    let cla = s
+        .iter()
+        .find(|x| x["derivative"] == "dCL/dalpha" && x["source"] == "tunnel")
+        .unwrap();
+    let got = cla["value"].as_f64().unwrap();
+    let eq52 = 5.0342 + 2.0 * 10.5381 * 5f64.to_radians();
+    println!("dCL/dalpha at 5 deg: fit {got:.4}, eq. 5.2 {eq52:.4}");
+    assert!((got - eq52).abs() < 0.1, "{got} vs {eq52}");
+}

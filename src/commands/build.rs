@@ -21,6 +21,7 @@ pub struct BuildArgs {
     /// Replace an existing output (the new model becomes its child revision).
     #[arg(long)]
     pub force: bool,
+    /// Print JSON: out, revision, hash, mass, terms[] {coef, term, value, sigma, from, source}.
     #[arg(long)]
     pub json: bool,
 }

@@ -25,6 +25,7 @@ pub struct FitArgs {
     /// Replace --out if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Print JSON: fits.<coef>.order, .terms[] {term, value, sigma, t}, .r2, .rms, .cond, .n.
     #[arg(long)]
     pub json: bool,
     /// Huber M-estimation by iteratively reweighted least squares (resists outliers).

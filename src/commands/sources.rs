@@ -18,6 +18,7 @@ pub struct SourcesArgs {
     /// degrees with a deg suffix: 5deg), the form of Table 5-4's alpha rows.
     #[arg(long, value_parser = super::parse_angle)]
     pub alpha: Option<f64>,
+    /// Print JSON: derivatives[] {coef, term, values.<source> {value, sigma}, chosen, disagree}.
     #[arg(long)]
     pub json: bool,
 }
