@@ -384,3 +384,35 @@ fn moments_move_from_the_reference_point_to_the_cg() {
     assert!((val(&s, Coef::Cn, "beta") - (0.3 - 0.7 * 0.01 / 0.6)).abs() < 1e-12);
     assert!((val(&s, Coef::CL, "alpha") - 5.0).abs() < 1e-15);
 }
+
+#[test]
+fn avl_stability_to_body_rotation_matches_avls_own_body_axis_output() {
+    // The same B737 run written by AVL both as .st (stability axes) and .sb (body axes,
+    // "Standard axis orientation, X fwd, Z down"): rotating the .st derivatives by alpha must
+    // give the .sb numbers (to the 6 printed decimals). Clv, Cnv are per v/V, i.e. per beta.
+    let st = avl::read(&shared("avl/AVLWrapper_b737.st"), &[], AngleUnit::PerDeg).unwrap();
+    let sb_text = std::fs::read_to_string(shared("avl/AVLWrapper_b737.sb")).unwrap();
+    let sb = avl::parse_raw(&sb_text, "b737.sb").unwrap();
+    for (coef, term, field) in [
+        (Coef::Cl, "beta", "Clv"),
+        (Coef::Cn, "beta", "Cnv"),
+        (Coef::Cl, "p_hat", "Clp"),
+        (Coef::Cl, "r_hat", "Clr"),
+        (Coef::Cn, "p_hat", "Cnp"),
+        (Coef::Cn, "r_hat", "Cnr"),
+        (Coef::CY, "p_hat", "CYp"),
+        (Coef::CY, "r_hat", "CYr"),
+        (Coef::Cm, "q_hat", "Cmq"),
+    ] {
+        let ours = val(&st, coef, term);
+        let avl_body = sb.get(field).unwrap();
+        println!("{coef} {term:6}: .st rotated {ours:10.6}   .sb {field} {avl_body:10.6}");
+        assert!(
+            (ours - avl_body).abs() < 2e-6,
+            "{coef} {term}: {ours} vs {field} = {avl_body}"
+        );
+    }
+    // A .sb is not a stability file: refused by name.
+    let e = avl::read(&shared("avl/AVLWrapper_b737.sb"), &[], AngleUnit::PerDeg);
+    assert!(e.unwrap_err().to_string().contains("CLa"));
+}
