@@ -309,14 +309,26 @@ fn manifest_errors_name_the_field() {
             "left-handed",
         ),
     ];
+    // Where each error should point: the source's name line when a key is missing, the key's
+    // own line otherwise.
+    let line_of = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    let lines = [
+        line_of("name = \"tornado\""),
+        line_of("name = \"cad\""),
+        line_of("\"Cl beta\" ="),
+        line_of("CL = [\"1\","),
+        line_of("frame = \"x=fwd y=left z=up\""),
+    ];
     for (i, (t, want)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("m{i}.toml"));
         std::fs::write(&p, fix(t)).unwrap();
         let e = build::load(&p).unwrap_err();
+        println!("{e}");
         assert!(
             e.contains(want) && e.contains(&format!("m{i}.toml")),
             "{want}: {e}"
         );
+        assert!(e.contains(&format!("line {}", lines[i])), "{e}");
     }
 }
 

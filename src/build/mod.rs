@@ -258,6 +258,88 @@ fn vec3(file: &str, field: &str, v: Option<&Value>) -> Result<Option<[f64; 3]>, 
 
 /// Reads a manifest and loads every source it names.
 pub fn load(path: &Path) -> Result<Loaded, String> {
+    load_inner(path).map_err(|e| with_line(path, e))
+}
+
+/// Adds "line N" to a manifest error "FILE: FIELD: why" by finding FIELD in the file: a section
+/// header `[s]` or a source `name = "x"`, then the key inside it.
+fn with_line(path: &Path, e: String) -> String {
+    let file = path.display().to_string();
+    let Some(rest) = e.strip_prefix(&format!("{file}: ")) else {
+        return e;
+    };
+    let Some((field, why)) = rest.split_once(": ") else {
+        return e;
+    };
+    if field.starts_with("line ") {
+        return e;
+    }
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return e;
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let is_header = |l: &str| l.trim_start().starts_with('[');
+    // Where the section or source starts, and the key after it.
+    let (start, key) = if let Some(q) = field
+        .split('"')
+        .nth(1)
+        .filter(|_| field.starts_with("[[source]]"))
+    {
+        let needle = format!("name = \"{q}\"");
+        let start = lines.iter().position(|l| l.trim() == needle);
+        let key = field.rsplit_once("\".").map(|x| x.1.to_string());
+        (start, key)
+    } else if let Some(sec) = field.strip_prefix('[').and_then(|f| f.split_once(']')) {
+        let header = format!("[{}]", sec.0);
+        let start = lines.iter().position(|l| l.trim() == header);
+        let key = sec
+            .1
+            .strip_prefix('.')
+            .map(|k| k.trim_matches('"').to_string());
+        (start, key)
+    } else {
+        (
+            lines.iter().position(|l| {
+                l.trim_start().starts_with(&format!("{field} "))
+                    || l.trim_start().starts_with(&format!("{field}="))
+            }),
+            None,
+        )
+    };
+    let Some(start) = start else {
+        return e;
+    };
+    let mut line = start + 1;
+    if let Some(k) = key {
+        let k = k.split('.').next().unwrap_or("");
+        let k = k
+            .split(" #")
+            .next()
+            .unwrap_or("")
+            .trim_matches('"')
+            .to_string();
+        for (i, l) in lines.iter().enumerate().skip(start + 1) {
+            if is_header(l) && !l.trim_start().starts_with("[[source.") {
+                break;
+            }
+            let t = l.trim_start().trim_start_matches('"');
+            if !k.is_empty()
+                && t.starts_with(&k)
+                && t[k.len()..]
+                    .trim_start()
+                    .trim_start_matches('"')
+                    .trim_start()
+                    .starts_with('=')
+            {
+                line = i + 1;
+                break;
+            }
+        }
+    }
+    format!("{file}: line {line}: {field}: {why}")
+}
+
+fn load_inner(path: &Path) -> Result<Loaded, String> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
     let root: Table = text.parse().map_err(|e: toml::de::Error| {
