@@ -6,8 +6,10 @@
 //! `conventions.md` (SI inside; NED earth frame; body x forward, y right, z down).
 
 pub mod atmosphere;
+pub mod build;
 pub mod commands;
 pub mod dynamics;
+pub mod fit;
 pub mod ingest;
 pub mod model;
 

@@ -20,6 +20,9 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
     Diff(commands::diff::DiffArgs),
     LogInfo(commands::log_info::LogInfoArgs),
+    Fit(commands::fit::FitArgs),
+    Build(commands::build::BuildArgs),
+    Sources(commands::sources::SourcesArgs),
 }
 
 fn main() {
@@ -36,6 +39,9 @@ fn main() {
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Diff(a) => commands::diff::run(a),
         Command::LogInfo(a) => commands::log_info::run(a),
+        Command::Fit(a) => commands::fit::run(a),
+        Command::Build(a) => commands::build::run(a),
+        Command::Sources(a) => commands::sources::run(a),
     };
     std::process::exit(status.code());
 }
