@@ -4,6 +4,7 @@
 pub mod build;
 pub mod diff;
 pub mod fit;
+pub mod identify;
 pub mod inspect;
 pub mod log_info;
 pub mod simulate;

@@ -5,7 +5,7 @@
 
 use super::state::{dcm_body_from_ned, ix, StateVec};
 use crate::atmosphere::Atmosphere;
-use crate::model::term::{ipow, Coef, Regressor};
+use crate::model::term::{Coef, Regressor};
 use crate::model::{Aircraft, Geometry, MassProps, Propulsion};
 use crate::G0;
 use nalgebra::{Matrix3, Vector3};
@@ -54,42 +54,84 @@ pub struct Air {
     pub gust_rates: Vector3<f64>,
 }
 
-/// One compiled term: value times the product of factors[start..start+len].
+/// Most factors a compiled term may have (products of more regressors are evaluated by
+/// splitting powers: alpha^2*beta counts as one factor alpha^2 and one beta).
+const MAX_FACTORS: usize = 4;
+/// Highest power kept in the table of regressor powers.
+const MAX_POWER: usize = 4;
+/// Slot of the constant 1 in the power table.
+const ONE: u8 = 0;
+
+/// One compiled term of coefficient `coef`: value times the product of power-table entries.
 #[derive(Debug, Clone, Copy)]
 struct CTerm {
+    coef: u8,
     value: f64,
-    start: u16,
-    len: u16,
+    idx: [u8; MAX_FACTORS],
 }
 
-/// The aerodynamic model compiled for fast evaluation: flat arrays, no allocation per call.
+/// The aerodynamic model compiled for fast evaluation: one flat, branch-free list of terms
+/// over a table of regressor powers x_r^k (k = 1..=4), computed once per evaluation.
 #[derive(Debug, Clone)]
 pub struct AeroModel {
-    terms: [Vec<CTerm>; 6],
-    factors: Vec<(u8, u8)>,
+    /// Sum of the constant terms of each coefficient.
+    constants: [f64; 6],
+    /// Terms linear in one regressor: (coefficient, regressor, value), the common case.
+    linear: Vec<(u8, u8, f64)>,
+    terms: Vec<CTerm>,
+    /// Highest power each regressor is used at.
+    max_power: [u8; Regressor::COUNT],
+    /// Terms that do not fit the compact form (more factors or higher powers).
+    general: Vec<(usize, crate::model::Monomial, f64)>,
     uses_alpha_dot: bool,
+}
+
+/// Slot of x_r^k in the power table.
+#[inline]
+fn slot(r: usize, k: usize) -> u8 {
+    (1 + r * MAX_POWER + (k - 1)) as u8
 }
 
 impl AeroModel {
     pub fn new(a: &Aircraft) -> AeroModel {
-        let mut terms: [Vec<CTerm>; 6] = Default::default();
-        let mut factors = Vec::new();
+        let mut terms = Vec::new();
+        let mut constants = [0.0; 6];
+        let mut linear = Vec::new();
+        let mut general = Vec::new();
+        let mut max_power = [0u8; Regressor::COUNT];
         let mut uses_alpha_dot = false;
         for t in &a.aero {
-            let start = factors.len() as u16;
-            for &(r, p) in t.term.factors() {
-                uses_alpha_dot |= r == Regressor::AlphaDotHat;
-                factors.push((r.index() as u8, p as u8));
+            let f = t.term.factors();
+            uses_alpha_dot |= f.iter().any(|(r, _)| *r == Regressor::AlphaDotHat);
+            if f.is_empty() {
+                constants[t.coef.index()] += t.value;
+                continue;
             }
-            terms[t.coef.index()].push(CTerm {
+            if f.len() == 1 && f[0].1 == 1 {
+                linear.push((t.coef.index() as u8, f[0].0.index() as u8, t.value));
+                continue;
+            }
+            if f.len() > MAX_FACTORS || f.iter().any(|(_, p)| *p as usize > MAX_POWER) {
+                general.push((t.coef.index(), t.term.clone(), t.value));
+                continue;
+            }
+            let mut idx = [ONE; MAX_FACTORS];
+            for (i, &(r, p)) in f.iter().enumerate() {
+                idx[i] = slot(r.index(), p as usize);
+                max_power[r.index()] = max_power[r.index()].max(p as u8);
+            }
+            terms.push(CTerm {
+                coef: t.coef.index() as u8,
                 value: t.value,
-                start,
-                len: t.term.factors().len() as u16,
+                idx,
             });
         }
         AeroModel {
+            constants,
+            linear,
             terms,
-            factors,
+            max_power,
+            general,
             uses_alpha_dot,
         }
     }
@@ -102,17 +144,29 @@ impl AeroModel {
     /// The six coefficients (CL, CD, CY, Cl, Cm, Cn) at regressor values `x`.
     #[inline]
     pub fn coefficients(&self, x: &[f64; Regressor::COUNT]) -> [f64; 6] {
-        let mut c = [0.0; 6];
-        for (k, terms) in self.terms.iter().enumerate() {
-            let mut s = 0.0;
-            for t in terms {
-                let mut v = t.value;
-                for &(r, p) in &self.factors[t.start as usize..(t.start + t.len) as usize] {
-                    v *= ipow(x[r as usize], p as u32);
-                }
-                s += v;
+        let mut c = self.constants;
+        for &(k, r, v) in &self.linear {
+            c[k as usize] += v * x[r as usize];
+        }
+        if self.terms.is_empty() && self.general.is_empty() {
+            return c;
+        }
+        let mut pw = [0.0; 1 + Regressor::COUNT * MAX_POWER];
+        pw[ONE as usize] = 1.0;
+        for r in 0..Regressor::COUNT {
+            let mut v = 1.0;
+            for k in 1..=self.max_power[r] as usize {
+                v *= x[r];
+                pw[slot(r, k) as usize] = v;
             }
-            c[k] = s;
+        }
+        for t in &self.terms {
+            let [a, b, d, e] = t.idx;
+            c[t.coef as usize] +=
+                t.value * pw[a as usize] * pw[b as usize] * pw[d as usize] * pw[e as usize];
+        }
+        for (k, m, v) in &self.general {
+            c[*k] += v * m.eval(x);
         }
         c
     }
@@ -261,7 +315,13 @@ impl Plant {
         let [cl, cd, cy, croll, cm, cn] = coefficients;
 
         // Forces (conventions.md): CL, CD in stability axes, CY along body y, thrust along x.
-        let (sa, ca) = alpha.sin_cos();
+        // sin and cos of alpha = atan2(w, u) straight from the velocity.
+        let uw = (v_air.x * v_air.x + v_air.z * v_air.z).sqrt();
+        let (sa, ca) = if uw > V_MIN {
+            (v_air.z / uw, v_air.x / uw)
+        } else {
+            (0.0, 1.0)
+        };
         let thrust = self.propulsion.thrust(s.thr, airspeed);
         let qs = qbar * area;
         let force = Vector3::new(

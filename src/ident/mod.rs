@@ -2,6 +2,7 @@
 
 pub mod data;
 pub mod equation_error;
+pub mod identify;
 pub mod output_error;
 pub mod regression;
 pub mod smooth;

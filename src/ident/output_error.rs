@@ -151,6 +151,7 @@ pub fn output_error(
     let mut costs = vec![ml_cost(&w, nobs)];
     let mut lambda = 1e-3;
     let mut info = DMatrix::<f64>::identity(np, np);
+    let mut last_sens: Vec<Vec<[f64; 11]>> = Vec::new();
     let mut iterations = 0;
     for _ in 0..cfg.max_iterations {
         iterations += 1;
@@ -187,6 +188,7 @@ pub fn output_error(
             }
         }
         info = m.clone();
+        last_sens = cols;
         // Levenberg-Marquardt: try steps with decreasing damping until the cost falls.
         let mut improved = false;
         let mut decrease = 0.0;
@@ -196,9 +198,6 @@ pub fn output_error(
                 md[(a, a)] *= 1.0 + lambda;
             }
             let Some(delta) = md.cholesky().map(|c| c.solve(&g)) else {
-                if std::env::var("OE_DEBUG").is_ok() {
-                    eprintln!("lambda {lambda:e}: not positive definite");
-                }
                 lambda *= 10.0;
                 continue;
             };
@@ -206,9 +205,6 @@ pub fn output_error(
             let yt = run(&trial);
             let rt = resid(&yt);
             let ct = cost(&rt, &w);
-            if std::env::var("OE_DEBUG").is_ok() {
-                eprintln!("lambda {lambda:e}: cost {j_cost:.6e} -> {ct:.6e}, g.delta {:.3e}, |delta| {:.3e}", g.dot(&delta), delta.norm());
-            }
             if ct.is_finite() && ct < j_cost {
                 decrease = (j_cost - ct) / j_cost;
                 theta = trial;
@@ -230,11 +226,42 @@ pub fn output_error(
             break;
         }
     }
-    let cov = info
+    // Parameter covariance. The Cramer-Rao form M^-1 assumes white residuals; here they are
+    // coloured (model error, segment starts), so the sandwich M^-1 (sum_b g_b g_b^T) M^-1 is
+    // used, with g_b the score of block b of BLOCK consecutive samples (batch means): it holds
+    // for any residual correlation shorter than a block. The larger of the two is reported.
+    let minv = info
         .clone()
         .try_inverse()
         .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
-    let sig: Vec<f64> = (0..np).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+    let mut meat = DMatrix::<f64>::zeros(np, np);
+    let mut base = 0;
+    for sgm in &segments {
+        let len = sgm.i1 - sgm.i0;
+        let mut start = 0;
+        while start < len {
+            let end = (start + BLOCK).min(len);
+            let mut g = DVector::<f64>::zeros(np);
+            for ii in base + start..base + end {
+                for a in 0..np {
+                    g[a] += (0..11)
+                        .map(|k| last_sens[a][ii][k] * r[ii][k] / w[k])
+                        .sum::<f64>();
+                }
+            }
+            meat += &g * g.transpose();
+            start = end;
+        }
+        base += len;
+    }
+    let cov = if last_sens.is_empty() {
+        minv.clone()
+    } else {
+        &minv * meat * &minv
+    };
+    let sig: Vec<f64> = (0..np)
+        .map(|i| cov[(i, i)].max(minv[(i, i)]).max(0.0).sqrt())
+        .collect();
     let correlation = DMatrix::from_fn(np, np, |a, b| cov[(a, b)] / (sig[a] * sig[b]));
     let estimates = params
         .iter()
@@ -279,6 +306,9 @@ pub fn with_params(ac: &Aircraft, params: &ParamSet, theta: &[f64]) -> Aircraft 
     }
     a
 }
+
+/// Samples per block of the batch-means covariance (0.5 s at 100 Hz).
+const BLOCK: usize = 50;
 
 /// Micro-steps per substep for averaging the surface motion.
 const MICRO: usize = 8;

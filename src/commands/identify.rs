@@ -1,0 +1,278 @@
+//! `mavid identify AIRCRAFT --log LOG... [--method ee|oe] [--out new.toml] [--json]`
+
+use super::{g6, print_json, table, unusable, Status};
+use crate::atmosphere::Atmosphere;
+use crate::ident::data::{InputModel, Smoother};
+use crate::ident::equation_error::TermPrior;
+use crate::ident::identify::{run as identify, IdentifyConfig, Method};
+use crate::ident::output_error::OeConfig;
+use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
+use crate::ingest::Between;
+use clap::{Args, ValueEnum};
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum MethodArg {
+    /// Equation error (least squares on measured coefficients).
+    Ee,
+    /// Equation error, then output error (Levenberg-Marquardt on simulated outputs).
+    Oe,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SmootherArg {
+    /// Global Fourier smoothing, cutoff chosen from the data.
+    Fourier,
+    /// Savitzky-Golay, order 2 over 21 samples.
+    Sg,
+    /// No smoothing, central differences.
+    Raw,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum InputArg {
+    /// Chosen by the data: the reconstruction whose moment equations fit best.
+    Auto,
+    Linear,
+    Hold,
+    Next,
+}
+
+/// Identify the aircraft's aerodynamic terms from flight logs.
+///
+/// Starts from the aircraft file's term list (its values are only a starting point) and writes
+/// a new revision whose terms carry value, sigma and source.
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    pub aircraft: PathBuf,
+    /// Flight logs: CSV in the conventions layout, CSV with a column map as `FILE.csv:MAP.toml`,
+    /// or PX4 .ulg.
+    #[arg(long, required = true, num_args = 1..)]
+    pub log: Vec<String>,
+    /// Column map applied to every CSV log without its own.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Use only t >= FROM (s).
+    #[arg(long)]
+    pub from: Option<f64>,
+    /// Use only t <= TO (s).
+    #[arg(long)]
+    pub to: Option<f64>,
+    #[arg(long, value_enum, default_value = "oe")]
+    pub method: MethodArg,
+    #[arg(long, value_enum, default_value = "fourier")]
+    pub smoother: SmootherArg,
+    /// How logged surfaces are rebuilt between samples.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub between_samples: InputArg,
+    /// Prior knowledge: an aircraft file whose terms with a sigma are combined with the flight
+    /// data (weighted least squares in the equation-error step).
+    #[arg(long)]
+    pub prior: Option<PathBuf>,
+    /// Output-error segment length (s): each segment is flown from the measured state.
+    #[arg(long, default_value_t = 2.5)]
+    pub segment: f64,
+    /// Output-error integration steps per log sample.
+    #[arg(long, default_value_t = 2)]
+    pub substeps: usize,
+    /// Write the identified model here (a new revision).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &IdentifyArgs) -> Status {
+    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    for w in &warnings {
+        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
+    }
+    if let Some(out) = &a.out {
+        if out.exists() && !a.force {
+            return unusable(format!(
+                "{}: already exists; pass --force to replace it",
+                out.display()
+            ));
+        }
+    }
+    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
+    let opts = LoadOptions {
+        map: a.map.clone(),
+        from: a.from,
+        to: a.to,
+        ..LoadOptions::default()
+    };
+    let logs = match load_logs(&specs, &opts) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
+    for l in &logs {
+        for w in &l.warnings {
+            eprintln!("mavid: warning: {w}");
+        }
+    }
+    let priors = match &a.prior {
+        None => Vec::new(),
+        Some(p) => match crate::model::load(p) {
+            Ok((pa, _)) => pa
+                .aero
+                .iter()
+                .filter_map(|t| {
+                    t.sigma.filter(|s| *s > 0.0).map(|sigma| TermPrior {
+                        coef: t.coef,
+                        term: t.term.clone(),
+                        value: t.value,
+                        sigma,
+                    })
+                })
+                .collect(),
+            Err(e) => return unusable(e),
+        },
+    };
+    let input = match a.between_samples {
+        InputArg::Auto => None,
+        InputArg::Linear => Some(InputModel {
+            between: Between::Linear,
+            actuators: false,
+        }),
+        InputArg::Hold => Some(InputModel {
+            between: Between::Hold,
+            actuators: ac.actuators.rate_limit.is_some(),
+        }),
+        InputArg::Next => Some(InputModel {
+            between: Between::Next,
+            actuators: ac.actuators.rate_limit.is_some(),
+        }),
+    };
+    let cfg = IdentifyConfig {
+        method: if a.method == MethodArg::Oe {
+            Method::OutputError
+        } else {
+            Method::EquationError
+        },
+        smoother: match a.smoother {
+            SmootherArg::Fourier => Smoother::Fourier,
+            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
+            SmootherArg::Raw => Smoother::Raw,
+        },
+        input,
+        priors,
+        oe: OeConfig {
+            segment: a.segment,
+            substeps: a.substeps.max(1),
+            ..OeConfig::default()
+        },
+        atmosphere: Atmosphere::Standard1976,
+    };
+    if !a.json && cfg.method == Method::OutputError {
+        eprintln!(
+            "mavid: identifying {} terms from {} log(s): equation error, then output error ...",
+            ac.aero.len(),
+            logs.len()
+        );
+    }
+    let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
+    let command = format!(
+        "mavid identify --method {}",
+        if a.method == MethodArg::Oe {
+            "oe"
+        } else {
+            "ee"
+        }
+    );
+    let r = match identify(&ac, &logs, &sources, &cfg, &command) {
+        Ok(r) => r,
+        Err(e) => return unusable(e),
+    };
+    if let Some(out) = &a.out {
+        if let Err(e) = crate::model::revision::save(&r.aircraft, out, a.force) {
+            return unusable(e);
+        }
+    }
+    if a.json {
+        let mut coefs = Map::new();
+        for f in &r.final_fits {
+            let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
+            let list: Vec<Value> = terms
+                .iter()
+                .map(|(m, v, s)| json!({"term": m.to_string(), "value": v, "sigma": if s.is_finite() { json!(s) } else { Value::Null }}))
+                .collect();
+            coefs.insert(c.to_string(), json!({"terms": list, "r2": r2}));
+        }
+        let oe = r.oe.as_ref().map(|o| {
+            json!({
+                "iterations": o.iterations,
+                "segments": o.segments,
+                "cost": o.costs,
+                "residual_rms": o.residual_rms.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
+                "parameters": o.estimates.iter().map(|e| format!("{} {}", e.coef, e.term)).collect::<Vec<_>>(),
+                "correlation": (0..o.correlation.nrows()).map(|i| (0..o.correlation.ncols()).map(|j| o.correlation[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            })
+        });
+        print_json(&json!({
+            "aircraft": a.aircraft.display().to_string(),
+            "logs": sources,
+            "method": if a.method == MethodArg::Oe { "oe" } else { "ee" },
+            "input": {"between": r.input.between.name(), "actuators": r.input.actuators, "candidates": r.candidates},
+            "smoothing": r.data.first().map(|d| d.channels.clone()),
+            "coefficients": coefs,
+            "output_error": oe,
+            "out": a.out.as_ref().map(|p| p.display().to_string()),
+            "revision": r.aircraft.revision,
+        }));
+    } else {
+        println!(
+            "input reconstruction: {}{}",
+            r.input.between.name(),
+            if r.input.actuators {
+                " through the actuator model"
+            } else {
+                ""
+            }
+        );
+        for c in &r.candidates {
+            println!(
+                "  candidate {:<6} actuators {:<5}  moment residual {:.4e}",
+                c.between, c.actuators, c.residual
+            );
+        }
+        if let Some(o) = &r.oe {
+            println!(
+                "output error: {} iterations over {} segments",
+                o.iterations, o.segments
+            );
+        }
+        let mut rows = Vec::new();
+        for f in &r.final_fits {
+            let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
+            for (i, (m, v, s)) in terms.iter().enumerate() {
+                rows.push(vec![
+                    if i == 0 { c.to_string() } else { String::new() },
+                    m.to_string(),
+                    g6(*v),
+                    g6(*s),
+                    if i == 0 {
+                        format!("{r2:.4}")
+                    } else {
+                        String::new()
+                    },
+                ]);
+            }
+        }
+        print!(
+            "{}",
+            table(&["coef", "term", "value", "sigma", "R^2"], &rows)
+        );
+        if let Some(out) = &a.out {
+            println!("wrote {} (revision {})", out.display(), r.aircraft.revision);
+        }
+    }
+    Status::Success
+}

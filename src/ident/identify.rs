@@ -1,0 +1,279 @@
+//! The identification job behind `mavid identify`: choose how the logged surfaces are rebuilt
+//! (by the data), run equation error, optionally refine by output error, and write the result
+//! into a new revision of the model.
+
+use super::data::{prepare, InputModel, Prepared, Smoother};
+use super::equation_error::{fit_terms, identify as ee_identify, CoefFit, TermPrior};
+use super::output_error::{output_error, OeConfig, OeResult};
+use crate::atmosphere::Atmosphere;
+use crate::ingest::{Between, FlightLog};
+use crate::model::{revision::child_of, Aircraft, Coef, Monomial};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Equation error only.
+    EquationError,
+    /// Equation error, then output error from its values.
+    OutputError,
+}
+
+#[derive(Debug, Clone)]
+pub struct IdentifyConfig {
+    pub method: Method,
+    pub smoother: Smoother,
+    /// None: chosen by the data (see [`choose_input_model`]).
+    pub input: Option<InputModel>,
+    pub priors: Vec<TermPrior>,
+    pub oe: OeConfig,
+    pub atmosphere: Atmosphere,
+}
+
+/// One coefficient of the identified model: (term, value, sigma) and R^2.
+#[derive(Debug, Clone)]
+pub struct FinalFit {
+    pub coef: Coef,
+    pub terms: Vec<(Monomial, f64, f64)>,
+    pub r2: f64,
+}
+
+/// How each candidate input reconstruction fitted the moment equations.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct InputCandidate {
+    pub between: String,
+    pub actuators: bool,
+    /// Sum over Cl, Cm, Cn of the equation-error residual variance relative to the signal's.
+    pub residual: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct IdentifyResult {
+    pub aircraft: Aircraft,
+    pub input: InputModel,
+    pub candidates: Vec<InputCandidate>,
+    pub ee: Vec<CoefFit>,
+    pub oe: Option<OeResult>,
+    /// Per coefficient of the final model: its terms and R^2 on the equation-error data.
+    pub final_fits: Vec<FinalFit>,
+    pub data: Vec<Prepared>,
+}
+
+/// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
+/// actuators when it has a rate limit) and keeps the one whose moment equations fit best:
+/// the data say how their surfaces moved between samples.
+pub fn choose_input_model(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    atm: Atmosphere,
+) -> Result<(InputModel, Vec<InputCandidate>), String> {
+    let with_act = ac.actuators.rate_limit.is_some();
+    let mut candidates = vec![
+        InputModel {
+            between: Between::Linear,
+            actuators: false,
+        },
+        InputModel {
+            between: Between::Hold,
+            actuators: with_act,
+        },
+        InputModel {
+            between: Between::Next,
+            actuators: with_act,
+        },
+    ];
+    candidates.dedup();
+    let mut scored = Vec::new();
+    for input in candidates {
+        let data = prepare_all(ac, logs, smoother, input, atm)?;
+        let mut total = 0.0;
+        for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
+            let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
+            if terms.is_empty() {
+                continue;
+            }
+            let f = fit_terms(&data, c, &terms, &[]);
+            total += 1.0 - f.r2;
+        }
+        scored.push((input, total));
+    }
+    let best = scored
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|x| x.0)
+        .unwrap_or_default();
+    let report = scored
+        .iter()
+        .map(|(i, r)| InputCandidate {
+            between: i.between.name().into(),
+            actuators: i.actuators,
+            residual: *r,
+        })
+        .collect();
+    Ok((best, report))
+}
+
+pub fn prepare_all(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    input: InputModel,
+    atm: Atmosphere,
+) -> Result<Vec<Prepared>, String> {
+    logs.iter()
+        .map(|l| prepare(ac, l, smoother, input, atm).map_err(|e| e.to_string()))
+        .collect()
+}
+
+/// Runs the identification; `sources` names the logs for provenance.
+pub fn run(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    sources: &[String],
+    cfg: &IdentifyConfig,
+    command: &str,
+) -> Result<IdentifyResult, String> {
+    let (input, candidates) = match cfg.input {
+        Some(i) => (i, Vec::new()),
+        None => choose_input_model(ac, logs, cfg.smoother, cfg.atmosphere)?,
+    };
+    let data = prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere)?;
+    let ee = ee_identify(ac, &data, &cfg.priors);
+    let mut model = ac.clone();
+    let what = sources.join(" + ");
+    let mut changes = Vec::new();
+    let set = |changes: &mut Vec<String>,
+               model: &mut Aircraft,
+               coef: Coef,
+               term: &Monomial,
+               value: f64,
+               sigma: f64,
+               method: &str| {
+        if let Some(t) = model
+            .aero
+            .iter_mut()
+            .find(|t| t.coef == coef && &t.term == term)
+        {
+            changes.push(format!(
+                "{coef} {term}: {} -> {value:.6} +- {sigma:.2e} ({method})",
+                t.value
+            ));
+            t.value = value;
+            t.sigma = Some(sigma);
+            t.source = Some(format!("flight: {what}, {method}"));
+        }
+    };
+    for f in &ee {
+        let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
+        for t in &f.terms {
+            set(
+                &mut changes,
+                &mut model,
+                coef,
+                &t.monomial,
+                t.value,
+                t.sigma,
+                "equation error",
+            );
+        }
+    }
+    let mut oe = None;
+    if cfg.method == Method::OutputError {
+        let params: Vec<(Coef, Monomial)> =
+            ac.aero.iter().map(|t| (t.coef, t.term.clone())).collect();
+        let oe_cfg = OeConfig {
+            input,
+            atmosphere: cfg.atmosphere,
+            ..cfg.oe
+        };
+        let r = output_error(&model, logs, &params, &oe_cfg).map_err(|e| e.to_string())?;
+        changes.clear();
+        let mut m2 = ac.clone();
+        for e in &r.estimates {
+            let coef = Coef::parse(&e.coef).expect("estimates are named by Coef");
+            let term = Monomial::parse(&e.term).expect("estimates carry canonical terms");
+            set(
+                &mut changes,
+                &mut m2,
+                coef,
+                &term,
+                e.value,
+                e.sigma,
+                "output error",
+            );
+        }
+        model = m2;
+        oe = Some(r);
+    }
+    // R^2 of each coefficient under the final model, on the equation-error data.
+    let final_fits = Coef::ALL
+        .iter()
+        .filter(|c| model.terms_of(**c).next().is_some())
+        .map(|&c| {
+            let y = super::equation_error::measured(&data, c);
+            let mut pred = vec![0.0; y.len()];
+            let mut terms = Vec::new();
+            for t in model.terms_of(c) {
+                let col = super::equation_error::term_column(&data, c, &t.term);
+                for (p, x) in pred.iter_mut().zip(&col) {
+                    *p += t.value * x;
+                }
+                terms.push((t.term.clone(), t.value, t.sigma.unwrap_or(f64::NAN)));
+            }
+            let mean = y.iter().sum::<f64>() / y.len() as f64;
+            let ss_res: f64 = y.iter().zip(&pred).map(|(a, b)| (a - b).powi(2)).sum();
+            let ss_tot: f64 = y.iter().map(|a| (a - mean).powi(2)).sum();
+            let r2 = if ss_tot > 0.0 {
+                1.0 - ss_res / ss_tot
+            } else {
+                1.0
+            };
+            FinalFit { coef: c, terms, r2 }
+        })
+        .collect();
+    let mut out = child_of(&model, command, sources, changes);
+    // child_of hashes its argument: the parent is the model we started from.
+    out.revision = ac.revision + 1;
+    out.parent = crate::model::revision::content_hash(ac);
+    Ok(IdentifyResult {
+        aircraft: out,
+        input,
+        candidates,
+        ee,
+        oe,
+        final_fits,
+        data,
+    })
+}
+
+/// Local slope of a coefficient's alpha polynomial at `alpha` (other regressors zero), with
+/// its standard deviation from the covariance of the polynomial's terms: what a short alpha
+/// range determines even when the polynomial's terms are not separately identifiable.
+pub fn alpha_slope(
+    terms: &[(Monomial, f64)],
+    cov: Option<&nalgebra::DMatrix<f64>>,
+    alpha: f64,
+) -> (f64, f64) {
+    use crate::model::Regressor;
+    let grad: Vec<f64> = terms
+        .iter()
+        .map(|(m, _)| {
+            let k = m.power_of(Regressor::Alpha);
+            if k == 0 || m.factors().len() != 1 {
+                0.0
+            } else {
+                k as f64 * alpha.powi(k as i32 - 1)
+            }
+        })
+        .collect();
+    let slope = terms.iter().zip(&grad).map(|((_, v), g)| v * g).sum();
+    let var = cov.map_or(f64::NAN, |c| {
+        let mut s = 0.0;
+        for a in 0..grad.len() {
+            for b in 0..grad.len() {
+                s += grad[a] * c[(a, b)] * grad[b];
+            }
+        }
+        s
+    });
+    (slope, var.max(0.0).sqrt())
+}
