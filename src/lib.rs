@@ -9,6 +9,7 @@ pub mod atmosphere;
 pub mod commands;
 pub mod dynamics;
 pub mod ingest;
+pub mod linear;
 pub mod model;
 
 /// Standard gravity (m/s^2), conventions.md.
