@@ -19,6 +19,10 @@ enum Command {
     Simulate(Box<commands::simulate::SimulateArgs>),
     Inspect(commands::inspect::InspectArgs),
     Diff(commands::diff::DiffArgs),
+    Trim(commands::trim::TrimArgs),
+    Linearize(commands::linearize::LinearizeArgs),
+    Modes(commands::modes::ModesArgs),
+    Check(commands::check::CheckArgs),
 }
 
 fn main() {
@@ -34,6 +38,10 @@ fn main() {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Diff(a) => commands::diff::run(a),
+        Command::Trim(a) => commands::trim::run(a),
+        Command::Linearize(a) => commands::linearize::run(a),
+        Command::Modes(a) => commands::modes::run(a),
+        Command::Check(a) => commands::check::run(a),
     };
     std::process::exit(status.code());
 }

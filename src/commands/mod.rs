@@ -1,9 +1,13 @@
 //! What each `mavid` subcommand does. Each takes its parsed arguments and returns the exit
 //! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
 
+pub mod check;
 pub mod diff;
 pub mod inspect;
+pub mod linearize;
+pub mod modes;
 pub mod simulate;
+pub mod trim;
 
 use std::fmt::Display;
 

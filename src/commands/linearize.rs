@@ -1,0 +1,176 @@
+//! `mavid linearize AIRCRAFT --speed V ... [--axes stability|body] [--json]`
+
+use super::modes::{modes_json, modes_table};
+use super::trim::{load_aircraft, report_failure, trim_json, trim_table, ConditionArgs};
+use super::{g6, print_json, table, Status};
+use crate::dynamics::Plant;
+use crate::linear::decoupled::{self, Axes, Model};
+use crate::linear::jacobian::{INPUTS, STATES};
+use crate::linear::trim::Condition;
+use crate::linear::{analyze, AnalyzeError};
+use clap::{Args, ValueEnum};
+use nalgebra::DMatrix;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum AxesArg {
+    /// x along the trim airspeed (the thesis' form).
+    Stability,
+    /// Body axes.
+    Body,
+}
+
+impl From<AxesArg> for Axes {
+    fn from(a: AxesArg) -> Axes {
+        match a {
+            AxesArg::Stability => Axes::Stability,
+            AxesArg::Body => Axes::Body,
+        }
+    }
+}
+
+/// Linearize the nonlinear plant at trim: the full 12-state A and B, the thesis' decoupled
+/// longitudinal and lateral-directional models, the dimensional derivatives (Jacobian and
+/// textbook side by side) and the modes.
+///
+/// Full model: states u, v, w (body, m/s), p, q, r (rad/s), phi, theta, psi (rad), n, e, h (m);
+/// inputs de_sym, de_asy, dr (rad), thr.
+#[derive(Debug, Args)]
+pub struct LinearizeArgs {
+    /// Aircraft file (mavid-aircraft TOML).
+    pub aircraft: PathBuf,
+    #[command(flatten)]
+    pub condition: ConditionArgs,
+    /// Axes of the decoupled models.
+    #[arg(long, value_enum, default_value = "stability")]
+    pub axes: AxesArg,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn matrix_json(m: &DMatrix<f64>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
+            .collect(),
+    )
+}
+
+pub fn matrix_table(title: &str, rows: &[String], cols: &[String], m: &DMatrix<f64>) -> String {
+    let mut header: Vec<&str> = vec![title];
+    header.extend(cols.iter().map(String::as_str));
+    let body: Vec<Vec<String>> = (0..m.nrows())
+        .map(|i| {
+            let mut r = vec![rows[i].clone()];
+            r.extend((0..m.ncols()).map(|j| g6(m[(i, j)])));
+            r
+        })
+        .collect();
+    table(&header, &body)
+}
+
+fn model_json(m: &Model, tb: &Model, modes: Value) -> Value {
+    json!({
+        "states": m.states,
+        "inputs": m.inputs,
+        "A": matrix_json(&m.a),
+        "B": matrix_json(&m.b),
+        "textbook": {"A": matrix_json(&tb.a), "B": matrix_json(&tb.b)},
+        "modes": modes,
+    })
+}
+
+pub fn run(a: &LinearizeArgs) -> Status {
+    let aircraft = match load_aircraft(&a.aircraft) {
+        Ok(x) => x,
+        Err(s) => return s,
+    };
+    let cond = a.condition.condition(Condition::level(13.0, 100.0));
+    let atm = a.condition.atmosphere.into();
+    let axes: Axes = a.axes.into();
+    let r = match analyze(&aircraft, atm, &cond, axes) {
+        Ok(r) => r,
+        Err(AnalyzeError::Trim(e)) => return report_failure(&e, a.json),
+        Err(e) => return super::unusable(e),
+    };
+    let plant = Plant::new(&aircraft, atm);
+    let derivs = decoupled::derivatives(&plant, &r.linear);
+    let tb = decoupled::textbook(&plant, &r.linear);
+    let names = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let full_a = r.linear.a_dyn();
+    let full_b = DMatrix::from_fn(12, 4, |i, j| r.linear.b[(i, j)]);
+    if a.json {
+        print_json(&json!({
+            "aircraft": a.aircraft.display().to_string(),
+            "trim": trim_json(&r.trim),
+            "states": STATES,
+            "inputs": INPUTS,
+            "A": matrix_json(&full_a),
+            "B": matrix_json(&full_b),
+            "jacobian_check": r.linear.check,
+            "steps": r.linear.steps.to_vec(),
+            "modes": modes_json(&r.full),
+            "axes": axes.name(),
+            "longitudinal": model_json(&r.lon, &tb.lon, modes_json(&r.lon_modes)),
+            "lateral": model_json(&r.lat, &tb.lat, modes_json(&r.lat_modes)),
+            "derivatives": derivs,
+        }));
+        return Status::Success;
+    }
+    println!("{}: linearized at trim", a.aircraft.display());
+    print!("{}", trim_table(&r.trim));
+    println!(
+        "\nfull model (body axes), Jacobian by central differences, Richardson check {:.1e} (relative)",
+        r.linear.check
+    );
+    print!(
+        "{}",
+        matrix_table("A", &names(&STATES), &names(&STATES), &full_a)
+    );
+    println!();
+    print!(
+        "{}",
+        matrix_table("B", &names(&STATES), &names(&INPUTS), &full_b)
+    );
+    for (title, m, t) in [
+        ("longitudinal", &r.lon, &tb.lon),
+        ("lateral-directional", &r.lat, &tb.lat),
+    ] {
+        println!("\n{title} model ({} axes), from the Jacobian", axes.name());
+        print!("{}", matrix_table("A", &m.states, &m.states, &m.a));
+        print!("{}", matrix_table("B", &m.states, &m.inputs, &m.b));
+        println!("{title} model from the textbook derivatives (stability axes)");
+        print!("{}", matrix_table("A", &t.states, &t.states, &t.a));
+        print!("{}", matrix_table("B", &t.states, &t.inputs, &t.b));
+    }
+    println!("\ndimensional derivatives (stability axes)");
+    let rows: Vec<Vec<String>> = derivs
+        .iter()
+        .map(|d| {
+            let diff = if d.textbook != 0.0 {
+                format!(
+                    "{:+.1}%",
+                    100.0 * (d.jacobian - d.textbook) / d.textbook.abs()
+                )
+            } else {
+                "-".into()
+            };
+            vec![d.name.to_string(), g6(d.jacobian), g6(d.textbook), diff]
+        })
+        .collect();
+    print!(
+        "{}",
+        table(&["derivative", "Jacobian", "textbook", "difference"], &rows)
+    );
+    for (title, an) in [
+        ("full model", &r.full),
+        ("longitudinal model", &r.lon_modes),
+        ("lateral-directional model", &r.lat_modes),
+    ] {
+        println!("\nmodes of the {title}");
+        print!("{}", modes_table(an));
+    }
+    Status::Success
+}

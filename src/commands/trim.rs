@@ -1,0 +1,190 @@
+//! `mavid trim AIRCRAFT --speed V [--altitude h] [--gamma deg] [--bank deg | --turn-rate r]`
+
+use super::simulate::AtmosphereArg;
+use super::{g6, parse_angle, print_json, table, unusable, Status};
+use crate::linear::trim::{self, Condition, Trim, TrimError, Turn};
+use crate::model::Aircraft;
+use clap::Args;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// The flight condition options shared by trim, linearize and check.
+#[derive(Debug, Clone, Args)]
+pub struct ConditionArgs {
+    /// True airspeed (m/s) [default: 13].
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Altitude (m) [default: 100].
+    #[arg(long, allow_hyphen_values = true)]
+    pub altitude: Option<f64>,
+    /// Flight-path angle, climb positive (radians, or "3deg") [default: 0].
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub gamma: Option<f64>,
+    /// Coordinated turn at this bank angle (radians, or "20deg"); the turn rate is solved for.
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true, conflicts_with = "turn_rate")]
+    pub bank: Option<f64>,
+    /// Coordinated turn at this rate (rad/s, or "10deg" per second); the bank is solved for.
+    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
+    pub turn_rate: Option<f64>,
+    /// Density model.
+    #[arg(long, value_enum, default_value = "standard")]
+    pub atmosphere: AtmosphereArg,
+}
+
+impl ConditionArgs {
+    /// The condition: these options over `base`.
+    pub fn condition(&self, base: Condition) -> Condition {
+        let mut c = base;
+        if let Some(v) = self.speed {
+            c.speed = v;
+        }
+        if let Some(h) = self.altitude {
+            c.altitude = h;
+        }
+        if let Some(g) = self.gamma {
+            c.gamma = g;
+        }
+        if let Some(b) = self.bank {
+            c.turn = Turn::Bank(b);
+        } else if let Some(r) = self.turn_rate {
+            c.turn = Turn::Rate(r);
+        }
+        c
+    }
+}
+
+/// Find the steady flight condition (straight, climbing or turning) on the nonlinear plant.
+///
+/// Exit status 0 trimmed, 1 no trim (the reasons and the closest point are printed), 2 unusable
+/// input.
+#[derive(Debug, Args)]
+pub struct TrimArgs {
+    /// Aircraft file (mavid-aircraft TOML).
+    pub aircraft: PathBuf,
+    #[command(flatten)]
+    pub condition: ConditionArgs,
+    /// Print JSON (keys alpha, theta, de_sym, thr, beta, phi, residual, ...) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Loads an aircraft, printing its warnings.
+pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {
+    match crate::model::load(path) {
+        Ok((a, warnings)) => {
+            for w in &warnings {
+                eprintln!("mavid: warning: {}: {w}", path.display());
+            }
+            Ok(a)
+        }
+        Err(e) => Err(unusable(e)),
+    }
+}
+
+/// The trim as JSON (SI, radians).
+pub fn trim_json(t: &Trim) -> Value {
+    let w = t.rates();
+    json!({
+        "alpha": t.alpha,
+        "theta": t.theta,
+        "de_sym": t.de_sym,
+        "thr": t.thr,
+        "beta": t.beta,
+        "phi": t.phi,
+        "psi": t.psi,
+        "de_asy": t.de_asy,
+        "dr": t.dr,
+        "turn_rate": t.turn_rate,
+        "p": w.x, "q": w.y, "r": w.z,
+        "speed": t.condition.speed,
+        "altitude": t.condition.altitude,
+        "gamma": t.condition.gamma,
+        "residual": t.residual,
+        "iterations": t.iterations,
+    })
+}
+
+/// The trim as a table.
+pub fn trim_table(t: &Trim) -> String {
+    let w = t.rates();
+    let deg = |v: f64| format!("{} deg", g6(v.to_degrees()));
+    let rows: Vec<Vec<String>> = [
+        ("speed", g6(t.condition.speed), "m/s".to_string()),
+        ("altitude", g6(t.condition.altitude), "m".into()),
+        ("gamma", g6(t.condition.gamma), deg(t.condition.gamma)),
+        ("alpha", g6(t.alpha), deg(t.alpha)),
+        ("theta", g6(t.theta), deg(t.theta)),
+        ("beta", g6(t.beta), deg(t.beta)),
+        ("phi", g6(t.phi), deg(t.phi)),
+        ("turn_rate", g6(t.turn_rate), "rad/s".into()),
+        (
+            "p, q, r",
+            format!("{}, {}, {}", g6(w.x), g6(w.y), g6(w.z)),
+            "rad/s".into(),
+        ),
+        ("de_sym", g6(t.de_sym), deg(t.de_sym)),
+        ("de_asy", g6(t.de_asy), deg(t.de_asy)),
+        ("dr", g6(t.dr), deg(t.dr)),
+        ("thr", g6(t.thr), String::new()),
+        (
+            "residual",
+            format!("{:.3e}", t.residual),
+            "max |equation|, SI".into(),
+        ),
+    ]
+    .into_iter()
+    .map(|(a, b, c)| vec![a.to_string(), b, c])
+    .collect();
+    table(&["trim", "value (SI)", ""], &rows)
+}
+
+/// Reports a trim failure (stderr, or JSON) and returns the status.
+pub fn report_failure(e: &TrimError, json: bool) -> Status {
+    match e {
+        TrimError::BadCondition(m) => unusable(m),
+        TrimError::Failed { reasons, closest } => {
+            if json {
+                print_json(&json!({
+                    "converged": false,
+                    "reasons": reasons,
+                    "closest": trim_json(closest),
+                }));
+            } else {
+                eprintln!("mavid: no trim:");
+                for r in reasons {
+                    eprintln!("  - {r}");
+                }
+                println!("closest point found:");
+                print!("{}", trim_table(closest));
+            }
+            Status::Failed
+        }
+    }
+}
+
+pub fn run(a: &TrimArgs) -> Status {
+    let aircraft = match load_aircraft(&a.aircraft) {
+        Ok(x) => x,
+        Err(s) => return s,
+    };
+    let cond = a.condition.condition(Condition::level(13.0, 100.0));
+    let plant = crate::dynamics::Plant::new(&aircraft, a.condition.atmosphere.into());
+    match trim::trim(&aircraft, &plant, &cond) {
+        Ok(t) => {
+            if a.json {
+                let mut v = trim_json(&t);
+                v["converged"] = json!(true);
+                print_json(&v);
+            } else {
+                println!(
+                    "{}: trimmed in {} iterations",
+                    a.aircraft.display(),
+                    t.iterations
+                );
+                print!("{}", trim_table(&t));
+            }
+            Status::Success
+        }
+        Err(e) => report_failure(&e, a.json),
+    }
+}

@@ -1,0 +1,135 @@
+//! The trim, linearize, modes and check subcommands as a user runs them.
+
+use std::process::Command;
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/flight_tests");
+const SPEC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/avcaaf_modes.toml");
+
+fn mavid(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args(args)
+        .output()
+        .expect("run mavid");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn truth() -> String {
+    format!("{SHARED}/avcaaf_truth.toml")
+}
+
+#[test]
+fn trim_json_has_the_documented_keys() {
+    let (code, out, err) = mavid(&[
+        "trim",
+        &truth(),
+        "--speed",
+        "13",
+        "--altitude",
+        "100",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in ["alpha", "theta", "de_sym", "thr", "beta", "phi", "residual"] {
+        assert!(v[k].is_number(), "key {k} missing in {out}");
+    }
+    assert!((v["alpha"].as_f64().unwrap().to_degrees() - 9.2412).abs() < 1e-3);
+    assert!(v["residual"].as_f64().unwrap() < 1e-8);
+}
+
+#[test]
+fn trim_failure_explains_and_exits_1() {
+    let (code, out, err) = mavid(&["trim", &truth(), "--speed", "8"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("elevator saturated"), "{err}");
+    assert!(out.contains("closest point"), "{out}");
+    let (code, _, err) = mavid(&["trim", &truth(), "--speed", "-3"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn modes_reproduces_table_5_6_from_a_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("alon.csv");
+    std::fs::write(
+        &p,
+        "-0.1799,0.4617,0,-9.81\n-1.1198,-9.4678,13,0\n0.0942,-1.8271,-3.2945,0\n0,0,1,0\n",
+    )
+    .unwrap();
+    let ps = p.to_str().unwrap();
+    let (code, out, err) = mavid(&["modes", ps, "--states", "u,w,q,theta", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    let sp = modes.iter().find(|m| m["name"] == "short period").unwrap();
+    assert!((sp["wn"].as_f64().unwrap() - 7.4846).abs() < 5e-4);
+    assert!((sp["zeta"].as_f64().unwrap() - 0.8582).abs() < 5e-5);
+    assert!(sp["eigenvalue"][1].as_f64().unwrap() > 0.0);
+    let (code, _, err) = mavid(&["modes", ps, "--states", "u,w,q,x"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown state \"x\""), "{err}");
+}
+
+#[test]
+fn linearize_json_has_matrices_derivatives_and_modes() {
+    let (code, out, err) = mavid(&["linearize", &truth(), "--speed", "13", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["A"].as_array().unwrap().len(), 12);
+    assert_eq!(v["B"][0].as_array().unwrap().len(), 4);
+    assert_eq!(v["longitudinal"]["states"][3], "theta");
+    assert_eq!(v["lateral"]["states"][0], "beta");
+    assert!(v["derivatives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|d| d["name"] == "N_r"));
+    let names: Vec<&str> = v["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    for n in ["short period", "phugoid", "dutch roll", "roll", "spiral"] {
+        assert!(names.contains(&n), "{names:?}");
+    }
+}
+
+#[test]
+fn check_passes_the_truth_and_fails_a_model_without_pitch_damping() {
+    let (code, out, err) = mavid(&["check", &truth(), "--spec", SPEC]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("all 13 checks pass"), "{out}");
+    let base = format!("{SHARED}/no_pitch_damping/base.toml");
+    let (code, out, _) = mavid(&["check", &base, "--spec", SPEC, "--json"]);
+    assert_eq!(code, 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let failed: Vec<String> = v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["pass"] == false)
+        .map(|c| {
+            format!(
+                "{} {}",
+                c["item"].as_str().unwrap(),
+                c["quantity"].as_str().unwrap()
+            )
+        })
+        .collect();
+    assert!(
+        failed.contains(&"short period zeta".to_string()),
+        "{failed:?}"
+    );
+    // An unusable spec is exit 2 and names the field.
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[[mode]]\nname = \"roll\"\nwn = [30, 20]\n").unwrap();
+    let (code, _, err) = mavid(&["check", &truth(), "--spec", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("mode[0].wn"), "{err}");
+}
