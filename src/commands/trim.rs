@@ -104,9 +104,11 @@ pub fn trim_json(t: &Trim) -> Value {
     })
 }
 
-/// The trim as a table.
+/// The trim as a table; values below 1e-12 (solver round-off of quantities that are zero by
+/// symmetry) are shown as 0, the JSON keeps them.
 pub fn trim_table(t: &Trim) -> String {
-    let w = t.rates();
+    let w = t.rates().map(clean);
+    let g6 = |v: f64| g6(clean(v));
     let deg = |v: f64| format!("{} deg", g6(v.to_degrees()));
     let rows: Vec<Vec<String>> = [
         ("speed", g6(t.condition.speed), "m/s".to_string()),
@@ -136,6 +138,14 @@ pub fn trim_table(t: &Trim) -> String {
     .map(|(a, b, c)| vec![a.to_string(), b, c])
     .collect();
     table(&["trim", "value (SI)", ""], &rows)
+}
+
+fn clean(v: f64) -> f64 {
+    if v.abs() < 1e-12 {
+        0.0
+    } else {
+        v
+    }
 }
 
 /// Reports a trim failure (stderr, or JSON) and returns the status.
