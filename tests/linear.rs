@@ -306,6 +306,17 @@ fn failed_trims_say_why() {
         }
         other => panic!("expected elevator saturation, got {other:?}"),
     }
+    // 18 m/s: T = thr (3.2 - 0.16 V) is 0.32 N at full throttle, less than the drag.
+    match trim::trim(&ac, &plant, &Condition::level(18.0, 100.0)) {
+        Err(TrimError::Failed { reasons, closest }) => {
+            assert!(
+                reasons.iter().any(|r| r.contains("throttle saturated")),
+                "{reasons:?}"
+            );
+            assert!(closest.thr > 1.0 && closest.residual < 1e-9);
+        }
+        other => panic!("expected throttle saturation, got {other:?}"),
+    }
     // A lift curve that peaks at CL 0.62: 10 m/s needs CL of about 1.5.
     let text = std::fs::read_to_string(TRUTH)
         .unwrap()
