@@ -283,6 +283,22 @@ fn turning_and_climbing_trims_are_steady() {
     c2.turn = Turn::Rate(t.turn_rate);
     let t2 = trim::trim(&ac, &plant, &c2).expect("rate turn");
     assert!((t2.phi - 20f64.to_radians()).abs() < 1e-8);
+    // The modes of the banked turn keep their names: the slow altitude mode, which also drifts
+    // the heading in a turn, is not taken for a second spiral.
+    let r = mavid::linear::analyze(&ac, Atmosphere::Standard1976, &c, Axes::Stability).unwrap();
+    print_table("AVCAAF, 14 m/s, 20 deg bank", &r.full);
+    for name in [
+        "short period",
+        "phugoid",
+        "dutch roll",
+        "roll",
+        "spiral",
+        "altitude",
+        "heading",
+    ] {
+        assert!(r.full.mode(name).is_some(), "turn: no {name}");
+    }
+    assert!(r.full.modes.iter().all(|m| !m.name.ends_with(" 2")));
     let mut c3 = Condition::level(13.0, 100.0);
     c3.gamma = 3f64.to_radians();
     let t3 = trim::trim(&ac, &plant, &c3).expect("climb");

@@ -13,9 +13,9 @@
 //! reference speed V0, angles as they are, rates over |lambda|, positions times |lambda| / V0.
 //! Longitudinal content (u, w or alpha, theta or q, h) is weighed against lateral content (v or
 //! beta, phi or p, psi or r). Longitudinal oscillations: "short period" when the angle of attack
-//! content exceeds the speed content, else "phugoid"; a longitudinal real mode with little pitch
-//! content and altitude among the states is the "altitude" (density) mode. Lateral: an
-//! oscillation is the "dutch roll" (a second one, with less sideslip, "roll-spiral"); a real mode
+//! content exceeds the speed content, else "phugoid". A real mode that is almost all altitude
+//! (see `is_altitude`) is the "altitude" (density) mode. Lateral: an oscillation is the
+//! "dutch roll" (a second one, with less sideslip, "roll-spiral"); a real mode
 //! is "roll" when its bank content exceeds its heading content, "spiral" otherwise, "sideslip"
 //! when sideslip dominates both. Names that would repeat get " 2", " 3".
 //!
@@ -415,15 +415,35 @@ impl Content {
     }
 }
 
+/// The altitude (density) mode: a real mode that changes the altitude h by metres while the
+/// velocity ratios and attitude angles change by about 1e-4 per metre. It is recognised by
+/// |h| / V0 (seconds per metre ~ 1/V0) exceeding ten times the largest of |u|/V0, |v|/V0,
+/// |w|/V0, |alpha|, |beta|, |phi|, |theta|; rates and the integrals psi, n, e are left out,
+/// since in a turn the slow altitude change also drifts the heading.
+fn is_altitude(x: &[Complex64], kinds: &[Kind], v0: f64) -> bool {
+    let mut h: f64 = 0.0;
+    let mut rest: f64 = 0.0;
+    for (k, z) in kinds.iter().zip(x) {
+        let m = z.norm();
+        match k {
+            Kind::Height | Kind::Down => h = h.max(m / v0),
+            Kind::U | Kind::V | Kind::W | Kind::Airspeed => rest = rest.max(m / v0),
+            Kind::Alpha | Kind::Beta | Kind::Phi | Kind::Theta => rest = rest.max(m),
+            _ => {}
+        }
+    }
+    h > 10.0 * rest
+}
+
 fn classify(lam: Complex64, x: &[Complex64], kinds: &[Kind], v0: f64) -> String {
     let c = content(lam, x, kinds, v0);
     let osc = lam.im != 0.0;
-    let has_alt = kinds.iter().any(|k| matches!(k, Kind::Height | Kind::Down));
+    if !osc && is_altitude(x, kinds, v0) {
+        return "altitude".into();
+    }
     if c.lon() >= c.lat() {
         if c.aoa > c.speed {
             "short period".into()
-        } else if !osc && has_alt && c.pitch < 0.2 * c.speed.max(c.alt) {
-            "altitude".into()
         } else {
             "phugoid".into()
         }
