@@ -312,3 +312,44 @@ impl Linear {
 pub fn body_velocity(y: &Y) -> Vector3<f64> {
     Vector3::new(y[iy::U], y[iy::V], y[iy::W])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::atmosphere::Atmosphere;
+    use std::path::Path;
+
+    fn plant() -> Plant {
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/flight_tests/avcaaf_truth.toml"
+        );
+        let (a, _) = crate::model::load(Path::new(p)).unwrap();
+        Plant::new(&a, Atmosphere::Standard1976)
+    }
+
+    #[test]
+    fn euler_rates_from_the_quaternion_match_the_kinematic_equations() {
+        let pl = plant();
+        let mut y = Y::zeros();
+        y[iy::U] = 12.5;
+        y[iy::V] = 0.7;
+        y[iy::W] = 1.9;
+        let (p, q, r) = (0.3, -0.2, 0.45);
+        y[iy::P] = p;
+        y[iy::Q] = q;
+        y[iy::R] = r;
+        let (phi, theta) = (0.4, -0.25);
+        y[iy::PHI] = phi;
+        y[iy::THETA] = theta;
+        y[iy::PSI] = 2.0;
+        y[iy::H] = 120.0;
+        assert!((euler_state(&plant_state(&y)) - y).amax() < 1e-12);
+        let yd = derivative(&pl, &y, &Ctl::new(0.01, 0.02, -0.01, 0.4));
+        let (sf, cf) = phi.sin_cos();
+        let (tt, ct) = (theta.tan(), theta.cos());
+        assert!((yd[iy::PHI] - (p + (q * sf + r * cf) * tt)).abs() < 1e-12);
+        assert!((yd[iy::THETA] - (q * cf - r * sf)).abs() < 1e-12);
+        assert!((yd[iy::PSI] - (q * sf + r * cf) / ct).abs() < 1e-12);
+    }
+}
