@@ -4,6 +4,7 @@
 //!
 //! **Neutral states.** A state nothing depends on (its column of A is zero: north and east
 //! position; heading once they are set aside) adds an eigenvalue 0 and nothing else. Such states
+//! (a column counts as zero when each of its entries is below 1e-7 of the largest entry of A)
 //! are taken out one by one before the eigen-decomposition, reported as neutral modes named after
 //! the state ("north", "east", "heading", "altitude"), and their components of the other
 //! eigenvectors are put back afterwards (x_j = A[j,:] x / lambda). This keeps the defective
@@ -28,8 +29,8 @@
 //! u, v, w over V0; p, r times b / (2 V0); q times c / (2 V0); angles as they are; positions over
 //! b. Each is scaled so that its reference component has magnitude 1 and phase 0: theta for the
 //! longitudinal modes, phi for roll and dutch roll, psi for spiral (as Tables 5-7, 5-10, 5-11),
-//! the state itself for neutral modes, h for altitude; the largest component when the reference
-//! state is absent.
+//! the state itself for neutral modes, h for altitude. Without that state the rate stands in
+//! (q for theta, p for phi, r for psi), and failing that the largest component.
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
