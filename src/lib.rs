@@ -11,6 +11,7 @@ pub mod commands;
 pub mod dynamics;
 pub mod fit;
 pub mod ingest;
+pub mod linear;
 pub mod model;
 
 /// Standard gravity (m/s^2), conventions.md.

@@ -24,6 +24,10 @@ enum Command {
     Fit(commands::fit::FitArgs),
     Build(commands::build::BuildArgs),
     Sources(commands::sources::SourcesArgs),
+    Trim(commands::trim::TrimArgs),
+    Linearize(commands::linearize::LinearizeArgs),
+    Modes(commands::modes::ModesArgs),
+    Check(commands::check::CheckArgs),
 }
 
 fn main() {
@@ -44,6 +48,10 @@ fn main() {
         Command::Fit(a) => commands::fit::run(a),
         Command::Build(a) => commands::build::run(a),
         Command::Sources(a) => commands::sources::run(a),
+        Command::Trim(a) => commands::trim::run(a),
+        Command::Linearize(a) => commands::linearize::run(a),
+        Command::Modes(a) => commands::modes::run(a),
+        Command::Check(a) => commands::check::run(a),
     };
     std::process::exit(status.code());
 }

@@ -2,13 +2,17 @@
 //! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
 
 pub mod build;
+pub mod check;
 pub mod diff;
 pub mod fit;
 pub mod identify;
 pub mod inspect;
+pub mod linearize;
 pub mod log_info;
+pub mod modes;
 pub mod simulate;
 pub mod sources;
+pub mod trim;
 
 use std::fmt::Display;
 
@@ -34,8 +38,12 @@ pub fn unusable(e: impl Display) -> Status {
 
 /// Prints a value as pretty JSON on stdout.
 pub fn print_json(v: &impl serde::Serialize) {
+    use std::io::Write;
     match serde_json::to_string_pretty(v) {
-        Ok(s) => println!("{s}"),
+        // A closed pipe (`| head`) is not an error worth a panic.
+        Ok(s) => {
+            let _ = writeln!(std::io::stdout().lock(), "{s}");
+        }
         Err(e) => eprintln!("mavid: error: cannot write JSON: {e}"),
     }
 }
