@@ -70,12 +70,20 @@ pub struct IdentifyArgs {
     /// data (weighted least squares in the equation-error step).
     #[arg(long)]
     pub prior: Option<PathBuf>,
+    /// Take from --prior only the shape of the alpha polynomials (terms in alpha^2 and
+    /// higher): what a flight's few degrees of alpha cannot resolve.
+    #[arg(long, requires = "prior")]
+    pub prior_shape_only: bool,
     /// Output-error segment length (s): each segment is flown from the measured state.
     #[arg(long, default_value_t = 2.5)]
     pub segment: f64,
     /// Output-error integration steps per log sample.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 5)]
     pub substeps: usize,
+    /// Estimate sensor biases and air-data scale factors (data compatibility, flight-path
+    /// reconstruction) and remove them from the logs before identifying.
+    #[arg(long)]
+    pub correct: bool,
     /// Write the identified model here (a new revision).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -109,10 +117,24 @@ pub fn run(a: &IdentifyArgs) -> Status {
         to: a.to,
         ..LoadOptions::default()
     };
-    let logs = match load_logs(&specs, &opts) {
+    let mut logs = match load_logs(&specs, &opts) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };
+    let mut compat = Vec::new();
+    if a.correct {
+        for l in logs.iter_mut() {
+            let c = crate::ident::compat::estimate(l);
+            if !a.json {
+                println!("data compatibility of {}:", l.table.path.display());
+                for (n, v, s) in &c.params {
+                    println!("  {n:<8} {} +- {}", g6(*v), g6(*s));
+                }
+            }
+            *l = crate::ident::compat::correct(l, &c);
+            compat.push(c);
+        }
+    }
     for l in &logs {
         for w in &l.warnings {
             eprintln!("mavid: warning: {w}");
@@ -222,6 +244,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
             "method": if a.method == MethodArg::Oe { "oe" } else { "ee" },
             "input": {"between": r.input.between.name(), "actuators": r.input.actuators, "candidates": r.candidates},
             "smoothing": r.data.first().map(|d| d.channels.clone()),
+            "compatibility": compat,
             "coefficients": coefs,
             "output_error": oe,
             "out": a.out.as_ref().map(|p| p.display().to_string()),

@@ -185,7 +185,8 @@ pub fn run(
             atmosphere: cfg.atmosphere,
             ..cfg.oe
         };
-        let r = output_error(&model, logs, &params, &oe_cfg).map_err(|e| e.to_string())?;
+        let r =
+            output_error(&model, logs, &params, &cfg.priors, &oe_cfg).map_err(|e| e.to_string())?;
         changes.clear();
         let mut m2 = ac.clone();
         for e in &r.estimates {
@@ -276,4 +277,9 @@ pub fn alpha_slope(
         s
     });
     (slope, var.max(0.0).sqrt())
+}
+
+/// A term of an alpha polynomial's shape: alpha^k alone, k >= 2.
+pub fn is_shape_term(m: &Monomial) -> bool {
+    m.factors().len() == 1 && m.power_of(crate::model::Regressor::Alpha) >= 2
 }

@@ -99,13 +99,32 @@ pub enum OeError {
 /// The parameters: which (coef, term) values are estimated.
 pub type ParamSet = Vec<(Coef, Monomial)>;
 
+/// `priors` (wind tunnel, Tornado, an earlier model) enter the cost as 1/2 ((theta - theta0) /
+/// sigma)^2 per parameter: a maximum a-posteriori estimate, which is how the shape of a
+/// polynomial that the flight's alpha range cannot resolve stays the tunnel's.
 pub fn output_error(
     start: &Aircraft,
     logs: &[FlightLog],
     params: &ParamSet,
+    priors: &[super::equation_error::TermPrior],
     cfg: &OeConfig,
 ) -> Result<OeResult, OeError> {
     let (data, segments) = build(logs, start.actuators, cfg)?;
+    let prior: Vec<(usize, f64, f64)> = priors
+        .iter()
+        .filter_map(|p| {
+            params
+                .iter()
+                .position(|(c, m)| *c == p.coef && *m == p.term)
+                .map(|i| (i, p.value, p.sigma))
+        })
+        .collect();
+    let prior_cost = |th: &[f64]| -> f64 {
+        prior
+            .iter()
+            .map(|&(i, v, s)| 0.5 * ((th[i] - v) / s).powi(2))
+            .sum()
+    };
     if segments.is_empty() {
         return Err(OeError::Data(
             "no segment long enough to fly (logs shorter than one segment?)".into(),
@@ -187,6 +206,10 @@ pub fn output_error(
                 m[(a, b)] = m[(b, a)];
             }
         }
+        for &(i, v, sg) in &prior {
+            m[(i, i)] += 1.0 / (sg * sg);
+            g[i] += (v - theta[i]) / (sg * sg);
+        }
         info = m.clone();
         last_sens = cols;
         // Levenberg-Marquardt: try steps with decreasing damping until the cost falls.
@@ -204,9 +227,10 @@ pub fn output_error(
             let trial: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
             let yt = run(&trial);
             let rt = resid(&yt);
-            let ct = cost(&rt, &w);
-            if ct.is_finite() && ct < j_cost {
-                decrease = (j_cost - ct) / j_cost;
+            let ct = cost(&rt, &w) + prior_cost(&trial);
+            let j_now = j_cost + prior_cost(&theta);
+            if ct.is_finite() && ct < j_now {
+                decrease = (j_now - ct) / j_now;
                 theta = trial;
                 y = yt;
                 r = rt;
@@ -253,6 +277,9 @@ pub fn output_error(
             start = end;
         }
         base += len;
+    }
+    for &(i, _, sg) in &prior {
+        meat[(i, i)] += 1.0 / (sg * sg);
     }
     let cov = if last_sens.is_empty() {
         minv.clone()

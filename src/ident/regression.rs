@@ -23,7 +23,7 @@ pub struct LsFit {
     pub n: usize,
     /// Condition number of X with unit-norm columns.
     pub condition: f64,
-    /// Lags of residual autocorrelation used in the correction.
+    /// Block length (samples) of the batch-means correction for coloured residuals.
     pub lags: usize,
 }
 
@@ -79,32 +79,31 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
         .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
     let d = &rinv * rinv.transpose();
     let cov_white = &d * s2;
-    // Coloured residuals: Cov = D (sum_k R_vv(k) sum_i x_i x_{i+k}^T) D (K&M eq. 5.87), the
-    // data part only, plus the priors' information unchanged.
-    let lags = correlation_lags(&res);
+    // Coloured residuals: Cov = D (sum_i sum_j x_i R_vv(i-j) x_j^T) D (K&M eq. 5.87). The
+    // middle sum is estimated by batch means, sum_b g_b g_b^T with g_b = sum_{i in b} x_i v_i
+    // over blocks longer than the residual correlation: the same quantity for correlation
+    // shorter than a block, at O(n p) cost instead of O(n p^2 lags).
+    let block = correlation_block(&res);
     let mut m = DMatrix::<f64>::zeros(p, p);
-    let rvv: Vec<f64> = (0..=lags)
-        .map(|k| {
-            res[..n - k]
+    let mut start = 0;
+    let mut g = vec![0.0; p];
+    while start < n {
+        let end = (start + block).min(n);
+        for (a, ga) in g.iter_mut().enumerate() {
+            *ga = cols[a][start..end]
                 .iter()
-                .zip(&res[k..])
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / n as f64
-        })
-        .collect();
-    for a in 0..p {
-        for b in 0..p {
-            let (xa, xb) = (&cols[a], &cols[b]);
-            let mut s = rvv[0] * xa.iter().zip(xb).map(|(u, v)| u * v).sum::<f64>();
-            for (k, rk) in rvv.iter().enumerate().skip(1) {
-                let fwd: f64 = xa[..n - k].iter().zip(&xb[k..]).map(|(u, v)| u * v).sum();
-                let bwd: f64 = xb[..n - k].iter().zip(&xa[k..]).map(|(u, v)| u * v).sum();
-                s += rk * (fwd + bwd);
-            }
-            m[(a, b)] = s;
+                .zip(&res[start..end])
+                .map(|(x, v)| x * v)
+                .sum();
         }
+        for a in 0..p {
+            for b in 0..p {
+                m[(a, b)] += g[a] * g[b];
+            }
+        }
+        start = end;
     }
+    let lags = block;
     // A prior row w e_j (w^2 = s0^2 / sigma_j^2) observes w theta0_j with variance s0^2.
     for pr in priors {
         m[(pr.index, pr.index)] += s2_0 * s2_0 / (pr.sigma * pr.sigma);
@@ -166,16 +165,17 @@ pub fn residuals(cols: &[Vec<f64>], y: &[f64], theta: &[f64]) -> Vec<f64> {
     r
 }
 
-/// How many lags of residual autocorrelation to keep: up to three times the first lag where
-/// the autocorrelation falls below 2/sqrt(n) (its white-noise band), at most n/10 and 400.
-fn correlation_lags(res: &[f64]) -> usize {
+/// Block length for the batch-means covariance: four times the lag at which the residual
+/// autocorrelation falls into its white-noise band 2/sqrt(n), at least 1 (white residuals)
+/// and at most n/20.
+fn correlation_block(res: &[f64]) -> usize {
     let n = res.len();
     let r0: f64 = res.iter().map(|v| v * v).sum();
-    if n < 10 || r0 == 0.0 {
-        return 0;
+    if n < 40 || r0 == 0.0 {
+        return 1;
     }
     let band = 2.0 / (n as f64).sqrt();
-    let cap = (n / 10).min(400);
+    let cap = n / 20;
     let mut k = 1;
     while k <= cap {
         let rk: f64 = res[..n - k]
@@ -189,7 +189,11 @@ fn correlation_lags(res: &[f64]) -> usize {
         }
         k += 1;
     }
-    (3 * (k - 1)).min(cap)
+    if k == 1 {
+        1
+    } else {
+        (4 * k).min(cap).max(1)
+    }
 }
 
 /// 2-norm condition number of X after scaling its columns to unit length.

@@ -1,0 +1,302 @@
+//! Data compatibility (flight-path reconstruction; Klein & Morelli ch. 10): the measured body
+//! rates and specific forces are integrated through the rigid-body kinematics to reconstruct
+//! V, alpha, beta and the Euler angles; the sensor biases and the air-data scale factors that
+//! make the reconstruction match the measured air data and attitude are estimated by
+//! Gauss-Newton output error. Still air is assumed (air-relative = inertial velocity), so
+//! wind or turbulence shows up as a misfit, not as a bias.
+//!
+//! Model: p_c = p - b_p (and q, r), a_c = a - b_a (x, y, z);
+//!   u_dot = r v - q w - g sin(theta) + ax_c, v_dot = p w - r u + g cos(theta) sin(phi) + ay_c,
+//!   w_dot = q u - p v + g cos(theta) cos(phi) + az_c, and the 3-2-1 Euler kinematics.
+//! Outputs: V; alpha_m = (1 + k_alpha) alpha + b_alpha; beta_m = (1 + k_beta) beta + b_beta;
+//! phi, theta, psi.
+
+use crate::ingest::{FlightLog, Table};
+use crate::G0;
+use nalgebra::{DMatrix, DVector};
+
+/// Names of the estimated sensor parameters, in order.
+pub const PARAMS: [&str; 10] = [
+    "b_p", "b_q", "b_r", "b_ax", "b_ay", "b_az", "b_alpha", "b_beta", "k_alpha", "k_beta",
+];
+const OUT: [&str; 6] = ["V", "alpha", "beta", "phi", "theta", "psi"];
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CompatResult {
+    /// (name, value, sigma) for each sensor parameter.
+    pub params: Vec<(String, f64, f64)>,
+    /// RMS of the output residuals (V, alpha, beta, phi, theta, psi).
+    pub residual_rms: Vec<(String, f64)>,
+    pub iterations: usize,
+}
+
+struct Signals {
+    t: Vec<f64>,
+    inp: Vec<[f64; 6]>,
+    z: Vec<[f64; 6]>,
+}
+
+fn signals(log: &FlightLog) -> Signals {
+    let n = log.len();
+    let c = |k: &str| log.col(k);
+    let inp = (0..n)
+        .map(|i| {
+            [
+                c("p")[i],
+                c("q")[i],
+                c("r")[i],
+                c("ax")[i],
+                c("ay")[i],
+                c("az")[i],
+            ]
+        })
+        .collect();
+    let z = (0..n)
+        .map(|i| {
+            [
+                c("V")[i],
+                c("alpha")[i],
+                c("beta")[i],
+                c("phi")[i],
+                c("theta")[i],
+                c("psi")[i],
+            ]
+        })
+        .collect();
+    Signals {
+        t: log.t().to_vec(),
+        inp,
+        z,
+    }
+}
+
+fn deriv(x: &[f64; 6], u: &[f64; 6], th: &[f64]) -> [f64; 6] {
+    let (p, q, r) = (u[0] - th[0], u[1] - th[1], u[2] - th[2]);
+    let (ax, ay, az) = (u[3] - th[3], u[4] - th[4], u[5] - th[5]);
+    let [uu, vv, ww, phi, theta, _] = *x;
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    [
+        r * vv - q * ww - G0 * st + ax,
+        p * ww - r * uu + G0 * ct * sf + ay,
+        q * uu - p * vv + G0 * ct * cf + az,
+        p + st / ct * (q * sf + r * cf),
+        q * cf - r * sf,
+        (q * sf + r * cf) / ct,
+    ]
+}
+
+/// Reconstructed outputs for parameters `th` (10 sensor parameters, then 6 initial states).
+fn reconstruct(s: &Signals, th: &[f64]) -> Vec<[f64; 6]> {
+    let n = s.t.len();
+    let mut x = [th[10], th[11], th[12], th[13], th[14], th[15]];
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let v = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt().max(1e-6);
+        let a = x[2].atan2(x[0]);
+        let b = (x[1] / v).clamp(-1.0, 1.0).asin();
+        out.push([
+            v,
+            (1.0 + th[8]) * a + th[6],
+            (1.0 + th[9]) * b + th[7],
+            x[3],
+            x[4],
+            x[5],
+        ]);
+        if i + 1 == n {
+            break;
+        }
+        let h = s.t[i + 1] - s.t[i];
+        let (u0, u1) = (s.inp[i], s.inp[i + 1]);
+        let um: [f64; 6] = std::array::from_fn(|k| 0.5 * (u0[k] + u1[k]));
+        let k1 = deriv(&x, &u0, th);
+        let k2 = deriv(&std::array::from_fn(|k| x[k] + 0.5 * h * k1[k]), &um, th);
+        let k3 = deriv(&std::array::from_fn(|k| x[k] + 0.5 * h * k2[k]), &um, th);
+        let k4 = deriv(&std::array::from_fn(|k| x[k] + h * k3[k]), &u1, th);
+        x = std::array::from_fn(|k| x[k] + h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]));
+    }
+    out
+}
+
+/// Estimates the sensor biases and scale factors of one log. A bias integrates into a drift
+/// that grows with the record (0.1 m/s^2 is 9 m/s after 90 s), so the estimate is continued
+/// over windows of growing length (5, 10, 20, 40 s, then the whole log), each starting from
+/// the previous one's values, to stay in the region where Gauss-Newton converges.
+pub fn estimate(log: &FlightLog) -> CompatResult {
+    let full = signals(log);
+    let t0 = full.t[0];
+    let mut th: Option<Vec<f64>> = None;
+    let mut result = None;
+    for span in [5.0, 10.0, 20.0, 40.0, f64::INFINITY] {
+        let n = full
+            .t
+            .iter()
+            .take_while(|&&t| t - t0 <= span)
+            .count()
+            .max(2);
+        let s = Signals {
+            t: full.t[..n].to_vec(),
+            inp: full.inp[..n].to_vec(),
+            z: full.z[..n].to_vec(),
+        };
+        let (r, t) = estimate_on(&s, th.take());
+        th = Some(t);
+        result = Some(r);
+        if n == full.t.len() {
+            break;
+        }
+    }
+    result.expect("at least one window")
+}
+
+fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> (CompatResult, Vec<f64>) {
+    let n = s.t.len();
+    let z0 = s.z[0];
+    let (v0, a0, b0) = (z0[0], z0[1], z0[2]);
+    let mut th = start.unwrap_or_else(|| {
+        let mut th = vec![0.0; 16];
+        th[10] = v0 * a0.cos() * b0.cos();
+        th[11] = v0 * b0.sin();
+        th[12] = v0 * a0.sin() * b0.cos();
+        th[13] = z0[3];
+        th[14] = z0[4];
+        th[15] = z0[5];
+        th
+    });
+    let np = th.len();
+    let resid = |y: &[[f64; 6]]| -> Vec<[f64; 6]> {
+        y.iter()
+            .zip(&s.z)
+            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
+            .collect()
+    };
+    let var = |r: &[[f64; 6]]| -> [f64; 6] {
+        std::array::from_fn(|k| (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / n as f64).max(1e-14))
+    };
+    let cost = |r: &[[f64; 6]], w: &[f64; 6]| -> f64 {
+        r.iter()
+            .map(|v| (0..6).map(|k| v[k] * v[k] / w[k]).sum::<f64>())
+            .sum()
+    };
+    let mut y = reconstruct(s, &th);
+    let mut r = resid(&y);
+    // Start the weights from the measurement noise scale, not the first (drifting) fit.
+    let mut w: [f64; 6] = [1e-2, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5];
+    let mut info = DMatrix::<f64>::identity(np, np);
+    let mut iterations = 0;
+    let mut lambda = 1e-3;
+    for _ in 0..30 {
+        iterations += 1;
+        let sens: Vec<Vec<[f64; 6]>> = (0..np)
+            .map(|j| {
+                let d = if j >= 10 {
+                    1e-4 * th[j].abs().max(1.0)
+                } else {
+                    1e-6
+                };
+                let mut t2 = th.clone();
+                t2[j] += d;
+                reconstruct(s, &t2)
+                    .iter()
+                    .zip(&y)
+                    .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / d))
+                    .collect()
+            })
+            .collect();
+        let mut m = DMatrix::<f64>::zeros(np, np);
+        let mut g = DVector::<f64>::zeros(np);
+        for i in 0..n {
+            for a in 0..np {
+                g[a] += (0..6).map(|k| sens[a][i][k] * r[i][k] / w[k]).sum::<f64>();
+                for b in a..np {
+                    m[(a, b)] += (0..6)
+                        .map(|k| sens[a][i][k] * sens[b][i][k] / w[k])
+                        .sum::<f64>();
+                }
+            }
+        }
+        for a in 0..np {
+            for b in 0..a {
+                m[(a, b)] = m[(b, a)];
+            }
+        }
+        info = m.clone();
+        let c0 = cost(&r, &w);
+        let mut improved = None;
+        for _ in 0..10 {
+            let mut md = m.clone();
+            for a in 0..np {
+                md[(a, a)] *= 1.0 + lambda;
+            }
+            if let Some(delta) = md.cholesky().map(|c| c.solve(&g)) {
+                let trial: Vec<f64> = th.iter().zip(delta.iter()).map(|(a, b)| a + b).collect();
+                let yt = reconstruct(s, &trial);
+                let rt = resid(&yt);
+                let ct = cost(&rt, &w);
+                if ct.is_finite() && ct < c0 {
+                    improved = Some((trial, yt, rt, (c0 - ct) / c0));
+                    lambda = (lambda / 10.0).max(1e-10);
+                    break;
+                }
+            }
+            lambda *= 10.0;
+        }
+        let Some((t2, y2, r2, dec)) = improved else {
+            break;
+        };
+        th = t2;
+        y = y2;
+        r = r2;
+        w = var(&r);
+        if dec < 1e-7 {
+            break;
+        }
+    }
+    let cov = info
+        .try_inverse()
+        .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
+    let _ = &y;
+    (
+        CompatResult {
+            params: PARAMS
+                .iter()
+                .enumerate()
+                .map(|(i, nm)| (nm.to_string(), th[i], cov[(i, i)].max(0.0).sqrt()))
+                .collect(),
+            residual_rms: OUT
+                .iter()
+                .enumerate()
+                .map(|(k, nm)| (nm.to_string(), w[k].sqrt()))
+                .collect(),
+            iterations,
+        },
+        th,
+    )
+}
+
+/// The log with the estimated biases and scale factors removed from its measurements.
+pub fn correct(log: &FlightLog, c: &CompatResult) -> FlightLog {
+    let get = |nm: &str| c.params.iter().find(|p| p.0 == nm).map_or(0.0, |p| p.1);
+    let names: Vec<String> = log.table.names().to_vec();
+    let cols: Vec<Vec<f64>> = names
+        .iter()
+        .map(|nm| {
+            let v = log.table.get(nm).unwrap_or_default();
+            match nm.as_str() {
+                "p" | "q" | "r" | "ax" | "ay" | "az" => {
+                    let b = get(&format!("b_{nm}"));
+                    v.iter().map(|x| x - b).collect()
+                }
+                "alpha" | "beta" => {
+                    let (b, k) = (get(&format!("b_{nm}")), get(&format!("k_{nm}")));
+                    v.iter().map(|x| (x - b) / (1.0 + k)).collect()
+                }
+                _ => v.to_vec(),
+            }
+        })
+        .collect();
+    let table = Table::from_columns(&log.table.path, names, cols).expect("same columns as the log");
+    let mut out = FlightLog::from_table(table).expect("the corrected log keeps every column");
+    out.warnings = log.warnings.clone();
+    out
+}

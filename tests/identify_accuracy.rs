@@ -1,0 +1,255 @@
+//! Identification accuracy on the JSBSim flights of the AVCAAF truth model
+//! (../shared/flight_tests): starting from the truth's term list with every value set to zero,
+//! equation error then output error must recover the primary derivatives.
+//!
+//! The flights span alpha 5.4 to 11.9 deg: over so short a range the cubic in alpha of Cm
+//! (and the quadratic of CL) is not identifiable term by term, so what is checked is the local
+//! slope dC/dalpha at the trim alpha, and the shape terms (alpha^2, alpha^3) carry the wind
+//! tunnel's fit (the repo's models/avcaaf.toml, built from wind_tunnel/) as a prior.
+
+mod common;
+
+use common::{repo, shared};
+use mavid::ident::data::Smoother;
+use mavid::ident::equation_error::TermPrior;
+use mavid::ident::identify::{
+    alpha_slope, is_shape_term, run, IdentifyConfig, IdentifyResult, Method,
+};
+use mavid::ident::output_error::OeConfig;
+use mavid::ingest::FlightLog;
+use mavid::model::{Aircraft, Coef, Monomial};
+
+/// Trim alpha of avcaaf_truth at 13 m/s, 100 m (mavid trim).
+const ALPHA_TRIM: f64 = 0.161_289_13;
+
+fn truth() -> Aircraft {
+    mavid::model::load(&shared("flight_tests/avcaaf_truth.toml"))
+        .unwrap()
+        .0
+}
+
+fn shape_priors() -> Vec<TermPrior> {
+    let (tunnel, _) = mavid::model::load(&repo("models/avcaaf.toml")).unwrap();
+    tunnel
+        .aero
+        .iter()
+        .filter(|t| is_shape_term(&t.term))
+        .filter_map(|t| {
+            t.sigma.map(|sigma| TermPrior {
+                coef: t.coef,
+                term: t.term.clone(),
+                value: t.value,
+                sigma,
+            })
+        })
+        .collect()
+}
+
+fn identify(file: &str) -> IdentifyResult {
+    let mut start = truth();
+    for t in &mut start.aero {
+        t.value = 0.0;
+    }
+    let log = FlightLog::read(&shared(file)).unwrap();
+    let cfg = IdentifyConfig {
+        method: Method::OutputError,
+        smoother: Smoother::Fourier,
+        input: None,
+        priors: shape_priors(),
+        oe: OeConfig::default(),
+        atmosphere: mavid::atmosphere::Atmosphere::Standard1976,
+    };
+    run(&start, &[log], &[file.to_string()], &cfg, "test").unwrap()
+}
+
+struct Row {
+    name: String,
+    value: f64,
+    sigma: f64,
+    truth: f64,
+}
+
+/// The primary derivatives: identified value, sigma and truth.
+fn primaries(r: &IdentifyResult) -> Vec<Row> {
+    let t = truth();
+    let oe = r.oe.as_ref().unwrap();
+    let idx = |c: Coef, m: &str| {
+        oe.estimates
+            .iter()
+            .position(|e| e.coef == c.to_string() && e.term == m)
+    };
+    let mut rows = Vec::new();
+    for c in [Coef::CL, Coef::Cm] {
+        // Local slope at the trim alpha from the alpha-polynomial terms and their covariance.
+        let poly: Vec<usize> = oe
+            .estimates
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| {
+                e.coef == c.to_string()
+                    && Monomial::parse(&e.term)
+                        .unwrap()
+                        .factors()
+                        .iter()
+                        .all(|f| f.0 == mavid::model::Regressor::Alpha)
+            })
+            .map(|(i, _)| i)
+            .collect();
+        let terms: Vec<(Monomial, f64)> = poly
+            .iter()
+            .map(|&i| {
+                (
+                    Monomial::parse(&oe.estimates[i].term).unwrap(),
+                    oe.estimates[i].value,
+                )
+            })
+            .collect();
+        let cov = nalgebra::DMatrix::from_fn(poly.len(), poly.len(), |a, b| {
+            let (i, j) = (poly[a], poly[b]);
+            oe.correlation[(i, j)] * oe.estimates[i].sigma * oe.estimates[j].sigma
+        });
+        let (slope, sigma) = alpha_slope(&terms, Some(&cov), ALPHA_TRIM);
+        let true_terms: Vec<(Monomial, f64)> = t
+            .terms_of(c)
+            .filter(|x| {
+                x.term
+                    .factors()
+                    .iter()
+                    .all(|f| f.0 == mavid::model::Regressor::Alpha)
+            })
+            .map(|x| (x.term.clone(), x.value))
+            .collect();
+        let (true_slope, _) = alpha_slope(&true_terms, None, ALPHA_TRIM);
+        rows.push(Row {
+            name: format!("d{c}/dalpha at trim"),
+            value: slope,
+            sigma,
+            truth: true_slope,
+        });
+    }
+    for (c, m) in [
+        (Coef::Cm, "q_hat"),
+        (Coef::Cm, "de_sym"),
+        (Coef::Cl, "beta"),
+        (Coef::Cl, "p_hat"),
+        (Coef::Cl, "de_asy"),
+        (Coef::Cn, "beta"),
+        (Coef::Cn, "r_hat"),
+        (Coef::Cn, "dr"),
+    ] {
+        let i = idx(c, m).unwrap();
+        let tv = t.term(c, &Monomial::parse(m).unwrap()).unwrap().value;
+        rows.push(Row {
+            name: format!("{c} {m}"),
+            value: oe.estimates[i].value,
+            sigma: oe.estimates[i].sigma,
+            truth: tv,
+        });
+    }
+    rows
+}
+
+fn print_table(title: &str, r: &IdentifyResult, rows: &[Row]) {
+    println!(
+        "\n{title}: input rebuilt as '{}'{}",
+        r.input.between.name(),
+        if r.input.actuators {
+            " through the actuators"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "{:<22} {:>11} {:>11} {:>9} {:>8} {:>8}",
+        "derivative", "identified", "truth", "sigma", "error", "err/sig"
+    );
+    for x in rows {
+        println!(
+            "{:<22} {:>11.5} {:>11.5} {:>9.5} {:>7.2}% {:>8.2}",
+            x.name,
+            x.value,
+            x.truth,
+            x.sigma,
+            100.0 * (x.value - x.truth) / x.truth.abs(),
+            (x.value - x.truth) / x.sigma
+        );
+    }
+    if let Some(oe) = &r.oe {
+        let rms: Vec<String> = oe
+            .residual_rms
+            .iter()
+            .map(|(n, v)| format!("{n} {v:.2e}"))
+            .collect();
+        println!("output-error residual rms: {}", rms.join(", "));
+    }
+}
+
+#[test]
+fn clean_log_gives_the_truth_within_2_percent() {
+    let r = identify("flight_tests/clean.csv");
+    let rows = primaries(&r);
+    print_table("clean.csv", &r, &rows);
+    for x in &rows {
+        let rel = (x.value - x.truth).abs() / x.truth.abs();
+        assert!(
+            rel < 0.02,
+            "{}: {} vs truth {} ({:.2}%)",
+            x.name,
+            x.value,
+            x.truth,
+            100.0 * rel
+        );
+    }
+}
+
+#[test]
+fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
+    let noisy = identify("flight_tests/noisy.csv");
+    let rows = primaries(&noisy);
+    print_table("noisy.csv", &noisy, &rows);
+    for x in &rows {
+        let rel = (x.value - x.truth).abs() / x.truth.abs();
+        assert!(
+            rel < 0.10,
+            "{}: {} vs truth {} ({:.2}%)",
+            x.name,
+            x.value,
+            x.truth,
+            100.0 * rel
+        );
+        assert!(
+            (x.value - x.truth).abs() < 3.0 * x.sigma,
+            "{}: {} vs truth {}: {:.2} sigma",
+            x.name,
+            x.value,
+            x.truth,
+            (x.value - x.truth) / x.sigma
+        );
+    }
+    // Light Dryden turbulence moves the air the aircraft flies through; identification sees it
+    // as unexplained forcing. Its cost: the table below, and larger output residuals than the
+    // noisy flight with the same sensor noise.
+    let turb = identify("flight_tests/turbulent.csv");
+    let rows = primaries(&turb);
+    print_table("turbulent.csv (reported, not asserted)", &turb, &rows);
+    let rms = |r: &IdentifyResult, ch: &str| {
+        r.oe.as_ref()
+            .unwrap()
+            .residual_rms
+            .iter()
+            .find(|(n, _)| n == ch)
+            .unwrap()
+            .1
+    };
+    for ch in ["p", "r", "beta"] {
+        println!(
+            "{ch}: residual rms noisy {:.3e}, turbulent {:.3e}",
+            rms(&noisy, ch),
+            rms(&turb, ch)
+        );
+        assert!(
+            rms(&turb, ch) > 1.2 * rms(&noisy, ch),
+            "{ch}: turbulence should show in the residuals"
+        );
+    }
+}
