@@ -233,3 +233,63 @@ fn diff_exits_1_on_differences_and_0_on_the_same_model() {
     ]);
     assert_eq!(same.status.code(), Some(0));
 }
+
+#[test]
+fn identify_writes_a_new_revision_with_sigmas_and_sources() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("identified.toml");
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let log = shared("flight_tests/clean.csv");
+    let o = mavid(&[
+        "identify",
+        truth.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+        "--method",
+        "ee",
+        "--to",
+        "45",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = stdout_json(&o);
+    let cm = &v["coefficients"]["Cm"];
+    assert!(cm["r2"].as_f64().unwrap() > 0.99);
+    let q = cm["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["term"] == "q_hat")
+        .unwrap();
+    assert!((q["value"].as_f64().unwrap() + 6.0391).abs() < 0.3, "{q}");
+    assert!(q["sigma"].as_f64().unwrap() > 0.0);
+    assert!(["linear", "hold", "next"].contains(&v["input"]["between"].as_str().unwrap()));
+    let (model, _) = mavid::model::load(&out).unwrap();
+    assert_eq!(model.revision, 2);
+    assert_eq!(
+        model.history.last().unwrap().inputs,
+        vec![log.display().to_string()]
+    );
+    let t = model
+        .term(
+            mavid::model::Coef::Cm,
+            &mavid::model::Monomial::parse("q_hat").unwrap(),
+        )
+        .unwrap();
+    assert!(t.sigma.is_some() && t.source.as_deref().unwrap().contains("equation error"));
+    // An existing output is kept without --force.
+    let again = mavid(&[
+        "identify",
+        truth.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+        "--method",
+        "ee",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("--force"));
+}
