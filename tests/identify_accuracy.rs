@@ -46,13 +46,17 @@ fn shape_priors() -> Vec<TermPrior> {
 }
 
 fn identify(file: &str) -> IdentifyResult {
+    identify_with(file, Method::OutputError)
+}
+
+fn identify_with(file: &str, method: Method) -> IdentifyResult {
     let mut start = truth();
     for t in &mut start.aero {
         t.value = 0.0;
     }
     let log = FlightLog::read(&shared(file)).unwrap();
     let cfg = IdentifyConfig {
-        method: Method::OutputError,
+        method,
         smoother: Smoother::Fourier,
         input: None,
         priors: shape_priors(),
@@ -202,6 +206,62 @@ fn clean_log_gives_the_truth_within_2_percent() {
     }
 }
 
+/// The primary derivatives of the equation-error result.
+fn ee_primaries(r: &IdentifyResult) -> Vec<Row> {
+    let t = truth();
+    let mut rows = Vec::new();
+    let alpha_only = |m: &Monomial| {
+        m.factors()
+            .iter()
+            .all(|f| f.0 == mavid::model::Regressor::Alpha)
+    };
+    for c in [Coef::CL, Coef::Cm] {
+        let f = r.ee.iter().find(|f| f.coef == c.to_string()).unwrap();
+        let idx: Vec<usize> = (0..f.terms.len())
+            .filter(|&i| alpha_only(&f.terms[i].monomial))
+            .collect();
+        let terms: Vec<(Monomial, f64)> = idx
+            .iter()
+            .map(|&i| (f.terms[i].monomial.clone(), f.terms[i].value))
+            .collect();
+        let cov =
+            nalgebra::DMatrix::from_fn(idx.len(), idx.len(), |a, b| f.fit.cov[(idx[a], idx[b])]);
+        let (slope, sigma) = alpha_slope(&terms, Some(&cov), ALPHA_TRIM);
+        let true_terms: Vec<(Monomial, f64)> = t
+            .terms_of(c)
+            .filter(|x| alpha_only(&x.term))
+            .map(|x| (x.term.clone(), x.value))
+            .collect();
+        rows.push(Row {
+            name: format!("d{c}/dalpha at trim"),
+            value: slope,
+            sigma,
+            truth: alpha_slope(&true_terms, None, ALPHA_TRIM).0,
+        });
+    }
+    for (c, m) in [
+        (Coef::Cm, "q_hat"),
+        (Coef::Cm, "de_sym"),
+        (Coef::Cl, "beta"),
+        (Coef::Cl, "p_hat"),
+        (Coef::Cl, "de_asy"),
+        (Coef::Cn, "beta"),
+        (Coef::Cn, "r_hat"),
+        (Coef::Cn, "dr"),
+    ] {
+        let f = r.ee.iter().find(|f| f.coef == c.to_string()).unwrap();
+        let e = f.terms.iter().find(|e| e.term == m).unwrap();
+        let tv = t.term(c, &Monomial::parse(m).unwrap()).unwrap().value;
+        rows.push(Row {
+            name: format!("{c} {m}"),
+            value: e.value,
+            sigma: e.sigma,
+            truth: tv,
+        });
+    }
+    rows
+}
+
 #[test]
 fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
     let noisy = identify("flight_tests/noisy.csv");
@@ -226,30 +286,35 @@ fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
             (x.value - x.truth) / x.sigma
         );
     }
-    // Light Dryden turbulence moves the air the aircraft flies through; identification sees it
-    // as unexplained forcing. Its cost: the table below, and larger output residuals than the
-    // noisy flight with the same sensor noise.
-    let turb = identify("flight_tests/turbulent.csv");
-    let rows = primaries(&turb);
-    print_table("turbulent.csv (reported, not asserted)", &turb, &rows);
-    let rms = |r: &IdentifyResult, ch: &str| {
-        r.oe.as_ref()
-            .unwrap()
-            .residual_rms
-            .iter()
-            .find(|(n, _)| n == ch)
-            .unwrap()
-            .1
-    };
-    for ch in ["p", "r", "beta"] {
+    // Light Dryden turbulence moves the air the aircraft flies through: process noise. Output
+    // error flies the model open loop between segment starts and cannot explain it; its
+    // lateral estimates run away (measured once: Cl p_hat -16.9 against -0.386). Equation
+    // error uses the measured states, but the aerodynamics saw body rates minus gust rates,
+    // which no log has: its damping derivatives are biased too (measured: Cl p_hat -0.081).
+    // What turbulence costs, reported: the table below, and moment-equation residuals well
+    // above the noisy flight's with the same sensor noise (Cl 8.7x, Cm 1.5x, Cn 2.4x).
+    let ee_noisy = identify_with("flight_tests/noisy.csv", Method::EquationError);
+    let ee_turb = identify_with("flight_tests/turbulent.csv", Method::EquationError);
+    print_table(
+        "noisy.csv, equation error only",
+        &ee_noisy,
+        &ee_primaries(&ee_noisy),
+    );
+    print_table(
+        "turbulent.csv, equation error only (reported, not asserted)",
+        &ee_turb,
+        &ee_primaries(&ee_turb),
+    );
+    for c in ["Cl", "Cm", "Cn"] {
+        let rms = |r: &IdentifyResult| r.ee.iter().find(|f| f.coef == c).unwrap().rms;
         println!(
-            "{ch}: residual rms noisy {:.3e}, turbulent {:.3e}",
-            rms(&noisy, ch),
-            rms(&turb, ch)
+            "{c}: equation-error residual rms noisy {:.3e}, turbulent {:.3e}",
+            rms(&ee_noisy),
+            rms(&ee_turb)
         );
         assert!(
-            rms(&turb, ch) > 1.2 * rms(&noisy, ch),
-            "{ch}: turbulence should show in the residuals"
+            rms(&ee_turb) > 1.2 * rms(&ee_noisy),
+            "{c}: turbulence should show in the residuals"
         );
     }
 }
