@@ -84,6 +84,9 @@ pub fn surface_regressors(
     input: InputModel,
     averaged: bool,
 ) -> [Vec<f64>; 4] {
+    if !input.actuators {
+        return surface_regressors_direct(log, input.between, averaged);
+    }
     let t = log.t();
     let n = t.len();
     let mut sched = match ControlSchedule::from_table(&log.table) {
@@ -132,6 +135,31 @@ pub fn surface_regressors(
         }
     }
     out
+}
+
+/// The same without an actuator model, in closed form: the mean over [t_k - dt/2, t_k + dt/2]
+/// of the rebuilt signal is (s_k-1 + 6 s_k + s_k+1) / 8 for linear interpolation,
+/// (s_k-1 + s_k) / 2 for hold and (s_k + s_k+1) / 2 for each-sample-ends-its-interval
+/// (evenly spaced samples; the ends use the nearest values).
+fn surface_regressors_direct(log: &FlightLog, between: Between, averaged: bool) -> [Vec<f64>; 4] {
+    let f = |name: &str| -> Vec<f64> {
+        let s = log.col(name);
+        let n = s.len();
+        if !averaged {
+            return s.to_vec();
+        }
+        (0..n)
+            .map(|k| {
+                let (a, b) = (s[k.saturating_sub(1)], s[(k + 1).min(n - 1)]);
+                match between {
+                    Between::Linear => (a + 6.0 * s[k] + b) / 8.0,
+                    Between::Hold => 0.5 * (a + s[k]),
+                    Between::Next => 0.5 * (s[k] + b),
+                }
+            })
+            .collect()
+    };
+    [f("de_l"), f("de_r"), f("dr"), f("thr")]
 }
 
 /// What smoothing found for one channel.

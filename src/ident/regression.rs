@@ -58,11 +58,11 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
         };
     }
     // First pass without priors gives the residual variance that weights the priors.
-    let (theta0, _) = solve(cols, y, &[], 0.0);
+    let (theta0, r0) = solve(cols, y, &[], 0.0);
     let res0 = residuals(cols, y, &theta0);
     let s2_0 = res0.iter().map(|v| v * v).sum::<f64>() / (n.saturating_sub(p)).max(1) as f64;
     let (theta, r) = if priors.is_empty() {
-        solve(cols, y, &[], 0.0)
+        (theta0, r0)
     } else {
         solve(cols, y, priors, s2_0.sqrt())
     };
@@ -147,8 +147,13 @@ fn solve(cols: &[Vec<f64>], y: &[f64], priors: &[Prior], s: f64) -> (Vec<f64>, D
         x[(n + k, pr.index)] = w;
         rhs[(n + k, 0)] = w * pr.value;
     }
+    // Tall, narrow problems gain nothing from faer's parallel kernels, and on a busy machine
+    // their barriers spin: factor sequentially (the setting only changes speed).
+    let par = faer::get_global_parallelism();
+    faer::set_global_parallelism(faer::Par::Seq);
     let qr = x.qr();
     let sol = qr.solve_lstsq(&rhs);
+    faer::set_global_parallelism(par);
     let theta = (0..p).map(|j| sol[(j, 0)]).collect();
     let rr = qr.thin_R();
     let r = DMatrix::from_fn(p, p, |i, j| if j >= i { rr[(i, j)] } else { 0.0 });
@@ -176,24 +181,35 @@ fn correlation_block(res: &[f64]) -> usize {
     }
     let band = 2.0 / (n as f64).sqrt();
     let cap = n / 20;
-    let mut k = 1;
-    while k <= cap {
-        let rk: f64 = res[..n - k]
+    let rho = |k: usize| {
+        res[..n - k]
             .iter()
             .zip(&res[k..])
             .map(|(a, b)| a * b)
             .sum::<f64>()
-            / r0;
-        if rk < band {
-            break;
+            / r0
+    };
+    if rho(1) < band {
+        return 1;
+    }
+    // Doubling search for the lag where the autocorrelation enters the band, then bisection:
+    // O(n log n) for residuals however long their correlation.
+    let (mut lo, mut hi) = (1, 2);
+    while hi <= cap && rho(hi) >= band {
+        lo = hi;
+        hi *= 2;
+    }
+    let hi = hi.min(cap.max(2));
+    let (mut a, mut b) = (lo, hi);
+    while b - a > 1 {
+        let m = (a + b) / 2;
+        if rho(m) >= band {
+            a = m;
+        } else {
+            b = m;
         }
-        k += 1;
     }
-    if k == 1 {
-        1
-    } else {
-        (4 * k).min(cap).max(1)
-    }
+    (4 * b).min(cap).max(1)
 }
 
 /// 2-norm condition number of X after scaling its columns to unit length.
