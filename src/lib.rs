@@ -7,6 +7,7 @@
 
 pub mod atmosphere;
 pub mod build;
+pub mod closed_loop;
 pub mod commands;
 pub mod dynamics;
 pub mod fit;

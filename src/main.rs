@@ -28,6 +28,7 @@ enum Command {
     Linearize(commands::linearize::LinearizeArgs),
     Modes(commands::modes::ModesArgs),
     Check(commands::check::CheckArgs),
+    Fly(Box<commands::fly::FlyArgs>),
 }
 
 fn main() {
@@ -52,6 +53,7 @@ fn main() {
         Command::Linearize(a) => commands::linearize::run(a),
         Command::Modes(a) => commands::modes::run(a),
         Command::Check(a) => commands::check::run(a),
+        Command::Fly(a) => commands::fly::run(a),
     };
     std::process::exit(status.code());
 }

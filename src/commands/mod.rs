@@ -5,6 +5,7 @@ pub mod build;
 pub mod check;
 pub mod diff;
 pub mod fit;
+pub mod fly;
 pub mod identify;
 pub mod inspect;
 pub mod linearize;

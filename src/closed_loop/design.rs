@@ -1,0 +1,372 @@
+//! Gain design from the linearized model (the thesis gives no gains).
+//!
+//! The autopilot is linearized about the start trim together with the plant's 12-state
+//! Jacobian (n and e dropped: nothing feeds back on them): pitch percentage
+//! sigma = sigma0 + S dtheta with S = d sigma / d theta from the camera model (its roll
+//! derivative is zero by symmetry), horizon roll = phi, GPS heading = psi, altimeter = h.
+//! With the roll filter, the roll integrator and the altitude integrator that is a 13-state
+//! closed loop A_cl(K). The six loop gains K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h) are
+//! chosen by multi-start Nelder-Mead on log|K| (signs fixed by the control derivatives) to
+//! minimise the squared violations of the closed-loop eigenvalue requirements
+//!
+//!   J = sum_i [ max(0, Re l_i + 0.5)^2 + 10 max(0, 0.5 - zeta_i)^2 + max(0, |l_i| - 50)^2 ]
+//!       + 1e-4 sum log(K / K0)^2,
+//!
+//! i.e. every mode decaying at 0.5 1/s or faster, damping ratio 0.5 or more, none faster than
+//! 50 rad/s (a third of the 50 Hz update's Nyquist frequency). Modes the elevators cannot move
+//! (the Dutch roll, the slow speed mode with the throttle held) add a constant to J.
+//! The roll-to-elevator coupling k_phi_de is not a loop gain: it is the symmetric elevator a
+//! coordinated turn needs per rad of bank, from two trims (level and banked at max_roll).
+
+use super::controller::{Gains, ASYMMETRIC_MIX};
+use super::sensors::pitch_percentage;
+use crate::dynamics::Plant;
+use crate::linear::jacobian::{iy, linearize, Linear};
+use crate::linear::trim::{trim, Condition, Trim, Turn};
+use crate::model::Aircraft;
+use nalgebra::SMatrix;
+
+const NS: usize = 13;
+type M = SMatrix<f64, NS, NS>;
+/// Plant states kept (u v w p q r phi theta psi h).
+const KEEP: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 11];
+pub const DECAY_MIN: f64 = 0.5;
+pub const ZETA_MIN: f64 = 0.5;
+pub const OMEGA_MAX: f64 = 50.0;
+
+/// Fixed choices of the design (not optimised).
+#[derive(Debug, Clone, Copy)]
+pub struct Choices {
+    pub half_angle: f64,
+    pub roll_filter_tau: f64,
+    pub max_roll: f64,
+    pub altitude_band: f64,
+    /// Pitch change (rad) the switch commands to climb or descend outside the band.
+    pub climb_pitch: f64,
+    pub pitch_percentage_min: f64,
+    pub pitch_percentage_max: f64,
+}
+
+impl Default for Choices {
+    fn default() -> Self {
+        Choices {
+            half_angle: 20f64.to_radians(),
+            roll_filter_tau: 0.1,
+            max_roll: 30f64.to_radians(),
+            altitude_band: 8.0,
+            climb_pitch: 4f64.to_radians(),
+            pitch_percentage_min: 0.1,
+            pitch_percentage_max: 0.9,
+        }
+    }
+}
+
+/// The design's result.
+#[derive(Debug, Clone)]
+pub struct Design {
+    pub gains: Gains,
+    pub trim: Trim,
+    /// Closed-loop eigenvalues (re, im) of the linear model with the gains.
+    pub eigenvalues: Vec<(f64, f64)>,
+    /// Open-loop eigenvalues of the same 10 plant states.
+    pub open_loop: Vec<(f64, f64)>,
+    pub cost: f64,
+    /// d sigma / d theta at trim.
+    pub sigma_slope: f64,
+}
+
+/// Signed gains from log-magnitudes.
+fn gains_of(p: &[f64; 6], sign: &[f64; 6]) -> [f64; 6] {
+    let mut k = [0.0; 6];
+    for i in 0..6 {
+        k[i] = sign[i] * p[i].exp();
+    }
+    k
+}
+
+/// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h).
+pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6]) -> M {
+    let [k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h] = *k;
+    let mut a = M::zeros();
+    for (i, &r) in KEEP.iter().enumerate() {
+        for (j, &c) in KEEP.iter().enumerate() {
+            a[(i, j)] = lin.a[(r, c)];
+        }
+    }
+    let (f, ip, ih) = (10, 11, 12);
+    let (th, psi, h, phi) = (7, 8, 9, 6);
+    // de_sym = k_sigma (k_h dh - ki_h I_h - S dtheta)
+    // de_asy (aero) = 0.75 (k_phi (-k_psi dpsi - phi_f) + ki_phi I_phi)
+    for (i, &r) in KEEP.iter().enumerate() {
+        let bs = lin.b[(r, 0)];
+        let ba = lin.b[(r, 1)] * ASYMMETRIC_MIX;
+        a[(i, h)] += bs * k_sigma * k_h;
+        a[(i, ih)] += -bs * k_sigma * ki_h;
+        a[(i, th)] += -bs * k_sigma * slope;
+        a[(i, psi)] += -ba * k_phi * k_psi;
+        a[(i, f)] += -ba * k_phi;
+        a[(i, ip)] += ba * ki_phi;
+    }
+    a[(f, phi)] = 1.0 / tau;
+    a[(f, f)] = -1.0 / tau;
+    a[(ip, psi)] = -k_psi;
+    a[(ip, f)] = -1.0;
+    a[(ih, h)] = -1.0;
+    a
+}
+
+fn eigs(a: &M) -> Vec<(f64, f64)> {
+    a.complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect()
+}
+
+fn cost(ev: &[(f64, f64)], p: &[f64; 6], p0: &[f64; 6]) -> f64 {
+    if ev.iter().any(|e| !e.0.is_finite()) {
+        return f64::INFINITY;
+    }
+    let mut j = 0.0;
+    for &(re, im) in ev {
+        let mag = re.hypot(im);
+        let zeta = if mag > 0.0 { -re / mag } else { 1.0 };
+        j += (re + DECAY_MIN).max(0.0).powi(2)
+            + 10.0 * (ZETA_MIN - zeta).max(0.0).powi(2)
+            + (mag - OMEGA_MAX).max(0.0).powi(2);
+    }
+    let reg: f64 = p.iter().zip(p0).map(|(a, b)| (a - b).powi(2)).sum();
+    j + 1e-4 * reg
+}
+
+/// Nelder-Mead minimisation (standard coefficients) from `x0` with initial step `step`.
+pub fn nelder_mead<const N: usize>(
+    f: impl Fn(&[f64; N]) -> f64,
+    x0: [f64; N],
+    step: f64,
+    iters: usize,
+) -> ([f64; N], f64) {
+    let mut pts: Vec<([f64; N], f64)> = Vec::with_capacity(N + 1);
+    pts.push((x0, f(&x0)));
+    for i in 0..N {
+        let mut x = x0;
+        x[i] += step;
+        pts.push((x, f(&x)));
+    }
+    for _ in 0..iters {
+        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut c = [0.0; N];
+        for p in &pts[..N] {
+            for i in 0..N {
+                c[i] += p.0[i] / N as f64;
+            }
+        }
+        let w = pts[N];
+        let lerp = |t: f64| {
+            let mut x = [0.0; N];
+            for i in 0..N {
+                x[i] = c[i] + t * (w.0[i] - c[i]);
+            }
+            x
+        };
+        let xr = lerp(-1.0);
+        let fr = f(&xr);
+        if fr < pts[0].1 {
+            let xe = lerp(-2.0);
+            let fe = f(&xe);
+            pts[N] = if fe < fr { (xe, fe) } else { (xr, fr) };
+        } else if fr < pts[N - 1].1 {
+            pts[N] = (xr, fr);
+        } else {
+            let xc = if fr < w.1 { lerp(-0.5) } else { lerp(0.5) };
+            let fc = f(&xc);
+            if fc < w.1.min(fr) {
+                pts[N] = (xc, fc);
+            } else {
+                let best = pts[0].0;
+                for p in pts.iter_mut().skip(1) {
+                    for i in 0..N {
+                        p.0[i] = best[i] + 0.5 * (p.0[i] - best[i]);
+                    }
+                    p.1 = f(&p.0);
+                }
+            }
+        }
+    }
+    pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+    pts[0]
+}
+
+/// Designs the gains at level flight at `speed`, `altitude`.
+pub fn design(
+    aircraft: &Aircraft,
+    plant: &Plant,
+    speed: f64,
+    altitude: f64,
+    ch: &Choices,
+) -> Result<Design, String> {
+    let cond = Condition::level(speed, altitude);
+    let tr = trim(aircraft, plant, &cond).map_err(|e| format!("trim: {e}"))?;
+    let lin = linearize(plant, &tr);
+    let hstep = 1e-5;
+    let slope = (pitch_percentage(tr.theta + hstep, 0.0, ch.half_angle)
+        - pitch_percentage(tr.theta - hstep, 0.0, ch.half_angle))
+        / (2.0 * hstep);
+    // Signs from the control derivatives: roll acceleration per de_asy, pitch per de_sym.
+    let sp = lin.b[(iy::P, 1)].signum();
+    let sq = -lin.b[(iy::Q, 0)].signum();
+    let sign = [sp, sp, 1.0, sq, 1.0, 1.0];
+    // Start: rough loop-closure magnitudes.
+    let p0 = [
+        0.2f64.ln(),
+        0.1f64.ln(),
+        1.0f64.ln(),
+        1.0f64.ln(),
+        0.02f64.ln(),
+        0.004f64.ln(),
+    ];
+    let f = |p: &[f64; 6]| {
+        let k = gains_of(p, &sign);
+        cost(
+            &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k)),
+            p,
+            &p0,
+        )
+    };
+    // Multi-start: 12 deterministic starts spread over two decades about p0, then a restart
+    // from the best (Nelder-Mead stalls on a max-type cost from a single start).
+    let mut rng = super::rng::Rng::new(2026);
+    let (mut best, mut fb) = nelder_mead(f, p0, 0.7, 800);
+    for _ in 0..12 {
+        let mut s0 = p0;
+        for v in s0.iter_mut() {
+            *v += 4.6 * (rng.uniform() - 0.5) * 2.0;
+        }
+        let (b, v) = nelder_mead(f, s0, 0.7, 600);
+        if v < fb {
+            best = b;
+            fb = v;
+        }
+    }
+    for _ in 0..2 {
+        let (b, v) = nelder_mead(f, best, 0.3, 1000);
+        if v < fb {
+            best = b;
+            fb = v;
+        }
+    }
+    let k = gains_of(&best, &sign);
+    let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k));
+    let mut a10 = SMatrix::<f64, 10, 10>::zeros();
+    for (i, &r) in KEEP.iter().enumerate() {
+        for (j, &c) in KEEP.iter().enumerate() {
+            a10[(i, j)] = lin.a[(r, c)];
+        }
+    }
+    let open: Vec<(f64, f64)> = a10
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect();
+    // Coupling: symmetric elevator of a coordinated turn at max_roll over level.
+    let mut bank = cond;
+    bank.turn = Turn::Bank(ch.max_roll);
+    let tb = trim(aircraft, plant, &bank).map_err(|e| format!("banked trim: {e}"))?;
+    let k_phi_de = (tb.de_sym - tr.de_sym) / ch.max_roll;
+    let sigma0 = pitch_percentage(tr.theta, 0.0, ch.half_angle);
+    let climb = (sigma0 - pitch_percentage(tr.theta + ch.climb_pitch, 0.0, ch.half_angle)).abs();
+    let gains = Gains {
+        k_phi: k[0],
+        ki_phi: k[1],
+        roll_filter_tau: ch.roll_filter_tau,
+        k_psi: k[2],
+        max_roll: ch.max_roll,
+        k_sigma: k[3],
+        k_h: k[4],
+        ki_h: k[5],
+        altitude_band: ch.altitude_band,
+        climb_pitch_percentage: climb,
+        k_phi_de,
+        pitch_percentage_min: ch.pitch_percentage_min,
+        pitch_percentage_max: ch.pitch_percentage_max,
+    };
+    Ok(Design {
+        gains,
+        trim: tr,
+        eigenvalues: ev,
+        open_loop: open,
+        cost: fb,
+        sigma_slope: slope,
+    })
+}
+
+/// The gains file text, with the design's eigenvalues as a record.
+pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
+    let g = &d.gains;
+    let mut s = String::new();
+    s.push_str("# mavid autopilot gains: written by `mavid fly --design-gains`\n");
+    s.push_str(&format!(
+        "# design: multi-start Nelder-Mead on the 13-state closed-loop linear model at V = {} m/s,\n# h = {} m: decay >= {DECAY_MIN} 1/s, damping >= {ZETA_MIN}, |lambda| <= {OMEGA_MAX} rad/s (squared violations).\n",
+        d.trim.condition.speed, d.trim.condition.altitude
+    ));
+    s.push_str("format = \"mavid-gains\"\n\n[gains]\n");
+    let rows = [
+        ("k_phi", g.k_phi),
+        ("ki_phi", g.ki_phi),
+        ("roll_filter_tau", g.roll_filter_tau),
+        ("k_psi", g.k_psi),
+        ("max_roll", g.max_roll),
+        ("k_sigma", g.k_sigma),
+        ("k_h", g.k_h),
+        ("ki_h", g.ki_h),
+        ("altitude_band", g.altitude_band),
+        ("climb_pitch_percentage", g.climb_pitch_percentage),
+        ("k_phi_de", g.k_phi_de),
+        ("pitch_percentage_min", g.pitch_percentage_min),
+        ("pitch_percentage_max", g.pitch_percentage_max),
+    ];
+    for (k, v) in rows {
+        s.push_str(&format!("{k} = {v:.6e}\n"));
+    }
+    s.push_str(&format!(
+        "\n[design]\naircraft = \"{aircraft_name}\"\nspeed = {}\naltitude = {}\ncost = {:.6}\n",
+        d.trim.condition.speed, d.trim.condition.altitude, d.cost
+    ));
+    let fmt = |v: &[(f64, f64)]| {
+        v.iter()
+            .map(|e| format!("[{:.4}, {:.4}]", e.0, e.1))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    s.push_str(&format!(
+        "closed_loop_eigenvalues = [{}]\n",
+        fmt(&d.eigenvalues)
+    ));
+    s.push_str(&format!(
+        "open_loop_eigenvalues = [{}]\n",
+        fmt(&d.open_loop)
+    ));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diag() {
+        let (a, _) = crate::model::load(std::path::Path::new("models/avcaaf.toml")).unwrap();
+        let plant = Plant::new(&a, crate::atmosphere::Atmosphere::Standard1976);
+        let tr = trim(&a, &plant, &Condition::level(13.0, 50.0)).unwrap();
+        let lin = linearize(&plant, &tr);
+        let mut e = eigs(&closed_loop(
+            &lin,
+            -1.5,
+            0.1,
+            &[-0.2, -0.1, 0.02, 0.287, 0.0099, 0.0064],
+        ));
+        e.sort_by(|a, b| b.0.total_cmp(&a.0));
+        println!("{e:?}");
+        let d = design(&a, &plant, 13.0, 50.0, &Choices::default()).unwrap();
+        println!("{:?}\n{:?} {}", d.gains, d.eigenvalues, d.cost);
+    }
+}

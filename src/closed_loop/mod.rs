@@ -1,0 +1,256 @@
+//! Closed-loop simulation (thesis ch. 2 and 6): controller, actuators, plant and sensors as
+//! swappable parts. The plant ([`Plant`], the one equations-of-motion function, RK4) steps at
+//! `plant_dt` (1 ms); the sensors and the controller run at `controller_dt` (50 Hz) and the
+//! servo commands are held between updates (sample and hold).
+
+pub mod actuators;
+pub mod controller;
+pub mod design;
+pub mod mission;
+pub mod rng;
+pub mod sensors;
+pub mod turbulence;
+
+use crate::dynamics::state::{euler_from_quat, State, StateVec};
+use crate::dynamics::{rk4_step, Air, Plant, Surfaces};
+use crate::linear::trim::{trim, Condition, Trim};
+use crate::model::Aircraft;
+use actuators::{Actuators, Servos};
+use controller::{Autopilot, Controller, Gains, Reference, Target};
+use mission::Mission;
+use nalgebra::Vector3;
+use sensors::{AvcaafSensors, Noise, Sensors};
+use serde::Serialize;
+use turbulence::Dryden;
+
+/// Options of a flight beyond the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightOptions {
+    pub plant_dt: f64,
+    pub controller_dt: f64,
+    /// Camera vertical half-angle (rad).
+    pub half_angle: f64,
+    pub noise: Noise,
+    pub actuator_delay: Option<f64>,
+    /// Record a track sample every this many controller updates (0: none).
+    pub record_every: usize,
+}
+
+impl Default for FlightOptions {
+    fn default() -> Self {
+        FlightOptions {
+            plant_dt: 1e-3,
+            controller_dt: 0.02,
+            half_angle: 20f64.to_radians(),
+            noise: Noise::default(),
+            actuator_delay: None,
+            record_every: 5,
+        }
+    }
+}
+
+/// One row of the track.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TrackRow {
+    pub t: f64,
+    pub n: f64,
+    pub e: f64,
+    pub h: f64,
+    pub v: f64,
+    pub phi: f64,
+    pub theta: f64,
+    pub psi: f64,
+    pub pitch_percentage: f64,
+    pub altimeter: f64,
+    pub de_l: f64,
+    pub de_r: f64,
+    pub waypoint: usize,
+}
+
+/// The outcome of a flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlightResult {
+    pub waypoints_reached: usize,
+    pub laps_completed: u32,
+    /// Largest |h - target waypoint altitude| over the flight (m).
+    pub max_altitude_error: f64,
+    pub crashed: bool,
+    /// All laps flown without a crash.
+    pub success: bool,
+    /// Closest horizontal approach to each waypoint visit in order (m); a visit never made
+    /// counts its closest approach before the flight ended.
+    pub miss_distances: Vec<f64>,
+    pub flight_time: f64,
+    #[serde(skip)]
+    pub track: Vec<TrackRow>,
+}
+
+/// Trims the aircraft at the mission's start condition.
+pub fn start_trim(aircraft: &Aircraft, plant: &Plant, m: &Mission) -> Result<Trim, String> {
+    let mut c = Condition::level(m.start.speed, m.start.altitude);
+    c.psi = m.start.heading_deg.to_radians();
+    trim(aircraft, plant, &c).map_err(|e| format!("cannot trim at the start: {e}"))
+}
+
+/// The start state: the trim in the mission's steady wind, placed at the start point.
+pub fn start_state(t: &Trim, m: &Mission) -> StateVec {
+    let wind = Vector3::new(m.wind.north, m.wind.east, m.wind.down);
+    State::from_flight(
+        t.condition.speed,
+        t.alpha,
+        t.beta,
+        [t.phi, t.theta, t.psi],
+        t.rates(),
+        Vector3::new(m.start.north, m.start.east, -m.start.altitude),
+        wind,
+    )
+    .to_vec()
+}
+
+/// Flies the mission with the given parts. The loop is generic over the three swappable parts.
+#[allow(clippy::too_many_arguments)]
+pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
+    plant: &Plant,
+    mission: &Mission,
+    x0: StateVec,
+    initial_cmd: Surfaces,
+    controller: &mut C,
+    sensors: &mut S,
+    servos: &mut A,
+    opts: &FlightOptions,
+    seed: u64,
+) -> FlightResult {
+    let steady = Vector3::new(mission.wind.north, mission.wind.east, mission.wind.down);
+    let mut dryden = Dryden::new(mission.wind.turbulence, mission.start.altitude, seed);
+    let sub = (opts.controller_dt / opts.plant_dt).round().max(1.0) as usize;
+    let dt = opts.controller_dt / sub as f64;
+    let t_max = 60.0 + 2.0 * mission.length() / mission.start.speed;
+    let nwp = mission.waypoints.len();
+    let visits = nwp * mission.laps as usize;
+    let mut x = x0;
+    let mut t = 0.0;
+    let mut cmd = initial_cmd;
+    let mut reached = 0usize;
+    let mut closest = f64::INFINITY;
+    let mut misses = Vec::with_capacity(visits);
+    let mut max_alt_err: f64 = 0.0;
+    let mut crashed = false;
+    let mut track = Vec::new();
+    let mut k = 0usize;
+    let mut air = Air {
+        wind_ned: steady,
+        ..Air::default()
+    };
+    while reached < visits && t < t_max {
+        let s = State::from_vec(&x);
+        let ev = plant.evaluate(&x, &cmd, &air);
+        let m = sensors.measure(t, &s, ev.airspeed);
+        let wp = mission.waypoints[reached % nwp];
+        let target = Target {
+            north: wp.north,
+            east: wp.east,
+            altitude: wp.altitude,
+        };
+        cmd = controller.update(&m, &target, opts.controller_dt);
+        let mut pos = Surfaces::default();
+        for j in 0..sub {
+            let tj = t + j as f64 * dt;
+            if let Some(d) = dryden.as_mut() {
+                let psi = euler_from_quat(&[x[6], x[7], x[8], x[9]])[2];
+                air = d.step(dt, ev.airspeed, psi, steady);
+            }
+            pos = servos.step(tj, cmd, dt);
+            x = rk4_step(plant, &x, &pos, &air, dt);
+        }
+        t += opts.controller_dt;
+        let s = State::from_vec(&x);
+        let h = -s.pos[2];
+        let [phi, theta, psi] = euler_from_quat(&s.quat);
+        if !x.iter().all(|v| v.is_finite()) || h <= 0.0 || phi.abs() > 1.6 || theta.abs() > 1.2 {
+            crashed = true;
+            break;
+        }
+        max_alt_err = max_alt_err.max((h - wp.altitude).abs());
+        let d = (s.pos[0] - wp.north).hypot(s.pos[1] - wp.east);
+        closest = closest.min(d);
+        if d <= wp.radius {
+            misses.push(closest);
+            closest = f64::INFINITY;
+            reached += 1;
+        }
+        if opts.record_every > 0 && k % opts.record_every == 0 {
+            track.push(TrackRow {
+                t,
+                n: s.pos[0],
+                e: s.pos[1],
+                h,
+                v: ev.airspeed,
+                phi,
+                theta,
+                psi,
+                pitch_percentage: m.pitch_percentage,
+                altimeter: m.altitude,
+                de_l: pos.de_l,
+                de_r: pos.de_r,
+                waypoint: reached % nwp,
+            });
+        }
+        k += 1;
+    }
+    if reached < visits && closest.is_finite() {
+        misses.push(closest);
+    }
+    let laps = (reached / nwp) as u32;
+    FlightResult {
+        waypoints_reached: reached,
+        laps_completed: laps,
+        max_altitude_error: max_alt_err,
+        crashed,
+        success: !crashed && laps == mission.laps,
+        miss_distances: misses,
+        flight_time: t,
+        track,
+    }
+}
+
+/// Flies the mission with the AVCAAF parts: trimmed at the start, sensors of 6.1, servos of
+/// 6.2, the autopilot with `gains`.
+pub fn fly(
+    aircraft: &Aircraft,
+    plant: &Plant,
+    mission: &Mission,
+    gains: &Gains,
+    opts: &FlightOptions,
+) -> Result<FlightResult, String> {
+    let tr = start_trim(aircraft, plant, mission)?;
+    let x0 = start_state(&tr, mission);
+    let seed = mission.seed.unwrap_or(1);
+    let s0 = State::from_vec(&x0);
+    let reference = Reference {
+        de_sym: tr.de_sym,
+        de_asy: tr.de_asy / controller::ASYMMETRIC_MIX,
+        dr: tr.dr,
+        thr: tr.thr,
+        pitch_percentage: sensors::pitch_percentage(tr.theta, tr.phi, opts.half_angle),
+    };
+    let mut ctl = Autopilot::new(*gains, reference);
+    let mut sens = AvcaafSensors::new(&s0, mission.start.speed, opts.half_angle, opts.noise, seed);
+    let initial = controller::mix(
+        tr.de_sym,
+        tr.de_asy / controller::ASYMMETRIC_MIX,
+        tr.dr,
+        tr.thr,
+    );
+    let mut servos = Servos::new(actuators::avcaaf_spec(opts.actuator_delay), 0.0, initial);
+    Ok(fly_with(
+        plant,
+        mission,
+        x0,
+        initial,
+        &mut ctl,
+        &mut sens,
+        &mut servos,
+        opts,
+        seed,
+    ))
+}

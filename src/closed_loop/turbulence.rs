@@ -1,0 +1,126 @@
+//! Dryden turbulence (MIL-F-8785C, low altitude) passed to the plant through [`Air`].
+//!
+//! Scale lengths at altitude h (ft in the standard, converted here): L_w = h,
+//! L_u = L_v = h / (0.177 + 0.000823 h)^1.2; intensities sigma_w = 0.1 W20,
+//! sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4, with W20 (wind at 20 ft) 15 kt for
+//! light and 30 kt for moderate turbulence. Longitudinal gust: first-order filter; lateral and
+//! vertical: the second-order Dryden forms (1 + sqrt(3) L s / V) / (1 + L s / V)^2. Gusts are
+//! generated along the heading (u), to its right (v) and down (w) and rotated to NED. The
+//! rotational gusts (p_g, q_g, r_g) are left at zero: the linear gusts carry the disturbance.
+
+use super::mission::Turbulence;
+use super::rng::Rng;
+use crate::dynamics::Air;
+use nalgebra::Vector3;
+
+const FT: f64 = 0.3048;
+const KT: f64 = 0.514444;
+
+#[derive(Debug, Clone)]
+pub struct Dryden {
+    sigma: [f64; 3],
+    length: [f64; 3],
+    /// Filter states: u (1), v (2), w (2).
+    xu: f64,
+    xv: [f64; 2],
+    xw: [f64; 2],
+    rng: Rng,
+    prev: Vector3<f64>,
+}
+
+impl Dryden {
+    /// Turbulence at altitude `altitude` (m); `None` for no turbulence.
+    pub fn new(level: Turbulence, altitude: f64, seed: u64) -> Option<Dryden> {
+        let w20 = match level {
+            Turbulence::None => return None,
+            Turbulence::Light => 15.0 * KT,
+            Turbulence::Moderate => 30.0 * KT,
+        };
+        let h = (altitude / FT).clamp(10.0, 1000.0);
+        let k = 0.177 + 0.000823 * h;
+        let lw = h * FT;
+        let lu = h / k.powf(1.2) * FT;
+        let sw = 0.1 * w20;
+        let su = sw / k.powf(0.4);
+        Some(Dryden {
+            sigma: [su, su, sw],
+            length: [lu, lu, lw],
+            xu: 0.0,
+            xv: [0.0; 2],
+            xw: [0.0; 2],
+            rng: Rng::new(seed ^ 0x7u64.rotate_left(40)),
+            prev: Vector3::zeros(),
+        })
+    }
+
+    /// Intensities (sigma_u, sigma_v, sigma_w) (m/s) and scale lengths (m).
+    pub fn parameters(&self) -> ([f64; 3], [f64; 3]) {
+        (self.sigma, self.length)
+    }
+
+    /// Advances the filters by `dt` at airspeed `v` and returns the gust air on heading `psi`
+    /// over the steady wind `steady` (NED).
+    pub fn step(&mut self, dt: f64, v: f64, psi: f64, steady: Vector3<f64>) -> Air {
+        let v = v.max(1.0);
+        // White noise of unit spectral density sampled at dt: variance 1/dt.
+        let mut white = || self.rng.normal() / dt.sqrt();
+        // u: H = sigma sqrt(2 L / (pi V)) / (1 + L s / V).
+        let (su, lu) = (self.sigma[0], self.length[0]);
+        let tu = lu / v;
+        let ku = su * (2.0 * lu / (std::f64::consts::PI * v)).sqrt();
+        self.xu += dt / tu * (ku * white() - self.xu);
+        let second = |x: &mut [f64; 2], s: f64, l: f64, n: f64| -> f64 {
+            let t = l / v;
+            let k = s * (l / (std::f64::consts::PI * v)).sqrt();
+            // (1 + sqrt3 T s) / (1 + T s)^2 as two lags: x0' = (k n - x0)/T, x1' = (x0 - x1)/T;
+            // output = x1 + sqrt3 T x1' .
+            let x0 = x[0] + dt / t * (k * n - x[0]);
+            let x1 = x[1] + dt / t * (x[0] - x[1]);
+            x[0] = x0;
+            x[1] = x1;
+            x1 + 3f64.sqrt() * (x0 - x1)
+        };
+        let nv = white();
+        let nw = white();
+        let (sv, lv, sw, lw) = (self.sigma[1], self.length[1], self.sigma[2], self.length[2]);
+        let gv = second(&mut self.xv, sv, lv, nv);
+        let gw = second(&mut self.xw, sw, lw, nw);
+        let (s, c) = psi.sin_cos();
+        let gust = Vector3::new(self.xu * c - gv * s, self.xu * s + gv * c, gw);
+        let wind = steady + gust;
+        let dot = (gust - self.prev) / dt;
+        self.prev = gust;
+        Air {
+            wind_ned: wind,
+            wind_ned_dot: dot,
+            gust_rates: Vector3::zeros(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_turbulence_has_the_dryden_intensities() {
+        let mut d = Dryden::new(Turbulence::Light, 50.0, 3).unwrap();
+        let (sig, _) = d.parameters();
+        // 50 m = 164 ft: sigma_w = 0.1 * 15 kt = 0.772 m/s; sigma_u = sigma_w / 0.312^0.4.
+        assert!((sig[2] - 0.7717).abs() < 1e-3);
+        assert!((sig[0] - 0.7717 / (0.177 + 0.000823 * 50.0 / 0.3048f64).powf(0.4)).abs() < 1e-9);
+        let dt = 1e-3;
+        let n = 400_000;
+        let (mut su, mut sw) = (0.0, 0.0);
+        for _ in 0..n {
+            let a = d.step(dt, 13.0, 0.0, Vector3::zeros());
+            su += a.wind_ned[0].powi(2);
+            sw += a.wind_ned[2].powi(2);
+        }
+        let (ru, rw) = ((su / n as f64).sqrt(), (sw / n as f64).sqrt());
+        // 400 s is ~50 correlation times of u: the sample rms within 25 %.
+        assert!((ru / sig[0] - 1.0).abs() < 0.25, "{ru} vs {}", sig[0]);
+        assert!((rw / sig[2] - 1.0).abs() < 0.25, "{rw} vs {}", sig[2]);
+        assert!(Dryden::new(Turbulence::None, 50.0, 3).is_none());
+    }
+}
