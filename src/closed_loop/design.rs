@@ -139,6 +139,7 @@ fn cost(ev: &[(f64, f64)], p: &[f64; 6], p0: &[f64; 6]) -> f64 {
 }
 
 /// Nelder-Mead minimisation (standard coefficients) from `x0` with initial step `step`.
+#[allow(clippy::needless_range_loop)]
 pub fn nelder_mead<const N: usize>(
     f: impl Fn(&[f64; N]) -> f64,
     x0: [f64; N],
@@ -352,21 +353,55 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn diag() {
+    fn setup() -> (Aircraft, Plant) {
         let (a, _) = crate::model::load(std::path::Path::new("models/avcaaf.toml")).unwrap();
         let plant = Plant::new(&a, crate::atmosphere::Atmosphere::Standard1976);
-        let tr = trim(&a, &plant, &Condition::level(13.0, 50.0)).unwrap();
-        let lin = linearize(&plant, &tr);
-        let mut e = eigs(&closed_loop(
-            &lin,
-            -1.5,
-            0.1,
-            &[-0.2, -0.1, 0.02, 0.287, 0.0099, 0.0064],
-        ));
-        e.sort_by(|a, b| b.0.total_cmp(&a.0));
-        println!("{e:?}");
-        let d = design(&a, &plant, 13.0, 50.0, &Choices::default()).unwrap();
-        println!("{:?}\n{:?} {}", d.gains, d.eigenvalues, d.cost);
+        (a, plant)
+    }
+
+    #[test]
+    fn nelder_mead_finds_the_rosenbrock_minimum() {
+        let f = |x: &[f64; 2]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
+        let (x, v) = nelder_mead(f, [-1.2, 1.0], 0.5, 2000);
+        assert!(
+            (x[0] - 1.0).abs() < 1e-4 && (x[1] - 1.0).abs() < 1e-4 && v < 1e-8,
+            "{x:?}"
+        );
+    }
+
+    #[test]
+    fn shipped_gains_are_the_design_and_stabilise_the_unstable_spiral() {
+        let (a, plant) = setup();
+        let ch = Choices::default();
+        let d = design(&a, &plant, 13.0, 50.0, &ch).unwrap();
+        // The open loop has the +0.62 1/s spiral; every closed-loop mode decays.
+        assert!(d
+            .open_loop
+            .iter()
+            .any(|e| (e.0 - 0.62).abs() < 0.01 && e.1 == 0.0));
+        assert_eq!(d.eigenvalues.len(), 13);
+        assert!(
+            d.eigenvalues.iter().all(|e| e.0 < -0.03),
+            "{:?}",
+            d.eigenvalues
+        );
+        // Pitch percentage falls with pitch: eq. 6.4's slope -1 / (2 tan(g) cos^2(theta)).
+        let th = d.trim.theta;
+        let s = -1.0 / (2.0 * ch.half_angle.tan() * th.cos().powi(2));
+        assert!((d.sigma_slope - s).abs() < 1e-6);
+        // Roll on de_asy: the AVCAAF's Cl_de_asy is negative, so are the roll gains.
+        assert!(d.gains.k_phi < 0.0 && d.gains.ki_phi < 0.0 && d.gains.k_sigma > 0.0);
+        // A turn needs up elevator: the coupling is negative.
+        assert!(d.gains.k_phi_de < 0.0);
+        let text = std::fs::read_to_string("gains/avcaaf.toml").unwrap();
+        let shipped = Gains::from_toml(&text).unwrap();
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(
+            rel(shipped.k_phi, d.gains.k_phi) < 1e-5,
+            "{shipped:?} vs {:?}",
+            d.gains
+        );
+        assert!(rel(shipped.ki_h, d.gains.ki_h) < 1e-5);
+        assert!(rel(shipped.k_phi_de, d.gains.k_phi_de) < 1e-5);
     }
 }

@@ -64,14 +64,15 @@ impl Dryden {
         let v = v.max(1.0);
         // White noise of unit spectral density sampled at dt: variance 1/dt.
         let mut white = || self.rng.normal() / dt.sqrt();
-        // u: H = sigma sqrt(2 L / (pi V)) / (1 + L s / V).
+        // u: H = sigma sqrt(2 L / V) / (1 + L s / V): variance K^2 / (2 T) = sigma^2.
         let (su, lu) = (self.sigma[0], self.length[0]);
         let tu = lu / v;
-        let ku = su * (2.0 * lu / (std::f64::consts::PI * v)).sqrt();
+        let ku = su * (2.0 * lu / v).sqrt();
         self.xu += dt / tu * (ku * white() - self.xu);
         let second = |x: &mut [f64; 2], s: f64, l: f64, n: f64| -> f64 {
             let t = l / v;
-            let k = s * (l / (std::f64::consts::PI * v)).sqrt();
+            // Variance of K (1 + sqrt3 T s) / (1 + T s)^2 on unit white noise: K^2 / T.
+            let k = s * (l / v).sqrt();
             // (1 + sqrt3 T s) / (1 + T s)^2 as two lags: x0' = (k n - x0)/T, x1' = (x0 - x1)/T;
             // output = x1 + sqrt3 T x1' .
             let x0 = x[0] + dt / t * (k * n - x[0]);
@@ -108,7 +109,7 @@ mod tests {
         let (sig, _) = d.parameters();
         // 50 m = 164 ft: sigma_w = 0.1 * 15 kt = 0.772 m/s; sigma_u = sigma_w / 0.312^0.4.
         assert!((sig[2] - 0.7717).abs() < 1e-3);
-        assert!((sig[0] - 0.7717 / (0.177 + 0.000823 * 50.0 / 0.3048f64).powf(0.4)).abs() < 1e-9);
+        assert!((sig[0] - sig[2] / (0.177 + 0.000823 * 50.0 / 0.3048f64).powf(0.4)).abs() < 1e-9);
         let dt = 1e-3;
         let n = 400_000;
         let (mut su, mut sw) = (0.0, 0.0);
