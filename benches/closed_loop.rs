@@ -1,0 +1,43 @@
+//! Closed-loop flights per second: the example mission (three laps of the Figure 1-8 triangle,
+//! about 150 s of flight, 150 000 plant steps at 1 ms, 7 500 autopilot updates at 50 Hz) flown
+//! by the AVCAAF model with the shipped gains, in calm air and in light turbulence.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use mavid::atmosphere::Atmosphere;
+use mavid::closed_loop::controller::Gains;
+use mavid::closed_loop::mission::{Mission, Turbulence};
+use mavid::closed_loop::{fly, FlightOptions};
+use mavid::dynamics::Plant;
+use std::hint::black_box;
+use std::path::Path;
+
+fn bench(c: &mut Criterion) {
+    let (a, _) = mavid::model::load(Path::new("models/avcaaf.toml")).unwrap();
+    let plant = Plant::new(&a, Atmosphere::Standard1976);
+    let m = Mission::parse(&std::fs::read_to_string("missions/avcaaf_triangle.toml").unwrap())
+        .unwrap();
+    let g = Gains::from_toml(&std::fs::read_to_string("gains/avcaaf.toml").unwrap()).unwrap();
+    let opts = FlightOptions {
+        record_every: 0,
+        ..FlightOptions::default()
+    };
+    let mut group = c.benchmark_group("closed_loop");
+    group.throughput(Throughput::Elements(1));
+    group.sample_size(10);
+    group.bench_function("avcaaf_triangle_calm", |b| {
+        b.iter(|| {
+            let r = fly(&a, &plant, black_box(&m), &g, &opts).unwrap();
+            assert!(r.success);
+            r.flight_time
+        })
+    });
+    let mut mt = m.clone();
+    mt.wind.turbulence = Turbulence::Light;
+    group.bench_function("avcaaf_triangle_light_turbulence", |b| {
+        b.iter(|| fly(&a, &plant, black_box(&mt), &g, &opts).unwrap().flight_time)
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
