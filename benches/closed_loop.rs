@@ -14,8 +14,8 @@ use std::path::Path;
 fn bench(c: &mut Criterion) {
     let (a, _) = mavid::model::load(Path::new("models/avcaaf.toml")).unwrap();
     let plant = Plant::new(&a, Atmosphere::Standard1976);
-    let m = Mission::parse(&std::fs::read_to_string("missions/avcaaf_triangle.toml").unwrap())
-        .unwrap();
+    let m =
+        Mission::parse(&std::fs::read_to_string("missions/avcaaf_triangle.toml").unwrap()).unwrap();
     let g = Gains::from_toml(&std::fs::read_to_string("gains/avcaaf.toml").unwrap()).unwrap();
     let opts = FlightOptions {
         record_every: 0,
@@ -34,7 +34,11 @@ fn bench(c: &mut Criterion) {
     let mut mt = m.clone();
     mt.wind.turbulence = Turbulence::Light;
     group.bench_function("avcaaf_triangle_light_turbulence", |b| {
-        b.iter(|| fly(&a, &plant, black_box(&mt), &g, &opts).unwrap().flight_time)
+        b.iter(|| {
+            fly(&a, &plant, black_box(&mt), &g, &opts)
+                .unwrap()
+                .flight_time
+        })
     });
     group.finish();
 }

@@ -77,3 +77,32 @@ fn light_dryden_turbulence() {
     let calm = run(|_| {});
     assert!(r.max_altitude_error > calm.max_altitude_error);
 }
+
+#[test]
+fn fly_command_prints_the_issue_json_and_writes_the_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let track = dir.path().join("track.csv");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args([
+            "fly",
+            "models/avcaaf.toml",
+            "--mission",
+            "missions/avcaaf_triangle.toml",
+        ])
+        .args(["--gains", "gains/avcaaf.toml", "--json", "--out"])
+        .arg(&track)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["waypoints_reached"], 9);
+    assert_eq!(v["laps_completed"], 3);
+    assert_eq!(v["crashed"], false);
+    assert!(v["max_altitude_error"].as_f64().unwrap() < 7.0);
+    let csv = std::fs::read_to_string(&track).unwrap();
+    assert!(
+        csv.starts_with("t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint")
+    );
+    // One row every 5 controller updates (0.1 s) over a ~150 s flight.
+    assert!(csv.lines().count() > 1200, "{}", csv.lines().count());
+}
