@@ -13,6 +13,7 @@ pub mod fit;
 pub mod ingest;
 pub mod linear;
 pub mod model;
+pub mod report;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;

@@ -28,6 +28,7 @@ enum Command {
     Linearize(commands::linearize::LinearizeArgs),
     Modes(commands::modes::ModesArgs),
     Check(commands::check::CheckArgs),
+    Report(Box<commands::report::ReportArgs>),
 }
 
 fn main() {
@@ -52,6 +53,7 @@ fn main() {
         Command::Linearize(a) => commands::linearize::run(a),
         Command::Modes(a) => commands::modes::run(a),
         Command::Check(a) => commands::check::run(a),
+        Command::Report(a) => commands::report::run(a),
     };
     std::process::exit(status.code());
 }

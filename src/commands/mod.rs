@@ -10,6 +10,7 @@ pub mod inspect;
 pub mod linearize;
 pub mod log_info;
 pub mod modes;
+pub mod report;
 pub mod simulate;
 pub mod sources;
 pub mod trim;

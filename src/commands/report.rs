@@ -1,0 +1,97 @@
+//! `mavid report [--manifest M] [--aircraft A] [--log LOG] [--ident R.json] --out DIR [--json]`
+
+use super::trim::ConditionArgs;
+use super::{print_json, unusable, Status};
+use crate::linear::trim::Condition;
+use crate::report::{self, sections::IdentResults, Inputs};
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Write the characterization report: SVG figures and tables (wind-tunnel data with fits and
+/// residuals, the sources side by side, mass properties, trim, modes with an s-plane plot and
+/// mode shapes, a flight log replayed through the model, identification results) and one PDF
+/// of them all, `report.pdf`, with its font embedded.
+///
+/// Exit status 0 when written, 2 for unusable input.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Build manifest (sources, mass data, choices).
+    #[arg(long, default_value = "avcaaf.toml")]
+    pub manifest: PathBuf,
+    /// Aircraft file to trim and replay [default: the aircraft the manifest builds].
+    #[arg(long)]
+    pub aircraft: Option<PathBuf>,
+    /// Flight log (conventions.md CSV) to replay through the model, from its first state with
+    /// its logged surface positions.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Replay the first SECONDS of the log. The replay is open loop (the log's pilot is not
+    /// in the model) and the AVCAAF spiral mode is unstable, so long replays diverge.
+    #[arg(long, value_name = "SECONDS", default_value_t = 20.0)]
+    pub duration: f64,
+    /// Identification results to tabulate: JSON {method, data, rows: [{coef, term, value,
+    /// sigma, prior}], notes}.
+    #[arg(long, value_name = "RESULTS.json")]
+    pub ident: Option<PathBuf>,
+    #[command(flatten)]
+    pub condition: ConditionArgs,
+    /// Output folder (created); SVGs and report.pdf are written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print JSON: files[] {file, title}, pdf, pages, notes.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &ReportArgs) -> Status {
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
+        return unusable(format!("--duration must be positive, got {}", a.duration));
+    }
+    let ident = match &a.ident {
+        None => None,
+        Some(p) => {
+            let parsed = std::fs::read_to_string(p)
+                .map_err(|e| e.to_string())
+                .and_then(|t| serde_json::from_str::<IdentResults>(&t).map_err(|e| e.to_string()));
+            match parsed {
+                Ok(r) => Some(r),
+                Err(e) => return unusable(format!("{}: {e}", p.display())),
+            }
+        }
+    };
+    let inputs = Inputs {
+        manifest: a.manifest.clone(),
+        aircraft: a.aircraft.clone(),
+        log: a.log.clone(),
+        duration: Some(a.duration),
+        condition: a.condition.condition(Condition::level(13.0, 100.0)),
+        ident,
+    };
+    let rep = match report::assemble(&inputs) {
+        Ok(r) => r,
+        Err(e) => return unusable(e),
+    };
+    let w = match report::write(&a.out, &rep) {
+        Ok(w) => w,
+        Err(e) => return unusable(e),
+    };
+    if a.json {
+        print_json(&json!({
+            "out": a.out.display().to_string(),
+            "pdf": w.pdf.display().to_string(),
+            "pages": w.pages,
+            "files": w.svgs.iter().map(|(p, t)| json!({"file": p.display().to_string(), "title": t})).collect::<Vec<_>>(),
+            "notes": rep.notes,
+        }));
+    } else {
+        for (p, t) in &w.svgs {
+            println!("{}  {t}", p.display());
+        }
+        for n in &rep.notes {
+            println!("note: {n}");
+        }
+        println!("wrote {} ({} pages)", w.pdf.display(), w.pages);
+    }
+    Status::Success
+}

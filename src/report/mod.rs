@@ -1,0 +1,181 @@
+//! `mavid report`: the characterization report as SVG figures (plotters) and one PDF made
+//! from the same SVGs (krilla + krilla-svg, text in the embedded font of [`font`]).
+//!
+//! [`sections`] turns mavid's results into figures and [`table::Table`]s (tables are SVG
+//! pages too); [`plots`] draws; [`pdf`] assembles; [`write`] puts the files in place, each
+//! through a temporary file and a rename.
+
+pub mod font;
+pub mod pdf;
+pub mod plots;
+pub mod sections;
+pub mod table;
+
+use crate::build::Loaded;
+use crate::linear::trim::Condition;
+use crate::model::Aircraft;
+use sections::IdentResults;
+use std::path::{Path, PathBuf};
+
+/// One page of the report: an SVG document with its title and file stem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File stem: `NAME.svg`.
+    pub name: String,
+    pub title: String,
+    pub svg: String,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{0}")]
+    Input(String),
+    #[error("drawing: {0}")]
+    Draw(String),
+    #[error("SVG: {0}")]
+    Svg(String),
+    #[error("figure {name}: {why}")]
+    Figure { name: String, why: String },
+    #[error("PDF: {0}")]
+    Pdf(String),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// What a report is made from.
+#[derive(Debug, Clone)]
+pub struct Inputs {
+    /// The build manifest (sources, mass data, choices).
+    pub manifest: PathBuf,
+    /// The aircraft to trim and replay; without it, the one the manifest builds.
+    pub aircraft: Option<PathBuf>,
+    /// A flight log to replay through the model.
+    pub log: Option<PathBuf>,
+    /// Replay length (s); the whole log without it.
+    pub duration: Option<f64>,
+    /// The trim condition.
+    pub condition: Condition,
+    /// Identification results to tabulate.
+    pub ident: Option<IdentResults>,
+}
+
+/// The report: its pages in order, and what was left out and why.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub title: String,
+    pub figures: Vec<Figure>,
+    pub notes: Vec<String>,
+}
+
+/// Makes every section whose data exist.
+pub fn assemble(inp: &Inputs) -> Result<Report, ReportError> {
+    let l: Loaded = crate::build::load(&inp.manifest).map_err(ReportError::Input)?;
+    let mut figures = Vec::new();
+    let mut notes = Vec::new();
+    // Wind tunnel: data, fits, residuals; the fit table.
+    for (src, data, fits) in sections::tunnel_fits(&l)? {
+        for f in &fits {
+            match sections::tunnel_figure(&src, &data, f)? {
+                Some(fig) => figures.push(fig),
+                None => notes.push(format!(
+                    "{src}: no {} vs alpha figure: alpha takes fewer than 3 values in its symmetric points",
+                    f.coef
+                )),
+            }
+        }
+        figures.push(sections::fit_table(&src, &fits).figure(&format!("table_fits_{src}")));
+    }
+    figures.push(sections::sources_table(&l).figure("table_sources"));
+    match sections::components_table(&l)? {
+        Some(t) => figures.push(t.figure("table_components")),
+        None => notes.push("no components source in the manifest: no component-mass table".into()),
+    }
+    if let Some(t) = sections::inertia_table(&l) {
+        figures.push(t.figure("table_inertia"));
+    }
+    // The aircraft: given, or built from the manifest.
+    let (aircraft, name): (Aircraft, String) = match &inp.aircraft {
+        Some(p) => {
+            let (a, w) = crate::model::load(p).map_err(|e| ReportError::Input(e.to_string()))?;
+            notes.extend(w.into_iter().map(|w| format!("{}: {w}", p.display())));
+            let n = a.name.clone();
+            (a, n)
+        }
+        None => {
+            let (a, _, _) = l.build().map_err(ReportError::Input)?;
+            let n = a.name.clone();
+            (a, n)
+        }
+    };
+    match crate::linear::analyze(
+        &aircraft,
+        crate::atmosphere::Atmosphere::Standard1976,
+        &inp.condition,
+        crate::linear::decoupled::Axes::Stability,
+    ) {
+        Ok(r) => {
+            figures.push(sections::trim_table(&name, &r).figure("table_trim"));
+            figures.push(sections::modes_table(&name, &r).figure("table_modes"));
+            figures.push(sections::s_plane(&name, &r)?);
+            if let Some(f) = sections::mode_shapes(&name, &r)? {
+                figures.push(f);
+            }
+        }
+        Err(e) => notes.push(format!("no trim and modal section: {e}")),
+    }
+    match &inp.log {
+        Some(p) => figures.push(sections::replay(&aircraft, p, inp.duration)?),
+        None => notes.push("no --log: no time histories".into()),
+    }
+    match &inp.ident {
+        Some(r) => figures.push(sections::ident_table(r).figure("table_identification")),
+        None => notes.push("no identification results given: no identification table".into()),
+    }
+    Ok(Report {
+        title: format!("{name}: characterization report (mavid)"),
+        figures,
+        notes,
+    })
+}
+
+/// A written report: the files (SVGs in page order, then the PDF).
+#[derive(Debug, Clone)]
+pub struct Written {
+    pub svgs: Vec<(PathBuf, String)>,
+    pub pdf: PathBuf,
+    pub pages: usize,
+}
+
+/// Renders the PDF, then writes every SVG and `report.pdf` into `out` (created if needed),
+/// each through a temporary file and a rename, so no reader sees half a file. Nothing is
+/// written when any figure fails to convert.
+pub fn write(out: &Path, report: &Report) -> Result<Written, ReportError> {
+    let pdf = pdf::render(&report.title, &report.figures)?;
+    std::fs::create_dir_all(out).map_err(|e| ReportError::Io {
+        path: out.display().to_string(),
+        source: e,
+    })?;
+    let put = |p: &Path, bytes: &[u8]| {
+        crate::model::revision::write_atomic(p, bytes).map_err(|e| ReportError::Io {
+            path: p.display().to_string(),
+            source: e,
+        })
+    };
+    let mut svgs = Vec::new();
+    for f in &report.figures {
+        let p = out.join(format!("{}.svg", f.name));
+        put(&p, f.svg.as_bytes())?;
+        svgs.push((p, f.title.clone()));
+    }
+    let pdf_path = out.join("report.pdf");
+    put(&pdf_path, &pdf)?;
+    Ok(Written {
+        svgs,
+        pdf: pdf_path,
+        pages: report.figures.len(),
+    })
+}

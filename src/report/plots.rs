@@ -1,0 +1,451 @@
+//! The report's plots, drawn with plotters into SVG strings: wind-tunnel data with fits and
+//! residuals, the s-plane, mode-shape phasors, and time histories of model against log.
+//! Sizes and fonts are chosen for print: a 960 x 680 px figure becomes a 960 x 680 pt page,
+//! about 13 pt axis labels when the page is printed on A4.
+
+use super::{Figure, ReportError};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Figure size (px).
+pub const W: u32 = 960;
+pub const H: u32 = 680;
+const FONT: &str = "sans-serif";
+const TITLE_PX: u32 = 24;
+const LABEL_PX: u32 = 17;
+const TICK_PX: u32 = 15;
+
+/// Series colours, distinguishable in print and for most colour-blind readers (Okabe-Ito).
+pub const COLORS: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(120, 120, 120),
+];
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw_err(e: Box<dyn std::error::Error>) -> ReportError {
+    ReportError::Draw(e.to_string())
+}
+
+/// A figure from a drawing closure on a W x H white SVG with `title` on top.
+pub fn figure(
+    name: &str,
+    title: &str,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> DrawResult,
+) -> Result<Figure, ReportError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        let res: DrawResult = (|| {
+            root.fill(&WHITE)?;
+            let body = root.titled(title, (FONT, TITLE_PX))?;
+            draw(&body)?;
+            root.present()?;
+            Ok(())
+        })();
+        res.map_err(draw_err)?;
+    }
+    Ok(Figure {
+        name: name.to_string(),
+        title: title.to_string(),
+        svg,
+    })
+}
+
+/// (min, max) of finite values, widened by `pad` of the span (and never empty).
+pub fn range(values: impl IntoIterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let span = if span > 1e-12 * (1.0 + hi.abs()) {
+        span
+    } else {
+        (0.1 * hi.abs()).max(1e-3)
+    };
+    (lo - pad * span, hi + pad * span)
+}
+
+/// Measured points and fitted curves of one coefficient, grouped by a setting.
+#[derive(Debug, Clone)]
+pub struct FitGroup {
+    /// Legend text ("δe = 10 deg").
+    pub label: String,
+    /// (alpha deg, measured value).
+    pub points: Vec<(f64, f64)>,
+    /// (alpha deg, fitted value): a smooth curve.
+    pub curve: Vec<(f64, f64)>,
+    /// (alpha deg, measured - fitted).
+    pub residuals: Vec<(f64, f64)>,
+}
+
+/// A wind-tunnel figure: data and fit on top, residuals below (Figures 5-7 to 5-10, with the
+/// residual panel added). `rms` draws the +-2 RMS band of the residuals.
+pub fn fit_figure(
+    name: &str,
+    title: &str,
+    y_desc: &str,
+    subtitle: &str,
+    groups: &[FitGroup],
+    rms: f64,
+) -> Result<Figure, ReportError> {
+    figure(name, title, (W, H), |area| {
+        let sub_h = 26;
+        let (sub, rest) = area.split_vertically(sub_h);
+        sub.draw(&Text::new(
+            subtitle.to_string(),
+            (70, 4),
+            (FONT, TICK_PX).into_font().color(&RGBColor(50, 50, 50)),
+        ))?;
+        let (top, bottom) = rest.split_vertically((H as f64 * 0.58) as u32);
+        let (x0, x1) = range(
+            groups
+                .iter()
+                .flat_map(|g| g.points.iter().chain(&g.curve).map(|p| p.0)),
+            0.03,
+        );
+        let (y0, y1) = range(
+            groups
+                .iter()
+                .flat_map(|g| g.points.iter().chain(&g.curve).map(|p| p.1)),
+            0.08,
+        );
+        let mut chart = ChartBuilder::on(&top)
+            .margin_left(12)
+            .margin_right(24)
+            .margin_top(6)
+            .x_label_area_size(44)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("angle of attack α (deg)")
+            .y_desc(y_desc)
+            .label_style((FONT, TICK_PX))
+            .axis_desc_style((FONT, LABEL_PX))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (i, g) in groups.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(g.curve.iter().copied(), c.stroke_width(2)))?
+                .label(format!("fit, {}", g.label))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    g.points
+                        .iter()
+                        .map(|&p| Circle::new(p, 4, c.stroke_width(1))),
+                )?
+                .label(format!("tunnel, {}", g.label))
+                .legend(move |(x, y)| Circle::new((x + 11, y), 4, c.stroke_width(1)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, TICK_PX))
+            .draw()?;
+        let rmax = groups
+            .iter()
+            .flat_map(|g| g.residuals.iter().map(|p| p.1.abs()))
+            .fold(2.5 * rms, f64::max)
+            * 1.15;
+        let rmax = if rmax > 0.0 { rmax } else { 1e-3 };
+        let mut res = ChartBuilder::on(&bottom)
+            .margin_left(12)
+            .margin_right(24)
+            .margin_top(10)
+            .margin_bottom(4)
+            .x_label_area_size(44)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x0..x1, -rmax..rmax)?;
+        res.configure_mesh()
+            .x_desc("angle of attack α (deg)")
+            .y_desc("residual (measured − fit)")
+            .y_labels(7)
+            .label_style((FONT, TICK_PX))
+            .axis_desc_style((FONT, LABEL_PX))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        res.draw_series(LineSeries::new(
+            [(x0, 0.0), (x1, 0.0)],
+            BLACK.stroke_width(1),
+        ))?;
+        let band = RGBColor(120, 120, 120);
+        res.draw_series(LineSeries::new(
+            [(x0, -2.0 * rms), (x1, -2.0 * rms)],
+            band.stroke_width(1),
+        ))?;
+        res.draw_series(LineSeries::new(
+            [(x0, 2.0 * rms), (x1, 2.0 * rms)],
+            band.stroke_width(1),
+        ))?
+        .label("± 2 RMS of the fit")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], band));
+        for (i, g) in groups.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            res.draw_series(g.residuals.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
+        }
+        res.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, TICK_PX))
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// One eigenvalue for the s-plane.
+#[derive(Debug, Clone)]
+pub struct Pole {
+    pub mode: String,
+    pub re: f64,
+    pub im: f64,
+}
+
+/// The s-plane: each mode's eigenvalues (conjugates too), a legend by mode, the imaginary axis.
+pub fn s_plane(name: &str, title: &str, poles: &[Pole]) -> Result<Figure, ReportError> {
+    figure(name, title, (W, H), |area| {
+        let (x0, x1) = range(poles.iter().map(|p| p.re).chain([0.0]), 0.08);
+        let ym = poles
+            .iter()
+            .map(|p| p.im.abs())
+            .fold(0.0, f64::max)
+            .max(1.0)
+            * 1.15;
+        let mut chart = ChartBuilder::on(area)
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x0..x1, -ym..ym)?;
+        chart
+            .configure_mesh()
+            .x_desc("real part Re(λ) (1/s)")
+            .y_desc("imaginary part Im(λ) (rad/s)")
+            .label_style((FONT, TICK_PX))
+            .axis_desc_style((FONT, LABEL_PX))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            [(0.0, -ym), (0.0, ym)],
+            BLACK.stroke_width(1),
+        ))?;
+        chart.draw_series(LineSeries::new(
+            [(x0, 0.0), (x1, 0.0)],
+            BLACK.stroke_width(1),
+        ))?;
+        let mut names: Vec<&str> = Vec::new();
+        for p in poles {
+            if !names.contains(&p.mode.as_str()) {
+                names.push(&p.mode);
+            }
+        }
+        for (i, n) in names.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            let pts: Vec<(f64, f64)> = poles
+                .iter()
+                .filter(|p| p.mode == *n)
+                .flat_map(|p| {
+                    if p.im != 0.0 {
+                        vec![(p.re, p.im), (p.re, -p.im)]
+                    } else {
+                        vec![(p.re, 0.0)]
+                    }
+                })
+                .collect();
+            chart
+                .draw_series(pts.iter().map(|&p| Cross::new(p, 7, c.stroke_width(3))))?
+                .label(n.to_string())
+                .legend(move |(x, y)| Cross::new((x + 10, y), 6, c.stroke_width(3)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, TICK_PX))
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// One mode shape: (state, magnitude, phase in degrees), scaled to the largest = 1.
+#[derive(Debug, Clone)]
+pub struct Phasors {
+    pub mode: String,
+    /// Eigenvalue text for the panel caption.
+    pub caption: String,
+    pub components: Vec<(String, f64, f64)>,
+}
+
+/// Mode-shape phasor diagrams, one panel per mode: an arrow per state from the origin at its
+/// relative magnitude and phase (the reference state at 0 deg).
+pub fn phasors(name: &str, title: &str, modes: &[Phasors]) -> Result<Figure, ReportError> {
+    let n = modes.len().max(1);
+    let cols = n.min(3);
+    let rows = n.div_ceil(cols);
+    // Square plot areas: a panel's width plus its caption and axis labels for its height.
+    let size = (W, (rows as u32) * (W / cols as u32 + 40) + 40);
+    figure(name, title, size, |area| {
+        let panels = area.split_evenly((rows, cols));
+        for (m, panel) in modes.iter().zip(panels.iter()) {
+            let big = m
+                .components
+                .iter()
+                .map(|c| c.1)
+                .fold(0.0, f64::max)
+                .max(1e-300);
+            // Equal scales on both axes, so that a phase reads as an angle.
+            let (pw, ph) = panel.dim_in_pixel();
+            let plot_w = pw as f64 - 28.0 - 46.0;
+            let plot_h = ph as f64 - 28.0 - 34.0 - LABEL_PX as f64 - 10.0;
+            let (xr, yr) = if plot_w > plot_h {
+                (1.3 * plot_w / plot_h, 1.3)
+            } else {
+                (1.3, 1.3 * plot_h / plot_w)
+            };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("{} ({})", m.mode, m.caption), (FONT, LABEL_PX))
+                .margin(14)
+                .x_label_area_size(34)
+                .y_label_area_size(46)
+                .build_cartesian_2d(-xr..xr, -yr..yr)?;
+            chart
+                .configure_mesh()
+                .x_desc("real (relative)")
+                .y_desc("imaginary (relative)")
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 14))
+                .x_labels(5)
+                .y_labels(5)
+                .light_line_style(RGBColor(238, 238, 238))
+                .draw()?;
+            let circle: Vec<(f64, f64)> = (0..=72)
+                .map(|k| {
+                    let t = k as f64 * 5f64.to_radians();
+                    (t.cos(), t.sin())
+                })
+                .collect();
+            chart.draw_series(LineSeries::new(circle, RGBColor(190, 190, 190)))?;
+            for (i, (state, mag, phase)) in m.components.iter().enumerate() {
+                let r = mag / big;
+                if r < 0.01 {
+                    continue;
+                }
+                let c = COLORS[i % COLORS.len()];
+                let (x, y) = (r * phase.to_radians().cos(), r * phase.to_radians().sin());
+                chart.draw_series(LineSeries::new([(0.0, 0.0), (x, y)], c.stroke_width(3)))?;
+                chart.draw_series([Circle::new((x, y), 4, c.filled())])?;
+                if r < 0.08 {
+                    // Too short to label without covering the others; the table gives it.
+                    continue;
+                }
+                let (lx, ly) = (x + 0.08 * x.signum(), y + 0.08 * y.signum());
+                chart.draw_series([Text::new(
+                    format!("{state} {r:.2}, {phase:.0}°"),
+                    (
+                        lx.clamp(-xr + 0.05, xr - 0.65),
+                        ly.clamp(-yr + 0.1, yr - 0.05),
+                    ),
+                    (FONT, 13).into_font().color(&c),
+                )])?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// One panel of a time-history figure.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// Axis text with unit: "α (deg)".
+    pub y_desc: String,
+    /// Named series: (label, points (t, value)).
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Time histories, one panel per trace in a grid of two columns; series share colours across
+/// panels (the first series black, e.g. the log), legend in the first panel.
+pub fn time_histories(name: &str, title: &str, traces: &[Trace]) -> Result<Figure, ReportError> {
+    let rows = traces.len().div_ceil(2).max(1);
+    let size = (W, (rows as u32 * 200 + 60).max(H));
+    figure(name, title, size, |area| {
+        let panels = area.split_evenly((rows, 2));
+        for (k, (tr, panel)) in traces.iter().zip(panels.iter()).enumerate() {
+            let (t0, t1) = range(tr.series.iter().flat_map(|s| s.1.iter().map(|p| p.0)), 0.0);
+            let (y0, y1) = range(tr.series.iter().flat_map(|s| s.1.iter().map(|p| p.1)), 0.06);
+            let mut chart = ChartBuilder::on(panel)
+                .margin(8)
+                .margin_right(16)
+                .x_label_area_size(38)
+                .y_label_area_size(70)
+                .build_cartesian_2d(t0..t1, y0..y1)?;
+            chart
+                .configure_mesh()
+                .x_desc("time t (s)")
+                .y_desc(tr.y_desc.as_str())
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 15))
+                .x_labels(6)
+                .y_labels(5)
+                .light_line_style(RGBColor(238, 238, 238))
+                .draw()?;
+            for (i, (label, pts)) in tr.series.iter().enumerate() {
+                let c = if i == 0 {
+                    BLACK
+                } else {
+                    COLORS[(i - 1) % COLORS.len()]
+                };
+                let w = if i == 0 { 2 } else { 1 };
+                chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(w)))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
+                    });
+            }
+            if k == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.9))
+                    .border_style(BLACK)
+                    .label_font((FONT, 13))
+                    .draw()?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Thins a series to at most `n` points by taking every k-th (figures stay small; the
+/// shapes plotted here are smooth at the log's 100 Hz).
+pub fn thin(points: Vec<(f64, f64)>, n: usize) -> Vec<(f64, f64)> {
+    if points.len() <= n || n < 2 {
+        return points;
+    }
+    let k = points.len().div_ceil(n);
+    let last = *points.last().expect("non-empty");
+    let mut v: Vec<(f64, f64)> = points.into_iter().step_by(k).collect();
+    if v.last() != Some(&last) {
+        v.push(last);
+    }
+    v
+}

@@ -1,0 +1,779 @@
+//! The report's sections, each made from mavid's own results: the wind-tunnel fits, the
+//! source comparison, the mass properties, trim and modes, a replay of a flight log through the
+//! model, and identification results (given as plain data, [`IdentResults`]).
+
+use super::plots::{self, FitGroup, Phasors, Pole, Trace};
+use super::table::Table;
+use super::{Figure, ReportError};
+use crate::build::{self, Loaded};
+use crate::commands::g6;
+use crate::dynamics::simulate::{simulate, InitialCondition, SimConfig};
+use crate::fit::{self, CoefFit, Constraint, FitOptions, SweepData};
+use crate::ingest::{ControlSchedule, FlightLog};
+use crate::linear::modes::Analysis;
+use crate::model::{Aircraft, Coef, Regressor};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+fn err(what: &str, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Input(format!("{what}: {e}"))
+}
+
+/// A value with its sigma: "5.0342 ± 0.0312", or the value alone.
+pub fn with_sigma(v: f64, s: Option<f64>) -> String {
+    match s {
+        Some(s) if s.is_finite() && s > 0.0 => format!("{} ± {}", g6(v), sig2(s)),
+        _ => g6(v),
+    }
+}
+
+/// Two significant digits (for sigmas).
+fn sig2(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&mag) {
+        format!("{v:.1e}")
+    } else {
+        format!("{v:.*}", (1 - mag).max(0) as usize)
+    }
+}
+
+/// Readable term names: "alpha^2" -> "α²", "de_sym" -> "δe_sym".
+pub fn pretty_term(t: &str) -> String {
+    t.replace("alpha_dot_hat", "α̇_hat")
+        .replace("alpha", "α")
+        .replace("beta", "β")
+        .replace("de_sym", "δe_sym")
+        .replace("de_asy", "δe_asy")
+        .replace("dr", "δr")
+        .replace("^2", "²")
+        .replace("^3", "³")
+        .replace("^4", "⁴")
+}
+
+// ---------------------------------------------------------------- wind tunnel
+
+/// The manifest's sweeps sources (`kind = "sweeps"`, raw points), fitted with the options the manifest gives them (as
+/// `mavid build` does): (source name, data, fits).
+pub fn tunnel_fits(l: &Loaded) -> Result<Vec<(String, SweepData, Vec<CoefFit>)>, ReportError> {
+    let text =
+        std::fs::read_to_string(&l.path).map_err(|e| err(&l.path.display().to_string(), e))?;
+    let doc: toml::Table = text
+        .parse()
+        .map_err(|e| err(&l.path.display().to_string(), e))?;
+    let dir = l.path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    let sources = doc
+        .get("source")
+        .and_then(|v| v.as_array())
+        .into_iter()
+        .flatten()
+        .filter(|s| s.get("kind").and_then(|k| k.as_str()) == Some("sweeps"));
+    for e in sources {
+        let name = e
+            .get("name")
+            .and_then(|n| n.as_str())
+            .unwrap_or("sweeps")
+            .to_string();
+        let files: Vec<&str> = e
+            .get("files")
+            .and_then(|v| v.as_array())
+            .into_iter()
+            .flatten()
+            .filter_map(|v| v.as_str())
+            .collect();
+        let mut opt = FitOptions::default();
+        {
+            if let Some(b) = e.get("robust").and_then(|v| v.as_bool()) {
+                opt.robust = b;
+            }
+            if let Some(k) = e.get("max_order").and_then(|v| v.as_integer()) {
+                opt.max_order = k.clamp(0, 4) as usize;
+            }
+            if let Some(x) = e.get("level").and_then(|v| v.as_float()) {
+                opt.level = x;
+            }
+            for c in e
+                .get("constrain")
+                .and_then(|v| v.as_array())
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_str())
+            {
+                opt.constraints
+                    .push(Constraint::parse(c).map_err(|e| err(&name, e))?);
+            }
+        }
+        let paths: Vec<PathBuf> = files.iter().map(|f| dir.join(f)).collect();
+        let (data, fits) = fit::fit_files(&paths, &opt).map_err(|e| err(&name, e))?;
+        out.push((name, data, fits));
+    }
+    Ok(out)
+}
+
+/// A fit's value at a point's conditions (alpha, beta, de_sym, de_asy, dr in rad; V in m/s).
+fn fit_value(f: &CoefFit, cond: &[f64; 6]) -> f64 {
+    let mut x = [0.0; Regressor::COUNT];
+    x[Regressor::Alpha.index()] = cond[0];
+    x[Regressor::Beta.index()] = cond[1];
+    x[Regressor::DeSym.index()] = cond[2];
+    x[Regressor::DeAsy.index()] = cond[3];
+    x[Regressor::Dr.index()] = cond[4];
+    f.terms
+        .iter()
+        .map(|t| match &t.term {
+            Some(m) => t.value * m.eval(&x),
+            None => t.value * cond[5],
+        })
+        .sum()
+}
+
+/// The fitted equation with sigmas: "CL = −0.151 (±0.0041) + 5.03 (±0.031) α + ...".
+pub fn equation(f: &CoefFit) -> String {
+    let mut s = format!("{} =", f.coef);
+    for (i, t) in f.terms.iter().enumerate() {
+        let sign = if t.value < 0.0 {
+            "−"
+        } else if i == 0 {
+            ""
+        } else {
+            "+"
+        };
+        let term = if t.name == "1" {
+            String::new()
+        } else {
+            format!(" {}", pretty_term(&t.name))
+        };
+        s.push_str(&format!(
+            " {sign}{} (±{}){term}",
+            g6(t.value.abs()),
+            sig2(t.sigma)
+        ));
+    }
+    s
+}
+
+/// Data, fit and residuals of one coefficient against alpha, one curve per elevator setting
+/// (points with beta = de_asy = dr = 0). None when alpha does not vary in those points.
+pub fn tunnel_figure(
+    source: &str,
+    data: &SweepData,
+    f: &CoefFit,
+) -> Result<Option<Figure>, ReportError> {
+    let k = f.coef.index();
+    let sym: Vec<&fit::sweep::Point> = data
+        .points
+        .iter()
+        .filter(|p| {
+            p.coef[k].is_finite() && p.cond[1] == 0.0 && p.cond[3] == 0.0 && p.cond[4] == 0.0
+        })
+        .collect();
+    let mut settings: Vec<f64> = sym.iter().map(|p| p.cond[2]).collect();
+    settings.sort_by(f64::total_cmp);
+    settings.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let alphas = |ps: &[&fit::sweep::Point]| {
+        let mut a: Vec<f64> = ps.iter().map(|p| p.cond[0]).collect();
+        a.sort_by(f64::total_cmp);
+        a.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        a
+    };
+    if alphas(&sym).len() < 3 {
+        return Ok(None);
+    }
+    let mut groups = Vec::new();
+    for de in &settings {
+        let pts: Vec<&fit::sweep::Point> = sym
+            .iter()
+            .copied()
+            .filter(|p| (p.cond[2] - de).abs() < 1e-9)
+            .collect();
+        let a = alphas(&pts);
+        if a.len() < 3 {
+            continue;
+        }
+        let (a0, a1) = (a[0], a[a.len() - 1]);
+        let v_mean = pts.iter().map(|p| p.cond[5]).sum::<f64>() / pts.len() as f64;
+        let curve = (0..=120)
+            .map(|i| {
+                let al = a0 + (a1 - a0) * i as f64 / 120.0;
+                let c = [al, 0.0, *de, 0.0, 0.0, v_mean];
+                (al.to_degrees(), fit_value(f, &c))
+            })
+            .collect();
+        groups.push(FitGroup {
+            label: format!("δe_sym = {} deg", (de.to_degrees() * 100.0).round() / 100.0),
+            points: pts
+                .iter()
+                .map(|p| (p.cond[0].to_degrees(), p.coef[k]))
+                .collect(),
+            curve,
+            residuals: pts
+                .iter()
+                .map(|p| (p.cond[0].to_degrees(), p.coef[k] - fit_value(f, &p.cond)))
+                .collect(),
+        });
+    }
+    if groups.is_empty() {
+        return Ok(None);
+    }
+    let what = match f.coef {
+        Coef::CL => "lift coefficient CL",
+        Coef::CD => "drag coefficient CD",
+        Coef::Cm => "pitching-moment coefficient Cm",
+        Coef::CY => "side-force coefficient CY",
+        Coef::Cl => "rolling-moment coefficient Cl",
+        Coef::Cn => "yawing-moment coefficient Cn",
+    };
+    let title = format!(
+        "Wind tunnel ({source}): {} vs angle of attack, fit and residuals",
+        f.coef
+    );
+    let subtitle = format!(
+        "{}   [angles in rad]   R² = {:.4}, RMS = {}, n = {}",
+        equation(f),
+        f.r2,
+        g6(f.rms),
+        f.n
+    );
+    let name = format!("{}_{}", source, f.coef.name().to_lowercase());
+    let name = if f.coef == Coef::Cl {
+        format!("{name}_roll")
+    } else {
+        name
+    };
+    plots::fit_figure(
+        &name,
+        &title,
+        &format!("{what} (–)"),
+        &subtitle,
+        &groups,
+        f.rms,
+    )
+    .map(Some)
+}
+
+/// Fit statistics of every coefficient of a sweeps source, with its anomalies.
+pub fn fit_table(source: &str, fits: &[CoefFit]) -> Table {
+    let mut rows = Vec::new();
+    let mut notes = vec!["Terms per radian (V terms per m/s); ± one standard error.".to_string()];
+    for f in fits {
+        for (i, t) in f.terms.iter().enumerate() {
+            rows.push(vec![
+                if i == 0 {
+                    f.coef.to_string()
+                } else {
+                    String::new()
+                },
+                pretty_term(&t.name),
+                with_sigma(t.value, Some(t.sigma)),
+                format!("{:.1}", t.t),
+                if i == 0 {
+                    format!("{:.4}", f.r2)
+                } else {
+                    String::new()
+                },
+                if i == 0 { g6(f.rms) } else { String::new() },
+                if i == 0 {
+                    f.n.to_string()
+                } else {
+                    String::new()
+                },
+            ]);
+        }
+        for a in &f.anomalies {
+            notes.push(format!("{} anomaly: {a}", f.coef));
+        }
+    }
+    Table {
+        title: format!("Wind-tunnel fits ({source}): terms with standard errors"),
+        header: ["coefficient", "term", "value ± σ", "t", "R²", "RMS", "n"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+        notes,
+    }
+}
+
+// ---------------------------------------------------------------- sources, mass
+
+/// Table 5-4's analogue: every source's value of every derivative, the one used marked.
+pub fn sources_table(l: &Loaded) -> Table {
+    let rows = build::side_by_side(l);
+    let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
+    let mut header = vec!["coefficient".to_string(), "term".to_string()];
+    header.extend(names.iter().cloned());
+    header.push("used".into());
+    header.push("flag".into());
+    let body = rows
+        .iter()
+        .map(|r| {
+            let mut v = vec![r.coef.to_string(), pretty_term(&r.term.to_string())];
+            for n in &names {
+                v.push(
+                    r.offers
+                        .iter()
+                        .find(|(m, _)| m == n)
+                        .map_or("–".into(), |(_, o)| with_sigma(o.value, o.sigma)),
+                );
+            }
+            v.push(match (&r.chosen, r.in_model) {
+                (Some(c), _) => c.clone(),
+                (None, true) => "none".into(),
+                (None, false) => "not in model".into(),
+            });
+            v.push(if r.disagree.is_empty() {
+                String::new()
+            } else {
+                let k = r.disagree.iter().map(|d| d.2).fold(0.0, f64::max);
+                format!("disagree {k:.1}σ")
+            });
+            v
+        })
+        .collect();
+    let mut notes = vec![format!(
+        "Per radian, mavid body axes. \"used\" is the source `mavid build` takes ([choose] of {}). \"disagree\": two sources differ by more than 2 combined σ (a value without σ counts ±{:.0}%).",
+        l.path.display(),
+        100.0 * l.relative_uncertainty
+    )];
+    for s in &l.aero {
+        for a in &s.anomalies {
+            notes.push(format!("{}: {a}", s.name));
+        }
+    }
+    Table {
+        title: format!("{}: aerodynamic derivatives by source (Table 5-4)", l.name),
+        header,
+        rows: body,
+        notes,
+    }
+}
+
+/// Table 5-1's analogue: the component masses of the manifest's first `components` source.
+pub fn components_table(l: &Loaded) -> Result<Option<Table>, ReportError> {
+    let path = l.path.display().to_string();
+    let text = std::fs::read_to_string(&l.path).map_err(|e| err(&path, e))?;
+    let doc: toml::Table = text.parse().map_err(|e| err(&path, e))?;
+    let Some(src) = doc.get("source").and_then(|v| v.as_array()).and_then(|a| {
+        a.iter()
+            .find(|s| s.get("kind").and_then(|k| k.as_str()) == Some("components"))
+    }) else {
+        return Ok(None);
+    };
+    let name = src
+        .get("name")
+        .and_then(|v| v.as_str())
+        .unwrap_or("components");
+    let Some(file) = src.get("file").and_then(|v| v.as_str()) else {
+        return Ok(None);
+    };
+    let p = l.path.parent().unwrap_or(Path::new(".")).join(file);
+    let items = read_component_masses(&p)?;
+    let total: f64 = items.iter().map(|x| x.1).sum();
+    let mut rows: Vec<Vec<String>> = items
+        .iter()
+        .map(|(n, m)| {
+            vec![
+                n.clone(),
+                format!("{:.1}", m * 1e3),
+                format!("{:.1}", 100.0 * m / total),
+            ]
+        })
+        .collect();
+    rows.push(vec![
+        "total".into(),
+        format!("{:.1}", total * 1e3),
+        "100.0".into(),
+    ]);
+    Ok(Some(Table {
+        title: format!("{}: component masses (Table 5-1)", l.name),
+        header: ["component", "mass (g)", "share (%)"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+        notes: vec![format!(
+            "Source \"{name}\": {}. The aircraft file's mass is {} kg ({}).",
+            p.display(),
+            g6(l.mass_value.0),
+            l.mass_value.1
+        )],
+    }))
+}
+
+/// (name, mass kg) of a component table: `name` and `mass` (kg), `mass_g` or `mass_lb`.
+pub fn read_component_masses(path: &Path) -> Result<Vec<(String, f64)>, ReportError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| err(&file, e))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| err(&file, "empty component table"))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let ni = cols
+        .iter()
+        .position(|c| *c == "name")
+        .ok_or_else(|| err(&file, "no name column"))?;
+    let (mi, scale) = [("mass", 1.0), ("mass_g", 1e-3), ("mass_lb", 0.453_592_37)]
+        .iter()
+        .find_map(|(c, s)| cols.iter().position(|x| x == c).map(|i| (i, *s)))
+        .ok_or_else(|| err(&file, "no mass, mass_g or mass_lb column"))?;
+    let mut out = Vec::new();
+    for (i, l) in lines {
+        let f: Vec<&str> = l.split(',').map(str::trim).collect();
+        let m: f64 = f
+            .get(mi)
+            .and_then(|v| v.parse().ok())
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| err(&file, format!("line {}: mass is not a number", i + 1)))?;
+        out.push((f.get(ni).unwrap_or(&"").to_string(), m * scale));
+    }
+    Ok(out)
+}
+
+/// Table 5-2's analogue: the inertia source as its file gives it and in mavid's body axes.
+pub fn inertia_table(l: &Loaded) -> Option<Table> {
+    let (md, src) = (&l.inertia.0, &l.inertia.1);
+    let j = md.tensor?;
+    let b = md.to_body()?;
+    // The file's products as integrals (Ixy = +∫xy dm), like the thesis' Table 5-2.
+    let file = [
+        j[(0, 0)],
+        j[(1, 1)],
+        j[(2, 2)],
+        -j[(0, 1)],
+        -j[(0, 2)],
+        -j[(1, 2)],
+    ];
+    let body = [b.ixx, b.iyy, b.izz, b.ixy, b.ixz, b.iyz];
+    let names = ["Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"];
+    let rows = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            vec![
+                n.to_string(),
+                format!("{:.4e}", file[i]),
+                format!("{:.4e}", body[i]),
+            ]
+        })
+        .chain([vec![
+            "mass (kg)".into(),
+            format!("{:.4}", md.mass),
+            format!("{:.4}", l.mass_value.0),
+        ]])
+        .collect();
+    let mut notes = vec![format!(
+        "kg m²; products as integrals (Ixy = +∫ x y dm). Source \"{src}\": {}. Body axes: x forward, y right, z down (conventions.md); the aircraft's mass: {}.",
+        md.file, l.mass_value.1
+    )];
+    notes.extend(md.notes.iter().cloned());
+    Some(Table {
+        title: format!("{}: mass and inertia about the CG (Table 5-2)", l.name),
+        header: vec![
+            "quantity".into(),
+            format!("{src} file (its frame)"),
+            "mavid body axes".into(),
+        ],
+        rows,
+        notes,
+    })
+}
+
+// ---------------------------------------------------------------- trim, modes
+
+/// Table 5-6's analogue: the trim.
+pub fn trim_table(name: &str, r: &crate::linear::Report) -> Table {
+    let t = &r.trim;
+    let deg = |v: f64| format!("{:.4}", v.to_degrees());
+    let rows = vec![
+        vec![
+            "airspeed V".into(),
+            format!("{:.3}", t.condition.speed),
+            "m/s".into(),
+        ],
+        vec![
+            "altitude h".into(),
+            format!("{:.1}", t.condition.altitude),
+            "m".into(),
+        ],
+        vec![
+            "flight-path angle γ".into(),
+            deg(t.condition.gamma),
+            "deg".into(),
+        ],
+        vec!["angle of attack α".into(), deg(t.alpha), "deg".into()],
+        vec!["pitch angle θ".into(), deg(t.theta), "deg".into()],
+        vec!["sideslip β".into(), deg(t.beta), "deg".into()],
+        vec!["bank φ".into(), deg(t.phi), "deg".into()],
+        vec!["elevator δe_sym".into(), deg(t.de_sym), "deg".into()],
+        vec!["aileron δe_asy".into(), deg(t.de_asy), "deg".into()],
+        vec!["rudder δr".into(), deg(t.dr), "deg".into()],
+        vec!["throttle".into(), format!("{:.4}", t.thr), "0..1".into()],
+    ];
+    Table {
+        title: format!("{name}: trim (Table 5-6)"),
+        header: ["quantity", "value", "unit"].map(String::from).to_vec(),
+        rows,
+        notes: vec![format!(
+            "Steady straight flight on the nonlinear plant; residual {:.1e} after {} iterations.",
+            t.residual, t.iterations
+        )],
+    }
+}
+
+/// Table 5-9's analogue: modes of the decoupled models.
+pub fn modes_table(name: &str, r: &crate::linear::Report) -> Table {
+    let opt = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{x:.3}"));
+    let mut rows = Vec::new();
+    for (model, an) in [
+        ("longitudinal", &r.lon_modes),
+        ("lateral-directional", &r.lat_modes),
+    ] {
+        for m in &an.modes {
+            let ev = if m.eigenvalue[1] != 0.0 {
+                format!("{:.4} ± {:.4}i", m.eigenvalue[0], m.eigenvalue[1].abs())
+            } else {
+                format!("{:.4}", m.eigenvalue[0])
+            };
+            rows.push(vec![
+                m.name.clone(),
+                model.to_string(),
+                ev,
+                format!("{:.4}", m.wn),
+                format!("{:.4}", m.zeta),
+                opt(m.period),
+                opt(m.time_to_half),
+                opt(m.time_to_double),
+            ]);
+        }
+    }
+    Table {
+        title: format!("{name}: modes at trim (Table 5-9)"),
+        header: [
+            "mode",
+            "model",
+            "eigenvalue λ (1/s)",
+            "ωn (rad/s)",
+            "ζ",
+            "period (s)",
+            "t½ (s)",
+            "t×2 (s)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+        notes: vec![format!(
+            "Decoupled models ({} axes) from the 12-state Jacobian at the trim above.",
+            r.axes.name()
+        )],
+    }
+}
+
+fn poles(an: &Analysis) -> Vec<Pole> {
+    an.modes
+        .iter()
+        .map(|m| Pole {
+            mode: m.name.clone(),
+            re: m.eigenvalue[0],
+            im: m.eigenvalue[1],
+        })
+        .collect()
+}
+
+/// The s-plane plot of the decoupled models' modes.
+pub fn s_plane(name: &str, r: &crate::linear::Report) -> Result<Figure, ReportError> {
+    let mut p = poles(&r.lon_modes);
+    p.extend(poles(&r.lat_modes));
+    plots::s_plane(
+        "s_plane",
+        &format!("{name}: eigenvalues in the s-plane"),
+        &p,
+    )
+}
+
+/// Mode-shape phasors of every oscillatory mode of the decoupled models.
+pub fn mode_shapes(name: &str, r: &crate::linear::Report) -> Result<Option<Figure>, ReportError> {
+    let mut shapes = Vec::new();
+    for an in [&r.lon_modes, &r.lat_modes] {
+        for m in an.modes.iter().filter(|m| m.oscillatory) {
+            shapes.push(Phasors {
+                mode: m.name.clone(),
+                caption: format!("ωn = {:.2} rad/s, ζ = {:.3}", m.wn, m.zeta),
+                components: m
+                    .eigenvector
+                    .iter()
+                    .map(|c| (c.state.clone(), c.magnitude, c.phase_deg))
+                    .collect(),
+            });
+        }
+    }
+    if shapes.is_empty() {
+        return Ok(None);
+    }
+    let nd = r
+        .lon_modes
+        .modes
+        .iter()
+        .chain(&r.lat_modes.modes)
+        .all(|m| m.nondimensional);
+    let title = format!(
+        "{name}: mode shapes ({} states, largest = 1)",
+        if nd { "non-dimensional" } else { "SI" }
+    );
+    plots::phasors("mode_shapes", &title, &shapes).map(Some)
+}
+
+// ---------------------------------------------------------------- time histories
+
+/// Replays a flight log's surface positions through the model from the log's first state and
+/// plots model against log. `duration` limits the replay (s).
+pub fn replay(
+    aircraft: &Aircraft,
+    log_path: &Path,
+    duration: Option<f64>,
+) -> Result<Figure, ReportError> {
+    let shown = log_path.display().to_string();
+    let log = FlightLog::read(log_path).map_err(|e| err(&shown, e))?;
+    if log.is_empty() {
+        return Err(err(&shown, "the log has no rows"));
+    }
+    let mut inputs = ControlSchedule::read(log_path).map_err(|e| err(&shown, e))?;
+    let init = InitialCondition::from_log(&log, 0, 100.0);
+    let (t0, t1) = inputs.span();
+    let span = t1 - t0;
+    let dur = duration.map_or(span, |d| d.min(span));
+    let rho_std = crate::atmosphere::Atmosphere::Standard1976;
+    let cfg = SimConfig {
+        dt: 0.001,
+        rate: 100.0,
+        duration: dur,
+        atmosphere: rho_std,
+        wind_ned: Vector3::zeros(),
+        // Logged de_l, de_r, dr, thr are surface positions (conventions.md).
+        bypass_actuators: true,
+    };
+    let res = simulate(aircraft, &init, &mut inputs, &cfg).map_err(|e| err("simulate", e))?;
+    let t = log.t();
+    let n_log = t.iter().take_while(|&&x| x - t[0] <= dur + 1e-9).count();
+    let log_series = |col: &str, k: f64| -> Vec<(f64, f64)> {
+        let v = log.col(col);
+        plots::thin((0..n_log).map(|i| (t[i] - t[0], v[i] * k)).collect(), 2500)
+    };
+    let d = 180.0 / std::f64::consts::PI;
+    let sim = |f: &dyn Fn(&crate::dynamics::simulate::Sample) -> f64| -> Vec<(f64, f64)> {
+        plots::thin(res.samples.iter().map(|s| (s.t, f(s))).collect(), 2500)
+    };
+    let traces = vec![
+        ("airspeed V (m/s)", log_series("V", 1.0), sim(&|s| s.v)),
+        (
+            "angle of attack α (deg)",
+            log_series("alpha", d),
+            sim(&|s| s.alpha * d),
+        ),
+        (
+            "pitch angle θ (deg)",
+            log_series("theta", d),
+            sim(&|s| s.theta * d),
+        ),
+        (
+            "pitch rate q (deg/s)",
+            log_series("q", d),
+            sim(&|s| s.q * d),
+        ),
+        (
+            "sideslip β (deg)",
+            log_series("beta", d),
+            sim(&|s| s.beta * d),
+        ),
+        (
+            "bank angle φ (deg)",
+            log_series("phi", d),
+            sim(&|s| s.phi * d),
+        ),
+        ("roll rate p (deg/s)", log_series("p", d), sim(&|s| s.p * d)),
+        ("yaw rate r (deg/s)", log_series("r", d), sim(&|s| s.r * d)),
+    ]
+    .into_iter()
+    .map(|(desc, l, m)| Trace {
+        y_desc: desc.to_string(),
+        series: vec![
+            ("flight log".into(), l),
+            ("model (open-loop replay)".into(), m),
+        ],
+    })
+    .collect::<Vec<_>>();
+    let file = log_path
+        .file_name()
+        .map_or(shown.clone(), |f| f.to_string_lossy().to_string());
+    plots::time_histories(
+        "time_histories",
+        &format!("Time histories: model vs flight log {file} (first {dur:.0} s)"),
+        &traces,
+    )
+}
+
+// ---------------------------------------------------------------- identification
+
+/// Identification results as plain data (what the report shows of `mavid identify`, whatever
+/// its internal API): one row per estimated term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentResults {
+    /// "output error", "equation error", ...
+    pub method: String,
+    /// The flight log(s) identified from.
+    pub data: String,
+    pub rows: Vec<IdentRow>,
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+/// One identified term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentRow {
+    pub coef: String,
+    pub term: String,
+    pub value: f64,
+    pub sigma: Option<f64>,
+    /// The prior model's value, if any.
+    #[serde(default)]
+    pub prior: Option<f64>,
+}
+
+/// The identification-results table.
+pub fn ident_table(r: &IdentResults) -> Table {
+    let rows = r
+        .rows
+        .iter()
+        .map(|x| {
+            let rel = match x.sigma {
+                Some(s) if x.value != 0.0 => format!("{:.1}", 100.0 * s / x.value.abs()),
+                _ => "–".into(),
+            };
+            vec![
+                x.coef.clone(),
+                pretty_term(&x.term),
+                with_sigma(x.value, x.sigma),
+                rel,
+                x.prior.map_or("–".into(), g6),
+            ]
+        })
+        .collect();
+    let mut notes = vec![format!(
+        "Method: {}. Data: {}. ± one standard error (Cramér-Rao bound).",
+        r.method, r.data
+    )];
+    notes.extend(r.notes.iter().cloned());
+    Table {
+        title: format!("Identification results ({})", r.method),
+        header: ["coefficient", "term", "estimate ± σ", "σ (%)", "prior"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+        notes,
+    }
+}
