@@ -2,8 +2,9 @@
 //! (SIL Open Font License 1.1, `assets/fonts/LICENSE-OFL-1.1.txt`; taken from Debian's
 //! fonts-liberation2 2.1.5-1). It is compiled into the binary, so no system font is needed at
 //! run time: the PDF converter's font database holds this face alone, with every generic
-//! family (sans-serif, serif, monospace, ...) mapped to it; without that mapping plotters'
-//! `font-family="sans-serif"` text would find no face and silently vanish from the PDF.
+//! family (sans-serif, serif, monospace, ...) mapped to it, so plotters'
+//! `font-family="sans-serif"` text resolves to it by name rather than through usvg's glyph
+//! fallback (a database without a matching face leaves text out of the PDF).
 
 use std::sync::Arc;
 

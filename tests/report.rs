@@ -1,0 +1,401 @@
+//! `mavid report` end to end: the AVCAAF manifest, a flight log made here, identification
+//! results as plain data; the PDF's pages and text, and every SVG well-formed.
+
+use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
+use mavid::ingest::ControlSchedule;
+use mavid::linear::trim::Condition;
+use mavid::report::sections::{IdentResults, IdentRow};
+use mavid::report::{self, Inputs};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+/// A 6 s log: the AVCAAF model from its trim, an elevator doublet at 1 s.
+fn make_log(dir: &Path) -> PathBuf {
+    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
+    let (aircraft, _, _) = l.build().unwrap();
+    let r = mavid::linear::analyze(
+        &aircraft,
+        mavid::atmosphere::Atmosphere::Standard1976,
+        &Condition::level(13.0, 100.0),
+        mavid::linear::decoupled::Axes::Stability,
+    )
+    .unwrap();
+    let t = &r.trim;
+    let inputs = dir.join("inputs.csv");
+    let mut csv = String::from("t,de_sym,de_asy,dr,thr\n");
+    for k in 0..=600 {
+        let time = k as f64 * 0.01;
+        let d = if (1.0..1.5).contains(&time) {
+            0.05
+        } else if (1.5..2.0).contains(&time) {
+            -0.05
+        } else {
+            0.0
+        };
+        csv.push_str(&format!("{time},{},0,0,{}\n", t.de_sym + d, t.thr));
+    }
+    std::fs::write(&inputs, csv).unwrap();
+    let mut sched = ControlSchedule::read(&inputs).unwrap();
+    let init = InitialCondition {
+        v: 13.0,
+        alpha: t.alpha,
+        theta: t.theta,
+        ..Default::default()
+    };
+    let cfg = SimConfig {
+        dt: 0.001,
+        rate: 100.0,
+        duration: 6.0,
+        atmosphere: mavid::atmosphere::Atmosphere::Standard1976,
+        wind_ned: nalgebra::Vector3::zeros(),
+        bypass_actuators: true,
+    };
+    let res = simulate(&aircraft, &init, &mut sched, &cfg).unwrap();
+    let log = dir.join("flight.csv");
+    let mut buf = Vec::new();
+    write_csv(&res.samples, &mut buf).unwrap();
+    std::fs::write(&log, buf).unwrap();
+    log
+}
+
+fn ident() -> IdentResults {
+    IdentResults {
+        method: "output error".into(),
+        data: "flight.csv".into(),
+        rows: vec![
+            IdentRow {
+                coef: "Cm".into(),
+                term: "q_hat".into(),
+                value: -6.1,
+                sigma: Some(0.21),
+                prior: Some(-6.0391),
+            },
+            IdentRow {
+                coef: "CL".into(),
+                term: "alpha".into(),
+                value: 4.9,
+                sigma: None,
+                prior: None,
+            },
+        ],
+        notes: vec!["Cramér-Rao bounds scaled for coloured residuals".into()],
+    }
+}
+
+/// Drops all whitespace: extracted text breaks lines and joins separate text elements in
+/// its own way (krilla writes one string per glyph), so texts are compared without it.
+fn squash(s: &str) -> String {
+    s.chars().filter(|c| !c.is_whitespace()).collect()
+}
+
+fn find(hay: &[u8], needle: &[u8], from: usize) -> Option<usize> {
+    hay.get(from..)?
+        .windows(needle.len())
+        .position(|w| w == needle)
+        .map(|i| i + from)
+}
+
+/// Every stream of the PDF, inflated where it is FlateDecode.
+fn streams(pdf: &[u8]) -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut pos = 0;
+    while let Some(s) = find(pdf, b"stream\n", pos) {
+        if s >= 3 && &pdf[s - 3..s] == b"end" {
+            pos = s + 7;
+            continue;
+        }
+        let dict_start = pdf[..s].windows(3).rposition(|w| w == b"obj").unwrap_or(0);
+        let dict = String::from_utf8_lossy(&pdf[dict_start..s]).to_string();
+        let len: usize = dict
+            .split("/Length ")
+            .nth(1)
+            .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+            .and_then(|n| n.parse().ok())
+            .expect("stream length");
+        let raw = &pdf[s + 7..s + 7 + len];
+        if dict.contains("/FlateDecode") {
+            let mut d = Vec::new();
+            flate2::read::ZlibDecoder::new(raw)
+                .read_to_end(&mut d)
+                .expect("inflate");
+            out.push(d);
+        } else {
+            out.push(raw.to_vec());
+        }
+        pos = s + 7 + len;
+    }
+    out
+}
+
+fn hex(s: &str) -> u32 {
+    u32::from_str_radix(s, 16).unwrap()
+}
+
+/// The text of a PDF without external tools: glyph codes of every `(...) Tj` / `<...> Tj`
+/// string in page order (2-byte CIDs, Identity-H), mapped through the ToUnicode CMaps.
+fn pdf_text(pdf: &[u8]) -> String {
+    let all = streams(pdf);
+    let mut map = std::collections::HashMap::new();
+    for s in &all {
+        let t = String::from_utf8_lossy(s);
+        if !t.contains("begincmap") {
+            continue;
+        }
+        for block in t.split("beginbfchar").skip(1) {
+            let body = block.split("endbfchar").next().unwrap();
+            let codes: Vec<&str> = body
+                .split(['<', '>'])
+                .map(str::trim)
+                .filter(|x| !x.is_empty())
+                .collect();
+            for pair in codes.chunks(2) {
+                let dst: String = pair[1]
+                    .as_bytes()
+                    .chunks(4)
+                    .filter_map(|c| char::from_u32(hex(std::str::from_utf8(c).unwrap())))
+                    .collect();
+                map.insert(hex(pair[0]), dst);
+            }
+        }
+    }
+    assert!(!map.is_empty(), "the PDF has no ToUnicode map");
+    let mut text = String::new();
+    for s in all.iter().filter(|s| find(s, b"Tj", 0).is_some()) {
+        let mut i = 0;
+        while i < s.len() {
+            let mut bytes = Vec::new();
+            if s[i] == b'(' {
+                i += 1;
+                while s[i] != b')' {
+                    if s[i] == b'\\' {
+                        i += 1;
+                        let mut v = 0u32;
+                        let mut k = 0;
+                        while k < 3 && s[i].is_ascii_digit() {
+                            v = v * 8 + (s[i] - b'0') as u32;
+                            i += 1;
+                            k += 1;
+                        }
+                        if k == 0 {
+                            bytes.push(match s[i] {
+                                b'n' => b'\n',
+                                b'r' => b'\r',
+                                b't' => b'\t',
+                                b'b' => 8,
+                                b'f' => 12,
+                                c => c,
+                            });
+                            i += 1;
+                        } else {
+                            bytes.push(v as u8);
+                        }
+                    } else {
+                        bytes.push(s[i]);
+                        i += 1;
+                    }
+                }
+            } else if s[i] == b'<' && s.get(i + 1) != Some(&b'<') {
+                let end = find(s, b">", i).unwrap();
+                let h = std::str::from_utf8(&s[i + 1..end]).unwrap();
+                bytes = (0..h.len() / 2)
+                    .map(|k| hex(&h[2 * k..2 * k + 2]) as u8)
+                    .collect();
+                i = end;
+            } else {
+                i += 1;
+                continue;
+            }
+            for c in bytes.chunks(2) {
+                if c.len() == 2 {
+                    if let Some(u) = map.get(&((c[0] as u32) << 8 | c[1] as u32)) {
+                        text.push_str(u);
+                    }
+                }
+            }
+            i += 1;
+        }
+    }
+    text
+}
+
+fn page_count(pdf: &[u8]) -> usize {
+    let t = String::from_utf8_lossy(pdf);
+    let c = t.split("/Type/Pages/Count ").nth(1).expect("a page tree");
+    c.split(|ch: char| !ch.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+fn have(tool: &str) -> bool {
+    Command::new(tool).arg("-v").output().is_ok()
+}
+
+#[test]
+fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = make_log(dir.path());
+    let inputs = Inputs {
+        manifest: repo("avcaaf.toml"),
+        aircraft: None,
+        log: Some(log),
+        duration: Some(5.0),
+        condition: Condition::level(13.0, 100.0),
+        ident: Some(ident()),
+    };
+    let rep = report::assemble(&inputs).unwrap();
+    let out = dir.path().join("reports/avcaaf");
+    let w = report::write(&out, &rep).unwrap();
+
+    // The sections that exist today, each once.
+    let names: Vec<&str> = rep.figures.iter().map(|f| f.name.as_str()).collect();
+    for n in [
+        "tunnel_cl",
+        "tunnel_cd",
+        "tunnel_cm",
+        "table_fits_tunnel",
+        "table_sources",
+        "table_components",
+        "table_inertia",
+        "table_trim",
+        "table_modes",
+        "s_plane",
+        "mode_shapes",
+        "time_histories",
+        "table_identification",
+    ] {
+        assert_eq!(
+            names.iter().filter(|x| **x == n).count(),
+            1,
+            "{n} in {names:?}"
+        );
+    }
+
+    // Every SVG on disk is well-formed XML with text in it, and usvg can lay it out.
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let svgs: Vec<&PathBuf> = files
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+        .collect();
+    assert_eq!(svgs.len(), rep.figures.len());
+    assert!(
+        files
+            .iter()
+            .all(|p| !p.file_name().unwrap().to_string_lossy().ends_with(".tmp")),
+        "temporary files left: {files:?}"
+    );
+    for p in &svgs {
+        let text = std::fs::read_to_string(p).unwrap();
+        let doc = usvg::roxmltree::Document::parse(&text)
+            .unwrap_or_else(|e| panic!("{}: not well-formed: {e}", p.display()));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        assert!(doc.descendants().any(|n| n.has_tag_name("text")));
+        mavid::report::pdf::parse_svg(&text).unwrap();
+    }
+
+    // The PDF: one page per figure, every title and some table text present.
+    let pdf = std::fs::read(&w.pdf).unwrap();
+    assert!(pdf.starts_with(b"%PDF-"));
+    assert_eq!(page_count(&pdf), rep.figures.len());
+    assert_eq!(w.pages, rep.figures.len());
+    assert!(
+        String::from_utf8_lossy(&pdf).contains("/FontFile2"),
+        "the font must be embedded"
+    );
+    let mut expected: Vec<String> = rep.figures.iter().map(|f| f.title.clone()).collect();
+    expected.extend(
+        [
+            "Battery",
+            "131.7",
+            "Ixx",
+            "short period",
+            "dutch roll",
+            "angle of attack α (deg)",
+            "δe_sym",
+            "tornado",
+            "output error",
+            "-6.10000 ± 0.21",
+            "Re(λ)",
+        ]
+        .map(String::from),
+    );
+    let rust_text = squash(&pdf_text(&pdf));
+    let mut texts = vec![("Rust extraction", rust_text)];
+    if have("pdftotext") {
+        let o = Command::new("pdftotext")
+            .arg(&w.pdf)
+            .arg("-")
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        texts.push(("pdftotext", squash(&String::from_utf8_lossy(&o.stdout))));
+    }
+    for (how, text) in &texts {
+        for e in &expected {
+            let e = squash(e);
+            assert!(text.contains(&e), "{how}: \"{e}\" not in the PDF text");
+        }
+    }
+    if have("pdftoppm") {
+        let o = Command::new("pdftoppm")
+            .args(["-r", "20", "-png", "-f", "1", "-l", "1"])
+            .arg(&w.pdf)
+            .arg(dir.path().join("page"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "pdftoppm cannot render the PDF");
+    }
+}
+
+#[test]
+fn report_command_writes_json_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let bin = env!("CARGO_BIN_EXE_mavid");
+    let o = Command::new(bin)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["report", "--json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let files = v["files"].as_array().unwrap();
+    assert_eq!(v["pages"].as_u64().unwrap() as usize, files.len());
+    for f in files {
+        assert!(Path::new(f["file"].as_str().unwrap()).exists());
+        assert!(!f["title"].as_str().unwrap().is_empty());
+    }
+    assert!(out.join("report.pdf").exists());
+    // No log given: said so, no time histories.
+    assert!(v["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|n| n.as_str().unwrap().contains("no --log")));
+    let bad = Command::new(bin)
+        .args(["report", "--manifest", "no/such.toml", "--out"])
+        .arg(dir.path().join("x"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        !dir.path().join("x").exists(),
+        "nothing written for unusable input"
+    );
+}
