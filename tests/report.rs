@@ -399,3 +399,79 @@ fn report_command_writes_json_and_refuses_bad_input() {
         "nothing written for unusable input"
     );
 }
+
+#[test]
+fn plotted_fits_and_residuals_are_the_fits_of_mavid_fit() {
+    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
+    let fits = mavid::report::sections::tunnel_fits(&l).unwrap();
+    assert_eq!(fits.len(), 1);
+    let (name, data, fits) = &fits[0];
+    assert_eq!(name, "tunnel");
+    for f in fits {
+        let k = f.coef.index();
+        let res: Vec<f64> = data
+            .points
+            .iter()
+            .filter(|p| p.coef[k].is_finite())
+            .map(|p| p.coef[k] - mavid::report::sections::fit_value(f, &p.cond))
+            .collect();
+        assert_eq!(res.len(), f.n);
+        let rms = (res.iter().map(|r| r * r).sum::<f64>() / res.len() as f64).sqrt();
+        assert!(
+            (rms - f.rms).abs() <= 1e-9 * f.rms.max(1e-12),
+            "{}: residual RMS {rms} vs the fit's {}",
+            f.coef,
+            f.rms
+        );
+    }
+    // The source table carries every source's value of a derivative Table 5-4 lists.
+    let t = mavid::report::sections::sources_table(&l);
+    let row = t
+        .rows
+        .iter()
+        .find(|r| r[0] == "Cm" && r[1] == "δe_sym")
+        .expect("Cm de_sym row");
+    assert!(row[2].starts_with("-1.41"), "tunnel Cm_de_sym: {row:?}");
+    assert!(row[3].starts_with("-1.646"), "tornado Cm_de_sym: {row:?}");
+}
+
+#[test]
+fn identification_results_come_in_as_plain_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("ident.json");
+    std::fs::write(&results, serde_json::to_string(&ident()).unwrap()).unwrap();
+    let out = dir.path().join("r");
+    let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["report", "--json", "--ident"])
+        .arg(&results)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ident_page = v["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["title"] == "Identification results (output error)")
+        .expect("identification page");
+    let svg = std::fs::read_to_string(ident_page["file"].as_str().unwrap()).unwrap();
+    assert!(svg.contains("-6.10000 ± 0.21") && svg.contains("-6.03910"));
+    std::fs::write(&results, "{\"method\": 3}").unwrap();
+    let bad = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["report", "--ident"])
+        .arg(&results)
+        .arg("--out")
+        .arg(dir.path().join("y"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -115,7 +115,7 @@ pub fn tunnel_fits(l: &Loaded) -> Result<Vec<(String, SweepData, Vec<CoefFit>)>,
 }
 
 /// A fit's value at a point's conditions (alpha, beta, de_sym, de_asy, dr in rad; V in m/s).
-fn fit_value(f: &CoefFit, cond: &[f64; 6]) -> f64 {
+pub fn fit_value(f: &CoefFit, cond: &[f64; 6]) -> f64 {
     let mut x = [0.0; Regressor::COUNT];
     x[Regressor::Alpha.index()] = cond[0];
     x[Regressor::Beta.index()] = cond[1];
@@ -561,8 +561,8 @@ pub fn modes_table(name: &str, r: &crate::linear::Report) -> Table {
             "ωn (rad/s)",
             "ζ",
             "period (s)",
-            "t½ (s)",
-            "t×2 (s)",
+            "t_half (s)",
+            "t_double (s)",
         ]
         .map(String::from)
         .to_vec(),
