@@ -29,6 +29,7 @@ enum Command {
     Modes(commands::modes::ModesArgs),
     Check(commands::check::CheckArgs),
     Fly(Box<commands::fly::FlyArgs>),
+    Report(Box<commands::report::ReportArgs>),
 }
 
 fn main() {
@@ -54,6 +55,7 @@ fn main() {
         Command::Modes(a) => commands::modes::run(a),
         Command::Check(a) => commands::check::run(a),
         Command::Fly(a) => commands::fly::run(a),
+        Command::Report(a) => commands::report::run(a),
     };
     std::process::exit(status.code());
 }
