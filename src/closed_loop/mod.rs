@@ -178,7 +178,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
             closest = f64::INFINITY;
             reached += 1;
         }
-        if opts.record_every > 0 && k % opts.record_every == 0 {
+        if opts.record_every > 0 && k.is_multiple_of(opts.record_every) {
             track.push(TrackRow {
                 t,
                 n: s.pos[0],

@@ -112,7 +112,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
         let toks: Vec<&str> = line.split_whitespace().collect();
         // Control header "slat d1 flap d2 ...".
         if toks.len() >= 2
-            && toks.len() % 2 == 0
+            && toks.len().is_multiple_of(2)
             && toks.iter().skip(1).step_by(2).all(|t| is_dnum(t))
         {
             for pair in toks.chunks(2) {
