@@ -231,10 +231,9 @@ pub fn run(
             FinalFit { coef: c, terms, r2 }
         })
         .collect();
-    let mut out = child_of(&model, command, sources, changes);
-    // child_of hashes its argument: the parent is the model we started from.
-    out.revision = ac.revision + 1;
-    out.parent = crate::model::revision::content_hash(ac);
+    // The new revision is a child of the model we started from, with the identified terms.
+    let mut out = child_of(ac, command, sources, changes);
+    out.aero = model.aero;
     Ok(IdentifyResult {
         aircraft: out,
         input,

@@ -24,7 +24,7 @@ pub struct LsFit {
     /// Condition number of X with unit-norm columns.
     pub condition: f64,
     /// Block length (samples) of the batch-means correction for coloured residuals.
-    pub lags: usize,
+    pub block: usize,
 }
 
 /// A prior on one parameter: value and 1-sigma.
@@ -54,7 +54,7 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
                     .max(f64::MIN_POSITIVE),
             n,
             condition: 1.0,
-            lags: 0,
+            block: 1,
         };
     }
     // First pass without priors gives the residual variance that weights the priors.
@@ -103,7 +103,6 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
         }
         start = end;
     }
-    let lags = block;
     // A prior row w e_j (w^2 = s0^2 / sigma_j^2) observes w theta0_j with variance s0^2.
     for pr in priors {
         m[(pr.index, pr.index)] += s2_0 * s2_0 / (pr.sigma * pr.sigma);
@@ -121,7 +120,7 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
         r2,
         n,
         condition: condition_number(cols),
-        lags,
+        block,
     }
 }
 
