@@ -73,84 +73,106 @@ struct Row {
     truth: f64,
 }
 
-/// The primary derivatives: identified value, sigma and truth.
-fn primaries(r: &IdentifyResult) -> Vec<Row> {
+const PRIMARY_TERMS: [(Coef, &str); 8] = [
+    (Coef::Cm, "q_hat"),
+    (Coef::Cm, "de_sym"),
+    (Coef::Cl, "beta"),
+    (Coef::Cl, "p_hat"),
+    (Coef::Cl, "de_asy"),
+    (Coef::Cn, "beta"),
+    (Coef::Cn, "r_hat"),
+    (Coef::Cn, "dr"),
+];
+
+fn alpha_only(m: &Monomial) -> bool {
+    m.factors()
+        .iter()
+        .all(|f| f.0 == mavid::model::Regressor::Alpha)
+}
+
+/// The primary derivatives (value, sigma, truth) from a list of estimates
+/// (coef, term, value, sigma) and their covariance `cov(i, j)`.
+fn rows_from(est: &[(Coef, Monomial, f64, f64)], cov: impl Fn(usize, usize) -> f64) -> Vec<Row> {
     let t = truth();
-    let oe = r.oe.as_ref().unwrap();
-    let idx = |c: Coef, m: &str| {
-        oe.estimates
-            .iter()
-            .position(|e| e.coef == c.to_string() && e.term == m)
-    };
     let mut rows = Vec::new();
     for c in [Coef::CL, Coef::Cm] {
         // Local slope at the trim alpha from the alpha-polynomial terms and their covariance.
-        let poly: Vec<usize> = oe
-            .estimates
-            .iter()
-            .enumerate()
-            .filter(|(_, e)| {
-                e.coef == c.to_string()
-                    && Monomial::parse(&e.term)
-                        .unwrap()
-                        .factors()
-                        .iter()
-                        .all(|f| f.0 == mavid::model::Regressor::Alpha)
-            })
-            .map(|(i, _)| i)
+        let poly: Vec<usize> = (0..est.len())
+            .filter(|&i| est[i].0 == c && alpha_only(&est[i].1))
             .collect();
-        let terms: Vec<(Monomial, f64)> = poly
-            .iter()
-            .map(|&i| {
-                (
-                    Monomial::parse(&oe.estimates[i].term).unwrap(),
-                    oe.estimates[i].value,
-                )
-            })
-            .collect();
-        let cov = nalgebra::DMatrix::from_fn(poly.len(), poly.len(), |a, b| {
-            let (i, j) = (poly[a], poly[b]);
-            oe.correlation[(i, j)] * oe.estimates[i].sigma * oe.estimates[j].sigma
-        });
-        let (slope, sigma) = alpha_slope(&terms, Some(&cov), ALPHA_TRIM);
+        let terms: Vec<(Monomial, f64)> =
+            poly.iter().map(|&i| (est[i].1.clone(), est[i].2)).collect();
+        let m = nalgebra::DMatrix::from_fn(poly.len(), poly.len(), |a, b| cov(poly[a], poly[b]));
+        let (slope, sigma) = alpha_slope(&terms, Some(&m), ALPHA_TRIM);
         let true_terms: Vec<(Monomial, f64)> = t
             .terms_of(c)
-            .filter(|x| {
-                x.term
-                    .factors()
-                    .iter()
-                    .all(|f| f.0 == mavid::model::Regressor::Alpha)
-            })
+            .filter(|x| alpha_only(&x.term))
             .map(|x| (x.term.clone(), x.value))
             .collect();
-        let (true_slope, _) = alpha_slope(&true_terms, None, ALPHA_TRIM);
+        let truth = alpha_slope(&true_terms, None, ALPHA_TRIM).0;
         rows.push(Row {
             name: format!("d{c}/dalpha at trim"),
             value: slope,
             sigma,
-            truth: true_slope,
+            truth,
         });
     }
-    for (c, m) in [
-        (Coef::Cm, "q_hat"),
-        (Coef::Cm, "de_sym"),
-        (Coef::Cl, "beta"),
-        (Coef::Cl, "p_hat"),
-        (Coef::Cl, "de_asy"),
-        (Coef::Cn, "beta"),
-        (Coef::Cn, "r_hat"),
-        (Coef::Cn, "dr"),
-    ] {
-        let i = idx(c, m).unwrap();
-        let tv = t.term(c, &Monomial::parse(m).unwrap()).unwrap().value;
+    for (c, m) in PRIMARY_TERMS {
+        let term = Monomial::parse(m).unwrap();
+        let e = est.iter().find(|e| e.0 == c && e.1 == term).unwrap();
+        let truth = t.term(c, &term).unwrap().value;
         rows.push(Row {
             name: format!("{c} {m}"),
-            value: oe.estimates[i].value,
-            sigma: oe.estimates[i].sigma,
-            truth: tv,
+            value: e.2,
+            sigma: e.3,
+            truth,
         });
     }
     rows
+}
+
+/// The primary derivatives of the output-error result.
+fn primaries(r: &IdentifyResult) -> Vec<Row> {
+    let oe = r.oe.as_ref().unwrap();
+    let est: Vec<(Coef, Monomial, f64, f64)> = oe
+        .estimates
+        .iter()
+        .map(|e| {
+            (
+                Coef::parse(&e.coef).unwrap(),
+                Monomial::parse(&e.term).unwrap(),
+                e.value,
+                e.sigma,
+            )
+        })
+        .collect();
+    rows_from(&est, |i, j| oe.correlation[(i, j)] * est[i].3 * est[j].3)
+}
+
+/// The primary derivatives of the equation-error result (fits of different coefficients are
+/// independent).
+fn ee_primaries(r: &IdentifyResult) -> Vec<Row> {
+    let mut est = Vec::new();
+    let mut at = Vec::new(); // (fit, index within the fit) of each estimate
+    for (k, f) in r.ee.iter().enumerate() {
+        for (i, e) in f.terms.iter().enumerate() {
+            est.push((
+                Coef::parse(&f.coef).unwrap(),
+                e.monomial.clone(),
+                e.value,
+                e.sigma,
+            ));
+            at.push((k, i));
+        }
+    }
+    rows_from(&est, |i, j| {
+        let ((fi, a), (fj, b)) = (at[i], at[j]);
+        if fi == fj {
+            r.ee[fi].fit.cov[(a, b)]
+        } else {
+            0.0
+        }
+    })
 }
 
 fn print_table(title: &str, r: &IdentifyResult, rows: &[Row]) {
@@ -204,62 +226,6 @@ fn clean_log_gives_the_truth_within_2_percent() {
             100.0 * rel
         );
     }
-}
-
-/// The primary derivatives of the equation-error result.
-fn ee_primaries(r: &IdentifyResult) -> Vec<Row> {
-    let t = truth();
-    let mut rows = Vec::new();
-    let alpha_only = |m: &Monomial| {
-        m.factors()
-            .iter()
-            .all(|f| f.0 == mavid::model::Regressor::Alpha)
-    };
-    for c in [Coef::CL, Coef::Cm] {
-        let f = r.ee.iter().find(|f| f.coef == c.to_string()).unwrap();
-        let idx: Vec<usize> = (0..f.terms.len())
-            .filter(|&i| alpha_only(&f.terms[i].monomial))
-            .collect();
-        let terms: Vec<(Monomial, f64)> = idx
-            .iter()
-            .map(|&i| (f.terms[i].monomial.clone(), f.terms[i].value))
-            .collect();
-        let cov =
-            nalgebra::DMatrix::from_fn(idx.len(), idx.len(), |a, b| f.fit.cov[(idx[a], idx[b])]);
-        let (slope, sigma) = alpha_slope(&terms, Some(&cov), ALPHA_TRIM);
-        let true_terms: Vec<(Monomial, f64)> = t
-            .terms_of(c)
-            .filter(|x| alpha_only(&x.term))
-            .map(|x| (x.term.clone(), x.value))
-            .collect();
-        rows.push(Row {
-            name: format!("d{c}/dalpha at trim"),
-            value: slope,
-            sigma,
-            truth: alpha_slope(&true_terms, None, ALPHA_TRIM).0,
-        });
-    }
-    for (c, m) in [
-        (Coef::Cm, "q_hat"),
-        (Coef::Cm, "de_sym"),
-        (Coef::Cl, "beta"),
-        (Coef::Cl, "p_hat"),
-        (Coef::Cl, "de_asy"),
-        (Coef::Cn, "beta"),
-        (Coef::Cn, "r_hat"),
-        (Coef::Cn, "dr"),
-    ] {
-        let f = r.ee.iter().find(|f| f.coef == c.to_string()).unwrap();
-        let e = f.terms.iter().find(|e| e.term == m).unwrap();
-        let tv = t.term(c, &Monomial::parse(m).unwrap()).unwrap().value;
-        rows.push(Row {
-            name: format!("{c} {m}"),
-            value: e.value,
-            sigma: e.sigma,
-            truth: tv,
-        });
-    }
-    rows
 }
 
 #[test]
