@@ -7,3 +7,4 @@ pub mod identify;
 pub mod output_error;
 pub mod regression;
 pub mod smooth;
+pub mod stepwise;
