@@ -9,12 +9,14 @@ pub mod atmosphere;
 pub mod build;
 pub mod closed_loop;
 pub mod commands;
+pub mod discover;
 pub mod dynamics;
 pub mod fit;
 pub mod ingest;
 pub mod linear;
 pub mod model;
 pub mod report;
+pub mod validate;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;

@@ -4,6 +4,7 @@
 pub mod build;
 pub mod check;
 pub mod diff;
+pub mod discover;
 pub mod fit;
 pub mod fly;
 pub mod identify;

@@ -1,0 +1,359 @@
+//! `mavid discover AIRCRAFT --log LOG... --out augmented.toml [--json]`
+
+use super::identify::{InputArg, SmootherArg};
+use super::{g6, print_json, table, unusable, Status};
+use crate::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
+use crate::ident::data::{InputModel, Smoother};
+use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
+use crate::ingest::Between;
+use clap::Args;
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+
+/// Find what the model is missing against flight logs, name it, add it, and show the gap shrink.
+///
+/// Searches a library of physically named effects (rate damping and cross-coupling, unsteady
+/// downwash, propwash and thrust, nonlinear and coupled terms, asymmetry biases), corrections
+/// of the model's own terms, a control delay and sensor biases. An effect is kept when it is
+/// significant (stepwise regression on the equation-error residual), holds on a held-out part
+/// of the log, has the sign physics expects, and lowers the validation gap (overall Theil U of
+/// `mavid validate`). Writes a new revision whose history names what was discovered.
+#[derive(Debug, Args)]
+pub struct DiscoverArgs {
+    pub aircraft: PathBuf,
+    /// Flight logs (as for identify: CSV, CSV:MAP.toml, or PX4 .ulg).
+    #[arg(long, required = true, num_args = 1..)]
+    pub log: Vec<String>,
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    #[arg(long)]
+    pub from: Option<f64>,
+    #[arg(long)]
+    pub to: Option<f64>,
+    #[arg(long, value_enum, default_value = "fourier")]
+    pub smoother: SmootherArg,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub between_samples: InputArg,
+    /// F-to-enter of the stepwise selection (coloured-residual sigmas).
+    #[arg(long, default_value_t = 20.0)]
+    pub f_enter: f64,
+    /// Smallest change an effect must make to its coefficient, as a fraction of the
+    /// coefficient's RMS variation in the flight.
+    #[arg(long, default_value_t = 0.02)]
+    pub min_effect: f64,
+    /// Smallest relative reduction of the validation gap an effect must give.
+    #[arg(long, default_value_t = 0.02)]
+    pub min_gap_reduction: f64,
+    /// Longest command delay scanned (s).
+    #[arg(long, default_value_t = 0.25)]
+    pub max_delay: f64,
+    /// Do not search the control path (delay).
+    #[arg(long)]
+    pub no_control_path: bool,
+    /// Do not search sensor biases.
+    #[arg(long)]
+    pub no_sensors: bool,
+    /// Keep the equation-error values (skip the output-error refinement).
+    #[arg(long)]
+    pub no_refine: bool,
+    /// Validation: re-initialise from the log every SECONDS.
+    #[arg(long, default_value_t = 2.0)]
+    pub reinit: f64,
+    /// Write the augmented model here (a new revision); nothing is written when nothing
+    /// significant is missing.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub force: bool,
+    /// Write the before/after validation time histories (t, then measured/before/after per
+    /// channel) here.
+    #[arg(long)]
+    pub histories: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &DiscoverArgs) -> Status {
+    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    for w in &warnings {
+        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
+    }
+    for p in [&a.out, &a.histories].into_iter().flatten() {
+        if p.exists() && !a.force {
+            return unusable(format!(
+                "{}: already exists; pass --force to replace it",
+                p.display()
+            ));
+        }
+    }
+    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
+    let lopts = LoadOptions {
+        map: a.map.clone(),
+        from: a.from,
+        to: a.to,
+        ..LoadOptions::default()
+    };
+    let logs = match load_logs(&specs, &lopts) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
+    for l in &logs {
+        for w in &l.warnings {
+            eprintln!("mavid: warning: {w}");
+        }
+    }
+    let mut opts = DiscoverOptions {
+        smoother: match a.smoother {
+            SmootherArg::Fourier => Smoother::Fourier,
+            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
+            SmootherArg::Raw => Smoother::Raw,
+        },
+        input: match a.between_samples {
+            InputArg::Auto => None,
+            b => Some(InputModel {
+                between: match b {
+                    InputArg::Linear => Between::Linear,
+                    InputArg::Hold => Between::Hold,
+                    _ => Between::Next,
+                },
+                actuators: ac.actuators.rate_limit.is_some() || ac.actuators.delay.is_some(),
+            }),
+        },
+        f_enter: a.f_enter,
+        min_effect: a.min_effect,
+        min_gap_reduction: a.min_gap_reduction,
+        max_delay: a.max_delay,
+        control_path: !a.no_control_path,
+        sensors: !a.no_sensors,
+        refine: !a.no_refine,
+        ..DiscoverOptions::default()
+    };
+    opts.validate.reinit = (a.reinit > 0.0).then_some(a.reinit);
+    let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
+    let command = "mavid discover".to_string();
+    let quiet = a.json;
+    let t0 = std::time::Instant::now();
+    let mut progress = |s: &str| {
+        if !quiet {
+            eprintln!("mavid: discover [{:6.1} s] {s}", t0.elapsed().as_secs_f64());
+        }
+    };
+    let r = match discover(&ac, &logs, &sources, &opts, &command, &mut progress) {
+        Ok(r) => r,
+        Err(e) => return unusable(e),
+    };
+    if let (Some(out), Some(m)) = (&a.out, &r.aircraft) {
+        if let Err(e) = crate::model::revision::save(m, out, a.force) {
+            return unusable(e);
+        }
+    }
+    if let Some(h) = &a.histories {
+        if let Err(e) = write_histories(h, &r) {
+            return unusable(format!("{}: {e}", h.display()));
+        }
+    }
+    if a.json {
+        print_json(&to_json(&r, a.out.as_ref()));
+    } else {
+        print!("{}", human(&r, a.out.as_ref()));
+    }
+    Status::Success
+}
+
+/// The result as JSON with stable keys.
+pub fn to_json(r: &DiscoverResult, out: Option<&PathBuf>) -> Value {
+    let effects: Vec<Value> = r
+        .effects
+        .iter()
+        .map(|e| {
+            json!({
+                "name": e.name,
+                "coef": e.coef,
+                "term": e.term,
+                "kind": e.kind,
+                "value": e.value,
+                "sigma": e.sigma,
+                "previous": e.previous,
+                "evidence": e.evidence,
+            })
+        })
+        .collect();
+    let mut coefs = Map::new();
+    for c in &r.coefficients {
+        coefs.insert(
+            c.coef.clone(),
+            json!({"rms_before": c.rms_before, "rms_after": c.rms_after, "signal_rms": c.signal_rms}),
+        );
+    }
+    let channels = |rep: &crate::validate::ValidateReport| -> Value {
+        let mut m = Map::new();
+        for c in &rep.channels {
+            m.insert(c.name.clone(), json!({"rms": c.rms, "theil": c.theil, "r2": c.r2}));
+        }
+        Value::Object(m)
+    };
+    json!({
+        "effects": effects,
+        "rejected": r.rejected,
+        "gap_before": r.gap_before,
+        "gap_after": r.gap_after,
+        "nothing_missing": r.aircraft.is_none(),
+        "coefficients": coefs,
+        "channels_before": channels(&r.before),
+        "channels_after": channels(&r.after),
+        "input": {"between": r.input.between.name(), "actuators": r.input.actuators},
+        "passes": r.passes,
+        "revision": r.aircraft.as_ref().map(|a| a.revision),
+        "out": r.aircraft.as_ref().and(out).map(|p| p.display().to_string()),
+    })
+}
+
+fn value_text(kind: Kind, v: f64) -> String {
+    match kind {
+        Kind::Delay | Kind::Lag => format!("{:.1} ms", v * 1e3),
+        _ => g6(v),
+    }
+}
+
+/// The human summary.
+pub fn human(r: &DiscoverResult, out: Option<&PathBuf>) -> String {
+    let mut s = String::new();
+    if r.effects.is_empty() {
+        s.push_str("Nothing significant is missing: no candidate effect passed the tests; the model is unchanged.\n");
+    } else {
+        s.push_str("Effects found:\n");
+        let rows: Vec<Vec<String>> = r
+            .effects
+            .iter()
+            .map(|e| {
+                vec![
+                    e.name.clone(),
+                    if e.coef.is_empty() {
+                        "-".into()
+                    } else {
+                        format!("{} {}", e.coef, e.term)
+                    },
+                    value_text(e.kind, e.value),
+                    value_text(e.kind, e.sigma),
+                    e.previous.map_or("-".into(), |p| value_text(e.kind, p)),
+                    format!("{:.1}", 100.0 * e.evidence.residual_reduction),
+                    format!("{:.1}", 100.0 * e.evidence.gap_reduction),
+                    e.evidence
+                        .windows
+                        .iter()
+                        .map(|w| format!("{:.0}-{:.0} s", w.start, w.end))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    e.evidence.method.clone(),
+                ]
+            })
+            .collect();
+        s.push_str(&table(
+            &[
+                "effect",
+                "term",
+                "value",
+                "sigma",
+                "before",
+                "resid -%",
+                "gap -%",
+                "acts most in",
+                "method",
+            ],
+            &rows,
+        ));
+    }
+    s.push_str(&format!(
+        "\nValidation gap (overall Theil U): {:.4} before, {:.4} after ({:+.1} %)\n",
+        r.gap_before,
+        r.gap_after,
+        100.0 * (r.gap_after - r.gap_before) / r.gap_before.max(f64::MIN_POSITIVE)
+    ));
+    let rows: Vec<Vec<String>> = r
+        .before
+        .channels
+        .iter()
+        .zip(&r.after.channels)
+        .map(|(b, a)| {
+            vec![
+                b.name.clone(),
+                g6(b.rms),
+                g6(a.rms),
+                format!("{:.4}", b.theil),
+                format!("{:.4}", a.theil),
+            ]
+        })
+        .collect();
+    s.push_str(&table(
+        &["channel", "RMS before", "RMS after", "U before", "U after"],
+        &rows,
+    ));
+    let rows: Vec<Vec<String>> = r
+        .coefficients
+        .iter()
+        .map(|c| vec![c.coef.clone(), g6(c.rms_before), g6(c.rms_after), g6(c.signal_rms)])
+        .collect();
+    s.push_str("\nEquation-error residual per coefficient:\n");
+    s.push_str(&table(&["coef", "RMS before", "RMS after", "signal RMS"], &rows));
+    if !r.rejected.is_empty() {
+        s.push_str("\nConsidered and set aside:\n");
+        let rows: Vec<Vec<String>> = r
+            .rejected
+            .iter()
+            .map(|x| {
+                vec![
+                    x.name.clone(),
+                    if x.coef.is_empty() {
+                        "-".into()
+                    } else {
+                        format!("{} {}", x.coef, x.term)
+                    },
+                    x.reason.clone(),
+                ]
+            })
+            .collect();
+        s.push_str(&table(&["candidate", "term", "reason"], &rows));
+    }
+    match (&r.aircraft, out) {
+        (Some(a), Some(p)) => s.push_str(&format!(
+            "\nWrote revision {} to {}\n",
+            a.revision,
+            p.display()
+        )),
+        (Some(a), None) => s.push_str(&format!(
+            "\nRevision {} not written (no --out)\n",
+            a.revision
+        )),
+        _ => {}
+    }
+    s
+}
+
+/// Before/after validation time histories: t, then for each channel measured, before, after.
+fn write_histories(path: &PathBuf, r: &DiscoverResult) -> std::io::Result<()> {
+    let names: Vec<&str> = r.before.channels.iter().map(|c| c.name.as_str()).collect();
+    let mut text = String::from("t");
+    for n in &names {
+        text.push_str(&format!(",{n}_measured,{n}_before,{n}_after"));
+    }
+    text.push('\n');
+    let n = r.before.t.len().min(r.after.t.len());
+    for i in 0..n {
+        crate::dynamics::simulate::push_num(&mut text, r.before.t[i]);
+        for k in 0..names.len() {
+            for v in [
+                r.before.measured[k][i],
+                r.before.simulated[k][i],
+                r.after.simulated[k][i],
+            ] {
+                text.push(',');
+                crate::dynamics::simulate::push_num(&mut text, v);
+            }
+        }
+        text.push('\n');
+    }
+    crate::model::revision::write_atomic(path, text.as_bytes())
+}

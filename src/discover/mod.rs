@@ -1,0 +1,1124 @@
+//! The discrepancy workflow behind `mavid discover` (issue 6): find what a model is missing
+//! against flight data, name it, add it, and show the gap shrink.
+//!
+//! How an effect is found and accepted, in order:
+//! 1. **Sensors.** Data compatibility ([`crate::ident::compat`]) estimates gyro/accelerometer
+//!    biases and alpha/beta offsets and scale factors. A parameter counts as a sensor error when
+//!    it is significant (|value| > 4 sigma) and large enough to matter (the thresholds of
+//!    [`SensorThresholds`]); the logs are then corrected before anything else is searched.
+//! 2. **Control path.** A pure delay of the surface commands (and, when the model supports it,
+//!    a first-order lag) is scanned on a grid of one log sample: for each candidate the moment
+//!    equations are re-fitted on the model's terms, and the delay that minimises the residual
+//!    is refined by a parabola through its neighbours.
+//! 3. **Aerodynamic effects.** The equation-error residual of each coefficient (measured
+//!    coefficient minus the model's) is regressed by stepwise regression
+//!    ([`crate::ident::stepwise`]: F-to-enter with coloured-residual sigmas, F-to-remove,
+//!    predicted squared error) on the candidates: every library effect the model lacks
+//!    ([`library::EFFECTS`]) and a correction of every term it has. The fit uses three of
+//!    every four blocks of `block` seconds; a selected effect must also lower the residual of
+//!    the held-out blocks, have the sign physics expects, and change its coefficient by at
+//!    least `min_effect` of the coefficient's RMS variation in the flight. A candidate that
+//!    fails is set aside with the reason and the selection repeated without it.
+//! 4. **Values.** The selected effects are fitted jointly on all the data (equation error),
+//!    then refined by output error ([`crate::ident::output_error`]) on just those parameters;
+//!    the values whose validation gap is smaller are kept.
+//! 5. **Confirmation.** Each effect must lower the validation gap (the overall Theil U of
+//!    [`crate::validate`]) by at least `min_gap_reduction` (relative) when it is removed from
+//!    the augmented model and put back; one that does not is dropped as "does not change the
+//!    simulation". Steps 3-5 repeat on the augmented model until nothing new is found: then
+//!    the residual is what the candidate library cannot explain, i.e. noise and whatever no
+//!    candidate describes.
+
+pub mod library;
+
+use crate::atmosphere::Atmosphere;
+use crate::ident::compat;
+use crate::ident::data::{InputModel, Prepared, Smoother};
+use crate::ident::equation_error::{measured, term_column};
+use crate::ident::identify::{choose_input_model, prepare_all};
+use crate::ident::output_error::{output_error, OeConfig};
+use crate::ident::regression::least_squares;
+use crate::ident::stepwise::{stepwise, Candidate, StepwiseOptions};
+use crate::ingest::FlightLog;
+use crate::model::revision::child_of;
+use crate::model::{AeroTerm, Aircraft, Coef, Monomial};
+use library::{lookup, sign_ok, term_name, EffectSpec};
+
+/// What the search may conclude.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// A term the model lacked.
+    Addition,
+    /// A new value for a term the model has.
+    Correction,
+    /// A pure delay of the surface commands (value in seconds).
+    Delay,
+    /// A first-order lag of the surfaces (value: time constant in seconds).
+    Lag,
+    /// A sensor bias or scale factor (value in the sensor's units).
+    SensorBias,
+}
+
+/// Smallest sensor errors that count (besides being significant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorThresholds {
+    /// Gyro bias, rad/s.
+    pub gyro: f64,
+    /// Accelerometer bias, m/s^2.
+    pub accel: f64,
+    /// alpha/beta offset, rad.
+    pub angle: f64,
+    /// alpha/beta scale-factor error (fraction).
+    pub scale: f64,
+}
+
+impl Default for SensorThresholds {
+    fn default() -> Self {
+        // 0.2 deg/s, 0.05 m/s^2, 0.2 deg, 2 %: below these a small-UAV sensor is as good
+        // as its calibration gets.
+        SensorThresholds {
+            gyro: 0.2f64.to_radians(),
+            accel: 0.05,
+            angle: 0.2f64.to_radians(),
+            scale: 0.02,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct DiscoverOptions {
+    pub smoother: Smoother,
+    pub atmosphere: Atmosphere,
+    /// How logged surfaces become positions; None: chosen by the data, as identify does.
+    pub input: Option<InputModel>,
+    /// F-to-enter of the stepwise selection (with coloured-residual sigmas).
+    pub f_enter: f64,
+    /// Length (s) of the blocks one in four of which is held out of the fit.
+    pub block: f64,
+    pub holdout_every: usize,
+    /// Smallest change of its coefficient an effect must make, as a fraction of the
+    /// coefficient's RMS variation in the flight.
+    pub min_effect: f64,
+    /// Smallest relative reduction of the validation gap an effect must give.
+    pub min_gap_reduction: f64,
+    /// The reduction must also be significant: paired t over the re-initialised segments
+    /// at most -gap_t.
+    pub gap_t: f64,
+    /// Search the control path (delay) and the sensors.
+    pub control_path: bool,
+    pub sensors: bool,
+    pub sensor_thresholds: SensorThresholds,
+    /// Longest delay scanned (s).
+    pub max_delay: f64,
+    /// Refine the values by output error.
+    pub refine: bool,
+    pub oe: OeConfig,
+    pub max_passes: usize,
+    pub validate: crate::validate::ValidateOptions,
+}
+
+impl Default for DiscoverOptions {
+    fn default() -> Self {
+        DiscoverOptions {
+            smoother: Smoother::Fourier,
+            atmosphere: Atmosphere::Standard1976,
+            input: None,
+            f_enter: 20.0,
+            block: 2.0,
+            holdout_every: 4,
+            min_effect: 0.02,
+            min_gap_reduction: 0.02,
+            gap_t: 3.0,
+            control_path: true,
+            sensors: true,
+            sensor_thresholds: SensorThresholds::default(),
+            max_delay: 0.25,
+            refine: true,
+            oe: OeConfig::default(),
+            max_passes: 3,
+            validate: crate::validate::ValidateOptions::default(),
+        }
+    }
+}
+
+/// A time window where an effect acts most.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WindowShare {
+    pub start: f64,
+    pub end: f64,
+    /// Fraction of the effect's contribution (squared) inside the window.
+    pub share: f64,
+}
+
+/// Why an effect was accepted.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Evidence {
+    /// Fraction of its coefficient's equation-error residual variance the effect explains.
+    pub residual_reduction: f64,
+    /// The same on the held-out blocks.
+    pub holdout_reduction: f64,
+    /// Correlation of the effect's regressor with the residual.
+    pub correlation: f64,
+    /// Partial F when it entered (coloured-residual sigma).
+    pub f: f64,
+    /// Paired t statistic of the per-segment validation error with the effect against
+    /// without it (negative: it helps).
+    pub gap_t: f64,
+    /// Relative reduction of the validation gap it gives in the final model.
+    pub gap_reduction: f64,
+    /// RMS of the effect's contribution relative to the coefficient's RMS variation.
+    pub size: f64,
+    pub windows: Vec<WindowShare>,
+    /// How the value was fixed: "equation error", "output error", "delay scan", ...
+    pub method: String,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Effect {
+    pub name: String,
+    /// Coefficient and term ("" for a delay, a lag or a sensor error).
+    pub coef: String,
+    pub term: String,
+    pub kind: Kind,
+    pub value: f64,
+    pub sigma: f64,
+    /// For a correction: the model's value before.
+    pub previous: Option<f64>,
+    pub evidence: Evidence,
+}
+
+/// A candidate that was considered and set aside, with the reason.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Rejected {
+    pub name: String,
+    pub coef: String,
+    pub term: String,
+    pub reason: String,
+}
+
+/// Equation-error residual of one coefficient before and after.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CoefGap {
+    pub coef: String,
+    pub rms_before: f64,
+    pub rms_after: f64,
+    /// RMS variation of the measured coefficient (about its mean), for scale.
+    pub signal_rms: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct DiscoverResult {
+    pub effects: Vec<Effect>,
+    pub rejected: Vec<Rejected>,
+    pub gap_before: f64,
+    pub gap_after: f64,
+    pub before: crate::validate::ValidateReport,
+    pub after: crate::validate::ValidateReport,
+    /// The augmented model (a new revision), or None when nothing was found.
+    pub aircraft: Option<Aircraft>,
+    pub coefficients: Vec<CoefGap>,
+    pub input: InputModel,
+    pub passes: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DiscoverError {
+    #[error("{0}")]
+    Data(String),
+    #[error("validation: {0}")]
+    Validate(String),
+}
+
+type Result<T> = std::result::Result<T, DiscoverError>;
+
+/// Which rows are held out: one block of `block` seconds in every `every`.
+fn holdout_mask(data: &[Prepared], block: f64, every: usize) -> Vec<bool> {
+    let mut out = Vec::new();
+    for d in data {
+        let t0 = d.t.first().copied().unwrap_or(0.0);
+        out.extend(d.t.iter().map(|&t| {
+            let b = ((t - t0) / block).floor() as usize;
+            every > 1 && b % every == every - 1
+        }));
+    }
+    out
+}
+
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+fn rms_about_mean(x: &[f64]) -> f64 {
+    let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
+    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+fn pick(x: &[f64], mask: &[bool], want: bool) -> Vec<f64> {
+    x.iter()
+        .zip(mask)
+        .filter(|(_, &m)| m == want)
+        .map(|(v, _)| *v)
+        .collect()
+}
+
+/// The model's prediction of `coef` on the data.
+fn predicted(ac: &Aircraft, data: &[Prepared], coef: Coef) -> Vec<f64> {
+    let n: usize = data.iter().map(|d| d.t.len()).sum();
+    let mut out = vec![0.0; n];
+    for t in ac.terms_of(coef) {
+        let col = term_column(data, coef, &t.term);
+        for (o, x) in out.iter_mut().zip(&col) {
+            *o += t.value * x;
+        }
+    }
+    out
+}
+
+/// Equation-error residual (measured minus model) of `coef`.
+fn residual(ac: &Aircraft, data: &[Prepared], coef: Coef) -> Vec<f64> {
+    let y = measured(data, coef);
+    let p = predicted(ac, data, coef);
+    y.iter().zip(&p).map(|(a, b)| a - b).collect()
+}
+
+/// A candidate in the aerodynamic search.
+#[derive(Debug, Clone)]
+struct AeroCandidate {
+    coef: Coef,
+    term: Monomial,
+    spec: Option<&'static EffectSpec>,
+    kind: Kind,
+    /// The model's value (corrections).
+    base: f64,
+    name: String,
+}
+
+fn candidates(ac: &Aircraft, coef: Coef, excluded: &[(Coef, Monomial)]) -> Vec<AeroCandidate> {
+    let mut out = Vec::new();
+    for t in ac.terms_of(coef) {
+        out.push(AeroCandidate {
+            coef,
+            term: t.term.clone(),
+            spec: lookup(coef, &t.term),
+            kind: Kind::Correction,
+            base: t.value,
+            name: format!("{} (correction)", term_name(coef, &t.term)),
+        });
+    }
+    for e in library::EFFECTS.iter().filter(|e| e.coef == coef) {
+        let m = e.monomial();
+        if ac.term(coef, &m).is_none() {
+            out.push(AeroCandidate {
+                coef,
+                term: m,
+                spec: Some(e),
+                kind: Kind::Addition,
+                base: 0.0,
+                name: e.name.to_string(),
+            });
+        }
+    }
+    out.retain(|c| !excluded.iter().any(|(k, m)| *k == c.coef && *m == c.term));
+    out
+}
+
+/// One aerodynamic effect selected for one coefficient, with its equation-error value.
+#[derive(Debug, Clone)]
+struct Selected {
+    cand: AeroCandidate,
+    delta: f64,
+    sigma: f64,
+    evidence: Evidence,
+}
+
+/// Stepwise selection on one coefficient's residual, with the hold-out, physics and size
+/// checks; returns the accepted effects (equation-error deltas on all data) and the rejected.
+#[allow(clippy::too_many_arguments)]
+fn select_coefficient(
+    ac: &Aircraft,
+    data: &[Prepared],
+    coef: Coef,
+    mask: &[bool],
+    opts: &DiscoverOptions,
+    excluded: &[(Coef, Monomial)],
+    rejected: &mut Vec<Rejected>,
+) -> Vec<Selected> {
+    let y = residual(ac, data, coef);
+    let signal = rms_about_mean(&measured(data, coef)).max(f64::MIN_POSITIVE);
+    let mut pool = candidates(ac, coef, excluded);
+    let model_value = |t: &str| {
+        Monomial::parse(t)
+            .ok()
+            .and_then(|m| ac.term(coef, &m).map(|x| x.value))
+    };
+    let y_train = pick(&y, mask, false);
+    let y_hold = pick(&y, mask, true);
+    let sw = StepwiseOptions {
+        f_enter: opts.f_enter,
+        f_remove: opts.f_enter * 0.975,
+        ..StepwiseOptions::default()
+    };
+    loop {
+        if pool.is_empty() {
+            return Vec::new();
+        }
+        let cols: Vec<Vec<f64>> = pool
+            .iter()
+            .map(|c| term_column(data, coef, &c.term))
+            .collect();
+        let train: Vec<Candidate> = pool
+            .iter()
+            .zip(&cols)
+            .map(|(c, col)| Candidate {
+                name: c.name.clone(),
+                column: pick(col, mask, false),
+            })
+            .collect();
+        let sel = stepwise(&[], &train, &y_train, &sw);
+        if sel.selected.is_empty() {
+            return Vec::new();
+        }
+        // Checks, in the order the terms entered.
+        let sel_cols: Vec<Vec<f64>> = sel.selected.iter().map(|&i| cols[i].clone()).collect();
+        let hold_cols: Vec<Vec<f64>> = sel_cols.iter().map(|c| pick(c, mask, true)).collect();
+        let ss_hold = |theta: &[f64], which: &[usize]| -> f64 {
+            let mut s = 0.0;
+            for (k, yk) in y_hold.iter().enumerate() {
+                let p: f64 = which
+                    .iter()
+                    .zip(theta)
+                    .map(|(&j, th)| th * hold_cols[j][k])
+                    .sum();
+                s += (yk - p).powi(2);
+            }
+            s
+        };
+        let all: Vec<usize> = (0..sel_cols.len()).collect();
+        let full = &sel.fit.theta[..];
+        let ss_full = ss_hold(full, &all);
+        let mut failed = None;
+        for (j, &ci) in sel.selected.iter().enumerate() {
+            let c = &pool[ci];
+            let delta = full[j];
+            let total = c.base + delta;
+            if let Err(why) = sign_ok(c.spec, total, model_value) {
+                failed = Some((ci, why));
+                break;
+            }
+            let size = rms(&sel_cols[j]) * delta.abs() / signal;
+            if size < opts.min_effect {
+                failed = Some((
+                    ci,
+                    format!(
+                        "too small to matter: changes {coef} by {:.2} % of its RMS variation (needs {:.1} %)",
+                        100.0 * size,
+                        100.0 * opts.min_effect
+                    ),
+                ));
+                break;
+            }
+            // Hold-out: the model without this term, re-fitted on the training blocks.
+            let others: Vec<usize> = all.iter().copied().filter(|&k| k != j).collect();
+            let oc: Vec<Vec<f64>> = others
+                .iter()
+                .map(|&k| pick(&sel_cols[k], mask, false))
+                .collect();
+            let th_o = least_squares(&oc, &y_train, &[]).theta;
+            let ss_without = ss_hold(&th_o, &others);
+            if !y_hold.is_empty() && ss_full >= ss_without {
+                failed = Some((
+                    ci,
+                    "does not improve the held-out part of the log (fits the training blocks only)"
+                        .to_string(),
+                ));
+                break;
+            }
+        }
+        if let Some((ci, reason)) = failed {
+            let c = pool.remove(ci);
+            rejected.push(Rejected {
+                name: c.name.clone(),
+                coef: coef.to_string(),
+                term: c.term.to_string(),
+                reason,
+            });
+            continue;
+        }
+        // Accepted: joint fit on all the data for the values.
+        let fit = least_squares(&sel_cols, &y, &[]);
+        let ss0: f64 = y.iter().map(|v| v * v).sum();
+        let hold0: f64 = y_hold.iter().map(|v| v * v).sum();
+        let mut out = Vec::new();
+        for (j, &ci) in sel.selected.iter().enumerate() {
+            let c = pool[ci].clone();
+            let col = &sel_cols[j];
+            let contrib: Vec<f64> = col.iter().map(|x| fit.theta[j] * x).collect();
+            let corr = {
+                let (cx, cy) = (rms(col), rms(&y));
+                let s: f64 = col.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>() / y.len() as f64;
+                s / (cx * cy).max(f64::MIN_POSITIVE)
+            };
+            // Marginal reductions: this term alone against the residual.
+            let alone = least_squares(std::slice::from_ref(col), &y, &[]);
+            let ss1: f64 = alone.residuals.iter().map(|v| v * v).sum();
+            let th_tr = least_squares(&[pick(col, mask, false)], &y_train, &[]).theta;
+            let hold1: f64 = y_hold
+                .iter()
+                .zip(&hold_cols[j])
+                .map(|(a, x)| (a - th_tr[0] * x).powi(2))
+                .sum();
+            let f = sel
+                .steps
+                .iter()
+                .find(|s| s.name == c.name)
+                .map_or(f64::NAN, |s| s.f);
+            out.push(Selected {
+                delta: fit.theta[j],
+                sigma: fit.sigma[j],
+                evidence: Evidence {
+                    residual_reduction: 1.0 - ss1 / ss0.max(f64::MIN_POSITIVE),
+                    holdout_reduction: if hold0 > 0.0 { 1.0 - hold1 / hold0 } else { 0.0 },
+                    correlation: corr,
+                    f,
+                    gap_reduction: 0.0,
+                    gap_t: f64::NAN,
+                    size: rms(&contrib) / signal,
+                    windows: windows_of(data, &contrib, opts.block),
+                    method: "equation error".into(),
+                },
+                cand: c,
+            });
+        }
+        return out;
+    }
+}
+
+/// The three blocks where a contribution is largest.
+fn windows_of(data: &[Prepared], contrib: &[f64], block: f64) -> Vec<WindowShare> {
+    let mut blocks: Vec<(f64, f64, f64)> = Vec::new();
+    let mut k = 0;
+    let total: f64 = contrib.iter().map(|v| v * v).sum::<f64>().max(f64::MIN_POSITIVE);
+    for d in data {
+        let t0 = d.t.first().copied().unwrap_or(0.0);
+        let mut cur: Option<(usize, f64)> = None;
+        for &t in &d.t {
+            let b = ((t - t0) / block).floor() as usize;
+            let e = contrib[k] * contrib[k];
+            k += 1;
+            match &mut cur {
+                Some((bb, s)) if *bb == b => *s += e,
+                _ => {
+                    if let Some((bb, s)) = cur.take() {
+                        let st = t0 + bb as f64 * block;
+                        blocks.push((st, st + block, s / total));
+                    }
+                    cur = Some((b, e));
+                }
+            }
+        }
+        if let Some((bb, s)) = cur {
+            let st = t0 + bb as f64 * block;
+            blocks.push((st, st + block, s / total));
+        }
+    }
+    blocks.sort_by(|a, b| b.2.total_cmp(&a.2));
+    blocks
+        .into_iter()
+        .take(3)
+        .map(|(start, end, share)| WindowShare { start, end, share })
+        .collect()
+}
+
+/// Sum over the moment coefficients of (1 - R^2) of the model's terms re-fitted: how well
+/// an input reconstruction explains the moments.
+fn moment_misfit(ac: &Aircraft, data: &[Prepared]) -> f64 {
+    let mut total = 0.0;
+    for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
+        let y = measured(data, c);
+        let cols: Vec<Vec<f64>> = ac
+            .terms_of(c)
+            .map(|t| term_column(data, c, &t.term))
+            .collect();
+        if cols.is_empty() {
+            continue;
+        }
+        total += 1.0 - least_squares(&cols, &y, &[]).r2;
+    }
+    total
+}
+
+/// Scans a pure delay of the surface commands; returns (delay, misfit at 0, misfit at delay).
+fn scan_delay(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    input: InputModel,
+    opts: &DiscoverOptions,
+) -> Result<(f64, f64, f64)> {
+    let dt = logs
+        .first()
+        .map(|l| {
+            let t = l.t();
+            (t[t.len() - 1] - t[0]) / (t.len() - 1).max(1) as f64
+        })
+        .ok_or_else(|| DiscoverError::Data("no log".into()))?;
+    let base = ac.actuators.delay.unwrap_or(0.0);
+    let inp = InputModel {
+        actuators: true,
+        ..input
+    };
+    let misfit_at = |tau: f64| -> Result<f64> {
+        let mut a = ac.clone();
+        a.actuators.delay = Some(base + tau).filter(|d| *d > 0.0);
+        let data = prepare_all(&a, logs, opts.smoother, inp, opts.atmosphere)
+            .map_err(DiscoverError::Data)?;
+        Ok(moment_misfit(&a, &data))
+    };
+    // Coarse grid (every 20 ms, or every sample if slower), then the neighbours of the best
+    // at one sample, then a parabola through the best and its two neighbours.
+    let coarse = (0.02 / dt).round().max(1.0) as usize;
+    let steps = (opts.max_delay / dt).round() as usize;
+    let mut scores: std::collections::BTreeMap<usize, f64> = Default::default();
+    for k in (0..=steps).step_by(coarse) {
+        scores.insert(k, misfit_at(k as f64 * dt)?);
+    }
+    let best = |s: &std::collections::BTreeMap<usize, f64>| {
+        s.iter()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(k, v)| (*k, *v))
+            .expect("at least one delay")
+    };
+    let (kc, _) = best(&scores);
+    for k in kc.saturating_sub(coarse - 1)..=(kc + coarse - 1).min(steps) {
+        if let std::collections::btree_map::Entry::Vacant(e) = scores.entry(k) {
+            e.insert(misfit_at(k as f64 * dt)?);
+        }
+    }
+    let (kbest, sbest) = best(&scores);
+    let s0 = scores[&0];
+    let mut tau = kbest as f64 * dt;
+    if kbest > 0 {
+        if let (Some(&a), Some(&c)) = (scores.get(&(kbest - 1)), scores.get(&(kbest + 1))) {
+            let den = a - 2.0 * sbest + c;
+            if den > 0.0 {
+                tau += (0.5 * (a - c) / den).clamp(-0.5, 0.5) * dt;
+            }
+        }
+    }
+    let s_tau = if tau > 0.0 { misfit_at(tau)? } else { s0 };
+    Ok((tau, s0, s_tau.min(sbest)))
+}
+
+/// Per re-initialised segment, the mean over channels of the squared error normalised by the
+/// channel's variance in the log: the unit in which two models are compared segment by
+/// segment.
+fn segment_errors(r: &crate::validate::ValidateReport) -> Vec<f64> {
+    let n = r.t.len();
+    let nch = r.measured.len();
+    if n == 0 || nch == 0 {
+        return Vec::new();
+    }
+    let var: Vec<f64> = r
+        .measured
+        .iter()
+        .map(|y| rms_about_mean(y).powi(2).max(f64::MIN_POSITIVE))
+        .collect();
+    // Segment boundaries: the re-initialisation times (a new log restarts time too).
+    let mut starts: Vec<usize> = vec![0];
+    let mut ri = r.reinit_times.iter().peekable();
+    for i in 1..n {
+        let restart = r.t[i] < r.t[i - 1];
+        let mut hit = false;
+        while let Some(&&tr) = ri.peek() {
+            if tr <= r.t[i] + 1e-9 && tr > r.t[i - 1] + 1e-9 {
+                hit = true;
+                ri.next();
+            } else if tr <= r.t[i - 1] + 1e-9 {
+                ri.next();
+            } else {
+                break;
+            }
+        }
+        if restart || hit {
+            starts.push(i);
+        }
+    }
+    starts.push(n);
+    starts
+        .windows(2)
+        .filter(|w| w[1] > w[0])
+        .map(|w| {
+            let mut s = 0.0;
+            for k in 0..nch {
+                for i in w[0]..w[1] {
+                    s += (r.measured[k][i] - r.simulated[k][i]).powi(2) / var[k];
+                }
+            }
+            s / ((w[1] - w[0]) * nch) as f64
+        })
+        .collect()
+}
+
+/// Paired t statistic of `b`'s per-segment errors against `a`'s (negative: b is better).
+fn paired_t(a: &crate::validate::ValidateReport, b: &crate::validate::ValidateReport) -> f64 {
+    let (ea, eb) = (segment_errors(a), segment_errors(b));
+    let n = ea.len().min(eb.len());
+    if n < 3 {
+        return f64::NAN;
+    }
+    let d: Vec<f64> = (0..n).map(|i| eb[i] - ea[i]).collect();
+    let m = d.iter().sum::<f64>() / n as f64;
+    let sd = (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    if sd == 0.0 {
+        return if m < 0.0 { f64::NEG_INFINITY } else { 0.0 };
+    }
+    m / (sd / (n as f64).sqrt())
+}
+
+fn validate(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    opts: &DiscoverOptions,
+) -> Result<crate::validate::ValidateReport> {
+    let mut v = opts.validate.clone();
+    if v.input.is_none() {
+        v.input = opts.input;
+    }
+    crate::validate::validate(ac, logs, &v).map_err(|e| DiscoverError::Validate(e.to_string()))
+}
+
+/// Applies aerodynamic effects (deltas on the model's values, or new terms).
+fn apply(ac: &Aircraft, effects: &[(Coef, Monomial, f64, f64)], source: &str) -> Aircraft {
+    let mut a = ac.clone();
+    for (coef, term, value, sigma) in effects {
+        match a.aero.iter_mut().find(|t| t.coef == *coef && &t.term == term) {
+            Some(t) => {
+                t.value = *value;
+                t.sigma = Some(*sigma);
+                t.source = Some(source.to_string());
+            }
+            None => a.aero.push(AeroTerm {
+                coef: *coef,
+                term: term.clone(),
+                value: *value,
+                sigma: Some(*sigma),
+                source: Some(source.to_string()),
+            }),
+        }
+    }
+    a.canonicalize();
+    a
+}
+
+/// The whole workflow on `logs` (named `sources` for provenance).
+pub fn discover(
+    base: &Aircraft,
+    logs: &[FlightLog],
+    sources: &[String],
+    opts: &DiscoverOptions,
+    command: &str,
+    progress: &mut dyn FnMut(&str),
+) -> Result<DiscoverResult> {
+    if logs.is_empty() {
+        return Err(DiscoverError::Data("no flight log given".into()));
+    }
+    let what = sources.join(" + ");
+    let input = match opts.input {
+        Some(i) => i,
+        None => {
+            choose_input_model(base, logs, opts.smoother, opts.atmosphere)
+                .map_err(DiscoverError::Data)?
+                .0
+        }
+    };
+    progress("validating the starting model");
+    let before = validate(
+        base,
+        logs,
+        &DiscoverOptions {
+            input: Some(input),
+            ..opts.clone()
+        },
+    )?;
+    let gap_before = before.overall_theil;
+    let mut effects: Vec<Effect> = Vec::new();
+    let mut rejected: Vec<Rejected> = Vec::new();
+    let mut changes: Vec<String> = Vec::new();
+    let mut model = base.clone();
+
+    // 1. Sensors.
+    let mut logs: Vec<FlightLog> = logs.to_vec();
+    let mut logs_unchanged = true;
+    if opts.sensors {
+        progress("data compatibility: sensor biases");
+        let th = opts.sensor_thresholds;
+        for (li, log) in logs.iter_mut().enumerate() {
+            let mut c = compat::estimate(log);
+            let res = |name: &str| {
+                c.residual_rms
+                    .iter()
+                    .find(|x| x.0 == name)
+                    .map_or(f64::INFINITY, |x| x.1)
+            };
+            let fits = res("V") < 0.3
+                && res("alpha") < 0.01
+                && res("beta") < 0.01
+                && c.params
+                    .iter()
+                    .filter(|p| p.0.starts_with("k_"))
+                    .all(|p| p.1.abs() < 0.25);
+            if !fits {
+                rejected.push(Rejected {
+                    name: "sensor biases (data compatibility)".into(),
+                    coef: String::new(),
+                    term: String::new(),
+                    reason: format!(
+                        "the still-air flight-path reconstruction of {} does not fit (V residual {:.2} m/s, alpha {:.2} deg, beta {:.2} deg): wind or turbulence, so sensor errors cannot be told apart",
+                        sources.get(li).map_or("the log", |s| s.as_str()),
+                        res("V"),
+                        res("alpha").to_degrees(),
+                        res("beta").to_degrees()
+                    ),
+                });
+                continue;
+            }
+            let mut any = false;
+            for p in c.params.iter_mut() {
+                let (limit, unit, what_s) = match p.0.as_str() {
+                    "b_p" | "b_q" | "b_r" => (th.gyro, "rad/s", "gyro bias"),
+                    "b_ax" | "b_ay" | "b_az" => (th.accel, "m/s^2", "accelerometer bias"),
+                    "b_alpha" | "b_beta" => (th.angle, "rad", "offset"),
+                    _ => (th.scale, "", "scale-factor error"),
+                };
+                let significant = p.1.abs() > 4.0 * p.2 && p.1.abs() > limit;
+                if significant {
+                    any = true;
+                    let channel = p.0.split('_').nth(1).unwrap_or("").to_string();
+                    effects.push(Effect {
+                        name: format!("{channel} sensor {what_s}"),
+                        coef: String::new(),
+                        term: String::new(),
+                        kind: Kind::SensorBias,
+                        value: p.1,
+                        sigma: p.2,
+                        previous: None,
+                        evidence: Evidence {
+                            method: format!(
+                                "data compatibility of {} ({unit})",
+                                sources.get(li).map_or("the log", |s| s.as_str())
+                            ),
+                            ..Evidence::default()
+                        },
+                    });
+                } else {
+                    p.1 = 0.0;
+                }
+            }
+            if any {
+                *log = compat::correct(log, &c);
+                logs_unchanged = false;
+            }
+        }
+    }
+
+    // 2. Control path.
+    let mut input_used = input;
+    if opts.control_path {
+        progress("control path: scanning a command delay");
+        let (tau, s0, s1) = scan_delay(&model, &logs, input, opts)?;
+        let dt = logs[0].t()[1] - logs[0].t()[0];
+        let rel = (s0 - s1) / s0.max(f64::MIN_POSITIVE);
+        if tau >= 0.5 * dt && rel > 0.05 {
+            let mut trial = model.clone();
+            trial.actuators.delay = Some(model.actuators.delay.unwrap_or(0.0) + tau);
+            effects.push(Effect {
+                name: "control delay (surface commands)".into(),
+                coef: String::new(),
+                term: String::new(),
+                kind: Kind::Delay,
+                value: tau,
+                sigma: 0.25 * dt,
+                previous: model.actuators.delay,
+                evidence: Evidence {
+                    residual_reduction: rel,
+                    method: format!(
+                        "delay scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at {:.0} ms)",
+                        tau * 1e3
+                    ),
+                    ..Evidence::default()
+                },
+            });
+            changes.push(format!(
+                "actuators delay: {} -> {:.4} s (discovered: control delay)",
+                model.actuators.delay.unwrap_or(0.0),
+                trial.actuators.delay.unwrap_or(0.0)
+            ));
+            model = trial;
+            input_used = InputModel {
+                actuators: true,
+                ..input
+            };
+        } else {
+            rejected.push(Rejected {
+                name: "control delay (surface commands)".into(),
+                coef: String::new(),
+                term: String::new(),
+                reason: format!(
+                    "best delay {:.0} ms lowers the moment misfit by {:.1} % only",
+                    tau * 1e3,
+                    100.0 * rel
+                ),
+            });
+        }
+    }
+    let mut vopts = opts.clone();
+    vopts.input = Some(input_used);
+    let mut r_model = if model == *base && logs_unchanged {
+        before.clone()
+    } else {
+        validate(&model, &logs, &vopts)?
+    };
+    let mut g_model = r_model.overall_theil;
+
+    // 3-5. Aerodynamic effects, in passes.
+    let mut excluded: Vec<(Coef, Monomial)> = Vec::new();
+    let mut passes = 0;
+    let coef_rms_before: Vec<(Coef, f64, f64)> = {
+        let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
+            .map_err(DiscoverError::Data)?;
+        Coef::ALL
+            .iter()
+            .map(|&c| {
+                (
+                    c,
+                    rms(&residual(base, &data, c)),
+                    rms_about_mean(&measured(&data, c)),
+                )
+            })
+            .collect()
+    };
+    for pass in 0..opts.max_passes {
+        passes = pass + 1;
+        progress(&format!("pass {}: stepwise search of the candidate effects", passes));
+        let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
+            .map_err(DiscoverError::Data)?;
+        let mask = holdout_mask(&data, opts.block, opts.holdout_every);
+        let mut found: Vec<Selected> = Vec::new();
+        for &c in &Coef::ALL {
+            found.extend(select_coefficient(
+                &model,
+                &data,
+                c,
+                &mask,
+                opts,
+                &excluded,
+                &mut rejected,
+            ));
+        }
+        if found.is_empty() {
+            break;
+        }
+        // 4-5. Equation-error values, confirmed one by one by validation: each effect added
+        // alone to this pass's model must lower the gap significantly (paired over the
+        // re-initialised segments), and so must the kept ones together.
+        let ee: Vec<(Coef, Monomial, f64, f64)> = found
+            .iter()
+            .map(|s| (s.cand.coef, s.cand.term.clone(), s.cand.base + s.delta, s.sigma))
+            .collect();
+        progress(&format!(
+            "pass {passes}: confirming {} candidate(s) by validation",
+            found.len()
+        ));
+        let mut keep = Vec::new();
+        for (k, s) in found.iter().enumerate() {
+            let m_alone = apply(&model, std::slice::from_ref(&ee[k]), "");
+            let r_alone = validate(&m_alone, &logs, &vopts)?;
+            let g_alone = r_alone.overall_theil;
+            let red = (g_model - g_alone) / g_model.max(f64::MIN_POSITIVE);
+            let t = paired_t(&r_model, &r_alone);
+            if red >= opts.min_gap_reduction && t <= -opts.gap_t {
+                keep.push((k, red, t));
+            } else {
+                rejected.push(Rejected {
+                    name: s.cand.name.clone(),
+                    coef: s.cand.coef.to_string(),
+                    term: s.cand.term.to_string(),
+                    reason: format!(
+                        "does not improve the simulation: alone it changes the validation gap by {:+.1} % (paired t over the segments {t:.1}; needs -{:.1} % and t <= -{:.0})",
+                        -100.0 * red,
+                        100.0 * opts.min_gap_reduction,
+                        opts.gap_t
+                    ),
+                });
+                excluded.push((s.cand.coef, s.cand.term.clone()));
+            }
+        }
+        if keep.is_empty() {
+            continue;
+        }
+        let together: Vec<(Coef, Monomial, f64, f64)> =
+            keep.iter().map(|&(k, _, _)| ee[k].clone()).collect();
+        let src_ee = format!("discover: flight {what}, equation error");
+        let m_ee = apply(&model, &together, &src_ee);
+        let r_ee = validate(&m_ee, &logs, &vopts)?;
+        let red_together = (g_model - r_ee.overall_theil) / g_model.max(f64::MIN_POSITIVE);
+        if red_together < opts.min_gap_reduction {
+            for &(k, _, _) in &keep {
+                let s = &found[k];
+                rejected.push(Rejected {
+                    name: s.cand.name.clone(),
+                    coef: s.cand.coef.to_string(),
+                    term: s.cand.term.to_string(),
+                    reason: format!(
+                        "the effects of pass {passes} together change the validation gap by {:+.1} % only",
+                        -100.0 * red_together
+                    ),
+                });
+                excluded.push((s.cand.coef, s.cand.term.clone()));
+            }
+            continue;
+        }
+        // Output-error refinement of the kept effects' values; kept if it validates better.
+        let mut chosen = together.clone();
+        let mut method = "equation error";
+        let mut next = m_ee;
+        let mut r_next = r_ee;
+        if opts.refine {
+            progress(&format!(
+                "pass {passes}: output-error refinement of {} effect(s)",
+                keep.len()
+            ));
+            let params: Vec<(Coef, Monomial)> =
+                together.iter().map(|(c, m, _, _)| (*c, m.clone())).collect();
+            let oe_cfg = OeConfig {
+                input: input_used,
+                atmosphere: opts.atmosphere,
+                ..opts.oe
+            };
+            if let Ok(r) = output_error(&next, &logs, &params, &[], &oe_cfg) {
+                let oe_vals: Vec<(Coef, Monomial, f64, f64)> = params
+                    .iter()
+                    .zip(&r.estimates)
+                    .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
+                    .collect();
+                let signs_ok = keep.iter().zip(&oe_vals).all(|(&(k, _, _), v)| {
+                    let s = &found[k];
+                    v.2.is_finite()
+                        && sign_ok(s.cand.spec, v.2, |t| {
+                            Monomial::parse(t)
+                                .ok()
+                                .and_then(|m| model.term(s.cand.coef, &m).map(|x| x.value))
+                        })
+                        .is_ok()
+                });
+                if signs_ok {
+                    let m_oe = apply(
+                        &model,
+                        &oe_vals,
+                        &format!("discover: flight {what}, output error"),
+                    );
+                    let r_oe = validate(&m_oe, &logs, &vopts)?;
+                    if r_oe.overall_theil < r_next.overall_theil {
+                        chosen = oe_vals;
+                        method = "output error";
+                        next = m_oe;
+                        r_next = r_oe;
+                    }
+                }
+            }
+        }
+        g_model = r_next.overall_theil;
+        r_model = r_next;
+        for (j, &(k, red, t)) in keep.iter().enumerate() {
+            let s = &found[k];
+            let (coef, term, value, sigma) = &chosen[j];
+            let prev = model.term(*coef, term).map(|t| t.value);
+            changes.push(match prev {
+                Some(p) => format!(
+                    "{coef} {term}: {p} -> {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
+                    s.cand.name
+                ),
+                None => format!(
+                    "{coef} {term}: added {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
+                    s.cand.name
+                ),
+            });
+            let mut ev = s.evidence.clone();
+            ev.gap_reduction = red;
+            ev.gap_t = t;
+            ev.method = method.to_string();
+            effects.push(Effect {
+                name: s.cand.name.clone(),
+                coef: coef.to_string(),
+                term: term.to_string(),
+                kind: s.cand.kind,
+                value: *value,
+                sigma: *sigma,
+                previous: prev,
+                evidence: ev,
+            });
+            excluded.push((*coef, term.clone()));
+        }
+        model = next;
+    }
+
+    let found_any = effects.iter().any(|e| e.kind != Kind::SensorBias) || !changes.is_empty();
+    progress("validating the augmented model");
+    let after = if found_any {
+        validate(&model, &logs, &vopts)?
+    } else {
+        before.clone()
+    };
+    let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
+        .map_err(DiscoverError::Data)?;
+    let coefficients = coef_rms_before
+        .iter()
+        .map(|&(c, b, s)| CoefGap {
+            coef: c.to_string(),
+            rms_before: b,
+            rms_after: rms(&residual(&model, &data, c)),
+            signal_rms: s,
+        })
+        .collect();
+    let aircraft = found_any.then(|| {
+        let mut out = child_of(base, command, sources, changes);
+        out.aero = model.aero.clone();
+        out.actuators = model.actuators;
+        out
+    });
+    Ok(DiscoverResult {
+        effects,
+        rejected,
+        gap_before,
+        gap_after: after.overall_theil,
+        before,
+        after,
+        aircraft,
+        coefficients,
+        input: input_used,
+        passes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn holdout_takes_one_block_in_four() {
+        let d = Prepared {
+            source: String::new(),
+            t: (0..800).map(|i| i as f64 * 0.01).collect(),
+            dt: 0.01,
+            regressors: vec![],
+            moment_regressors: vec![],
+            coefficients: vec![],
+            v: vec![],
+            qbar: vec![],
+            channels: vec![],
+        };
+        let m = holdout_mask(&[d], 2.0, 4);
+        assert_eq!(m.iter().filter(|x| **x).count(), 200);
+        assert!(!m[599] && m[600] && m[799]);
+    }
+}
