@@ -19,3 +19,4 @@ pub mod report;
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;
 pub mod ident;
+pub mod validate;

@@ -15,6 +15,7 @@ pub mod report;
 pub mod simulate;
 pub mod sources;
 pub mod trim;
+pub mod validate;
 
 use std::fmt::Display;
 

@@ -340,7 +340,7 @@ const BLOCK: usize = 50;
 /// Micro-steps per substep for averaging the surface motion.
 const MICRO: usize = 8;
 
-fn substep_surfaces(
+pub(crate) fn substep_surfaces(
     actuators: crate::model::Actuators,
     schedule: &mut ControlSchedule,
     t0: f64,

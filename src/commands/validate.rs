@@ -1,0 +1,355 @@
+//! `mavid validate AIRCRAFT --log LOG... [--reinit S] [--out sim.csv] [--json]`
+
+use super::identify::InputArg;
+use super::{g6, print_json, table, unusable, Status};
+use crate::atmosphere::Atmosphere;
+use crate::dynamics::simulate::push_num;
+use crate::ident::data::InputModel;
+use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
+use crate::ingest::Between;
+use crate::model::revision::write_atomic;
+use crate::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
+use clap::Args;
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+
+/// Validate a model against flight logs: fly it with the logged surfaces and throttle, compare
+/// with the logged states, and say where and under which conditions the two disagree.
+///
+/// Per channel (V, alpha, beta, p, q, r, phi, theta, ax, ay, az): RMS error, Theil U, R^2 and
+/// fit % = 100 (1 - ||e|| / ||y - mean y||). Theil U = rms(e) / (rms(y) + rms(yhat)) with y and
+/// yhat taken about the log's measured mean (so trim values such as V = 13 m/s do not make it
+/// small); 0 is a perfect match, 1 none. The overall Theil U is the mean of the eleven channel
+/// U's; the noise floor is the U measurement noise alone would give. Also the equation-error
+/// residual of each coefficient, the worst time windows and the flight conditions (throttle,
+/// alpha, sideslip, roll rate, control inputs) where the error concentrates.
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    pub aircraft: PathBuf,
+    /// Flight logs: CSV in the conventions layout, CSV with a column map as `FILE.csv:MAP.toml`,
+    /// or PX4 .ulg. Several logs pool their statistics.
+    #[arg(long, required = true, num_args = 1..)]
+    pub log: Vec<String>,
+    /// Column map applied to every CSV log without its own.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Use only t >= FROM (s).
+    #[arg(long)]
+    pub from: Option<f64>,
+    /// Use only t <= TO (s).
+    #[arg(long)]
+    pub to: Option<f64>,
+    /// Restart the simulation from the log's smoothed state every SECONDS (0 = never: one
+    /// open-loop run). This is what makes an unstable model comparable (the AVCAAF spiral mode
+    /// doubles in about 1.1 s), and the error then measures how well the model predicts the
+    /// flight over SECONDS from a known state.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    pub reinit: f64,
+    /// Length (s) of the windows used to locate the disagreement.
+    #[arg(long, default_value_t = 2.0)]
+    pub window: f64,
+    /// Integration steps per log sample.
+    #[arg(long, default_value_t = 5)]
+    pub substeps: usize,
+    /// How logged surfaces are rebuilt between samples (auto: as identify chooses).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub between_samples: InputArg,
+    /// Write measured and simulated time histories here (CSV: t, log, reinit, then NAME and
+    /// NAME_sim for every channel).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Exit with status 1 when the overall Theil U is above this.
+    #[arg(long)]
+    pub max_theil: Option<f64>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &ValidateArgs) -> Status {
+    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    for w in &warnings {
+        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
+    }
+    if !(a.reinit >= 0.0 && a.reinit.is_finite()) {
+        return unusable(format!(
+            "--reinit must be 0 (never) or a positive number of seconds, got {}",
+            a.reinit
+        ));
+    }
+    if !(a.window > 0.0 && a.window.is_finite()) {
+        return unusable(format!("--window must be positive, got {}", a.window));
+    }
+    if a.substeps == 0 {
+        return unusable("--substeps must be at least 1");
+    }
+    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
+    let opts = LoadOptions {
+        map: a.map.clone(),
+        from: a.from,
+        to: a.to,
+        ..LoadOptions::default()
+    };
+    let logs = match load_logs(&specs, &opts) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
+    for l in &logs {
+        for w in &l.warnings {
+            eprintln!("mavid: warning: {w}");
+        }
+    }
+    let with_act = ac.actuators.rate_limit.is_some();
+    let input = match a.between_samples {
+        InputArg::Auto => None,
+        InputArg::Linear => Some(InputModel {
+            between: Between::Linear,
+            actuators: false,
+        }),
+        InputArg::Hold => Some(InputModel {
+            between: Between::Hold,
+            actuators: with_act,
+        }),
+        InputArg::Next => Some(InputModel {
+            between: Between::Next,
+            actuators: with_act,
+        }),
+    };
+    let vopts = ValidateOptions {
+        reinit: (a.reinit > 0.0).then_some(a.reinit),
+        input,
+        atmosphere: Atmosphere::Standard1976,
+        substeps: a.substeps,
+        window: a.window,
+    };
+    let r = match validate(&ac, &logs, &vopts) {
+        Ok(r) => r,
+        Err(e) => return unusable(e),
+    };
+    if let Some(out) = &a.out {
+        if let Err(e) = write_atomic(out, time_histories(&r).as_bytes()) {
+            return unusable(format!("{}: cannot write: {e}", out.display()));
+        }
+    }
+    let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
+    if a.json {
+        print_json(&to_json(&r, a, &sources));
+    } else {
+        print_human(&r, a);
+    }
+    match a.max_theil {
+        Some(m) if r.overall_theil > m || r.overall_theil.is_nan() => {
+            if !a.json {
+                println!(
+                    "overall Theil U {:.4} is above --max-theil {m}",
+                    r.overall_theil
+                );
+            }
+            Status::Failed
+        }
+        _ => Status::Success,
+    }
+}
+
+/// Non-finite numbers (an R^2 of a constant channel missed) as JSON null.
+fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn to_json(r: &ValidateReport, a: &ValidateArgs, sources: &[String]) -> Value {
+    let mut channels = Map::new();
+    for c in &r.channels {
+        channels.insert(
+            c.name.clone(),
+            json!({
+                "units": c.units,
+                "rms": num(c.rms),
+                "theil": num(c.theil),
+                "r2": num(c.r2),
+                "fit_percent": num(c.fit_percent),
+                "theil_raw": num(c.theil_raw),
+                "noise": num(c.noise),
+                "theil_noise": num(c.theil_noise),
+            }),
+        );
+    }
+    let mut coefs = Map::new();
+    for c in &r.coefficients {
+        coefs.insert(
+            c.coef.clone(),
+            json!({"rms": num(c.rms), "r2": num(c.r2), "spread": num(c.spread)}),
+        );
+    }
+    let windows: Vec<Value> = r
+        .windows
+        .iter()
+        .map(|w| {
+            json!({
+                "log": w.log, "start": w.start, "end": w.end, "theil": num(w.theil),
+                "share": num(w.share), "channels": w.channels, "conditions": w.conditions,
+            })
+        })
+        .collect();
+    let conditions: Vec<Value> = r
+        .conditions
+        .iter()
+        .map(|c| {
+            json!({
+                "condition": c.condition, "ratio": num(c.ratio), "text": c.text,
+                "definition": c.definition, "seconds": c.seconds, "channels": c.channels,
+            })
+        })
+        .collect();
+    json!({
+        "aircraft": a.aircraft.display().to_string(),
+        "logs": sources,
+        "reinit": if a.reinit > 0.0 { json!(a.reinit) } else { Value::Null },
+        "input": {"between": r.input.between.name(), "actuators": r.input.actuators},
+        "overall": {
+            "theil": num(r.overall_theil),
+            "noise_floor": num(r.overall_noise_floor),
+            "diverged": r.diverged,
+            "samples": r.t.len(),
+            "restarts": r.reinit_times.len(),
+        },
+        "channels": channels,
+        "coefficients": coefs,
+        "windows": windows,
+        "conditions": conditions,
+        "out": a.out.as_ref().map(|p| p.display().to_string()),
+    })
+}
+
+fn print_human(r: &ValidateReport, a: &ValidateArgs) {
+    println!(
+        "input reconstruction: {}{}; {}",
+        r.input.between.name(),
+        if r.input.actuators {
+            " through the actuator model"
+        } else {
+            ""
+        },
+        if a.reinit > 0.0 {
+            format!(
+                "re-initialised from the log every {} s ({} starts)",
+                a.reinit,
+                r.reinit_times.len()
+            )
+        } else {
+            "one open-loop run".into()
+        }
+    );
+    if r.diverged {
+        println!("the simulation diverged at least once (last output held until the next start)");
+    }
+    let rows: Vec<Vec<String>> = r
+        .channels
+        .iter()
+        .map(|c| {
+            vec![
+                c.name.clone(),
+                c.units.to_string(),
+                g6(c.rms),
+                format!("{:.4}", c.theil),
+                format!("{:.4}", c.r2),
+                format!("{:.1}", c.fit_percent),
+                format!("{:.4}", c.theil_noise),
+            ]
+        })
+        .collect();
+    print!(
+        "{}",
+        table(
+            &["channel", "units", "RMS", "Theil U", "R^2", "fit %", "noise U"],
+            &rows
+        )
+    );
+    println!(
+        "overall Theil U {:.4} (noise floor {:.4})",
+        r.overall_theil, r.overall_noise_floor
+    );
+    println!();
+    println!("equation-error residual (measured coefficient minus the model's):");
+    let rows: Vec<Vec<String>> = r
+        .coefficients
+        .iter()
+        .map(|c| {
+            vec![
+                c.coef.clone(),
+                g6(c.rms),
+                g6(c.spread),
+                format!("{:.4}", c.r2),
+            ]
+        })
+        .collect();
+    print!("{}", table(&["coef", "RMS", "spread", "R^2"], &rows));
+    println!();
+    println!("worst windows:");
+    let rows: Vec<Vec<String>> = r
+        .windows
+        .iter()
+        .take(5)
+        .map(|w| {
+            vec![
+                format!("{:.2} - {:.2}", w.start, w.end),
+                format!("{:.1}", 100.0 * w.share),
+                format!("{:.4}", w.theil),
+                w.channels.join(", "),
+                w.conditions.join(", "),
+            ]
+        })
+        .collect();
+    print!(
+        "{}",
+        table(
+            &["t (s)", "share %", "Theil U", "channels", "conditions"],
+            &rows
+        )
+    );
+    println!();
+    println!("where the error concentrates:");
+    for c in &r.conditions {
+        println!("  {}", c.text);
+    }
+    if let Some(out) = &a.out {
+        println!("wrote {}", out.display());
+    }
+}
+
+/// CSV of the measured and simulated time histories.
+fn time_histories(r: &ValidateReport) -> String {
+    let mut s = String::with_capacity(r.t.len() * 320);
+    s.push_str("t,log,reinit");
+    for c in CHANNELS {
+        s.push_str(&format!(",{c},{c}_sim"));
+    }
+    s.push('\n');
+    let mut log = 0;
+    let mut next_reinit = 0;
+    for i in 0..r.t.len() {
+        while log + 1 < r.log_starts.len() && i >= r.log_starts[log + 1] {
+            log += 1;
+        }
+        let restart = next_reinit < r.reinit_times.len()
+            && (r.reinit_times[next_reinit] - r.t[i]).abs() < 1e-9;
+        if restart {
+            next_reinit += 1;
+        }
+        push_num(&mut s, r.t[i]);
+        s.push_str(&format!(",{log},{}", u8::from(restart)));
+        for k in 0..CHANNELS.len() {
+            s.push(',');
+            push_num(&mut s, r.measured[k][i]);
+            s.push(',');
+            push_num(&mut s, r.simulated[k][i]);
+        }
+        s.push('\n');
+    }
+    s
+}

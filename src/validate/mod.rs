@@ -1,0 +1,371 @@
+//! Validation of a model against flight logs (`mavid validate`, issue 6 part 1): fly the model
+//! with the log's surfaces and throttle, compare with what the aircraft did, and say where the
+//! two disagree.
+//!
+//! **Simulation.** The model is started from the log's (Fourier-smoothed) state and driven by
+//! the logged surfaces and throttle, rebuilt between samples by the input model (chosen from
+//! the data as `mavid identify` does unless given: for the JSBSim reference logs each sample
+//! ends its interval, through the model's actuators) and averaged over each integration
+//! substep, exactly as output-error identification flies a log. With `reinit = Some(T)` the
+//! simulation restarts from the smoothed logged state every T seconds. This is what makes an
+//! unstable model comparable at all (the AVCAAF spiral mode doubles in about 1.1 s, so a 90 s
+//! open-loop run measures only how the divergence went), and it fixes what the error means:
+//! **how well the model predicts the flight over T seconds from a known state**. A longer T
+//! weighs the slow modes more; `None` is one open-loop run from the first sample.
+//!
+//! **Channel statistics** (V, alpha, beta, p, q, r, phi, theta, ax, ay, az), with e = y - yhat
+//! (measured minus simulated) over every sample of every log:
+//! * RMS error sqrt(mean e^2), in the channel's units;
+//! * Theil's inequality coefficient U = sqrt(mean e^2) / (sqrt(mean y^2) + sqrt(mean yhat^2))
+//!   computed on **y and yhat taken about the log's measured mean** (so V = 13 m/s or
+//!   theta = 0.16 rad of trim do not shrink U towards 0): 0 is a perfect match, 1 no
+//!   agreement. `theil_raw` is the textbook U on the signals themselves;
+//! * R^2 = 1 - sum e^2 / sum (y - mean y)^2, and fit % = 100 (1 - ||e|| / ||y - mean y||).
+//!
+//! **Overall Theil U** is the mean of the eleven channel U's (about the mean, as above): each
+//! channel weighs the same whatever its units. **Noise floor**: each channel's white-noise
+//! level sigma (estimated by the Fourier smoother from the measured signal's spectrum) gives
+//! the U a perfect model would score, sigma / (rms(y - mean) + rms(yhat - mean)); their mean is
+//! `overall_noise_floor`. A model at the noise floor has nothing left for the data to show.
+//!
+//! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
+//! each of the six measured non-dimensional coefficients minus the model's prediction from the
+//! measured regressors, its RMS and R^2. It needs no simulation and names the coefficient
+//! directly; a missing term shows up in its coefficient's residual.
+//!
+//! **Where**: see [`locate`]: windows of `window` seconds ranked by their share of the total
+//! normalised squared error, and flight conditions (high/low throttle, high/low alpha, large
+//! |beta|, high |p|, elevator/aileron/rudder inputs) with the ratio of the mean normalised
+//! squared error inside the condition to outside it.
+
+pub mod locate;
+mod sim;
+pub mod stats;
+
+use crate::atmosphere::Atmosphere;
+use crate::ident::data::{InputModel, Smoother};
+use crate::ident::equation_error::{measured, term_column};
+use crate::ident::identify::{choose_input_model, prepare_all};
+use crate::ident::output_error::OUTPUTS;
+use crate::ingest::FlightLog;
+use crate::model::{Aircraft, Coef};
+
+pub use stats::{fit_percent, r_squared, rms_error, theil_u};
+
+/// Number of compared channels.
+pub const NCH: usize = 11;
+/// The compared channels, in report order.
+pub const CHANNELS: [&str; NCH] = OUTPUTS;
+/// Their units (SI, conventions.md).
+pub const UNITS: [&str; NCH] = [
+    "m/s", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad", "rad", "m/s^2", "m/s^2", "m/s^2",
+];
+
+/// How the model is flown and the disagreement located.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValidateOptions {
+    /// Re-initialise the simulation from the log's smoothed state every `reinit` seconds;
+    /// None = one open-loop run from the first sample.
+    pub reinit: Option<f64>,
+    /// How logged surfaces are rebuilt; None = chosen from the data as `identify` does.
+    pub input: Option<InputModel>,
+    pub atmosphere: Atmosphere,
+    /// Plant integration steps per log sample.
+    pub substeps: usize,
+    /// Length (s) of the windows used to locate the disagreement.
+    pub window: f64,
+}
+
+impl Default for ValidateOptions {
+    fn default() -> Self {
+        ValidateOptions {
+            reinit: Some(2.0),
+            input: None,
+            atmosphere: Atmosphere::Standard1976,
+            substeps: 5,
+            window: 2.0,
+        }
+    }
+}
+
+/// Agreement of one channel.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChannelStats {
+    pub name: String,
+    pub rms: f64,
+    /// Theil U on the signals about the log's measured mean (see the module doc).
+    pub theil: f64,
+    pub r2: f64,
+    pub fit_percent: f64,
+    pub units: &'static str,
+    /// Textbook Theil U on the logged signals themselves (not smoothed, not about the mean).
+    pub theil_raw: f64,
+    /// Theil U on the logged signal about its mean, without smoothing (measurement noise
+    /// included in the error).
+    pub theil_unsmoothed: f64,
+    /// Estimated white-noise standard deviation of the measurement (channel units).
+    pub noise: f64,
+    /// The U that the noise left in the smoothed measurement alone would give (the channel's
+    /// noise floor).
+    pub theil_noise: f64,
+}
+
+/// Equation-error residual of one coefficient: measured coefficient minus the model's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CoefResidual {
+    pub coef: String,
+    pub rms: f64,
+    pub r2: f64,
+    /// RMS of the measured coefficient about its mean (what the residual compares with).
+    pub spread: f64,
+}
+
+/// One time window of one log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Window {
+    /// Index of the log (order given).
+    pub log: usize,
+    pub start: f64,
+    pub end: f64,
+    /// Mean channel Theil U (about the log mean) within the window.
+    pub theil: f64,
+    /// Share of the total normalised squared error that falls in the window (sums to 1).
+    pub share: f64,
+    /// Channels carrying most of the window's error, largest first.
+    pub channels: Vec<String>,
+    /// Flight conditions holding for at least a quarter of the window.
+    pub conditions: Vec<String>,
+}
+
+/// A flight condition and how the error inside it compares with outside.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ConditionFinding {
+    /// "high throttle", "low alpha", "rudder inputs", ...
+    pub condition: String,
+    /// Mean normalised squared error inside over outside.
+    pub ratio: f64,
+    /// The finding in words: "error 4.1x larger at high throttle (thr > 0.54; ...)".
+    pub text: String,
+    /// The threshold the data gave ("thr > 0.54").
+    pub definition: String,
+    /// Time inside the condition (s).
+    pub seconds: f64,
+    /// Channels carrying most of the error inside.
+    pub channels: Vec<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct ValidateReport {
+    /// V, alpha, beta, p, q, r, phi, theta, ax, ay, az in this order.
+    pub channels: Vec<ChannelStats>,
+    /// Mean of the channel Theil U's (about the log mean).
+    pub overall_theil: f64,
+    /// Mean of the channel noise-floor U's: what a perfect model would score.
+    pub overall_noise_floor: f64,
+    pub coefficients: Vec<CoefResidual>,
+    /// Worst windows first.
+    pub windows: Vec<Window>,
+    /// Largest error ratio first.
+    pub conditions: Vec<ConditionFinding>,
+    /// Time of every sample, all logs one after another (see `log_starts`).
+    pub t: Vec<f64>,
+    /// `measured[c][i]`, `simulated[c][i]`: channel c (CHANNELS order) at sample i.
+    pub measured: Vec<Vec<f64>>,
+    pub simulated: Vec<Vec<f64>>,
+    /// Index into `t` where each log begins.
+    pub log_starts: Vec<usize>,
+    /// Times at which the simulation was restarted from the log (every log's start included).
+    pub reinit_times: Vec<f64>,
+    /// A run left the finite state or the atmosphere's range; its last output was held until
+    /// the next restart.
+    pub diverged: bool,
+    /// The input model used.
+    pub input: InputModel,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ValidateError {
+    #[error("{0}")]
+    Options(String),
+    #[error("{0}")]
+    Data(String),
+}
+
+/// Flies `ac` along every log and compares (see the module documentation).
+pub fn validate(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    opts: &ValidateOptions,
+) -> Result<ValidateReport, ValidateError> {
+    if logs.is_empty() {
+        return Err(ValidateError::Options("no flight log given".into()));
+    }
+    if let Some(r) = opts.reinit {
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(ValidateError::Options(format!(
+                "re-initialisation interval must be positive (got {r}); use None for one open-loop run"
+            )));
+        }
+    }
+    if !(opts.window > 0.0 && opts.window.is_finite()) {
+        return Err(ValidateError::Options(format!(
+            "window length must be positive (got {})",
+            opts.window
+        )));
+    }
+    if opts.substeps == 0 {
+        return Err(ValidateError::Options("substeps must be at least 1".into()));
+    }
+    let input = match opts.input {
+        Some(i) => i,
+        None => {
+            choose_input_model(ac, logs, Smoother::Fourier, opts.atmosphere)
+                .map_err(ValidateError::Data)?
+                .0
+        }
+    };
+    let flights = logs
+        .iter()
+        .map(|l| sim::fly(ac, l, input, opts))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Concatenate; measured (raw and smoothed) and simulated about each log's measured mean.
+    let mut t = Vec::new();
+    let mut bounds = vec![0];
+    let mut dts = Vec::new();
+    let mut meas = vec![Vec::new(); NCH];
+    let mut simu = vec![Vec::new(); NCH];
+    let mut ym = vec![Vec::new(); NCH];
+    let mut yf = vec![Vec::new(); NCH];
+    let mut ys = vec![Vec::new(); NCH];
+    let mut noise2 = [0.0; NCH];
+    let mut inband2 = [0.0; NCH];
+    let mut cond = sim::CondSignals::default();
+    let mut reinit_times = Vec::new();
+    let mut diverged = false;
+    for f in &flights {
+        let n = f.t.len();
+        t.extend_from_slice(&f.t);
+        bounds.push(bounds.last().copied().unwrap_or(0) + n);
+        dts.push(f.dt);
+        for k in 0..NCH {
+            let mean = f.measured[k].iter().sum::<f64>() / n as f64;
+            meas[k].extend_from_slice(&f.measured[k]);
+            simu[k].extend_from_slice(&f.simulated[k]);
+            ym[k].extend(f.measured[k].iter().map(|v| v - mean));
+            yf[k].extend(f.smoothed[k].iter().map(|v| v - mean));
+            ys[k].extend(f.simulated[k].iter().map(|v| v - mean));
+            noise2[k] += f.noise[k] * f.noise[k] * n as f64;
+            inband2[k] += f.noise_inband[k] * f.noise_inband[k] * n as f64;
+        }
+        cond.thr.extend_from_slice(&f.cond.thr);
+        cond.alpha.extend_from_slice(&f.cond.alpha);
+        cond.beta.extend_from_slice(&f.cond.beta);
+        cond.p.extend_from_slice(&f.cond.p);
+        cond.de_sym.extend_from_slice(&f.cond.de_sym);
+        cond.de_asy.extend_from_slice(&f.cond.de_asy);
+        cond.dr.extend_from_slice(&f.cond.dr);
+        reinit_times.extend_from_slice(&f.reinit_times);
+        diverged |= f.diverged;
+    }
+    let ntot = t.len() as f64;
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
+    let channels: Vec<ChannelStats> = (0..NCH)
+        .map(|k| {
+            let noise = (noise2[k] / ntot).sqrt();
+            let inband = (inband2[k] / ntot).sqrt();
+            let den = rms(&yf[k]) + rms(&ys[k]);
+            ChannelStats {
+                name: CHANNELS[k].to_string(),
+                rms: rms_error(&meas[k], &simu[k]),
+                theil: theil_u(&yf[k], &ys[k]),
+                r2: r_squared(&meas[k], &simu[k]),
+                fit_percent: fit_percent(&meas[k], &simu[k]),
+                units: UNITS[k],
+                theil_raw: theil_u(&meas[k], &simu[k]),
+                theil_unsmoothed: theil_u(&ym[k], &ys[k]),
+                noise,
+                theil_noise: if den > 0.0 { inband / den } else { 0.0 },
+            }
+        })
+        .collect();
+    let overall_theil = channels.iter().map(|c| c.theil).sum::<f64>() / NCH as f64;
+    let overall_noise_floor = channels.iter().map(|c| c.theil_noise).sum::<f64>() / NCH as f64;
+
+    // Normalised squared errors for locating: against the smoothed measurement, each channel
+    // scaled by its spread about the mean.
+    let en: Vec<Vec<f64>> = (0..NCH)
+        .map(|k| {
+            let s = rms(&yf[k]).max(1e-12);
+            yf[k]
+                .iter()
+                .zip(&ys[k])
+                .map(|(a, b)| ((a - b) / s).powi(2))
+                .collect()
+        })
+        .collect();
+    let errors = locate::Errors {
+        bounds: &bounds,
+        t: &t,
+        dt: &dts,
+        ym: &yf,
+        ys: &ys,
+        en: &en,
+        cond: &cond,
+    };
+    let conds = locate::conditions(errors.cond, &bounds, &dts);
+    let windows = locate::windows(&errors, &conds, opts.window);
+    let conditions = locate::findings(&errors, &conds);
+
+    let coefficients = coefficient_residuals(ac, logs, input, opts.atmosphere)?;
+    bounds.pop();
+    Ok(ValidateReport {
+        channels,
+        overall_theil,
+        overall_noise_floor,
+        coefficients,
+        windows,
+        conditions,
+        t,
+        measured: meas,
+        simulated: simu,
+        log_starts: bounds,
+        reinit_times,
+        diverged,
+        input,
+    })
+}
+
+/// Equation-error residual of each of the six coefficients over all logs: the measured
+/// coefficient (ident's `prepare`, Fourier smoothing) minus the model's terms evaluated on the
+/// measured regressors.
+pub fn coefficient_residuals(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    input: InputModel,
+    atmosphere: Atmosphere,
+) -> Result<Vec<CoefResidual>, ValidateError> {
+    let data =
+        prepare_all(ac, logs, Smoother::Fourier, input, atmosphere).map_err(ValidateError::Data)?;
+    Ok(Coef::ALL
+        .iter()
+        .map(|&c| {
+            let y = measured(&data, c);
+            let mut pred = vec![0.0; y.len()];
+            for term in ac.terms_of(c) {
+                let col = term_column(&data, c, &term.term);
+                for (p, x) in pred.iter_mut().zip(&col) {
+                    *p += term.value * x;
+                }
+            }
+            let n = y.len().max(1) as f64;
+            let mean = y.iter().sum::<f64>() / n;
+            CoefResidual {
+                coef: c.to_string(),
+                rms: rms_error(&y, &pred),
+                r2: r_squared(&y, &pred),
+                spread: (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt(),
+            }
+        })
+        .collect())
+}

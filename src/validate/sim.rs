@@ -1,0 +1,218 @@
+//! Flying the model along a log: the log's surfaces and throttle (rebuilt by the chosen input
+//! model, averaged over each integration substep as output error does), restarted from the
+//! smoothed logged state at every re-initialisation boundary.
+
+use super::{ValidateError, ValidateOptions, NCH};
+use crate::dynamics::state::ix;
+use crate::dynamics::{rk4_step, Air, InitialCondition, Plant, Sample};
+use crate::ident::data::InputModel;
+use crate::ident::output_error::{substep_surfaces, OeConfig, OUTPUTS};
+use crate::ident::smooth::fourier;
+use crate::ingest::{ControlSchedule, FlightLog};
+use crate::model::Aircraft;
+use nalgebra::Vector3;
+
+/// Signals that define the flight conditions (see [`super::locate`]).
+#[derive(Debug, Clone, Default)]
+pub(super) struct CondSignals {
+    pub thr: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub beta: Vec<f64>,
+    pub p: Vec<f64>,
+    pub de_sym: Vec<f64>,
+    pub de_asy: Vec<f64>,
+    pub dr: Vec<f64>,
+}
+
+/// One log flown by the model.
+#[derive(Debug, Clone)]
+pub(super) struct Flight {
+    pub t: Vec<f64>,
+    pub dt: f64,
+    /// Measured and simulated outputs, [`OUTPUTS`] order, per channel.
+    pub measured: Vec<Vec<f64>>,
+    pub simulated: Vec<Vec<f64>>,
+    /// The measured outputs after Fourier smoothing.
+    pub smoothed: Vec<Vec<f64>>,
+    /// White-noise standard deviation of each measured channel (Fourier smoothing's estimate).
+    pub noise: [f64; NCH],
+    /// The part of that noise the smoother lets through (below its cutoff): what is left in
+    /// `smoothed`, sigma sqrt(2 f_cutoff dt) for white noise.
+    pub noise_inband: [f64; NCH],
+    pub reinit_times: Vec<f64>,
+    pub diverged: bool,
+    pub cond: CondSignals,
+}
+
+/// Columns the simulation reads.
+const USED: [&str; 16] = [
+    "t", "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l",
+    "de_r", "dr",
+];
+
+pub(super) fn fly(
+    ac: &Aircraft,
+    log: &FlightLog,
+    input: InputModel,
+    opts: &ValidateOptions,
+) -> Result<Flight, ValidateError> {
+    let file = log.table.path.display().to_string();
+    let err = |reason: String| ValidateError::Data(format!("{file}: {reason}"));
+    let t = log.t();
+    let n = t.len();
+    if n < 20 {
+        return Err(err(format!("{n} samples are too few to validate against")));
+    }
+    let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(err("time does not increase".into()));
+    }
+    if let Some(i) = (1..n).find(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt) {
+        return Err(err(format!(
+            "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
+            i + 2,
+            t[i] - t[i - 1]
+        )));
+    }
+    let mut used: Vec<&str> = USED.to_vec();
+    used.push("thr");
+    let nan = log.table.nan_lines(&used);
+    if let Some(first) = nan.first() {
+        return Err(err(format!(
+            "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
+            nan.len()
+        )));
+    }
+    let mut schedule = ControlSchedule::from_table(&log.table).map_err(|e| err(e.to_string()))?;
+    schedule.between = input.between;
+    let substeps = opts.substeps.max(1);
+    let cfg = OeConfig {
+        substeps,
+        input,
+        atmosphere: opts.atmosphere,
+        ..OeConfig::default()
+    };
+    let surfaces = substep_surfaces(ac.actuators, &mut schedule, t[0], dt, n, &cfg);
+
+    let measured: Vec<Vec<f64>> = OUTPUTS.iter().map(|c| log.col(c).to_vec()).collect();
+    // Smoothed states for the starts; the smoother's noise estimate for the noise floor.
+    let mut noise = [0.0; NCH];
+    let mut noise_inband = [0.0; NCH];
+    let mut smooth: Vec<Vec<f64>> = Vec::with_capacity(NCH);
+    for (k, c) in OUTPUTS.iter().enumerate() {
+        let s = fourier(log.col(c), dt);
+        noise[k] = if s.noise_sigma.is_finite() {
+            s.noise_sigma
+        } else {
+            0.0
+        };
+        let pass = if s.cutoff_hz.is_finite() {
+            (2.0 * s.cutoff_hz * dt).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        noise_inband[k] = noise[k] * pass.sqrt();
+        smooth.push(s.value);
+    }
+    let psi = fourier(log.col("psi"), dt).value;
+    let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
+        (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
+        (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
+        _ => vec![100.0; n],
+    };
+    let start = |i: usize| {
+        InitialCondition {
+            v: smooth[0][i],
+            alpha: smooth[1][i],
+            beta: smooth[2][i],
+            p: smooth[3][i],
+            q: smooth[4][i],
+            r: smooth[5][i],
+            phi: smooth[6][i],
+            theta: smooth[7][i],
+            psi: psi[i],
+            north: 0.0,
+            east: 0.0,
+            altitude: alt[i],
+        }
+        .state(Vector3::zeros())
+        .to_vec()
+    };
+    let per = opts
+        .reinit
+        .map(|r| ((r / dt).round() as usize).max(1))
+        .unwrap_or(usize::MAX);
+    let plant = Plant::new(ac, opts.atmosphere);
+    let air = Air::default();
+    let h = dt / substeps as f64;
+    let mut simulated = vec![vec![0.0; n]; NCH];
+    let mut reinit_times = Vec::new();
+    let mut diverged = false;
+    let mut dead = false;
+    let mut x = start(0);
+    let mut last = [0.0; NCH];
+    for i in 0..n {
+        if i % per == 0 {
+            x = start(i);
+            dead = false;
+            reinit_times.push(t[i]);
+        } else if !dead {
+            for j in 0..substeps {
+                x = rk4_step(&plant, &x, &surfaces[(i - 1) * substeps + j], &air, h);
+            }
+        }
+        if !dead {
+            // The sample sees the surfaces of the substep that ends at it.
+            let surf = surfaces[(i.max(1) - 1) * substeps + if i == 0 { 0 } else { substeps - 1 }];
+            let ok_state = x.iter().all(|v| v.is_finite())
+                && opts.atmosphere.density_checked(-x[ix::N + 2]).is_ok();
+            if ok_state {
+                let s = Sample::of(&plant, t[i], &x, &surf, &air);
+                let o = [
+                    s.v, s.alpha, s.beta, s.p, s.q, s.r, s.phi, s.theta, s.ax, s.ay, s.az,
+                ];
+                if o.iter().all(|v| v.is_finite()) {
+                    last = o;
+                } else {
+                    dead = true;
+                }
+            } else {
+                dead = true;
+            }
+            if dead {
+                diverged = true;
+                if i % per == 0 {
+                    // Even the start is unusable: compare against the start values.
+                    last = std::array::from_fn(|k| smooth[k][i]);
+                }
+            }
+        }
+        // After a divergence the last finite output is held until the next start: large,
+        // finite errors rather than NaN.
+        for k in 0..NCH {
+            simulated[k][i] = last[k];
+        }
+    }
+    let (de_l, de_r) = (log.col("de_l"), log.col("de_r"));
+    let cond = CondSignals {
+        thr: log.col("thr").to_vec(),
+        alpha: smooth[1].to_vec(),
+        beta: smooth[2].to_vec(),
+        p: smooth[3].to_vec(),
+        de_sym: de_l.iter().zip(de_r).map(|(l, r)| 0.5 * (l + r)).collect(),
+        de_asy: de_l.iter().zip(de_r).map(|(l, r)| 0.5 * (l - r)).collect(),
+        dr: log.col("dr").to_vec(),
+    };
+    Ok(Flight {
+        t: t.to_vec(),
+        dt,
+        measured,
+        simulated,
+        smoothed: smooth,
+        noise,
+        noise_inband,
+        reinit_times,
+        diverged,
+        cond,
+    })
+}
