@@ -31,6 +31,7 @@ enum Command {
     Fly(Box<commands::fly::FlyArgs>),
     Report(Box<commands::report::ReportArgs>),
     Discover(Box<commands::discover::DiscoverArgs>),
+    Validate(Box<commands::validate::ValidateArgs>),
 }
 
 fn main() {
@@ -58,6 +59,7 @@ fn main() {
         Command::Fly(a) => commands::fly::run(a),
         Command::Report(a) => commands::report::run(a),
         Command::Discover(a) => commands::discover::run(a),
+        Command::Validate(a) => commands::validate::run(a),
     };
     std::process::exit(status.code());
 }
