@@ -15,6 +15,7 @@ pub mod ingest;
 pub mod linear;
 pub mod model;
 pub mod report;
+pub mod testflight;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;

@@ -1,0 +1,365 @@
+//! Test flights made by mavid's own simulator from a truth model: the standard manoeuvre of
+//! ../shared/flight_tests/README.md flown under the README's pilot, with its noise and
+//! turbulence, logged in the conventions.md columns so that the rest of mavid loads the result
+//! like the reference JSBSim logs.
+//!
+//! Set-up (README "Simulation set-up"):
+//! * start: straight level trim ([`crate::linear::trim`]) at 13 m/s, 100 m, heading north,
+//!   wings level, at NED (0, 0, -100); US-1976 atmosphere; flat earth, g = 9.80665 m/s^2;
+//! * plant: RK4 at `plant_rate` (1 kHz) with the truth's `[actuators]` (delay, position
+//!   limits, lag, rate limit) stepped at the same rate; each step holds the actuator position
+//!   reached in that step;
+//! * pilot ([`Pilot`]) at 100 Hz on the true states,
+//!   de_sym = de_sym_trim + 0.12 (theta - theta_trim) + 0.01 q,
+//!   de_asy = 0.12 (phi - phi_ref) + 0.01 p, no yaw loop, rudder and throttle from the
+//!   manoeuvre; the manoeuvre's inputs are added on top and the sum is held between frames;
+//! * log at `log_rate` (100 Hz): row t holds the state at t and, for
+//!   [`LoggedSurfaces::Positions`], the surface positions at t (after the actuator model, what
+//!   the aerodynamics saw: as the JSBSim logs do), for [`LoggedSurfaces::Commands`], the
+//!   command sent to the servos at t and held until the next row (what a small-UAV autopilot
+//!   logs; the conventions' reading of surface columns without position sensors);
+//! * noise ([`NOISE_SIGMAS`], scaled by `noise_level`): white Gaussian on V, alpha, beta, p, q,
+//!   r, phi, theta, psi, ax, ay, az; u, v, w recomputed from the noisy V, alpha, beta;
+//!   surfaces, thr, n, e, d, h, rho noise-free; psi unwrapped (continuous), as in the README;
+//! * turbulence ([`gusts::Gusts`]): Dryden linear gusts on the air-relative velocity and
+//!   rotational gusts on the aerodynamic rates (p, q, r used by the aerodynamics are the body
+//!   rates minus the gust rates); logged p, q, r are the body rates (gyros), V, alpha, beta,
+//!   u, v, w air-relative.
+
+pub mod gusts;
+pub mod manoeuvre;
+
+pub use crate::closed_loop::mission::Turbulence;
+pub use manoeuvre::{EdgeTiming, ManoeuvreInput, StandardManoeuvre};
+
+use crate::atmosphere::Atmosphere;
+use crate::closed_loop::rng::Rng;
+use crate::dynamics::simulate::{write_csv, COLUMNS};
+use crate::dynamics::state::{dcm_body_from_ned, ix, State, StateVec};
+use crate::dynamics::{rk4_step, ActuatorModel, Air, Plant, Sample, Surfaces};
+use crate::ingest::{FlightLog, Table};
+use crate::linear::trim::{trim, Condition, Trim, TrimError};
+use crate::model::Aircraft;
+use std::f64::consts::TAU;
+use std::path::Path;
+
+/// Which surface values the log records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoggedSurfaces {
+    /// Positions after the actuator model (what the aerodynamics saw; the JSBSim logs).
+    #[default]
+    Positions,
+    /// Commands sent to the servos, held until the next row (needed when the truth has a
+    /// control delay or lag that the log must not hide).
+    Commands,
+}
+
+/// The README's attitude-hold pilot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pilot {
+    /// Update rate (Hz).
+    pub rate: f64,
+    /// de_sym per rad of theta - theta_trim.
+    pub k_theta: f64,
+    /// de_sym per rad/s of q.
+    pub k_q: f64,
+    /// de_asy per rad of phi - phi_ref.
+    pub k_phi: f64,
+    /// de_asy per rad/s of p.
+    pub k_p: f64,
+}
+
+impl Default for Pilot {
+    fn default() -> Self {
+        Pilot {
+            rate: 100.0,
+            k_theta: 0.12,
+            k_q: 0.01,
+            k_phi: 0.12,
+            k_p: 0.01,
+        }
+    }
+}
+
+impl Pilot {
+    /// The servo command at true state `x` with the manoeuvre's input `m` added.
+    pub fn command(&self, x: &StateVec, tr: &Trim, m: &ManoeuvreInput) -> Surfaces {
+        let s = State::from_vec(x);
+        let [phi, theta, _] = s.euler();
+        let de_sym =
+            tr.de_sym + self.k_theta * (theta - tr.theta) + self.k_q * s.omega.y + m.de_sym;
+        let de_asy = self.k_phi * (phi - m.phi_ref) + self.k_p * s.omega.x + m.de_asy;
+        Surfaces::from_sym(de_sym, de_asy, m.dr, m.thr)
+    }
+}
+
+/// Noise level 1 (README "Noise"): 1-sigma per column.
+pub const NOISE_SIGMAS: [(&str, f64); 12] = [
+    ("V", 0.1),
+    ("alpha", 0.004),
+    ("beta", 0.004),
+    ("p", 0.003),
+    ("q", 0.003),
+    ("r", 0.003),
+    ("phi", 0.003),
+    ("theta", 0.003),
+    ("psi", 0.003),
+    ("ax", 0.03),
+    ("ay", 0.03),
+    ("az", 0.03),
+];
+
+/// How to fly and log a test flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightOptions {
+    /// Length (s).
+    pub duration: f64,
+    /// Log rate (Hz).
+    pub log_rate: f64,
+    /// Plant (and actuator) rate (Hz).
+    pub plant_rate: f64,
+    /// 0 = clean, 1 = [`NOISE_SIGMAS`]; the sigmas scale linearly.
+    pub noise_level: f64,
+    /// Seed of the noise and of the turbulence.
+    pub seed: u64,
+    pub turbulence: Turbulence,
+    pub surfaces: LoggedSurfaces,
+    pub pilot: Pilot,
+    /// Trim airspeed (m/s) and altitude (m) of the start.
+    pub speed: f64,
+    pub altitude: f64,
+}
+
+impl Default for FlightOptions {
+    fn default() -> Self {
+        FlightOptions {
+            duration: 90.0,
+            log_rate: 100.0,
+            plant_rate: 1000.0,
+            noise_level: 0.0,
+            seed: 1,
+            turbulence: Turbulence::None,
+            surfaces: LoggedSurfaces::Positions,
+            pilot: Pilot::default(),
+            speed: 13.0,
+            altitude: 100.0,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TestFlightError {
+    #[error("bad flight options: {0}")]
+    Options(String),
+    #[error("cannot trim the truth model at the start: {0}")]
+    Trim(#[from] TrimError),
+    #[error("the test flight left the atmosphere model's range at t = {t:.3} s ({source})")]
+    Atmosphere {
+        t: f64,
+        source: crate::atmosphere::OutOfRange,
+    },
+    #[error("the test flight diverged at t = {t:.3} s (the state is no longer finite)")]
+    Diverged { t: f64 },
+}
+
+/// A test flight: the log as recorded and the noise-free truth behind it.
+#[derive(Debug, Clone)]
+pub struct TestFlight {
+    /// The log (noise applied), rows at `log_rate`, conventions.md columns.
+    pub samples: Vec<Sample>,
+    /// The same rows without noise (states, surfaces as logged).
+    pub truth: Vec<Sample>,
+    /// The trim the flight started from.
+    pub trim: Trim,
+    pub options: FlightOptions,
+}
+
+impl TestFlight {
+    /// The log in the conventions.md columns ([`COLUMNS`]), as [`crate::ingest`] reads it.
+    pub fn flight_log(&self) -> FlightLog {
+        samples_to_log(&self.samples)
+    }
+
+    /// Writes the log as CSV ([`COLUMNS`], SI, full precision).
+    pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        write_csv(&self.samples, out)
+    }
+
+    /// The CSV text.
+    pub fn csv_bytes(&self) -> Vec<u8> {
+        let mut buf = Vec::with_capacity(self.samples.len() * 400);
+        self.write_csv(&mut buf)
+            .expect("writing to a Vec cannot fail");
+        buf
+    }
+
+    /// Writes the CSV to `path` atomically (temporary file, then rename).
+    pub fn write_csv_file(&self, path: &Path) -> std::io::Result<()> {
+        crate::model::revision::write_atomic(path, &self.csv_bytes())
+    }
+}
+
+/// Samples as a [`FlightLog`] with the conventions.md columns.
+pub fn samples_to_log(samples: &[Sample]) -> FlightLog {
+    let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(samples.len()); COLUMNS.len()];
+    for s in samples {
+        for (c, v) in cols.iter_mut().zip(s.values()) {
+            c.push(v);
+        }
+    }
+    let names = COLUMNS.iter().map(|s| s.to_string()).collect();
+    let table = Table::from_columns(Path::new("testflight"), names, cols)
+        .expect("the conventions columns have no _deg duplicates");
+    FlightLog::from_table(table).expect("every required column is present")
+}
+
+/// Flies the standard manoeuvre ([`StandardManoeuvre::new`]) with `truth`.
+pub fn fly_standard(truth: &Aircraft, opts: &FlightOptions) -> Result<TestFlight, TestFlightError> {
+    fly(truth, &StandardManoeuvre::new(), opts)
+}
+
+fn whole_ratio(a: f64, b: f64, what: &str) -> Result<usize, TestFlightError> {
+    let r = a / b;
+    let n = r.round();
+    if !(r.is_finite() && n >= 1.0 && (r - n).abs() < 1e-9 * r) {
+        return Err(TestFlightError::Options(format!(
+            "{what}: {a} Hz is not a whole multiple of {b} Hz"
+        )));
+    }
+    Ok(n as usize)
+}
+
+/// Flies `manoeuvre` with `truth` under the options' pilot; see the module docs.
+pub fn fly(
+    truth: &Aircraft,
+    manoeuvre: &StandardManoeuvre,
+    opts: &FlightOptions,
+) -> Result<TestFlight, TestFlightError> {
+    let positive = |v: f64, what: &str| {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(TestFlightError::Options(format!(
+                "{what} must be positive, got {v}"
+            )))
+        }
+    };
+    positive(opts.plant_rate, "the plant rate")?;
+    positive(opts.log_rate, "the log rate")?;
+    positive(opts.pilot.rate, "the pilot rate")?;
+    positive(opts.speed, "the speed")?;
+    if !(opts.duration >= 0.0 && opts.duration.is_finite()) {
+        return Err(TestFlightError::Options(format!(
+            "the duration must be zero or positive, got {}",
+            opts.duration
+        )));
+    }
+    if !(opts.noise_level >= 0.0 && opts.noise_level.is_finite()) {
+        return Err(TestFlightError::Options(format!(
+            "the noise level must be zero or positive, got {}",
+            opts.noise_level
+        )));
+    }
+    let per_pilot = whole_ratio(opts.plant_rate, opts.pilot.rate, "the plant rate")?;
+    let per_log = whole_ratio(opts.plant_rate, opts.log_rate, "the plant rate")?;
+    let dt = 1.0 / opts.plant_rate;
+    let steps = (opts.duration * opts.plant_rate).round() as usize;
+
+    let atmosphere = Atmosphere::Standard1976;
+    let plant = Plant::new(truth, atmosphere);
+    let tr = trim(truth, &plant, &Condition::level(opts.speed, opts.altitude))?;
+    let mut x = tr.state();
+    let mut act = ActuatorModel::new(truth.actuators, 0.0, tr.surfaces());
+    let mut gusts = gusts::Gusts::new(opts.turbulence, opts.altitude, truth.geometry.b, opts.seed);
+    let mut air = Air::default();
+    let mut cmd = tr.surfaces();
+    let mut pos = act.position();
+    let mut truth_rows = Vec::with_capacity(steps / per_log + 1);
+    let mut psi_prev: Option<f64> = None;
+    for j in 0..=steps {
+        let t = j as f64 * dt;
+        if j % per_pilot == 0 {
+            cmd = opts.pilot.command(&x, &tr, &manoeuvre.at(t, tr.thr));
+        }
+        if j % per_log == 0 {
+            let mut s = Sample::of(&plant, t, &x, &pos, &air);
+            if let Some(prev) = psi_prev {
+                s.psi += TAU * ((prev - s.psi) / TAU).round();
+            }
+            psi_prev = Some(s.psi);
+            if opts.surfaces == LoggedSurfaces::Commands {
+                s.surfaces = cmd;
+            }
+            truth_rows.push(s);
+        }
+        if j == steps {
+            break;
+        }
+        if let Some(g) = gusts.as_mut() {
+            let st = State::from_vec(&x);
+            let v_air = st.vel - dcm_body_from_ned(&st.quat) * air.wind_ned;
+            air = g.step(dt, v_air.norm(), st.euler()[2]);
+        }
+        pos = act.step(t, cmd, dt);
+        x = rk4_step(&plant, &x, &pos, &air, dt);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(TestFlightError::Diverged { t: t + dt });
+        }
+        if let Err(source) = atmosphere.density_checked(-x[ix::N + 2]) {
+            return Err(TestFlightError::Atmosphere { t: t + dt, source });
+        }
+    }
+    let samples = add_noise(&truth_rows, opts.noise_level, opts.seed);
+    Ok(TestFlight {
+        samples,
+        truth: truth_rows,
+        trim: tr,
+        options: opts.clone(),
+    })
+}
+
+/// The README's measurement noise at `level` (0: a copy): white Gaussian with
+/// [`NOISE_SIGMAS`] x level, drawn row by row in the order of that table from a generator
+/// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta.
+pub fn add_noise(samples: &[Sample], level: f64, seed: u64) -> Vec<Sample> {
+    if level == 0.0 {
+        return samples.to_vec();
+    }
+    let mut rng = Rng::new(seed);
+    let sig: Vec<f64> = NOISE_SIGMAS.iter().map(|(_, s)| s * level).collect();
+    samples
+        .iter()
+        .map(|s| {
+            let mut n = *s;
+            let mut e = || rng.normal();
+            n.v += sig[0] * e();
+            n.alpha += sig[1] * e();
+            n.beta += sig[2] * e();
+            n.p += sig[3] * e();
+            n.q += sig[4] * e();
+            n.r += sig[5] * e();
+            n.phi += sig[6] * e();
+            n.theta += sig[7] * e();
+            n.psi += sig[8] * e();
+            n.ax += sig[9] * e();
+            n.ay += sig[10] * e();
+            n.az += sig[11] * e();
+            let (sa, ca) = n.alpha.sin_cos();
+            let (sb, cb) = n.beta.sin_cos();
+            n.u = n.v * ca * cb;
+            n.vv = n.v * sb;
+            n.w = n.v * sa * cb;
+            n
+        })
+        .collect()
+}
+
+/// Ranges (min, max) of a channel over the log.
+pub fn range(samples: &[Sample], f: impl Fn(&Sample) -> f64) -> (f64, f64) {
+    samples
+        .iter()
+        .map(f)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
+}
