@@ -414,6 +414,7 @@ fn load_inner(path: &Path) -> Result<Loaded, String> {
                 dr_limit: get("dr_limit")?,
                 rate_limit: get("rate_limit")?,
                 delay: get("delay")?,
+                lag: get("lag")?,
             }
         }
     };

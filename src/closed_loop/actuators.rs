@@ -17,6 +17,7 @@ pub fn avcaaf_spec(delay: Option<f64>) -> Spec {
         dr_limit: Some(25f64.to_radians()),
         rate_limit: Some(260f64.to_radians()),
         delay,
+        lag: None,
     }
 }
 

@@ -1,15 +1,28 @@
-//! Actuator model from [actuators]: pure delay of the commands, rate limit, position limits.
-//! Commands are turned into the positions the aerodynamics see; throttle is only clamped to 0..1.
+//! Actuator model from [actuators]: commands are turned into the positions the aerodynamics see
+//! through, in this order,
+//!
+//! 1. the pure `delay` of the commands (a delay line, linear interpolation between entries);
+//! 2. the position limits `de_limit`, `dr_limit` (throttle clamped to 0..1);
+//! 3. the first-order `lag` (mavid's extension): a lag state l follows the limited, delayed
+//!    command c as dl/dt = (c - l) / lag, updated exactly for c held over the step
+//!    (l += (c - l) (1 - exp(-dt / lag)));
+//! 4. the `rate_limit`: the position moves toward l by at most rate_limit * dt per step.
+//!
+//! The lag and the rate limit act on the surfaces only; the throttle is delayed and clamped.
+//! A servo with both is thus a linear first-order response whose output slews no faster than
+//! the rate limit.
 
 use super::eom::Surfaces;
 use crate::model::Actuators;
 use std::collections::VecDeque;
 
-/// Actuator state: current surface positions and the delay line of past commands.
+/// Actuator state: current surface positions, the lag state and the delay line of past commands.
 #[derive(Debug, Clone)]
 pub struct ActuatorModel {
     pub spec: Actuators,
     pos: Surfaces,
+    /// Output of the lag (before the rate limit).
+    lagged: Surfaces,
     /// (time, command) pairs not yet older than the delay needs.
     line: VecDeque<(f64, Surfaces)>,
 }
@@ -20,9 +33,11 @@ impl ActuatorModel {
         let mut a = ActuatorModel {
             spec,
             pos: Surfaces::default(),
+            lagged: Surfaces::default(),
             line: VecDeque::new(),
         };
         a.pos = a.limit(initial);
+        a.lagged = a.pos;
         a.line.push_back((t0, initial));
         a
     }
@@ -44,12 +59,26 @@ impl ActuatorModel {
     }
 
     /// Takes the command issued at time `t` and advances the positions over a step `dt`:
-    /// the command delayed by `delay` (linear interpolation in the delay line) is limited and
-    /// approached at no more than `rate_limit`.
+    /// the command delayed by `delay` (linear interpolation in the delay line) is limited,
+    /// followed with the first-order `lag` and approached at no more than `rate_limit`.
     pub fn step(&mut self, t: f64, cmd: Surfaces, dt: f64) -> Surfaces {
         self.line.push_back((t, cmd));
         let target = self.delayed(t - self.spec.delay.unwrap_or(0.0));
         let target = self.limit(target);
+        self.lagged = match self.spec.lag.filter(|&l| l > 0.0) {
+            None => target,
+            Some(lag) => {
+                let k = -(-dt / lag).exp_m1();
+                let f = |l: f64, c: f64| l + (c - l) * k;
+                Surfaces {
+                    de_l: f(self.lagged.de_l, target.de_l),
+                    de_r: f(self.lagged.de_r, target.de_r),
+                    dr: f(self.lagged.dr, target.dr),
+                    thr: target.thr,
+                }
+            }
+        };
+        let target = self.lagged;
         let max = self.spec.rate_limit.map_or(f64::INFINITY, |r| r * dt);
         let mv = |from: f64, to: f64| from + (to - from).clamp(-max, max);
         self.pos = Surfaces {
@@ -92,6 +121,7 @@ mod tests {
             dr_limit: Some(0.44),
             rate_limit: Some(4.5),
             delay: Some(0.0605),
+            lag: None,
         }
     }
 
@@ -129,5 +159,89 @@ mod tests {
             "{}",
             a.position().de_l
         );
+    }
+
+    /// A unit step on every surface from rest, `n` steps of 1 ms; positions after each step.
+    fn step_response(spec: Actuators, n: usize) -> Vec<Surfaces> {
+        let mut a = ActuatorModel::new(spec, 0.0, Surfaces::default());
+        let cmd = Surfaces {
+            de_l: 0.2,
+            de_r: -0.2,
+            dr: 0.2,
+            thr: 0.5,
+        };
+        (0..n).map(|k| a.step(k as f64 * 1e-3, cmd, 1e-3)).collect()
+    }
+
+    #[test]
+    fn lag_reaches_63_percent_at_one_time_constant() {
+        let spec = Actuators {
+            lag: Some(0.05),
+            ..Actuators::default()
+        };
+        let r = step_response(spec, 200);
+        // After 50 steps of 1 ms (t = 50 ms = one time constant): 1 - 1/e.
+        let share = r[49].de_l / 0.2;
+        assert!((share - (1.0 - (-1f64).exp())).abs() < 1e-12, "{share}");
+        assert!((share - 0.632).abs() < 5e-4);
+        assert!(
+            (r[49].de_r / -0.2 - share).abs() < 1e-12 && (r[49].dr / 0.2 - share).abs() < 1e-12
+        );
+        // Throttle is not lagged.
+        assert_eq!(r[0].thr, 0.5);
+        // Three time constants: 95 %.
+        assert!((r[149].dr / 0.2 - (1.0 - (-3f64).exp())).abs() < 1e-12);
+        // No lag, or lag 0: the step passes at once.
+        for lag in [None, Some(0.0)] {
+            let r = step_response(
+                Actuators {
+                    lag,
+                    ..Actuators::default()
+                },
+                2,
+            );
+            assert_eq!(r[0].de_l, 0.2);
+        }
+    }
+
+    #[test]
+    fn delay_then_limits_then_lag_then_rate_limit() {
+        // Delay 20 ms then lag 50 ms: nothing moves before the delay, 63.2 % one time constant
+        // after it.
+        let spec = Actuators {
+            delay: Some(0.02),
+            lag: Some(0.05),
+            ..Actuators::default()
+        };
+        let r = step_response(spec, 200);
+        assert!(r[..20].iter().all(|p| p.de_l == 0.0));
+        assert!(r[20].de_l > 0.0);
+        // The first move is in the step starting at 20 ms; 50 steps later (index 69) 1 - 1/e.
+        assert!((r[69].de_l / 0.2 - (1.0 - (-1f64).exp())).abs() < 1e-12);
+        // The position limit acts before the lag: the lag approaches the limit, not the command.
+        let spec = Actuators {
+            de_limit: Some(0.1),
+            lag: Some(0.05),
+            ..Actuators::default()
+        };
+        let r = step_response(spec, 50);
+        assert!((r[49].de_l / 0.1 - (1.0 - (-1f64).exp())).abs() < 1e-12);
+        // The rate limit acts after the lag: a fast lag (its initial slope 0.2 / 0.01 = 20
+        // rad/s) behind a 1 rad/s rate limit moves exactly 1 mrad per step from the first step
+        // (a rate limit before the lag would start with a lagged ramp, far less).
+        let spec = Actuators {
+            rate_limit: Some(1.0),
+            lag: Some(0.01),
+            ..Actuators::default()
+        };
+        let r = step_response(spec, 300);
+        for (k, p) in r.iter().enumerate().take(100) {
+            assert!(
+                (p.de_l - (k + 1) as f64 * 1e-3).abs() < 1e-12,
+                "{k} {}",
+                p.de_l
+            );
+        }
+        assert!((r[299].de_l - 0.2).abs() < 1e-9);
     }
 }

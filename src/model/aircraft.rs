@@ -56,7 +56,13 @@ impl Propulsion {
     }
 }
 
-/// [actuators]: each limit optional; absent means no limit, no delay.
+/// [actuators]: each limit optional; absent means no limit, no delay, no lag.
+///
+/// `lag` is mavid's extension of the conventions' [actuators] block (which are silent about
+/// it): the first-order time constant (s) with which the surface positions follow the
+/// commands. The chain a command goes through is: delay, position limits, lag, rate limit
+/// (see [`crate::dynamics::ActuatorModel`]); the lag acts on the surfaces, not on the
+/// throttle. Absent or 0 means no lag.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Actuators {
     /// Elevator position limit, each side (rad).
@@ -67,6 +73,8 @@ pub struct Actuators {
     pub rate_limit: Option<f64>,
     /// Pure delay of the surface commands (s).
     pub delay: Option<f64>,
+    /// First-order lag time constant of the surface positions (s); mavid's extension.
+    pub lag: Option<f64>,
 }
 
 /// One [[aero]] entry.
@@ -171,6 +179,7 @@ impl Aircraft {
                 ("dr_limit", a.dr_limit),
                 ("rate_limit", a.rate_limit),
                 ("delay", a.delay),
+                ("lag", a.lag),
             ] {
                 if let Some(v) = v {
                     let _ = writeln!(o, "{k} = {}", f(v));

@@ -357,7 +357,11 @@ fn read_mass(t: &Table, cx: &mut Cx) -> Option<MassProps> {
 
 fn read_actuators(t: &Table, cx: &mut Cx) -> Actuators {
     const S: &str = "[actuators]";
-    cx.unknown_keys(t, S, &["de_limit", "dr_limit", "rate_limit", "delay"]);
+    cx.unknown_keys(
+        t,
+        S,
+        &["de_limit", "dr_limit", "rate_limit", "delay", "lag"],
+    );
     let mut get = |k: &str, allow_zero: bool| {
         let v = cx.opt_num(t, S, k)?;
         if v < 0.0 || (!allow_zero && v == 0.0) {
@@ -381,6 +385,7 @@ fn read_actuators(t: &Table, cx: &mut Cx) -> Actuators {
         dr_limit: get("dr_limit", false),
         rate_limit: get("rate_limit", false),
         delay: get("delay", true),
+        lag: get("lag", true),
     }
 }
 
@@ -602,6 +607,14 @@ fn plausibility(a: &Aircraft, cx: &mut Cx) {
             cx.w(
                 "[actuators].delay",
                 format!("{d} s is a long delay: milliseconds given where seconds are expected?"),
+            );
+        }
+    }
+    if let Some(l) = act.lag {
+        if l > 1.0 {
+            cx.w(
+                "[actuators].lag",
+                format!("{l} s is a slow servo: milliseconds given where seconds are expected?"),
             );
         }
     }
