@@ -14,6 +14,7 @@ pub mod modes;
 pub mod report;
 pub mod simulate;
 pub mod sources;
+pub mod testflight;
 pub mod trim;
 
 use std::fmt::Display;

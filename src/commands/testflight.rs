@@ -1,0 +1,182 @@
+//! `mavid testflight TRUTH.toml --out flight.csv`: fly the standard identification manoeuvre
+//! of ../shared/flight_tests/README.md with a truth model and log it (see [`crate::testflight`]).
+
+use super::{g6, print_json, table, unusable, Status};
+use crate::model::revision::write_atomic;
+use crate::testflight::{fly_standard, range, FlightOptions, LoggedSurfaces, Turbulence};
+use clap::{Args, ValueEnum};
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TurbulenceArg {
+    /// Still air.
+    None,
+    /// Dryden, MIL-F-8785C light (15 kt at 20 ft).
+    Light,
+    /// Dryden, MIL-F-8785C moderate (30 kt at 20 ft).
+    Moderate,
+}
+
+impl From<TurbulenceArg> for Turbulence {
+    fn from(t: TurbulenceArg) -> Turbulence {
+        match t {
+            TurbulenceArg::None => Turbulence::None,
+            TurbulenceArg::Light => Turbulence::Light,
+            TurbulenceArg::Moderate => Turbulence::Moderate,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SurfacesArg {
+    /// Surface positions after the actuator model (what the aerodynamics saw).
+    Positions,
+    /// The commands sent to the servos, held until the next row.
+    Commands,
+}
+
+impl From<SurfacesArg> for LoggedSurfaces {
+    fn from(s: SurfacesArg) -> LoggedSurfaces {
+        match s {
+            SurfacesArg::Positions => LoggedSurfaces::Positions,
+            SurfacesArg::Commands => LoggedSurfaces::Commands,
+        }
+    }
+}
+
+/// Fly the standard identification manoeuvre with a truth model and write the flight log.
+///
+/// Trimmed start at 13 m/s, 100 m, heading north; 3-2-1-1s, doublets, throttle steps, a
+/// Schroeder multisine and a bank-to-bank under a weak 100 Hz attitude-hold pilot; RK4 at 1 kHz
+/// through the model's [actuators]; logged at 100 Hz in the conventions.md columns.
+#[derive(Debug, Args)]
+pub struct TestflightArgs {
+    /// The truth model (mavid-aircraft TOML).
+    pub truth: PathBuf,
+    /// Output flight log (CSV, conventions.md columns; written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Measurement noise: 0 clean, 1 the reference sigmas (V 0.1 m/s, alpha/beta 0.004 rad,
+    /// p/q/r 0.003 rad/s, phi/theta/psi 0.003 rad, ax/ay/az 0.03 m/s^2), scaled linearly.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Seed of the noise and the turbulence.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Dryden turbulence.
+    #[arg(long, value_enum, default_value = "none")]
+    pub turbulence: TurbulenceArg,
+    /// What the surface columns hold.
+    #[arg(long, value_enum, default_value = "positions")]
+    pub surfaces: SurfacesArg,
+    /// Length of the flight (s); the manoeuvre's inputs end at 86.5 s.
+    #[arg(long, default_value_t = 90.0)]
+    pub duration: f64,
+    /// Print a JSON summary instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &TestflightArgs) -> Status {
+    let (truth, warnings) = match crate::model::load(&a.truth) {
+        Ok(x) => x,
+        Err(e) => return unusable(e),
+    };
+    for w in &warnings {
+        eprintln!("mavid: warning: {}: {w}", a.truth.display());
+    }
+    let opts = FlightOptions {
+        duration: a.duration,
+        noise_level: a.noise,
+        seed: a.seed,
+        turbulence: a.turbulence.into(),
+        surfaces: a.surfaces.into(),
+        ..FlightOptions::default()
+    };
+    let flight = match fly_standard(&truth, &opts) {
+        Ok(f) => f,
+        Err(e) => return unusable(e),
+    };
+    if let Err(e) = write_atomic(&a.out, &flight.csv_bytes()) {
+        return unusable(format!("{}: cannot write: {e}", a.out.display()));
+    }
+    let s = &flight.truth;
+    let ranges = [
+        ("alpha", range(s, |x| x.alpha), true),
+        ("beta", range(s, |x| x.beta), true),
+        ("V", range(s, |x| x.v), false),
+        ("phi", range(s, |x| x.phi), true),
+        ("theta", range(s, |x| x.theta), true),
+        ("h", range(s, |x| -x.d), false),
+        ("thr", range(s, |x| x.surfaces.thr), false),
+    ];
+    let tr = &flight.trim;
+    if a.json {
+        let mut r = serde_json::Map::new();
+        for (n, (lo, hi), _) in &ranges {
+            r.insert(n.to_string(), json!({"min": lo, "max": hi}));
+        }
+        print_json(&json!({
+            "truth": a.truth.display().to_string(),
+            "out": a.out.display().to_string(),
+            "rows": flight.samples.len(),
+            "duration": opts.duration,
+            "log_rate": opts.log_rate,
+            "plant_rate": opts.plant_rate,
+            "noise": opts.noise_level,
+            "seed": opts.seed,
+            "turbulence": format!("{:?}", opts.turbulence).to_lowercase(),
+            "surfaces": format!("{:?}", opts.surfaces).to_lowercase(),
+            "trim": {
+                "V": tr.condition.speed, "h": tr.condition.altitude, "psi": tr.psi,
+                "alpha": tr.alpha, "beta": tr.beta, "theta": tr.theta, "phi": tr.phi,
+                "de_sym": tr.de_sym, "de_asy": tr.de_asy, "dr": tr.dr, "thr": tr.thr,
+                "residual": tr.residual,
+            },
+            "ranges": r,
+        }));
+    } else {
+        println!(
+            "flew the standard manoeuvre for {} s: {} rows at {} Hz written to {}",
+            opts.duration,
+            flight.samples.len(),
+            opts.log_rate,
+            a.out.display()
+        );
+        println!(
+            "trim at {} m/s, {} m: alpha = theta = {:.4} deg, de_sym = {:.6} rad, thr = {:.5}",
+            g6(tr.condition.speed),
+            g6(tr.condition.altitude),
+            tr.alpha.to_degrees(),
+            tr.de_sym,
+            tr.thr
+        );
+        println!(
+            "noise level {}, seed {}, turbulence {:?}, surfaces logged as {:?}\n",
+            opts.noise_level, opts.seed, opts.turbulence, opts.surfaces
+        );
+        let rows: Vec<Vec<String>> = ranges
+            .iter()
+            .map(|(n, (lo, hi), deg)| {
+                let k = if *deg {
+                    180.0 / std::f64::consts::PI
+                } else {
+                    1.0
+                };
+                let unit = match (*deg, *n) {
+                    (true, _) => "deg",
+                    (_, "V") => "m/s",
+                    (_, "h") => "m",
+                    _ => "",
+                };
+                vec![n.to_string(), g6(lo * k), g6(hi * k), unit.to_string()]
+            })
+            .collect();
+        print!(
+            "{}",
+            table(&["range (noise-free)", "min", "max", "unit"], &rows)
+        );
+    }
+    Status::Success
+}
