@@ -17,6 +17,7 @@ pub mod linear;
 pub mod model;
 pub mod report;
 pub mod validate;
+pub mod testflight;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;

@@ -32,6 +32,7 @@ enum Command {
     Report(Box<commands::report::ReportArgs>),
     Discover(Box<commands::discover::DiscoverArgs>),
     Validate(Box<commands::validate::ValidateArgs>),
+    Testflight(Box<commands::testflight::TestflightArgs>),
 }
 
 fn main() {
@@ -60,6 +61,7 @@ fn main() {
         Command::Report(a) => commands::report::run(a),
         Command::Discover(a) => commands::discover::run(a),
         Command::Validate(a) => commands::validate::run(a),
+        Command::Testflight(a) => commands::testflight::run(a),
     };
     std::process::exit(status.code());
 }

@@ -15,6 +15,7 @@ pub mod modes;
 pub mod report;
 pub mod simulate;
 pub mod sources;
+pub mod testflight;
 pub mod trim;
 pub mod validate;
 
