@@ -60,6 +60,8 @@ fn identify_with(file: &str, method: Method) -> IdentifyResult {
         smoother: Smoother::Fourier,
         input: None,
         priors: shape_priors(),
+        bounds: Vec::new(),
+        stepwise: None,
         oe: OeConfig::default(),
         atmosphere: mavid::atmosphere::Atmosphere::Standard1976,
     };

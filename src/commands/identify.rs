@@ -3,11 +3,13 @@
 use super::{g6, print_json, table, unusable, Status};
 use crate::atmosphere::Atmosphere;
 use crate::ident::data::{InputModel, Smoother};
-use crate::ident::equation_error::TermPrior;
+use crate::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
 use crate::ident::identify::{run as identify, IdentifyConfig, Method};
 use crate::ident::output_error::OeConfig;
+use crate::ident::stepwise::StepwiseOptions;
 use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
 use crate::ingest::Between;
+use crate::model::{Aircraft, Coef, Monomial};
 use clap::{Args, ValueEnum};
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -74,6 +76,27 @@ pub struct IdentifyArgs {
     /// higher): what a flight's few degrees of alpha cannot resolve.
     #[arg(long, requires = "prior")]
     pub prior_shape_only: bool,
+    /// Choose each coefficient's terms by stepwise regression (F-to-enter, F-to-remove,
+    /// predicted squared error) from the aircraft file's terms and --candidate terms; the
+    /// constant and terms with a --prior are always kept. Unselected terms are dropped from
+    /// the written revision.
+    #[arg(long)]
+    pub stepwise: bool,
+    /// An extra stepwise candidate, COEF:TERM (repeatable), e.g. Cm:alpha_dot_hat.
+    #[arg(long, value_name = "COEF:TERM", requires = "stepwise")]
+    pub candidate: Vec<String>,
+    /// Partial F a candidate needs to enter (stepwise).
+    #[arg(long, default_value_t = 4.0, requires = "stepwise")]
+    pub f_enter: f64,
+    /// Partial F below which a selected term leaves (stepwise).
+    #[arg(long, default_value_t = 3.9, requires = "stepwise")]
+    pub f_remove: f64,
+    /// Bounds on a term in the equation-error fit, COEF:TERM:LO:HI (repeatable); either
+    /// side may be empty, e.g. Cm:q_hat::0 keeps pitch damping non-positive. Solved as a QP
+    /// (clarabel). A term held on its bound reports its unconstrained sigma, and output error
+    /// keeps it there.
+    #[arg(long, value_name = "COEF:TERM:LO:HI")]
+    pub bound: Vec<String>,
     /// Output-error segment length (s): each segment is flown from the measured state.
     #[arg(long, default_value_t = 2.5)]
     pub segment: f64,
@@ -92,6 +115,81 @@ pub struct IdentifyArgs {
     pub force: bool,
     #[arg(long)]
     pub json: bool,
+}
+
+/// `COEF:TERM` of --candidate and --bound.
+fn coef_term(flag: &str, arg: &str, coef: &str, term: &str) -> Result<(Coef, Monomial), String> {
+    let c = Coef::parse(coef.trim()).ok_or_else(|| {
+        format!("{flag} {arg}: unknown coefficient '{coef}' (one of CL, CD, CY, Cl, Cm, Cn)")
+    })?;
+    let m =
+        Monomial::parse(term.trim()).map_err(|e| format!("{flag} {arg}: term '{term}': {e}"))?;
+    Ok((c, m))
+}
+
+/// --candidate COEF:TERM values.
+pub fn parse_candidates(args: &[String]) -> Result<Vec<(Coef, Monomial)>, String> {
+    let mut out: Vec<(Coef, Monomial)> = Vec::new();
+    for a in args {
+        let Some((c, t)) = a.split_once(':') else {
+            return Err(format!(
+                "--candidate {a}: expected COEF:TERM, e.g. Cm:alpha_dot_hat"
+            ));
+        };
+        let ct = coef_term("--candidate", a, c, t)?;
+        if !out.contains(&ct) {
+            out.push(ct);
+        }
+    }
+    Ok(out)
+}
+
+/// --bound COEF:TERM:LO:HI values; the term must be one the fit has (the model's, or a
+/// candidate's with --stepwise).
+pub fn parse_bounds(
+    args: &[String],
+    ac: &Aircraft,
+    candidates: &[(Coef, Monomial)],
+) -> Result<Vec<TermBound>, String> {
+    let mut out = Vec::new();
+    for a in args {
+        let parts: Vec<&str> = a.split(':').collect();
+        if parts.len() != 4 {
+            return Err(format!(
+                "--bound {a}: expected COEF:TERM:LO:HI with LO or HI possibly empty, e.g. Cm:q_hat::0"
+            ));
+        }
+        let (coef, term) = coef_term("--bound", a, parts[0], parts[1])?;
+        let side = |s: &str, name: &str| -> Result<Option<f64>, String> {
+            let s = s.trim();
+            if s.is_empty() {
+                return Ok(None);
+            }
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(format!("--bound {a}: {name} '{s}' is not a finite number")),
+            }
+        };
+        let lo = side(parts[2], "LO")?;
+        let hi = side(parts[3], "HI")?;
+        match (lo, hi) {
+            (None, None) => {
+                return Err(format!("--bound {a}: give LO, HI or both"));
+            }
+            (Some(l), Some(h)) if l > h => {
+                return Err(format!("--bound {a}: LO {l} is above HI {h}"));
+            }
+            _ => {}
+        }
+        if ac.term(coef, &term).is_none() && !candidates.contains(&(coef, term.clone())) {
+            return Err(format!(
+                "--bound {a}: {coef} has no term {term} in {} (nor as a --candidate)",
+                ac.name
+            ));
+        }
+        out.push(TermBound { coef, term, lo, hi });
+    }
+    Ok(out)
 }
 
 pub fn run(a: &IdentifyArgs) -> Status {
@@ -158,6 +256,28 @@ pub fn run(a: &IdentifyArgs) -> Status {
             Err(e) => return unusable(e),
         },
     };
+    let candidates = match parse_candidates(&a.candidate) {
+        Ok(c) => c,
+        Err(e) => return unusable(e),
+    };
+    let bounds = match parse_bounds(&a.bound, &ac, &candidates) {
+        Ok(b) => b,
+        Err(e) => return unusable(e),
+    };
+    if a.stepwise && !(a.f_enter > 0.0 && a.f_remove >= 0.0 && a.f_remove < a.f_enter) {
+        return unusable(format!(
+            "--f-enter {} / --f-remove {}: need F-to-enter > F-to-remove >= 0 (else a term could enter and leave forever)",
+            a.f_enter, a.f_remove
+        ));
+    }
+    let stepwise = a.stepwise.then(|| StepwiseConfig {
+        options: StepwiseOptions {
+            f_enter: a.f_enter,
+            f_remove: a.f_remove,
+            ..StepwiseOptions::default()
+        },
+        candidates,
+    });
     let input = match a.between_samples {
         InputArg::Auto => None,
         InputArg::Linear => Some(InputModel {
@@ -186,6 +306,8 @@ pub fn run(a: &IdentifyArgs) -> Status {
         },
         input,
         priors,
+        bounds,
+        stepwise,
         oe: OeConfig {
             segment: a.segment,
             substeps: a.substeps.max(1),
@@ -226,7 +348,16 @@ pub fn run(a: &IdentifyArgs) -> Status {
                 .iter()
                 .map(|(m, v, s)| json!({"term": m.to_string(), "value": v, "sigma": if s.is_finite() { json!(s) } else { Value::Null }}))
                 .collect();
-            coefs.insert(c.to_string(), json!({"terms": list, "r2": r2}));
+            let mut entry = json!({"terms": list, "r2": r2});
+            if let Some(ee) = r.ee.iter().find(|e| e.coef == c.name()) {
+                if a.stepwise {
+                    entry["stepwise"] = json!(ee.stepwise);
+                }
+                if !ee.bounds.is_empty() {
+                    entry["bounds"] = json!(ee.bounds);
+                }
+            }
+            coefs.insert(c.to_string(), entry);
         }
         let oe = r.oe.as_ref().map(|o| {
             json!({
@@ -293,6 +424,61 @@ pub fn run(a: &IdentifyArgs) -> Status {
             "{}",
             table(&["coef", "term", "value", "sigma", "R^2"], &rows)
         );
+        for ee in &r.ee {
+            if a.stepwise {
+                let steps: Vec<String> = ee
+                    .stepwise
+                    .iter()
+                    .map(|s| {
+                        format!(
+                            "{}{} (F {}, PSE {})",
+                            if s.action == "enter" { "+" } else { "-" },
+                            s.term,
+                            g6(s.f),
+                            g6(s.pse)
+                        )
+                    })
+                    .collect();
+                let dropped: Vec<String> = ac
+                    .terms_of(Coef::parse(&ee.coef).expect("fits are named by Coef"))
+                    .filter(|t| !ee.terms.iter().any(|e| e.monomial == t.term))
+                    .map(|t| t.term.to_string())
+                    .collect();
+                println!(
+                    "stepwise {}: {}{}",
+                    ee.coef,
+                    if steps.is_empty() {
+                        "no term entered".to_string()
+                    } else {
+                        steps.join(", ")
+                    },
+                    if dropped.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; dropped: {}", dropped.join(", "))
+                    }
+                );
+            }
+            for b in &ee.bounds {
+                let range = match (b.lo, b.hi) {
+                    (Some(l), Some(h)) => format!("{} <= {} <= {}", g6(l), b.term, g6(h)),
+                    (Some(l), None) => format!("{} >= {}", b.term, g6(l)),
+                    (None, Some(h)) => format!("{} <= {}", b.term, g6(h)),
+                    (None, None) => b.term.clone(),
+                };
+                println!(
+                    "bound {} {range}: {}",
+                    ee.coef,
+                    match b.active {
+                        Some(side) => format!(
+                            "active ({side}; unconstrained {}; the sigma shown is the unconstrained one)",
+                            g6(b.unconstrained)
+                        ),
+                        None => "inactive".to_string(),
+                    }
+                );
+            }
+        }
         if let Some(out) = &a.out {
             println!("wrote {} (revision {})", out.display(), r.aircraft.revision);
         }

@@ -2,7 +2,8 @@
 //! terms for that coefficient (Klein & Morelli ch. 5), several logs stacked.
 
 use super::data::Prepared;
-use super::regression::{least_squares, LsFit, Prior};
+use super::regression::{bounded_least_squares, least_squares, Bound, BoundState, LsFit, Prior};
+use super::stepwise::{stepwise_with_priors, Candidate, StepwiseOptions};
 use crate::model::{Aircraft, Coef, Monomial};
 
 /// One identified term.
@@ -14,8 +15,37 @@ pub struct TermEstimate {
     /// Standard error if the residuals were white (the textbook formula), for comparison.
     pub sigma_white: f64,
     pub t: f64,
+    /// "lower" or "upper" when the term is held on a bound (its sigma is then the
+    /// unconstrained fit's: see [`bounded_least_squares`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_bound: Option<&'static str>,
     #[serde(skip)]
     pub monomial: Monomial,
+}
+
+/// One step of stepwise term selection.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StepRecord {
+    /// "enter" or "remove".
+    pub action: &'static str,
+    pub term: String,
+    /// Partial F of the term in the fit with it.
+    pub f: f64,
+    /// R^2 and predicted squared error of the model after the step.
+    pub r2: f64,
+    pub pse: f64,
+}
+
+/// A bound on a term and whether the fit holds the term on it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BoundReport {
+    pub term: String,
+    pub lo: Option<f64>,
+    pub hi: Option<f64>,
+    /// "lower", "upper", or None (the fit is inside the bounds).
+    pub active: Option<&'static str>,
+    /// The unconstrained estimate.
+    pub unconstrained: f64,
 }
 
 /// The fit of one coefficient.
@@ -27,8 +57,28 @@ pub struct CoefFit {
     pub rms: f64,
     pub n: usize,
     pub condition: f64,
+    /// Stepwise selection steps (empty when the terms were given).
+    pub stepwise: Vec<StepRecord>,
+    /// Bounds on this coefficient's terms in the fit.
+    pub bounds: Vec<BoundReport>,
     #[serde(skip)]
     pub fit: LsFit,
+}
+
+/// Bounds on a term (either side may be open).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TermBound {
+    pub coef: Coef,
+    pub term: Monomial,
+    pub lo: Option<f64>,
+    pub hi: Option<f64>,
+}
+
+/// Stepwise selection of terms: the options and the candidates beyond the model's own terms.
+#[derive(Debug, Clone)]
+pub struct StepwiseConfig {
+    pub options: StepwiseOptions,
+    pub candidates: Vec<(Coef, Monomial)>,
 }
 
 /// Prior knowledge of a term (from a wind tunnel, Tornado, or an earlier model).
@@ -79,7 +129,13 @@ pub fn fit_terms(
 ) -> CoefFit {
     let y = measured(data, coef);
     let cols: Vec<Vec<f64>> = terms.iter().map(|t| term_column(data, coef, t)).collect();
-    let pr: Vec<Prior> = priors
+    let fit = least_squares(&cols, &y, &priors_of(coef, terms, priors));
+    coef_fit(coef, terms, fit, None, Vec::new())
+}
+
+/// The priors of `coef` on `terms`, indexed by position in `terms`.
+fn priors_of(coef: Coef, terms: &[Monomial], priors: &[TermPrior]) -> Vec<Prior> {
+    priors
         .iter()
         .filter(|p| p.coef == coef)
         .filter_map(|p| {
@@ -89,8 +145,17 @@ pub fn fit_terms(
                 sigma: p.sigma,
             })
         })
-        .collect();
-    let fit = least_squares(&cols, &y, &pr);
+        .collect()
+}
+
+fn coef_fit(
+    coef: Coef,
+    terms: &[Monomial],
+    fit: LsFit,
+    bounded: Option<(Vec<BoundReport>, Vec<BoundState>)>,
+    stepwise: Vec<StepRecord>,
+) -> CoefFit {
+    let (bounds, state) = bounded.unwrap_or_default();
     let terms = terms
         .iter()
         .enumerate()
@@ -100,6 +165,7 @@ pub fn fit_terms(
             sigma: fit.sigma[i],
             sigma_white: fit.sigma_white[i],
             t: fit.theta[i] / fit.sigma[i],
+            at_bound: state.get(i).and_then(|s| s.name()),
             monomial: m.clone(),
         })
         .collect();
@@ -110,8 +176,112 @@ pub fn fit_terms(
         rms: fit.s2.sqrt(),
         n: fit.n,
         condition: fit.condition,
+        stepwise,
+        bounds,
         fit,
     }
+}
+
+/// Fits `terms` of `coef` with priors and bounds (bounds on terms not in `terms` are ignored).
+pub fn fit_terms_bounded(
+    data: &[Prepared],
+    coef: Coef,
+    terms: &[Monomial],
+    priors: &[TermPrior],
+    bounds: &[TermBound],
+) -> Result<CoefFit, String> {
+    let mine: Vec<(usize, &TermBound)> = bounds
+        .iter()
+        .filter(|b| b.coef == coef)
+        .filter_map(|b| terms.iter().position(|t| *t == b.term).map(|i| (i, b)))
+        .collect();
+    if mine.is_empty() {
+        return Ok(fit_terms(data, coef, terms, priors));
+    }
+    let y = measured(data, coef);
+    let cols: Vec<Vec<f64>> = terms.iter().map(|t| term_column(data, coef, t)).collect();
+    let qb: Vec<Bound> = mine
+        .iter()
+        .map(|(i, b)| Bound {
+            index: *i,
+            lo: b.lo.unwrap_or(f64::NEG_INFINITY),
+            hi: b.hi.unwrap_or(f64::INFINITY),
+        })
+        .collect();
+    let r = bounded_least_squares(&cols, &y, &priors_of(coef, terms, priors), &qb)
+        .map_err(|e| format!("{coef}: bounded fit: {e}"))?;
+    let reports = mine
+        .iter()
+        .map(|(i, b)| BoundReport {
+            term: b.term.to_string(),
+            lo: b.lo,
+            hi: b.hi,
+            active: r.state[*i].name(),
+            unconstrained: r.unconstrained.theta[*i],
+        })
+        .collect();
+    Ok(coef_fit(
+        coef,
+        terms,
+        r.fit,
+        Some((reports, r.state)),
+        Vec::new(),
+    ))
+}
+
+/// Chooses the terms of `coef` by stepwise regression from `terms` (the model's) and
+/// `extra` (candidates), then fits the chosen ones with priors and bounds. The constant term
+/// and terms with a prior are always kept (forced); the rest are candidates.
+pub fn fit_stepwise(
+    data: &[Prepared],
+    coef: Coef,
+    terms: &[Monomial],
+    extra: &[Monomial],
+    priors: &[TermPrior],
+    bounds: &[TermBound],
+    opts: &StepwiseOptions,
+) -> Result<CoefFit, String> {
+    let y = measured(data, coef);
+    let mut all: Vec<Monomial> = terms.to_vec();
+    for m in extra {
+        if !all.contains(m) {
+            all.push(m.clone());
+        }
+    }
+    let has_prior = |m: &Monomial| priors.iter().any(|p| p.coef == coef && p.term == *m);
+    let (forced, cands): (Vec<Monomial>, Vec<Monomial>) = all
+        .into_iter()
+        .partition(|m| m.is_constant() || has_prior(m));
+    let forced_cols: Vec<Vec<f64>> = forced.iter().map(|t| term_column(data, coef, t)).collect();
+    let candidates: Vec<Candidate> = cands
+        .iter()
+        .map(|t| Candidate {
+            name: t.to_string(),
+            column: term_column(data, coef, t),
+        })
+        .collect();
+    let r = stepwise_with_priors(
+        &forced_cols,
+        &candidates,
+        &y,
+        &priors_of(coef, &forced, priors),
+        opts,
+    );
+    let mut chosen = forced;
+    chosen.extend(r.selected.iter().map(|&j| cands[j].clone()));
+    let mut f = fit_terms_bounded(data, coef, &chosen, priors, bounds)?;
+    f.stepwise = r
+        .steps
+        .iter()
+        .map(|s| StepRecord {
+            action: s.action.name(),
+            term: s.name.clone(),
+            f: s.f,
+            r2: s.r2,
+            pse: s.pse,
+        })
+        .collect();
+    Ok(f)
 }
 
 /// Equation error for every coefficient that has terms in `ac`.
@@ -123,4 +293,44 @@ pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<C
             (!terms.is_empty()).then(|| fit_terms(data, c, &terms, priors))
         })
         .collect()
+}
+
+/// Equation error with bounds and, optionally, stepwise selection of each coefficient's terms
+/// (from `ac`'s terms and the configured candidates).
+pub fn identify_with(
+    ac: &Aircraft,
+    data: &[Prepared],
+    priors: &[TermPrior],
+    bounds: &[TermBound],
+    stepwise: Option<&StepwiseConfig>,
+) -> Result<Vec<CoefFit>, String> {
+    let mut out = Vec::new();
+    for &c in &Coef::ALL {
+        let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
+        match stepwise {
+            Some(sw) => {
+                let extra: Vec<Monomial> = sw
+                    .candidates
+                    .iter()
+                    .filter(|(k, _)| *k == c)
+                    .map(|(_, m)| m.clone())
+                    .collect();
+                if terms.is_empty() && extra.is_empty() {
+                    continue;
+                }
+                out.push(fit_stepwise(
+                    data,
+                    c,
+                    &terms,
+                    &extra,
+                    priors,
+                    bounds,
+                    &sw.options,
+                )?);
+            }
+            None if terms.is_empty() => {}
+            None => out.push(fit_terms_bounded(data, c, &terms, priors, bounds)?),
+        }
+    }
+    Ok(out)
 }

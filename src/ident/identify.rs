@@ -3,7 +3,9 @@
 //! into a new revision of the model.
 
 use super::data::{prepare, InputModel, Prepared, Smoother};
-use super::equation_error::{fit_terms, identify as ee_identify, CoefFit, TermPrior};
+use super::equation_error::{
+    fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
+};
 use super::output_error::{output_error, OeConfig, OeResult};
 use crate::atmosphere::Atmosphere;
 use crate::ingest::{Between, FlightLog};
@@ -24,6 +26,11 @@ pub struct IdentifyConfig {
     /// None: chosen by the data (see [`choose_input_model`]).
     pub input: Option<InputModel>,
     pub priors: Vec<TermPrior>,
+    /// Bounds on terms of the equation-error fits (a term the equation error holds on a
+    /// bound is held there by output error too).
+    pub bounds: Vec<TermBound>,
+    /// Choose each coefficient's terms by stepwise regression (None: the model's terms).
+    pub stepwise: Option<StepwiseConfig>,
     pub oe: OeConfig,
     pub atmosphere: Atmosphere,
 }
@@ -137,10 +144,18 @@ pub fn run(
         None => choose_input_model(ac, logs, cfg.smoother, cfg.atmosphere)?,
     };
     let data = prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere)?;
-    let ee = ee_identify(ac, &data, &cfg.priors);
-    let mut model = ac.clone();
-    let what = sources.join(" + ");
+    let ee = identify_with(ac, &data, &cfg.priors, &cfg.bounds, cfg.stepwise.as_ref())?;
     let mut changes = Vec::new();
+    // Stepwise: the model's term list becomes the selected terms (new ones start at zero).
+    let base = if cfg.stepwise.is_some() {
+        let (b, ch) = with_terms_of(ac, &ee);
+        changes = ch;
+        b
+    } else {
+        ac.clone()
+    };
+    let mut model = base.clone();
+    let what = sources.join(" + ");
     let set = |changes: &mut Vec<String>,
                model: &mut Aircraft,
                coef: Coef,
@@ -178,8 +193,21 @@ pub fn run(
     }
     let mut oe = None;
     if cfg.method == Method::OutputError {
-        let params: Vec<(Coef, Monomial)> =
-            ac.aero.iter().map(|t| (t.coef, t.term.clone())).collect();
+        // Terms the equation error holds on a bound stay there.
+        let held = |c: Coef, m: &Monomial| {
+            ee.iter().any(|f| {
+                f.coef == c.name()
+                    && f.terms
+                        .iter()
+                        .any(|t| t.monomial == *m && t.at_bound.is_some())
+            })
+        };
+        let params: Vec<(Coef, Monomial)> = base
+            .aero
+            .iter()
+            .filter(|t| !held(t.coef, &t.term))
+            .map(|t| (t.coef, t.term.clone()))
+            .collect();
         let oe_cfg = OeConfig {
             input,
             atmosphere: cfg.atmosphere,
@@ -187,8 +215,9 @@ pub fn run(
         };
         let r =
             output_error(&model, logs, &params, &cfg.priors, &oe_cfg).map_err(|e| e.to_string())?;
-        changes.clear();
-        let mut m2 = ac.clone();
+        changes.retain(|c| c.contains("(stepwise)"));
+        // Held terms keep their equation-error values.
+        let mut m2 = model.clone();
         for e in &r.estimates {
             let coef = Coef::parse(&e.coef).expect("estimates are named by Coef");
             let term = Monomial::parse(&e.term).expect("estimates carry canonical terms");
@@ -243,6 +272,45 @@ pub fn run(
         final_fits,
         data,
     })
+}
+
+/// `ac` with each fitted coefficient's terms replaced by those of its fit: unselected terms
+/// dropped, newly selected ones added (value 0 until identified), and the changes described.
+fn with_terms_of(ac: &Aircraft, ee: &[CoefFit]) -> (Aircraft, Vec<String>) {
+    let mut out = ac.clone();
+    let mut changes = Vec::new();
+    for f in ee {
+        let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
+        let keep = |m: &Monomial| f.terms.iter().any(|t| t.monomial == *m);
+        for t in ac.terms_of(coef).filter(|t| !keep(&t.term)) {
+            changes.push(format!(
+                "{coef} {}: not selected, dropped (stepwise)",
+                t.term
+            ));
+        }
+        out.aero.retain(|t| t.coef != coef || keep(&t.term));
+        for t in &f.terms {
+            if out.term(coef, &t.monomial).is_none() {
+                changes.push(format!("{coef} {}: selected, added (stepwise)", t.monomial));
+                let at = out
+                    .aero
+                    .iter()
+                    .rposition(|a| a.coef == coef)
+                    .map_or(out.aero.len(), |i| i + 1);
+                out.aero.insert(
+                    at,
+                    crate::model::AeroTerm {
+                        coef,
+                        term: t.monomial.clone(),
+                        value: 0.0,
+                        sigma: None,
+                        source: None,
+                    },
+                );
+            }
+        }
+    }
+    (out, changes)
 }
 
 /// Local slope of a coefficient's alpha polynomial at `alpha` (other regressors zero), with

@@ -25,6 +25,9 @@ pub struct LsFit {
     pub condition: f64,
     /// Block length (samples) of the batch-means correction for coloured residuals.
     pub block: usize,
+    /// Residual variance of the fit without priors: a prior of sigma_j enters as a
+    /// pseudo-observation of weight prior_scale / sigma_j^2 (0 without priors).
+    pub prior_scale: f64,
 }
 
 /// A prior on one parameter: value and 1-sigma.
@@ -37,6 +40,17 @@ pub struct Prior {
 
 /// Solves min |X theta - y|^2 (X given column-wise), with optional priors, and the statistics.
 pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
+    least_squares_scaled(cols, y, priors, None)
+}
+
+/// [`least_squares`] with the priors' weighting residual variance given (`prior_scale`)
+/// instead of taken from the fit without priors.
+pub fn least_squares_scaled(
+    cols: &[Vec<f64>],
+    y: &[f64],
+    priors: &[Prior],
+    prior_scale: Option<f64>,
+) -> LsFit {
     let n = y.len();
     let p = cols.len();
     if p == 0 {
@@ -55,16 +69,27 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
             n,
             condition: 1.0,
             block: 1,
+            prior_scale: 0.0,
         };
     }
     // First pass without priors gives the residual variance that weights the priors.
-    let (theta0, r0) = solve(cols, y, &[], 0.0);
-    let res0 = residuals(cols, y, &theta0);
-    let s2_0 = res0.iter().map(|v| v * v).sum::<f64>() / (n.saturating_sub(p)).max(1) as f64;
-    let (theta, r) = if priors.is_empty() {
-        (theta0, r0)
-    } else {
-        solve(cols, y, priors, s2_0.sqrt())
+    let (theta, r, s2_0) = match prior_scale {
+        Some(s2_0) if !priors.is_empty() => {
+            let (t, r) = solve(cols, y, priors, s2_0.sqrt());
+            (t, r, s2_0)
+        }
+        _ => {
+            let (theta0, r0) = solve(cols, y, &[], 0.0);
+            let res0 = residuals(cols, y, &theta0);
+            let s2_0 =
+                res0.iter().map(|v| v * v).sum::<f64>() / (n.saturating_sub(p)).max(1) as f64;
+            if priors.is_empty() {
+                (theta0, r0, s2_0)
+            } else {
+                let (t, r) = solve(cols, y, priors, s2_0.sqrt());
+                (t, r, s2_0)
+            }
+        }
     };
     let res = residuals(cols, y, &theta);
     let rss: f64 = res.iter().map(|v| v * v).sum();
@@ -121,6 +146,7 @@ pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
         n,
         condition: condition_number(cols),
         block,
+        prior_scale: if priors.is_empty() { 0.0 } else { s2_0 },
     }
 }
 
@@ -246,6 +272,372 @@ pub fn condition_number(cols: &[Vec<f64>]) -> f64 {
     }
 }
 
+/// Bounds on one parameter; an open side is infinite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    pub index: usize,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// Where a parameter of a bounded fit ended up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundState {
+    Free,
+    /// Held on its lower bound.
+    Lower,
+    /// Held on its upper bound.
+    Upper,
+}
+
+impl BoundState {
+    pub fn name(self) -> Option<&'static str> {
+        match self {
+            BoundState::Free => None,
+            BoundState::Lower => Some("lower"),
+            BoundState::Upper => Some("upper"),
+        }
+    }
+}
+
+/// A bounded fit and the unconstrained one it started from.
+#[derive(Debug, Clone)]
+pub struct BoundedFit {
+    /// theta within the bounds. The free parameters carry the statistics of the fit with the
+    /// held ones fixed (their sigmas are conditional on the bounds); a parameter held on its
+    /// bound is not estimated by the data, and reports the unconstrained fit's sigma (how far
+    /// the data alone would place it) with no covariance with the others.
+    pub fit: LsFit,
+    pub state: Vec<BoundState>,
+    pub unconstrained: LsFit,
+}
+
+/// Gram matrix [X y]^T [X y] in one pass over the samples (parallel chunks): X^T X (p x p),
+/// X^T y and y^T y.
+pub fn gram(cols: &[Vec<f64>], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
+    use rayon::prelude::*;
+    let p = cols.len();
+    let n = y.len();
+    let w = p + 1;
+    const CHUNK: usize = 8192;
+    let acc = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let mut g = vec![0.0; w * w];
+            let mut row = vec![0.0; w];
+            for i in a..b {
+                for (k, col) in cols.iter().enumerate() {
+                    row[k] = col[i];
+                }
+                row[p] = y[i];
+                for r in 0..w {
+                    let x = row[r];
+                    for s in r..w {
+                        g[r * w + s] += x * row[s];
+                    }
+                }
+            }
+            g
+        })
+        .reduce(
+            || vec![0.0; w * w],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    *x += y;
+                }
+                a
+            },
+        );
+    let xtx = DMatrix::from_fn(p, p, |r, s| acc[r.min(s) * w + r.max(s)]);
+    let xty = (0..p).map(|r| acc[r * w + p]).collect();
+    (xtx, xty, acc[p * w + p])
+}
+
+/// Least squares with priors and bounds: minimises |X theta - y|^2 plus the prior penalty
+/// sum_j (s0 / sigma_j)^2 (theta_j - prior_j)^2 (the same weighting as [`least_squares`])
+/// subject to lo_j <= theta_j <= hi_j. The QP is formed from X^T X once (column-scaled) and
+/// solved by clarabel; its active set is then polished: the held parameters are set exactly on
+/// their bounds, the free ones re-fitted by least squares with them fixed, and the active set
+/// corrected until the KKT conditions hold (free ones inside, held ones pushing outward).
+pub fn bounded_least_squares(
+    cols: &[Vec<f64>],
+    y: &[f64],
+    priors: &[Prior],
+    bounds: &[Bound],
+) -> Result<BoundedFit, String> {
+    let p = cols.len();
+    let unc = least_squares(cols, y, priors);
+    for b in bounds {
+        if b.index >= p {
+            return Err(format!("bound on parameter {} of {p}", b.index));
+        }
+        if b.lo.is_nan() || b.hi.is_nan() || b.lo > b.hi {
+            return Err(format!(
+                "bound on parameter {}: lower {} above upper {}",
+                b.index, b.lo, b.hi
+            ));
+        }
+    }
+    let (lo, hi) = {
+        let mut lo = vec![f64::NEG_INFINITY; p];
+        let mut hi = vec![f64::INFINITY; p];
+        for b in bounds {
+            lo[b.index] = lo[b.index].max(b.lo);
+            hi[b.index] = hi[b.index].min(b.hi);
+        }
+        (lo, hi)
+    };
+    if (0..lo.len()).any(|j| lo[j] > hi[j]) {
+        return Err("bounds on one parameter do not overlap".into());
+    }
+    let inside = |t: &[f64]| (0..p).all(|j| t[j] >= lo[j] && t[j] <= hi[j]);
+    if inside(&unc.theta) {
+        return Ok(BoundedFit {
+            fit: unc.clone(),
+            state: vec![BoundState::Free; p],
+            unconstrained: unc,
+        });
+    }
+    // The QP: 1/2 theta^T P theta + q^T theta, P = X^T X + W, q = -(X^T y + W prior).
+    let (mut pm, xty, _) = gram(cols, y);
+    let mut q: Vec<f64> = xty.iter().map(|v| -v).collect();
+    for pr in priors {
+        let w2 = unc.prior_scale / (pr.sigma * pr.sigma);
+        pm[(pr.index, pr.index)] += w2;
+        q[pr.index] -= w2 * pr.value;
+    }
+    let theta_qp = solve_qp(&pm, &q, &lo, &hi)?;
+    // Active set from the QP: on a bound to a relative tolerance.
+    let scale: Vec<f64> = (0..p)
+        .map(|j| unc.sigma_white[j].max(1e-12 * (1.0 + unc.theta[j].abs())))
+        .collect();
+    let mut state: Vec<BoundState> = (0..p)
+        .map(|j| {
+            if theta_qp[j] - lo[j] <= 1e-6 * scale[j] {
+                BoundState::Lower
+            } else if hi[j] - theta_qp[j] <= 1e-6 * scale[j] {
+                BoundState::Upper
+            } else {
+                BoundState::Free
+            }
+        })
+        .collect();
+    // Polish: exact re-fit of the free set; move parameters in or out of the active set until
+    // the KKT conditions hold (a few passes at most: the QP's set is right but for ties).
+    for _ in 0..(2 * p + 2) {
+        let theta = polished(&pm, &q, &state, &lo, &hi);
+        let grad: Vec<f64> = (0..p)
+            .map(|j| (0..p).map(|k| pm[(j, k)] * theta[k]).sum::<f64>() + q[j])
+            .collect();
+        let gscale: Vec<f64> = (0..p)
+            .map(|j| 1e-9 * (pm[(j, j)] * scale[j] + q[j].abs()).max(f64::MIN_POSITIVE))
+            .collect();
+        // A free parameter outside its bounds is held; a held one whose gradient would pull
+        // it inside is freed.
+        let mut changed = false;
+        for j in 0..p {
+            let new = match state[j] {
+                BoundState::Free if theta[j] < lo[j] => BoundState::Lower,
+                BoundState::Free if theta[j] > hi[j] => BoundState::Upper,
+                BoundState::Lower if grad[j] < -gscale[j] => BoundState::Free,
+                BoundState::Upper if grad[j] > gscale[j] => BoundState::Free,
+                s => s,
+            };
+            if new != state[j] {
+                state[j] = new;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let held: Vec<usize> = (0..p).filter(|&j| state[j] != BoundState::Free).collect();
+    let free: Vec<usize> = (0..p).filter(|&j| state[j] == BoundState::Free).collect();
+    let at = |j: usize| {
+        if state[j] == BoundState::Lower {
+            lo[j]
+        } else {
+            hi[j]
+        }
+    };
+    let mut y_adj = y.to_vec();
+    for &j in &held {
+        let v = at(j);
+        for (r, x) in y_adj.iter_mut().zip(&cols[j]) {
+            *r -= v * x;
+        }
+    }
+    let sub_cols: Vec<Vec<f64>> = free.iter().map(|&j| cols[j].clone()).collect();
+    let sub_priors: Vec<Prior> = priors
+        .iter()
+        .filter_map(|pr| {
+            free.iter().position(|&j| j == pr.index).map(|index| Prior {
+                index,
+                value: pr.value,
+                sigma: pr.sigma,
+            })
+        })
+        .collect();
+    // The same prior weights as the QP's (those of the unconstrained fit).
+    let sub = least_squares_scaled(&sub_cols, &y_adj, &sub_priors, Some(unc.prior_scale));
+    let mut theta = vec![0.0; p];
+    let mut sigma = vec![0.0; p];
+    let mut sigma_white = vec![0.0; p];
+    let mut cov = DMatrix::<f64>::zeros(p, p);
+    for &j in &held {
+        theta[j] = at(j);
+        sigma[j] = unc.sigma[j];
+        sigma_white[j] = unc.sigma_white[j];
+        cov[(j, j)] = unc.sigma[j] * unc.sigma[j];
+    }
+    for (a, &j) in free.iter().enumerate() {
+        theta[j] = sub.theta[a];
+        sigma[j] = sub.sigma[a];
+        sigma_white[j] = sub.sigma_white[a];
+        for (b, &k) in free.iter().enumerate() {
+            cov[(j, k)] = sub.cov[(a, b)];
+        }
+    }
+    let n = y.len();
+    let ybar = y.iter().sum::<f64>() / n.max(1) as f64;
+    let tss: f64 = y.iter().map(|v| (v - ybar).powi(2)).sum();
+    let rss: f64 = sub.residuals.iter().map(|v| v * v).sum();
+    let fit = LsFit {
+        theta,
+        sigma,
+        sigma_white,
+        cov,
+        s2: rss / n.saturating_sub(free.len()).max(1) as f64,
+        r2: if tss > 0.0 { 1.0 - rss / tss } else { 1.0 },
+        n,
+        condition: unc.condition,
+        block: sub.block,
+        prior_scale: unc.prior_scale,
+        residuals: sub.residuals,
+    };
+    Ok(BoundedFit {
+        fit,
+        state,
+        unconstrained: unc,
+    })
+}
+
+/// Minimiser of the QP with the `state` parameters held on their bounds (normal equations of
+/// the free block; the polished solution's statistics come from a least-squares re-fit).
+fn polished(
+    pm: &DMatrix<f64>,
+    q: &[f64],
+    state: &[BoundState],
+    lo: &[f64],
+    hi: &[f64],
+) -> Vec<f64> {
+    let p = q.len();
+    let mut theta = vec![0.0; p];
+    for j in 0..p {
+        match state[j] {
+            BoundState::Lower => theta[j] = lo[j],
+            BoundState::Upper => theta[j] = hi[j],
+            BoundState::Free => {}
+        }
+    }
+    let free: Vec<usize> = (0..p).filter(|&j| state[j] == BoundState::Free).collect();
+    if free.is_empty() {
+        return theta;
+    }
+    let a = DMatrix::from_fn(free.len(), free.len(), |r, c| pm[(free[r], free[c])]);
+    let rhs = nalgebra::DVector::from_fn(free.len(), |r, _| {
+        -q[free[r]]
+            - (0..p)
+                .filter(|&k| state[k] != BoundState::Free)
+                .map(|k| pm[(free[r], k)] * theta[k])
+                .sum::<f64>()
+    });
+    let sol = a
+        .clone()
+        .cholesky()
+        .map(|c| c.solve(&rhs))
+        .or_else(|| a.lu().solve(&rhs));
+    if let Some(sol) = sol {
+        for (r, &j) in free.iter().enumerate() {
+            theta[j] = sol[r];
+        }
+    }
+    theta
+}
+
+/// min 1/2 t^T P t + q^T t subject to lo <= t <= hi, by clarabel, in column-scaled variables
+/// z = d t (d_j = sqrt(P_jj)) so that the solver sees a unit-diagonal P.
+fn solve_qp(pm: &DMatrix<f64>, q: &[f64], lo: &[f64], hi: &[f64]) -> Result<Vec<f64>, String> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    };
+    let p = q.len();
+    let d: Vec<f64> = (0..p)
+        .map(|j| {
+            let v = pm[(j, j)].sqrt();
+            if v > 0.0 && v.is_finite() {
+                v
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    // Upper triangle of the scaled P, column by column.
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for b in 0..p {
+        for a in 0..=b {
+            rowval.push(a);
+            nzval.push(pm[(a, b)] / (d[a] * d[b]));
+        }
+        colptr.push(rowval.len());
+    }
+    let pcsc = CscMatrix::new(p, p, colptr, rowval, nzval);
+    let qs: Vec<f64> = (0..p).map(|j| q[j] / d[j]).collect();
+    // A z + s = b, s >= 0: z_j <= d_j hi_j as row +e_j, z_j >= d_j lo_j as row -e_j.
+    let mut acols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); p];
+    let mut bvec = Vec::new();
+    for j in 0..p {
+        if hi[j].is_finite() {
+            acols[j].push((bvec.len(), 1.0));
+            bvec.push(d[j] * hi[j]);
+        }
+        if lo[j].is_finite() {
+            acols[j].push((bvec.len(), -1.0));
+            bvec.push(-d[j] * lo[j]);
+        }
+    }
+    let m = bvec.len();
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in &acols {
+        for &(r, v) in c {
+            rowval.push(r);
+            nzval.push(v);
+        }
+        colptr.push(rowval.len());
+    }
+    let acsc = CscMatrix::new(m, p, colptr, rowval, nzval);
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let cones = [NonnegativeConeT(m)];
+    let mut solver = DefaultSolver::new(&pcsc, &qs, &acsc, &bvec, &cones, settings)
+        .map_err(|e| format!("clarabel: {e:?}"))?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        s => return Err(format!("clarabel status {s:?}")),
+    }
+    Ok((0..p).map(|j| solver.solution.x[j] / d[j]).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -296,6 +688,129 @@ mod tests {
             (f.theta[0] + f.theta[1] - 3.0).abs() < 1e-3,
             "{:?}",
             f.theta
+        );
+    }
+    #[test]
+    fn a_bound_holds_a_violating_parameter_and_refits_the_rest() {
+        // y = 0.2 + 1.5 x1 + 0.4 x2 + noise, x2 correlated with x1; bound theta_2 <= 0.
+        let n = 3000;
+        let e = crate::ident::smooth::tests_noise(n, 0.05, 5);
+        let z = crate::ident::smooth::tests_noise(n, 1.0, 6);
+        let x1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.011).sin()).collect();
+        let x2: Vec<f64> = (0..n).map(|i| 0.6 * x1[i] + 0.8 * z[i]).collect();
+        let x3: Vec<f64> = (0..n).map(|i| (i as f64 * 0.023).cos()).collect();
+        let ones = vec![1.0; n];
+        let y: Vec<f64> = (0..n)
+            .map(|i| 0.2 + 1.5 * x1[i] + 0.4 * x2[i] - 0.7 * x3[i] + e[i])
+            .collect();
+        let cols = vec![ones.clone(), x1.clone(), x2.clone(), x3.clone()];
+        let bounds = [
+            Bound {
+                index: 2,
+                lo: f64::NEG_INFINITY,
+                hi: 0.0,
+            },
+            // Inactive: x3's coefficient stays free.
+            Bound {
+                index: 3,
+                lo: -5.0,
+                hi: 5.0,
+            },
+        ];
+        let b = bounded_least_squares(&cols, &y, &[], &bounds).unwrap();
+        assert!(
+            b.unconstrained.theta[2] > 0.3,
+            "{:?}",
+            b.unconstrained.theta
+        );
+        assert_eq!(
+            b.state,
+            vec![
+                BoundState::Free,
+                BoundState::Free,
+                BoundState::Upper,
+                BoundState::Free
+            ]
+        );
+        assert_eq!(b.fit.theta[2], 0.0);
+        // Analytic: theta_2 fixed at 0, the rest by least squares on the remaining columns.
+        let exact = least_squares(&[ones.clone(), x1.clone(), x3.clone()], &y, &[]);
+        for (k, j) in [0, 1, 3].iter().enumerate() {
+            let (a, b_) = (b.fit.theta[*j], exact.theta[k]);
+            assert!(
+                (a - b_).abs() < 1e-10 * (1.0 + b_.abs()),
+                "{j}: {a} vs {b_}"
+            );
+            assert!((b.fit.sigma[*j] - exact.sigma[k]).abs() < 1e-9 * exact.sigma[k]);
+        }
+        // x1 absorbs what x2 was not allowed to carry: 1.5 + 0.4 * 0.6.
+        assert!((b.fit.theta[1] - 1.74).abs() < 0.05, "{}", b.fit.theta[1]);
+        // The held parameter reports its unconstrained sigma and no covariance.
+        assert_eq!(b.fit.sigma[2], b.unconstrained.sigma[2]);
+        assert_eq!(b.fit.cov[(1, 2)], 0.0);
+        assert!((b.fit.r2 - exact.r2).abs() < 1e-12);
+        // A bound at the unconstrained side changes nothing.
+        let loose = bounded_least_squares(
+            &cols,
+            &y,
+            &[],
+            &[Bound {
+                index: 2,
+                lo: 0.0,
+                hi: f64::INFINITY,
+            }],
+        )
+        .unwrap();
+        assert_eq!(loose.state, vec![BoundState::Free; 4]);
+        assert_eq!(loose.fit.theta, loose.unconstrained.theta);
+    }
+
+    #[test]
+    fn bounds_with_priors_match_the_fixed_parameter_solution() {
+        // Two bounds active at once, and a prior on a free parameter: the bounded solution is
+        // the prior-weighted least squares of the free parameters with the held ones fixed.
+        let n = 2000;
+        let e = crate::ident::smooth::tests_noise(n, 0.02, 8);
+        let x1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.007).sin()).collect();
+        let x2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.019).cos()).collect();
+        let x3: Vec<f64> = (0..n).map(|i| x1[i] * x2[i]).collect();
+        let y: Vec<f64> = (0..n)
+            .map(|i| 1.0 * x1[i] - 2.0 * x2[i] + 0.5 * x3[i] + e[i])
+            .collect();
+        let cols = vec![x1.clone(), x2.clone(), x3.clone()];
+        let priors = [Prior {
+            index: 2,
+            value: 0.45,
+            sigma: 0.01,
+        }];
+        let bounds = [
+            Bound {
+                index: 0,
+                lo: f64::NEG_INFINITY,
+                hi: 0.8,
+            },
+            Bound {
+                index: 1,
+                lo: -1.5,
+                hi: f64::INFINITY,
+            },
+        ];
+        let b = bounded_least_squares(&cols, &y, &priors, &bounds).unwrap();
+        assert_eq!(
+            b.state,
+            vec![BoundState::Upper, BoundState::Lower, BoundState::Free]
+        );
+        assert_eq!((b.fit.theta[0], b.fit.theta[1]), (0.8, -1.5));
+        let y_adj: Vec<f64> = (0..n).map(|i| y[i] - 0.8 * x1[i] + 1.5 * x2[i]).collect();
+        // The prior's weight is set by the residual variance of the full unconstrained fit.
+        let w2 = b.unconstrained.prior_scale / (0.01 * 0.01);
+        let sxx: f64 = x3.iter().map(|v| v * v).sum();
+        let sxy: f64 = x3.iter().zip(&y_adj).map(|(a, b)| a * b).sum();
+        let expect = (sxy + w2 * 0.45) / (sxx + w2);
+        assert!(
+            (b.fit.theta[2] - expect).abs() < 1e-10,
+            "{} vs {expect}",
+            b.fit.theta[2]
         );
     }
 }

@@ -1,0 +1,213 @@
+//! `mavid identify --stepwise / --candidate / --bound` from the command line: the JSON keys,
+//! the written revision, and errors that name the flag and the reason.
+
+mod common;
+
+use common::shared;
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn mavid(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(o: &Output) -> Value {
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn base_args<'a>(truth: &'a str, log: &'a str) -> Vec<&'a str> {
+    vec![
+        "identify", truth, "--log", log, "--method", "ee", "--to", "45", "--json",
+    ]
+}
+
+fn terms_of(c: &Value) -> Vec<String> {
+    c["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["term"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn stepwise_reports_its_steps_and_writes_only_the_selected_terms() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("stepwise.toml");
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let log = shared("flight_tests/clean.csv");
+    let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
+    let mut args = base_args(t, l);
+    args.extend([
+        "--stepwise",
+        "--candidate",
+        "Cm:alpha_dot_hat",
+        "--candidate",
+        "Cn:p_hat",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let o = mavid(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = json(&o);
+    let (model, _) = mavid::model::load(&out).unwrap();
+    for (coef, c) in v["coefficients"].as_object().unwrap() {
+        let steps = c["stepwise"].as_array().unwrap();
+        assert!(!steps.is_empty(), "{coef}");
+        let mut net: Vec<String> = Vec::new();
+        let mut last_pse = f64::INFINITY;
+        for s in steps {
+            let term = s["term"].as_str().unwrap().to_string();
+            let f = s["f"].as_f64().unwrap();
+            let pse = s["pse"].as_f64().unwrap();
+            match s["action"].as_str().unwrap() {
+                "enter" => {
+                    // An entry passes F-to-enter and lowers the predicted squared error.
+                    assert!(f >= 4.0, "{coef} {term}: F {f}");
+                    assert!(pse < last_pse, "{coef} {term}: PSE {pse} after {last_pse}");
+                    net.push(term);
+                }
+                "remove" => {
+                    assert!(f < 3.9, "{coef} {term}: F {f}");
+                    net.retain(|x| *x != term);
+                }
+                a => panic!("{coef}: action {a}"),
+            }
+            last_pse = pse;
+        }
+        // The terms are the constant (always kept) and the net selection, and the written
+        // revision has exactly these.
+        let mut terms = terms_of(c);
+        terms.retain(|x| x != "1");
+        net.sort();
+        terms.sort();
+        assert_eq!(terms, net, "{coef}");
+        let coef = mavid::model::Coef::parse(coef).unwrap();
+        let mut written: Vec<String> = model.terms_of(coef).map(|t| t.term.to_string()).collect();
+        let mut listed = terms_of(c);
+        written.sort();
+        listed.sort();
+        assert_eq!(written, listed, "{coef}");
+    }
+    // The primary derivatives are all selected on the clean flight.
+    for (coef, term) in [
+        ("Cm", "q_hat"),
+        ("Cm", "de_sym"),
+        ("Cl", "beta"),
+        ("Cl", "p_hat"),
+        ("Cl", "de_asy"),
+        ("Cn", "beta"),
+        ("Cn", "r_hat"),
+        ("Cn", "dr"),
+    ] {
+        assert!(
+            terms_of(&v["coefficients"][coef]).contains(&term.to_string()),
+            "{coef} {term}"
+        );
+    }
+    // The constant of Cm is kept though it is no candidate.
+    assert!(terms_of(&v["coefficients"]["Cm"]).contains(&"1".to_string()));
+    // A dropped term is recorded in the history.
+    let hist = model.history.last().unwrap();
+    assert!(
+        hist.changes.iter().any(|c| c.contains("(stepwise)")),
+        "{hist:?}"
+    );
+}
+
+#[test]
+fn a_bound_holds_pitch_damping_and_is_reported_active() {
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let log = shared("flight_tests/clean.csv");
+    let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
+    let free = mavid(&base_args(t, l));
+    assert_eq!(free.status.code(), Some(0), "{}", stderr(&free));
+    let free = json(&free);
+    let q_free = free["coefficients"]["Cm"]["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["term"] == "q_hat")
+        .unwrap()["value"]
+        .as_f64()
+        .unwrap();
+    // The flight says about -6.1: a bound at -7 must hold it there.
+    assert!(q_free > -7.0);
+    let mut args = base_args(t, l);
+    args.extend(["--bound", "Cm:q_hat::-7", "--bound", "Cn:r_hat:-1:0"]);
+    let o = mavid(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = json(&o);
+    let cm = &v["coefficients"]["Cm"];
+    let q = cm["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["term"] == "q_hat")
+        .unwrap();
+    assert_eq!(q["value"].as_f64().unwrap(), -7.0);
+    assert!(q["sigma"].as_f64().unwrap() > 0.0);
+    let b = &cm["bounds"][0];
+    assert_eq!(b["term"], "q_hat");
+    assert_eq!(b["active"], "upper");
+    assert!(b["lo"].is_null());
+    assert_eq!(b["hi"].as_f64().unwrap(), -7.0);
+    assert!((b["unconstrained"].as_f64().unwrap() - q_free).abs() < 1e-12);
+    // Inside its bounds, Cn r_hat is free and unchanged.
+    let bn = &v["coefficients"]["Cn"]["bounds"][0];
+    assert!(bn["active"].is_null());
+    assert_eq!(
+        v["coefficients"]["Cn"]["terms"],
+        free["coefficients"]["Cn"]["terms"]
+    );
+    // Holding q_hat costs fit.
+    assert!(cm["r2"].as_f64().unwrap() < free["coefficients"]["Cm"]["r2"].as_f64().unwrap());
+}
+
+#[test]
+fn bad_bounds_and_candidates_are_refused_with_the_reason() {
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let log = shared("flight_tests/clean.csv");
+    let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
+    for (flag, value, says) in [
+        ("--bound", "Cm:q_hat:x:", "LO 'x' is not a finite number"),
+        ("--bound", "Cm:q_hat:1:0", "LO 1 is above HI 0"),
+        ("--bound", "Cm:q_hat::", "give LO, HI or both"),
+        ("--bound", "Cm:q_hat", "expected COEF:TERM:LO:HI"),
+        ("--bound", "Cx:alpha::0", "unknown coefficient 'Cx'"),
+        ("--bound", "Cm:foo::0", "term 'foo'"),
+        (
+            "--bound",
+            "Cm:alpha_dot_hat::0",
+            "Cm has no term alpha_dot_hat",
+        ),
+        ("--candidate", "Cm:bogus", "term 'bogus'"),
+        ("--candidate", "Cm", "expected COEF:TERM"),
+    ] {
+        let o = mavid(&[
+            "identify",
+            t,
+            "--log",
+            l,
+            "--method",
+            "ee",
+            "--stepwise",
+            flag,
+            value,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        let e = stderr(&o);
+        assert!(
+            e.contains(&format!("{flag} {value}")) && e.contains(says),
+            "{flag} {value}: {e}"
+        );
+    }
+}
