@@ -61,6 +61,11 @@ pub struct ValidateArgs {
     /// Exit with status 1 when the overall Theil U is above this.
     #[arg(long)]
     pub max_theil: Option<f64>,
+    /// Fly the model in still air. By default it flies through the wind the log shows
+    /// (derivative of n, e, d minus the air-relative velocity), so a steady wind or
+    /// turbulence does not count as model error.
+    #[arg(long)]
+    pub still_air: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -123,6 +128,8 @@ pub fn run(a: &ValidateArgs) -> Status {
         atmosphere: Atmosphere::Standard1976,
         substeps: a.substeps,
         window: a.window,
+        wind_from_log: !a.still_air,
+        ..ValidateOptions::default()
     };
     let r = match validate(&ac, &logs, &vopts) {
         Ok(r) => r,
@@ -222,11 +229,23 @@ fn to_json(r: &ValidateReport, a: &ValidateArgs, sources: &[String]) -> Value {
         "coefficients": coefs,
         "windows": windows,
         "conditions": conditions,
+        "wind": r.wind.iter().map(|(rms, used)| json!({"fluctuation_rms": num(*rms), "used": used})).collect::<Vec<_>>(),
         "out": a.out.as_ref().map(|p| p.display().to_string()),
     })
 }
 
 fn print_human(r: &ValidateReport, a: &ValidateArgs) {
+    for (i, (rms, used)) in r.wind.iter().enumerate() {
+        println!(
+            "log {}: wind fluctuation {rms:.2} m/s RMS: {}",
+            i + 1,
+            if *used {
+                "the model flies through the log's wind"
+            } else {
+                "still air"
+            }
+        );
+    }
     println!(
         "input reconstruction: {}{}; {}",
         r.input.between.name(),

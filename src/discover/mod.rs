@@ -782,7 +782,7 @@ pub fn discover(
                 });
                 continue;
             }
-            let mut any = false;
+            let mut found_here = Vec::new();
             for p in c.params.iter_mut() {
                 let (limit, unit, what_s) = match p.0.as_str() {
                     "b_p" | "b_q" | "b_r" => (th.gyro, "rad/s", "gyro bias"),
@@ -792,9 +792,8 @@ pub fn discover(
                 };
                 let significant = p.1.abs() > 4.0 * p.2 && p.1.abs() > limit;
                 if significant {
-                    any = true;
                     let channel = p.0.split('_').nth(1).unwrap_or("").to_string();
-                    effects.push(Effect {
+                    found_here.push(Effect {
                         name: format!("{channel} sensor {what_s}"),
                         coef: String::new(),
                         term: String::new(),
@@ -814,9 +813,41 @@ pub fn discover(
                     p.1 = 0.0;
                 }
             }
-            if any {
-                *log = compat::correct(log, &c);
+            if found_here.is_empty() {
+                continue;
+            }
+            // Confirmation: the corrected log must validate the model better.
+            let corrected = compat::correct(log, &c);
+            let vin = DiscoverOptions {
+                input: Some(input),
+                ..opts.clone()
+            };
+            let r_raw = validate(base, std::slice::from_ref(log), &vin)?;
+            let r_cor = validate(base, std::slice::from_ref(&corrected), &vin)?;
+            let red = (r_raw.overall_theil - r_cor.overall_theil) / r_raw.overall_theil.max(f64::MIN_POSITIVE);
+            let t = paired_t(&r_raw, &r_cor);
+            if red >= opts.min_gap_reduction && t <= -opts.gap_t {
+                for mut e in found_here {
+                    e.evidence.gap_reduction = red;
+                    e.evidence.gap_t = t;
+                    effects.push(e);
+                }
+                *log = corrected;
                 logs_unchanged = false;
+            } else {
+                for e in found_here {
+                    rejected.push(Rejected {
+                        name: e.name,
+                        coef: String::new(),
+                        term: String::new(),
+                        reason: format!(
+                            "{:.5} +- {:.1e} from data compatibility, but correcting the log changes the validation gap by {:+.1} % (paired t {t:.1})",
+                            e.value,
+                            e.sigma,
+                            -100.0 * red
+                        ),
+                    });
+                }
             }
         }
     }

@@ -41,6 +41,7 @@
 pub mod locate;
 mod sim;
 pub mod stats;
+pub mod wind;
 
 use crate::atmosphere::Atmosphere;
 use crate::ident::data::{InputModel, Smoother};
@@ -74,6 +75,13 @@ pub struct ValidateOptions {
     pub substeps: usize,
     /// Length (s) of the windows used to locate the disagreement.
     pub window: f64,
+    /// Fly the model through the wind the log shows (see [`wind`]): position derivative
+    /// minus air-relative velocity, when the log has n, e, d. Turbulence then stops counting
+    /// as model error (its translational part).
+    pub wind_from_log: bool,
+    /// ... when the estimate fluctuates by more than this RMS (m/s); below it the log is
+    /// taken as still air (the estimate's noise would only add error).
+    pub wind_min_rms: f64,
 }
 
 impl Default for ValidateOptions {
@@ -84,6 +92,8 @@ impl Default for ValidateOptions {
             atmosphere: Atmosphere::Standard1976,
             substeps: 5,
             window: 2.0,
+            wind_from_log: true,
+            wind_min_rms: 0.3,
         }
     }
 }
@@ -181,6 +191,9 @@ pub struct ValidateReport {
     pub diverged: bool,
     /// The input model used.
     pub input: InputModel,
+    /// Per log: fluctuation RMS of the wind estimate (m/s) and whether the model flew
+    /// through it.
+    pub wind: Vec<(f64, bool)>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -333,6 +346,7 @@ pub fn validate(
         reinit_times,
         diverged,
         input,
+        wind: flights.iter().map(|f| (f.wind_rms, f.wind_used)).collect(),
     })
 }
 

@@ -42,6 +42,9 @@ pub(super) struct Flight {
     pub reinit_times: Vec<f64>,
     pub diverged: bool,
     pub cond: CondSignals,
+    /// Fluctuation RMS of the log's wind estimate (m/s) and whether the model flew through it.
+    pub wind_rms: f64,
+    pub wind_used: bool,
 }
 
 /// Columns the simulation reads.
@@ -120,6 +123,26 @@ pub(super) fn fly(
         (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
         _ => vec![100.0; n],
     };
+    // The log's wind, used when it fluctuates more than the estimate's own noise: a steady
+    // wind changes nothing the comparison sees, and in still air the estimate is only noise.
+    let estimate = if opts.wind_from_log {
+        super::wind::from_log(log, dt)
+    } else {
+        None
+    };
+    let wind_rms = estimate
+        .as_ref()
+        .map_or(0.0, |(w, _)| super::wind::fluctuation_rms(w));
+    let wind = estimate.filter(|_| wind_rms > opts.wind_min_rms);
+    let wind_used = wind.is_some();
+    let air_at = |i: usize| match &wind {
+        Some((w, r)) => Air {
+            wind_ned: w[i],
+            wind_ned_dot: r[i],
+            gust_rates: Vector3::zeros(),
+        },
+        None => Air::default(),
+    };
     let start = |i: usize| {
         InitialCondition {
             v: smooth[0][i],
@@ -135,7 +158,7 @@ pub(super) fn fly(
             east: 0.0,
             altitude: alt[i],
         }
-        .state(Vector3::zeros())
+        .state(air_at(i).wind_ned)
         .to_vec()
     };
     let per = opts
@@ -143,7 +166,6 @@ pub(super) fn fly(
         .map(|r| ((r / dt).round() as usize).max(1))
         .unwrap_or(usize::MAX);
     let plant = Plant::new(ac, opts.atmosphere);
-    let air = Air::default();
     let h = dt / substeps as f64;
     let mut simulated = vec![vec![0.0; n]; NCH];
     let mut reinit_times = Vec::new();
@@ -157,7 +179,15 @@ pub(super) fn fly(
             dead = false;
             reinit_times.push(t[i]);
         } else if !dead {
+            let (a0, a1) = (air_at(i - 1), air_at(i));
             for j in 0..substeps {
+                // The wind varies linearly over the sample interval.
+                let f = (j as f64 + 0.5) / substeps as f64;
+                let air = Air {
+                    wind_ned: a0.wind_ned + (a1.wind_ned - a0.wind_ned) * f,
+                    wind_ned_dot: a0.wind_ned_dot + (a1.wind_ned_dot - a0.wind_ned_dot) * f,
+                    gust_rates: Vector3::zeros(),
+                };
                 x = rk4_step(&plant, &x, &surfaces[(i - 1) * substeps + j], &air, h);
             }
         }
@@ -167,7 +197,7 @@ pub(super) fn fly(
             let ok_state = x.iter().all(|v| v.is_finite())
                 && opts.atmosphere.density_checked(-x[ix::N + 2]).is_ok();
             if ok_state {
-                let s = Sample::of(&plant, t[i], &x, &surf, &air);
+                let s = Sample::of(&plant, t[i], &x, &surf, &air_at(i));
                 let o = [
                     s.v, s.alpha, s.beta, s.p, s.q, s.r, s.phi, s.theta, s.ax, s.ay, s.az,
                 ];
@@ -214,5 +244,7 @@ pub(super) fn fly(
         reinit_times,
         diverged,
         cond,
+        wind_rms,
+        wind_used,
     })
 }
