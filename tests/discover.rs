@@ -169,14 +169,22 @@ fn side_force_and_yaw_bias() {
     assert_found(&r, "side-force bias", 0.01);
 }
 
+/// Two effects in light turbulence: a 60 ms control delay and propwash on the elevator. (Rate
+/// damping is the wrong thing to hide here: the aerodynamics see body rates minus gust rates,
+/// which no log records, so rate derivatives from a turbulent flight are biased; see the
+/// identification notes on turbulent.csv.)
 #[test]
 fn two_effects_in_turbulence() {
     let mut t = truth();
     set(&mut t, Coef::Cm, "de_sym*thr", -1.2);
-    let mut base = truth();
-    remove(&mut base, Coef::Cm, "q_hat");
-    let r = run(&base, flight(&t, 17, Turbulence::Light, LoggedSurfaces::Positions), "two effects, light turbulence");
-    assert_found(&r, "pitch damping", -6.0391);
+    t.actuators.delay = Some(0.06);
+    let base = truth();
+    let r = run(
+        &base,
+        flight(&t, 17, Turbulence::Light, LoggedSurfaces::Commands),
+        "delay and propwash, light turbulence",
+    );
+    assert_found(&r, "delay", 0.06);
     assert_found(&r, "propwash on the elevator", -1.2);
 }
 

@@ -859,9 +859,55 @@ pub fn discover(
         let (tau, s0, s1) = scan_delay(&model, &logs, input, opts)?;
         let dt = logs[0].t()[1] - logs[0].t()[0];
         let rel = (s0 - s1) / s0.max(f64::MIN_POSITIVE);
+        // Refinement and confirmation by validation: the gap at the scanned delay and one
+        // and two samples either side, a parabola through the best three; the delay must
+        // lower the gap significantly against none.
+        let inp_d = InputModel {
+            actuators: true,
+            ..input
+        };
+        let vd = DiscoverOptions {
+            input: Some(inp_d),
+            ..opts.clone()
+        };
+        let base_delay = model.actuators.delay.unwrap_or(0.0);
+        let at = |d: f64| -> Result<crate::validate::ValidateReport> {
+            let mut a = model.clone();
+            a.actuators.delay = Some(base_delay + d).filter(|x| *x > 0.0);
+            validate(&a, &logs, &vd)
+        };
+        let mut tau = tau;
+        let mut confirm = None;
         if tau >= 0.5 * dt && rel > 0.05 {
+            progress("control path: refining the delay by validation");
+            let r0 = at(0.0)?;
+            let grid: Vec<f64> = (-2..=2)
+                .map(|k| tau + k as f64 * dt)
+                .filter(|d| *d > 0.0)
+                .collect();
+            let mut gaps = Vec::new();
+            for &d in &grid {
+                gaps.push(at(d)?.overall_theil);
+            }
+            let kb = (0..gaps.len())
+                .min_by(|a, b| gaps[*a].total_cmp(&gaps[*b]))
+                .expect("a delay grid");
+            tau = grid[kb];
+            if kb > 0 && kb + 1 < gaps.len() {
+                let den = gaps[kb - 1] - 2.0 * gaps[kb] + gaps[kb + 1];
+                if den > 0.0 {
+                    tau += (0.5 * (gaps[kb - 1] - gaps[kb + 1]) / den).clamp(-0.5, 0.5) * dt;
+                }
+            }
+            let r1 = at(tau)?;
+            let red = (r0.overall_theil - r1.overall_theil) / r0.overall_theil.max(f64::MIN_POSITIVE);
+            confirm = Some((red, paired_t(&r0, &r1)));
+        }
+        let confirmed = confirm.is_some_and(|(red, t)| red >= opts.min_gap_reduction && t <= -opts.gap_t);
+        if confirmed {
+            let (red, t) = confirm.expect("confirmed");
             let mut trial = model.clone();
-            trial.actuators.delay = Some(model.actuators.delay.unwrap_or(0.0) + tau);
+            trial.actuators.delay = Some(base_delay + tau);
             effects.push(Effect {
                 name: "control delay (surface commands)".into(),
                 coef: String::new(),
@@ -872,9 +918,10 @@ pub fn discover(
                 previous: model.actuators.delay,
                 evidence: Evidence {
                     residual_reduction: rel,
+                    gap_reduction: red,
+                    gap_t: t,
                     method: format!(
-                        "delay scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at {:.0} ms)",
-                        tau * 1e3
+                        "delay scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at the best), refined by validation",
                     ),
                     ..Evidence::default()
                 },
@@ -894,11 +941,19 @@ pub fn discover(
                 name: "control delay (surface commands)".into(),
                 coef: String::new(),
                 term: String::new(),
-                reason: format!(
-                    "best delay {:.0} ms lowers the moment misfit by {:.1} % only",
-                    tau * 1e3,
-                    100.0 * rel
-                ),
+                reason: match confirm {
+                    None => format!(
+                        "best delay {:.0} ms lowers the moment misfit by {:.1} % only",
+                        tau * 1e3,
+                        100.0 * rel
+                    ),
+                    Some((red, t)) => format!(
+                        "a delay of {:.0} ms lowers the moment misfit by {:.1} % but changes the validation gap by {:+.1} % (paired t {t:.1})",
+                        tau * 1e3,
+                        100.0 * rel,
+                        -100.0 * red
+                    ),
+                },
             });
         }
     }
