@@ -16,13 +16,15 @@ use std::path::PathBuf;
 /// Validate a model against flight logs: fly it with the logged surfaces and throttle, compare
 /// with the logged states, and say where and under which conditions the two disagree.
 ///
-/// Per channel (V, alpha, beta, p, q, r, phi, theta, ax, ay, az): RMS error, Theil U, R^2 and
-/// fit % = 100 (1 - ||e|| / ||y - mean y||). Theil U = rms(e) / (rms(y) + rms(yhat)) with y and
-/// yhat taken about the log's measured mean (so trim values such as V = 13 m/s do not make it
-/// small); 0 is a perfect match, 1 none. The overall Theil U is the mean of the eleven channel
-/// U's; the noise floor is the U measurement noise alone would give. Also the equation-error
-/// residual of each coefficient, the worst time windows and the flight conditions (throttle,
-/// alpha, sideslip, roll rate, control inputs) where the error concentrates.
+/// Per channel (V, alpha, beta, p, q, r, phi, theta, ax, ay, az): RMS error, R^2 and fit % =
+/// 100 (1 - ||e|| / ||y - mean y||) against the logged signal, and Theil's inequality
+/// coefficient U = rms(e) / (rms(y) + rms(yhat)) with y the Fourier-smoothed logged signal and
+/// y, yhat both taken about the log's measured mean (so trim values such as V = 13 m/s do not
+/// make U small, and sensor noise does not set it); 0 is a perfect match, 1 none. The overall
+/// Theil U is the mean of the eleven channel U's; the noise floor is the U the noise left in
+/// the smoothed log alone would give. Also the equation-error residual of each coefficient,
+/// the worst time windows and the flight conditions (throttle, alpha, sideslip, roll rate,
+/// control inputs) where the error concentrates.
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
     pub aircraft: PathBuf,
@@ -141,12 +143,10 @@ pub fn run(a: &ValidateArgs) -> Status {
     }
     match a.max_theil {
         Some(m) if r.overall_theil > m || r.overall_theil.is_nan() => {
-            if !a.json {
-                println!(
-                    "overall Theil U {:.4} is above --max-theil {m}",
-                    r.overall_theil
-                );
-            }
+            eprintln!(
+                "mavid: overall Theil U {:.4} is above --max-theil {m}",
+                r.overall_theil
+            );
             Status::Failed
         }
         _ => Status::Success,
@@ -227,7 +227,11 @@ fn to_json(r: &ValidateReport, a: &ValidateArgs, sources: &[String]) -> Value {
 }
 
 fn print_human(r: &ValidateReport, a: &ValidateArgs) {
-    println!(
+    use std::fmt::Write as _;
+    use std::io::Write as _;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
         "input reconstruction: {}{}; {}",
         r.input.between.name(),
         if r.input.actuators {
@@ -246,7 +250,10 @@ fn print_human(r: &ValidateReport, a: &ValidateArgs) {
         }
     );
     if r.diverged {
-        println!("the simulation diverged at least once (last output held until the next start)");
+        let _ = writeln!(
+            o,
+            "the simulation diverged at least once (its last output is held until the next start)"
+        );
     }
     let rows: Vec<Vec<String>> = r
         .channels
@@ -263,19 +270,21 @@ fn print_human(r: &ValidateReport, a: &ValidateArgs) {
             ]
         })
         .collect();
-    print!(
-        "{}",
-        table(
-            &["channel", "units", "RMS", "Theil U", "R^2", "fit %", "noise U"],
-            &rows
-        )
-    );
-    println!(
-        "overall Theil U {:.4} (noise floor {:.4})",
+    o.push_str(&table(
+        &[
+            "channel", "units", "RMS", "Theil U", "R^2", "fit %", "noise U",
+        ],
+        &rows,
+    ));
+    let _ = writeln!(
+        o,
+        "overall Theil U {:.4} (noise floor {:.4})\n",
         r.overall_theil, r.overall_noise_floor
     );
-    println!();
-    println!("equation-error residual (measured coefficient minus the model's):");
+    let _ = writeln!(
+        o,
+        "equation-error residual (measured coefficient minus the model's; spread = RMS of the measured coefficient about its mean):"
+    );
     let rows: Vec<Vec<String>> = r
         .coefficients
         .iter()
@@ -288,38 +297,52 @@ fn print_human(r: &ValidateReport, a: &ValidateArgs) {
             ]
         })
         .collect();
-    print!("{}", table(&["coef", "RMS", "spread", "R^2"], &rows));
-    println!();
-    println!("worst windows:");
+    o.push_str(&table(&["coef", "RMS", "spread", "R^2"], &rows));
+    let _ = writeln!(
+        o,
+        "\nworst windows (share of the total normalised squared error):"
+    );
     let rows: Vec<Vec<String>> = r
         .windows
         .iter()
         .take(5)
         .map(|w| {
+            let mut conds = w.conditions.iter().take(3).cloned().collect::<Vec<_>>();
+            if w.conditions.len() > 3 {
+                conds.push(format!("+{} more", w.conditions.len() - 3));
+            }
             vec![
-                format!("{:.2} - {:.2}", w.start, w.end),
+                if r.log_starts.len() > 1 {
+                    format!("log {}: {:.2} - {:.2}", w.log, w.start, w.end)
+                } else {
+                    format!("{:.2} - {:.2}", w.start, w.end)
+                },
                 format!("{:.1}", 100.0 * w.share),
                 format!("{:.4}", w.theil),
                 w.channels.join(", "),
-                w.conditions.join(", "),
+                conds.join(", "),
             ]
         })
         .collect();
-    print!(
-        "{}",
-        table(
-            &["t (s)", "share %", "Theil U", "channels", "conditions"],
-            &rows
-        )
-    );
-    println!();
-    println!("where the error concentrates:");
+    o.push_str(&table(
+        &["t (s)", "share %", "Theil U", "channels", "conditions"],
+        &rows,
+    ));
+    let _ = writeln!(o, "\nwhere the error concentrates:");
+    if r.conditions.iter().all(|c| c.ratio < 1.5) {
+        let _ = writeln!(
+            o,
+            "  no flight condition stands out (every one within 1.5x of the rest of the flight)"
+        );
+    }
     for c in &r.conditions {
-        println!("  {}", c.text);
+        let _ = writeln!(o, "  {}", c.text);
     }
     if let Some(out) = &a.out {
-        println!("wrote {}", out.display());
+        let _ = writeln!(o, "wrote {}", out.display());
     }
+    // A closed pipe (`| head`) is not worth a panic.
+    let _ = std::io::stdout().lock().write_all(o.as_bytes());
 }
 
 /// CSV of the measured and simulated time histories.

@@ -197,25 +197,21 @@ pub(super) fn findings(e: &Errors, conds: &[Condition]) -> Vec<ConditionFinding>
         };
         let secs = n_in as f64 * dt_mean;
         let chans = e.dominant(inside.iter().copied());
-        let text = if ratio >= 1.0 {
+        let what = format!("{} ({}; {secs:.1} s of {total_s:.1} s)", c.name, c.label);
+        let text = if ratio >= 1.25 {
             format!(
-                "error {} larger at {} ({}; {secs:.1} s of {total_s:.1} s){}",
+                "error {} larger at {what}{}",
                 times(ratio),
-                c.name,
-                c.label,
                 if chans.is_empty() {
                     String::new()
                 } else {
                     format!(", mostly in {}", chans.join(", "))
                 }
             )
+        } else if ratio <= 0.8 {
+            format!("error {} smaller at {what}", times(1.0 / ratio))
         } else {
-            format!(
-                "error {} smaller at {} ({}; {secs:.1} s of {total_s:.1} s)",
-                times(1.0 / ratio),
-                c.name,
-                c.label
-            )
+            format!("error about the same ({ratio:.2}x) at {what}")
         };
         out.push(ConditionFinding {
             condition: c.name.clone(),
@@ -253,10 +249,7 @@ pub(super) fn windows(e: &Errors, conds: &[Condition], len: f64) -> Vec<Window> 
             let i1 = if b - i0 < per + per / 2 { b } else { i0 + per };
             let share_sum: f64 = (i0..i1).map(|i| e.total(i)).sum();
             let theil = (0..NCH)
-                .map(|k| {
-                    let sm: Vec<f64> = e.ys[k][i0..i1].to_vec();
-                    theil_u(&e.ym[k][i0..i1], &sm)
-                })
+                .map(|k| theil_u(&e.ym[k][i0..i1], &e.ys[k][i0..i1]))
                 .sum::<f64>()
                 / NCH as f64;
             let conditions = conds
@@ -281,4 +274,95 @@ pub(super) fn windows(e: &Errors, conds: &[Condition], len: f64) -> Vec<Window> 
     }
     out.sort_by(|a, b| b.share.total_cmp(&a.share));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 20 s at 10 Hz, one log; the error sits in q (channel 4) during 10-12 s, where the
+    /// throttle is high.
+    type Case = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, CondSignals);
+
+    fn case() -> Case {
+        let n = 200;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+        let ym: Vec<Vec<f64>> = (0..NCH)
+            .map(|k| t.iter().map(|x| (x + k as f64).sin()).collect())
+            .collect();
+        let mut ys = ym.clone();
+        for v in &mut ys[4][100..120] {
+            *v += 0.5;
+        }
+        let thr: Vec<f64> = t
+            .iter()
+            .map(|&x| if (10.0..12.0).contains(&x) { 0.8 } else { 0.3 })
+            .collect();
+        let z = vec![0.0; n];
+        let cond = CondSignals {
+            thr,
+            alpha: t.iter().map(|x| 0.15 + 0.01 * (x * 0.1).sin()).collect(),
+            beta: z.clone(),
+            p: z.clone(),
+            de_sym: z.clone(),
+            de_asy: z.clone(),
+            dr: z,
+        };
+        (t, ym, ys, cond)
+    }
+
+    #[test]
+    fn windows_and_conditions_find_the_planted_error() {
+        let (t, ym, ys, cond) = case();
+        let en: Vec<Vec<f64>> = (0..NCH)
+            .map(|k| {
+                ym[k]
+                    .iter()
+                    .zip(&ys[k])
+                    .map(|(a, b)| (a - b).powi(2))
+                    .collect()
+            })
+            .collect();
+        let bounds = [0, t.len()];
+        let dt = [0.1];
+        let e = Errors {
+            bounds: &bounds,
+            t: &t,
+            dt: &dt,
+            ym: &ym,
+            ys: &ys,
+            en: &en,
+            cond: &cond,
+        };
+        let conds = conditions(&cond, &bounds, &dt);
+        // No sideslip, roll rate or inputs: only throttle and alpha conditions exist.
+        let names: Vec<&str> = conds.iter().map(|c| c.name.as_str()).collect();
+        assert!(names.contains(&"high throttle"), "{names:?}");
+        assert!(!names
+            .iter()
+            .any(|n| n.contains("inputs") || n.contains("beta")));
+        let w = windows(&e, &conds, 2.0);
+        assert_eq!(w.len(), 10);
+        assert_eq!(
+            (w[0].start, w[0].channels.clone()),
+            (10.0, vec!["q".to_string()])
+        );
+        assert!((w[0].share - 1.0).abs() < 1e-12);
+        assert!(w[0].conditions.contains(&"high throttle".to_string()));
+        let f = findings(&e, &conds);
+        assert_eq!(f[0].condition, "high throttle");
+        assert!(f[0].ratio.is_infinite());
+        assert!(f[0]
+            .text
+            .starts_with("error infinitely larger at high throttle (thr > 0.55"));
+        assert_eq!(f[0].channels, vec!["q".to_string()]);
+    }
+
+    #[test]
+    fn quantiles_by_nearest_rank() {
+        let x: Vec<f64> = (0..101).map(f64::from).collect();
+        assert_eq!(quantile(&x, 0.5), 50.0);
+        assert_eq!(quantile(&x, 0.99), 99.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
 }

@@ -15,18 +15,30 @@
 //!
 //! **Channel statistics** (V, alpha, beta, p, q, r, phi, theta, ax, ay, az), with e = y - yhat
 //! (measured minus simulated) over every sample of every log:
-//! * RMS error sqrt(mean e^2), in the channel's units;
+//! * RMS error sqrt(mean e^2), R^2 = 1 - sum e^2 / sum (y - mean y)^2 and fit % =
+//!   100 (1 - ||e|| / ||y - mean y||), all against the logged signal as it is;
 //! * Theil's inequality coefficient U = sqrt(mean e^2) / (sqrt(mean y^2) + sqrt(mean yhat^2))
-//!   computed on **y and yhat taken about the log's measured mean** (so V = 13 m/s or
-//!   theta = 0.16 rad of trim do not shrink U towards 0): 0 is a perfect match, 1 no
-//!   agreement. `theil_raw` is the textbook U on the signals themselves;
-//! * R^2 = 1 - sum e^2 / sum (y - mean y)^2, and fit % = 100 (1 - ||e|| / ||y - mean y||).
+//!   with y the **Fourier-smoothed** logged signal (the smoother of [`crate::ident::smooth`],
+//!   cutoff from the data) and both y and yhat **taken about the log's measured mean**. About
+//!   the mean, so that V = 13 m/s or theta = 0.16 rad of trim do not shrink U towards 0;
+//!   smoothed, so that U measures the model rather than the sensor: on the raw signal a
+//!   noise-dominated channel (V, alpha in the reference flights) scores the same U for any
+//!   model and dilutes the rest. 0 is a perfect match, 1 no agreement. `theil_unsmoothed`
+//!   (about the mean, raw signal) and `theil_raw` (the textbook U on the raw signals) are
+//!   given too.
 //!
-//! **Overall Theil U** is the mean of the eleven channel U's (about the mean, as above): each
-//! channel weighs the same whatever its units. **Noise floor**: each channel's white-noise
-//! level sigma (estimated by the Fourier smoother from the measured signal's spectrum) gives
-//! the U a perfect model would score, sigma / (rms(y - mean) + rms(yhat - mean)); their mean is
-//! `overall_noise_floor`. A model at the noise floor has nothing left for the data to show.
+//! **Overall Theil U** is the mean of the eleven channel U's: each channel weighs the same
+//! whatever its units. **Noise floor**: the smoother estimates each channel's white-noise
+//! sigma from the spectrum; the part of it below the cutoff, sigma sqrt(2 f_cutoff dt), stays
+//! in the smoothed signal, and sigma sqrt(2 f_cutoff dt) / (rms(y - mean) + rms(yhat - mean))
+//! is the U that noise alone gives (`theil_noise`; their mean is `overall_noise_floor`). The
+//! true model scores somewhat above it (about 1.6x on the reference noisy flight) because the
+//! restarts carry the same noise and the simulation propagates it.
+//!
+//! Measured on the reference flights (2 s restarts): the truth model against clean.csv
+//! U = 0.0023, against noisy.csv 0.0204 (floor 0.0129); on no_pitch_damping/flight.csv the
+//! truth scores 0.0223 and the base model without Cm q_hat 0.0628, worst in alpha, q, az,
+//! theta.
 //!
 //! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
 //! each of the six measured non-dimensional coefficients minus the model's prediction from the
@@ -93,7 +105,8 @@ impl Default for ValidateOptions {
 pub struct ChannelStats {
     pub name: String,
     pub rms: f64,
-    /// Theil U on the signals about the log's measured mean (see the module doc).
+    /// Theil U against the smoothed logged signal, both about the log's measured mean (see
+    /// the module doc).
     pub theil: f64,
     pub r2: f64,
     pub fit_percent: f64,
@@ -158,7 +171,7 @@ pub struct ConditionFinding {
 pub struct ValidateReport {
     /// V, alpha, beta, p, q, r, phi, theta, ax, ay, az in this order.
     pub channels: Vec<ChannelStats>,
-    /// Mean of the channel Theil U's (about the log mean).
+    /// Mean of the channel Theil U's (smoothed log, about its mean).
     pub overall_theil: f64,
     /// Mean of the channel noise-floor U's: what a perfect model would score.
     pub overall_noise_floor: f64,

@@ -45,9 +45,9 @@ pub(super) struct Flight {
 }
 
 /// Columns the simulation reads.
-const USED: [&str; 16] = [
+const USED: [&str; 17] = [
     "t", "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l",
-    "de_r", "dr",
+    "de_r", "dr", "thr",
 ];
 
 pub(super) fn fly(
@@ -74,9 +74,7 @@ pub(super) fn fly(
             t[i] - t[i - 1]
         )));
     }
-    let mut used: Vec<&str> = USED.to_vec();
-    used.push("thr");
-    let nan = log.table.nan_lines(&used);
+    let nan = log.table.nan_lines(&USED);
     if let Some(first) = nan.first() {
         return Err(err(format!(
             "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
