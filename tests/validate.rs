@@ -105,7 +105,7 @@ fn truth_against_its_noisy_flight_is_at_the_noise_floor() {
         "flight_tests/noisy.csv",
     );
     print("truth vs noisy.csv", &r);
-    // Measured: U 0.0204 against a floor of 0.0129 (the noise left in the smoothed log); the
+    // Measured: U 0.0200 against a floor of 0.0129 (the noise left in the smoothed log); the
     // rest is that the starts carry the same noise, which the simulation then propagates.
     assert!(
         r.overall_theil < 2.0 * r.overall_noise_floor,
@@ -158,7 +158,7 @@ fn a_model_without_pitch_damping_scores_clearly_worse() {
         "overall: {:.4} / {:.4} = {overall:.2}x",
         base.overall_theil, truth.overall_theil
     );
-    // Measured 0.0628 / 0.0223 = 2.8x.
+    // Measured 0.0623 / 0.0206 = 3.0x.
     assert!(overall >= 2.0, "only {overall:.2}x worse");
     // The pitch channels carry it; the lateral ones hardly move.
     for ch in ["q", "theta", "alpha"] {

@@ -32,13 +32,16 @@
 //! sigma from the spectrum; the part of it below the cutoff, sigma sqrt(2 f_cutoff dt), stays
 //! in the smoothed signal, and sigma sqrt(2 f_cutoff dt) / (rms(y - mean) + rms(yhat - mean))
 //! is the U that noise alone gives (`theil_noise`; their mean is `overall_noise_floor`). The
-//! true model scores somewhat above it (about 1.6x on the reference noisy flight) because the
-//! restarts carry the same noise and the simulation propagates it.
+//! true model scores somewhat above it (about 1.55x on the reference noisy flight) because the
+//! restarts carry the same noise and the simulation propagates it. (The Fourier smoother keeps
+//! a signal's end points as measured; the starts at a log's ends come from a straight line
+//! fitted over its first or last 0.2 s instead.)
 //!
 //! Measured on the reference flights (2 s restarts): the truth model against clean.csv
-//! U = 0.0023, against noisy.csv 0.0204 (floor 0.0129); on no_pitch_damping/flight.csv the
-//! truth scores 0.0223 and the base model without Cm q_hat 0.0628, worst in alpha, q, az,
-//! theta.
+//! U = 0.0023 (floor 0.0013; most of it ax at the throttle steps, where the smoothed reference
+//! rings), against noisy.csv 0.0200 (floor 0.0129); on no_pitch_damping/flight.csv the truth
+//! scores 0.0206 and the base model without Cm q_hat 0.0623 (3.0x), its U 9.3x larger in q,
+//! 6.7x in az, 4.2x in theta, 2.7x in alpha and within 1.1x in beta, phi, ay.
 //!
 //! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
 //! each of the six measured non-dimensional coefficients minus the model's prediction from the

@@ -94,6 +94,9 @@ pub(super) fn fly(
 
     let measured: Vec<Vec<f64>> = OUTPUTS.iter().map(|c| log.col(c).to_vec()).collect();
     // Smoothed states for the starts; the smoother's noise estimate for the noise floor.
+    // The Fourier smoother keeps the end points as measured (noise included): there the
+    // start is a straight line fitted over the first (last) 0.2 s instead.
+    let edge = ((0.2 / dt).round() as usize).clamp(3, n);
     let mut noise = [0.0; NCH];
     let mut noise_inband = [0.0; NCH];
     let mut smooth: Vec<Vec<f64>> = Vec::with_capacity(NCH);
@@ -110,9 +113,12 @@ pub(super) fn fly(
             1.0
         };
         noise_inband[k] = noise[k] * pass.sqrt();
-        smooth.push(s.value);
+        let mut v = s.value;
+        ends_by_line(log.col(c), &mut v, edge);
+        smooth.push(v);
     }
-    let psi = fourier(log.col("psi"), dt).value;
+    let mut psi = fourier(log.col("psi"), dt).value;
+    ends_by_line(log.col("psi"), &mut psi, edge);
     let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
         (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
         (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
@@ -213,4 +219,41 @@ pub(super) fn fly(
         diverged,
         cond,
     })
+}
+
+/// Replaces the first and last values of `smooth` by a least-squares line through the first
+/// (last) `m` raw samples, evaluated at the end sample.
+fn ends_by_line(raw: &[f64], smooth: &mut [f64], m: usize) {
+    let n = raw.len();
+    if n < m || m < 2 {
+        return;
+    }
+    // Line through (j, y_j), j = 0..m, evaluated at j = 0.
+    let at_start = |y: &mut dyn Iterator<Item = f64>| {
+        let (mut sj, mut sy, mut sjj, mut sjy) = (0.0, 0.0, 0.0, 0.0);
+        for (j, v) in y.enumerate() {
+            let j = j as f64;
+            sj += j;
+            sy += v;
+            sjj += j * j;
+            sjy += j * v;
+        }
+        let mf = m as f64;
+        let slope = (mf * sjy - sj * sy) / (mf * sjj - sj * sj);
+        (sy - slope * sj) / mf
+    };
+    smooth[0] = at_start(&mut raw[..m].iter().copied());
+    smooth[n - 1] = at_start(&mut raw[n - m..].iter().rev().copied());
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_end_line_recovers_a_ramp_end() {
+        let raw: Vec<f64> = (0..50).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let mut s = vec![0.0; 50];
+        super::ends_by_line(&raw, &mut s, 10);
+        assert!((s[0] - 1.0).abs() < 1e-12);
+        assert!((s[49] - 5.9).abs() < 1e-12);
+    }
 }
