@@ -27,6 +27,7 @@ use std::path::PathBuf;
 /// control inputs) where the error concentrates.
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
+    /// The model to validate (mavid-aircraft TOML).
     pub aircraft: PathBuf,
     /// Flight logs: CSV in the conventions layout, CSV with a column map as `FILE.csv:MAP.toml`,
     /// or PX4 .ulg. Several logs pool their statistics.
@@ -63,6 +64,8 @@ pub struct ValidateArgs {
     /// Exit with status 1 when the overall Theil U is above this.
     #[arg(long)]
     pub max_theil: Option<f64>,
+    /// JSON on stdout: channels.<name>.{rms,theil,r2,fit_percent,...}, overall.theil,
+    /// coefficients.<coef>.{rms,r2}, windows[], conditions[].
     #[arg(long)]
     pub json: bool,
 }
