@@ -70,9 +70,9 @@ fn truth_against_its_clean_flight_is_near_perfect() {
         names,
         ["V", "alpha", "beta", "p", "q", "r", "phi", "theta", "ax", "ay", "az"]
     );
-    // Measured 0.0023 (0.0010 without ax, whose smoothed reference rings at the throttle
-    // steps): JSBSim's integrator and the 100 Hz reconstruction of its surface motion.
-    assert!(r.overall_theil < 0.005, "overall U {}", r.overall_theil);
+    // Measured 0.0012: JSBSim's integrator and the 100 Hz reconstruction of its surface
+    // motion.
+    assert!(r.overall_theil < 0.003, "overall U {}", r.overall_theil);
     for ch in ["p", "q", "r"] {
         assert!(
             channel(&r, ch).r2 > 0.99,
@@ -105,7 +105,7 @@ fn truth_against_its_noisy_flight_is_at_the_noise_floor() {
         "flight_tests/noisy.csv",
     );
     print("truth vs noisy.csv", &r);
-    // Measured: U 0.0200 against a floor of 0.0129 (the noise left in the smoothed log); the
+    // Measured: U 0.0191 against a floor of 0.0129 (the noise left in the smoothed log); the
     // rest is that the starts carry the same noise, which the simulation then propagates.
     assert!(
         r.overall_theil < 2.0 * r.overall_noise_floor,
@@ -158,7 +158,7 @@ fn a_model_without_pitch_damping_scores_clearly_worse() {
         "overall: {:.4} / {:.4} = {overall:.2}x",
         base.overall_theil, truth.overall_theil
     );
-    // Measured 0.0623 / 0.0206 = 3.0x.
+    // Measured 0.0620 / 0.0197 = 3.1x.
     assert!(overall >= 2.0, "only {overall:.2}x worse");
     // The pitch channels carry it; the lateral ones hardly move.
     for ch in ["q", "theta", "alpha"] {

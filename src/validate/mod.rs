@@ -19,7 +19,9 @@
 //!   100 (1 - ||e|| / ||y - mean y||), all against the logged signal as it is;
 //! * Theil's inequality coefficient U = sqrt(mean e^2) / (sqrt(mean y^2) + sqrt(mean yhat^2))
 //!   with y the **Fourier-smoothed** logged signal (the smoother of [`crate::ident::smooth`],
-//!   cutoff from the data) and both y and yhat **taken about the log's measured mean**. About
+//!   cutoff from the data; where the log departs from it by more than 4 noise sigmas, e.g. the
+//!   step in ax at a throttle step where the series rings, the log itself) and both y and
+//!   yhat **taken about the log's measured mean**. About
 //!   the mean, so that V = 13 m/s or theta = 0.16 rad of trim do not shrink U towards 0;
 //!   smoothed, so that U measures the model rather than the sensor: on the raw signal a
 //!   noise-dominated channel (V, alpha in the reference flights) scores the same U for any
@@ -32,16 +34,16 @@
 //! sigma from the spectrum; the part of it below the cutoff, sigma sqrt(2 f_cutoff dt), stays
 //! in the smoothed signal, and sigma sqrt(2 f_cutoff dt) / (rms(y - mean) + rms(yhat - mean))
 //! is the U that noise alone gives (`theil_noise`; their mean is `overall_noise_floor`). The
-//! true model scores somewhat above it (about 1.55x on the reference noisy flight) because the
+//! true model scores somewhat above it (about 1.5x on the reference noisy flight) because the
 //! restarts carry the same noise and the simulation propagates it. (The Fourier smoother keeps
 //! a signal's end points as measured; the starts at a log's ends come from a straight line
 //! fitted over its first or last 0.2 s instead.)
 //!
 //! Measured on the reference flights (2 s restarts): the truth model against clean.csv
-//! U = 0.0023 (floor 0.0013; most of it ax at the throttle steps, where the smoothed reference
-//! rings), against noisy.csv 0.0200 (floor 0.0129); on no_pitch_damping/flight.csv the truth
-//! scores 0.0206 and the base model without Cm q_hat 0.0623 (3.0x), its U 9.3x larger in q,
-//! 6.7x in az, 4.2x in theta, 2.7x in alpha and within 1.1x in beta, phi, ay.
+//! U = 0.0012 (floor 0.0013), against noisy.csv 0.0191 (floor 0.0129); on
+//! no_pitch_damping/flight.csv the truth scores 0.0197 and the base model without Cm q_hat
+//! 0.0620 (3.1x), its U 9.4x larger in q, 6.9x in az, 4.2x in theta, 2.7x in alpha and within
+//! 1.1x in beta, phi, ay.
 //!
 //! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
 //! each of the six measured non-dimensional coefficients minus the model's prediction from the
@@ -269,7 +271,7 @@ pub fn validate(
             meas[k].extend_from_slice(&f.measured[k]);
             simu[k].extend_from_slice(&f.simulated[k]);
             ym[k].extend(f.measured[k].iter().map(|v| v - mean));
-            yf[k].extend(f.smoothed[k].iter().map(|v| v - mean));
+            yf[k].extend(f.reference[k].iter().map(|v| v - mean));
             ys[k].extend(f.simulated[k].iter().map(|v| v - mean));
             noise2[k] += f.noise[k] * f.noise[k] * n as f64;
             inband2[k] += f.noise_inband[k] * f.noise_inband[k] * n as f64;

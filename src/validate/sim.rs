@@ -32,8 +32,11 @@ pub(super) struct Flight {
     /// Measured and simulated outputs, [`OUTPUTS`] order, per channel.
     pub measured: Vec<Vec<f64>>,
     pub simulated: Vec<Vec<f64>>,
-    /// The measured outputs after Fourier smoothing.
-    pub smoothed: Vec<Vec<f64>>,
+    /// The reference the Theil U compares with: the measured outputs after Fourier smoothing,
+    /// except where the measurement departs from the smoothed signal by more than 4 noise
+    /// sigmas: that is signal the smoother cut (a step in ax at a throttle step, where its
+    /// series rings), not noise, and the measurement is kept.
+    pub reference: Vec<Vec<f64>>,
     /// White-noise standard deviation of each measured channel (Fourier smoothing's estimate).
     pub noise: [f64; NCH],
     /// The part of that noise the smoother lets through (below its cutoff): what is left in
@@ -197,6 +200,16 @@ pub(super) fn fly(
             simulated[k][i] = last[k];
         }
     }
+    let reference: Vec<Vec<f64>> = (0..NCH)
+        .map(|k| {
+            let lim = 4.0 * noise[k];
+            measured[k]
+                .iter()
+                .zip(&smooth[k])
+                .map(|(m, s)| if (m - s).abs() > lim { *m } else { *s })
+                .collect()
+        })
+        .collect();
     let (de_l, de_r) = (log.col("de_l"), log.col("de_r"));
     let cond = CondSignals {
         thr: log.col("thr").to_vec(),
@@ -212,7 +225,7 @@ pub(super) fn fly(
         dt,
         measured,
         simulated,
-        smoothed: smooth,
+        reference,
         noise,
         noise_inband,
         reinit_times,
