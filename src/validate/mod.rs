@@ -15,18 +15,35 @@
 //!
 //! **Channel statistics** (V, alpha, beta, p, q, r, phi, theta, ax, ay, az), with e = y - yhat
 //! (measured minus simulated) over every sample of every log:
-//! * RMS error sqrt(mean e^2), in the channel's units;
+//! * RMS error sqrt(mean e^2), R^2 = 1 - sum e^2 / sum (y - mean y)^2 and fit % =
+//!   100 (1 - ||e|| / ||y - mean y||), all against the logged signal as it is;
 //! * Theil's inequality coefficient U = sqrt(mean e^2) / (sqrt(mean y^2) + sqrt(mean yhat^2))
-//!   computed on **y and yhat taken about the log's measured mean** (so V = 13 m/s or
-//!   theta = 0.16 rad of trim do not shrink U towards 0): 0 is a perfect match, 1 no
-//!   agreement. `theil_raw` is the textbook U on the signals themselves;
-//! * R^2 = 1 - sum e^2 / sum (y - mean y)^2, and fit % = 100 (1 - ||e|| / ||y - mean y||).
+//!   with y the **Fourier-smoothed** logged signal (the smoother of [`crate::ident::smooth`],
+//!   cutoff from the data; where the log departs from it by more than 4 noise sigmas, e.g. the
+//!   step in ax at a throttle step where the series rings, the log itself) and both y and
+//!   yhat **taken about the log's measured mean**. About
+//!   the mean, so that V = 13 m/s or theta = 0.16 rad of trim do not shrink U towards 0;
+//!   smoothed, so that U measures the model rather than the sensor: on the raw signal a
+//!   noise-dominated channel (V, alpha in the reference flights) scores the same U for any
+//!   model and dilutes the rest. 0 is a perfect match, 1 no agreement. `theil_unsmoothed`
+//!   (about the mean, raw signal) and `theil_raw` (the textbook U on the raw signals) are
+//!   given too.
 //!
-//! **Overall Theil U** is the mean of the eleven channel U's (about the mean, as above): each
-//! channel weighs the same whatever its units. **Noise floor**: each channel's white-noise
-//! level sigma (estimated by the Fourier smoother from the measured signal's spectrum) gives
-//! the U a perfect model would score, sigma / (rms(y - mean) + rms(yhat - mean)); their mean is
-//! `overall_noise_floor`. A model at the noise floor has nothing left for the data to show.
+//! **Overall Theil U** is the mean of the eleven channel U's: each channel weighs the same
+//! whatever its units. **Noise floor**: the smoother estimates each channel's white-noise
+//! sigma from the spectrum; the part of it below the cutoff, sigma sqrt(2 f_cutoff dt), stays
+//! in the smoothed signal, and sigma sqrt(2 f_cutoff dt) / (rms(y - mean) + rms(yhat - mean))
+//! is the U that noise alone gives (`theil_noise`; their mean is `overall_noise_floor`). The
+//! true model scores somewhat above it (about 1.5x on the reference noisy flight) because the
+//! restarts carry the same noise and the simulation propagates it. (The Fourier smoother keeps
+//! a signal's end points as measured; the starts at a log's ends come from a straight line
+//! fitted over its first or last 0.2 s instead.)
+//!
+//! Measured on the reference flights (2 s restarts): the truth model against clean.csv
+//! U = 0.0012 (floor 0.0013), against noisy.csv 0.0191 (floor 0.0129); on
+//! no_pitch_damping/flight.csv the truth scores 0.0197 and the base model without Cm q_hat
+//! 0.0620 (3.1x), its U 9.4x larger in q, 6.9x in az, 4.2x in theta, 2.7x in alpha and within
+//! 1.1x in beta, phi, ay.
 //!
 //! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
 //! each of the six measured non-dimensional coefficients minus the model's prediction from the
@@ -103,7 +120,8 @@ impl Default for ValidateOptions {
 pub struct ChannelStats {
     pub name: String,
     pub rms: f64,
-    /// Theil U on the signals about the log's measured mean (see the module doc).
+    /// Theil U against the smoothed logged signal, both about the log's measured mean (see
+    /// the module doc).
     pub theil: f64,
     pub r2: f64,
     pub fit_percent: f64,
@@ -168,7 +186,7 @@ pub struct ConditionFinding {
 pub struct ValidateReport {
     /// V, alpha, beta, p, q, r, phi, theta, ax, ay, az in this order.
     pub channels: Vec<ChannelStats>,
-    /// Mean of the channel Theil U's (about the log mean).
+    /// Mean of the channel Theil U's (smoothed log, about its mean).
     pub overall_theil: f64,
     /// Mean of the channel noise-floor U's: what a perfect model would score.
     pub overall_noise_floor: f64,
@@ -266,7 +284,7 @@ pub fn validate(
             meas[k].extend_from_slice(&f.measured[k]);
             simu[k].extend_from_slice(&f.simulated[k]);
             ym[k].extend(f.measured[k].iter().map(|v| v - mean));
-            yf[k].extend(f.smoothed[k].iter().map(|v| v - mean));
+            yf[k].extend(f.reference[k].iter().map(|v| v - mean));
             ys[k].extend(f.simulated[k].iter().map(|v| v - mean));
             noise2[k] += f.noise[k] * f.noise[k] * n as f64;
             inband2[k] += f.noise_inband[k] * f.noise_inband[k] * n as f64;

@@ -32,8 +32,11 @@ pub(super) struct Flight {
     /// Measured and simulated outputs, [`OUTPUTS`] order, per channel.
     pub measured: Vec<Vec<f64>>,
     pub simulated: Vec<Vec<f64>>,
-    /// The measured outputs after Fourier smoothing.
-    pub smoothed: Vec<Vec<f64>>,
+    /// The reference the Theil U compares with: the measured outputs after Fourier smoothing,
+    /// except where the measurement departs from the smoothed signal by more than 4 noise
+    /// sigmas: that is signal the smoother cut (a step in ax at a throttle step, where its
+    /// series rings), not noise, and the measurement is kept.
+    pub reference: Vec<Vec<f64>>,
     /// White-noise standard deviation of each measured channel (Fourier smoothing's estimate).
     pub noise: [f64; NCH],
     /// The part of that noise the smoother lets through (below its cutoff): what is left in
@@ -48,9 +51,9 @@ pub(super) struct Flight {
 }
 
 /// Columns the simulation reads.
-const USED: [&str; 16] = [
+const USED: [&str; 17] = [
     "t", "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l",
-    "de_r", "dr",
+    "de_r", "dr", "thr",
 ];
 
 pub(super) fn fly(
@@ -77,9 +80,7 @@ pub(super) fn fly(
             t[i] - t[i - 1]
         )));
     }
-    let mut used: Vec<&str> = USED.to_vec();
-    used.push("thr");
-    let nan = log.table.nan_lines(&used);
+    let nan = log.table.nan_lines(&USED);
     if let Some(first) = nan.first() {
         return Err(err(format!(
             "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
@@ -99,6 +100,9 @@ pub(super) fn fly(
 
     let measured: Vec<Vec<f64>> = OUTPUTS.iter().map(|c| log.col(c).to_vec()).collect();
     // Smoothed states for the starts; the smoother's noise estimate for the noise floor.
+    // The Fourier smoother keeps the end points as measured (noise included): there the
+    // start is a straight line fitted over the first (last) 0.2 s instead.
+    let edge = ((0.2 / dt).round() as usize).clamp(3, n);
     let mut noise = [0.0; NCH];
     let mut noise_inband = [0.0; NCH];
     let mut smooth: Vec<Vec<f64>> = Vec::with_capacity(NCH);
@@ -115,9 +119,12 @@ pub(super) fn fly(
             1.0
         };
         noise_inband[k] = noise[k] * pass.sqrt();
-        smooth.push(s.value);
+        let mut v = s.value;
+        ends_by_line(log.col(c), &mut v, edge);
+        smooth.push(v);
     }
-    let psi = fourier(log.col("psi"), dt).value;
+    let mut psi = fourier(log.col("psi"), dt).value;
+    ends_by_line(log.col("psi"), &mut psi, edge);
     let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
         (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
         (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
@@ -223,6 +230,16 @@ pub(super) fn fly(
             simulated[k][i] = last[k];
         }
     }
+    let reference: Vec<Vec<f64>> = (0..NCH)
+        .map(|k| {
+            let lim = 4.0 * noise[k];
+            measured[k]
+                .iter()
+                .zip(&smooth[k])
+                .map(|(m, s)| if (m - s).abs() > lim { *m } else { *s })
+                .collect()
+        })
+        .collect();
     let (de_l, de_r) = (log.col("de_l"), log.col("de_r"));
     let cond = CondSignals {
         thr: log.col("thr").to_vec(),
@@ -238,7 +255,7 @@ pub(super) fn fly(
         dt,
         measured,
         simulated,
-        smoothed: smooth,
+        reference,
         noise,
         noise_inband,
         reinit_times,
@@ -247,4 +264,41 @@ pub(super) fn fly(
         wind_rms,
         wind_used,
     })
+}
+
+/// Replaces the first and last values of `smooth` by a least-squares line through the first
+/// (last) `m` raw samples, evaluated at the end sample.
+fn ends_by_line(raw: &[f64], smooth: &mut [f64], m: usize) {
+    let n = raw.len();
+    if n < m || m < 2 {
+        return;
+    }
+    // Line through (j, y_j), j = 0..m, evaluated at j = 0.
+    let at_start = |y: &mut dyn Iterator<Item = f64>| {
+        let (mut sj, mut sy, mut sjj, mut sjy) = (0.0, 0.0, 0.0, 0.0);
+        for (j, v) in y.enumerate() {
+            let j = j as f64;
+            sj += j;
+            sy += v;
+            sjj += j * j;
+            sjy += j * v;
+        }
+        let mf = m as f64;
+        let slope = (mf * sjy - sj * sy) / (mf * sjj - sj * sj);
+        (sy - slope * sj) / mf
+    };
+    smooth[0] = at_start(&mut raw[..m].iter().copied());
+    smooth[n - 1] = at_start(&mut raw[n - m..].iter().rev().copied());
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_end_line_recovers_a_ramp_end() {
+        let raw: Vec<f64> = (0..50).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let mut s = vec![0.0; 50];
+        super::ends_by_line(&raw, &mut s, 10);
+        assert!((s[0] - 1.0).abs() < 1e-12);
+        assert!((s[49] - 5.9).abs() < 1e-12);
+    }
 }
