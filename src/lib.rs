@@ -16,8 +16,8 @@ pub mod ingest;
 pub mod linear;
 pub mod model;
 pub mod report;
-pub mod validate;
 pub mod testflight;
+pub mod validate;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;

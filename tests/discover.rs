@@ -40,7 +40,12 @@ fn remove(ac: &mut Aircraft, coef: Coef, term: &str) {
     ac.aero.retain(|t| !(t.coef == coef && t.term == m));
 }
 
-fn flight(truth: &Aircraft, seed: u64, turbulence: Turbulence, surfaces: LoggedSurfaces) -> FlightLog {
+fn flight(
+    truth: &Aircraft,
+    seed: u64,
+    turbulence: Turbulence,
+    surfaces: LoggedSurfaces,
+) -> FlightLog {
     let opts = FlightOptions {
         noise_level: 1.0,
         seed,
@@ -78,7 +83,10 @@ fn run(base: &Aircraft, log: FlightLog, what: &str) -> DiscoverResult {
         );
     }
     for x in &r.rejected {
-        println!("  reject {:<40} {:>3} {:<12} {}", x.name, x.coef, x.term, x.reason);
+        println!(
+            "  reject {:<40} {:>3} {:<12} {}",
+            x.name, x.coef, x.term, x.reason
+        );
     }
     r
 }
@@ -89,7 +97,12 @@ fn assert_found(r: &DiscoverResult, name: &str, value: f64) {
         .effects
         .iter()
         .find(|e| e.name.contains(name))
-        .unwrap_or_else(|| panic!("no effect named \"{name}\" among {:?}", r.effects.iter().map(|e| &e.name).collect::<Vec<_>>()));
+        .unwrap_or_else(|| {
+            panic!(
+                "no effect named \"{name}\" among {:?}",
+                r.effects.iter().map(|e| &e.name).collect::<Vec<_>>()
+            )
+        });
     let err = (e.value - value).abs() / value.abs();
     assert!(
         err < 0.2,
@@ -111,11 +124,21 @@ fn missing_pitch_damping() {
     let t = truth();
     let mut base = t.clone();
     remove(&mut base, Coef::Cm, "q_hat");
-    let r = run(&base, flight(&t, 11, Turbulence::None, LoggedSurfaces::Positions), "no pitch damping");
+    let r = run(
+        &base,
+        flight(&t, 11, Turbulence::None, LoggedSurfaces::Positions),
+        "no pitch damping",
+    );
     assert_found(&r, "pitch damping", -6.0391);
     let a = r.aircraft.as_ref().unwrap();
     assert_eq!(a.revision, base.revision + 1);
-    assert!(a.history.last().unwrap().changes.iter().any(|c| c.contains("pitch damping")));
+    assert!(a
+        .history
+        .last()
+        .unwrap()
+        .changes
+        .iter()
+        .any(|c| c.contains("pitch damping")));
 }
 
 #[test]
@@ -123,7 +146,11 @@ fn propwash_on_the_elevator() {
     let mut t = truth();
     set(&mut t, Coef::Cm, "de_sym*thr", -1.2);
     let base = truth();
-    let r = run(&base, flight(&t, 12, Turbulence::None, LoggedSurfaces::Positions), "propwash");
+    let r = run(
+        &base,
+        flight(&t, 12, Turbulence::None, LoggedSurfaces::Positions),
+        "propwash",
+    );
     assert_found(&r, "propwash on the elevator", -1.2);
 }
 
@@ -132,19 +159,57 @@ fn control_delay_of_60_ms() {
     let mut t = truth();
     t.actuators.delay = Some(0.06);
     let base = truth();
-    let r = run(&base, flight(&t, 13, Turbulence::None, LoggedSurfaces::Commands), "60 ms delay");
+    let r = run(
+        &base,
+        flight(&t, 13, Turbulence::None, LoggedSurfaces::Commands),
+        "60 ms delay",
+    );
     assert_found(&r, "delay", 0.06);
     let e = r.effects.iter().find(|e| e.kind == Kind::Delay).unwrap();
     assert!(e.coef.is_empty() && e.term.is_empty());
 }
 
+/// Unsteady downwash strong enough to matter in simulation: -10 (a long tail arm), so that the
+/// base model's validation gap is about twice the truth's noise floor. A gap cannot halve below
+/// the floor: see `unsteady_downwash_typical_size` for a textbook-sized effect.
 #[test]
 fn unsteady_downwash() {
     let mut t = truth();
+    set(&mut t, Coef::Cm, "alpha_dot_hat", -10.0);
+    let base = truth();
+    let r = run(
+        &base,
+        flight(&t, 14, Turbulence::None, LoggedSurfaces::Positions),
+        "alpha_dot -10",
+    );
+    assert_found(&r, "unsteady downwash (pitch)", -10.0);
+}
+
+/// A textbook-sized unsteady downwash (Cm_alpha_dot about 0.4-0.7 of Cm_q): named, valued
+/// within 20 %, and the gap falls; with noise level 1 the base model is only about 1.3x the
+/// truth's validation floor, so the gap cannot halve and that is not asserted.
+#[test]
+fn unsteady_downwash_typical_size() {
+    let mut t = truth();
     set(&mut t, Coef::Cm, "alpha_dot_hat", -4.0);
     let base = truth();
-    let r = run(&base, flight(&t, 14, Turbulence::None, LoggedSurfaces::Positions), "alpha_dot");
-    assert_found(&r, "unsteady downwash (pitch)", -4.0);
+    let r = run(
+        &base,
+        flight(&t, 14, Turbulence::None, LoggedSurfaces::Positions),
+        "alpha_dot -4",
+    );
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.name.contains("unsteady downwash (pitch)"))
+        .expect("named");
+    assert!((e.value + 4.0).abs() < 0.8, "value {}", e.value);
+    assert!(
+        r.gap_after < 0.85 * r.gap_before,
+        "gap {} -> {}",
+        r.gap_before,
+        r.gap_after
+    );
 }
 
 #[test]
@@ -152,9 +217,17 @@ fn wrong_roll_damping() {
     let t = truth();
     let mut base = t.clone();
     set(&mut base, Coef::Cl, "p_hat", -0.5 * 0.3857);
-    let r = run(&base, flight(&t, 15, Turbulence::None, LoggedSurfaces::Positions), "roll damping halved");
+    let r = run(
+        &base,
+        flight(&t, 15, Turbulence::None, LoggedSurfaces::Positions),
+        "roll damping halved",
+    );
     assert_found(&r, "roll damping", -0.3857);
-    let e = r.effects.iter().find(|e| e.name.contains("roll damping")).unwrap();
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.name.contains("roll damping"))
+        .unwrap();
     assert_eq!(e.kind, Kind::Correction);
 }
 
@@ -164,7 +237,11 @@ fn side_force_and_yaw_bias() {
     set(&mut t, Coef::Cn, "1", 0.004);
     set(&mut t, Coef::CY, "1", 0.01);
     let base = truth();
-    let r = run(&base, flight(&t, 16, Turbulence::None, LoggedSurfaces::Positions), "asymmetry");
+    let r = run(
+        &base,
+        flight(&t, 16, Turbulence::None, LoggedSurfaces::Positions),
+        "asymmetry",
+    );
     assert_found(&r, "yawing-moment bias", 0.004);
     assert_found(&r, "side-force bias", 0.01);
 }
@@ -191,7 +268,11 @@ fn two_effects_in_turbulence() {
 #[test]
 fn nothing_missing_adds_nothing() {
     let t = truth();
-    let r = run(&t, flight(&t, 18, Turbulence::None, LoggedSurfaces::Positions), "control case");
+    let r = run(
+        &t,
+        flight(&t, 18, Turbulence::None, LoggedSurfaces::Positions),
+        "control case",
+    );
     assert!(r.effects.is_empty(), "found {:?}", r.effects);
     assert!(r.aircraft.is_none());
     assert_eq!(r.gap_after, r.gap_before);

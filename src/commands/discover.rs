@@ -191,7 +191,10 @@ pub fn to_json(r: &DiscoverResult, out: Option<&PathBuf>) -> Value {
     let channels = |rep: &crate::validate::ValidateReport| -> Value {
         let mut m = Map::new();
         for c in &rep.channels {
-            m.insert(c.name.clone(), json!({"rms": c.rms, "theil": c.theil, "r2": c.r2}));
+            m.insert(
+                c.name.clone(),
+                json!({"rms": c.rms, "theil": c.theil, "r2": c.r2}),
+            );
         }
         Value::Object(m)
     };
@@ -294,10 +297,20 @@ pub fn human(r: &DiscoverResult, out: Option<&PathBuf>) -> String {
     let rows: Vec<Vec<String>> = r
         .coefficients
         .iter()
-        .map(|c| vec![c.coef.clone(), g6(c.rms_before), g6(c.rms_after), g6(c.signal_rms)])
+        .map(|c| {
+            vec![
+                c.coef.clone(),
+                g6(c.rms_before),
+                g6(c.rms_after),
+                g6(c.signal_rms),
+            ]
+        })
         .collect();
     s.push_str("\nEquation-error residual per coefficient:\n");
-    s.push_str(&table(&["coef", "RMS before", "RMS after", "signal RMS"], &rows));
+    s.push_str(&table(
+        &["coef", "RMS before", "RMS after", "signal RMS"],
+        &rows,
+    ));
     if !r.rejected.is_empty() {
         s.push_str("\nConsidered and set aside:\n");
         let rows: Vec<Vec<String>> = r

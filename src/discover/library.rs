@@ -54,28 +54,148 @@ use Sign::*;
 /// behind the CG; CL_q and CL_alpha_dot positive and Cm_alpha_dot negative for a tail behind
 /// the CG).
 pub const EFFECTS: &[EffectSpec] = &[
-    e("pitch damping", Cm, "q_hat", Negative, "a tail behind the CG opposes pitch rate"),
-    e("roll damping", Cl, "p_hat", Negative, "the down-going wing sees more incidence"),
-    e("yaw damping", Cn, "r_hat", Negative, "the fin opposes yaw rate"),
-    e("roll due to yaw rate", Cl, "r_hat", Positive, "the advancing wing lifts more"),
-    e("yaw due to roll rate", Cn, "p_hat", Any, "sign depends on lift and fin"),
-    e("side force due to roll rate", CY, "p_hat", Any, "sign depends on fin height"),
-    e("side force due to yaw rate", CY, "r_hat", Positive, "a fin behind the CG"),
-    e("lift due to pitch rate", CL, "q_hat", Positive, "a tail behind the CG"),
-    e("unsteady downwash (pitch)", Cm, "alpha_dot_hat", Negative, "downwash lag at the tail"),
-    e("unsteady downwash (lift)", CL, "alpha_dot_hat", Positive, "downwash lag at the tail"),
-    e("propwash on the elevator", Cm, "de_sym*thr", SameAs("de_sym"), "propwash strengthens the elevator"),
-    e("propwash on the rudder", Cn, "dr*thr", SameAs("dr"), "propwash strengthens the rudder"),
-    e("propwash on the elevons (roll)", Cl, "de_asy*thr", SameAs("de_asy"), "propwash strengthens the elevons"),
-    e("thrust-line pitching moment", Cm, "thr", Any, "depends on the thrust line"),
-    e("lift due to thrust (propwash on the wing)", CL, "thr", Any, "depends on the layout"),
+    e(
+        "pitch damping",
+        Cm,
+        "q_hat",
+        Negative,
+        "a tail behind the CG opposes pitch rate",
+    ),
+    e(
+        "roll damping",
+        Cl,
+        "p_hat",
+        Negative,
+        "the down-going wing sees more incidence",
+    ),
+    e(
+        "yaw damping",
+        Cn,
+        "r_hat",
+        Negative,
+        "the fin opposes yaw rate",
+    ),
+    e(
+        "roll due to yaw rate",
+        Cl,
+        "r_hat",
+        Positive,
+        "the advancing wing lifts more",
+    ),
+    e(
+        "yaw due to roll rate",
+        Cn,
+        "p_hat",
+        Any,
+        "sign depends on lift and fin",
+    ),
+    e(
+        "side force due to roll rate",
+        CY,
+        "p_hat",
+        Any,
+        "sign depends on fin height",
+    ),
+    e(
+        "side force due to yaw rate",
+        CY,
+        "r_hat",
+        Positive,
+        "a fin behind the CG",
+    ),
+    e(
+        "lift due to pitch rate",
+        CL,
+        "q_hat",
+        Positive,
+        "a tail behind the CG",
+    ),
+    e(
+        "unsteady downwash (pitch)",
+        Cm,
+        "alpha_dot_hat",
+        Negative,
+        "downwash lag at the tail",
+    ),
+    e(
+        "unsteady downwash (lift)",
+        CL,
+        "alpha_dot_hat",
+        Positive,
+        "downwash lag at the tail",
+    ),
+    e(
+        "propwash on the elevator",
+        Cm,
+        "de_sym*thr",
+        SameAs("de_sym"),
+        "propwash strengthens the elevator",
+    ),
+    e(
+        "propwash on the rudder",
+        Cn,
+        "dr*thr",
+        SameAs("dr"),
+        "propwash strengthens the rudder",
+    ),
+    e(
+        "propwash on the elevons (roll)",
+        Cl,
+        "de_asy*thr",
+        SameAs("de_asy"),
+        "propwash strengthens the elevons",
+    ),
+    e(
+        "thrust-line pitching moment",
+        Cm,
+        "thr",
+        Any,
+        "depends on the thrust line",
+    ),
+    e(
+        "lift due to thrust (propwash on the wing)",
+        CL,
+        "thr",
+        Any,
+        "depends on the layout",
+    ),
     e("cubic lift curve", CL, "alpha^3", Any, "stall shape"),
     e("cubic pitching moment", Cm, "alpha^3", Any, "stall shape"),
-    e("dihedral effect varying with alpha", Cl, "alpha*beta", Any, "depends on the layout"),
-    e("weathercock stability varying with alpha", Cn, "alpha*beta", Any, "depends on the layout"),
-    e("side-force bias (asymmetry)", CY, "1", Any, "an asymmetry has no fixed sign"),
-    e("rolling-moment bias (asymmetry)", Cl, "1", Any, "an asymmetry has no fixed sign"),
-    e("yawing-moment bias (asymmetry)", Cn, "1", Any, "an asymmetry has no fixed sign"),
+    e(
+        "dihedral effect varying with alpha",
+        Cl,
+        "alpha*beta",
+        Any,
+        "depends on the layout",
+    ),
+    e(
+        "weathercock stability varying with alpha",
+        Cn,
+        "alpha*beta",
+        Any,
+        "depends on the layout",
+    ),
+    e(
+        "side-force bias (asymmetry)",
+        CY,
+        "1",
+        Any,
+        "an asymmetry has no fixed sign",
+    ),
+    e(
+        "rolling-moment bias (asymmetry)",
+        Cl,
+        "1",
+        Any,
+        "an asymmetry has no fixed sign",
+    ),
+    e(
+        "yawing-moment bias (asymmetry)",
+        Cn,
+        "1",
+        Any,
+        "an asymmetry has no fixed sign",
+    ),
 ];
 
 impl EffectSpec {
@@ -182,6 +302,9 @@ mod tests {
         assert!(sign_ok(Some(pw), -0.3, |t| (t == "de_sym").then_some(-0.6)).is_ok());
         assert!(sign_ok(Some(pw), 0.3, |t| (t == "de_sym").then_some(-0.6)).is_err());
         assert!(sign_ok(Some(pw), 0.3, |_| None).is_ok());
-        assert_eq!(term_name(Cm, &Monomial::parse("de_sym").unwrap()), "elevator effectiveness");
+        assert_eq!(
+            term_name(Cm, &Monomial::parse("de_sym").unwrap()),
+            "elevator effectiveness"
+        );
     }
 }

@@ -478,7 +478,11 @@ fn select_coefficient(
                 sigma: fit.sigma[j],
                 evidence: Evidence {
                     residual_reduction: 1.0 - ss1 / ss0.max(f64::MIN_POSITIVE),
-                    holdout_reduction: if hold0 > 0.0 { 1.0 - hold1 / hold0 } else { 0.0 },
+                    holdout_reduction: if hold0 > 0.0 {
+                        1.0 - hold1 / hold0
+                    } else {
+                        0.0
+                    },
                     correlation: corr,
                     f,
                     gap_reduction: 0.0,
@@ -498,7 +502,11 @@ fn select_coefficient(
 fn windows_of(data: &[Prepared], contrib: &[f64], block: f64) -> Vec<WindowShare> {
     let mut blocks: Vec<(f64, f64, f64)> = Vec::new();
     let mut k = 0;
-    let total: f64 = contrib.iter().map(|v| v * v).sum::<f64>().max(f64::MIN_POSITIVE);
+    let total: f64 = contrib
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
     for d in data {
         let t0 = d.t.first().copied().unwrap_or(0.0);
         let mut cur: Option<(usize, f64)> = None;
@@ -691,7 +699,11 @@ fn validate(
 fn apply(ac: &Aircraft, effects: &[(Coef, Monomial, f64, f64)], source: &str) -> Aircraft {
     let mut a = ac.clone();
     for (coef, term, value, sigma) in effects {
-        match a.aero.iter_mut().find(|t| t.coef == *coef && &t.term == term) {
+        match a
+            .aero
+            .iter_mut()
+            .find(|t| t.coef == *coef && &t.term == term)
+        {
             Some(t) => {
                 t.value = *value;
                 t.sigma = Some(*sigma);
@@ -824,7 +836,8 @@ pub fn discover(
             };
             let r_raw = validate(base, std::slice::from_ref(log), &vin)?;
             let r_cor = validate(base, std::slice::from_ref(&corrected), &vin)?;
-            let red = (r_raw.overall_theil - r_cor.overall_theil) / r_raw.overall_theil.max(f64::MIN_POSITIVE);
+            let red = (r_raw.overall_theil - r_cor.overall_theil)
+                / r_raw.overall_theil.max(f64::MIN_POSITIVE);
             let t = paired_t(&r_raw, &r_cor);
             if red >= opts.min_gap_reduction && t <= -opts.gap_t {
                 for mut e in found_here {
@@ -900,10 +913,12 @@ pub fn discover(
                 }
             }
             let r1 = at(tau)?;
-            let red = (r0.overall_theil - r1.overall_theil) / r0.overall_theil.max(f64::MIN_POSITIVE);
+            let red =
+                (r0.overall_theil - r1.overall_theil) / r0.overall_theil.max(f64::MIN_POSITIVE);
             confirm = Some((red, paired_t(&r0, &r1)));
         }
-        let confirmed = confirm.is_some_and(|(red, t)| red >= opts.min_gap_reduction && t <= -opts.gap_t);
+        let confirmed =
+            confirm.is_some_and(|(red, t)| red >= opts.min_gap_reduction && t <= -opts.gap_t);
         if confirmed {
             let (red, t) = confirm.expect("confirmed");
             let mut trial = model.clone();
@@ -985,7 +1000,10 @@ pub fn discover(
     };
     for pass in 0..opts.max_passes {
         passes = pass + 1;
-        progress(&format!("pass {}: stepwise search of the candidate effects", passes));
+        progress(&format!(
+            "pass {}: stepwise search of the candidate effects",
+            passes
+        ));
         let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
             .map_err(DiscoverError::Data)?;
         let mask = holdout_mask(&data, opts.block, opts.holdout_every);
@@ -1009,7 +1027,14 @@ pub fn discover(
         // re-initialised segments), and so must the kept ones together.
         let ee: Vec<(Coef, Monomial, f64, f64)> = found
             .iter()
-            .map(|s| (s.cand.coef, s.cand.term.clone(), s.cand.base + s.delta, s.sigma))
+            .map(|s| {
+                (
+                    s.cand.coef,
+                    s.cand.term.clone(),
+                    s.cand.base + s.delta,
+                    s.sigma,
+                )
+            })
             .collect();
         progress(&format!(
             "pass {passes}: confirming {} candidate(s) by validation",
@@ -1074,8 +1099,10 @@ pub fn discover(
                 "pass {passes}: output-error refinement of {} effect(s)",
                 keep.len()
             ));
-            let params: Vec<(Coef, Monomial)> =
-                together.iter().map(|(c, m, _, _)| (*c, m.clone())).collect();
+            let params: Vec<(Coef, Monomial)> = together
+                .iter()
+                .map(|(c, m, _, _)| (*c, m.clone()))
+                .collect();
             let oe_cfg = OeConfig {
                 input: input_used,
                 atmosphere: opts.atmosphere,
