@@ -346,7 +346,7 @@ pub fn human(r: &DiscoverResult, out: Option<&PathBuf>) -> String {
 }
 
 /// Before/after validation time histories: t, then for each channel measured, before, after.
-fn write_histories(path: &PathBuf, r: &DiscoverResult) -> std::io::Result<()> {
+fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Result<()> {
     let names: Vec<&str> = r.before.channels.iter().map(|c| c.name.as_str()).collect();
     let mut text = String::from("t");
     for n in &names {

@@ -657,9 +657,9 @@ fn segment_errors(r: &crate::validate::ValidateReport) -> Vec<f64> {
         .filter(|w| w[1] > w[0])
         .map(|w| {
             let mut s = 0.0;
-            for k in 0..nch {
+            for ((ym, ys), vk) in r.measured.iter().zip(&r.simulated).zip(&var) {
                 for i in w[0]..w[1] {
-                    s += (r.measured[k][i] - r.simulated[k][i]).powi(2) / var[k];
+                    s += (ym[i] - ys[i]).powi(2) / vk;
                 }
             }
             s / ((w[1] - w[0]) * nch) as f64
@@ -688,7 +688,7 @@ fn validate(
     logs: &[FlightLog],
     opts: &DiscoverOptions,
 ) -> Result<crate::validate::ValidateReport> {
-    let mut v = opts.validate.clone();
+    let mut v = opts.validate;
     if v.input.is_none() {
         v.input = opts.input;
     }

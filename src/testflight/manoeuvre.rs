@@ -132,9 +132,7 @@ impl Multisine {
             peaks,
             amplitudes: [1.0; 3],
         };
-        for i in 0..3 {
-            m.amplitudes[i] = peaks[i] / m.unit_peak(i);
-        }
+        m.amplitudes = std::array::from_fn(|i| peaks[i] / m.unit_peak(i));
         m
     }
 

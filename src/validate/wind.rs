@@ -21,9 +21,12 @@ pub fn fluctuation_rms(wind: &[Vector3<f64>]) -> f64 {
     (wind.iter().map(|w| (w - mean).norm_squared()).sum::<f64>() / n).sqrt()
 }
 
+/// Wind (NED, m/s) and its rate of change at every sample.
+pub type WindHistory = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
 /// Wind (NED, m/s) and its rate of change at every sample, or None when the log has no
 /// complete NED position (n, e, d, or n, e and h).
-pub fn from_log(log: &FlightLog, dt: f64) -> Option<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)> {
+pub fn from_log(log: &FlightLog, dt: f64) -> Option<WindHistory> {
     let finite = |c: &[f64]| c.iter().all(|x| x.is_finite());
     let n = log.table.get("n").filter(|c| finite(c))?;
     let e = log.table.get("e").filter(|c| finite(c))?;
