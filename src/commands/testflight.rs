@@ -59,7 +59,7 @@ pub struct TestflightArgs {
     pub out: PathBuf,
     /// Measurement noise: 0 clean, 1 the reference sigmas (V 0.1 m/s, alpha/beta 0.004 rad,
     /// p/q/r 0.003 rad/s, phi/theta/psi 0.003 rad, ax/ay/az 0.03 m/s^2), scaled linearly.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub noise: f64,
     /// Seed of the noise and the turbulence.
     #[arg(long, default_value_t = 1)]

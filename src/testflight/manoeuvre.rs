@@ -132,9 +132,7 @@ impl Multisine {
             peaks,
             amplitudes: [1.0; 3],
         };
-        for i in 0..3 {
-            m.amplitudes[i] = peaks[i] / m.unit_peak(i);
-        }
+        m.amplitudes = [0, 1, 2].map(|i| peaks[i] / m.unit_peak(i));
         m
     }
 

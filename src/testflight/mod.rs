@@ -283,9 +283,9 @@ pub fn fly(
         }
         if j % per_log == 0 {
             let mut s = Sample::of(&plant, t, &x, &pos, &air);
-            if let Some(prev) = psi_prev {
-                s.psi += TAU * ((prev - s.psi) / TAU).round();
-            }
+            // Unwrapped: continuous from a first value in (-pi, pi].
+            let prev = psi_prev.unwrap_or(0.0);
+            s.psi += TAU * ((prev - s.psi) / TAU).round();
             psi_prev = Some(s.psi);
             if opts.surfaces == LoggedSurfaces::Commands {
                 s.surfaces = cmd;
