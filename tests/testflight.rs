@@ -604,3 +604,152 @@ fn command_line_writes_the_log_and_reports_the_flight() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The truths of issue 6's discover cases (each effect hidden in the AVCAAF truth) fly the
+/// whole manoeuvre under the pilot, with noise, and stay in a sane envelope.
+#[test]
+fn hidden_effect_truths_fly_the_whole_manoeuvre() {
+    use mavid::model::{AeroTerm, Coef, Monomial};
+    let with = |terms: &[(Coef, &str, f64)]| {
+        let mut a = truth();
+        for &(coef, term, value) in terms {
+            let term = Monomial::parse(term).unwrap();
+            a.aero.retain(|t| !(t.coef == coef && t.term == term));
+            a.aero.push(AeroTerm {
+                coef,
+                term,
+                value,
+                sigma: None,
+                source: None,
+            });
+        }
+        a
+    };
+    let mut delayed = truth();
+    delayed.actuators.delay = Some(0.06);
+    let mut lagged = truth();
+    lagged.actuators.lag = Some(0.04);
+    let no_pitch_damping = mavid::model::load(&shared("flight_tests/no_pitch_damping/base.toml"))
+        .unwrap()
+        .0;
+    let cases = [
+        (
+            "no pitch damping (base.toml)",
+            no_pitch_damping,
+            Turbulence::None,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "propwash on the elevator",
+            with(&[(Coef::Cm, "de_sym*thr", -0.8)]),
+            Turbulence::None,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "60 ms delay",
+            delayed,
+            Turbulence::None,
+            LoggedSurfaces::Commands,
+        ),
+        (
+            "40 ms lag",
+            lagged,
+            Turbulence::None,
+            LoggedSurfaces::Commands,
+        ),
+        (
+            "alpha_dot",
+            with(&[
+                (Coef::Cm, "alpha_dot_hat", -4.0),
+                (Coef::CL, "alpha_dot_hat", 1.5),
+            ]),
+            Turbulence::None,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "roll damping halved",
+            with(&[(Coef::Cl, "p_hat", -0.19)]),
+            Turbulence::None,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "side-force / yaw bias",
+            with(&[(Coef::CY, "1", 0.01), (Coef::Cn, "1", 0.002)]),
+            Turbulence::None,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "two effects in turbulence",
+            with(&[(Coef::Cm, "de_sym*thr", -0.8), (Coef::Cl, "p_hat", -0.19)]),
+            Turbulence::Light,
+            LoggedSurfaces::Positions,
+        ),
+        (
+            "moderate turbulence",
+            truth(),
+            Turbulence::Moderate,
+            LoggedSurfaces::Positions,
+        ),
+    ];
+    for (name, ac, turbulence, surfaces) in cases {
+        let f = fly_standard(
+            &ac,
+            &FlightOptions {
+                noise_level: 1.0,
+                seed: 5,
+                turbulence,
+                surfaces,
+                ..FlightOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let deg = 180.0 / std::f64::consts::PI;
+        let (a0, a1) = range(&f.truth, |x| x.alpha * deg);
+        let (b0, b1) = range(&f.truth, |x| x.beta * deg);
+        let (p0, p1) = range(&f.truth, |x| x.phi * deg);
+        let (v0, v1) = range(&f.truth, |x| x.v);
+        println!("{name:<30} alpha {a0:6.2} .. {a1:5.2}  beta {b0:6.2} .. {b1:5.2}  phi {p0:6.1} .. {p1:5.1} deg  V {v0:5.2} .. {v1:5.2}");
+        assert_eq!(f.samples.len(), 9001, "{name}");
+        assert!(a0 > -5.0 && a1 < 20.0, "{name}: alpha {a0} .. {a1}");
+        assert!(b0 > -25.0 && b1 < 25.0 && p0 > -60.0 && p1 < 60.0, "{name}");
+        assert!(v0 > 8.0 && v1 < 20.0, "{name}: V {v0} .. {v1}");
+    }
+}
+
+/// A truth with an asymmetry trims with de_asy and dr; the pilot holds them, so the start is
+/// as quiet as the symmetric truth's.
+#[test]
+fn biased_truth_starts_trimmed() {
+    use mavid::model::{AeroTerm, Coef, Monomial};
+    let mut a = truth();
+    for (coef, v) in [(Coef::CY, 0.01), (Coef::Cn, 0.002), (Coef::Cl, -0.001)] {
+        a.aero.push(AeroTerm {
+            coef,
+            term: Monomial::parse("1").unwrap(),
+            value: v,
+            sigma: None,
+            source: None,
+        });
+    }
+    let f = fly_standard(
+        &a,
+        &FlightOptions {
+            duration: 2.0,
+            ..FlightOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        f.trim.dr.abs() > 1e-3 && f.trim.de_asy.abs() > 1e-4,
+        "{:?}",
+        f.trim
+    );
+    let log = f.flight_log();
+    for c in [
+        "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ay",
+    ] {
+        let x = log.col(c);
+        let drift = x.iter().map(|v| (v - x[0]).abs()).fold(0.0, f64::max);
+        assert!(drift < 2e-5, "{c} drifts by {drift}");
+    }
+}

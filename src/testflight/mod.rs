@@ -12,7 +12,8 @@
 //! * pilot ([`Pilot`]) at 100 Hz on the true states,
 //!   de_sym = de_sym_trim + 0.12 (theta - theta_trim) + 0.01 q,
 //!   de_asy = 0.12 (phi - phi_ref) + 0.01 p, no yaw loop, rudder and throttle from the
-//!   manoeuvre; the manoeuvre's inputs are added on top and the sum is held between frames;
+//!   manoeuvre; the manoeuvre's inputs are added on top and the sum is held between frames
+//!   (plus the trim's de_asy and dr, zero for a symmetric truth, for truths with a bias);
 //! * log at `log_rate` (100 Hz): row t holds the state at t and, for
 //!   [`LoggedSurfaces::Positions`], the surface positions at t (after the actuator model, what
 //!   the aerodynamics saw: as the JSBSim logs do), for [`LoggedSurfaces::Commands`], the
@@ -54,7 +55,12 @@ pub enum LoggedSurfaces {
     Commands,
 }
 
-/// The README's attitude-hold pilot.
+/// The README's attitude-hold pilot:
+/// de_sym = de_sym_trim + k_theta (theta - theta_trim) + k_q q,
+/// de_asy = de_asy_trim + k_phi (phi - phi_ref) + k_p p, dr = dr_trim, no yaw loop, and the
+/// manoeuvre's inputs on top. The trim's de_asy and dr are zero for a symmetric truth (the
+/// README's formula); they keep a truth with an asymmetry (a side-force or yaw bias) trimmed
+/// at the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pilot {
     /// Update rate (Hz).
@@ -88,8 +94,8 @@ impl Pilot {
         let [phi, theta, _] = s.euler();
         let de_sym =
             tr.de_sym + self.k_theta * (theta - tr.theta) + self.k_q * s.omega.y + m.de_sym;
-        let de_asy = self.k_phi * (phi - m.phi_ref) + self.k_p * s.omega.x + m.de_asy;
-        Surfaces::from_sym(de_sym, de_asy, m.dr, m.thr)
+        let de_asy = tr.de_asy + self.k_phi * (phi - m.phi_ref) + self.k_p * s.omega.x + m.de_asy;
+        Surfaces::from_sym(de_sym, de_asy, tr.dr + m.dr, m.thr)
     }
 }
 
