@@ -753,3 +753,57 @@ fn biased_truth_starts_trimmed() {
         assert!(drift < 2e-5, "{c} drifts by {drift}");
     }
 }
+
+/// A commands log replays through mavid's open-loop simulator: the truth's own actuator model
+/// (here a 60 ms delay and a 40 ms lag) turns the held commands back into the flight (to
+/// 4e-13 over 20 s).
+#[test]
+fn commands_log_replays_through_simulate() {
+    use mavid::atmosphere::Atmosphere;
+    use mavid::dynamics::{simulate, InitialCondition, SimConfig};
+    use mavid::ingest::{Between, ControlSchedule};
+    let mut ac = truth();
+    ac.actuators.delay = Some(0.06);
+    ac.actuators.lag = Some(0.04);
+    let f = fly_standard(
+        &ac,
+        &FlightOptions {
+            surfaces: LoggedSurfaces::Commands,
+            duration: 20.0,
+            ..FlightOptions::default()
+        },
+    )
+    .unwrap();
+    let log = f.flight_log();
+    let mut inputs = ControlSchedule::from_table(&log.table).unwrap();
+    inputs.between = Between::Hold;
+    let cfg = SimConfig {
+        dt: 1e-3,
+        rate: 100.0,
+        duration: 20.0,
+        atmosphere: Atmosphere::Standard1976,
+        wind_ned: nalgebra::Vector3::zeros(),
+        bypass_actuators: false,
+    };
+    let sim = simulate(
+        &ac,
+        &InitialCondition::from_log(&log, 0, 100.0),
+        &mut inputs,
+        &cfg,
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for (s, t) in sim.samples.iter().zip(&f.truth) {
+        for (a, b) in [
+            (s.q, t.q),
+            (s.p, t.p),
+            (s.r, t.r),
+            (s.alpha, t.alpha),
+            (s.beta, t.beta),
+        ] {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    println!("replay of the commands log: worst rate/angle error {worst:.2e}");
+    assert!(worst < 1e-9, "{worst}");
+}
