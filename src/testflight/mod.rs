@@ -326,7 +326,9 @@ pub fn fly(
 
 /// The README's measurement noise at `level` (0: a copy): white Gaussian with
 /// [`NOISE_SIGMAS`] x level, drawn row by row in the order of that table from a generator
-/// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta.
+/// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta. The generator is
+/// mavid's ([`crate::closed_loop::rng::Rng`], SplitMix64 and Box-Muller), not numpy's: the
+/// statistics are the README's, the draws are not those of its files.
 pub fn add_noise(samples: &[Sample], level: f64, seed: u64) -> Vec<Sample> {
     if level == 0.0 {
         return samples.to_vec();
