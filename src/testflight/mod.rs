@@ -12,7 +12,8 @@
 //! * pilot ([`Pilot`]) at 100 Hz on the true states,
 //!   de_sym = de_sym_trim + 0.12 (theta - theta_trim) + 0.01 q,
 //!   de_asy = 0.12 (phi - phi_ref) + 0.01 p, no yaw loop, rudder and throttle from the
-//!   manoeuvre; the manoeuvre's inputs are added on top and the sum is held between frames;
+//!   manoeuvre; the manoeuvre's inputs are added on top and the sum is held between frames
+//!   (plus the trim's de_asy and dr, zero for a symmetric truth, for truths with a bias);
 //! * log at `log_rate` (100 Hz): row t holds the state at t and, for
 //!   [`LoggedSurfaces::Positions`], the surface positions at t (after the actuator model, what
 //!   the aerodynamics saw: as the JSBSim logs do), for [`LoggedSurfaces::Commands`], the
@@ -54,7 +55,12 @@ pub enum LoggedSurfaces {
     Commands,
 }
 
-/// The README's attitude-hold pilot.
+/// The README's attitude-hold pilot:
+/// de_sym = de_sym_trim + k_theta (theta - theta_trim) + k_q q,
+/// de_asy = de_asy_trim + k_phi (phi - phi_ref) + k_p p, dr = dr_trim, no yaw loop, and the
+/// manoeuvre's inputs on top. The trim's de_asy and dr are zero for a symmetric truth (the
+/// README's formula); they keep a truth with an asymmetry (a side-force or yaw bias) trimmed
+/// at the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pilot {
     /// Update rate (Hz).
@@ -88,8 +94,8 @@ impl Pilot {
         let [phi, theta, _] = s.euler();
         let de_sym =
             tr.de_sym + self.k_theta * (theta - tr.theta) + self.k_q * s.omega.y + m.de_sym;
-        let de_asy = self.k_phi * (phi - m.phi_ref) + self.k_p * s.omega.x + m.de_asy;
-        Surfaces::from_sym(de_sym, de_asy, m.dr, m.thr)
+        let de_asy = tr.de_asy + self.k_phi * (phi - m.phi_ref) + self.k_p * s.omega.x + m.de_asy;
+        Surfaces::from_sym(de_sym, de_asy, tr.dr + m.dr, m.thr)
     }
 }
 
@@ -283,9 +289,9 @@ pub fn fly(
         }
         if j % per_log == 0 {
             let mut s = Sample::of(&plant, t, &x, &pos, &air);
-            if let Some(prev) = psi_prev {
-                s.psi += TAU * ((prev - s.psi) / TAU).round();
-            }
+            // Unwrapped: continuous from a first value in (-pi, pi].
+            let prev = psi_prev.unwrap_or(0.0);
+            s.psi += TAU * ((prev - s.psi) / TAU).round();
             psi_prev = Some(s.psi);
             if opts.surfaces == LoggedSurfaces::Commands {
                 s.surfaces = cmd;
@@ -320,7 +326,9 @@ pub fn fly(
 
 /// The README's measurement noise at `level` (0: a copy): white Gaussian with
 /// [`NOISE_SIGMAS`] x level, drawn row by row in the order of that table from a generator
-/// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta.
+/// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta. The generator is
+/// mavid's ([`crate::closed_loop::rng::Rng`], SplitMix64 and Box-Muller), not numpy's: the
+/// statistics are the README's, the draws are not those of its files.
 pub fn add_noise(samples: &[Sample], level: f64, seed: u64) -> Vec<Sample> {
     if level == 0.0 {
         return samples.to_vec();
