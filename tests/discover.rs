@@ -165,6 +165,10 @@ fn control_delay_of_60_ms() {
         "60 ms delay",
     );
     assert_found(&r, "delay", 0.06);
+    assert!(
+        r.effects.iter().all(|e| e.kind != Kind::Lag),
+        "a delay is not a lag"
+    );
     let e = r.effects.iter().find(|e| e.kind == Kind::Delay).unwrap();
     assert!(e.coef.is_empty() && e.term.is_empty());
 }
@@ -172,6 +176,23 @@ fn control_delay_of_60_ms() {
 /// Unsteady downwash strong enough to matter in simulation: -10 (a long tail arm), so that the
 /// base model's validation gap is about twice the truth's noise floor. A gap cannot halve below
 /// the floor: see `unsteady_downwash_typical_size` for a textbook-sized effect.
+#[test]
+fn control_lag_of_50_ms() {
+    let mut t = truth();
+    t.actuators.lag = Some(0.05);
+    let base = truth();
+    let r = run(
+        &base,
+        flight(&t, 19, Turbulence::None, LoggedSurfaces::Commands),
+        "50 ms lag",
+    );
+    assert_found(&r, "lag", 0.05);
+    assert!(
+        r.effects.iter().all(|e| e.kind != Kind::Delay),
+        "a lag is not a delay"
+    );
+}
+
 #[test]
 fn unsteady_downwash() {
     let mut t = truth();

@@ -557,11 +557,49 @@ fn moment_misfit(ac: &Aircraft, data: &[Prepared]) -> f64 {
 }
 
 /// Scans a pure delay of the surface commands; returns (delay, misfit at 0, misfit at delay).
+/// The two control-path dynamics searched: a pure delay and a first-order lag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PathKind {
+    Delay,
+    Lag,
+}
+
+impl PathKind {
+    fn get(self, a: &crate::model::Actuators) -> f64 {
+        match self {
+            PathKind::Delay => a.delay,
+            PathKind::Lag => a.lag,
+        }
+        .unwrap_or(0.0)
+    }
+    fn set(self, a: &mut crate::model::Actuators, v: f64) {
+        let v = Some(v).filter(|x| *x > 0.0);
+        match self {
+            PathKind::Delay => a.delay = v,
+            PathKind::Lag => a.lag = v,
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            PathKind::Delay => "control delay (surface commands)",
+            PathKind::Lag => "control lag (first-order, surface commands)",
+        }
+    }
+    fn kind(self) -> Kind {
+        match self {
+            PathKind::Delay => Kind::Delay,
+            PathKind::Lag => Kind::Lag,
+        }
+    }
+}
+
+/// Scans added delay or lag `tau` in 0..max_delay; returns (tau, misfit at 0, misfit at tau).
 fn scan_delay(
     ac: &Aircraft,
     logs: &[FlightLog],
     input: InputModel,
     opts: &DiscoverOptions,
+    which: PathKind,
 ) -> Result<(f64, f64, f64)> {
     let dt = logs
         .first()
@@ -570,14 +608,14 @@ fn scan_delay(
             (t[t.len() - 1] - t[0]) / (t.len() - 1).max(1) as f64
         })
         .ok_or_else(|| DiscoverError::Data("no log".into()))?;
-    let base = ac.actuators.delay.unwrap_or(0.0);
+    let base = which.get(&ac.actuators);
     let inp = InputModel {
         actuators: true,
         ..input
     };
     let misfit_at = |tau: f64| -> Result<f64> {
         let mut a = ac.clone();
-        a.actuators.delay = Some(base + tau).filter(|d| *d > 0.0);
+        which.set(&mut a.actuators, base + tau);
         let data = prepare_all(&a, logs, opts.smoother, inp, opts.atmosphere)
             .map_err(DiscoverError::Data)?;
         Ok(moment_misfit(&a, &data))
@@ -868,8 +906,14 @@ pub fn discover(
     // 2. Control path.
     let mut input_used = input;
     if opts.control_path {
-        progress("control path: scanning a command delay");
-        let (tau, s0, s1) = scan_delay(&model, &logs, input, opts)?;
+        progress("control path: scanning a command delay and a first-order lag");
+        let (td, s0d, s1d) = scan_delay(&model, &logs, input, opts, PathKind::Delay)?;
+        let (tl, s0l, s1l) = scan_delay(&model, &logs, input, opts, PathKind::Lag)?;
+        let (which, tau, s0, s1) = if s1l < s1d {
+            (PathKind::Lag, tl, s0l, s1l)
+        } else {
+            (PathKind::Delay, td, s0d, s1d)
+        };
         let dt = logs[0].t()[1] - logs[0].t()[0];
         let rel = (s0 - s1) / s0.max(f64::MIN_POSITIVE);
         // Refinement and confirmation by validation: the gap at the scanned delay and one
@@ -883,16 +927,23 @@ pub fn discover(
             input: Some(inp_d),
             ..opts.clone()
         };
-        let base_delay = model.actuators.delay.unwrap_or(0.0);
+        let base_delay = which.get(&model.actuators);
         let at = |d: f64| -> Result<crate::validate::ValidateReport> {
             let mut a = model.clone();
-            a.actuators.delay = Some(base_delay + d).filter(|x| *x > 0.0);
+            which.set(&mut a.actuators, base_delay + d);
             validate(&a, &logs, &vd)
         };
         let mut tau = tau;
         let mut confirm = None;
         if tau >= 0.5 * dt && rel > 0.05 {
-            progress("control path: refining the delay by validation");
+            progress(&format!(
+                "control path: refining the {} by validation",
+                if which == PathKind::Delay {
+                    "delay"
+                } else {
+                    "lag"
+                }
+            ));
             let r0 = at(0.0)?;
             let grid: Vec<f64> = (-2..=2)
                 .map(|k| tau + k as f64 * dt)
@@ -922,29 +973,36 @@ pub fn discover(
         if confirmed {
             let (red, t) = confirm.expect("confirmed");
             let mut trial = model.clone();
-            trial.actuators.delay = Some(base_delay + tau);
+            which.set(&mut trial.actuators, base_delay + tau);
             effects.push(Effect {
-                name: "control delay (surface commands)".into(),
+                name: which.name().into(),
                 coef: String::new(),
                 term: String::new(),
-                kind: Kind::Delay,
+                kind: which.kind(),
                 value: tau,
                 sigma: 0.25 * dt,
-                previous: model.actuators.delay,
+                previous: Some(base_delay).filter(|d| *d > 0.0),
                 evidence: Evidence {
                     residual_reduction: rel,
                     gap_reduction: red,
                     gap_t: t,
                     method: format!(
-                        "delay scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at the best), refined by validation",
+                        "scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at the best; the other of delay/lag {:.4}), refined by validation",
+                        if which == PathKind::Delay { s1l } else { s1d }
                     ),
                     ..Evidence::default()
                 },
             });
             changes.push(format!(
-                "actuators delay: {} -> {:.4} s (discovered: control delay)",
-                model.actuators.delay.unwrap_or(0.0),
-                trial.actuators.delay.unwrap_or(0.0)
+                "actuators {}: {} -> {:.4} s (discovered: {})",
+                if which == PathKind::Delay {
+                    "delay"
+                } else {
+                    "lag"
+                },
+                base_delay,
+                base_delay + tau,
+                which.name()
             ));
             model = trial;
             input_used = InputModel {
@@ -953,17 +1011,19 @@ pub fn discover(
             };
         } else {
             rejected.push(Rejected {
-                name: "control delay (surface commands)".into(),
+                name: which.name().into(),
                 coef: String::new(),
                 term: String::new(),
                 reason: match confirm {
                     None => format!(
-                        "best delay {:.0} ms lowers the moment misfit by {:.1} % only",
+                        "best {} {:.0} ms lowers the moment misfit by {:.1} % only",
+                        if which == PathKind::Delay { "delay" } else { "lag" },
                         tau * 1e3,
                         100.0 * rel
                     ),
                     Some((red, t)) => format!(
-                        "a delay of {:.0} ms lowers the moment misfit by {:.1} % but changes the validation gap by {:+.1} % (paired t {t:.1})",
+                        "a {} of {:.0} ms lowers the moment misfit by {:.1} % but changes the validation gap by {:+.1} % (paired t {t:.1})",
+                        if which == PathKind::Delay { "delay" } else { "lag" },
                         tau * 1e3,
                         100.0 * rel,
                         -100.0 * red
