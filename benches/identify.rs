@@ -4,11 +4,14 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use mavid::atmosphere::Atmosphere;
-use mavid::ident::data::{prepare, InputModel, Smoother};
-use mavid::ident::equation_error::identify;
+use mavid::ident::data::{prepare, surface_regressors, InputModel, Smoother};
+use mavid::ident::equation_error::{identify, measured, term_column};
+use mavid::ident::regression::least_squares;
 use mavid::ingest::{FlightLog, Table};
+use mavid::model::{Aircraft, Coef};
 use std::hint::black_box;
 use std::path::Path;
+use std::time::Instant;
 
 fn shared(rel: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -42,6 +45,106 @@ fn tiled(n_target: usize) -> FlightLog {
         .unwrap()
 }
 
+/// Best of three wall-clock times (ms).
+fn best_ms<T>(mut f: impl FnMut() -> T) -> f64 {
+    (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            black_box(f());
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Where the time of one equation-error identification goes, stage by stage (printed once).
+fn stages(truth: &Aircraft, big: &FlightLog) {
+    let dt = (big.t()[big.len() - 1] - big.t()[0]) / (big.len() - 1) as f64;
+    let chans = ["V", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"];
+    let one = best_ms(|| Smoother::Fourier.apply(big.col("p"), dt));
+    let nine = best_ms(|| {
+        chans
+            .iter()
+            .map(|c| Smoother::Fourier.apply(big.col(c), dt).value[0])
+            .sum::<f64>()
+    });
+    let input = InputModel::default();
+    let surf = best_ms(|| {
+        (
+            surface_regressors(truth, big, input, false),
+            surface_regressors(truth, big, input, true),
+        )
+    });
+    let prep = best_ms(|| {
+        prepare(
+            truth,
+            big,
+            Smoother::Fourier,
+            input,
+            Atmosphere::Standard1976,
+        )
+    });
+    let d = prepare(
+        truth,
+        big,
+        Smoother::Fourier,
+        input,
+        Atmosphere::Standard1976,
+    )
+    .unwrap();
+    let data = std::slice::from_ref(&d);
+    let cols = best_ms(|| {
+        Coef::ALL
+            .iter()
+            .map(|&c| {
+                let y = measured(data, c);
+                let x: Vec<Vec<f64>> = truth
+                    .terms_of(c)
+                    .map(|t| term_column(data, c, &t.term))
+                    .collect();
+                (y, x)
+            })
+            .collect::<Vec<_>>()
+    });
+    let prepared: Vec<(Vec<f64>, Vec<Vec<f64>>)> = Coef::ALL
+        .iter()
+        .map(|&c| {
+            let x = truth
+                .terms_of(c)
+                .map(|t| term_column(data, c, &t.term))
+                .collect();
+            (measured(data, c), x)
+        })
+        .collect();
+    let ls = best_ms(|| {
+        prepared
+            .iter()
+            .map(|(y, x)| least_squares(x, y, &[]).r2)
+            .sum::<f64>()
+    });
+    let total = best_ms(|| {
+        let d = prepare(
+            truth,
+            big,
+            Smoother::Fourier,
+            input,
+            Atmosphere::Standard1976,
+        )
+        .unwrap();
+        identify(truth, &[d], &[]).len()
+    });
+    println!(
+        "stages of equation-error identification, {} samples (ms, best of 3):",
+        big.len()
+    );
+    println!("  Fourier smoothing, one channel      {one:9.1}");
+    println!("  Fourier smoothing, nine channels    {nine:9.1}");
+    println!("  surface regressors (both)           {surf:9.1}");
+    println!("  prepare (all of the above + rest)   {prep:9.1}");
+    println!("  regressor columns of the six fits   {cols:9.1}");
+    println!("  six least-squares fits with sigmas  {ls:9.1}");
+    println!("  total (prepare + identify)          {total:9.1}");
+}
+
 fn bench(c: &mut Criterion) {
     let (truth, _) = mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
     let mut g = c.benchmark_group("identify");
@@ -54,6 +157,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let big = tiled(1_000_000);
+    stages(&truth, &big);
     let input = InputModel::default();
     g.bench_function("equation_error_1M_samples", |b| {
         b.iter(|| {

@@ -236,25 +236,34 @@ pub fn prepare(
             nan.len()
         )));
     }
-    let mut channels = Vec::new();
-    let mut sm = |name: &str| {
-        let s = smoother.apply(log.col(name), dt);
-        channels.push(ChannelInfo {
+    // The channels are independent: smooth them in parallel (and the surfaces meanwhile).
+    use rayon::prelude::*;
+    let (smoothed, (surf, msurf)) = rayon::join(
+        || {
+            SMOOTHED
+                .par_iter()
+                .map(|name| smoother.apply(log.col(name), dt))
+                .collect::<Vec<Smoothed>>()
+        },
+        || {
+            rayon::join(
+                || surface_regressors(ac, log, input, false),
+                || surface_regressors(ac, log, input, true),
+            )
+        },
+    );
+    let channels: Vec<ChannelInfo> = SMOOTHED
+        .iter()
+        .zip(&smoothed)
+        .map(|(name, s)| ChannelInfo {
             channel: name.to_string(),
             cutoff_hz: s.cutoff_hz,
             noise_sigma: s.noise_sigma,
-        });
-        s
-    };
-    let v = sm("V");
-    let alpha = sm("alpha");
-    let beta = sm("beta");
-    let p = sm("p");
-    let q = sm("q");
-    let r = sm("r");
-    let ax = sm("ax");
-    let ay = sm("ay");
-    let az = sm("az");
+        })
+        .collect();
+    let [v, alpha, beta, p, q, r, ax, ay, az]: [Smoothed; 9] = smoothed
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
 
     let rho: Vec<f64> = match log.table.get("rho") {
         Some(rho) if rho.iter().all(|x| x.is_finite() && *x > 0.0) => rho.to_vec(),
@@ -271,61 +280,87 @@ pub fn prepare(
     let g = ac.geometry;
     let m = ac.mass.m;
     let j = ac.mass.tensor();
-    let mut regressors = vec![vec![0.0; n]; Regressor::COUNT];
-    let mut coefficients = vec![vec![0.0; n]; 6];
+    let zeros = |k: usize| (0..k).map(|_| vec![0.0; n]).collect::<Vec<Vec<f64>>>();
+    let mut regressors = zeros(Regressor::COUNT);
+    let mut moment_regressors = zeros(Regressor::COUNT);
+    let mut coefficients = zeros(6);
     let mut qbar = vec![0.0; n];
-    let [de_l, de_r, dr, thr] = surface_regressors(ac, log, input, false);
-    let [mde_l, mde_r, mdr, mthr] = surface_regressors(ac, log, input, true);
-    for i in 0..n {
-        let vv = v.value[i].max(0.1);
-        let a = alpha.value[i];
-        let qb = 0.5 * rho[i] * vv * vv;
-        qbar[i] = qb;
-        let kb = g.b / (2.0 * vv);
-        let kc = g.c / (2.0 * vv);
-        let x = [
-            a,
-            beta.value[i],
-            p.value[i] * kb,
-            q.value[i] * kc,
-            r.value[i] * kb,
-            alpha.derivative[i] * kc,
-            0.5 * (de_l[i] + de_r[i]),
-            0.5 * (de_l[i] - de_r[i]),
-            dr[i],
-            thr[i],
-        ];
-        for (k, val) in x.iter().enumerate() {
-            regressors[k][i] = *val;
+    let [de_l, de_r, dr, thr] = surf;
+    let [mde_l, mde_r, mdr, mthr] = msurf;
+    // One pass over the samples in parallel chunks: every output of sample i is written from
+    // the smoothed states of sample i. Outputs, per chunk: the 10 regressors, the moment
+    // regressors, the 6 coefficients, qbar.
+    const CH: usize = 1 << 14;
+    {
+        use rayon::prelude::*;
+        let mut groups: Vec<Vec<&mut [f64]>> = (0..n.div_ceil(CH)).map(|_| Vec::new()).collect();
+        let outs = regressors
+            .iter_mut()
+            .chain(moment_regressors.iter_mut())
+            .chain(coefficients.iter_mut())
+            .map(|v| v.as_mut_slice())
+            .chain([qbar.as_mut_slice()]);
+        for o in outs {
+            for (g, c) in groups.iter_mut().zip(o.chunks_mut(CH)) {
+                g.push(c);
+            }
         }
-        let qs = qb * g.s;
-        let thrust = ac.propulsion.thrust(thr[i], vv);
-        let fx = (m * ax.value[i] - thrust) / qs;
-        let fz = m * az.value[i] / qs;
-        let (sa, ca) = a.sin_cos();
-        coefficients[0][i] = fx * sa - fz * ca;
-        coefficients[1][i] = -fx * ca - fz * sa;
-        coefficients[2][i] = m * ay.value[i] / qs;
-        let w = Vector3::new(p.value[i], q.value[i], r.value[i]);
-        let wdot = Vector3::new(p.derivative[i], q.derivative[i], r.derivative[i]);
-        let mom = j * wdot + w.cross(&(j * w));
-        coefficients[3][i] = mom.x / (qs * g.b);
-        coefficients[4][i] = mom.y / (qs * g.c);
-        coefficients[5][i] = mom.z / (qs * g.b);
+        const NR: usize = Regressor::COUNT;
+        groups.into_par_iter().enumerate().for_each(|(ci, mut o)| {
+            let start = ci * CH;
+            for li in 0..o[0].len() {
+                let i = start + li;
+                let vv = v.value[i].max(0.1);
+                let a = alpha.value[i];
+                let qb = 0.5 * rho[i] * vv * vv;
+                let kb = g.b / (2.0 * vv);
+                let kc = g.c / (2.0 * vv);
+                let x = [
+                    a,
+                    beta.value[i],
+                    p.value[i] * kb,
+                    q.value[i] * kc,
+                    r.value[i] * kb,
+                    alpha.derivative[i] * kc,
+                    0.5 * (de_l[i] + de_r[i]),
+                    0.5 * (de_l[i] - de_r[i]),
+                    dr[i],
+                    thr[i],
+                ];
+                // The moment equations see the surfaces averaged over the sample interval.
+                let xm = [
+                    0.5 * (mde_l[i] + mde_r[i]),
+                    0.5 * (mde_l[i] - mde_r[i]),
+                    mdr[i],
+                    mthr[i],
+                ];
+                let qs = qb * g.s;
+                let thrust = ac.propulsion.thrust(thr[i], vv);
+                let fx = (m * ax.value[i] - thrust) / qs;
+                let fz = m * az.value[i] / qs;
+                let (sa, ca) = a.sin_cos();
+                let w = Vector3::new(p.value[i], q.value[i], r.value[i]);
+                let wdot = Vector3::new(p.derivative[i], q.derivative[i], r.derivative[i]);
+                let mom = j * wdot + w.cross(&(j * w));
+                let c = [
+                    fx * sa - fz * ca,
+                    -fx * ca - fz * sa,
+                    m * ay.value[i] / qs,
+                    mom.x / (qs * g.b),
+                    mom.y / (qs * g.c),
+                    mom.z / (qs * g.b),
+                ];
+                for k in 0..NR {
+                    o[k][li] = x[k];
+                    o[NR + k][li] = if k >= 6 { xm[k - 6] } else { x[k] };
+                }
+                for k in 0..6 {
+                    o[2 * NR + k][li] = c[k];
+                }
+                o[2 * NR + 6][li] = qb;
+            }
+        });
     }
-    let mut moment_regressors = regressors.clone();
-    moment_regressors[6] = mde_l
-        .iter()
-        .zip(&mde_r)
-        .map(|(l, r)| 0.5 * (l + r))
-        .collect();
-    moment_regressors[7] = mde_l
-        .iter()
-        .zip(&mde_r)
-        .map(|(l, r)| 0.5 * (l - r))
-        .collect();
-    moment_regressors[8] = mdr;
-    moment_regressors[9] = mthr;
     Ok(Prepared {
         source: file,
         t: t.to_vec(),

@@ -5,6 +5,7 @@ use super::data::Prepared;
 use super::regression::{bounded_least_squares, least_squares, Bound, BoundState, LsFit, Prior};
 use super::stepwise::{stepwise_with_priors, Candidate, StepwiseOptions};
 use crate::model::{Aircraft, Coef, Monomial};
+use std::borrow::Cow;
 
 /// One identified term.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -92,23 +93,30 @@ pub struct TermPrior {
 
 /// Regressor column of one term of `coef` over all logs.
 pub fn term_column(data: &[Prepared], coef: Coef, term: &Monomial) -> Vec<f64> {
-    let mut out = Vec::with_capacity(data.iter().map(|d| d.t.len()).sum());
+    use rayon::prelude::*;
+    let mut out = vec![1.0; data.iter().map(|d| d.t.len()).sum()];
     let moment = matches!(coef, Coef::Cl | Coef::Cm | Coef::Cn);
+    let mut start = 0;
     for d in data {
         let n = d.t.len();
-        let mut col = vec![1.0; n];
         let regs = if moment {
             &d.moment_regressors
         } else {
             &d.regressors
         };
-        for &(r, p) in term.factors() {
-            let x = &regs[r.index()];
-            for (c, v) in col.iter_mut().zip(x) {
-                *c *= crate::model::term::ipow(*v, p);
-            }
-        }
-        out.extend(col);
+        out[start..start + n]
+            .par_chunks_mut(1 << 14)
+            .enumerate()
+            .for_each(|(k, col)| {
+                let a = k << 14;
+                for &(r, p) in term.factors() {
+                    let x = &regs[r.index()][a..a + col.len()];
+                    for (c, v) in col.iter_mut().zip(x) {
+                        *c *= crate::model::term::ipow(*v, p);
+                    }
+                }
+            });
+        start += n;
     }
     out
 }
@@ -120,6 +128,28 @@ pub fn measured(data: &[Prepared], coef: Coef) -> Vec<f64> {
         .collect()
 }
 
+/// [`term_column`] without a copy where the column is a regressor of a single log.
+pub fn term_column_ref<'a>(data: &'a [Prepared], coef: Coef, term: &Monomial) -> Cow<'a, [f64]> {
+    if let ([d], [(r, 1)]) = (data, term.factors()) {
+        let moment = matches!(coef, Coef::Cl | Coef::Cm | Coef::Cn);
+        let regs = if moment {
+            &d.moment_regressors
+        } else {
+            &d.regressors
+        };
+        return Cow::Borrowed(&regs[r.index()]);
+    }
+    Cow::Owned(term_column(data, coef, term))
+}
+
+/// [`measured`] without a copy for a single log.
+pub fn measured_ref(data: &[Prepared], coef: Coef) -> Cow<'_, [f64]> {
+    match data {
+        [d] => Cow::Borrowed(&d.coefficients[coef.index()]),
+        _ => Cow::Owned(measured(data, coef)),
+    }
+}
+
 /// Fits `terms` of `coef`.
 pub fn fit_terms(
     data: &[Prepared],
@@ -127,8 +157,11 @@ pub fn fit_terms(
     terms: &[Monomial],
     priors: &[TermPrior],
 ) -> CoefFit {
-    let y = measured(data, coef);
-    let cols: Vec<Vec<f64>> = terms.iter().map(|t| term_column(data, coef, t)).collect();
+    let y = measured_ref(data, coef);
+    let cols: Vec<Cow<[f64]>> = terms
+        .iter()
+        .map(|t| term_column_ref(data, coef, t))
+        .collect();
     let fit = least_squares(&cols, &y, &priors_of(coef, terms, priors));
     coef_fit(coef, terms, fit, None, Vec::new())
 }
@@ -198,8 +231,11 @@ pub fn fit_terms_bounded(
     if mine.is_empty() {
         return Ok(fit_terms(data, coef, terms, priors));
     }
-    let y = measured(data, coef);
-    let cols: Vec<Vec<f64>> = terms.iter().map(|t| term_column(data, coef, t)).collect();
+    let y = measured_ref(data, coef);
+    let cols: Vec<Cow<[f64]>> = terms
+        .iter()
+        .map(|t| term_column_ref(data, coef, t))
+        .collect();
     let qb: Vec<Bound> = mine
         .iter()
         .map(|(i, b)| Bound {
@@ -286,8 +322,9 @@ pub fn fit_stepwise(
 
 /// Equation error for every coefficient that has terms in `ac`.
 pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<CoefFit> {
+    use rayon::prelude::*;
     Coef::ALL
-        .iter()
+        .par_iter()
         .filter_map(|&c| {
             let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
             (!terms.is_empty()).then(|| fit_terms(data, c, &terms, priors))

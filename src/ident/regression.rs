@@ -39,14 +39,58 @@ pub struct Prior {
 }
 
 /// Solves min |X theta - y|^2 (X given column-wise), with optional priors, and the statistics.
-pub fn least_squares(cols: &[Vec<f64>], y: &[f64], priors: &[Prior]) -> LsFit {
+pub fn least_squares<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], priors: &[Prior]) -> LsFit {
     least_squares_scaled(cols, y, priors, None)
+}
+
+/// Column-scaled condition numbers that choose the solver. Below `COND_DIRECT` the normal
+/// equations X^T X theta = X^T y (formed in one parallel pass) are solved by Cholesky: their
+/// error, of order cond^2 eps, is below 1e-10. Up to `COND_QR` steps of iterative refinement
+/// on the residual (the corrected semi-normal equations) bring the error to QR's. Above, the
+/// Householder QR of X itself.
+const COND_DIRECT: f64 = 1e3;
+const COND_QR: f64 = 1e6;
+
+/// Refinement steps for a column-scaled condition number: each step multiplies the error by
+/// about cond^2 eps (1e-6 at 1e5, 1e-4 at 1e6).
+fn refinement_steps(condition: f64) -> usize {
+    if condition < COND_DIRECT {
+        0
+    } else if condition < 1e5 {
+        1
+    } else {
+        2
+    }
+}
+
+/// Samples per parallel work item.
+const CHUNK: usize = 1 << 14;
+
+/// Dot product with eight independent partial sums (so that the compiler can keep them in
+/// vector registers instead of one serial chain).
+#[inline]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// [`least_squares`] with the priors' weighting residual variance given (`prior_scale`)
 /// instead of taken from the fit without priors.
-pub fn least_squares_scaled(
-    cols: &[Vec<f64>],
+pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
+    cols: &[C],
     y: &[f64],
     priors: &[Prior],
     prior_scale: Option<f64>,
@@ -72,67 +116,78 @@ pub fn least_squares_scaled(
             prior_scale: 0.0,
         };
     }
-    // First pass without priors gives the residual variance that weights the priors.
-    let (theta, r, s2_0) = match prior_scale {
-        Some(s2_0) if !priors.is_empty() => {
-            let (t, r) = solve(cols, y, priors, s2_0.sqrt());
-            (t, r, s2_0)
-        }
-        _ => {
-            let (theta0, r0) = solve(cols, y, &[], 0.0);
-            let res0 = residuals(cols, y, &theta0);
-            let s2_0 =
-                res0.iter().map(|v| v * v).sum::<f64>() / (n.saturating_sub(p)).max(1) as f64;
-            if priors.is_empty() {
-                (theta0, r0, s2_0)
-            } else {
-                let (t, r) = solve(cols, y, priors, s2_0.sqrt());
-                (t, r, s2_0)
-            }
+    let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
+    let cols = cols.as_slice();
+    let (g, xty, _) = gram(cols, y);
+    let d: Vec<f64> = (0..p)
+        .map(|j| g[(j, j)].sqrt().max(f64::MIN_POSITIVE))
+        .collect();
+    let gs = DMatrix::from_fn(p, p, |a, b| g[(a, b)] / (d[a] * d[b]));
+    let condition = scaled_condition(&gs);
+    let dof = (n.saturating_sub(p)).max(1) as f64;
+    // theta, the information inverse D = (X^T X + W)^-1 and s0^2, by the normal equations
+    // where the conditioning allows, else by QR; then the residuals.
+    let normal = if condition < COND_QR {
+        solve_normal(
+            cols,
+            y,
+            &gs,
+            &d,
+            &xty,
+            priors,
+            prior_scale,
+            refinement_steps(condition),
+        )
+    } else {
+        None
+    };
+    let (theta, dinv, s2_0, res) = match normal {
+        Some(x) => x,
+        None => {
+            let (theta, r, s2_0) = match prior_scale {
+                Some(s2_0) if !priors.is_empty() => {
+                    let (t, r) = solve(cols, y, priors, s2_0.sqrt());
+                    (t, r, s2_0)
+                }
+                _ => {
+                    let (theta0, r0) = solve(cols, y, &[], 0.0);
+                    let res0 = residuals(cols, y, &theta0);
+                    let s2_0 = res0.iter().map(|v| v * v).sum::<f64>() / dof;
+                    if priors.is_empty() {
+                        (theta0, r0, s2_0)
+                    } else {
+                        let (t, r) = solve(cols, y, priors, s2_0.sqrt());
+                        (t, r, s2_0)
+                    }
+                }
+            };
+            // (R^T R)^-1 = R^-1 R^-T: the information of data and priors together.
+            let rinv = r
+                .clone()
+                .try_inverse()
+                .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
+            let dinv = &rinv * rinv.transpose();
+            let res = residuals(cols, y, &theta);
+            (theta, dinv, s2_0, res)
         }
     };
-    let res = residuals(cols, y, &theta);
-    let rss: f64 = res.iter().map(|v| v * v).sum();
-    let s2 = rss / (n.saturating_sub(p)).max(1) as f64;
-    let ybar = y.iter().sum::<f64>() / n as f64;
-    let tss: f64 = y.iter().map(|v| (v - ybar).powi(2)).sum();
+    let rss = par_dot(&res, &res);
+    let s2 = rss / dof;
+    let ybar = par_sum(n, |i| y[i]) / n as f64;
+    let tss = par_sum(n, |i| (y[i] - ybar).powi(2));
     let r2 = if tss > 0.0 { 1.0 - rss / tss } else { 1.0 };
-    // (R^T R)^-1 = R^-1 R^-T: the information of data and priors together.
-    let rinv = r
-        .clone()
-        .try_inverse()
-        .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
-    let d = &rinv * rinv.transpose();
-    let cov_white = &d * s2;
+    let cov_white = &dinv * s2;
     // Coloured residuals: Cov = D (sum_i sum_j x_i R_vv(i-j) x_j^T) D (K&M eq. 5.87). The
     // middle sum is estimated by batch means, sum_b g_b g_b^T with g_b = sum_{i in b} x_i v_i
     // over blocks longer than the residual correlation: the same quantity for correlation
     // shorter than a block, at O(n p) cost instead of O(n p^2 lags).
     let block = correlation_block(&res);
-    let mut m = DMatrix::<f64>::zeros(p, p);
-    let mut start = 0;
-    let mut g = vec![0.0; p];
-    while start < n {
-        let end = (start + block).min(n);
-        for (a, ga) in g.iter_mut().enumerate() {
-            *ga = cols[a][start..end]
-                .iter()
-                .zip(&res[start..end])
-                .map(|(x, v)| x * v)
-                .sum();
-        }
-        for a in 0..p {
-            for b in 0..p {
-                m[(a, b)] += g[a] * g[b];
-            }
-        }
-        start = end;
-    }
+    let mut m = batch_means(cols, &res, block);
     // A prior row w e_j (w^2 = s0^2 / sigma_j^2) observes w theta0_j with variance s0^2.
     for pr in priors {
         m[(pr.index, pr.index)] += s2_0 * s2_0 / (pr.sigma * pr.sigma);
     }
-    let cov = &d * m * &d;
+    let cov = &dinv * m * &dinv;
     let sigma: Vec<f64> = (0..p).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
     let sigma_white = (0..p).map(|i| cov_white[(i, i)].sqrt()).collect();
     LsFit {
@@ -144,14 +199,221 @@ pub fn least_squares_scaled(
         s2,
         r2,
         n,
-        condition: condition_number(cols),
+        condition,
         block,
         prior_scale: if priors.is_empty() { 0.0 } else { s2_0 },
     }
 }
 
+/// a + b elementwise (an ordered reduction of per-chunk partial sums: the same result
+/// whatever the number of threads).
+fn add_vec(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
+    for (x, y) in a.iter_mut().zip(&b) {
+        *x += y;
+    }
+    a
+}
+
+/// Dot product in parallel chunks.
+fn par_dot(a: &[f64], b: &[f64]) -> f64 {
+    use rayon::prelude::*;
+    let parts: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| dot(x, y))
+        .collect();
+    parts.iter().sum()
+}
+
+/// Sum of f(i) over 0..n in parallel chunks (each chunk summed in order).
+fn par_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    use rayon::prelude::*;
+    let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>())
+        .collect();
+    parts.iter().sum()
+}
+
+/// theta, (X^T X + W)^-1, s0^2 and the residuals.
+type NormalSolution = (Vec<f64>, DMatrix<f64>, f64, Vec<f64>);
+
+/// The normal-equation solution (see `COND_DIRECT`): theta, (X^T X + W)^-1, s0^2 and the
+/// residuals; None if the scaled Gram matrix is not numerically positive definite.
+#[allow(clippy::too_many_arguments)]
+fn solve_normal(
+    cols: &[&[f64]],
+    y: &[f64],
+    gs: &DMatrix<f64>,
+    d: &[f64],
+    xty: &[f64],
+    priors: &[Prior],
+    prior_scale: Option<f64>,
+    refine: usize,
+) -> Option<NormalSolution> {
+    let p = d.len();
+    let n = y.len();
+    let dof = (n.saturating_sub(p)).max(1) as f64;
+    let rhs0 = nalgebra::DVector::from_fn(p, |j, _| xty[j] / d[j]);
+    let chol0 = gs.clone().cholesky()?;
+    let unscale = |z: &nalgebra::DVector<f64>| (0..p).map(|j| z[j] / d[j]).collect::<Vec<f64>>();
+    // Weights of the priors (w^2 = s0^2 / sigma^2), from the residual variance without them.
+    let s2_0 = match prior_scale {
+        Some(s) if !priors.is_empty() => s,
+        _ if priors.is_empty() => 0.0,
+        _ => {
+            let theta0 = unscale(&chol0.solve(&rhs0));
+            par_sum(n, |i| {
+                let mut r = y[i];
+                for (c, t) in cols.iter().zip(&theta0) {
+                    r -= t * c[i];
+                }
+                r * r
+            }) / dof
+        }
+    };
+    let mut a = gs.clone();
+    let mut rhs = rhs0;
+    let mut w2 = vec![0.0; p];
+    let mut v = vec![0.0; p];
+    for pr in priors {
+        let w = s2_0 / (pr.sigma * pr.sigma);
+        w2[pr.index] += w;
+        v[pr.index] = pr.value;
+        a[(pr.index, pr.index)] += w / (d[pr.index] * d[pr.index]);
+        rhs[pr.index] += w * pr.value / d[pr.index];
+    }
+    let chol = if priors.is_empty() {
+        chol0
+    } else {
+        a.cholesky()?
+    };
+    let mut theta = unscale(&chol.solve(&rhs));
+    let mut res = vec![0.0; n];
+    let mut xtr = residual_pass(cols, y, &theta, &mut res, refine > 0);
+    for step in 0..refine {
+        // Refinement: the correction from the gradient of the (prior-augmented) objective at
+        // theta, X^T r + W (prior - theta).
+        let grad =
+            nalgebra::DVector::from_fn(p, |j, _| (xtr[j] + w2[j] * (v[j] - theta[j])) / d[j]);
+        let delta = unscale(&chol.solve(&grad));
+        for (t, dl) in theta.iter_mut().zip(&delta) {
+            *t += dl;
+        }
+        xtr = update_residuals(cols, &delta, &mut res, step + 1 < refine);
+    }
+    let ai = chol.inverse();
+    let dinv = DMatrix::from_fn(p, p, |r, c| ai[(r, c)] / (d[r] * d[c]));
+    Some((theta, dinv, s2_0, res))
+}
+
+/// res = y - X theta in parallel chunks; with `xtr`, also returns X^T res.
+fn residual_pass(
+    cols: &[&[f64]],
+    y: &[f64],
+    theta: &[f64],
+    res: &mut [f64],
+    xtr: bool,
+) -> Vec<f64> {
+    use rayon::prelude::*;
+    let p = cols.len();
+    res.par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, out)| {
+            let start = c * CHUNK;
+            let end = start + out.len();
+            out.copy_from_slice(&y[start..end]);
+            for (col, t) in cols.iter().zip(theta) {
+                for (o, x) in out.iter_mut().zip(&col[start..end]) {
+                    *o -= t * x;
+                }
+            }
+            let mut acc = vec![0.0; p];
+            if xtr {
+                for (a, col) in acc.iter_mut().zip(cols) {
+                    *a = dot(&col[start..end], out);
+                }
+            }
+            acc
+        })
+        .collect::<Vec<Vec<f64>>>()
+        .into_iter()
+        .fold(vec![0.0; p], add_vec)
+}
+
+/// res -= X delta in parallel chunks; with `xtr`, also returns X^T res.
+fn update_residuals(cols: &[&[f64]], delta: &[f64], res: &mut [f64], xtr: bool) -> Vec<f64> {
+    use rayon::prelude::*;
+    let p = cols.len();
+    res.par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, out)| {
+            let start = c * CHUNK;
+            let end = start + out.len();
+            for (col, t) in cols.iter().zip(delta) {
+                for (o, x) in out.iter_mut().zip(&col[start..end]) {
+                    *o -= t * x;
+                }
+            }
+            let mut acc = vec![0.0; p];
+            if xtr {
+                for (a, col) in acc.iter_mut().zip(cols) {
+                    *a = dot(&col[start..end], out);
+                }
+            }
+            acc
+        })
+        .collect::<Vec<Vec<f64>>>()
+        .into_iter()
+        .fold(vec![0.0; p], add_vec)
+}
+
+/// Batch-means middle matrix sum_b g_b g_b^T, g_b = sum_{i in block b} x_i v_i, blocks in
+/// parallel.
+fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
+    use rayon::prelude::*;
+    let p = cols.len();
+    let n = res.len();
+    let nb = n.div_ceil(block);
+    // Several blocks per work item so that short blocks do not drown in scheduling.
+    let per = (CHUNK / block).max(1);
+    let acc = (0..nb.div_ceil(per))
+        .into_par_iter()
+        .map(|w| {
+            let mut m = vec![0.0; p * p];
+            let mut g = vec![0.0; p];
+            for b in w * per..((w + 1) * per).min(nb) {
+                let (start, end) = (b * block, ((b + 1) * block).min(n));
+                for (ga, col) in g.iter_mut().zip(cols) {
+                    *ga = dot(&col[start..end], &res[start..end]);
+                }
+                for a in 0..p {
+                    for c in 0..p {
+                        m[a * p + c] += g[a] * g[c];
+                    }
+                }
+            }
+            m
+        })
+        .collect::<Vec<Vec<f64>>>()
+        .into_iter()
+        .fold(vec![0.0; p * p], add_vec);
+    DMatrix::from_fn(p, p, |a, c| acc[a * p + c])
+}
+
+/// 2-norm condition number from a column-scaled Gram matrix.
+fn scaled_condition(gs: &DMatrix<f64>) -> f64 {
+    let ev = nalgebra::SymmetricEigen::new(gs.clone()).eigenvalues;
+    let (lo, hi) = (ev.min().max(0.0), ev.max());
+    if lo > 0.0 {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// QR solution; priors enter as rows (w e_j, w theta0_j) with w = s / sigma_j.
-fn solve(cols: &[Vec<f64>], y: &[f64], priors: &[Prior], s: f64) -> (Vec<f64>, DMatrix<f64>) {
+fn solve(cols: &[&[f64]], y: &[f64], priors: &[Prior], s: f64) -> (Vec<f64>, DMatrix<f64>) {
     let n = y.len();
     let p = cols.len();
     let rows = n + priors.len();
@@ -185,13 +447,10 @@ fn solve(cols: &[Vec<f64>], y: &[f64], priors: &[Prior], s: f64) -> (Vec<f64>, D
     (theta, r)
 }
 
-pub fn residuals(cols: &[Vec<f64>], y: &[f64], theta: &[f64]) -> Vec<f64> {
-    let mut r = y.to_vec();
-    for (c, t) in cols.iter().zip(theta) {
-        for (ri, ci) in r.iter_mut().zip(c) {
-            *ri -= t * ci;
-        }
-    }
+pub fn residuals<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], theta: &[f64]) -> Vec<f64> {
+    let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
+    let mut r = vec![0.0; y.len()];
+    residual_pass(&cols, y, theta, &mut r, false);
     r
 }
 
@@ -200,45 +459,103 @@ pub fn residuals(cols: &[Vec<f64>], y: &[f64], theta: &[f64]) -> Vec<f64> {
 /// and at most n/20.
 fn correlation_block(res: &[f64]) -> usize {
     let n = res.len();
-    let r0: f64 = res.iter().map(|v| v * v).sum();
+    let r0 = par_dot(res, res);
     if n < 40 || r0 == 0.0 {
         return 1;
     }
     let band = 2.0 / (n as f64).sqrt();
     let cap = n / 20;
-    let rho = |k: usize| {
-        res[..n - k]
+    // Autocorrelations are evaluated several lags per pass over the residuals (the lags a
+    // search step may need next), and remembered.
+    let mut known = std::collections::HashMap::<usize, f64>::new();
+    let eval = |lags: &[usize], known: &mut std::collections::HashMap<usize, f64>| {
+        let want: Vec<usize> = lags
             .iter()
-            .zip(&res[k..])
-            .map(|(a, b)| a * b)
-            .sum::<f64>()
-            / r0
+            .copied()
+            .filter(|k| *k < n && !known.contains_key(k))
+            .collect();
+        for (k, v) in want.iter().zip(lag_products(res, &want)) {
+            known.insert(*k, v / r0);
+        }
     };
-    if rho(1) < band {
-        return 1;
-    }
     // Doubling search for the lag where the autocorrelation enters the band, then bisection:
     // O(n log n) for residuals however long their correlation.
+    let doubling: Vec<usize> = std::iter::successors(Some(1usize), |k| Some(k * 2))
+        .take_while(|k| *k <= cap.max(1))
+        .collect();
+    eval(&doubling, &mut known);
+    let rho = |k: usize, known: &std::collections::HashMap<usize, f64>| known[&k];
+    if rho(1, &known) < band {
+        return 1;
+    }
     let (mut lo, mut hi) = (1, 2);
-    while hi <= cap && rho(hi) >= band {
+    while hi <= cap && rho(hi, &known) >= band {
         lo = hi;
         hi *= 2;
     }
     let hi = hi.min(cap.max(2));
     let (mut a, mut b) = (lo, hi);
     while b - a > 1 {
-        let m = (a + b) / 2;
-        if rho(m) >= band {
-            a = m;
-        } else {
-            b = m;
+        // The midpoints of the next four levels of the bisection, in one pass.
+        let mut next = Vec::new();
+        bisection_nodes(a, b, 4, &mut next);
+        eval(&next, &mut known);
+        for _ in 0..4 {
+            if b - a <= 1 {
+                break;
+            }
+            let m = (a + b) / 2;
+            if rho(m, &known) >= band {
+                a = m;
+            } else {
+                b = m;
+            }
         }
     }
     (4 * b).min(cap).max(1)
 }
 
+/// Midpoints a bisection of (a, b) may visit in its next `depth` steps.
+fn bisection_nodes(a: usize, b: usize, depth: usize, out: &mut Vec<usize>) {
+    if depth == 0 || b - a <= 1 {
+        return;
+    }
+    let m = (a + b) / 2;
+    out.push(m);
+    bisection_nodes(a, m, depth - 1, out);
+    bisection_nodes(m, b, depth - 1, out);
+}
+
+/// sum_i res[i] res[i + k] for each lag k, all lags in one pass over the residuals (parallel
+/// chunks; each lag's shifted window streams beside the chunk).
+fn lag_products(res: &[f64], lags: &[usize]) -> Vec<f64> {
+    use rayon::prelude::*;
+    let n = res.len();
+    if lags.is_empty() {
+        return Vec::new();
+    }
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let start = c * CHUNK;
+            lags.iter()
+                .map(|&k| {
+                    let end = ((c + 1) * CHUNK).min(n.saturating_sub(k));
+                    if end <= start {
+                        return 0.0;
+                    }
+                    dot(&res[start..end], &res[start + k..end + k])
+                })
+                .collect::<Vec<f64>>()
+        })
+        .collect::<Vec<Vec<f64>>>()
+        .into_iter()
+        .fold(vec![0.0; lags.len()], add_vec)
+}
+
 /// 2-norm condition number of X after scaling its columns to unit length.
-pub fn condition_number(cols: &[Vec<f64>]) -> f64 {
+pub fn condition_number<C: AsRef<[f64]>>(cols: &[C]) -> f64 {
+    let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
     let p = cols.len();
     let norms: Vec<f64> = cols
         .iter()
@@ -253,11 +570,7 @@ pub fn condition_number(cols: &[Vec<f64>]) -> f64 {
     let mut g = DMatrix::<f64>::zeros(p, p);
     for a in 0..p {
         for b in a..p {
-            let s: f64 = cols[a]
-                .iter()
-                .zip(&cols[b])
-                .map(|(u, v)| u * v)
-                .sum::<f64>()
+            let s: f64 = cols[a].iter().zip(cols[b]).map(|(u, v)| u * v).sum::<f64>()
                 / (norms[a] * norms[b]);
             g[(a, b)] = s;
             g[(b, a)] = s;
@@ -312,43 +625,30 @@ pub struct BoundedFit {
     pub unconstrained: LsFit,
 }
 
-/// Gram matrix [X y]^T [X y] in one pass over the samples (parallel chunks): X^T X (p x p),
-/// X^T y and y^T y.
-pub fn gram(cols: &[Vec<f64>], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
+/// Gram matrix [X y]^T [X y] in one pass over the samples (parallel chunks, each chunk's
+/// column-pair products summed while it is in cache): X^T X (p x p), X^T y and y^T y.
+pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
     use rayon::prelude::*;
     let p = cols.len();
     let n = y.len();
     let w = p + 1;
-    const CHUNK: usize = 8192;
+    let all: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).chain([y]).collect();
     let acc = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
             let mut g = vec![0.0; w * w];
-            let mut row = vec![0.0; w];
-            for i in a..b {
-                for (k, col) in cols.iter().enumerate() {
-                    row[k] = col[i];
-                }
-                row[p] = y[i];
-                for r in 0..w {
-                    let x = row[r];
-                    for s in r..w {
-                        g[r * w + s] += x * row[s];
-                    }
+            for r in 0..w {
+                let u = &all[r][a..b];
+                for s in r..w {
+                    g[r * w + s] = dot(u, &all[s][a..b]);
                 }
             }
             g
         })
-        .reduce(
-            || vec![0.0; w * w],
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(&b) {
-                    *x += y;
-                }
-                a
-            },
-        );
+        .collect::<Vec<Vec<f64>>>()
+        .into_iter()
+        .fold(vec![0.0; w * w], add_vec);
     let xtx = DMatrix::from_fn(p, p, |r, s| acc[r.min(s) * w + r.max(s)]);
     let xty = (0..p).map(|r| acc[r * w + p]).collect();
     (xtx, xty, acc[p * w + p])
@@ -360,8 +660,8 @@ pub fn gram(cols: &[Vec<f64>], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
 /// solved by clarabel; its active set is then polished: the held parameters are set exactly on
 /// their bounds, the free ones re-fitted by least squares with them fixed, and the active set
 /// corrected until the KKT conditions hold (free ones inside, held ones pushing outward).
-pub fn bounded_least_squares(
-    cols: &[Vec<f64>],
+pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
+    cols: &[C],
     y: &[f64],
     priors: &[Prior],
     bounds: &[Bound],
@@ -465,11 +765,11 @@ pub fn bounded_least_squares(
     let mut y_adj = y.to_vec();
     for &j in &held {
         let v = at(j);
-        for (r, x) in y_adj.iter_mut().zip(&cols[j]) {
+        for (r, x) in y_adj.iter_mut().zip(cols[j].as_ref()) {
             *r -= v * x;
         }
     }
-    let sub_cols: Vec<Vec<f64>> = free.iter().map(|&j| cols[j].clone()).collect();
+    let sub_cols: Vec<&[f64]> = free.iter().map(|&j| cols[j].as_ref()).collect();
     let sub_priors: Vec<Prior> = priors
         .iter()
         .filter_map(|pr| {
@@ -812,5 +1112,121 @@ mod tests {
             "{} vs {expect}",
             b.fit.theta[2]
         );
+    }
+    /// The search of the first version: one sequential pass per lag.
+    fn correlation_block_reference(res: &[f64]) -> usize {
+        let n = res.len();
+        let r0: f64 = res.iter().map(|v| v * v).sum();
+        if n < 40 || r0 == 0.0 {
+            return 1;
+        }
+        let band = 2.0 / (n as f64).sqrt();
+        let cap = n / 20;
+        let rho = |k: usize| {
+            res[..n - k]
+                .iter()
+                .zip(&res[k..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / r0
+        };
+        if rho(1) < band {
+            return 1;
+        }
+        let (mut lo, mut hi) = (1, 2);
+        while hi <= cap && rho(hi) >= band {
+            lo = hi;
+            hi *= 2;
+        }
+        let hi = hi.min(cap.max(2));
+        let (mut a, mut b) = (lo, hi);
+        while b - a > 1 {
+            let m = (a + b) / 2;
+            if rho(m) >= band {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        (4 * b).min(cap).max(1)
+    }
+
+    #[test]
+    fn batched_lag_search_finds_the_same_block() {
+        // AR(1) residuals of correlation lengths from none to thousands of samples.
+        for (k, &phi) in [0.0, 0.5, 0.9, 0.99, 0.999, 0.9999].iter().enumerate() {
+            let n = 200_000;
+            let e = crate::ident::smooth::tests_noise(n, 1.0, 40 + k as u64);
+            let mut r = vec![0.0; n];
+            for i in 1..n {
+                r[i] = phi * r[i - 1] + e[i];
+            }
+            let a = correlation_block(&r);
+            let b = correlation_block_reference(&r);
+            assert_eq!(a, b, "phi {phi}");
+        }
+    }
+
+    #[test]
+    fn normal_equations_agree_with_qr() {
+        // Well conditioned (direct Cholesky), and a cubic in a narrow alpha range (refined):
+        // theta, sigmas and residuals as the QR solution gives them.
+        let n = 50_000;
+        let e = crate::ident::smooth::tests_noise(n, 0.01, 77);
+        let a: Vec<f64> = (0..n)
+            .map(|i| 0.15 + 0.05 * (i as f64 * 0.0007).sin())
+            .collect();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.0031).cos()).collect();
+        let ones = vec![1.0; n];
+        let a2: Vec<f64> = a.iter().map(|x| x * x).collect();
+        let a3: Vec<f64> = a.iter().map(|x| x * x * x).collect();
+        for cols in [
+            vec![ones.clone(), a.clone(), b.clone()],
+            vec![ones.clone(), a.clone(), a2.clone(), a3.clone(), b.clone()],
+            vec![
+                ones.clone(),
+                a.clone(),
+                a2.clone(),
+                a3.clone(),
+                a.iter().map(|x| x.powi(4)).collect(),
+                b.clone(),
+            ],
+        ] {
+            let y: Vec<f64> = (0..n)
+                .map(|i| 0.1 - 0.8 * a[i] + 3.0 * a2[i] - 20.0 * a3[i] + 0.4 * b[i] + e[i])
+                .collect();
+            let priors = [Prior {
+                index: 1,
+                value: -0.7,
+                sigma: 0.5,
+            }];
+            for pr in [&[][..], &priors[..]] {
+                let f = least_squares(&cols, &y, pr);
+                let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+                let (t0, _) = solve(&refs, &y, &[], 0.0);
+                let res0 = residuals(&cols, &y, &t0);
+                let s0 = res0.iter().map(|v| v * v).sum::<f64>() / (n - cols.len()) as f64;
+                let (tq, rq) = if pr.is_empty() {
+                    (t0, solve(&refs, &y, &[], 0.0).1)
+                } else {
+                    solve(&refs, &y, pr, s0.sqrt())
+                };
+                let rinv = rq.try_inverse().unwrap();
+                let dq = &rinv * rinv.transpose();
+                println!("condition {:.3e}", f.condition);
+                for j in 0..cols.len() {
+                    let scale = dq[(j, j)].sqrt() * 1e-6;
+                    assert!(
+                        (f.theta[j] - tq[j]).abs() < scale.max(1e-12),
+                        "cond {:.1e}, theta {j}: {} vs {}",
+                        f.condition,
+                        f.theta[j],
+                        tq[j]
+                    );
+                    let white = (dq[(j, j)] * f.s2).sqrt();
+                    assert!((f.sigma_white[j] - white).abs() < 1e-7 * white);
+                }
+            }
+        }
     }
 }

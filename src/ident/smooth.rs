@@ -18,7 +18,8 @@
 //!   with the window shrunk at the ends): simple and local, but it attenuates content near and
 //!   above its bandwidth, which is what biases roll-damping estimates with a naive smoother.
 
-use rustfft::{num_complex::Complex, FftPlanner};
+use realfft::{num_complex::Complex, RealFftPlanner};
+use std::cell::RefCell;
 
 /// A smoothed signal with its time derivative.
 #[derive(Debug, Clone)]
@@ -31,47 +32,80 @@ pub struct Smoothed {
     pub noise_sigma: f64,
 }
 
+thread_local! {
+    /// One planner per thread: its plans (twiddles, factorisation) are kept between calls.
+    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
+}
+
 /// Global Fourier smoothing and differentiation of `x` sampled every `dt` seconds.
+///
+/// Two real transforms of length 2n (n = x.len() - 1), each the cost of a complex FFT of n: a
+/// real-to-complex one of the odd extension (its imaginary part is the sine series), and one
+/// complex-to-real synthesis of value and derivative together (see below).
 pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
     let n1 = x.len();
     if n1 < 8 {
         return savitzky_golay(x, dt, 2, (n1.saturating_sub(1) / 2).max(1));
     }
-    let n = n1 - 1; // intervals; DST-I of the n-1 interior points
-    let t_end = n as f64 * dt;
+    // Transform length: the record's n intervals, or the next 7-smooth number of intervals
+    // (the FFTs are several times faster for lengths of small primes). The extra samples
+    // continue the record by point reflection about its last sample, x[n + j] = 2 x[n] - x[n - j],
+    // which keeps value and slope continuous, so the sine series converges as fast as before;
+    // the results are cut back to the record.
+    let n_rec = n1 - 1;
+    let n = smooth_length(n_rec);
+    let ext: Vec<f64>;
+    let x: &[f64] = if n == n_rec {
+        x
+    } else {
+        let last = x[n_rec];
+        ext = x
+            .iter()
+            .copied()
+            .chain((1..=n - n_rec).map(|j| 2.0 * last - x[n_rec - j]))
+            .collect();
+        &ext
+    };
+    let t_end = n as f64 * dt; // intervals; DST-I of the n-1 interior points
     let (x0, xn) = (x[0], x[n]);
     let slope = (xn - x0) / t_end;
     // Odd extension of the detrended interior: y[0] = 0, y[i] = r[i], y[n] = 0, y[2n - i] = -r[i].
     let m = 2 * n;
-    let mut buf: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    let (forward, inverse) = PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        (p.plan_fft_forward(m), p.plan_fft_inverse(m))
+    });
+    let mut buf = vec![0.0; m];
     for i in 1..n {
         let r = x[i] - (x0 + (xn - x0) * i as f64 / n as f64);
-        buf[i] = Complex::new(r, 0.0);
-        buf[m - i] = Complex::new(-r, 0.0);
+        buf[i] = r;
+        buf[m - i] = -r;
     }
-    let mut planner = FftPlanner::<f64>::new();
-    let fft = planner.plan_fft_forward(m);
-    fft.process(&mut buf);
+    let mut spec = forward.make_output_vec();
+    let mut scratch =
+        vec![Complex::new(0.0, 0.0); forward.get_scratch_len().max(inverse.get_scratch_len())];
+    forward
+        .process_with_scratch(&mut buf, &mut spec, &mut scratch)
+        .expect("buffers sized by the plan");
     // For an odd sequence the transform is -2i * sum r_i sin(pi k i / n): b_k = -Im(X_k) / n
     // gives r_i = sum_k b_k sin(pi k i / n), k = 1..n-1.
-    let mut b: Vec<f64> = (0..n).map(|k| -buf[k].im / n as f64).collect();
+    let mut b: Vec<f64> = (0..n).map(|k| -spec[k].im / n as f64).collect();
     b[0] = 0.0;
-    let power: Vec<f64> = b.iter().map(|v| v * v).collect();
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
-    let mut upper: Vec<f64> = power[(n * 6 / 10).max(1)..n].to_vec();
-    upper.sort_by(f64::total_cmp);
+    let mut upper: Vec<f64> = b[(n * 6 / 10).max(1)..n].iter().map(|v| v * v).collect();
     // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
     // 0.4549 s^2.
     let floor = if upper.is_empty() {
         0.0
     } else {
-        upper[upper.len() / 2] / 0.4549
+        let mid = upper.len() / 2;
+        *upper.select_nth_unstable_by(mid, f64::total_cmp).1 / 0.4549
     };
     // Local mean power over a band that widens with frequency (+-max(4, k/8) bins): narrow where
     // the signal lives, wide enough at high frequency that noise alone never stands out.
     let mut prefix = vec![0.0; n + 1];
     for k in 0..n {
-        prefix[k + 1] = prefix[k] + power[k];
+        prefix[k + 1] = prefix[k] + b[k] * b[k];
     }
     let local = |k: usize| {
         let half = (k / 8).max(4);
@@ -85,42 +119,41 @@ pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
         .find(|&k| local(k) > 3.0 * floor)
         .map_or(1, |k| k + 1)
         .min(n);
-    let mut gain = vec![0.0; n];
-    for (k, g) in gain.iter_mut().enumerate().take(cutoff_k).skip(1) {
+    // Synthesis: value S_i = sum b_k sin(pi k i / n); derivative C_i = sum d_k cos(pi k i / n)
+    // with d_k = b_k pi k / T. One complex-to-real transform of length 2n of the Hermitian
+    // spectrum H_k = (d_k + i b_k) / 2, k = 1..n-1, gives z_i = C_i - S_i and
+    // z_{2n-i} = C_i + S_i (cos is even and sin odd about i = n).
+    for s in spec.iter_mut() {
+        *s = Complex::new(0.0, 0.0);
+    }
+    for k in 1..cutoff_k {
         let p = local(k);
-        // Bins at the noise level carry no signal worth keeping.
-        *g = if p > 2.0 * floor {
+        // Wiener gain; bins at the noise level carry no signal worth keeping.
+        let g = if p > 2.0 * floor {
             1.0 - floor / p
         } else {
             0.0
         };
+        let bk = b[k] * g;
+        spec[k] = Complex::new(0.5 * bk * std::f64::consts::PI * k as f64 / t_end, 0.5 * bk);
     }
-    for k in 0..n {
-        b[k] *= gain[k];
-    }
-    // Synthesis: value r_i = sum b_k sin(pi k i / n); derivative sum b_k (pi k / T) cos(pi k i / n).
-    // Both through one complex FFT of length 2n: sum_k b_k e^{i pi k i / n}.
-    let mut spec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
-    let mut dspec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
-    for k in 1..n {
-        spec[k] = Complex::new(b[k], 0.0);
-        dspec[k] = Complex::new(b[k] * std::f64::consts::PI * k as f64 / t_end, 0.0);
-    }
-    let ifft = planner.plan_fft_inverse(m);
-    ifft.process(&mut spec);
-    ifft.process(&mut dspec);
+    inverse
+        .process_with_scratch(&mut spec, &mut buf, &mut scratch)
+        .expect("buffers sized by the plan");
     let mut value = Vec::with_capacity(n1);
     let mut derivative = Vec::with_capacity(n1);
-    for i in 0..n1 {
+    value.push(x0);
+    derivative.push(slope + buf[0]);
+    for i in 1..n {
+        let (z, zm) = (buf[i], buf[m - i]);
         let trend = x0 + (xn - x0) * i as f64 / n as f64;
-        let (s, c) = if i < m {
-            (spec[i].im, dspec[i].re)
-        } else {
-            (0.0, dspec[0].re)
-        };
-        value.push(trend + s);
-        derivative.push(slope + c);
+        value.push(trend + 0.5 * (zm - z));
+        derivative.push(slope + 0.5 * (z + zm));
     }
+    value.push(xn);
+    derivative.push(slope + buf[n]);
+    value.truncate(n1);
+    derivative.truncate(n1);
     // Noise sigma of the raw samples from the floor: var(b_k) = 2 sigma^2 / n.
     let noise_sigma = (floor * n as f64 / 2.0).sqrt();
     Smoothed {
@@ -129,6 +162,20 @@ pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
         cutoff_hz: cutoff_k as f64 / (2.0 * t_end),
         noise_sigma,
     }
+}
+
+/// The smallest number of intervals >= n whose factors are all 2, 3, 5 or 7 (n itself when
+/// it is; never more than a few percent above n).
+pub fn smooth_length(n: usize) -> usize {
+    let smooth = |mut m: usize| {
+        for f in [2, 3, 5, 7] {
+            while m.is_multiple_of(f) {
+                m /= f;
+            }
+        }
+        m == 1
+    };
+    (n..).find(|&m| m == 0 || smooth(m)).unwrap_or(n)
 }
 
 /// Savitzky-Golay smoothing and first derivative: least-squares polynomial of `order` over
@@ -224,6 +271,109 @@ pub fn savitzky_golay(x: &[f64], dt: f64, order: usize, half: usize) -> Smoothed
     }
 }
 
+#[cfg(test)]
+/// The straightforward implementation (three complex FFTs of length 2n), kept to check the
+/// fast one against.
+pub(crate) fn fourier_reference(x: &[f64], dt: f64) -> Smoothed {
+    let n1 = x.len();
+    if n1 < 8 {
+        return savitzky_golay(x, dt, 2, (n1.saturating_sub(1) / 2).max(1));
+    }
+    let n = n1 - 1; // intervals; DST-I of the n-1 interior points
+    let t_end = n as f64 * dt;
+    let (x0, xn) = (x[0], x[n]);
+    let slope = (xn - x0) / t_end;
+    // Odd extension of the detrended interior: y[0] = 0, y[i] = r[i], y[n] = 0, y[2n - i] = -r[i].
+    let m = 2 * n;
+    let mut buf: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    for i in 1..n {
+        let r = x[i] - (x0 + (xn - x0) * i as f64 / n as f64);
+        buf[i] = Complex::new(r, 0.0);
+        buf[m - i] = Complex::new(-r, 0.0);
+    }
+    use rustfft::{num_complex::Complex, FftPlanner};
+    let mut planner = FftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(m);
+    fft.process(&mut buf);
+    // For an odd sequence the transform is -2i * sum r_i sin(pi k i / n): b_k = -Im(X_k) / n
+    // gives r_i = sum_k b_k sin(pi k i / n), k = 1..n-1.
+    let mut b: Vec<f64> = (0..n).map(|k| -buf[k].im / n as f64).collect();
+    b[0] = 0.0;
+    let power: Vec<f64> = b.iter().map(|v| v * v).collect();
+    // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
+    let mut upper: Vec<f64> = power[(n * 6 / 10).max(1)..n].to_vec();
+    upper.sort_by(f64::total_cmp);
+    // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
+    // 0.4549 s^2.
+    let floor = if upper.is_empty() {
+        0.0
+    } else {
+        upper[upper.len() / 2] / 0.4549
+    };
+    // Local mean power over a band that widens with frequency (+-max(4, k/8) bins): narrow where
+    // the signal lives, wide enough at high frequency that noise alone never stands out.
+    let mut prefix = vec![0.0; n + 1];
+    for k in 0..n {
+        prefix[k + 1] = prefix[k] + power[k];
+    }
+    let local = |k: usize| {
+        let half = (k / 8).max(4);
+        let lo = k.saturating_sub(half).max(1);
+        let hi = (k + half + 1).min(n);
+        (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+    };
+    // Cutoff: just above the highest frequency whose local power stands clear of the floor.
+    let cutoff_k = (1..n)
+        .rev()
+        .find(|&k| local(k) > 3.0 * floor)
+        .map_or(1, |k| k + 1)
+        .min(n);
+    let mut gain = vec![0.0; n];
+    for (k, g) in gain.iter_mut().enumerate().take(cutoff_k).skip(1) {
+        let p = local(k);
+        // Bins at the noise level carry no signal worth keeping.
+        *g = if p > 2.0 * floor {
+            1.0 - floor / p
+        } else {
+            0.0
+        };
+    }
+    for k in 0..n {
+        b[k] *= gain[k];
+    }
+    // Synthesis: value r_i = sum b_k sin(pi k i / n); derivative sum b_k (pi k / T) cos(pi k i / n).
+    // Both through one complex FFT of length 2n: sum_k b_k e^{i pi k i / n}.
+    let mut spec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    let mut dspec: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); m];
+    for k in 1..n {
+        spec[k] = Complex::new(b[k], 0.0);
+        dspec[k] = Complex::new(b[k] * std::f64::consts::PI * k as f64 / t_end, 0.0);
+    }
+    let ifft = planner.plan_fft_inverse(m);
+    ifft.process(&mut spec);
+    ifft.process(&mut dspec);
+    let mut value = Vec::with_capacity(n1);
+    let mut derivative = Vec::with_capacity(n1);
+    for i in 0..n1 {
+        let trend = x0 + (xn - x0) * i as f64 / n as f64;
+        let (s, c) = if i < m {
+            (spec[i].im, dspec[i].re)
+        } else {
+            (0.0, dspec[0].re)
+        };
+        value.push(trend + s);
+        derivative.push(slope + c);
+    }
+    // Noise sigma of the raw samples from the floor: var(b_k) = 2 sigma^2 / n.
+    let noise_sigma = (floor * n as f64 / 2.0).sqrt();
+    Smoothed {
+        value,
+        derivative,
+        cutoff_hz: cutoff_k as f64 / (2.0 * t_end),
+        noise_sigma,
+    }
+}
+
 /// Deterministic Gaussian noise for tests (Box-Muller on a 64-bit LCG).
 #[cfg(test)]
 pub(crate) fn tests_noise(n: usize, sigma: f64, seed: u64) -> Vec<f64> {
@@ -233,6 +383,76 @@ pub(crate) fn tests_noise(n: usize, sigma: f64, seed: u64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn extension_to_a_smooth_length_changes_little() {
+        // n = 999 (27 x 37) and 12345 (3 x 5 x 823): extended to 1000 and 12348 intervals.
+        assert_eq!(smooth_length(999), 1000);
+        assert_eq!(smooth_length(12345), 12348);
+        assert_eq!(smooth_length(999_999), 1_000_000);
+        for &n1 in &[1000, 12346] {
+            let dt = 0.01;
+            let sigma = 0.003;
+            let e = noise(n1, sigma, 5);
+            let f = |t: f64| 0.3 * (4.4 * t).sin() + 0.1 * (14.5 * t + 1.0).sin() + 0.01 * t;
+            let df = |t: f64| 1.32 * (4.4 * t).cos() + 1.45 * (14.5 * t + 1.0).cos() + 0.01;
+            let x: Vec<f64> = (0..n1).map(|i| f(i as f64 * dt) + e[i]).collect();
+            let a = fourier(&x, dt);
+            let b = fourier_reference(&x, dt);
+            assert_eq!(a.value.len(), n1);
+            let rms = |u: &[f64], v: &[f64]| {
+                (u.iter().zip(v).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / u.len() as f64).sqrt()
+            };
+            let truth: Vec<f64> = (0..n1).map(|i| f(i as f64 * dt)).collect();
+            let dtruth: Vec<f64> = (0..n1).map(|i| df(i as f64 * dt)).collect();
+            let (ea, eb) = (rms(&a.value, &truth), rms(&b.value, &truth));
+            let (da, db) = (rms(&a.derivative, &dtruth), rms(&b.derivative, &dtruth));
+            println!(
+                "n1 {n1}: value error {ea:.2e} (reference {eb:.2e}), derivative error {da:.2e} (reference {db:.2e}), difference {:.2e}",
+                rms(&a.value, &b.value)
+            );
+            // As good as the record's own transform: errors within 20% of each other and the
+            // two smoothings far closer to each other than to the noise.
+            assert!(ea < 1.2 * eb && da < 1.2 * db);
+            assert!(rms(&a.value, &b.value) < 0.2 * sigma);
+            assert!((a.noise_sigma - b.noise_sigma).abs() < 0.05 * sigma);
+        }
+    }
+
+    #[test]
+    fn fast_transform_matches_the_reference() {
+        // Even and odd lengths, smooth and awkward transform sizes, with and without noise.
+        // Lengths whose n = len - 1 is already 7-smooth: the same transform, to rounding.
+        for &n1 in &[9, 10, 101, 1001, 4097, 9001, 12001] {
+            assert_eq!(smooth_length(n1 - 1), n1 - 1);
+            let dt = 0.01;
+            let e = noise(n1, 0.01, n1 as u64);
+            let x: Vec<f64> = (0..n1)
+                .map(|i| {
+                    let t = i as f64 * dt;
+                    0.2 * (3.1 * t).sin() + 0.05 * (17.0 * t).cos() + 0.3 * t + e[i]
+                })
+                .collect();
+            let a = fourier(&x, dt);
+            let b = fourier_reference(&x, dt);
+            let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let (sv, sd) = (scale(&b.value), scale(&b.derivative));
+            for i in 0..n1 {
+                assert!(
+                    (a.value[i] - b.value[i]).abs() < 1e-12 * sv,
+                    "{n1} value {i}"
+                );
+                assert!(
+                    (a.derivative[i] - b.derivative[i]).abs() < 1e-11 * sd,
+                    "{n1} derivative {i}: {} vs {}",
+                    a.derivative[i],
+                    b.derivative[i]
+                );
+            }
+            assert_eq!(a.cutoff_hz, b.cutoff_hz);
+            assert!((a.noise_sigma - b.noise_sigma).abs() <= 1e-12 * b.noise_sigma);
+        }
+    }
 
     pub(crate) fn noise(n: usize, sigma: f64, seed: u64) -> Vec<f64> {
         let mut s = seed
