@@ -12,8 +12,9 @@
 //!   elevator in turns; the limiter keeps the pitch-percentage command in
 //!   [`pitch_percentage_min`, `pitch_percentage_max`] so the horizon stays in view.
 //! - RC mixing: each elevator servo gets 100% of the symmetric and 75% of the anti-symmetric
-//!   command (left +, right -). Rudder and throttle stay at trim (the autopilot only moves the
-//!   elevators).
+//!   command (left +, right -). The rudder stays at trim.
+//! - Throttle (not in the thesis, whose autopilot moves only the elevators): trim plus
+//!   `k_thr_h` times the altitude error; `k_thr_h = 0` is the thesis' autopilot.
 
 use super::sensors::Measurements;
 use crate::dynamics::Surfaces;
@@ -49,6 +50,13 @@ pub struct Gains {
     pub k_phi_de: f64,
     pub pitch_percentage_min: f64,
     pub pitch_percentage_max: f64,
+    /// Throttle per metre of altitude error (below target positive), about the trim throttle.
+    /// Not in the thesis (its autopilot moves only the elevators; 0 is that autopilot): at the
+    /// trim throttle the AVCAAF has almost no excess power (level flight needs 0.284 at
+    /// 13 m/s, 0.274 at the minimum-power speed of 12.2 m/s), so altitude lost to a gust can
+    /// only come back from the elevator by trading airspeed the aircraft does not have.
+    #[serde(default)]
+    pub k_thr_h: f64,
 }
 
 impl Gains {
@@ -84,6 +92,7 @@ impl Gains {
             g.k_phi_de,
             g.pitch_percentage_min,
             g.pitch_percentage_max,
+            g.k_thr_h,
         ];
         if all.iter().any(|v| !v.is_finite()) {
             return Err("gains must be finite".into());
@@ -202,7 +211,10 @@ impl Controller for Autopilot {
         };
         let sigma_c = sigma_c.clamp(g.pitch_percentage_min, g.pitch_percentage_max);
         let de_sym = r.de_sym + g.k_sigma * (sigma_c - m.pitch_percentage) + g.k_phi_de * rf.abs();
-        mix(de_sym, de_asy, r.dr, r.thr)
+        // Throttle: proportional on the altitude error (no integrator: the altitude PI above
+        // removes the steady error), inside the motor's 0..1.
+        let thr = (r.thr + g.k_thr_h * e_h).clamp(0.0, 1.0);
+        mix(de_sym, de_asy, r.dr, thr)
     }
 }
 

@@ -15,6 +15,10 @@
 //! i.e. every mode decaying at 0.5 1/s or faster, damping ratio 0.5 or more, none faster than
 //! 50 rad/s (a third of the 50 Hz update's Nyquist frequency). Modes the elevators cannot move
 //! (the Dutch roll, the slow speed mode with the throttle held) add a constant to J.
+//! The throttle gain k_thr_h is not optimised either: it is fixed first so the throttle
+//! reaches full (or idle) at the edge of the altitude band, `throttle_share` (1 - thr0) /
+//! altitude_band, and the loop gains are then designed with it in the loop. It is the energy
+//! the elevators cannot supply: at the trim throttle the AVCAAF has almost no excess power.
 //! The roll-to-elevator coupling k_phi_de is not a loop gain: it is the symmetric elevator a
 //! coordinated turn needs per rad of bank, from two trims (level and banked at max_roll).
 
@@ -45,6 +49,10 @@ pub struct Choices {
     pub climb_pitch: f64,
     pub pitch_percentage_min: f64,
     pub pitch_percentage_max: f64,
+    /// Share of the throttle headroom (1 - trim throttle) the throttle reaches at the edge of
+    /// the altitude band: k_thr_h = share (1 - thr0) / altitude_band. 0 is the thesis'
+    /// elevator-only autopilot.
+    pub throttle_share: f64,
 }
 
 impl Default for Choices {
@@ -57,6 +65,7 @@ impl Default for Choices {
             climb_pitch: 4f64.to_radians(),
             pitch_percentage_min: 0.1,
             pitch_percentage_max: 0.9,
+            throttle_share: 1.0,
         }
     }
 }
@@ -84,8 +93,9 @@ fn gains_of(p: &[f64; 6], sign: &[f64; 6]) -> [f64; 6] {
     k
 }
 
-/// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h).
-pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6]) -> M {
+/// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h) and the throttle
+/// gain `k_thr` (throttle per metre of altitude error).
+pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6], k_thr: f64) -> M {
     let [k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h] = *k;
     let mut a = M::zeros();
     for (i, &r) in KEEP.iter().enumerate() {
@@ -100,6 +110,8 @@ pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6]) -> M {
     for (i, &r) in KEEP.iter().enumerate() {
         let bs = lin.b[(r, 0)];
         let ba = lin.b[(r, 1)] * ASYMMETRIC_MIX;
+        // thr = k_thr (h_c - h)
+        a[(i, h)] += -lin.b[(r, 3)] * k_thr;
         a[(i, h)] += bs * k_sigma * k_h;
         a[(i, ih)] += -bs * k_sigma * ki_h;
         a[(i, th)] += -bs * k_sigma * slope;
@@ -216,6 +228,7 @@ pub fn design(
     let sp = lin.b[(iy::P, 1)].signum();
     let sq = -lin.b[(iy::Q, 0)].signum();
     let sign = [sp, sp, 1.0, sq, 1.0, 1.0];
+    let k_thr = ch.throttle_share * (1.0 - tr.thr).max(0.0) / ch.altitude_band;
     // Start: rough loop-closure magnitudes.
     let p0 = [
         0.2f64.ln(),
@@ -228,7 +241,7 @@ pub fn design(
     let f = |p: &[f64; 6]| {
         let k = gains_of(p, &sign);
         cost(
-            &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k)),
+            &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr)),
             p,
             &p0,
         )
@@ -256,7 +269,7 @@ pub fn design(
         }
     }
     let k = gains_of(&best, &sign);
-    let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k));
+    let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr));
     let mut a10 = SMatrix::<f64, 10, 10>::zeros();
     for (i, &r) in KEEP.iter().enumerate() {
         for (j, &c) in KEEP.iter().enumerate() {
@@ -289,6 +302,7 @@ pub fn design(
         k_phi_de,
         pitch_percentage_min: ch.pitch_percentage_min,
         pitch_percentage_max: ch.pitch_percentage_max,
+        k_thr_h: k_thr,
     };
     Ok(Design {
         gains,
@@ -324,6 +338,7 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
         ("k_phi_de", g.k_phi_de),
         ("pitch_percentage_min", g.pitch_percentage_min),
         ("pitch_percentage_max", g.pitch_percentage_max),
+        ("k_thr_h", g.k_thr_h),
     ];
     for (k, v) in rows {
         s.push_str(&format!("{k} = {v:.6e}\n"));
@@ -403,5 +418,8 @@ mod tests {
         );
         assert!(rel(shipped.ki_h, d.gains.ki_h) < 1e-5);
         assert!(rel(shipped.k_phi_de, d.gains.k_phi_de) < 1e-5);
+        // Throttle: full at the edge of the 8 m band from the 0.284 trim.
+        assert!((d.gains.k_thr_h - (1.0 - d.trim.thr) / 8.0).abs() < 1e-12);
+        assert!(rel(shipped.k_thr_h, d.gains.k_thr_h) < 1e-5);
     }
 }
