@@ -77,9 +77,20 @@ pub struct FlightResult {
     pub crashed: bool,
     /// All laps flown without a crash.
     pub success: bool,
-    /// Closest horizontal approach to each waypoint visit in order (m); a visit never made
-    /// counts its closest approach before the flight ended.
+    /// Miss distance of each waypoint pass in order (m): the closest horizontal approach to
+    /// the waypoint's centre over the pass, which runs on after the capture (entering the
+    /// radius) until the aircraft leaves the circle again. A pass never made counts its
+    /// closest approach before the flight ended.
     pub miss_distances: Vec<f64>,
+    /// Horizontal distance from the centre at the moment of each capture (m): at most the
+    /// radius by construction (the previous meaning of the miss distance).
+    pub capture_distances: Vec<f64>,
+    /// Largest cross-track error of each leg (m): the distance from the line from the previous
+    /// waypoint (the start for the first leg) to the target, from leaving the previous
+    /// waypoint's circle to the capture of the target.
+    pub cross_track_max: Vec<f64>,
+    /// RMS cross-track error over those parts of the legs (m).
+    pub cross_track_rms: f64,
     pub flight_time: f64,
     #[serde(skip)]
     pub track: Vec<TrackRow>,
@@ -133,6 +144,14 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     let mut reached = 0usize;
     let mut closest = f64::INFINITY;
     let mut misses = Vec::with_capacity(visits);
+    let mut captures = Vec::with_capacity(visits);
+    // The pass of the waypoint last captured, while the aircraft is still inside its circle:
+    // (waypoint, closest so far, index into misses).
+    let mut passing: Option<(usize, f64, usize)> = None;
+    let mut xt_max = Vec::with_capacity(visits);
+    let mut xt_leg: f64 = 0.0;
+    let (mut xt_sq, mut xt_n) = (0.0, 0usize);
+    let mut leg_from = (mission.start.north, mission.start.east);
     let mut max_alt_err: f64 = 0.0;
     let mut crashed = false;
     let mut track = Vec::new();
@@ -141,11 +160,13 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         wind_ned: steady,
         ..Air::default()
     };
-    while reached < visits && t < t_max {
+    // After the last capture the flight goes on while the aircraft is inside that waypoint's
+    // circle, to finish its pass.
+    while (reached < visits || passing.is_some()) && t < t_max {
         let s = State::from_vec(&x);
         let ev = plant.evaluate(&x, &cmd, &air);
         let m = sensors.measure(t, &s, ev.airspeed);
-        let wp = mission.waypoints[reached % nwp];
+        let wp = mission.waypoints[reached.min(visits - 1) % nwp];
         let target = Target {
             north: wp.north,
             east: wp.east,
@@ -171,11 +192,36 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
             break;
         }
         max_alt_err = max_alt_err.max((h - wp.altitude).abs());
-        let d = (s.pos[0] - wp.north).hypot(s.pos[1] - wp.east);
+        let (pn, pe) = (s.pos[0], s.pos[1]);
+        let d = (pn - wp.north).hypot(pe - wp.east);
         closest = closest.min(d);
-        if d <= wp.radius {
+        if let Some((i, c, slot)) = passing {
+            let w = mission.waypoints[i];
+            let dp = (pn - w.north).hypot(pe - w.east);
+            if dp <= w.radius {
+                let c = c.min(dp);
+                misses[slot] = c;
+                passing = Some((i, c, slot));
+            } else {
+                passing = None;
+            }
+        }
+        // Cross-track error from the leg (previous waypoint -> target), once out of the
+        // previous waypoint's circle (inside it the aircraft is still turning onto the leg).
+        if passing.is_none() && reached < visits {
+            let xt = cross_track(leg_from, (wp.north, wp.east), (pn, pe));
+            xt_leg = xt_leg.max(xt);
+            xt_sq += xt * xt;
+            xt_n += 1;
+        }
+        if reached < visits && d <= wp.radius {
+            captures.push(d);
             misses.push(closest);
+            passing = Some((reached % nwp, closest, misses.len() - 1));
             closest = f64::INFINITY;
+            xt_max.push(xt_leg);
+            xt_leg = 0.0;
+            leg_from = (wp.north, wp.east);
             reached += 1;
         }
         if opts.record_every > 0 && k.is_multiple_of(opts.record_every) {
@@ -199,6 +245,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     }
     if reached < visits && closest.is_finite() {
         misses.push(closest);
+        xt_max.push(xt_leg);
     }
     let laps = (reached / nwp) as u32;
     FlightResult {
@@ -208,9 +255,27 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         crashed,
         success: !crashed && laps == mission.laps,
         miss_distances: misses,
+        capture_distances: captures,
+        cross_track_max: xt_max,
+        cross_track_rms: if xt_n > 0 {
+            (xt_sq / xt_n as f64).sqrt()
+        } else {
+            0.0
+        },
         flight_time: t,
         track,
     }
+}
+
+/// Distance (m) of point `p` from the line through `a` and `b` (north, east); from `b` when
+/// the two coincide.
+pub fn cross_track(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
+    let (dn, de) = (b.0 - a.0, b.1 - a.1);
+    let len = dn.hypot(de);
+    if len < 1e-9 {
+        return (p.0 - b.0).hypot(p.1 - b.1);
+    }
+    ((p.0 - a.0) * de - (p.1 - a.1) * dn).abs() / len
 }
 
 /// Flies the mission with the AVCAAF parts: trimmed at the start, sensors of 6.1, servos of

@@ -128,6 +128,11 @@ pub fn run(a: &FlyArgs) -> Status {
             "success": r.success,
             "flight_time": r.flight_time,
             "miss_distances": r.miss_distances,
+            "miss_distance": Quantiles::of(r.miss_distances.clone()).json(),
+            "capture_distances": r.capture_distances,
+            "cross_track_max": r.cross_track_max,
+            "cross_track": Quantiles::of(r.cross_track_max.clone()).json(),
+            "cross_track_rms": r.cross_track_rms,
         }));
     } else {
         print!(
@@ -142,6 +147,15 @@ pub fn run(a: &FlyArgs) -> Status {
                     ],
                     vec!["max altitude error (m)".into(), g6(r.max_altitude_error)],
                     vec!["crashed".into(), r.crashed.to_string()],
+                    vec![
+                        "miss distance, closest approach per pass (m)".into(),
+                        Quantiles::of(r.miss_distances.clone()).human()
+                    ],
+                    vec![
+                        "largest cross-track error per leg (m)".into(),
+                        Quantiles::of(r.cross_track_max.clone()).human()
+                    ],
+                    vec!["cross-track rms (m)".into(), g6(r.cross_track_rms)],
                     vec!["flight time (s)".into(), g6(r.flight_time)],
                 ]
             )
@@ -248,18 +262,12 @@ fn monte_carlo(
     let ok: Vec<&FlightResult> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
     let untrimmed = n - ok.len();
     let successes = ok.iter().filter(|r| r.success).count();
-    let mut miss: Vec<f64> = ok
-        .iter()
-        .flat_map(|r| r.miss_distances.iter().cloned())
-        .collect();
-    miss.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        if miss.is_empty() {
-            f64::NAN
-        } else {
-            miss[((miss.len() - 1) as f64 * p).round() as usize]
-        }
+    let pool = |f: &dyn Fn(&FlightResult) -> &Vec<f64>| {
+        Quantiles::of(ok.iter().flat_map(|r| f(r).iter().cloned()).collect())
     };
+    let miss = pool(&|r| &r.miss_distances);
+    let capture = pool(&|r| &r.capture_distances);
+    let xt = pool(&|r| &r.cross_track_max);
     let rate = successes as f64 / n.max(1) as f64;
     if json_out {
         print_json(&json!({
@@ -268,21 +276,74 @@ fn monte_carlo(
             "success_rate": rate,
             "untrimmable": untrimmed,
             "crashes": ok.iter().filter(|r| r.crashed).count(),
-            "miss_distance": {"min": q(0.0), "p50": q(0.5), "p90": q(0.9), "p99": q(0.99), "max": q(1.0)},
+            "miss_distance": miss.json(),
+            "capture_distance": capture.json(),
+            "cross_track": xt.json(),
         }));
     } else {
         println!("success rate {successes}/{n} ({:.1} %)", 100.0 * rate);
         println!(
-            "miss distance (m): min {} median {} p90 {} max {}",
-            g6(q(0.0)),
-            g6(q(0.5)),
-            g6(q(0.9)),
-            g6(q(1.0))
+            "miss distance, closest approach to each waypoint per pass (m): {}",
+            miss.human()
         );
+        println!("largest cross-track error of each leg (m): {}", xt.human());
     }
     if successes == n {
         Status::Success
     } else {
         Status::Failed
+    }
+}
+
+/// Quantiles of a sample (NaN when empty): nearest rank on the sorted values.
+#[derive(Debug, Clone)]
+pub struct Quantiles(Vec<f64>);
+
+impl Quantiles {
+    pub fn of(mut v: Vec<f64>) -> Quantiles {
+        v.retain(|x| x.is_finite());
+        v.sort_by(f64::total_cmp);
+        Quantiles(v)
+    }
+
+    pub fn q(&self, p: f64) -> f64 {
+        let v = &self.0;
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v[((v.len() - 1) as f64 * p).round() as usize]
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// `{n, min, median, p50, p90, p95, p99, max}` (p50 is the median, kept for old readers).
+    pub fn json(&self) -> serde_json::Value {
+        json!({
+            "n": self.len(),
+            "min": self.q(0.0),
+            "median": self.q(0.5),
+            "p50": self.q(0.5),
+            "p90": self.q(0.9),
+            "p95": self.q(0.95),
+            "p99": self.q(0.99),
+            "max": self.q(1.0),
+        })
+    }
+
+    pub fn human(&self) -> String {
+        format!(
+            "median {} p95 {} max {} (n = {})",
+            g6(self.q(0.5)),
+            g6(self.q(0.95)),
+            g6(self.q(1.0)),
+            self.len()
+        )
     }
 }
