@@ -1,13 +1,17 @@
 //! Closed-loop flights per second: the example mission (three laps of the Figure 1-8 triangle,
 //! about 150 s of flight, 150 000 plant steps at 1 ms, 7 500 autopilot updates at 50 Hz) flown
-//! by the AVCAAF model with the shipped gains, in calm air and in light turbulence.
+//! by the AVCAAF model with the shipped gains, in calm air and in light turbulence; and Monte
+//! Carlo throughput: 8 dispersed flights (`mavid fly --monte-carlo`'s dispersions) in parallel
+//! on rayon's pool (all cores).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mavid::atmosphere::Atmosphere;
 use mavid::closed_loop::controller::Gains;
 use mavid::closed_loop::mission::{Mission, Turbulence};
 use mavid::closed_loop::{fly, FlightOptions};
+use mavid::commands::fly::dispersed;
 use mavid::dynamics::Plant;
+use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -41,6 +45,25 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.finish();
+    let mut mc = c.benchmark_group("monte_carlo");
+    let n = 8;
+    mc.throughput(Throughput::Elements(n));
+    mc.sample_size(10);
+    mc.bench_function("avcaaf_triangle_dispersed_x8_rayon", |b| {
+        b.iter(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let (da, dm, o) = dispersed(&a, &m, 1_000_003 + i);
+                    let p = Plant::new(&da, Atmosphere::Standard1976);
+                    fly(&da, &p, black_box(&dm), &g, &o)
+                        .map(|r| r.flight_time)
+                        .unwrap_or(0.0)
+                })
+                .sum::<f64>()
+        })
+    });
+    mc.finish();
 }
 
 criterion_group!(benches, bench);

@@ -9,12 +9,20 @@ use mavid::dynamics::Plant;
 use std::path::Path;
 
 fn run(edit: impl Fn(&mut Mission)) -> mavid::closed_loop::FlightResult {
+    run_with(edit, |_| {})
+}
+
+fn run_with(
+    edit: impl Fn(&mut Mission),
+    edit_gains: impl Fn(&mut Gains),
+) -> mavid::closed_loop::FlightResult {
     let (a, _) = mavid::model::load(Path::new("models/avcaaf.toml")).unwrap();
     let plant = Plant::new(&a, Atmosphere::Standard1976);
     let mut m =
         Mission::parse(&std::fs::read_to_string("missions/avcaaf_triangle.toml").unwrap()).unwrap();
     edit(&mut m);
-    let g = Gains::from_toml(&std::fs::read_to_string("gains/avcaaf.toml").unwrap()).unwrap();
+    let mut g = Gains::from_toml(&std::fs::read_to_string("gains/avcaaf.toml").unwrap()).unwrap();
+    edit_gains(&mut g);
     let opts = FlightOptions {
         record_every: 1,
         ..FlightOptions::default()
@@ -27,14 +35,30 @@ fn calm_air_flies_every_lap() {
     let r = run(|_| {});
     assert!(!r.crashed && r.success);
     assert_eq!((r.waypoints_reached, r.laps_completed), (9, 3));
-    // The second waypoint is 5 m higher: the error includes that step, and little more.
+    // The second waypoint is 5 m higher: the error is that step, and little more.
     assert!(
-        r.max_altitude_error > 5.0 && r.max_altitude_error < 7.0,
+        r.max_altitude_error > 4.9 && r.max_altitude_error < 7.0,
         "{}",
         r.max_altitude_error
     );
-    // Each capture happens at the 35 m radius.
-    assert!(r.miss_distances.iter().all(|&d| d <= 35.0 && d > 30.0));
+    // Each capture happens at the 35 m radius; the pass goes on to within a few metres of the
+    // centre (the roll loop takes a while to bank after the capture), except the first, which
+    // starts the turn earliest.
+    assert_eq!(r.capture_distances.len(), 9);
+    assert!(r.capture_distances.iter().all(|&d| d <= 35.0 && d > 30.0));
+    assert_eq!(r.miss_distances.len(), 9);
+    let mut miss = r.miss_distances.clone();
+    miss.sort_by(f64::total_cmp);
+    assert!(miss[4] < 3.0 && miss[8] < 20.0, "{miss:?}");
+    // Heading-to-waypoint guidance overshoots each leg after the turn: the largest distance
+    // from each leg's line is about one turn diameter short of 2 x 30 m, never more.
+    assert_eq!(r.cross_track_max.len(), 9);
+    assert!(
+        r.cross_track_max.iter().all(|&x| x < 50.0),
+        "{:?}",
+        r.cross_track_max
+    );
+    assert!(r.cross_track_rms > 0.0 && r.cross_track_rms < 40.0);
     // Three laps of a 200 + 197 + 197 m triangle at about 13 m/s: 137 s of straight legs.
     assert!(
         r.flight_time > 120.0 && r.flight_time < 200.0,
@@ -70,12 +94,40 @@ fn steady_3_m_per_s_crosswind() {
 fn light_dryden_turbulence() {
     let r = run(|m| m.wind.turbulence = Turbulence::Light);
     assert!(r.success && r.laps_completed == 3);
-    // Light Dryden turbulence at 50 m is sigma_u = 1.4 m/s on a 13 m/s aircraft whose throttle
-    // the autopilot does not move: the altitude excursions reach about 20 m (seed 7).
-    assert!(r.max_altitude_error < 25.0, "{}", r.max_altitude_error);
+    // Light Dryden turbulence at 50 m (sigma_u = 1.2 m/s, sigma_w = 0.77 m/s) with the
+    // altitude-error throttle: about 8 m at worst (seed 7), 5 m of it the step to waypoint 2.
+    assert!(r.max_altitude_error < 12.0, "{}", r.max_altitude_error);
     // The gusts move the aircraft: altitude wanders more than in calm air.
     let calm = run(|_| {});
     assert!(r.max_altitude_error > calm.max_altitude_error);
+}
+
+#[test]
+fn turbulence_altitude_loss_is_energy_the_elevators_cannot_supply() {
+    // The thesis' elevator-only autopilot (k_thr_h = 0) in the same gusts: at the trim
+    // throttle the AVCAAF has almost no excess power, so altitude lost to a gust stays lost
+    // (20.5 m at seed 7, 37.7 m at seed 4). The throttle loop cuts that to under 12 m on every
+    // seed tried, and more than halves it on seed 4.
+    for seed in [7u64, 4] {
+        let turb = |m: &mut Mission| {
+            m.wind.turbulence = Turbulence::Light;
+            m.seed = Some(seed);
+        };
+        let with = run(turb);
+        let without = run_with(turb, |g| g.k_thr_h = 0.0);
+        assert!(with.success, "seed {seed}");
+        assert!(
+            with.max_altitude_error < 12.0,
+            "seed {seed}: {}",
+            with.max_altitude_error
+        );
+        assert!(
+            without.max_altitude_error > 1.7 * with.max_altitude_error,
+            "seed {seed}: {} without the throttle, {} with",
+            without.max_altitude_error,
+            with.max_altitude_error
+        );
+    }
 }
 
 #[test]
@@ -99,10 +151,45 @@ fn fly_command_prints_the_issue_json_and_writes_the_track() {
     assert_eq!(v["laps_completed"], 3);
     assert_eq!(v["crashed"], false);
     assert!(v["max_altitude_error"].as_f64().unwrap() < 7.0);
+    for k in ["median", "p50", "p95", "max"] {
+        assert!(v["miss_distance"][k].is_number(), "miss_distance.{k}");
+        assert!(v["cross_track"][k].is_number(), "cross_track.{k}");
+    }
+    assert_eq!(v["miss_distances"].as_array().unwrap().len(), 9);
+    assert!(v["cross_track_rms"].is_number());
     let csv = std::fs::read_to_string(&track).unwrap();
     assert!(
         csv.starts_with("t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint")
     );
     // One row every 5 controller updates (0.1 s) over a ~150 s flight.
     assert!(csv.lines().count() > 1200, "{}", csv.lines().count());
+}
+
+#[test]
+fn monte_carlo_reports_the_miss_distance_distribution() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .args([
+            "fly",
+            "models/avcaaf.toml",
+            "--mission",
+            "missions/avcaaf_triangle.toml",
+        ])
+        .args(["--gains", "gains/avcaaf.toml", "--json"])
+        .args(["--monte-carlo", "4", "--seed", "3"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["runs"], 4);
+    for key in ["miss_distance", "capture_distance", "cross_track"] {
+        for q in ["min", "median", "p50", "p90", "p95", "p99", "max"] {
+            assert!(v[key][q].is_number(), "{key}.{q}");
+        }
+    }
+    // Closest approaches are well inside the capture radius; captures happen at it.
+    let miss = v["miss_distance"]["median"].as_f64().unwrap();
+    let capture = v["capture_distance"]["median"].as_f64().unwrap();
+    assert!(
+        miss < 15.0 && capture > 30.0 && capture <= 35.0,
+        "{miss} {capture}"
+    );
 }
