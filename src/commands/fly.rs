@@ -168,7 +168,8 @@ pub fn run(a: &FlyArgs) -> Status {
     }
 }
 
-fn write_track(path: &PathBuf, r: &FlightResult) -> std::io::Result<()> {
+/// Writes the track CSV (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint`).
+pub fn write_track(path: &PathBuf, r: &FlightResult) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         f,

@@ -1,4 +1,5 @@
-//! `mavid report [--manifest M] [--aircraft A] [--log LOG] [--ident R.json] --out DIR [--json]`
+//! `mavid report [--manifest M] [--aircraft A] [--log LOG] [--ident R.json] [--identified A]
+//! [--mission M.toml [--gains G.toml]] --out DIR [--json]`
 
 use super::trim::ConditionArgs;
 use super::{print_json, unusable, Status};
@@ -10,7 +11,8 @@ use std::path::PathBuf;
 
 /// Write the characterization report: SVG figures and tables (wind-tunnel data with fits and
 /// residuals, the sources side by side, mass properties, trim, modes with an s-plane plot and
-/// mode shapes, a flight log replayed through the model, identification results) and one PDF
+/// mode shapes, identification results, a flight log replayed through the model (and the
+/// identified model), the closed-loop mission track) and one PDF
 /// of them all, `report.pdf`, with its font embedded.
 ///
 /// Exit status 0 when written, 2 for unusable input.
@@ -34,6 +36,16 @@ pub struct ReportArgs {
     /// sigma, prior}], notes}.
     #[arg(long, value_name = "RESULTS.json")]
     pub ident: Option<PathBuf>,
+    /// Identified aircraft (e.g. `mavid identify --out`): replayed over --log beside the
+    /// report's aircraft, and the one --mission flies.
+    #[arg(long, value_name = "AIRCRAFT")]
+    pub identified: Option<PathBuf>,
+    /// Mission (TOML) to fly closed-loop for the track figure (repeatable).
+    #[arg(long, value_name = "MISSION.toml")]
+    pub mission: Vec<PathBuf>,
+    /// Autopilot gains for --mission [default: designed for the aircraft].
+    #[arg(long, value_name = "GAINS.toml")]
+    pub gains: Option<PathBuf>,
     #[command(flatten)]
     pub condition: ConditionArgs,
     /// Output folder (created); SVGs and report.pdf are written into it.
@@ -60,6 +72,25 @@ pub fn run(a: &ReportArgs) -> Status {
             }
         }
     };
+    let flights = if a.mission.is_empty() {
+        Vec::new()
+    } else {
+        // The aircraft flown: the identified one, else the report's.
+        let flown = match a.identified.as_ref().or(a.aircraft.as_ref()) {
+            Some(p) => crate::model::load(p)
+                .map(|x| x.0)
+                .map_err(|e| e.to_string()),
+            None => crate::build::load(&a.manifest).and_then(|l| l.build().map(|x| x.0)),
+        };
+        let flown = match flown {
+            Ok(x) => x,
+            Err(e) => return unusable(e),
+        };
+        match report::fly_missions(&flown, &a.mission, a.gains.as_deref()) {
+            Ok(f) => f.into_iter().map(|x| x.0).collect(),
+            Err(e) => return unusable(e),
+        }
+    };
     let inputs = Inputs {
         manifest: a.manifest.clone(),
         aircraft: a.aircraft.clone(),
@@ -67,6 +98,9 @@ pub fn run(a: &ReportArgs) -> Status {
         duration: Some(a.duration),
         condition: a.condition.condition(Condition::level(13.0, 100.0)),
         ident,
+        identified: a.identified.clone(),
+        flights,
+        discrepancy: None,
     };
     let rep = match report::assemble(&inputs) {
         Ok(r) => r,

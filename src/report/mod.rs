@@ -14,7 +14,7 @@ pub mod table;
 use crate::build::Loaded;
 use crate::linear::trim::Condition;
 use crate::model::Aircraft;
-use sections::IdentResults;
+use sections::{Discrepancy, FlightTrack, IdentResults};
 use std::path::{Path, PathBuf};
 
 /// One page of the report: an SVG document with its title and file stem.
@@ -61,6 +61,12 @@ pub struct Inputs {
     pub condition: Condition,
     /// Identification results to tabulate.
     pub ident: Option<IdentResults>,
+    /// The identified aircraft: replayed over the log beside the report's aircraft.
+    pub identified: Option<PathBuf>,
+    /// Closed-loop flights to draw (Figure 1-8's analogue).
+    pub flights: Vec<FlightTrack>,
+    /// The discrepancy workflow's results (validate before/after, discover's effects).
+    pub discrepancy: Option<Discrepancy>,
 }
 
 /// The report: its pages in order, and what was left out and why.
@@ -127,13 +133,43 @@ pub fn assemble(inp: &Inputs) -> Result<Report, ReportError> {
         }
         Err(e) => notes.push(format!("no trim and modal section: {e}")),
     }
-    match &inp.log {
-        Some(p) => figures.push(sections::replay(&aircraft, p, inp.duration)?),
-        None => notes.push("no --log: no time histories".into()),
-    }
     match &inp.ident {
         Some(r) => figures.push(sections::ident_table(r).figure("table_identification")),
         None => notes.push("no identification results given: no identification table".into()),
+    }
+    let identified = match &inp.identified {
+        Some(p) => {
+            let (a, _) = crate::model::load(p).map_err(|e| ReportError::Input(e.to_string()))?;
+            Some(a)
+        }
+        None => None,
+    };
+    match (&inp.log, &identified) {
+        (Some(p), Some(id)) => figures.push(sections::replay_models(
+            &[
+                (
+                    format!("prior model (revision {})", aircraft.revision),
+                    &aircraft,
+                ),
+                (format!("identified model (revision {})", id.revision), id),
+            ],
+            p,
+            inp.duration,
+        )?),
+        (Some(p), None) => figures.push(sections::replay(&aircraft, p, inp.duration)?),
+        (None, _) => notes.push("no --log: no time histories".into()),
+    }
+    match &inp.discrepancy {
+        Some(d) => figures.extend(sections::discrepancy(d)?),
+        None => notes.push(
+            "no discrepancy-workflow results (validate, discover): no before/after section".into(),
+        ),
+    }
+    if inp.flights.is_empty() {
+        notes.push("no mission flown: no closed-loop track".into());
+    }
+    for (i, f) in inp.flights.iter().enumerate() {
+        figures.push(sections::flight_track(f, i)?);
     }
     Ok(Report {
         title: format!("{name}: characterization report (mavid)"),
@@ -178,4 +214,59 @@ pub fn write(out: &Path, report: &Report) -> Result<Written, ReportError> {
         pdf: pdf_path,
         pages: report.figures.len(),
     })
+}
+
+/// Flies each mission closed-loop with `aircraft` (gains from `gains`, or designed for the
+/// aircraft at the mission's start when None) and returns the tracks the report draws, with
+/// the flight results.
+pub fn fly_missions(
+    aircraft: &Aircraft,
+    missions: &[PathBuf],
+    gains: Option<&Path>,
+) -> Result<Vec<(FlightTrack, crate::closed_loop::FlightResult)>, ReportError> {
+    use crate::closed_loop::{controller::Gains, design, mission::Mission};
+    let plant = crate::dynamics::Plant::new(aircraft, crate::atmosphere::Atmosphere::Standard1976);
+    let given = match gains {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| e.to_string())
+                .and_then(|t| Gains::from_toml(&t))
+                .map_err(|e| ReportError::Input(format!("{}: {e}", p.display())))?,
+        ),
+        None => None,
+    };
+    let mut out = Vec::new();
+    for mp in missions {
+        let shown = mp.display().to_string();
+        let m = std::fs::read_to_string(mp)
+            .map_err(|e| e.to_string())
+            .and_then(|t| Mission::parse(&t))
+            .map_err(|e| ReportError::Input(format!("{shown}: {e}")))?;
+        let g = match given {
+            Some(g) => g,
+            None => {
+                design::design(
+                    aircraft,
+                    &plant,
+                    m.start.speed,
+                    m.start.altitude,
+                    &design::Choices::default(),
+                )
+                .map_err(|e| ReportError::Input(format!("gain design: {e}")))?
+                .gains
+            }
+        };
+        let opts = crate::closed_loop::FlightOptions {
+            record_every: 5,
+            ..Default::default()
+        };
+        let r = crate::closed_loop::fly(aircraft, &plant, &m, &g, &opts)
+            .map_err(|e| ReportError::Input(format!("{shown}: {e}")))?;
+        let name = mp
+            .file_name()
+            .map_or(shown.clone(), |f| f.to_string_lossy().to_string());
+        let who = format!("{} revision {}", aircraft.name, aircraft.revision);
+        out.push((FlightTrack::of(&name, &who, &m, &r), r));
+    }
+    Ok(out)
 }

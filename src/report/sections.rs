@@ -1,6 +1,7 @@
 //! The report's sections, each made from mavid's own results: the wind-tunnel fits, the
 //! source comparison, the mass properties, trim and modes, a replay of a flight log through the
-//! model, and identification results (given as plain data, [`IdentResults`]).
+//! model, identification results (given as plain data, [`IdentResults`]), the closed-loop
+//! mission track ([`FlightTrack`]) and the discrepancy workflow ([`Discrepancy`]).
 
 use super::plots::{self, FitGroup, Phasors, Pole, Trace};
 use super::table::Table;
@@ -637,12 +638,26 @@ pub fn replay(
     log_path: &Path,
     duration: Option<f64>,
 ) -> Result<Figure, ReportError> {
+    replay_models(
+        &[("model (open-loop replay)".to_string(), aircraft)],
+        log_path,
+        duration,
+    )
+}
+
+/// [`replay`] for several models at once (e.g. the prior and the identified model), each a
+/// labelled series against the log.
+pub fn replay_models(
+    models: &[(String, &Aircraft)],
+    log_path: &Path,
+    duration: Option<f64>,
+) -> Result<Figure, ReportError> {
     let shown = log_path.display().to_string();
     let log = FlightLog::read(log_path).map_err(|e| err(&shown, e))?;
     if log.is_empty() {
         return Err(err(&shown, "the log has no rows"));
     }
-    let mut inputs = ControlSchedule::read(log_path).map_err(|e| err(&shown, e))?;
+    let inputs = ControlSchedule::read(log_path).map_err(|e| err(&shown, e))?;
     let init = InitialCondition::from_log(&log, 0, 100.0);
     let (t0, t1) = inputs.span();
     let span = t1 - t0;
@@ -657,7 +672,12 @@ pub fn replay(
         // Logged de_l, de_r, dr, thr are surface positions (conventions.md).
         bypass_actuators: true,
     };
-    let res = simulate(aircraft, &init, &mut inputs, &cfg).map_err(|e| err("simulate", e))?;
+    let mut results = Vec::with_capacity(models.len());
+    for (label, aircraft) in models {
+        let mut sched = inputs.clone();
+        let res = simulate(aircraft, &init, &mut sched, &cfg).map_err(|e| err("simulate", e))?;
+        results.push((label.clone(), res));
+    }
     let t = log.t();
     let n_log = t.iter().take_while(|&&x| x - t[0] <= dur + 1e-9).count();
     let log_series = |col: &str, k: f64| -> Vec<(f64, f64)> {
@@ -665,8 +685,11 @@ pub fn replay(
         plots::thin((0..n_log).map(|i| (t[i] - t[0], v[i] * k)).collect(), 2500)
     };
     let d = 180.0 / std::f64::consts::PI;
-    let sim = |f: &dyn Fn(&crate::dynamics::simulate::Sample) -> f64| -> Vec<(f64, f64)> {
-        plots::thin(res.samples.iter().map(|s| (s.t, f(s))).collect(), 2500)
+    let sim = |f: &dyn Fn(&crate::dynamics::simulate::Sample) -> f64| -> Vec<Vec<(f64, f64)>> {
+        results
+            .iter()
+            .map(|(_, res)| plots::thin(res.samples.iter().map(|s| (s.t, f(s))).collect(), 2500))
+            .collect()
     };
     let traces = vec![
         ("airspeed V (m/s)", log_series("V", 1.0), sim(&|s| s.v)),
@@ -701,10 +724,9 @@ pub fn replay(
     .into_iter()
     .map(|(desc, l, m)| Trace {
         y_desc: desc.to_string(),
-        series: vec![
-            ("flight log".into(), l),
-            ("model (open-loop replay)".into(), m),
-        ],
+        series: std::iter::once(("flight log".to_string(), l))
+            .chain(results.iter().map(|r| r.0.clone()).zip(m))
+            .collect(),
     })
     .collect::<Vec<_>>();
     let file = log_path
@@ -742,9 +764,13 @@ pub struct IdentRow {
     /// The prior model's value, if any.
     #[serde(default)]
     pub prior: Option<f64>,
+    /// Where the identified value comes from (the term's `source` in the new revision).
+    #[serde(default)]
+    pub source: Option<String>,
 }
 
-/// The identification-results table.
+/// The identification-results table: prior and identified value of each term, its sigma, how
+/// far the estimate moved from the prior in sigmas, and its source.
 pub fn ident_table(r: &IdentResults) -> Table {
     let rows = r
         .rows
@@ -754,26 +780,218 @@ pub fn ident_table(r: &IdentResults) -> Table {
                 Some(s) if x.value != 0.0 => format!("{:.1}", 100.0 * s / x.value.abs()),
                 _ => "–".into(),
             };
+            let moved = match (x.prior, x.sigma) {
+                (Some(p), Some(s)) if s > 0.0 && s.is_finite() => {
+                    format!("{:+.1}", (x.value - p) / s)
+                }
+                _ => "–".into(),
+            };
             vec![
                 x.coef.clone(),
                 pretty_term(&x.term),
+                x.prior.map_or("–".into(), g6),
                 with_sigma(x.value, x.sigma),
                 rel,
-                x.prior.map_or("–".into(), g6),
+                moved,
+                x.source.clone().unwrap_or_else(|| "–".into()),
             ]
         })
         .collect();
     let mut notes = vec![format!(
-        "Method: {}. Data: {}. ± one standard error (Cramér-Rao bound).",
+        "Method: {}. Data: {}. ± one standard error. \"moved\": (identified − prior) / σ.",
         r.method, r.data
     )];
     notes.extend(r.notes.iter().cloned());
     Table {
         title: format!("Identification results ({})", r.method),
-        header: ["coefficient", "term", "estimate ± σ", "σ (%)", "prior"]
-            .map(String::from)
-            .to_vec(),
+        header: [
+            "coefficient",
+            "term",
+            "prior",
+            "identified ± σ",
+            "σ (%)",
+            "moved (σ)",
+            "source",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
         notes,
     }
+}
+
+// ---------------------------------------------------------------- closed loop
+
+/// A closed-loop flight as the report shows it (plain data: `mavid fly`'s result).
+#[derive(Debug, Clone)]
+pub struct FlightTrack {
+    /// Mission file name.
+    pub mission: String,
+    /// Aircraft flown (name and revision).
+    pub aircraft: String,
+    pub start: (f64, f64),
+    pub waypoints: Vec<plots::WaypointMark>,
+    /// (t, north, east, h, target altitude).
+    pub track: Vec<(f64, f64, f64, f64, f64)>,
+    /// One line: laps, altitude error, miss distances.
+    pub summary: String,
+}
+
+impl FlightTrack {
+    /// From a mission and the result of flying it (with a recorded track).
+    pub fn of(
+        mission_name: &str,
+        aircraft: &str,
+        m: &crate::closed_loop::mission::Mission,
+        r: &crate::closed_loop::FlightResult,
+    ) -> FlightTrack {
+        let mut miss = r.miss_distances.clone();
+        miss.sort_by(f64::total_cmp);
+        let med = miss.get(miss.len() / 2).copied().unwrap_or(f64::NAN);
+        let max = miss.last().copied().unwrap_or(f64::NAN);
+        FlightTrack {
+            mission: mission_name.to_string(),
+            aircraft: aircraft.to_string(),
+            start: (m.start.north, m.start.east),
+            waypoints: m
+                .waypoints
+                .iter()
+                .map(|w| plots::WaypointMark {
+                    north: w.north,
+                    east: w.east,
+                    altitude: w.altitude,
+                    radius: w.radius,
+                })
+                .collect(),
+            track: r
+                .track
+                .iter()
+                .map(|s| (s.t, s.n, s.e, s.h, m.waypoints[s.waypoint].altitude))
+                .collect(),
+            summary: format!(
+                "{} of {} laps{}, max altitude error {:.1} m, miss distance median {:.1} m, max {:.1} m, {:.0} s",
+                r.laps_completed,
+                m.laps,
+                if r.crashed { ", crashed" } else { "" },
+                r.max_altitude_error,
+                med,
+                max,
+                r.flight_time
+            ),
+        }
+    }
+}
+
+/// Figure 1-8's analogue: the flown track over the waypoints, and altitude against time.
+pub fn flight_track(f: &FlightTrack, index: usize) -> Result<Figure, ReportError> {
+    let name = if index == 0 {
+        "mission_track".to_string()
+    } else {
+        format!("mission_track_{}", index + 1)
+    };
+    plots::mission_track(
+        &name,
+        &format!("Closed-loop mission track: {} ({})", f.mission, f.aircraft),
+        &f.summary,
+        &f.waypoints,
+        f.start,
+        &f.track,
+    )
+}
+
+// ---------------------------------------------------------------- discrepancy workflow
+
+/// One channel of a validation: the log and the model before and after the discrepancy
+/// workflow, on one time base.
+#[derive(Debug, Clone)]
+pub struct ChannelHistory {
+    /// Axis text with unit: "q (deg/s)".
+    pub y_desc: String,
+    pub t: Vec<f64>,
+    pub measured: Vec<f64>,
+    pub before: Vec<f64>,
+    pub after: Vec<f64>,
+}
+
+/// A physical effect the discrepancy workflow named (a term added to the model).
+#[derive(Debug, Clone)]
+pub struct EffectRow {
+    pub effect: String,
+    pub coef: String,
+    pub term: String,
+    pub value: f64,
+    pub sigma: Option<f64>,
+    /// The validation gap (e.g. Theil's U) before and after adding the effect.
+    pub gap_before: f64,
+    pub gap_after: f64,
+}
+
+/// What the discrepancy section is made from: `validate` before and after, and `discover`'s
+/// effects, as plain data (the integrator maps `crate::validate::ValidateReport` and
+/// `crate::discover`'s result into it).
+#[derive(Debug, Clone)]
+pub struct Discrepancy {
+    pub log: String,
+    pub theil_before: f64,
+    pub theil_after: f64,
+    pub channels: Vec<ChannelHistory>,
+    pub effects: Vec<EffectRow>,
+}
+
+/// The discrepancy workflow's pages: validation time histories before/after, and the effects
+/// table.
+pub fn discrepancy(d: &Discrepancy) -> Result<Vec<Figure>, ReportError> {
+    let traces: Vec<Trace> = d
+        .channels
+        .iter()
+        .map(|c| {
+            let z =
+                |v: &[f64]| plots::thin(c.t.iter().copied().zip(v.iter().copied()).collect(), 2500);
+            Trace {
+                y_desc: c.y_desc.clone(),
+                series: vec![
+                    ("flight log".into(), z(&c.measured)),
+                    ("model before".into(), z(&c.before)),
+                    ("model after".into(), z(&c.after)),
+                ],
+            }
+        })
+        .collect();
+    let fig = plots::time_histories(
+        "discrepancy_validation",
+        &format!(
+            "Discrepancy workflow: validation on {} before and after (Theil U {:.3} → {:.3})",
+            d.log, d.theil_before, d.theil_after
+        ),
+        &traces,
+    )?;
+    let table = Table {
+        title: "Discrepancy workflow: effects named".into(),
+        header: [
+            "effect",
+            "coefficient",
+            "term",
+            "value ± σ",
+            "gap before",
+            "gap after",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: d
+            .effects
+            .iter()
+            .map(|e| {
+                vec![
+                    e.effect.clone(),
+                    e.coef.clone(),
+                    pretty_term(&e.term),
+                    with_sigma(e.value, e.sigma),
+                    format!("{:.3}", e.gap_before),
+                    format!("{:.3}", e.gap_after),
+                ]
+            })
+            .collect(),
+        notes: vec!["Gap: the validation's Theil inequality coefficient (0 = perfect).".into()],
+    };
+    Ok(vec![fig, table.figure("table_discrepancy_effects")])
 }
