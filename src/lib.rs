@@ -14,6 +14,7 @@ pub mod fit;
 pub mod ingest;
 pub mod linear;
 pub mod model;
+pub mod pipeline;
 pub mod report;
 
 /// Standard gravity (m/s^2), conventions.md.

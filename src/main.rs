@@ -30,6 +30,7 @@ enum Command {
     Check(commands::check::CheckArgs),
     Fly(Box<commands::fly::FlyArgs>),
     Report(Box<commands::report::ReportArgs>),
+    Pipeline(Box<commands::pipeline::PipelineArgs>),
 }
 
 fn main() {
@@ -56,6 +57,7 @@ fn main() {
         Command::Check(a) => commands::check::run(a),
         Command::Fly(a) => commands::fly::run(a),
         Command::Report(a) => commands::report::run(a),
+        Command::Pipeline(a) => commands::pipeline::run(a),
     };
     std::process::exit(status.code());
 }

@@ -11,6 +11,7 @@ pub mod inspect;
 pub mod linearize;
 pub mod log_info;
 pub mod modes;
+pub mod pipeline;
 pub mod report;
 pub mod simulate;
 pub mod sources;

@@ -1,0 +1,954 @@
+//! `mavid pipeline`: the whole characterization job on a project folder described by a
+//! `mavid.toml` (format in docs/pipeline.md): fit, build, trim/linearize, check, identify,
+//! validate, discover, fly, report.
+//!
+//! The job is a list of [`Step`]s, each one function over a typed [`Context`]: a step reads
+//! what earlier steps left in the context, writes its products into the output folder (each
+//! file through a temporary file and a rename; an aircraft file is never replaced without
+//! `force`) and returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
+//! failed to make is skipped; a step this build cannot run (validate, discover) says so.
+
+use crate::atmosphere::Atmosphere;
+use crate::build::Loaded;
+use crate::closed_loop::FlightResult;
+use crate::fit::{CoefFit, SweepData};
+use crate::ident::data::{InputModel, Smoother};
+use crate::ident::identify::{IdentifyConfig, Method};
+use crate::ident::output_error::OeConfig;
+use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
+use crate::ingest::{Between, FlightLog};
+use crate::linear::check::{evaluate, read_spec, Row as CheckRow, Spec};
+use crate::linear::decoupled::Axes;
+use crate::linear::trim::Condition;
+use crate::model::{revision, Aircraft, HistoryEntry};
+use crate::report::sections::{Discrepancy, FlightTrack, IdentResults, IdentRow};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub const FORMAT: &str = "mavid-project";
+
+/// The identify options of a project.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifySection {
+    /// "ee" (equation error) or "oe" (equation error, then output error).
+    #[serde(default = "default_method")]
+    pub method: String,
+    /// Output-error segment length (s).
+    #[serde(default = "default_segment")]
+    pub segment: f64,
+    /// Output-error integration steps per log sample.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// "auto", "linear", "hold" or "next".
+    #[serde(default = "default_between")]
+    pub between_samples: String,
+    #[serde(default, rename = "log")]
+    pub logs: Vec<LogEntry>,
+}
+
+fn default_method() -> String {
+    "oe".into()
+}
+fn default_segment() -> f64 {
+    2.5
+}
+fn default_substeps() -> usize {
+    5
+}
+fn default_between() -> String {
+    "auto".into()
+}
+fn default_replay() -> f64 {
+    20.0
+}
+fn default_aircraft_file() -> String {
+    "aircraft.toml".into()
+}
+fn default_fly_model() -> String {
+    "identified".into()
+}
+
+/// One flight log: a conventions CSV, a CSV with a column map, or a PX4 .ulg.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogEntry {
+    pub path: PathBuf,
+    #[serde(default)]
+    pub map: Option<PathBuf>,
+    #[serde(default)]
+    pub from: Option<f64>,
+    #[serde(default)]
+    pub to: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuildSection {
+    /// The build manifest (`mavid build`'s input).
+    pub manifest: PathBuf,
+    /// File name of the built aircraft in the output folder.
+    #[serde(default = "default_aircraft_file")]
+    pub aircraft: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckSection {
+    /// Mode bands (`mavid check`'s spec); its [condition] is also the trim condition.
+    pub spec: PathBuf,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlySection {
+    #[serde(default)]
+    pub missions: Vec<PathBuf>,
+    /// Autopilot gains; designed for the flown aircraft when absent.
+    #[serde(default)]
+    pub gains: Option<PathBuf>,
+    /// "identified" (the identify step's model, or the built one when there is none) or
+    /// "built".
+    #[serde(default = "default_fly_model")]
+    pub model: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSection {
+    /// Seconds of the first log replayed open loop in the time-history figure.
+    #[serde(default = "default_replay")]
+    pub replay_seconds: f64,
+}
+
+impl Default for ReportSection {
+    fn default() -> Self {
+        ReportSection {
+            replay_seconds: default_replay(),
+        }
+    }
+}
+
+/// `mavid.toml`, with every path relative to the project folder.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectFile {
+    pub format: String,
+    pub version: i64,
+    pub name: String,
+    /// Output folder.
+    pub out: PathBuf,
+    pub build: BuildSection,
+    #[serde(default)]
+    pub check: Option<CheckSection>,
+    #[serde(default)]
+    pub identify: Option<IdentifySection>,
+    #[serde(default)]
+    pub fly: Option<FlySection>,
+    #[serde(default)]
+    pub report: ReportSection,
+}
+
+/// A project: its file, with the paths resolved against its folder.
+#[derive(Debug, Clone)]
+pub struct Project {
+    pub dir: PathBuf,
+    pub file: ProjectFile,
+}
+
+impl Project {
+    /// Reads `DIR/mavid.toml`.
+    pub fn load(dir: &Path) -> Result<Project, String> {
+        let path = dir.join("mavid.toml");
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Project::parse(dir, &text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    pub fn parse(dir: &Path, text: &str) -> Result<Project, String> {
+        let file: ProjectFile = toml::from_str(text).map_err(|e| e.to_string())?;
+        if file.format != FORMAT {
+            return Err(format!(
+                "format is \"{}\", expected \"{FORMAT}\"",
+                file.format
+            ));
+        }
+        if file.version != 1 {
+            return Err(format!("version {} (this mavid reads 1)", file.version));
+        }
+        if let Some(i) = &file.identify {
+            if !["ee", "oe"].contains(&i.method.as_str()) {
+                return Err(format!(
+                    "[identify] method = \"{}\": use \"ee\" or \"oe\"",
+                    i.method
+                ));
+            }
+            if !["auto", "linear", "hold", "next"].contains(&i.between_samples.as_str()) {
+                return Err(format!(
+                    "[identify] between_samples = \"{}\": use auto, linear, hold or next",
+                    i.between_samples
+                ));
+            }
+            if !(i.segment > 0.0) || i.substeps == 0 {
+                return Err("[identify] segment and substeps must be positive".into());
+            }
+        }
+        if let Some(f) = &file.fly {
+            if !["identified", "built"].contains(&f.model.as_str()) {
+                return Err(format!(
+                    "[fly] model = \"{}\": use \"identified\" or \"built\"",
+                    f.model
+                ));
+            }
+        }
+        if !(file.report.replay_seconds > 0.0) {
+            return Err("[report] replay_seconds must be positive".into());
+        }
+        let b = Path::new(&file.build.aircraft);
+        if b.components().count() != 1 || file.build.aircraft == "aircraft_identified.toml" {
+            return Err(format!(
+                "[build] aircraft = \"{}\": a plain file name other than aircraft_identified.toml",
+                file.build.aircraft
+            ));
+        }
+        Ok(Project {
+            dir: dir.to_path_buf(),
+            file,
+        })
+    }
+
+    /// A project path (relative to the project folder unless absolute).
+    pub fn path(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.dir.join(p)
+        }
+    }
+}
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepStatus {
+    Ok,
+    /// Ran, and its result is a failure (a check out of band, a crash, an error).
+    Failed,
+    /// Not run: an earlier step did not make its inputs, or the project has no section for it.
+    Skipped,
+    /// This build of mavid does not have the step.
+    NotAvailable,
+}
+
+impl StepStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            StepStatus::Ok => "ok",
+            StepStatus::Failed => "failed",
+            StepStatus::Skipped => "skipped",
+            StepStatus::NotAvailable => "not available in this build",
+        }
+    }
+}
+
+/// What a step returns.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub status: StepStatus,
+    /// The key figure, or why it was skipped / failed.
+    pub figure: String,
+    /// Files written.
+    pub products: Vec<PathBuf>,
+}
+
+impl Outcome {
+    fn ok(figure: impl Into<String>, products: Vec<PathBuf>) -> Outcome {
+        Outcome {
+            status: StepStatus::Ok,
+            figure: figure.into(),
+            products,
+        }
+    }
+    fn with(status: StepStatus, figure: impl Into<String>) -> Outcome {
+        Outcome {
+            status,
+            figure: figure.into(),
+            products: Vec::new(),
+        }
+    }
+}
+
+/// A step's record in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepRecord {
+    pub step: &'static str,
+    pub status: StepStatus,
+    pub figure: String,
+    pub seconds: f64,
+    pub products: Vec<String>,
+}
+
+/// Everything the steps share: the project, the options, and each step's results.
+pub struct Context {
+    pub project: Project,
+    pub out: PathBuf,
+    pub force: bool,
+    /// Print progress lines (stderr).
+    pub progress: bool,
+    /// Identify with equation error whatever mavid.toml says (quick runs, tests).
+    pub quick: bool,
+    pub loaded: Option<Loaded>,
+    pub fits: Vec<(String, SweepData, Vec<CoefFit>)>,
+    /// The built aircraft and where it was written.
+    pub built: Option<(Aircraft, PathBuf)>,
+    pub spec: Option<Spec>,
+    pub condition: Condition,
+    pub analysis: Option<crate::linear::Report>,
+    pub checks: Option<Vec<CheckRow>>,
+    pub logs: Vec<FlightLog>,
+    pub log_paths: Vec<PathBuf>,
+    pub identified: Option<(Aircraft, PathBuf)>,
+    pub ident: Option<IdentResults>,
+    /// The discrepancy workflow's results for the report (validate before/after and
+    /// discover's effects): filled by [`step_validate`] and [`step_discover`] once they exist.
+    pub discrepancy: Option<Discrepancy>,
+    pub flights: Vec<(FlightTrack, FlightResult)>,
+    pub report: Option<crate::report::Written>,
+}
+
+/// One step: a name and a function over the context.
+pub struct Step {
+    pub name: &'static str,
+    pub run: fn(&mut Context) -> Outcome,
+}
+
+/// The job, in order.
+pub const STEPS: [Step; 9] = [
+    Step {
+        name: "fit",
+        run: step_fit,
+    },
+    Step {
+        name: "build",
+        run: step_build,
+    },
+    Step {
+        name: "trim",
+        run: step_trim,
+    },
+    Step {
+        name: "check",
+        run: step_check,
+    },
+    Step {
+        name: "identify",
+        run: step_identify,
+    },
+    Step {
+        name: "validate",
+        run: step_validate,
+    },
+    Step {
+        name: "discover",
+        run: step_discover,
+    },
+    Step {
+        name: "fly",
+        run: step_fly,
+    },
+    Step {
+        name: "report",
+        run: step_report,
+    },
+];
+
+/// Name of the identified aircraft in the output folder.
+pub const IDENTIFIED: &str = "aircraft_identified.toml";
+
+impl Context {
+    pub fn new(project: Project, out: PathBuf, force: bool) -> Context {
+        Context {
+            project,
+            out,
+            force,
+            progress: true,
+            quick: false,
+            loaded: None,
+            fits: Vec::new(),
+            built: None,
+            spec: None,
+            condition: Condition::level(13.0, 100.0),
+            analysis: None,
+            checks: None,
+            logs: Vec::new(),
+            log_paths: Vec::new(),
+            identified: None,
+            ident: None,
+            discrepancy: None,
+            flights: Vec::new(),
+            report: None,
+        }
+    }
+
+    /// The aircraft files the run would write that exist already (refused without force).
+    pub fn existing_models(&self) -> Vec<PathBuf> {
+        let mut v = vec![self.out.join(&self.project.file.build.aircraft)];
+        if self.project.file.identify.is_some() {
+            v.push(self.out.join(IDENTIFIED));
+        }
+        v.retain(|p| p.exists());
+        v
+    }
+
+    fn say(&self, s: &str) {
+        if self.progress {
+            eprintln!("{s}");
+        }
+    }
+
+    /// Writes a product atomically.
+    fn put(&self, name: &str, bytes: &[u8]) -> Result<PathBuf, String> {
+        let p = self.out.join(name);
+        revision::write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(p)
+    }
+
+    fn put_json(&self, name: &str, v: &serde_json::Value) -> Result<PathBuf, String> {
+        let s = serde_json::to_string_pretty(v).map_err(|e| e.to_string())?;
+        self.put(name, format!("{s}\n").as_bytes())
+    }
+}
+
+/// Runs every step in order and returns their records. The output folder is created first;
+/// aircraft files already in it make the run refuse (before any step) unless `ctx.force`.
+pub fn run(ctx: &mut Context) -> Result<Vec<StepRecord>, String> {
+    let existing = ctx.existing_models();
+    if !ctx.force && !existing.is_empty() {
+        let list: Vec<String> = existing.iter().map(|p| p.display().to_string()).collect();
+        return Err(format!(
+            "{} already exist(s); pass --force to make new revisions of them",
+            list.join(", ")
+        ));
+    }
+    std::fs::create_dir_all(&ctx.out).map_err(|e| format!("{}: {e}", ctx.out.display()))?;
+    let mut records = Vec::new();
+    let n = STEPS.len();
+    for (i, step) in STEPS.iter().enumerate() {
+        ctx.say(&format!("[{}/{n}] {} ...", i + 1, step.name));
+        let t0 = Instant::now();
+        let o = (step.run)(ctx);
+        let secs = t0.elapsed().as_secs_f64();
+        ctx.say(&format!(
+            "[{}/{n}] {}: {} — {} ({secs:.1} s)",
+            i + 1,
+            step.name,
+            o.status.name(),
+            o.figure
+        ));
+        records.push(StepRecord {
+            step: step.name,
+            status: o.status,
+            figure: o.figure,
+            seconds: secs,
+            products: o.products.iter().map(|p| p.display().to_string()).collect(),
+        });
+    }
+    Ok(records)
+}
+
+macro_rules! need {
+    ($e:expr, $why:expr) => {
+        match $e {
+            Some(x) => x,
+            None => return Outcome::with(StepStatus::Skipped, $why),
+        }
+    };
+}
+
+macro_rules! try_step {
+    ($e:expr) => {
+        match $e {
+            Ok(x) => x,
+            Err(e) => return Outcome::with(StepStatus::Failed, e.to_string()),
+        }
+    };
+}
+
+/// fit: the manifest's wind-tunnel sweeps, fitted as `mavid build` fits them; one
+/// `fits_<source>.toml` (`mavid fit`'s format) per sweeps source.
+pub fn step_fit(ctx: &mut Context) -> Outcome {
+    let manifest = ctx.project.path(&ctx.project.file.build.manifest);
+    let l = try_step!(crate::build::load(&manifest));
+    let fits = try_step!(crate::report::sections::tunnel_fits(&l));
+    let mut products = Vec::new();
+    let mut n = 0;
+    let mut worst: Option<(f64, String)> = None;
+    for (src, data, f) in &fits {
+        let inputs: Vec<String> = data.files.iter().map(|p| p.display().to_string()).collect();
+        products.push(try_step!(ctx.put(
+            &format!("fits_{src}.toml"),
+            crate::fit::fits_file::to_toml(&inputs, f).as_bytes()
+        )));
+        for c in f {
+            n += 1;
+            if worst.as_ref().is_none_or(|w| c.r2 < w.0) {
+                worst = Some((c.r2, format!("{} ({src})", c.coef)));
+            }
+        }
+    }
+    let figure = match &worst {
+        Some((r2, which)) => format!(
+            "{n} coefficients from {} sweeps source(s); lowest R² {r2:.4}, {which}",
+            fits.len()
+        ),
+        None => "no sweeps sources in the manifest".into(),
+    };
+    ctx.loaded = Some(l);
+    ctx.fits = fits;
+    Outcome::ok(figure, products)
+}
+
+/// build: the aircraft file from the manifest (a new revision of the one in the output folder
+/// with --force).
+pub fn step_build(ctx: &mut Context) -> Outcome {
+    let l = need!(ctx.loaded.as_ref(), "needs the manifest (fit step)");
+    let (built, choices, _notes) = try_step!(l.build());
+    let path = ctx.out.join(&ctx.project.file.build.aircraft);
+    let command = format!(
+        "mavid pipeline {}{}",
+        ctx.project.dir.display(),
+        if ctx.force { " --force" } else { "" }
+    );
+    let ac = match crate::model::load(&path) {
+        Ok((parent, _)) if ctx.force => {
+            let mut child = revision::child_of(
+                &parent,
+                &command,
+                &l.inputs,
+                vec![format!(
+                    "rebuilt from {}",
+                    ctx.project.file.build.manifest.display()
+                )],
+            );
+            child.name = built.name.clone();
+            child.geometry = built.geometry;
+            child.mass = built.mass;
+            child.propulsion = built.propulsion;
+            child.actuators = built.actuators;
+            child.aero = built.aero.clone();
+            child
+        }
+        _ => {
+            let mut ac = built.clone();
+            ac.history.push(HistoryEntry {
+                revision: 1,
+                time: revision::utc_now(),
+                command,
+                inputs: l.inputs.clone(),
+                changes: vec![format!(
+                    "first revision: {} terms from {}",
+                    ac.aero.len(),
+                    ctx.project.file.build.manifest.display()
+                )],
+            });
+            ac
+        }
+    };
+    let report = crate::model::check_str(&ac.to_toml(), &path);
+    if let Some(e) = report.errors.first() {
+        return Outcome::with(StepStatus::Failed, format!("built model is invalid: {e}"));
+    }
+    try_step!(revision::save(&ac, &path, ctx.force));
+    let chosen = choices.iter().filter(|c| c.source.is_some()).count();
+    let figure = format!(
+        "{} revision {}: {} terms, m = {:.3} kg",
+        ac.name, ac.revision, chosen, ac.mass.m
+    );
+    ctx.built = Some((ac, path.clone()));
+    Outcome::ok(figure, vec![path])
+}
+
+/// trim: trim, linearize and the modes at the check spec's condition (13 m/s, 100 m without
+/// a spec); `trim.json`.
+pub fn step_trim(ctx: &mut Context) -> Outcome {
+    if let Some(c) = &ctx.project.file.check {
+        let spec = try_step!(read_spec(&ctx.project.path(&c.spec)));
+        ctx.condition = spec.condition.condition();
+        ctx.spec = Some(spec);
+    }
+    let (ac, _) = need!(ctx.built.as_ref(), "needs the built aircraft");
+    let r = try_step!(crate::linear::analyze(
+        ac,
+        Atmosphere::Standard1976,
+        &ctx.condition,
+        Axes::Stability
+    ));
+    let t = &r.trim;
+    let modes: Vec<&crate::linear::modes::Mode> = r.full.modes.iter().collect();
+    let v = json!({
+        "condition": {"speed": t.condition.speed, "altitude": t.condition.altitude, "gamma": t.condition.gamma},
+        "trim": {"alpha": t.alpha, "theta": t.theta, "beta": t.beta, "phi": t.phi, "de_sym": t.de_sym,
+                 "de_asy": t.de_asy, "dr": t.dr, "thr": t.thr, "residual": t.residual},
+        "modes": modes,
+        "longitudinal": r.lon_modes.modes,
+        "lateral": r.lat_modes.modes,
+    });
+    let p = try_step!(ctx.put_json("trim.json", &v));
+    let unstable: Vec<&str> = r
+        .full
+        .modes
+        .iter()
+        .filter(|m| m.eigenvalue[0] > 0.0)
+        .map(|m| m.name.as_str())
+        .collect();
+    let figure = format!(
+        "α = {:.2} deg, δe = {:.2} deg, thr = {:.3}; {} modes{}",
+        t.alpha.to_degrees(),
+        t.de_sym.to_degrees(),
+        t.thr,
+        r.full.modes.len(),
+        if unstable.is_empty() {
+            String::new()
+        } else {
+            format!(", unstable: {}", unstable.join(", "))
+        }
+    );
+    ctx.analysis = Some(r);
+    Outcome::ok(figure, vec![p])
+}
+
+/// check: the modes and trim against the spec's bands; `check.json`. Out of band = failed.
+pub fn step_check(ctx: &mut Context) -> Outcome {
+    let spec = need!(ctx.spec.as_ref(), "no [check] spec in mavid.toml");
+    let r = need!(ctx.analysis.as_ref(), "needs the trim step");
+    let rows = evaluate(spec, r);
+    let pass = rows.iter().filter(|r| r.pass).count();
+    let p = try_step!(ctx.put_json(
+        "check.json",
+        &json!({"pass": pass == rows.len(), "checks": rows})
+    ));
+    let failed: Vec<String> = rows
+        .iter()
+        .filter(|r| !r.pass)
+        .map(|r| format!("{} {}", r.item, r.quantity))
+        .collect();
+    let status = if failed.is_empty() {
+        StepStatus::Ok
+    } else {
+        StepStatus::Failed
+    };
+    let figure = if failed.is_empty() {
+        format!("{pass}/{} checks pass", rows.len())
+    } else {
+        format!(
+            "{pass}/{} checks pass; out of band: {}",
+            rows.len(),
+            failed.join(", ")
+        )
+    };
+    ctx.checks = Some(rows);
+    Outcome {
+        status,
+        figure,
+        products: vec![p],
+    }
+}
+
+/// identify: the built aircraft's terms from the flight logs; the new revision
+/// `aircraft_identified.toml` and `identify.json` (the report's identification table).
+pub fn step_identify(ctx: &mut Context) -> Outcome {
+    let sec = need!(
+        ctx.project.file.identify.clone(),
+        "no [identify] in mavid.toml"
+    );
+    if sec.logs.is_empty() {
+        return Outcome::with(StepStatus::Skipped, "no [[identify.log]] in mavid.toml");
+    }
+    let (ac, _) = need!(ctx.built.clone(), "needs the built aircraft");
+    let specs: Vec<LogSpec> = sec
+        .logs
+        .iter()
+        .map(|l| LogSpec {
+            path: ctx.project.path(&l.path),
+            map: l.map.as_ref().map(|m| ctx.project.path(m)),
+        })
+        .collect();
+    let mut logs = Vec::new();
+    for (s, l) in specs.iter().zip(&sec.logs) {
+        let opts = LoadOptions {
+            from: l.from,
+            to: l.to,
+            ..LoadOptions::default()
+        };
+        logs.extend(try_step!(load_logs(std::slice::from_ref(s), &opts)));
+    }
+    let method = if ctx.quick || sec.method == "ee" {
+        Method::EquationError
+    } else {
+        Method::OutputError
+    };
+    let actuators = ac.actuators.rate_limit.is_some();
+    let input = match sec.between_samples.as_str() {
+        "linear" => Some(InputModel {
+            between: Between::Linear,
+            actuators: false,
+        }),
+        "hold" => Some(InputModel {
+            between: Between::Hold,
+            actuators,
+        }),
+        "next" => Some(InputModel {
+            between: Between::Next,
+            actuators,
+        }),
+        _ => None,
+    };
+    let cfg = IdentifyConfig {
+        method,
+        smoother: Smoother::Fourier,
+        input,
+        priors: Vec::new(),
+        oe: OeConfig {
+            segment: sec.segment,
+            substeps: sec.substeps,
+            ..OeConfig::default()
+        },
+        atmosphere: Atmosphere::Standard1976,
+    };
+    let rows: usize = logs.iter().map(|l| l.len()).sum();
+    let method_name = if method == Method::OutputError {
+        "output error"
+    } else {
+        "equation error"
+    };
+    ctx.say(&format!(
+        "      {method_name} on {} log(s), {rows} rows, {} terms{}",
+        logs.len(),
+        ac.aero.len(),
+        if method == Method::OutputError {
+            " (output error flies every segment: minutes in a debug build)"
+        } else {
+            ""
+        }
+    ));
+    let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
+    let command = format!(
+        "mavid pipeline (identify, {})",
+        if method == Method::OutputError {
+            "oe"
+        } else {
+            "ee"
+        }
+    );
+    let r = try_step!(crate::ident::identify::run(
+        &ac, &logs, &sources, &cfg, &command
+    ));
+    let path = ctx.out.join(IDENTIFIED);
+    try_step!(revision::save(&r.aircraft, &path, ctx.force));
+    let mut ident_rows = Vec::new();
+    for f in &r.final_fits {
+        for (m, v, s) in &f.terms {
+            let prior = ac.aero.iter().find(|t| t.coef == f.coef && t.term == *m);
+            let now = r
+                .aircraft
+                .aero
+                .iter()
+                .find(|t| t.coef == f.coef && t.term == *m);
+            ident_rows.push(IdentRow {
+                coef: f.coef.to_string(),
+                term: m.to_string(),
+                value: *v,
+                sigma: s.is_finite().then_some(*s),
+                prior: prior.map(|t| t.value),
+                source: now.and_then(|t| t.source.clone()),
+            });
+        }
+    }
+    let data = sec
+        .logs
+        .iter()
+        .map(|l| {
+            l.path
+                .file_name()
+                .map_or(l.path.display().to_string(), |f| {
+                    f.to_string_lossy().to_string()
+                })
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut notes = vec![format!(
+        "Input reconstruction: {}{}.",
+        r.input.between.name(),
+        if r.input.actuators {
+            " through the actuator model"
+        } else {
+            ""
+        }
+    )];
+    if let Some(o) = &r.oe {
+        notes.push(format!(
+            "Output error: {} iterations over {} segments of {} s.",
+            o.iterations, o.segments, sec.segment
+        ));
+    }
+    let results = IdentResults {
+        method: method_name.into(),
+        data,
+        rows: ident_rows,
+        notes,
+    };
+    let j = try_step!(serde_json::to_value(&results));
+    let jp = try_step!(ctx.put_json("identify.json", &j));
+    let rel: Vec<f64> = results
+        .rows
+        .iter()
+        .filter_map(|x| {
+            x.sigma
+                .filter(|_| x.value != 0.0)
+                .map(|s| s / x.value.abs())
+        })
+        .collect();
+    let mut sorted = rel.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let figure = format!(
+        "{method_name}: {} terms, revision {}, median σ/|value| {:.1} %",
+        results.rows.len(),
+        r.aircraft.revision,
+        100.0 * median
+    );
+    ctx.logs = logs;
+    ctx.log_paths = specs.iter().map(|s| s.path.clone()).collect();
+    ctx.identified = Some((r.aircraft, path.clone()));
+    ctx.ident = Some(results);
+    Outcome::ok(figure, vec![path, jp])
+}
+
+/// validate: the identified model against the logs.
+///
+/// Integrator: after merging `crate::validate`, call
+/// `crate::validate::validate(&aircraft, &ctx.logs, &ValidateOptions::default())` on the
+/// identified aircraft (`ctx.identified`, else `ctx.built`), write its report as
+/// `validate.json` (`ctx.put_json`), keep it in the context for [`step_discover`], and
+/// return `overall_theil` as the key figure. Its measured/simulated time histories are the
+/// "before" of [`Discrepancy`].
+pub fn step_validate(_ctx: &mut Context) -> Outcome {
+    Outcome::with(
+        StepStatus::NotAvailable,
+        "crate::validate is not in this build",
+    )
+}
+
+/// discover: the physical effect the identified model is missing.
+///
+/// Integrator: after merging `crate::discover`, run `crate::discover::discover(...)` on the
+/// identified aircraft and the logs, write `discover.json`, save the model with the effects
+/// as a new revision (never over an existing file without `ctx.force`), and fill
+/// `ctx.discrepancy` (validation before/after as [`crate::report::sections::ChannelHistory`],
+/// the effects with gap_before/gap_after as [`crate::report::sections::EffectRow`]): the report
+/// step passes it to the report's discrepancy section.
+pub fn step_discover(_ctx: &mut Context) -> Outcome {
+    Outcome::with(
+        StepStatus::NotAvailable,
+        "crate::discover is not in this build",
+    )
+}
+
+/// fly: each mission closed-loop with the identified (or built) aircraft; `fly.json` and one
+/// `track_<mission>.csv` per mission. A crash or an unfinished lap = failed.
+pub fn step_fly(ctx: &mut Context) -> Outcome {
+    let sec = need!(ctx.project.file.fly.clone(), "no [fly] in mavid.toml");
+    if sec.missions.is_empty() {
+        return Outcome::with(StepStatus::Skipped, "no missions in [fly]");
+    }
+    let (ac, _) = match (sec.model.as_str(), &ctx.identified, &ctx.built) {
+        ("identified", Some(i), _) => i.clone(),
+        (_, _, Some(b)) => b.clone(),
+        _ => return Outcome::with(StepStatus::Skipped, "needs the built aircraft"),
+    };
+    let missions: Vec<PathBuf> = sec.missions.iter().map(|m| ctx.project.path(m)).collect();
+    let gains = sec.gains.as_ref().map(|g| ctx.project.path(g));
+    let flights = try_step!(crate::report::fly_missions(
+        &ac,
+        &missions,
+        gains.as_deref()
+    ));
+    let mut products = Vec::new();
+    let mut results = Vec::new();
+    let mut ok = true;
+    for (mp, (track, r)) in missions.iter().zip(&flights) {
+        let stem = mp
+            .file_stem()
+            .map_or("mission".into(), |s| s.to_string_lossy().to_string());
+        let csv = ctx.out.join(format!("track_{stem}.csv"));
+        let tmp = ctx.out.join(format!(".track_{stem}.csv.tmp"));
+        try_step!(crate::commands::fly::write_track(&tmp, r)
+            .and_then(|_| std::fs::rename(&tmp, &csv))
+            .map_err(|e| format!("{}: {e}", csv.display())));
+        products.push(csv);
+        let q = |v: &[f64]| crate::commands::fly::Quantiles::of(v.to_vec()).json();
+        results.push(json!({
+            "mission": mp.display().to_string(),
+            "aircraft": track.aircraft,
+            "waypoints_reached": r.waypoints_reached,
+            "laps_completed": r.laps_completed,
+            "max_altitude_error": r.max_altitude_error,
+            "crashed": r.crashed,
+            "success": r.success,
+            "flight_time": r.flight_time,
+            "miss_distance": q(&r.miss_distances),
+            "cross_track": q(&r.cross_track_max),
+            "cross_track_rms": r.cross_track_rms,
+        }));
+        ok &= r.success;
+    }
+    products.push(try_step!(
+        ctx.put_json("fly.json", &json!({ "flights": results }))
+    ));
+    let (t0, r0) = &flights[0];
+    let figure = if flights.len() == 1 {
+        t0.summary.clone()
+    } else {
+        format!(
+            "{} missions, {} flown to the end; first: {}",
+            flights.len(),
+            flights.iter().filter(|f| f.1.success).count(),
+            t0.summary
+        )
+    };
+    let _ = r0;
+    ctx.flights = flights;
+    Outcome {
+        status: if ok {
+            StepStatus::Ok
+        } else {
+            StepStatus::Failed
+        },
+        figure,
+        products,
+    }
+}
+
+/// report: the SVG figures and `report/report.pdf` from every result in the context.
+pub fn step_report(ctx: &mut Context) -> Outcome {
+    let (_, aircraft) = need!(ctx.built.as_ref(), "needs the built aircraft");
+    let inputs = crate::report::Inputs {
+        manifest: ctx.project.path(&ctx.project.file.build.manifest),
+        aircraft: Some(aircraft.clone()),
+        log: ctx.log_paths.first().cloned(),
+        duration: Some(ctx.project.file.report.replay_seconds),
+        condition: ctx.condition,
+        ident: ctx.ident.clone(),
+        identified: ctx.identified.as_ref().map(|x| x.1.clone()),
+        flights: ctx.flights.iter().map(|f| f.0.clone()).collect(),
+        discrepancy: ctx.discrepancy.clone(),
+    };
+    let rep = try_step!(crate::report::assemble(&inputs));
+    let w = try_step!(crate::report::write(&ctx.out.join("report"), &rep));
+    let figure = format!("{} pages, {}", w.pages, w.pdf.display());
+    let products = vec![w.pdf.clone()];
+    ctx.report = Some(w);
+    Outcome::ok(figure, products)
+}
