@@ -74,6 +74,7 @@ fn ident() -> IdentResults {
                 value: -6.1,
                 sigma: Some(0.21),
                 prior: Some(-6.0391),
+                source: Some("output error on flight.csv".into()),
             },
             IdentRow {
                 coef: "CL".into(),
@@ -81,6 +82,7 @@ fn ident() -> IdentResults {
                 value: 4.9,
                 sigma: None,
                 prior: None,
+                source: None,
             },
         ],
         notes: vec!["Cramér-Rao bounds scaled for coloured residuals".into()],
@@ -248,6 +250,9 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
         duration: Some(5.0),
         condition: Condition::level(13.0, 100.0),
         ident: Some(ident()),
+        identified: None,
+        flights: Vec::new(),
+        discrepancy: None,
     };
     let rep = report::assemble(&inputs).unwrap();
     let out = dir.path().join("reports/avcaaf");
@@ -474,4 +479,151 @@ fn identification_results_come_in_as_plain_json() {
         .output()
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_section() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = make_log(dir.path());
+    // An "identified" model: the built one with a stronger pitch damping, revision 2.
+    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
+    let (built, _, _) = l.build().unwrap();
+    let mut id = mavid::model::revision::child_of(&built, "test", &[], vec!["Cm q_hat".into()]);
+    for t in id.aero.iter_mut() {
+        if t.coef == mavid::model::Coef::Cm && t.term.to_string() == "q_hat" {
+            t.value *= 1.2;
+        }
+    }
+    let id_path = dir.path().join("identified.toml");
+    mavid::model::revision::save(&id, &id_path, false).unwrap();
+    let flights = mavid::report::fly_missions(
+        &id,
+        &[repo("missions/avcaaf_triangle.toml")],
+        Some(&repo("gains/avcaaf.toml")),
+    )
+    .unwrap();
+    assert_eq!(flights.len(), 1);
+    assert!(flights[0].1.success);
+    let n = 50;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
+    let wave: Vec<f64> = t.iter().map(|x| x.sin()).collect();
+    let disc = mavid::report::sections::Discrepancy {
+        log: "flight.csv".into(),
+        theil_before: 0.31,
+        theil_after: 0.08,
+        channels: vec![mavid::report::sections::ChannelHistory {
+            y_desc: "pitch rate q (deg/s)".into(),
+            t: t.clone(),
+            measured: wave.clone(),
+            before: wave.iter().map(|v| 1.3 * v).collect(),
+            after: wave.iter().map(|v| 1.02 * v).collect(),
+        }],
+        effects: vec![mavid::report::sections::EffectRow {
+            effect: "pitch damping".into(),
+            coef: "Cm".into(),
+            term: "q_hat".into(),
+            value: -7.2,
+            sigma: Some(0.3),
+            gap_before: 0.31,
+            gap_after: 0.08,
+        }],
+    };
+    let inputs = Inputs {
+        manifest: repo("avcaaf.toml"),
+        aircraft: None,
+        log: Some(log),
+        duration: Some(5.0),
+        condition: Condition::level(13.0, 100.0),
+        ident: Some(ident()),
+        identified: Some(id_path),
+        flights: flights.into_iter().map(|f| f.0).collect(),
+        discrepancy: Some(disc),
+    };
+    let rep = report::assemble(&inputs).unwrap();
+    let get = |name: &str| {
+        rep.figures
+            .iter()
+            .find(|f| f.name == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+    };
+    let th = get("time_histories");
+    assert!(
+        th.svg.contains("identified model (revision 2)")
+            && th.svg.contains("prior model (revision 1)")
+    );
+    let track = get("mission_track");
+    assert_eq!(
+        track.title,
+        "Closed-loop mission track: avcaaf_triangle.toml (AVCAAF revision 2)"
+    );
+    for text in [
+        "north (m)",
+        "east (m)",
+        "altitude h (m)",
+        "capture radius",
+        "3 of 3 laps",
+    ] {
+        assert!(track.svg.contains(text), "{text}");
+    }
+    let table = get("table_identification");
+    for text in [
+        "prior",
+        "identified ± σ",
+        "moved (σ)",
+        "output error on flight.csv",
+        "-0.3",
+    ] {
+        assert!(table.svg.contains(text), "{text}");
+    }
+    assert!(get("discrepancy_validation")
+        .title
+        .contains("0.310 → 0.080"));
+    assert!(get("table_discrepancy_effects")
+        .svg
+        .contains("pitch damping"));
+    let out = dir.path().join("r");
+    let w = report::write(&out, &rep).unwrap();
+    let pdf = std::fs::read(&w.pdf).unwrap();
+    assert_eq!(page_count(&pdf), rep.figures.len());
+    let text = squash(&pdf_text(&pdf));
+    for f in &rep.figures {
+        assert!(
+            text.contains(&squash(&f.title)),
+            "{} not in the PDF",
+            f.title
+        );
+    }
+    for (p, _) in &w.svgs {
+        let s = std::fs::read_to_string(p).unwrap();
+        usvg::roxmltree::Document::parse(&s).unwrap();
+    }
+}
+
+#[test]
+fn report_command_flies_a_mission_for_the_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "report",
+            "--json",
+            "--mission",
+            "missions/avcaaf_triangle.toml",
+        ])
+        .args(["--gains", "gains/avcaaf.toml", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["files"].as_array().unwrap().iter().any(|f| f["title"]
+        .as_str()
+        .unwrap()
+        .starts_with("Closed-loop mission track: avcaaf_triangle.toml")));
 }

@@ -1,0 +1,306 @@
+//! `mavid pipeline` end to end on the repository's embedded AVCAAF example (mavid.toml), into
+//! a temporary folder: every step's status, the products, the summary JSON, the PDF's pages
+//! and section titles, every SVG well-formed; and the refusal to overwrite models.
+//! Identification runs by equation error (`--quick`): output error takes minutes in the dev
+//! profile.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The PDF text extraction of tests/report.rs (no external tools).
+mod pdf {
+    use std::io::Read;
+
+    /// Drops all whitespace: extracted text breaks lines and joins separate text elements in
+    /// its own way (krilla writes one string per glyph), so texts are compared without it.
+    pub fn squash(s: &str) -> String {
+        s.chars().filter(|c| !c.is_whitespace()).collect()
+    }
+
+    fn find(hay: &[u8], needle: &[u8], from: usize) -> Option<usize> {
+        hay.get(from..)?
+            .windows(needle.len())
+            .position(|w| w == needle)
+            .map(|i| i + from)
+    }
+
+    /// Every stream of the PDF, inflated where it is FlateDecode.
+    fn streams(pdf: &[u8]) -> Vec<Vec<u8>> {
+        let mut out = Vec::new();
+        let mut pos = 0;
+        while let Some(s) = find(pdf, b"stream\n", pos) {
+            if s >= 3 && &pdf[s - 3..s] == b"end" {
+                pos = s + 7;
+                continue;
+            }
+            let dict_start = pdf[..s].windows(3).rposition(|w| w == b"obj").unwrap_or(0);
+            let dict = String::from_utf8_lossy(&pdf[dict_start..s]).to_string();
+            let len: usize = dict
+                .split("/Length ")
+                .nth(1)
+                .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+                .and_then(|n| n.parse().ok())
+                .expect("stream length");
+            let raw = &pdf[s + 7..s + 7 + len];
+            if dict.contains("/FlateDecode") {
+                let mut d = Vec::new();
+                flate2::read::ZlibDecoder::new(raw)
+                    .read_to_end(&mut d)
+                    .expect("inflate");
+                out.push(d);
+            } else {
+                out.push(raw.to_vec());
+            }
+            pos = s + 7 + len;
+        }
+        out
+    }
+
+    fn hex(s: &str) -> u32 {
+        u32::from_str_radix(s, 16).unwrap()
+    }
+
+    /// The text of a PDF without external tools: glyph codes of every `(...) Tj` / `<...> Tj`
+    /// string in page order (2-byte CIDs, Identity-H), mapped through the ToUnicode CMaps.
+    pub fn pdf_text(pdf: &[u8]) -> String {
+        let all = streams(pdf);
+        let mut map = std::collections::HashMap::new();
+        for s in &all {
+            let t = String::from_utf8_lossy(s);
+            if !t.contains("begincmap") {
+                continue;
+            }
+            for block in t.split("beginbfchar").skip(1) {
+                let body = block.split("endbfchar").next().unwrap();
+                let codes: Vec<&str> = body
+                    .split(['<', '>'])
+                    .map(str::trim)
+                    .filter(|x| !x.is_empty())
+                    .collect();
+                for pair in codes.chunks(2) {
+                    let dst: String = pair[1]
+                        .as_bytes()
+                        .chunks(4)
+                        .filter_map(|c| char::from_u32(hex(std::str::from_utf8(c).unwrap())))
+                        .collect();
+                    map.insert(hex(pair[0]), dst);
+                }
+            }
+        }
+        assert!(!map.is_empty(), "the PDF has no ToUnicode map");
+        let mut text = String::new();
+        for s in all.iter().filter(|s| find(s, b"Tj", 0).is_some()) {
+            let mut i = 0;
+            while i < s.len() {
+                let mut bytes = Vec::new();
+                if s[i] == b'(' {
+                    i += 1;
+                    while s[i] != b')' {
+                        if s[i] == b'\\' {
+                            i += 1;
+                            let mut v = 0u32;
+                            let mut k = 0;
+                            while k < 3 && s[i].is_ascii_digit() {
+                                v = v * 8 + (s[i] - b'0') as u32;
+                                i += 1;
+                                k += 1;
+                            }
+                            if k == 0 {
+                                bytes.push(match s[i] {
+                                    b'n' => b'\n',
+                                    b'r' => b'\r',
+                                    b't' => b'\t',
+                                    b'b' => 8,
+                                    b'f' => 12,
+                                    c => c,
+                                });
+                                i += 1;
+                            } else {
+                                bytes.push(v as u8);
+                            }
+                        } else {
+                            bytes.push(s[i]);
+                            i += 1;
+                        }
+                    }
+                } else if s[i] == b'<' && s.get(i + 1) != Some(&b'<') {
+                    let end = find(s, b">", i).unwrap();
+                    let h = std::str::from_utf8(&s[i + 1..end]).unwrap();
+                    bytes = (0..h.len() / 2)
+                        .map(|k| hex(&h[2 * k..2 * k + 2]) as u8)
+                        .collect();
+                    i = end;
+                } else {
+                    i += 1;
+                    continue;
+                }
+                for c in bytes.chunks(2) {
+                    if c.len() == 2 {
+                        if let Some(u) = map.get(&((c[0] as u32) << 8 | c[1] as u32)) {
+                            text.push_str(u);
+                        }
+                    }
+                }
+                i += 1;
+            }
+        }
+        text
+    }
+
+    pub fn page_count(pdf: &[u8]) -> usize {
+        let t = String::from_utf8_lossy(pdf);
+        let c = t.split("/Type/Pages/Count ").nth(1).expect("a page tree");
+        c.split(|ch: char| !ch.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    }
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn pipeline(out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(repo())
+        .args(["pipeline", "--quick", "--json", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn pipeline_runs_the_embedded_example_into_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("avcaaf");
+    let o = pipeline(&out, &[]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "project", "out", "report", "pages", "seconds", "success", "steps",
+    ] {
+        assert!(v.get(k).is_some(), "summary key {k}");
+    }
+    assert_eq!(v["project"], "AVCAAF");
+    assert_eq!(v["success"], true);
+    let steps = v["steps"].as_array().unwrap();
+    let names: Vec<&str> = steps.iter().map(|s| s["step"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        ["fit", "build", "trim", "check", "identify", "validate", "discover", "fly", "report"]
+    );
+    for s in steps {
+        for k in ["step", "status", "figure", "seconds", "products"] {
+            assert!(s.get(k).is_some(), "step key {k}");
+        }
+        let want = match s["step"].as_str().unwrap() {
+            "validate" | "discover" => "not_available",
+            _ => "ok",
+        };
+        assert_eq!(s["status"], want, "{s}");
+        for p in s["products"].as_array().unwrap() {
+            assert!(Path::new(p.as_str().unwrap()).exists(), "{p}");
+        }
+    }
+    // Key figures: the spec passes, the mission is flown.
+    assert!(steps[3]["figure"]
+        .as_str()
+        .unwrap()
+        .contains("13/13 checks pass"));
+    assert!(steps[7]["figure"]
+        .as_str()
+        .unwrap()
+        .starts_with("3 of 3 laps"));
+
+    // Products: two aircraft revisions, the JSON results, the track.
+    let (built, _) = mavid::model::load(&out.join("aircraft.toml")).unwrap();
+    let (ident, _) = mavid::model::load(&out.join("aircraft_identified.toml")).unwrap();
+    assert_eq!((built.revision, ident.revision), (1, 2));
+    assert_eq!(ident.parent, mavid::model::revision::content_hash(&built));
+    for f in ["trim.json", "check.json", "identify.json", "fly.json"] {
+        let t = std::fs::read_to_string(out.join(f)).unwrap();
+        serde_json::from_str::<serde_json::Value>(&t).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+    let fly: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fly.json")).unwrap()).unwrap();
+    assert_eq!(fly["flights"][0]["laps_completed"], 3);
+    assert!(fly["flights"][0]["miss_distance"]["median"].is_number());
+    let track = std::fs::read_to_string(out.join("track_avcaaf_triangle.csv")).unwrap();
+    assert!(track.starts_with("t,n,e,h,"));
+
+    // The report: one page per SVG, the new sections' titles and table text in the PDF.
+    let pdf_path = PathBuf::from(v["report"].as_str().unwrap());
+    assert_eq!(pdf_path, out.join("report").join("report.pdf"));
+    let bytes = std::fs::read(&pdf_path).unwrap();
+    let pages = pdf::page_count(&bytes);
+    assert_eq!(pages as u64, v["pages"].as_u64().unwrap());
+    let mut svgs: Vec<PathBuf> = std::fs::read_dir(out.join("report"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+        .collect();
+    svgs.sort();
+    assert_eq!(svgs.len(), pages);
+    // The example's sections: 4 tunnel figures, fit table, sources, components, inertia,
+    // trim, modes, s-plane, mode shapes, identification, time histories, mission track.
+    assert_eq!(pages, 15);
+    for p in &svgs {
+        let text = std::fs::read_to_string(p).unwrap();
+        let doc = usvg::roxmltree::Document::parse(&text)
+            .unwrap_or_else(|e| panic!("{}: not well-formed: {e}", p.display()));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        mavid::report::pdf::parse_svg(&text).unwrap();
+    }
+    let text = pdf::squash(&pdf::pdf_text(&bytes));
+    for e in [
+        "Identification results (equation error)",
+        "identified ± σ",
+        "moved (σ)",
+        "Time histories: model vs flight log noisy.csv",
+        "identified model (revision 2)",
+        "prior model (revision 1)",
+        "Closed-loop mission track: avcaaf_triangle.toml (AVCAAF revision 2)",
+        "3 of 3 laps",
+        "capture radius",
+        "altitude h (m)",
+        "north (m)",
+    ] {
+        assert!(
+            text.contains(&pdf::squash(e)),
+            "\"{e}\" not in the PDF text"
+        );
+    }
+
+    // A second run into the same folder refuses to replace the models, and writes nothing.
+    let before = std::fs::read(out.join("aircraft.toml")).unwrap();
+    let again = pipeline(&out, &[]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    assert_eq!(std::fs::read(out.join("aircraft.toml")).unwrap(), before);
+}
+
+#[test]
+fn pipeline_refuses_a_bad_project() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("mavid.toml"),
+        "format = \"mavid-project\"\nversion = 1\nname = \"x\"\nout = \"o\"\n[build]\nmanifest = \"m.toml\"\n[identify]\nmethod = \"magic\"\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .arg("pipeline")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("method"));
+    assert!(!dir.path().join("o").exists());
+}
