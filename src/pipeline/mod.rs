@@ -191,7 +191,7 @@ impl Project {
                     i.between_samples
                 ));
             }
-            if !(i.segment > 0.0) || i.substeps == 0 {
+            if i.segment.is_nan() || i.segment <= 0.0 || i.substeps == 0 {
                 return Err("[identify] segment and substeps must be positive".into());
             }
         }
@@ -203,7 +203,7 @@ impl Project {
                 ));
             }
         }
-        if !(file.report.replay_seconds > 0.0) {
+        if file.report.replay_seconds.is_nan() || file.report.replay_seconds <= 0.0 {
             return Err("[report] replay_seconds must be positive".into());
         }
         let b = Path::new(&file.build.aircraft);
