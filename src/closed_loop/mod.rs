@@ -166,7 +166,9 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         let s = State::from_vec(&x);
         let ev = plant.evaluate(&x, &cmd, &air);
         let m = sensors.measure(t, &s, ev.airspeed);
-        let wp = mission.waypoints[reached.min(visits - 1) % nwp];
+        // After the last capture the autopilot heads for the next waypoint of the cycle, as it
+        // does after every capture, while the pass is finished.
+        let wp = mission.waypoints[reached % nwp];
         let target = Target {
             north: wp.north,
             east: wp.east,
