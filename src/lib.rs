@@ -15,6 +15,7 @@ pub mod fit;
 pub mod ingest;
 pub mod linear;
 pub mod model;
+pub mod pipeline;
 pub mod report;
 pub mod testflight;
 pub mod validate;

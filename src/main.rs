@@ -33,6 +33,7 @@ enum Command {
     Discover(Box<commands::discover::DiscoverArgs>),
     Validate(Box<commands::validate::ValidateArgs>),
     Testflight(Box<commands::testflight::TestflightArgs>),
+    Pipeline(Box<commands::pipeline::PipelineArgs>),
 }
 
 fn main() {
@@ -62,6 +63,7 @@ fn main() {
         Command::Discover(a) => commands::discover::run(a),
         Command::Validate(a) => commands::validate::run(a),
         Command::Testflight(a) => commands::testflight::run(a),
+        Command::Pipeline(a) => commands::pipeline::run(a),
     };
     std::process::exit(status.code());
 }
