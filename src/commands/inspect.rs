@@ -51,7 +51,7 @@ pub fn run(a: &InspectArgs) -> Status {
                 "geometry": {"S": g.s, "b": g.b, "c": g.c, "aspect_ratio": g.b * g.b / g.s},
                 "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz},
                 "propulsion": {"T0": p.t0, "T1": p.t1, "T2": p.t2},
-                "actuators": {"de_limit": act.de_limit, "dr_limit": act.dr_limit, "rate_limit": act.rate_limit, "delay": act.delay},
+                "actuators": {"de_limit": act.de_limit, "dr_limit": act.dr_limit, "rate_limit": act.rate_limit, "delay": act.delay, "lag": act.lag},
                 "terms": terms,
                 "history": ac.history.iter().map(|h| json!({"revision": h.revision, "time": h.time, "command": h.command, "inputs": h.inputs, "changes": h.changes})).collect::<Vec<_>>(),
             });

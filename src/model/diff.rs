@@ -83,6 +83,8 @@ pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
             aa.delay.or(Some(0.0)),
             ba.delay.or(Some(0.0)),
         ),
+        // Nor is an absent lag.
+        ("actuators.lag", aa.lag.or(Some(0.0)), ba.lag.or(Some(0.0))),
     ] {
         field(k, o(x), o(y));
     }
@@ -122,4 +124,48 @@ pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
         }
     }
     d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Actuators, Geometry, MassProps, Propulsion};
+
+    fn plain() -> Aircraft {
+        Aircraft {
+            name: "x".into(),
+            revision: 1,
+            parent: String::new(),
+            geometry: Geometry {
+                s: 1.0,
+                b: 1.0,
+                c: 1.0,
+            },
+            mass: MassProps {
+                m: 1.0,
+                ixx: 1.0,
+                iyy: 1.0,
+                izz: 1.0,
+                ixy: 0.0,
+                ixz: 0.0,
+                iyz: 0.0,
+            },
+            propulsion: Propulsion::default(),
+            actuators: Actuators::default(),
+            aero: Vec::new(),
+            history: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_lag_is_a_change_and_an_absent_lag_is_none() {
+        let a = plain();
+        let mut b = plain();
+        b.actuators.lag = Some(0.0);
+        assert!(diff(&a, &b).is_empty(), "absent and 0 are the same lag");
+        b.actuators.lag = Some(0.05);
+        let d = diff(&a, &b);
+        assert!(!d.is_empty());
+        assert!(format!("{d:?}").contains("actuators.lag"));
+    }
 }
