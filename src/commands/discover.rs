@@ -3,9 +3,6 @@
 use super::identify::{InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use crate::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
-use crate::ident::data::{InputModel, Smoother};
-use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
-use crate::ingest::Between;
 use clap::Args;
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -89,39 +86,13 @@ pub fn run(a: &DiscoverArgs) -> Status {
             ));
         }
     }
-    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
-    let lopts = LoadOptions {
-        map: a.map.clone(),
-        from: a.from,
-        to: a.to,
-        ..LoadOptions::default()
-    };
-    let logs = match load_logs(&specs, &lopts) {
-        Ok(l) => l,
+    let (specs, logs) = match super::identify::load_cli_logs(&a.log, &a.map, a.from, a.to) {
+        Ok(x) => x,
         Err(e) => return unusable(e),
     };
-    for l in &logs {
-        for w in &l.warnings {
-            eprintln!("mavid: warning: {w}");
-        }
-    }
     let mut opts = DiscoverOptions {
-        smoother: match a.smoother {
-            SmootherArg::Fourier => Smoother::Fourier,
-            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
-            SmootherArg::Raw => Smoother::Raw,
-        },
-        input: match a.between_samples {
-            InputArg::Auto => None,
-            b => Some(InputModel {
-                between: match b {
-                    InputArg::Linear => Between::Linear,
-                    InputArg::Hold => Between::Hold,
-                    _ => Between::Next,
-                },
-                actuators: ac.actuators.rate_limit.is_some() || ac.actuators.delay.is_some(),
-            }),
-        },
+        smoother: a.smoother.smoother(),
+        input: a.between_samples.model(&ac),
         f_enter: a.f_enter,
         min_effect: a.min_effect,
         min_gap_reduction: a.min_gap_reduction,

@@ -41,6 +41,60 @@ pub enum InputArg {
     Next,
 }
 
+impl SmootherArg {
+    pub fn smoother(self) -> Smoother {
+        match self {
+            SmootherArg::Fourier => Smoother::Fourier,
+            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
+            SmootherArg::Raw => Smoother::Raw,
+        }
+    }
+}
+
+impl InputArg {
+    /// The input model asked for (None: chosen by the data). Hold and next go through the
+    /// model's actuators when it has a rate limit; linear interpolation is taken as positions.
+    pub fn model(self, ac: &crate::model::Aircraft) -> Option<InputModel> {
+        let actuators = ac.actuators.rate_limit.is_some();
+        let between = match self {
+            InputArg::Auto => return None,
+            InputArg::Linear => {
+                return Some(InputModel {
+                    between: Between::Linear,
+                    actuators: false,
+                })
+            }
+            InputArg::Hold => Between::Hold,
+            InputArg::Next => Between::Next,
+        };
+        Some(InputModel { between, actuators })
+    }
+}
+
+/// Loads the logs named on the command line (CSV, CSV:MAP.toml, PX4 .ulg) with a shared
+/// column map and segment, and prints their warnings.
+pub fn load_cli_logs(
+    log: &[String],
+    map: &Option<PathBuf>,
+    from: Option<f64>,
+    to: Option<f64>,
+) -> Result<(Vec<LogSpec>, Vec<crate::ingest::FlightLog>), crate::ingest::load::LoadError> {
+    let specs: Vec<LogSpec> = log.iter().map(|s| LogSpec::parse(s)).collect();
+    let opts = LoadOptions {
+        map: map.clone(),
+        from,
+        to,
+        ..LoadOptions::default()
+    };
+    let logs = load_logs(&specs, &opts)?;
+    for l in &logs {
+        for w in &l.warnings {
+            eprintln!("mavid: warning: {w}");
+        }
+    }
+    Ok((specs, logs))
+}
+
 /// Identify the aircraft's aerodynamic terms from flight logs.
 ///
 /// Starts from the aircraft file's term list (its values are only a starting point) and writes
@@ -208,15 +262,8 @@ pub fn run(a: &IdentifyArgs) -> Status {
             ));
         }
     }
-    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
-    let opts = LoadOptions {
-        map: a.map.clone(),
-        from: a.from,
-        to: a.to,
-        ..LoadOptions::default()
-    };
-    let mut logs = match load_logs(&specs, &opts) {
-        Ok(l) => l,
+    let (specs, mut logs) = match load_cli_logs(&a.log, &a.map, a.from, a.to) {
+        Ok(x) => x,
         Err(e) => return unusable(e),
     };
     let mut compat = Vec::new();
@@ -231,11 +278,6 @@ pub fn run(a: &IdentifyArgs) -> Status {
             }
             *l = crate::ident::compat::correct(l, &c);
             compat.push(c);
-        }
-    }
-    for l in &logs {
-        for w in &l.warnings {
-            eprintln!("mavid: warning: {w}");
         }
     }
     let priors = match &a.prior {
@@ -278,32 +320,14 @@ pub fn run(a: &IdentifyArgs) -> Status {
         },
         candidates,
     });
-    let input = match a.between_samples {
-        InputArg::Auto => None,
-        InputArg::Linear => Some(InputModel {
-            between: Between::Linear,
-            actuators: false,
-        }),
-        InputArg::Hold => Some(InputModel {
-            between: Between::Hold,
-            actuators: ac.actuators.rate_limit.is_some(),
-        }),
-        InputArg::Next => Some(InputModel {
-            between: Between::Next,
-            actuators: ac.actuators.rate_limit.is_some(),
-        }),
-    };
+    let input = a.between_samples.model(&ac);
     let cfg = IdentifyConfig {
         method: if a.method == MethodArg::Oe {
             Method::OutputError
         } else {
             Method::EquationError
         },
-        smoother: match a.smoother {
-            SmootherArg::Fourier => Smoother::Fourier,
-            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
-            SmootherArg::Raw => Smoother::Raw,
-        },
+        smoother: a.smoother.smoother(),
         input,
         priors,
         bounds,

@@ -4,9 +4,6 @@ use super::identify::InputArg;
 use super::{g6, print_json, table, unusable, Status};
 use crate::atmosphere::Atmosphere;
 use crate::dynamics::simulate::push_num;
-use crate::ident::data::InputModel;
-use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
-use crate::ingest::Between;
 use crate::model::revision::write_atomic;
 use crate::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
 use clap::Args;
@@ -95,38 +92,11 @@ pub fn run(a: &ValidateArgs) -> Status {
     if a.substeps == 0 {
         return unusable("--substeps must be at least 1");
     }
-    let specs: Vec<LogSpec> = a.log.iter().map(|s| LogSpec::parse(s)).collect();
-    let opts = LoadOptions {
-        map: a.map.clone(),
-        from: a.from,
-        to: a.to,
-        ..LoadOptions::default()
-    };
-    let logs = match load_logs(&specs, &opts) {
-        Ok(l) => l,
+    let (specs, logs) = match super::identify::load_cli_logs(&a.log, &a.map, a.from, a.to) {
+        Ok(x) => x,
         Err(e) => return unusable(e),
     };
-    for l in &logs {
-        for w in &l.warnings {
-            eprintln!("mavid: warning: {w}");
-        }
-    }
-    let with_act = ac.actuators.rate_limit.is_some();
-    let input = match a.between_samples {
-        InputArg::Auto => None,
-        InputArg::Linear => Some(InputModel {
-            between: Between::Linear,
-            actuators: false,
-        }),
-        InputArg::Hold => Some(InputModel {
-            between: Between::Hold,
-            actuators: with_act,
-        }),
-        InputArg::Next => Some(InputModel {
-            between: Between::Next,
-            actuators: with_act,
-        }),
-    };
+    let input = a.between_samples.model(&ac);
     let vopts = ValidateOptions {
         reinit: (a.reinit > 0.0).then_some(a.reinit),
         input,

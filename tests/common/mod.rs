@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod pdf;
+
 use mavid::model::{
     Actuators, AeroTerm, Aircraft, Coef, Geometry, MassProps, Monomial, Propulsion,
 };
