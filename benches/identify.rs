@@ -59,12 +59,21 @@ fn best_ms<T>(mut f: impl FnMut() -> T) -> f64 {
 /// Where the time of one equation-error identification goes, stage by stage (printed once).
 fn stages(truth: &Aircraft, big: &FlightLog) {
     let dt = (big.t()[big.len() - 1] - big.t()[0]) / (big.len() - 1) as f64;
-    let chans = ["V", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"];
+    // The channels prepare smooths, and whether it differentiates them.
+    let chans = [
+        ("V", false),
+        ("alpha", true),
+        ("beta", false),
+        ("p", true),
+        ("q", true),
+        ("r", true),
+    ];
     let one = best_ms(|| Smoother::Fourier.apply(big.col("p"), dt));
-    let nine = best_ms(|| {
+    let one_value = best_ms(|| Smoother::Fourier.apply_with(big.col("V"), dt, false));
+    let six = best_ms(|| {
         chans
             .iter()
-            .map(|c| Smoother::Fourier.apply(big.col(c), dt).value[0])
+            .map(|(c, d)| Smoother::Fourier.apply_with(big.col(c), dt, *d).value[1])
             .sum::<f64>()
     });
     let input = InputModel::default();
@@ -92,19 +101,6 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
     )
     .unwrap();
     let data = std::slice::from_ref(&d);
-    let cols = best_ms(|| {
-        Coef::ALL
-            .iter()
-            .map(|&c| {
-                let y = measured(data, c);
-                let x: Vec<Vec<f64>> = truth
-                    .terms_of(c)
-                    .map(|t| term_column(data, c, &t.term))
-                    .collect();
-                (y, x)
-            })
-            .collect::<Vec<_>>()
-    });
     let prepared: Vec<(Vec<f64>, Vec<Vec<f64>>)> = Coef::ALL
         .iter()
         .map(|&c| {
@@ -136,11 +132,11 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
         "stages of equation-error identification, {} samples (ms, best of 3):",
         big.len()
     );
-    println!("  Fourier smoothing, one channel      {one:9.1}");
-    println!("  Fourier smoothing, nine channels    {nine:9.1}");
+    println!("  Fourier smoothing + derivative, p   {one:9.1}");
+    println!("  Fourier smoothing, V (value only)   {one_value:9.1}");
+    println!("  the six channels, one thread        {six:9.1}");
     println!("  surface regressors (both)           {surf:9.1}");
     println!("  prepare (all of the above + rest)   {prep:9.1}");
-    println!("  regressor columns of the six fits   {cols:9.1}");
     println!("  six least-squares fits with sigmas  {ls:9.1}");
     println!("  total (prepare + identify)          {total:9.1}");
 }

@@ -1284,7 +1284,7 @@ mod tests {
             t: (0..800).map(|i| i as f64 * 0.01).collect(),
             dt: 0.01,
             regressors: vec![],
-            moment_regressors: vec![],
+            moment_surfaces: vec![],
             coefficients: vec![],
             v: vec![],
             qbar: vec![],

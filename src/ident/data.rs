@@ -27,6 +27,15 @@ pub enum Smoother {
 }
 
 impl Smoother {
+    /// [`Smoother::apply`], asking for the derivative only when `derivative` is set (the
+    /// Fourier smoother then saves a transform and leaves `Smoothed::derivative` empty).
+    pub fn apply_with(&self, x: &[f64], dt: f64, derivative: bool) -> Smoothed {
+        match *self {
+            Smoother::Fourier => super::smooth::fourier_with(x, dt, derivative),
+            _ => self.apply(x, dt),
+        }
+    }
+
     pub fn apply(&self, x: &[f64], dt: f64) -> Smoothed {
         match *self {
             Smoother::Fourier => fourier(x, dt),
@@ -148,16 +157,24 @@ fn surface_regressors_direct(log: &FlightLog, between: Between, averaged: bool) 
         if !averaged {
             return s.to_vec();
         }
-        (0..n)
-            .map(|k| {
-                let (a, b) = (s[k.saturating_sub(1)], s[(k + 1).min(n - 1)]);
-                match between {
-                    Between::Linear => (a + 6.0 * s[k] + b) / 8.0,
-                    Between::Hold => 0.5 * (a + s[k]),
-                    Between::Next => 0.5 * (s[k] + b),
-                }
-            })
-            .collect()
+        let mean = |a: f64, x: f64, b: f64| match between {
+            Between::Linear => (a + 6.0 * x + b) / 8.0,
+            Between::Hold => 0.5 * (a + x),
+            Between::Next => 0.5 * (x + b),
+        };
+        if n < 2 {
+            return s.to_vec();
+        }
+        // Interior by windows (the compiler vectorizes the match-free loop), the ends apart.
+        let mut out = Vec::with_capacity(n);
+        out.push(mean(s[0], s[0], s[1]));
+        match between {
+            Between::Linear => out.extend(s.windows(3).map(|w| (w[0] + 6.0 * w[1] + w[2]) / 8.0)),
+            Between::Hold => out.extend(s.windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
+            Between::Next => out.extend(s[1..].windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
+        }
+        out.push(mean(s[n - 2], s[n - 1], s[n - 1]));
+        out
     };
     [f("de_l"), f("de_r"), f("dr"), f("thr")]
 }
@@ -179,9 +196,10 @@ pub struct Prepared {
     /// Regressor time histories for the force coefficients (CL, CD, CY), indexed by
     /// `Regressor::index`: surfaces at the sample instants, as the measured specific forces are.
     pub regressors: Vec<Vec<f64>>,
-    /// The same for the moment coefficients (Cl, Cm, Cn): surfaces averaged over one sample
-    /// interval, the window through which the smoothed angular acceleration sees them.
-    pub moment_regressors: Vec<Vec<f64>>,
+    /// The surface regressors (de_sym, de_asy, dr, thr) of the moment coefficients (Cl, Cm,
+    /// Cn): surfaces averaged over one sample interval, the window through which the smoothed
+    /// angular acceleration sees them. Their other regressors are those of the forces.
+    pub moment_surfaces: Vec<Vec<f64>>,
     /// Measured CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: Vec<Vec<f64>>,
     /// Smoothed airspeed (m/s) and dynamic pressure (Pa).
@@ -190,14 +208,44 @@ pub struct Prepared {
     pub channels: Vec<ChannelInfo>,
 }
 
+impl Prepared {
+    /// Time history of regressor `r` as the fits of a force (`moment` false) or moment
+    /// coefficient see it.
+    pub fn column(&self, r: Regressor, moment: bool) -> &[f64] {
+        let i = r.index();
+        if moment && i >= FIRST_SURFACE {
+            &self.moment_surfaces[i - FIRST_SURFACE]
+        } else {
+            &self.regressors[i]
+        }
+    }
+}
+
+/// Index of the first surface regressor (de_sym, de_asy, dr, thr follow in that order).
+const FIRST_SURFACE: usize = 6;
+
 #[derive(Debug, thiserror::Error)]
 pub enum PrepareError {
     #[error("{file}: {reason}")]
     Log { file: String, reason: String },
 }
 
-/// Channels whose noise matters and that are smoothed.
-const SMOOTHED: [&str; 9] = ["V", "alpha", "beta", "p", "q", "r", "ax", "ay", "az"];
+/// Channels that are smoothed (their noise would bias the fits as errors in the regressors),
+/// and whether the regressors need their derivative (the angular accelerations, alpha_dot).
+/// The accelerometers are the dependent variables of the force equations and are used as
+/// measured: noise in the dependent variable costs variance, not bias, and the
+/// coloured-residual sigmas account for it.
+const SMOOTHED: [(&str, bool); 6] = [
+    ("V", false),
+    ("alpha", true),
+    ("beta", false),
+    ("p", true),
+    ("q", true),
+    ("r", true),
+];
+
+/// Channels used as logged.
+const AS_LOGGED: [&str; 7] = ["ax", "ay", "az", "de_l", "de_r", "dr", "thr"];
 
 pub fn prepare(
     ac: &Aircraft,
@@ -224,25 +272,28 @@ pub fn prepare(
             t[i] - t[i - 1]
         )));
     }
-    let used: Vec<&str> = SMOOTHED
-        .iter()
-        .copied()
-        .chain(["de_l", "de_r", "dr", "thr"])
-        .collect();
-    let nan = log.table.nan_lines(&used);
-    if let Some(first) = nan.first() {
-        return Err(err(format!(
-            "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
-            nan.len()
-        )));
+    let used: Vec<&str> = SMOOTHED.iter().map(|(c, _)| *c).chain(AS_LOGGED).collect();
+    let nan_error = || {
+        let nan = log.table.nan_lines(&used);
+        err(match nan.first() {
+            Some(first) => format!(
+                "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
+                nan.len()
+            ),
+            None => "the log's values give NaN regressors (infinite entries?)".into(),
+        })
+    };
+    // The channels are independent: smooth them in parallel (and the surfaces meanwhile),
+    // after building the transform tables of this length once.
+    if smoother == Smoother::Fourier {
+        super::smooth::prepare_length(n);
     }
-    // The channels are independent: smooth them in parallel (and the surfaces meanwhile).
     use rayon::prelude::*;
     let (smoothed, (surf, msurf)) = rayon::join(
         || {
             SMOOTHED
                 .par_iter()
-                .map(|name| smoother.apply(log.col(name), dt))
+                .map(|(name, d)| smoother.apply_with(log.col(name), dt, *d))
                 .collect::<Vec<Smoothed>>()
         },
         || {
@@ -255,121 +306,181 @@ pub fn prepare(
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
         .zip(&smoothed)
-        .map(|(name, s)| ChannelInfo {
+        .map(|((name, _), s)| ChannelInfo {
             channel: name.to_string(),
             cutoff_hz: s.cutoff_hz,
             noise_sigma: s.noise_sigma,
         })
         .collect();
-    let [v, alpha, beta, p, q, r, ax, ay, az]: [Smoothed; 9] = smoothed
+    let [v, alpha, beta, p, q, r]: [Smoothed; 6] = smoothed
         .try_into()
         .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
 
-    let rho: Vec<f64> = match log.table.get("rho") {
-        Some(rho) if rho.iter().all(|x| x.is_finite() && *x > 0.0) => rho.to_vec(),
+    let rho: std::borrow::Cow<[f64]> = match log.table.get("rho") {
+        Some(rho) if rho.iter().all(|x| x.is_finite() && *x > 0.0) => rho.into(),
         _ => {
             let h: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
                 (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
                 (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
                 _ => return Err(err("needs air density: a rho column, or altitude (h or d) for the standard atmosphere".into())),
             };
-            h.iter().map(|&h| atmosphere.density(h)).collect()
+            h.par_iter()
+                .map(|&h| atmosphere.density(h))
+                .collect::<Vec<f64>>()
+                .into()
         }
     };
 
     let g = ac.geometry;
     let m = ac.mass.m;
     let j = ac.mass.tensor();
-    let zeros = |k: usize| (0..k).map(|_| vec![0.0; n]).collect::<Vec<Vec<f64>>>();
-    let mut regressors = zeros(Regressor::COUNT);
-    let mut moment_regressors = zeros(Regressor::COUNT);
-    let mut coefficients = zeros(6);
+    let vv = v.value;
+    // The outputs are written over the smoothed signals they are made from (each sample's
+    // outputs come from that sample's inputs alone): no new time histories but qbar.
+    let (mut alpha_v, mut alpha_d) = (alpha.value, alpha.derivative);
+    let beta_v = beta.value;
+    let (mut p_v, mut p_d) = (p.value, p.derivative);
+    let (mut q_v, mut q_d) = (q.value, q.derivative);
+    let (mut r_v, mut r_d) = (r.value, r.derivative);
+    let (ax, ay, az) = (log.col("ax"), log.col("ay"), log.col("az"));
+    let [mut de_l, mut de_r, dr, thr] = surf;
+    let [mut mde_l, mut mde_r, mdr, mthr] = msurf;
     let mut qbar = vec![0.0; n];
-    let [de_l, de_r, dr, thr] = surf;
-    let [mde_l, mde_r, mdr, mthr] = msurf;
-    // One pass over the samples in parallel chunks: every output of sample i is written from
-    // the smoothed states of sample i. Outputs, per chunk: the 10 regressors, the moment
-    // regressors, the 6 coefficients, qbar.
+    let (mut cl, mut cd, mut cy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     const CH: usize = 1 << 14;
-    {
-        use rayon::prelude::*;
+    let any_nan = {
+        // Per chunk: alpha, p, q, r (becoming p_hat, q_hat, r_hat), alpha_dot (becoming
+        // alpha_dot_hat), p_dot, q_dot, r_dot (becoming Cl, Cm, Cn), de_l, de_r (becoming
+        // de_sym, de_asy) at the samples and averaged, qbar, CL, CD, CY.
         let mut groups: Vec<Vec<&mut [f64]>> = (0..n.div_ceil(CH)).map(|_| Vec::new()).collect();
-        let outs = regressors
-            .iter_mut()
-            .chain(moment_regressors.iter_mut())
-            .chain(coefficients.iter_mut())
-            .map(|v| v.as_mut_slice())
-            .chain([qbar.as_mut_slice()]);
+        let outs = [
+            &mut alpha_v,
+            &mut p_v,
+            &mut q_v,
+            &mut r_v,
+            &mut alpha_d,
+            &mut p_d,
+            &mut q_d,
+            &mut r_d,
+            &mut de_l,
+            &mut de_r,
+            &mut mde_l,
+            &mut mde_r,
+            &mut qbar,
+            &mut cl,
+            &mut cd,
+            &mut cy,
+        ];
         for o in outs {
             for (g, c) in groups.iter_mut().zip(o.chunks_mut(CH)) {
                 g.push(c);
             }
         }
-        const NR: usize = Regressor::COUNT;
-        groups.into_par_iter().enumerate().for_each(|(ci, mut o)| {
-            let start = ci * CH;
-            for li in 0..o[0].len() {
-                let i = start + li;
-                let vv = v.value[i].max(0.1);
-                let a = alpha.value[i];
-                let qb = 0.5 * rho[i] * vv * vv;
-                let kb = g.b / (2.0 * vv);
-                let kc = g.c / (2.0 * vv);
-                let x = [
-                    a,
-                    beta.value[i],
-                    p.value[i] * kb,
-                    q.value[i] * kc,
-                    r.value[i] * kb,
-                    alpha.derivative[i] * kc,
-                    0.5 * (de_l[i] + de_r[i]),
-                    0.5 * (de_l[i] - de_r[i]),
-                    dr[i],
-                    thr[i],
-                ];
-                // The moment equations see the surfaces averaged over the sample interval.
-                let xm = [
-                    0.5 * (mde_l[i] + mde_r[i]),
-                    0.5 * (mde_l[i] - mde_r[i]),
-                    mdr[i],
-                    mthr[i],
-                ];
-                let qs = qb * g.s;
-                let thrust = ac.propulsion.thrust(thr[i], vv);
-                let fx = (m * ax.value[i] - thrust) / qs;
-                let fz = m * az.value[i] / qs;
-                let (sa, ca) = a.sin_cos();
-                let w = Vector3::new(p.value[i], q.value[i], r.value[i]);
-                let wdot = Vector3::new(p.derivative[i], q.derivative[i], r.derivative[i]);
-                let mom = j * wdot + w.cross(&(j * w));
-                let c = [
-                    fx * sa - fz * ca,
-                    -fx * ca - fz * sa,
-                    m * ay.value[i] / qs,
-                    mom.x / (qs * g.b),
-                    mom.y / (qs * g.c),
-                    mom.z / (qs * g.b),
-                ];
-                for k in 0..NR {
-                    o[k][li] = x[k];
-                    o[NR + k][li] = if k >= 6 { xm[k - 6] } else { x[k] };
+        let (vv, rho, thr, dr, beta_v) = (&vv, &rho, &thr, &dr, &beta_v);
+        groups
+            .into_par_iter()
+            .enumerate()
+            .map(|(ci, mut o)| {
+                let start = ci * CH;
+                let [a_o, p_o, q_o, r_o, ad_o, pd_o, qd_o, rd_o, dl_o, dr_o, mdl_o, mdr_o, qb_o, cl_o, cd_o, cy_o] =
+                    &mut o[..]
+                else {
+                    unreachable!("16 outputs per chunk")
+                };
+                // Every input reaches an output, so a NaN anywhere shows in them.
+                let mut nan = false;
+                for li in 0..a_o.len() {
+                    let i = start + li;
+                    let vi = vv[i].max(0.1);
+                    let a = a_o[li];
+                    let qb = 0.5 * rho[i] * vi * vi;
+                    let kb = g.b / (2.0 * vi);
+                    let kc = g.c / (2.0 * vi);
+                    let qs = qb * g.s;
+                    let thrust = ac.propulsion.thrust(thr[i], vi);
+                    let fx = (m * ax[i] - thrust) / qs;
+                    let fz = m * az[i] / qs;
+                    let (sa, ca) = a.sin_cos();
+                    let w = Vector3::new(p_o[li], q_o[li], r_o[li]);
+                    let wdot = Vector3::new(pd_o[li], qd_o[li], rd_o[li]);
+                    let mom = j * wdot + w.cross(&(j * w));
+                    // Regressors (alpha, beta, dr and thr are their own).
+                    p_o[li] = w.x * kb;
+                    q_o[li] = w.y * kc;
+                    r_o[li] = w.z * kb;
+                    ad_o[li] *= kc;
+                    let (l, r) = (dl_o[li], dr_o[li]);
+                    dl_o[li] = 0.5 * (l + r);
+                    dr_o[li] = 0.5 * (l - r);
+                    // The moment equations see the surfaces averaged over the sample interval.
+                    let (l, r) = (mdl_o[li], mdr_o[li]);
+                    mdl_o[li] = 0.5 * (l + r);
+                    mdr_o[li] = 0.5 * (l - r);
+                    // Coefficients.
+                    cl_o[li] = fx * sa - fz * ca;
+                    cd_o[li] = -fx * ca - fz * sa;
+                    cy_o[li] = m * ay[i] / qs;
+                    pd_o[li] = mom.x / (qs * g.b);
+                    qd_o[li] = mom.y / (qs * g.c);
+                    rd_o[li] = mom.z / (qs * g.b);
+                    qb_o[li] = qb;
+                    nan |= (cl_o[li] + cd_o[li] + cy_o[li] + pd_o[li] + qd_o[li] + rd_o[li])
+                        .is_nan()
+                        || (a + beta_v[i] + ad_o[li] + dl_o[li] + dr_o[li] + dr[i]).is_nan()
+                        || (mdl_o[li] + mdr_o[li]).is_nan();
                 }
-                for k in 0..6 {
-                    o[2 * NR + k][li] = c[k];
-                }
-                o[2 * NR + 6][li] = qb;
-            }
-        });
+                nan
+            })
+            .reduce(|| false, |a, b| a || b)
+    };
+    if any_nan {
+        return Err(nan_error());
     }
     Ok(Prepared {
         source: file,
         t: t.to_vec(),
         dt,
-        regressors,
-        moment_regressors,
-        coefficients,
-        v: v.value,
+        regressors: vec![alpha_v, beta_v, p_v, q_v, r_v, alpha_d, de_l, de_r, dr, thr],
+        moment_surfaces: vec![mde_l, mde_r, mdr, mthr],
+        coefficients: vec![cl, cd, cy, p_d, q_d, r_d],
+        v: vv,
         qbar,
         channels,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::Table;
+
+    #[test]
+    fn interval_means_of_the_rebuilt_surfaces() {
+        // Means over [t_k - dt/2, t_k + dt/2] of the rebuilt signal, sample by sample.
+        let s = [0.0, 1.0, 3.0, -2.0, 0.5];
+        let n = s.len();
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+        let names = ["t", "de_l", "de_r", "dr", "thr"]
+            .map(String::from)
+            .to_vec();
+        let cols = vec![t, s.to_vec(), s.to_vec(), s.to_vec(), s.to_vec()];
+        let table = Table::from_columns(std::path::Path::new("s.csv"), names, cols).unwrap();
+        let log = FlightLog {
+            table,
+            warnings: Vec::new(),
+        };
+        for between in [Between::Linear, Between::Hold, Between::Next] {
+            let [a, ..] = surface_regressors_direct(&log, between, true);
+            for k in 0..n {
+                let (p, q) = (s[k.saturating_sub(1)], s[(k + 1).min(n - 1)]);
+                let want = match between {
+                    Between::Linear => (p + 6.0 * s[k] + q) / 8.0,
+                    Between::Hold => 0.5 * (p + s[k]),
+                    Between::Next => 0.5 * (s[k] + q),
+                };
+                assert!((a[k] - want).abs() < 1e-15, "{between:?} {k}");
+            }
+            assert_eq!(surface_regressors_direct(&log, between, false)[0], s);
+        }
+    }
 }

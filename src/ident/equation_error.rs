@@ -99,18 +99,13 @@ pub fn term_column(data: &[Prepared], coef: Coef, term: &Monomial) -> Vec<f64> {
     let mut start = 0;
     for d in data {
         let n = d.t.len();
-        let regs = if moment {
-            &d.moment_regressors
-        } else {
-            &d.regressors
-        };
         out[start..start + n]
             .par_chunks_mut(1 << 14)
             .enumerate()
             .for_each(|(k, col)| {
                 let a = k << 14;
                 for &(r, p) in term.factors() {
-                    let x = &regs[r.index()][a..a + col.len()];
+                    let x = &d.column(r, moment)[a..a + col.len()];
                     for (c, v) in col.iter_mut().zip(x) {
                         *c *= crate::model::term::ipow(*v, p);
                     }
@@ -132,12 +127,7 @@ pub fn measured(data: &[Prepared], coef: Coef) -> Vec<f64> {
 pub fn term_column_ref<'a>(data: &'a [Prepared], coef: Coef, term: &Monomial) -> Cow<'a, [f64]> {
     if let ([d], [(r, 1)]) = (data, term.factors()) {
         let moment = matches!(coef, Coef::Cl | Coef::Cm | Coef::Cn);
-        let regs = if moment {
-            &d.moment_regressors
-        } else {
-            &d.regressors
-        };
-        return Cow::Borrowed(&regs[r.index()]);
+        return Cow::Borrowed(d.column(*r, moment));
     }
     Cow::Owned(term_column(data, coef, term))
 }
@@ -323,11 +313,52 @@ pub fn fit_stepwise(
 /// Equation error for every coefficient that has terms in `ac`.
 pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<CoefFit> {
     use rayon::prelude::*;
-    Coef::ALL
+    let jobs: Vec<(Coef, Vec<Monomial>)> = Coef::ALL
+        .iter()
+        .map(|&c| {
+            (
+                c,
+                ac.terms_of(c).map(|t| t.term.clone()).collect::<Vec<_>>(),
+            )
+        })
+        .filter(|(_, terms)| !terms.is_empty())
+        .collect();
+    // Columns that are not a stored regressor (the constant, powers, products) are built once
+    // for all the coefficients that use them; a force and a moment coefficient share one
+    // unless it has a surface factor (the moment equations see averaged surfaces).
+    let key = |c: Coef, t: &Monomial| {
+        let moment = matches!(c, Coef::Cl | Coef::Cm | Coef::Cn);
+        let surface = t.factors().iter().any(|(r, _)| r.index() >= 6);
+        (t.clone(), moment && surface)
+    };
+    let mut keys: Vec<(Monomial, bool)> = Vec::new();
+    for (c, terms) in &jobs {
+        for t in terms {
+            let stored = data.len() == 1 && matches!(t.factors(), [(_, 1)]);
+            if !stored {
+                let k = key(*c, t);
+                if !keys.contains(&k) {
+                    keys.push(k);
+                }
+            }
+        }
+    }
+    let built: Vec<Vec<f64>> = keys
         .par_iter()
-        .filter_map(|&c| {
-            let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
-            (!terms.is_empty()).then(|| fit_terms(data, c, &terms, priors))
+        .map(|(t, moment)| term_column(data, if *moment { Coef::Cm } else { Coef::CL }, t))
+        .collect();
+    jobs.par_iter()
+        .map(|(c, terms)| {
+            let y = measured_ref(data, *c);
+            let cols: Vec<Cow<[f64]>> = terms
+                .iter()
+                .map(|t| match keys.iter().position(|k| *k == key(*c, t)) {
+                    Some(i) => Cow::Borrowed(built[i].as_slice()),
+                    None => term_column_ref(data, *c, t),
+                })
+                .collect();
+            let fit = least_squares(&cols, &y, &priors_of(*c, terms, priors));
+            coef_fit(*c, terms, fit, None, Vec::new())
         })
         .collect()
 }

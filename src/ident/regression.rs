@@ -65,24 +65,76 @@ fn refinement_steps(condition: f64) -> usize {
 
 /// Samples per parallel work item.
 const CHUNK: usize = 1 << 14;
+/// Samples per sub-block of a work item whose columns are reused (8 columns of 512 doubles fit
+/// in the L1 cache).
+const SUB: usize = 512;
 
 /// Dot product with eight independent partial sums (so that the compiler can keep them in
-/// vector registers instead of one serial chain).
+/// vector registers instead of one serial chain); with AVX2 and FMA where the processor has
+/// them (detected at run time).
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the features the function is compiled for are present.
+        return unsafe { dot_avx2(a, b) };
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
+    dot_body!(a, b, |x: f64, y: f64, acc: f64| acc + x * y)
+}
+
+/// The body of [`dot`], with `fma(x, y, acc)` the multiply-add.
+macro_rules! dot_body {
+    ($a:expr, $b:expr, $fma:expr) => {{
+        let (a, b): (&[f64], &[f64]) = ($a, $b);
+        let fma = $fma;
+        let n = a.len().min(b.len());
+        let (a, b) = (&a[..n], &b[..n]);
+        let mut acc = [0.0f64; 8];
+        let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+        let (ra, rb) = (ca.remainder(), cb.remainder());
+        for (x, y) in ca.zip(cb) {
+            for k in 0..8 {
+                acc[k] = fma(x[k], y[k], acc[k]);
+            }
+        }
+        let mut s =
+            ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+        for (x, y) in ra.iter().zip(rb) {
+            s += x * y;
+        }
+        s
+    }};
+}
+use dot_body;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let n = a.len().min(b.len());
+    let (pa, pb) = (a.as_ptr(), b.as_ptr());
+    let mut acc = [_mm256_setzero_pd(); 4];
+    let mut i = 0;
+    while i + 16 <= n {
+        for (k, c) in acc.iter_mut().enumerate() {
+            // SAFETY: i + 4 k + 3 < n <= both lengths.
+            let (x, y) = unsafe {
+                (
+                    _mm256_loadu_pd(pa.add(i + 4 * k)),
+                    _mm256_loadu_pd(pb.add(i + 4 * k)),
+                )
+            };
+            *c = _mm256_fmadd_pd(x, y, *c);
+        }
+        i += 16;
+    }
+    let v = _mm256_add_pd(_mm256_add_pd(acc[0], acc[1]), _mm256_add_pd(acc[2], acc[3]));
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: four doubles into a four-double array.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), v) };
+    let mut s = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
+    for j in i..n {
+        s += a[j] * b[j];
     }
     s
 }
@@ -141,7 +193,7 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
     } else {
         None
     };
-    let (theta, dinv, s2_0, res) = match normal {
+    let (theta, dinv, s2_0, res, rss) = match normal {
         Some(x) => x,
         None => {
             let (theta, r, s2_0) = match prior_scale {
@@ -168,20 +220,19 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
                 .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
             let dinv = &rinv * rinv.transpose();
             let res = residuals(cols, y, &theta);
-            (theta, dinv, s2_0, res)
+            let rss = par_dot(&res, &res);
+            (theta, dinv, s2_0, res, rss)
         }
     };
-    let rss = par_dot(&res, &res);
     let s2 = rss / dof;
-    let ybar = par_sum(n, |i| y[i]) / n as f64;
-    let tss = par_sum(n, |i| (y[i] - ybar).powi(2));
+    let tss = total_sum_of_squares(y);
     let r2 = if tss > 0.0 { 1.0 - rss / tss } else { 1.0 };
     let cov_white = &dinv * s2;
     // Coloured residuals: Cov = D (sum_i sum_j x_i R_vv(i-j) x_j^T) D (K&M eq. 5.87). The
     // middle sum is estimated by batch means, sum_b g_b g_b^T with g_b = sum_{i in b} x_i v_i
     // over blocks longer than the residual correlation: the same quantity for correlation
     // shorter than a block, at O(n p) cost instead of O(n p^2 lags).
-    let block = correlation_block(&res);
+    let block = correlation_block(&res, rss);
     let mut m = batch_means(cols, &res, block);
     // A prior row w e_j (w^2 = s0^2 / sigma_j^2) observes w theta0_j with variance s0^2.
     for pr in priors {
@@ -225,6 +276,30 @@ fn par_dot(a: &[f64], b: &[f64]) -> f64 {
     parts.iter().sum()
 }
 
+/// sum (y_i - mean y)^2 in one pass: sums of y - y_0 and its square in parallel chunks
+/// (the shift by the first value keeps the difference of the two well conditioned).
+fn total_sum_of_squares(y: &[f64]) -> f64 {
+    use rayon::prelude::*;
+    let Some(&y0) = y.first() else {
+        return 0.0;
+    };
+    let (s1, s2) = y
+        .par_chunks(CHUNK)
+        .map(|c| {
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            for (k, v) in c.iter().enumerate() {
+                let d = v - y0;
+                a[k % 4] += d;
+                b[k % 4] += d * d;
+            }
+            (a.iter().sum::<f64>(), b.iter().sum::<f64>())
+        })
+        .collect::<Vec<(f64, f64)>>()
+        .into_iter()
+        .fold((0.0, 0.0), |(a, b), (c, d)| (a + c, b + d));
+    (s2 - s1 * s1 / y.len() as f64).max(0.0)
+}
+
 /// Sum of f(i) over 0..n in parallel chunks (each chunk summed in order).
 fn par_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     use rayon::prelude::*;
@@ -235,8 +310,8 @@ fn par_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     parts.iter().sum()
 }
 
-/// theta, (X^T X + W)^-1, s0^2 and the residuals.
-type NormalSolution = (Vec<f64>, DMatrix<f64>, f64, Vec<f64>);
+/// theta, (X^T X + W)^-1, s0^2, the residuals and their sum of squares.
+type NormalSolution = (Vec<f64>, DMatrix<f64>, f64, Vec<f64>, f64);
 
 /// The normal-equation solution (see `COND_DIRECT`): theta, (X^T X + W)^-1, s0^2 and the
 /// residuals; None if the scaled Gram matrix is not numerically positive definite.
@@ -290,7 +365,7 @@ fn solve_normal(
     };
     let mut theta = unscale(&chol.solve(&rhs));
     let mut res = vec![0.0; n];
-    let mut xtr = residual_pass(cols, y, &theta, &mut res, refine > 0);
+    let (mut xtr, mut rss) = residual_pass(cols, Some(y), &theta, &mut res, refine > 0);
     for step in 0..refine {
         // Refinement: the correction from the gradient of the (prior-augmented) objective at
         // theta, X^T r + W (prior - theta).
@@ -300,76 +375,57 @@ fn solve_normal(
         for (t, dl) in theta.iter_mut().zip(&delta) {
             *t += dl;
         }
-        xtr = update_residuals(cols, &delta, &mut res, step + 1 < refine);
+        (xtr, rss) = residual_pass(cols, None, &delta, &mut res, step + 1 < refine);
     }
     let ai = chol.inverse();
     let dinv = DMatrix::from_fn(p, p, |r, c| ai[(r, c)] / (d[r] * d[c]));
-    Some((theta, dinv, s2_0, res))
+    Some((theta, dinv, s2_0, res, rss))
 }
 
-/// res = y - X theta in parallel chunks; with `xtr`, also returns X^T res.
+/// res = y - X theta (`y` given) or res -= X theta (`y` None), in parallel chunks; returns
+/// X^T res (with `xtr`, else zeros) and res^T res.
 fn residual_pass(
     cols: &[&[f64]],
-    y: &[f64],
+    y: Option<&[f64]>,
     theta: &[f64],
     res: &mut [f64],
     xtr: bool,
-) -> Vec<f64> {
+) -> (Vec<f64>, f64) {
     use rayon::prelude::*;
     let p = cols.len();
-    res.par_chunks_mut(CHUNK)
+    let acc = res
+        .par_chunks_mut(CHUNK)
         .enumerate()
         .map(|(c, out)| {
             let start = c * CHUNK;
             let end = start + out.len();
-            out.copy_from_slice(&y[start..end]);
+            if let Some(y) = y {
+                out.copy_from_slice(&y[start..end]);
+            }
             for (col, t) in cols.iter().zip(theta) {
                 for (o, x) in out.iter_mut().zip(&col[start..end]) {
                     *o -= t * x;
                 }
             }
-            let mut acc = vec![0.0; p];
+            let mut acc = vec![0.0; p + 1];
             if xtr {
                 for (a, col) in acc.iter_mut().zip(cols) {
                     *a = dot(&col[start..end], out);
                 }
             }
+            acc[p] = dot(out, out);
             acc
         })
         .collect::<Vec<Vec<f64>>>()
         .into_iter()
-        .fold(vec![0.0; p], add_vec)
-}
-
-/// res -= X delta in parallel chunks; with `xtr`, also returns X^T res.
-fn update_residuals(cols: &[&[f64]], delta: &[f64], res: &mut [f64], xtr: bool) -> Vec<f64> {
-    use rayon::prelude::*;
-    let p = cols.len();
-    res.par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(c, out)| {
-            let start = c * CHUNK;
-            let end = start + out.len();
-            for (col, t) in cols.iter().zip(delta) {
-                for (o, x) in out.iter_mut().zip(&col[start..end]) {
-                    *o -= t * x;
-                }
-            }
-            let mut acc = vec![0.0; p];
-            if xtr {
-                for (a, col) in acc.iter_mut().zip(cols) {
-                    *a = dot(&col[start..end], out);
-                }
-            }
-            acc
-        })
-        .collect::<Vec<Vec<f64>>>()
-        .into_iter()
-        .fold(vec![0.0; p], add_vec)
+        .fold(vec![0.0; p + 1], add_vec);
+    let rss = acc[p];
+    (acc[..p].to_vec(), rss)
 }
 
 /// Batch-means middle matrix sum_b g_b g_b^T, g_b = sum_{i in block b} x_i v_i, blocks in
-/// parallel.
+/// parallel: per work item the block sums of each column (G, blocks x p), then G^T G by dot
+/// products, which stays cheap however short the blocks are.
 fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
     use rayon::prelude::*;
     let p = cols.len();
@@ -380,17 +436,31 @@ fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
     let acc = (0..nb.div_ceil(per))
         .into_par_iter()
         .map(|w| {
-            let mut m = vec![0.0; p * p];
-            let mut g = vec![0.0; p];
-            for b in w * per..((w + 1) * per).min(nb) {
-                let (start, end) = (b * block, ((b + 1) * block).min(n));
-                for (ga, col) in g.iter_mut().zip(cols) {
-                    *ga = dot(&col[start..end], &res[start..end]);
-                }
-                for a in 0..p {
-                    for c in 0..p {
-                        m[a * p + c] += g[a] * g[c];
+            let (b0, b1) = (w * per, ((w + 1) * per).min(nb));
+            let nbl = b1 - b0;
+            let mut g = vec![0.0; p * nbl];
+            for (ga, col) in g.chunks_exact_mut(nbl).zip(cols) {
+                if block == 1 {
+                    for ((o, x), v) in ga.iter_mut().zip(&col[b0..b1]).zip(&res[b0..b1]) {
+                        *o = x * v;
                     }
+                } else {
+                    for (k, o) in ga.iter_mut().enumerate() {
+                        let s = (b0 + k) * block;
+                        let e = (s + block).min(n);
+                        *o = if block >= 32 {
+                            dot(&col[s..e], &res[s..e])
+                        } else {
+                            col[s..e].iter().zip(&res[s..e]).map(|(x, v)| x * v).sum()
+                        };
+                    }
+                }
+            }
+            // The upper triangle (the matrix is symmetric).
+            let mut m = vec![0.0; p * p];
+            for a in 0..p {
+                for c in a..p {
+                    m[a * p + c] = dot(&g[a * nbl..(a + 1) * nbl], &g[c * nbl..(c + 1) * nbl]);
                 }
             }
             m
@@ -398,7 +468,7 @@ fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
         .collect::<Vec<Vec<f64>>>()
         .into_iter()
         .fold(vec![0.0; p * p], add_vec);
-    DMatrix::from_fn(p, p, |a, c| acc[a * p + c])
+    DMatrix::from_fn(p, p, |a, c| acc[a.min(c) * p + a.max(c)])
 }
 
 /// 2-norm condition number from a column-scaled Gram matrix.
@@ -450,16 +520,15 @@ fn solve(cols: &[&[f64]], y: &[f64], priors: &[Prior], s: f64) -> (Vec<f64>, DMa
 pub fn residuals<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], theta: &[f64]) -> Vec<f64> {
     let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
     let mut r = vec![0.0; y.len()];
-    residual_pass(&cols, y, theta, &mut r, false);
+    residual_pass(&cols, Some(y), theta, &mut r, false);
     r
 }
 
 /// Block length for the batch-means covariance: four times the lag at which the residual
 /// autocorrelation falls into its white-noise band 2/sqrt(n), at least 1 (white residuals)
 /// and at most n/20.
-fn correlation_block(res: &[f64]) -> usize {
+fn correlation_block(res: &[f64], r0: f64) -> usize {
     let n = res.len();
-    let r0 = par_dot(res, res);
     if n < 40 || r0 == 0.0 {
         return 1;
     }
@@ -479,12 +548,19 @@ fn correlation_block(res: &[f64]) -> usize {
         }
     };
     // Doubling search for the lag where the autocorrelation enters the band, then bisection:
-    // O(n log n) for residuals however long their correlation.
+    // O(n log n) for residuals however long their correlation. The doubling lags go four per
+    // pass (stopping at the first pass that reaches the band), the bisection two levels per
+    // pass: few lags beyond those the search visits, few passes over the residuals.
     let doubling: Vec<usize> = std::iter::successors(Some(1usize), |k| Some(k * 2))
         .take_while(|k| *k <= cap.max(1))
         .collect();
-    eval(&doubling, &mut known);
     let rho = |k: usize, known: &std::collections::HashMap<usize, f64>| known[&k];
+    for batch in doubling.chunks(4) {
+        eval(batch, &mut known);
+        if batch.iter().any(|&k| rho(k, &known) < band) {
+            break;
+        }
+    }
     if rho(1, &known) < band {
         return 1;
     }
@@ -496,11 +572,11 @@ fn correlation_block(res: &[f64]) -> usize {
     let hi = hi.min(cap.max(2));
     let (mut a, mut b) = (lo, hi);
     while b - a > 1 {
-        // The midpoints of the next four levels of the bisection, in one pass.
+        // The midpoints of the next two levels of the bisection, in one pass.
         let mut next = Vec::new();
-        bisection_nodes(a, b, 4, &mut next);
+        bisection_nodes(a, b, 2, &mut next);
         eval(&next, &mut known);
-        for _ in 0..4 {
+        for _ in 0..2 {
             if b - a <= 1 {
                 break;
             }
@@ -637,11 +713,16 @@ pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec
         .into_par_iter()
         .map(|c| {
             let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            // Sub-blocks small enough that all the columns' pieces stay in the L1 cache
+            // while each is used w times.
             let mut g = vec![0.0; w * w];
-            for r in 0..w {
-                let u = &all[r][a..b];
-                for s in r..w {
-                    g[r * w + s] = dot(u, &all[s][a..b]);
+            for lo in (a..b).step_by(SUB) {
+                let hi = (lo + SUB).min(b);
+                for r in 0..w {
+                    let u = &all[r][lo..hi];
+                    for s in r..w {
+                        g[r * w + s] += dot(u, &all[s][lo..hi]);
+                    }
                 }
             }
             g
@@ -1161,7 +1242,7 @@ mod tests {
             for i in 1..n {
                 r[i] = phi * r[i - 1] + e[i];
             }
-            let a = correlation_block(&r);
+            let a = correlation_block(&r, dot(&r, &r));
             let b = correlation_block_reference(&r);
             assert_eq!(a, b, "phi {phi}");
         }

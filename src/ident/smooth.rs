@@ -18,13 +18,16 @@
 //!   with the window shrunk at the ends): simple and local, but it attenuates content near and
 //!   above its bandwidth, which is what biases roll-damping estimates with a naive smoother.
 
-use realfft::{num_complex::Complex, RealFftPlanner};
+use realfft::{num_complex::Complex, RealFftPlanner, RealToComplex};
 use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A smoothed signal with its time derivative.
 #[derive(Debug, Clone)]
 pub struct Smoothed {
     pub value: Vec<f64>,
+    /// Time derivative (empty when it was not asked for: [`fourier_with`]).
     pub derivative: Vec<f64>,
     /// Cutoff frequency (Hz) the data chose (Fourier method); NaN for Savitzky-Golay.
     pub cutoff_hz: f64,
@@ -32,128 +35,275 @@ pub struct Smoothed {
     pub noise_sigma: f64,
 }
 
+/// A thread's transform input, spectrum and FFT scratch.
+type Work = (Vec<f64>, Vec<Complex<f64>>, Vec<Complex<f64>>);
+
 thread_local! {
-    /// One planner per thread: its plans (twiddles, factorisation) are kept between calls.
-    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
+    /// Work buffers of one thread, kept between calls (the transform input and spectrum).
+    static WORK: RefCell<Work> =
+        const { RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
+    /// The sine series and its running power of [`fourier_with`], kept between calls.
+    static SERIES: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// A real FFT of even length n with the tables of the sine and cosine transforms built on it:
+/// sin(pi j / n) and cos(pi j / n), j = 0..=n/2. Kept per length and shared between threads.
+struct SinePlan {
+    n: usize,
+    fft: Arc<dyn RealToComplex<f64>>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+}
+
+fn sine_plan(n: usize) -> Arc<SinePlan> {
+    static PLANS: OnceLock<Mutex<HashMap<usize, Arc<SinePlan>>>> = OnceLock::new();
+    let plans = PLANS.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(p) = plans.lock().unwrap_or_else(|e| e.into_inner()).get(&n) {
+        return p.clone();
+    }
+    use rayon::prelude::*;
+    let fft = RealFftPlanner::<f64>::new().plan_fft_forward(n);
+    let (sin, cos): (Vec<f64>, Vec<f64>) = (0..=n / 2)
+        .into_par_iter()
+        .map(|j| (std::f64::consts::PI * j as f64 / n as f64).sin_cos())
+        .unzip();
+    let plan = Arc::new(SinePlan { n, fft, sin, cos });
+    let mut plans = plans.lock().unwrap_or_else(|e| e.into_inner());
+    // Only a few lengths are ever live (one per log length); forget the rest.
+    if plans.len() >= 8 {
+        plans.clear();
+    }
+    plans.entry(n).or_insert(plan).clone()
+}
+
+impl SinePlan {
+    /// Real FFT of `y` (length n) into `spec` (n/2 + 1 bins); `y` is overwritten.
+    fn rfft(&self, y: &mut [f64], spec: &mut [Complex<f64>], scratch: &mut Vec<Complex<f64>>) {
+        scratch.resize(self.fft.get_scratch_len(), Complex::new(0.0, 0.0));
+        self.fft
+            .process_with_scratch(y, spec, scratch)
+            .expect("buffers sized by the plan");
+    }
+
+    /// DST-I: out[k] = post(k, sum_{j=1}^{n-1} a(j) sin(pi k j / n)), k = 0..=n in that
+    /// order, through one real FFT of length n (Numerical Recipes' sinft): y_j = sin(pi j/n)
+    /// (a_j + a_{n-j}) + (a_j - a_{n-j}) / 2 has Y_k = sum y_j e^{-2 pi i j k / n} with
+    /// -Im Y_k = S_2k and Re Y_k = S_2k+1 - S_2k-1.
+    fn dst1(
+        &self,
+        a: impl Fn(usize) -> f64,
+        out: &mut [f64],
+        mut post: impl FnMut(usize, f64) -> f64,
+    ) {
+        let n = self.n;
+        WORK.with(|w| {
+            let (y, spec, scratch) = &mut *w.borrow_mut();
+            y.resize(n, 0.0);
+            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
+            // j and n - j together (sin(pi j/n) is symmetric about n/2).
+            y[0] = 0.0;
+            for j in 1..n / 2 {
+                let (u, v) = (a(j), a(n - j));
+                let (sym, anti) = (self.sin[j] * (u + v), 0.5 * (u - v));
+                y[j] = sym + anti;
+                y[n - j] = sym - anti;
+            }
+            y[n / 2] = 2.0 * a(n / 2);
+            self.rfft(y, spec, scratch);
+            out[0] = post(0, 0.0);
+            let mut odd = 0.5 * spec[0].re;
+            out[1] = post(1, odd);
+            for k in 1..n / 2 {
+                out[2 * k] = post(2 * k, -spec[k].im);
+                odd += spec[k].re;
+                out[2 * k + 1] = post(2 * k + 1, odd);
+            }
+            out[n] = post(n, 0.0);
+        })
+    }
+
+    /// DCT-I with zero end values: out[k] = post(k, sum_{j=1}^{n-1} f(j) cos(pi k j / n)),
+    /// k = 0..=n in that order, through one real FFT of length n (Numerical Recipes'
+    /// cosft1): y_j = (f_j + f_{n-j}) / 2 - sin(pi j/n) (f_j - f_{n-j}) has Re Y_k = C_2k and
+    /// -Im Y_k = C_2k+1 - C_2k-1, with C_1 = sum f_j cos(pi j / n) summed on the way.
+    fn dct1(
+        &self,
+        f: impl Fn(usize) -> f64,
+        out: &mut [f64],
+        mut post: impl FnMut(usize, f64) -> f64,
+    ) {
+        let n = self.n;
+        WORK.with(|w| {
+            let (y, spec, scratch) = &mut *w.borrow_mut();
+            y.resize(n, 0.0);
+            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
+            // j and n - j together (sin(pi j/n) is symmetric and cos(pi j/n) antisymmetric
+            // about n/2).
+            y[0] = 0.0;
+            let mut first = [0.0; 4];
+            for j in 1..n / 2 {
+                let (u, v) = (f(j), f(n - j));
+                let (sym, anti) = (0.5 * (u + v), self.sin[j] * (u - v));
+                y[j] = sym - anti;
+                y[n - j] = sym + anti;
+                first[j % 4] += (u - v) * self.cos[j];
+            }
+            y[n / 2] = f(n / 2);
+            self.rfft(y, spec, scratch);
+            out[0] = post(0, spec[0].re);
+            let mut odd = (first[0] + first[1]) + (first[2] + first[3]);
+            out[1] = post(1, odd);
+            for k in 1..n / 2 {
+                out[2 * k] = post(2 * k, spec[k].re);
+                odd -= spec[k].im;
+                out[2 * k + 1] = post(2 * k + 1, odd);
+            }
+            out[n] = post(n, spec[n / 2].re);
+        })
+    }
+}
+
+/// The `mid`-th smallest of the squares of `v` (what `select_nth_unstable` would put there),
+/// in about one pass: the squares of an evenly spaced sample bracket the wanted rank, one
+/// pass counts the values below the bracket and gathers those inside, and the selection runs
+/// on those few (a full selection if the bracket missed).
+fn select_square(v: &[f64], mid: usize) -> f64 {
+    let m = v.len();
+    let full = || {
+        let mut sq: Vec<f64> = v.iter().map(|x| x * x).collect();
+        *sq.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
+    const S: usize = 4096;
+    if m < 8 * S {
+        return full();
+    }
+    let mut sample: Vec<f64> = (0..S).map(|i| v[i * m / S].powi(2)).collect();
+    sample.sort_by(f64::total_cmp);
+    // The sample rank of the wanted value has a spread of sqrt(S p (1 - p)) <= 32: six of
+    // those either side.
+    let at = mid * S / m;
+    let (lo, hi) = (
+        sample[at.saturating_sub(192)],
+        sample[(at + 192).min(S - 1)],
+    );
+    let mut below = 0;
+    let mut inside = Vec::with_capacity(m / 8);
+    for x in v {
+        let s = x * x;
+        below += usize::from(s < lo);
+        if s >= lo && s <= hi {
+            inside.push(s);
+        }
+    }
+    if mid < below || mid >= below + inside.len() {
+        return full();
+    }
+    *inside.select_nth_unstable_by(mid - below, f64::total_cmp).1
 }
 
 /// Global Fourier smoothing and differentiation of `x` sampled every `dt` seconds.
-///
-/// Two real transforms of length 2n (n = x.len() - 1), each the cost of a complex FFT of n: a
-/// real-to-complex one of the odd extension (its imaginary part is the sine series), and one
-/// complex-to-real synthesis of value and derivative together (see below).
 pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
+    fourier_with(x, dt, true)
+}
+
+/// Global Fourier smoothing of `x`, with its derivative when `derivative` is set (else
+/// `Smoothed::derivative` is empty).
+///
+/// Three real FFTs of length n (n intervals): the sine series of the detrended record (a
+/// DST-I), the filtered series back to the samples (another DST-I) and its term-by-term
+/// derivative (a DCT-I), each folded onto a real FFT of length n by the pre- and
+/// post-processing of Numerical Recipes' `sinft`/`cosft1` (sec. 12.4), with cached tables of
+/// sin and cos(pi j / n) in place of their trigonometric recurrences.
+pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     let n1 = x.len();
     if n1 < 8 {
         return savitzky_golay(x, dt, 2, (n1.saturating_sub(1) / 2).max(1));
     }
-    // Transform length: the record's n intervals, or the next 7-smooth number of intervals
-    // (the FFTs are several times faster for lengths of small primes). The extra samples
-    // continue the record by point reflection about its last sample, x[n + j] = 2 x[n] - x[n - j],
-    // which keeps value and slope continuous, so the sine series converges as fast as before;
-    // the results are cut back to the record.
+    // Transform length: the record's n intervals, or the next even 7-smooth number of
+    // intervals (the FFTs are several times faster for lengths of small primes). The extra
+    // samples continue the record by point reflection about its last sample,
+    // x[n + j] = 2 x[n] - x[n - j], which keeps value and slope continuous, so the sine series
+    // converges as fast as before; the results are cut back to the record.
     let n_rec = n1 - 1;
     let n = smooth_length(n_rec);
-    let ext: Vec<f64>;
-    let x: &[f64] = if n == n_rec {
-        x
-    } else {
-        let last = x[n_rec];
-        ext = x
-            .iter()
-            .copied()
-            .chain((1..=n - n_rec).map(|j| 2.0 * last - x[n_rec - j]))
-            .collect();
-        &ext
+    let last = x[n_rec];
+    let xat = |i: usize| {
+        if i <= n_rec {
+            x[i]
+        } else {
+            2.0 * last - x[2 * n_rec - i]
+        }
     };
+    let plan = sine_plan(n);
     let t_end = n as f64 * dt; // intervals; DST-I of the n-1 interior points
-    let (x0, xn) = (x[0], x[n]);
+    let (x0, xn) = (x[0], xat(n));
     let slope = (xn - x0) / t_end;
-    // Odd extension of the detrended interior: y[0] = 0, y[i] = r[i], y[n] = 0, y[2n - i] = -r[i].
-    let m = 2 * n;
-    let (forward, inverse) = PLANNER.with(|p| {
-        let mut p = p.borrow_mut();
-        (p.plan_fft_forward(m), p.plan_fft_inverse(m))
-    });
-    let mut buf = vec![0.0; m];
-    for i in 1..n {
-        let r = x[i] - (x0 + (xn - x0) * i as f64 / n as f64);
-        buf[i] = r;
-        buf[m - i] = -r;
-    }
-    let mut spec = forward.make_output_vec();
-    let mut scratch =
-        vec![Complex::new(0.0, 0.0); forward.get_scratch_len().max(inverse.get_scratch_len())];
-    forward
-        .process_with_scratch(&mut buf, &mut spec, &mut scratch)
-        .expect("buffers sized by the plan");
-    // For an odd sequence the transform is -2i * sum r_i sin(pi k i / n): b_k = -Im(X_k) / n
-    // gives r_i = sum_k b_k sin(pi k i / n), k = 1..n-1.
-    let mut b: Vec<f64> = (0..n).map(|k| -spec[k].im / n as f64).collect();
-    b[0] = 0.0;
+    let rise = (xn - x0) / n as f64;
+    let trend = |i: usize| x0 + rise * i as f64;
+    // Sine series of the detrended interior r_i (zero at both ends):
+    // r_i = sum_k b_k sin(pi k i / n), b_k = (2 / n) sum_i r_i sin(pi k i / n).
+    let (mut b, mut prefix) = SERIES.with(|s| std::mem::take(&mut *s.borrow_mut()));
+    // Every element of both is written below before it is read.
+    b.resize(n + 1, 0.0);
+    prefix.resize(n + 1, 0.0);
+    let scale = 2.0 / n as f64;
+    let mut power = 0.0;
+    prefix[0] = 0.0;
+    plan.dst1(
+        |i| xat(i) - trend(i),
+        &mut b,
+        |k, v| {
+            // b_0 = 0 (no constant in a sine series); prefix[k + 1] = sum_{j <= k} b_j^2.
+            let bk = if k == 0 || k == n { 0.0 } else { v * scale };
+            if k < n {
+                power += bk * bk;
+                prefix[k + 1] = power;
+            }
+            bk
+        },
+    );
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
-    let mut upper: Vec<f64> = b[(n * 6 / 10).max(1)..n].iter().map(|v| v * v).collect();
     // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
     // 0.4549 s^2.
+    let upper = &b[(n * 6 / 10).max(1)..n];
     let floor = if upper.is_empty() {
         0.0
     } else {
-        let mid = upper.len() / 2;
-        *upper.select_nth_unstable_by(mid, f64::total_cmp).1 / 0.4549
+        select_square(upper, upper.len() / 2) / 0.4549
     };
     // Local mean power over a band that widens with frequency (+-max(4, k/8) bins): narrow where
     // the signal lives, wide enough at high frequency that noise alone never stands out.
-    let mut prefix = vec![0.0; n + 1];
-    for k in 0..n {
-        prefix[k + 1] = prefix[k] + b[k] * b[k];
-    }
-    let local = |k: usize| {
+    // Cutoff: just above the highest frequency whose local power stands clear of the floor.
+    let cutoff_k = highest_above(n, &prefix, 3.0 * floor)
+        .map_or(1, |k| k + 1)
+        .min(n);
+    // Wiener gain 1 - floor / P_k, P_k = (prefix[hi] - prefix[lo]) / (hi - lo) the local mean
+    // power (one division per bin); bins at the noise level carry no signal worth keeping.
+    for (k, bk) in b.iter_mut().enumerate().take(cutoff_k).skip(1) {
         let half = (k / 8).max(4);
         let lo = k.saturating_sub(half).max(1);
         let hi = (k + half + 1).min(n);
-        (prefix[hi] - prefix[lo]) / (hi - lo) as f64
-    };
-    // Cutoff: just above the highest frequency whose local power stands clear of the floor.
-    let cutoff_k = (1..n)
-        .rev()
-        .find(|&k| local(k) > 3.0 * floor)
-        .map_or(1, |k| k + 1)
-        .min(n);
-    // Synthesis: value S_i = sum b_k sin(pi k i / n); derivative C_i = sum d_k cos(pi k i / n)
-    // with d_k = b_k pi k / T. One complex-to-real transform of length 2n of the Hermitian
-    // spectrum H_k = (d_k + i b_k) / 2, k = 1..n-1, gives z_i = C_i - S_i and
-    // z_{2n-i} = C_i + S_i (cos is even and sin odd about i = n).
-    for s in spec.iter_mut() {
-        *s = Complex::new(0.0, 0.0);
+        let (sum, fw) = (prefix[hi] - prefix[lo], floor * (hi - lo) as f64);
+        *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
     }
-    for k in 1..cutoff_k {
-        let p = local(k);
-        // Wiener gain; bins at the noise level carry no signal worth keeping.
-        let g = if p > 2.0 * floor {
-            1.0 - floor / p
-        } else {
-            0.0
-        };
-        let bk = b[k] * g;
-        spec[k] = Complex::new(0.5 * bk * std::f64::consts::PI * k as f64 / t_end, 0.5 * bk);
-    }
-    inverse
-        .process_with_scratch(&mut spec, &mut buf, &mut scratch)
-        .expect("buffers sized by the plan");
-    let mut value = Vec::with_capacity(n1);
-    let mut derivative = Vec::with_capacity(n1);
-    value.push(x0);
-    derivative.push(slope + buf[0]);
-    for i in 1..n {
-        let (z, zm) = (buf[i], buf[m - i]);
-        let trend = x0 + (xn - x0) * i as f64 / n as f64;
-        value.push(trend + 0.5 * (zm - z));
-        derivative.push(slope + 0.5 * (z + zm));
-    }
-    value.push(xn);
-    derivative.push(slope + buf[n]);
+    b[cutoff_k..].fill(0.0);
+    // Synthesis: value S_i = sum b_k sin(pi k i / n), derivative C_i = sum b_k (pi k / T)
+    // cos(pi k i / n), plus the end-point line and its slope.
+    let mut value = vec![0.0; n + 1];
+    plan.dst1(|k| b[k], &mut value, |i, v| v + trend(i));
+    value[0] = x0;
+    value[n] = xn;
     value.truncate(n1);
-    derivative.truncate(n1);
+    let derivative = if derivative {
+        let w = std::f64::consts::PI / t_end;
+        let mut d = vec![0.0; n + 1];
+        plan.dct1(|k| b[k] * w * k as f64, &mut d, |_, v| v + slope);
+        d.truncate(n1);
+        d
+    } else {
+        Vec::new()
+    };
+    SERIES.with(|s| *s.borrow_mut() = (b, prefix));
     // Noise sigma of the raw samples from the floor: var(b_k) = 2 sigma^2 / n.
     let noise_sigma = (floor * n as f64 / 2.0).sqrt();
     Smoothed {
@@ -164,8 +314,50 @@ pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
     }
 }
 
-/// The smallest number of intervals >= n whose factors are all 2, 3, 5 or 7 (n itself when
-/// it is; never more than a few percent above n).
+/// The highest k in 1..n whose local mean power (prefix sums of the power, the band
+/// +-max(4, k/8) bins of [`fourier_with`]) exceeds `level`. Scanned from the top in blocks of
+/// 256 bins, skipping a block when a bound on its local powers is already below the level:
+/// the band edges grow with k, so the block's widest sum runs from the first bin's lower edge
+/// to the last bin's upper edge, and the band width is smallest at one of its ends. The same
+/// answer as testing every bin.
+fn highest_above(n: usize, prefix: &[f64], level: f64) -> Option<usize> {
+    let edges = |k: usize| {
+        let half = (k / 8).max(4);
+        (k.saturating_sub(half).max(1), (k + half + 1).min(n))
+    };
+    let above = |k: usize| {
+        let (lo, hi) = edges(k);
+        prefix[hi] - prefix[lo] > level * (hi - lo) as f64
+    };
+    const B: usize = 256;
+    let mut top = n.checked_sub(1)?;
+    while top >= 1 {
+        let bottom = top.saturating_sub(B - 1).max(1);
+        let ((lo1, hi1), (lo2, hi2)) = (edges(bottom), edges(top));
+        let width = (hi1 - lo1).min(hi2 - lo2);
+        if prefix[hi2] - prefix[lo1] > level * width as f64 {
+            if let Some(k) = (bottom..=top).rev().find(|&k| above(k)) {
+                return Some(k);
+            }
+        }
+        if bottom == 1 {
+            break;
+        }
+        top = bottom - 1;
+    }
+    None
+}
+
+/// Builds (once per length, for all threads) the transform tables of a record of `n1`
+/// samples, so that channels smoothed in parallel do not each build them.
+pub fn prepare_length(n1: usize) {
+    if n1 >= 8 {
+        sine_plan(smooth_length(n1 - 1));
+    }
+}
+
+/// The smallest even number of intervals >= n whose factors are all 2, 3, 5 or 7 (n itself
+/// when it is; never more than a few percent above n).
 pub fn smooth_length(n: usize) -> usize {
     let smooth = |mut m: usize| {
         for f in [2, 3, 5, 7] {
@@ -175,7 +367,9 @@ pub fn smooth_length(n: usize) -> usize {
         }
         m == 1
     };
-    (n..).find(|&m| m == 0 || smooth(m)).unwrap_or(n)
+    (n.max(2)..)
+        .find(|&m| m.is_multiple_of(2) && smooth(m))
+        .unwrap_or(n)
 }
 
 /// Savitzky-Golay smoothing and first derivative: least-squares polynomial of `order` over
@@ -423,7 +617,7 @@ mod tests {
     fn fast_transform_matches_the_reference() {
         // Even and odd lengths, smooth and awkward transform sizes, with and without noise.
         // Lengths whose n = len - 1 is already 7-smooth: the same transform, to rounding.
-        for &n1 in &[9, 10, 101, 1001, 4097, 9001, 12001] {
+        for &n1 in &[9, 11, 101, 1001, 4097, 9001, 12001] {
             assert_eq!(smooth_length(n1 - 1), n1 - 1);
             let dt = 0.01;
             let e = noise(n1, 0.01, n1 as u64);
@@ -527,6 +721,51 @@ mod tests {
         // Noise-free input comes back unchanged.
         let s0 = fourier(&truth, dt);
         assert!(rms(&s0.derivative, &dtruth) < 1e-3 * amp);
+    }
+
+    #[test]
+    fn sampled_selection_and_block_scan_match_the_plain_ones() {
+        // Spectra of several shapes: noise, a decaying signal over noise, a few spikes.
+        for (seed, m) in [(1u64, 50_000usize), (2, 200_001), (3, 40_000)] {
+            let e = noise(m, 1.0, seed);
+            let v: Vec<f64> = match seed {
+                1 => e,
+                2 => e
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| x * 1e-3 + 5.0 * (-(k as f64) / 3000.0).exp())
+                    .collect(),
+                _ => e
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| if k % 997 == 0 { 1e6 } else { *x })
+                    .collect(),
+            };
+            for mid in [0, m / 3, m / 2, m - 1] {
+                let mut sq: Vec<f64> = v.iter().map(|x| x * x).collect();
+                let want = *sq.select_nth_unstable_by(mid, f64::total_cmp).1;
+                assert_eq!(select_square(&v, mid), want, "seed {seed} rank {mid}");
+            }
+            let mut prefix = vec![0.0; m + 1];
+            for k in 1..m {
+                prefix[k + 1] = prefix[k] + v[k] * v[k];
+            }
+            let brute = |level: f64| {
+                (1..m).rev().find(|&k| {
+                    let half = (k / 8).max(4);
+                    let lo = k.saturating_sub(half).max(1);
+                    let hi = (k + half + 1).min(m);
+                    prefix[hi] - prefix[lo] > level * (hi - lo) as f64
+                })
+            };
+            for level in [0.0, 0.5, 1.0, 2.0, 3.0, 10.0, 1e3, 1e12] {
+                assert_eq!(
+                    highest_above(m, &prefix, level),
+                    brute(level),
+                    "{seed} {level}"
+                );
+            }
+        }
     }
 
     #[test]

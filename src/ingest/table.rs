@@ -207,12 +207,18 @@ impl Table {
 
     /// Rows (1-based file lines) where any of `cols` is NaN.
     pub fn nan_lines(&self, cols: &[&str]) -> Vec<usize> {
-        (0..self.len())
-            .filter(|&i| {
-                cols.iter()
-                    .any(|c| self.get(c).is_some_and(|v| v[i].is_nan()))
-            })
-            .map(|i| i + 2)
+        // Columns looked up once, rows scanned column by column.
+        let cols: Vec<&[f64]> = cols.iter().filter_map(|c| self.get(c)).collect();
+        let mut bad = vec![false; self.len()];
+        for v in cols {
+            for (b, x) in bad.iter_mut().zip(v) {
+                *b |= x.is_nan();
+            }
+        }
+        bad.iter()
+            .enumerate()
+            .filter(|(_, b)| **b)
+            .map(|(i, _)| i + 2)
             .collect()
     }
 }
