@@ -235,13 +235,15 @@ pub enum PrepareError {
 /// The accelerometers are the dependent variables of the force equations and are used as
 /// measured: noise in the dependent variable costs variance, not bias, and the
 /// coloured-residual sigmas account for it.
+/// The order balances the parallel halves (the three-transform channels first; the surfaces
+/// are rebuilt beside the second half).
 const SMOOTHED: [(&str, bool); 6] = [
-    ("V", false),
-    ("alpha", true),
-    ("beta", false),
     ("p", true),
     ("q", true),
     ("r", true),
+    ("alpha", true),
+    ("V", false),
+    ("beta", false),
 ];
 
 /// Channels used as logged.
@@ -312,7 +314,7 @@ pub fn prepare(
             noise_sigma: s.noise_sigma,
         })
         .collect();
-    let [v, alpha, beta, p, q, r]: [Smoothed; 6] = smoothed
+    let [p, q, r, alpha, v, beta]: [Smoothed; 6] = smoothed
         .try_into()
         .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
 
@@ -453,6 +455,52 @@ pub fn prepare(
 mod tests {
     use super::*;
     use crate::ingest::Table;
+
+    #[test]
+    fn nan_rows_are_named_after_the_fast_path_finds_them() {
+        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
+        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
+        let log = FlightLog::read(&shared.join("flight_tests/clean.csv")).unwrap();
+        let names = log.table.names().to_vec();
+        let mut cols: Vec<Vec<f64>> = names
+            .iter()
+            .map(|c| log.table.get(c).unwrap()[..300].to_vec())
+            .collect();
+        let at = |c: &str| names.iter().position(|n| n == c).unwrap();
+        let clean = FlightLog {
+            table: Table::from_columns(
+                std::path::Path::new("cut.csv"),
+                names.clone(),
+                cols.clone(),
+            )
+            .unwrap(),
+            warnings: Vec::new(),
+        };
+        let run = |log: &FlightLog| {
+            prepare(
+                &ac,
+                log,
+                Smoother::Fourier,
+                InputModel::default(),
+                Atmosphere::Standard1976,
+            )
+        };
+        let ok = run(&clean).unwrap();
+        assert!(ok.coefficients.iter().flatten().all(|x| x.is_finite()));
+        // A smoothed channel (q, row 50 = line 52) and one used as logged (ax, row 120).
+        cols[at("q")][50] = f64::NAN;
+        cols[at("ax")][120] = f64::NAN;
+        let bad = FlightLog {
+            table: Table::from_columns(std::path::Path::new("cut.csv"), names, cols).unwrap(),
+            warnings: Vec::new(),
+        };
+        let e = run(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("cut.csv")
+                && e.contains("2 rows have missing or NaN values (first at line 52)"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn interval_means_of_the_rebuilt_surfaces() {
