@@ -65,9 +65,6 @@ fn refinement_steps(condition: f64) -> usize {
 
 /// Samples per parallel work item.
 const CHUNK: usize = 1 << 14;
-/// Samples per sub-block of a work item whose columns are reused (8 columns of 512 doubles fit
-/// in the L1 cache).
-const SUB: usize = 512;
 
 /// Dot product with eight independent partial sums (so that the compiler can keep them in
 /// vector registers instead of one serial chain); with AVX2 and FMA where the processor has
@@ -79,33 +76,26 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
         // SAFETY: the features the function is compiled for are present.
         return unsafe { dot_avx2(a, b) };
     }
-    dot_body!(a, b, |x: f64, y: f64, acc: f64| acc + x * y)
+    dot_plain(a, b)
 }
 
-/// The body of [`dot`], with `fma(x, y, acc)` the multiply-add.
-macro_rules! dot_body {
-    ($a:expr, $b:expr, $fma:expr) => {{
-        let (a, b): (&[f64], &[f64]) = ($a, $b);
-        let fma = $fma;
-        let n = a.len().min(b.len());
-        let (a, b) = (&a[..n], &b[..n]);
-        let mut acc = [0.0f64; 8];
-        let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-        let (ra, rb) = (ca.remainder(), cb.remainder());
-        for (x, y) in ca.zip(cb) {
-            for k in 0..8 {
-                acc[k] = fma(x[k], y[k], acc[k]);
-            }
+fn dot_plain(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
         }
-        let mut s =
-            ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-        for (x, y) in ra.iter().zip(rb) {
-            s += x * y;
-        }
-        s
-    }};
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
-use dot_body;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -713,16 +703,11 @@ pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec
         .into_par_iter()
         .map(|c| {
             let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-            // Sub-blocks small enough that all the columns' pieces stay in the L1 cache
-            // while each is used w times.
             let mut g = vec![0.0; w * w];
-            for lo in (a..b).step_by(SUB) {
-                let hi = (lo + SUB).min(b);
-                for r in 0..w {
-                    let u = &all[r][lo..hi];
-                    for s in r..w {
-                        g[r * w + s] += dot(u, &all[s][lo..hi]);
-                    }
+            for r in 0..w {
+                let u = &all[r][a..b];
+                for s in r..w {
+                    g[r * w + s] = dot(u, &all[s][a..b]);
                 }
             }
             g
