@@ -222,7 +222,7 @@ impl Prepared {
 }
 
 /// Index of the first surface regressor (de_sym, de_asy, dr, thr follow in that order).
-const FIRST_SURFACE: usize = 6;
+pub const FIRST_SURFACE: usize = 6;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PrepareError {

@@ -328,7 +328,10 @@ pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<C
     // unless it has a surface factor (the moment equations see averaged surfaces).
     let key = |c: Coef, t: &Monomial| {
         let moment = matches!(c, Coef::Cl | Coef::Cm | Coef::Cn);
-        let surface = t.factors().iter().any(|(r, _)| r.index() >= 6);
+        let surface = t
+            .factors()
+            .iter()
+            .any(|(r, _)| r.index() >= super::data::FIRST_SURFACE);
         (t.clone(), moment && surface)
     };
     let mut keys: Vec<(Monomial, bool)> = Vec::new();
