@@ -177,70 +177,28 @@ pub fn constrained(
     w: &[f64],
     bounds: &[Bound],
 ) -> Result<Solution, LsError> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    };
     let unc = wls(cols, y, w)?;
     if bounds.is_empty() {
         return Ok(unc);
     }
     let n = y.len();
     let p = cols.len();
-    let d = col_norms(cols, w);
-    let mut pm = vec![vec![0.0; p]; p];
-    let mut q = vec![0.0; p];
-    for a in 0..p {
-        for b in 0..p {
-            pm[a][b] = (0..n).map(|i| w[i] * cols[a][i] * cols[b][i]).sum::<f64>() / (d[a] * d[b]);
+    // P = X'WX and q = -X'Wy; the bounds as lo <= beta <= hi (the tightest of each side).
+    let pm = nalgebra::DMatrix::from_fn(p, p, |a, b| {
+        (0..n).map(|i| w[i] * cols[a][i] * cols[b][i]).sum::<f64>()
+    });
+    let q: Vec<f64> = (0..p)
+        .map(|a| -(0..n).map(|i| w[i] * cols[a][i] * y[i]).sum::<f64>())
+        .collect();
+    let (mut lo, mut hi) = (vec![f64::NEG_INFINITY; p], vec![f64::INFINITY; p]);
+    for bd in bounds {
+        if bd.upper {
+            hi[bd.index] = hi[bd.index].min(bd.value);
+        } else {
+            lo[bd.index] = lo[bd.index].max(bd.value);
         }
-        q[a] = -(0..n).map(|i| w[i] * cols[a][i] * y[i]).sum::<f64>() / d[a];
     }
-    // Upper triangle of P, column by column.
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for (b, _) in pm.iter().enumerate() {
-        for (a, row) in pm.iter().enumerate().take(b + 1) {
-            rowval.push(a);
-            nzval.push(row[b]);
-        }
-        colptr.push(rowval.len());
-    }
-    let pcsc = CscMatrix::new(p, p, colptr, rowval, nzval);
-    // A z + s = bvec, s >= 0: upper bound z_j <= D_j v; lower bound -z_j <= -D_j v.
-    let m = bounds.len();
-    let mut acols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); p];
-    let mut bvec = vec![0.0; m];
-    for (k, bd) in bounds.iter().enumerate() {
-        let s = if bd.upper { 1.0 } else { -1.0 };
-        acols[bd.index].push((k, s));
-        bvec[k] = s * d[bd.index] * bd.value;
-    }
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for c in &acols {
-        for &(r, v) in c {
-            rowval.push(r);
-            nzval.push(v);
-        }
-        colptr.push(rowval.len());
-    }
-    let acsc = CscMatrix::new(m, p, colptr, rowval, nzval);
-    let settings = DefaultSettings {
-        verbose: false,
-        ..DefaultSettings::default()
-    };
-    let cones = [NonnegativeConeT(m)];
-    let mut solver = DefaultSolver::new(&pcsc, &q, &acsc, &bvec, &cones, settings)
-        .map_err(|e| LsError::Qp(format!("{e:?}")))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        s => return Err(LsError::Qp(format!("clarabel status {s:?}"))),
-    }
-    let mut beta: Vec<f64> = (0..p).map(|j| solver.solution.x[j] / d[j]).collect();
+    let mut beta = box_qp(&pm, &q, &lo, &hi).map_err(LsError::Qp)?;
     let mut at_bound = vec![false; p];
     for bd in bounds {
         let tol = 1e-7 * (bd.value.abs() + unc.sigma[bd.index]).max(1e-12);
@@ -291,6 +249,83 @@ pub fn constrained(
         s2: rss / dof as f64,
         at_bound,
     })
+}
+
+/// min 1/2 t^T P t + q^T t subject to lo <= t <= hi, by clarabel, in column-scaled variables
+/// z = d t (d_j = sqrt(P_jj)) so that the solver sees a unit-diagonal P. Infinite bounds are
+/// open. Shared by the sweep fits ([`constrained`]) and flight-log identification.
+pub fn box_qp(
+    pm: &nalgebra::DMatrix<f64>,
+    q: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+) -> Result<Vec<f64>, String> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    };
+    let p = q.len();
+    let d: Vec<f64> = (0..p)
+        .map(|j| {
+            let v = pm[(j, j)].sqrt();
+            if v > 0.0 && v.is_finite() {
+                v
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    // Upper triangle of the scaled P, column by column.
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for b in 0..p {
+        for a in 0..=b {
+            rowval.push(a);
+            nzval.push(pm[(a, b)] / (d[a] * d[b]));
+        }
+        colptr.push(rowval.len());
+    }
+    let pcsc = CscMatrix::new(p, p, colptr, rowval, nzval);
+    let qs: Vec<f64> = (0..p).map(|j| q[j] / d[j]).collect();
+    // A z + s = b, s >= 0: z_j <= d_j hi_j as row +e_j, z_j >= d_j lo_j as row -e_j.
+    let mut acols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); p];
+    let mut bvec = Vec::new();
+    for j in 0..p {
+        if hi[j].is_finite() {
+            acols[j].push((bvec.len(), 1.0));
+            bvec.push(d[j] * hi[j]);
+        }
+        if lo[j].is_finite() {
+            acols[j].push((bvec.len(), -1.0));
+            bvec.push(-d[j] * lo[j]);
+        }
+    }
+    let m = bvec.len();
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in &acols {
+        for &(r, v) in c {
+            rowval.push(r);
+            nzval.push(v);
+        }
+        colptr.push(rowval.len());
+    }
+    let acsc = CscMatrix::new(m, p, colptr, rowval, nzval);
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let cones = [NonnegativeConeT(m)];
+    let mut solver = DefaultSolver::new(&pcsc, &qs, &acsc, &bvec, &cones, settings)
+        .map_err(|e| format!("clarabel: {e:?}"))?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        s => return Err(format!("clarabel status {s:?}")),
+    }
+    Ok((0..p).map(|j| solver.solution.x[j] / d[j]).collect())
 }
 
 /// 2-norm condition number of the (unweighted, unscaled) design matrix, by faer's SVD.

@@ -10,7 +10,7 @@
 //! after smoothing; short segments keep its effect small.
 
 use super::data::InputModel;
-use super::smooth::fourier;
+use super::smooth::fourier_with;
 use crate::atmosphere::Atmosphere;
 use crate::dynamics::{rk4_step, ActuatorModel, Air, InitialCondition, Plant, Sample};
 use crate::ingest::{ControlSchedule, FlightLog};
@@ -402,7 +402,7 @@ fn build(
             .map(|i| std::array::from_fn(|k| log.col(OUTPUTS[k])[i]))
             .collect();
         // Smoothed states for the segment starts.
-        let sm = |c: &str| fourier(log.col(c), dt).value;
+        let sm = |c: &str| fourier_with(log.col(c), dt, false).value;
         let (v, a, b, p, q, r, phi, th, psi) = (
             sm("V"),
             sm("alpha"),

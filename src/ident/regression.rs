@@ -773,7 +773,7 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
         pm[(pr.index, pr.index)] += w2;
         q[pr.index] -= w2 * pr.value;
     }
-    let theta_qp = solve_qp(&pm, &q, &lo, &hi)?;
+    let theta_qp = crate::fit::ls::box_qp(&pm, &q, &lo, &hi)?;
     // Active set from the QP: on a bound to a relative tolerance.
     let scale: Vec<f64> = (0..p)
         .map(|j| unc.sigma_white[j].max(1e-12 * (1.0 + unc.theta[j].abs())))
@@ -931,77 +931,6 @@ fn polished(
         }
     }
     theta
-}
-
-/// min 1/2 t^T P t + q^T t subject to lo <= t <= hi, by clarabel, in column-scaled variables
-/// z = d t (d_j = sqrt(P_jj)) so that the solver sees a unit-diagonal P.
-fn solve_qp(pm: &DMatrix<f64>, q: &[f64], lo: &[f64], hi: &[f64]) -> Result<Vec<f64>, String> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    };
-    let p = q.len();
-    let d: Vec<f64> = (0..p)
-        .map(|j| {
-            let v = pm[(j, j)].sqrt();
-            if v > 0.0 && v.is_finite() {
-                v
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    // Upper triangle of the scaled P, column by column.
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for b in 0..p {
-        for a in 0..=b {
-            rowval.push(a);
-            nzval.push(pm[(a, b)] / (d[a] * d[b]));
-        }
-        colptr.push(rowval.len());
-    }
-    let pcsc = CscMatrix::new(p, p, colptr, rowval, nzval);
-    let qs: Vec<f64> = (0..p).map(|j| q[j] / d[j]).collect();
-    // A z + s = b, s >= 0: z_j <= d_j hi_j as row +e_j, z_j >= d_j lo_j as row -e_j.
-    let mut acols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); p];
-    let mut bvec = Vec::new();
-    for j in 0..p {
-        if hi[j].is_finite() {
-            acols[j].push((bvec.len(), 1.0));
-            bvec.push(d[j] * hi[j]);
-        }
-        if lo[j].is_finite() {
-            acols[j].push((bvec.len(), -1.0));
-            bvec.push(-d[j] * lo[j]);
-        }
-    }
-    let m = bvec.len();
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for c in &acols {
-        for &(r, v) in c {
-            rowval.push(r);
-            nzval.push(v);
-        }
-        colptr.push(rowval.len());
-    }
-    let acsc = CscMatrix::new(m, p, colptr, rowval, nzval);
-    let settings = DefaultSettings {
-        verbose: false,
-        ..DefaultSettings::default()
-    };
-    let cones = [NonnegativeConeT(m)];
-    let mut solver = DefaultSolver::new(&pcsc, &qs, &acsc, &bvec, &cones, settings)
-        .map_err(|e| format!("clarabel: {e:?}"))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        s => return Err(format!("clarabel status {s:?}")),
-    }
-    Ok((0..p).map(|j| solver.solution.x[j] / d[j]).collect())
 }
 
 #[cfg(test)]

@@ -85,6 +85,20 @@ impl SinePlan {
             .expect("buffers sized by the plan");
     }
 
+    /// One folded transform on this thread's work buffers: `fill` writes the length-n input
+    /// (and may return a by-product), then `read` gets the n/2 + 1 bins of its real FFT.
+    fn folded<T>(&self, fill: impl FnOnce(&mut [f64]) -> T, read: impl FnOnce(&[Complex<f64>], T)) {
+        let n = self.n;
+        WORK.with(|w| {
+            let (y, spec, scratch) = &mut *w.borrow_mut();
+            y.resize(n, 0.0);
+            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
+            let extra = fill(y);
+            self.rfft(y, spec, scratch);
+            read(spec, extra);
+        })
+    }
+
     /// DST-I: out[k] = post(k, sum_{j=1}^{n-1} a(j) sin(pi k j / n)), k = 0..=n in that
     /// order, through one real FFT of length n (Numerical Recipes' sinft): y_j = sin(pi j/n)
     /// (a_j + a_{n-j}) + (a_j - a_{n-j}) / 2 has Y_k = sum y_j e^{-2 pi i j k / n} with
@@ -96,30 +110,30 @@ impl SinePlan {
         mut post: impl FnMut(usize, f64) -> f64,
     ) {
         let n = self.n;
-        WORK.with(|w| {
-            let (y, spec, scratch) = &mut *w.borrow_mut();
-            y.resize(n, 0.0);
-            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
-            // j and n - j together (sin(pi j/n) is symmetric about n/2).
-            y[0] = 0.0;
-            for j in 1..n / 2 {
-                let (u, v) = (a(j), a(n - j));
-                let (sym, anti) = (self.sin[j] * (u + v), 0.5 * (u - v));
-                y[j] = sym + anti;
-                y[n - j] = sym - anti;
-            }
-            y[n / 2] = 2.0 * a(n / 2);
-            self.rfft(y, spec, scratch);
-            out[0] = post(0, 0.0);
-            let mut odd = 0.5 * spec[0].re;
-            out[1] = post(1, odd);
-            for k in 1..n / 2 {
-                out[2 * k] = post(2 * k, -spec[k].im);
-                odd += spec[k].re;
-                out[2 * k + 1] = post(2 * k + 1, odd);
-            }
-            out[n] = post(n, 0.0);
-        })
+        self.folded(
+            |y| {
+                // j and n - j together (sin(pi j/n) is symmetric about n/2).
+                y[0] = 0.0;
+                for j in 1..n / 2 {
+                    let (u, v) = (a(j), a(n - j));
+                    let (sym, anti) = (self.sin[j] * (u + v), 0.5 * (u - v));
+                    y[j] = sym + anti;
+                    y[n - j] = sym - anti;
+                }
+                y[n / 2] = 2.0 * a(n / 2);
+            },
+            |spec, ()| {
+                out[0] = post(0, 0.0);
+                let mut odd = 0.5 * spec[0].re;
+                out[1] = post(1, odd);
+                for k in 1..n / 2 {
+                    out[2 * k] = post(2 * k, -spec[k].im);
+                    odd += spec[k].re;
+                    out[2 * k + 1] = post(2 * k + 1, odd);
+                }
+                out[n] = post(n, 0.0);
+            },
+        )
     }
 
     /// DCT-I with zero end values: out[k] = post(k, sum_{j=1}^{n-1} f(j) cos(pi k j / n)),
@@ -133,33 +147,34 @@ impl SinePlan {
         mut post: impl FnMut(usize, f64) -> f64,
     ) {
         let n = self.n;
-        WORK.with(|w| {
-            let (y, spec, scratch) = &mut *w.borrow_mut();
-            y.resize(n, 0.0);
-            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
-            // j and n - j together (sin(pi j/n) is symmetric and cos(pi j/n) antisymmetric
-            // about n/2).
-            y[0] = 0.0;
-            let mut first = [0.0; 4];
-            for j in 1..n / 2 {
-                let (u, v) = (f(j), f(n - j));
-                let (sym, anti) = (0.5 * (u + v), self.sin[j] * (u - v));
-                y[j] = sym - anti;
-                y[n - j] = sym + anti;
-                first[j % 4] += (u - v) * self.cos[j];
-            }
-            y[n / 2] = f(n / 2);
-            self.rfft(y, spec, scratch);
-            out[0] = post(0, spec[0].re);
-            let mut odd = (first[0] + first[1]) + (first[2] + first[3]);
-            out[1] = post(1, odd);
-            for k in 1..n / 2 {
-                out[2 * k] = post(2 * k, spec[k].re);
-                odd -= spec[k].im;
-                out[2 * k + 1] = post(2 * k + 1, odd);
-            }
-            out[n] = post(n, spec[n / 2].re);
-        })
+        self.folded(
+            |y| {
+                // j and n - j together (sin(pi j/n) is symmetric and cos(pi j/n)
+                // antisymmetric about n/2).
+                y[0] = 0.0;
+                let mut first = [0.0; 4];
+                for j in 1..n / 2 {
+                    let (u, v) = (f(j), f(n - j));
+                    let (sym, anti) = (0.5 * (u + v), self.sin[j] * (u - v));
+                    y[j] = sym - anti;
+                    y[n - j] = sym + anti;
+                    first[j % 4] += (u - v) * self.cos[j];
+                }
+                y[n / 2] = f(n / 2);
+                (first[0] + first[1]) + (first[2] + first[3])
+            },
+            |spec, first| {
+                out[0] = post(0, spec[0].re);
+                let mut odd = first;
+                out[1] = post(1, odd);
+                for k in 1..n / 2 {
+                    out[2 * k] = post(2 * k, spec[k].re);
+                    odd -= spec[k].im;
+                    out[2 * k + 1] = post(2 * k + 1, odd);
+                }
+                out[n] = post(n, spec[n / 2].re);
+            },
+        )
     }
 }
 

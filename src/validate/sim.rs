@@ -7,7 +7,7 @@ use crate::dynamics::state::ix;
 use crate::dynamics::{rk4_step, Air, InitialCondition, Plant, Sample};
 use crate::ident::data::InputModel;
 use crate::ident::output_error::{substep_surfaces, OeConfig, OUTPUTS};
-use crate::ident::smooth::fourier;
+use crate::ident::smooth::fourier_with;
 use crate::ingest::{ControlSchedule, FlightLog};
 use crate::model::Aircraft;
 use nalgebra::Vector3;
@@ -107,7 +107,7 @@ pub(super) fn fly(
     let mut noise_inband = [0.0; NCH];
     let mut smooth: Vec<Vec<f64>> = Vec::with_capacity(NCH);
     for (k, c) in OUTPUTS.iter().enumerate() {
-        let s = fourier(log.col(c), dt);
+        let s = fourier_with(log.col(c), dt, false);
         noise[k] = if s.noise_sigma.is_finite() {
             s.noise_sigma
         } else {
@@ -123,7 +123,7 @@ pub(super) fn fly(
         ends_by_line(log.col(c), &mut v, edge);
         smooth.push(v);
     }
-    let mut psi = fourier(log.col("psi"), dt).value;
+    let mut psi = fourier_with(log.col("psi"), dt, false).value;
     ends_by_line(log.col("psi"), &mut psi, edge);
     let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
         (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),

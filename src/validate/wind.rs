@@ -8,7 +8,7 @@
 //! the estimate is the air-data and position noise that survives smoothing.
 
 use crate::dynamics::state::{dcm_body_from_ned, quat_from_euler};
-use crate::ident::smooth::fourier;
+use crate::ident::smooth::{fourier, fourier_with};
 use crate::ingest::FlightLog;
 use nalgebra::Vector3;
 
@@ -38,7 +38,7 @@ pub fn from_log(log: &FlightLog, dt: f64) -> Option<WindHistory> {
     let vn = fourier(n, dt).derivative;
     let ve = fourier(e, dt).derivative;
     let vd = fourier(&d, dt).derivative;
-    let s = |c: &str| fourier(log.col(c), dt).value;
+    let s = |c: &str| fourier_with(log.col(c), dt, false).value;
     let (v, a, b) = (s("V"), s("alpha"), s("beta"));
     let (phi, theta, psi) = (s("phi"), s("theta"), s("psi"));
     let wind: Vec<Vector3<f64>> = (0..vn.len())
