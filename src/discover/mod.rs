@@ -461,7 +461,7 @@ fn select_coefficient(
             };
             // Marginal reductions: this term alone against the residual.
             let alone = least_squares(std::slice::from_ref(col), &y, &[]);
-            let ss1: f64 = alone.residuals.iter().map(|v| v * v).sum();
+            let ss1 = alone.rss;
             let th_tr = least_squares(&[pick(col, mask, false)], &y_train, &[]).theta;
             let hold1: f64 = y_hold
                 .iter()

@@ -1,10 +1,11 @@
 //! Equation-error identification: each measured coefficient regressed on the aircraft file's
 //! terms for that coefficient (Klein & Morelli ch. 5), several logs stacked.
 
-use super::data::Prepared;
-use super::regression::{bounded_least_squares, least_squares, Bound, BoundState, LsFit, Prior};
+use super::data::{Prepared, FIRST_SURFACE};
+use super::joint::{fit_all, Factors, FitSpec};
+use super::regression::{bounded_least_squares, Bound, BoundState, LsFit, Prior};
 use super::stepwise::{stepwise_with_priors, Candidate, StepwiseOptions};
-use crate::model::{Aircraft, Coef, Monomial};
+use crate::model::{Aircraft, Coef, Monomial, Regressor};
 use std::borrow::Cow;
 
 /// One identified term.
@@ -147,13 +148,80 @@ pub fn fit_terms(
     terms: &[Monomial],
     priors: &[TermPrior],
 ) -> CoefFit {
-    let y = measured_ref(data, coef);
-    let cols: Vec<Cow<[f64]>> = terms
-        .iter()
-        .map(|t| term_column_ref(data, coef, t))
+    fit_jointly(data, &[(coef, terms.to_vec())], priors)
+        .pop()
+        .expect("one fit")
+}
+
+/// Time histories, borrowed from one log or stacked from several.
+type Columns<'a> = Vec<Cow<'a, [f64]>>;
+
+/// The base columns of the joint passes over all logs (a single log's own time histories,
+/// several logs' stacked): the regressors as the force equations see them
+/// ([`Regressor::index`] order), then the moment equations' averaged surfaces; and the six
+/// measured coefficients.
+fn stacked(data: &[Prepared]) -> (Columns<'_>, Columns<'_>) {
+    let stack = |get: &dyn Fn(&Prepared) -> &[f64]| -> Cow<'_, [f64]> {
+        match data {
+            [d] => Cow::Borrowed(get(d)),
+            _ => Cow::Owned(data.iter().flat_map(|d| get(d).iter().copied()).collect()),
+        }
+    };
+    let bases = (0..Regressor::COUNT)
+        .map(|i| stack(&|d: &Prepared| d.regressors[i].as_slice()))
+        .chain(
+            (0..Regressor::COUNT - FIRST_SURFACE)
+                .map(|i| stack(&|d: &Prepared| d.moment_surfaces[i].as_slice())),
+        )
         .collect();
-    let fit = least_squares(&cols, &y, &priors_of(coef, terms, priors));
-    coef_fit(coef, terms, fit, None, Vec::new())
+    let ys = Coef::ALL
+        .iter()
+        .map(|c| stack(&|d: &Prepared| d.coefficients[c.index()].as_slice()))
+        .collect();
+    (bases, ys)
+}
+
+/// The joint-pass column of `term` in the fit of `coef` (see [`stacked`]).
+fn factors_of(coef: Coef, term: &Monomial) -> Factors {
+    let moment = matches!(coef, Coef::Cl | Coef::Cm | Coef::Cn);
+    term.factors()
+        .iter()
+        .map(|&(r, p)| {
+            let i = r.index();
+            let base = if moment && i >= FIRST_SURFACE {
+                Regressor::COUNT + i - FIRST_SURFACE
+            } else {
+                i
+            };
+            (base, p)
+        })
+        .collect()
+}
+
+/// Fits each coefficient's terms with its priors, all in the same two passes over the data
+/// ([`super::joint::fit_all`]).
+fn fit_jointly(
+    data: &[Prepared],
+    jobs: &[(Coef, Vec<Monomial>)],
+    priors: &[TermPrior],
+) -> Vec<CoefFit> {
+    let (bases, ys) = stacked(data);
+    let bases: Vec<&[f64]> = bases.iter().map(|c| c.as_ref()).collect();
+    let ys: Vec<&[f64]> = ys.iter().map(|c| c.as_ref()).collect();
+    let specs: Vec<FitSpec> = jobs
+        .iter()
+        .map(|(c, terms)| FitSpec {
+            y: c.index(),
+            cols: terms.iter().map(|t| factors_of(*c, t)).collect(),
+            priors: priors_of(*c, terms, priors),
+            prior_scale: None,
+        })
+        .collect();
+    fit_all(&bases, &ys, &specs)
+        .into_iter()
+        .zip(jobs)
+        .map(|(fit, (c, terms))| coef_fit(*c, terms, fit, None, Vec::new()))
+        .collect()
 }
 
 /// The priors of `coef` on `terms`, indexed by position in `terms`.
@@ -310,9 +378,9 @@ pub fn fit_stepwise(
     Ok(f)
 }
 
-/// Equation error for every coefficient that has terms in `ac`.
+/// Equation error for every coefficient that has terms in `ac`, all six fits in the same two
+/// passes over the data.
 pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<CoefFit> {
-    use rayon::prelude::*;
     let jobs: Vec<(Coef, Vec<Monomial>)> = Coef::ALL
         .iter()
         .map(|&c| {
@@ -323,47 +391,7 @@ pub fn identify(ac: &Aircraft, data: &[Prepared], priors: &[TermPrior]) -> Vec<C
         })
         .filter(|(_, terms)| !terms.is_empty())
         .collect();
-    // Columns that are not a stored regressor (the constant, powers, products) are built once
-    // for all the coefficients that use them; a force and a moment coefficient share one
-    // unless it has a surface factor (the moment equations see averaged surfaces).
-    let key = |c: Coef, t: &Monomial| {
-        let moment = matches!(c, Coef::Cl | Coef::Cm | Coef::Cn);
-        let surface = t
-            .factors()
-            .iter()
-            .any(|(r, _)| r.index() >= super::data::FIRST_SURFACE);
-        (t.clone(), moment && surface)
-    };
-    let mut keys: Vec<(Monomial, bool)> = Vec::new();
-    for (c, terms) in &jobs {
-        for t in terms {
-            let stored = data.len() == 1 && matches!(t.factors(), [(_, 1)]);
-            if !stored {
-                let k = key(*c, t);
-                if !keys.contains(&k) {
-                    keys.push(k);
-                }
-            }
-        }
-    }
-    let built: Vec<Vec<f64>> = keys
-        .par_iter()
-        .map(|(t, moment)| term_column(data, if *moment { Coef::Cm } else { Coef::CL }, t))
-        .collect();
-    jobs.par_iter()
-        .map(|(c, terms)| {
-            let y = measured_ref(data, *c);
-            let cols: Vec<Cow<[f64]>> = terms
-                .iter()
-                .map(|t| match keys.iter().position(|k| *k == key(*c, t)) {
-                    Some(i) => Cow::Borrowed(built[i].as_slice()),
-                    None => term_column_ref(data, *c, t),
-                })
-                .collect();
-            let fit = least_squares(&cols, &y, &priors_of(*c, terms, priors));
-            coef_fit(*c, terms, fit, None, Vec::new())
-        })
-        .collect()
+    fit_jointly(data, &jobs, priors)
 }
 
 /// Equation error with bounds and, optionally, stepwise selection of each coefficient's terms
@@ -375,6 +403,28 @@ pub fn identify_with(
     bounds: &[TermBound],
     stepwise: Option<&StepwiseConfig>,
 ) -> Result<Vec<CoefFit>, String> {
+    // Without stepwise selection, the fits without bounds share the joint passes.
+    let bounded = |c: Coef, terms: &[Monomial]| {
+        bounds
+            .iter()
+            .any(|b| b.coef == c && terms.contains(&b.term))
+    };
+    let mut joint: Vec<CoefFit> = if stepwise.is_none() {
+        let jobs: Vec<(Coef, Vec<Monomial>)> = Coef::ALL
+            .iter()
+            .map(|&c| {
+                (
+                    c,
+                    ac.terms_of(c).map(|t| t.term.clone()).collect::<Vec<_>>(),
+                )
+            })
+            .filter(|(c, terms)| !terms.is_empty() && !bounded(*c, terms))
+            .collect();
+        fit_jointly(data, &jobs, priors)
+    } else {
+        Vec::new()
+    };
+    joint.reverse();
     let mut out = Vec::new();
     for &c in &Coef::ALL {
         let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
@@ -400,7 +450,10 @@ pub fn identify_with(
                 )?);
             }
             None if terms.is_empty() => {}
-            None => out.push(fit_terms_bounded(data, c, &terms, priors, bounds)?),
+            None if bounded(c, &terms) => {
+                out.push(fit_terms_bounded(data, c, &terms, priors, bounds)?)
+            }
+            None => out.push(joint.pop().expect("a joint fit per unbounded coefficient")),
         }
     }
     Ok(out)

@@ -4,6 +4,7 @@ pub mod compat;
 pub mod data;
 pub mod equation_error;
 pub mod identify;
+pub mod joint;
 pub mod output_error;
 pub mod regression;
 pub mod smooth;

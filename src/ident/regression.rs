@@ -16,7 +16,8 @@ pub struct LsFit {
     pub sigma_white: Vec<f64>,
     /// Parameter covariance (coloured-residual corrected).
     pub cov: DMatrix<f64>,
-    pub residuals: Vec<f64>,
+    /// Residual sum of squares.
+    pub rss: f64,
     /// Residual variance RSS / (n - p).
     pub s2: f64,
     pub r2: f64,
@@ -48,7 +49,7 @@ pub fn least_squares<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], priors: &[Pr
 /// error, of order cond^2 eps, is below 1e-10. Up to `COND_QR` steps of iterative refinement
 /// on the residual (the corrected semi-normal equations) bring the error to QR's. Above, the
 /// Householder QR of X itself.
-const COND_DIRECT: f64 = 1e3;
+pub(crate) const COND_DIRECT: f64 = 1e3;
 const COND_QR: f64 = 1e6;
 
 /// Refinement steps for a column-scaled condition number: each step multiplies the error by
@@ -64,7 +65,7 @@ fn refinement_steps(condition: f64) -> usize {
 }
 
 /// Samples per parallel work item.
-const CHUNK: usize = 1 << 14;
+pub(crate) const CHUNK: usize = 1 << 14;
 
 /// Dot product with eight independent partial sums (so that the compiler can keep them in
 /// vector registers instead of one serial chain); with AVX2 and FMA where the processor has
@@ -129,9 +130,96 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// out[l] = sum_{i < ms[l]} a[i] a[i + lags[l]] (a residual series against itself shifted),
+/// four lags per sweep over `a` with AVX2 and FMA where the processor has them (detected at
+/// run time): one load of a[i] serves the four products. An empty sum (ms[l] = 0) is 0.
+pub(crate) fn lag_dots(a: &[f64], lags: &[usize], ms: &[usize], out: &mut [f64]) {
+    for ((ls, mg), o) in lags.chunks(4).zip(ms.chunks(4)).zip(out.chunks_mut(4)) {
+        #[cfg(target_arch = "x86_64")]
+        if ls.len() == 4
+            && mg.iter().all(|&m| m > 0)
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            let m = *mg.iter().min().expect("four lags");
+            let k = [ls[0], ls[1], ls[2], ls[3]];
+            assert!(mg.iter().zip(ls).all(|(m, k)| m + k <= a.len()));
+            // SAFETY: the features are present; m + k_l <= ms_l + k_l <= a.len() for every lag.
+            let head = unsafe { lag4_avx2(a, k, m) };
+            for l in 0..4 {
+                o[l] = head[l] + dot(&a[m..mg[l]], &a[m + k[l]..mg[l] + k[l]]);
+            }
+            continue;
+        }
+        for l in 0..ls.len() {
+            o[l] = if mg[l] == 0 {
+                0.0
+            } else {
+                dot(&a[..mg[l]], &a[ls[l]..mg[l] + ls[l]])
+            };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn lag4_avx2(a: &[f64], k: [usize; 4], m: usize) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let p = a.as_ptr();
+    let mut acc = [[_mm256_setzero_pd(); 4]; 2];
+    let mut i = 0;
+    while i + 8 <= m {
+        // SAFETY: i + 7 + k_l < m + k_l <= a.len() (the caller's bound).
+        unsafe {
+            let x0 = _mm256_loadu_pd(p.add(i));
+            let x1 = _mm256_loadu_pd(p.add(i + 4));
+            for l in 0..4 {
+                acc[0][l] = _mm256_fmadd_pd(x0, _mm256_loadu_pd(p.add(i + k[l])), acc[0][l]);
+                acc[1][l] = _mm256_fmadd_pd(x1, _mm256_loadu_pd(p.add(i + 4 + k[l])), acc[1][l]);
+            }
+        }
+        i += 8;
+    }
+    let mut out = [0.0; 4];
+    for l in 0..4 {
+        let v = _mm256_add_pd(acc[0][l], acc[1][l]);
+        let mut lanes = [0.0f64; 4];
+        // SAFETY: four doubles into a four-double array.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), v) };
+        out[l] = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
+        for j in i..m {
+            out[l] += a[j] * a[j + k[l]];
+        }
+    }
+    out
+}
+
 /// [`least_squares`] with the priors' weighting residual variance given (`prior_scale`)
-/// instead of taken from the fit without priors.
+/// instead of taken from the fit without priors. Two passes over the samples
+/// ([`super::joint::fit_all`]) where the conditioning allows, else the materialized passes of
+/// [`least_squares_materialized`].
 pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
+    cols: &[C],
+    y: &[f64],
+    priors: &[Prior],
+    prior_scale: Option<f64>,
+) -> LsFit {
+    let bases: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
+    let spec = super::joint::FitSpec {
+        y: 0,
+        cols: (0..bases.len()).map(|j| vec![(j, 1)]).collect(),
+        priors: priors.to_vec(),
+        prior_scale,
+    };
+    super::joint::fit_all(&bases, &[y], std::slice::from_ref(&spec))
+        .pop()
+        .expect("one fit")
+}
+
+/// [`least_squares_scaled`] on stored columns, pass by pass: the normal equations with up to
+/// two steps of iterative refinement on the residual, or the QR of X (see `COND_DIRECT`),
+/// then the residuals and their statistics. The joint passes finish here what they cannot.
+pub(crate) fn least_squares_materialized<C: AsRef<[f64]> + Sync>(
     cols: &[C],
     y: &[f64],
     priors: &[Prior],
@@ -147,7 +235,7 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
             sigma: vec![],
             sigma_white: vec![],
             cov: DMatrix::zeros(0, 0),
-            residuals: y.to_vec(),
+            rss: y.iter().map(|v| v * v).sum(),
             s2,
             r2: 1.0
                 - s2 / (y.iter().map(|v| (v - ybar).powi(2)).sum::<f64>() / n.max(1) as f64)
@@ -236,7 +324,7 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
         sigma,
         sigma_white,
         cov,
-        residuals: res,
+        rss,
         s2,
         r2,
         n,
@@ -248,7 +336,7 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
 
 /// a + b elementwise (an ordered reduction of per-chunk partial sums: the same result
 /// whatever the number of threads).
-fn add_vec(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
+pub(crate) fn add_vec(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
     for (x, y) in a.iter_mut().zip(&b) {
         *x += y;
     }
@@ -462,7 +550,7 @@ fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
 }
 
 /// 2-norm condition number from a column-scaled Gram matrix.
-fn scaled_condition(gs: &DMatrix<f64>) -> f64 {
+pub(crate) fn scaled_condition(gs: &DMatrix<f64>) -> f64 {
     let ev = nalgebra::SymmetricEigen::new(gs.clone()).eigenvalues;
     let (lo, hi) = (ev.min().max(0.0), ev.max());
     if lo > 0.0 {
@@ -514,87 +602,99 @@ pub fn residuals<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], theta: &[f64]) -
     r
 }
 
-/// Block length for the batch-means covariance: four times the lag at which the residual
-/// autocorrelation falls into its white-noise band 2/sqrt(n), at least 1 (white residuals)
-/// and at most n/20.
+/// Lags the joint passes test in their second pass (see [`block_rule`]); longer correlation
+/// is tested on materialized residuals.
+pub(crate) const LOOK: usize = 64;
+
+/// Batch-means blocks are a whole number of units of this many samples (16 for records of
+/// 6400 samples or more, else 1): the joint passes keep the scores X^T r of every unit block
+/// and add them up for the block length the residuals ask for.
+pub(crate) fn block_unit(n: usize) -> usize {
+    if n >= 6400 {
+        16
+    } else {
+        1
+    }
+}
+
+/// The lags at which [`block_rule`] tests the residual autocorrelation, ascending, up to
+/// `max`: every lag to 8, then four evenly spaced per octave (2^m + j 2^(m-2), j = 1..4: the
+/// powers of two among them).
+pub(crate) fn lag_grid(max: usize) -> Vec<usize> {
+    let mut v: Vec<usize> = (1..=8.min(max)).collect();
+    'octaves: for m in 3..usize::BITS - 2 {
+        for j in 1..=4 {
+            let k = (1usize << m) + j * (1usize << (m - 2));
+            if k > max {
+                break 'octaves;
+            }
+            v.push(k);
+        }
+    }
+    v
+}
+
+/// Block length for the batch-means covariance from the residual autocorrelation rho at the
+/// lags of [`lag_grid`] (ascending, from the first). The first power of two where rho falls
+/// into its white-noise band 2/sqrt(n) brackets the decorrelation lag with the power below;
+/// the lag is the first grid lag of that octave in the band (the power itself if none is).
+/// The block is four times the lag (one sample if rho(1) is already in the band), rounded up
+/// to the [`block_unit`], at most n/20 (rounded down to the unit). None when no power of two
+/// given is in the band and `complete` is false (the rest of the grid is still to be tested).
+pub(crate) fn block_rule(n: usize, rho: &[(usize, f64)], complete: bool) -> Option<usize> {
+    if n < 40 {
+        return Some(1);
+    }
+    let unit = block_unit(n);
+    let band = 2.0 / (n as f64).sqrt();
+    let top = (n / 20 / unit * unit).max(unit);
+    let round = |b: usize| (b.div_ceil(unit) * unit).clamp(unit, top);
+    let hi = rho
+        .iter()
+        .find(|(k, r)| k.is_power_of_two() && *r < band)
+        .map(|(k, _)| *k);
+    match hi {
+        None => complete.then_some(top),
+        Some(1) => Some(round(1)),
+        Some(hi) => {
+            let lag = rho
+                .iter()
+                .find(|(k, r)| *k > hi / 2 && *k < hi && *r < band)
+                .map_or(hi, |(k, _)| *k);
+            Some(round(4 * lag))
+        }
+    }
+}
+
+/// [`block_rule`] on stored residuals (`r0` their sum of squares): the lags to `LOOK` in one
+/// pass, the rest of the grid in another only if those do not decide.
 fn correlation_block(res: &[f64], r0: f64) -> usize {
     let n = res.len();
     if n < 40 || r0 == 0.0 {
-        return 1;
+        return block_unit(n);
     }
-    let band = 2.0 / (n as f64).sqrt();
     let cap = n / 20;
-    // Autocorrelations are evaluated several lags per pass over the residuals (the lags a
-    // search step may need next), and remembered.
-    let mut known = std::collections::HashMap::<usize, f64>::new();
-    let eval = |lags: &[usize], known: &mut std::collections::HashMap<usize, f64>| {
-        let want: Vec<usize> = lags
-            .iter()
-            .copied()
-            .filter(|k| *k < n && !known.contains_key(k))
-            .collect();
-        for (k, v) in want.iter().zip(lag_products(res, &want)) {
-            known.insert(*k, v / r0);
-        }
-    };
-    // Doubling search for the lag where the autocorrelation enters the band, then bisection:
-    // O(n log n) for residuals however long their correlation. The doubling lags go four per
-    // pass (stopping at the first pass that reaches the band), the bisection two levels per
-    // pass: few lags beyond those the search visits, few passes over the residuals.
-    let doubling: Vec<usize> = std::iter::successors(Some(1usize), |k| Some(k * 2))
-        .take_while(|k| *k <= cap.max(1))
+    let grid = lag_grid(cap);
+    let (near, far): (Vec<usize>, Vec<usize>) = grid.iter().partition(|&&k| k <= LOOK);
+    let mut rho: Vec<(usize, f64)> = near
+        .iter()
+        .zip(lag_products(res, &near))
+        .map(|(&k, v)| (k, v / r0))
         .collect();
-    let rho = |k: usize, known: &std::collections::HashMap<usize, f64>| known[&k];
-    for batch in doubling.chunks(4) {
-        eval(batch, &mut known);
-        if batch.iter().any(|&k| rho(k, &known) < band) {
-            break;
-        }
+    if let Some(b) = block_rule(n, &rho, far.is_empty()) {
+        return b;
     }
-    if rho(1, &known) < band {
-        return 1;
-    }
-    let (mut lo, mut hi) = (1, 2);
-    while hi <= cap && rho(hi, &known) >= band {
-        lo = hi;
-        hi *= 2;
-    }
-    let hi = hi.min(cap.max(2));
-    let (mut a, mut b) = (lo, hi);
-    while b - a > 1 {
-        // The midpoints of the next two levels of the bisection, in one pass.
-        let mut next = Vec::new();
-        bisection_nodes(a, b, 2, &mut next);
-        eval(&next, &mut known);
-        for _ in 0..2 {
-            if b - a <= 1 {
-                break;
-            }
-            let m = (a + b) / 2;
-            if rho(m, &known) >= band {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-    }
-    (4 * b).min(cap).max(1)
-}
-
-/// Midpoints a bisection of (a, b) may visit in its next `depth` steps.
-fn bisection_nodes(a: usize, b: usize, depth: usize, out: &mut Vec<usize>) {
-    if depth == 0 || b - a <= 1 {
-        return;
-    }
-    let m = (a + b) / 2;
-    out.push(m);
-    bisection_nodes(a, m, depth - 1, out);
-    bisection_nodes(m, b, depth - 1, out);
+    rho.extend(
+        far.iter()
+            .zip(lag_products(res, &far))
+            .map(|(&k, v)| (k, v / r0)),
+    );
+    block_rule(n, &rho, true).expect("the whole grid decides")
 }
 
 /// sum_i res[i] res[i + k] for each lag k, all lags in one pass over the residuals (parallel
 /// chunks; each lag's shifted window streams beside the chunk).
-fn lag_products(res: &[f64], lags: &[usize]) -> Vec<f64> {
+pub(crate) fn lag_products(res: &[f64], lags: &[usize]) -> Vec<f64> {
     use rayon::prelude::*;
     let n = res.len();
     if lags.is_empty() {
@@ -604,15 +704,17 @@ fn lag_products(res: &[f64], lags: &[usize]) -> Vec<f64> {
         .into_par_iter()
         .map(|c| {
             let start = c * CHUNK;
-            lags.iter()
+            let ms: Vec<usize> = lags
+                .iter()
                 .map(|&k| {
-                    let end = ((c + 1) * CHUNK).min(n.saturating_sub(k));
-                    if end <= start {
-                        return 0.0;
-                    }
-                    dot(&res[start..end], &res[start + k..end + k])
+                    ((c + 1) * CHUNK)
+                        .min(n.saturating_sub(k))
+                        .saturating_sub(start)
                 })
-                .collect::<Vec<f64>>()
+                .collect();
+            let mut out = vec![0.0; lags.len()];
+            lag_dots(&res[start..], lags, &ms, &mut out);
+            out
         })
         .collect::<Vec<Vec<f64>>>()
         .into_iter()
@@ -869,7 +971,7 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
     let n = y.len();
     let ybar = y.iter().sum::<f64>() / n.max(1) as f64;
     let tss: f64 = y.iter().map(|v| (v - ybar).powi(2)).sum();
-    let rss: f64 = sub.residuals.iter().map(|v| v * v).sum();
+    let rss = sub.rss;
     let fit = LsFit {
         theta,
         sigma,
@@ -881,7 +983,7 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
         condition: unc.condition,
         block: sub.block,
         prior_scale: unc.prior_scale,
-        residuals: sub.residuals,
+        rss,
     };
     Ok(BoundedFit {
         fit,
@@ -1109,14 +1211,14 @@ mod tests {
         );
     }
     /// The search of the first version: one sequential pass per lag.
+    /// The block rule evaluated the plain way: doubling, then every lag of the octave found.
     fn correlation_block_reference(res: &[f64]) -> usize {
         let n = res.len();
         let r0: f64 = res.iter().map(|v| v * v).sum();
-        if n < 40 || r0 == 0.0 {
-            return 1;
-        }
+        let unit = if n >= 6400 { 16 } else { 1 };
         let band = 2.0 / (n as f64).sqrt();
         let cap = n / 20;
+        let top = (cap / unit * unit).max(unit);
         let rho = |k: usize| {
             res[..n - k]
                 .iter()
@@ -1125,30 +1227,51 @@ mod tests {
                 .sum::<f64>()
                 / r0
         };
-        if rho(1) < band {
-            return 1;
-        }
-        let (mut lo, mut hi) = (1, 2);
+        let round = |b: usize| (b.div_ceil(unit) * unit).clamp(unit, top);
+        let mut hi = 1;
         while hi <= cap && rho(hi) >= band {
-            lo = hi;
             hi *= 2;
         }
-        let hi = hi.min(cap.max(2));
-        let (mut a, mut b) = (lo, hi);
-        while b - a > 1 {
-            let m = (a + b) / 2;
-            if rho(m) >= band {
-                a = m;
-            } else {
-                b = m;
-            }
+        if hi > cap {
+            return top;
         }
-        (4 * b).min(cap).max(1)
+        if hi == 1 {
+            return round(1);
+        }
+        let grid = lag_grid(cap);
+        let lag = grid
+            .into_iter()
+            .find(|&k| k > hi / 2 && k < hi && rho(k) < band)
+            .unwrap_or(hi);
+        round(4 * lag)
     }
 
     #[test]
-    fn batched_lag_search_finds_the_same_block() {
-        // AR(1) residuals of correlation lengths from none to thousands of samples.
+    fn lag_grid_is_the_documented_one() {
+        let g = lag_grid(100_000);
+        let start: Vec<usize> = (1..=8)
+            .chain([10, 12, 14, 16, 20, 24, 28, 32, 40])
+            .collect();
+        assert_eq!(&g[..start.len()], &start[..]);
+        assert!(g.windows(2).all(|w| w[0] < w[1]));
+        // Four per octave above 8, the powers of two among them.
+        for m in 4..16 {
+            let octave: Vec<usize> = g
+                .iter()
+                .copied()
+                .filter(|&k| k > 1 << (m - 1) && k <= 1 << m)
+                .collect();
+            assert_eq!(octave.len(), 4, "{octave:?}");
+            assert_eq!(*octave.last().unwrap(), 1 << m);
+        }
+        assert_eq!(lag_grid(13), vec![1, 2, 3, 4, 5, 6, 7, 8, 10, 12]);
+        assert_eq!(lag_grid(5), vec![1, 2, 3, 4, 5]);
+    }
+
+    #[test]
+    fn staged_lag_search_finds_the_same_block() {
+        // AR(1) residuals of correlation lengths from none to thousands of samples: the
+        // two-stage evaluation (lags to LOOK, then the rest) gives the plain rule's block.
         for (k, &phi) in [0.0, 0.5, 0.9, 0.99, 0.999, 0.9999].iter().enumerate() {
             let n = 200_000;
             let e = crate::ident::smooth::tests_noise(n, 1.0, 40 + k as u64);
@@ -1159,6 +1282,15 @@ mod tests {
             let a = correlation_block(&r, dot(&r, &r));
             let b = correlation_block_reference(&r);
             assert_eq!(a, b, "phi {phi}");
+            assert_eq!(a % 16, 0);
+            // White residuals: one unit; correlation of ~1/(1 - phi) samples: blocks beyond it
+            // (up to the cap n/20).
+            if phi == 0.0 {
+                assert_eq!(a, 16);
+            } else {
+                let want = (1.0 / (1.0 - phi)).min((n / 20) as f64) * 0.999;
+                assert!(a as f64 >= want, "phi {phi}: block {a}");
+            }
         }
     }
 

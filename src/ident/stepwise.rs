@@ -102,7 +102,7 @@ pub fn stepwise(
 /// Predicted squared error of a fit with `p` terms (K&M eq. 5.88).
 pub fn pse(fit: &LsFit, sigma2_max: f64, p: usize) -> f64 {
     let n = fit.n.max(1) as f64;
-    fit.residuals.iter().map(|r| r * r).sum::<f64>() / n + sigma2_max * p as f64 / n
+    fit.rss / n + sigma2_max * p as f64 / n
 }
 
 /// Variance of `y` about its mean, 1/N normalised: sigma2_max of the PSE.

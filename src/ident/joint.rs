@@ -1,0 +1,742 @@
+//! Several least-squares fits over the same samples in two passes over them (equation error's
+//! six coefficients at once; a single fit is the case of one).
+//!
+//! Each fit's columns are products of powers of shared base columns (the regressors of
+//! [`super::data::Prepared`]), evaluated block by block where they are used instead of stored.
+//! The first pass forms every fit's Gram matrix [X y]^T [X y]; the fits are solved from it by
+//! the normal equations (Klein & Morelli eq. 5.8) where their column-scaled condition number
+//! allows (see `COND_DIRECT` in [`super::regression`]). The second pass rebuilds each fit's
+//! residuals a chunk at a time and reduces them on the spot to what the statistics need: the
+//! residual sum of squares, X^T r (one step of iterative refinement where the conditioning
+//! asks for it), the residual autocorrelation at the lags of the block rule, and the scores
+//! X^T r of every unit block of samples, from which the batch-means middle matrix of the
+//! coloured-residual covariance (K&M eq. 5.87) follows for any block length. Fits whose
+//! conditioning needs more (QR, two refinement steps), or whose residual correlation outlasts
+//! the lags of the second pass, are finished on materialized columns by
+//! [`super::regression::least_squares_materialized`], which applies the same rules.
+
+use super::regression::{
+    add_vec, block_rule, block_unit, dot, lag_dots, lag_grid, lag_products,
+    least_squares_materialized, residuals, scaled_condition, LsFit, Prior, CHUNK, COND_DIRECT,
+    LOOK,
+};
+use crate::model::term::ipow;
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::cell::RefCell;
+
+/// A regressor column: the product of powers of base columns (empty: the constant 1).
+pub type Factors = Vec<(usize, u32)>;
+
+/// One fit: `ys[y]` regressed on `cols`, with priors (`prior_scale`: the residual variance
+/// that weights them, else that of the fit without priors).
+#[derive(Debug, Clone)]
+pub struct FitSpec {
+    pub y: usize,
+    pub cols: Vec<Factors>,
+    pub priors: Vec<Prior>,
+    pub prior_scale: Option<f64>,
+}
+
+/// Rows per sub-block: the columns of one fit over a sub-block stay in L1.
+const SUB: usize = 512;
+
+thread_local! {
+    /// A thread's column and residual buffers, kept between chunks.
+    static BUF: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// Writes the column `f` over rows a..a + out.len() into `out`.
+fn eval_col(f: &[(usize, u32)], bases: &[&[f64]], a: usize, out: &mut [f64]) {
+    let m = out.len();
+    match f {
+        [] => out.fill(1.0),
+        [(b, 1)] => out.copy_from_slice(&bases[*b][a..a + m]),
+        _ => {
+            out.fill(1.0);
+            for &(b, p) in f {
+                for (o, x) in out.iter_mut().zip(&bases[b][a..a + m]) {
+                    *o *= ipow(*x, p);
+                }
+            }
+        }
+    }
+}
+
+/// The columns of `spec` over rows a..a + m: a base column itself where the column is one,
+/// else built in `buf` (SUB rows per column).
+fn columns<'a>(
+    spec: &FitSpec,
+    bases: &[&'a [f64]],
+    a: usize,
+    m: usize,
+    buf: &'a mut [f64],
+) -> Vec<&'a [f64]> {
+    let mut out = Vec::with_capacity(spec.cols.len());
+    let mut rest = buf;
+    for f in &spec.cols {
+        if let [(b, 1)] = f.as_slice() {
+            out.push(&bases[*b][a..a + m]);
+        } else {
+            let (mine, tail) = std::mem::take(&mut rest).split_at_mut(SUB);
+            eval_col(f, bases, a, &mut mine[..m]);
+            out.push(&mine[..m]);
+            rest = tail;
+        }
+    }
+    out
+}
+
+/// What the first pass gives one fit: the upper triangle of [X y]^T [X y] ((p + 1)^2, row
+/// major) and the sums of y - y_0 and its square (for the total sum of squares).
+struct Moments {
+    g: Vec<f64>,
+    dy: f64,
+    dy2: f64,
+}
+
+/// First pass: the moments of every fit, chunks in parallel, summed in chunk order (the same
+/// result whatever the number of threads). Within a chunk the fits take turns on each
+/// sub-block, so that the base columns are read from memory once for all of them.
+fn first_pass(bases: &[&[f64]], ys: &[&[f64]], specs: &[&FitSpec], n: usize) -> Vec<Moments> {
+    let width = |spec: &FitSpec| spec.cols.len() + 1;
+    let per_chunk = |c: usize| -> Vec<Vec<f64>> {
+        let (s, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+        // Per fit: the Gram triangle, then sum (y - y0), sum (y - y0)^2.
+        let mut acc: Vec<Vec<f64>> = specs
+            .iter()
+            .map(|sp| vec![0.0; width(sp) * width(sp) + 2])
+            .collect();
+        BUF.with(|b| {
+            let (buf, _) = &mut *b.borrow_mut();
+            let most = specs.iter().map(|sp| sp.cols.len()).max().unwrap_or(0);
+            buf.resize(most.max(1) * SUB, 0.0);
+            let mut a = s;
+            while a < e {
+                let m = SUB.min(e - a);
+                for (spec, acc) in specs.iter().zip(acc.iter_mut()) {
+                    let w = width(spec);
+                    let (y, y0) = (&ys[spec.y][a..a + m], ys[spec.y][0]);
+                    let mut cols = columns(spec, bases, a, m, buf);
+                    cols.push(y);
+                    for r in 0..w {
+                        for q in r..w {
+                            acc[r * w + q] += dot(cols[r], cols[q]);
+                        }
+                    }
+                    let (mut d1, mut d2) = ([0.0; 4], [0.0; 4]);
+                    let four = y.chunks_exact(4);
+                    let tail = four.remainder();
+                    for v in four {
+                        for k in 0..4 {
+                            let d = v[k] - y0;
+                            d1[k] += d;
+                            d2[k] += d * d;
+                        }
+                    }
+                    for v in tail {
+                        let d = v - y0;
+                        d1[0] += d;
+                        d2[0] += d * d;
+                    }
+                    acc[w * w] += (d1[0] + d1[1]) + (d1[2] + d1[3]);
+                    acc[w * w + 1] += (d2[0] + d2[1]) + (d2[2] + d2[3]);
+                }
+                a += m;
+            }
+        });
+        acc
+    };
+    let parts: Vec<Vec<Vec<f64>>> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(per_chunk)
+        .collect();
+    (0..specs.len())
+        .map(|f| {
+            let w = width(specs[f]);
+            let acc = parts
+                .iter()
+                .map(|c| c[f].clone())
+                .fold(vec![0.0; w * w + 2], add_vec);
+            Moments {
+                dy: acc[w * w],
+                dy2: acc[w * w + 1],
+                g: acc[..w * w].to_vec(),
+            }
+        })
+        .collect()
+}
+
+/// A fit solved from its normal equations, waiting for its residual statistics.
+struct Solved {
+    theta: Vec<f64>,
+    /// Column norms (the scaling of the normal equations).
+    d: Vec<f64>,
+    /// Cholesky factor of the scaled, prior-augmented normal matrix.
+    chol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    /// Prior weights and values per parameter (zero weight: no prior).
+    w2: Vec<f64>,
+    v: Vec<f64>,
+    s2_0: f64,
+    condition: f64,
+    /// X^T X (unscaled).
+    xtx: DMatrix<f64>,
+    tss: f64,
+}
+
+/// Solves one fit from its moments, or None where the conditioning asks for more than one
+/// refinement step, or the factorization fails, or the priors' weighting residual variance
+/// cannot be had from the moments without cancellation.
+fn solve(spec: &FitSpec, mo: &Moments, n: usize) -> Option<Solved> {
+    let p = spec.cols.len();
+    let w = p + 1;
+    let xtx = DMatrix::from_fn(p, p, |r, q| mo.g[r.min(q) * w + r.max(q)]);
+    let xty: Vec<f64> = (0..p).map(|r| mo.g[r * w + p]).collect();
+    let yty = mo.g[p * w + p];
+    let d: Vec<f64> = (0..p)
+        .map(|j| xtx[(j, j)].sqrt().max(f64::MIN_POSITIVE))
+        .collect();
+    let gs = DMatrix::from_fn(p, p, |a, b| xtx[(a, b)] / (d[a] * d[b]));
+    let condition = scaled_condition(&gs);
+    // One closed-form refinement step at most (see `finish`); beyond, materialized passes.
+    if condition.is_nan() || condition >= 1e5 {
+        return None;
+    }
+    let dof = (n.saturating_sub(p)).max(1) as f64;
+    let rhs0 = DVector::from_fn(p, |j, _| xty[j] / d[j]);
+    let chol0 = gs.clone().cholesky()?;
+    let unscale = |z: &DVector<f64>| (0..p).map(|j| z[j] / d[j]).collect::<Vec<f64>>();
+    let s2_0 = match spec.prior_scale {
+        Some(s) if !spec.priors.is_empty() => s,
+        _ if spec.priors.is_empty() => 0.0,
+        _ => {
+            // rss = y^T y - 2 theta^T X^T y + theta^T X^T X theta at the fit without priors;
+            // trusted only while it keeps eight digits of y^T y.
+            let t0 = unscale(&chol0.solve(&rhs0));
+            let xt = &xtx * DVector::from_column_slice(&t0);
+            let rss0 = yty - 2.0 * (0..p).map(|j| t0[j] * xty[j]).sum::<f64>()
+                + (0..p).map(|j| t0[j] * xt[j]).sum::<f64>();
+            if rss0.is_nan() || rss0 <= 1e-8 * yty {
+                return None;
+            }
+            rss0 / dof
+        }
+    };
+    let mut a = gs;
+    let mut rhs = rhs0;
+    let (mut w2, mut v) = (vec![0.0; p], vec![0.0; p]);
+    for pr in &spec.priors {
+        let wt = s2_0 / (pr.sigma * pr.sigma);
+        w2[pr.index] += wt;
+        v[pr.index] = pr.value;
+        a[(pr.index, pr.index)] += wt / (d[pr.index] * d[pr.index]);
+        rhs[pr.index] += wt * pr.value / d[pr.index];
+    }
+    let chol = if spec.priors.is_empty() {
+        chol0
+    } else {
+        a.cholesky()?
+    };
+    let theta = unscale(&chol.solve(&rhs));
+    if theta.iter().any(|t| !t.is_finite()) {
+        return None;
+    }
+    Some(Solved {
+        theta,
+        d,
+        chol,
+        w2,
+        v,
+        s2_0,
+        condition,
+        xtx,
+        tss: (mo.dy2 - mo.dy * mo.dy / n as f64).max(0.0),
+    })
+}
+
+/// What the second pass gives one fit: sum r^2, X^T r, and sum_i r_i r_i+k at the lags.
+struct ResidualSums {
+    rss: f64,
+    xtr: Vec<f64>,
+    lags: Vec<f64>,
+}
+
+/// Second pass: residuals chunk by chunk (and `LOOK` samples beyond, for the lags), reduced to
+/// [`ResidualSums`] and to the scores of every unit block, written into `scores` (per fit,
+/// unit block after unit block, p values each).
+#[allow(clippy::too_many_arguments)]
+fn second_pass(
+    bases: &[&[f64]],
+    ys: &[&[f64]],
+    specs: &[&FitSpec],
+    solved: &[&Solved],
+    lags: &[usize],
+    unit: usize,
+    n: usize,
+    scores: &mut [Vec<f64>],
+) -> Vec<ResidualSums> {
+    let nc = n.div_ceil(CHUNK);
+    // Each chunk's part of every fit's scores.
+    let mut groups: Vec<Vec<&mut [f64]>> = (0..nc).map(|_| Vec::new()).collect();
+    for (sc, spec) in scores.iter_mut().zip(specs) {
+        let per = CHUNK / unit * spec.cols.len();
+        for (g, part) in groups.iter_mut().zip(sc.chunks_mut(per.max(1))) {
+            g.push(part);
+        }
+    }
+    let per_chunk = |(c, mut parts): (usize, Vec<&mut [f64]>)| -> Vec<Vec<f64>> {
+        let (s, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+        let e2 = (e + LOOK).min(n);
+        let len = e2 - s;
+        // Per fit: sum r^2, X^T r, then the lag products.
+        let mut acc: Vec<Vec<f64>> = specs
+            .iter()
+            .map(|sp| vec![0.0; 1 + sp.cols.len() + lags.len()])
+            .collect();
+        BUF.with(|b| {
+            let (buf, res) = &mut *b.borrow_mut();
+            let most = specs.iter().map(|sp| sp.cols.len()).max().unwrap_or(0);
+            buf.resize(most.max(1) * SUB, 0.0);
+            // One residual series per fit, over the chunk and LOOK samples beyond.
+            res.resize(len * specs.len(), 0.0);
+            let mut a = s;
+            while a < e2 {
+                let m = SUB.min(e2 - a);
+                let inside = m.min(e.saturating_sub(a));
+                for (f, (spec, sol)) in specs.iter().zip(solved).enumerate() {
+                    let p = spec.cols.len();
+                    let cols = columns(spec, bases, a, m, buf);
+                    let r = &mut res[f * len + a - s..f * len + a - s + m];
+                    r.copy_from_slice(&ys[spec.y][a..a + m]);
+                    for (x, t) in cols.iter().zip(&sol.theta) {
+                        for (ri, xi) in r.iter_mut().zip(x.iter()) {
+                            *ri -= t * xi;
+                        }
+                    }
+                    // Rows of this chunk: the scores of each unit block, and sum r^2.
+                    if inside > 0 {
+                        let r = &r[..inside];
+                        let acc = &mut acc[f];
+                        acc[0] += dot(r, r);
+                        let first = (a - s) / unit;
+                        let out = &mut parts[f][first * p..(first + inside.div_ceil(unit)) * p];
+                        unit_scores(&cols, r, unit, out, &mut acc[1..1 + p]);
+                    }
+                }
+                a += m;
+            }
+            for (f, spec) in specs.iter().enumerate() {
+                let p = spec.cols.len();
+                let res = &res[f * len..(f + 1) * len];
+                let ms: Vec<usize> = lags
+                    .iter()
+                    .map(|&k| e.min(n.saturating_sub(k)).saturating_sub(s))
+                    .collect();
+                lag_dots(res, lags, &ms, &mut acc[f][1 + p..]);
+            }
+        });
+        acc
+    };
+    let parts: Vec<Vec<Vec<f64>>> = groups.into_par_iter().enumerate().map(per_chunk).collect();
+    (0..specs.len())
+        .map(|f| {
+            let p = specs[f].cols.len();
+            let acc = parts
+                .iter()
+                .map(|c| c[f].clone())
+                .fold(vec![0.0; 1 + p + lags.len()], add_vec);
+            ResidualSums {
+                rss: acc[0],
+                xtr: acc[1..1 + p].to_vec(),
+                lags: acc[1 + p..].to_vec(),
+            }
+        })
+        .collect()
+}
+
+/// Scores of the unit blocks of `r`: out[k p + j] = sum over block k of x_j r, and their sums
+/// added to `xtr` (the last block may be short). With AVX2 and FMA for 16-sample units where
+/// the processor has them (detected at run time).
+fn unit_scores(cols: &[&[f64]], r: &[f64], unit: usize, out: &mut [f64], xtr: &mut [f64]) {
+    let p = cols.len();
+    let full = if unit == 16 { r.len() / 16 } else { 0 };
+    #[cfg(target_arch = "x86_64")]
+    if full > 0
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the features the function is compiled for are present; every column and
+        // `out` cover the blocks it reads and writes.
+        unsafe { unit_scores_16_avx2(cols, r, full, out) };
+    } else {
+        unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
+    // The rest (other units, or the short last block).
+    let done = 16 * full;
+    if done < r.len() {
+        let tail: Vec<&[f64]> = cols.iter().map(|x| &x[done..r.len()]).collect();
+        unit_scores_plain(&tail, &r[done..], unit, &mut out[full * p..]);
+    }
+    for u in out.chunks_exact(p.max(1)) {
+        for (x, v) in xtr.iter_mut().zip(u) {
+            *x += v;
+        }
+    }
+}
+
+fn unit_scores_plain(cols: &[&[f64]], r: &[f64], unit: usize, out: &mut [f64]) {
+    let p = cols.len();
+    for (k, rb) in r.chunks(unit).enumerate() {
+        let o = k * unit;
+        for (j, x) in cols.iter().enumerate() {
+            out[k * p + j] = x[o..o + rb.len()].iter().zip(rb).map(|(u, v)| u * v).sum();
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn unit_scores_16_avx2(cols: &[&[f64]], r: &[f64], blocks: usize, out: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let p = cols.len();
+    assert!(r.len() >= 16 * blocks && out.len() >= p * blocks);
+    assert!(cols.iter().all(|x| x.len() >= 16 * blocks));
+    let rp = r.as_ptr();
+    for k in 0..blocks {
+        let o = 16 * k;
+        // SAFETY (all loads and stores): o + 15 < 16 blocks <= the lengths asserted above.
+        let rv = unsafe {
+            [
+                _mm256_loadu_pd(rp.add(o)),
+                _mm256_loadu_pd(rp.add(o + 4)),
+                _mm256_loadu_pd(rp.add(o + 8)),
+                _mm256_loadu_pd(rp.add(o + 12)),
+            ]
+        };
+        for (j, x) in cols.iter().enumerate() {
+            let xp = x.as_ptr();
+            let v = unsafe {
+                let a = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o)), rv[0]);
+                let b = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o + 4)), rv[1]);
+                let a = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 8)), rv[2], a);
+                let b = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 12)), rv[3], b);
+                _mm256_add_pd(a, b)
+            };
+            let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+            let sum = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+            out[k * p + j] = sum;
+        }
+    }
+}
+
+/// Batch-means middle matrix sum_b g_b g_b^T from the unit-block scores (`block` a multiple
+/// of the unit): g_b sums the scores of the unit blocks in block b.
+fn middle_from_scores(scores: &[f64], p: usize, per: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::<f64>::zeros(p, p);
+    let mut g = vec![0.0; p];
+    for blk in scores.chunks(per * p) {
+        g.fill(0.0);
+        for u in blk.chunks_exact(p) {
+            for (gj, uj) in g.iter_mut().zip(u) {
+                *gj += uj;
+            }
+        }
+        for a in 0..p {
+            for c in a..p {
+                m[(a, c)] += g[a] * g[c];
+            }
+        }
+    }
+    for a in 0..p {
+        for c in 0..a {
+            m[(a, c)] = m[(c, a)];
+        }
+    }
+    m
+}
+
+/// The columns of `spec` over all samples (for the materialized finish).
+fn materialize(spec: &FitSpec, bases: &[&[f64]], n: usize) -> Vec<Vec<f64>> {
+    spec.cols
+        .iter()
+        .map(|f| {
+            let mut c = vec![0.0; n];
+            c.par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(k, out)| eval_col(f, bases, k * CHUNK, out));
+            c
+        })
+        .collect()
+}
+
+/// The fits of `specs` over the samples of `bases` and `ys` (all of one length).
+pub fn fit_all(bases: &[&[f64]], ys: &[&[f64]], specs: &[FitSpec]) -> Vec<LsFit> {
+    let n = ys.first().map_or(0, |y| y.len());
+    assert!(
+        bases.iter().chain(ys).all(|c| c.len() == n),
+        "columns of one length"
+    );
+    let finish_materialized = |spec: &FitSpec| {
+        let cols = materialize(spec, bases, n);
+        least_squares_materialized(&cols, ys[spec.y], &spec.priors, spec.prior_scale)
+    };
+    let mut out: Vec<Option<LsFit>> = vec![None; specs.len()];
+    // Fits without columns, or too short for the passes' bookkeeping, go the materialized way.
+    let joint: Vec<usize> = (0..specs.len())
+        .filter(|&f| !specs[f].cols.is_empty() && n >= 2)
+        .collect();
+    let js: Vec<&FitSpec> = joint.iter().map(|&f| &specs[f]).collect();
+    let moments = first_pass(bases, ys, &js, n);
+    let solved: Vec<Option<Solved>> = js
+        .iter()
+        .zip(&moments)
+        .map(|(s, m)| solve(s, m, n))
+        .collect();
+    let live: Vec<usize> = (0..js.len()).filter(|&i| solved[i].is_some()).collect();
+    let unit = block_unit(n);
+    let cap = n / 20;
+    let lags = lag_grid(cap.min(LOOK));
+    let ls: Vec<&FitSpec> = live.iter().map(|&i| js[i]).collect();
+    let lsol: Vec<&Solved> = live
+        .iter()
+        .map(|&i| solved[i].as_ref().expect("live fits are solved"))
+        .collect();
+    let mut scores: Vec<Vec<f64>> = ls
+        .iter()
+        .map(|s| vec![0.0; n.div_ceil(unit) * s.cols.len()])
+        .collect();
+    let sums = second_pass(bases, ys, &ls, &lsol, &lags, unit, n, &mut scores);
+    for (k, &i) in live.iter().enumerate() {
+        out[joint[i]] = Some(finish(
+            ls[k], lsol[k], &sums[k], &scores[k], &lags, unit, bases, ys, n,
+        ));
+    }
+    for (f, o) in out.iter_mut().enumerate() {
+        if o.is_none() {
+            *o = Some(finish_materialized(&specs[f]));
+        }
+    }
+    out.into_iter()
+        .map(|o| o.expect("every fit finished"))
+        .collect()
+}
+
+/// Statistics of a solved fit from its residual sums and scores.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    spec: &FitSpec,
+    sol: &Solved,
+    sums: &ResidualSums,
+    scores: &[f64],
+    lags: &[usize],
+    unit: usize,
+    bases: &[&[f64]],
+    ys: &[&[f64]],
+    n: usize,
+) -> LsFit {
+    let p = spec.cols.len();
+    let d = &sol.d;
+    let mut theta = sol.theta.clone();
+    let mut rss = sums.rss;
+    if sol.condition >= COND_DIRECT {
+        // One refinement step from the gradient of the (prior-augmented) objective at theta,
+        // X^T r + W (prior - theta); the data part of the objective at the new theta,
+        // |r - X delta|^2 = r^T r - 2 delta^T X^T r + delta^T X^T X delta, in closed form.
+        // (The scores and lags keep the residuals before the step, which differ by X delta,
+        // of relative size cond^2 eps: nothing at the precision of a standard error.)
+        let grad = DVector::from_fn(p, |j, _| {
+            (sums.xtr[j] + sol.w2[j] * (sol.v[j] - theta[j])) / d[j]
+        });
+        let z = sol.chol.solve(&grad);
+        let delta: Vec<f64> = (0..p).map(|j| z[j] / d[j]).collect();
+        let dv = DVector::from_column_slice(&delta);
+        let gd = &sol.xtx * &dv;
+        rss += -2.0 * (0..p).map(|j| delta[j] * sums.xtr[j]).sum::<f64>() + dv.dot(&gd);
+        rss = rss.max(0.0);
+        for (t, dl) in theta.iter_mut().zip(&delta) {
+            *t += dl;
+        }
+    }
+    // Block of the batch means: from the lags of the pass, or (correlation longer than they
+    // reach) the rest of the grid on the materialized residuals.
+    let r0 = sums.rss;
+    let cap = n / 20;
+    let block = if r0 > 0.0 {
+        let rho: Vec<(usize, f64)> = lags
+            .iter()
+            .zip(&sums.lags)
+            .map(|(&k, v)| (k, v / r0))
+            .collect();
+        block_rule(n, &rho, cap <= LOOK).unwrap_or_else(|| {
+            let cols = materialize(spec, bases, n);
+            let res = residuals(&cols, ys[spec.y], &sol.theta);
+            let far: Vec<usize> = lag_grid(cap).into_iter().filter(|&k| k > LOOK).collect();
+            let more: Vec<(usize, f64)> = far
+                .iter()
+                .zip(lag_products(&res, &far))
+                .map(|(&k, v)| (k, v / r0))
+                .collect();
+            let all: Vec<(usize, f64)> = rho.into_iter().chain(more).collect();
+            block_rule(n, &all, true).expect("the whole grid decides")
+        })
+    } else {
+        unit
+    };
+    let mut m = middle_from_scores(scores, p, block / unit);
+    for pr in &spec.priors {
+        m[(pr.index, pr.index)] += sol.s2_0 * sol.s2_0 / (pr.sigma * pr.sigma);
+    }
+    let ai = sol.chol.inverse();
+    let dinv = DMatrix::from_fn(p, p, |r, c| ai[(r, c)] / (d[r] * d[c]));
+    let dof = (n.saturating_sub(p)).max(1) as f64;
+    let s2 = rss / dof;
+    let cov = &dinv * m * &dinv;
+    LsFit {
+        sigma: (0..p).map(|i| cov[(i, i)].max(0.0).sqrt()).collect(),
+        sigma_white: (0..p).map(|i| (dinv[(i, i)] * s2).sqrt()).collect(),
+        theta,
+        cov,
+        rss,
+        s2,
+        r2: if sol.tss > 0.0 {
+            1.0 - rss / sol.tss
+        } else {
+            1.0
+        },
+        n,
+        condition: sol.condition,
+        block,
+        prior_scale: if spec.priors.is_empty() {
+            0.0
+        } else {
+            sol.s2_0
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// AR(1) noise of coefficient phi.
+    fn ar1(n: usize, phi: f64, sigma: f64, seed: u64) -> Vec<f64> {
+        let e = crate::ident::smooth::tests_noise(n, sigma, seed);
+        let mut r = vec![0.0; n];
+        for i in 1..n {
+            r[i] = phi * r[i - 1] + e[i];
+        }
+        r
+    }
+
+    #[test]
+    fn joint_passes_agree_with_the_materialized_fits() {
+        // Three fits over shared bases with powers and a constant, in one call: well
+        // conditioned (direct), a cubic in a narrow range (one refinement step) and a quintic
+        // (materialized); residuals white, correlated, and correlated beyond the lags of the
+        // second pass; with and without a prior.
+        let n = 120_000;
+        let a: Vec<f64> = (0..n)
+            .map(|i| 0.15 + 0.05 * (i as f64 * 0.0007).sin())
+            .collect();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.0031).cos()).collect();
+        let c: Vec<f64> = (0..n).map(|i| (i as f64 * 0.011).sin()).collect();
+        let bases: Vec<&[f64]> = vec![&a, &b, &c];
+        let noises = [(0.0, 1), (0.8, 2), (0.9995, 3)];
+        let ys: Vec<Vec<f64>> = noises
+            .iter()
+            .map(|&(phi, seed)| {
+                let e = ar1(n, phi, 0.01, seed);
+                (0..n)
+                    .map(|i| 0.1 - 0.8 * a[i] + 3.0 * a[i] * a[i] + 0.4 * b[i] - c[i] * b[i] + e[i])
+                    .collect()
+            })
+            .collect();
+        let yr: Vec<&[f64]> = ys.iter().map(|y| y.as_slice()).collect();
+        let designs: Vec<Vec<Factors>> = vec![
+            vec![vec![], vec![(0, 1)], vec![(1, 1)], vec![(1, 1), (2, 1)]],
+            vec![
+                vec![],
+                vec![(0, 1)],
+                vec![(0, 2)],
+                vec![(0, 3)],
+                vec![(1, 1)],
+                vec![(1, 1), (2, 1)],
+            ],
+            vec![
+                vec![],
+                vec![(0, 1)],
+                vec![(0, 2)],
+                vec![(0, 3)],
+                vec![(0, 4)],
+                vec![(0, 5)],
+                vec![(1, 1)],
+                vec![(1, 1), (2, 1)],
+            ],
+        ];
+        let mut specs = Vec::new();
+        for cols in &designs {
+            for y in 0..3 {
+                for priors in [
+                    vec![],
+                    vec![Prior {
+                        index: 1,
+                        value: -0.7,
+                        sigma: 0.5,
+                    }],
+                ] {
+                    specs.push(FitSpec {
+                        y,
+                        cols: cols.clone(),
+                        priors,
+                        prior_scale: None,
+                    });
+                }
+            }
+        }
+        let fits = fit_all(&bases, &yr, &specs);
+        let mut seen = [false; 3];
+        for (spec, f) in specs.iter().zip(&fits) {
+            let cols = materialize(spec, &bases, n);
+            let g = least_squares_materialized(&cols, yr[spec.y], &spec.priors, None);
+            let tag = format!(
+                "p {} y {} priors {} cond {:.2e}",
+                spec.cols.len(),
+                spec.y,
+                spec.priors.len(),
+                f.condition
+            );
+            seen[(f.condition >= COND_DIRECT) as usize + (f.condition >= 1e5) as usize] = true;
+            assert_eq!(f.block, g.block, "{tag}");
+            for j in 0..spec.cols.len() {
+                assert!(
+                    (f.theta[j] - g.theta[j]).abs() < 1e-6 * g.sigma_white[j],
+                    "{tag} theta {j}: {} vs {}",
+                    f.theta[j],
+                    g.theta[j]
+                );
+                assert!(
+                    (f.sigma[j] - g.sigma[j]).abs() < 1e-6 * g.sigma[j],
+                    "{tag} sigma {j}"
+                );
+                assert!((f.sigma_white[j] - g.sigma_white[j]).abs() < 1e-6 * g.sigma_white[j]);
+            }
+            assert!(
+                (f.rss - g.rss).abs() < 1e-9 * g.rss,
+                "{tag}: {} vs {}",
+                f.rss,
+                g.rss
+            );
+            assert!((f.r2 - g.r2).abs() < 1e-12);
+            assert!((f.prior_scale - g.prior_scale).abs() < 1e-9 * g.prior_scale.max(1e-300));
+        }
+        // Each solver route was taken.
+        assert_eq!(seen, [true; 3], "direct, refined, materialized");
+        // White, short and long correlation: blocks of one unit, longer, and beyond 4 LOOK.
+        let blocks: Vec<usize> = fits[6..12].iter().step_by(2).map(|f| f.block).collect();
+        assert_eq!(blocks[0], 16, "{blocks:?}");
+        assert!(blocks[1] > 16 && blocks[1] <= 4 * LOOK, "{blocks:?}");
+        assert!(blocks[2] > 4 * LOOK, "{blocks:?}");
+    }
+}
