@@ -77,12 +77,7 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
             .sum::<f64>()
     });
     let input = InputModel::default();
-    let surf = best_ms(|| {
-        (
-            surface_regressors(truth, big, input, false),
-            surface_regressors(truth, big, input, true),
-        )
-    });
+    let surf = best_ms(|| surface_regressors(truth, big, input));
     let prep = best_ms(|| {
         prepare(
             truth,

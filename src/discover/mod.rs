@@ -1287,7 +1287,6 @@ mod tests {
             moment_surfaces: vec![],
             coefficients: vec![],
             v: vec![],
-            qbar: vec![],
             channels: vec![],
         };
         let m = holdout_mask(&[d], 2.0, 4);

@@ -84,17 +84,18 @@ impl Default for InputModel {
 /// Substeps per sample for rebuilding the surface motion.
 const SUBSTEPS: usize = 20;
 
-/// Surface positions and throttle as the equation-error regressors see them: the rebuilt
-/// continuous signal at each sample instant, or (`averaged`) its mean over one sample interval
-/// centred on each sample, the window a smoothed derivative of the states looks through.
+/// The surface regressors de_sym, de_asy, dr and thr (conventions.md: de_sym = (de_l + de_r)/2,
+/// de_asy = (de_l - de_r)/2) as the equation-error regressors see them: the rebuilt
+/// continuous signal at each sample instant (the force equations'), and its mean over one
+/// sample interval centred on each sample (the moment equations': the window a smoothed
+/// derivative of the states looks through). Returns (at the samples, averaged).
 pub fn surface_regressors(
     ac: &Aircraft,
     log: &FlightLog,
     input: InputModel,
-    averaged: bool,
-) -> [Vec<f64>; 4] {
+) -> ([Vec<f64>; 4], [Vec<f64>; 4]) {
     if !input.actuators {
-        return surface_regressors_direct(log, input.between, averaged);
+        return surface_regressors_direct(log, input.between);
     }
     let t = log.t();
     let n = t.len();
@@ -105,78 +106,99 @@ pub fn surface_regressors(
     sched.between = input.between;
     let dt = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
     let h = dt / SUBSTEPS as f64;
-    // Fine grid from t0 - dt/2 to t_end + dt/2, midpoints of substeps.
+    // Fine grid from t0 - dt/2 to t_end + dt/2, midpoints of substeps; per sample the sum over
+    // its interval's substeps, and the position at the sample instant exactly: the actuator
+    // state at the end of the substep that ends at t_k.
     let start = t[0] - 0.5 * dt;
-    let m = n * SUBSTEPS;
     let mut act = ActuatorModel::new(ac.actuators, start, sched.at(start));
-    let mut fine = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
-    // Position at each sample instant exactly: the actuator state at the end of the substep
-    // that ends at t_k, or the reconstruction evaluated at t_k.
     let mut at_sample = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-    #[allow(clippy::needless_range_loop)]
-    for j in 0..m {
-        let tm = start + (j as f64 + 0.5) * h;
-        let cmd = sched.at(tm);
-        let s = if input.actuators {
-            act.step(tm, cmd, h)
-        } else {
-            cmd
-        };
-        fine[0][j] = s.de_l;
-        fine[1][j] = s.de_r;
-        fine[2][j] = s.dr;
-        fine[3][j] = s.thr;
-        if j % SUBSTEPS == SUBSTEPS / 2 - 1 {
-            let k = j / SUBSTEPS;
-            let s = if input.actuators { s } else { sched.at(t[k]) };
-            for (c, v) in at_sample.iter_mut().zip([s.de_l, s.de_r, s.dr, s.thr]) {
-                c[k] = v;
+    let mut mean = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    for k in 0..n {
+        let mut sum = [0.0; 4];
+        for jj in 0..SUBSTEPS {
+            let tm = start + ((k * SUBSTEPS + jj) as f64 + 0.5) * h;
+            let s = act.step(tm, sched.at(tm), h);
+            let v = [
+                0.5 * (s.de_l + s.de_r),
+                0.5 * (s.de_l - s.de_r),
+                s.dr,
+                s.thr,
+            ];
+            for (a, b) in sum.iter_mut().zip(v) {
+                *a += b;
+            }
+            if jj == SUBSTEPS / 2 - 1 {
+                for (c, b) in at_sample.iter_mut().zip(v) {
+                    c[k] = b;
+                }
             }
         }
-    }
-    if !averaged {
-        return at_sample;
-    }
-    let mut out = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-    for (o, f) in out.iter_mut().zip(&fine) {
-        for (k, ok) in o.iter_mut().enumerate() {
-            *ok = f[k * SUBSTEPS..(k + 1) * SUBSTEPS].iter().sum::<f64>() / SUBSTEPS as f64;
+        for (c, a) in mean.iter_mut().zip(sum) {
+            c[k] = a / SUBSTEPS as f64;
         }
     }
-    out
+    (at_sample, mean)
 }
 
 /// The same without an actuator model, in closed form: the mean over [t_k - dt/2, t_k + dt/2]
 /// of the rebuilt signal is (s_k-1 + 6 s_k + s_k+1) / 8 for linear interpolation,
 /// (s_k-1 + s_k) / 2 for hold and (s_k + s_k+1) / 2 for each-sample-ends-its-interval
-/// (evenly spaced samples; the ends use the nearest values).
-fn surface_regressors_direct(log: &FlightLog, between: Between, averaged: bool) -> [Vec<f64>; 4] {
-    let f = |name: &str| -> Vec<f64> {
-        let s = log.col(name);
-        let n = s.len();
-        if !averaged {
-            return s.to_vec();
-        }
-        let mean = |a: f64, x: f64, b: f64| match between {
-            Between::Linear => (a + 6.0 * x + b) / 8.0,
-            Between::Hold => 0.5 * (a + x),
-            Between::Next => 0.5 * (x + b),
+/// (evenly spaced samples; the ends use the nearest values). The four columns in parallel.
+fn surface_regressors_direct(log: &FlightLog, between: Between) -> ([Vec<f64>; 4], [Vec<f64>; 4]) {
+    use rayon::prelude::*;
+    let (l, r) = (log.col("de_l"), log.col("de_r"));
+    let column = |c: usize| -> (Vec<f64>, Vec<f64>) {
+        let s: Vec<f64> = match c {
+            0 => l.iter().zip(r).map(|(a, b)| 0.5 * (a + b)).collect(),
+            1 => l.iter().zip(r).map(|(a, b)| 0.5 * (a - b)).collect(),
+            2 => log.col("dr").to_vec(),
+            _ => log.col("thr").to_vec(),
         };
-        if n < 2 {
-            return s.to_vec();
-        }
-        // Interior by windows (the compiler vectorizes the match-free loop), the ends apart.
-        let mut out = Vec::with_capacity(n);
-        out.push(mean(s[0], s[0], s[1]));
-        match between {
-            Between::Linear => out.extend(s.windows(3).map(|w| (w[0] + 6.0 * w[1] + w[2]) / 8.0)),
-            Between::Hold => out.extend(s.windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
-            Between::Next => out.extend(s[1..].windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
-        }
-        out.push(mean(s[n - 2], s[n - 1], s[n - 1]));
-        out
+        let m = interval_means(&s, between);
+        (s, m)
     };
-    [f("de_l"), f("de_r"), f("dr"), f("thr")]
+    let cols: Vec<(Vec<f64>, Vec<f64>)> = (0..4).into_par_iter().map(column).collect();
+    let mut at = cols.into_iter();
+    let mut next = || at.next().expect("four columns");
+    let [a, b, c, d] = [next(), next(), next(), next()];
+    ([a.0, b.0, c.0, d.0], [a.1, b.1, c.1, d.1])
+}
+
+/// Means of the rebuilt signal `s` over one sample interval centred on each sample (see
+/// [`surface_regressors_direct`]).
+fn interval_means(s: &[f64], between: Between) -> Vec<f64> {
+    let n = s.len();
+    let mean = |a: f64, x: f64, b: f64| match between {
+        Between::Linear => (a + 6.0 * x + b) / 8.0,
+        Between::Hold => 0.5 * (a + x),
+        Between::Next => 0.5 * (x + b),
+    };
+    if n < 2 {
+        return s.to_vec();
+    }
+    // Interior by windows (the compiler vectorizes the match-free loop), the ends apart.
+    let mut out = Vec::with_capacity(n);
+    out.push(mean(s[0], s[0], s[1]));
+    match between {
+        Between::Linear => out.extend(s.windows(3).map(|w| (w[0] + 6.0 * w[1] + w[2]) / 8.0)),
+        Between::Hold => out.extend(s.windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
+        Between::Next => out.extend(s[1..].windows(2).take(n - 2).map(|w| 0.5 * (w[0] + w[1]))),
+    }
+    out.push(mean(s[n - 2], s[n - 1], s[n - 1]));
+    out
+}
+
+/// No NaN or infinity in `v` (x * 0 is 0 for finite x, NaN otherwise).
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let four = v.chunks_exact(4);
+    let tail = four.remainder().iter().fold(0.0, |a, x| a + x * 0.0);
+    for c in four {
+        for k in 0..4 {
+            acc[k] += c[k] * 0.0;
+        }
+    }
+    (acc[0] + acc[1] + acc[2] + acc[3] + tail) == 0.0
 }
 
 /// What smoothing found for one channel.
@@ -202,9 +224,8 @@ pub struct Prepared {
     pub moment_surfaces: Vec<Vec<f64>>,
     /// Measured CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: Vec<Vec<f64>>,
-    /// Smoothed airspeed (m/s) and dynamic pressure (Pa).
+    /// Smoothed airspeed (m/s).
     pub v: Vec<f64>,
-    pub qbar: Vec<f64>,
     pub channels: Vec<ChannelInfo>,
 }
 
@@ -267,7 +288,11 @@ pub fn prepare(
         return Err(err(format!("{n} samples are too few to identify anything")));
     }
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-    if let Some(i) = (1..n).find(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt) {
+    use rayon::prelude::*;
+    if let Some(i) = (1..n)
+        .into_par_iter()
+        .find_first(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt)
+    {
         return Err(err(format!(
             "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
             i + 2,
@@ -290,20 +315,14 @@ pub fn prepare(
     if smoother == Smoother::Fourier {
         super::smooth::prepare_length(n);
     }
-    use rayon::prelude::*;
-    let (smoothed, (surf, msurf)) = rayon::join(
+    let (smoothed, ((surf, msurf), t_copy)) = rayon::join(
         || {
             SMOOTHED
                 .par_iter()
                 .map(|(name, d)| smoother.apply_with(log.col(name), dt, *d))
                 .collect::<Vec<Smoothed>>()
         },
-        || {
-            rayon::join(
-                || surface_regressors(ac, log, input, false),
-                || surface_regressors(ac, log, input, true),
-            )
-        },
+        || rayon::join(|| surface_regressors(ac, log, input), || t.to_vec()),
     );
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
@@ -319,7 +338,7 @@ pub fn prepare(
         .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
 
     let rho: std::borrow::Cow<[f64]> = match log.table.get("rho") {
-        Some(rho) if rho.iter().all(|x| x.is_finite() && *x > 0.0) => rho.into(),
+        Some(rho) if rho.par_iter().all(|x| x.is_finite() && *x > 0.0) => rho.into(),
         _ => {
             let h: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
                 (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
@@ -338,22 +357,22 @@ pub fn prepare(
     let j = ac.mass.tensor();
     let vv = v.value;
     // The outputs are written over the smoothed signals they are made from (each sample's
-    // outputs come from that sample's inputs alone): no new time histories but qbar.
+    // outputs come from that sample's inputs alone): no new time histories but CL, CD, CY.
     let (mut alpha_v, mut alpha_d) = (alpha.value, alpha.derivative);
     let beta_v = beta.value;
     let (mut p_v, mut p_d) = (p.value, p.derivative);
     let (mut q_v, mut q_d) = (q.value, q.derivative);
     let (mut r_v, mut r_d) = (r.value, r.derivative);
     let (ax, ay, az) = (log.col("ax"), log.col("ay"), log.col("az"));
-    let [mut de_l, mut de_r, dr, thr] = surf;
-    let [mut mde_l, mut mde_r, mdr, mthr] = msurf;
-    let mut qbar = vec![0.0; n];
+    // The averaged surfaces are means of these: finite where they are.
+    let surfaces_finite = surf.iter().all(|c| all_finite(c));
+    let [de_sym, de_asy, dr, thr] = surf;
+    let [mde_sym, mde_asy, mdr, mthr] = msurf;
     let (mut cl, mut cd, mut cy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     const CH: usize = 1 << 14;
     let any_nan = {
         // Per chunk: alpha, p, q, r (becoming p_hat, q_hat, r_hat), alpha_dot (becoming
-        // alpha_dot_hat), p_dot, q_dot, r_dot (becoming Cl, Cm, Cn), de_l, de_r (becoming
-        // de_sym, de_asy) at the samples and averaged, qbar, CL, CD, CY.
+        // alpha_dot_hat), p_dot, q_dot, r_dot (becoming Cl, Cm, Cn), CL, CD, CY.
         let mut groups: Vec<Vec<&mut [f64]>> = (0..n.div_ceil(CH)).map(|_| Vec::new()).collect();
         let outs = [
             &mut alpha_v,
@@ -364,11 +383,6 @@ pub fn prepare(
             &mut p_d,
             &mut q_d,
             &mut r_d,
-            &mut de_l,
-            &mut de_r,
-            &mut mde_l,
-            &mut mde_r,
-            &mut qbar,
             &mut cl,
             &mut cd,
             &mut cy,
@@ -378,30 +392,33 @@ pub fn prepare(
                 g.push(c);
             }
         }
-        let (vv, rho, thr, dr, beta_v) = (&vv, &rho, &thr, &dr, &beta_v);
+        let (vv, rho, thr, beta_v) = (&vv, &rho, &thr, &beta_v);
+        let (inv_b, inv_c) = (1.0 / g.b, 1.0 / g.c);
         groups
             .into_par_iter()
             .enumerate()
             .map(|(ci, mut o)| {
                 let start = ci * CH;
-                let [a_o, p_o, q_o, r_o, ad_o, pd_o, qd_o, rd_o, dl_o, dr_o, mdl_o, mdr_o, qb_o, cl_o, cd_o, cy_o] =
-                    &mut o[..]
+                let [a_o, p_o, q_o, r_o, ad_o, pd_o, qd_o, rd_o, cl_o, cd_o, cy_o] = &mut o[..]
                 else {
-                    unreachable!("16 outputs per chunk")
+                    unreachable!("11 outputs per chunk")
                 };
-                // Every input reaches an output, so a NaN anywhere shows in them.
+                // Every input reaches an output, so a NaN anywhere shows in them (the surfaces
+                // are checked where they are built).
                 let mut nan = false;
                 for li in 0..a_o.len() {
                     let i = start + li;
                     let vi = vv[i].max(0.1);
                     let a = a_o[li];
                     let qb = 0.5 * rho[i] * vi * vi;
-                    let kb = g.b / (2.0 * vi);
-                    let kc = g.c / (2.0 * vi);
+                    // Two divisions per sample: 1/(2V) and 1/(qbar S).
+                    let half_inv_v = 0.5 / vi;
+                    let (kb, kc) = (g.b * half_inv_v, g.c * half_inv_v);
                     let qs = qb * g.s;
+                    let inv_qs = 1.0 / qs;
                     let thrust = ac.propulsion.thrust(thr[i], vi);
-                    let fx = (m * ax[i] - thrust) / qs;
-                    let fz = m * az[i] / qs;
+                    let fx = (m * ax[i] - thrust) * inv_qs;
+                    let fz = m * az[i] * inv_qs;
                     let (sa, ca) = a.sin_cos();
                     let w = Vector3::new(p_o[li], q_o[li], r_o[li]);
                     let wdot = Vector3::new(pd_o[li], qd_o[li], rd_o[li]);
@@ -411,42 +428,34 @@ pub fn prepare(
                     q_o[li] = w.y * kc;
                     r_o[li] = w.z * kb;
                     ad_o[li] *= kc;
-                    let (l, r) = (dl_o[li], dr_o[li]);
-                    dl_o[li] = 0.5 * (l + r);
-                    dr_o[li] = 0.5 * (l - r);
-                    // The moment equations see the surfaces averaged over the sample interval.
-                    let (l, r) = (mdl_o[li], mdr_o[li]);
-                    mdl_o[li] = 0.5 * (l + r);
-                    mdr_o[li] = 0.5 * (l - r);
                     // Coefficients.
                     cl_o[li] = fx * sa - fz * ca;
                     cd_o[li] = -fx * ca - fz * sa;
-                    cy_o[li] = m * ay[i] / qs;
-                    pd_o[li] = mom.x / (qs * g.b);
-                    qd_o[li] = mom.y / (qs * g.c);
-                    rd_o[li] = mom.z / (qs * g.b);
-                    qb_o[li] = qb;
+                    cy_o[li] = m * ay[i] * inv_qs;
+                    pd_o[li] = mom.x * inv_qs * inv_b;
+                    qd_o[li] = mom.y * inv_qs * inv_c;
+                    rd_o[li] = mom.z * inv_qs * inv_b;
                     nan |= (cl_o[li] + cd_o[li] + cy_o[li] + pd_o[li] + qd_o[li] + rd_o[li])
                         .is_nan()
-                        || (a + beta_v[i] + ad_o[li] + dl_o[li] + dr_o[li] + dr[i]).is_nan()
-                        || (mdl_o[li] + mdr_o[li]).is_nan();
+                        || (a + beta_v[i] + ad_o[li]).is_nan();
                 }
                 nan
             })
             .reduce(|| false, |a, b| a || b)
     };
-    if any_nan {
+    if any_nan || !surfaces_finite {
         return Err(nan_error());
     }
     Ok(Prepared {
         source: file,
-        t: t.to_vec(),
+        t: t_copy,
         dt,
-        regressors: vec![alpha_v, beta_v, p_v, q_v, r_v, alpha_d, de_l, de_r, dr, thr],
-        moment_surfaces: vec![mde_l, mde_r, mdr, mthr],
+        regressors: vec![
+            alpha_v, beta_v, p_v, q_v, r_v, alpha_d, de_sym, de_asy, dr, thr,
+        ],
+        moment_surfaces: vec![mde_sym, mde_asy, mdr, mthr],
         coefficients: vec![cl, cd, cy, p_d, q_d, r_d],
         v: vv,
-        qbar,
         channels,
     })
 }
@@ -518,7 +527,7 @@ mod tests {
             warnings: Vec::new(),
         };
         for between in [Between::Linear, Between::Hold, Between::Next] {
-            let [a, ..] = surface_regressors_direct(&log, between, true);
+            let (at, mean) = surface_regressors_direct(&log, between);
             for k in 0..n {
                 let (p, q) = (s[k.saturating_sub(1)], s[(k + 1).min(n - 1)]);
                 let want = match between {
@@ -526,9 +535,15 @@ mod tests {
                     Between::Hold => 0.5 * (p + s[k]),
                     Between::Next => 0.5 * (s[k] + q),
                 };
-                assert!((a[k] - want).abs() < 1e-15, "{between:?} {k}");
+                // de_sym = de_l = de_r here, de_asy = 0; dr and thr the signal itself.
+                for c in [0, 2, 3] {
+                    assert!((mean[c][k] - want).abs() < 1e-15, "{between:?} {c} {k}");
+                }
+                assert_eq!(mean[1][k], 0.0);
             }
-            assert_eq!(surface_regressors_direct(&log, between, false)[0], s);
+            assert_eq!(at[0], s);
+            assert_eq!(at[2], s);
+            assert!(at[1].iter().all(|v| *v == 0.0));
         }
     }
 }

@@ -16,9 +16,9 @@
 //! [`super::regression::least_squares_materialized`], which applies the same rules.
 
 use super::regression::{
-    add_vec, block_rule, block_unit, dot, lag_dots, lag_grid, lag_products,
-    least_squares_materialized, residuals, scaled_condition, LsFit, Prior, CHUNK, COND_DIRECT,
-    LOOK,
+    add_vec, block_rule, block_unit, dot, dots_add, lag_dots, lag_grid, lag_products,
+    least_squares_materialized, residual_into, residuals, scaled_condition, LsFit, Prior, CHUNK,
+    COND_DIRECT, LOOK,
 };
 use crate::model::term::ipow;
 use nalgebra::{DMatrix, DVector};
@@ -120,8 +120,9 @@ fn first_pass(bases: &[&[f64]], ys: &[&[f64]], specs: &[&FitSpec], n: usize) -> 
                     let mut cols = columns(spec, bases, a, m, buf);
                     cols.push(y);
                     for r in 0..w {
-                        for q in r..w {
-                            acc[r * w + q] += dot(cols[r], cols[q]);
+                        for q0 in (r..w).step_by(8) {
+                            let q1 = (q0 + 8).min(w);
+                            dots_add(cols[r], &cols[q0..q1], &mut acc[r * w + q0..r * w + q1]);
                         }
                     }
                     let (mut d1, mut d2) = ([0.0; 4], [0.0; 4]);
@@ -307,12 +308,7 @@ fn second_pass(
                     let p = spec.cols.len();
                     let cols = columns(spec, bases, a, m, buf);
                     let r = &mut res[f * len + a - s..f * len + a - s + m];
-                    r.copy_from_slice(&ys[spec.y][a..a + m]);
-                    for (x, t) in cols.iter().zip(&sol.theta) {
-                        for (ri, xi) in r.iter_mut().zip(x.iter()) {
-                            *ri -= t * xi;
-                        }
-                    }
+                    residual_into(&ys[spec.y][a..a + m], &cols, &sol.theta, r);
                     // Rows of this chunk: the scores of each unit block, and sum r^2.
                     if inside > 0 {
                         let r = &r[..inside];

@@ -130,6 +130,119 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// out[q] += a . bs[q] for up to eight columns bs of a's length: one load of a serves them all
+/// (AVX2 and FMA where the processor has them, detected at run time; else [`dot`]).
+pub(crate) fn dots_add(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
+    assert!(bs.len() <= 8 && out.len() >= bs.len());
+    assert!(bs.iter().all(|b| b.len() == a.len()));
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the features are present; every column has a's length (asserted).
+        unsafe { dots_add_avx2(a, bs, out) };
+        return;
+    }
+    for (o, b) in out.iter_mut().zip(bs) {
+        *o += dot(a, b);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dots_add_avx2(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
+    // SAFETY (all): the caller's guarantees, passed on; a fixed count per instance keeps the
+    // accumulators in registers.
+    unsafe {
+        match bs.len() {
+            0 => {}
+            1 => dots_fixed::<1>(a, bs, out),
+            2 => dots_fixed::<2>(a, bs, out),
+            3 => dots_fixed::<3>(a, bs, out),
+            4 => dots_fixed::<4>(a, bs, out),
+            5 => dots_fixed::<5>(a, bs, out),
+            6 => dots_fixed::<6>(a, bs, out),
+            7 => dots_fixed::<7>(a, bs, out),
+            _ => dots_fixed::<8>(a, bs, out),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dots_fixed<const Q: usize>(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n = a.len();
+    let ptrs: [*const f64; Q] = std::array::from_fn(|l| bs[l].as_ptr());
+    let pa = a.as_ptr();
+    let mut acc = [_mm256_setzero_pd(); Q];
+    let mut i = 0;
+    while i + 4 <= n {
+        // SAFETY: i + 3 < n = the length of a and of every column.
+        unsafe {
+            let x = _mm256_loadu_pd(pa.add(i));
+            for l in 0..Q {
+                acc[l] = _mm256_fmadd_pd(x, _mm256_loadu_pd(ptrs[l].add(i)), acc[l]);
+            }
+        }
+        i += 4;
+    }
+    for l in 0..Q {
+        let mut lanes = [0.0f64; 4];
+        // SAFETY: four doubles into a four-double array.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc[l]) };
+        let mut s = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
+        for j in i..n {
+            s += a[j] * bs[l][j];
+        }
+        out[l] += s;
+    }
+}
+
+/// r = y - sum_j theta_j x_j in one sweep (AVX2 and FMA where the processor has them).
+pub(crate) fn residual_into(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
+    let n = r.len();
+    assert!(y.len() == n && cols.iter().all(|c| c.len() == n) && theta.len() >= cols.len());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the features are present; all slices have r's length (asserted).
+        unsafe { residual_avx2(y, cols, theta, r) };
+        return;
+    }
+    r.copy_from_slice(y);
+    for (x, t) in cols.iter().zip(theta) {
+        for (ri, xi) in r.iter_mut().zip(x.iter()) {
+            *ri -= t * xi;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residual_avx2(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n = r.len();
+    let pr = r.as_mut_ptr();
+    let py = y.as_ptr();
+    let mut i = 0;
+    while i + 4 <= n {
+        // SAFETY: i + 3 < n = every slice's length.
+        unsafe {
+            let mut v = _mm256_loadu_pd(py.add(i));
+            for (x, t) in cols.iter().zip(theta) {
+                v = _mm256_fnmadd_pd(_mm256_set1_pd(*t), _mm256_loadu_pd(x.as_ptr().add(i)), v);
+            }
+            _mm256_storeu_pd(pr.add(i), v);
+        }
+        i += 4;
+    }
+    for j in i..n {
+        let mut v = y[j];
+        for (x, t) in cols.iter().zip(theta) {
+            v = (-t).mul_add(x[j], v);
+        }
+        r[j] = v;
+    }
+}
+
 /// out[l] = sum_{i < ms[l]} a[i] a[i + lags[l]] (a residual series against itself shifted),
 /// four lags per sweep over `a` with AVX2 and FMA where the processor has them (detected at
 /// run time): one load of a[i] serves the four products. An empty sum (ms[l] = 0) is 0.

@@ -294,13 +294,7 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
         .min(n);
     // Wiener gain 1 - floor / P_k, P_k = (prefix[hi] - prefix[lo]) / (hi - lo) the local mean
     // power (one division per bin); bins at the noise level carry no signal worth keeping.
-    for (k, bk) in b.iter_mut().enumerate().take(cutoff_k).skip(1) {
-        let half = (k / 8).max(4);
-        let lo = k.saturating_sub(half).max(1);
-        let hi = (k + half + 1).min(n);
-        let (sum, fw) = (prefix[hi] - prefix[lo], floor * (hi - lo) as f64);
-        *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
-    }
+    apply_gain(&mut b[..cutoff_k], &prefix, floor, n);
     b[cutoff_k..].fill(0.0);
     // Synthesis: value S_i = sum b_k sin(pi k i / n), derivative C_i = sum b_k (pi k / T)
     // cos(pi k i / n), plus the end-point line and its slope.
@@ -326,6 +320,40 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
         derivative,
         cutoff_hz: cutoff_k as f64 / (2.0 * t_end),
         noise_sigma,
+    }
+}
+
+/// The Wiener gain of [`fourier_with`] applied to b[1..] (b[0] is left): per bin k the local
+/// mean power over lo..hi = k -+ max(4, k/8) (lo >= 1, hi <= n), gain 1 - fw/sum where the sum
+/// of the power exceeds 2 fw, fw = floor (hi - lo), else 0. From k = 32 on, the eight bins of
+/// each k/8 share one band half-width, so their band edges are two runs of consecutive prefix
+/// sums and the gains of the eight are computed side by side (the compiler vectorizes them):
+/// the same operations bin by bin.
+fn apply_gain(b: &mut [f64], prefix: &[f64], floor: f64, n: usize) {
+    let one = |k: usize, bk: &mut f64| {
+        let half = (k / 8).max(4);
+        let lo = k.saturating_sub(half).max(1);
+        let hi = (k + half + 1).min(n);
+        let (sum, fw) = (prefix[hi] - prefix[lo], floor * (hi - lo) as f64);
+        *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
+    };
+    let m = b.len();
+    let mut k = 1;
+    while k < m {
+        let half = k / 8;
+        if k % 8 == 0 && half >= 4 && k + 8 <= m && k + 8 + half <= n {
+            let fw = floor * (2 * half + 1) as f64;
+            let lo = &prefix[k - half..k - half + 8];
+            let hi = &prefix[k + half + 1..k + half + 9];
+            for ((bk, h), l) in b[k..k + 8].iter_mut().zip(hi).zip(lo) {
+                let sum = h - l;
+                *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
+            }
+            k += 8;
+        } else {
+            one(k, &mut b[k]);
+            k += 1;
+        }
     }
 }
 
@@ -736,6 +764,38 @@ mod tests {
         // Noise-free input comes back unchanged.
         let s0 = fourier(&truth, dt);
         assert!(rms(&s0.derivative, &dtruth) < 1e-3 * amp);
+    }
+
+    #[test]
+    fn blocked_gain_matches_the_bin_by_bin_one() {
+        // Power prefix sums of a decaying spectrum with noise; every cutoff near the block
+        // edges and the top of the band.
+        let n = 5000;
+        let e = noise(n, 1.0, 9);
+        let mut prefix = vec![0.0; n + 1];
+        for k in 1..n {
+            let bk = e[k] * 1e-3 + (-(k as f64) / 400.0).exp();
+            prefix[k + 1] = prefix[k] + bk * bk;
+        }
+        let floor = 1e-4;
+        for cut in [1, 2, 31, 32, 33, 40, 41, 47, 48, 1000, 4990, 4999, 5000] {
+            let b0: Vec<f64> = (0..cut).map(|k| 1.0 + k as f64).collect();
+            let mut fast = b0.clone();
+            apply_gain(&mut fast, &prefix, floor, n);
+            let mut plain = b0.clone();
+            for (k, bk) in plain.iter_mut().enumerate().skip(1) {
+                let half = (k / 8).max(4);
+                let lo = k.saturating_sub(half).max(1);
+                let hi = (k + half + 1).min(n);
+                let (sum, fw) = (prefix[hi] - prefix[lo], floor * (hi - lo) as f64);
+                *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
+            }
+            assert_eq!(fast, plain, "cutoff {cut}");
+            // Both branches of the gain are taken in the long cutoffs.
+            if cut >= 4990 {
+                assert!(fast.contains(&0.0) && fast[1000] != 0.0);
+            }
+        }
     }
 
     #[test]
