@@ -159,24 +159,34 @@ type Columns<'a> = Vec<Cow<'a, [f64]>>;
 /// The base columns of the joint passes over all logs (a single log's own time histories,
 /// several logs' stacked): the regressors as the force equations see them
 /// ([`Regressor::index`] order), then the moment equations' averaged surfaces; and the six
-/// measured coefficients.
-fn stacked(data: &[Prepared]) -> (Columns<'_>, Columns<'_>) {
-    let stack = |get: &dyn Fn(&Prepared) -> &[f64]| -> Cow<'_, [f64]> {
+/// measured coefficients. Only the columns `specs` use are stacked (the rest are empty).
+fn stacked<'a>(data: &'a [Prepared], specs: &[FitSpec]) -> (Columns<'a>, Columns<'a>) {
+    let stack = |used: bool, get: &dyn Fn(&'a Prepared) -> &'a [f64]| -> Cow<'a, [f64]> {
         match data {
+            _ if !used => Cow::Borrowed(&[]),
             [d] => Cow::Borrowed(get(d)),
             _ => Cow::Owned(data.iter().flat_map(|d| get(d).iter().copied()).collect()),
         }
     };
+    let base_used = |b: usize| {
+        specs
+            .iter()
+            .any(|s| s.cols.iter().flatten().any(|(i, _)| *i == b))
+    };
     let bases = (0..Regressor::COUNT)
-        .map(|i| stack(&|d: &Prepared| d.regressors[i].as_slice()))
-        .chain(
-            (0..Regressor::COUNT - FIRST_SURFACE)
-                .map(|i| stack(&|d: &Prepared| d.moment_surfaces[i].as_slice())),
-        )
+        .map(|i| stack(base_used(i), &|d| d.regressors[i].as_slice()))
+        .chain((0..Regressor::COUNT - FIRST_SURFACE).map(|i| {
+            stack(base_used(Regressor::COUNT + i), &|d| {
+                d.moment_surfaces[i].as_slice()
+            })
+        }))
         .collect();
     let ys = Coef::ALL
         .iter()
-        .map(|c| stack(&|d: &Prepared| d.coefficients[c.index()].as_slice()))
+        .map(|c| {
+            let used = specs.iter().any(|s| s.y == c.index());
+            stack(used, &|d| d.coefficients[c.index()].as_slice())
+        })
         .collect();
     (bases, ys)
 }
@@ -205,9 +215,6 @@ fn fit_jointly(
     jobs: &[(Coef, Vec<Monomial>)],
     priors: &[TermPrior],
 ) -> Vec<CoefFit> {
-    let (bases, ys) = stacked(data);
-    let bases: Vec<&[f64]> = bases.iter().map(|c| c.as_ref()).collect();
-    let ys: Vec<&[f64]> = ys.iter().map(|c| c.as_ref()).collect();
     let specs: Vec<FitSpec> = jobs
         .iter()
         .map(|(c, terms)| FitSpec {
@@ -217,6 +224,9 @@ fn fit_jointly(
             prior_scale: None,
         })
         .collect();
+    let (bases, ys) = stacked(data, &specs);
+    let bases: Vec<&[f64]> = bases.iter().map(|c| c.as_ref()).collect();
+    let ys: Vec<&[f64]> = ys.iter().map(|c| c.as_ref()).collect();
     fit_all(&bases, &ys, &specs)
         .into_iter()
         .zip(jobs)

@@ -467,12 +467,16 @@ fn materialize(spec: &FitSpec, bases: &[&[f64]], n: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The fits of `specs` over the samples of `bases` and `ys` (all of one length).
+/// The fits of `specs` over the samples of `bases` and `ys` (the columns the fits use all of
+/// one length; unused ones may be empty).
 pub fn fit_all(bases: &[&[f64]], ys: &[&[f64]], specs: &[FitSpec]) -> Vec<LsFit> {
-    let n = ys.first().map_or(0, |y| y.len());
+    let n = specs.first().map_or(0, |s| ys[s.y].len());
     assert!(
-        bases.iter().chain(ys).all(|c| c.len() == n),
-        "columns of one length"
+        specs
+            .iter()
+            .all(|s| ys[s.y].len() == n
+                && s.cols.iter().flatten().all(|(b, _)| bases[*b].len() == n)),
+        "the columns the fits use are of one length"
     );
     let finish_materialized = |spec: &FitSpec| {
         let cols = materialize(spec, bases, n);
