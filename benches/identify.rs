@@ -5,10 +5,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use mavid::atmosphere::Atmosphere;
 use mavid::ident::data::{prepare, surface_regressors, InputModel, Smoother};
-use mavid::ident::equation_error::{identify, measured, term_column};
-use mavid::ident::regression::least_squares;
+use mavid::ident::equation_error::identify;
 use mavid::ingest::{FlightLog, Table};
-use mavid::model::{Aircraft, Coef};
+use mavid::model::Aircraft;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
@@ -96,22 +95,7 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
     )
     .unwrap();
     let data = std::slice::from_ref(&d);
-    let prepared: Vec<(Vec<f64>, Vec<Vec<f64>>)> = Coef::ALL
-        .iter()
-        .map(|&c| {
-            let x = truth
-                .terms_of(c)
-                .map(|t| term_column(data, c, &t.term))
-                .collect();
-            (measured(data, c), x)
-        })
-        .collect();
-    let ls = best_ms(|| {
-        prepared
-            .iter()
-            .map(|(y, x)| least_squares(x, y, &[]).r2)
-            .sum::<f64>()
-    });
+    let ls = best_ms(|| identify(truth, data, &[]).len());
     let total = best_ms(|| {
         let d = prepare(
             truth,
@@ -132,7 +116,7 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
     println!("  the six channels, one thread        {six:9.1}");
     println!("  surface regressors (both)           {surf:9.1}");
     println!("  prepare (all of the above + rest)   {prep:9.1}");
-    println!("  six least-squares fits with sigmas  {ls:9.1}");
+    println!("  six least-squares fits with sigmas  {ls:9.1}  (joint passes)");
     println!("  total (prepare + identify)          {total:9.1}");
 }
 
