@@ -16,9 +16,9 @@
 //! [`super::regression::least_squares_materialized`], which applies the same rules.
 
 use super::regression::{
-    add_vec, block_rule, block_unit, dot, dots_add, lag_dots, lag_grid, lag_products,
-    least_squares_materialized, residual_into, residuals, scaled_condition, LsFit, Prior, CHUNK,
-    COND_DIRECT, LOOK,
+    add_vec, block_from_near, block_unit, dot, dots_add, lag_dots, lag_grid,
+    least_squares_materialized, middle_from_scores, residual_into, residuals, scaled_condition,
+    unit_scores, LsFit, Prior, CHUNK, COND_DIRECT, LOOK,
 };
 use crate::model::term::ipow;
 use nalgebra::{DMatrix, DVector};
@@ -89,10 +89,40 @@ fn columns<'a>(
 
 /// What the first pass gives one fit: the upper triangle of [X y]^T [X y] ((p + 1)^2, row
 /// major) and the sums of y - y_0 and its square (for the total sum of squares).
-struct Moments {
+pub(crate) struct Moments {
     g: Vec<f64>,
     dy: f64,
     dy2: f64,
+}
+
+impl Moments {
+    /// X^T X, X^T y and y^T y of a fit with p columns.
+    fn split(&self, p: usize) -> (DMatrix<f64>, Vec<f64>, f64) {
+        let w = p + 1;
+        let xtx = DMatrix::from_fn(p, p, |r, q| self.g[r.min(q) * w + r.max(q)]);
+        let xty = (0..p).map(|r| self.g[r * w + p]).collect();
+        (xtx, xty, self.g[p * w + p])
+    }
+
+    /// sum (y_i - mean y)^2 of n samples, from the sums of y - y_0 (well conditioned).
+    fn tss(&self, n: usize) -> f64 {
+        (self.dy2 - self.dy * self.dy / n.max(1) as f64).max(0.0)
+    }
+}
+
+/// The first pass on stored columns: X^T X, X^T y, y^T y and the total sum of squares of y
+/// (what [`super::regression::gram`] and the materialized fits use).
+pub(crate) fn gram_of(cols: &[&[f64]], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64, f64) {
+    let spec = FitSpec {
+        y: 0,
+        cols: (0..cols.len()).map(|j| vec![(j, 1)]).collect(),
+        priors: Vec::new(),
+        prior_scale: None,
+    };
+    let n = y.len();
+    let mo = first_pass(cols, &[y], &[&spec], n).pop().expect("one fit");
+    let (xtx, xty, yty) = mo.split(cols.len());
+    (xtx, xty, yty, mo.tss(n))
 }
 
 /// First pass: the moments of every fit, chunks in parallel, summed in chunk order (the same
@@ -190,10 +220,7 @@ struct Solved {
 /// cannot be had from the moments without cancellation.
 fn solve(spec: &FitSpec, mo: &Moments, n: usize) -> Option<Solved> {
     let p = spec.cols.len();
-    let w = p + 1;
-    let xtx = DMatrix::from_fn(p, p, |r, q| mo.g[r.min(q) * w + r.max(q)]);
-    let xty: Vec<f64> = (0..p).map(|r| mo.g[r * w + p]).collect();
-    let yty = mo.g[p * w + p];
+    let (xtx, xty, yty) = mo.split(p);
     let d: Vec<f64> = (0..p)
         .map(|j| xtx[(j, j)].sqrt().max(f64::MIN_POSITIVE))
         .collect();
@@ -251,7 +278,7 @@ fn solve(spec: &FitSpec, mo: &Moments, n: usize) -> Option<Solved> {
         s2_0,
         condition,
         xtx,
-        tss: (mo.dy2 - mo.dy * mo.dy / n as f64).max(0.0),
+        tss: mo.tss(n),
     })
 }
 
@@ -348,109 +375,6 @@ fn second_pass(
             }
         })
         .collect()
-}
-
-/// Scores of the unit blocks of `r`: out[k p + j] = sum over block k of x_j r, and their sums
-/// added to `xtr` (the last block may be short). With AVX2 and FMA for 16-sample units where
-/// the processor has them (detected at run time).
-fn unit_scores(cols: &[&[f64]], r: &[f64], unit: usize, out: &mut [f64], xtr: &mut [f64]) {
-    let p = cols.len();
-    let full = if unit == 16 { r.len() / 16 } else { 0 };
-    #[cfg(target_arch = "x86_64")]
-    if full > 0
-        && std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        // SAFETY: the features the function is compiled for are present; every column and
-        // `out` cover the blocks it reads and writes.
-        unsafe { unit_scores_16_avx2(cols, r, full, out) };
-    } else {
-        unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
-    // The rest (other units, or the short last block).
-    let done = 16 * full;
-    if done < r.len() {
-        let tail: Vec<&[f64]> = cols.iter().map(|x| &x[done..r.len()]).collect();
-        unit_scores_plain(&tail, &r[done..], unit, &mut out[full * p..]);
-    }
-    for u in out.chunks_exact(p.max(1)) {
-        for (x, v) in xtr.iter_mut().zip(u) {
-            *x += v;
-        }
-    }
-}
-
-fn unit_scores_plain(cols: &[&[f64]], r: &[f64], unit: usize, out: &mut [f64]) {
-    let p = cols.len();
-    for (k, rb) in r.chunks(unit).enumerate() {
-        let o = k * unit;
-        for (j, x) in cols.iter().enumerate() {
-            out[k * p + j] = x[o..o + rb.len()].iter().zip(rb).map(|(u, v)| u * v).sum();
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn unit_scores_16_avx2(cols: &[&[f64]], r: &[f64], blocks: usize, out: &mut [f64]) {
-    use std::arch::x86_64::*;
-    let p = cols.len();
-    assert!(r.len() >= 16 * blocks && out.len() >= p * blocks);
-    assert!(cols.iter().all(|x| x.len() >= 16 * blocks));
-    let rp = r.as_ptr();
-    for k in 0..blocks {
-        let o = 16 * k;
-        // SAFETY (all loads and stores): o + 15 < 16 blocks <= the lengths asserted above.
-        let rv = unsafe {
-            [
-                _mm256_loadu_pd(rp.add(o)),
-                _mm256_loadu_pd(rp.add(o + 4)),
-                _mm256_loadu_pd(rp.add(o + 8)),
-                _mm256_loadu_pd(rp.add(o + 12)),
-            ]
-        };
-        for (j, x) in cols.iter().enumerate() {
-            let xp = x.as_ptr();
-            let v = unsafe {
-                let a = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o)), rv[0]);
-                let b = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o + 4)), rv[1]);
-                let a = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 8)), rv[2], a);
-                let b = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 12)), rv[3], b);
-                _mm256_add_pd(a, b)
-            };
-            let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
-            let sum = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
-            out[k * p + j] = sum;
-        }
-    }
-}
-
-/// Batch-means middle matrix sum_b g_b g_b^T from the unit-block scores (`block` a multiple
-/// of the unit): g_b sums the scores of the unit blocks in block b.
-fn middle_from_scores(scores: &[f64], p: usize, per: usize) -> DMatrix<f64> {
-    let mut m = DMatrix::<f64>::zeros(p, p);
-    let mut g = vec![0.0; p];
-    for blk in scores.chunks(per * p) {
-        g.fill(0.0);
-        for u in blk.chunks_exact(p) {
-            for (gj, uj) in g.iter_mut().zip(u) {
-                *gj += uj;
-            }
-        }
-        for a in 0..p {
-            for c in a..p {
-                m[(a, c)] += g[a] * g[c];
-            }
-        }
-    }
-    for a in 0..p {
-        for c in 0..a {
-            m[(a, c)] = m[(c, a)];
-        }
-    }
-    m
 }
 
 /// The columns of `spec` over all samples (for the materialized finish).
@@ -562,24 +486,14 @@ fn finish(
     // Block of the batch means: from the lags of the pass, or (correlation longer than they
     // reach) the rest of the grid on the materialized residuals.
     let r0 = sums.rss;
-    let cap = n / 20;
     let block = if r0 > 0.0 {
         let rho: Vec<(usize, f64)> = lags
             .iter()
             .zip(&sums.lags)
             .map(|(&k, v)| (k, v / r0))
             .collect();
-        block_rule(n, &rho, cap <= LOOK).unwrap_or_else(|| {
-            let cols = materialize(spec, bases, n);
-            let res = residuals(&cols, ys[spec.y], &sol.theta);
-            let far: Vec<usize> = lag_grid(cap).into_iter().filter(|&k| k > LOOK).collect();
-            let more: Vec<(usize, f64)> = far
-                .iter()
-                .zip(lag_products(&res, &far))
-                .map(|(&k, v)| (k, v / r0))
-                .collect();
-            let all: Vec<(usize, f64)> = rho.into_iter().chain(more).collect();
-            block_rule(n, &all, true).expect("the whole grid decides")
+        block_from_near(n, rho, r0, || {
+            residuals(&materialize(spec, bases, n), ys[spec.y], &sol.theta).into()
         })
     } else {
         unit

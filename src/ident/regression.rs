@@ -361,7 +361,7 @@ pub(crate) fn least_squares_materialized<C: AsRef<[f64]> + Sync>(
     }
     let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
     let cols = cols.as_slice();
-    let (g, xty, _) = gram(cols, y);
+    let (g, xty, _, tss) = super::joint::gram_of(cols, y);
     let d: Vec<f64> = (0..p)
         .map(|j| g[(j, j)].sqrt().max(f64::MIN_POSITIVE))
         .collect();
@@ -416,7 +416,6 @@ pub(crate) fn least_squares_materialized<C: AsRef<[f64]> + Sync>(
         }
     };
     let s2 = rss / dof;
-    let tss = total_sum_of_squares(y);
     let r2 = if tss > 0.0 { 1.0 - rss / tss } else { 1.0 };
     let cov_white = &dinv * s2;
     // Coloured residuals: Cov = D (sum_i sum_j x_i R_vv(i-j) x_j^T) D (K&M eq. 5.87). The
@@ -465,30 +464,6 @@ fn par_dot(a: &[f64], b: &[f64]) -> f64 {
         .map(|(x, y)| dot(x, y))
         .collect();
     parts.iter().sum()
-}
-
-/// sum (y_i - mean y)^2 in one pass: sums of y - y_0 and its square in parallel chunks
-/// (the shift by the first value keeps the difference of the two well conditioned).
-fn total_sum_of_squares(y: &[f64]) -> f64 {
-    use rayon::prelude::*;
-    let Some(&y0) = y.first() else {
-        return 0.0;
-    };
-    let (s1, s2) = y
-        .par_chunks(CHUNK)
-        .map(|c| {
-            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
-            for (k, v) in c.iter().enumerate() {
-                let d = v - y0;
-                a[k % 4] += d;
-                b[k % 4] += d * d;
-            }
-            (a.iter().sum::<f64>(), b.iter().sum::<f64>())
-        })
-        .collect::<Vec<(f64, f64)>>()
-        .into_iter()
-        .fold((0.0, 0.0), |(a, b), (c, d)| (a + c, b + d));
-    (s2 - s1 * s1 / y.len() as f64).max(0.0)
 }
 
 /// Sum of f(i) over 0..n in parallel chunks (each chunk summed in order).
@@ -590,12 +565,15 @@ fn residual_pass(
         .map(|(c, out)| {
             let start = c * CHUNK;
             let end = start + out.len();
-            if let Some(y) = y {
-                out.copy_from_slice(&y[start..end]);
-            }
-            for (col, t) in cols.iter().zip(theta) {
-                for (o, x) in out.iter_mut().zip(&col[start..end]) {
-                    *o -= t * x;
+            let part: Vec<&[f64]> = cols.iter().map(|c| &c[start..end]).collect();
+            match y {
+                Some(y) => residual_into(&y[start..end], &part, theta, out),
+                None => {
+                    for (col, t) in part.iter().zip(theta) {
+                        for (o, x) in out.iter_mut().zip(col.iter()) {
+                            *o -= t * x;
+                        }
+                    }
                 }
             }
             let mut acc = vec![0.0; p + 1];
@@ -614,52 +592,135 @@ fn residual_pass(
     (acc[..p].to_vec(), rss)
 }
 
-/// Batch-means middle matrix sum_b g_b g_b^T, g_b = sum_{i in block b} x_i v_i, blocks in
-/// parallel: per work item the block sums of each column (G, blocks x p), then G^T G by dot
-/// products, which stays cheap however short the blocks are.
+/// Batch-means middle matrix sum_b g_b g_b^T, g_b = sum_{i in block b} x_i v_i: the scores of
+/// every unit block (chunks in parallel), then their sums per block, as the joint passes do.
 fn batch_means(cols: &[&[f64]], res: &[f64], block: usize) -> DMatrix<f64> {
     use rayon::prelude::*;
     let p = cols.len();
     let n = res.len();
-    let nb = n.div_ceil(block);
-    // Several blocks per work item so that short blocks do not drown in scheduling.
-    let per = (CHUNK / block).max(1);
-    let acc = (0..nb.div_ceil(per))
-        .into_par_iter()
-        .map(|w| {
-            let (b0, b1) = (w * per, ((w + 1) * per).min(nb));
-            let nbl = b1 - b0;
-            let mut g = vec![0.0; p * nbl];
-            for (ga, col) in g.chunks_exact_mut(nbl).zip(cols) {
-                if block == 1 {
-                    for ((o, x), v) in ga.iter_mut().zip(&col[b0..b1]).zip(&res[b0..b1]) {
-                        *o = x * v;
-                    }
-                } else {
-                    for (k, o) in ga.iter_mut().enumerate() {
-                        let s = (b0 + k) * block;
-                        let e = (s + block).min(n);
-                        *o = if block >= 32 {
-                            dot(&col[s..e], &res[s..e])
-                        } else {
-                            col[s..e].iter().zip(&res[s..e]).map(|(x, v)| x * v).sum()
-                        };
-                    }
-                }
+    let unit = match block_unit(n) {
+        u if block.is_multiple_of(u) => u,
+        _ => 1,
+    };
+    let mut scores = vec![0.0; n.div_ceil(unit) * p];
+    scores
+        .par_chunks_mut((CHUNK / unit * p).max(1))
+        .enumerate()
+        .for_each(|(c, out)| {
+            let (s, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let part: Vec<&[f64]> = cols.iter().map(|x| &x[s..e]).collect();
+            unit_scores(&part, &res[s..e], unit, out, &mut vec![0.0; p]);
+        });
+    middle_from_scores(&scores, p, block / unit)
+}
+
+/// Scores of the unit blocks of `r`: out[k p + j] = sum over block k of x_j r, and their sums
+/// added to `xtr` (the last block may be short). With AVX2 and FMA for 16-sample units where
+/// the processor has them (detected at run time).
+pub(crate) fn unit_scores(
+    cols: &[&[f64]],
+    r: &[f64],
+    unit: usize,
+    out: &mut [f64],
+    xtr: &mut [f64],
+) {
+    let p = cols.len();
+    let full = if unit == 16 { r.len() / 16 } else { 0 };
+    #[cfg(target_arch = "x86_64")]
+    if full > 0
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the features the function is compiled for are present; every column and
+        // `out` cover the blocks it reads and writes.
+        unsafe { unit_scores_16_avx2(cols, r, full, out) };
+    } else {
+        unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unit_scores_plain(cols, &r[..16 * full], 16, &mut out[..full * p]);
+    // The rest (other units, or the short last block).
+    let done = 16 * full;
+    if done < r.len() {
+        let tail: Vec<&[f64]> = cols.iter().map(|x| &x[done..r.len()]).collect();
+        unit_scores_plain(&tail, &r[done..], unit, &mut out[full * p..]);
+    }
+    for u in out.chunks_exact(p.max(1)) {
+        for (x, v) in xtr.iter_mut().zip(u) {
+            *x += v;
+        }
+    }
+}
+
+fn unit_scores_plain(cols: &[&[f64]], r: &[f64], unit: usize, out: &mut [f64]) {
+    let p = cols.len();
+    for (k, rb) in r.chunks(unit).enumerate() {
+        let o = k * unit;
+        for (j, x) in cols.iter().enumerate() {
+            out[k * p + j] = x[o..o + rb.len()].iter().zip(rb).map(|(u, v)| u * v).sum();
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn unit_scores_16_avx2(cols: &[&[f64]], r: &[f64], blocks: usize, out: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let p = cols.len();
+    assert!(r.len() >= 16 * blocks && out.len() >= p * blocks);
+    assert!(cols.iter().all(|x| x.len() >= 16 * blocks));
+    let rp = r.as_ptr();
+    for k in 0..blocks {
+        let o = 16 * k;
+        // SAFETY (all loads and stores): o + 15 < 16 blocks <= the lengths asserted above.
+        let rv = unsafe {
+            [
+                _mm256_loadu_pd(rp.add(o)),
+                _mm256_loadu_pd(rp.add(o + 4)),
+                _mm256_loadu_pd(rp.add(o + 8)),
+                _mm256_loadu_pd(rp.add(o + 12)),
+            ]
+        };
+        for (j, x) in cols.iter().enumerate() {
+            let xp = x.as_ptr();
+            let v = unsafe {
+                let a = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o)), rv[0]);
+                let b = _mm256_mul_pd(_mm256_loadu_pd(xp.add(o + 4)), rv[1]);
+                let a = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 8)), rv[2], a);
+                let b = _mm256_fmadd_pd(_mm256_loadu_pd(xp.add(o + 12)), rv[3], b);
+                _mm256_add_pd(a, b)
+            };
+            let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+            let sum = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+            out[k * p + j] = sum;
+        }
+    }
+}
+
+/// Batch-means middle matrix sum_b g_b g_b^T from the unit-block scores (`block` a multiple
+/// of the unit): g_b sums the scores of the unit blocks in block b.
+pub(crate) fn middle_from_scores(scores: &[f64], p: usize, per: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::<f64>::zeros(p, p);
+    let mut g = vec![0.0; p];
+    for blk in scores.chunks(per * p) {
+        g.fill(0.0);
+        for u in blk.chunks_exact(p) {
+            for (gj, uj) in g.iter_mut().zip(u) {
+                *gj += uj;
             }
-            // The upper triangle (the matrix is symmetric).
-            let mut m = vec![0.0; p * p];
-            for a in 0..p {
-                for c in a..p {
-                    m[a * p + c] = dot(&g[a * nbl..(a + 1) * nbl], &g[c * nbl..(c + 1) * nbl]);
-                }
+        }
+        for a in 0..p {
+            for c in a..p {
+                m[(a, c)] += g[a] * g[c];
             }
-            m
-        })
-        .collect::<Vec<Vec<f64>>>()
-        .into_iter()
-        .fold(vec![0.0; p * p], add_vec);
-    DMatrix::from_fn(p, p, |a, c| acc[a.min(c) * p + a.max(c)])
+        }
+    }
+    for a in 0..p {
+        for c in 0..a {
+            m[(a, c)] = m[(c, a)];
+        }
+    }
+    m
 }
 
 /// 2-norm condition number from a column-scaled Gram matrix.
@@ -786,20 +847,32 @@ fn correlation_block(res: &[f64], r0: f64) -> usize {
     if n < 40 || r0 == 0.0 {
         return block_unit(n);
     }
-    let cap = n / 20;
-    let grid = lag_grid(cap);
-    let (near, far): (Vec<usize>, Vec<usize>) = grid.iter().partition(|&&k| k <= LOOK);
-    let mut rho: Vec<(usize, f64)> = near
+    let near = lag_grid((n / 20).min(LOOK));
+    let rho: Vec<(usize, f64)> = near
         .iter()
         .zip(lag_products(res, &near))
         .map(|(&k, v)| (k, v / r0))
         .collect();
+    block_from_near(n, rho, r0, || res.into())
+}
+
+/// [`block_rule`] from the autocorrelation at the grid lags to `LOOK` (`rho`), and if those do
+/// not decide, the rest of the grid on the residuals `res` gives (computed only then; `r0`
+/// their sum of squares).
+pub(crate) fn block_from_near<'r>(
+    n: usize,
+    mut rho: Vec<(usize, f64)>,
+    r0: f64,
+    res: impl FnOnce() -> std::borrow::Cow<'r, [f64]>,
+) -> usize {
+    let far: Vec<usize> = lag_grid(n / 20).into_iter().filter(|&k| k > LOOK).collect();
     if let Some(b) = block_rule(n, &rho, far.is_empty()) {
         return b;
     }
+    let res = res();
     rho.extend(
         far.iter()
-            .zip(lag_products(res, &far))
+            .zip(lag_products(&res, &far))
             .map(|(&k, v)| (k, v / r0)),
     );
     block_rule(n, &rho, true).expect("the whole grid decides")
@@ -906,33 +979,12 @@ pub struct BoundedFit {
     pub unconstrained: LsFit,
 }
 
-/// Gram matrix [X y]^T [X y] in one pass over the samples (parallel chunks, each chunk's
-/// column-pair products summed while it is in cache): X^T X (p x p), X^T y and y^T y.
+/// Gram matrix [X y]^T [X y] in one pass over the samples (the first joint pass,
+/// [`super::joint::gram_of`]): X^T X (p x p), X^T y and y^T y.
 pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
-    use rayon::prelude::*;
-    let p = cols.len();
-    let n = y.len();
-    let w = p + 1;
-    let all: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).chain([y]).collect();
-    let acc = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-            let mut g = vec![0.0; w * w];
-            for r in 0..w {
-                let u = &all[r][a..b];
-                for s in r..w {
-                    g[r * w + s] = dot(u, &all[s][a..b]);
-                }
-            }
-            g
-        })
-        .collect::<Vec<Vec<f64>>>()
-        .into_iter()
-        .fold(vec![0.0; w * w], add_vec);
-    let xtx = DMatrix::from_fn(p, p, |r, s| acc[r.min(s) * w + r.max(s)]);
-    let xty = (0..p).map(|r| acc[r * w + p]).collect();
-    (xtx, xty, acc[p * w + p])
+    let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
+    let (xtx, xty, yty, _) = super::joint::gram_of(&cols, y);
+    (xtx, xty, yty)
 }
 
 /// Least squares with priors and bounds: minimises |X theta - y|^2 plus the prior penalty
