@@ -35,13 +35,13 @@ pub struct Smoothed {
     pub noise_sigma: f64,
 }
 
-/// A thread's transform input, spectrum and FFT scratch.
-type Work = (Vec<f64>, Vec<Complex<f64>>, Vec<Complex<f64>>);
+/// A thread's two transform inputs, spectrum and FFT scratch.
+type Work = (Vec<f64>, Vec<f64>, Vec<Complex<f64>>, Vec<Complex<f64>>);
 
 thread_local! {
     /// Work buffers of one thread, kept between calls (the transform input and spectrum).
     static WORK: RefCell<Work> =
-        const { RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
+        const { RefCell::new((Vec::new(), Vec::new(), Vec::new(), Vec::new())) };
     /// The sine series and its running power of [`fourier_with`], kept between calls.
     static SERIES: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
 }
@@ -85,96 +85,237 @@ impl SinePlan {
             .expect("buffers sized by the plan");
     }
 
-    /// One folded transform on this thread's work buffers: `fill` writes the length-n input
-    /// (and may return a by-product), then `read` gets the n/2 + 1 bins of its real FFT.
-    fn folded<T>(&self, fill: impl FnOnce(&mut [f64]) -> T, read: impl FnOnce(&[Complex<f64>], T)) {
+    /// This thread's work buffers, sized for this length: transform inputs y and y2 (n
+    /// each), spectrum (n/2 + 1 bins) and FFT scratch.
+    fn with_work<R>(&self, f: impl FnOnce(&mut Work) -> R) -> R {
         let n = self.n;
         WORK.with(|w| {
-            let (y, spec, scratch) = &mut *w.borrow_mut();
-            y.resize(n, 0.0);
-            spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
-            let extra = fill(y);
-            self.rfft(y, spec, scratch);
-            read(spec, extra);
+            let work = &mut *w.borrow_mut();
+            for y in [&mut work.0, &mut work.1] {
+                y.resize(n, 0.0);
+            }
+            work.2.resize(n / 2 + 1, Complex::new(0.0, 0.0));
+            f(work)
         })
     }
 
-    /// DST-I: out[k] = post(k, sum_{j=1}^{n-1} a(j) sin(pi k j / n)), k = 0..=n in that
-    /// order, through one real FFT of length n (Numerical Recipes' sinft): y_j = sin(pi j/n)
-    /// (a_j + a_{n-j}) + (a_j - a_{n-j}) / 2 has Y_k = sum y_j e^{-2 pi i j k / n} with
-    /// -Im Y_k = S_2k and Re Y_k = S_2k+1 - S_2k-1.
-    fn dst1(
-        &self,
-        a: impl Fn(usize) -> f64,
-        out: &mut [f64],
-        mut post: impl FnMut(usize, f64) -> f64,
-    ) {
-        let n = self.n;
-        self.folded(
-            |y| {
-                // j and n - j together (sin(pi j/n) is symmetric about n/2).
-                y[0] = 0.0;
-                for j in 1..n / 2 {
-                    let (u, v) = (a(j), a(n - j));
-                    let (sym, anti) = (self.sin[j] * (u + v), 0.5 * (u - v));
-                    y[j] = sym + anti;
-                    y[n - j] = sym - anti;
-                }
-                y[n / 2] = 2.0 * a(n / 2);
-            },
-            |spec, ()| {
-                out[0] = post(0, 0.0);
-                let mut odd = 0.5 * spec[0].re;
-                out[1] = post(1, odd);
-                for k in 1..n / 2 {
-                    out[2 * k] = post(2 * k, -spec[k].im);
-                    odd += spec[k].re;
-                    out[2 * k + 1] = post(2 * k + 1, odd);
-                }
-                out[n] = post(n, 0.0);
-            },
-        )
+    /// The DST-I pre-processing of Numerical Recipes' sinft applied to the detrended record
+    /// r_i = x_i - (x0 + rise i) (x continued past `n_rec` by point reflection about its last
+    /// sample): y_j = sin(pi j/n) (r_j + r_{n-j}) + (r_j - r_{n-j}) / 2, j = 1..n-1,
+    /// y_0 = 0, y_{n/2} = 2 r_{n/2}. Pairs j and n - j side by side; the few j whose partner
+    /// lies in the continuation are done first, one by one.
+    fn analysis_fold(&self, x: &[f64], n_rec: usize, x0: f64, rise: f64, y: &mut [f64]) {
+        let (n, h) = (self.n, self.n / 2);
+        let last = x[n_rec];
+        let xat = |i: usize| {
+            if i <= n_rec {
+                x[i]
+            } else {
+                2.0 * last - x[2 * n_rec - i]
+            }
+        };
+        let r = |i: usize| xat(i) - (x0 + rise * i as f64);
+        let (lo, hi) = y[..n].split_at_mut(h);
+        lo[0] = 0.0;
+        hi[0] = 2.0 * r(h);
+        // Partners n - j > n_rec for j < n - n_rec.
+        let j0 = (n - n_rec).clamp(1, h);
+        for j in 1..j0 {
+            let (u, v) = (r(j), r(n - j));
+            let (sym, anti) = (self.sin[j] * (u + v), 0.5 * (u - v));
+            lo[j] = sym + anti;
+            hi[h - j] = sym - anti;
+        }
+        // j = j0..h-1 against n - j = n-j0 down to h+1, all inside the record. The trend of
+        // j is x0 + rise j; i32 indices convert to f64 four at a time (n < 2^31).
+        let nf = n as f64;
+        for (j, ((((l, rr), u), v), s)) in lo[j0..]
+            .iter_mut()
+            .zip(hi[1..=h - j0].iter_mut().rev())
+            .zip(&x[j0..h])
+            .zip(x[n - h + 1..=n - j0].iter().rev())
+            .zip(&self.sin[j0..h])
+            .enumerate()
+        {
+            let jf = ((j + j0) as i32) as f64;
+            let (u, v) = (u - (x0 + rise * jf), v - (x0 + rise * (nf - jf)));
+            let (sym, anti) = (s * (u + v), 0.5 * (u - v));
+            *l = sym + anti;
+            *rr = sym - anti;
+        }
     }
 
-    /// DCT-I with zero end values: out[k] = post(k, sum_{j=1}^{n-1} f(j) cos(pi k j / n)),
-    /// k = 0..=n in that order, through one real FFT of length n (Numerical Recipes'
-    /// cosft1): y_j = (f_j + f_{n-j}) / 2 - sin(pi j/n) (f_j - f_{n-j}) has Re Y_k = C_2k and
-    /// -Im Y_k = C_2k+1 - C_2k-1, with C_1 = sum f_j cos(pi j / n) summed on the way.
-    fn dct1(
+    /// The pre-processing of both syntheses from the sine series b (length >= n) in one pass:
+    /// into `yv` the sinft folding of b (value), into `yd`, when given, the cosft1 folding
+    /// (zero end values) of f_j = w j b_j (derivative): yd_j = (f_j + f_{n-j}) / 2 -
+    /// sin(pi j/n) (f_j - f_{n-j}), yd_{n/2} = f_{n/2}. Returns C_1 = sum_j f_j cos(pi j/n),
+    /// which the derivative's odd outputs start from (0 without `yd`). Four j at a time
+    /// against their four partners n - j (read backwards), four partial sums of C_1.
+    fn synthesis_folds(&self, b: &[f64], w: f64, yv: &mut [f64], yd: Option<&mut [f64]>) -> f64 {
+        let (n, h) = (self.n, self.n / 2);
+        let (blo, bhi) = b[..n].split_at(h);
+        let (vlo, vhi) = yv[..n].split_at_mut(h);
+        vlo[0] = 0.0;
+        vhi[0] = 2.0 * bhi[0];
+        let Some(yd) = yd else {
+            for ((((l, r), u), v), s) in vlo[1..]
+                .iter_mut()
+                .zip(vhi[1..].iter_mut().rev())
+                .zip(&blo[1..])
+                .zip(bhi[1..].iter().rev())
+                .zip(&self.sin[1..h])
+            {
+                let (sym, anti) = (s * (u + v), 0.5 * (u - v));
+                *l = sym + anti;
+                *r = sym - anti;
+            }
+            return 0.0;
+        };
+        let (dlo, dhi) = yd[..n].split_at_mut(h);
+        dlo[0] = 0.0;
+        dhi[0] = w * h as f64 * bhi[0];
+        let nf = n as f64;
+        let mut acc = [0.0; 4];
+        let mut jv = [1.0, 2.0, 3.0, 4.0];
+        let one = |j: f64, u: f64, v: f64, s: f64, c: f64| {
+            let (sym, anti) = (s * (u + v), 0.5 * (u - v));
+            let (fu, fv) = (w * j * u, w * (nf - j) * v);
+            let (dsym, danti) = (0.5 * (fu + fv), s * (fu - fv));
+            (
+                sym + anti,
+                sym - anti,
+                dsym - danti,
+                dsym + danti,
+                (fu - fv) * c,
+            )
+        };
+        let quads = (h - 1) / 4;
+        for q in 0..quads {
+            let j0 = 1 + 4 * q;
+            // Partners of j0..j0+4 sit at hi indices h-j0 down to h-j0-3.
+            let (bl, vl, dl) = (&blo[j0..j0 + 4], &mut vlo[j0..j0 + 4], &mut dlo[j0..j0 + 4]);
+            let m0 = h - j0 - 3;
+            let (bh, vh, dh) = (&bhi[m0..m0 + 4], &mut vhi[m0..m0 + 4], &mut dhi[m0..m0 + 4]);
+            let (sn, cs) = (&self.sin[j0..j0 + 4], &self.cos[j0..j0 + 4]);
+            for l in 0..4 {
+                let (a, bb, c, d, e) = one(jv[l], bl[l], bh[3 - l], sn[l], cs[l]);
+                vl[l] = a;
+                vh[3 - l] = bb;
+                dl[l] = c;
+                dh[3 - l] = d;
+                acc[l] += e;
+                jv[l] += 4.0;
+            }
+        }
+        for j in 1 + 4 * quads..h {
+            let (a, bb, c, d, e) = one(j as f64, blo[j], bhi[h - j], self.sin[j], self.cos[j]);
+            vlo[j] = a;
+            vhi[h - j] = bb;
+            dlo[j] = c;
+            dhi[h - j] = d;
+            acc[0] += e;
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// The analysis post-processing of sinft, scaled: b_0 = b_n = 0, b_2k = -g Im Y_k,
+    /// b_2k+1 = g (Re Y_0 / 2 + sum_{1..=k} Re Y_k), with the running power
+    /// prefix[i + 1] = sum_{j <= i} b_j^2 (i < n) formed on the way. Four bins (eight
+    /// coefficients) per step of both running sums.
+    fn unfold_analysis(&self, spec: &[Complex<f64>], g: f64, b: &mut [f64], prefix: &mut [f64]) {
+        let (n, h) = (self.n, self.n / 2);
+        let mut odd = 0.5 * spec[0].re;
+        b[0] = 0.0;
+        b[1] = g * odd;
+        prefix[0] = 0.0;
+        prefix[1] = 0.0;
+        let mut power = b[1] * b[1];
+        prefix[2] = power;
+        let bins = &spec[1..h];
+        let quads = bins.len() / 4;
+        for (c, (o, p)) in bins.chunks_exact(4).zip(
+            b[2..]
+                .chunks_exact_mut(8)
+                .zip(prefix[3..].chunks_exact_mut(8)),
+        ) {
+            let (i0, i1, i2, i3) = (c[0].re, c[1].re, c[2].re, c[3].re);
+            let (s01, s23) = (i0 + i1, i2 + i3);
+            let od = [odd + i0, odd + s01, odd + (s01 + i2), odd + (s01 + s23)];
+            odd = od[3];
+            for l in 0..4 {
+                o[2 * l] = -g * c[l].im;
+                o[2 * l + 1] = g * od[l];
+            }
+            let sq: [f64; 8] = std::array::from_fn(|l| o[l] * o[l]);
+            let (p01, p23, p45, p67) = (sq[0] + sq[1], sq[2] + sq[3], sq[4] + sq[5], sq[6] + sq[7]);
+            let (p03, p47) = (p01 + p23, p45 + p67);
+            p[0] = power + sq[0];
+            p[1] = power + p01;
+            p[2] = power + (p01 + sq[2]);
+            p[3] = power + p03;
+            p[4] = power + (p03 + sq[4]);
+            p[5] = power + (p03 + p45);
+            p[6] = power + (p03 + (p45 + sq[6]));
+            p[7] = power + (p03 + p47);
+            power = p[7];
+        }
+        for k in 1 + 4 * quads..h {
+            b[2 * k] = -g * spec[k].im;
+            odd += spec[k].re;
+            b[2 * k + 1] = g * odd;
+            power += b[2 * k] * b[2 * k];
+            prefix[2 * k + 1] = power;
+            power += b[2 * k + 1] * b[2 * k + 1];
+            prefix[2 * k + 2] = power;
+        }
+        b[n] = 0.0;
+    }
+
+    /// Numerical Recipes' post-processing of the sinft/cosft1 folding, affine on the way out:
+    /// out[2k] = c0 + c1 2k + g (even(Y_k)), out[2k+1] = c0 + c1 (2k+1) + g (odd_k),
+    /// odd_k = odd_0 + sum_{1..=k} inc(Y_k), k = 0..n/2-1, and out[n] = c0 + c1 n + g (last)
+    /// (`even` of Y_0 is given as `first_even`). The running sum advances four bins per step
+    /// (one dependent addition per four bins; the partial sums within a step are formed apart).
+    #[allow(clippy::too_many_arguments)]
+    fn unfold(
         &self,
-        f: impl Fn(usize) -> f64,
+        spec: &[Complex<f64>],
+        first_even: f64,
+        odd0: f64,
+        last: f64,
+        even: impl Fn(&Complex<f64>) -> f64,
+        inc: impl Fn(&Complex<f64>) -> f64,
+        (g, c0, c1): (f64, f64, f64),
         out: &mut [f64],
-        mut post: impl FnMut(usize, f64) -> f64,
     ) {
-        let n = self.n;
-        self.folded(
-            |y| {
-                // j and n - j together (sin(pi j/n) is symmetric and cos(pi j/n)
-                // antisymmetric about n/2).
-                y[0] = 0.0;
-                let mut first = [0.0; 4];
-                for j in 1..n / 2 {
-                    let (u, v) = (f(j), f(n - j));
-                    let (sym, anti) = (0.5 * (u + v), self.sin[j] * (u - v));
-                    y[j] = sym - anti;
-                    y[n - j] = sym + anti;
-                    first[j % 4] += (u - v) * self.cos[j];
-                }
-                y[n / 2] = f(n / 2);
-                (first[0] + first[1]) + (first[2] + first[3])
-            },
-            |spec, first| {
-                out[0] = post(0, spec[0].re);
-                let mut odd = first;
-                out[1] = post(1, odd);
-                for k in 1..n / 2 {
-                    out[2 * k] = post(2 * k, spec[k].re);
-                    odd -= spec[k].im;
-                    out[2 * k + 1] = post(2 * k + 1, odd);
-                }
-                out[n] = post(n, spec[n / 2].re);
-            },
-        )
+        let (n, h) = (self.n, self.n / 2);
+        let at = |i: usize, v: f64| c0 + c1 * i as f64 + g * v;
+        out[0] = at(0, first_even);
+        out[1] = at(1, odd0);
+        let mut odd = odd0;
+        let bins = &spec[1..h];
+        let mut k = 1;
+        for (c, o) in bins.chunks_exact(4).zip(out[2..].chunks_exact_mut(8)) {
+            let (i0, i1, i2, i3) = (inc(&c[0]), inc(&c[1]), inc(&c[2]), inc(&c[3]));
+            let (s01, s23) = (i0 + i1, i2 + i3);
+            let (o0, o1, o2, o3) = (odd + i0, odd + s01, odd + (s01 + i2), odd + (s01 + s23));
+            let base = c0 + c1 * (2 * k) as f64;
+            let e = [even(&c[0]), even(&c[1]), even(&c[2]), even(&c[3])];
+            let od = [o0, o1, o2, o3];
+            for l in 0..4 {
+                o[2 * l] = base + c1 * (2 * l) as f64 + g * e[l];
+                o[2 * l + 1] = base + c1 * (2 * l + 1) as f64 + g * od[l];
+            }
+            odd = o3;
+            k += 4;
+        }
+        for c in &bins[bins.len() / 4 * 4..] {
+            out[2 * k] = at(2 * k, even(c));
+            odd += inc(c);
+            out[2 * k + 1] = at(2 * k + 1, odd);
+            k += 1;
+        }
+        out[n] = at(n, last);
     }
 }
 
@@ -228,7 +369,10 @@ pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
 /// DST-I), the filtered series back to the samples (another DST-I) and its term-by-term
 /// derivative (a DCT-I), each folded onto a real FFT of length n by the pre- and
 /// post-processing of Numerical Recipes' `sinft`/`cosft1` (sec. 12.4), with cached tables of
-/// sin and cos(pi j / n) in place of their trigonometric recurrences.
+/// sin and cos(pi j / n) in place of their trigonometric recurrences. The passes over memory
+/// around the transforms are fused where they can be: the detrending with the analysis folding,
+/// the running power with the analysis post-processing, and the pre-processing of value and
+/// derivative in one pass over the filtered series.
 pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     let n1 = x.len();
     if n1 < 8 {
@@ -254,7 +398,6 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     let (x0, xn) = (x[0], xat(n));
     let slope = (xn - x0) / t_end;
     let rise = (xn - x0) / n as f64;
-    let trend = |i: usize| x0 + rise * i as f64;
     // Sine series of the detrended interior r_i (zero at both ends):
     // r_i = sum_k b_k sin(pi k i / n), b_k = (2 / n) sum_i r_i sin(pi k i / n).
     let (mut b, mut prefix) = SERIES.with(|s| std::mem::take(&mut *s.borrow_mut()));
@@ -262,21 +405,13 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     b.resize(n + 1, 0.0);
     prefix.resize(n + 1, 0.0);
     let scale = 2.0 / n as f64;
-    let mut power = 0.0;
-    prefix[0] = 0.0;
-    plan.dst1(
-        |i| xat(i) - trend(i),
-        &mut b,
-        |k, v| {
-            // b_0 = 0 (no constant in a sine series); prefix[k + 1] = sum_{j <= k} b_j^2.
-            let bk = if k == 0 || k == n { 0.0 } else { v * scale };
-            if k < n {
-                power += bk * bk;
-                prefix[k + 1] = power;
-            }
-            bk
-        },
-    );
+    let h = n / 2;
+    plan.with_work(|(y, _, spec, scratch)| {
+        plan.analysis_fold(x, n_rec, x0, rise, y);
+        plan.rfft(y, spec, scratch);
+        // b_k = (2/n) S_k (b_0 = b_n = 0: no constant in a sine series) and its running power.
+        plan.unfold_analysis(spec, scale, &mut b, &mut prefix);
+    });
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
     // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
     // 0.4549 s^2.
@@ -298,20 +433,48 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     b[cutoff_k..].fill(0.0);
     // Synthesis: value S_i = sum b_k sin(pi k i / n), derivative C_i = sum b_k (pi k / T)
     // cos(pi k i / n), plus the end-point line and its slope.
+    let w = std::f64::consts::PI / t_end;
     let mut value = vec![0.0; n + 1];
-    plan.dst1(|k| b[k], &mut value, |i, v| v + trend(i));
-    value[0] = x0;
-    value[n] = xn;
-    value.truncate(n1);
-    let derivative = if derivative {
-        let w = std::f64::consts::PI / t_end;
-        let mut d = vec![0.0; n + 1];
-        plan.dct1(|k| b[k] * w * k as f64, &mut d, |_, v| v + slope);
-        d.truncate(n1);
-        d
+    let mut d = if derivative {
+        vec![0.0; n + 1]
     } else {
         Vec::new()
     };
+    plan.with_work(|(y, y2, spec, scratch)| {
+        let first = plan.synthesis_folds(&b, w, y, derivative.then_some(&mut y2[..]));
+        plan.rfft(y, spec, scratch);
+        let odd0 = 0.5 * spec[0].re;
+        plan.unfold(
+            spec,
+            0.0,
+            odd0,
+            0.0,
+            |c| -c.im,
+            |c| c.re,
+            (1.0, x0, rise),
+            &mut value,
+        );
+        if derivative {
+            plan.rfft(y2, spec, scratch);
+            let (first_even, last) = (spec[0].re, spec[h].re);
+            let g = (1.0, slope, 0.0);
+            plan.unfold(
+                spec,
+                first_even,
+                first,
+                last,
+                |c| c.re,
+                |c| -c.im,
+                g,
+                &mut d,
+            );
+        }
+    });
+    value[0] = x0;
+    value[n] = xn;
+    value.truncate(n1);
+    d.truncate(n1);
+    let derivative = d;
     SERIES.with(|s| *s.borrow_mut() = (b, prefix));
     // Noise sigma of the raw samples from the floor: var(b_k) = 2 sigma^2 / n.
     let noise_sigma = (floor * n as f64 / 2.0).sqrt();
@@ -347,7 +510,9 @@ fn apply_gain(b: &mut [f64], prefix: &[f64], floor: f64, n: usize) {
             let hi = &prefix[k + half + 1..k + half + 9];
             for ((bk, h), l) in b[k..k + 8].iter_mut().zip(hi).zip(lo) {
                 let sum = h - l;
-                *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
+                // Computed for every bin and selected (no branch around the division).
+                let g = 1.0 - fw / sum;
+                *bk *= if sum > 2.0 * fw { g } else { 0.0 };
             }
             k += 8;
         } else {
@@ -688,6 +853,8 @@ mod tests {
             }
             assert_eq!(a.cutoff_hz, b.cutoff_hz);
             assert!((a.noise_sigma - b.noise_sigma).abs() <= 1e-12 * b.noise_sigma);
+            // The value-only path folds the same series the same way.
+            assert_eq!(fourier_with(&x, dt, false).value, a.value, "{n1}");
         }
     }
 
