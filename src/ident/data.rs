@@ -13,7 +13,6 @@ use crate::atmosphere::Atmosphere;
 use crate::dynamics::ActuatorModel;
 use crate::ingest::{Between, ControlSchedule, FlightLog};
 use crate::model::{Aircraft, Regressor};
-use nalgebra::Vector3;
 
 /// How measured signals are smoothed and differentiated.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,13 +351,10 @@ pub fn prepare(
         }
     };
 
-    let g = ac.geometry;
-    let m = ac.mass.m;
-    let j = ac.mass.tensor();
     let vv = v.value;
     // The outputs are written over the smoothed signals they are made from (each sample's
     // outputs come from that sample's inputs alone): no new time histories but CL, CD, CY.
-    let (mut alpha_v, mut alpha_d) = (alpha.value, alpha.derivative);
+    let (alpha_v, mut alpha_d) = (alpha.value, alpha.derivative);
     let beta_v = beta.value;
     let (mut p_v, mut p_d) = (p.value, p.derivative);
     let (mut q_v, mut q_d) = (q.value, q.derivative);
@@ -375,7 +371,6 @@ pub fn prepare(
         // alpha_dot_hat), p_dot, q_dot, r_dot (becoming Cl, Cm, Cn), CL, CD, CY.
         let mut groups: Vec<Vec<&mut [f64]>> = (0..n.div_ceil(CH)).map(|_| Vec::new()).collect();
         let outs = [
-            &mut alpha_v,
             &mut p_v,
             &mut q_v,
             &mut r_v,
@@ -392,54 +387,27 @@ pub fn prepare(
                 g.push(c);
             }
         }
-        let (vv, rho, thr, beta_v) = (&vv, &rho, &thr, &beta_v);
-        let (inv_b, inv_c) = (1.0 / g.b, 1.0 / g.c);
+        let k = CoefConstants::of(ac);
+        let (vv, rho, thr, alpha_v, beta_v) = (&vv, &rho, &thr, &alpha_v, &beta_v);
         groups
             .into_par_iter()
             .enumerate()
             .map(|(ci, mut o)| {
-                let start = ci * CH;
-                let [a_o, p_o, q_o, r_o, ad_o, pd_o, qd_o, rd_o, cl_o, cd_o, cy_o] = &mut o[..]
-                else {
-                    unreachable!("11 outputs per chunk")
-                };
-                // Every input reaches an output, so a NaN anywhere shows in them (the surfaces
-                // are checked where they are built).
-                let mut nan = false;
-                for li in 0..a_o.len() {
-                    let i = start + li;
-                    let vi = vv[i].max(0.1);
-                    let a = a_o[li];
-                    let qb = 0.5 * rho[i] * vi * vi;
-                    // Two divisions per sample: 1/(2V) and 1/(qbar S).
-                    let half_inv_v = 0.5 / vi;
-                    let (kb, kc) = (g.b * half_inv_v, g.c * half_inv_v);
-                    let qs = qb * g.s;
-                    let inv_qs = 1.0 / qs;
-                    let thrust = ac.propulsion.thrust(thr[i], vi);
-                    let fx = (m * ax[i] - thrust) * inv_qs;
-                    let fz = m * az[i] * inv_qs;
-                    let (sa, ca) = a.sin_cos();
-                    let w = Vector3::new(p_o[li], q_o[li], r_o[li]);
-                    let wdot = Vector3::new(pd_o[li], qd_o[li], rd_o[li]);
-                    let mom = j * wdot + w.cross(&(j * w));
-                    // Regressors (alpha, beta, dr and thr are their own).
-                    p_o[li] = w.x * kb;
-                    q_o[li] = w.y * kc;
-                    r_o[li] = w.z * kb;
-                    ad_o[li] *= kc;
-                    // Coefficients.
-                    cl_o[li] = fx * sa - fz * ca;
-                    cd_o[li] = -fx * ca - fz * sa;
-                    cy_o[li] = m * ay[i] * inv_qs;
-                    pd_o[li] = mom.x * inv_qs * inv_b;
-                    qd_o[li] = mom.y * inv_qs * inv_c;
-                    rd_o[li] = mom.z * inv_qs * inv_b;
-                    nan |= (cl_o[li] + cd_o[li] + cy_o[li] + pd_o[li] + qd_o[li] + rd_o[li])
-                        .is_nan()
-                        || (a + beta_v[i] + ad_o[li]).is_nan();
-                }
-                nan
+                let r = ci * CH..(ci * CH + CH).min(n);
+                let inputs = [
+                    &vv[r.clone()],
+                    &rho[r.clone()],
+                    &thr[r.clone()],
+                    &ax[r.clone()],
+                    &ay[r.clone()],
+                    &az[r.clone()],
+                    &alpha_v[r.clone()],
+                    &beta_v[r],
+                ];
+                let outs: &mut [&mut [f64]; 10] = (&mut o[..])
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!("10 outputs per chunk"));
+                coefficient_chunk(&k, inputs, outs)
             })
             .reduce(|| false, |a, b| a || b)
     };
@@ -458,6 +426,157 @@ pub fn prepare(
         v: vv,
         channels,
     })
+}
+
+/// What the per-sample coefficient pass needs of the aircraft.
+struct CoefConstants {
+    m: f64,
+    /// Inertia tensor J, row major.
+    j: [f64; 9],
+    b: f64,
+    c: f64,
+    s: f64,
+    prop: crate::model::Propulsion,
+}
+
+impl CoefConstants {
+    fn of(ac: &Aircraft) -> Self {
+        let j = ac.mass.tensor();
+        CoefConstants {
+            m: ac.mass.m,
+            j: [
+                j[(0, 0)],
+                j[(0, 1)],
+                j[(0, 2)],
+                j[(1, 0)],
+                j[(1, 1)],
+                j[(1, 2)],
+                j[(2, 0)],
+                j[(2, 1)],
+                j[(2, 2)],
+            ],
+            b: ac.geometry.b,
+            c: ac.geometry.c,
+            s: ac.geometry.s,
+            prop: ac.propulsion,
+        }
+    }
+
+    /// The body force coefficients X and Z (specific force times mass minus thrust, over
+    /// qbar S) and 1 / (qbar S), at airspeed `v` (already bounded below).
+    #[inline(always)]
+    fn xz(&self, v: f64, rho: f64, thr: f64, ax: f64, az: f64) -> (f64, f64, f64) {
+        let qs = 0.5 * rho * v * v * self.s;
+        let inv_qs = 1.0 / qs;
+        let thrust = self.prop.thrust(thr, v);
+        (
+            (self.m * ax - thrust) * inv_qs,
+            self.m * az * inv_qs,
+            inv_qs,
+        )
+    }
+}
+
+/// sin and cos of |x| <= pi/4 by the minimax polynomials of FreeBSD's msun (k_sin.c,
+/// k_cos.c, as in musl's __sin/__cos with no tail): under one ulp, and branch-free, so a loop
+/// of them vectorizes where a libm call would not.
+// The coefficients as printed in k_sin.c / k_cos.c (more digits than f64 holds; they round to
+// the same values).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn sin_cos_quarter(x: f64) -> (f64, f64) {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let rs = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let sin = x + z * x * (S1 + z * rs);
+    let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    let cos = one_minus + (((1.0 - one_minus) - hz) + z * rc);
+    (sin, cos)
+}
+
+/// The per-sample pass of [`prepare`] over one chunk: inputs V, rho, thr, ax, ay, az, alpha,
+/// beta; in place p, q, r -> p_hat, q_hat, r_hat; alpha_dot -> alpha_dot_hat; p_dot, q_dot,
+/// r_dot -> Cl, Cm, Cn (moments J omega_dot + omega x J omega, thesis eqs. 3.25-3.30); CL, CD,
+/// CY written (stability-axis rotation of conventions.md). Returns whether any output is NaN.
+/// Straight-line arithmetic on equal-length slices (no libm call), so the compiler runs it
+/// several samples at a time; samples with |alpha| > pi/4 (beyond the polynomial sin/cos) get
+/// CL and CD again from libm's.
+fn coefficient_chunk(k: &CoefConstants, i: [&[f64]; 8], o: &mut [&mut [f64]; 10]) -> bool {
+    let len = i[0].len();
+    let [vv, rho, thr, ax, ay, az, alpha, beta] = i.map(|c| &c[..len]);
+    let [p, q, r, ad, pd, qd, rd, cl, cd, cy] = o;
+    let (p, q, r, ad) = (&mut p[..len], &mut q[..len], &mut r[..len], &mut ad[..len]);
+    let (pd, qd, rd) = (&mut pd[..len], &mut qd[..len], &mut rd[..len]);
+    let (cl, cd, cy) = (&mut cl[..len], &mut cd[..len], &mut cy[..len]);
+    let (inv_b, inv_c) = (1.0 / k.b, 1.0 / k.c);
+    let j = &k.j;
+    let (mut nan, mut wide) = (false, false);
+    for s in 0..len {
+        let vi = vv[s].max(0.1);
+        let a = alpha[s];
+        // Two divisions per sample: 1/(2V) and 1/(qbar S).
+        let half_inv_v = 0.5 / vi;
+        let (kb, kc) = (k.b * half_inv_v, k.c * half_inv_v);
+        let (fx, fz, inv_qs) = k.xz(vi, rho[s], thr[s], ax[s], az[s]);
+        let (sa, ca) = sin_cos_quarter(a);
+        let (wx, wy, wz) = (p[s], q[s], r[s]);
+        let (dx, dy, dz) = (pd[s], qd[s], rd[s]);
+        // J omega and J omega_dot.
+        let hx = j[0] * wx + j[1] * wy + j[2] * wz;
+        let hy = j[3] * wx + j[4] * wy + j[5] * wz;
+        let hz = j[6] * wx + j[7] * wy + j[8] * wz;
+        let ex = j[0] * dx + j[1] * dy + j[2] * dz;
+        let ey = j[3] * dx + j[4] * dy + j[5] * dz;
+        let ez = j[6] * dx + j[7] * dy + j[8] * dz;
+        // J omega_dot + omega x J omega.
+        let mx = ex + (wy * hz - wz * hy);
+        let my = ey + (wz * hx - wx * hz);
+        let mz = ez + (wx * hy - wy * hx);
+        // Regressors (alpha, beta, dr and thr are their own).
+        p[s] = wx * kb;
+        q[s] = wy * kc;
+        r[s] = wz * kb;
+        ad[s] *= kc;
+        // Coefficients.
+        cl[s] = fx * sa - fz * ca;
+        cd[s] = -fx * ca - fz * sa;
+        cy[s] = k.m * ay[s] * inv_qs;
+        pd[s] = mx * inv_qs * inv_b;
+        qd[s] = my * inv_qs * inv_c;
+        rd[s] = mz * inv_qs * inv_b;
+        // Every input reaches an output, so a NaN anywhere shows in them (the surfaces are
+        // checked where they are built).
+        nan |= (cl[s] + cd[s] + cy[s] + pd[s] + qd[s] + rd[s]).is_nan()
+            || (a + beta[s] + ad[s]).is_nan();
+        wide |= a.abs() > std::f64::consts::FRAC_PI_4;
+    }
+    if wide {
+        for s in 0..len {
+            let a = alpha[s];
+            if a.abs() > std::f64::consts::FRAC_PI_4 {
+                let vi = vv[s].max(0.1);
+                let (fx, fz, _) = k.xz(vi, rho[s], thr[s], ax[s], az[s]);
+                let (sa, ca) = a.sin_cos();
+                cl[s] = fx * sa - fz * ca;
+                cd[s] = -fx * ca - fz * sa;
+            }
+        }
+    }
+    nan
 }
 
 #[cfg(test)]
@@ -509,6 +628,104 @@ mod tests {
                 && e.contains("2 rows have missing or NaN values (first at line 52)"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn quarter_sin_cos_is_within_an_ulp_of_libm() {
+        // The whole range the polynomials serve, densely, and the points where cos nears 1.
+        let ulp = |x: f64| f64::from_bits(x.abs().to_bits() + 1) - x.abs();
+        let mut worst: f64 = 0.0;
+        for i in -200_000..=200_000 {
+            let x = std::f64::consts::FRAC_PI_4 * i as f64 / 200_000.0;
+            let (s, c) = sin_cos_quarter(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs() / ulp(s0).max(f64::MIN_POSITIVE));
+            worst = worst.max((c - c0).abs() / ulp(c0));
+        }
+        for x in [0.0, 1e-300, 1e-8, -1e-9] {
+            let (s, c) = sin_cos_quarter(x);
+            assert_eq!((s, c), (x, 1.0), "{x}");
+        }
+        println!("sin/cos worst difference from libm: {worst} ulp");
+        assert!(worst <= 1.0, "{worst} ulp");
+    }
+
+    #[test]
+    fn coefficient_pass_matches_the_equations_sample_by_sample() {
+        // Random states, with some |alpha| beyond pi/4 (the libm fix-up), against the
+        // equations written out with nalgebra: CL/CD by the stability-axis rotation, moments
+        // J omega_dot + omega x J omega, regressors scaled by b/2V and c/2V.
+        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
+        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
+        let n = 103;
+        let mut seed = 7u64;
+        let mut u = |lo: f64, hi: f64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut col = |lo: f64, hi: f64| (0..n).map(|_| u(lo, hi)).collect::<Vec<f64>>();
+        let (v, rho, thr) = (col(8.0, 20.0), col(1.0, 1.25), col(0.0, 1.0));
+        let (ax, ay, az) = (col(-3.0, 3.0), col(-2.0, 2.0), col(-15.0, -5.0));
+        let (alpha, beta) = (col(-1.2, 1.2), col(-0.3, 0.3));
+        let (p, q, r, ad) = (
+            col(-2.0, 2.0),
+            col(-2.0, 2.0),
+            col(-2.0, 2.0),
+            col(-1.0, 1.0),
+        );
+        let (pd, qd, rd) = (col(-5.0, 5.0), col(-5.0, 5.0), col(-5.0, 5.0));
+        assert!(
+            alpha
+                .iter()
+                .filter(|a| a.abs() > std::f64::consts::FRAC_PI_4)
+                .count()
+                > 10
+        );
+        let mut outs = [
+            p.clone(),
+            q.clone(),
+            r.clone(),
+            ad.clone(),
+            pd.clone(),
+            qd.clone(),
+            rd.clone(),
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        ];
+        let k = CoefConstants::of(&ac);
+        let inputs = [&v[..], &rho, &thr, &ax, &ay, &az, &alpha, &beta];
+        let mut views: Vec<&mut [f64]> = outs.iter_mut().map(|o| &mut o[..]).collect();
+        let views: &mut [&mut [f64]; 10] = (&mut views[..]).try_into().unwrap();
+        assert!(!coefficient_chunk(&k, inputs, views));
+        let (g, m, j) = (ac.geometry, ac.mass.m, ac.mass.tensor());
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+        for s in 0..n {
+            let qs = 0.5 * rho[s] * v[s] * v[s] * g.s;
+            let fx = (m * ax[s] - ac.propulsion.thrust(thr[s], v[s])) / qs;
+            let fz = m * az[s] / qs;
+            let (sa, ca) = alpha[s].sin_cos();
+            let w = nalgebra::Vector3::new(p[s], q[s], r[s]);
+            let wd = nalgebra::Vector3::new(pd[s], qd[s], rd[s]);
+            let mom = j * wd + w.cross(&(j * w));
+            let want = [
+                p[s] * g.b / (2.0 * v[s]),
+                q[s] * g.c / (2.0 * v[s]),
+                r[s] * g.b / (2.0 * v[s]),
+                ad[s] * g.c / (2.0 * v[s]),
+                mom.x / (qs * g.b),
+                mom.y / (qs * g.c),
+                mom.z / (qs * g.b),
+                fx * sa - fz * ca,
+                -fx * ca - fz * sa,
+                m * ay[s] / qs,
+            ];
+            for (o, (got, w)) in outs.iter().map(|o| o[s]).zip(want).enumerate() {
+                assert!(close(got, w), "sample {s} output {o}: {got} vs {w}");
+            }
+        }
     }
 
     #[test]
