@@ -432,10 +432,17 @@ pub fn fit_all(bases: &[&[f64]], ys: &[&[f64]], specs: &[FitSpec]) -> Vec<LsFit>
         .map(|s| vec![0.0; n.div_ceil(unit) * s.cols.len()])
         .collect();
     let sums = second_pass(bases, ys, &ls, &lsol, &lags, unit, n, &mut scores);
-    for (k, &i) in live.iter().enumerate() {
-        out[joint[i]] = Some(finish(
-            ls[k], lsol[k], &sums[k], &scores[k], &lags, unit, bases, ys, n,
-        ));
+    // The fits' statistics are independent (batch means, covariance): in parallel.
+    let finished: Vec<LsFit> = (0..live.len())
+        .into_par_iter()
+        .map(|k| {
+            finish(
+                ls[k], lsol[k], &sums[k], &scores[k], &lags, unit, bases, ys, n,
+            )
+        })
+        .collect();
+    for (&i, fit) in live.iter().zip(finished) {
+        out[joint[i]] = Some(fit);
     }
     for (f, o) in out.iter_mut().enumerate() {
         if o.is_none() {
