@@ -276,6 +276,7 @@ impl SinePlan {
     /// odd_k = odd_0 + sum_{1..=k} inc(Y_k), k = 0..n/2-1, and out[n] = c0 + c1 n + g (last)
     /// (`even` of Y_0 is given as `first_even`). The running sum advances four bins per step
     /// (one dependent addition per four bins; the partial sums within a step are formed apart).
+    /// `out` is rebuilt in that order (n + 1 values), so it is never zero-filled first.
     #[allow(clippy::too_many_arguments)]
     fn unfold(
         &self,
@@ -286,16 +287,19 @@ impl SinePlan {
         even: impl Fn(&Complex<f64>) -> f64,
         inc: impl Fn(&Complex<f64>) -> f64,
         (g, c0, c1): (f64, f64, f64),
-        out: &mut [f64],
+        out: &mut Vec<f64>,
     ) {
         let (n, h) = (self.n, self.n / 2);
+        out.clear();
+        out.reserve_exact(n + 1);
         let at = |i: usize, v: f64| c0 + c1 * i as f64 + g * v;
-        out[0] = at(0, first_even);
-        out[1] = at(1, odd0);
+        out.push(at(0, first_even));
+        out.push(at(1, odd0));
         let mut odd = odd0;
         let bins = &spec[1..h];
         let mut k = 1;
-        for (c, o) in bins.chunks_exact(4).zip(out[2..].chunks_exact_mut(8)) {
+        let mut o = [0.0; 8];
+        for c in bins.chunks_exact(4) {
             let (i0, i1, i2, i3) = (inc(&c[0]), inc(&c[1]), inc(&c[2]), inc(&c[3]));
             let (s01, s23) = (i0 + i1, i2 + i3);
             let (o0, o1, o2, o3) = (odd + i0, odd + s01, odd + (s01 + i2), odd + (s01 + s23));
@@ -306,16 +310,18 @@ impl SinePlan {
                 o[2 * l] = base + c1 * (2 * l) as f64 + g * e[l];
                 o[2 * l + 1] = base + c1 * (2 * l + 1) as f64 + g * od[l];
             }
+            out.extend_from_slice(&o);
             odd = o3;
             k += 4;
         }
         for c in &bins[bins.len() / 4 * 4..] {
-            out[2 * k] = at(2 * k, even(c));
+            out.push(at(2 * k, even(c)));
             odd += inc(c);
-            out[2 * k + 1] = at(2 * k + 1, odd);
+            out.push(at(2 * k + 1, odd));
             k += 1;
         }
-        out[n] = at(n, last);
+        out.push(at(n, last));
+        debug_assert_eq!(out.len(), n + 1);
     }
 }
 
@@ -434,12 +440,8 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     // Synthesis: value S_i = sum b_k sin(pi k i / n), derivative C_i = sum b_k (pi k / T)
     // cos(pi k i / n), plus the end-point line and its slope.
     let w = std::f64::consts::PI / t_end;
-    let mut value = vec![0.0; n + 1];
-    let mut d = if derivative {
-        vec![0.0; n + 1]
-    } else {
-        Vec::new()
-    };
+    // The outputs are built in order by the post-processing (no zero fill first).
+    let (mut value, mut d) = (Vec::new(), Vec::new());
     plan.with_work(|(y, y2, spec, scratch)| {
         let first = plan.synthesis_folds(&b, w, y, derivative.then_some(&mut y2[..]));
         plan.rfft(y, spec, scratch);
