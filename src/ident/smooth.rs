@@ -126,8 +126,8 @@ impl SinePlan {
             lo[j] = sym + anti;
             hi[h - j] = sym - anti;
         }
-        // j = j0..h-1 against n - j = n-j0 down to h+1, all inside the record. The trend of
-        // j is x0 + rise j; i32 indices convert to f64 four at a time (n < 2^31).
+        // j = j0..h-1 against n - j = n-j0 down to h+1, all inside the record; the trend of
+        // j is x0 + rise j.
         let nf = n as f64;
         for (j, ((((l, rr), u), v), s)) in lo[j0..]
             .iter_mut()
@@ -137,7 +137,7 @@ impl SinePlan {
             .zip(&self.sin[j0..h])
             .enumerate()
         {
-            let jf = ((j + j0) as i32) as f64;
+            let jf = (j + j0) as f64;
             let (u, v) = (u - (x0 + rise * jf), v - (x0 + rise * (nf - jf)));
             let (sym, anti) = (s * (u + v), 0.5 * (u - v));
             *l = sym + anti;
