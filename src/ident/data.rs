@@ -367,7 +367,7 @@ pub fn prepare(
     let (mut cl, mut cd, mut cy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     const CH: usize = 1 << 14;
     let any_nan = {
-        // Per chunk: alpha, p, q, r (becoming p_hat, q_hat, r_hat), alpha_dot (becoming
+        // Per chunk: p, q, r (becoming p_hat, q_hat, r_hat), alpha_dot (becoming
         // alpha_dot_hat), p_dot, q_dot, r_dot (becoming Cl, Cm, Cn), CL, CD, CY.
         let mut groups: Vec<Vec<&mut [f64]>> = (0..n.div_ceil(CH)).map(|_| Vec::new()).collect();
         let outs = [
