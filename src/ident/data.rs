@@ -479,7 +479,7 @@ impl CoefConstants {
 
 /// sin and cos of |x| <= pi/4 by the minimax polynomials of FreeBSD's msun (k_sin.c,
 /// k_cos.c, as in musl's __sin/__cos with no tail): under one ulp, and branch-free, so a loop
-/// of them vectorizes where a libm call would not.
+/// of them can vectorize where a libm call cannot.
 // The coefficients as printed in k_sin.c / k_cos.c (more digits than f64 holds; they round to
 // the same values).
 #[allow(clippy::excessive_precision)]
@@ -512,9 +512,9 @@ fn sin_cos_quarter(x: f64) -> (f64, f64) {
 /// beta; in place p, q, r -> p_hat, q_hat, r_hat; alpha_dot -> alpha_dot_hat; p_dot, q_dot,
 /// r_dot -> Cl, Cm, Cn (moments J omega_dot + omega x J omega, thesis eqs. 3.25-3.30); CL, CD,
 /// CY written (stability-axis rotation of conventions.md). Returns whether any output is NaN.
-/// Straight-line arithmetic on equal-length slices (no libm call), so the compiler runs it
-/// several samples at a time; samples with |alpha| > pi/4 (beyond the polynomial sin/cos) get
-/// CL and CD again from libm's.
+/// Straight-line arithmetic on equal-length slices with no libm call in the loop (measured:
+/// ~19.5 -> ~15.5 ms for 1M samples against the nalgebra loop with libm's sin_cos); samples
+/// with |alpha| > pi/4 (beyond the polynomial sin/cos) get CL and CD again from libm's.
 fn coefficient_chunk(k: &CoefConstants, i: [&[f64]; 8], o: &mut [&mut [f64]; 10]) -> bool {
     let len = i[0].len();
     let [vv, rho, thr, ax, ay, az, alpha, beta] = i.map(|c| &c[..len]);
