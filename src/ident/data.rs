@@ -444,17 +444,7 @@ impl CoefConstants {
         let j = ac.mass.tensor();
         CoefConstants {
             m: ac.mass.m,
-            j: [
-                j[(0, 0)],
-                j[(0, 1)],
-                j[(0, 2)],
-                j[(1, 0)],
-                j[(1, 1)],
-                j[(1, 2)],
-                j[(2, 0)],
-                j[(2, 1)],
-                j[(2, 2)],
-            ],
+            j: std::array::from_fn(|k| j[(k / 3, k % 3)]),
             b: ac.geometry.b,
             c: ac.geometry.c,
             s: ac.geometry.s,

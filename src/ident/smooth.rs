@@ -106,15 +106,7 @@ impl SinePlan {
     /// lies in the continuation are done first, one by one.
     fn analysis_fold(&self, x: &[f64], n_rec: usize, x0: f64, rise: f64, y: &mut [f64]) {
         let (n, h) = (self.n, self.n / 2);
-        let last = x[n_rec];
-        let xat = |i: usize| {
-            if i <= n_rec {
-                x[i]
-            } else {
-                2.0 * last - x[2 * n_rec - i]
-            }
-        };
-        let r = |i: usize| xat(i) - (x0 + rise * i as f64);
+        let r = |i: usize| continued(x, n_rec, i) - (x0 + rise * i as f64);
         let (lo, hi) = y[..n].split_at_mut(h);
         lo[0] = 0.0;
         hi[0] = 2.0 * r(h);
@@ -218,59 +210,6 @@ impl SinePlan {
         (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
-    /// The analysis post-processing of sinft, scaled: b_0 = b_n = 0, b_2k = -g Im Y_k,
-    /// b_2k+1 = g (Re Y_0 / 2 + sum_{1..=k} Re Y_k), with the running power
-    /// prefix[i + 1] = sum_{j <= i} b_j^2 (i < n) formed on the way. Four bins (eight
-    /// coefficients) per step of both running sums.
-    fn unfold_analysis(&self, spec: &[Complex<f64>], g: f64, b: &mut [f64], prefix: &mut [f64]) {
-        let (n, h) = (self.n, self.n / 2);
-        let mut odd = 0.5 * spec[0].re;
-        b[0] = 0.0;
-        b[1] = g * odd;
-        prefix[0] = 0.0;
-        prefix[1] = 0.0;
-        let mut power = b[1] * b[1];
-        prefix[2] = power;
-        let bins = &spec[1..h];
-        let quads = bins.len() / 4;
-        for (c, (o, p)) in bins.chunks_exact(4).zip(
-            b[2..]
-                .chunks_exact_mut(8)
-                .zip(prefix[3..].chunks_exact_mut(8)),
-        ) {
-            let (i0, i1, i2, i3) = (c[0].re, c[1].re, c[2].re, c[3].re);
-            let (s01, s23) = (i0 + i1, i2 + i3);
-            let od = [odd + i0, odd + s01, odd + (s01 + i2), odd + (s01 + s23)];
-            odd = od[3];
-            for l in 0..4 {
-                o[2 * l] = -g * c[l].im;
-                o[2 * l + 1] = g * od[l];
-            }
-            let sq: [f64; 8] = std::array::from_fn(|l| o[l] * o[l]);
-            let (p01, p23, p45, p67) = (sq[0] + sq[1], sq[2] + sq[3], sq[4] + sq[5], sq[6] + sq[7]);
-            let (p03, p47) = (p01 + p23, p45 + p67);
-            p[0] = power + sq[0];
-            p[1] = power + p01;
-            p[2] = power + (p01 + sq[2]);
-            p[3] = power + p03;
-            p[4] = power + (p03 + sq[4]);
-            p[5] = power + (p03 + p45);
-            p[6] = power + (p03 + (p45 + sq[6]));
-            p[7] = power + (p03 + p47);
-            power = p[7];
-        }
-        for k in 1 + 4 * quads..h {
-            b[2 * k] = -g * spec[k].im;
-            odd += spec[k].re;
-            b[2 * k + 1] = g * odd;
-            power += b[2 * k] * b[2 * k];
-            prefix[2 * k + 1] = power;
-            power += b[2 * k + 1] * b[2 * k + 1];
-            prefix[2 * k + 2] = power;
-        }
-        b[n] = 0.0;
-    }
-
     /// Numerical Recipes' post-processing of the sinft/cosft1 folding, affine on the way out:
     /// out[2k] = c0 + c1 2k + g (even(Y_k)), out[2k+1] = c0 + c1 (2k+1) + g (odd_k),
     /// odd_k = odd_0 + sum_{1..=k} inc(Y_k), k = 0..n/2-1, and out[n] = c0 + c1 n + g (last)
@@ -322,6 +261,16 @@ impl SinePlan {
         }
         out.push(at(n, last));
         debug_assert_eq!(out.len(), n + 1);
+    }
+}
+
+/// Sample i of the record x[0..=n_rec] continued past its end by point reflection about its
+/// last sample: x[n_rec + j] = 2 x[n_rec] - x[n_rec - j] (value and slope continuous).
+fn continued(x: &[f64], n_rec: usize, i: usize) -> f64 {
+    if i <= n_rec {
+        x[i]
+    } else {
+        2.0 * x[n_rec] - x[2 * n_rec - i]
     }
 }
 
@@ -377,8 +326,7 @@ pub fn fourier(x: &[f64], dt: f64) -> Smoothed {
 /// post-processing of Numerical Recipes' `sinft`/`cosft1` (sec. 12.4), with cached tables of
 /// sin and cos(pi j / n) in place of their trigonometric recurrences. The passes over memory
 /// around the transforms are fused where they can be: the detrending with the analysis folding,
-/// the running power with the analysis post-processing, and the pre-processing of value and
-/// derivative in one pass over the filtered series.
+/// and the pre-processing of value and derivative in one pass over the filtered series.
 pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     let n1 = x.len();
     if n1 < 8 {
@@ -391,33 +339,41 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     // converges as fast as before; the results are cut back to the record.
     let n_rec = n1 - 1;
     let n = smooth_length(n_rec);
-    let last = x[n_rec];
-    let xat = |i: usize| {
-        if i <= n_rec {
-            x[i]
-        } else {
-            2.0 * last - x[2 * n_rec - i]
-        }
-    };
     let plan = sine_plan(n);
     let t_end = n as f64 * dt; // intervals; DST-I of the n-1 interior points
-    let (x0, xn) = (x[0], xat(n));
+    let (x0, xn) = (x[0], continued(x, n_rec, n));
     let slope = (xn - x0) / t_end;
     let rise = (xn - x0) / n as f64;
     // Sine series of the detrended interior r_i (zero at both ends):
     // r_i = sum_k b_k sin(pi k i / n), b_k = (2 / n) sum_i r_i sin(pi k i / n).
     let (mut b, mut prefix) = SERIES.with(|s| std::mem::take(&mut *s.borrow_mut()));
-    // Every element of both is written below before it is read.
-    b.resize(n + 1, 0.0);
+    // Every element of prefix is written below before it is read (b is rebuilt).
     prefix.resize(n + 1, 0.0);
     let scale = 2.0 / n as f64;
     let h = n / 2;
     plan.with_work(|(y, _, spec, scratch)| {
         plan.analysis_fold(x, n_rec, x0, rise, y);
         plan.rfft(y, spec, scratch);
-        // b_k = (2/n) S_k (b_0 = b_n = 0: no constant in a sine series) and its running power.
-        plan.unfold_analysis(spec, scale, &mut b, &mut prefix);
+        // b_k = (2/n) S_k (b_0 = b_n = 0: no constant in a sine series).
+        let odd0 = 0.5 * spec[0].re;
+        plan.unfold(
+            spec,
+            0.0,
+            odd0,
+            0.0,
+            |c| -c.im,
+            |c| c.re,
+            (scale, 0.0, 0.0),
+            &mut b,
+        );
     });
+    // Running power: prefix[k + 1] = sum_{j <= k} b_j^2.
+    let mut power = 0.0;
+    prefix[0] = 0.0;
+    for (p, bk) in prefix[1..].iter_mut().zip(&b[..n]) {
+        power += bk * bk;
+        *p = power;
+    }
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
     // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
     // 0.4549 s^2.
