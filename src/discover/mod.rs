@@ -33,7 +33,7 @@ pub mod library;
 
 use crate::atmosphere::Atmosphere;
 use crate::ident::compat;
-use crate::ident::data::{InputModel, Prepared, Smoother};
+use crate::ident::data::{InputModel, Prepared, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};
 use crate::ident::identify::{choose_input_model, prepare_all};
 use crate::ident::output_error::{output_error, OeConfig};
@@ -616,8 +616,15 @@ fn scan_delay(
     let misfit_at = |tau: f64| -> Result<f64> {
         let mut a = ac.clone();
         which.set(&mut a.actuators, base + tau);
-        let data = prepare_all(&a, logs, opts.smoother, inp, opts.atmosphere)
-            .map_err(DiscoverError::Data)?;
+        let data = prepare_all(
+            &a,
+            logs,
+            opts.smoother,
+            inp,
+            opts.atmosphere,
+            Wanted::of(&a),
+        )
+        .map_err(DiscoverError::Data)?;
         Ok(moment_misfit(&a, &data))
     };
     // Coarse grid (every 20 ms, or every sample if slower), then the neighbours of the best
@@ -1045,8 +1052,15 @@ pub fn discover(
     let mut excluded: Vec<(Coef, Monomial)> = Vec::new();
     let mut passes = 0;
     let coef_rms_before: Vec<(Coef, f64, f64)> = {
-        let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
-            .map_err(DiscoverError::Data)?;
+        let data = prepare_all(
+            &model,
+            &logs,
+            opts.smoother,
+            input_used,
+            opts.atmosphere,
+            Wanted::ALL,
+        )
+        .map_err(DiscoverError::Data)?;
         Coef::ALL
             .iter()
             .map(|&c| {
@@ -1064,8 +1078,15 @@ pub fn discover(
             "pass {}: stepwise search of the candidate effects",
             passes
         ));
-        let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
-            .map_err(DiscoverError::Data)?;
+        let data = prepare_all(
+            &model,
+            &logs,
+            opts.smoother,
+            input_used,
+            opts.atmosphere,
+            Wanted::ALL,
+        )
+        .map_err(DiscoverError::Data)?;
         let mask = holdout_mask(&data, opts.block, opts.holdout_every);
         let mut found: Vec<Selected> = Vec::new();
         for &c in &Coef::ALL {
@@ -1242,8 +1263,15 @@ pub fn discover(
     } else {
         before.clone()
     };
-    let data = prepare_all(&model, &logs, opts.smoother, input_used, opts.atmosphere)
-        .map_err(DiscoverError::Data)?;
+    let data = prepare_all(
+        &model,
+        &logs,
+        opts.smoother,
+        input_used,
+        opts.atmosphere,
+        Wanted::ALL,
+    )
+    .map_err(DiscoverError::Data)?;
     let coefficients = coef_rms_before
         .iter()
         .map(|&(c, b, s)| CoefGap {

@@ -12,7 +12,7 @@ use super::smooth::{fourier, savitzky_golay, Smoothed};
 use crate::atmosphere::Atmosphere;
 use crate::dynamics::ActuatorModel;
 use crate::ingest::{Between, ControlSchedule, FlightLog};
-use crate::model::{Aircraft, Regressor};
+use crate::model::{Aircraft, Monomial, Regressor};
 
 /// How measured signals are smoothed and differentiated.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,6 +208,42 @@ pub struct ChannelInfo {
     pub noise_sigma: f64,
 }
 
+/// The optional regressors [`prepare_with`] makes. alpha_dot_hat costs alpha's derivative (a
+/// third transform and two passes over the samples, ~10 ms of CPU per million samples), so it
+/// is made only where a term or candidate uses it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wanted {
+    pub alpha_dot: bool,
+}
+
+impl Wanted {
+    /// Every regressor (for term searches over a candidate library).
+    pub const ALL: Wanted = Wanted { alpha_dot: true };
+
+    /// What `terms` use.
+    pub fn of_terms<'a>(terms: impl IntoIterator<Item = &'a Monomial>) -> Wanted {
+        Wanted {
+            alpha_dot: terms.into_iter().any(|m| {
+                m.factors()
+                    .iter()
+                    .any(|(r, _)| *r == Regressor::AlphaDotHat)
+            }),
+        }
+    }
+
+    /// What the aircraft's terms use.
+    pub fn of(ac: &Aircraft) -> Wanted {
+        Wanted::of_terms(ac.aero.iter().map(|t| &t.term))
+    }
+
+    /// Both sets.
+    pub fn or(self, other: Wanted) -> Wanted {
+        Wanted {
+            alpha_dot: self.alpha_dot || other.alpha_dot,
+        }
+    }
+}
+
 /// Equation-error data of one log.
 #[derive(Debug, Clone)]
 pub struct Prepared {
@@ -216,6 +252,7 @@ pub struct Prepared {
     pub dt: f64,
     /// Regressor time histories for the force coefficients (CL, CD, CY), indexed by
     /// `Regressor::index`: surfaces at the sample instants, as the measured specific forces are.
+    /// alpha_dot_hat is empty unless it was [`Wanted`] (read through [`Prepared::regressor`]).
     pub regressors: Vec<Vec<f64>>,
     /// The surface regressors (de_sym, de_asy, dr, thr) of the moment coefficients (Cl, Cm,
     /// Cn): surfaces averaged over one sample interval, the window through which the smoothed
@@ -236,8 +273,21 @@ impl Prepared {
         if moment && i >= FIRST_SURFACE {
             &self.moment_surfaces[i - FIRST_SURFACE]
         } else {
-            &self.regressors[i]
+            self.regressor(i)
         }
+    }
+
+    /// The force equations' regressor of index `i` ([`Regressor::index`]). Panics if it was
+    /// not made (alpha_dot_hat without [`Wanted::alpha_dot`]): a caller bug, not bad data.
+    pub fn regressor(&self, i: usize) -> &[f64] {
+        let c = &self.regressors[i];
+        assert!(
+            c.len() == self.t.len(),
+            "{}: regressor {} was not prepared (ask prepare_with for it: Wanted)",
+            self.source,
+            Regressor::ALL[i].name()
+        );
+        c
     }
 }
 
@@ -251,7 +301,8 @@ pub enum PrepareError {
 }
 
 /// Channels that are smoothed (their noise would bias the fits as errors in the regressors),
-/// and whether the regressors need their derivative (the angular accelerations, alpha_dot).
+/// and whether the regressors need their derivative (the angular accelerations; alpha_dot
+/// when it is [`Wanted`]).
 /// The accelerometers are the dependent variables of the force equations and are used as
 /// measured: noise in the dependent variable costs variance, not bias, and the
 /// coloured-residual sigmas account for it.
@@ -269,12 +320,26 @@ const SMOOTHED: [(&str, bool); 6] = [
 /// Channels used as logged.
 const AS_LOGGED: [&str; 7] = ["ax", "ay", "az", "de_l", "de_r", "dr", "thr"];
 
+/// [`prepare_with`] the regressors the aircraft's own terms use.
 pub fn prepare(
     ac: &Aircraft,
     log: &FlightLog,
     smoother: Smoother,
     input: InputModel,
     atmosphere: Atmosphere,
+) -> Result<Prepared, PrepareError> {
+    prepare_with(ac, log, smoother, input, atmosphere, Wanted::of(ac))
+}
+
+/// The equation-error data of one log: smoothed states and derivatives, regressors (the
+/// optional ones as `wanted`) and the six measured coefficients.
+pub fn prepare_with(
+    ac: &Aircraft,
+    log: &FlightLog,
+    smoother: Smoother,
+    input: InputModel,
+    atmosphere: Atmosphere,
+    wanted: Wanted,
 ) -> Result<Prepared, PrepareError> {
     let file = log.table.path.display().to_string();
     let err = |reason: String| PrepareError::Log {
@@ -318,7 +383,10 @@ pub fn prepare(
         || {
             SMOOTHED
                 .par_iter()
-                .map(|(name, d)| smoother.apply_with(log.col(name), dt, *d))
+                .map(|(name, d)| {
+                    let d = *d && (*name != "alpha" || wanted.alpha_dot);
+                    smoother.apply_with(log.col(name), dt, d)
+                })
                 .collect::<Vec<Smoothed>>()
         },
         || rayon::join(|| surface_regressors(ac, log, input), || t.to_vec()),
@@ -383,6 +451,10 @@ pub fn prepare(
             &mut cy,
         ];
         for o in outs {
+            if o.is_empty() {
+                // alpha_dot, not wanted: an empty output in every chunk.
+                groups.iter_mut().for_each(|g| g.push(&mut []));
+            }
             for (g, c) in groups.iter_mut().zip(o.chunks_mut(CH)) {
                 g.push(c);
             }
@@ -407,7 +479,11 @@ pub fn prepare(
                 let outs: &mut [&mut [f64]; 10] = (&mut o[..])
                     .try_into()
                     .unwrap_or_else(|_| unreachable!("10 outputs per chunk"));
-                coefficient_chunk(&k, inputs, outs)
+                if wanted.alpha_dot {
+                    coefficient_chunk::<true>(&k, inputs, outs)
+                } else {
+                    coefficient_chunk::<false>(&k, inputs, outs)
+                }
             })
             .reduce(|| false, |a, b| a || b)
     };
@@ -502,14 +578,20 @@ fn sin_cos_quarter(x: f64) -> (f64, f64) {
 /// beta; in place p, q, r -> p_hat, q_hat, r_hat; alpha_dot -> alpha_dot_hat; p_dot, q_dot,
 /// r_dot -> Cl, Cm, Cn (moments J omega_dot + omega x J omega, thesis eqs. 3.25-3.30); CL, CD,
 /// CY written (stability-axis rotation of conventions.md). Returns whether any output is NaN.
+/// Without `AD` (alpha_dot not wanted) the alpha_dot output is empty and left alone.
 /// Straight-line arithmetic on equal-length slices with no libm call in the loop (measured:
 /// ~19.5 -> ~15.5 ms for 1M samples against the nalgebra loop with libm's sin_cos); samples
 /// with |alpha| > pi/4 (beyond the polynomial sin/cos) get CL and CD again from libm's.
-fn coefficient_chunk(k: &CoefConstants, i: [&[f64]; 8], o: &mut [&mut [f64]; 10]) -> bool {
+fn coefficient_chunk<const AD: bool>(
+    k: &CoefConstants,
+    i: [&[f64]; 8],
+    o: &mut [&mut [f64]; 10],
+) -> bool {
     let len = i[0].len();
     let [vv, rho, thr, ax, ay, az, alpha, beta] = i.map(|c| &c[..len]);
     let [p, q, r, ad, pd, qd, rd, cl, cd, cy] = o;
-    let (p, q, r, ad) = (&mut p[..len], &mut q[..len], &mut r[..len], &mut ad[..len]);
+    let (p, q, r) = (&mut p[..len], &mut q[..len], &mut r[..len]);
+    let ad = &mut ad[..if AD { len } else { 0 }];
     let (pd, qd, rd) = (&mut pd[..len], &mut qd[..len], &mut rd[..len]);
     let (cl, cd, cy) = (&mut cl[..len], &mut cd[..len], &mut cy[..len]);
     let (inv_b, inv_c) = (1.0 / k.b, 1.0 / k.c);
@@ -540,7 +622,9 @@ fn coefficient_chunk(k: &CoefConstants, i: [&[f64]; 8], o: &mut [&mut [f64]; 10]
         p[s] = wx * kb;
         q[s] = wy * kc;
         r[s] = wz * kb;
-        ad[s] *= kc;
+        if AD {
+            ad[s] *= kc;
+        }
         // Coefficients.
         cl[s] = fx * sa - fz * ca;
         cd[s] = -fx * ca - fz * sa;
@@ -551,7 +635,7 @@ fn coefficient_chunk(k: &CoefConstants, i: [&[f64]; 8], o: &mut [&mut [f64]; 10]
         // Every input reaches an output, so a NaN anywhere shows in them (the surfaces are
         // checked where they are built).
         nan |= (cl[s] + cd[s] + cy[s] + pd[s] + qd[s] + rd[s]).is_nan()
-            || (a + beta[s] + ad[s]).is_nan();
+            || (a + beta[s] + if AD { ad[s] } else { 0.0 }).is_nan();
         wide |= a.abs() > std::f64::consts::FRAC_PI_4;
     }
     if wide {
@@ -621,6 +705,41 @@ mod tests {
     }
 
     #[test]
+    fn alpha_dot_is_made_only_when_wanted_and_changes_nothing_else() {
+        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
+        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
+        let log = FlightLog::read(&shared.join("flight_tests/noisy.csv")).unwrap();
+        // The truth model has no alpha_dot_hat term.
+        assert_eq!(Wanted::of(&ac), Wanted { alpha_dot: false });
+        let ad = Monomial::parse("alpha_dot_hat").unwrap();
+        assert_eq!(Wanted::of_terms([&ad]), Wanted::ALL);
+        let run = |w| {
+            let (s, i, a) = (
+                Smoother::Fourier,
+                InputModel::default(),
+                Atmosphere::Standard1976,
+            );
+            prepare_with(&ac, &log, s, i, a, w).unwrap()
+        };
+        let (all, lean) = (run(Wanted::ALL), run(Wanted::of(&ac)));
+        for i in 0..Regressor::COUNT {
+            if i == Regressor::AlphaDotHat.index() {
+                assert_eq!(all.regressor(i).len(), log.len());
+                assert!(lean.regressors[i].is_empty());
+            } else {
+                assert_eq!(all.regressor(i), lean.regressor(i), "regressor {i}");
+            }
+        }
+        assert_eq!(all.moment_surfaces, lean.moment_surfaces);
+        assert_eq!(all.coefficients, lean.coefficients);
+        // Asking for what was not made is a clear panic, not a short column.
+        let e = std::panic::catch_unwind(|| lean.column(Regressor::AlphaDotHat, false).len())
+            .unwrap_err();
+        let msg = e.downcast_ref::<String>().unwrap();
+        assert!(msg.contains("alpha_dot_hat was not prepared"), "{msg}");
+    }
+
+    #[test]
     fn quarter_sin_cos_is_within_an_ulp_of_libm() {
         // The whole range the polynomials serve, densely, and the points where cos nears 1.
         let ulp = |x: f64| f64::from_bits(x.abs().to_bits() + 1) - x.abs();
@@ -673,23 +792,36 @@ mod tests {
                 .count()
                 > 10
         );
-        let mut outs = [
-            p.clone(),
-            q.clone(),
-            r.clone(),
-            ad.clone(),
-            pd.clone(),
-            qd.clone(),
-            rd.clone(),
-            vec![0.0; n],
-            vec![0.0; n],
-            vec![0.0; n],
-        ];
+        let fresh = |ad: Vec<f64>| {
+            [
+                p.clone(),
+                q.clone(),
+                r.clone(),
+                ad,
+                pd.clone(),
+                qd.clone(),
+                rd.clone(),
+                vec![0.0; n],
+                vec![0.0; n],
+                vec![0.0; n],
+            ]
+        };
+        let (mut outs, mut without) = (fresh(ad.clone()), fresh(Vec::new()));
         let k = CoefConstants::of(&ac);
         let inputs = [&v[..], &rho, &thr, &ax, &ay, &az, &alpha, &beta];
         let mut views: Vec<&mut [f64]> = outs.iter_mut().map(|o| &mut o[..]).collect();
         let views: &mut [&mut [f64]; 10] = (&mut views[..]).try_into().unwrap();
-        assert!(!coefficient_chunk(&k, inputs, views));
+        assert!(!coefficient_chunk::<true>(&k, inputs, views));
+        // Without alpha_dot: the other nine outputs the same, bit for bit.
+        let mut views: Vec<&mut [f64]> = without.iter_mut().map(|o| &mut o[..]).collect();
+        let views: &mut [&mut [f64]; 10] = (&mut views[..]).try_into().unwrap();
+        assert!(!coefficient_chunk::<false>(&k, inputs, views));
+        for (o, (a, b)) in outs.iter().zip(&without).enumerate() {
+            if o != 3 {
+                assert_eq!(a, b, "output {o}");
+            }
+        }
+        assert!(without[3].is_empty());
         let (g, m, j) = (ac.geometry, ac.mass.m, ac.mass.tensor());
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
         for s in 0..n {

@@ -174,7 +174,7 @@ fn stacked<'a>(data: &'a [Prepared], specs: &[FitSpec]) -> (Columns<'a>, Columns
             .any(|s| s.cols.iter().flatten().any(|(i, _)| *i == b))
     };
     let bases = (0..Regressor::COUNT)
-        .map(|i| stack(base_used(i), &|d| d.regressors[i].as_slice()))
+        .map(|i| stack(base_used(i), &|d| d.regressor(i)))
         .chain((0..Regressor::COUNT - FIRST_SURFACE).map(|i| {
             stack(base_used(Regressor::COUNT + i), &|d| {
                 d.moment_surfaces[i].as_slice()

@@ -2,7 +2,7 @@
 //! (by the data), run equation error, optionally refine by output error, and write the result
 //! into a new revision of the model.
 
-use super::data::{prepare, InputModel, Prepared, Smoother};
+use super::data::{prepare_with, InputModel, Prepared, Smoother, Wanted};
 use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
@@ -91,7 +91,7 @@ pub fn choose_input_model(
     candidates.dedup();
     let mut scored = Vec::new();
     for input in candidates {
-        let data = prepare_all(ac, logs, smoother, input, atm)?;
+        let data = prepare_all(ac, logs, smoother, input, atm, Wanted::of(ac))?;
         let mut total = 0.0;
         for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
             let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
@@ -119,15 +119,17 @@ pub fn choose_input_model(
     Ok((best, report))
 }
 
+/// [`prepare_with`] every log.
 pub fn prepare_all(
     ac: &Aircraft,
     logs: &[FlightLog],
     smoother: Smoother,
     input: InputModel,
     atm: Atmosphere,
+    wanted: Wanted,
 ) -> Result<Vec<Prepared>, String> {
     logs.iter()
-        .map(|l| prepare(ac, l, smoother, input, atm).map_err(|e| e.to_string()))
+        .map(|l| prepare_with(ac, l, smoother, input, atm, wanted).map_err(|e| e.to_string()))
         .collect()
 }
 
@@ -143,7 +145,13 @@ pub fn run(
         Some(i) => (i, Vec::new()),
         None => choose_input_model(ac, logs, cfg.smoother, cfg.atmosphere)?,
     };
-    let data = prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere)?;
+    // The regressors of the model's terms and of the stepwise candidates.
+    let wanted = Wanted::of(ac).or(Wanted::of_terms(
+        cfg.stepwise
+            .iter()
+            .flat_map(|s| s.candidates.iter().map(|(_, m)| m)),
+    ));
+    let data = prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere, wanted)?;
     let ee = identify_with(ac, &data, &cfg.priors, &cfg.bounds, cfg.stepwise.as_ref())?;
     let mut changes = Vec::new();
     // Stepwise: the model's term list becomes the selected terms (new ones start at zero).

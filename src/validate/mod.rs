@@ -61,7 +61,7 @@ pub mod stats;
 pub mod wind;
 
 use crate::atmosphere::Atmosphere;
-use crate::ident::data::{InputModel, Smoother};
+use crate::ident::data::{InputModel, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};
 use crate::ident::identify::{choose_input_model, prepare_all};
 use crate::ident::output_error::OUTPUTS;
@@ -377,8 +377,15 @@ pub fn coefficient_residuals(
     input: InputModel,
     atmosphere: Atmosphere,
 ) -> Result<Vec<CoefResidual>, ValidateError> {
-    let data =
-        prepare_all(ac, logs, Smoother::Fourier, input, atmosphere).map_err(ValidateError::Data)?;
+    let data = prepare_all(
+        ac,
+        logs,
+        Smoother::Fourier,
+        input,
+        atmosphere,
+        Wanted::of(ac),
+    )
+    .map_err(ValidateError::Data)?;
     Ok(Coef::ALL
         .iter()
         .map(|&c| {
