@@ -187,6 +187,38 @@ fn interval_means(s: &[f64], between: Between) -> Vec<f64> {
     out
 }
 
+/// Rows per chunk of the parallel checks over the samples.
+const CHECK_CHUNK: usize = 1 << 14;
+
+/// The first i (1 <= i < t.len()) where the step t[i] - t[i-1] is more than 1% off `dt`.
+/// Chunks in parallel, each tested by one pass without early exit (no per-sample bookkeeping
+/// of a parallel search, which cost more than the test) and searched only if it fails.
+pub(crate) fn first_uneven_step(t: &[f64], dt: f64) -> Option<usize> {
+    use rayon::prelude::*;
+    let off = |a: f64, b: f64| ((b - a) - dt).abs() > 0.01 * dt;
+    (0..t.len().div_ceil(CHECK_CHUNK))
+        .into_par_iter()
+        .find_map_first(|c| {
+            let (s, e) = (
+                (c * CHECK_CHUNK).max(1),
+                ((c + 1) * CHECK_CHUNK).min(t.len()),
+            );
+            let steps = t.get(s - 1..e)?.windows(2);
+            if steps.clone().fold(false, |a, w| a | off(w[0], w[1])) {
+                steps.clone().position(|w| off(w[0], w[1])).map(|k| s + k)
+            } else {
+                None
+            }
+        })
+}
+
+/// Whether `test` holds for every value of `v` (chunks in parallel, each without early exit).
+fn all_chunks(v: &[f64], test: impl Fn(f64) -> bool + Sync) -> bool {
+    use rayon::prelude::*;
+    v.par_chunks(CHECK_CHUNK)
+        .all(|c| c.iter().fold(true, |a, &x| a & test(x)))
+}
+
 /// No NaN or infinity in `v` (x * 0 is 0 for finite x, NaN otherwise).
 fn all_finite(v: &[f64]) -> bool {
     let mut acc = [0.0f64; 4];
@@ -353,10 +385,7 @@ pub fn prepare_with(
     }
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
     use rayon::prelude::*;
-    if let Some(i) = (1..n)
-        .into_par_iter()
-        .find_first(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt)
-    {
+    if let Some(i) = first_uneven_step(t, dt) {
         return Err(err(format!(
             "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
             i + 2,
@@ -405,7 +434,7 @@ pub fn prepare_with(
         .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
 
     let rho: std::borrow::Cow<[f64]> = match log.table.get("rho") {
-        Some(rho) if rho.par_iter().all(|x| x.is_finite() && *x > 0.0) => rho.into(),
+        Some(rho) if all_chunks(rho, |x| x.is_finite() & (x > 0.0)) => rho.into(),
         _ => {
             let h: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
                 (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
@@ -429,7 +458,7 @@ pub fn prepare_with(
     let (mut r_v, mut r_d) = (r.value, r.derivative);
     let (ax, ay, az) = (log.col("ax"), log.col("ay"), log.col("az"));
     // The averaged surfaces are means of these: finite where they are.
-    let surfaces_finite = surf.iter().all(|c| all_finite(c));
+    let surfaces_finite = surf.par_iter().all(|c| all_finite(c));
     let [de_sym, de_asy, dr, thr] = surf;
     let [mde_sym, mde_asy, mdr, mthr] = msurf;
     let (mut cl, mut cd, mut cy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -737,6 +766,35 @@ mod tests {
             .unwrap_err();
         let msg = e.downcast_ref::<String>().unwrap();
         assert!(msg.contains("alpha_dot_hat was not prepared"), "{msg}");
+    }
+
+    #[test]
+    fn uneven_steps_are_found_first_across_chunks() {
+        let n = 3 * CHECK_CHUNK + 17;
+        let dt = 0.01;
+        let even: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        assert_eq!(first_uneven_step(&even, dt), None);
+        // A step 2% long at a chunk's first sample, its last, and inside: the earliest wins,
+        // as a plain scan finds it.
+        for at in [CHECK_CHUNK, CHECK_CHUNK - 1, 2 * CHECK_CHUNK + 5, 1, n - 1] {
+            let mut t = even.clone();
+            for x in &mut t[at..] {
+                *x += 0.02 * dt;
+            }
+            // A second, larger jump after the first one (in a later chunk where there is one).
+            let mut later = t.clone();
+            for x in &mut later[(at + 3).min(n - 1)..] {
+                *x += 0.5 * dt;
+            }
+            let plain = (1..n).find(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt);
+            assert_eq!(plain, Some(at));
+            assert_eq!(first_uneven_step(&t, dt), Some(at), "{at}");
+            assert_eq!(first_uneven_step(&later, dt), Some(at), "{at}");
+        }
+        assert!(all_chunks(&even[1..], |x| x > 0.0));
+        let mut bad = even.clone();
+        bad[2 * CHECK_CHUNK + 3] = f64::NAN;
+        assert!(!all_chunks(&bad[1..], |x| x.is_finite() & (x > 0.0)));
     }
 
     #[test]

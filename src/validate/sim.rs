@@ -73,7 +73,7 @@ pub(super) fn fly(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(err("time does not increase".into()));
     }
-    if let Some(i) = (1..n).find(|&i| ((t[i] - t[i - 1]) - dt).abs() > 0.01 * dt) {
+    if let Some(i) = crate::ident::data::first_uneven_step(t, dt) {
         return Err(err(format!(
             "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
             i + 2,
