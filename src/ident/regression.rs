@@ -152,43 +152,62 @@ unsafe fn dots_add_avx2(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
     // SAFETY (all): the caller's guarantees, passed on; a fixed count per instance keeps the
     // accumulators in registers.
     unsafe {
+        // U independent accumulator sets: few columns leave the FMA latency (4 cycles) as
+        // the bound unless several rows' sums run side by side (U Q + U + 1 <= 16 registers).
         match bs.len() {
             0 => {}
-            1 => dots_fixed::<1>(a, bs, out),
-            2 => dots_fixed::<2>(a, bs, out),
-            3 => dots_fixed::<3>(a, bs, out),
-            4 => dots_fixed::<4>(a, bs, out),
-            5 => dots_fixed::<5>(a, bs, out),
-            6 => dots_fixed::<6>(a, bs, out),
-            7 => dots_fixed::<7>(a, bs, out),
-            _ => dots_fixed::<8>(a, bs, out),
+            1 => dots_fixed::<1, 4>(a, bs, out),
+            2 => dots_fixed::<2, 4>(a, bs, out),
+            3 => dots_fixed::<3, 2>(a, bs, out),
+            4 => dots_fixed::<4, 2>(a, bs, out),
+            5 => dots_fixed::<5, 2>(a, bs, out),
+            6 => dots_fixed::<6, 2>(a, bs, out),
+            7 => dots_fixed::<7, 1>(a, bs, out),
+            _ => dots_fixed::<8, 1>(a, bs, out),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn dots_fixed<const Q: usize>(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
+unsafe fn dots_fixed<const Q: usize, const U: usize>(a: &[f64], bs: &[&[f64]], out: &mut [f64]) {
     use std::arch::x86_64::*;
     let n = a.len();
     let ptrs: [*const f64; Q] = std::array::from_fn(|l| bs[l].as_ptr());
     let pa = a.as_ptr();
-    let mut acc = [_mm256_setzero_pd(); Q];
+    let mut acc = [[_mm256_setzero_pd(); Q]; U];
     let mut i = 0;
+    while i + 4 * U <= n {
+        // SAFETY: i + 4 U - 1 < n = the length of a and of every column.
+        unsafe {
+            for u in 0..U {
+                let x = _mm256_loadu_pd(pa.add(i + 4 * u));
+                for l in 0..Q {
+                    let y = _mm256_loadu_pd(ptrs[l].add(i + 4 * u));
+                    acc[u][l] = _mm256_fmadd_pd(x, y, acc[u][l]);
+                }
+            }
+        }
+        i += 4 * U;
+    }
     while i + 4 <= n {
-        // SAFETY: i + 3 < n = the length of a and of every column.
+        // SAFETY: as above, one set of four rows.
         unsafe {
             let x = _mm256_loadu_pd(pa.add(i));
             for l in 0..Q {
-                acc[l] = _mm256_fmadd_pd(x, _mm256_loadu_pd(ptrs[l].add(i)), acc[l]);
+                acc[0][l] = _mm256_fmadd_pd(x, _mm256_loadu_pd(ptrs[l].add(i)), acc[0][l]);
             }
         }
         i += 4;
     }
     for l in 0..Q {
+        let mut v = acc[0][l];
+        for set in &acc[1..] {
+            v = _mm256_add_pd(v, set[l]);
+        }
         let mut lanes = [0.0f64; 4];
         // SAFETY: four doubles into a four-double array.
-        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc[l]) };
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), v) };
         let mut s = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
         for j in i..n {
             s += a[j] * bs[l][j];
@@ -218,6 +237,55 @@ pub(crate) fn residual_into(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn residual_avx2(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
+    // SAFETY (all): the caller's guarantees, passed on; a fixed column count per instance
+    // keeps the column pointers and coefficients in registers.
+    unsafe {
+        match cols.len() {
+            1 => residual_fixed::<1>(y, cols, theta, r),
+            2 => residual_fixed::<2>(y, cols, theta, r),
+            3 => residual_fixed::<3>(y, cols, theta, r),
+            4 => residual_fixed::<4>(y, cols, theta, r),
+            5 => residual_fixed::<5>(y, cols, theta, r),
+            6 => residual_fixed::<6>(y, cols, theta, r),
+            7 => residual_fixed::<7>(y, cols, theta, r),
+            8 => residual_fixed::<8>(y, cols, theta, r),
+            _ => residual_any(y, cols, theta, r),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residual_fixed<const P: usize>(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n = r.len();
+    let (pr, py) = (r.as_mut_ptr(), y.as_ptr());
+    let ptrs: [*const f64; P] = std::array::from_fn(|l| cols[l].as_ptr());
+    let th: [__m256d; P] = std::array::from_fn(|l| _mm256_set1_pd(theta[l]));
+    let mut i = 0;
+    while i + 4 <= n {
+        // SAFETY: i + 3 < n = every slice's length.
+        unsafe {
+            let mut v = _mm256_loadu_pd(py.add(i));
+            for l in 0..P {
+                v = _mm256_fnmadd_pd(th[l], _mm256_loadu_pd(ptrs[l].add(i)), v);
+            }
+            _mm256_storeu_pd(pr.add(i), v);
+        }
+        i += 4;
+    }
+    for j in i..n {
+        let mut v = y[j];
+        for (x, t) in cols.iter().zip(theta) {
+            v = (-t).mul_add(x[j], v);
+        }
+        r[j] = v;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residual_any(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
     use std::arch::x86_64::*;
     let n = r.len();
     let pr = r.as_mut_ptr();
