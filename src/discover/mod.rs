@@ -510,7 +510,7 @@ fn windows_of(data: &[Prepared], contrib: &[f64], block: f64) -> Vec<WindowShare
     for d in data {
         let t0 = d.t.first().copied().unwrap_or(0.0);
         let mut cur: Option<(usize, f64)> = None;
-        for &t in &d.t {
+        for &t in d.t.iter() {
             let b = ((t - t0) / block).floor() as usize;
             let e = contrib[k] * contrib[k];
             k += 1;
@@ -1309,7 +1309,7 @@ mod tests {
     fn holdout_takes_one_block_in_four() {
         let d = Prepared {
             source: String::new(),
-            t: (0..800).map(|i| i as f64 * 0.01).collect(),
+            t: std::sync::Arc::new((0..800).map(|i| i as f64 * 0.01).collect()),
             dt: 0.01,
             regressors: vec![],
             moment_surfaces: vec![],

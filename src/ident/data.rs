@@ -13,6 +13,7 @@ use crate::atmosphere::Atmosphere;
 use crate::dynamics::ActuatorModel;
 use crate::ingest::{Between, ControlSchedule, FlightLog};
 use crate::model::{Aircraft, Monomial, Regressor};
+use std::sync::Arc;
 
 /// How measured signals are smoothed and differentiated.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,7 +93,7 @@ pub fn surface_regressors(
     ac: &Aircraft,
     log: &FlightLog,
     input: InputModel,
-) -> ([Vec<f64>; 4], [Vec<f64>; 4]) {
+) -> ([Column; 4], [Vec<f64>; 4]) {
     if !input.actuators {
         return surface_regressors_direct(log, input.between);
     }
@@ -136,27 +137,32 @@ pub fn surface_regressors(
             c[k] = a / SUBSTEPS as f64;
         }
     }
-    (at_sample, mean)
+    (at_sample.map(Arc::new), mean)
 }
 
 /// The same without an actuator model, in closed form: the mean over [t_k - dt/2, t_k + dt/2]
 /// of the rebuilt signal is (s_k-1 + 6 s_k + s_k+1) / 8 for linear interpolation,
 /// (s_k-1 + s_k) / 2 for hold and (s_k + s_k+1) / 2 for each-sample-ends-its-interval
-/// (evenly spaced samples; the ends use the nearest values). The four columns in parallel.
-fn surface_regressors_direct(log: &FlightLog, between: Between) -> ([Vec<f64>; 4], [Vec<f64>; 4]) {
+/// (evenly spaced samples; the ends use the nearest values). The four columns in parallel;
+/// dr and thr at the samples are the log's own columns, shared.
+fn surface_regressors_direct(log: &FlightLog, between: Between) -> ([Column; 4], [Vec<f64>; 4]) {
     use rayon::prelude::*;
     let (l, r) = (log.col("de_l"), log.col("de_r"));
-    let column = |c: usize| -> (Vec<f64>, Vec<f64>) {
-        let s: Vec<f64> = match c {
-            0 => l.iter().zip(r).map(|(a, b)| 0.5 * (a + b)).collect(),
-            1 => l.iter().zip(r).map(|(a, b)| 0.5 * (a - b)).collect(),
-            2 => log.col("dr").to_vec(),
-            _ => log.col("thr").to_vec(),
+    let logged = |c: &str| match log.table.shared(c) {
+        Some(s) => s,
+        None => unreachable!("flight logs carry the control columns"),
+    };
+    let column = |c: usize| -> (Column, Vec<f64>) {
+        let s: Column = match c {
+            0 => Arc::new(l.iter().zip(r).map(|(a, b)| 0.5 * (a + b)).collect()),
+            1 => Arc::new(l.iter().zip(r).map(|(a, b)| 0.5 * (a - b)).collect()),
+            2 => logged("dr"),
+            _ => logged("thr"),
         };
         let m = interval_means(&s, between);
         (s, m)
     };
-    let cols: Vec<(Vec<f64>, Vec<f64>)> = (0..4).into_par_iter().map(column).collect();
+    let cols: Vec<(Column, Vec<f64>)> = (0..4).into_par_iter().map(column).collect();
     let mut at = cols.into_iter();
     let mut next = || at.next().expect("four columns");
     let [a, b, c, d] = [next(), next(), next(), next()];
@@ -276,16 +282,20 @@ impl Wanted {
     }
 }
 
+/// A time history shared between the log it comes from and what is made of it (a column
+/// used as logged is not copied).
+pub type Column = Arc<Vec<f64>>;
+
 /// Equation-error data of one log.
 #[derive(Debug, Clone)]
 pub struct Prepared {
     pub source: String,
-    pub t: Vec<f64>,
+    pub t: Column,
     pub dt: f64,
     /// Regressor time histories for the force coefficients (CL, CD, CY), indexed by
     /// `Regressor::index`: surfaces at the sample instants, as the measured specific forces are.
     /// alpha_dot_hat is empty unless it was [`Wanted`] (read through [`Prepared::regressor`]).
-    pub regressors: Vec<Vec<f64>>,
+    pub regressors: Vec<Column>,
     /// The surface regressors (de_sym, de_asy, dr, thr) of the moment coefficients (Cl, Cm,
     /// Cn): surfaces averaged over one sample interval, the window through which the smoothed
     /// angular acceleration sees them. Their other regressors are those of the forces.
@@ -312,7 +322,7 @@ impl Prepared {
     /// The force equations' regressor of index `i` ([`Regressor::index`]). Panics if it was
     /// not made (alpha_dot_hat without [`Wanted::alpha_dot`]): a caller bug, not bad data.
     pub fn regressor(&self, i: usize) -> &[f64] {
-        let c = &self.regressors[i];
+        let c = self.regressors[i].as_slice();
         assert!(
             c.len() == self.t.len(),
             "{}: regressor {} was not prepared (ask prepare_with for it: Wanted)",
@@ -408,7 +418,7 @@ pub fn prepare_with(
     if smoother == Smoother::Fourier {
         super::smooth::prepare_length(n);
     }
-    let (smoothed, ((surf, msurf), t_copy)) = rayon::join(
+    let (smoothed, (surf, msurf)) = rayon::join(
         || {
             SMOOTHED
                 .par_iter()
@@ -418,7 +428,7 @@ pub fn prepare_with(
                 })
                 .collect::<Vec<Smoothed>>()
         },
-        || rayon::join(|| surface_regressors(ac, log, input), || t.to_vec()),
+        || surface_regressors(ac, log, input),
     );
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
@@ -521,11 +531,16 @@ pub fn prepare_with(
     }
     Ok(Prepared {
         source: file,
-        t: t_copy,
+        t: match log.table.shared("t") {
+            Some(t) => t,
+            None => unreachable!("flight logs carry t"),
+        },
         dt,
-        regressors: vec![
-            alpha_v, beta_v, p_v, q_v, r_v, alpha_d, de_sym, de_asy, dr, thr,
-        ],
+        regressors: [alpha_v, beta_v, p_v, q_v, r_v, alpha_d]
+            .map(Arc::new)
+            .into_iter()
+            .chain([de_sym, de_asy, dr, thr])
+            .collect(),
         moment_surfaces: vec![mde_sym, mde_asy, mdr, mthr],
         coefficients: vec![cl, cd, cy, p_d, q_d, r_d],
         v: vv,
@@ -938,8 +953,8 @@ mod tests {
                 }
                 assert_eq!(mean[1][k], 0.0);
             }
-            assert_eq!(at[0], s);
-            assert_eq!(at[2], s);
+            assert_eq!(at[0][..], s);
+            assert_eq!(at[2][..], s);
             assert!(at[1].iter().all(|v| *v == 0.0));
         }
     }

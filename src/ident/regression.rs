@@ -180,11 +180,10 @@ unsafe fn dots_fixed<const Q: usize, const U: usize>(a: &[f64], bs: &[&[f64]], o
     while i + 4 * U <= n {
         // SAFETY: i + 4 U - 1 < n = the length of a and of every column.
         unsafe {
-            for u in 0..U {
+            for (u, set) in acc.iter_mut().enumerate() {
                 let x = _mm256_loadu_pd(pa.add(i + 4 * u));
-                for l in 0..Q {
-                    let y = _mm256_loadu_pd(ptrs[l].add(i + 4 * u));
-                    acc[u][l] = _mm256_fmadd_pd(x, y, acc[u][l]);
+                for (a, p) in set.iter_mut().zip(&ptrs) {
+                    *a = _mm256_fmadd_pd(x, _mm256_loadu_pd(p.add(i + 4 * u)), *a);
                 }
             }
         }

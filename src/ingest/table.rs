@@ -3,6 +3,7 @@
 
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
@@ -33,11 +34,12 @@ pub enum TableError {
 }
 
 /// A table of f64 columns (empty fields are NaN). Angles from `_deg` columns are in radians.
+/// The columns are shared, not copied, by what is made from them ([`Table::shared`]).
 #[derive(Debug, Clone)]
 pub struct Table {
     pub path: PathBuf,
     names: Vec<String>,
-    cols: Vec<Vec<f64>>,
+    cols: Vec<Arc<Vec<f64>>>,
 }
 
 impl Table {
@@ -54,7 +56,7 @@ impl Table {
         Ok(Table {
             path: path.to_path_buf(),
             names,
-            cols,
+            cols: cols.into_iter().map(Arc::new).collect(),
         })
     }
 
@@ -141,12 +143,12 @@ impl Table {
         Ok(Table {
             path: path.to_path_buf(),
             names: out_names,
-            cols,
+            cols: cols.into_iter().map(Arc::new).collect(),
         })
     }
 
     pub fn len(&self) -> usize {
-        self.cols.first().map_or(0, Vec::len)
+        self.cols.first().map_or(0, |c| c.len())
     }
 
     pub fn is_empty(&self) -> bool {
@@ -162,6 +164,14 @@ impl Table {
             .iter()
             .position(|n| n == name)
             .map(|i| self.cols[i].as_slice())
+    }
+
+    /// The column `name` itself, shared (no copy).
+    pub fn shared(&self, name: &str) -> Option<Arc<Vec<f64>>> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.cols[i].clone())
     }
 
     pub fn has(&self, name: &str) -> bool {
