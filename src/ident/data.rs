@@ -348,8 +348,7 @@ pub enum PrepareError {
 /// The accelerometers are the dependent variables of the force equations and are used as
 /// measured: noise in the dependent variable costs variance, not bias, and the
 /// coloured-residual sigmas account for it.
-/// The order balances the parallel halves (the three-transform channels first; the surfaces
-/// are rebuilt beside the second half).
+/// In report order; they are smoothed in the order of [`SCHEDULE`].
 const SMOOTHED: [(&str, bool); 6] = [
     ("p", true),
     ("q", true),
@@ -358,6 +357,14 @@ const SMOOTHED: [(&str, bool); 6] = [
     ("V", false),
     ("beta", false),
 ];
+
+/// The order the channels are handed to the two threads (indices into [`SMOOTHED`]). The
+/// parallel iterator gives each thread one half; the surfaces go to the thread that takes
+/// the second half. p, q, r take three transforms (~32 ms per million samples here), alpha,
+/// V and beta two (~22 ms, alpha three when alpha_dot is wanted), the surfaces ~17 ms: p, q,
+/// alpha against r, V, beta and the surfaces is 87 against 94 ms, where p, q, r against
+/// alpha, V, beta and the surfaces was 97 against 84.
+const SCHEDULE: [usize; 6] = [0, 1, 3, 2, 4, 5];
 
 /// Channels used as logged.
 const AS_LOGGED: [&str; 7] = ["ax", "ay", "az", "de_l", "de_r", "dr", "thr"];
@@ -420,16 +427,23 @@ pub fn prepare_with(
     }
     let (smoothed, (surf, msurf)) = rayon::join(
         || {
-            SMOOTHED
+            SCHEDULE
                 .par_iter()
-                .map(|(name, d)| {
-                    let d = *d && (*name != "alpha" || wanted.alpha_dot);
+                .map(|&i| {
+                    let (name, d) = SMOOTHED[i];
+                    let d = d && (name != "alpha" || wanted.alpha_dot);
                     smoother.apply_with(log.col(name), dt, d)
                 })
                 .collect::<Vec<Smoothed>>()
         },
         || surface_regressors(ac, log, input),
     );
+    // Back to report order.
+    let mut slots: [Option<Smoothed>; 6] = Default::default();
+    for (&i, sm) in SCHEDULE.iter().zip(smoothed) {
+        slots[i] = Some(sm);
+    }
+    let smoothed = slots.map(|s| s.unwrap_or_else(|| unreachable!("SCHEDULE covers SMOOTHED")));
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
         .zip(&smoothed)
@@ -439,9 +453,7 @@ pub fn prepare_with(
             noise_sigma: s.noise_sigma,
         })
         .collect();
-    let [p, q, r, alpha, v, beta]: [Smoothed; 6] = smoothed
-        .try_into()
-        .unwrap_or_else(|_| unreachable!("one result per smoothed channel"));
+    let [p, q, r, alpha, v, beta] = smoothed;
 
     let rho: std::borrow::Cow<[f64]> = match log.table.get("rho") {
         Some(rho) if all_chunks(rho, |x| x.is_finite() & (x > 0.0)) => rho.into(),
