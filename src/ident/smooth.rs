@@ -367,13 +367,7 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
             &mut b,
         );
     });
-    // Running power: prefix[k + 1] = sum_{j <= k} b_j^2.
-    let mut power = 0.0;
-    prefix[0] = 0.0;
-    for (p, bk) in prefix[1..].iter_mut().zip(&b[..n]) {
-        power += bk * bk;
-        *p = power;
-    }
+    running_power(&b[..n], &mut prefix);
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
     // Each noise coefficient is N(0, s^2): its power is s^2 chi-square(1), whose median is
     // 0.4549 s^2.
@@ -441,6 +435,31 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
         derivative,
         cutoff_hz: cutoff_k as f64 / (2.0 * t_end),
         noise_sigma,
+    }
+}
+
+/// Running power: prefix[k + 1] = sum_{j <= k} b_j^2, prefix[0] = 0 (prefix holds b.len() + 1).
+/// Four bins per step: their partial sums are formed apart and one dependent addition carries
+/// the total on (a plain running sum waits an addition's latency per bin).
+fn running_power(b: &[f64], prefix: &mut [f64]) {
+    prefix[0] = 0.0;
+    let mut power = 0.0;
+    let quads = b.chunks_exact(4);
+    let rest = quads.remainder();
+    let (head, tail) = prefix[1..].split_at_mut(b.len() - rest.len());
+    for (c, p) in quads.zip(head.chunks_exact_mut(4)) {
+        let (s0, s1) = (c[0] * c[0], c[1] * c[1]);
+        let (s2, s3) = (c[2] * c[2], c[3] * c[3]);
+        let s01 = s0 + s1;
+        p[0] = power + s0;
+        p[1] = power + s01;
+        p[2] = power + (s01 + s2);
+        power += s01 + (s2 + s3);
+        p[3] = power;
+    }
+    for (bk, p) in rest.iter().zip(tail) {
+        power += bk * bk;
+        *p = power;
     }
 }
 
@@ -889,6 +908,21 @@ mod tests {
         // Noise-free input comes back unchanged.
         let s0 = fourier(&truth, dt);
         assert!(rms(&s0.derivative, &dtruth) < 1e-3 * amp);
+    }
+
+    #[test]
+    fn running_power_is_the_running_sum_of_squares() {
+        for m in [0, 1, 3, 4, 5, 1001] {
+            let b = noise(m, 1.0, 3);
+            let mut prefix = vec![f64::NAN; m + 1];
+            running_power(&b, &mut prefix);
+            let mut plain = 0.0;
+            assert_eq!(prefix[0], 0.0);
+            for k in 0..m {
+                plain += b[k] * b[k];
+                assert!((prefix[k + 1] - plain).abs() <= 1e-13 * plain, "{m} {k}");
+            }
+        }
     }
 
     #[test]
