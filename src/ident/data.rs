@@ -473,7 +473,14 @@ pub fn prepare_with(
     let vv = v.value;
     // The outputs are written over the smoothed signals they are made from (each sample's
     // outputs come from that sample's inputs alone): no new time histories but CL, CD, CY.
-    let (alpha_v, mut alpha_d) = (alpha.value, alpha.derivative);
+    // (The smoothers other than Fourier differentiate anyway: a derivative not wanted is
+    // dropped, so that alpha_dot_hat is either made or absent, never left unscaled.)
+    let alpha_d = if wanted.alpha_dot {
+        alpha.derivative
+    } else {
+        Vec::new()
+    };
+    let (alpha_v, mut alpha_d) = (alpha.value, alpha_d);
     let beta_v = beta.value;
     let (mut p_v, mut p_d) = (p.value, p.derivative);
     let (mut q_v, mut q_d) = (q.value, q.derivative);
@@ -769,30 +776,30 @@ mod tests {
         assert_eq!(Wanted::of(&ac), Wanted { alpha_dot: false });
         let ad = Monomial::parse("alpha_dot_hat").unwrap();
         assert_eq!(Wanted::of_terms([&ad]), Wanted::ALL);
-        let run = |w| {
-            let (s, i, a) = (
-                Smoother::Fourier,
-                InputModel::default(),
-                Atmosphere::Standard1976,
-            );
-            prepare_with(&ac, &log, s, i, a, w).unwrap()
-        };
-        let (all, lean) = (run(Wanted::ALL), run(Wanted::of(&ac)));
-        for i in 0..Regressor::COUNT {
-            if i == Regressor::AlphaDotHat.index() {
-                assert_eq!(all.regressor(i).len(), log.len());
-                assert!(lean.regressors[i].is_empty());
-            } else {
-                assert_eq!(all.regressor(i), lean.regressor(i), "regressor {i}");
+        // Fourier skips the derivative; Savitzky-Golay makes it anyway and it is dropped.
+        let sg = Smoother::SavitzkyGolay { order: 2, half: 10 };
+        for smoother in [Smoother::Fourier, sg] {
+            let run = |w| {
+                let (i, a) = (InputModel::default(), Atmosphere::Standard1976);
+                prepare_with(&ac, &log, smoother, i, a, w).unwrap()
+            };
+            let (all, lean) = (run(Wanted::ALL), run(Wanted::of(&ac)));
+            for i in 0..Regressor::COUNT {
+                if i == Regressor::AlphaDotHat.index() {
+                    assert_eq!(all.regressor(i).len(), log.len());
+                    assert!(lean.regressors[i].is_empty());
+                } else {
+                    assert_eq!(all.regressor(i), lean.regressor(i), "regressor {i}");
+                }
             }
+            assert_eq!(all.moment_surfaces, lean.moment_surfaces);
+            assert_eq!(all.coefficients, lean.coefficients);
+            // Asking for what was not made is a clear panic, not a short column.
+            let e = std::panic::catch_unwind(|| lean.column(Regressor::AlphaDotHat, false).len())
+                .unwrap_err();
+            let msg = e.downcast_ref::<String>().unwrap();
+            assert!(msg.contains("alpha_dot_hat was not prepared"), "{msg}");
         }
-        assert_eq!(all.moment_surfaces, lean.moment_surfaces);
-        assert_eq!(all.coefficients, lean.coefficients);
-        // Asking for what was not made is a clear panic, not a short column.
-        let e = std::panic::catch_unwind(|| lean.column(Regressor::AlphaDotHat, false).len())
-            .unwrap_err();
-        let msg = e.downcast_ref::<String>().unwrap();
-        assert!(msg.contains("alpha_dot_hat was not prepared"), "{msg}");
     }
 
     #[test]
