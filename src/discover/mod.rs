@@ -1048,19 +1048,24 @@ pub fn discover(
     };
     let mut g_model = r_model.overall_theil;
 
-    // 3-5. Aerodynamic effects, in passes.
-    let mut excluded: Vec<(Coef, Monomial)> = Vec::new();
-    let mut passes = 0;
-    let coef_rms_before: Vec<(Coef, f64, f64)> = {
-        let data = prepare_all(
-            &model,
+    // Every regressor: the library's candidates use any of them.
+    let prepare_for = |m: &Aircraft| {
+        prepare_all(
+            m,
             &logs,
             opts.smoother,
             input_used,
             opts.atmosphere,
             Wanted::ALL,
         )
-        .map_err(DiscoverError::Data)?;
+        .map_err(DiscoverError::Data)
+    };
+
+    // 3-5. Aerodynamic effects, in passes.
+    let mut excluded: Vec<(Coef, Monomial)> = Vec::new();
+    let mut passes = 0;
+    let coef_rms_before: Vec<(Coef, f64, f64)> = {
+        let data = prepare_for(&model)?;
         Coef::ALL
             .iter()
             .map(|&c| {
@@ -1078,15 +1083,7 @@ pub fn discover(
             "pass {}: stepwise search of the candidate effects",
             passes
         ));
-        let data = prepare_all(
-            &model,
-            &logs,
-            opts.smoother,
-            input_used,
-            opts.atmosphere,
-            Wanted::ALL,
-        )
-        .map_err(DiscoverError::Data)?;
+        let data = prepare_for(&model)?;
         let mask = holdout_mask(&data, opts.block, opts.holdout_every);
         let mut found: Vec<Selected> = Vec::new();
         for &c in &Coef::ALL {
@@ -1263,15 +1260,7 @@ pub fn discover(
     } else {
         before.clone()
     };
-    let data = prepare_all(
-        &model,
-        &logs,
-        opts.smoother,
-        input_used,
-        opts.atmosphere,
-        Wanted::ALL,
-    )
-    .map_err(DiscoverError::Data)?;
+    let data = prepare_for(&model)?;
     let coefficients = coef_rms_before
         .iter()
         .map(|&(c, b, s)| CoefGap {

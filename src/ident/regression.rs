@@ -236,36 +236,51 @@ pub(crate) fn residual_into(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn residual_avx2(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
-    // SAFETY (all): the caller's guarantees, passed on; a fixed column count per instance
-    // keeps the column pointers and coefficients in registers.
-    unsafe {
-        match cols.len() {
-            1 => residual_fixed::<1>(y, cols, theta, r),
-            2 => residual_fixed::<2>(y, cols, theta, r),
-            3 => residual_fixed::<3>(y, cols, theta, r),
-            4 => residual_fixed::<4>(y, cols, theta, r),
-            5 => residual_fixed::<5>(y, cols, theta, r),
-            6 => residual_fixed::<6>(y, cols, theta, r),
-            7 => residual_fixed::<7>(y, cols, theta, r),
-            8 => residual_fixed::<8>(y, cols, theta, r),
-            _ => residual_any(y, cols, theta, r),
+    // Eight columns at a time (a fixed count per instance keeps the column pointers and
+    // coefficients in registers): the first group from y, the next ones from r so far. The
+    // same operations in the same order as one sweep over all the columns.
+    let pr = r.as_mut_ptr();
+    let mut src = y.as_ptr();
+    if cols.is_empty() {
+        r.copy_from_slice(y);
+    }
+    for (cs, ts) in cols.chunks(8).zip(theta.chunks(8)) {
+        // SAFETY (all): the caller's guarantees (every slice of r's length), passed on; src
+        // is y or r itself, read at each index before that index is written.
+        unsafe {
+            match cs.len() {
+                1 => residual_fixed::<1>(src, cs, ts, pr, r.len()),
+                2 => residual_fixed::<2>(src, cs, ts, pr, r.len()),
+                3 => residual_fixed::<3>(src, cs, ts, pr, r.len()),
+                4 => residual_fixed::<4>(src, cs, ts, pr, r.len()),
+                5 => residual_fixed::<5>(src, cs, ts, pr, r.len()),
+                6 => residual_fixed::<6>(src, cs, ts, pr, r.len()),
+                7 => residual_fixed::<7>(src, cs, ts, pr, r.len()),
+                _ => residual_fixed::<8>(src, cs, ts, pr, r.len()),
+            }
         }
+        src = pr;
     }
 }
 
+/// r = src - sum_l theta_l x_l over n values for exactly P columns (src may be r itself).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn residual_fixed<const P: usize>(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
+unsafe fn residual_fixed<const P: usize>(
+    src: *const f64,
+    cols: &[&[f64]],
+    theta: &[f64],
+    pr: *mut f64,
+    n: usize,
+) {
     use std::arch::x86_64::*;
-    let n = r.len();
-    let (pr, py) = (r.as_mut_ptr(), y.as_ptr());
     let ptrs: [*const f64; P] = std::array::from_fn(|l| cols[l].as_ptr());
     let th: [__m256d; P] = std::array::from_fn(|l| _mm256_set1_pd(theta[l]));
     let mut i = 0;
     while i + 4 <= n {
-        // SAFETY: i + 3 < n = every slice's length.
+        // SAFETY: i + 3 < n = the length behind every pointer (the caller's bound).
         unsafe {
-            let mut v = _mm256_loadu_pd(py.add(i));
+            let mut v = _mm256_loadu_pd(src.add(i));
             for l in 0..P {
                 v = _mm256_fnmadd_pd(th[l], _mm256_loadu_pd(ptrs[l].add(i)), v);
             }
@@ -274,39 +289,14 @@ unsafe fn residual_fixed<const P: usize>(y: &[f64], cols: &[&[f64]], theta: &[f6
         i += 4;
     }
     for j in i..n {
-        let mut v = y[j];
-        for (x, t) in cols.iter().zip(theta) {
-            v = (-t).mul_add(x[j], v);
-        }
-        r[j] = v;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn residual_any(y: &[f64], cols: &[&[f64]], theta: &[f64], r: &mut [f64]) {
-    use std::arch::x86_64::*;
-    let n = r.len();
-    let pr = r.as_mut_ptr();
-    let py = y.as_ptr();
-    let mut i = 0;
-    while i + 4 <= n {
-        // SAFETY: i + 3 < n = every slice's length.
+        // SAFETY: j < n, as above.
         unsafe {
-            let mut v = _mm256_loadu_pd(py.add(i));
-            for (x, t) in cols.iter().zip(theta) {
-                v = _mm256_fnmadd_pd(_mm256_set1_pd(*t), _mm256_loadu_pd(x.as_ptr().add(i)), v);
+            let mut v = *src.add(j);
+            for l in 0..P {
+                v = (-theta[l]).mul_add(*ptrs[l].add(j), v);
             }
-            _mm256_storeu_pd(pr.add(i), v);
+            *pr.add(j) = v;
         }
-        i += 4;
-    }
-    for j in i..n {
-        let mut v = y[j];
-        for (x, t) in cols.iter().zip(theta) {
-            v = (-t).mul_add(x[j], v);
-        }
-        r[j] = v;
     }
 }
 
@@ -1522,6 +1512,32 @@ mod tests {
             } else {
                 let want = (1.0 / (1.0 - phi)).min((n / 20) as f64) * 0.999;
                 assert!(a as f64 >= want, "phi {phi}: block {a}");
+            }
+        }
+    }
+
+    #[test]
+    fn residuals_match_a_plain_sweep_for_any_column_count() {
+        // Counts below, at and above one group of eight, lengths with and without a tail.
+        let mut seed = 11u64;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for p in [0, 1, 5, 8, 9, 17] {
+            for n in [3, 64, 1027] {
+                let cols: Vec<Vec<f64>> = (0..p).map(|_| (0..n).map(|_| u()).collect()).collect();
+                let y: Vec<f64> = (0..n).map(|_| u()).collect();
+                let theta: Vec<f64> = (0..p).map(|_| 4.0 * u()).collect();
+                let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+                let mut r = vec![f64::NAN; n];
+                residual_into(&y, &refs, &theta, &mut r);
+                for i in 0..n {
+                    let want = (0..p).fold(y[i], |v, l| v - theta[l] * cols[l][i]);
+                    assert!((r[i] - want).abs() <= 1e-14, "p {p} n {n} i {i}");
+                }
             }
         }
     }

@@ -210,6 +210,13 @@ impl SinePlan {
         (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
+    /// [`SinePlan::unfold`] of the sinft folding (a DST-I): even outputs -Im Y_k, odd ones the
+    /// running sum of Re Y_k from Re Y_0 / 2, both ends 0 before the affine map.
+    fn unfold_sine(&self, spec: &[Complex<f64>], affine: (f64, f64, f64), out: &mut Vec<f64>) {
+        let odd0 = 0.5 * spec[0].re;
+        self.unfold(spec, 0.0, odd0, 0.0, |c| -c.im, |c| c.re, affine, out);
+    }
+
     /// Numerical Recipes' post-processing of the sinft/cosft1 folding, affine on the way out:
     /// out[2k] = c0 + c1 2k + g (even(Y_k)), out[2k+1] = c0 + c1 (2k+1) + g (odd_k),
     /// odd_k = odd_0 + sum_{1..=k} inc(Y_k), k = 0..n/2-1, and out[n] = c0 + c1 n + g (last)
@@ -355,17 +362,7 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
         plan.analysis_fold(x, n_rec, x0, rise, y);
         plan.rfft(y, spec, scratch);
         // b_k = (2/n) S_k (b_0 = b_n = 0: no constant in a sine series).
-        let odd0 = 0.5 * spec[0].re;
-        plan.unfold(
-            spec,
-            0.0,
-            odd0,
-            0.0,
-            |c| -c.im,
-            |c| c.re,
-            (scale, 0.0, 0.0),
-            &mut b,
-        );
+        plan.unfold_sine(spec, (scale, 0.0, 0.0), &mut b);
     });
     running_power(&b[..n], &mut prefix);
     // Noise floor: median power over the upper 40% of the band (robust to remaining signal).
@@ -395,17 +392,7 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
     plan.with_work(|(y, y2, spec, scratch)| {
         let first = plan.synthesis_folds(&b, w, y, derivative.then_some(&mut y2[..]));
         plan.rfft(y, spec, scratch);
-        let odd0 = 0.5 * spec[0].re;
-        plan.unfold(
-            spec,
-            0.0,
-            odd0,
-            0.0,
-            |c| -c.im,
-            |c| c.re,
-            (1.0, x0, rise),
-            &mut value,
-        );
+        plan.unfold_sine(spec, (1.0, x0, rise), &mut value);
         if derivative {
             plan.rfft(y2, spec, scratch);
             let (first_even, last) = (spec[0].re, spec[h].re);
