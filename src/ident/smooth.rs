@@ -137,36 +137,31 @@ impl SinePlan {
         }
     }
 
-    /// The pre-processing of both syntheses from the sine series b (length >= n) in one pass:
-    /// into `yv` the sinft folding of b (value), into `yd`, when given, the cosft1 folding
-    /// (zero end values) of f_j = w j b_j (derivative): yd_j = (f_j + f_{n-j}) / 2 -
-    /// sin(pi j/n) (f_j - f_{n-j}), yd_{n/2} = f_{n/2}. Returns C_1 = sum_j f_j cos(pi j/n),
-    /// which the derivative's odd outputs start from (0 without `yd`). Four j at a time
-    /// against their four partners n - j (read backwards), four partial sums of C_1.
-    fn synthesis_folds(&self, b: &[f64], w: f64, yv: &mut [f64], yd: Option<&mut [f64]>) -> f64 {
+    /// The pre-processing of both syntheses from the sine series b (length >= n) in one pass,
+    /// with the Wiener gain applied to b on the way (`gain`, a block of bins at a time, just
+    /// before they are folded, so that the folding reads them from cache): into `yv` the sinft
+    /// folding of b (value), into `yd`, when given, the cosft1 folding (zero end values) of
+    /// f_j = w j b_j (derivative): yd_j = (f_j + f_{n-j}) / 2 - sin(pi j/n) (f_j - f_{n-j}),
+    /// yd_{n/2} = f_{n/2}. Returns C_1 = sum_j f_j cos(pi j/n), which the derivative's odd
+    /// outputs start from (0 without `yd`). Four j at a time against their four partners
+    /// n - j (read backwards), four partial sums of C_1.
+    fn synthesis_folds(
+        &self,
+        b: &mut [f64],
+        gain: &Gain,
+        w: f64,
+        yv: &mut [f64],
+        mut yd: Option<&mut [f64]>,
+    ) -> f64 {
         let (n, h) = (self.n, self.n / 2);
-        let (blo, bhi) = b[..n].split_at(h);
-        let (vlo, vhi) = yv[..n].split_at_mut(h);
-        vlo[0] = 0.0;
-        vhi[0] = 2.0 * bhi[0];
-        let Some(yd) = yd else {
-            for ((((l, r), u), v), s) in vlo[1..]
-                .iter_mut()
-                .zip(vhi[1..].iter_mut().rev())
-                .zip(&blo[1..])
-                .zip(bhi[1..].iter().rev())
-                .zip(&self.sin[1..h])
-            {
-                let (sym, anti) = (s * (u + v), 0.5 * (u - v));
-                *l = sym + anti;
-                *r = sym - anti;
-            }
-            return 0.0;
-        };
-        let (dlo, dhi) = yd[..n].split_at_mut(h);
-        dlo[0] = 0.0;
-        dhi[0] = w * h as f64 * bhi[0];
         let nf = n as f64;
+        gain.apply(b, h..h + 1);
+        yv[0] = 0.0;
+        yv[h] = 2.0 * b[h];
+        if let Some(yd) = yd.as_deref_mut() {
+            yd[0] = 0.0;
+            yd[h] = w * h as f64 * b[h];
+        }
         let mut acc = [0.0; 4];
         let mut jv = [1.0, 2.0, 3.0, 4.0];
         let one = |j: f64, u: f64, v: f64, s: f64, c: f64| {
@@ -181,31 +176,67 @@ impl SinePlan {
                 (fu - fv) * c,
             )
         };
+        // Bins j0..j1 (a whole number of quads but for the last block) and their partners
+        // n - j, gained just before they are folded.
         let quads = (h - 1) / 4;
-        for q in 0..quads {
-            let j0 = 1 + 4 * q;
-            // Partners of j0..j0+4 sit at hi indices h-j0 down to h-j0-3.
-            let (bl, vl, dl) = (&blo[j0..j0 + 4], &mut vlo[j0..j0 + 4], &mut dlo[j0..j0 + 4]);
-            let m0 = h - j0 - 3;
-            let (bh, vh, dh) = (&bhi[m0..m0 + 4], &mut vhi[m0..m0 + 4], &mut dhi[m0..m0 + 4]);
-            let (sn, cs) = (&self.sin[j0..j0 + 4], &self.cos[j0..j0 + 4]);
-            for l in 0..4 {
-                let (a, bb, c, d, e) = one(jv[l], bl[l], bh[3 - l], sn[l], cs[l]);
-                vl[l] = a;
-                vh[3 - l] = bb;
-                dl[l] = c;
-                dh[3 - l] = d;
-                acc[l] += e;
-                jv[l] += 4.0;
+        let mut j0 = 1;
+        while j0 < h {
+            let j1 = if j0 < 1 + 4 * quads {
+                (j0 + 4 * GAIN_BLOCK_QUADS).min(1 + 4 * quads)
+            } else {
+                h
+            };
+            gain.apply(b, j0..j1);
+            gain.apply(b, n + 1 - j1..n + 1 - j0);
+            let (blo, bhi) = b[..n].split_at(h);
+            let (vlo, vhi) = yv[..n].split_at_mut(h);
+            match yd.as_deref_mut() {
+                None => {
+                    for j in j0..j1 {
+                        let (u, v, s) = (blo[j], bhi[h - j], self.sin[j]);
+                        let (sym, anti) = (s * (u + v), 0.5 * (u - v));
+                        vlo[j] = sym + anti;
+                        vhi[h - j] = sym - anti;
+                    }
+                }
+                Some(yd) => {
+                    let (dlo, dhi) = yd[..n].split_at_mut(h);
+                    if (j1 - j0) % 4 == 0 && j1 <= 1 + 4 * quads {
+                        for j in (j0..j1).step_by(4) {
+                            // Partners of j..j+4 sit at hi indices h-j down to h-j-3.
+                            let (bl, vl, dl) =
+                                (&blo[j..j + 4], &mut vlo[j..j + 4], &mut dlo[j..j + 4]);
+                            let m0 = h - j - 3;
+                            let (bh, vh, dh) =
+                                (&bhi[m0..m0 + 4], &mut vhi[m0..m0 + 4], &mut dhi[m0..m0 + 4]);
+                            let (sn, cs) = (&self.sin[j..j + 4], &self.cos[j..j + 4]);
+                            for l in 0..4 {
+                                let (a, bb, c, d, e) = one(jv[l], bl[l], bh[3 - l], sn[l], cs[l]);
+                                vl[l] = a;
+                                vh[3 - l] = bb;
+                                dl[l] = c;
+                                dh[3 - l] = d;
+                                acc[l] += e;
+                                jv[l] += 4.0;
+                            }
+                        }
+                    } else {
+                        for j in j0..j1 {
+                            let (a, bb, c, d, e) =
+                                one(j as f64, blo[j], bhi[h - j], self.sin[j], self.cos[j]);
+                            vlo[j] = a;
+                            vhi[h - j] = bb;
+                            dlo[j] = c;
+                            dhi[h - j] = d;
+                            acc[0] += e;
+                        }
+                    }
+                }
             }
+            j0 = j1;
         }
-        for j in 1 + 4 * quads..h {
-            let (a, bb, c, d, e) = one(j as f64, blo[j], bhi[h - j], self.sin[j], self.cos[j]);
-            vlo[j] = a;
-            vhi[h - j] = bb;
-            dlo[j] = c;
-            dhi[h - j] = d;
-            acc[0] += e;
+        if yd.is_none() {
+            return 0.0;
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
@@ -382,15 +413,20 @@ pub fn fourier_with(x: &[f64], dt: f64, derivative: bool) -> Smoothed {
         .min(n);
     // Wiener gain 1 - floor / P_k, P_k = (prefix[hi] - prefix[lo]) / (hi - lo) the local mean
     // power (one division per bin); bins at the noise level carry no signal worth keeping.
-    apply_gain(&mut b[..cutoff_k], &prefix, floor, n);
-    b[cutoff_k..].fill(0.0);
+    // (applied to b a block at a time by the synthesis folding, which reads them next).
+    let gain = Gain {
+        prefix: &prefix,
+        floor,
+        n,
+        cutoff: cutoff_k,
+    };
     // Synthesis: value S_i = sum b_k sin(pi k i / n), derivative C_i = sum b_k (pi k / T)
     // cos(pi k i / n), plus the end-point line and its slope.
     let w = std::f64::consts::PI / t_end;
     // The outputs are built in order by the post-processing (no zero fill first).
     let (mut value, mut d) = (Vec::new(), Vec::new());
     plan.with_work(|(y, y2, spec, scratch)| {
-        let first = plan.synthesis_folds(&b, w, y, derivative.then_some(&mut y2[..]));
+        let first = plan.synthesis_folds(&mut b, &gain, w, y, derivative.then_some(&mut y2[..]));
         plan.rfft(y, spec, scratch);
         plan.unfold_sine(spec, (1.0, x0, rise), &mut value);
         if derivative {
@@ -450,13 +486,35 @@ fn running_power(b: &[f64], prefix: &mut [f64]) {
     }
 }
 
-/// The Wiener gain of [`fourier_with`] applied to b[1..] (b[0] is left): per bin k the local
+/// Quads of bins per block of [`SinePlan::synthesis_folds`]: 1024 bins and their 1024
+/// partners, 16 KB of the series, gained and then folded while they are in L1.
+const GAIN_BLOCK_QUADS: usize = 256;
+
+/// The Wiener gain of [`fourier_with`]: the running power of the series, its floor and the
+/// cutoff bin (the gain is zero from there on).
+struct Gain<'a> {
+    prefix: &'a [f64],
+    floor: f64,
+    n: usize,
+    cutoff: usize,
+}
+
+impl Gain<'_> {
+    /// The gain applied to b[k] for k in `ks` ([`apply_gain`] below the cutoff, 0 above).
+    fn apply(&self, b: &mut [f64], ks: std::ops::Range<usize>) {
+        let c = self.cutoff.clamp(ks.start, ks.end);
+        apply_gain(b, ks.start..c, self.prefix, self.floor, self.n);
+        b[c..ks.end].fill(0.0);
+    }
+}
+
+/// The Wiener gain of [`fourier_with`] applied to b[k], k in `ks` (b[0] is left): per bin k the local
 /// mean power over lo..hi = k -+ max(4, k/8) (lo >= 1, hi <= n), gain 1 - fw/sum where the sum
 /// of the power exceeds 2 fw, fw = floor (hi - lo), else 0. From k = 32 on, the eight bins of
 /// each k/8 share one band half-width, so their band edges are two runs of consecutive prefix
 /// sums and the gains of the eight are computed side by side (the compiler vectorizes them):
 /// the same operations bin by bin.
-fn apply_gain(b: &mut [f64], prefix: &[f64], floor: f64, n: usize) {
+fn apply_gain(b: &mut [f64], ks: std::ops::Range<usize>, prefix: &[f64], floor: f64, n: usize) {
     let one = |k: usize, bk: &mut f64| {
         let half = (k / 8).max(4);
         let lo = k.saturating_sub(half).max(1);
@@ -464,11 +522,11 @@ fn apply_gain(b: &mut [f64], prefix: &[f64], floor: f64, n: usize) {
         let (sum, fw) = (prefix[hi] - prefix[lo], floor * (hi - lo) as f64);
         *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
     };
-    let m = b.len();
-    let mut k = 1;
+    let m = ks.end;
+    let mut k = ks.start.max(1);
     while k < m {
         let half = k / 8;
-        if k % 8 == 0 && half >= 4 && k + 8 <= m && k + 8 + half <= n {
+        if k.is_multiple_of(8) && half >= 4 && k + 8 <= m && k + 8 + half <= n {
             let fw = floor * (2 * half + 1) as f64;
             let lo = &prefix[k - half..k - half + 8];
             let hi = &prefix[k + half + 1..k + half + 9];
@@ -927,7 +985,7 @@ mod tests {
         for cut in [1, 2, 31, 32, 33, 40, 41, 47, 48, 1000, 4990, 4999, 5000] {
             let b0: Vec<f64> = (0..cut).map(|k| 1.0 + k as f64).collect();
             let mut fast = b0.clone();
-            apply_gain(&mut fast, &prefix, floor, n);
+            apply_gain(&mut fast, 0..cut, &prefix, floor, n);
             let mut plain = b0.clone();
             for (k, bk) in plain.iter_mut().enumerate().skip(1) {
                 let half = (k / 8).max(4);
@@ -937,6 +995,25 @@ mod tests {
                 *bk *= if sum > 2.0 * fw { 1.0 - fw / sum } else { 0.0 };
             }
             assert_eq!(fast, plain, "cutoff {cut}");
+            // In pieces, across the cutoff, as the synthesis folding applies it.
+            let gain = Gain {
+                prefix: &prefix,
+                floor,
+                n,
+                cutoff: cut,
+            };
+            let mut pieces: Vec<f64> = (0..n).map(|k| 1.0 + k as f64).collect();
+            let mut k = 0;
+            for step in [1, 7, 8, 33, 1000].into_iter().cycle() {
+                let e = (k + step).min(n);
+                gain.apply(&mut pieces, k..e);
+                k = e;
+                if k == n {
+                    break;
+                }
+            }
+            assert_eq!(&pieces[..cut], &plain[..], "cutoff {cut}");
+            assert!(pieces[cut..].iter().all(|&g| g == 0.0), "cutoff {cut}");
             // Both branches of the gain are taken in the long cutoffs.
             if cut >= 4990 {
                 assert!(fast.contains(&0.0) && fast[1000] != 0.0);
