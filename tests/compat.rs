@@ -91,3 +91,82 @@ fn recovers_known_sensor_errors_and_finds_none_in_clean_data() {
         "corrected alpha differs from the clean log by {worst}"
     );
 }
+
+/// Level-1 sensor noise of ../shared/flight_tests/README.md on the first `secs` of `log`.
+fn with_noise(log: &FlightLog, secs: f64, seed: u64) -> FlightLog {
+    let n = log
+        .t()
+        .iter()
+        .take_while(|&&t| t - log.t()[0] <= secs)
+        .count();
+    let sigma = |c: &str| match c {
+        "p" | "q" | "r" | "phi" | "theta" | "psi" => 0.003,
+        "ax" | "ay" | "az" => 0.03,
+        "alpha" | "beta" => 0.004,
+        "V" => 0.1,
+        _ => 0.0,
+    };
+    let mut rng = mavid::closed_loop::rng::Rng::new(seed);
+    let names: Vec<String> = log.table.names().to_vec();
+    let cols = names
+        .iter()
+        .map(|c| {
+            let s = sigma(c);
+            log.table.get(c).unwrap()[..n]
+                .iter()
+                .map(|x| x + s * rng.normal())
+                .collect()
+        })
+        .collect();
+    FlightLog::from_table(Table::from_columns(&log.table.path, names, cols).unwrap()).unwrap()
+}
+
+#[test]
+fn sigmas_match_the_scatter_over_noise_realizations() {
+    // The same 30 s of the clean flight with sixteen realizations of the README's level-1
+    // noise: the reported sigma of each parameter must match the scatter of its estimates.
+    // (Cramer-Rao sigmas of the output error, which treats the integrated gyro and
+    // accelerometer signals as exact, were up to 28 times too small on the same check with
+    // another noise generator.)
+    use rayon::prelude::*;
+    let log = FlightLog::read(&shared("flight_tests/clean.csv")).unwrap();
+    let runs: Vec<Vec<(f64, f64)>> = (0..16u64)
+        .into_par_iter()
+        .map(|seed| {
+            estimate(&with_noise(&log, 30.0, 100 + seed))
+                .params
+                .iter()
+                .map(|p| (p.1, p.2))
+                .collect()
+        })
+        .collect();
+    println!("parameter   scatter    mean sigma  ratio");
+    for (j, name) in mavid::ident::compat::PARAMS.iter().enumerate() {
+        let v: Vec<f64> = runs.iter().map(|r| r[j].0).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let scatter =
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt();
+        let sigma = runs.iter().map(|r| r[j].1).sum::<f64>() / runs.len() as f64;
+        let ratio = scatter / sigma;
+        println!("{name:10} {scatter:10.3e} {sigma:10.3e}  {ratio:.2}");
+        // Sixteen samples put the scatter within about +-35% (2 sigma) of its true value.
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "{name}: scatter {scatter:.3e} against a reported sigma of {sigma:.3e}"
+        );
+    }
+}
+
+#[test]
+fn flights_without_sensor_errors_show_none_beyond_their_sigmas() {
+    for f in [
+        "flight_tests/noisy.csv",
+        "flight_tests/no_pitch_damping/flight.csv",
+    ] {
+        let r = estimate(&FlightLog::read(&shared(f)).unwrap());
+        for (name, v, s) in &r.params {
+            println!("{f} {name}: {v:+.3e} sigma {s:.3e}");
+            assert!(v.abs() < 3.0 * s, "{f} {name}: {v} at {:.1} sigma", v / s);
+        }
+    }
+}

@@ -10,6 +10,10 @@
 //!   w_dot = q u - p v + g cos(theta) cos(phi) + az_c, and the 3-2-1 Euler kinematics.
 //! Outputs: V; alpha_m = (1 + k_alpha) alpha + b_alpha; beta_m = (1 + k_beta) beta + b_beta;
 //! phi, theta, psi.
+//!
+//! Sigmas: the largest of the Cramer-Rao bound, the sensor noise (estimated from the log)
+//! carried through the reconstruction, and a batch-means sandwich on the residuals (see
+//! [`covariance`]).
 
 use crate::ingest::{FlightLog, Table};
 use crate::G0;
@@ -122,6 +126,9 @@ fn reconstruct(s: &Signals, th: &[f64]) -> Vec<[f64; 6]> {
 /// that grows with the record (0.1 m/s^2 is 9 m/s after 90 s), so the estimate is continued
 /// over windows of growing length (5, 10, 20, 40 s, then the whole log), each starting from
 /// the previous one's values, to stay in the region where Gauss-Newton converges.
+///
+/// The sigmas are those of [`covariance`]: the sensor noise, estimated from the log itself,
+/// carried through the reconstruction, and the residuals' own correlation.
 pub fn estimate(log: &FlightLog) -> CompatResult {
     let full = signals(log);
     let t0 = full.t[0];
@@ -139,17 +146,84 @@ pub fn estimate(log: &FlightLog) -> CompatResult {
             inp: full.inp[..n].to_vec(),
             z: full.z[..n].to_vec(),
         };
-        let (r, t) = estimate_on(&s, th.take());
-        th = Some(t);
-        result = Some(r);
-        if n == full.t.len() {
+        let fit = estimate_on(&s, th.take());
+        th = Some(fit.th.clone());
+        let last = n == full.t.len();
+        result = Some(fit);
+        if last {
             break;
         }
     }
-    result.expect("at least one window")
+    let fit = result.expect("at least one window");
+    let sigma = covariance(&full, &fit, &NoiseLevels::of(log));
+    CompatResult {
+        params: PARAMS
+            .iter()
+            .enumerate()
+            .map(|(i, nm)| (nm.to_string(), fit.th[i], sigma[i]))
+            .collect(),
+        residual_rms: OUT
+            .iter()
+            .enumerate()
+            .map(|(k, nm)| (nm.to_string(), fit.w[k].sqrt()))
+            .collect(),
+        iterations: fit.iterations,
+    }
 }
 
-fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> (CompatResult, Vec<f64>) {
+/// A converged reconstruction: parameters (10 sensor parameters, 6 initial states), outputs,
+/// residuals, output weights (residual variances) and Gauss-Newton iterations.
+struct Fit {
+    th: Vec<f64>,
+    y: Vec<[f64; 6]>,
+    r: Vec<[f64; 6]>,
+    w: [f64; 6],
+    iterations: usize,
+}
+
+/// White-noise standard deviations of the reconstruction's inputs (p, q, r, ax, ay, az) and
+/// outputs (V, alpha, beta, phi, theta, psi), from the noise floor of each signal's Fourier
+/// spectrum ([`super::smooth::fourier_with`]).
+struct NoiseLevels {
+    inputs: [f64; 6],
+    outputs: [f64; 6],
+}
+
+impl NoiseLevels {
+    fn of(log: &FlightLog) -> NoiseLevels {
+        let t = log.t();
+        let n = t.len();
+        let dt = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
+        let sigma = |c: &str| super::smooth::fourier_with(log.col(c), dt, false).noise_sigma;
+        NoiseLevels {
+            inputs: ["p", "q", "r", "ax", "ay", "az"].map(sigma),
+            outputs: OUT.map(sigma),
+        }
+    }
+}
+
+/// Forward-difference sensitivities of the reconstructed outputs `y` (at `th`) to each
+/// parameter: sens[j][i][k] = d y_i,k / d th_j.
+fn sensitivities(s: &Signals, th: &[f64], y: &[[f64; 6]]) -> Vec<Vec<[f64; 6]>> {
+    (0..th.len())
+        .map(|j| {
+            let d = if j >= 10 {
+                1e-4 * th[j].abs().max(1.0)
+            } else {
+                1e-6
+            };
+            let mut t2 = th.to_vec();
+            t2[j] += d;
+            reconstruct(s, &t2)
+                .iter()
+                .zip(y)
+                .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / d))
+                .collect()
+        })
+        .collect()
+}
+
+fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> Fit {
     let n = s.t.len();
     let z0 = s.z[0];
     let (v0, a0, b0) = (z0[0], z0[1], z0[2]);
@@ -182,27 +256,11 @@ fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> (CompatResult, Vec<f64>)
     let mut r = resid(&y);
     // Start the weights from the measurement noise scale, not the first (drifting) fit.
     let mut w: [f64; 6] = [1e-2, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5];
-    let mut info = DMatrix::<f64>::identity(np, np);
     let mut iterations = 0;
     let mut lambda = 1e-3;
     for _ in 0..30 {
         iterations += 1;
-        let sens: Vec<Vec<[f64; 6]>> = (0..np)
-            .map(|j| {
-                let d = if j >= 10 {
-                    1e-4 * th[j].abs().max(1.0)
-                } else {
-                    1e-6
-                };
-                let mut t2 = th.clone();
-                t2[j] += d;
-                reconstruct(s, &t2)
-                    .iter()
-                    .zip(&y)
-                    .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / d))
-                    .collect()
-            })
-            .collect();
+        let sens = sensitivities(s, &th, &y);
         let mut m = DMatrix::<f64>::zeros(np, np);
         let mut g = DVector::<f64>::zeros(np);
         for i in 0..n {
@@ -220,7 +278,6 @@ fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> (CompatResult, Vec<f64>)
                 m[(a, b)] = m[(b, a)];
             }
         }
-        info = m.clone();
         let c0 = cost(&r, &w);
         let mut improved = None;
         for _ in 0..10 {
@@ -252,26 +309,140 @@ fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> (CompatResult, Vec<f64>)
             break;
         }
     }
-    let cov = info
-        .try_inverse()
-        .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
-    let _ = &y;
-    (
-        CompatResult {
-            params: PARAMS
-                .iter()
-                .enumerate()
-                .map(|(i, nm)| (nm.to_string(), th[i], cov[(i, i)].max(0.0).sqrt()))
-                .collect(),
-            residual_rms: OUT
-                .iter()
-                .enumerate()
-                .map(|(k, nm)| (nm.to_string(), w[k].sqrt()))
-                .collect(),
-            iterations,
-        },
+    Fit {
         th,
-    )
+        y,
+        r,
+        w,
+        iterations,
+    }
+}
+
+/// Realizations of the input noise carried through the reconstruction by [`covariance`].
+const NOISE_REALIZATIONS: usize = 100;
+
+/// Parameter sigmas of a converged reconstruction `fit` of the signals `s`.
+///
+/// The Cramer-Rao bound M^-1, M = sum_i S_i^T W^-1 S_i (S the output sensitivities, W the
+/// residual variances), holds for white output residuals. A reconstruction's are not: the
+/// noise of the integrated inputs (gyros, accelerometers) becomes a random walk in the
+/// reconstructed states, and the estimate's error is mostly that (Klein & Morelli sec. 10.2:
+/// output error treats the inputs as exact). So three bounds are formed and the largest
+/// reported per parameter:
+/// * M^-1;
+/// * the noise carried through: to first order the estimate moves by
+///   M^-1 sum_i S_i^T W^-1 e_i for output errors e. Output noise (white, sigma_z) gives
+///   M^-1 (sum_i S_i^T W^-1 diag(sigma_z^2) W^-1 S_i) M^-1; input noise (white, sigma_u) gives
+///   e = the change of the reconstruction when noise is added to its inputs, whose
+///   covariance is taken over [`NOISE_REALIZATIONS`] fixed-seed realizations (a linearized
+///   Monte Carlo: reconstructions only, no re-estimation). The noise levels come from the
+///   log ([`NoiseLevels`]);
+/// * the batch-means sandwich M^-1 (sum_b g_b g_b^T) M^-1, g_b = sum over block b of
+///   S_i^T W^-1 r_i, with the block length the residuals' own correlation asks for (the block
+///   rule of the equation-error fits, the longest over the six outputs), which covers what
+///   the noise model does not (turbulence, model error) as far as it is shorter than a block.
+fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
+    use super::regression::{block_rule, lag_grid, lag_products};
+    use rayon::prelude::*;
+    let (th, y, r, w) = (&fit.th, &fit.y, &fit.r, &fit.w);
+    let (n, np) = (s.t.len(), th.len());
+    let sens = sensitivities(s, th, y);
+    // sum over samples `rows` of S_i^T W^-1 e_i.
+    let score = |rows: std::ops::Range<usize>, e: &[[f64; 6]]| -> DVector<f64> {
+        DVector::from_fn(np, |a, _| {
+            e[rows.clone()]
+                .iter()
+                .zip(&sens[a][rows.clone()])
+                .map(|(ei, si)| (0..6).map(|k| si[k] * ei[k] / w[k]).sum::<f64>())
+                .sum::<f64>()
+        })
+    };
+    let mut m = DMatrix::<f64>::zeros(np, np);
+    let mut meat_out = DMatrix::<f64>::zeros(np, np);
+    let s2z = noise.outputs.map(|x| x * x);
+    for a in 0..np {
+        for b in a..np {
+            let (mut mm, mut mo) = (0.0, 0.0);
+            for (sa, sb) in sens[a].iter().zip(&sens[b]) {
+                for k in 0..6 {
+                    let p = sa[k] * sb[k] / w[k];
+                    mm += p;
+                    mo += p * s2z[k] / w[k];
+                }
+            }
+            m[(a, b)] = mm;
+            meat_out[(a, b)] = mo;
+        }
+    }
+    for a in 0..np {
+        for b in 0..a {
+            m[(a, b)] = m[(b, a)];
+            meat_out[(a, b)] = meat_out[(b, a)];
+        }
+    }
+    let Some(minv) = m.try_inverse() else {
+        return vec![f64::NAN; np];
+    };
+    // Input noise through the reconstruction.
+    let meat_in = (0..NOISE_REALIZATIONS)
+        .into_par_iter()
+        .map(|k| {
+            let mut rng = crate::closed_loop::rng::Rng::new(0x636F_6D70_6174 + k as u64);
+            let noisy = Signals {
+                t: s.t.clone(),
+                inp: s
+                    .inp
+                    .iter()
+                    .map(|u| std::array::from_fn(|c| u[c] + noise.inputs[c] * rng.normal()))
+                    .collect(),
+                z: Vec::new(),
+            };
+            let e: Vec<[f64; 6]> = reconstruct(&noisy, th)
+                .iter()
+                .zip(y)
+                .map(|(a, b)| std::array::from_fn(|c| a[c] - b[c]))
+                .collect();
+            let g = score(0..n, &e);
+            &g * g.transpose()
+        })
+        .reduce(|| DMatrix::zeros(np, np), |a, b| a + b)
+        / NOISE_REALIZATIONS as f64;
+    let carried = &minv * (meat_out + meat_in) * &minv;
+    // Block length: the residual correlation of each output (lags of the block rule up to
+    // n / 20), the longest.
+    let lags = lag_grid(n / 20);
+    let block = (0..6)
+        .map(|k| {
+            let rk: Vec<f64> = r.iter().map(|v| v[k]).collect();
+            let r0: f64 = rk.iter().map(|x| x * x).sum();
+            if r0 == 0.0 || lags.is_empty() {
+                return 1;
+            }
+            let rho: Vec<(usize, f64)> = lags
+                .iter()
+                .zip(lag_products(&rk, &lags))
+                .map(|(&l, v)| (l, v / r0))
+                .collect();
+            block_rule(n, &rho, true).unwrap_or(1)
+        })
+        .max()
+        .unwrap_or(1)
+        .clamp(1, n);
+    let mut meat = DMatrix::<f64>::zeros(np, np);
+    for start in (0..n).step_by(block) {
+        let g = score(start..(start + block).min(n), r);
+        meat += &g * g.transpose();
+    }
+    let sandwich = &minv * meat * &minv;
+    (0..np)
+        .map(|a| {
+            minv[(a, a)]
+                .max(carried[(a, a)])
+                .max(sandwich[(a, a)])
+                .max(0.0)
+                .sqrt()
+        })
+        .collect()
 }
 
 /// The log with the estimated biases and scale factors removed from its measurements.
