@@ -211,3 +211,50 @@ fn bad_bounds_and_candidates_are_refused_with_the_reason() {
         );
     }
 }
+
+#[test]
+fn correct_leaves_a_log_the_still_air_reconstruction_cannot_fit() {
+    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let truth = truth.to_str().unwrap();
+    let values = |o: &Output| -> Vec<f64> {
+        let j = json(o);
+        let mut v = Vec::new();
+        for c in j["coefficients"].as_object().unwrap().values() {
+            for t in c["terms"].as_array().unwrap() {
+                v.push(t["value"].as_f64().unwrap());
+            }
+        }
+        v
+    };
+    // Turbulence: the reconstruction's misfit would pass for a vane scale factor of -99%.
+    let log = shared("flight_tests/turbulent.csv");
+    let plain = mavid(&base_args(truth, log.to_str().unwrap()));
+    let mut args = base_args(truth, log.to_str().unwrap());
+    args.push("--correct");
+    let corrected = mavid(&args);
+    assert!(corrected.status.success(), "{}", stderr(&corrected));
+    assert!(
+        stderr(&corrected)
+            .contains("not corrected: the still-air flight-path reconstruction does not fit"),
+        "{}",
+        stderr(&corrected)
+    );
+    let c = &json(&corrected)["compatibility"][0];
+    assert_eq!(c["fits_still_air"], Value::Bool(false));
+    assert_eq!(
+        values(&plain),
+        values(&corrected),
+        "the log must be left as it is"
+    );
+    // Still air with sensor noise only: corrected (and the estimates are small).
+    let log = shared("flight_tests/noisy.csv");
+    let mut args = base_args(truth, log.to_str().unwrap());
+    args.push("--correct");
+    let o = mavid(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("not corrected"), "{}", stderr(&o));
+    assert_eq!(
+        json(&o)["compatibility"][0]["fits_still_air"],
+        Value::Bool(true)
+    );
+}

@@ -158,7 +158,8 @@ pub struct IdentifyArgs {
     #[arg(long, default_value_t = 5)]
     pub substeps: usize,
     /// Estimate sensor biases and air-data scale factors (data compatibility, flight-path
-    /// reconstruction) and remove them from the logs before identifying.
+    /// reconstruction) and remove them from the logs before identifying. A log whose still-air
+    /// reconstruction does not fit (wind, turbulence) is left as it is, with a warning.
     #[arg(long)]
     pub correct: bool,
     /// Write the identified model here (a new revision).
@@ -276,7 +277,20 @@ pub fn run(a: &IdentifyArgs) -> Status {
                     println!("  {n:<8} {} +- {}", g6(*v), g6(*s));
                 }
             }
-            *l = crate::ident::compat::correct(l, &c);
+            if c.fits_still_air {
+                *l = crate::ident::compat::correct(l, &c);
+            } else {
+                let k = |n: &str| c.params.iter().find(|p| p.0 == n).map_or(f64::NAN, |p| p.1);
+                eprintln!(
+                    "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit (residual rms V {} m/s, alpha {} rad, beta {} rad, k_alpha {}, k_beta {}; it needs V < 0.3, alpha and beta < 0.01, |k| < 0.25): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
+                    l.table.path.display(),
+                    g6(c.residual("V")),
+                    g6(c.residual("alpha")),
+                    g6(c.residual("beta")),
+                    g6(k("k_alpha")),
+                    g6(k("k_beta"))
+                );
+            }
             compat.push(c);
         }
     }

@@ -811,20 +811,8 @@ pub fn discover(
         let th = opts.sensor_thresholds;
         for (li, log) in logs.iter_mut().enumerate() {
             let mut c = compat::estimate(log);
-            let res = |name: &str| {
-                c.residual_rms
-                    .iter()
-                    .find(|x| x.0 == name)
-                    .map_or(f64::INFINITY, |x| x.1)
-            };
-            let fits = res("V") < 0.3
-                && res("alpha") < 0.01
-                && res("beta") < 0.01
-                && c.params
-                    .iter()
-                    .filter(|p| p.0.starts_with("k_"))
-                    .all(|p| p.1.abs() < 0.25);
-            if !fits {
+            let res = |name: &str| c.residual(name);
+            if !c.fits_still_air {
                 rejected.push(Rejected {
                     name: "sensor biases (data compatibility)".into(),
                     coef: String::new(),

@@ -32,6 +32,33 @@ pub struct CompatResult {
     /// RMS of the output residuals (V, alpha, beta, phi, theta, psi).
     pub residual_rms: Vec<(String, f64)>,
     pub iterations: usize,
+    /// Whether the still-air reconstruction fits the log closely enough for its sensor
+    /// estimates to mean anything (residual rms of V under 0.3 m/s, of alpha and beta under
+    /// 0.01 rad, scale factors under 25%): wind and turbulence break it.
+    pub fits_still_air: bool,
+}
+
+impl CompatResult {
+    /// RMS residual of output `name` (V, alpha, beta, phi, theta, psi); infinite if absent.
+    pub fn residual(&self, name: &str) -> f64 {
+        self.residual_rms
+            .iter()
+            .find(|x| x.0 == name)
+            .map_or(f64::INFINITY, |x| x.1)
+    }
+
+    /// [`CompatResult::fits_still_air`] (on turbulent.csv k_alpha comes out at -0.95: the
+    /// misfit, not the vane).
+    fn still_air_fits(&self) -> bool {
+        self.residual("V") < 0.3
+            && self.residual("alpha") < 0.01
+            && self.residual("beta") < 0.01
+            && self
+                .params
+                .iter()
+                .filter(|p| p.0.starts_with("k_"))
+                .all(|p| p.1.abs() < 0.25)
+    }
 }
 
 struct Signals {
@@ -156,7 +183,7 @@ pub fn estimate(log: &FlightLog) -> CompatResult {
     }
     let fit = result.expect("at least one window");
     let sigma = covariance(&full, &fit, &NoiseLevels::of(log));
-    CompatResult {
+    let mut c = CompatResult {
         params: PARAMS
             .iter()
             .enumerate()
@@ -168,7 +195,10 @@ pub fn estimate(log: &FlightLog) -> CompatResult {
             .map(|(k, nm)| (nm.to_string(), fit.w[k].sqrt()))
             .collect(),
         iterations: fit.iterations,
-    }
+        fits_still_air: false,
+    };
+    c.fits_still_air = c.still_air_fits();
+    c
 }
 
 /// A converged reconstruction: parameters (10 sensor parameters, 6 initial states), outputs,
