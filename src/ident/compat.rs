@@ -356,7 +356,7 @@ const NOISE_REALIZATIONS: usize = 100;
 /// The Cramer-Rao bound M^-1, M = sum_i S_i^T W^-1 S_i (S the output sensitivities, W the
 /// residual variances), holds for white output residuals. A reconstruction's are not: the
 /// noise of the integrated inputs (gyros, accelerometers) becomes a random walk in the
-/// reconstructed states, and the estimate's error is mostly that (Klein & Morelli sec. 10.2:
+/// reconstructed states, and the estimate's error is mostly that (Klein & Morelli ch. 10:
 /// output error treats the inputs as exact). So three bounds are formed and the largest
 /// reported per parameter:
 /// * M^-1;
@@ -413,8 +413,9 @@ fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
     let Some(minv) = m.try_inverse() else {
         return vec![f64::NAN; np];
     };
-    // Input noise through the reconstruction.
-    let meat_in = (0..NOISE_REALIZATIONS)
+    // Input noise through the reconstruction (realizations in parallel, summed in order: the
+    // same result whatever the number of threads).
+    let outer: Vec<DMatrix<f64>> = (0..NOISE_REALIZATIONS)
         .into_par_iter()
         .map(|k| {
             let mut rng = crate::closed_loop::rng::Rng::new(0x636F_6D70_6174 + k as u64);
@@ -435,8 +436,9 @@ fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
             let g = score(0..n, &e);
             &g * g.transpose()
         })
-        .reduce(|| DMatrix::zeros(np, np), |a, b| a + b)
-        / NOISE_REALIZATIONS as f64;
+        .collect();
+    let meat_in =
+        outer.into_iter().fold(DMatrix::zeros(np, np), |a, b| a + b) / NOISE_REALIZATIONS as f64;
     let carried = &minv * (meat_out + meat_in) * &minv;
     // Block length: the residual correlation of each output (lags of the block rule up to
     // n / 20), the longest.
