@@ -280,15 +280,10 @@ pub fn run(a: &IdentifyArgs) -> Status {
             if c.fits_still_air {
                 *l = crate::ident::compat::correct(l, &c);
             } else {
-                let k = |n: &str| c.params.iter().find(|p| p.0 == n).map_or(f64::NAN, |p| p.1);
                 eprintln!(
-                    "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit (residual rms V {} m/s, alpha {} rad, beta {} rad, k_alpha {}, k_beta {}; it needs V < 0.3, alpha and beta < 0.01, |k| < 0.25): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
+                    "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit ({}): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
                     l.table.path.display(),
-                    g6(c.residual("V")),
-                    g6(c.residual("alpha")),
-                    g6(c.residual("beta")),
-                    g6(k("k_alpha")),
-                    g6(k("k_beta"))
+                    c.still_air_figures()
                 );
             }
             compat.push(c);

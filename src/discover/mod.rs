@@ -811,18 +811,15 @@ pub fn discover(
         let th = opts.sensor_thresholds;
         for (li, log) in logs.iter_mut().enumerate() {
             let mut c = compat::estimate(log);
-            let res = |name: &str| c.residual(name);
             if !c.fits_still_air {
                 rejected.push(Rejected {
                     name: "sensor biases (data compatibility)".into(),
                     coef: String::new(),
                     term: String::new(),
                     reason: format!(
-                        "the still-air flight-path reconstruction of {} does not fit (V residual {:.2} m/s, alpha {:.2} deg, beta {:.2} deg): wind or turbulence, so sensor errors cannot be told apart",
+                        "the still-air flight-path reconstruction of {} does not fit ({}): wind or turbulence, so sensor errors cannot be told apart",
                         sources.get(li).map_or("the log", |s| s.as_str()),
-                        res("V"),
-                        res("alpha").to_degrees(),
-                        res("beta").to_degrees()
+                        c.still_air_figures()
                     ),
                 });
                 continue;

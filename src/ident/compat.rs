@@ -25,6 +25,12 @@ pub const PARAMS: [&str; 10] = [
 ];
 const OUT: [&str; 6] = ["V", "alpha", "beta", "phi", "theta", "psi"];
 
+/// What a still-air reconstruction must reach for its sensor estimates to mean anything:
+/// residual rms of V (m/s), of alpha and beta (rad), and the largest air-data scale factor.
+const STILL_AIR_V_RMS: f64 = 0.3;
+const STILL_AIR_ANGLE_RMS: f64 = 0.01;
+const STILL_AIR_SCALE: f64 = 0.25;
+
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CompatResult {
     /// (name, value, sigma) for each sensor parameter.
@@ -47,17 +53,37 @@ impl CompatResult {
             .map_or(f64::INFINITY, |x| x.1)
     }
 
+    /// Estimated value of sensor parameter `name` ([`PARAMS`]).
+    pub fn value(&self, name: &str) -> Option<f64> {
+        self.params.iter().find(|p| p.0 == name).map(|p| p.1)
+    }
+
     /// [`CompatResult::fits_still_air`] (on turbulent.csv k_alpha comes out at -0.95: the
     /// misfit, not the vane).
     fn still_air_fits(&self) -> bool {
-        self.residual("V") < 0.3
-            && self.residual("alpha") < 0.01
-            && self.residual("beta") < 0.01
+        self.residual("V") < STILL_AIR_V_RMS
+            && self.residual("alpha") < STILL_AIR_ANGLE_RMS
+            && self.residual("beta") < STILL_AIR_ANGLE_RMS
             && self
                 .params
                 .iter()
                 .filter(|p| p.0.starts_with("k_"))
-                .all(|p| p.1.abs() < 0.25)
+                .all(|p| p.1.abs() < STILL_AIR_SCALE)
+    }
+
+    /// The figures [`CompatResult::fits_still_air`] judges, against what it asks for (for
+    /// messages).
+    pub fn still_air_figures(&self) -> String {
+        let k = |n: &str| self.value(n).unwrap_or(f64::NAN);
+        format!(
+            "residual rms V {:.3} m/s, alpha {:.2} deg, beta {:.2} deg, k_alpha {:.3}, k_beta {:.3}; a fit needs V < {STILL_AIR_V_RMS} m/s, alpha and beta < {:.2} deg, |k| < {STILL_AIR_SCALE}",
+            self.residual("V"),
+            self.residual("alpha").to_degrees(),
+            self.residual("beta").to_degrees(),
+            k("k_alpha"),
+            k("k_beta"),
+            STILL_AIR_ANGLE_RMS.to_degrees()
+        )
     }
 }
 
@@ -479,7 +505,7 @@ fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
 
 /// The log with the estimated biases and scale factors removed from its measurements.
 pub fn correct(log: &FlightLog, c: &CompatResult) -> FlightLog {
-    let get = |nm: &str| c.params.iter().find(|p| p.0 == nm).map_or(0.0, |p| p.1);
+    let get = |nm: &str| c.value(nm).unwrap_or(0.0);
     let names: Vec<String> = log.table.names().to_vec();
     let cols: Vec<Vec<f64>> = names
         .iter()

@@ -201,7 +201,8 @@ impl SinePlan {
                 }
                 Some(yd) => {
                     let (dlo, dhi) = yd[..n].split_at_mut(h);
-                    if (j1 - j0) % 4 == 0 && j1 <= 1 + 4 * quads {
+                    // Whole quads below 1 + 4 quads, single bins in the tail block.
+                    if j1 <= 1 + 4 * quads {
                         for j in (j0..j1).step_by(4) {
                             // Partners of j..j+4 sit at hi indices h-j down to h-j-3.
                             let (bl, vl, dl) =
