@@ -108,7 +108,7 @@ impl SweepData {
                 };
                 if k != V || t.has("V") {
                     if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-                        let header = std::fs::read_to_string(path)
+                        let header = crate::ingest::table::read_text(path)
                             .ok()
                             .and_then(|s| s.lines().next().map(str::to_string))
                             .unwrap_or_default();

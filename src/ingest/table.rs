@@ -33,6 +33,49 @@ pub enum TableError {
     },
 }
 
+/// The two bytes every gzip member starts with (RFC 1952, section 2.3.1).
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
+/// True when `path` is gzip-compressed: a `.gz` name, or the gzip magic bytes at its start
+/// (a compressed log renamed `.csv` is read too).
+pub fn is_gzip(path: &Path) -> bool {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gz"))
+    {
+        return true;
+    }
+    use std::io::Read;
+    let mut magic = [0u8; 2];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok()
+        && magic == GZIP_MAGIC
+}
+
+/// The decompressed bytes of a gzip file (every member, as `gunzip` does), in memory: no
+/// temporary file. The error is the reason, for the caller to name the file.
+fn read_gzip(path: &Path) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let mut text = Vec::new();
+    flate2::read::MultiGzDecoder::new(std::io::BufReader::new(f))
+        .read_to_end(&mut text)
+        .map_err(|e| format!("not a readable gzip file: {e}"))?;
+    Ok(text)
+}
+
+/// The text of a file that may be gzip-compressed ([`is_gzip`]), for readers that parse text
+/// themselves. The error is the reason, for the caller to name the file.
+pub fn read_text(path: &Path) -> Result<String, String> {
+    let bytes = if is_gzip(path) {
+        read_gzip(path)?
+    } else {
+        std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?
+    };
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
+}
+
 /// A table of f64 columns (empty fields are NaN). Angles from `_deg` columns are in radians.
 /// The columns are shared, not copied, by what is made from them ([`Table::shared`]).
 #[derive(Debug, Clone)]
@@ -43,7 +86,7 @@ pub struct Table {
 }
 
 impl Table {
-    /// Reads a CSV with a header row.
+    /// Reads a CSV with a header row, plain or gzip-compressed ([`is_gzip`]).
     pub fn read_csv(path: &Path) -> Result<Table, TableError> {
         let (names, cols) = Table::read_columns(path)?;
         Table::from_columns(path, names, cols)
@@ -73,13 +116,24 @@ impl Table {
                 reason: "no such file".into(),
             });
         }
-        let df = CsvReadOptions::default()
+        let options = CsvReadOptions::default()
             .with_has_header(true)
-            .with_infer_schema_length(None)
-            .try_into_reader_with_file_path(Some(path.to_path_buf()))
-            .map_err(rerr)?
-            .finish()
-            .map_err(rerr)?;
+            .with_infer_schema_length(None);
+        let df = if is_gzip(path) {
+            let text = read_gzip(path).map_err(|reason| TableError::Read {
+                file: file.clone(),
+                reason,
+            })?;
+            options
+                .into_reader_with_file_handle(std::io::Cursor::new(text))
+                .finish()
+        } else {
+            options
+                .try_into_reader_with_file_path(Some(path.to_path_buf()))
+                .map_err(rerr)?
+                .finish()
+        }
+        .map_err(rerr)?;
         let mut names = Vec::new();
         let mut cols = Vec::new();
         for c in df.columns() {
