@@ -12,14 +12,14 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
 
-fn shared(rel: &str) -> std::path::PathBuf {
+fn flight(rel: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
+        .join("flight_logs/avcaaf")
         .join(rel)
 }
 
 fn tiled(n_target: usize) -> FlightLog {
-    let log = FlightLog::read(&shared("flight_tests/clean.csv")).unwrap();
+    let log = FlightLog::read(&flight("clean.csv.gz")).unwrap();
     let names: Vec<String> = log.table.names().to_vec();
     let n = log.len();
     let span = log.t()[n - 1] - log.t()[0] + 0.01;
@@ -121,15 +121,11 @@ fn stages(truth: &Aircraft, big: &FlightLog) {
 }
 
 fn bench(c: &mut Criterion) {
-    let (truth, _) = mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let (truth, _) = mavid::model::load(&flight("avcaaf_truth.toml")).unwrap();
     let mut g = c.benchmark_group("identify");
     g.sample_size(10);
     g.bench_function("ingest_clean_csv_9001_rows", |b| {
-        b.iter(|| {
-            FlightLog::read(&shared("flight_tests/clean.csv"))
-                .unwrap()
-                .len()
-        })
+        b.iter(|| FlightLog::read(&flight("clean.csv.gz")).unwrap().len())
     });
     let big = tiled(1_000_000);
     stages(&truth, &big);

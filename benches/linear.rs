@@ -10,7 +10,7 @@ use std::path::Path;
 fn bench(c: &mut Criterion) {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/flight_tests/avcaaf_truth.toml"
+        "/flight_logs/avcaaf/avcaaf_truth.toml"
     );
     let (ac, _) = mavid::model::load(Path::new(path)).expect("truth model");
     let cond = Condition::level(13.0, 100.0);

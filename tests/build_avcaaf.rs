@@ -1,6 +1,6 @@
 //! `mavid build` of the repo's AVCAAF manifest reproduces Table 5-4's chosen values, Table 5-3's
 //! rate derivatives and Table 5-2's inertias (after the frame conversion), i.e. the aerodynamic
-//! and mass content of ../shared/flight_tests/avcaaf_truth.toml, which was written from the same
+//! and mass content of flight_logs/avcaaf/avcaaf_truth.toml, which was written from the same
 //! tables. Wind-tunnel terms come from fitting the reconstructed sweeps, so they match within
 //! their fit sigmas rather than exactly.
 
@@ -20,7 +20,7 @@ fn avcaaf_build_matches_the_thesis_tables_and_the_truth_file() {
     for n in &notes {
         println!("note: {n}");
     }
-    let (truth, _) = model::load(&repo("../shared/flight_tests/avcaaf_truth.toml")).unwrap();
+    let (truth, _) = model::load(&repo("flight_logs/avcaaf/avcaaf_truth.toml")).unwrap();
     // Same term structure.
     let keys = |a: &model::Aircraft| {
         let mut v: Vec<String> = a

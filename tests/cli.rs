@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{repo, shared};
+use common::{flight, repo};
 use serde_json::Value;
 use std::process::{Command, Output};
 
@@ -25,7 +25,7 @@ fn stderr(o: &Output) -> String {
 
 #[test]
 fn inspect_reports_a_valid_file() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let truth = flight("avcaaf_truth.toml");
     let o = mavid(&["inspect", truth.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v = stdout_json(&o);
@@ -48,7 +48,7 @@ fn inspect_reports_a_valid_file() {
 fn inspect_lists_every_error_and_exits_1() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    let text = std::fs::read_to_string(shared("flight_tests/avcaaf_truth.toml"))
+    let text = std::fs::read_to_string(flight("avcaaf_truth.toml"))
         .unwrap()
         .replacen("m = 0.540", "m = 0", 1)
         .replacen("term = \"dr\"", "term = \"rudder\"", 1)
@@ -161,7 +161,7 @@ fn simulate_names_a_missing_input_column() {
     std::fs::write(&inputs, "t,de_l,de_r,thr\n0,0,0,0.3\n1,0,0,0.3\n").unwrap();
     let o = mavid(&[
         "simulate",
-        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        flight("avcaaf_truth.toml").to_str().unwrap(),
         "--inputs",
         inputs.to_str().unwrap(),
     ]);
@@ -174,7 +174,7 @@ fn simulate_names_a_missing_input_column() {
     std::fs::write(&inputs, "t,de_l,de_r,dr,thr\n0,0,0,0,0.3\n1,0,x,0,0.3\n").unwrap();
     let o = mavid(&[
         "simulate",
-        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        flight("avcaaf_truth.toml").to_str().unwrap(),
         "--inputs",
         inputs.to_str().unwrap(),
     ]);
@@ -187,7 +187,7 @@ fn simulate_names_a_missing_input_column() {
 fn table_atmosphere_refuses_altitudes_outside_table_2_1() {
     let o = mavid(&[
         "simulate",
-        shared("flight_tests/avcaaf_truth.toml").to_str().unwrap(),
+        flight("avcaaf_truth.toml").to_str().unwrap(),
         "--inputs",
         repo("examples/avcaaf/maneuver.csv").to_str().unwrap(),
         "--altitude",
@@ -205,8 +205,8 @@ fn table_atmosphere_refuses_altitudes_outside_table_2_1() {
 
 #[test]
 fn diff_exits_1_on_differences_and_0_on_the_same_model() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let base = shared("flight_tests/no_pitch_damping/base.toml");
+    let truth = flight("avcaaf_truth.toml");
+    let base = flight("no_pitch_damping/base.toml");
     let o = mavid(&[
         "diff",
         truth.to_str().unwrap(),
@@ -227,9 +227,7 @@ fn diff_exits_1_on_differences_and_0_on_the_same_model() {
     let same = mavid(&[
         "diff",
         truth.to_str().unwrap(),
-        shared("flight_tests/no_pitch_damping/truth.toml")
-            .to_str()
-            .unwrap(),
+        flight("no_pitch_damping/truth.toml").to_str().unwrap(),
     ]);
     assert_eq!(same.status.code(), Some(0));
 }
@@ -238,8 +236,8 @@ fn diff_exits_1_on_differences_and_0_on_the_same_model() {
 fn identify_writes_a_new_revision_with_sigmas_and_sources() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("identified.toml");
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let log = shared("flight_tests/clean.csv");
+    let truth = flight("avcaaf_truth.toml");
+    let log = flight("clean.csv.gz");
     let o = mavid(&[
         "identify",
         truth.to_str().unwrap(),

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::shared;
+use common::flight;
 use mavid::ident::compat::{correct, estimate};
 use mavid::ingest::{FlightLog, Table};
 
@@ -28,7 +28,7 @@ fn param(r: &mavid::ident::compat::CompatResult, n: &str) -> (f64, f64) {
 
 #[test]
 fn recovers_known_sensor_errors_and_finds_none_in_clean_data() {
-    let log = FlightLog::read(&shared("flight_tests/clean.csv")).unwrap();
+    let log = FlightLog::read(&flight("clean.csv.gz")).unwrap();
     let clean = estimate(&log);
     println!("clean.csv: {:?}", clean.params);
     // Rates and accelerations of the clean log are exact: no bias to speak of.
@@ -92,7 +92,7 @@ fn recovers_known_sensor_errors_and_finds_none_in_clean_data() {
     );
 }
 
-/// Level-1 sensor noise of ../shared/flight_tests/README.md on the first `secs` of `log`.
+/// Level-1 sensor noise of flight_logs/avcaaf/README.md on the first `secs` of `log`.
 fn with_noise(log: &FlightLog, secs: f64, seed: u64) -> FlightLog {
     let n = log
         .t()
@@ -129,7 +129,7 @@ fn sigmas_match_the_scatter_over_noise_realizations() {
     // accelerometer signals as exact, were up to 28 times too small on the same check with
     // another noise generator.)
     use rayon::prelude::*;
-    let log = FlightLog::read(&shared("flight_tests/clean.csv")).unwrap();
+    let log = FlightLog::read(&flight("clean.csv.gz")).unwrap();
     let runs: Vec<Vec<(f64, f64)>> = (0..16u64)
         .into_par_iter()
         .map(|seed| {
@@ -159,11 +159,8 @@ fn sigmas_match_the_scatter_over_noise_realizations() {
 
 #[test]
 fn flights_without_sensor_errors_show_none_beyond_their_sigmas() {
-    for f in [
-        "flight_tests/noisy.csv",
-        "flight_tests/no_pitch_damping/flight.csv",
-    ] {
-        let r = estimate(&FlightLog::read(&shared(f)).unwrap());
+    for f in ["noisy.csv.gz", "no_pitch_damping/flight.csv.gz"] {
+        let r = estimate(&FlightLog::read(&flight(f)).unwrap());
         for (name, v, s) in &r.params {
             println!("{f} {name}: {v:+.3e} sigma {s:.3e}");
             assert!(v.abs() < 3.0 * s, "{f} {name}: {v} at {:.1} sigma", v / s);

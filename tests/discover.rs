@@ -1,5 +1,5 @@
 //! `mavid discover` on data in which an effect is hidden (issue 6 part 3): mavid flies its own
-//! test flights (the standard manoeuvre of ../shared/flight_tests/README.md with its pilot and
+//! test flights (the standard manoeuvre of flight_logs/avcaaf/README.md with its pilot and
 //! noise level 1) from a truth model, and discover gets a base model without the effect.
 //! Each case: the effect is named, its value is within 20 % of the truth, and the validation
 //! gap (overall Theil U) at least halves; the control case adds nothing. Plus the
@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::shared;
+use common::flight as reference;
 use mavid::closed_loop::mission::Turbulence;
 use mavid::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
 use mavid::ingest::FlightLog;
@@ -15,7 +15,7 @@ use mavid::model::{AeroTerm, Aircraft, Coef, Monomial};
 use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces};
 
 fn truth() -> Aircraft {
-    mavid::model::load(&shared("flight_tests/avcaaf_truth.toml"))
+    mavid::model::load(&reference("avcaaf_truth.toml"))
         .expect("truth model loads")
         .0
 }
@@ -301,9 +301,9 @@ fn nothing_missing_adds_nothing() {
 
 #[test]
 fn independent_engine_no_pitch_damping() {
-    let dir = shared("flight_tests/no_pitch_damping");
+    let dir = reference("no_pitch_damping");
     let base = mavid::model::load(&dir.join("base.toml")).unwrap().0;
-    let log = FlightLog::read(&dir.join("flight.csv")).unwrap();
+    let log = FlightLog::read(&dir.join("flight.csv.gz")).unwrap();
     let r = run(&base, log, "JSBSim no_pitch_damping");
     assert_found(&r, "pitch damping", -6.0391);
 }

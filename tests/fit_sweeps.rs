@@ -1,6 +1,8 @@
 //! Fitting: a noisy known polynomial comes back within 3 sigma with the right order; bounds are
 //! honoured; the repo's reconstructed AVCAAF sweeps give eqs. 5.1-5.3 back; anomalies flagged.
 
+mod common;
+
 use mavid::fit::synth::{self, published, Rng};
 use mavid::fit::{fit_all, fit_coef, Constraint, FitOptions, SweepData};
 use mavid::model::Coef;
@@ -356,4 +358,56 @@ fn fits_file_round_trip() {
             );
         }
     }
+}
+
+/// `path` gzip-compressed into `dir` under `name`.
+fn gzip(path: &Path, dir: &Path, name: &str) -> PathBuf {
+    let out = dir.join(name);
+    std::fs::write(&out, common::gzip_bytes(&std::fs::read(path).unwrap())).unwrap();
+    out
+}
+
+#[test]
+fn gzip_sweeps_fit_as_the_plain_files_with_the_same_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let plain = [
+        repo("wind_tunnel/avcaaf_alpha_sweeps.csv"),
+        repo("wind_tunnel/avcaaf_lateral_sweeps.csv"),
+    ];
+    let packed = [
+        gzip(&plain[0], dir.path(), "alpha.csv.gz"),
+        gzip(&plain[1], dir.path(), "lateral.csv.gz"),
+    ];
+    let opt = FitOptions::default();
+    let a = fit_all(&SweepData::read(&plain).unwrap(), &opt).unwrap();
+    let b = fit_all(&SweepData::read(&packed).unwrap(), &opt).unwrap();
+    assert_eq!(a.len(), b.len());
+    for (fa, fb) in a.iter().zip(&b) {
+        assert_eq!(fa.coef, fb.coef);
+        assert_eq!(fa.n, fb.n);
+        let values = |f: &mavid::fit::CoefFit| {
+            f.terms
+                .iter()
+                .map(|t| (t.name.clone(), t.value.to_bits(), t.sigma.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(values(fa), values(fb), "{}", fa.coef);
+    }
+    // The bad-cell and empty-cell errors name the compressed file, its line and its column.
+    let bad = write(dir.path(), "bad.csv", "alpha_deg,CL\n1,0.1\n2,abc\n");
+    let e = SweepData::read(&[gzip(&bad, dir.path(), "bad.csv.gz")])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.csv.gz") && e.contains("line 3") && e.contains("CL"),
+        "{e}"
+    );
+    let gap = write(dir.path(), "gap.csv", "alpha_deg,CL\n1,0.1\n,0.2\n");
+    let e = SweepData::read(&[gzip(&gap, dir.path(), "gap.csv.gz")])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("gap.csv.gz") && e.contains("line 3") && e.contains("alpha_deg"),
+        "{e}"
+    );
 }

@@ -1,5 +1,5 @@
 //! Identification accuracy on the JSBSim flights of the AVCAAF truth model
-//! (../shared/flight_tests): starting from the truth's term list with every value set to zero,
+//! (flight_logs/avcaaf): starting from the truth's term list with every value set to zero,
 //! equation error then output error must recover the primary derivatives.
 //!
 //! The flights span alpha 5.4 to 11.9 deg: over so short a range the cubic in alpha of Cm
@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{repo, shared};
+use common::{flight, repo};
 use mavid::ident::data::Smoother;
 use mavid::ident::equation_error::TermPrior;
 use mavid::ident::identify::{
@@ -23,9 +23,7 @@ use mavid::model::{Aircraft, Coef, Monomial};
 const ALPHA_TRIM: f64 = 0.161_289_13;
 
 fn truth() -> Aircraft {
-    mavid::model::load(&shared("flight_tests/avcaaf_truth.toml"))
-        .unwrap()
-        .0
+    mavid::model::load(&flight("avcaaf_truth.toml")).unwrap().0
 }
 
 fn shape_priors() -> Vec<TermPrior> {
@@ -54,7 +52,7 @@ fn identify_with(file: &str, method: Method) -> IdentifyResult {
     for t in &mut start.aero {
         t.value = 0.0;
     }
-    let log = FlightLog::read(&shared(file)).unwrap();
+    let log = FlightLog::read(&flight(file)).unwrap();
     let cfg = IdentifyConfig {
         method,
         smoother: Smoother::Fourier,
@@ -214,7 +212,7 @@ fn print_table(title: &str, r: &IdentifyResult, rows: &[Row]) {
 
 #[test]
 fn clean_log_gives_the_truth_within_2_percent() {
-    let r = identify("flight_tests/clean.csv");
+    let r = identify("clean.csv.gz");
     let rows = primaries(&r);
     print_table("clean.csv", &r, &rows);
     for x in &rows {
@@ -232,7 +230,7 @@ fn clean_log_gives_the_truth_within_2_percent() {
 
 #[test]
 fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
-    let noisy = identify("flight_tests/noisy.csv");
+    let noisy = identify("noisy.csv.gz");
     let rows = primaries(&noisy);
     print_table("noisy.csv", &noisy, &rows);
     for x in &rows {
@@ -261,8 +259,8 @@ fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
     // which no log has: its damping derivatives are biased too (measured: Cl p_hat -0.081).
     // What turbulence costs, reported: the table below, and moment-equation residuals well
     // above the noisy flight's with the same sensor noise (Cl 8.7x, Cm 1.5x, Cn 2.4x).
-    let ee_noisy = identify_with("flight_tests/noisy.csv", Method::EquationError);
-    let ee_turb = identify_with("flight_tests/turbulent.csv", Method::EquationError);
+    let ee_noisy = identify_with("noisy.csv.gz", Method::EquationError);
+    let ee_turb = identify_with("turbulent.csv.gz", Method::EquationError);
     print_table(
         "noisy.csv, equation error only",
         &ee_noisy,

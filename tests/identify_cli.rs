@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::shared;
+use common::flight;
 use serde_json::Value;
 use std::process::{Command, Output};
 
@@ -42,8 +42,8 @@ fn terms_of(c: &Value) -> Vec<String> {
 fn stepwise_reports_its_steps_and_writes_only_the_selected_terms() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("stepwise.toml");
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let log = shared("flight_tests/clean.csv");
+    let truth = flight("avcaaf_truth.toml");
+    let log = flight("clean.csv.gz");
     let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
     let mut args = base_args(t, l);
     args.extend([
@@ -125,8 +125,8 @@ fn stepwise_reports_its_steps_and_writes_only_the_selected_terms() {
 
 #[test]
 fn a_bound_holds_pitch_damping_and_is_reported_active() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let log = shared("flight_tests/clean.csv");
+    let truth = flight("avcaaf_truth.toml");
+    let log = flight("clean.csv.gz");
     let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
     let free = mavid(&base_args(t, l));
     assert_eq!(free.status.code(), Some(0), "{}", stderr(&free));
@@ -174,8 +174,8 @@ fn a_bound_holds_pitch_damping_and_is_reported_active() {
 
 #[test]
 fn bad_bounds_and_candidates_are_refused_with_the_reason() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let log = shared("flight_tests/clean.csv");
+    let truth = flight("avcaaf_truth.toml");
+    let log = flight("clean.csv.gz");
     let (t, l) = (truth.to_str().unwrap(), log.to_str().unwrap());
     for (flag, value, says) in [
         ("--bound", "Cm:q_hat:x:", "LO 'x' is not a finite number"),
@@ -214,7 +214,7 @@ fn bad_bounds_and_candidates_are_refused_with_the_reason() {
 
 #[test]
 fn correct_leaves_a_log_the_still_air_reconstruction_cannot_fit() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let truth = flight("avcaaf_truth.toml");
     let truth = truth.to_str().unwrap();
     let values = |o: &Output| -> Vec<f64> {
         let j = json(o);
@@ -227,7 +227,7 @@ fn correct_leaves_a_log_the_still_air_reconstruction_cannot_fit() {
         v
     };
     // Turbulence: the reconstruction's misfit would pass for a vane scale factor of -99%.
-    let log = shared("flight_tests/turbulent.csv");
+    let log = flight("turbulent.csv.gz");
     let plain = mavid(&base_args(truth, log.to_str().unwrap()));
     let mut args = base_args(truth, log.to_str().unwrap());
     args.push("--correct");
@@ -247,7 +247,7 @@ fn correct_leaves_a_log_the_still_air_reconstruction_cannot_fit() {
         "the log must be left as it is"
     );
     // Still air with sensor noise only: corrected (and the estimates are small).
-    let log = shared("flight_tests/noisy.csv");
+    let log = flight("noisy.csv.gz");
     let mut args = base_args(truth, log.to_str().unwrap());
     args.push("--correct");
     let o = mavid(&args);

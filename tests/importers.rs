@@ -1,4 +1,4 @@
-//! Importers on real (../shared/data) and faithfully formatted files, values checked against
+//! Importers on real (tests/data) and faithfully formatted files, values checked against
 //! the files; frame conversions and the products-of-inertia sign convention.
 
 use mavid::ingest::derivs::{AngleUnit, ControlMap, DerivativeSet};
@@ -8,9 +8,9 @@ use mavid::model::{Coef, Monomial, Regressor};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::{Path, PathBuf};
 
-fn shared(p: &str) -> PathBuf {
+fn sample(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
+        .join("tests/data")
         .join(p)
 }
 fn repo(p: &str) -> PathBuf {
@@ -31,7 +31,7 @@ fn ctl(key: &str, to: Regressor, sign: f64) -> ControlMap {
 
 #[test]
 fn tornado_c182_sample() {
-    let p = shared("tornado/q1_Cx_file.txt");
+    let p = sample("tornado/c182_q1_texport.txt");
     let s = tornado::read(&p, &[ctl("1", Regressor::DeSym, 1.0)], AngleUnit::PerRad).unwrap();
     // Values as in the file, converted from Tornado's x aft / z up frame.
     assert_eq!(val(&s, Coef::CL, "alpha"), 5.242109);
@@ -61,10 +61,7 @@ fn tornado_c182_sample() {
 }
 
 #[test]
-fn tornado_other_sample_and_errors() {
-    let s = tornado::read(&shared("tornado/results_2.txt"), &[], AngleUnit::PerRad).unwrap();
-    assert_eq!(val(&s, Coef::CL, "alpha"), 3.409532);
-    assert_eq!(val(&s, Coef::Cl, "alpha"), 0.032073); // file -0.032073
+fn tornado_errors_name_file_line_and_field() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.txt");
     std::fs::write(
@@ -134,7 +131,7 @@ fn tornado_avcaaf_file_gives_the_thesis_values() {
 
 #[test]
 fn avl_classic_st() {
-    let p = shared("avl/AVLWrapper_b737.st");
+    let p = sample("avl/AVLWrapper_b737.st");
     let raw = avl::parse_raw(&std::fs::read_to_string(&p).unwrap(), "b737").unwrap();
     assert_eq!(raw.get("CLa"), Some(7.299206));
     assert_eq!(raw.get("Sref"), Some(1260.0));
@@ -169,7 +166,7 @@ fn avl_classic_st() {
 
 #[test]
 fn avl_352_machine_readable_st() {
-    let p = shared("avl/AVLWrapper_avl352_supra.st");
+    let p = sample("avl/AVLWrapper_avl352_supra.st");
     let raw = avl::parse_raw(&std::fs::read_to_string(&p).unwrap(), "supra").unwrap();
     assert_eq!(raw.get("CLa"), "5.888838331295490".parse().ok());
     assert_eq!(raw.get("Cmq"), Some(-1.700620677501793E+01));
@@ -305,7 +302,7 @@ fn avcaaf_mass_files() {
     .unwrap();
     assert!((rep.mass - 0.5099).abs() < 1e-15);
     let b = rep.to_body().unwrap();
-    // Table 5-2 after the frame conversion (as ../shared/flight_tests/avcaaf_truth.toml).
+    // Table 5-2 after the frame conversion (as flight_logs/avcaaf/avcaaf_truth.toml).
     for (got, want) in [
         (b.ixx, 1.127e-3),
         (b.iyy, 6.604e-3),
@@ -390,8 +387,8 @@ fn avl_stability_to_body_rotation_matches_avls_own_body_axis_output() {
     // The same B737 run written by AVL both as .st (stability axes) and .sb (body axes,
     // "Standard axis orientation, X fwd, Z down"): rotating the .st derivatives by alpha must
     // give the .sb numbers (to the 6 printed decimals). Clv, Cnv are per v/V, i.e. per beta.
-    let st = avl::read(&shared("avl/AVLWrapper_b737.st"), &[], AngleUnit::PerDeg).unwrap();
-    let sb_text = std::fs::read_to_string(shared("avl/AVLWrapper_b737.sb")).unwrap();
+    let st = avl::read(&sample("avl/AVLWrapper_b737.st"), &[], AngleUnit::PerDeg).unwrap();
+    let sb_text = std::fs::read_to_string(sample("avl/AVLWrapper_b737.sb")).unwrap();
     let sb = avl::parse_raw(&sb_text, "b737.sb").unwrap();
     for (coef, term, field) in [
         (Coef::Cl, "beta", "Clv"),
@@ -413,6 +410,6 @@ fn avl_stability_to_body_rotation_matches_avls_own_body_axis_output() {
         );
     }
     // A .sb is not a stability file: refused by name.
-    let e = avl::read(&shared("avl/AVLWrapper_b737.sb"), &[], AngleUnit::PerDeg);
+    let e = avl::read(&sample("avl/AVLWrapper_b737.sb"), &[], AngleUnit::PerDeg);
     assert!(e.unwrap_err().to_string().contains("CLa"));
 }

@@ -1,14 +1,14 @@
-//! Log ingest on the real sample files in ../shared/data (read in place): the column map for
+//! Log ingest on the real sample files in tests/data: the column map for
 //! the ETH data-driven-dynamics CSV, the PX4 ULog reader, segments and log lists.
 
 mod common;
 
-use common::{repo, shared};
+use common::{flight, gzip_bytes, repo};
 use mavid::ingest::colmap::read_mapped_csv;
 
 #[test]
 fn ethz_fixedwing_csv_through_its_column_map() {
-    let csv = shared("data/flight_csv/ethz_ddd_fixedwing_model.csv");
+    let csv = repo("tests/data/flight_csv/ethz_ddd_fixedwing_model.csv.gz");
     let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
     let log = read_mapped_csv(&csv, &map).unwrap();
     assert_eq!(log.len(), 2000);
@@ -62,7 +62,7 @@ fn ethz_fixedwing_csv_through_its_column_map() {
 
 const ULG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/ulog/pyulog_sample_log_small.ulg"
+    "/tests/data/ulog/pyulog_sample_log_small.ulg"
 );
 
 #[test]
@@ -322,7 +322,7 @@ fn pyulog_sample_as_a_flight_log() {
 #[test]
 fn segments_cut_by_time_and_report_afresh() {
     use mavid::ingest::load::{load_log, load_logs, LoadOptions, LogSpec};
-    let csv = shared("data/flight_csv/ethz_ddd_fixedwing_model.csv");
+    let csv = repo("tests/data/flight_csv/ethz_ddd_fixedwing_model.csv.gz");
     let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
     let log = read_mapped_csv(&csv, &map).unwrap();
     // 40 <= t <= 50 with t = 30 + 0.03 k: k = 334 .. 666 (40.02 .. 49.98 s), 333 rows.
@@ -382,7 +382,7 @@ fn segments_cut_by_time_and_report_afresh() {
     );
 
     // Several logs: a conventions CSV, the mapped CSV (path:map), the .ulg with --map.
-    let clean = shared("flight_tests/clean.csv");
+    let clean = flight("clean.csv.gz");
     let specs = vec![
         LogSpec::parse(clean.to_str().unwrap()),
         LogSpec::parse(&format!("{}:{}", csv.display(), map.display())),
@@ -434,7 +434,7 @@ fn mavid(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn log_info_command() {
-    let csv = shared("data/flight_csv/ethz_ddd_fixedwing_model.csv");
+    let csv = repo("tests/data/flight_csv/ethz_ddd_fixedwing_model.csv.gz");
     let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
     let spec = format!("{}:{}", csv.display(), map.display());
     let o = mavid(&["log-info", &spec, "--json"]);
@@ -520,4 +520,55 @@ fn log_info_command() {
     let o = mavid(&["log-info", &spec, "--from", "200"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("outside the log"));
+}
+
+#[test]
+fn gzip_logs_read_as_the_plain_file_with_the_same_errors() {
+    use mavid::ingest::FlightLog;
+    let dir = tempfile::tempdir().unwrap();
+    let text = mavid::ingest::table::read_text(&flight("clean.csv.gz")).unwrap();
+    let plain = dir.path().join("clean.csv");
+    std::fs::write(&plain, &text).unwrap();
+    let a = FlightLog::read(&plain).unwrap();
+    let b = FlightLog::read(&flight("clean.csv.gz")).unwrap();
+    assert_eq!(a.len(), 9001);
+    assert_eq!(a.table.names(), b.table.names());
+    for n in a.table.names() {
+        let bits = |l: &FlightLog| -> Vec<u64> {
+            l.table
+                .get(n)
+                .unwrap()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b), "{n}");
+    }
+    // A compressed log under a plain .csv name is recognised by its magic bytes.
+    let renamed = dir.path().join("renamed.csv");
+    std::fs::copy(flight("clean.csv.gz"), &renamed).unwrap();
+    assert_eq!(FlightLog::read(&renamed).unwrap().len(), 9001);
+
+    // A bad cell: the same error, line and column as the plain file, naming the .gz.
+    let mut lines: Vec<String> = text.lines().take(40).map(str::to_string).collect();
+    let qi = lines[0].split(',').position(|h| h == "q").unwrap();
+    let mut cells: Vec<String> = lines[30].split(',').map(str::to_string).collect();
+    cells[qi] = "0.0x1".into();
+    lines[30] = cells.join(",");
+    let bad = lines.join("\n") + "\n";
+    let bad_plain = dir.path().join("bad.csv");
+    let bad_gz = dir.path().join("bad.csv.gz");
+    std::fs::write(&bad_plain, &bad).unwrap();
+    std::fs::write(&bad_gz, gzip_bytes(bad.as_bytes())).unwrap();
+    let ep = FlightLog::read(&bad_plain).unwrap_err().to_string();
+    let eg = FlightLog::read(&bad_gz).unwrap_err().to_string();
+    assert!(ep.contains("line 31") && ep.contains("\"q\""), "{ep}");
+    assert_eq!(eg, ep.replace("bad.csv", "bad.csv.gz"));
+
+    // A cut gzip stream: an error naming the file, never a partial log.
+    let packed = std::fs::read(flight("clean.csv.gz")).unwrap();
+    let cut = dir.path().join("cut.csv.gz");
+    std::fs::write(&cut, &packed[..packed.len() / 2]).unwrap();
+    let e = FlightLog::read(&cut).unwrap_err().to_string();
+    assert!(e.contains("cut.csv.gz") && e.contains("gzip"), "{e}");
 }

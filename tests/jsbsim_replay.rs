@@ -1,10 +1,10 @@
-//! Agreement with an independent engine: ../shared/flight_tests/clean.csv was flown by JSBSim
+//! Agreement with an independent engine: flight_logs/avcaaf/clean.csv.gz was flown by JSBSim
 //! from avcaaf_truth.toml. Replaying its logged surface positions and throttle from its first
 //! row, mavid must track the logged states. A failure here means a sign, frame or unit error.
 
 mod common;
 
-use common::shared;
+use common::flight;
 use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
 use mavid::ingest::{Between, ControlSchedule, FlightLog};
@@ -12,9 +12,8 @@ use nalgebra::Vector3;
 
 /// Replays the first 10 s; returns the worst error as a share of the channel's swing.
 fn replay(between: Between, bypass_actuators: bool, limit: f64) -> f64 {
-    let log_path = shared("flight_tests/clean.csv");
-    let (aircraft, warnings) =
-        mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let log_path = flight("clean.csv.gz");
+    let (aircraft, warnings) = mavid::model::load(&flight("avcaaf_truth.toml")).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     let log = FlightLog::read(&log_path).unwrap();
     let mut inputs = ControlSchedule::from_table(&log.table).unwrap();

@@ -12,7 +12,7 @@ use std::path::Path;
 
 const TRUTH: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../shared/flight_tests/avcaaf_truth.toml"
+    "/flight_logs/avcaaf/avcaaf_truth.toml"
 );
 
 fn truth() -> Aircraft {

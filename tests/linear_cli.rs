@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/flight_tests");
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/flight_logs/avcaaf");
 const SPEC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/avcaaf_modes.toml");
 
 fn mavid(args: &[&str]) -> (i32, String, String) {

@@ -3,13 +3,13 @@
 
 mod common;
 
-use common::{repo, shared};
+use common::{flight, repo};
 use mavid::model::revision::{child_of, content_hash, save};
 use mavid::model::{check_str, diff::diff, load, Coef, Monomial};
 use std::path::Path;
 
 fn truth_text() -> String {
-    std::fs::read_to_string(shared("flight_tests/avcaaf_truth.toml")).unwrap()
+    std::fs::read_to_string(flight("avcaaf_truth.toml")).unwrap()
 }
 
 /// Validation errors of the truth file with one edit applied.
@@ -27,7 +27,7 @@ fn has(errors: &[String], needles: &[&str]) -> bool {
 #[test]
 fn truth_and_example_files_are_valid() {
     for p in [
-        shared("flight_tests/avcaaf_truth.toml"),
+        flight("avcaaf_truth.toml"),
         repo("examples/avcaaf/aircraft.toml"),
     ] {
         let (a, warnings) = load(&p).unwrap();
@@ -125,7 +125,7 @@ fn thesis_table_1_1_wing_area_slip_is_flagged() {
 
 #[test]
 fn canonical_text_round_trips() {
-    let (a, _) = load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let (a, _) = load(&flight("avcaaf_truth.toml")).unwrap();
     let text = a.to_toml();
     let r = check_str(&text, Path::new("canonical.toml"));
     assert!(r.errors.is_empty(), "{:?}", r.errors);
@@ -135,7 +135,7 @@ fn canonical_text_round_trips() {
 #[test]
 fn new_revisions_chain_by_content_hash_and_are_never_overwritten() {
     let dir = tempfile::tempdir().unwrap();
-    let (parent, _) = load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let (parent, _) = load(&flight("avcaaf_truth.toml")).unwrap();
     let mut child = child_of(
         &parent,
         "mavid identify",

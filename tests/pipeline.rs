@@ -113,7 +113,7 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         "Identification results (equation error)",
         "identified ± σ",
         "moved (σ)",
-        "Time histories: model vs flight log noisy.csv",
+        "Time histories: model vs flight log noisy.csv.gz",
         "identified model (revision 2)",
         "prior model (revision 1)",
         "Closed-loop mission track: avcaaf_triangle.toml (AVCAAF revision 2)",

@@ -1,12 +1,12 @@
 //! mavid's own test flights (src/testflight) checked against the independent engine: the same
-//! truth, manoeuvre and pilot flown by JSBSim made ../shared/flight_tests/clean.csv (and the
+//! truth, manoeuvre and pilot flown by JSBSim made flight_logs/avcaaf/clean.csv.gz (and the
 //! noisy and turbulent files). Also: the README's resulting ranges, the quiet trimmed start, the
 //! noise statistics, turbulence and its seed, commands against positions, the lag in the
 //! aircraft file, ingest reading the CSV, and the command line.
 
 mod common;
 
-use common::shared;
+use common::flight;
 use mavid::dynamics::simulate::COLUMNS;
 use mavid::dynamics::{ActuatorModel, Sample};
 use mavid::ingest::load::{load_log, LoadOptions, LogSpec};
@@ -19,13 +19,11 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 fn truth() -> mavid::model::Aircraft {
-    mavid::model::load(&shared("flight_tests/avcaaf_truth.toml"))
-        .unwrap()
-        .0
+    mavid::model::load(&flight("avcaaf_truth.toml")).unwrap().0
 }
 
 fn reference(name: &str) -> FlightLog {
-    FlightLog::read(&shared(&format!("flight_tests/{name}"))).unwrap()
+    FlightLog::read(&flight(&format!("{name}.gz"))).unwrap()
 }
 
 /// The clean flight with the table's exact edges, and with the reference generator's rounding.
@@ -489,7 +487,7 @@ fn ingest_reads_the_csv() {
 
 #[test]
 fn lag_is_read_validated_and_written() {
-    let text = std::fs::read_to_string(shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let text = std::fs::read_to_string(flight("avcaaf_truth.toml")).unwrap();
     let with = |v: &str| text.replacen("delay = 0.0", &format!("delay = 0.0\nlag = {v}"), 1);
     let r = mavid::model::check_str(&with("0.03"), Path::new("lag.toml"));
     assert!(r.errors.is_empty() && r.warnings.is_empty(), "{r:?}");
@@ -523,7 +521,7 @@ fn command_line_writes_the_log_and_reports_the_flight() {
     use std::process::Command;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.csv");
-    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let truth = flight("avcaaf_truth.toml");
     let run = |extra: &[&str]| {
         let mut args = vec![
             "testflight",
@@ -629,7 +627,7 @@ fn hidden_effect_truths_fly_the_whole_manoeuvre() {
     delayed.actuators.delay = Some(0.06);
     let mut lagged = truth();
     lagged.actuators.lag = Some(0.04);
-    let no_pitch_damping = mavid::model::load(&shared("flight_tests/no_pitch_damping/base.toml"))
+    let no_pitch_damping = mavid::model::load(&flight("no_pitch_damping/base.toml"))
         .unwrap()
         .0;
     let cases = [

@@ -1,11 +1,11 @@
-//! `mavid validate` on the JSBSim reference flights (../shared/flight_tests): the truth model
+//! `mavid validate` on the JSBSim reference flights (flight_logs/avcaaf): the truth model
 //! scores near zero on the clean flight and at the noise floor on the noisy one, a model
 //! without pitch damping scores clearly worse in the pitch channels, and the condition finder
 //! names the flight condition where the physics puts the error.
 
 mod common;
 
-use common::shared;
+use common::flight;
 use mavid::ingest::FlightLog;
 use mavid::model::{AeroTerm, Aircraft, Coef, Monomial};
 use mavid::validate::{validate, ValidateOptions, ValidateReport};
@@ -13,13 +13,13 @@ use serde_json::Value;
 use std::process::{Command, Output};
 
 fn model(rel: &str) -> Aircraft {
-    let (ac, warnings) = mavid::model::load(&shared(rel)).unwrap();
+    let (ac, warnings) = mavid::model::load(&flight(rel)).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     ac
 }
 
 fn log(rel: &str) -> FlightLog {
-    FlightLog::read(&shared(rel)).unwrap()
+    FlightLog::read(&flight(rel)).unwrap()
 }
 
 fn run(ac: &Aircraft, rel: &str) -> ValidateReport {
@@ -60,10 +60,7 @@ fn channel<'a>(r: &'a ValidateReport, name: &str) -> &'a mavid::validate::Channe
 
 #[test]
 fn truth_against_its_clean_flight_is_near_perfect() {
-    let r = run(
-        &model("flight_tests/avcaaf_truth.toml"),
-        "flight_tests/clean.csv",
-    );
+    let r = run(&model("avcaaf_truth.toml"), "clean.csv.gz");
     print("truth vs clean.csv", &r);
     let names: Vec<&str> = r.channels.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
@@ -100,10 +97,7 @@ fn truth_against_its_clean_flight_is_near_perfect() {
 
 #[test]
 fn truth_against_its_noisy_flight_is_at_the_noise_floor() {
-    let r = run(
-        &model("flight_tests/avcaaf_truth.toml"),
-        "flight_tests/noisy.csv",
-    );
+    let r = run(&model("avcaaf_truth.toml"), "noisy.csv.gz");
     print("truth vs noisy.csv", &r);
     // Measured: U 0.0191 against a floor of 0.0129 (the noise left in the smoothed log); the
     // rest is that the starts carry the same noise, which the simulation then propagates.
@@ -131,12 +125,12 @@ fn truth_against_its_noisy_flight_is_at_the_noise_floor() {
 #[test]
 fn a_model_without_pitch_damping_scores_clearly_worse() {
     let truth = run(
-        &model("flight_tests/no_pitch_damping/truth.toml"),
-        "flight_tests/no_pitch_damping/flight.csv",
+        &model("no_pitch_damping/truth.toml"),
+        "no_pitch_damping/flight.csv.gz",
     );
     let base = run(
-        &model("flight_tests/no_pitch_damping/base.toml"),
-        "flight_tests/no_pitch_damping/flight.csv",
+        &model("no_pitch_damping/base.toml"),
+        "no_pitch_damping/flight.csv.gz",
     );
     print("truth.toml vs no_pitch_damping/flight.csv", &truth);
     print(
@@ -207,7 +201,7 @@ fn the_condition_finder_names_high_throttle_for_a_throttle_moment() {
     // (k thr, and -k thr_trim in the constant), so the model is right at the trim throttle
     // and wrong in proportion to the throttle's departure from it: the physics puts the
     // error at thr = 0.8 (20-30 s) and, five times smaller, at thr = 0.15.
-    let mut ac = model("flight_tests/avcaaf_truth.toml");
+    let mut ac = model("avcaaf_truth.toml");
     let k = 0.03;
     let one = Monomial::parse("1").unwrap();
     ac.aero
@@ -222,7 +216,7 @@ fn the_condition_finder_names_high_throttle_for_a_throttle_moment() {
         sigma: None,
         source: None,
     });
-    let r = run(&ac, "flight_tests/noisy.csv");
+    let r = run(&ac, "noisy.csv.gz");
     print("truth + Cm k (thr - thr_trim) vs noisy.csv", &r);
     let top = &r.conditions[0];
     assert_eq!(top.condition, "high throttle", "{:?}", r.conditions);
@@ -247,12 +241,12 @@ fn the_condition_finder_names_high_throttle_for_a_throttle_moment() {
 
 #[test]
 fn one_open_loop_run_and_several_logs() {
-    let ac = model("flight_tests/avcaaf_truth.toml");
-    let a = FlightLog::read(&shared("flight_tests/clean.csv"))
+    let ac = model("avcaaf_truth.toml");
+    let a = FlightLog::read(&flight("clean.csv.gz"))
         .unwrap()
         .segment(0.0, 10.0)
         .unwrap();
-    let b = FlightLog::read(&shared("flight_tests/noisy.csv"))
+    let b = FlightLog::read(&flight("noisy.csv.gz"))
         .unwrap()
         .segment(20.0, 30.0)
         .unwrap();
@@ -275,7 +269,7 @@ fn one_open_loop_run_and_several_logs() {
     assert!(both.windows.iter().any(|w| w.log == 1));
     let bad = validate(
         &ac,
-        &[log("flight_tests/clean.csv")],
+        &[log("clean.csv.gz")],
         &ValidateOptions {
             reinit: Some(0.0),
             ..ValidateOptions::default()
@@ -297,8 +291,8 @@ fn stderr(o: &Output) -> String {
 
 #[test]
 fn cli_json_has_the_stable_keys_and_writes_the_time_histories() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
-    let clean = shared("flight_tests/clean.csv");
+    let truth = flight("avcaaf_truth.toml");
+    let clean = flight("clean.csv.gz");
     let dir = std::env::temp_dir().join(format!("mavid-validate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("sim.csv");
@@ -383,7 +377,7 @@ fn cli_json_has_the_stable_keys_and_writes_the_time_histories() {
 
 #[test]
 fn cli_bad_input_is_exit_2_with_a_clear_error() {
-    let truth = shared("flight_tests/avcaaf_truth.toml");
+    let truth = flight("avcaaf_truth.toml");
     let o = mavid(&[
         "validate",
         truth.to_str().unwrap(),
@@ -401,7 +395,7 @@ fn cli_bad_input_is_exit_2_with_a_clear_error() {
         "validate",
         "/nonexistent/model.toml",
         "--log",
-        shared("flight_tests/clean.csv").to_str().unwrap(),
+        flight("clean.csv.gz").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
@@ -413,7 +407,7 @@ fn cli_bad_input_is_exit_2_with_a_clear_error() {
     // A log without the q column.
     let dir = std::env::temp_dir().join(format!("mavid-validate-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let src = std::fs::read_to_string(shared("flight_tests/clean.csv")).unwrap();
+    let src = mavid::ingest::table::read_text(&flight("clean.csv.gz")).unwrap();
     let mut lines = src.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let qi = header.iter().position(|h| *h == "q").unwrap();

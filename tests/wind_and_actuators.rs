@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::shared;
+use common::flight;
 use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
 use mavid::ingest::{ControlSchedule, Table};
@@ -57,7 +57,7 @@ fn cfg(wind: Vector3<f64>) -> SimConfig {
 
 #[test]
 fn constant_wind_only_moves_the_ground_track() {
-    let (a, _) = mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let (a, _) = mavid::model::load(&flight("avcaaf_truth.toml")).unwrap();
     let still = simulate(
         &a,
         &trim(),
@@ -99,7 +99,7 @@ fn constant_wind_only_moves_the_ground_track() {
 
 #[test]
 fn a_pure_delay_shifts_the_response() {
-    let (mut a, _) = mavid::model::load(&shared("flight_tests/avcaaf_truth.toml")).unwrap();
+    let (mut a, _) = mavid::model::load(&flight("avcaaf_truth.toml")).unwrap();
     let base = simulate(
         &a,
         &trim(),

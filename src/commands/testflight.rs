@@ -1,5 +1,5 @@
 //! `mavid testflight TRUTH.toml --out flight.csv`: fly the standard identification manoeuvre
-//! of ../shared/flight_tests/README.md with a truth model and log it (see [`crate::testflight`]).
+//! of flight_logs/avcaaf/README.md with a truth model and log it (see [`crate::testflight`]).
 
 use super::{g6, print_json, table, unusable, Status};
 use crate::model::revision::write_atomic;

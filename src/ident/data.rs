@@ -723,9 +723,9 @@ mod tests {
 
     #[test]
     fn nan_rows_are_named_after_the_fast_path_finds_them() {
-        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
-        let log = FlightLog::read(&shared.join("flight_tests/clean.csv")).unwrap();
+        let flights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flight_logs/avcaaf");
+        let (ac, _) = crate::model::load(&flights.join("avcaaf_truth.toml")).unwrap();
+        let log = FlightLog::read(&flights.join("clean.csv.gz")).unwrap();
         let names = log.table.names().to_vec();
         let mut cols: Vec<Vec<f64>> = names
             .iter()
@@ -769,9 +769,9 @@ mod tests {
 
     #[test]
     fn alpha_dot_is_made_only_when_wanted_and_changes_nothing_else() {
-        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
-        let log = FlightLog::read(&shared.join("flight_tests/noisy.csv")).unwrap();
+        let flights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flight_logs/avcaaf");
+        let (ac, _) = crate::model::load(&flights.join("avcaaf_truth.toml")).unwrap();
+        let log = FlightLog::read(&flights.join("noisy.csv.gz")).unwrap();
         // The truth model has no alpha_dot_hat term.
         assert_eq!(Wanted::of(&ac), Wanted { alpha_dot: false });
         let ad = Monomial::parse("alpha_dot_hat").unwrap();
@@ -856,8 +856,8 @@ mod tests {
         // Random states, with some |alpha| beyond pi/4 (the libm fix-up), against the
         // equations written out with nalgebra: CL/CD by the stability-axis rotation, moments
         // J omega_dot + omega x J omega, regressors scaled by b/2V and c/2V.
-        let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-        let (ac, _) = crate::model::load(&shared.join("flight_tests/avcaaf_truth.toml")).unwrap();
+        let flights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flight_logs/avcaaf");
+        let (ac, _) = crate::model::load(&flights.join("avcaaf_truth.toml")).unwrap();
         let n = 103;
         let mut seed = 7u64;
         let mut u = |lo: f64, hi: f64| {

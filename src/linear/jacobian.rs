@@ -322,7 +322,7 @@ mod tests {
     fn plant() -> Plant {
         let p = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../shared/flight_tests/avcaaf_truth.toml"
+            "/flight_logs/avcaaf/avcaaf_truth.toml"
         );
         let (a, _) = crate::model::load(Path::new(p)).unwrap();
         Plant::new(&a, Atmosphere::Standard1976)

@@ -1,7 +1,7 @@
 //! Turbulence for test flights: the project's Dryden linear gusts
 //! ([`crate::closed_loop::turbulence::Dryden`], which leaves the rotational gusts at zero) plus
 //! the rotational gusts of MIL-F-8785C in the forms JSBSim's Dryden model (`turb-type` 3, the
-//! one that made ../shared/flight_tests/turbulent.csv) uses, after Roskam:
+//! one that made flight_logs/avcaaf/turbulent.csv.gz) uses, after Roskam:
 //!
 //! * p_g: first-order noise, sigma_p = 1.9 sigma_w / sqrt(L_w b), time constant
 //!   tau_p = sqrt(L_w b) / (2.6 V);

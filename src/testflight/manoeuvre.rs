@@ -1,4 +1,4 @@
-//! The standard identification manoeuvre of ../shared/flight_tests/README.md ("Manoeuvre"):
+//! The standard identification manoeuvre of flight_logs/avcaaf/README.md ("Manoeuvre"):
 //! 3-2-1-1s and doublets on each axis, throttle steps, elevator steps with rudder doublets, a
 //! 30 s Schroeder multisine on all three surfaces at once, a bank-to-bank through the pilot and
 //! a last doublet.

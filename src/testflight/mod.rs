@@ -1,5 +1,5 @@
 //! Test flights made by mavid's own simulator from a truth model: the standard manoeuvre of
-//! ../shared/flight_tests/README.md flown under the README's pilot, with its noise and
+//! flight_logs/avcaaf/README.md flown under the README's pilot, with its noise and
 //! turbulence, logged in the conventions.md columns so that the rest of mavid loads the result
 //! like the reference JSBSim logs.
 //!

@@ -8,9 +8,18 @@ use mavid::model::{
 };
 use std::path::PathBuf;
 
-/// A path under ../shared (the project's reference data, read in place).
-pub fn shared(rel: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")).join(rel)
+/// A file of the AVCAAF reference flights (`flight_logs/avcaaf/`: JSBSim flights of the truth
+/// model and the truth files).
+pub fn flight(rel: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/flight_logs/avcaaf")).join(rel)
+}
+
+/// `bytes` gzip-compressed (as a user's `gzip` makes a `.csv.gz`).
+pub fn gzip_bytes(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut z = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    z.write_all(bytes).unwrap();
+    z.finish().unwrap()
 }
 
 /// A path under the repository.
