@@ -5,12 +5,12 @@
 //! on rayon's pool (all cores).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mavid::atmosphere::Atmosphere;
+use mavid::closed_loop::campaign::dispersed;
 use mavid::closed_loop::controller::Gains;
 use mavid::closed_loop::mission::{Mission, Turbulence};
 use mavid::closed_loop::{fly, FlightOptions};
-use mavid::commands::fly::dispersed;
 use mavid::dynamics::Plant;
+use mavid::environment::atmosphere::Atmosphere;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;

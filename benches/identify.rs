@@ -1,9 +1,9 @@
-//! Speed of equation-error identification (issue 5): smoothing and differentiation, regressors,
+//! Speed of equation-error identification: smoothing and differentiation, regressors,
 //! the six least-squares fits with coloured-residual sigmas, on a 1,000,000-sample log (the
 //! JSBSim clean flight tiled 111 times). Ingest is timed separately.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mavid::atmosphere::Atmosphere;
+use mavid::environment::atmosphere::Atmosphere;
 use mavid::ident::data::{prepare, surface_regressors, InputModel, Smoother};
 use mavid::ident::equation_error::identify;
 use mavid::ingest::{FlightLog, Table};

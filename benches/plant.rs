@@ -1,9 +1,9 @@
 //! Speed of the nonlinear plant: one RK4 step and a 60 s flight at 1 kHz of the AVCAAF model.
-//! Target (issue 2): at least 2,000,000 RK4 steps per second on one core.
+//! Target: at least 2,000,000 RK4 steps per second on one core.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{rk4_step, simulate, Air, InitialCondition, Plant, SimConfig, Surfaces};
+use mavid::environment::atmosphere::Atmosphere;
 use mavid::ingest::{ControlSchedule, Table};
 use nalgebra::Vector3;
 use std::hint::black_box;

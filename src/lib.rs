@@ -1,20 +1,27 @@
 //! mavid: characterize micro air vehicles and identify their flight-dynamics models.
 //!
-//! The library mirrors the pipeline: [`model`] (aircraft file), [`atmosphere`], [`dynamics`]
+//! The library mirrors the pipeline: [`model`] (aircraft file), [`environment`] (atmosphere, turbulence), [`dynamics`]
 //! (equations of motion, integrator, actuators, simulation), [`ingest`] (CSV tables, flight
-//! logs), [`commands`] (what each `mavid` subcommand does). Frames, units and signs follow
-//! `conventions.md` (SI inside; NED earth frame; body x forward, y right, z down).
+//! logs, importers), [`fit`] and [`build`] (characterization), [`linear`] (trim, Jacobian,
+//! modes), [`ident`] (identification), [`validate`] and [`discover`], [`closed_loop`] (sensors,
+//! autopilot, missions), [`testflight`], [`report`] and [`pipeline`]. It never sees the command
+//! line: the `mavid` binary (`src/main.rs`, `src/cli/`) parses arguments, prints results and
+//! sets the exit status. Frames, units and signs follow `docs/conventions.md` (SI inside; NED
+//! earth frame; body x forward, y right, z down).
 
-pub mod atmosphere;
 pub mod build;
 pub mod closed_loop;
-pub mod commands;
+pub mod controls;
 pub mod discover;
 pub mod dynamics;
+pub mod environment;
 pub mod fit;
+pub mod format;
 pub mod ingest;
+pub mod io;
 pub mod linear;
 pub mod model;
+pub mod numerics;
 pub mod pipeline;
 pub mod report;
 pub mod testflight;

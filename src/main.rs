@@ -1,7 +1,9 @@
-//! The `mavid` command line: parses arguments and calls the library.
+//! The `mavid` command line: parses arguments, calls the library, prints, and returns the exit
+//! status (0 success, 1 a check or comparison failed, 2 unusable input).
 
 use clap::{Parser, Subcommand};
-use mavid::commands;
+use std::process::ExitCode;
+mod cli;
 
 #[derive(Parser)]
 #[command(
@@ -16,54 +18,54 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    Simulate(Box<commands::simulate::SimulateArgs>),
-    Inspect(commands::inspect::InspectArgs),
-    Diff(commands::diff::DiffArgs),
-    Identify(Box<commands::identify::IdentifyArgs>),
-    LogInfo(commands::log_info::LogInfoArgs),
-    Fit(commands::fit::FitArgs),
-    Build(commands::build::BuildArgs),
-    Sources(commands::sources::SourcesArgs),
-    Trim(commands::trim::TrimArgs),
-    Linearize(commands::linearize::LinearizeArgs),
-    Modes(commands::modes::ModesArgs),
-    Check(commands::check::CheckArgs),
-    Fly(Box<commands::fly::FlyArgs>),
-    Report(Box<commands::report::ReportArgs>),
-    Discover(Box<commands::discover::DiscoverArgs>),
-    Validate(Box<commands::validate::ValidateArgs>),
-    Testflight(Box<commands::testflight::TestflightArgs>),
-    Pipeline(Box<commands::pipeline::PipelineArgs>),
+    Simulate(Box<cli::simulate::SimulateArgs>),
+    Inspect(cli::inspect::InspectArgs),
+    Diff(cli::diff::DiffArgs),
+    Identify(Box<cli::identify::IdentifyArgs>),
+    LogInfo(cli::log_info::LogInfoArgs),
+    Fit(cli::fit::FitArgs),
+    Build(cli::build::BuildArgs),
+    Sources(cli::sources::SourcesArgs),
+    Trim(cli::trim::TrimArgs),
+    Linearize(cli::linearize::LinearizeArgs),
+    Modes(cli::modes::ModesArgs),
+    Check(cli::check::CheckArgs),
+    Fly(Box<cli::fly::FlyArgs>),
+    Report(Box<cli::report::ReportArgs>),
+    Discover(Box<cli::discover::DiscoverArgs>),
+    Validate(Box<cli::validate::ValidateArgs>),
+    Testflight(Box<cli::testflight::TestflightArgs>),
+    Pipeline(Box<cli::pipeline::PipelineArgs>),
 }
 
-fn main() {
+fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
             let _ = e.print();
-            std::process::exit(code);
+            return ExitCode::from(code);
         }
     };
     let status = match &cli.command {
-        Command::Simulate(a) => commands::simulate::run(a),
-        Command::Inspect(a) => commands::inspect::run(a),
-        Command::Diff(a) => commands::diff::run(a),
-        Command::Identify(a) => commands::identify::run(a),
-        Command::LogInfo(a) => commands::log_info::run(a),
-        Command::Fit(a) => commands::fit::run(a),
-        Command::Build(a) => commands::build::run(a),
-        Command::Sources(a) => commands::sources::run(a),
-        Command::Trim(a) => commands::trim::run(a),
-        Command::Linearize(a) => commands::linearize::run(a),
-        Command::Modes(a) => commands::modes::run(a),
-        Command::Check(a) => commands::check::run(a),
-        Command::Fly(a) => commands::fly::run(a),
-        Command::Report(a) => commands::report::run(a),
-        Command::Discover(a) => commands::discover::run(a),
-        Command::Validate(a) => commands::validate::run(a),
-        Command::Testflight(a) => commands::testflight::run(a),
-        Command::Pipeline(a) => commands::pipeline::run(a),
+        Command::Simulate(a) => cli::simulate::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::Diff(a) => cli::diff::run(a),
+        Command::Identify(a) => cli::identify::run(a),
+        Command::LogInfo(a) => cli::log_info::run(a),
+        Command::Fit(a) => cli::fit::run(a),
+        Command::Build(a) => cli::build::run(a),
+        Command::Sources(a) => cli::sources::run(a),
+        Command::Trim(a) => cli::trim::run(a),
+        Command::Linearize(a) => cli::linearize::run(a),
+        Command::Modes(a) => cli::modes::run(a),
+        Command::Check(a) => cli::check::run(a),
+        Command::Fly(a) => cli::fly::run(a),
+        Command::Report(a) => cli::report::run(a),
+        Command::Discover(a) => cli::discover::run(a),
+        Command::Validate(a) => cli::validate::run(a),
+        Command::Testflight(a) => cli::testflight::run(a),
+        Command::Pipeline(a) => cli::pipeline::run(a),
     };
-    std::process::exit(status.code());
+    ExitCode::from(status.code())
 }

@@ -106,7 +106,7 @@ fn with_noise(log: &FlightLog, secs: f64, seed: u64) -> FlightLog {
         "V" => 0.1,
         _ => 0.0,
     };
-    let mut rng = mavid::closed_loop::rng::Rng::new(seed);
+    let mut rng = mavid::numerics::rng::Rng::new(seed);
     let names: Vec<String> = log.table.names().to_vec();
     let cols = names
         .iter()

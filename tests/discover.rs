@@ -1,4 +1,4 @@
-//! `mavid discover` on data in which an effect is hidden (issue 6 part 3): mavid flies its own
+//! `mavid discover` on data in which an effect is hidden: mavid flies its own
 //! test flights (the standard manoeuvre of flight_logs/avcaaf/README.md with its pilot and
 //! noise level 1) from a truth model, and discover gets a base model without the effect.
 //! Each case: the effect is named, its value is within 20 % of the truth, and the validation

@@ -5,8 +5,8 @@
 mod common;
 
 use common::flight;
-use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
+use mavid::environment::atmosphere::Atmosphere;
 use mavid::ingest::{Between, ControlSchedule, FlightLog};
 use nalgebra::Vector3;
 

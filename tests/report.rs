@@ -19,7 +19,7 @@ fn make_log(dir: &Path) -> PathBuf {
     let (aircraft, _, _) = l.build().unwrap();
     let r = mavid::linear::analyze(
         &aircraft,
-        mavid::atmosphere::Atmosphere::Standard1976,
+        mavid::environment::atmosphere::Atmosphere::Standard1976,
         &Condition::level(13.0, 100.0),
         mavid::linear::decoupled::Axes::Stability,
     )
@@ -50,7 +50,7 @@ fn make_log(dir: &Path) -> PathBuf {
         dt: 0.001,
         rate: 100.0,
         duration: 6.0,
-        atmosphere: mavid::atmosphere::Atmosphere::Standard1976,
+        atmosphere: mavid::environment::atmosphere::Atmosphere::Standard1976,
         wind_ned: nalgebra::Vector3::zeros(),
         bypass_actuators: true,
     };

@@ -603,7 +603,7 @@ fn command_line_writes_the_log_and_reports_the_flight() {
     assert_eq!(o.status.code(), Some(2));
 }
 
-/// The truths of issue 6's discover cases (each effect hidden in the AVCAAF truth) fly the
+/// The truths of the discover cases (each effect hidden in the AVCAAF truth) fly the
 /// whole manoeuvre under the pilot, with noise, and stay in a sane envelope.
 #[test]
 fn hidden_effect_truths_fly_the_whole_manoeuvre() {
@@ -757,8 +757,8 @@ fn biased_truth_starts_trimmed() {
 /// 4e-13 over 20 s).
 #[test]
 fn commands_log_replays_through_simulate() {
-    use mavid::atmosphere::Atmosphere;
     use mavid::dynamics::{simulate, InitialCondition, SimConfig};
+    use mavid::environment::atmosphere::Atmosphere;
     use mavid::ingest::{Between, ControlSchedule};
     let mut ac = truth();
     ac.actuators.delay = Some(0.06);

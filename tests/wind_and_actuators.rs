@@ -3,8 +3,8 @@
 mod common;
 
 use common::flight;
-use mavid::atmosphere::Atmosphere;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
+use mavid::environment::atmosphere::Atmosphere;
 use mavid::ingest::{ControlSchedule, Table};
 use nalgebra::Vector3;
 use std::path::Path;

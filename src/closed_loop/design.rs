@@ -248,7 +248,7 @@ pub fn design(
     };
     // Multi-start: 12 deterministic starts spread over two decades about p0, then a restart
     // from the best (Nelder-Mead stalls on a max-type cost from a single start).
-    let mut rng = super::rng::Rng::new(2026);
+    let mut rng = crate::numerics::rng::Rng::new(2026);
     let (mut best, mut fb) = nelder_mead(f, p0, 0.7, 800);
     for _ in 0..12 {
         let mut s0 = p0;
@@ -370,7 +370,7 @@ mod tests {
 
     fn setup() -> (Aircraft, Plant) {
         let (a, _) = crate::model::load(std::path::Path::new("models/avcaaf.toml")).unwrap();
-        let plant = Plant::new(&a, crate::atmosphere::Atmosphere::Standard1976);
+        let plant = Plant::new(&a, crate::environment::atmosphere::Atmosphere::Standard1976);
         (a, plant)
     }
 

@@ -22,14 +22,7 @@ pub struct Waypoint {
     pub radius: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Turbulence {
-    #[default]
-    None,
-    Light,
-    Moderate,
-}
+pub use crate::environment::turbulence::Turbulence;
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(deny_unknown_fields)]

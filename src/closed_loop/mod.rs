@@ -4,15 +4,15 @@
 //! servo commands are held between updates (sample and hold).
 
 pub mod actuators;
+pub mod campaign;
 pub mod controller;
 pub mod design;
 pub mod mission;
-pub mod rng;
 pub mod sensors;
-pub mod turbulence;
 
 use crate::dynamics::state::{euler_from_quat, State, StateVec};
 use crate::dynamics::{rk4_step, Air, Plant, Surfaces};
+use crate::environment::turbulence::Dryden;
 use crate::linear::trim::{trim, Condition, Trim};
 use crate::model::Aircraft;
 use actuators::{Actuators, Servos};
@@ -21,7 +21,6 @@ use mission::Mission;
 use nalgebra::Vector3;
 use sensors::{AvcaafSensors, Noise, Sensors};
 use serde::Serialize;
-use turbulence::Dryden;
 
 /// Options of a flight beyond the mission.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,8 +1,8 @@
 //! The AVCAAF sensors of thesis section 6.1: the nose camera's pitch percentage and horizon roll
 //! angle, the 1 Hz GPS with 50 Hz estimates between fixes, and the 8-bit altimeter.
 
-use super::rng::Rng;
 use crate::dynamics::state::{euler_from_quat, State};
+use crate::numerics::rng::Rng;
 use std::f64::consts::PI;
 
 /// One meter per minute of arc of latitude: 1852 m, the nautical mile. The thesis' eqs.

@@ -1,6 +1,6 @@
-//! The library of physically named candidate effects that `mavid discover` searches (issue 6:
+//! The library of physically named candidate effects that `mavid discover` searches:
 //! rate damping and cross-coupling, unsteady downwash, propulsion, nonlinear and coupled
-//! terms, asymmetry biases). Control-path dynamics (delay, lag) and sensor biases are searched
+//! terms, asymmetry biases. Control-path dynamics (delay, lag) and sensor biases are searched
 //! separately (they are not aerodynamic terms); a wrong value of a term the model already has
 //! is searched as a correction of that term.
 

@@ -1,4 +1,4 @@
-//! The discrepancy workflow behind `mavid discover` (issue 6): find what a model is missing
+//! The discrepancy workflow behind `mavid discover`: find what a model is missing
 //! against flight data, name it, add it, and show the gap shrink.
 //!
 //! How an effect is found and accepted, in order:
@@ -30,8 +30,11 @@
 //!    candidate describes.
 
 pub mod library;
+mod summary;
 
-use crate::atmosphere::Atmosphere;
+pub use summary::summary_json;
+
+use crate::environment::atmosphere::Atmosphere;
 use crate::ident::compat;
 use crate::ident::data::{InputModel, Prepared, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};

@@ -4,7 +4,7 @@ use super::actuators::ActuatorModel;
 use super::eom::{Air, Plant, Surfaces};
 use super::integrator::rk4_step;
 use super::state::{State, StateVec};
-use crate::atmosphere::Atmosphere;
+use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::{ControlSchedule, FlightLog};
 use crate::model::Aircraft;
 use nalgebra::Vector3;
@@ -181,7 +181,7 @@ pub enum SimError {
     #[error("at t = {t:.3} s: {source}")]
     Atmosphere {
         t: f64,
-        source: crate::atmosphere::OutOfRange,
+        source: crate::environment::atmosphere::OutOfRange,
     },
     #[error("the simulation diverged at t = {t:.3} s (the state is no longer finite; last airspeed {v:.4e} m/s)")]
     Diverged { t: f64, v: f64 },

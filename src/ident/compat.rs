@@ -444,7 +444,7 @@ fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
     let outer: Vec<DMatrix<f64>> = (0..NOISE_REALIZATIONS)
         .into_par_iter()
         .map(|k| {
-            let mut rng = crate::closed_loop::rng::Rng::new(0x636F_6D70_6174 + k as u64);
+            let mut rng = crate::numerics::rng::Rng::new(0x636F_6D70_6174 + k as u64);
             let noisy = Signals {
                 t: s.t.clone(),
                 inp: s

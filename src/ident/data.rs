@@ -9,8 +9,8 @@
 //! (thesis eqs. 3.25-3.30), with omega_dot from the smoothed differentiation of p, q, r.
 
 use super::smooth::{fourier, savitzky_golay, Smoothed};
-use crate::atmosphere::Atmosphere;
 use crate::dynamics::ActuatorModel;
+use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::{Between, ControlSchedule, FlightLog};
 use crate::model::{Aircraft, Monomial, Regressor};
 use std::sync::Arc;
@@ -78,6 +78,16 @@ impl Default for InputModel {
             between: Between::Linear,
             actuators: false,
         }
+    }
+}
+
+impl InputModel {
+    /// The input model for a reconstruction asked for by name: linear interpolation is taken
+    /// as the surface positions themselves; hold and "each sample ends its interval" go through
+    /// the model's actuators when it has a rate limit (what turns held commands into motion).
+    pub fn asked(between: Between, aircraft: &Aircraft) -> InputModel {
+        let actuators = between != Between::Linear && aircraft.actuators.rate_limit.is_some();
+        InputModel { between, actuators }
     }
 }
 

@@ -7,7 +7,7 @@ use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
 use super::output_error::{output_error, OeConfig, OeResult};
-use crate::atmosphere::Atmosphere;
+use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::{Between, FlightLog};
 use crate::model::{revision::child_of, Aircraft, Coef, Monomial};
 

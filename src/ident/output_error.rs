@@ -11,8 +11,8 @@
 
 use super::data::InputModel;
 use super::smooth::fourier_with;
-use crate::atmosphere::Atmosphere;
 use crate::dynamics::{rk4_step, ActuatorModel, Air, InitialCondition, Plant, Sample};
+use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::{ControlSchedule, FlightLog};
 use crate::model::{Aircraft, Coef, Monomial};
 use nalgebra::{DMatrix, DVector, Vector3};

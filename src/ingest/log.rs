@@ -1,7 +1,7 @@
 //! Flight logs in the conventions.md CSV layout, and control-input schedules.
 
 use super::table::{Cursor, Table, TableError};
-use crate::dynamics::Surfaces;
+use crate::controls::Surfaces;
 use std::path::Path;
 
 /// Columns every flight log must have (conventions.md "Flight log").

@@ -316,7 +316,7 @@ pub fn body_velocity(y: &Y) -> Vector3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::atmosphere::Atmosphere;
+    use crate::environment::atmosphere::Atmosphere;
     use std::path::Path;
 
     fn plant() -> Plant {

@@ -11,8 +11,8 @@ pub mod jacobian;
 pub mod modes;
 pub mod trim;
 
-use crate::atmosphere::Atmosphere;
 use crate::dynamics::Plant;
+use crate::environment::atmosphere::Atmosphere;
 use crate::model::Aircraft;
 use decoupled::{Axes, Model};
 use jacobian::Linear;

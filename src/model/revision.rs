@@ -4,8 +4,8 @@
 
 use super::aircraft::{Aircraft, HistoryEntry};
 use super::load::ModelError;
+use crate::io::write_atomic;
 use sha2::{Digest, Sha256};
-use std::io::Write;
 use std::path::Path;
 
 /// sha256 (lower-case hex) of the model's canonical content ([`Aircraft::to_toml`]).
@@ -47,28 +47,69 @@ pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
     })
 }
 
-/// Writes to a temporary file beside `path`, flushes it, then renames it over `path`, so a
-/// reader sees the old content or the new, never a part.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
+/// The model a build writes: revision 1 of `built` when there is no `previous` model at the
+/// output, else a child of `previous` with `built`'s content whose history lists what changed
+/// (terms added, removed and changed; geometry, mass, propulsion and actuator fields). One rule
+/// for `mavid build` and the pipeline's build step.
+pub fn rebuilt(
+    built: &Aircraft,
+    previous: Option<&Aircraft>,
+    command: &str,
+    inputs: &[String],
+    manifest: &Path,
+) -> Aircraft {
+    let Some(parent) = previous else {
+        let mut ac = built.clone();
+        ac.history.push(HistoryEntry {
+            revision: 1,
+            time: utc_now(),
+            command: command.to_string(),
+            inputs: inputs.to_vec(),
+            changes: vec![format!(
+                "first revision: {} terms from {}",
+                ac.aero.len(),
+                manifest.display()
+            )],
+        });
+        return ac;
     };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let mut child = child_of(parent, command, inputs, changes_between(parent, built));
+    child.name = built.name.clone();
+    child.geometry = built.geometry;
+    child.mass = built.mass;
+    child.propulsion = built.propulsion;
+    child.actuators = built.actuators;
+    child.aero = built.aero.clone();
+    child
+}
+
+/// What changed from `old` to `new`, one line each, for a history record.
+fn changes_between(old: &Aircraft, new: &Aircraft) -> Vec<String> {
+    let d = super::diff::diff(old, new);
+    let o = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
+    let mut changes: Vec<String> = Vec::new();
+    for t in &d.added {
+        changes.push(format!("added {} {} = {}", t.coef, t.term, o(t.new_value)));
     }
-    result
+    for t in &d.removed {
+        changes.push(format!("removed {} {}", t.coef, t.term));
+    }
+    for t in &d.changed {
+        changes.push(format!(
+            "{} {}: {} -> {}",
+            t.coef,
+            t.term,
+            o(t.old_value),
+            o(t.new_value)
+        ));
+    }
+    for f in d.fields.iter().filter(|f| f.field != "revision") {
+        changes.push(format!("{}: {} -> {}", f.field, f.old, f.new));
+    }
+    if changes.is_empty() {
+        changes.push("rebuilt from the manifest; no change".into());
+    }
+    changes
 }
 
 /// Current UTC time as ISO 8601 ("2026-12-13T09:30:00Z").

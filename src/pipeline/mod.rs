@@ -8,9 +8,9 @@
 //! `force`) and returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
 //! failed to make is skipped; a step this build cannot run (validate, discover) says so.
 
-use crate::atmosphere::Atmosphere;
 use crate::build::Loaded;
 use crate::closed_loop::FlightResult;
+use crate::environment::atmosphere::Atmosphere;
 use crate::fit::{CoefFit, SweepData};
 use crate::ident::data::{InputModel, Smoother};
 use crate::ident::identify::{IdentifyConfig, Method};
@@ -20,7 +20,7 @@ use crate::ingest::{Between, FlightLog};
 use crate::linear::check::{evaluate, read_spec, Row as CheckRow, Spec};
 use crate::linear::decoupled::Axes;
 use crate::linear::trim::Condition;
-use crate::model::{revision, Aircraft, HistoryEntry};
+use crate::model::{revision, Aircraft};
 use crate::report::sections::{Discrepancy, FlightTrack, IdentResults, IdentRow};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -238,8 +238,6 @@ pub enum StepStatus {
     Failed,
     /// Not run: an earlier step did not make its inputs, or the project has no section for it.
     Skipped,
-    /// This build of mavid does not have the step.
-    NotAvailable,
 }
 
 impl StepStatus {
@@ -248,7 +246,6 @@ impl StepStatus {
             StepStatus::Ok => "ok",
             StepStatus::Failed => "failed",
             StepStatus::Skipped => "skipped",
-            StepStatus::NotAvailable => "not available in this build",
         }
     }
 }
@@ -411,7 +408,7 @@ impl Context {
     /// Writes a product atomically.
     fn put(&self, name: &str, bytes: &[u8]) -> Result<PathBuf, String> {
         let p = self.out.join(name);
-        revision::write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+        crate::io::write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))?;
         Ok(p)
     }
 
@@ -521,41 +518,17 @@ pub fn step_build(ctx: &mut Context) -> Outcome {
         ctx.project.dir.display(),
         if ctx.force { " --force" } else { "" }
     );
-    let ac = match crate::model::load(&path) {
-        Ok((parent, _)) if ctx.force => {
-            let mut child = revision::child_of(
-                &parent,
-                &command,
-                &l.inputs,
-                vec![format!(
-                    "rebuilt from {}",
-                    ctx.project.file.build.manifest.display()
-                )],
-            );
-            child.name = built.name.clone();
-            child.geometry = built.geometry;
-            child.mass = built.mass;
-            child.propulsion = built.propulsion;
-            child.actuators = built.actuators;
-            child.aero = built.aero.clone();
-            child
-        }
-        _ => {
-            let mut ac = built.clone();
-            ac.history.push(HistoryEntry {
-                revision: 1,
-                time: revision::utc_now(),
-                command,
-                inputs: l.inputs.clone(),
-                changes: vec![format!(
-                    "first revision: {} terms from {}",
-                    ac.aero.len(),
-                    ctx.project.file.build.manifest.display()
-                )],
-            });
-            ac
-        }
+    let previous = match crate::model::load(&path) {
+        Ok((parent, _)) if ctx.force => Some(parent),
+        _ => None,
     };
+    let ac = revision::rebuilt(
+        &built,
+        previous.as_ref(),
+        &command,
+        &l.inputs,
+        &ctx.project.file.build.manifest,
+    );
     let report = crate::model::check_str(&ac.to_toml(), &path);
     if let Some(e) = report.errors.first() {
         return Outcome::with(StepStatus::Failed, format!("built model is invalid: {e}"));
@@ -689,22 +662,13 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
     } else {
         Method::OutputError
     };
-    let actuators = ac.actuators.rate_limit.is_some();
     let input = match sec.between_samples.as_str() {
-        "linear" => Some(InputModel {
-            between: Between::Linear,
-            actuators: false,
-        }),
-        "hold" => Some(InputModel {
-            between: Between::Hold,
-            actuators,
-        }),
-        "next" => Some(InputModel {
-            between: Between::Next,
-            actuators,
-        }),
+        "linear" => Some(Between::Linear),
+        "hold" => Some(Between::Hold),
+        "next" => Some(Between::Next),
         _ => None,
-    };
+    }
+    .map(|b| InputModel::asked(b, &ac));
     let cfg = IdentifyConfig {
         method,
         smoother: Smoother::Fourier,
@@ -928,7 +892,7 @@ pub fn step_discover(ctx: &mut Context) -> Outcome {
         }
         products.push(model_path.clone());
     }
-    let json = crate::commands::discover::to_json(&r, r.aircraft.as_ref().map(|_| &model_path));
+    let json = crate::discover::summary_json(&r, r.aircraft.as_ref().map(|_| model_path.as_path()));
     match ctx.put_json("discover.json", &json) {
         Ok(p) => products.push(p),
         Err(e) => return Outcome::with(StepStatus::Failed, e),
@@ -1019,11 +983,11 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
             .map_or("mission".into(), |s| s.to_string_lossy().to_string());
         let csv = ctx.out.join(format!("track_{stem}.csv"));
         let tmp = ctx.out.join(format!(".track_{stem}.csv.tmp"));
-        try_step!(crate::commands::fly::write_track(&tmp, r)
+        try_step!(crate::closed_loop::campaign::write_track(&tmp, r)
             .and_then(|_| std::fs::rename(&tmp, &csv))
             .map_err(|e| format!("{}: {e}", csv.display())));
         products.push(csv);
-        let q = |v: &[f64]| crate::commands::fly::Quantiles::of(v.to_vec()).json();
+        let q = |v: &[f64]| crate::closed_loop::campaign::Quantiles::of(v.to_vec()).json();
         results.push(json!({
             "mission": mp.display().to_string(),
             "aircraft": track.aircraft,

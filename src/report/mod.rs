@@ -119,7 +119,7 @@ pub fn assemble(inp: &Inputs) -> Result<Report, ReportError> {
     };
     match crate::linear::analyze(
         &aircraft,
-        crate::atmosphere::Atmosphere::Standard1976,
+        crate::environment::atmosphere::Atmosphere::Standard1976,
         &inp.condition,
         crate::linear::decoupled::Axes::Stability,
     ) {
@@ -196,7 +196,7 @@ pub fn write(out: &Path, report: &Report) -> Result<Written, ReportError> {
         source: e,
     })?;
     let put = |p: &Path, bytes: &[u8]| {
-        crate::model::revision::write_atomic(p, bytes).map_err(|e| ReportError::Io {
+        crate::io::write_atomic(p, bytes).map_err(|e| ReportError::Io {
             path: p.display().to_string(),
             source: e,
         })
@@ -225,7 +225,10 @@ pub fn fly_missions(
     gains: Option<&Path>,
 ) -> Result<Vec<(FlightTrack, crate::closed_loop::FlightResult)>, ReportError> {
     use crate::closed_loop::{controller::Gains, design, mission::Mission};
-    let plant = crate::dynamics::Plant::new(aircraft, crate::atmosphere::Atmosphere::Standard1976);
+    let plant = crate::dynamics::Plant::new(
+        aircraft,
+        crate::environment::atmosphere::Atmosphere::Standard1976,
+    );
     let given = match gains {
         Some(p) => Some(
             std::fs::read_to_string(p)

@@ -7,9 +7,9 @@ use super::plots::{self, FitGroup, Phasors, Pole, Trace};
 use super::table::Table;
 use super::{Figure, ReportError};
 use crate::build::{self, Loaded};
-use crate::commands::g6;
 use crate::dynamics::simulate::{simulate, InitialCondition, SimConfig};
 use crate::fit::{self, CoefFit, Constraint, FitOptions, SweepData};
+use crate::format::g6;
 use crate::ingest::{ControlSchedule, FlightLog};
 use crate::linear::modes::Analysis;
 use crate::model::{Aircraft, Coef, Regressor};
@@ -662,7 +662,7 @@ pub fn replay_models(
     let (t0, t1) = inputs.span();
     let span = t1 - t0;
     let dur = duration.map_or(span, |d| d.min(span));
-    let rho_std = crate::atmosphere::Atmosphere::Standard1976;
+    let rho_std = crate::environment::atmosphere::Atmosphere::Standard1976;
     let cfg = SimConfig {
         dt: 0.001,
         rate: 100.0,

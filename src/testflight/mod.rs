@@ -22,25 +22,25 @@
 //! * noise ([`NOISE_SIGMAS`], scaled by `noise_level`): white Gaussian on V, alpha, beta, p, q,
 //!   r, phi, theta, psi, ax, ay, az; u, v, w recomputed from the noisy V, alpha, beta;
 //!   surfaces, thr, n, e, d, h, rho noise-free; psi unwrapped (continuous), as in the README;
-//! * turbulence ([`gusts::Gusts`]): Dryden linear gusts on the air-relative velocity and
+//! * turbulence ([`crate::environment::turbulence::Gusts`]): Dryden linear gusts on the air-relative velocity and
 //!   rotational gusts on the aerodynamic rates (p, q, r used by the aerodynamics are the body
 //!   rates minus the gust rates); logged p, q, r are the body rates (gyros), V, alpha, beta,
 //!   u, v, w air-relative.
 
-pub mod gusts;
 pub mod manoeuvre;
 
-pub use crate::closed_loop::mission::Turbulence;
+use crate::environment::turbulence::Gusts;
+pub use crate::environment::turbulence::Turbulence;
 pub use manoeuvre::{EdgeTiming, ManoeuvreInput, StandardManoeuvre};
 
-use crate::atmosphere::Atmosphere;
-use crate::closed_loop::rng::Rng;
 use crate::dynamics::simulate::{write_csv, COLUMNS};
 use crate::dynamics::state::{dcm_body_from_ned, ix, State, StateVec};
 use crate::dynamics::{rk4_step, ActuatorModel, Air, Plant, Sample, Surfaces};
+use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::{FlightLog, Table};
 use crate::linear::trim::{trim, Condition, Trim, TrimError};
 use crate::model::Aircraft;
+use crate::numerics::rng::Rng;
 use std::f64::consts::TAU;
 use std::path::Path;
 
@@ -162,7 +162,7 @@ pub enum TestFlightError {
     #[error("the test flight left the atmosphere model's range at t = {t:.3} s ({source})")]
     Atmosphere {
         t: f64,
-        source: crate::atmosphere::OutOfRange,
+        source: crate::environment::atmosphere::OutOfRange,
     },
     #[error("the test flight diverged at t = {t:.3} s (the state is no longer finite)")]
     Diverged { t: f64 },
@@ -201,7 +201,7 @@ impl TestFlight {
 
     /// Writes the CSV to `path` atomically (temporary file, then rename).
     pub fn write_csv_file(&self, path: &Path) -> std::io::Result<()> {
-        crate::model::revision::write_atomic(path, &self.csv_bytes())
+        crate::io::write_atomic(path, &self.csv_bytes())
     }
 }
 
@@ -276,7 +276,7 @@ pub fn fly(
     let tr = trim(truth, &plant, &Condition::level(opts.speed, opts.altitude))?;
     let mut x = tr.state();
     let mut act = ActuatorModel::new(truth.actuators, 0.0, tr.surfaces());
-    let mut gusts = gusts::Gusts::new(opts.turbulence, opts.altitude, truth.geometry.b, opts.seed);
+    let mut gusts = Gusts::new(opts.turbulence, opts.altitude, truth.geometry.b, opts.seed);
     let mut air = Air::default();
     let mut cmd = tr.surfaces();
     let mut pos = act.position();
@@ -327,7 +327,7 @@ pub fn fly(
 /// The README's measurement noise at `level` (0: a copy): white Gaussian with
 /// [`NOISE_SIGMAS`] x level, drawn row by row in the order of that table from a generator
 /// seeded with `seed`; u, v, w recomputed from the noisy V, alpha, beta. The generator is
-/// mavid's ([`crate::closed_loop::rng::Rng`], SplitMix64 and Box-Muller), not numpy's: the
+/// mavid's ([`crate::numerics::rng::Rng`], SplitMix64 and Box-Muller), not numpy's: the
 /// statistics are the README's, the draws are not those of its files.
 pub fn add_noise(samples: &[Sample], level: f64, seed: u64) -> Vec<Sample> {
     if level == 0.0 {

@@ -1,4 +1,4 @@
-//! Validation of a model against flight logs (`mavid validate`, issue 6 part 1): fly the model
+//! Validation of a model against flight logs (`mavid validate`): fly the model
 //! with the log's surfaces and throttle, compare with what the aircraft did, and say where the
 //! two disagree.
 //!
@@ -60,7 +60,7 @@ mod sim;
 pub mod stats;
 pub mod wind;
 
-use crate::atmosphere::Atmosphere;
+use crate::environment::atmosphere::Atmosphere;
 use crate::ident::data::{InputModel, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};
 use crate::ident::identify::{choose_input_model, prepare_all};

@@ -3,9 +3,9 @@
 use super::linearize::AxesArg;
 use super::trim::{load_aircraft, report_failure, ConditionArgs};
 use super::{g6, print_json, table, unusable, Status};
-use crate::linear::check::{evaluate, read_spec};
-use crate::linear::{analyze, AnalyzeError};
 use clap::Args;
+use mavid::linear::check::{evaluate, read_spec};
+use mavid::linear::{analyze, AnalyzeError};
 use serde_json::json;
 use std::path::PathBuf;
 

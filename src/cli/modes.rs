@@ -1,9 +1,9 @@
 //! `mavid modes MATRIX.csv --states u,w,q,theta [--speed V --span b --chord c] [--json]`
 
-use super::linearize::{matrix_json, matrix_table};
 use super::{g6, print_json, table, unusable, Status};
-use crate::linear::modes::{analyze, parse_matrix_csv, Analysis, Scales};
 use clap::Args;
+use mavid::linear::modes::{analyze, parse_matrix_csv, Analysis, Scales};
+use nalgebra::DMatrix;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -35,6 +35,29 @@ pub struct ModesArgs {
 }
 
 /// Modes as JSON: name (lower case), eigenvalue [re, im], wn, zeta, period, times, eigenvector.
+/// A matrix as JSON rows.
+pub fn matrix_json(m: &DMatrix<f64>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
+            .collect(),
+    )
+}
+
+/// A matrix as a text table with row and column names.
+pub fn matrix_table(title: &str, rows: &[String], cols: &[String], m: &DMatrix<f64>) -> String {
+    let mut header: Vec<&str> = vec![title];
+    header.extend(cols.iter().map(String::as_str));
+    let body: Vec<Vec<String>> = (0..m.nrows())
+        .map(|i| {
+            let mut r = vec![rows[i].clone()];
+            r.extend((0..m.ncols()).map(|j| g6(m[(i, j)])));
+            r
+        })
+        .collect();
+    table(&header, &body)
+}
+
 pub fn modes_json(an: &Analysis) -> Value {
     serde_json::to_value(&an.modes).unwrap_or(Value::Null)
 }
@@ -132,7 +155,7 @@ pub fn run(a: &ModesArgs) -> Status {
             return unusable(format!(
                 "{}: {e}{}",
                 a.matrix.display(),
-                if matches!(e, crate::linear::modes::ModesError::UnknownState(_)) {
+                if matches!(e, mavid::linear::modes::ModesError::UnknownState(_)) {
                     String::new()
                 } else {
                     format!(" (states: {})", a.states.join(","))

@@ -1,8 +1,8 @@
 //! `mavid inspect AIRCRAFT [--json]`: validate an aircraft file and summarise it.
 
 use super::{g6, print_json, table, Status};
-use crate::model::{check_str, Coef};
 use clap::Args;
+use mavid::model::{check_str, Coef};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -47,7 +47,7 @@ pub fn run(a: &InspectArgs) -> Status {
                 "name": ac.name,
                 "revision": ac.revision,
                 "parent": ac.parent,
-                "hash": crate::model::revision::content_hash(ac),
+                "hash": mavid::model::revision::content_hash(ac),
                 "geometry": {"S": g.s, "b": g.b, "c": g.c, "aspect_ratio": g.b * g.b / g.s},
                 "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz},
                 "propulsion": {"T0": p.t0, "T1": p.t1, "T2": p.t2},

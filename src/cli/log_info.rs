@@ -3,10 +3,10 @@
 //! in it: channels, span, rate, NaN rows, gaps, per-channel range.
 
 use super::{g6, print_json, table, Status};
-use crate::ingest::load::{load_log_detailed, LoadOptions, LogSpec};
-use crate::ingest::log::REQUIRED;
-use crate::ingest::px4::UlogOptions;
 use clap::Args;
+use mavid::ingest::load::{load_log_detailed, LoadOptions, LogSpec};
+use mavid::ingest::log::REQUIRED;
+use mavid::ingest::px4::UlogOptions;
 use serde_json::json;
 use std::path::PathBuf;
 

@@ -1,5 +1,7 @@
-//! What each `mavid` subcommand does. Each takes its parsed arguments and returns the exit
-//! status: 0 success, 1 a check or comparison failed, 2 unusable input (error on stderr).
+//! What each `mavid` subcommand does: argument parsing (clap), printing (tables and `--json`)
+//! and exit status, over the library, which never sees the command line. Each subcommand takes
+//! its parsed arguments and returns the exit status: 0 success, 1 a check or comparison
+//! failed, 2 unusable input (error on stderr).
 
 pub mod build;
 pub mod check;
@@ -11,6 +13,7 @@ pub mod identify;
 pub mod inspect;
 pub mod linearize;
 pub mod log_info;
+pub mod logs;
 pub mod modes;
 pub mod pipeline;
 pub mod report;
@@ -20,6 +23,7 @@ pub mod testflight;
 pub mod trim;
 pub mod validate;
 
+pub use mavid::format::g6;
 use std::fmt::Display;
 
 /// Exit status across mavid.
@@ -31,8 +35,8 @@ pub enum Status {
 }
 
 impl Status {
-    pub fn code(self) -> i32 {
-        self as i32
+    pub fn code(self) -> u8 {
+        self as u8
     }
 }
 
@@ -128,20 +132,6 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
     out
 }
 
-/// Formats a number with 6 significant digits.
-pub fn g6(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let mag = v.abs().log10().floor() as i32;
-    if !(-4..6).contains(&mag) {
-        format!("{v:.5e}")
-    } else {
-        let dec = (5 - mag).max(0) as usize;
-        format!("{v:.dec$}")
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,7 +143,5 @@ mod tests {
         assert!(parse_angle("abc").is_err());
         assert_eq!(parse_vec3("1, 2,-3").unwrap(), [1.0, 2.0, -3.0]);
         assert!(parse_vec3("1,2").is_err());
-        assert_eq!(g6(13.0), "13.0000");
-        assert_eq!(g6(0.161288), "0.161288");
     }
 }

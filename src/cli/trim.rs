@@ -2,9 +2,9 @@
 
 use super::simulate::AtmosphereArg;
 use super::{g6, parse_angle, print_json, table, unusable, Status};
-use crate::linear::trim::{self, Condition, Trim, TrimError, Turn};
-use crate::model::Aircraft;
 use clap::Args;
+use mavid::linear::trim::{self, Condition, Trim, TrimError, Turn};
+use mavid::model::Aircraft;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -70,7 +70,7 @@ pub struct TrimArgs {
 
 /// Loads an aircraft, printing its warnings.
 pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {
-    match crate::model::load(path) {
+    match mavid::model::load(path) {
         Ok((a, warnings)) => {
             for w in &warnings {
                 eprintln!("mavid: warning: {}: {w}", path.display());
@@ -178,7 +178,7 @@ pub fn run(a: &TrimArgs) -> Status {
         Err(s) => return s,
     };
     let cond = a.condition.condition(Condition::level(13.0, 100.0));
-    let plant = crate::dynamics::Plant::new(&aircraft, a.condition.atmosphere.into());
+    let plant = mavid::dynamics::Plant::new(&aircraft, a.condition.atmosphere.into());
     match trim::trim(&aircraft, &plant, &cond) {
         Ok(t) => {
             if a.json {

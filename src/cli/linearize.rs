@@ -1,14 +1,14 @@
 //! `mavid linearize AIRCRAFT --speed V ... [--axes stability|body] [--json]`
 
-use super::modes::{modes_json, modes_table};
+use super::modes::{matrix_json, matrix_table, modes_json, modes_table};
 use super::trim::{load_aircraft, report_failure, trim_json, trim_table, ConditionArgs};
 use super::{g6, print_json, table, Status};
-use crate::dynamics::Plant;
-use crate::linear::decoupled::{self, Axes, Model};
-use crate::linear::jacobian::{INPUTS, STATES};
-use crate::linear::trim::Condition;
-use crate::linear::{analyze, AnalyzeError};
 use clap::{Args, ValueEnum};
+use mavid::dynamics::Plant;
+use mavid::linear::decoupled::{self, Axes, Model};
+use mavid::linear::jacobian::{INPUTS, STATES};
+use mavid::linear::trim::Condition;
+use mavid::linear::{analyze, AnalyzeError};
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -48,27 +48,6 @@ pub struct LinearizeArgs {
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
-}
-
-pub fn matrix_json(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
-            .collect(),
-    )
-}
-
-pub fn matrix_table(title: &str, rows: &[String], cols: &[String], m: &DMatrix<f64>) -> String {
-    let mut header: Vec<&str> = vec![title];
-    header.extend(cols.iter().map(String::as_str));
-    let body: Vec<Vec<String>> = (0..m.nrows())
-        .map(|i| {
-            let mut r = vec![rows[i].clone()];
-            r.extend((0..m.ncols()).map(|j| g6(m[(i, j)])));
-            r
-        })
-        .collect();
-    table(&header, &body)
 }
 
 fn model_json(m: &Model, tb: &Model, modes: Value) -> Value {

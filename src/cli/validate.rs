@@ -2,11 +2,11 @@
 
 use super::identify::InputArg;
 use super::{g6, print_json, table, unusable, Status};
-use crate::atmosphere::Atmosphere;
-use crate::dynamics::simulate::push_num;
-use crate::model::revision::write_atomic;
-use crate::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
 use clap::Args;
+use mavid::dynamics::simulate::push_num;
+use mavid::environment::atmosphere::Atmosphere;
+use mavid::io::write_atomic;
+use mavid::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
@@ -26,19 +26,8 @@ use std::path::PathBuf;
 pub struct ValidateArgs {
     /// The model to validate (mavid-aircraft TOML).
     pub aircraft: PathBuf,
-    /// Flight logs: CSV in the conventions layout, CSV with a column map as `FILE.csv:MAP.toml`,
-    /// or PX4 .ulg. Several logs pool their statistics.
-    #[arg(long, required = true, num_args = 1..)]
-    pub log: Vec<String>,
-    /// Column map applied to every CSV log without its own.
-    #[arg(long)]
-    pub map: Option<PathBuf>,
-    /// Use only t >= FROM (s).
-    #[arg(long)]
-    pub from: Option<f64>,
-    /// Use only t <= TO (s).
-    #[arg(long)]
-    pub to: Option<f64>,
+    #[command(flatten)]
+    pub logs: super::logs::LogArgs,
     /// Restart the simulation from the log's smoothed state every SECONDS (0 = never: one
     /// open-loop run). This is what makes an unstable model comparable (the AVCAAF spiral mode
     /// doubles in about 1.1 s), and the error then measures how well the model predicts the
@@ -73,7 +62,7 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: &ValidateArgs) -> Status {
-    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
@@ -92,7 +81,7 @@ pub fn run(a: &ValidateArgs) -> Status {
     if a.substeps == 0 {
         return unusable("--substeps must be at least 1");
     }
-    let (specs, logs) = match super::identify::load_cli_logs(&a.log, &a.map, a.from, a.to) {
+    let (specs, logs) = match a.logs.load() {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };

@@ -2,9 +2,8 @@
 
 use super::identify::{InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
-use crate::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
 use clap::Args;
-use serde_json::{json, Map, Value};
+use mavid::discover::{discover, summary_json, DiscoverOptions, DiscoverResult, Kind};
 use std::path::PathBuf;
 
 /// Find what the model is missing against flight logs, name it, add it, and show the gap shrink.
@@ -18,15 +17,8 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct DiscoverArgs {
     pub aircraft: PathBuf,
-    /// Flight logs (as for identify: CSV, CSV:MAP.toml, or PX4 .ulg).
-    #[arg(long, required = true, num_args = 1..)]
-    pub log: Vec<String>,
-    #[arg(long)]
-    pub map: Option<PathBuf>,
-    #[arg(long)]
-    pub from: Option<f64>,
-    #[arg(long)]
-    pub to: Option<f64>,
+    #[command(flatten)]
+    pub logs: super::logs::LogArgs,
     #[arg(long, value_enum, default_value = "fourier")]
     pub smoother: SmootherArg,
     #[arg(long, value_enum, default_value = "auto")]
@@ -71,7 +63,7 @@ pub struct DiscoverArgs {
 }
 
 pub fn run(a: &DiscoverArgs) -> Status {
-    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
@@ -86,7 +78,7 @@ pub fn run(a: &DiscoverArgs) -> Status {
             ));
         }
     }
-    let (specs, logs) = match super::identify::load_cli_logs(&a.log, &a.map, a.from, a.to) {
+    let (specs, logs) = match a.logs.load() {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
@@ -117,7 +109,7 @@ pub fn run(a: &DiscoverArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let (Some(out), Some(m)) = (&a.out, &r.aircraft) {
-        if let Err(e) = crate::model::revision::save(m, out, a.force) {
+        if let Err(e) = mavid::model::revision::save(m, out, a.force) {
             return unusable(e);
         }
     }
@@ -127,62 +119,11 @@ pub fn run(a: &DiscoverArgs) -> Status {
         }
     }
     if a.json {
-        print_json(&to_json(&r, a.out.as_ref()));
+        print_json(&summary_json(&r, a.out.as_deref()));
     } else {
         print!("{}", human(&r, a.out.as_ref()));
     }
     Status::Success
-}
-
-/// The result as JSON with stable keys.
-pub fn to_json(r: &DiscoverResult, out: Option<&PathBuf>) -> Value {
-    let effects: Vec<Value> = r
-        .effects
-        .iter()
-        .map(|e| {
-            json!({
-                "name": e.name,
-                "coef": e.coef,
-                "term": e.term,
-                "kind": e.kind,
-                "value": e.value,
-                "sigma": e.sigma,
-                "previous": e.previous,
-                "evidence": e.evidence,
-            })
-        })
-        .collect();
-    let mut coefs = Map::new();
-    for c in &r.coefficients {
-        coefs.insert(
-            c.coef.clone(),
-            json!({"rms_before": c.rms_before, "rms_after": c.rms_after, "signal_rms": c.signal_rms}),
-        );
-    }
-    let channels = |rep: &crate::validate::ValidateReport| -> Value {
-        let mut m = Map::new();
-        for c in &rep.channels {
-            m.insert(
-                c.name.clone(),
-                json!({"rms": c.rms, "theil": c.theil, "r2": c.r2}),
-            );
-        }
-        Value::Object(m)
-    };
-    json!({
-        "effects": effects,
-        "rejected": r.rejected,
-        "gap_before": r.gap_before,
-        "gap_after": r.gap_after,
-        "nothing_missing": r.aircraft.is_none(),
-        "coefficients": coefs,
-        "channels_before": channels(&r.before),
-        "channels_after": channels(&r.after),
-        "input": {"between": r.input.between.name(), "actuators": r.input.actuators},
-        "passes": r.passes,
-        "revision": r.aircraft.as_ref().map(|a| a.revision),
-        "out": r.aircraft.as_ref().and(out).map(|p| p.display().to_string()),
-    })
 }
 
 fn value_text(kind: Kind, v: f64) -> String {
@@ -326,7 +267,7 @@ fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Resul
     text.push('\n');
     let n = r.before.t.len().min(r.after.t.len());
     for i in 0..n {
-        crate::dynamics::simulate::push_num(&mut text, r.before.t[i]);
+        mavid::dynamics::simulate::push_num(&mut text, r.before.t[i]);
         for k in 0..names.len() {
             for v in [
                 r.before.measured[k][i],
@@ -334,10 +275,10 @@ fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Resul
                 r.after.simulated[k][i],
             ] {
                 text.push(',');
-                crate::dynamics::simulate::push_num(&mut text, v);
+                mavid::dynamics::simulate::push_num(&mut text, v);
             }
         }
         text.push('\n');
     }
-    crate::model::revision::write_atomic(path, text.as_bytes())
+    mavid::io::write_atomic(path, text.as_bytes())
 }

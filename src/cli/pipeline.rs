@@ -1,8 +1,8 @@
 //! `mavid pipeline [PROJECT_DIR] [--out DIR] [--force] [--quick] [--json]`
 
 use super::{print_json, table, unusable, Status};
-use crate::pipeline::{self, Context, Project, StepStatus};
 use clap::Args;
+use mavid::pipeline::{self, Context, Project, StepStatus};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;

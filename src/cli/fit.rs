@@ -2,8 +2,8 @@
 //! sweeps, one per coefficient present, with the alpha order chosen by the data.
 
 use super::{g6, print_json, table, unusable, Status};
-use crate::fit::{fit_files, fits_file, CoefFit, Constraint, FitOptions};
 use clap::Args;
+use mavid::fit::{fit_files, fits_file, CoefFit, Constraint, FitOptions};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -94,7 +94,7 @@ pub fn run(a: &FitArgs) -> Status {
     let inputs: Vec<String> = a.sweeps.iter().map(|p| p.display().to_string()).collect();
     if let Some(out) = &a.out {
         let text = fits_file::to_toml(&inputs, &fits);
-        if let Err(e) = crate::model::revision::write_atomic(out, text.as_bytes()) {
+        if let Err(e) = mavid::io::write_atomic(out, text.as_bytes()) {
             return unusable(format!("{}: cannot write: {e}", out.display()));
         }
     }

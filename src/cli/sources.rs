@@ -24,8 +24,8 @@ pub struct SourcesArgs {
 }
 
 /// dC/dalpha at `a0` from a source's alpha-power terms (other conditions at zero).
-fn local_slopes(l: &crate::build::Loaded, a0: f64) -> Vec<(String, String, f64)> {
-    use crate::model::{Coef, Regressor};
+fn local_slopes(l: &mavid::build::Loaded, a0: f64) -> Vec<(String, String, f64)> {
+    use mavid::model::{Coef, Regressor};
     let mut out = Vec::new();
     for c in Coef::ALL {
         for s in &l.aero {
@@ -46,11 +46,11 @@ fn local_slopes(l: &crate::build::Loaded, a0: f64) -> Vec<(String, String, f64)>
 }
 
 pub fn run(a: &SourcesArgs) -> Status {
-    let l = match crate::build::load(&a.manifest) {
+    let l = match mavid::build::load(&a.manifest) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };
-    let rows = crate::build::side_by_side(&l);
+    let rows = mavid::build::side_by_side(&l);
     let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
     let slopes = a.alpha.map(|a0| local_slopes(&l, a0)).unwrap_or_default();
     if a.json {

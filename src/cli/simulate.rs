@@ -1,11 +1,11 @@
 //! `mavid simulate AIRCRAFT --inputs controls.csv --out sim.csv`
 
 use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
-use crate::atmosphere::Atmosphere;
-use crate::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
-use crate::ingest::{Between, ControlSchedule, FlightLog};
-use crate::model::revision::write_atomic;
 use clap::{Args, ValueEnum};
+use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
+use mavid::environment::atmosphere::Atmosphere;
+use mavid::ingest::{Between, ControlSchedule, FlightLog};
+use mavid::io::write_atomic;
 use nalgebra::Vector3;
 use serde_json::json;
 use std::path::PathBuf;
@@ -117,7 +117,7 @@ pub struct SimulateArgs {
 }
 
 pub fn run(a: &SimulateArgs) -> Status {
-    let (aircraft, warnings) = match crate::model::load(&a.aircraft) {
+    let (aircraft, warnings) = match mavid::model::load(&a.aircraft) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };

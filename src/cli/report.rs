@@ -3,9 +3,9 @@
 
 use super::trim::ConditionArgs;
 use super::{print_json, unusable, Status};
-use crate::linear::trim::Condition;
-use crate::report::{self, sections::IdentResults, Inputs};
 use clap::Args;
+use mavid::linear::trim::Condition;
+use mavid::report::{self, sections::IdentResults, Inputs};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -77,10 +77,10 @@ pub fn run(a: &ReportArgs) -> Status {
     } else {
         // The aircraft flown: the identified one, else the report's.
         let flown = match a.identified.as_ref().or(a.aircraft.as_ref()) {
-            Some(p) => crate::model::load(p)
+            Some(p) => mavid::model::load(p)
                 .map(|x| x.0)
                 .map_err(|e| e.to_string()),
-            None => crate::build::load(&a.manifest).and_then(|l| l.build().map(|x| x.0)),
+            None => mavid::build::load(&a.manifest).and_then(|l| l.build().map(|x| x.0)),
         };
         let flown = match flown {
             Ok(x) => x,

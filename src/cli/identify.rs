@@ -1,16 +1,15 @@
 //! `mavid identify AIRCRAFT --log LOG... [--method ee|oe] [--out new.toml] [--json]`
 
 use super::{g6, print_json, table, unusable, Status};
-use crate::atmosphere::Atmosphere;
-use crate::ident::data::{InputModel, Smoother};
-use crate::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
-use crate::ident::identify::{run as identify, IdentifyConfig, Method};
-use crate::ident::output_error::OeConfig;
-use crate::ident::stepwise::StepwiseOptions;
-use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
-use crate::ingest::Between;
-use crate::model::{Aircraft, Coef, Monomial};
 use clap::{Args, ValueEnum};
+use mavid::environment::atmosphere::Atmosphere;
+use mavid::ident::data::{InputModel, Smoother};
+use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
+use mavid::ident::identify::{run as identify, IdentifyConfig, Method};
+use mavid::ident::output_error::OeConfig;
+use mavid::ident::stepwise::StepwiseOptions;
+use mavid::ingest::Between;
+use mavid::model::{Aircraft, Coef, Monomial};
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
@@ -52,47 +51,17 @@ impl SmootherArg {
 }
 
 impl InputArg {
-    /// The input model asked for (None: chosen by the data). Hold and next go through the
-    /// model's actuators when it has a rate limit; linear interpolation is taken as positions.
-    pub fn model(self, ac: &crate::model::Aircraft) -> Option<InputModel> {
-        let actuators = ac.actuators.rate_limit.is_some();
+    /// The input model asked for (None: chosen by the data; the rule is
+    /// [`InputModel::asked`]).
+    pub fn model(self, ac: &mavid::model::Aircraft) -> Option<InputModel> {
         let between = match self {
             InputArg::Auto => return None,
-            InputArg::Linear => {
-                return Some(InputModel {
-                    between: Between::Linear,
-                    actuators: false,
-                })
-            }
+            InputArg::Linear => Between::Linear,
             InputArg::Hold => Between::Hold,
             InputArg::Next => Between::Next,
         };
-        Some(InputModel { between, actuators })
+        Some(InputModel::asked(between, ac))
     }
-}
-
-/// Loads the logs named on the command line (CSV, CSV:MAP.toml, PX4 .ulg) with a shared
-/// column map and segment, and prints their warnings.
-pub fn load_cli_logs(
-    log: &[String],
-    map: &Option<PathBuf>,
-    from: Option<f64>,
-    to: Option<f64>,
-) -> Result<(Vec<LogSpec>, Vec<crate::ingest::FlightLog>), crate::ingest::load::LoadError> {
-    let specs: Vec<LogSpec> = log.iter().map(|s| LogSpec::parse(s)).collect();
-    let opts = LoadOptions {
-        map: map.clone(),
-        from,
-        to,
-        ..LoadOptions::default()
-    };
-    let logs = load_logs(&specs, &opts)?;
-    for l in &logs {
-        for w in &l.warnings {
-            eprintln!("mavid: warning: {w}");
-        }
-    }
-    Ok((specs, logs))
 }
 
 /// Identify the aircraft's aerodynamic terms from flight logs.
@@ -102,19 +71,8 @@ pub fn load_cli_logs(
 #[derive(Debug, Args)]
 pub struct IdentifyArgs {
     pub aircraft: PathBuf,
-    /// Flight logs: CSV in the conventions layout, CSV with a column map as `FILE.csv:MAP.toml`,
-    /// or PX4 .ulg.
-    #[arg(long, required = true, num_args = 1..)]
-    pub log: Vec<String>,
-    /// Column map applied to every CSV log without its own.
-    #[arg(long)]
-    pub map: Option<PathBuf>,
-    /// Use only t >= FROM (s).
-    #[arg(long)]
-    pub from: Option<f64>,
-    /// Use only t <= TO (s).
-    #[arg(long)]
-    pub to: Option<f64>,
+    #[command(flatten)]
+    pub logs: super::logs::LogArgs,
     #[arg(long, value_enum, default_value = "oe")]
     pub method: MethodArg,
     #[arg(long, value_enum, default_value = "fourier")]
@@ -248,7 +206,7 @@ pub fn parse_bounds(
 }
 
 pub fn run(a: &IdentifyArgs) -> Status {
-    let (ac, warnings) = match crate::model::load(&a.aircraft) {
+    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
@@ -263,14 +221,14 @@ pub fn run(a: &IdentifyArgs) -> Status {
             ));
         }
     }
-    let (specs, mut logs) = match load_cli_logs(&a.log, &a.map, a.from, a.to) {
+    let (specs, mut logs) = match a.logs.load() {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
     let mut compat = Vec::new();
     if a.correct {
         for l in logs.iter_mut() {
-            let c = crate::ident::compat::estimate(l);
+            let c = mavid::ident::compat::estimate(l);
             if !a.json {
                 println!("data compatibility of {}:", l.table.path.display());
                 for (n, v, s) in &c.params {
@@ -278,7 +236,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
                 }
             }
             if c.fits_still_air {
-                *l = crate::ident::compat::correct(l, &c);
+                *l = mavid::ident::compat::correct(l, &c);
             } else {
                 eprintln!(
                     "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit ({}): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
@@ -291,7 +249,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
     }
     let priors = match &a.prior {
         None => Vec::new(),
-        Some(p) => match crate::model::load(p) {
+        Some(p) => match mavid::model::load(p) {
             Ok((pa, _)) => pa
                 .aero
                 .iter()
@@ -369,7 +327,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let Some(out) = &a.out {
-        if let Err(e) = crate::model::revision::save(&r.aircraft, out, a.force) {
+        if let Err(e) = mavid::model::revision::save(&r.aircraft, out, a.force) {
             return unusable(e);
         }
     }

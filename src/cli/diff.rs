@@ -1,8 +1,8 @@
 //! `mavid diff A B`: terms added, removed, changed; geometry and mass changes.
 
 use super::{g6, print_json, table, unusable, Status};
-use crate::model::diff::diff;
 use clap::Args;
+use mavid::model::diff::diff;
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -25,7 +25,7 @@ fn pair(old: String, new: String) -> String {
 }
 
 pub fn run(args: &DiffArgs) -> Status {
-    let load = |p: &PathBuf| crate::model::load(p).map(|x| x.0);
+    let load = |p: &PathBuf| mavid::model::load(p).map(|x| x.0);
     let (a, b) = match (load(&args.a), load(&args.b)) {
         (Ok(a), Ok(b)) => (a, b),
         (Err(e), _) | (_, Err(e)) => return unusable(e),

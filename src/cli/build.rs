@@ -1,9 +1,9 @@
 //! `mavid build MANIFEST.toml -o aircraft.toml [--force]`: one versioned aircraft file from
-//! the characterization sources a manifest names (rules in [`crate::build`]).
+//! the characterization sources a manifest names (rules in [`mavid::build`]).
 
 use super::{g6, print_json, table, unusable, Status};
-use crate::model::{self, revision, HistoryEntry};
 use clap::Args;
+use mavid::model::{self, revision};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -33,7 +33,7 @@ pub fn run(a: &BuildArgs) -> Status {
             a.out.display()
         ));
     }
-    let loaded = match crate::build::load(&a.manifest) {
+    let loaded = match mavid::build::load(&a.manifest) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };
@@ -47,42 +47,8 @@ pub fn run(a: &BuildArgs) -> Status {
         a.out.display(),
         if a.force { " --force" } else { "" }
     );
-    let inputs = loaded.inputs.clone();
-    let ac = match (a.out.exists(), model::load(&a.out)) {
-        (true, Ok((parent, _))) => {
-            let d = model::diff::diff(&parent, &built);
-            let o = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
-            let mut changes: Vec<String> = Vec::new();
-            for t in &d.added {
-                changes.push(format!("added {} {} = {}", t.coef, t.term, o(t.new_value)));
-            }
-            for t in &d.removed {
-                changes.push(format!("removed {} {}", t.coef, t.term));
-            }
-            for t in &d.changed {
-                changes.push(format!(
-                    "{} {}: {} -> {}",
-                    t.coef,
-                    t.term,
-                    o(t.old_value),
-                    o(t.new_value)
-                ));
-            }
-            for f in d.fields.iter().filter(|f| f.field != "revision") {
-                changes.push(format!("{}: {} -> {}", f.field, f.old, f.new));
-            }
-            if changes.is_empty() {
-                changes.push("rebuilt from the manifest; no change".into());
-            }
-            let mut child = revision::child_of(&parent, &command, &inputs, changes);
-            child.name = built.name.clone();
-            child.geometry = built.geometry;
-            child.mass = built.mass;
-            child.propulsion = built.propulsion;
-            child.actuators = built.actuators;
-            child.aero = built.aero.clone();
-            child
-        }
+    let previous = match (a.out.exists(), model::load(&a.out)) {
+        (true, Ok((parent, _))) => Some(parent),
         (exists, _) => {
             if exists {
                 notes.push(format!(
@@ -90,21 +56,16 @@ pub fn run(a: &BuildArgs) -> Status {
                     a.out.display()
                 ));
             }
-            let mut ac = built.clone();
-            ac.history.push(HistoryEntry {
-                revision: 1,
-                time: revision::utc_now(),
-                command: command.clone(),
-                inputs: inputs.clone(),
-                changes: vec![format!(
-                    "first revision: {} terms from {}",
-                    ac.aero.len(),
-                    a.manifest.display()
-                )],
-            });
-            ac
+            None
         }
     };
+    let ac = revision::rebuilt(
+        &built,
+        previous.as_ref(),
+        &command,
+        &loaded.inputs,
+        &a.manifest,
+    );
     let report = model::check_str(&ac.to_toml(), &a.out);
     if !report.errors.is_empty() {
         for e in &report.errors {

@@ -1,10 +1,10 @@
 //! `mavid testflight TRUTH.toml --out flight.csv`: fly the standard identification manoeuvre
-//! of flight_logs/avcaaf/README.md with a truth model and log it (see [`crate::testflight`]).
+//! of flight_logs/avcaaf/README.md with a truth model and log it (see [`mavid::testflight`]).
 
 use super::{g6, print_json, table, unusable, Status};
-use crate::model::revision::write_atomic;
-use crate::testflight::{fly_standard, range, FlightOptions, LoggedSurfaces, Turbulence};
 use clap::{Args, ValueEnum};
+use mavid::io::write_atomic;
+use mavid::testflight::{fly_standard, range, FlightOptions, LoggedSurfaces, Turbulence};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -79,7 +79,7 @@ pub struct TestflightArgs {
 }
 
 pub fn run(a: &TestflightArgs) -> Status {
-    let (truth, warnings) = match crate::model::load(&a.truth) {
+    let (truth, warnings) = match mavid::model::load(&a.truth) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
