@@ -3,9 +3,10 @@
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::environment::atmosphere::Atmosphere;
+use mavid::ident::compat::CompatResult;
 use mavid::ident::data::{InputModel, Smoother};
 use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
-use mavid::ident::identify::{run as identify, IdentifyConfig, Method};
+use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Method};
 use mavid::ident::output_error::OeConfig;
 use mavid::ident::stepwise::StepwiseOptions;
 use mavid::ingest::Between;
@@ -205,6 +206,249 @@ pub fn parse_bounds(
     Ok(out)
 }
 
+/// With `--correct`: each log's data compatibility, printed, and applied where the still-air
+/// reconstruction fits.
+fn correct_logs(a: &IdentifyArgs, logs: &mut [mavid::ingest::FlightLog]) -> Vec<CompatResult> {
+    let mut compat = Vec::new();
+    if !a.correct {
+        return compat;
+    }
+    for l in logs.iter_mut() {
+        let c = mavid::ident::compat::estimate(l);
+        if !a.json {
+            println!("data compatibility of {}:", l.table.path.display());
+            for (n, v, s) in &c.params {
+                println!("  {n:<8} {} +- {}", g6(*v), g6(*s));
+            }
+        }
+        if c.fits_still_air {
+            *l = mavid::ident::compat::correct(l, &c);
+        } else {
+            eprintln!(
+                    "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit ({}): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
+                    l.table.path.display(),
+                    c.still_air_figures()
+                );
+        }
+        compat.push(c);
+    }
+    compat
+}
+
+/// The `--prior` file's terms that carry a sigma, as priors.
+fn load_priors(prior: Option<&PathBuf>) -> Result<Vec<TermPrior>, String> {
+    let Some(p) = prior else {
+        return Ok(Vec::new());
+    };
+    let (pa, _) = mavid::model::load(p).map_err(|e| e.to_string())?;
+    Ok(pa
+        .aero
+        .iter()
+        .filter_map(|t| {
+            t.sigma.filter(|s| *s > 0.0).map(|sigma| TermPrior {
+                coef: t.coef,
+                term: t.term.clone(),
+                value: t.value,
+                sigma,
+            })
+        })
+        .collect())
+}
+
+/// The identification configuration the arguments ask for.
+fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
+    let priors = load_priors(a.prior.as_ref())?;
+    let candidates = parse_candidates(&a.candidate).map_err(|e| e.to_string())?;
+    let bounds = parse_bounds(&a.bound, ac, &candidates).map_err(|e| e.to_string())?;
+    if a.stepwise && !(a.f_enter > 0.0 && a.f_remove >= 0.0 && a.f_remove < a.f_enter) {
+        return Err(format!(
+            "--f-enter {} / --f-remove {}: need F-to-enter > F-to-remove >= 0 (else a term could enter and leave forever)",
+            a.f_enter, a.f_remove
+        ));
+    }
+    let stepwise = a.stepwise.then(|| StepwiseConfig {
+        options: StepwiseOptions {
+            f_enter: a.f_enter,
+            f_remove: a.f_remove,
+            ..StepwiseOptions::default()
+        },
+        candidates,
+    });
+    let input = a.between_samples.model(ac);
+    Ok(IdentifyConfig {
+        method: if a.method == MethodArg::Oe {
+            Method::OutputError
+        } else {
+            Method::EquationError
+        },
+        smoother: a.smoother.smoother(),
+        input,
+        priors,
+        bounds,
+        stepwise,
+        oe: OeConfig {
+            segment: a.segment,
+            substeps: a.substeps.max(1),
+            ..OeConfig::default()
+        },
+        atmosphere: Atmosphere::Standard1976,
+    })
+}
+
+/// The JSON summary (stable keys).
+fn json_summary(
+    a: &IdentifyArgs,
+    r: &IdentifyResult,
+    sources: &[String],
+    compat: &[CompatResult],
+) -> Value {
+    let mut coefs = Map::new();
+    for f in &r.final_fits {
+        let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
+        let list: Vec<Value> = terms
+            .iter()
+            .map(|(m, v, s)| json!({"term": m.to_string(), "value": v, "sigma": if s.is_finite() { json!(s) } else { Value::Null }}))
+            .collect();
+        let mut entry = json!({"terms": list, "r2": r2});
+        if let Some(ee) = r.ee.iter().find(|e| e.coef == c.name()) {
+            if a.stepwise {
+                entry["stepwise"] = json!(ee.stepwise);
+            }
+            if !ee.bounds.is_empty() {
+                entry["bounds"] = json!(ee.bounds);
+            }
+        }
+        coefs.insert(c.to_string(), entry);
+    }
+    let oe = r.oe.as_ref().map(|o| {
+        json!({
+            "iterations": o.iterations,
+            "segments": o.segments,
+            "cost": o.costs,
+            "residual_rms": o.residual_rms.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
+            "parameters": o.estimates.iter().map(|e| format!("{} {}", e.coef, e.term)).collect::<Vec<_>>(),
+            "correlation": (0..o.correlation.nrows()).map(|i| (0..o.correlation.ncols()).map(|j| o.correlation[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        })
+    });
+    json!({
+        "aircraft": a.aircraft.display().to_string(),
+        "logs": sources,
+        "method": if a.method == MethodArg::Oe { "oe" } else { "ee" },
+        "input": {"between": r.input.between.name(), "actuators": r.input.actuators, "candidates": r.candidates},
+        "smoothing": r.data.first().map(|d| d.channels.clone()),
+        "compatibility": compat,
+        "coefficients": coefs,
+        "output_error": oe,
+        "out": a.out.as_ref().map(|p| p.display().to_string()),
+        "revision": r.aircraft.revision,
+    })
+}
+
+/// The human summary: the input reconstruction, the table of terms, stepwise and bounds.
+fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
+    println!(
+        "input reconstruction: {}{}",
+        r.input.between.name(),
+        if r.input.actuators {
+            " through the actuator model"
+        } else {
+            ""
+        }
+    );
+    for c in &r.candidates {
+        println!(
+            "  candidate {:<6} actuators {:<5}  moment residual {:.4e}",
+            c.between, c.actuators, c.residual
+        );
+    }
+    if let Some(o) = &r.oe {
+        println!(
+            "output error: {} iterations over {} segments",
+            o.iterations, o.segments
+        );
+    }
+    let mut rows = Vec::new();
+    for f in &r.final_fits {
+        let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
+        for (i, (m, v, s)) in terms.iter().enumerate() {
+            rows.push(vec![
+                if i == 0 { c.to_string() } else { String::new() },
+                m.to_string(),
+                g6(*v),
+                g6(*s),
+                if i == 0 {
+                    format!("{r2:.4}")
+                } else {
+                    String::new()
+                },
+            ]);
+        }
+    }
+    print!(
+        "{}",
+        table(&["coef", "term", "value", "sigma", "R^2"], &rows)
+    );
+    for ee in &r.ee {
+        if a.stepwise {
+            let steps: Vec<String> = ee
+                .stepwise
+                .iter()
+                .map(|s| {
+                    format!(
+                        "{}{} (F {}, PSE {})",
+                        if s.action == "enter" { "+" } else { "-" },
+                        s.term,
+                        g6(s.f),
+                        g6(s.pse)
+                    )
+                })
+                .collect();
+            let dropped: Vec<String> = ac
+                .terms_of(Coef::parse(&ee.coef).expect("fits are named by Coef"))
+                .filter(|t| !ee.terms.iter().any(|e| e.monomial == t.term))
+                .map(|t| t.term.to_string())
+                .collect();
+            println!(
+                "stepwise {}: {}{}",
+                ee.coef,
+                if steps.is_empty() {
+                    "no term entered".to_string()
+                } else {
+                    steps.join(", ")
+                },
+                if dropped.is_empty() {
+                    String::new()
+                } else {
+                    format!("; dropped: {}", dropped.join(", "))
+                }
+            );
+        }
+        for b in &ee.bounds {
+            let range = match (b.lo, b.hi) {
+                (Some(l), Some(h)) => format!("{} <= {} <= {}", g6(l), b.term, g6(h)),
+                (Some(l), None) => format!("{} >= {}", b.term, g6(l)),
+                (None, Some(h)) => format!("{} <= {}", b.term, g6(h)),
+                (None, None) => b.term.clone(),
+            };
+            println!(
+                "bound {} {range}: {}",
+                ee.coef,
+                match b.active {
+                    Some(side) => format!(
+                        "active ({side}; unconstrained {}; the sigma shown is the unconstrained one)",
+                        g6(b.unconstrained)
+                    ),
+                    None => "inactive".to_string(),
+                }
+            );
+        }
+    }
+    if let Some(out) = &a.out {
+        println!("wrote {} (revision {})", out.display(), r.aircraft.revision);
+    }
+}
+
+/// `mavid identify`: loads, identifies, writes the revision and prints the results.
 pub fn run(a: &IdentifyArgs) -> Status {
     let (ac, warnings) = match mavid::model::load(&a.aircraft) {
         Ok(x) => x,
@@ -225,86 +469,10 @@ pub fn run(a: &IdentifyArgs) -> Status {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
-    let mut compat = Vec::new();
-    if a.correct {
-        for l in logs.iter_mut() {
-            let c = mavid::ident::compat::estimate(l);
-            if !a.json {
-                println!("data compatibility of {}:", l.table.path.display());
-                for (n, v, s) in &c.params {
-                    println!("  {n:<8} {} +- {}", g6(*v), g6(*s));
-                }
-            }
-            if c.fits_still_air {
-                *l = mavid::ident::compat::correct(l, &c);
-            } else {
-                eprintln!(
-                    "mavid: warning: {}: not corrected: the still-air flight-path reconstruction does not fit ({}): wind or turbulence, so its sensor estimates are misfits, not sensor errors",
-                    l.table.path.display(),
-                    c.still_air_figures()
-                );
-            }
-            compat.push(c);
-        }
-    }
-    let priors = match &a.prior {
-        None => Vec::new(),
-        Some(p) => match mavid::model::load(p) {
-            Ok((pa, _)) => pa
-                .aero
-                .iter()
-                .filter_map(|t| {
-                    t.sigma.filter(|s| *s > 0.0).map(|sigma| TermPrior {
-                        coef: t.coef,
-                        term: t.term.clone(),
-                        value: t.value,
-                        sigma,
-                    })
-                })
-                .collect(),
-            Err(e) => return unusable(e),
-        },
-    };
-    let candidates = match parse_candidates(&a.candidate) {
+    let compat = correct_logs(a, &mut logs);
+    let cfg = match config(a, &ac) {
         Ok(c) => c,
         Err(e) => return unusable(e),
-    };
-    let bounds = match parse_bounds(&a.bound, &ac, &candidates) {
-        Ok(b) => b,
-        Err(e) => return unusable(e),
-    };
-    if a.stepwise && !(a.f_enter > 0.0 && a.f_remove >= 0.0 && a.f_remove < a.f_enter) {
-        return unusable(format!(
-            "--f-enter {} / --f-remove {}: need F-to-enter > F-to-remove >= 0 (else a term could enter and leave forever)",
-            a.f_enter, a.f_remove
-        ));
-    }
-    let stepwise = a.stepwise.then(|| StepwiseConfig {
-        options: StepwiseOptions {
-            f_enter: a.f_enter,
-            f_remove: a.f_remove,
-            ..StepwiseOptions::default()
-        },
-        candidates,
-    });
-    let input = a.between_samples.model(&ac);
-    let cfg = IdentifyConfig {
-        method: if a.method == MethodArg::Oe {
-            Method::OutputError
-        } else {
-            Method::EquationError
-        },
-        smoother: a.smoother.smoother(),
-        input,
-        priors,
-        bounds,
-        stepwise,
-        oe: OeConfig {
-            segment: a.segment,
-            substeps: a.substeps.max(1),
-            ..OeConfig::default()
-        },
-        atmosphere: Atmosphere::Standard1976,
     };
     if !a.json && cfg.method == Method::OutputError {
         eprintln!(
@@ -332,147 +500,9 @@ pub fn run(a: &IdentifyArgs) -> Status {
         }
     }
     if a.json {
-        let mut coefs = Map::new();
-        for f in &r.final_fits {
-            let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
-            let list: Vec<Value> = terms
-                .iter()
-                .map(|(m, v, s)| json!({"term": m.to_string(), "value": v, "sigma": if s.is_finite() { json!(s) } else { Value::Null }}))
-                .collect();
-            let mut entry = json!({"terms": list, "r2": r2});
-            if let Some(ee) = r.ee.iter().find(|e| e.coef == c.name()) {
-                if a.stepwise {
-                    entry["stepwise"] = json!(ee.stepwise);
-                }
-                if !ee.bounds.is_empty() {
-                    entry["bounds"] = json!(ee.bounds);
-                }
-            }
-            coefs.insert(c.to_string(), entry);
-        }
-        let oe = r.oe.as_ref().map(|o| {
-            json!({
-                "iterations": o.iterations,
-                "segments": o.segments,
-                "cost": o.costs,
-                "residual_rms": o.residual_rms.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
-                "parameters": o.estimates.iter().map(|e| format!("{} {}", e.coef, e.term)).collect::<Vec<_>>(),
-                "correlation": (0..o.correlation.nrows()).map(|i| (0..o.correlation.ncols()).map(|j| o.correlation[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-            })
-        });
-        print_json(&json!({
-            "aircraft": a.aircraft.display().to_string(),
-            "logs": sources,
-            "method": if a.method == MethodArg::Oe { "oe" } else { "ee" },
-            "input": {"between": r.input.between.name(), "actuators": r.input.actuators, "candidates": r.candidates},
-            "smoothing": r.data.first().map(|d| d.channels.clone()),
-            "compatibility": compat,
-            "coefficients": coefs,
-            "output_error": oe,
-            "out": a.out.as_ref().map(|p| p.display().to_string()),
-            "revision": r.aircraft.revision,
-        }));
+        print_json(&json_summary(a, &r, &sources, &compat));
     } else {
-        println!(
-            "input reconstruction: {}{}",
-            r.input.between.name(),
-            if r.input.actuators {
-                " through the actuator model"
-            } else {
-                ""
-            }
-        );
-        for c in &r.candidates {
-            println!(
-                "  candidate {:<6} actuators {:<5}  moment residual {:.4e}",
-                c.between, c.actuators, c.residual
-            );
-        }
-        if let Some(o) = &r.oe {
-            println!(
-                "output error: {} iterations over {} segments",
-                o.iterations, o.segments
-            );
-        }
-        let mut rows = Vec::new();
-        for f in &r.final_fits {
-            let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
-            for (i, (m, v, s)) in terms.iter().enumerate() {
-                rows.push(vec![
-                    if i == 0 { c.to_string() } else { String::new() },
-                    m.to_string(),
-                    g6(*v),
-                    g6(*s),
-                    if i == 0 {
-                        format!("{r2:.4}")
-                    } else {
-                        String::new()
-                    },
-                ]);
-            }
-        }
-        print!(
-            "{}",
-            table(&["coef", "term", "value", "sigma", "R^2"], &rows)
-        );
-        for ee in &r.ee {
-            if a.stepwise {
-                let steps: Vec<String> = ee
-                    .stepwise
-                    .iter()
-                    .map(|s| {
-                        format!(
-                            "{}{} (F {}, PSE {})",
-                            if s.action == "enter" { "+" } else { "-" },
-                            s.term,
-                            g6(s.f),
-                            g6(s.pse)
-                        )
-                    })
-                    .collect();
-                let dropped: Vec<String> = ac
-                    .terms_of(Coef::parse(&ee.coef).expect("fits are named by Coef"))
-                    .filter(|t| !ee.terms.iter().any(|e| e.monomial == t.term))
-                    .map(|t| t.term.to_string())
-                    .collect();
-                println!(
-                    "stepwise {}: {}{}",
-                    ee.coef,
-                    if steps.is_empty() {
-                        "no term entered".to_string()
-                    } else {
-                        steps.join(", ")
-                    },
-                    if dropped.is_empty() {
-                        String::new()
-                    } else {
-                        format!("; dropped: {}", dropped.join(", "))
-                    }
-                );
-            }
-            for b in &ee.bounds {
-                let range = match (b.lo, b.hi) {
-                    (Some(l), Some(h)) => format!("{} <= {} <= {}", g6(l), b.term, g6(h)),
-                    (Some(l), None) => format!("{} >= {}", b.term, g6(l)),
-                    (None, Some(h)) => format!("{} <= {}", b.term, g6(h)),
-                    (None, None) => b.term.clone(),
-                };
-                println!(
-                    "bound {} {range}: {}",
-                    ee.coef,
-                    match b.active {
-                        Some(side) => format!(
-                            "active ({side}; unconstrained {}; the sigma shown is the unconstrained one)",
-                            g6(b.unconstrained)
-                        ),
-                        None => "inactive".to_string(),
-                    }
-                );
-            }
-        }
-        if let Some(out) = &a.out {
-            println!("wrote {} (revision {})", out.display(), r.aircraft.revision);
-        }
+        print_human(a, &ac, &r);
     }
     Status::Success
 }

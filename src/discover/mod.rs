@@ -770,7 +770,514 @@ fn apply(ac: &Aircraft, effects: &[(Coef, Monomial, f64, f64)], source: &str) ->
     a
 }
 
-/// The whole workflow on `logs` (named `sources` for provenance).
+/// What the workflow has found, set aside and changed so far.
+#[derive(Default)]
+struct Findings {
+    effects: Vec<Effect>,
+    rejected: Vec<Rejected>,
+    /// The history lines of the revision.
+    changes: Vec<String>,
+    /// Terms kept or set aside: not offered again in later passes.
+    excluded: Vec<(Coef, Monomial)>,
+}
+
+/// The name a log goes by in the messages.
+fn log_name(sources: &[String], li: usize) -> &str {
+    sources.get(li).map_or("the log", |s| s.as_str())
+}
+
+/// Step 1's candidates of one log: the data-compatibility parameters that are significant and
+/// large enough to matter; the others are zeroed in `c` (so a correction applies only these).
+fn sensor_candidates(
+    c: &mut compat::CompatResult,
+    th: SensorThresholds,
+    name: &str,
+) -> Vec<Effect> {
+    let mut found = Vec::new();
+    for p in c.params.iter_mut() {
+        let (limit, unit, what_s) = match p.0.as_str() {
+            "b_p" | "b_q" | "b_r" => (th.gyro, "rad/s", "gyro bias"),
+            "b_ax" | "b_ay" | "b_az" => (th.accel, "m/s^2", "accelerometer bias"),
+            "b_alpha" | "b_beta" => (th.angle, "rad", "offset"),
+            _ => (th.scale, "", "scale-factor error"),
+        };
+        let significant = p.1.abs() > 4.0 * p.2 && p.1.abs() > limit;
+        if !significant {
+            p.1 = 0.0;
+            continue;
+        }
+        let channel = p.0.split('_').nth(1).unwrap_or("").to_string();
+        found.push(Effect {
+            name: format!("{channel} sensor {what_s}"),
+            coef: String::new(),
+            term: String::new(),
+            kind: Kind::SensorBias,
+            value: p.1,
+            sigma: p.2,
+            previous: None,
+            evidence: Evidence {
+                method: format!("data compatibility of {name} ({unit})"),
+                ..Evidence::default()
+            },
+        });
+    }
+    found
+}
+
+/// Step 1, sensors: each log's significant sensor errors, kept (and the log corrected) when the
+/// corrected log validates the model significantly better. Returns whether any log changed.
+fn sensor_step(
+    base: &Aircraft,
+    logs: &mut [FlightLog],
+    sources: &[String],
+    input: InputModel,
+    opts: &DiscoverOptions,
+    f: &mut Findings,
+) -> Result<bool> {
+    let mut changed = false;
+    for (li, log) in logs.iter_mut().enumerate() {
+        let name = log_name(sources, li);
+        let mut c = compat::estimate(log);
+        if !c.fits_still_air {
+            f.rejected.push(Rejected {
+                name: "sensor biases (data compatibility)".into(),
+                coef: String::new(),
+                term: String::new(),
+                reason: format!(
+                    "the still-air flight-path reconstruction of {name} does not fit ({}): wind or turbulence, so sensor errors cannot be told apart",
+                    c.still_air_figures()
+                ),
+            });
+            continue;
+        }
+        let found_here = sensor_candidates(&mut c, opts.sensor_thresholds, name);
+        if found_here.is_empty() {
+            continue;
+        }
+        // Confirmation: the corrected log must validate the model better.
+        let corrected = compat::correct(log, &c);
+        let vin = DiscoverOptions {
+            input: Some(input),
+            ..opts.clone()
+        };
+        let r_raw = validate(base, std::slice::from_ref(log), &vin)?;
+        let r_cor = validate(base, std::slice::from_ref(&corrected), &vin)?;
+        let red = (r_raw.overall_theil - r_cor.overall_theil)
+            / r_raw.overall_theil.max(f64::MIN_POSITIVE);
+        let t = paired_t(&r_raw, &r_cor);
+        if red >= opts.min_gap_reduction && t <= -opts.gap_t {
+            for mut e in found_here {
+                e.evidence.gap_reduction = red;
+                e.evidence.gap_t = t;
+                f.effects.push(e);
+            }
+            *log = corrected;
+            changed = true;
+        } else {
+            for e in found_here {
+                f.rejected.push(Rejected {
+                    name: e.name,
+                    coef: String::new(),
+                    term: String::new(),
+                    reason: format!(
+                        "{:.5} +- {:.1e} from data compatibility, but correcting the log changes the validation gap by {:+.1} % (paired t {t:.1})",
+                        e.value,
+                        e.sigma,
+                        -100.0 * red
+                    ),
+                });
+            }
+        }
+    }
+    Ok(changed)
+}
+
+/// "delay" or "lag".
+fn path_word(which: PathKind) -> &'static str {
+    if which == PathKind::Delay {
+        "delay"
+    } else {
+        "lag"
+    }
+}
+
+/// Step 2's refinement by validation: the gap at the scanned value and one and two samples
+/// either side, a parabola through the best three. Returns the refined value and, against
+/// none, the relative gap reduction and the paired t.
+fn refine_path(
+    model: &Aircraft,
+    logs: &[FlightLog],
+    which: PathKind,
+    tau: f64,
+    dt: f64,
+    vd: &DiscoverOptions,
+) -> Result<(f64, f64, f64)> {
+    let base_delay = which.get(&model.actuators);
+    let at = |d: f64| -> Result<crate::validate::ValidateReport> {
+        let mut a = model.clone();
+        which.set(&mut a.actuators, base_delay + d);
+        validate(&a, logs, vd)
+    };
+    let r0 = at(0.0)?;
+    let grid: Vec<f64> = (-2..=2)
+        .map(|k| tau + k as f64 * dt)
+        .filter(|d| *d > 0.0)
+        .collect();
+    let mut gaps = Vec::new();
+    for &d in &grid {
+        gaps.push(at(d)?.overall_theil);
+    }
+    let kb = (0..gaps.len())
+        .min_by(|a, b| gaps[*a].total_cmp(&gaps[*b]))
+        .expect("a delay grid");
+    let mut tau = grid[kb];
+    if kb > 0 && kb + 1 < gaps.len() {
+        let den = gaps[kb - 1] - 2.0 * gaps[kb] + gaps[kb + 1];
+        if den > 0.0 {
+            tau += (0.5 * (gaps[kb - 1] - gaps[kb + 1]) / den).clamp(-0.5, 0.5) * dt;
+        }
+    }
+    let r1 = at(tau)?;
+    let red = (r0.overall_theil - r1.overall_theil) / r0.overall_theil.max(f64::MIN_POSITIVE);
+    Ok((tau, red, paired_t(&r0, &r1)))
+}
+
+/// Step 2, control path: a command delay or first-order lag scanned on the moment equations,
+/// refined and confirmed by validation. Returns the input model the later steps use (through
+/// the actuators once a delay or lag is added to `model`).
+fn control_path_step(
+    model: &mut Aircraft,
+    logs: &[FlightLog],
+    input: InputModel,
+    opts: &DiscoverOptions,
+    progress: &mut dyn FnMut(&str),
+    f: &mut Findings,
+) -> Result<InputModel> {
+    progress("control path: scanning a command delay and a first-order lag");
+    let (td, s0d, s1d) = scan_delay(model, logs, input, opts, PathKind::Delay)?;
+    let (tl, s0l, s1l) = scan_delay(model, logs, input, opts, PathKind::Lag)?;
+    let (which, tau, s0, s1) = if s1l < s1d {
+        (PathKind::Lag, tl, s0l, s1l)
+    } else {
+        (PathKind::Delay, td, s0d, s1d)
+    };
+    let dt = logs[0].t()[1] - logs[0].t()[0];
+    let rel = (s0 - s1) / s0.max(f64::MIN_POSITIVE);
+    let through_actuators = InputModel {
+        actuators: true,
+        ..input
+    };
+    let vd = DiscoverOptions {
+        input: Some(through_actuators),
+        ..opts.clone()
+    };
+    let base_delay = which.get(&model.actuators);
+    let mut tau = tau;
+    let mut confirm = None;
+    if tau >= 0.5 * dt && rel > 0.05 {
+        progress(&format!(
+            "control path: refining the {} by validation",
+            path_word(which)
+        ));
+        let (refined, red, t) = refine_path(model, logs, which, tau, dt, &vd)?;
+        tau = refined;
+        confirm = Some((red, t));
+    }
+    let confirmed = confirm.filter(|&(red, t)| red >= opts.min_gap_reduction && t <= -opts.gap_t);
+    let Some((red, t)) = confirmed else {
+        f.rejected.push(Rejected {
+            name: which.name().into(),
+            coef: String::new(),
+            term: String::new(),
+            reason: match confirm {
+                None => format!(
+                    "best {} {:.0} ms lowers the moment misfit by {:.1} % only",
+                    path_word(which),
+                    tau * 1e3,
+                    100.0 * rel
+                ),
+                Some((red, t)) => format!(
+                    "a {} of {:.0} ms lowers the moment misfit by {:.1} % but changes the validation gap by {:+.1} % (paired t {t:.1})",
+                    path_word(which),
+                    tau * 1e3,
+                    100.0 * rel,
+                    -100.0 * red
+                ),
+            },
+        });
+        return Ok(input);
+    };
+    f.effects.push(Effect {
+        name: which.name().into(),
+        coef: String::new(),
+        term: String::new(),
+        kind: which.kind(),
+        value: tau,
+        sigma: 0.25 * dt,
+        previous: Some(base_delay).filter(|d| *d > 0.0),
+        evidence: Evidence {
+            residual_reduction: rel,
+            gap_reduction: red,
+            gap_t: t,
+            method: format!(
+                "scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at the best; the other of delay/lag {:.4}), refined by validation",
+                if which == PathKind::Delay { s1l } else { s1d }
+            ),
+            ..Evidence::default()
+        },
+    });
+    f.changes.push(format!(
+        "actuators {}: {} -> {:.4} s (discovered: {})",
+        path_word(which),
+        base_delay,
+        base_delay + tau,
+        which.name()
+    ));
+    which.set(&mut model.actuators, base_delay + tau);
+    Ok(through_actuators)
+}
+
+/// The model and its validation that a pass of steps 3-5 starts from and improves.
+struct Current<'a> {
+    model: Aircraft,
+    report: crate::validate::ValidateReport,
+    logs: &'a [FlightLog],
+    vopts: DiscoverOptions,
+}
+
+impl Current<'_> {
+    fn gap(&self) -> f64 {
+        self.report.overall_theil
+    }
+}
+
+/// A selected effect's equation-error value: (coefficient, term, value, sigma).
+type Valued = (Coef, Monomial, f64, f64);
+
+/// Step 5 for each selected effect alone: kept (index, gap reduction, paired t) when adding it
+/// to the current model lowers the gap significantly; set aside and excluded otherwise.
+fn confirm_alone(
+    cur: &Current,
+    found: &[Selected],
+    ee: &[Valued],
+    opts: &DiscoverOptions,
+    f: &mut Findings,
+) -> Result<Vec<(usize, f64, f64)>> {
+    let mut keep = Vec::new();
+    for (k, s) in found.iter().enumerate() {
+        let m_alone = apply(&cur.model, std::slice::from_ref(&ee[k]), "");
+        let r_alone = validate(&m_alone, cur.logs, &cur.vopts)?;
+        let red = (cur.gap() - r_alone.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
+        let t = paired_t(&cur.report, &r_alone);
+        if red >= opts.min_gap_reduction && t <= -opts.gap_t {
+            keep.push((k, red, t));
+            continue;
+        }
+        f.rejected.push(Rejected {
+            name: s.cand.name.clone(),
+            coef: s.cand.coef.to_string(),
+            term: s.cand.term.to_string(),
+            reason: format!(
+                "does not improve the simulation: alone it changes the validation gap by {:+.1} % (paired t over the segments {t:.1}; needs -{:.1} % and t <= -{:.0})",
+                -100.0 * red,
+                100.0 * opts.min_gap_reduction,
+                opts.gap_t
+            ),
+        });
+        f.excluded.push((s.cand.coef, s.cand.term.clone()));
+    }
+    Ok(keep)
+}
+
+/// Step 4's output-error refinement of the kept effects' values, from the equation-error model
+/// `next`: the refined model and its validation when every sign is still physical and it
+/// validates better, else `None`.
+#[allow(clippy::too_many_arguments)]
+fn refine_by_output_error(
+    cur: &Current,
+    next: &Aircraft,
+    r_next: &crate::validate::ValidateReport,
+    together: &[Valued],
+    keep: &[(usize, f64, f64)],
+    found: &[Selected],
+    opts: &DiscoverOptions,
+    what: &str,
+) -> Result<Option<(Vec<Valued>, Aircraft, crate::validate::ValidateReport)>> {
+    let params: Vec<(Coef, Monomial)> = together
+        .iter()
+        .map(|(c, m, _, _)| (*c, m.clone()))
+        .collect();
+    let oe_cfg = OeConfig {
+        input: cur.vopts.input.expect("the input model is chosen"),
+        atmosphere: opts.atmosphere,
+        ..opts.oe
+    };
+    let Ok(r) = output_error(next, cur.logs, &params, &[], &oe_cfg) else {
+        return Ok(None);
+    };
+    let oe_vals: Vec<Valued> = params
+        .iter()
+        .zip(&r.estimates)
+        .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
+        .collect();
+    let signs_ok = keep.iter().zip(&oe_vals).all(|(&(k, _, _), v)| {
+        let s = &found[k];
+        v.2.is_finite()
+            && sign_ok(s.cand.spec, v.2, |t| {
+                Monomial::parse(t)
+                    .ok()
+                    .and_then(|m| cur.model.term(s.cand.coef, &m).map(|x| x.value))
+            })
+            .is_ok()
+    });
+    if !signs_ok {
+        return Ok(None);
+    }
+    let m_oe = apply(
+        &cur.model,
+        &oe_vals,
+        &format!("discover: flight {what}, output error"),
+    );
+    let r_oe = validate(&m_oe, cur.logs, &cur.vopts)?;
+    Ok((r_oe.overall_theil < r_next.overall_theil).then_some((oe_vals, m_oe, r_oe)))
+}
+
+/// Records the kept effects of a pass (history lines, effects with their evidence) and
+/// excludes their terms from later passes.
+fn record_pass(
+    model: &Aircraft,
+    found: &[Selected],
+    keep: &[(usize, f64, f64)],
+    chosen: &[Valued],
+    method: &str,
+    f: &mut Findings,
+) {
+    for (j, &(k, red, t)) in keep.iter().enumerate() {
+        let s = &found[k];
+        let (coef, term, value, sigma) = &chosen[j];
+        let prev = model.term(*coef, term).map(|t| t.value);
+        f.changes.push(match prev {
+            Some(p) => format!(
+                "{coef} {term}: {p} -> {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
+                s.cand.name
+            ),
+            None => format!(
+                "{coef} {term}: added {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
+                s.cand.name
+            ),
+        });
+        let mut ev = s.evidence.clone();
+        ev.gap_reduction = red;
+        ev.gap_t = t;
+        ev.method = method.to_string();
+        f.effects.push(Effect {
+            name: s.cand.name.clone(),
+            coef: coef.to_string(),
+            term: term.to_string(),
+            kind: s.cand.kind,
+            value: *value,
+            sigma: *sigma,
+            previous: prev,
+            evidence: ev,
+        });
+        f.excluded.push((*coef, term.clone()));
+    }
+}
+
+/// One pass of steps 3-5 on the current model: stepwise selection per coefficient,
+/// confirmation alone and together by validation, output-error refinement. Returns `None`
+/// when the selection finds nothing (the passes end), else whether the model changed.
+fn aero_pass(
+    cur: &mut Current,
+    data: &[Prepared],
+    pass: usize,
+    opts: &DiscoverOptions,
+    what: &str,
+    progress: &mut dyn FnMut(&str),
+    f: &mut Findings,
+) -> Result<Option<bool>> {
+    let mask = holdout_mask(data, opts.block, opts.holdout_every);
+    let mut found: Vec<Selected> = Vec::new();
+    for &c in &Coef::ALL {
+        found.extend(select_coefficient(
+            &cur.model,
+            data,
+            c,
+            &mask,
+            opts,
+            &f.excluded,
+            &mut f.rejected,
+        ));
+    }
+    if found.is_empty() {
+        return Ok(None);
+    }
+    // Equation-error values, confirmed one by one by validation: each effect added alone to
+    // this pass's model must lower the gap significantly (paired over the re-initialised
+    // segments), and so must the kept ones together.
+    let ee: Vec<Valued> = found
+        .iter()
+        .map(|s| {
+            (
+                s.cand.coef,
+                s.cand.term.clone(),
+                s.cand.base + s.delta,
+                s.sigma,
+            )
+        })
+        .collect();
+    progress(&format!(
+        "pass {pass}: confirming {} candidate(s) by validation",
+        found.len()
+    ));
+    let keep = confirm_alone(cur, &found, &ee, opts, f)?;
+    if keep.is_empty() {
+        return Ok(Some(false));
+    }
+    let together: Vec<Valued> = keep.iter().map(|&(k, _, _)| ee[k].clone()).collect();
+    let m_ee = apply(
+        &cur.model,
+        &together,
+        &format!("discover: flight {what}, equation error"),
+    );
+    let r_ee = validate(&m_ee, cur.logs, &cur.vopts)?;
+    let red_together = (cur.gap() - r_ee.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
+    if red_together < opts.min_gap_reduction {
+        for &(k, _, _) in &keep {
+            let s = &found[k];
+            f.rejected.push(Rejected {
+                name: s.cand.name.clone(),
+                coef: s.cand.coef.to_string(),
+                term: s.cand.term.to_string(),
+                reason: format!(
+                    "the effects of pass {pass} together change the validation gap by {:+.1} % only",
+                    -100.0 * red_together
+                ),
+            });
+            f.excluded.push((s.cand.coef, s.cand.term.clone()));
+        }
+        return Ok(Some(false));
+    }
+    let (mut chosen, mut method, mut next, mut r_next) = (together, "equation error", m_ee, r_ee);
+    if opts.refine {
+        progress(&format!(
+            "pass {pass}: output-error refinement of {} effect(s)",
+            keep.len()
+        ));
+        let refined =
+            refine_by_output_error(cur, &next, &r_next, &chosen, &keep, &found, opts, what)?;
+        if let Some((vals, m, r)) = refined {
+            (chosen, method, next, r_next) = (vals, "output error", m, r);
+        }
+    }
+    record_pass(&cur.model, &found, &keep, &chosen, method, f);
+    cur.model = next;
+    cur.report = r_next;
+    Ok(Some(true))
+}
+
+/// Runs the workflow (see the module documentation) on `base` against `logs`; `sources` name
+/// the logs, `command` goes into the new revision's history, `progress` hears each stage.
 pub fn discover(
     base: &Aircraft,
     logs: &[FlightLog],
@@ -800,242 +1307,26 @@ pub fn discover(
             ..opts.clone()
         },
     )?;
-    let gap_before = before.overall_theil;
-    let mut effects: Vec<Effect> = Vec::new();
-    let mut rejected: Vec<Rejected> = Vec::new();
-    let mut changes: Vec<String> = Vec::new();
+    let mut f = Findings::default();
     let mut model = base.clone();
-
-    // 1. Sensors.
     let mut logs: Vec<FlightLog> = logs.to_vec();
-    let mut logs_unchanged = true;
+    let mut logs_changed = false;
     if opts.sensors {
         progress("data compatibility: sensor biases");
-        let th = opts.sensor_thresholds;
-        for (li, log) in logs.iter_mut().enumerate() {
-            let mut c = compat::estimate(log);
-            if !c.fits_still_air {
-                rejected.push(Rejected {
-                    name: "sensor biases (data compatibility)".into(),
-                    coef: String::new(),
-                    term: String::new(),
-                    reason: format!(
-                        "the still-air flight-path reconstruction of {} does not fit ({}): wind or turbulence, so sensor errors cannot be told apart",
-                        sources.get(li).map_or("the log", |s| s.as_str()),
-                        c.still_air_figures()
-                    ),
-                });
-                continue;
-            }
-            let mut found_here = Vec::new();
-            for p in c.params.iter_mut() {
-                let (limit, unit, what_s) = match p.0.as_str() {
-                    "b_p" | "b_q" | "b_r" => (th.gyro, "rad/s", "gyro bias"),
-                    "b_ax" | "b_ay" | "b_az" => (th.accel, "m/s^2", "accelerometer bias"),
-                    "b_alpha" | "b_beta" => (th.angle, "rad", "offset"),
-                    _ => (th.scale, "", "scale-factor error"),
-                };
-                let significant = p.1.abs() > 4.0 * p.2 && p.1.abs() > limit;
-                if significant {
-                    let channel = p.0.split('_').nth(1).unwrap_or("").to_string();
-                    found_here.push(Effect {
-                        name: format!("{channel} sensor {what_s}"),
-                        coef: String::new(),
-                        term: String::new(),
-                        kind: Kind::SensorBias,
-                        value: p.1,
-                        sigma: p.2,
-                        previous: None,
-                        evidence: Evidence {
-                            method: format!(
-                                "data compatibility of {} ({unit})",
-                                sources.get(li).map_or("the log", |s| s.as_str())
-                            ),
-                            ..Evidence::default()
-                        },
-                    });
-                } else {
-                    p.1 = 0.0;
-                }
-            }
-            if found_here.is_empty() {
-                continue;
-            }
-            // Confirmation: the corrected log must validate the model better.
-            let corrected = compat::correct(log, &c);
-            let vin = DiscoverOptions {
-                input: Some(input),
-                ..opts.clone()
-            };
-            let r_raw = validate(base, std::slice::from_ref(log), &vin)?;
-            let r_cor = validate(base, std::slice::from_ref(&corrected), &vin)?;
-            let red = (r_raw.overall_theil - r_cor.overall_theil)
-                / r_raw.overall_theil.max(f64::MIN_POSITIVE);
-            let t = paired_t(&r_raw, &r_cor);
-            if red >= opts.min_gap_reduction && t <= -opts.gap_t {
-                for mut e in found_here {
-                    e.evidence.gap_reduction = red;
-                    e.evidence.gap_t = t;
-                    effects.push(e);
-                }
-                *log = corrected;
-                logs_unchanged = false;
-            } else {
-                for e in found_here {
-                    rejected.push(Rejected {
-                        name: e.name,
-                        coef: String::new(),
-                        term: String::new(),
-                        reason: format!(
-                            "{:.5} +- {:.1e} from data compatibility, but correcting the log changes the validation gap by {:+.1} % (paired t {t:.1})",
-                            e.value,
-                            e.sigma,
-                            -100.0 * red
-                        ),
-                    });
-                }
-            }
-        }
+        logs_changed = sensor_step(base, &mut logs, sources, input, opts, &mut f)?;
     }
-
-    // 2. Control path.
-    let mut input_used = input;
-    if opts.control_path {
-        progress("control path: scanning a command delay and a first-order lag");
-        let (td, s0d, s1d) = scan_delay(&model, &logs, input, opts, PathKind::Delay)?;
-        let (tl, s0l, s1l) = scan_delay(&model, &logs, input, opts, PathKind::Lag)?;
-        let (which, tau, s0, s1) = if s1l < s1d {
-            (PathKind::Lag, tl, s0l, s1l)
-        } else {
-            (PathKind::Delay, td, s0d, s1d)
-        };
-        let dt = logs[0].t()[1] - logs[0].t()[0];
-        let rel = (s0 - s1) / s0.max(f64::MIN_POSITIVE);
-        // Refinement and confirmation by validation: the gap at the scanned delay and one
-        // and two samples either side, a parabola through the best three; the delay must
-        // lower the gap significantly against none.
-        let inp_d = InputModel {
-            actuators: true,
-            ..input
-        };
-        let vd = DiscoverOptions {
-            input: Some(inp_d),
-            ..opts.clone()
-        };
-        let base_delay = which.get(&model.actuators);
-        let at = |d: f64| -> Result<crate::validate::ValidateReport> {
-            let mut a = model.clone();
-            which.set(&mut a.actuators, base_delay + d);
-            validate(&a, &logs, &vd)
-        };
-        let mut tau = tau;
-        let mut confirm = None;
-        if tau >= 0.5 * dt && rel > 0.05 {
-            progress(&format!(
-                "control path: refining the {} by validation",
-                if which == PathKind::Delay {
-                    "delay"
-                } else {
-                    "lag"
-                }
-            ));
-            let r0 = at(0.0)?;
-            let grid: Vec<f64> = (-2..=2)
-                .map(|k| tau + k as f64 * dt)
-                .filter(|d| *d > 0.0)
-                .collect();
-            let mut gaps = Vec::new();
-            for &d in &grid {
-                gaps.push(at(d)?.overall_theil);
-            }
-            let kb = (0..gaps.len())
-                .min_by(|a, b| gaps[*a].total_cmp(&gaps[*b]))
-                .expect("a delay grid");
-            tau = grid[kb];
-            if kb > 0 && kb + 1 < gaps.len() {
-                let den = gaps[kb - 1] - 2.0 * gaps[kb] + gaps[kb + 1];
-                if den > 0.0 {
-                    tau += (0.5 * (gaps[kb - 1] - gaps[kb + 1]) / den).clamp(-0.5, 0.5) * dt;
-                }
-            }
-            let r1 = at(tau)?;
-            let red =
-                (r0.overall_theil - r1.overall_theil) / r0.overall_theil.max(f64::MIN_POSITIVE);
-            confirm = Some((red, paired_t(&r0, &r1)));
-        }
-        let confirmed =
-            confirm.is_some_and(|(red, t)| red >= opts.min_gap_reduction && t <= -opts.gap_t);
-        if confirmed {
-            let (red, t) = confirm.expect("confirmed");
-            let mut trial = model.clone();
-            which.set(&mut trial.actuators, base_delay + tau);
-            effects.push(Effect {
-                name: which.name().into(),
-                coef: String::new(),
-                term: String::new(),
-                kind: which.kind(),
-                value: tau,
-                sigma: 0.25 * dt,
-                previous: Some(base_delay).filter(|d| *d > 0.0),
-                evidence: Evidence {
-                    residual_reduction: rel,
-                    gap_reduction: red,
-                    gap_t: t,
-                    method: format!(
-                        "scan of the moment equations (misfit {s0:.4} at 0 s, {s1:.4} at the best; the other of delay/lag {:.4}), refined by validation",
-                        if which == PathKind::Delay { s1l } else { s1d }
-                    ),
-                    ..Evidence::default()
-                },
-            });
-            changes.push(format!(
-                "actuators {}: {} -> {:.4} s (discovered: {})",
-                if which == PathKind::Delay {
-                    "delay"
-                } else {
-                    "lag"
-                },
-                base_delay,
-                base_delay + tau,
-                which.name()
-            ));
-            model = trial;
-            input_used = InputModel {
-                actuators: true,
-                ..input
-            };
-        } else {
-            rejected.push(Rejected {
-                name: which.name().into(),
-                coef: String::new(),
-                term: String::new(),
-                reason: match confirm {
-                    None => format!(
-                        "best {} {:.0} ms lowers the moment misfit by {:.1} % only",
-                        if which == PathKind::Delay { "delay" } else { "lag" },
-                        tau * 1e3,
-                        100.0 * rel
-                    ),
-                    Some((red, t)) => format!(
-                        "a {} of {:.0} ms lowers the moment misfit by {:.1} % but changes the validation gap by {:+.1} % (paired t {t:.1})",
-                        if which == PathKind::Delay { "delay" } else { "lag" },
-                        tau * 1e3,
-                        100.0 * rel,
-                        -100.0 * red
-                    ),
-                },
-            });
-        }
-    }
+    let input_used = if opts.control_path {
+        control_path_step(&mut model, &logs, input, opts, progress, &mut f)?
+    } else {
+        input
+    };
     let mut vopts = opts.clone();
     vopts.input = Some(input_used);
-    let mut r_model = if model == *base && logs_unchanged {
+    let report = if model == *base && !logs_changed {
         before.clone()
     } else {
         validate(&model, &logs, &vopts)?
     };
-    let mut g_model = r_model.overall_theil;
-
     // Every regressor: the library's candidates use any of them.
     let prepare_for = |m: &Aircraft| {
         prepare_all(
@@ -1048,10 +1339,6 @@ pub fn discover(
         )
         .map_err(DiscoverError::Data)
     };
-
-    // 3-5. Aerodynamic effects, in passes.
-    let mut excluded: Vec<(Coef, Monomial)> = Vec::new();
-    let mut passes = 0;
     let coef_rms_before: Vec<(Coef, f64, f64)> = {
         let data = prepare_for(&model)?;
         Coef::ALL
@@ -1065,183 +1352,26 @@ pub fn discover(
             })
             .collect()
     };
+    let mut cur = Current {
+        model,
+        report,
+        logs: &logs,
+        vopts: vopts.clone(),
+    };
+    let mut passes = 0;
     for pass in 0..opts.max_passes {
         passes = pass + 1;
         progress(&format!(
-            "pass {}: stepwise search of the candidate effects",
-            passes
+            "pass {passes}: stepwise search of the candidate effects"
         ));
-        let data = prepare_for(&model)?;
-        let mask = holdout_mask(&data, opts.block, opts.holdout_every);
-        let mut found: Vec<Selected> = Vec::new();
-        for &c in &Coef::ALL {
-            found.extend(select_coefficient(
-                &model,
-                &data,
-                c,
-                &mask,
-                opts,
-                &excluded,
-                &mut rejected,
-            ));
-        }
-        if found.is_empty() {
+        let data = prepare_for(&cur.model)?;
+        let step = aero_pass(&mut cur, &data, passes, opts, &what, progress, &mut f)?;
+        if step.is_none() {
             break;
         }
-        // 4-5. Equation-error values, confirmed one by one by validation: each effect added
-        // alone to this pass's model must lower the gap significantly (paired over the
-        // re-initialised segments), and so must the kept ones together.
-        let ee: Vec<(Coef, Monomial, f64, f64)> = found
-            .iter()
-            .map(|s| {
-                (
-                    s.cand.coef,
-                    s.cand.term.clone(),
-                    s.cand.base + s.delta,
-                    s.sigma,
-                )
-            })
-            .collect();
-        progress(&format!(
-            "pass {passes}: confirming {} candidate(s) by validation",
-            found.len()
-        ));
-        let mut keep = Vec::new();
-        for (k, s) in found.iter().enumerate() {
-            let m_alone = apply(&model, std::slice::from_ref(&ee[k]), "");
-            let r_alone = validate(&m_alone, &logs, &vopts)?;
-            let g_alone = r_alone.overall_theil;
-            let red = (g_model - g_alone) / g_model.max(f64::MIN_POSITIVE);
-            let t = paired_t(&r_model, &r_alone);
-            if red >= opts.min_gap_reduction && t <= -opts.gap_t {
-                keep.push((k, red, t));
-            } else {
-                rejected.push(Rejected {
-                    name: s.cand.name.clone(),
-                    coef: s.cand.coef.to_string(),
-                    term: s.cand.term.to_string(),
-                    reason: format!(
-                        "does not improve the simulation: alone it changes the validation gap by {:+.1} % (paired t over the segments {t:.1}; needs -{:.1} % and t <= -{:.0})",
-                        -100.0 * red,
-                        100.0 * opts.min_gap_reduction,
-                        opts.gap_t
-                    ),
-                });
-                excluded.push((s.cand.coef, s.cand.term.clone()));
-            }
-        }
-        if keep.is_empty() {
-            continue;
-        }
-        let together: Vec<(Coef, Monomial, f64, f64)> =
-            keep.iter().map(|&(k, _, _)| ee[k].clone()).collect();
-        let src_ee = format!("discover: flight {what}, equation error");
-        let m_ee = apply(&model, &together, &src_ee);
-        let r_ee = validate(&m_ee, &logs, &vopts)?;
-        let red_together = (g_model - r_ee.overall_theil) / g_model.max(f64::MIN_POSITIVE);
-        if red_together < opts.min_gap_reduction {
-            for &(k, _, _) in &keep {
-                let s = &found[k];
-                rejected.push(Rejected {
-                    name: s.cand.name.clone(),
-                    coef: s.cand.coef.to_string(),
-                    term: s.cand.term.to_string(),
-                    reason: format!(
-                        "the effects of pass {passes} together change the validation gap by {:+.1} % only",
-                        -100.0 * red_together
-                    ),
-                });
-                excluded.push((s.cand.coef, s.cand.term.clone()));
-            }
-            continue;
-        }
-        // Output-error refinement of the kept effects' values; kept if it validates better.
-        let mut chosen = together.clone();
-        let mut method = "equation error";
-        let mut next = m_ee;
-        let mut r_next = r_ee;
-        if opts.refine {
-            progress(&format!(
-                "pass {passes}: output-error refinement of {} effect(s)",
-                keep.len()
-            ));
-            let params: Vec<(Coef, Monomial)> = together
-                .iter()
-                .map(|(c, m, _, _)| (*c, m.clone()))
-                .collect();
-            let oe_cfg = OeConfig {
-                input: input_used,
-                atmosphere: opts.atmosphere,
-                ..opts.oe
-            };
-            if let Ok(r) = output_error(&next, &logs, &params, &[], &oe_cfg) {
-                let oe_vals: Vec<(Coef, Monomial, f64, f64)> = params
-                    .iter()
-                    .zip(&r.estimates)
-                    .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
-                    .collect();
-                let signs_ok = keep.iter().zip(&oe_vals).all(|(&(k, _, _), v)| {
-                    let s = &found[k];
-                    v.2.is_finite()
-                        && sign_ok(s.cand.spec, v.2, |t| {
-                            Monomial::parse(t)
-                                .ok()
-                                .and_then(|m| model.term(s.cand.coef, &m).map(|x| x.value))
-                        })
-                        .is_ok()
-                });
-                if signs_ok {
-                    let m_oe = apply(
-                        &model,
-                        &oe_vals,
-                        &format!("discover: flight {what}, output error"),
-                    );
-                    let r_oe = validate(&m_oe, &logs, &vopts)?;
-                    if r_oe.overall_theil < r_next.overall_theil {
-                        chosen = oe_vals;
-                        method = "output error";
-                        next = m_oe;
-                        r_next = r_oe;
-                    }
-                }
-            }
-        }
-        g_model = r_next.overall_theil;
-        r_model = r_next;
-        for (j, &(k, red, t)) in keep.iter().enumerate() {
-            let s = &found[k];
-            let (coef, term, value, sigma) = &chosen[j];
-            let prev = model.term(*coef, term).map(|t| t.value);
-            changes.push(match prev {
-                Some(p) => format!(
-                    "{coef} {term}: {p} -> {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
-                    s.cand.name
-                ),
-                None => format!(
-                    "{coef} {term}: added {value:.6} +- {sigma:.2e} (discovered: {}, {method})",
-                    s.cand.name
-                ),
-            });
-            let mut ev = s.evidence.clone();
-            ev.gap_reduction = red;
-            ev.gap_t = t;
-            ev.method = method.to_string();
-            effects.push(Effect {
-                name: s.cand.name.clone(),
-                coef: coef.to_string(),
-                term: term.to_string(),
-                kind: s.cand.kind,
-                value: *value,
-                sigma: *sigma,
-                previous: prev,
-                evidence: ev,
-            });
-            excluded.push((*coef, term.clone()));
-        }
-        model = next;
     }
-
-    let found_any = effects.iter().any(|e| e.kind != Kind::SensorBias) || !changes.is_empty();
+    let model = cur.model;
+    let found_any = f.effects.iter().any(|e| e.kind != Kind::SensorBias) || !f.changes.is_empty();
     progress("validating the augmented model");
     let after = if found_any {
         validate(&model, &logs, &vopts)?
@@ -1259,15 +1389,15 @@ pub fn discover(
         })
         .collect();
     let aircraft = found_any.then(|| {
-        let mut out = child_of(base, command, sources, changes);
+        let mut out = child_of(base, command, sources, f.changes);
         out.aero = model.aero.clone();
         out.actuators = model.actuators;
         out
     });
     Ok(DiscoverResult {
-        effects,
-        rejected,
-        gap_before,
+        effects: f.effects,
+        rejected: f.rejected,
+        gap_before: before.overall_theil,
         gap_after: after.overall_theil,
         before,
         after,

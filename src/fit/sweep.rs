@@ -360,7 +360,266 @@ fn f_test(small: &Solution, big: &Solution, extra: usize, n: usize, pb: usize) -
     (f, stats::f_sf(f, extra as f64, dof))
 }
 
-/// Fits one coefficient.
+/// The columns of a fit: the constant, alpha^1..alpha^k, a linear term in every varying
+/// condition, and the extra (alpha-product) columns.
+struct Design {
+    lin: Vec<Col>,
+}
+
+impl Design {
+    fn build(&self, k: u32, extra: &[Col]) -> Vec<Col> {
+        let mut v = vec![Col::One];
+        v.extend((1..=k).map(Col::AlphaPow));
+        v.extend(self.lin.iter().cloned());
+        v.extend(extra.iter().cloned());
+        v
+    }
+}
+
+/// Why the order is what it is: the backward F-tests, the orders not tried, and whether PSE
+/// agrees.
+#[allow(clippy::too_many_arguments)]
+fn order_reason(
+    order: u32,
+    kmax: u32,
+    alpha_values: &[f64],
+    n: usize,
+    dropped: &[String],
+    kept: &str,
+    pse: &[(usize, f64)],
+    pse_best: usize,
+    opt: &FitOptions,
+) -> String {
+    if alpha_values.len() < 2 {
+        return format!(
+            "order 0: alpha takes one value ({}) in the {n} points, so no alpha terms",
+            cond_value_text(ALPHA, alpha_values.first().copied().unwrap_or(0.0))
+        );
+    }
+    let mut r = format!("order {order} by backward F-tests at level {}: ", opt.level);
+    if !dropped.is_empty() {
+        r.push_str(&format!("dropped {}", dropped.join(", ")));
+        if !kept.is_empty() {
+            r.push_str("; ");
+        }
+    }
+    if !kept.is_empty() {
+        r.push_str(kept);
+    } else if order == 0 {
+        r.push_str("; no alpha term is significant");
+    }
+    if kmax < opt.max_order.min(4) as u32 {
+        r.push_str(&format!(
+            "; orders above {kmax} not tried ({} distinct alpha values, {n} points)",
+            alpha_values.len()
+        ));
+    }
+    if pse_best as u32 == order {
+        r.push_str(&format!("; PSE agrees (smallest at order {pse_best})"));
+    } else {
+        r.push_str(&format!(
+            "; PSE would choose order {pse_best} (PSE {:.4e} vs {:.4e})",
+            pse[pse_best].1, pse[order as usize].1
+        ));
+    }
+    r
+}
+
+/// The polynomial order in alpha: every order up to `kmax` fitted, the top power dropped while
+/// its partial F-test is not significant. Returns (order, the reason, PSE per order).
+fn choose_order(
+    sols: &[Solution],
+    design: &Design,
+    kmax: u32,
+    alpha_values: &[f64],
+    n: usize,
+    opt: &FitOptions,
+) -> (u32, String, Vec<(usize, f64)>) {
+    // PSE (Klein & Morelli, eq. 5.92): mean square fit error + sigma_max^2 p / n. For
+    // sigma_max^2 they suggest the data variance about the mean; with several conditions in one
+    // sweep that swamps the alpha terms, so mavid uses the residual variance of the largest
+    // model (which makes PSE a scaled Mallows Cp). The F-tests decide; PSE is shown alongside.
+    let top = &sols[kmax as usize];
+    let s2max = top.rss / (n - design.build(kmax, &[]).len()) as f64;
+    let pse: Vec<(usize, f64)> = (0..=kmax)
+        .map(|k| {
+            let p = design.build(k, &[]).len() as f64;
+            (
+                k as usize,
+                sols[k as usize].rss / n as f64 + s2max * p / n as f64,
+            )
+        })
+        .collect();
+    let pse_best = pse
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |x| x.0);
+    let mut order = kmax;
+    let mut dropped = Vec::new();
+    let mut kept = String::new();
+    while order > 0 {
+        let pb = design.build(order, &[]).len();
+        let (f, p) = f_test(&sols[order as usize - 1], &sols[order as usize], 1, n, pb);
+        if p < opt.level {
+            kept = format!("alpha^{order} is significant (F = {f:.4}, {})", fmt_p(p));
+            break;
+        }
+        dropped.push(format!("alpha^{order} (F = {f:.3}, {})", fmt_p(p)));
+        order -= 1;
+    }
+    let reason = order_reason(
+        order,
+        kmax,
+        alpha_values,
+        n,
+        &dropped,
+        &kept,
+        &pse,
+        pse_best,
+        opt,
+    );
+    (order, reason, pse)
+}
+
+/// Alpha products with the other varying conditions, each kept where its partial F-test is
+/// significant. Returns the kept product columns and the fit with them.
+#[allow(clippy::too_many_arguments)]
+fn alpha_products(
+    model: &Model,
+    design: &Design,
+    order: u32,
+    varying: &[usize],
+    mut current: Solution,
+    n: usize,
+    opt: &FitOptions,
+    notes: &mut Vec<String>,
+) -> (Vec<Col>, Solution) {
+    let mut products: Vec<Col> = Vec::new();
+    if order == 0 {
+        return (products, current);
+    }
+    for &c in varying.iter().filter(|&&c| c != V) {
+        let mut trial = products.clone();
+        trial.push(Col::AlphaTimes(c));
+        let cols = design.build(order, &trial);
+        if n < cols.len() + 2 {
+            continue;
+        }
+        let name = Col::AlphaTimes(c).name();
+        match model.solve(&cols) {
+            Ok(s) => {
+                let (f, p) = f_test(&current, &s, 1, n, cols.len());
+                if p < opt.level {
+                    notes.push(format!("{name} kept (F = {f:.3}, {})", fmt_p(p)));
+                    products = trial;
+                    current = s;
+                } else {
+                    notes.push(format!(
+                        "{name} tried, not significant (F = {f:.3}, {})",
+                        fmt_p(p)
+                    ));
+                }
+            }
+            Err(_) => notes.push(format!(
+                "{name} cannot be separated from the other terms in this data"
+            )),
+        }
+    }
+    (products, current)
+}
+
+/// The `--constrain` bounds that apply to this coefficient's columns (the others said so).
+fn bounds_of(coef: Coef, cols: &[Col], opt: &FitOptions, notes: &mut Vec<String>) -> Vec<Bound> {
+    let mut bounds = Vec::new();
+    for c in opt.constraints.iter().filter(|c| c.coef == coef) {
+        match cols
+            .iter()
+            .position(|col| col.term().as_ref() == Some(&c.term))
+        {
+            Some(index) => bounds.push(Bound {
+                index,
+                upper: c.upper,
+                value: c.value,
+            }),
+            None => notes.push(format!(
+                "constraint {} not applied: the fit has no {} term",
+                c.text, c.term
+            )),
+        }
+    }
+    bounds
+}
+
+/// Lateral coefficients in the symmetric points (beta = de_asy = dr = 0) should be near zero:
+/// their mean square tested against the fit's residual variance `s2` (`dof` degrees).
+fn symmetry_anomaly(coef: Coef, pts: &[&Point], y: &[f64], s2: f64, dof: f64) -> Option<String> {
+    if !matches!(coef, Coef::CY | Coef::Cl | Coef::Cn) {
+        return None;
+    }
+    let n = pts.len();
+    let sym: Vec<f64> = pts
+        .iter()
+        .zip(y)
+        .filter(|(p, _)| p.cond[1] == 0.0 && p.cond[3] == 0.0 && p.cond[4] == 0.0)
+        .map(|(_, y)| *y)
+        .collect();
+    let ns = sym.len();
+    if ns < 3 || s2 <= 0.0 {
+        return None;
+    }
+    let sum_sq: f64 = sym.iter().map(|v| v * v).sum();
+    let f = (sum_sq / ns as f64) / s2;
+    let pval = stats::f_sf(f, ns as f64, dof);
+    if pval >= 1e-3 {
+        return None;
+    }
+    let lo = sym.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = sym.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let rms_y = (sum_sq / ns as f64).sqrt();
+    Some(format!(
+        "{coef} should be near zero where the sweep is symmetric (beta = de_asy = dr = 0, {ns} of the {n} points) but is not: it runs from {lo:.4} to {hi:.4} there (RMS {rms_y:.4}, {:.1} times the residual scatter {:.2e}; F = {f:.1}, {}). Suspect model asymmetry, tunnel alignment or balance calibration (the thesis' Figure 5-10 side force).",
+        rms_y / s2.sqrt(),
+        s2.sqrt(),
+        fmt_p(pval)
+    ))
+}
+
+/// Conditions whose terms rest on fewer than three distinct values.
+fn sparse_conditions(cols: &[Col], pts: &[&Point]) -> Vec<String> {
+    let mut used: Vec<usize> = Vec::new();
+    for c in cols {
+        match c {
+            Col::AlphaPow(_) => used.push(ALPHA),
+            Col::Lin(k) => used.push(*k),
+            Col::AlphaTimes(k) => {
+                used.push(ALPHA);
+                used.push(*k)
+            }
+            Col::One => {}
+        }
+    }
+    used.sort();
+    used.dedup();
+    let mut out = Vec::new();
+    for c in used {
+        let d = distinct(pts.iter().map(|p| p.cond[c]));
+        if d.len() < 3 {
+            let vals: Vec<String> = d.iter().map(|v| cond_value_text(c, *v)).collect();
+            out.push(format!(
+                "the {} terms rest on {} distinct values of {} only ({}): a straight line through two settings cannot show curvature or a bad point (the thesis' beta derivatives came from 0 and 5 deg)",
+                CONDITIONS[c],
+                d.len(),
+                CONDITIONS[c],
+                vals.join(", ")
+            ));
+        }
+    }
+    out
+}
+
+/// Fits one coefficient: the order in alpha by backward F-tests (PSE alongside), significant
+/// alpha products, the `--constrain` bounds, the fit statistics and the anomalies the data
+/// show.
 pub fn fit_coef(data: &SweepData, coef: Coef, opt: &FitOptions) -> Result<CoefFit, FitError> {
     let lserr = |source| FitError::Ls { coef, source };
     let pts: Vec<&Point> = data
@@ -387,155 +646,35 @@ pub fn fit_coef(data: &SweepData, coef: Coef, opt: &FitOptions) -> Result<CoefFi
         }
     }
     let alpha_values = distinct_of(ALPHA);
-    let lin: Vec<Col> = varying.iter().map(|c| Col::Lin(*c)).collect();
-    let build = |k: u32, extra: &[Col]| -> Vec<Col> {
-        let mut v = vec![Col::One];
-        v.extend((1..=k).map(Col::AlphaPow));
-        v.extend(lin.iter().cloned());
-        v.extend(extra.iter().cloned());
-        v
+    let design = Design {
+        lin: varying.iter().map(|c| Col::Lin(*c)).collect(),
     };
     // Highest order the data can carry: distinct alpha values - 1, and two residual dof.
     let mut kmax = opt
         .max_order
         .min(4)
         .min(alpha_values.len().saturating_sub(1)) as u32;
-    while kmax > 0 && n < build(kmax, &[]).len() + 2 {
+    while kmax > 0 && n < design.build(kmax, &[]).len() + 2 {
         kmax -= 1;
     }
-    if n < build(0, &[]).len() + 1 {
+    if n < design.build(0, &[]).len() + 1 {
         return Err(lserr(LsError::TooFewPoints {
             n,
-            p: build(0, &[]).len(),
+            p: design.build(0, &[]).len(),
         }));
     }
     let mut sols = Vec::new();
     for k in 0..=kmax {
-        sols.push(model.solve(&build(k, &[])).map_err(lserr)?);
+        sols.push(model.solve(&design.build(k, &[])).map_err(lserr)?);
     }
-    // PSE (Klein & Morelli, eq. 5.92): mean square fit error + sigma_max^2 p / n. For
-    // sigma_max^2 they suggest the data variance about the mean; with several conditions in one
-    // sweep that swamps the alpha terms, so mavid uses the residual variance of the largest
-    // model (which makes PSE a scaled Mallows Cp). The F-tests decide; PSE is shown alongside.
-    let top = &sols[kmax as usize];
-    let s2max = top.rss / (n - build(kmax, &[]).len()) as f64;
-    let pse: Vec<(usize, f64)> = (0..=kmax)
-        .map(|k| {
-            let p = build(k, &[]).len() as f64;
-            (
-                k as usize,
-                sols[k as usize].rss / n as f64 + s2max * p / n as f64,
-            )
-        })
-        .collect();
-    let pse_best = pse
-        .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0, |x| x.0);
-    // Backward elimination: drop the top power while its partial F-test is not significant.
-    let mut order = kmax;
-    let mut dropped = Vec::new();
-    let mut kept = String::new();
-    while order > 0 {
-        let pb = build(order, &[]).len();
-        let (f, p) = f_test(&sols[order as usize - 1], &sols[order as usize], 1, n, pb);
-        if p < opt.level {
-            kept = format!("alpha^{order} is significant (F = {f:.4}, {})", fmt_p(p));
-            break;
-        }
-        dropped.push(format!("alpha^{order} (F = {f:.3}, {})", fmt_p(p)));
-        order -= 1;
-    }
-    let order_reason = if alpha_values.len() < 2 {
-        format!(
-            "order 0: alpha takes one value ({}) in the {n} points, so no alpha terms",
-            cond_value_text(ALPHA, alpha_values.first().copied().unwrap_or(0.0))
-        )
-    } else {
-        let mut r = format!("order {order} by backward F-tests at level {}: ", opt.level);
-        if !dropped.is_empty() {
-            r.push_str(&format!("dropped {}", dropped.join(", ")));
-            if !kept.is_empty() {
-                r.push_str("; ");
-            }
-        }
-        if !kept.is_empty() {
-            r.push_str(&kept);
-        } else if order == 0 {
-            r.push_str("; no alpha term is significant");
-        }
-        if kmax < opt.max_order.min(4) as u32 {
-            r.push_str(&format!(
-                "; orders above {kmax} not tried ({} distinct alpha values, {n} points)",
-                alpha_values.len()
-            ));
-        }
-        if pse_best as u32 == order {
-            r.push_str(&format!("; PSE agrees (smallest at order {pse_best})"));
-        } else {
-            r.push_str(&format!(
-                "; PSE would choose order {pse_best} (PSE {:.4e} vs {:.4e})",
-                pse[pse_best].1, pse[order as usize].1
-            ));
-        }
-        r
-    };
-    // Alpha products with the other conditions, kept where significant.
-    let mut products: Vec<Col> = Vec::new();
-    let mut current = sols[order as usize].clone();
-    if order >= 1 {
-        for &c in &varying {
-            if c == V {
-                continue;
-            }
-            let mut trial = products.clone();
-            trial.push(Col::AlphaTimes(c));
-            let cols = build(order, &trial);
-            if n < cols.len() + 2 {
-                continue;
-            }
-            match model.solve(&cols) {
-                Ok(s) => {
-                    let (f, p) = f_test(&current, &s, 1, n, cols.len());
-                    let name = Col::AlphaTimes(c).name();
-                    if p < opt.level {
-                        notes.push(format!("{name} kept (F = {f:.3}, {})", fmt_p(p)));
-                        products = trial;
-                        current = s;
-                    } else {
-                        notes.push(format!(
-                            "{name} tried, not significant (F = {f:.3}, {})",
-                            fmt_p(p)
-                        ));
-                    }
-                }
-                Err(_) => notes.push(format!(
-                    "{} cannot be separated from the other terms in this data",
-                    Col::AlphaTimes(c).name()
-                )),
-            }
-        }
-    }
-    let cols = build(order, &products);
+    let (order, order_reason, pse) = choose_order(&sols, &design, kmax, &alpha_values, n, opt);
+    let current = sols[order as usize].clone();
+    let (products, current) = alpha_products(
+        &model, &design, order, &varying, current, n, opt, &mut notes,
+    );
+    let cols = design.build(order, &products);
     let x = model.columns(&cols);
-    // Constraints on this coefficient.
-    let mut bounds = Vec::new();
-    for c in opt.constraints.iter().filter(|c| c.coef == coef) {
-        match cols
-            .iter()
-            .position(|col| col.term().as_ref() == Some(&c.term))
-        {
-            Some(index) => bounds.push(Bound {
-                index,
-                upper: c.upper,
-                value: c.value,
-            }),
-            None => notes.push(format!(
-                "constraint {} not applied: the fit has no {} term",
-                c.text, c.term
-            )),
-        }
-    }
+    let bounds = bounds_of(coef, &cols, opt, &mut notes);
     let sol = if bounds.is_empty() {
         current
     } else {
@@ -567,37 +706,9 @@ pub fn fit_coef(data: &SweepData, coef: Coef, opt: &FitOptions) -> Result<CoefFi
     };
     let rms = (ress / n as f64).sqrt();
     let cond = ls::condition_number(&x);
-    // Anomalies.
     let mut anomalies = Vec::new();
-    // Lateral coefficients in the symmetric points (beta = de_asy = dr = 0) should be near
-    // zero: test their mean square against the fit's residual variance.
-    if matches!(coef, Coef::CY | Coef::Cl | Coef::Cn) {
-        let sym: Vec<f64> = pts
-            .iter()
-            .zip(&model.y)
-            .filter(|(p, _)| p.cond[1] == 0.0 && p.cond[3] == 0.0 && p.cond[4] == 0.0)
-            .map(|(_, y)| *y)
-            .collect();
-        let ns = sym.len();
-        let dof = (n - cols.len()) as f64;
-        let s2 = ress / dof;
-        if ns >= 3 && s2 > 0.0 {
-            let sum_sq: f64 = sym.iter().map(|v| v * v).sum();
-            let f = (sum_sq / ns as f64) / s2;
-            let pval = stats::f_sf(f, ns as f64, dof);
-            if pval < 1e-3 {
-                let lo = sym.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = sym.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                let rms_y = (sum_sq / ns as f64).sqrt();
-                anomalies.push(format!(
-                    "{coef} should be near zero where the sweep is symmetric (beta = de_asy = dr = 0, {ns} of the {n} points) but is not: it runs from {lo:.4} to {hi:.4} there (RMS {rms_y:.4}, {:.1} times the residual scatter {:.2e}; F = {f:.1}, {}). Suspect model asymmetry, tunnel alignment or balance calibration (the thesis' Figure 5-10 side force).",
-                    rms_y / s2.sqrt(),
-                    s2.sqrt(),
-                    fmt_p(pval)
-                ));
-            }
-        }
-    }
+    let dof = (n - cols.len()) as f64;
+    anomalies.extend(symmetry_anomaly(coef, &pts, &model.y, ress / dof, dof));
     if let Some((runs, expected, z)) = stats::runs_test(&sol.resid) {
         let p = stats::normal_two_sided(z);
         if p < 0.01 {
@@ -607,33 +718,7 @@ pub fn fit_coef(data: &SweepData, coef: Coef, opt: &FitOptions) -> Result<CoefFi
             ));
         }
     }
-    let mut used: Vec<usize> = Vec::new();
-    for c in &cols {
-        match c {
-            Col::AlphaPow(_) => used.push(ALPHA),
-            Col::Lin(k) => used.push(*k),
-            Col::AlphaTimes(k) => {
-                used.push(ALPHA);
-                used.push(*k)
-            }
-            Col::One => {}
-        }
-    }
-    used.sort();
-    used.dedup();
-    for c in used {
-        let d = distinct_of(c);
-        if d.len() < 3 {
-            let vals: Vec<String> = d.iter().map(|v| cond_value_text(c, *v)).collect();
-            anomalies.push(format!(
-                "the {} terms rest on {} distinct values of {} only ({}): a straight line through two settings cannot show curvature or a bad point (the thesis' beta derivatives came from 0 and 5 deg)",
-                CONDITIONS[c],
-                d.len(),
-                CONDITIONS[c],
-                vals.join(", ")
-            ));
-        }
-    }
+    anomalies.extend(sparse_conditions(&cols, &pts));
     if varying.contains(&V) {
         notes.push(
             "V varies: its term (per m/s) is reported but is not a regressor of the aircraft model (conventions.md)".into(),

@@ -18,8 +18,11 @@ use crate::model::{Aircraft, Coef, Monomial};
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 
+/// Number of outputs output error fits.
+pub const NOUT: usize = 11;
+
 /// Output channels compared, in this order.
-pub const OUTPUTS: [&str; 11] = [
+pub const OUTPUTS: [&str; NOUT] = [
     "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "ax", "ay", "az",
 ];
 
@@ -66,7 +69,7 @@ struct LogData {
     /// mean over the substep of the rebuilt surface motion (through the actuators if asked).
     surfaces: Vec<crate::dynamics::Surfaces>,
     /// Measured outputs, OUTPUTS order, per sample.
-    z: Vec<[f64; 11]>,
+    z: Vec<[f64; NOUT]>,
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -98,6 +101,139 @@ pub enum OeError {
 
 /// The parameters: which (coef, term) values are estimated.
 pub type ParamSet = Vec<(Coef, Monomial)>;
+
+/// One sample of the outputs, in [`OUTPUTS`] order.
+type Outputs = [f64; NOUT];
+
+/// Per-output mean squares of the residuals (floored at 1e-12): the maximum-likelihood
+/// weights.
+fn variances(r: &[Outputs]) -> Outputs {
+    std::array::from_fn(|k| {
+        (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / r.len() as f64).max(1e-12)
+    })
+}
+
+/// 1/2 sum of the residuals squared over their weights.
+fn weighted_cost(r: &[Outputs], w: &Outputs) -> f64 {
+    0.5 * r
+        .iter()
+        .map(|v| (0..NOUT).map(|k| v[k] * v[k] / w[k]).sum::<f64>())
+        .sum::<f64>()
+}
+
+/// The maximum-likelihood cost N/2 sum(ln w_k) of `n` samples.
+fn ml_cost(w: &Outputs, n: usize) -> f64 {
+    0.5 * n as f64 * w.iter().map(|v| v.ln()).sum::<f64>()
+}
+
+/// Output sensitivities dy/dtheta by forward differences (step 1e-3 |theta_j|, at least
+/// 1e-5), one parameter per task in parallel.
+fn sensitivities(
+    theta: &[f64],
+    y: &[Outputs],
+    run: &(dyn Fn(&[f64]) -> Vec<Outputs> + Sync),
+) -> Vec<Vec<Outputs>> {
+    let steps: Vec<f64> = theta.iter().map(|v| 1e-3 * v.abs().max(0.01)).collect();
+    (0..theta.len())
+        .into_par_iter()
+        .map(|j| {
+            let mut th = theta.to_vec();
+            th[j] += steps[j];
+            let yj = run(&th);
+            yj.iter()
+                .zip(y)
+                .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / steps[j]))
+                .collect()
+        })
+        .collect()
+}
+
+/// The information matrix and the gradient of the weighted cost (priors added), from the
+/// sensitivities and the residuals.
+fn normal_equations(
+    sens: &[Vec<Outputs>],
+    r: &[Outputs],
+    w: &Outputs,
+    prior: &[(usize, f64, f64)],
+    theta: &[f64],
+) -> (DMatrix<f64>, DVector<f64>) {
+    let np = sens.len();
+    let mut m = DMatrix::<f64>::zeros(np, np);
+    let mut g = DVector::<f64>::zeros(np);
+    for (i, ri) in r.iter().enumerate() {
+        for a in 0..np {
+            let sa = &sens[a][i];
+            g[a] += (0..NOUT).map(|k| sa[k] * ri[k] / w[k]).sum::<f64>();
+            for b in a..np {
+                let sb = &sens[b][i];
+                m[(a, b)] += (0..NOUT).map(|k| sa[k] * sb[k] / w[k]).sum::<f64>();
+            }
+        }
+    }
+    for a in 0..np {
+        for b in 0..a {
+            m[(a, b)] = m[(b, a)];
+        }
+    }
+    for &(i, v, sg) in prior {
+        m[(i, i)] += 1.0 / (sg * sg);
+        g[i] += (v - theta[i]) / (sg * sg);
+    }
+    (m, g)
+}
+
+/// Parameter sigmas and correlation. The Cramer-Rao form M^-1 assumes white residuals; here
+/// they are coloured (model error, segment starts), so the sandwich M^-1 (sum_b g_b g_b^T)
+/// M^-1 is used, with g_b the score of block b of BLOCK consecutive samples (batch means): it
+/// holds for any residual correlation shorter than a block. The larger of the two is
+/// reported.
+fn sandwich(
+    info: &DMatrix<f64>,
+    sens: &[Vec<Outputs>],
+    r: &[Outputs],
+    w: &Outputs,
+    segments: &[Segment],
+    prior: &[(usize, f64, f64)],
+) -> (Vec<f64>, DMatrix<f64>) {
+    let np = info.nrows();
+    let minv = info
+        .clone()
+        .try_inverse()
+        .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
+    let mut meat = DMatrix::<f64>::zeros(np, np);
+    let mut base = 0;
+    for sgm in segments {
+        let len = sgm.i1 - sgm.i0;
+        let mut start = 0;
+        while start < len {
+            let end = (start + BLOCK).min(len);
+            let mut g = DVector::<f64>::zeros(np);
+            for ii in base + start..base + end {
+                for a in 0..np {
+                    g[a] += (0..NOUT)
+                        .map(|k| sens[a][ii][k] * r[ii][k] / w[k])
+                        .sum::<f64>();
+                }
+            }
+            meat += &g * g.transpose();
+            start = end;
+        }
+        base += len;
+    }
+    for &(i, _, sg) in prior {
+        meat[(i, i)] += 1.0 / (sg * sg);
+    }
+    let cov = if sens.is_empty() {
+        minv.clone()
+    } else {
+        &minv * meat * &minv
+    };
+    let sig: Vec<f64> = (0..np)
+        .map(|i| cov[(i, i)].max(minv[(i, i)]).max(0.0).sqrt())
+        .collect();
+    let correlation = DMatrix::from_fn(np, np, |a, b| cov[(a, b)] / (sig[a] * sig[b]));
+    (sig, correlation)
+}
 
 /// `priors` (wind tunnel, Tornado, an earlier model) enter the cost as 1/2 ((theta - theta0) /
 /// sigma)^2 per parameter: a maximum a-posteriori estimate, which is how the shape of a
@@ -136,80 +272,34 @@ pub fn output_error(
         .map(|(c, m)| start.term(*c, m).map(|t| t.value).unwrap_or(0.0))
         .collect();
     let nobs: usize = segments.iter().map(|s| s.i1 - s.i0).sum();
-    let run = |th: &[f64]| -> Vec<[f64; 11]> {
+    let run = |th: &[f64]| -> Vec<Outputs> {
         let ac = with_params(start, params, th);
         simulate_all(&ac, &data, &segments, cfg)
     };
     let mut y = run(&theta);
-    let measured: Vec<[f64; 11]> = segments
+    let measured: Vec<Outputs> = segments
         .iter()
         .flat_map(|s| (s.i0 + 1..=s.i1).map(move |i| (s.log, i)))
         .map(|(l, i)| data[l].z[i])
         .collect();
-    let resid = |y: &[[f64; 11]]| -> Vec<[f64; 11]> {
+    let resid = |y: &[Outputs]| -> Vec<Outputs> {
         y.iter()
             .zip(&measured)
             .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
             .collect()
     };
-    let variances = |r: &[[f64; 11]]| -> [f64; 11] {
-        std::array::from_fn(|k| {
-            (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / r.len() as f64).max(1e-12)
-        })
-    };
-    let cost = |r: &[[f64; 11]], w: &[f64; 11]| -> f64 {
-        0.5 * r
-            .iter()
-            .map(|v| (0..11).map(|k| v[k] * v[k] / w[k]).sum::<f64>())
-            .sum::<f64>()
-    };
     let mut r = resid(&y);
     let mut w = variances(&r);
-    let mut j_cost = cost(&r, &w);
-    let ml_cost = |w: &[f64; 11], n: usize| 0.5 * n as f64 * w.iter().map(|v| v.ln()).sum::<f64>();
+    let mut j_cost = weighted_cost(&r, &w);
     let mut costs = vec![ml_cost(&w, nobs)];
     let mut lambda = 1e-3;
     let mut info = DMatrix::<f64>::identity(np, np);
-    let mut last_sens: Vec<Vec<[f64; 11]>> = Vec::new();
+    let mut last_sens: Vec<Vec<Outputs>> = Vec::new();
     let mut iterations = 0;
     for _ in 0..cfg.max_iterations {
         iterations += 1;
-        // Sensitivities dy/dtheta by forward differences.
-        let steps: Vec<f64> = theta.iter().map(|v| 1e-3 * v.abs().max(0.01)).collect();
-        let cols: Vec<Vec<[f64; 11]>> = (0..np)
-            .into_par_iter()
-            .map(|j| {
-                let mut th = theta.clone();
-                th[j] += steps[j];
-                let yj = run(&th);
-                yj.iter()
-                    .zip(&y)
-                    .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / steps[j]))
-                    .collect()
-            })
-            .collect();
-        // Normal equations with weights 1/w_k.
-        let mut m = DMatrix::<f64>::zeros(np, np);
-        let mut g = DVector::<f64>::zeros(np);
-        for i in 0..nobs {
-            for a in 0..np {
-                let sa = &cols[a][i];
-                g[a] += (0..11).map(|k| sa[k] * r[i][k] / w[k]).sum::<f64>();
-                for b in a..np {
-                    let sb = &cols[b][i];
-                    m[(a, b)] += (0..11).map(|k| sa[k] * sb[k] / w[k]).sum::<f64>();
-                }
-            }
-        }
-        for a in 0..np {
-            for b in 0..a {
-                m[(a, b)] = m[(b, a)];
-            }
-        }
-        for &(i, v, sg) in &prior {
-            m[(i, i)] += 1.0 / (sg * sg);
-            g[i] += (v - theta[i]) / (sg * sg);
-        }
+        let cols = sensitivities(&theta, &y, &run);
+        let (m, g) = normal_equations(&cols, &r, &w, &prior, &theta);
         info = m.clone();
         last_sens = cols;
         // Levenberg-Marquardt: try steps with decreasing damping until the cost falls.
@@ -227,7 +317,7 @@ pub fn output_error(
             let trial: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
             let yt = run(&trial);
             let rt = resid(&yt);
-            let ct = cost(&rt, &w) + prior_cost(&trial);
+            let ct = weighted_cost(&rt, &w) + prior_cost(&trial);
             let j_now = j_cost + prior_cost(&theta);
             if ct.is_finite() && ct < j_now {
                 decrease = (j_now - ct) / j_now;
@@ -241,55 +331,16 @@ pub fn output_error(
             lambda *= 10.0;
         }
         // Re-weight with the new residual variances (after which the weighted cost is always
-        // N * 11 / 2: progress is judged before re-weighting, and the maximum-likelihood cost
-        // N/2 sum(ln w_k) is what is recorded).
+        // N * NOUT / 2: progress is judged before re-weighting, and the maximum-likelihood
+        // cost N/2 sum(ln w_k) is what is recorded).
         w = variances(&r);
-        j_cost = cost(&r, &w);
+        j_cost = weighted_cost(&r, &w);
         costs.push(ml_cost(&w, nobs));
         if !improved || decrease < cfg.tolerance {
             break;
         }
     }
-    // Parameter covariance. The Cramer-Rao form M^-1 assumes white residuals; here they are
-    // coloured (model error, segment starts), so the sandwich M^-1 (sum_b g_b g_b^T) M^-1 is
-    // used, with g_b the score of block b of BLOCK consecutive samples (batch means): it holds
-    // for any residual correlation shorter than a block. The larger of the two is reported.
-    let minv = info
-        .clone()
-        .try_inverse()
-        .unwrap_or_else(|| DMatrix::from_element(np, np, f64::NAN));
-    let mut meat = DMatrix::<f64>::zeros(np, np);
-    let mut base = 0;
-    for sgm in &segments {
-        let len = sgm.i1 - sgm.i0;
-        let mut start = 0;
-        while start < len {
-            let end = (start + BLOCK).min(len);
-            let mut g = DVector::<f64>::zeros(np);
-            for ii in base + start..base + end {
-                for a in 0..np {
-                    g[a] += (0..11)
-                        .map(|k| last_sens[a][ii][k] * r[ii][k] / w[k])
-                        .sum::<f64>();
-                }
-            }
-            meat += &g * g.transpose();
-            start = end;
-        }
-        base += len;
-    }
-    for &(i, _, sg) in &prior {
-        meat[(i, i)] += 1.0 / (sg * sg);
-    }
-    let cov = if last_sens.is_empty() {
-        minv.clone()
-    } else {
-        &minv * meat * &minv
-    };
-    let sig: Vec<f64> = (0..np)
-        .map(|i| cov[(i, i)].max(minv[(i, i)]).max(0.0).sqrt())
-        .collect();
-    let correlation = DMatrix::from_fn(np, np, |a, b| cov[(a, b)] / (sig[a] * sig[b]));
+    let (sig, correlation) = sandwich(&info, &last_sens, &r, &w, &segments, &prior);
     let estimates = params
         .iter()
         .zip(theta.iter().zip(&sig))
@@ -398,7 +449,7 @@ fn build(
             ControlSchedule::from_table(&log.table).map_err(|e| OeError::Data(e.to_string()))?;
         schedule.between = cfg.input.between;
         let surfaces = substep_surfaces(actuators, &mut schedule, t[0], dt, n, cfg);
-        let z: Vec<[f64; 11]> = (0..n)
+        let z: Vec<[f64; NOUT]> = (0..n)
             .map(|i| std::array::from_fn(|k| log.col(OUTPUTS[k])[i]))
             .collect();
         // Smoothed states for the segment starts.
@@ -455,7 +506,7 @@ fn simulate_all(
     data: &[LogData],
     segments: &[Segment],
     cfg: &OeConfig,
-) -> Vec<[f64; 11]> {
+) -> Vec<[f64; NOUT]> {
     let plant = Plant::new(ac, cfg.atmosphere);
     let air = Air::default();
     let mut out = Vec::with_capacity(segments.iter().map(|s| s.i1 - s.i0).sum());

@@ -170,58 +170,40 @@ pub fn read(
     convert(&raw, &file, controls, control_unit)
 }
 
-pub fn convert(
+/// Adds one derivative to `set`.
+fn push(set: &mut DerivativeSet, coef: Coef, term: Monomial, value: f64, field: String) {
+    set.derivatives.push(Derivative {
+        coef,
+        term,
+        value,
+        field,
+    });
+}
+
+/// A first-degree term of one regressor.
+fn single(r: Regressor) -> Monomial {
+    Monomial::of(&[(r, 1)])
+}
+
+/// Stability-axis name of each mavid coefficient that AVL gives directly.
+const STABILITY: [(Coef, &str); 4] = [
+    (Coef::CL, "CL"),
+    (Coef::CD, "CD"),
+    (Coef::CY, "CY"),
+    (Coef::Cm, "Cm"),
+];
+
+/// The derivative variables: alpha and beta, then every control the manifest maps, as
+/// (AVL suffix, mavid term, scale to per radian of the mavid regressor); and the controls no
+/// map names.
+fn variables(
     raw: &AvlRaw,
-    file: &str,
     controls: &[ControlMap],
     control_unit: AngleUnit,
-) -> Result<DerivativeSet, AvlError> {
-    let need = |k: &str| {
-        raw.get(k).ok_or_else(|| AvlError::Missing {
-            file: file.to_string(),
-            field: k.to_string(),
-        })
-    };
-    let alpha = need("Alpha")?.to_radians();
-    let beta = need("Beta")?.to_radians();
-    need("CLa")?;
-    let (ca, sa) = (alpha.cos(), alpha.sin());
-    let mut set = DerivativeSet {
-        file: file.to_string(),
-        reference: Reference {
-            s: raw.get("Sref"),
-            b: raw.get("Bref"),
-            c: raw.get("Cref"),
-            point: match (raw.get("Xref"), raw.get("Yref"), raw.get("Zref")) {
-                (Some(x), Some(y), Some(z)) => Some([x, y, z]),
-                _ => None,
-            },
-            alpha,
-            beta,
-            v: None,
-        },
-        ..Default::default()
-    };
-    let add = |set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: String| {
-        set.derivatives.push(Derivative {
-            coef,
-            term,
-            value: v,
-            field,
-        });
-    };
-    let m = |r: Regressor| Monomial::of(&[(r, 1)]);
-    // Stability-axis name of each mavid coefficient.
-    let stab = [
-        (Coef::CL, "CL"),
-        (Coef::CD, "CD"),
-        (Coef::CY, "CY"),
-        (Coef::Cm, "Cm"),
-    ];
-    // Variables: alpha, beta and controls rotate nothing; rates rotate.
+) -> (Vec<(String, Monomial, f64)>, Vec<String>) {
     let mut vars: Vec<(String, Monomial, f64)> = vec![
-        ("a".into(), m(Regressor::Alpha), 1.0),
-        ("b".into(), m(Regressor::Beta), 1.0),
+        ("a".into(), single(Regressor::Alpha), 1.0),
+        ("b".into(), single(Regressor::Beta), 1.0),
     ];
     let mut unmapped = Vec::new();
     let ncontrols = raw
@@ -242,77 +224,76 @@ pub fn convert(
             format!("d{k}")
         };
         match map {
-            Some(c) => vars.push((suffix, m(c.to), c.sign * control_unit.to_per_rad())),
+            Some(c) => vars.push((suffix, single(c.to), c.sign * control_unit.to_per_rad())),
             None => unmapped.push(format!("{suffix} ({name})")),
         }
     }
-    for (suf, term, scale) in &vars {
-        for (coef, nm) in stab {
+    (vars, unmapped)
+}
+
+/// Angle and control derivatives; Cl', Cn' rotated from stability to body axes (angles and
+/// controls rotate nothing else).
+fn variable_derivatives(
+    raw: &AvlRaw,
+    vars: &[(String, Monomial, f64)],
+    (ca, sa): (f64, f64),
+    set: &mut DerivativeSet,
+) {
+    for (suf, term, scale) in vars {
+        for (coef, nm) in STABILITY {
             if let Some(v) = raw.get(&format!("{nm}{suf}")) {
-                add(
-                    &mut set,
-                    coef,
-                    term.clone(),
-                    v * scale,
-                    format!("{nm}{suf}"),
-                );
+                push(set, coef, term.clone(), v * scale, format!("{nm}{suf}"));
             }
         }
         if let (Some(l), Some(n)) = (raw.get(&format!("Cl{suf}")), raw.get(&format!("Cn{suf}"))) {
-            add(
-                &mut set,
+            let field = format!("Cl'{suf}, Cn'{suf} rotated to body axes");
+            push(
+                set,
                 Coef::Cl,
                 term.clone(),
                 scale * (ca * l - sa * n),
-                format!("Cl'{suf}, Cn'{suf} rotated to body axes"),
+                field.clone(),
             );
-            add(
-                &mut set,
+            push(
+                set,
                 Coef::Cn,
                 term.clone(),
                 scale * (sa * l + ca * n),
-                format!("Cl'{suf}, Cn'{suf} rotated to body axes"),
+                field,
             );
         }
     }
-    // Rates: q' = q; p', r' rotate.
-    for (coef, nm) in stab {
+}
+
+/// Rate derivatives: q' = q; p' and r' rotate, and Clp..Cnr as D_body = R M R^T.
+fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet) {
+    for (coef, nm) in STABILITY {
         if let Some(v) = raw.get(&format!("{nm}q")) {
-            add(&mut set, coef, m(Regressor::QHat), v, format!("{nm}q"));
+            push(set, coef, single(Regressor::QHat), v, format!("{nm}q"));
         }
     }
     if let (Some(lq), Some(nq)) = (raw.get("Clq"), raw.get("Cnq")) {
-        add(
-            &mut set,
+        let f = "Clq, Cnq rotated".to_string();
+        push(
+            set,
             Coef::Cl,
-            m(Regressor::QHat),
+            single(Regressor::QHat),
             ca * lq - sa * nq,
-            "Clq, Cnq rotated".into(),
+            f.clone(),
         );
-        add(
-            &mut set,
-            Coef::Cn,
-            m(Regressor::QHat),
-            sa * lq + ca * nq,
-            "Clq, Cnq rotated".into(),
-        );
+        push(set, Coef::Cn, single(Regressor::QHat), sa * lq + ca * nq, f);
     }
-    for (coef, nm) in stab {
+    for (coef, nm) in STABILITY {
         if let (Some(p), Some(r)) = (raw.get(&format!("{nm}p")), raw.get(&format!("{nm}r"))) {
-            add(
-                &mut set,
+            let f = format!("{nm}p, {nm}r rotated");
+            push(
+                set,
                 coef,
-                m(Regressor::PHat),
+                single(Regressor::PHat),
                 ca * p - sa * r,
-                format!("{nm}p, {nm}r rotated"),
+                f.clone(),
             );
-            add(
-                &mut set,
-                coef,
-                m(Regressor::RHat),
-                sa * p + ca * r,
-                format!("{nm}p, {nm}r rotated"),
-            );
+            push(set, coef, single(Regressor::RHat), sa * p + ca * r, f);
         }
     }
     if let (Some(lp), Some(lr), Some(np), Some(nr)) = (
@@ -337,12 +318,17 @@ pub fn convert(
             }
         }
         let f = "Clp, Clr, Cnp, Cnr rotated to body axes".to_string();
-        add(&mut set, Coef::Cl, m(Regressor::PHat), d[0][0], f.clone());
-        add(&mut set, Coef::Cl, m(Regressor::RHat), d[0][1], f.clone());
-        add(&mut set, Coef::Cn, m(Regressor::PHat), d[1][0], f.clone());
-        add(&mut set, Coef::Cn, m(Regressor::RHat), d[1][1], f);
+        push(set, Coef::Cl, single(Regressor::PHat), d[0][0], f.clone());
+        push(set, Coef::Cl, single(Regressor::RHat), d[0][1], f.clone());
+        push(set, Coef::Cn, single(Regressor::PHat), d[1][0], f.clone());
+        push(set, Coef::Cn, single(Regressor::RHat), d[1][1], f);
     }
-    // Totals at the run state -> constant terms (C0 = C - C_alpha alpha - C_beta beta).
+}
+
+/// Totals at the run state turned into constant terms (C0 = C - C_alpha alpha - C_beta beta);
+/// Cl'tot and Cn'tot rotated to body axes.
+fn constant_terms(raw: &AvlRaw, alpha: f64, beta: f64, set: &mut DerivativeSet) {
+    let (ca, sa) = (alpha.cos(), alpha.sin());
     let tot = |k: &str| raw.get(k);
     let lt = tot("Cl'tot").or(tot("Cltot"));
     let nt = tot("Cn'tot").or(tot("Cntot"));
@@ -367,16 +353,57 @@ pub fn convert(
         totals.push((Coef::Cn, n));
     }
     for (coef, v) in totals {
-        let s = |r: Regressor| set.get(coef, &m(r)).map_or(0.0, |d| d.value);
+        let s = |r: Regressor| set.get(coef, &single(r)).map_or(0.0, |d| d.value);
         let c0 = v - s(Regressor::Alpha) * alpha - s(Regressor::Beta) * beta;
-        add(
-            &mut set,
+        push(
+            set,
             coef,
             Monomial::constant(),
             c0,
             format!("{coef}tot at the run state minus the alpha and beta terms"),
         );
     }
+}
+
+/// The derivatives of a parsed AVL output in mavid's terms: stability-axis values rotated to
+/// body axes at the run alpha, controls mapped by the manifest and scaled to per radian,
+/// constant terms from the totals.
+pub fn convert(
+    raw: &AvlRaw,
+    file: &str,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, AvlError> {
+    let need = |k: &str| {
+        raw.get(k).ok_or_else(|| AvlError::Missing {
+            file: file.to_string(),
+            field: k.to_string(),
+        })
+    };
+    let alpha = need("Alpha")?.to_radians();
+    let beta = need("Beta")?.to_radians();
+    need("CLa")?;
+    let rot = (alpha.cos(), alpha.sin());
+    let mut set = DerivativeSet {
+        file: file.to_string(),
+        reference: Reference {
+            s: raw.get("Sref"),
+            b: raw.get("Bref"),
+            c: raw.get("Cref"),
+            point: match (raw.get("Xref"), raw.get("Yref"), raw.get("Zref")) {
+                (Some(x), Some(y), Some(z)) => Some([x, y, z]),
+                _ => None,
+            },
+            alpha,
+            beta,
+            v: None,
+        },
+        ..Default::default()
+    };
+    let (vars, unmapped) = variables(raw, controls, control_unit);
+    variable_derivatives(raw, &vars, rot, &mut set);
+    rate_derivatives(raw, rot, &mut set);
+    constant_terms(raw, alpha, beta, &mut set);
     if !unmapped.is_empty() {
         set.notes.push(format!(
             "AVL control(s) {} not mapped to de_sym/de_asy/dr by the manifest: ignored",

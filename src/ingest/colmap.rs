@@ -497,27 +497,29 @@ impl ColumnMap {
         }
     }
 
-    /// Translates a raw CSV table (read with [`Table::read_csv_raw`]) into a flight log.
-    pub fn apply(&self, raw: &Table) -> Result<FlightLog, MapError> {
-        let csv = raw.path.display().to_string();
-        let col = |channel: &str, column: &str| -> Result<&[f64], MapError> {
-            raw.get(column).ok_or_else(|| MapError::NoColumn {
-                map: self.name(),
-                channel: channel.to_string(),
-                column: column.to_string(),
-                csv: csv.clone(),
-                present: raw.names().to_vec(),
-            })
-        };
-        let n = raw.len();
-        let mut warnings = Vec::new();
-        let mut out: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    /// Column `column` of `raw`, for `channel` (an error naming both when absent).
+    fn column<'t>(
+        &self,
+        raw: &'t Table,
+        channel: &str,
+        column: &str,
+    ) -> Result<&'t [f64], MapError> {
+        raw.get(column).ok_or_else(|| MapError::NoColumn {
+            map: self.name(),
+            channel: channel.to_string(),
+            column: column.to_string(),
+            csv: raw.path.display().to_string(),
+            present: raw.names().to_vec(),
+        })
+    }
 
-        // Time.
+    /// t in seconds: unit, offset, and optionally zeroed at the first sample.
+    fn time_column(&self, raw: &Table) -> Result<Vec<f64>, MapError> {
         let tf =
             time_factor(self.time.unit.as_deref()).map_err(|r| self.field_err("t", "unit", r))?;
         let toff = self.time.offset.unwrap_or(0.0);
-        let mut t: Vec<f64> = col("t", &self.time.column)?
+        let mut t: Vec<f64> = self
+            .column(raw, "t", &self.time.column)?
             .iter()
             .map(|x| x * tf + toff)
             .collect();
@@ -526,14 +528,27 @@ impl ColumnMap {
                 t.iter_mut().for_each(|x| *x -= t0);
             }
         }
-        out.insert("t".into(), t);
+        Ok(t)
+    }
 
-        // Plain channels.
+    /// The `[channels]` converted to SI (constants said so), de_sym/de_asy turned into de_l,
+    /// de_r.
+    fn plain_channels(
+        &self,
+        raw: &Table,
+        out: &mut BTreeMap<String, Vec<f64>>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(), MapError> {
+        let n = raw.len();
         let mut constants = Vec::new();
         for (name, spec) in &self.channels {
             let c = self.conversion(name, spec)?;
             let v: Vec<f64> = match (&spec.column, spec.constant) {
-                (Some(column), _) => col(name, column)?.iter().map(|&x| c.apply(x)).collect(),
+                (Some(column), _) => self
+                    .column(raw, name, column)?
+                    .iter()
+                    .map(|&x| c.apply(x))
+                    .collect(),
                 (None, Some(k)) => {
                     constants.push(format!("{name} = {k}"));
                     vec![k; n]
@@ -549,8 +564,6 @@ impl ColumnMap {
                 constants.join(", ")
             ));
         }
-
-        // Elevators from symmetric/asymmetric deflections.
         if let (Some(s), Some(a)) = (out.remove("de_sym"), out.remove("de_asy")) {
             out.insert(
                 "de_l".into(),
@@ -561,144 +574,179 @@ impl ColumnMap {
                 s.iter().zip(&a).map(|(s, a)| s - a).collect(),
             );
         }
+        Ok(())
+    }
 
-        // Attitude from a quaternion.
-        if let Some(qs) = &self.quaternion {
-            let cols: Vec<&[f64]> = qs
-                .columns
-                .iter()
-                .map(|c| col("quaternion", c))
-                .collect::<Result<_, _>>()?;
-            let xyzw = qs.order.as_deref() == Some("xyzw");
-            let (mut phi, mut theta, mut psi) = (
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-            );
-            #[allow(clippy::needless_range_loop)]
-            for i in 0..n {
-                let q = if xyzw {
-                    [cols[3][i], cols[0][i], cols[1][i], cols[2][i]]
-                } else {
-                    [cols[0][i], cols[1][i], cols[2][i], cols[3][i]]
-                };
-                let (f, t, p) = quat_to_euler(q);
-                phi.push(f);
-                theta.push(t);
-                psi.push(p);
-            }
-            out.insert("phi".into(), phi);
-            out.insert("theta".into(), theta);
-            out.insert("psi".into(), psi);
-        }
-
-        // Body velocity from a velocity section.
-        if let Some(vs) = &self.velocity {
-            let f = unit_factor(Kind::Speed, vs.unit.as_deref().unwrap_or("m/s"))
-                .map_err(|_| self.field_err("velocity", "unit", "not a speed unit"))?;
-            let cols: Vec<&[f64]> = vs
-                .columns
-                .iter()
-                .map(|c| col("velocity", c))
-                .collect::<Result<_, _>>()?;
-            let wind = vs.wind.unwrap_or([0.0; 3]);
-            let mut uvw = [
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-            ];
-            if vs.frame == "ned" {
-                let att: Vec<&Vec<f64>> = ["phi", "theta", "psi"]
-                    .iter()
-                    .map(|a| {
-                        out.get(*a).ok_or_else(|| {
-                            self.field_err(
-                                "velocity",
-                                "frame",
-                                format!("an earth-frame (ned) velocity needs the attitude, but {a} is not mapped (give [channels.{a}] or [quaternion])"),
-                            )
-                        })
-                    })
-                    .collect::<Result<_, _>>()?;
-                for i in 0..n {
-                    let v = [
-                        cols[0][i] * f - wind[0],
-                        cols[1][i] * f - wind[1],
-                        cols[2][i] * f - wind[2],
-                    ];
-                    let b = ned_to_body(v, att[0][i], att[1][i], att[2][i]);
-                    for k in 0..3 {
-                        uvw[k].push(b[k]);
-                    }
-                }
+    /// phi, theta, psi from the `[quaternion]` columns.
+    fn attitude(&self, raw: &Table, qs: &QuaternionSpec) -> Result<[Vec<f64>; 3], MapError> {
+        let n = raw.len();
+        let cols: Vec<&[f64]> = qs
+            .columns
+            .iter()
+            .map(|c| self.column(raw, "quaternion", c))
+            .collect::<Result<_, _>>()?;
+        let xyzw = qs.order.as_deref() == Some("xyzw");
+        let mut e = [
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        ];
+        #[allow(clippy::needless_range_loop)]
+        for i in 0..n {
+            let q = if xyzw {
+                [cols[3][i], cols[0][i], cols[1][i], cols[2][i]]
             } else {
-                for (k, c) in uvw.iter_mut().enumerate() {
-                    c.extend(cols[k].iter().map(|x| x * f));
-                }
-            }
-            for (k, name) in ["u", "v", "w"].iter().enumerate() {
-                if out.contains_key(*name) {
-                    return Err(self.field_err(
-                        name,
-                        "column",
-                        "given both as a channel and by [velocity]; keep one",
-                    ));
-                }
-                out.insert(name.to_string(), std::mem::take(&mut uvw[k]));
-            }
-            let air = if vs.wind.is_some() {
-                format!("minus the constant wind {:?} m/s (NED)", wind)
-            } else {
-                "assuming still air (no wind)".to_string()
+                [cols[0][i], cols[1][i], cols[2][i], cols[3][i]]
             };
-            warnings.push(format!(
-                "{}: u, v, w are the {} velocity ({}){} {air}",
-                self.name(),
-                vs.frame.to_uppercase(),
-                vs.columns.join(", "),
-                if vs.frame == "ned" {
-                    " rotated into body axes,"
-                } else {
-                    ","
-                }
-            ));
+            let (f, t, p) = quat_to_euler(q);
+            e[0].push(f);
+            e[1].push(t);
+            e[2].push(p);
         }
+        Ok(e)
+    }
 
-        // V, alpha, beta from body velocities where not mapped.
+    /// u, v, w from the `[velocity]` section: body-frame columns as they are, earth-frame
+    /// ones minus the constant wind and rotated with the attitude (said so).
+    fn body_velocity(
+        &self,
+        raw: &Table,
+        vs: &VelocitySpec,
+        out: &mut BTreeMap<String, Vec<f64>>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(), MapError> {
+        let n = raw.len();
+        let f = unit_factor(Kind::Speed, vs.unit.as_deref().unwrap_or("m/s"))
+            .map_err(|_| self.field_err("velocity", "unit", "not a speed unit"))?;
+        let cols: Vec<&[f64]> = vs
+            .columns
+            .iter()
+            .map(|c| self.column(raw, "velocity", c))
+            .collect::<Result<_, _>>()?;
+        let wind = vs.wind.unwrap_or([0.0; 3]);
+        let mut uvw = [
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        ];
+        if vs.frame == "ned" {
+            let att: Vec<&Vec<f64>> = ["phi", "theta", "psi"]
+                .iter()
+                .map(|a| {
+                    out.get(*a).ok_or_else(|| {
+                        self.field_err(
+                            "velocity",
+                            "frame",
+                            format!("an earth-frame (ned) velocity needs the attitude, but {a} is not mapped (give [channels.{a}] or [quaternion])"),
+                        )
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            for i in 0..n {
+                let v = [
+                    cols[0][i] * f - wind[0],
+                    cols[1][i] * f - wind[1],
+                    cols[2][i] * f - wind[2],
+                ];
+                let b = ned_to_body(v, att[0][i], att[1][i], att[2][i]);
+                for k in 0..3 {
+                    uvw[k].push(b[k]);
+                }
+            }
+        } else {
+            for (k, c) in uvw.iter_mut().enumerate() {
+                c.extend(cols[k].iter().map(|x| x * f));
+            }
+        }
+        for (k, name) in ["u", "v", "w"].iter().enumerate() {
+            if out.contains_key(*name) {
+                return Err(self.field_err(
+                    name,
+                    "column",
+                    "given both as a channel and by [velocity]; keep one",
+                ));
+            }
+            out.insert(name.to_string(), std::mem::take(&mut uvw[k]));
+        }
+        let air = if vs.wind.is_some() {
+            format!("minus the constant wind {:?} m/s (NED)", wind)
+        } else {
+            "assuming still air (no wind)".to_string()
+        };
+        warnings.push(format!(
+            "{}: u, v, w are the {} velocity ({}){} {air}",
+            self.name(),
+            vs.frame.to_uppercase(),
+            vs.columns.join(", "),
+            if vs.frame == "ned" {
+                " rotated into body axes,"
+            } else {
+                ","
+            }
+        ));
+        Ok(())
+    }
+
+    /// V, alpha, beta from u, v, w where they are not mapped (said so).
+    fn derive_air_angles(
+        &self,
+        n: usize,
+        out: &mut BTreeMap<String, Vec<f64>>,
+        warnings: &mut Vec<String>,
+    ) {
         let derive: Vec<&str> = ["V", "alpha", "beta"]
             .into_iter()
             .filter(|c| !out.contains_key(*c))
             .collect();
-        if !derive.is_empty() && ["u", "v", "w"].iter().all(|c| out.contains_key(*c)) {
-            let (u, v, w) = (&out["u"], &out["v"], &out["w"]);
-            let mut d = [
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-                Vec::with_capacity(n),
-            ];
-            for i in 0..n {
-                let (vt, a, b) = air_angles(u[i], v[i], w[i]);
-                d[0].push(vt);
-                d[1].push(a);
-                d[2].push(b);
-            }
-            for (k, name) in ["V", "alpha", "beta"].iter().enumerate() {
-                if derive.contains(name) {
-                    out.insert(name.to_string(), std::mem::take(&mut d[k]));
-                }
-            }
-            warnings.push(format!(
-                "{}: {} derived from u, v, w ({})",
-                self.name(),
-                derive.join(", "),
-                if self.velocity.is_some() {
-                    "the [velocity] columns, under the air assumption above"
-                } else {
-                    "the mapped u, v, w channels, taken as air-relative"
-                }
-            ));
+        if derive.is_empty() || !["u", "v", "w"].iter().all(|c| out.contains_key(*c)) {
+            return;
         }
+        let (u, v, w) = (&out["u"], &out["v"], &out["w"]);
+        let mut d = [
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        ];
+        for i in 0..n {
+            let (vt, a, b) = air_angles(u[i], v[i], w[i]);
+            d[0].push(vt);
+            d[1].push(a);
+            d[2].push(b);
+        }
+        for (k, name) in ["V", "alpha", "beta"].iter().enumerate() {
+            if derive.contains(name) {
+                out.insert(name.to_string(), std::mem::take(&mut d[k]));
+            }
+        }
+        warnings.push(format!(
+            "{}: {} derived from u, v, w ({})",
+            self.name(),
+            derive.join(", "),
+            if self.velocity.is_some() {
+                "the [velocity] columns, under the air assumption above"
+            } else {
+                "the mapped u, v, w channels, taken as air-relative"
+            }
+        ));
+    }
 
+    /// Translates a raw CSV table (read with [`Table::read_csv_raw`]) into a flight log.
+    pub fn apply(&self, raw: &Table) -> Result<FlightLog, MapError> {
+        let n = raw.len();
+        let mut warnings = Vec::new();
+        let mut out: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        out.insert("t".into(), self.time_column(raw)?);
+        self.plain_channels(raw, &mut out, &mut warnings)?;
+        if let Some(qs) = &self.quaternion {
+            let [phi, theta, psi] = self.attitude(raw, qs)?;
+            out.insert("phi".into(), phi);
+            out.insert("theta".into(), theta);
+            out.insert("psi".into(), psi);
+        }
+        if let Some(vs) = &self.velocity {
+            self.body_velocity(raw, vs, &mut out, &mut warnings)?;
+        }
+        self.derive_air_angles(n, &mut out, &mut warnings);
         let missing: Vec<String> = REQUIRED
             .iter()
             .filter(|c| !out.contains_key(**c))
@@ -707,7 +755,7 @@ impl ColumnMap {
         if !missing.is_empty() {
             return Err(MapError::Missing {
                 map: self.name(),
-                csv,
+                csv: raw.path.display().to_string(),
                 missing,
             });
         }

@@ -379,104 +379,98 @@ pub fn read_ulog(
     ulog_flight_log(&u, m.as_ref(), opts)
 }
 
-/// Converts a parsed ULog into a flight log.
-pub fn ulog_flight_log(
-    u: &ULog,
-    map: Option<&ServoMap>,
-    opts: &UlogOptions,
-) -> Result<UlogFlightLog, Px4Error> {
-    let file = u.path.display().to_string();
-    let gap_opt = opts.gap.or(map.and_then(|m| m.gap));
-    let rate = opts.rate.or(map.and_then(|m| m.rate)).unwrap_or(100.0);
-    if !(rate.is_finite() && rate > 0.0) {
-        return Err(Px4Error::Other {
-            file,
-            reason: format!("rate {rate} Hz: must be > 0"),
-        });
-    }
-    let mut missing: Vec<String> = Vec::new();
-    let mut warnings: Vec<String> = Vec::new();
-    fn strs(v: &[String]) -> Vec<&str> {
-        v.iter().map(String::as_str).collect()
-    }
-    let has = |name: &str, fields: &[&str]| {
-        u.topic(name, 0)
-            .filter(|t| t.len() >= 2 && fields.iter().all(|f| t.field(f).is_some()))
-            .is_some()
-    };
-    let arr =
-        |base: &str, n: usize| -> Vec<String> { (0..n).map(|i| format!("{base}[{i}]")).collect() };
+/// Which topic gives what: the flight-log channels, the topic and instance, its fields, and
+/// whether the values are commands held between messages (servo outputs) or interpolated.
+struct Use {
+    channels: Vec<&'static str>,
+    topic: String,
+    instance: u8,
+    fields: Vec<String>,
+    hold: bool,
+}
 
-    // Which topic gives what: (channel names, topic, instance, fields).
-    struct Use {
-        channels: Vec<&'static str>,
-        topic: String,
-        instance: u8,
-        fields: Vec<String>,
-        hold: bool,
+impl Use {
+    /// Instance 0, interpolated.
+    fn of(channels: Vec<&'static str>, topic: &str, fields: Vec<String>) -> Use {
+        Use {
+            channels,
+            topic: topic.into(),
+            instance: 0,
+            fields,
+            hold: false,
+        }
     }
-    let mut uses: Vec<Use> = Vec::new();
-    let q = arr("q", 4);
-    if has("vehicle_attitude", &strs(&q)) {
-        uses.push(Use {
-            channels: vec!["phi", "theta", "psi"],
-            topic: "vehicle_attitude".into(),
-            instance: 0,
-            fields: q,
-            hold: false,
-        });
+}
+
+/// The topics chosen for each channel, and what the log lacks.
+#[derive(Default)]
+struct Selection {
+    uses: Vec<Use>,
+    missing: Vec<String>,
+    /// The airspeed topic, if any.
+    airspeed: Option<String>,
+    /// Some of V, alpha, beta must come from the local-position velocity.
+    need_velocity: bool,
+}
+
+/// Field names `base[0]` .. `base[n-1]`.
+fn indexed(base: &str, n: usize) -> Vec<String> {
+    (0..n).map(|i| format!("{base}[{i}]")).collect()
+}
+
+/// True when topic `name` (instance 0) has at least two messages and every field of `fields`.
+fn has_fields<S: AsRef<str>>(u: &ULog, name: &str, fields: &[S]) -> bool {
+    u.topic(name, 0)
+        .is_some_and(|t| t.len() >= 2 && fields.iter().all(|f| t.field(f.as_ref()).is_some()))
+}
+
+/// Attitude, body rates and specific force.
+fn select_inertial(u: &ULog, sel: &mut Selection) {
+    let q = indexed("q", 4);
+    if has_fields(u, "vehicle_attitude", &q) {
+        sel.uses
+            .push(Use::of(vec!["phi", "theta", "psi"], "vehicle_attitude", q));
     } else {
-        missing.push("phi, theta, psi: topic vehicle_attitude (q[4])".into());
+        sel.missing
+            .push("phi, theta, psi: topic vehicle_attitude (q[4])".into());
     }
-    let xyz = arr("xyz", 3);
-    let gyro = arr("gyro_rad", 3);
-    if has("vehicle_angular_velocity", &strs(&xyz)) {
-        uses.push(Use {
-            channels: vec!["p", "q", "r"],
-            topic: "vehicle_angular_velocity".into(),
-            instance: 0,
-            fields: xyz.clone(),
-            hold: false,
-        });
-    } else if has("sensor_combined", &strs(&gyro)) {
-        uses.push(Use {
-            channels: vec!["p", "q", "r"],
-            topic: "sensor_combined".into(),
-            instance: 0,
-            fields: gyro,
-            hold: false,
-        });
+    let xyz = indexed("xyz", 3);
+    let gyro = indexed("gyro_rad", 3);
+    if has_fields(u, "vehicle_angular_velocity", &xyz) {
+        sel.uses.push(Use::of(
+            vec!["p", "q", "r"],
+            "vehicle_angular_velocity",
+            xyz.clone(),
+        ));
+    } else if has_fields(u, "sensor_combined", &gyro) {
+        sel.uses
+            .push(Use::of(vec!["p", "q", "r"], "sensor_combined", gyro));
     } else {
-        missing.push(
+        sel.missing.push(
             "p, q, r: topic vehicle_angular_velocity (xyz[3]) or sensor_combined (gyro_rad[3])"
                 .into(),
         );
     }
-    let acc = arr("accelerometer_m_s2", 3);
-    if has("sensor_combined", &strs(&acc)) {
-        uses.push(Use {
-            channels: vec!["ax", "ay", "az"],
-            topic: "sensor_combined".into(),
-            instance: 0,
-            fields: acc,
-            hold: false,
-        });
-    } else if has("vehicle_acceleration", &strs(&xyz)) {
-        uses.push(Use {
-            channels: vec!["ax", "ay", "az"],
-            topic: "vehicle_acceleration".into(),
-            instance: 0,
-            fields: xyz,
-            hold: false,
-        });
+    let acc = indexed("accelerometer_m_s2", 3);
+    if has_fields(u, "sensor_combined", &acc) {
+        sel.uses
+            .push(Use::of(vec!["ax", "ay", "az"], "sensor_combined", acc));
+    } else if has_fields(u, "vehicle_acceleration", &xyz) {
+        sel.uses
+            .push(Use::of(vec!["ax", "ay", "az"], "vehicle_acceleration", xyz));
     } else {
-        missing.push("ax, ay, az: topic sensor_combined (accelerometer_m_s2[3]) or vehicle_acceleration (xyz[3])".into());
+        sel.missing.push("ax, ay, az: topic sensor_combined (accelerometer_m_s2[3]) or vehicle_acceleration (xyz[3])".into());
     }
-    let tas = "true_airspeed_m_s".to_string();
+}
+
+/// The airspeed topic: the one the servo map names, else whichever of airspeed_validated and
+/// airspeed has more messages.
+fn select_airspeed(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+    let tas = ["true_airspeed_m_s"];
     let airspeed = match map.and_then(|m| m.airspeed_topic.clone()) {
         Some(a) => {
-            if !has(&a, &[tas.as_str()]) {
-                missing.push(format!(
+            if !has_fields(u, &a, &tas) {
+                sel.missing.push(format!(
                     "V: topic {a} (true_airspeed_m_s), named by the servo map"
                 ));
             }
@@ -484,7 +478,7 @@ pub fn ulog_flight_log(
         }
         None => {
             let n = |name: &str| {
-                if has(name, &[tas.as_str()]) {
+                if has_fields(u, name, &tas) {
                     u.topic(name, 0).map_or(0, Topic::len)
                 } else {
                     0
@@ -498,147 +492,153 @@ pub fn ulog_flight_log(
         }
     };
     if let Some(a) = &airspeed {
-        uses.push(Use {
-            channels: vec!["V"],
-            topic: a.clone(),
-            instance: 0,
-            fields: vec![tas.clone()],
-            hold: false,
-        });
+        sel.uses
+            .push(Use::of(vec!["V"], a, vec![tas[0].to_string()]));
     }
+    sel.airspeed = airspeed;
+}
+
+/// Airspeed, air-flow angles, local position and velocity, the wind estimate, air data and
+/// global position.
+fn select_air_data(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+    select_airspeed(u, map, sel);
     let lpos_fields: Vec<String> = ["x", "y", "z", "vx", "vy", "vz"]
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let lpos = has("vehicle_local_position", &strs(&lpos_fields));
-    let aoa = has("airflow_aoa", &["aoa_rad"]);
-    let slip = has("airflow_slip", &["slip_rad"]);
+    let lpos = has_fields(u, "vehicle_local_position", &lpos_fields);
+    let aoa = has_fields(u, "airflow_aoa", &["aoa_rad"]);
+    let slip = has_fields(u, "airflow_slip", &["slip_rad"]);
     if aoa {
-        uses.push(Use {
-            channels: vec!["alpha"],
-            topic: "airflow_aoa".into(),
-            instance: 0,
-            fields: vec!["aoa_rad".into()],
-            hold: false,
-        });
+        sel.uses.push(Use::of(
+            vec!["alpha"],
+            "airflow_aoa",
+            vec!["aoa_rad".into()],
+        ));
     }
     if slip {
-        uses.push(Use {
-            channels: vec!["beta"],
-            topic: "airflow_slip".into(),
-            instance: 0,
-            fields: vec!["slip_rad".into()],
-            hold: false,
-        });
+        sel.uses.push(Use::of(
+            vec!["beta"],
+            "airflow_slip",
+            vec!["slip_rad".into()],
+        ));
     }
-    let need_velocity = !(aoa && slip) || airspeed.is_none();
+    let no_airspeed = sel.airspeed.is_none();
+    sel.need_velocity = !(aoa && slip) || no_airspeed;
     if lpos {
-        uses.push(Use {
-            channels: vec!["n", "e", "d", "u", "v", "w"],
-            topic: "vehicle_local_position".into(),
-            instance: 0,
-            fields: lpos_fields,
-            hold: false,
-        });
-    } else if need_velocity {
-        let what: Vec<&str> = [(airspeed.is_none(), "V"), (!aoa, "alpha"), (!slip, "beta")]
-            .iter()
-            .filter(|(m, _)| *m)
-            .map(|(_, c)| *c)
-            .collect();
-        missing.push(format!(
+        sel.uses.push(Use::of(
+            vec!["n", "e", "d", "u", "v", "w"],
+            "vehicle_local_position",
+            lpos_fields,
+        ));
+    } else if sel.need_velocity {
+        let lacking = |pairs: [(bool, &'static str); 3]| -> String {
+            pairs
+                .iter()
+                .filter(|(m, _)| *m)
+                .map(|(_, c)| *c)
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        sel.missing.push(format!(
             "{}: topics {}, or vehicle_local_position (vx, vy, vz) to derive them",
-            what.join(", "),
-            [
-                (airspeed.is_none(), "airspeed/airspeed_validated"),
+            lacking([(no_airspeed, "V"), (!aoa, "alpha"), (!slip, "beta")]),
+            lacking([
+                (no_airspeed, "airspeed/airspeed_validated"),
                 (!aoa, "airflow_aoa"),
                 (!slip, "airflow_slip")
-            ]
-            .iter()
-            .filter(|(m, _)| *m)
-            .map(|(_, c)| *c)
-            .collect::<Vec<_>>()
-            .join(", ")
+            ])
         ));
     }
     let wind_est = map.and_then(|m| m.wind.as_deref()) == Some("estimate");
-    if wind_est && need_velocity {
-        if has("wind_estimate", &["windspeed_north", "windspeed_east"]) {
-            uses.push(Use {
-                channels: vec!["wind"],
-                topic: "wind_estimate".into(),
-                instance: 0,
-                fields: vec!["windspeed_north".into(), "windspeed_east".into()],
-                hold: false,
-            });
+    if wind_est && sel.need_velocity {
+        let fields = ["windspeed_north", "windspeed_east"];
+        if has_fields(u, "wind_estimate", &fields) {
+            let fields = fields.iter().map(|f| f.to_string()).collect();
+            sel.uses
+                .push(Use::of(vec!["wind"], "wind_estimate", fields));
         } else {
-            missing.push("wind = \"estimate\" in the servo map: topic wind_estimate (windspeed_north, windspeed_east)".into());
+            sel.missing.push("wind = \"estimate\" in the servo map: topic wind_estimate (windspeed_north, windspeed_east)".into());
         }
     }
-    if has("vehicle_air_data", &["rho", "baro_alt_meter"]) {
-        uses.push(Use {
-            channels: vec!["rho", "h"],
-            topic: "vehicle_air_data".into(),
-            instance: 0,
-            fields: vec!["rho".into(), "baro_alt_meter".into()],
-            hold: false,
-        });
+    if has_fields(u, "vehicle_air_data", &["rho", "baro_alt_meter"]) {
+        sel.uses.push(Use::of(
+            vec!["rho", "h"],
+            "vehicle_air_data",
+            vec!["rho".into(), "baro_alt_meter".into()],
+        ));
     }
-    if has("vehicle_global_position", &["lat", "lon"]) {
-        uses.push(Use {
-            channels: vec!["lat", "lon"],
-            topic: "vehicle_global_position".into(),
-            instance: 0,
-            fields: vec!["lat".into(), "lon".into()],
-            hold: false,
-        });
+    if has_fields(u, "vehicle_global_position", &["lat", "lon"]) {
+        sel.uses.push(Use::of(
+            vec!["lat", "lon"],
+            "vehicle_global_position",
+            vec!["lat".into(), "lon".into()],
+        ));
     }
-    // Controls.
-    match map {
-        None => missing.push("de_l, de_r, dr, thr: no servo map given (a TOML file mapping actuator outputs to surfaces, --map)".into()),
-        Some(m) => {
-            let chans = m.channels();
-            let names: Vec<&str> = chans.iter().map(|(n, _)| *n).collect();
-            let mut lack = Vec::new();
-            if !(names.contains(&"de_l") && names.contains(&"de_r") || names.contains(&"de_sym")) {
-                lack.push("de_l, de_r (or de_sym, de_asy)");
-            }
-            if !names.contains(&"dr") {
-                lack.push("dr");
-            }
-            if !names.contains(&"thr") {
-                lack.push("thr");
-            }
-            if !lack.is_empty() {
-                missing.push(format!("{}: not in the servo map {}", lack.join(", "), m.path.display()));
-            }
-            for (name, c) in chans {
-                let topic = c.topic.clone().or(m.topic.clone()).unwrap_or("actuator_outputs".into());
-                let instance = c.instance.or(m.instance).unwrap_or(0);
-                let base = m.field.clone().unwrap_or(if topic == "actuator_outputs" { "output".into() } else { "control".into() });
-                let field = format!("{base}[{}]", c.channel);
-                match u.topic(&topic, instance) {
-                    Some(t) if t.len() >= 2 && t.field(&field).is_some() => {}
-                    Some(t) if t.len() >= 2 => missing.push(format!(
-                        "{name}: field {field} not in topic {topic} instance {instance} (servo map {})",
-                        m.path.display()
-                    )),
-                    _ => missing.push(format!(
-                        "{name}: topic {topic} instance {instance} (servo map {})",
-                        m.path.display()
-                    )),
-                }
-                uses.push(Use { channels: vec![name], topic, instance, fields: vec![field], hold: true });
-            }
-        }
-    }
-    if !missing.is_empty() {
-        return Err(Px4Error::Missing { file, missing });
-    }
+}
 
-    // Sources and the common span of the required ones.
-    let srcs: Vec<Src> = uses
-        .iter()
+/// The surfaces and throttle, from the servo map's actuator outputs.
+fn select_servos(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+    let Some(m) = map else {
+        sel.missing.push("de_l, de_r, dr, thr: no servo map given (a TOML file mapping actuator outputs to surfaces, --map)".into());
+        return;
+    };
+    let chans = m.channels();
+    let names: Vec<&str> = chans.iter().map(|(n, _)| *n).collect();
+    let mut lack = Vec::new();
+    if !(names.contains(&"de_l") && names.contains(&"de_r") || names.contains(&"de_sym")) {
+        lack.push("de_l, de_r (or de_sym, de_asy)");
+    }
+    if !names.contains(&"dr") {
+        lack.push("dr");
+    }
+    if !names.contains(&"thr") {
+        lack.push("thr");
+    }
+    if !lack.is_empty() {
+        sel.missing.push(format!(
+            "{}: not in the servo map {}",
+            lack.join(", "),
+            m.path.display()
+        ));
+    }
+    for (name, c) in chans {
+        let topic = c
+            .topic
+            .clone()
+            .or(m.topic.clone())
+            .unwrap_or("actuator_outputs".into());
+        let instance = c.instance.or(m.instance).unwrap_or(0);
+        let base = m.field.clone().unwrap_or(if topic == "actuator_outputs" {
+            "output".into()
+        } else {
+            "control".into()
+        });
+        let field = format!("{base}[{}]", c.channel);
+        match u.topic(&topic, instance) {
+            Some(t) if t.len() >= 2 && t.field(&field).is_some() => {}
+            Some(t) if t.len() >= 2 => sel.missing.push(format!(
+                "{name}: field {field} not in topic {topic} instance {instance} (servo map {})",
+                m.path.display()
+            )),
+            _ => sel.missing.push(format!(
+                "{name}: topic {topic} instance {instance} (servo map {})",
+                m.path.display()
+            )),
+        }
+        sel.uses.push(Use {
+            channels: vec![name],
+            topic,
+            instance,
+            fields: vec![field],
+            hold: true,
+        });
+    }
+}
+
+/// The sample times and values of each chosen topic.
+fn sources<'a>(u: &'a ULog, uses: &[Use], gap: Option<f64>) -> Vec<Src<'a>> {
+    uses.iter()
         .map(|us| {
             let t = u.topic(&us.topic, us.instance).expect("checked above");
             let mut ts = t.t();
@@ -652,15 +652,19 @@ pub fn ulog_flight_log(
                     }
                 }
             }
-            Src::new(t, ts, gap_opt)
+            Src::new(t, ts, gap)
         })
-        .collect();
+        .collect()
+}
+
+/// The time span every required topic covers.
+fn common_span(file: &str, sel: &Selection, srcs: &[Src]) -> Result<(f64, f64), Px4Error> {
     let required = |us: &Use| {
         us.channels.iter().any(|c| REQUIRED.contains(c))
-            || (matches!(us.channels[0], "n" | "wind") && need_velocity)
+            || (matches!(us.channels[0], "n" | "wind") && sel.need_velocity)
     };
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
-    for (us, s) in uses.iter().zip(&srcs) {
+    for (us, s) in sel.uses.iter().zip(srcs) {
         if required(us) {
             let (a, b) = s.span();
             t0 = t0.max(a);
@@ -669,158 +673,214 @@ pub fn ulog_flight_log(
     }
     if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
         return Err(Px4Error::Other {
-            file,
+            file: file.to_string(),
             reason: format!("the required topics have no common time span (latest start {t0:.3} s, earliest end {t1:.3} s)"),
         });
     }
-    let dt = 1.0 / rate;
-    let nrows = ((t1 - t0) / dt + 1e-9).floor() as usize + 1;
-    let base: Vec<f64> = (0..nrows).map(|k| t0 + k as f64 * dt).collect();
+    Ok((t0, t1))
+}
 
-    let mut out: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
-    let mut reports = Vec::new();
-    let mut vel: Option<[Vec<f64>; 3]> = None;
-    let mut wind: Option<[Vec<f64>; 2]> = None;
-    for (us, s) in uses.iter().zip(&srcs) {
-        let get = |f: &str| s.values(f).expect("checked above");
-        match us.channels[0] {
-            "phi" => {
-                let mut q: Vec<Vec<f64>> = us.fields.iter().map(|f| get(f)).collect();
-                // Sign continuity: q and -q are one attitude; interpolate the near one.
-                for k in 1..q[0].len() {
-                    let dot: f64 = (0..4).map(|c| q[c][k] * q[c][k - 1]).sum();
-                    if dot < 0.0 {
-                        for qc in q.iter_mut() {
-                            qc[k] = -qc[k];
-                        }
-                    }
-                }
-                let r: Vec<Vec<f64>> = q.iter().map(|c| s.resample(c, &base, false)).collect();
-                let (mut f, mut th, mut p) = (Vec::new(), Vec::new(), Vec::new());
-                #[allow(clippy::needless_range_loop)]
-                for k in 0..nrows {
-                    let e = quat_to_euler([r[0][k], r[1][k], r[2][k], r[3][k]]);
-                    f.push(e.0);
-                    th.push(e.1);
-                    p.push(e.2);
-                }
-                out.insert("phi", f);
-                out.insert("theta", th);
-                out.insert("psi", p);
-            }
-            "n" => {
-                // PX4 flags position and velocity estimates it does not trust: those
-                // samples are NaN here, not used.
-                let flag_of = |f: &str| match f {
-                    "x" | "y" => "xy_valid",
-                    "z" => "z_valid",
-                    "vx" | "vy" => "v_xy_valid",
-                    _ => "v_z_valid",
-                };
-                let mut invalid: BTreeMap<&str, (Vec<&str>, usize)> = BTreeMap::new();
-                let r: Vec<Vec<f64>> = us
-                    .fields
-                    .iter()
-                    .map(|f| {
-                        let mut y = get(f);
-                        if let Some(flag) = s.values(flag_of(f)) {
-                            let mut k = 0;
-                            for (v, ok) in y.iter_mut().zip(&flag) {
-                                if *ok == 0.0 {
-                                    *v = f64::NAN;
-                                    k += 1;
-                                }
-                            }
-                            if k > 0 {
-                                let e = invalid.entry(flag_of(f)).or_default();
-                                e.0.push(f);
-                                e.1 = k;
-                            }
-                        }
-                        s.resample(&y, &base, false)
-                    })
-                    .collect();
-                for (flag, (fields, k)) in invalid {
-                    warnings.push(format!(
-                        "{file}: vehicle_local_position: {} flagged invalid ({flag} = false) in {k} of {} messages; those samples are NaN",
-                        fields.join(", "),
-                        s.t.len()
-                    ));
-                }
-                out.insert("n", r[0].clone());
-                out.insert("e", r[1].clone());
-                out.insert("d", r[2].clone());
-                vel = Some([r[3].clone(), r[4].clone(), r[5].clone()]);
-            }
-            "wind" => {
-                let r: Vec<Vec<f64>> = us
-                    .fields
-                    .iter()
-                    .map(|f| s.resample(&get(f), &base, false))
-                    .collect();
-                wind = Some([r[0].clone(), r[1].clone()]);
-            }
-            "h" | "rho" => {
-                out.insert("rho", s.resample(&get("rho"), &base, false));
-                out.insert("h", s.resample(&get("baro_alt_meter"), &base, false));
-            }
-            name if us.hold => {
-                let m = map.expect("servo channels come from a map");
-                let c = m
-                    .channels()
-                    .into_iter()
-                    .find(|(n, _)| *n == name)
-                    .map(|(_, c)| c.clone())
-                    .expect("listed");
-                let raw = s.resample(&get(&us.fields[0]), &base, true);
-                let [a, b] = c.range;
-                let sign = c.sign.unwrap_or(1.0);
-                let v: Vec<f64> = if name == "thr" {
-                    let mut clamped = 0usize;
-                    let v = raw
-                        .iter()
-                        .map(|&x| {
-                            let y = sign * (x - a) / (b - a);
-                            if y.is_finite() && !(0.0..=1.0).contains(&y) {
-                                clamped += 1;
-                            }
-                            y.clamp(0.0, 1.0)
-                        })
-                        .collect();
-                    if clamped > 0 {
-                        warnings.push(format!("{file}: thr: {clamped} row(s) outside 0..1 (output outside [{a}, {b}], e.g. a disarmed PWM value) clamped"));
-                    }
-                    v
-                } else {
-                    let [ra, rb] = ServoMap::rad(&c);
-                    raw.iter()
-                        .map(|&x| sign * (ra + (x - a) * (rb - ra) / (b - a)))
-                        .collect()
-                };
-                out.insert(name, v);
-            }
-            _ => {
-                for (ch, f) in us.channels.iter().zip(&us.fields) {
-                    out.insert(ch, s.resample(&get(f), &base, false));
-                }
+/// The columns resampled onto the common time base, with the inertial velocity and the wind
+/// estimate kept apart for the derived air data.
+#[derive(Default)]
+struct Resampled {
+    out: BTreeMap<&'static str, Vec<f64>>,
+    vel: Option<[Vec<f64>; 3]>,
+    wind: Option<[Vec<f64>; 2]>,
+}
+
+/// phi, theta, psi from the attitude quaternion, interpolated with sign continuity (q and -q
+/// are one attitude).
+fn attitude_columns(us: &Use, s: &Src, base: &[f64]) -> [Vec<f64>; 3] {
+    let mut q: Vec<Vec<f64>> = us
+        .fields
+        .iter()
+        .map(|f| s.values(f).expect("checked above"))
+        .collect();
+    for k in 1..q[0].len() {
+        let dot: f64 = (0..4).map(|c| q[c][k] * q[c][k - 1]).sum();
+        if dot < 0.0 {
+            for qc in q.iter_mut() {
+                qc[k] = -qc[k];
             }
         }
-        reports.push(TopicReport {
-            topic: us.topic.clone(),
-            instance: us.instance,
-            messages: s.t.len(),
-            rate_hz: if s.t.len() > 1 {
-                (s.t.len() - 1) as f64 / (s.span().1 - s.span().0)
-            } else {
-                0.0
-            },
-            median_interval: s.median,
-            gap_threshold: s.gap,
-            gaps: s.gaps(),
-            channels: us.channels.iter().map(|c| c.to_string()).collect(),
-        });
     }
-    // Merge reports of one topic used for several channels (servo channels).
+    let r: Vec<Vec<f64>> = q.iter().map(|c| s.resample(c, base, false)).collect();
+    let mut e = [
+        Vec::with_capacity(base.len()),
+        Vec::with_capacity(base.len()),
+        Vec::with_capacity(base.len()),
+    ];
+    #[allow(clippy::needless_range_loop)]
+    for k in 0..base.len() {
+        let (phi, theta, psi) = quat_to_euler([r[0][k], r[1][k], r[2][k], r[3][k]]);
+        e[0].push(phi);
+        e[1].push(theta);
+        e[2].push(psi);
+    }
+    e
+}
+
+/// n, e, d, vn, ve, vd from vehicle_local_position. PX4 flags position and velocity estimates
+/// it does not trust: those samples are NaN here, not used (and said so).
+fn position_columns(
+    file: &str,
+    us: &Use,
+    s: &Src,
+    base: &[f64],
+    warnings: &mut Vec<String>,
+) -> Vec<Vec<f64>> {
+    let flag_of = |f: &str| match f {
+        "x" | "y" => "xy_valid",
+        "z" => "z_valid",
+        "vx" | "vy" => "v_xy_valid",
+        _ => "v_z_valid",
+    };
+    let mut invalid: BTreeMap<&str, (Vec<&str>, usize)> = BTreeMap::new();
+    let r: Vec<Vec<f64>> = us
+        .fields
+        .iter()
+        .map(|f| {
+            let mut y = s.values(f).expect("checked above");
+            if let Some(flag) = s.values(flag_of(f)) {
+                let mut k = 0;
+                for (v, ok) in y.iter_mut().zip(&flag) {
+                    if *ok == 0.0 {
+                        *v = f64::NAN;
+                        k += 1;
+                    }
+                }
+                if k > 0 {
+                    let e = invalid.entry(flag_of(f)).or_default();
+                    e.0.push(f);
+                    e.1 = k;
+                }
+            }
+            s.resample(&y, base, false)
+        })
+        .collect();
+    for (flag, (fields, k)) in invalid {
+        warnings.push(format!(
+            "{file}: vehicle_local_position: {} flagged invalid ({flag} = false) in {k} of {} messages; those samples are NaN",
+            fields.join(", "),
+            s.t.len()
+        ));
+    }
+    r
+}
+
+/// A servo output held between messages and scaled by the servo map: throttle to 0..1
+/// (clamped, and said so), surfaces to radians.
+fn servo_column(
+    file: &str,
+    name: &str,
+    us: &Use,
+    s: &Src,
+    base: &[f64],
+    map: &ServoMap,
+    warnings: &mut Vec<String>,
+) -> Vec<f64> {
+    let c = map
+        .channels()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, c)| c.clone())
+        .expect("listed");
+    let raw = s.resample(&s.values(&us.fields[0]).expect("checked above"), base, true);
+    let [a, b] = c.range;
+    let sign = c.sign.unwrap_or(1.0);
+    if name != "thr" {
+        let [ra, rb] = ServoMap::rad(&c);
+        return raw
+            .iter()
+            .map(|&x| sign * (ra + (x - a) * (rb - ra) / (b - a)))
+            .collect();
+    }
+    let mut clamped = 0usize;
+    let v = raw
+        .iter()
+        .map(|&x| {
+            let y = sign * (x - a) / (b - a);
+            if y.is_finite() && !(0.0..=1.0).contains(&y) {
+                clamped += 1;
+            }
+            y.clamp(0.0, 1.0)
+        })
+        .collect();
+    if clamped > 0 {
+        warnings.push(format!("{file}: thr: {clamped} row(s) outside 0..1 (output outside [{a}, {b}], e.g. a disarmed PWM value) clamped"));
+    }
+    v
+}
+
+/// One topic's columns onto the time base.
+fn resample_use(
+    file: &str,
+    us: &Use,
+    s: &Src,
+    base: &[f64],
+    map: Option<&ServoMap>,
+    r: &mut Resampled,
+    warnings: &mut Vec<String>,
+) {
+    let get = |f: &str| s.values(f).expect("checked above");
+    match us.channels[0] {
+        "phi" => {
+            let [phi, theta, psi] = attitude_columns(us, s, base);
+            r.out.insert("phi", phi);
+            r.out.insert("theta", theta);
+            r.out.insert("psi", psi);
+        }
+        "n" => {
+            let mut c = position_columns(file, us, s, base, warnings).into_iter();
+            let mut next = || c.next().expect("six fields");
+            r.out.insert("n", next());
+            r.out.insert("e", next());
+            r.out.insert("d", next());
+            r.vel = Some([next(), next(), next()]);
+        }
+        "wind" => {
+            let mut c = us.fields.iter().map(|f| s.resample(&get(f), base, false));
+            r.wind = Some([c.next().expect("north"), c.next().expect("east")]);
+        }
+        "h" | "rho" => {
+            r.out.insert("rho", s.resample(&get("rho"), base, false));
+            r.out
+                .insert("h", s.resample(&get("baro_alt_meter"), base, false));
+        }
+        name if us.hold => {
+            let m = map.expect("servo channels come from a map");
+            let v = servo_column(file, name, us, s, base, m, warnings);
+            r.out.insert(us.channels[0], v);
+        }
+        _ => {
+            for (ch, f) in us.channels.iter().zip(&us.fields) {
+                r.out.insert(ch, s.resample(&get(f), base, false));
+            }
+        }
+    }
+}
+
+/// What one topic contributed.
+fn topic_report(us: &Use, s: &Src) -> TopicReport {
+    TopicReport {
+        topic: us.topic.clone(),
+        instance: us.instance,
+        messages: s.t.len(),
+        rate_hz: if s.t.len() > 1 {
+            (s.t.len() - 1) as f64 / (s.span().1 - s.span().0)
+        } else {
+            0.0
+        },
+        median_interval: s.median,
+        gap_threshold: s.gap,
+        gaps: s.gaps(),
+        channels: us.channels.iter().map(|c| c.to_string()).collect(),
+    }
+}
+
+/// Reports of one topic used for several channels (servo channels) merged into one.
+fn merge_reports(reports: Vec<TopicReport>) -> Vec<TopicReport> {
     let mut merged: Vec<TopicReport> = Vec::new();
     for r in reports {
         match merged
@@ -837,24 +897,27 @@ pub fn ulog_flight_log(
             None => merged.push(r),
         }
     }
-    for r in &merged {
-        if !r.gaps.is_empty() {
-            let shown: Vec<String> = r
-                .gaps
-                .iter()
-                .take(3)
-                .map(|(t, d)| format!("{d:.3} s at t = {t:.3}"))
-                .collect();
-            warnings.push(format!(
-                "{file}: {} {}: {} gap(s) longer than {:.4} s ({}{}); rows inside are NaN",
-                r.topic,
-                r.instance,
-                r.gaps.len(),
-                r.gap_threshold,
-                shown.join(", "),
-                if r.gaps.len() > 3 { ", ..." } else { "" }
-            ));
-        }
+    merged
+}
+
+/// Warnings for the topics' gaps and the logger's dropouts.
+fn gap_warnings(file: &str, u: &ULog, reports: &[TopicReport], warnings: &mut Vec<String>) {
+    for r in reports.iter().filter(|r| !r.gaps.is_empty()) {
+        let shown: Vec<String> = r
+            .gaps
+            .iter()
+            .take(3)
+            .map(|(t, d)| format!("{d:.3} s at t = {t:.3}"))
+            .collect();
+        warnings.push(format!(
+            "{file}: {} {}: {} gap(s) longer than {:.4} s ({}{}); rows inside are NaN",
+            r.topic,
+            r.instance,
+            r.gaps.len(),
+            r.gap_threshold,
+            shown.join(", "),
+            if r.gaps.len() > 3 { ", ..." } else { "" }
+        ));
     }
     for (ts, ms) in &u.dropouts {
         warnings.push(format!(
@@ -862,69 +925,72 @@ pub fn ulog_flight_log(
             *ts as f64 * 1e-6
         ));
     }
+}
 
-    // Elevators from sym/asy.
-    if let (Some(s), Some(a)) = (out.remove("de_sym"), out.remove("de_asy")) {
-        out.insert("de_l", s.iter().zip(&a).map(|(s, a)| s + a).collect());
-        out.insert("de_r", s.iter().zip(&a).map(|(s, a)| s - a).collect());
-    }
-
-    // Body velocity and derived air data.
-    if let Some([vn, ve, vd]) = &vel {
-        let (phi, th, psi) = (&out["phi"], &out["theta"], &out["psi"]);
-        let mut uvw = [
-            Vec::with_capacity(nrows),
-            Vec::with_capacity(nrows),
-            Vec::with_capacity(nrows),
-        ];
-        for k in 0..nrows {
-            let (wn, we) = wind.as_ref().map_or((0.0, 0.0), |w| (w[0][k], w[1][k]));
-            let b = ned_to_body([vn[k] - wn, ve[k] - we, vd[k]], phi[k], th[k], psi[k]);
-            for c in 0..3 {
-                uvw[c].push(b[c]);
-            }
-        }
-        let mut derived = Vec::new();
-        let (mut dv, mut da, mut db) = (Vec::new(), Vec::new(), Vec::new());
-        for ((u, v), w) in uvw[0].iter().zip(&uvw[1]).zip(&uvw[2]) {
-            let (v, a, b) = air_angles(*u, *v, *w);
-            dv.push(v);
-            da.push(a);
-            db.push(b);
-        }
-        if !out.contains_key("V") {
-            out.insert("V", dv);
-            derived.push("V");
-        }
-        if !out.contains_key("alpha") {
-            out.insert("alpha", da);
-            derived.push("alpha");
-        }
-        if !out.contains_key("beta") {
-            out.insert("beta", db);
-            derived.push("beta");
-        }
-        let [uu, vv, ww] = uvw;
-        out.insert("u", uu);
-        out.insert("v", vv);
-        out.insert("w", ww);
-        let air = if wind.is_some() {
-            "minus the EKF wind estimate (wind_estimate, horizontal)"
-        } else {
-            "assuming still air (no wind)"
-        };
-        if !derived.is_empty() {
-            warnings.push(format!(
-                "{file}: {} derived from vehicle_local_position velocity and attitude {air}; u, v, w likewise",
-                derived.join(", ")
-            ));
-        } else {
-            warnings.push(format!(
-                "{file}: u, v, w from vehicle_local_position velocity and attitude {air}"
-            ));
+/// u, v, w from the inertial velocity (minus the wind estimate, if any) and the attitude, and
+/// V, alpha, beta from them where the log has no airspeed or air-flow topic.
+fn derive_air_data(file: &str, r: &mut Resampled, nrows: usize, warnings: &mut Vec<String>) {
+    let Some([vn, ve, vd]) = &r.vel else {
+        return;
+    };
+    let out = &mut r.out;
+    let (phi, th, psi) = (&out["phi"], &out["theta"], &out["psi"]);
+    let mut uvw = [
+        Vec::with_capacity(nrows),
+        Vec::with_capacity(nrows),
+        Vec::with_capacity(nrows),
+    ];
+    for k in 0..nrows {
+        let (wn, we) = r.wind.as_ref().map_or((0.0, 0.0), |w| (w[0][k], w[1][k]));
+        let b = ned_to_body([vn[k] - wn, ve[k] - we, vd[k]], phi[k], th[k], psi[k]);
+        for c in 0..3 {
+            uvw[c].push(b[c]);
         }
     }
+    let (mut dv, mut da, mut db) = (Vec::new(), Vec::new(), Vec::new());
+    for ((u, v), w) in uvw[0].iter().zip(&uvw[1]).zip(&uvw[2]) {
+        let (v, a, b) = air_angles(*u, *v, *w);
+        dv.push(v);
+        da.push(a);
+        db.push(b);
+    }
+    let mut derived = Vec::new();
+    for (name, col) in [("V", dv), ("alpha", da), ("beta", db)] {
+        if !out.contains_key(name) {
+            out.insert(name, col);
+            derived.push(name);
+        }
+    }
+    let [uu, vv, ww] = uvw;
+    out.insert("u", uu);
+    out.insert("v", vv);
+    out.insert("w", ww);
+    let air = if r.wind.is_some() {
+        "minus the EKF wind estimate (wind_estimate, horizontal)"
+    } else {
+        "assuming still air (no wind)"
+    };
+    if !derived.is_empty() {
+        warnings.push(format!(
+            "{file}: {} derived from vehicle_local_position velocity and attitude {air}; u, v, w likewise",
+            derived.join(", ")
+        ));
+    } else {
+        warnings.push(format!(
+            "{file}: u, v, w from vehicle_local_position velocity and attitude {air}"
+        ));
+    }
+}
 
+/// The flight log from the resampled columns; its NaN-row warning names times, not lines (a
+/// .ulg has none).
+fn assemble(
+    u: &ULog,
+    file: &str,
+    base: Vec<f64>,
+    mut out: BTreeMap<&'static str, Vec<f64>>,
+    mut warnings: Vec<String>,
+) -> Result<FlightLog, Px4Error> {
     let mut names = vec!["t".to_string()];
     let mut cols = vec![base];
     for c in REQUIRED.iter().skip(1).chain(OPTIONAL.iter()) {
@@ -935,7 +1001,6 @@ pub fn ulog_flight_log(
     }
     let table = Table::from_columns(&u.path, names, cols)?;
     let mut log = FlightLog::from_table(table)?;
-    // A .ulg has no lines: say which times the NaN rows are at instead.
     let nan = log.table.nan_lines(&REQUIRED);
     for w in log.warnings.iter_mut() {
         if w.contains("row(s) with missing or NaN values in required columns") {
@@ -958,6 +1023,59 @@ pub fn ulog_flight_log(
     }
     warnings.append(&mut log.warnings);
     log.warnings = warnings;
+    Ok(log)
+}
+
+/// Converts a parsed ULog into a flight log: chooses a topic for each channel, resamples every
+/// one onto a common time base at the map's (or the option's) rate, marks gaps, derives the
+/// air data a log without air-flow sensors lacks, and reports what each topic contributed.
+pub fn ulog_flight_log(
+    u: &ULog,
+    map: Option<&ServoMap>,
+    opts: &UlogOptions,
+) -> Result<UlogFlightLog, Px4Error> {
+    let file = u.path.display().to_string();
+    let gap_opt = opts.gap.or(map.and_then(|m| m.gap));
+    let rate = opts.rate.or(map.and_then(|m| m.rate)).unwrap_or(100.0);
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(Px4Error::Other {
+            file,
+            reason: format!("rate {rate} Hz: must be > 0"),
+        });
+    }
+    let mut sel = Selection::default();
+    select_inertial(u, &mut sel);
+    select_air_data(u, map, &mut sel);
+    select_servos(u, map, &mut sel);
+    if !sel.missing.is_empty() {
+        return Err(Px4Error::Missing {
+            file,
+            missing: sel.missing,
+        });
+    }
+    let srcs = sources(u, &sel.uses, gap_opt);
+    let (t0, t1) = common_span(&file, &sel, &srcs)?;
+    let dt = 1.0 / rate;
+    let nrows = ((t1 - t0) / dt + 1e-9).floor() as usize + 1;
+    let base: Vec<f64> = (0..nrows).map(|k| t0 + k as f64 * dt).collect();
+
+    let mut warnings: Vec<String> = Vec::new();
+    let mut r = Resampled::default();
+    let mut reports = Vec::new();
+    for (us, s) in sel.uses.iter().zip(&srcs) {
+        resample_use(&file, us, s, &base, map, &mut r, &mut warnings);
+        reports.push(topic_report(us, s));
+    }
+    let merged = merge_reports(reports);
+    gap_warnings(&file, u, &merged, &mut warnings);
+    if let (Some(s), Some(a)) = (r.out.remove("de_sym"), r.out.remove("de_asy")) {
+        r.out
+            .insert("de_l", s.iter().zip(&a).map(|(s, a)| s + a).collect());
+        r.out
+            .insert("de_r", s.iter().zip(&a).map(|(s, a)| s - a).collect());
+    }
+    derive_air_data(&file, &mut r, nrows, &mut warnings);
+    let log = assemble(u, &file, base, r.out, warnings)?;
     Ok(UlogFlightLog {
         log,
         rate,

@@ -40,13 +40,12 @@ pub enum TornadoError {
     },
 }
 
-/// A raw line of values with its label, section and line number.
+/// A raw line of values with its label and section.
 #[derive(Debug, Clone)]
 struct Entry {
     section: String,
     label: String,
     values: Vec<f64>,
-    line: usize,
 }
 
 fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>, TornadoError> {
@@ -87,7 +86,6 @@ fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>, TornadoError> {
             section: section.clone(),
             label,
             values,
-            line: i + 1,
         });
     }
     Ok(out)
@@ -121,6 +119,152 @@ pub fn read(
     parse(&text, &file, controls, control_unit)
 }
 
+/// Adds one derivative to `set`; a NaN field (not given) makes no term and is listed.
+fn push(set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: &str) {
+    if v.is_nan() {
+        set.nan_fields.push(field.to_string());
+        return;
+    }
+    set.derivatives.push(Derivative {
+        coef,
+        term,
+        value: v,
+        field: field.to_string(),
+    });
+}
+
+/// (label, first value) of every row of `section`.
+fn labelled(entries: &[Entry], section: &str) -> Vec<(String, f64)> {
+    entries
+        .iter()
+        .filter(|e| e.section == section)
+        .map(|e| {
+            (
+                e.label.clone(),
+                e.values.first().copied().unwrap_or(f64::NAN),
+            )
+        })
+        .collect()
+}
+
+/// Derivative blocks: (section, label suffix, regressor, sign of the variable in mavid's
+/// axes).
+const BLOCKS: [(&str, &str, Regressor, f64); 5] = [
+    ("Alpha derivatives", "_a", Regressor::Alpha, 1.0),
+    ("Beta derivatives", "_b", Regressor::Beta, 1.0),
+    ("Roll rate derivatives", "_P", Regressor::PHat, -1.0),
+    ("Pitch rate derivatives", "_Q", Regressor::QHat, 1.0),
+    ("Yaw rate derivatives", "_R", Regressor::RHat, -1.0),
+];
+
+/// The angle and rate derivatives, converted from Tornado's x aft / z up frame. A pitch-rate
+/// block that repeats the roll-rate block (Tornado's texport bug) gives nothing, and says so.
+fn block_derivatives(entries: &[Entry], set: &mut DerivativeSet) {
+    let roll = labelled(entries, "Roll rate derivatives");
+    for (section, suffix, reg, vsign) in BLOCKS {
+        let mut rows: Vec<&Entry> = entries.iter().filter(|e| e.section == section).collect();
+        if section == "Pitch rate derivatives" && rows.iter().any(|e| e.label.ends_with("_P")) {
+            if labelled(entries, section) == roll {
+                set.notes.push("\"Pitch rate derivatives\" repeats the roll-rate block (Tornado texport bug): no q_hat derivatives from this file".into());
+                continue;
+            }
+            set.notes.push("\"Pitch rate derivatives\" block is labelled *_P but differs from the roll-rate block: read as q derivatives".into());
+        }
+        rows.retain(|e| !e.values.is_empty());
+        for e in rows {
+            let name = e.label.split_whitespace().next().unwrap_or("");
+            let base = name
+                .strip_suffix(suffix)
+                .or_else(|| name.strip_suffix(&suffix.to_lowercase()))
+                .or_else(|| name.strip_suffix("_P"));
+            let Some(coef) = base.and_then(coef_of) else {
+                continue;
+            };
+            push(
+                set,
+                coef,
+                Monomial::of(&[(reg, 1)]),
+                e.values[0] * coef_sign(coef) * vsign,
+                name,
+            );
+        }
+    }
+}
+
+/// Coefficients at the run state turned into constant terms: C0 = C - C_a alpha - C_b beta.
+fn constant_terms(entries: &[Entry], alpha: f64, beta: f64, set: &mut DerivativeSet) {
+    let coef_rows: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| e.section == "Coefficients")
+        .collect();
+    for c in Coef::ALL {
+        let Some(e) = coef_rows.iter().find(|e| e.label == c.name()) else {
+            continue;
+        };
+        let v = e.values.first().copied().unwrap_or(f64::NAN) * coef_sign(c);
+        let slope = |r: Regressor| {
+            set.get(c, &Monomial::of(&[(r, 1)]))
+                .map_or(0.0, |d| d.value)
+        };
+        let mut c0 = v;
+        if alpha != 0.0 {
+            c0 -= slope(Regressor::Alpha) * alpha;
+        }
+        if beta != 0.0 {
+            c0 -= slope(Regressor::Beta) * beta;
+        }
+        let field = if alpha != 0.0 || beta != 0.0 {
+            format!("{} - {}_a alpha - {}_b beta", c.name(), c.name(), c.name())
+        } else {
+            c.name().to_string()
+        };
+        push(set, c, Monomial::constant(), c0, &field);
+    }
+}
+
+/// Control derivatives: rows "CL_d" ... with one column per surface, each column mapped by the
+/// manifest (unmapped columns listed in `set.controls`).
+fn control_derivatives(
+    entries: &[Entry],
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+    set: &mut DerivativeSet,
+) {
+    let ctrl_rows: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| {
+            e.section
+                .starts_with("Control surface deflection derivatives")
+        })
+        .collect();
+    let ncols = ctrl_rows.iter().map(|e| e.values.len()).max().unwrap_or(0);
+    for k in 0..ncols {
+        let key = (k + 1).to_string();
+        let Some(map) = controls.iter().find(|m| m.key == key) else {
+            set.controls.push(format!("#{key}"));
+            continue;
+        };
+        for e in &ctrl_rows {
+            let name = e.label.split_whitespace().next().unwrap_or("");
+            let Some(coef) = name.strip_suffix("_d").and_then(coef_of) else {
+                continue;
+            };
+            if let Some(v) = e.values.get(k) {
+                push(
+                    set,
+                    coef,
+                    Monomial::of(&[(map.to, 1)]),
+                    v * coef_sign(coef) * map.sign * control_unit.to_per_rad(),
+                    &format!("{name} #{key}"),
+                );
+            }
+        }
+    }
+}
+
+/// The derivatives of a Tornado text export in mavid's terms: angle, rate and control
+/// derivatives converted from Tornado's frame, constant terms from the run-state coefficients,
+/// controls mapped by the manifest and scaled to per radian.
 pub fn parse(
     text: &str,
     file: &str,
@@ -155,132 +299,9 @@ pub fn parse(
         beta,
         v: find("State", "Airspeed"),
     };
-    let push = |set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: &str| {
-        if v.is_nan() {
-            set.nan_fields.push(field.to_string());
-            return;
-        }
-        set.derivatives.push(Derivative {
-            coef,
-            term,
-            value: v,
-            field: field.to_string(),
-        });
-    };
-    // Derivative blocks: (section, label suffix, regressor, sign of the variable).
-    let blocks: [(&str, &str, Regressor, f64); 5] = [
-        ("Alpha derivatives", "_a", Regressor::Alpha, 1.0),
-        ("Beta derivatives", "_b", Regressor::Beta, 1.0),
-        ("Roll rate derivatives", "_P", Regressor::PHat, -1.0),
-        ("Pitch rate derivatives", "_Q", Regressor::QHat, 1.0),
-        ("Yaw rate derivatives", "_R", Regressor::RHat, -1.0),
-    ];
-    let roll: Vec<(String, f64)> = entries
-        .iter()
-        .filter(|e| e.section == "Roll rate derivatives")
-        .map(|e| {
-            (
-                e.label.clone(),
-                e.values.first().copied().unwrap_or(f64::NAN),
-            )
-        })
-        .collect();
-    for (section, suffix, reg, vsign) in blocks {
-        let mut rows: Vec<&Entry> = entries.iter().filter(|e| e.section == section).collect();
-        if section == "Pitch rate derivatives" && rows.iter().any(|e| e.label.ends_with("_P")) {
-            let same: Vec<(String, f64)> = rows
-                .iter()
-                .map(|e| {
-                    (
-                        e.label.clone(),
-                        e.values.first().copied().unwrap_or(f64::NAN),
-                    )
-                })
-                .collect();
-            if same == roll {
-                set.notes.push("\"Pitch rate derivatives\" repeats the roll-rate block (Tornado texport bug): no q_hat derivatives from this file".into());
-                continue;
-            }
-            set.notes.push("\"Pitch rate derivatives\" block is labelled *_P but differs from the roll-rate block: read as q derivatives".into());
-        }
-        rows.retain(|e| !e.values.is_empty());
-        for e in rows {
-            let name = e.label.split_whitespace().next().unwrap_or("");
-            let base = name
-                .strip_suffix(suffix)
-                .or_else(|| name.strip_suffix(&suffix.to_lowercase()))
-                .or_else(|| name.strip_suffix("_P"));
-            let Some(coef) = base.and_then(coef_of) else {
-                continue;
-            };
-            push(
-                &mut set,
-                coef,
-                Monomial::of(&[(reg, 1)]),
-                e.values[0] * coef_sign(coef) * vsign,
-                name,
-            );
-        }
-    }
-    // Coefficients at the run state -> constant terms: C0 = C - C_a alpha - C_b beta.
-    let coef_rows: Vec<&Entry> = entries
-        .iter()
-        .filter(|e| e.section == "Coefficients")
-        .collect();
-    for c in Coef::ALL {
-        let Some(e) = coef_rows.iter().find(|e| e.label == c.name()) else {
-            continue;
-        };
-        let v = e.values.first().copied().unwrap_or(f64::NAN) * coef_sign(c);
-        let slope = |r: Regressor| {
-            set.get(c, &Monomial::of(&[(r, 1)]))
-                .map_or(0.0, |d| d.value)
-        };
-        let mut c0 = v;
-        if alpha != 0.0 {
-            c0 -= slope(Regressor::Alpha) * alpha;
-        }
-        if beta != 0.0 {
-            c0 -= slope(Regressor::Beta) * beta;
-        }
-        let field = if alpha != 0.0 || beta != 0.0 {
-            format!("{} - {}_a alpha - {}_b beta", c.name(), c.name(), c.name())
-        } else {
-            c.name().to_string()
-        };
-        push(&mut set, c, Monomial::constant(), c0, &field);
-    }
-    // Control derivatives: rows "CL_d" ... with one column per surface.
-    let ctrl_rows: Vec<&Entry> = entries
-        .iter()
-        .filter(|e| {
-            e.section
-                .starts_with("Control surface deflection derivatives")
-        })
-        .collect();
-    let ncols = ctrl_rows.iter().map(|e| e.values.len()).max().unwrap_or(0);
-    for k in 0..ncols {
-        let key = (k + 1).to_string();
-        let Some(map) = controls.iter().find(|m| m.key == key) else {
-            set.controls.push(format!("#{key}"));
-            continue;
-        };
-        for e in &ctrl_rows {
-            let name = e.label.split_whitespace().next().unwrap_or("");
-            let Some(coef) = name.strip_suffix("_d").and_then(coef_of) else {
-                continue;
-            };
-            if let Some(v) = e.values.get(k) {
-                push(
-                    &mut set,
-                    coef,
-                    Monomial::of(&[(map.to, 1)]),
-                    v * coef_sign(coef) * map.sign * control_unit.to_per_rad(),
-                    &format!("{name} #{key}"),
-                );
-            }
-        }
-    }
+    block_derivatives(&entries, &mut set);
+    constant_terms(&entries, alpha, beta, &mut set);
+    control_derivatives(&entries, controls, control_unit, &mut set);
     if !set.nan_fields.is_empty() {
         set.notes.push(format!(
             "{} field(s) are NaN in the file (not given) and make no term: {}",
@@ -301,6 +322,5 @@ pub fn parse(
             field: "CL_a".into(),
         });
     }
-    let _ = entries.iter().map(|e| e.line).max();
     Ok(set)
 }

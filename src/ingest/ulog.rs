@@ -249,6 +249,255 @@ impl Reader {
     }
 }
 
+/// The state of reading one ULog, message by message.
+struct Parser {
+    u: ULog,
+    r: Reader,
+    subs: BTreeMap<u16, Sub>,
+    topic_index: BTreeMap<(String, u8), usize>,
+    /// Byte offsets of appended data (from the flag bits), in order.
+    appended: Vec<usize>,
+    /// A subscription has been seen: parameters are changes from now on.
+    in_data: bool,
+    /// Timestamp of the last data message (µs).
+    last_ts: u64,
+    unknown_types: BTreeMap<u8, usize>,
+    unknown_ids: usize,
+}
+
+impl Parser {
+    /// One message of type `ty` with body `m`, at byte `pos`.
+    fn message(&mut self, ty: u8, pos: usize, m: &[u8], first: bool) -> Result<(), UlogError> {
+        match ty {
+            b'B' => self.flag_bits(pos, m, first)?,
+            b'F' => {
+                let text = std::str::from_utf8(m)
+                    .map_err(|_| self.r.bad(pos, "format definition is not UTF-8"))?;
+                let f = parse_format(text).map_err(|e| self.r.bad(pos, e))?;
+                self.u.formats.insert(f.name.clone(), f);
+            }
+            b'I' | b'P' => {
+                let (key, value) = parse_kv(m).map_err(|e| self.r.bad(pos, e))?;
+                if ty == b'I' {
+                    self.u.info.insert(key, value);
+                } else if self.in_data {
+                    self.u.param_changes.push((self.last_ts, key, value));
+                } else {
+                    self.u.params.insert(key, value);
+                }
+            }
+            b'M' => self.info_multiple(pos, m)?,
+            b'Q' => {
+                if m.is_empty() {
+                    return Err(self.r.bad(pos, "empty default-parameter message"));
+                }
+                parse_kv(&m[1..]).map_err(|e| self.r.bad(pos, e))?;
+                self.u.default_params += 1;
+            }
+            b'A' => self.subscribe(pos, m)?,
+            b'R' => {
+                if m.len() >= 2 {
+                    self.subs.remove(&u16::from_le_bytes([m[0], m[1]]));
+                }
+            }
+            b'D' => self.data(pos, m)?,
+            b'L' | b'C' => self.log_text(ty, pos, m)?,
+            b'S' => {
+                if m.len() < 8 || m[..8] != SYNC {
+                    self.u
+                        .warnings
+                        .push(format!("sync message at byte {pos} has a wrong magic"));
+                }
+                self.u.syncs += 1;
+            }
+            b'O' => {
+                if m.len() < 2 {
+                    return Err(self.r.bad(pos, "dropout message shorter than 2 bytes"));
+                }
+                self.u
+                    .dropouts
+                    .push((self.last_ts, u16::from_le_bytes([m[0], m[1]])));
+            }
+            other => *self.unknown_types.entry(other).or_default() += 1,
+        }
+        Ok(())
+    }
+
+    /// 'B': the compatibility and incompatibility flags, and the appended-data offsets.
+    fn flag_bits(&mut self, pos: usize, m: &[u8], first: bool) -> Result<(), UlogError> {
+        let u = &mut self.u;
+        if !first {
+            u.warnings.push(format!(
+                "flag-bits message at byte {pos} is not the first message"
+            ));
+        }
+        if m.len() < 40 {
+            return Err(self.r.bad(pos, "flag-bits message shorter than 40 bytes"));
+        }
+        u.compat_flags.copy_from_slice(&m[..8]);
+        u.incompat_flags.copy_from_slice(&m[8..16]);
+        let unknown =
+            (u.incompat_flags[0] & !1) != 0 || u.incompat_flags[1..].iter().any(|&f| f != 0);
+        if unknown {
+            return Err(self.r.bad(
+                pos,
+                format!(
+                    "unknown incompatible flag bits {:?}: this ULog version cannot be read safely",
+                    u.incompat_flags
+                ),
+            ));
+        }
+        if u.incompat_flags[0] & 1 != 0 {
+            for k in 0..3 {
+                let o = 16 + 8 * k;
+                let off = u64::from_le_bytes(m[o..o + 8].try_into().unwrap_or_default()) as usize;
+                if off > 0 {
+                    self.appended.push(off);
+                }
+            }
+            self.appended.sort_unstable();
+        }
+        Ok(())
+    }
+
+    /// 'M': an info-multiple value, continued parts joined.
+    fn info_multiple(&mut self, pos: usize, m: &[u8]) -> Result<(), UlogError> {
+        if m.is_empty() {
+            return Err(self.r.bad(pos, "empty info-multiple message"));
+        }
+        let continued = m[0] != 0;
+        let (key, value) = parse_kv(&m[1..]).map_err(|e| self.r.bad(pos, e))?;
+        let list = self.u.info_multiple.entry(key).or_default();
+        match (continued, list.last_mut()) {
+            (true, Some(last)) => last.push(value),
+            _ => list.push(vec![value]),
+        }
+        Ok(())
+    }
+
+    /// 'A': a subscription, with the decoder of its format; a topic instance seen again keeps
+    /// its columns.
+    fn subscribe(&mut self, pos: usize, m: &[u8]) -> Result<(), UlogError> {
+        self.in_data = true;
+        if m.len() < 3 {
+            return Err(self.r.bad(pos, "add-logged message shorter than 3 bytes"));
+        }
+        let multi_id = m[0];
+        let msg_id = u16::from_le_bytes([m[1], m[2]]);
+        let name = String::from_utf8_lossy(&m[3..]).to_string();
+        let (leaves, _size, ts, needed) = layout(&self.u.formats, &name)
+            .map_err(|e| self.r.bad(pos, format!("subscription to \"{name}\": {e}")))?;
+        let ts_offset = ts.ok_or_else(|| {
+            self.r.bad(
+                pos,
+                format!("format \"{name}\" has no uint64_t timestamp field"),
+            )
+        })?;
+        let key = (name.clone(), multi_id);
+        let topic = match self.topic_index.get(&key) {
+            Some(&i) => i,
+            None => {
+                self.u.topics.push(Topic {
+                    name: name.clone(),
+                    multi_id,
+                    timestamp: Vec::new(),
+                    fields: leaves
+                        .iter()
+                        .map(|l| (l.name.clone(), Vec::new()))
+                        .collect(),
+                });
+                self.topic_index.insert(key, self.u.topics.len() - 1);
+                self.u.topics.len() - 1
+            }
+        };
+        self.subs.insert(
+            msg_id,
+            Sub {
+                topic,
+                leaves,
+                ts_offset,
+                needed,
+            },
+        );
+        Ok(())
+    }
+
+    /// 'D': one sample of a subscribed topic.
+    fn data(&mut self, pos: usize, m: &[u8]) -> Result<(), UlogError> {
+        if m.len() < 2 {
+            return Err(self.r.bad(pos, "data message shorter than 2 bytes"));
+        }
+        let msg_id = u16::from_le_bytes([m[0], m[1]]);
+        let d = &m[2..];
+        let Some(s) = self.subs.get(&msg_id) else {
+            self.unknown_ids += 1;
+            return Ok(());
+        };
+        if d.len() < s.needed {
+            return Err(self.r.bad(
+                pos,
+                format!(
+                    "data of \"{}\" has {} bytes, its format needs {}",
+                    self.u.topics[s.topic].name,
+                    d.len(),
+                    s.needed
+                ),
+            ));
+        }
+        let t = &mut self.u.topics[s.topic];
+        let ts = u64::from_le_bytes(
+            d[s.ts_offset..s.ts_offset + 8]
+                .try_into()
+                .unwrap_or_default(),
+        );
+        t.timestamp.push(ts);
+        self.last_ts = ts;
+        for (leaf, (_, col)) in s.leaves.iter().zip(t.fields.iter_mut()) {
+            col.push(leaf.ty.read(&d[leaf.offset..]));
+        }
+        Ok(())
+    }
+
+    /// 'L' or 'C' (tagged): a logged text message.
+    fn log_text(&mut self, ty: u8, pos: usize, m: &[u8]) -> Result<(), UlogError> {
+        let tagged = ty == b'C';
+        let head = if tagged { 11 } else { 9 };
+        if m.len() < head {
+            return Err(self.r.bad(pos, "logging message too short"));
+        }
+        let level = m[0];
+        let (tag, o) = if tagged {
+            (Some(u16::from_le_bytes([m[1], m[2]])), 3)
+        } else {
+            (None, 1)
+        };
+        let timestamp = u64::from_le_bytes(m[o..o + 8].try_into().unwrap_or_default());
+        self.u.log_text.push(LogText {
+            level,
+            tag,
+            timestamp,
+            text: String::from_utf8_lossy(&m[head..]).to_string(),
+        });
+        Ok(())
+    }
+
+    /// The parsed log, with warnings for what was skipped.
+    fn finish(mut self) -> ULog {
+        for (t, n) in std::mem::take(&mut self.unknown_types) {
+            self.u
+                .warnings
+                .push(format!("{n} message(s) of unknown type 0x{t:02x} skipped"));
+        }
+        if self.unknown_ids > 0 {
+            self.u.warnings.push(format!(
+                "{} data message(s) with an unsubscribed msg_id skipped",
+                self.unknown_ids
+            ));
+        }
+        self.u
+    }
+}
+
 impl ULog {
     pub fn read(path: &Path) -> Result<ULog, UlogError> {
         let bytes = std::fs::read(path).map_err(|e| UlogError::Read {
@@ -269,19 +518,22 @@ impl ULog {
                 reason: "the first 7 bytes are not the ULog magic 55 4c 6f 67 01 12 35".into(),
             });
         }
-        let mut u = ULog {
-            path: path.to_path_buf(),
-            version: bytes[7],
-            start_us: u64::from_le_bytes(bytes[8..16].try_into().unwrap_or_default()),
-            ..ULog::default()
+        let mut p = Parser {
+            u: ULog {
+                path: path.to_path_buf(),
+                version: bytes[7],
+                start_us: u64::from_le_bytes(bytes[8..16].try_into().unwrap_or_default()),
+                ..ULog::default()
+            },
+            r,
+            subs: BTreeMap::new(),
+            topic_index: BTreeMap::new(),
+            appended: Vec::new(),
+            in_data: false,
+            last_ts: 0,
+            unknown_types: BTreeMap::new(),
+            unknown_ids: 0,
         };
-        let mut subs: BTreeMap<u16, Sub> = BTreeMap::new();
-        let mut topic_index: BTreeMap<(String, u8), usize> = BTreeMap::new();
-        let mut appended: Vec<usize> = Vec::new();
-        let mut in_data = false;
-        let mut last_ts: u64 = 0;
-        let mut unknown_types: BTreeMap<u8, usize> = BTreeMap::new();
-        let mut unknown_ids = 0usize;
         let mut pos = 16usize;
         let mut first = true;
         while pos + 3 <= bytes.len() {
@@ -291,235 +543,38 @@ impl ULog {
             let end = start + size;
             // Appended data: a message that would run over the next appended offset is cut
             // off by the append; reading continues at the offset.
-            if let Some(&off) = appended.first() {
+            if let Some(&off) = p.appended.first() {
                 if end > off && pos < off {
-                    u.warnings.push(format!(
+                    p.u.warnings.push(format!(
                         "message at byte {pos} cut by appended data at byte {off}; skipped"
                     ));
                     pos = off;
-                    appended.remove(0);
+                    p.appended.remove(0);
                     continue;
                 }
                 if pos >= off {
-                    appended.remove(0);
+                    p.appended.remove(0);
                 }
             }
             if end > bytes.len() {
-                u.warnings.push(format!(
+                p.u.warnings.push(format!(
                     "file ends inside a '{}' message at byte {pos} (log cut off); {} byte(s) ignored",
                     ty as char,
                     bytes.len() - pos
                 ));
                 break;
             }
-            let m = &bytes[start..end];
-            match ty {
-                b'B' => {
-                    if !first {
-                        u.warnings.push(format!(
-                            "flag-bits message at byte {pos} is not the first message"
-                        ));
-                    }
-                    if m.len() < 40 {
-                        return Err(r.bad(pos, "flag-bits message shorter than 40 bytes"));
-                    }
-                    u.compat_flags.copy_from_slice(&m[..8]);
-                    u.incompat_flags.copy_from_slice(&m[8..16]);
-                    let unknown = (u.incompat_flags[0] & !1) != 0
-                        || u.incompat_flags[1..].iter().any(|&f| f != 0);
-                    if unknown {
-                        return Err(r.bad(
-                            pos,
-                            format!(
-                                "unknown incompatible flag bits {:?}: this ULog version cannot be read safely",
-                                u.incompat_flags
-                            ),
-                        ));
-                    }
-                    if u.incompat_flags[0] & 1 != 0 {
-                        for k in 0..3 {
-                            let o = 16 + 8 * k;
-                            let off = u64::from_le_bytes(m[o..o + 8].try_into().unwrap_or_default())
-                                as usize;
-                            if off > 0 {
-                                appended.push(off);
-                            }
-                        }
-                        appended.sort_unstable();
-                    }
-                }
-                b'F' => {
-                    let text = std::str::from_utf8(m)
-                        .map_err(|_| r.bad(pos, "format definition is not UTF-8"))?;
-                    let f = parse_format(text).map_err(|e| r.bad(pos, e))?;
-                    u.formats.insert(f.name.clone(), f);
-                }
-                b'I' | b'P' => {
-                    let (key, value) = parse_kv(m).map_err(|e| r.bad(pos, e))?;
-                    if ty == b'I' {
-                        u.info.insert(key, value);
-                    } else if in_data {
-                        u.param_changes.push((last_ts, key, value));
-                    } else {
-                        u.params.insert(key, value);
-                    }
-                }
-                b'M' => {
-                    if m.is_empty() {
-                        return Err(r.bad(pos, "empty info-multiple message"));
-                    }
-                    let continued = m[0] != 0;
-                    let (key, value) = parse_kv(&m[1..]).map_err(|e| r.bad(pos, e))?;
-                    let list = u.info_multiple.entry(key).or_default();
-                    match (continued, list.last_mut()) {
-                        (true, Some(last)) => last.push(value),
-                        _ => list.push(vec![value]),
-                    }
-                }
-                b'Q' => {
-                    if m.is_empty() {
-                        return Err(r.bad(pos, "empty default-parameter message"));
-                    }
-                    parse_kv(&m[1..]).map_err(|e| r.bad(pos, e))?;
-                    u.default_params += 1;
-                }
-                b'A' => {
-                    in_data = true;
-                    if m.len() < 3 {
-                        return Err(r.bad(pos, "add-logged message shorter than 3 bytes"));
-                    }
-                    let multi_id = m[0];
-                    let msg_id = u16::from_le_bytes([m[1], m[2]]);
-                    let name = String::from_utf8_lossy(&m[3..]).to_string();
-                    let (leaves, size, ts, needed) = layout(&u.formats, &name)
-                        .map_err(|e| r.bad(pos, format!("subscription to \"{name}\": {e}")))?;
-                    let _ = size;
-                    let ts_offset = ts.ok_or_else(|| {
-                        r.bad(
-                            pos,
-                            format!("format \"{name}\" has no uint64_t timestamp field"),
-                        )
-                    })?;
-                    let key = (name.clone(), multi_id);
-                    let topic = match topic_index.get(&key) {
-                        Some(&i) => i,
-                        None => {
-                            u.topics.push(Topic {
-                                name: name.clone(),
-                                multi_id,
-                                timestamp: Vec::new(),
-                                fields: leaves
-                                    .iter()
-                                    .map(|l| (l.name.clone(), Vec::new()))
-                                    .collect(),
-                            });
-                            topic_index.insert(key, u.topics.len() - 1);
-                            u.topics.len() - 1
-                        }
-                    };
-                    subs.insert(
-                        msg_id,
-                        Sub {
-                            topic,
-                            leaves,
-                            ts_offset,
-                            needed,
-                        },
-                    );
-                }
-                b'R' => {
-                    if m.len() >= 2 {
-                        subs.remove(&u16::from_le_bytes([m[0], m[1]]));
-                    }
-                }
-                b'D' => {
-                    if m.len() < 2 {
-                        return Err(r.bad(pos, "data message shorter than 2 bytes"));
-                    }
-                    let msg_id = u16::from_le_bytes([m[0], m[1]]);
-                    let d = &m[2..];
-                    match subs.get(&msg_id) {
-                        None => unknown_ids += 1,
-                        Some(s) => {
-                            if d.len() < s.needed {
-                                return Err(r.bad(
-                                    pos,
-                                    format!(
-                                        "data of \"{}\" has {} bytes, its format needs {}",
-                                        u.topics[s.topic].name,
-                                        d.len(),
-                                        s.needed
-                                    ),
-                                ));
-                            }
-                            let t = &mut u.topics[s.topic];
-                            let ts = u64::from_le_bytes(
-                                d[s.ts_offset..s.ts_offset + 8]
-                                    .try_into()
-                                    .unwrap_or_default(),
-                            );
-                            t.timestamp.push(ts);
-                            last_ts = ts;
-                            for (leaf, (_, col)) in s.leaves.iter().zip(t.fields.iter_mut()) {
-                                col.push(leaf.ty.read(&d[leaf.offset..]));
-                            }
-                        }
-                    }
-                }
-                b'L' | b'C' => {
-                    let tagged = ty == b'C';
-                    let head = if tagged { 11 } else { 9 };
-                    if m.len() < head {
-                        return Err(r.bad(pos, "logging message too short"));
-                    }
-                    let level = m[0];
-                    let (tag, o) = if tagged {
-                        (Some(u16::from_le_bytes([m[1], m[2]])), 3)
-                    } else {
-                        (None, 1)
-                    };
-                    let timestamp = u64::from_le_bytes(m[o..o + 8].try_into().unwrap_or_default());
-                    u.log_text.push(LogText {
-                        level,
-                        tag,
-                        timestamp,
-                        text: String::from_utf8_lossy(&m[head..]).to_string(),
-                    });
-                }
-                b'S' => {
-                    if m.len() < 8 || m[..8] != SYNC {
-                        u.warnings
-                            .push(format!("sync message at byte {pos} has a wrong magic"));
-                    }
-                    u.syncs += 1;
-                }
-                b'O' => {
-                    if m.len() < 2 {
-                        return Err(r.bad(pos, "dropout message shorter than 2 bytes"));
-                    }
-                    u.dropouts.push((last_ts, u16::from_le_bytes([m[0], m[1]])));
-                }
-                other => *unknown_types.entry(other).or_default() += 1,
-            }
+            p.message(ty, pos, &bytes[start..end], first)?;
             first = false;
             pos = end;
         }
         if pos < bytes.len() && pos + 3 > bytes.len() {
-            u.warnings.push(format!(
+            p.u.warnings.push(format!(
                 "{} trailing byte(s) after the last message ignored",
                 bytes.len() - pos
             ));
         }
-        for (t, n) in unknown_types {
-            u.warnings
-                .push(format!("{n} message(s) of unknown type 0x{t:02x} skipped"));
-        }
-        if unknown_ids > 0 {
-            u.warnings.push(format!(
-                "{unknown_ids} data message(s) with an unsubscribed msg_id skipped"
-            ));
-        }
-        Ok(u)
+        Ok(p.finish())
     }
 
     /// A topic instance by name and multi_id.

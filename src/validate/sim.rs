@@ -56,56 +56,53 @@ const USED: [&str; 17] = [
     "de_r", "dr", "thr",
 ];
 
-pub(super) fn fly(
-    ac: &Aircraft,
-    log: &FlightLog,
-    input: InputModel,
-    opts: &ValidateOptions,
-) -> Result<Flight, ValidateError> {
-    let file = log.table.path.display().to_string();
-    let err = |reason: String| ValidateError::Data(format!("{file}: {reason}"));
+/// The log's time step, after checking it has enough evenly spaced rows and no NaN in the
+/// columns the simulation reads.
+fn check_log(log: &FlightLog) -> Result<f64, String> {
     let t = log.t();
     let n = t.len();
     if n < 20 {
-        return Err(err(format!("{n} samples are too few to validate against")));
+        return Err(format!("{n} samples are too few to validate against"));
     }
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
     if !(dt > 0.0 && dt.is_finite()) {
-        return Err(err("time does not increase".into()));
+        return Err("time does not increase".into());
     }
     if let Some(i) = crate::ident::data::first_uneven_step(t, dt) {
-        return Err(err(format!(
+        return Err(format!(
             "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
             i + 2,
             t[i] - t[i - 1]
-        )));
+        ));
     }
     let nan = log.table.nan_lines(&USED);
     if let Some(first) = nan.first() {
-        return Err(err(format!(
+        return Err(format!(
             "{} rows have missing or NaN values (first at line {first}); choose a segment without them (--from/--to)",
             nan.len()
-        )));
+        ));
     }
-    let mut schedule = ControlSchedule::from_table(&log.table).map_err(|e| err(e.to_string()))?;
-    schedule.between = input.between;
-    let substeps = opts.substeps.max(1);
-    let cfg = OeConfig {
-        substeps,
-        input,
-        atmosphere: opts.atmosphere,
-        ..OeConfig::default()
-    };
-    let surfaces = substep_surfaces(ac.actuators, &mut schedule, t[0], dt, n, &cfg);
+    Ok(dt)
+}
 
-    let measured: Vec<Vec<f64>> = OUTPUTS.iter().map(|c| log.col(c).to_vec()).collect();
-    // Smoothed states for the starts; the smoother's noise estimate for the noise floor.
-    // The Fourier smoother keeps the end points as measured (noise included): there the
-    // start is a straight line fitted over the first (last) 0.2 s instead.
+/// The outputs and psi smoothed for the starts, with the smoother's noise estimates.
+struct Smooth {
+    /// [`OUTPUTS`] order.
+    outputs: Vec<Vec<f64>>,
+    psi: Vec<f64>,
+    noise: [f64; NCH],
+    noise_inband: [f64; NCH],
+}
+
+/// Smoothed states for the starts; the smoother's noise estimate for the noise floor. The
+/// Fourier smoother keeps the end points as measured (noise included): there the start is a
+/// straight line fitted over the first (last) 0.2 s instead.
+fn smoothed(log: &FlightLog, dt: f64) -> Smooth {
+    let n = log.len();
     let edge = ((0.2 / dt).round() as usize).clamp(3, n);
     let mut noise = [0.0; NCH];
     let mut noise_inband = [0.0; NCH];
-    let mut smooth: Vec<Vec<f64>> = Vec::with_capacity(NCH);
+    let mut outputs: Vec<Vec<f64>> = Vec::with_capacity(NCH);
     for (k, c) in OUTPUTS.iter().enumerate() {
         let s = fourier_with(log.col(c), dt, false);
         noise[k] = if s.noise_sigma.is_finite() {
@@ -121,17 +118,26 @@ pub(super) fn fly(
         noise_inband[k] = noise[k] * pass.sqrt();
         let mut v = s.value;
         ends_by_line(log.col(c), &mut v, edge);
-        smooth.push(v);
+        outputs.push(v);
     }
     let mut psi = fourier_with(log.col("psi"), dt, false).value;
     ends_by_line(log.col("psi"), &mut psi, edge);
-    let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
-        (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
-        (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
-        _ => vec![100.0; n],
-    };
-    // The log's wind, used when it fluctuates more than the estimate's own noise: a steady
-    // wind changes nothing the comparison sees, and in still air the estimate is only noise.
+    Smooth {
+        outputs,
+        psi,
+        noise,
+        noise_inband,
+    }
+}
+
+/// The log's wind history (and its rate), used when it fluctuates more than the estimate's own
+/// noise: a steady wind changes nothing the comparison sees, and in still air the estimate is
+/// only noise. Returns it (or `None`) and the fluctuation RMS.
+fn wind_of(
+    log: &FlightLog,
+    dt: f64,
+    opts: &ValidateOptions,
+) -> (Option<super::wind::WindHistory>, f64) {
     let estimate = if opts.wind_from_log {
         super::wind::from_log(log, dt)
     } else {
@@ -140,40 +146,34 @@ pub(super) fn fly(
     let wind_rms = estimate
         .as_ref()
         .map_or(0.0, |(w, _)| super::wind::fluctuation_rms(w));
-    let wind = estimate.filter(|_| wind_rms > opts.wind_min_rms);
-    let wind_used = wind.is_some();
-    let air_at = |i: usize| match &wind {
-        Some((w, r)) => Air {
-            wind_ned: w[i],
-            wind_ned_dot: r[i],
-            gust_rates: Vector3::zeros(),
-        },
-        None => Air::default(),
-    };
-    let start = |i: usize| {
-        InitialCondition {
-            v: smooth[0][i],
-            alpha: smooth[1][i],
-            beta: smooth[2][i],
-            p: smooth[3][i],
-            q: smooth[4][i],
-            r: smooth[5][i],
-            phi: smooth[6][i],
-            theta: smooth[7][i],
-            psi: psi[i],
-            north: 0.0,
-            east: 0.0,
-            altitude: alt[i],
-        }
-        .state(air_at(i).wind_ned)
-        .to_vec()
-    };
-    let per = opts
-        .reinit
-        .map(|r| ((r / dt).round() as usize).max(1))
-        .unwrap_or(usize::MAX);
-    let plant = Plant::new(ac, opts.atmosphere);
-    let h = dt / substeps as f64;
+    (estimate.filter(|_| wind_rms > opts.wind_min_rms), wind_rms)
+}
+
+/// What flying the model along the log gave: the simulated outputs, the restart times, and
+/// whether a segment diverged.
+struct Flown {
+    simulated: Vec<Vec<f64>>,
+    reinit_times: Vec<f64>,
+    diverged: bool,
+}
+
+/// Flies the plant through the rebuilt surfaces, restarting from `start(i)` every `per`
+/// samples. After a divergence the last finite output is held until the next start: large,
+/// finite errors rather than NaN.
+#[allow(clippy::too_many_arguments)]
+fn integrate(
+    plant: &Plant,
+    t: &[f64],
+    surfaces: &[crate::dynamics::Surfaces],
+    substeps: usize,
+    per: usize,
+    start: &dyn Fn(usize) -> crate::dynamics::state::StateVec,
+    air_at: &dyn Fn(usize) -> Air,
+    smooth: &[Vec<f64>],
+) -> Flown {
+    let n = t.len();
+    let h = (t[n - 1] - t[0]) / (n - 1) as f64 / substeps as f64;
+    let atmosphere = &plant.atmosphere;
     let mut simulated = vec![vec![0.0; n]; NCH];
     let mut reinit_times = Vec::new();
     let mut diverged = false;
@@ -195,16 +195,16 @@ pub(super) fn fly(
                     wind_ned_dot: a0.wind_ned_dot + (a1.wind_ned_dot - a0.wind_ned_dot) * f,
                     gust_rates: Vector3::zeros(),
                 };
-                x = rk4_step(&plant, &x, &surfaces[(i - 1) * substeps + j], &air, h);
+                x = rk4_step(plant, &x, &surfaces[(i - 1) * substeps + j], &air, h);
             }
         }
         if !dead {
             // The sample sees the surfaces of the substep that ends at it.
             let surf = surfaces[(i.max(1) - 1) * substeps + if i == 0 { 0 } else { substeps - 1 }];
             let ok_state = x.iter().all(|v| v.is_finite())
-                && opts.atmosphere.density_checked(-x[ix::N + 2]).is_ok();
+                && atmosphere.density_checked(-x[ix::N + 2]).is_ok();
             if ok_state {
-                let s = Sample::of(&plant, t[i], &x, &surf, &air_at(i));
+                let s = Sample::of(plant, t[i], &x, &surf, &air_at(i));
                 let o = [
                     s.v, s.alpha, s.beta, s.p, s.q, s.r, s.phi, s.theta, s.ax, s.ay, s.az,
                 ];
@@ -224,24 +224,21 @@ pub(super) fn fly(
                 }
             }
         }
-        // After a divergence the last finite output is held until the next start: large,
-        // finite errors rather than NaN.
         for k in 0..NCH {
             simulated[k][i] = last[k];
         }
     }
-    let reference: Vec<Vec<f64>> = (0..NCH)
-        .map(|k| {
-            let lim = 4.0 * noise[k];
-            measured[k]
-                .iter()
-                .zip(&smooth[k])
-                .map(|(m, s)| if (m - s).abs() > lim { *m } else { *s })
-                .collect()
-        })
-        .collect();
+    Flown {
+        simulated,
+        reinit_times,
+        diverged,
+    }
+}
+
+/// The flight-condition signals the disagreement is located by.
+fn cond_signals(log: &FlightLog, smooth: &[Vec<f64>]) -> CondSignals {
     let (de_l, de_r) = (log.col("de_l"), log.col("de_r"));
-    let cond = CondSignals {
+    CondSignals {
         thr: log.col("thr").to_vec(),
         alpha: smooth[1].to_vec(),
         beta: smooth[2].to_vec(),
@@ -249,18 +246,94 @@ pub(super) fn fly(
         de_sym: de_l.iter().zip(de_r).map(|(l, r)| 0.5 * (l + r)).collect(),
         de_asy: de_l.iter().zip(de_r).map(|(l, r)| 0.5 * (l - r)).collect(),
         dr: log.col("dr").to_vec(),
+    }
+}
+
+/// Flies `ac` along `log` (see the module documentation).
+pub(super) fn fly(
+    ac: &Aircraft,
+    log: &FlightLog,
+    input: InputModel,
+    opts: &ValidateOptions,
+) -> Result<Flight, ValidateError> {
+    let file = log.table.path.display().to_string();
+    let err = |reason: String| ValidateError::Data(format!("{file}: {reason}"));
+    let dt = check_log(log).map_err(err)?;
+    let t = log.t();
+    let n = t.len();
+    let mut schedule = ControlSchedule::from_table(&log.table).map_err(|e| err(e.to_string()))?;
+    schedule.between = input.between;
+    let substeps = opts.substeps.max(1);
+    let cfg = OeConfig {
+        substeps,
+        input,
+        atmosphere: opts.atmosphere,
+        ..OeConfig::default()
     };
+    let surfaces = substep_surfaces(ac.actuators, &mut schedule, t[0], dt, n, &cfg);
+    let measured: Vec<Vec<f64>> = OUTPUTS.iter().map(|c| log.col(c).to_vec()).collect();
+    let sm = smoothed(log, dt);
+    let smooth = &sm.outputs;
+    let alt: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
+        (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
+        (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
+        _ => vec![100.0; n],
+    };
+    let (wind, wind_rms) = wind_of(log, dt, opts);
+    let wind_used = wind.is_some();
+    let air_at = |i: usize| match &wind {
+        Some((w, r)) => Air {
+            wind_ned: w[i],
+            wind_ned_dot: r[i],
+            gust_rates: Vector3::zeros(),
+        },
+        None => Air::default(),
+    };
+    let start = |i: usize| {
+        InitialCondition {
+            v: smooth[0][i],
+            alpha: smooth[1][i],
+            beta: smooth[2][i],
+            p: smooth[3][i],
+            q: smooth[4][i],
+            r: smooth[5][i],
+            phi: smooth[6][i],
+            theta: smooth[7][i],
+            psi: sm.psi[i],
+            north: 0.0,
+            east: 0.0,
+            altitude: alt[i],
+        }
+        .state(air_at(i).wind_ned)
+        .to_vec()
+    };
+    let per = opts
+        .reinit
+        .map(|r| ((r / dt).round() as usize).max(1))
+        .unwrap_or(usize::MAX);
+    let plant = Plant::new(ac, opts.atmosphere);
+    let flown = integrate(&plant, t, &surfaces, substeps, per, &start, &air_at, smooth);
+    let reference: Vec<Vec<f64>> = (0..NCH)
+        .map(|k| {
+            let lim = 4.0 * sm.noise[k];
+            measured[k]
+                .iter()
+                .zip(&smooth[k])
+                .map(|(m, s)| if (m - s).abs() > lim { *m } else { *s })
+                .collect()
+        })
+        .collect();
     Ok(Flight {
         t: t.to_vec(),
         dt,
         measured,
-        simulated,
+        simulated: flown.simulated,
         reference,
-        noise,
-        noise_inband,
-        reinit_times,
-        diverged,
-        cond,
+        noise: sm.noise,
+        noise_inband: sm.noise_inband,
+        reinit_times: flown.reinit_times,
+        diverged: flown.diverged,
+        cond: cond_signals(log, smooth),
         wind_rms,
         wind_used,
     })
