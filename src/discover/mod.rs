@@ -335,9 +335,159 @@ struct Selected {
     evidence: Evidence,
 }
 
+/// One coefficient's equation-error residual, split into training and held-out blocks.
+struct Split<'a> {
+    y: Vec<f64>,
+    train: Vec<f64>,
+    hold: Vec<f64>,
+    mask: &'a [bool],
+    /// RMS variation of the measured coefficient: what an effect's size is relative to.
+    signal: f64,
+}
+
+/// The selected terms' columns on all the data and on the held-out blocks.
+struct SelectedColumns {
+    all: Vec<Vec<f64>>,
+    hold: Vec<Vec<f64>>,
+}
+
+impl SelectedColumns {
+    /// Held-out residual sum of squares of the terms `which` with values `theta`.
+    fn ss_hold(&self, split: &Split, theta: &[f64], which: &[usize]) -> f64 {
+        let mut s = 0.0;
+        for (k, yk) in split.hold.iter().enumerate() {
+            let p: f64 = which
+                .iter()
+                .zip(theta)
+                .map(|(&j, th)| th * self.hold[j][k])
+                .sum();
+            s += (yk - p).powi(2);
+        }
+        s
+    }
+}
+
+/// The first selected term, in the order the terms entered, that fails the physics (sign),
+/// size or hold-out check, with the reason.
+fn first_failure(
+    ac: &Aircraft,
+    coef: Coef,
+    pool: &[AeroCandidate],
+    sel: &crate::ident::stepwise::StepwiseResult,
+    cols: &SelectedColumns,
+    split: &Split,
+    opts: &DiscoverOptions,
+) -> Option<(usize, String)> {
+    let model_value = |t: &str| {
+        Monomial::parse(t)
+            .ok()
+            .and_then(|m| ac.term(coef, &m).map(|x| x.value))
+    };
+    let all: Vec<usize> = (0..cols.all.len()).collect();
+    let full = &sel.fit.theta[..];
+    let ss_full = cols.ss_hold(split, full, &all);
+    for (j, &ci) in sel.selected.iter().enumerate() {
+        let c = &pool[ci];
+        let delta = full[j];
+        if let Err(why) = sign_ok(c.spec, c.base + delta, model_value) {
+            return Some((ci, why));
+        }
+        let size = rms(&cols.all[j]) * delta.abs() / split.signal;
+        if size < opts.min_effect {
+            return Some((
+                ci,
+                format!(
+                    "too small to matter: changes {coef} by {:.2} % of its RMS variation (needs {:.1} %)",
+                    100.0 * size,
+                    100.0 * opts.min_effect
+                ),
+            ));
+        }
+        // Hold-out: the model without this term, re-fitted on the training blocks.
+        let others: Vec<usize> = all.iter().copied().filter(|&k| k != j).collect();
+        let oc: Vec<Vec<f64>> = others
+            .iter()
+            .map(|&k| pick(&cols.all[k], split.mask, false))
+            .collect();
+        let th_o = least_squares(&oc, &split.train, &[]).theta;
+        let ss_without = cols.ss_hold(split, &th_o, &others);
+        if !split.hold.is_empty() && ss_full >= ss_without {
+            return Some((
+                ci,
+                "does not improve the held-out part of the log (fits the training blocks only)"
+                    .to_string(),
+            ));
+        }
+    }
+    None
+}
+
+/// The accepted terms: a joint fit on all the data for the values, and per term the evidence
+/// (its marginal residual and hold-out reductions, correlation, F, size, where it acts).
+fn accepted(
+    data: &[Prepared],
+    pool: &[AeroCandidate],
+    sel: &crate::ident::stepwise::StepwiseResult,
+    cols: &SelectedColumns,
+    split: &Split,
+    opts: &DiscoverOptions,
+) -> Vec<Selected> {
+    let y = &split.y;
+    let fit = least_squares(&cols.all, y, &[]);
+    let ss0: f64 = y.iter().map(|v| v * v).sum();
+    let hold0: f64 = split.hold.iter().map(|v| v * v).sum();
+    let mut out = Vec::new();
+    for (j, &ci) in sel.selected.iter().enumerate() {
+        let c = pool[ci].clone();
+        let col = &cols.all[j];
+        let contrib: Vec<f64> = col.iter().map(|x| fit.theta[j] * x).collect();
+        let corr = {
+            let (cx, cy) = (rms(col), rms(y));
+            let s: f64 = col.iter().zip(y).map(|(a, b)| a * b).sum::<f64>() / y.len() as f64;
+            s / (cx * cy).max(f64::MIN_POSITIVE)
+        };
+        // Marginal reductions: this term alone against the residual.
+        let alone = least_squares(std::slice::from_ref(col), y, &[]);
+        let ss1 = alone.rss;
+        let th_tr = least_squares(&[pick(col, split.mask, false)], &split.train, &[]).theta;
+        let hold1: f64 = split
+            .hold
+            .iter()
+            .zip(&cols.hold[j])
+            .map(|(a, x)| (a - th_tr[0] * x).powi(2))
+            .sum();
+        let f = sel
+            .steps
+            .iter()
+            .find(|s| s.name == c.name)
+            .map_or(f64::NAN, |s| s.f);
+        out.push(Selected {
+            delta: fit.theta[j],
+            sigma: fit.sigma[j],
+            evidence: Evidence {
+                residual_reduction: 1.0 - ss1 / ss0.max(f64::MIN_POSITIVE),
+                holdout_reduction: if hold0 > 0.0 {
+                    1.0 - hold1 / hold0
+                } else {
+                    0.0
+                },
+                correlation: corr,
+                f,
+                gap_reduction: 0.0,
+                gap_t: f64::NAN,
+                size: rms(&contrib) / split.signal,
+                windows: windows_of(data, &contrib, opts.block),
+                method: "equation error".into(),
+            },
+            cand: c,
+        });
+    }
+    out
+}
+
 /// Stepwise selection on one coefficient's residual, with the hold-out, physics and size
 /// checks; returns the accepted effects (equation-error deltas on all data) and the rejected.
-#[allow(clippy::too_many_arguments)]
+/// A candidate that fails a check is set aside and the selection repeated without it.
 fn select_coefficient(
     ac: &Aircraft,
     data: &[Prepared],
@@ -348,15 +498,14 @@ fn select_coefficient(
     rejected: &mut Vec<Rejected>,
 ) -> Vec<Selected> {
     let y = residual(ac, data, coef);
-    let signal = rms_about_mean(&measured(data, coef)).max(f64::MIN_POSITIVE);
-    let mut pool = candidates(ac, coef, excluded);
-    let model_value = |t: &str| {
-        Monomial::parse(t)
-            .ok()
-            .and_then(|m| ac.term(coef, &m).map(|x| x.value))
+    let split = Split {
+        train: pick(&y, mask, false),
+        hold: pick(&y, mask, true),
+        y,
+        mask,
+        signal: rms_about_mean(&measured(data, coef)).max(f64::MIN_POSITIVE),
     };
-    let y_train = pick(&y, mask, false);
-    let y_hold = pick(&y, mask, true);
+    let mut pool = candidates(ac, coef, excluded);
     let sw = StepwiseOptions {
         f_enter: opts.f_enter,
         f_remove: opts.f_enter * 0.975,
@@ -366,138 +515,35 @@ fn select_coefficient(
         if pool.is_empty() {
             return Vec::new();
         }
-        let cols: Vec<Vec<f64>> = pool
+        let pool_cols: Vec<Vec<f64>> = pool
             .iter()
             .map(|c| term_column(data, coef, &c.term))
             .collect();
         let train: Vec<Candidate> = pool
             .iter()
-            .zip(&cols)
+            .zip(&pool_cols)
             .map(|(c, col)| Candidate {
                 name: c.name.clone(),
                 column: pick(col, mask, false),
             })
             .collect();
-        let sel = stepwise(&[], &train, &y_train, &sw);
+        let sel = stepwise(&[], &train, &split.train, &sw);
         if sel.selected.is_empty() {
             return Vec::new();
         }
-        // Checks, in the order the terms entered.
-        let sel_cols: Vec<Vec<f64>> = sel.selected.iter().map(|&i| cols[i].clone()).collect();
-        let hold_cols: Vec<Vec<f64>> = sel_cols.iter().map(|c| pick(c, mask, true)).collect();
-        let ss_hold = |theta: &[f64], which: &[usize]| -> f64 {
-            let mut s = 0.0;
-            for (k, yk) in y_hold.iter().enumerate() {
-                let p: f64 = which
-                    .iter()
-                    .zip(theta)
-                    .map(|(&j, th)| th * hold_cols[j][k])
-                    .sum();
-                s += (yk - p).powi(2);
-            }
-            s
+        let all: Vec<Vec<f64>> = sel.selected.iter().map(|&i| pool_cols[i].clone()).collect();
+        let hold = all.iter().map(|c| pick(c, mask, true)).collect();
+        let cols = SelectedColumns { all, hold };
+        let Some((ci, reason)) = first_failure(ac, coef, &pool, &sel, &cols, &split, opts) else {
+            return accepted(data, &pool, &sel, &cols, &split, opts);
         };
-        let all: Vec<usize> = (0..sel_cols.len()).collect();
-        let full = &sel.fit.theta[..];
-        let ss_full = ss_hold(full, &all);
-        let mut failed = None;
-        for (j, &ci) in sel.selected.iter().enumerate() {
-            let c = &pool[ci];
-            let delta = full[j];
-            let total = c.base + delta;
-            if let Err(why) = sign_ok(c.spec, total, model_value) {
-                failed = Some((ci, why));
-                break;
-            }
-            let size = rms(&sel_cols[j]) * delta.abs() / signal;
-            if size < opts.min_effect {
-                failed = Some((
-                    ci,
-                    format!(
-                        "too small to matter: changes {coef} by {:.2} % of its RMS variation (needs {:.1} %)",
-                        100.0 * size,
-                        100.0 * opts.min_effect
-                    ),
-                ));
-                break;
-            }
-            // Hold-out: the model without this term, re-fitted on the training blocks.
-            let others: Vec<usize> = all.iter().copied().filter(|&k| k != j).collect();
-            let oc: Vec<Vec<f64>> = others
-                .iter()
-                .map(|&k| pick(&sel_cols[k], mask, false))
-                .collect();
-            let th_o = least_squares(&oc, &y_train, &[]).theta;
-            let ss_without = ss_hold(&th_o, &others);
-            if !y_hold.is_empty() && ss_full >= ss_without {
-                failed = Some((
-                    ci,
-                    "does not improve the held-out part of the log (fits the training blocks only)"
-                        .to_string(),
-                ));
-                break;
-            }
-        }
-        if let Some((ci, reason)) = failed {
-            let c = pool.remove(ci);
-            rejected.push(Rejected {
-                name: c.name.clone(),
-                coef: coef.to_string(),
-                term: c.term.to_string(),
-                reason,
-            });
-            continue;
-        }
-        // Accepted: joint fit on all the data for the values.
-        let fit = least_squares(&sel_cols, &y, &[]);
-        let ss0: f64 = y.iter().map(|v| v * v).sum();
-        let hold0: f64 = y_hold.iter().map(|v| v * v).sum();
-        let mut out = Vec::new();
-        for (j, &ci) in sel.selected.iter().enumerate() {
-            let c = pool[ci].clone();
-            let col = &sel_cols[j];
-            let contrib: Vec<f64> = col.iter().map(|x| fit.theta[j] * x).collect();
-            let corr = {
-                let (cx, cy) = (rms(col), rms(&y));
-                let s: f64 = col.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>() / y.len() as f64;
-                s / (cx * cy).max(f64::MIN_POSITIVE)
-            };
-            // Marginal reductions: this term alone against the residual.
-            let alone = least_squares(std::slice::from_ref(col), &y, &[]);
-            let ss1 = alone.rss;
-            let th_tr = least_squares(&[pick(col, mask, false)], &y_train, &[]).theta;
-            let hold1: f64 = y_hold
-                .iter()
-                .zip(&hold_cols[j])
-                .map(|(a, x)| (a - th_tr[0] * x).powi(2))
-                .sum();
-            let f = sel
-                .steps
-                .iter()
-                .find(|s| s.name == c.name)
-                .map_or(f64::NAN, |s| s.f);
-            out.push(Selected {
-                delta: fit.theta[j],
-                sigma: fit.sigma[j],
-                evidence: Evidence {
-                    residual_reduction: 1.0 - ss1 / ss0.max(f64::MIN_POSITIVE),
-                    holdout_reduction: if hold0 > 0.0 {
-                        1.0 - hold1 / hold0
-                    } else {
-                        0.0
-                    },
-                    correlation: corr,
-                    f,
-                    gap_reduction: 0.0,
-                    gap_t: f64::NAN,
-                    size: rms(&contrib) / signal,
-                    windows: windows_of(data, &contrib, opts.block),
-                    method: "equation error".into(),
-                },
-                cand: c,
-            });
-        }
-        return out;
+        let c = pool.remove(ci);
+        rejected.push(Rejected {
+            name: c.name.clone(),
+            coef: coef.to_string(),
+            term: c.term.to_string(),
+            reason,
+        });
     }
 }
 

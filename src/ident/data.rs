@@ -390,6 +390,71 @@ pub fn prepare(
     prepare_with(ac, log, smoother, input, atmosphere, Wanted::of(ac))
 }
 
+/// The smoothed channels ([`SMOOTHED`] order), smoothed in parallel (the channels are
+/// independent; the surfaces are rebuilt meanwhile) after the transform tables of this length
+/// are built once; and the surface regressors at the samples and over their intervals.
+#[allow(clippy::type_complexity)]
+fn smooth_channels(
+    ac: &Aircraft,
+    log: &FlightLog,
+    smoother: Smoother,
+    input: InputModel,
+    dt: f64,
+    wanted: Wanted,
+) -> ([Smoothed; 6], ([Column; 4], [Vec<f64>; 4])) {
+    use rayon::prelude::*;
+    if smoother == Smoother::Fourier {
+        super::smooth::prepare_length(log.len());
+    }
+    let (smoothed, surfaces) = rayon::join(
+        || {
+            SCHEDULE
+                .par_iter()
+                .map(|&i| {
+                    let (name, d) = SMOOTHED[i];
+                    let d = d && (name != "alpha" || wanted.alpha_dot);
+                    smoother.apply_with(log.col(name), dt, d)
+                })
+                .collect::<Vec<Smoothed>>()
+        },
+        || surface_regressors(ac, log, input),
+    );
+    // Back to report order.
+    let mut slots: [Option<Smoothed>; 6] = Default::default();
+    for (&i, sm) in SCHEDULE.iter().zip(smoothed) {
+        slots[i] = Some(sm);
+    }
+    let smoothed = slots.map(|s| s.unwrap_or_else(|| unreachable!("SCHEDULE covers SMOOTHED")));
+    (smoothed, surfaces)
+}
+
+/// Air density at each sample (kg/m^3): the log's rho where it is finite and positive, else
+/// the atmosphere's at the altitude (h, or -d).
+fn air_density(
+    log: &FlightLog,
+    atmosphere: Atmosphere,
+) -> Result<std::borrow::Cow<'_, [f64]>, String> {
+    use rayon::prelude::*;
+    if let Some(rho) = log.table.get("rho") {
+        if all_chunks(rho, |x| x.is_finite() & (x > 0.0)) {
+            return Ok(rho.into());
+        }
+    }
+    let h: Vec<f64> =
+        match (log.table.get("h"), log.table.get("d")) {
+            (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
+            (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
+            _ => return Err(
+                "needs air density: a rho column, or altitude (h or d) for the standard atmosphere"
+                    .into(),
+            ),
+        };
+    Ok(h.par_iter()
+        .map(|&h| atmosphere.density(h))
+        .collect::<Vec<f64>>()
+        .into())
+}
+
 /// The equation-error data of one log: smoothed states and derivatives, regressors (the
 /// optional ones as `wanted`) and the six measured coefficients.
 pub fn prepare_with(
@@ -430,30 +495,7 @@ pub fn prepare_with(
             None => "the log's values give NaN regressors (infinite entries?)".into(),
         })
     };
-    // The channels are independent: smooth them in parallel (and the surfaces meanwhile),
-    // after building the transform tables of this length once.
-    if smoother == Smoother::Fourier {
-        super::smooth::prepare_length(n);
-    }
-    let (smoothed, (surf, msurf)) = rayon::join(
-        || {
-            SCHEDULE
-                .par_iter()
-                .map(|&i| {
-                    let (name, d) = SMOOTHED[i];
-                    let d = d && (name != "alpha" || wanted.alpha_dot);
-                    smoother.apply_with(log.col(name), dt, d)
-                })
-                .collect::<Vec<Smoothed>>()
-        },
-        || surface_regressors(ac, log, input),
-    );
-    // Back to report order.
-    let mut slots: [Option<Smoothed>; 6] = Default::default();
-    for (&i, sm) in SCHEDULE.iter().zip(smoothed) {
-        slots[i] = Some(sm);
-    }
-    let smoothed = slots.map(|s| s.unwrap_or_else(|| unreachable!("SCHEDULE covers SMOOTHED")));
+    let (smoothed, (surf, msurf)) = smooth_channels(ac, log, smoother, input, dt, wanted);
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
         .zip(&smoothed)
@@ -464,21 +506,7 @@ pub fn prepare_with(
         })
         .collect();
     let [p, q, r, alpha, v, beta] = smoothed;
-
-    let rho: std::borrow::Cow<[f64]> = match log.table.get("rho") {
-        Some(rho) if all_chunks(rho, |x| x.is_finite() & (x > 0.0)) => rho.into(),
-        _ => {
-            let h: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
-                (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
-                (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
-                _ => return Err(err("needs air density: a rho column, or altitude (h or d) for the standard atmosphere".into())),
-            };
-            h.par_iter()
-                .map(|&h| atmosphere.density(h))
-                .collect::<Vec<f64>>()
-                .into()
-        }
-    };
+    let rho = air_density(log, atmosphere).map_err(err)?;
 
     let vv = v.value;
     // The outputs are written over the smoothed signals they are made from (each sample's
