@@ -1044,20 +1044,10 @@ pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec
     (xtx, xty, yty)
 }
 
-/// Least squares with priors and bounds: minimises |X theta - y|^2 plus the prior penalty
-/// sum_j (s0 / sigma_j)^2 (theta_j - prior_j)^2 (the same weighting as [`least_squares`])
-/// subject to lo_j <= theta_j <= hi_j. The QP is formed from X^T X once (column-scaled) and
-/// solved by clarabel; its active set is then polished: the held parameters are set exactly on
-/// their bounds, the free ones re-fitted by least squares with them fixed, and the active set
-/// corrected until the KKT conditions hold (free ones inside, held ones pushing outward).
-pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
-    cols: &[C],
-    y: &[f64],
-    priors: &[Prior],
-    bounds: &[Bound],
-) -> Result<BoundedFit, String> {
-    let p = cols.len();
-    let unc = least_squares(cols, y, priors);
+/// The interval [lo_j, hi_j] of every parameter from the bounds (-inf, inf without one),
+/// checked: indices in range, no NaN, lower below upper, overlapping when one parameter has
+/// several.
+fn intervals(p: usize, bounds: &[Bound]) -> Result<(Vec<f64>, Vec<f64>), String> {
     for b in bounds {
         if b.index >= p {
             return Err(format!("bound on parameter {} of {p}", b.index));
@@ -1069,35 +1059,31 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
             ));
         }
     }
-    let (lo, hi) = {
-        let mut lo = vec![f64::NEG_INFINITY; p];
-        let mut hi = vec![f64::INFINITY; p];
-        for b in bounds {
-            lo[b.index] = lo[b.index].max(b.lo);
-            hi[b.index] = hi[b.index].min(b.hi);
-        }
-        (lo, hi)
-    };
+    let mut lo = vec![f64::NEG_INFINITY; p];
+    let mut hi = vec![f64::INFINITY; p];
+    for b in bounds {
+        lo[b.index] = lo[b.index].max(b.lo);
+        hi[b.index] = hi[b.index].min(b.hi);
+    }
     if (0..lo.len()).any(|j| lo[j] > hi[j]) {
         return Err("bounds on one parameter do not overlap".into());
     }
-    let inside = |t: &[f64]| (0..p).all(|j| t[j] >= lo[j] && t[j] <= hi[j]);
-    if inside(&unc.theta) {
-        return Ok(BoundedFit {
-            fit: unc.clone(),
-            state: vec![BoundState::Free; p],
-            unconstrained: unc,
-        });
-    }
-    // The QP: 1/2 theta^T P theta + q^T theta, P = X^T X + W, q = -(X^T y + W prior).
-    let (mut pm, xty, _) = gram(cols, y);
-    let mut q: Vec<f64> = xty.iter().map(|v| -v).collect();
-    for pr in priors {
-        let w2 = unc.prior_scale / (pr.sigma * pr.sigma);
-        pm[(pr.index, pr.index)] += w2;
-        q[pr.index] -= w2 * pr.value;
-    }
-    let theta_qp = crate::fit::ls::box_qp(&pm, &q, &lo, &hi)?;
+    Ok((lo, hi))
+}
+
+/// The active set of the QP 1/2 theta^T P theta + q^T theta in the box: taken from the QP's
+/// solution `theta_qp` (on a bound to a relative tolerance), then polished by exact re-fits of
+/// the free set, moving parameters in or out until the KKT conditions hold (a few passes at
+/// most: the QP's set is right but for ties).
+fn active_set(
+    pm: &DMatrix<f64>,
+    q: &[f64],
+    theta_qp: &[f64],
+    unc: &LsFit,
+    lo: &[f64],
+    hi: &[f64],
+) -> Vec<BoundState> {
+    let p = q.len();
     // Active set from the QP: on a bound to a relative tolerance.
     let scale: Vec<f64> = (0..p)
         .map(|j| unc.sigma_white[j].max(1e-12 * (1.0 + unc.theta[j].abs())))
@@ -1113,10 +1099,8 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
             }
         })
         .collect();
-    // Polish: exact re-fit of the free set; move parameters in or out of the active set until
-    // the KKT conditions hold (a few passes at most: the QP's set is right but for ties).
     for _ in 0..(2 * p + 2) {
-        let theta = polished(&pm, &q, &state, &lo, &hi);
+        let theta = polished(pm, q, &state, lo, hi);
         let grad: Vec<f64> = (0..p)
             .map(|j| (0..p).map(|k| pm[(j, k)] * theta[k]).sum::<f64>() + q[j])
             .collect();
@@ -1143,6 +1127,22 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
             break;
         }
     }
+    state
+}
+
+/// The bounded fit's statistics: the held parameters exactly on their bounds (with the
+/// unconstrained sigmas), the free ones re-fitted by least squares with the held ones' part
+/// taken out of y, under the same prior weights as the QP's.
+fn refit_with_held<C: AsRef<[f64]> + Sync>(
+    cols: &[C],
+    y: &[f64],
+    priors: &[Prior],
+    state: &[BoundState],
+    lo: &[f64],
+    hi: &[f64],
+    unc: &LsFit,
+) -> LsFit {
+    let p = cols.len();
     let held: Vec<usize> = (0..p).filter(|&j| state[j] != BoundState::Free).collect();
     let free: Vec<usize> = (0..p).filter(|&j| state[j] == BoundState::Free).collect();
     let at = |j: usize| {
@@ -1194,7 +1194,7 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
     let ybar = y.iter().sum::<f64>() / n.max(1) as f64;
     let tss: f64 = y.iter().map(|v| (v - ybar).powi(2)).sum();
     let rss = sub.rss;
-    let fit = LsFit {
+    LsFit {
         theta,
         sigma,
         sigma_white,
@@ -1206,7 +1206,43 @@ pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
         block: sub.block,
         prior_scale: unc.prior_scale,
         rss,
-    };
+    }
+}
+
+/// Least squares with priors and bounds: minimises |X theta - y|^2 plus the prior penalty
+/// sum_j (s0 / sigma_j)^2 (theta_j - prior_j)^2 (the same weighting as [`least_squares`])
+/// subject to lo_j <= theta_j <= hi_j. The QP is formed from X^T X once (column-scaled) and
+/// solved by clarabel; its active set is then polished: the held parameters are set exactly on
+/// their bounds, the free ones re-fitted by least squares with them fixed, and the active set
+/// corrected until the KKT conditions hold (free ones inside, held ones pushing outward).
+pub fn bounded_least_squares<C: AsRef<[f64]> + Sync>(
+    cols: &[C],
+    y: &[f64],
+    priors: &[Prior],
+    bounds: &[Bound],
+) -> Result<BoundedFit, String> {
+    let p = cols.len();
+    let unc = least_squares(cols, y, priors);
+    let (lo, hi) = intervals(p, bounds)?;
+    let inside = |t: &[f64]| (0..p).all(|j| t[j] >= lo[j] && t[j] <= hi[j]);
+    if inside(&unc.theta) {
+        return Ok(BoundedFit {
+            fit: unc.clone(),
+            state: vec![BoundState::Free; p],
+            unconstrained: unc,
+        });
+    }
+    // The QP: 1/2 theta^T P theta + q^T theta, P = X^T X + W, q = -(X^T y + W prior).
+    let (mut pm, xty, _) = gram(cols, y);
+    let mut q: Vec<f64> = xty.iter().map(|v| -v).collect();
+    for pr in priors {
+        let w2 = unc.prior_scale / (pr.sigma * pr.sigma);
+        pm[(pr.index, pr.index)] += w2;
+        q[pr.index] -= w2 * pr.value;
+    }
+    let theta_qp = crate::fit::ls::box_qp(&pm, &q, &lo, &hi)?;
+    let state = active_set(&pm, &q, &theta_qp, &unc, &lo, &hi);
+    let fit = refit_with_held(cols, y, priors, &state, &lo, &hi, &unc);
     Ok(BoundedFit {
         fit,
         state,

@@ -360,6 +360,136 @@ fn inertia_units(s: &str) -> Option<f64> {
     Some(mass_scale(m)? * length_scale(l)?.powi(2))
 }
 
+/// The Creo report's lines, with the file name for errors.
+struct Report<'a> {
+    file: &'a str,
+    lines: Vec<&'a str>,
+}
+
+impl Report<'_> {
+    fn err(&self, line: usize, field: &str, why: String) -> MassError {
+        MassError::Field {
+            file: self.file.to_string(),
+            line,
+            field: field.to_string(),
+            why,
+        }
+    }
+
+    /// "MASS = v unit" at line index `i` (kg).
+    fn mass(&self, i: usize) -> Result<f64, MassError> {
+        let l = self.lines[i].trim();
+        let rest = l.split_once('=').map(|x| x.1).unwrap_or("").trim();
+        let toks: Vec<&str> = rest.split_whitespace().collect();
+        let v: f64 = toks
+            .first()
+            .and_then(|t| t.parse().ok())
+            .ok_or_else(|| self.err(i + 1, "MASS", format!("\"{rest}\" is not a number")))?;
+        let unit = toks.get(1).map(|s| s.to_lowercase()).unwrap_or_default();
+        let sc = mass_scale(&unit)
+            .ok_or_else(|| self.err(i + 1, "MASS", format!("unknown mass unit \"{unit}\"")))?;
+        Ok(v * sc)
+    }
+
+    /// The line after "CENTER OF GRAVITY" at index `i`: "X Y Z  x y z  UNIT" (m), if it has
+    /// that form.
+    fn cg(&self, i: usize) -> Result<Option<Vector3<f64>>, MassError> {
+        let Some(n) = self.lines.get(i + 1) else {
+            return Ok(None);
+        };
+        let toks: Vec<&str> = n.split_whitespace().collect();
+        if toks.len() < 6 || toks[0] != "X" {
+            return Ok(None);
+        }
+        let unit = toks.get(6).map(|s| s.to_lowercase()).unwrap_or_default();
+        let sc = length_scale(&unit).ok_or_else(|| {
+            self.err(
+                i + 2,
+                "CENTER OF GRAVITY",
+                format!("unknown length unit \"{unit}\""),
+            )
+        })?;
+        let mut v = Vector3::zeros();
+        for k in 0..3 {
+            v[k] = toks[3 + k].parse::<f64>().map_err(|_| {
+                self.err(
+                    i + 2,
+                    "CENTER OF GRAVITY",
+                    format!("\"{}\" is not a number", toks[3 + k]),
+                )
+            })? * sc;
+        }
+        Ok(Some(v))
+    }
+
+    /// The inertia block whose heading is at index `i`: the tensor (kg m^2, tensor form from
+    /// the report's off-diagonals as `products` declares them) and the index of its last row.
+    fn inertia(&self, i: usize, products: Products) -> Result<(Matrix3<f64>, usize), MassError> {
+        let l = self.lines[i].trim();
+        let unit = l
+            .split_once('(')
+            .and_then(|x| x.1.split_once(')'))
+            .map(|x| x.0.to_string())
+            .unwrap_or_default();
+        let sc = inertia_units(&unit).ok_or_else(|| {
+            self.err(
+                i + 1,
+                "INERTIA",
+                format!("unknown inertia unit \"({unit})\""),
+            )
+        })?;
+        // Find "INERTIA TENSOR:" then three rows.
+        let mut j = i + 1;
+        while j < self.lines.len() && !self.lines[j].to_uppercase().contains("INERTIA TENSOR") {
+            j += 1;
+        }
+        let mut t = Matrix3::zeros();
+        for r in 0..3 {
+            let ln = j + 1 + r;
+            let row = self
+                .lines
+                .get(ln)
+                .ok_or_else(|| self.err(ln + 1, "INERTIA TENSOR", "missing row".into()))?;
+            let toks: Vec<&str> = row.split_whitespace().collect();
+            if toks.len() < 6 {
+                return Err(self.err(
+                    ln + 1,
+                    "INERTIA TENSOR",
+                    format!("expected 3 labels and 3 numbers, got \"{}\"", row.trim()),
+                ));
+            }
+            for k in 0..3 {
+                t[(r, k)] = toks[3 + k].parse::<f64>().map_err(|_| {
+                    self.err(
+                        ln + 1,
+                        toks[k],
+                        format!("\"{}\" is not a number", toks[3 + k]),
+                    )
+                })? * sc;
+            }
+        }
+        let asym = (t[(0, 1)] - t[(1, 0)]).abs()
+            + (t[(0, 2)] - t[(2, 0)]).abs()
+            + (t[(1, 2)] - t[(2, 1)]).abs();
+        if asym > 1e-9 * t.abs().max() {
+            return Err(self.err(
+                j + 2,
+                "INERTIA TENSOR",
+                "the tensor is not symmetric".into(),
+            ));
+        }
+        let vals = [
+            t[(0, 0)],
+            t[(1, 1)],
+            t[(2, 2)],
+            t[(0, 1)],
+            t[(0, 2)],
+            t[(1, 2)],
+        ];
+        Ok((tensor_from(vals, products), j + 3))
+    }
+}
+
 /// Reads a Creo / Pro/ENGINEER mass-properties report (`.m_p` text): `MASS = v UNIT`,
 /// `CENTER OF GRAVITY ...` followed by `X Y Z  x y z  UNIT`, and `INERTIA at CENTER OF GRAVITY
 /// ... (MASSUNIT * LENGTHUNIT^2)` followed by `INERTIA TENSOR:` and the rows
@@ -372,128 +502,32 @@ pub fn read_report(path: &Path, frame: Frame, products: Products) -> Result<Mass
         file: file.clone(),
         source: e,
     })?;
-    let lines: Vec<&str> = text.lines().collect();
-    let ferr = |line: usize, field: &str, why: String| MassError::Field {
-        file: file.clone(),
-        line,
-        field: field.to_string(),
-        why,
+    let report = Report {
+        file: &file,
+        lines: text.lines().collect(),
     };
     let mut mass = None;
     let mut cg = None;
     let mut at_cg: Option<Matrix3<f64>> = None;
     let mut at_origin: Option<Matrix3<f64>> = None;
     let mut i = 0;
-    while i < lines.len() {
-        let l = lines[i].trim();
-        let up = l.to_uppercase();
+    while i < report.lines.len() {
+        let up = report.lines[i].trim().to_uppercase();
         if up.starts_with("MASS =") || up.starts_with("MASS=") {
-            let rest = l.split_once('=').map(|x| x.1).unwrap_or("").trim();
-            let toks: Vec<&str> = rest.split_whitespace().collect();
-            let v: f64 = toks
-                .first()
-                .and_then(|t| t.parse().ok())
-                .ok_or_else(|| ferr(i + 1, "MASS", format!("\"{rest}\" is not a number")))?;
-            let unit = toks.get(1).map(|s| s.to_lowercase()).unwrap_or_default();
-            let sc = mass_scale(&unit)
-                .ok_or_else(|| ferr(i + 1, "MASS", format!("unknown mass unit \"{unit}\"")))?;
-            mass = Some(v * sc);
+            mass = Some(report.mass(i)?);
         } else if up.starts_with("CENTER OF GRAVITY") {
-            // Next line: "X Y Z  x y z  UNIT".
-            if let Some(n) = lines.get(i + 1) {
-                let toks: Vec<&str> = n.split_whitespace().collect();
-                if toks.len() >= 6 && toks[0] == "X" {
-                    let unit = toks.get(6).map(|s| s.to_lowercase()).unwrap_or_default();
-                    let sc = length_scale(&unit).ok_or_else(|| {
-                        ferr(
-                            i + 2,
-                            "CENTER OF GRAVITY",
-                            format!("unknown length unit \"{unit}\""),
-                        )
-                    })?;
-                    let mut v = Vector3::zeros();
-                    for k in 0..3 {
-                        v[k] = toks[3 + k].parse::<f64>().map_err(|_| {
-                            ferr(
-                                i + 2,
-                                "CENTER OF GRAVITY",
-                                format!("\"{}\" is not a number", toks[3 + k]),
-                            )
-                        })? * sc;
-                    }
-                    cg = Some(v);
-                    i += 1;
-                }
+            if let Some(v) = report.cg(i)? {
+                cg = Some(v);
+                i += 1;
             }
         } else if up.starts_with("INERTIA") && up.contains("COORDINATE FRAME") {
-            let unit = l
-                .split_once('(')
-                .and_then(|x| x.1.split_once(')'))
-                .map(|x| x.0.to_string())
-                .unwrap_or_default();
-            let sc = inertia_units(&unit).ok_or_else(|| {
-                ferr(
-                    i + 1,
-                    "INERTIA",
-                    format!("unknown inertia unit \"({unit})\""),
-                )
-            })?;
-            let about_cg = up.contains("CENTER OF GRAVITY");
-            // Find "INERTIA TENSOR:" then three rows.
-            let mut j = i + 1;
-            while j < lines.len() && !lines[j].to_uppercase().contains("INERTIA TENSOR") {
-                j += 1;
-            }
-            let mut t = Matrix3::zeros();
-            for r in 0..3 {
-                let ln = j + 1 + r;
-                let row = lines
-                    .get(ln)
-                    .ok_or_else(|| ferr(ln + 1, "INERTIA TENSOR", "missing row".into()))?;
-                let toks: Vec<&str> = row.split_whitespace().collect();
-                if toks.len() < 6 {
-                    return Err(ferr(
-                        ln + 1,
-                        "INERTIA TENSOR",
-                        format!("expected 3 labels and 3 numbers, got \"{}\"", row.trim()),
-                    ));
-                }
-                for k in 0..3 {
-                    t[(r, k)] = toks[3 + k].parse::<f64>().map_err(|_| {
-                        ferr(
-                            ln + 1,
-                            toks[k],
-                            format!("\"{}\" is not a number", toks[3 + k]),
-                        )
-                    })? * sc;
-                }
-            }
-            // Off-diagonals as the report gives them -> tensor form.
-            let vals = [
-                t[(0, 0)],
-                t[(1, 1)],
-                t[(2, 2)],
-                t[(0, 1)],
-                t[(0, 2)],
-                t[(1, 2)],
-            ];
-            let asym = (t[(0, 1)] - t[(1, 0)]).abs()
-                + (t[(0, 2)] - t[(2, 0)]).abs()
-                + (t[(1, 2)] - t[(2, 1)]).abs();
-            if asym > 1e-9 * t.abs().max() {
-                return Err(ferr(
-                    j + 2,
-                    "INERTIA TENSOR",
-                    "the tensor is not symmetric".into(),
-                ));
-            }
-            let tensor = tensor_from(vals, products);
-            if about_cg {
+            let (tensor, last) = report.inertia(i, products)?;
+            if up.contains("CENTER OF GRAVITY") {
                 at_cg = Some(tensor);
             } else {
                 at_origin = Some(tensor);
             }
-            i = j + 3;
+            i = last;
         }
         i += 1;
     }

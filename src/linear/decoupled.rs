@@ -230,65 +230,30 @@ pub fn textbook(plant: &Plant, lin: &Linear) -> Textbook {
     let (_, _, y0s) = lin.stability();
     let th0 = y0s[iy::THETA];
     let (st, ct) = th0.sin_cos();
-    let lon_a = DMatrix::from_row_slice(
-        4,
-        4,
-        &[
-            xu,
-            xw,
-            0.0,
-            -G0 * ct,
-            zu,
-            zw,
-            u0,
-            -G0 * st,
-            mu + mwd * zu,
-            mw + mwd * zw,
-            mq + mwd * u0,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            0.0,
-        ],
-    );
+    #[rustfmt::skip]
+    let lon_a = DMatrix::from_row_slice(4, 4, &[
+        xu,            xw,            0.0,           -G0 * ct,
+        zu,            zw,            u0,            -G0 * st,
+        mu + mwd * zu, mw + mwd * zw, mq + mwd * u0, 0.0,
+        0.0,           0.0,           1.0,           0.0,
+    ]);
     let lon_b = DMatrix::from_row_slice(4, 1, &[xde, zde, mde + mwd * zde, 0.0]);
-    let lat_a = DMatrix::from_row_slice(
-        5,
-        5,
-        &[
-            yb / u0,
-            yp / u0,
-            -(1.0 - yr / u0),
-            G0 * ct / u0,
-            0.0,
-            lb,
-            lp,
-            lr,
-            0.0,
-            0.0,
-            nb,
-            np,
-            nr,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            st / ct,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            1.0 / ct,
-            0.0,
-            0.0,
-        ],
-    );
-    let lat_b = DMatrix::from_row_slice(
-        5,
-        2,
-        &[yda / u0, ydr / u0, lda, ldr, nda, ndr, 0.0, 0.0, 0.0, 0.0],
-    );
+    #[rustfmt::skip]
+    let lat_a = DMatrix::from_row_slice(5, 5, &[
+        yb / u0, yp / u0, -(1.0 - yr / u0), G0 * ct / u0, 0.0,
+        lb,      lp,      lr,               0.0,          0.0,
+        nb,      np,      nr,               0.0,          0.0,
+        0.0,     1.0,     st / ct,          0.0,          0.0,
+        0.0,     0.0,     1.0 / ct,         0.0,          0.0,
+    ]);
+    #[rustfmt::skip]
+    let lat_b = DMatrix::from_row_slice(5, 2, &[
+        yda / u0, ydr / u0,
+        lda,      ldr,
+        nda,      ndr,
+        0.0,      0.0,
+        0.0,      0.0,
+    ]);
     Textbook {
         derivatives: vec![
             ("Xu", xu),
