@@ -3,7 +3,7 @@
 use super::identify::{InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::discover::{discover, summary_json, DiscoverOptions, DiscoverResult, Kind};
+use mavid::discover::{discover, summary, DiscoverOptions, DiscoverResult, Kind};
 use std::path::PathBuf;
 
 /// Find what the model is missing against flight logs, name it, add it, and show the gap shrink.
@@ -119,7 +119,7 @@ pub fn run(a: &DiscoverArgs) -> Status {
         }
     }
     if a.json {
-        print_json(&summary_json(&r, a.out.as_deref()));
+        print_json(&summary(&r, a.out.as_deref()));
     } else {
         print!("{}", human(&r, a.out.as_ref()));
     }

@@ -32,7 +32,7 @@
 pub mod library;
 mod summary;
 
-pub use summary::summary_json;
+pub use summary::{summary, summary_json, DiscoverSummary};
 
 use crate::environment::atmosphere::Atmosphere;
 use crate::ident::compat;
