@@ -25,6 +25,7 @@ pub mod numerics;
 pub mod pipeline;
 pub mod report;
 pub mod testflight;
+pub mod toml_file;
 pub mod validate;
 
 /// Standard gravity (m/s^2), conventions.md.

@@ -15,7 +15,7 @@ fn repo(p: &str) -> PathBuf {
 
 #[test]
 fn avcaaf_build_matches_the_thesis_tables_and_the_truth_file() {
-    let l = build::load(&repo("avcaaf.toml")).unwrap();
+    let l = build::Characterization::read(&repo("avcaaf.toml")).unwrap();
     let (ac, _choices, notes) = l.build().unwrap();
     for n in &notes {
         println!("note: {n}");
@@ -151,7 +151,10 @@ fn avcaaf_build_matches_the_thesis_tables_and_the_truth_file() {
 
 #[test]
 fn committed_example_aircraft_is_what_the_manifest_builds() {
-    let (ac, _, _) = build::load(&repo("avcaaf.toml")).unwrap().build().unwrap();
+    let (ac, _, _) = build::Characterization::read(&repo("avcaaf.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
     let (committed, warnings) = model::load(&repo("models/avcaaf.toml")).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(committed.aero, ac.aero);
@@ -162,7 +165,7 @@ fn committed_example_aircraft_is_what_the_manifest_builds() {
 
 #[test]
 fn sources_flag_the_disagreements_table_5_4_shows() {
-    let l = build::load(&repo("avcaaf.toml")).unwrap();
+    let l = build::Characterization::read(&repo("avcaaf.toml")).unwrap();
     let rows = build::side_by_side(&l);
     let row = |c: &str, t: &str| {
         rows.iter()
@@ -348,7 +351,7 @@ fn overrides_none_and_zero_values() {
         );
     let p = dir.path().join("m.toml");
     std::fs::write(&p, text).unwrap();
-    let (ac, choices, notes) = build::load(&p).unwrap().build().unwrap();
+    let (ac, choices, notes) = build::Characterization::read(&p).unwrap().build().unwrap();
     let get = |c: &str, t: &str| ac.term(Coef::parse(c).unwrap(), &Monomial::parse(t).unwrap());
     assert_eq!(get("CL", "alpha").unwrap().value, 4.4486);
     assert!(get("CL", "alpha").unwrap().sigma.is_none());
@@ -401,4 +404,148 @@ fn sources_cli_json() {
     let eq52 = 5.0342 + 2.0 * 10.5381 * 5f64.to_radians();
     println!("dCL/dalpha at 5 deg: fit {got:.4}, eq. 5.2 {eq52:.4}");
     assert!((got - eq52).abs() < 0.1, "{got} vs {eq52}");
+}
+
+/// The repository's manifest with its relative paths made absolute, so a copy can be written
+/// anywhere; `edit` changes its text.
+fn manifest_copy(dir: &Path, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
+    let base = repo("");
+    let text = std::fs::read_to_string(repo("avcaaf.toml"))
+        .unwrap()
+        .replace(
+            "\"wind_tunnel/",
+            &format!("\"{}/wind_tunnel/", base.display()),
+        )
+        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
+        .replace("\"mass/", &format!("\"{}/mass/", base.display()));
+    let p = dir.join(name);
+    std::fs::write(&p, edit(&text)).unwrap();
+    p
+}
+
+/// Line (1-based) of the first line of the repository's manifest containing `needle`.
+fn manifest_line(needle: &str) -> usize {
+    let text = std::fs::read_to_string(repo("avcaaf.toml")).unwrap();
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn unknown_manifest_keys_are_errors_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "kind = \"sweeps\"",
+            "kind = \"sweeps\"\nlevle = 0.05",
+            "[[source]] \"tunnel\".levle",
+        ),
+        ("version = 1", "version = 1\ncolour = \"red\"", "colour"),
+        ("[mass]", "[mass]\nmass_g = 540", "[mass].mass_g"),
+        (
+            "{ column = \"2\", to = \"de_asy\" }",
+            "{ column = \"2\", to = \"de_asy\", sing = 1 }",
+            "[[source]] \"tornado\".controls #2.sing",
+        ),
+    ];
+    for (i, (from, to, want)) in cases.iter().enumerate() {
+        let p = manifest_copy(dir.path(), &format!("u{i}.toml"), |t| {
+            t.replacen(from, to, 1)
+        });
+        let e = build::load(&p).unwrap_err();
+        println!("{e}");
+        let key = want.rsplit(['.', ' ']).next().unwrap();
+        assert!(e.contains(&format!("u{i}.toml")), "{e}");
+        assert!(e.contains(want), "{want}: {e}");
+        assert!(e.contains(&format!("unknown field `{key}`")), "{e}");
+    }
+    // A key of another kind of source is refused too.
+    let p = manifest_copy(dir.path(), "k.toml", |t| {
+        t.replace(
+            "control_units = \"per_rad\"",
+            "control_units = \"per_rad\"\nlevel = 0.05",
+        )
+    });
+    let e = build::load(&p).unwrap_err();
+    assert!(
+        e.contains("[[source]] \"tornado\".level: not a key of a tornado source"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_manifest_value_of_the_wrong_type_names_its_field_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "kind = \"sweeps\"",
+            "kind = \"sweeps\"\nlevel = \"high\"",
+            "[[source]] \"tunnel\".level",
+            manifest_line("kind = \"sweeps\"") + 1,
+        ),
+        (
+            "S = { value = 0.0567,",
+            "S = { value = \"small\",",
+            "[geometry].S.value",
+            manifest_line("S = { value"),
+        ),
+        (
+            "de_limit = 0.3490658504",
+            "de_limit = true",
+            "[actuators].de_limit",
+            manifest_line("de_limit ="),
+        ),
+        (
+            "value = 3.0",
+            "value = \"3\"",
+            "[[source]] \"assumed\".term #1.value",
+            manifest_line("value = 3.0"),
+        ),
+    ];
+    for (i, (from, to, field, line)) in cases.iter().enumerate() {
+        let p = manifest_copy(dir.path(), &format!("w{i}.toml"), |t| t.replace(from, to));
+        let e = build::load(&p).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains(&format!("w{i}.toml: line {line}: {field}: invalid type")),
+            "{e}"
+        );
+    }
+    // TOML syntax errors say their line.
+    let p = manifest_copy(dir.path(), "s.toml", |t| t.replace("T2 = 0.0", "T2 == 0.0"));
+    let e = build::load(&p).unwrap_err();
+    assert!(
+        e.contains(&format!(
+            "line {}: not valid TOML",
+            manifest_line("T2 = 0.0")
+        )),
+        "{e}"
+    );
+}
+
+#[test]
+fn integer_and_float_numbers_load_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let as_int = manifest_copy(dir.path(), "i.toml", |t| {
+        t.replace("T2 = 0.0", "T2 = 0")
+            .replace("delay = 0.0", "delay = 0")
+            .replace("value = 3.0", "value = 3")
+    });
+    let a = build::Characterization::read(&as_int)
+        .unwrap()
+        .build()
+        .unwrap()
+        .0;
+    let b = build::Characterization::read(&repo("avcaaf.toml"))
+        .unwrap()
+        .build()
+        .unwrap()
+        .0;
+    let values = |ac: &mavid::model::Aircraft| {
+        ac.aero
+            .iter()
+            .map(|t| (t.coef, t.term.clone(), t.value, t.sigma))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(values(&a), values(&b));
+    assert_eq!(a.propulsion, b.propulsion);
+    assert_eq!(a.actuators, b.actuators);
 }

@@ -15,7 +15,7 @@ fn repo(p: &str) -> PathBuf {
 
 /// A 6 s log: the AVCAAF model from its trim, an elevator doublet at 1 s.
 fn make_log(dir: &Path) -> PathBuf {
-    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
+    let l = mavid::build::Characterization::read(&repo("avcaaf.toml")).unwrap();
     let (aircraft, _, _) = l.build().unwrap();
     let r = mavid::linear::analyze(
         &aircraft,
@@ -88,6 +88,11 @@ fn ident() -> IdentResults {
     }
 }
 
+/// The repository's AVCAAF manifest with its sources read.
+fn avcaaf() -> mavid::build::Characterization {
+    mavid::build::Characterization::read(&repo("avcaaf.toml")).unwrap()
+}
+
 mod common;
 use common::pdf::{page_count, pdf_text, squash};
 
@@ -100,7 +105,6 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
     let dir = tempfile::tempdir().unwrap();
     let log = make_log(dir.path());
     let inputs = Inputs {
-        manifest: repo("avcaaf.toml"),
         aircraft: None,
         log: Some(log),
         duration: Some(5.0),
@@ -110,7 +114,7 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
         flights: Vec::new(),
         discrepancy: None,
     };
-    let rep = report::assemble(&inputs).unwrap();
+    let rep = report::assemble(&avcaaf(), &inputs).unwrap();
     let out = dir.path().join("reports/avcaaf");
     let w = report::write(&out, &rep).unwrap();
 
@@ -263,10 +267,11 @@ fn report_command_writes_json_and_refuses_bad_input() {
 
 #[test]
 fn plotted_fits_and_residuals_are_the_fits_of_mavid_fit() {
-    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
-    let fits = mavid::report::sections::tunnel_fits(&l).unwrap();
+    let l = mavid::build::Characterization::read(&repo("avcaaf.toml")).unwrap();
+    let fits = l.tunnel_fits();
     assert_eq!(fits.len(), 1);
-    let (name, data, fits) = &fits[0];
+    let (name, fitted) = fits[0];
+    let (data, fits) = (&fitted.data, &fitted.fits);
     assert_eq!(name, "tunnel");
     for f in fits {
         let k = f.coef.index();
@@ -342,7 +347,7 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
     let dir = tempfile::tempdir().unwrap();
     let log = make_log(dir.path());
     // An "identified" model: the built one with a stronger pitch damping, revision 2.
-    let l = mavid::build::load(&repo("avcaaf.toml")).unwrap();
+    let l = mavid::build::Characterization::read(&repo("avcaaf.toml")).unwrap();
     let (built, _, _) = l.build().unwrap();
     let mut id = mavid::model::revision::child_of(&built, "test", &[], vec!["Cm q_hat".into()]);
     for t in id.aero.iter_mut() {
@@ -385,7 +390,6 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
         }],
     };
     let inputs = Inputs {
-        manifest: repo("avcaaf.toml"),
         aircraft: None,
         log: Some(log),
         duration: Some(5.0),
@@ -395,7 +399,7 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
         flights: flights.into_iter().map(|f| f.0).collect(),
         discrepancy: Some(disc),
     };
-    let rep = report::assemble(&inputs).unwrap();
+    let rep = report::assemble(&avcaaf(), &inputs).unwrap();
     let get = |name: &str| {
         rep.figures
             .iter()
@@ -482,4 +486,71 @@ fn report_command_flies_a_mission_for_the_track() {
         .as_str()
         .unwrap()
         .starts_with("Closed-loop mission track: avcaaf_triangle.toml")));
+}
+
+/// The report's fit table and the aircraft built from a copy of the repository's manifest whose
+/// sweeps source says `extra` (paths made absolute).
+fn fits_and_build(dir: &Path, name: &str, extra: &str) -> (String, Vec<(String, f64)>) {
+    let base = repo("");
+    let text = std::fs::read_to_string(repo("avcaaf.toml"))
+        .unwrap()
+        .replace(
+            "\"wind_tunnel/",
+            &format!("\"{}/wind_tunnel/", base.display()),
+        )
+        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
+        .replace("\"mass/", &format!("\"{}/mass/", base.display()))
+        .replace("kind = \"sweeps\"", &format!("kind = \"sweeps\"\n{extra}"));
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    let c = mavid::build::Characterization::read(&p).unwrap();
+    let (ac, _, _) = c.build().unwrap();
+    let inputs = Inputs {
+        aircraft: None,
+        log: None,
+        duration: None,
+        condition: Condition::level(13.0, 100.0),
+        ident: None,
+        identified: None,
+        flights: Vec::new(),
+        discrepancy: None,
+    };
+    let rep = report::assemble(&c, &inputs).unwrap();
+    let table = rep
+        .figures
+        .iter()
+        .find(|f| f.name == "table_fits_tunnel")
+        .unwrap()
+        .svg
+        .clone();
+    // Every tunnel term of the built aircraft is the value of the fit the report shows.
+    let (_, fitted) = c.tunnel_fits()[0];
+    let mut built = Vec::new();
+    for t in &ac.aero {
+        if !t.source.as_deref().unwrap_or("").starts_with("tunnel") {
+            continue;
+        }
+        let f = fitted.fits.iter().find(|f| f.coef == t.coef).unwrap();
+        let shown = f
+            .terms
+            .iter()
+            .find(|x| x.term.as_ref() == Some(&t.term))
+            .unwrap();
+        assert_eq!(shown.value, t.value, "{} {}", t.coef, t.term);
+        built.push((format!("{} {}", t.coef, t.term), t.value));
+    }
+    (table, built)
+}
+
+#[test]
+fn a_sweeps_level_written_as_integer_or_float_gives_the_report_the_build_fits() {
+    let dir = tempfile::tempdir().unwrap();
+    let (int_table, int_built) = fits_and_build(dir.path(), "int.toml", "level = 1");
+    let (float_table, float_built) = fits_and_build(dir.path(), "float.toml", "level = 1.0");
+    assert_eq!(int_table, float_table);
+    assert_eq!(int_built, float_built);
+    // The level is applied (1 keeps every order the F-test would drop at the default 0.01).
+    let (default_table, default_built) = fits_and_build(dir.path(), "default.toml", "");
+    assert_ne!(int_table, default_table);
+    assert_ne!(int_built, default_built);
 }

@@ -38,18 +38,24 @@
 //! files say "per radian", Tornado and AVL angle derivatives are per radian (their own), and
 //! their control derivatives are per the manifest's declared `control_units`.
 
-use crate::fit::{self, CoefFit, Constraint, FitOptions};
-use crate::ingest::derivs::{self, AngleUnit, ControlMap, DerivativeSet};
-use crate::ingest::mass::{self, Frame, MassData, Products};
-use crate::ingest::{avl, tornado};
-use crate::model::{
-    Actuators, AeroTerm, Aircraft, Coef, Geometry, MassProps, Monomial, Propulsion, Regressor,
-};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use toml::{Table, Value};
+mod de;
+pub mod manifest;
 
-pub const FORMAT: &str = "mavid-manifest";
+pub use de::Quantity;
+pub use manifest::{
+    Kind, Manifest, MassFile, MassSpec, Pick, Source, SourceSpec, ToolSource, ValueTerm, FORMAT,
+};
+
+use crate::fit::{self, CoefFit, SweepData};
+use crate::ingest::derivs::{self, DerivativeSet};
+use crate::ingest::mass::{self, MassData};
+use crate::ingest::{avl, tornado};
+use crate::model::{AeroTerm, Aircraft, Coef, MassProps, Monomial};
+use std::collections::BTreeMap;
+
+/// Relative tolerance on a tool's reference S, b, c against `[geometry]` before a note says
+/// they differ.
+const REFERENCE_TOLERANCE: f64 = 0.01;
 
 /// One source's offer for a term.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,10 +66,18 @@ pub struct Offer {
     pub source: String,
 }
 
-/// An aerodynamic source, loaded.
+/// A sweeps source's data and the fits made of it (with the source's options).
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    pub data: SweepData,
+    pub fits: Vec<CoefFit>,
+}
+
+/// An aerodynamic source, read (fitted or imported).
 #[derive(Debug, Clone)]
 pub struct AeroSource {
     pub name: String,
+    /// "fit" (sweeps and fits sources), "tornado", "avl" or "values".
     pub kind: String,
     pub files: Vec<String>,
     pub terms: BTreeMap<(Coef, Monomial), Offer>,
@@ -72,102 +86,41 @@ pub struct AeroSource {
     pub reference: Option<(Option<f64>, Option<f64>, Option<f64>)>,
     /// Fit anomalies per coefficient (sweeps / fits sources).
     pub anomalies: Vec<String>,
+    /// A sweeps source's points and fits.
+    pub fitted: Option<Fitted>,
 }
 
-/// A loaded manifest with all its sources.
+/// A manifest with every source read: the aerodynamic offers, the mass data, the aircraft's
+/// mass and inertia, and the files read.
 #[derive(Debug, Clone)]
-pub struct Loaded {
-    pub path: PathBuf,
-    pub name: String,
-    pub description: Option<String>,
-    pub geometry: Geometry,
-    pub geometry_sources: Vec<String>,
-    pub mass_value: (f64, String),
-    pub inertia: (MassData, String),
-    pub propulsion: Propulsion,
-    pub actuators: Actuators,
+pub struct Characterization {
+    pub manifest: Manifest,
     pub aero: Vec<AeroSource>,
-    pub model: Option<BTreeMap<Coef, Vec<Monomial>>>,
-    pub priority: Vec<String>,
-    pub overrides: BTreeMap<(Coef, Monomial), String>,
-    pub relative_uncertainty: f64,
+    /// The aircraft's mass (kg) and its provenance text.
+    pub mass_value: (f64, String),
+    /// The inertia's mass data and the name of its source.
+    pub inertia: (MassData, String),
+    /// Every file read: the manifest first, then each source's files.
     pub inputs: Vec<String>,
-    pub notes: Vec<String>,
+}
+
+/// Reads and checks a manifest ([`Manifest::load`]); nothing is fitted or imported.
+pub fn load(path: &std::path::Path) -> Result<Manifest, String> {
+    Manifest::load(path)
 }
 
 fn err(file: &str, field: &str, why: impl std::fmt::Display) -> String {
     format!("{file}: {field}: {why}")
 }
 
-fn num(v: &Value) -> Option<f64> {
-    match v {
-        Value::Float(x) => Some(*x),
-        Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
-}
-
-/// A number or { value = .., source = ".." }.
-fn value_with_source(
-    file: &str,
-    field: &str,
-    v: Option<&Value>,
-) -> Result<(f64, Option<String>), String> {
-    match v {
-        None => Err(err(file, field, "missing")),
-        Some(Value::Table(t)) => {
-            let x = t
-                .get("value")
-                .and_then(num)
-                .ok_or_else(|| err(file, &format!("{field}.value"), "missing or not a number"))?;
-            Ok((
-                x,
-                t.get("source").and_then(Value::as_str).map(str::to_string),
-            ))
-        }
-        Some(v) => num(v).map(|x| (x, None)).ok_or_else(|| {
-            err(
-                file,
-                field,
-                format!(
-                    "must be a number or {{ value, source }}, got {}",
-                    v.type_str()
-                ),
-            )
-        }),
-    }
-}
-
-fn parse_term_key(file: &str, field: &str, key: &str) -> Result<(Coef, Monomial), String> {
-    let (c, t) = key.split_once(' ').ok_or_else(|| {
-        err(
-            file,
-            field,
-            format!("\"{key}\": expected \"COEF TERM\", e.g. \"Cm q_hat\""),
-        )
-    })?;
-    let coef = Coef::parse(c.trim()).ok_or_else(|| {
-        err(
-            file,
-            field,
-            format!("\"{c}\" is not CL, CD, CY, Cl, Cm or Cn"),
-        )
-    })?;
-    let term = Monomial::parse(t).map_err(|e| err(file, field, format!("\"{t}\": {e}")))?;
-    Ok((coef, term))
-}
-
-fn regressor(file: &str, field: &str, s: &str) -> Result<Regressor, String> {
-    match s {
-        "de_sym" => Ok(Regressor::DeSym),
-        "de_asy" => Ok(Regressor::DeAsy),
-        "dr" => Ok(Regressor::Dr),
-        other => Err(err(
-            file,
-            field,
-            format!("\"{other}\": controls map to de_sym, de_asy or dr"),
-        )),
-    }
+/// `FILE: line N: [[source]] "NAME": why`.
+fn source_err(m: &Manifest, s: &Source, why: impl std::fmt::Display) -> String {
+    format!(
+        "{}: line {}: [[source]] \"{}\": {why}",
+        m.file(),
+        s.line,
+        s.name
+    )
 }
 
 fn fit_source(name: &str, files: &[String], fits: &[CoefFit], what: &str) -> AeroSource {
@@ -210,6 +163,7 @@ fn fit_source(name: &str, files: &[String], fits: &[CoefFit], what: &str) -> Aer
         notes,
         reference: None,
         anomalies,
+        fitted: None,
     }
 }
 
@@ -239,554 +193,160 @@ fn deriv_source(
         notes: set.notes.clone(),
         reference: Some((set.reference.s, set.reference.b, set.reference.c)),
         anomalies: Vec::new(),
+        fitted: None,
     }
 }
 
-fn vec3(file: &str, field: &str, v: Option<&Value>) -> Result<Option<[f64; 3]>, String> {
-    match v {
-        None => Ok(None),
-        Some(Value::Array(a)) if a.len() == 3 => {
-            let mut o = [0.0; 3];
-            for (i, x) in a.iter().enumerate() {
-                o[i] = num(x).ok_or_else(|| err(file, field, "must be three numbers"))?;
-            }
-            Ok(Some(o))
-        }
-        Some(_) => Err(err(file, field, "must be three numbers [x, y, z]")),
+fn values_source(name: &str, values: &[ValueTerm]) -> AeroSource {
+    let terms = values
+        .iter()
+        .map(|v| {
+            let offer = Offer {
+                value: v.value,
+                sigma: v.sigma,
+                source: format!("{name}: {}", v.note),
+            };
+            ((v.coef, v.term.clone()), offer)
+        })
+        .collect();
+    AeroSource {
+        name: name.into(),
+        kind: "values".into(),
+        files: vec![],
+        terms,
+        notes: vec![],
+        reference: None,
+        anomalies: vec![],
+        fitted: None,
     }
 }
 
-/// Reads a manifest and loads every source it names.
-pub fn load(path: &Path) -> Result<Loaded, String> {
-    load_inner(path).map_err(|e| with_line(path, e))
+/// What reading one source gives.
+enum Read {
+    Aero(AeroSource),
+    Mass(MassData),
 }
 
-/// Adds "line N" to a manifest error "FILE: FIELD: why" by finding FIELD in the file: a section
-/// header `[s]` or a source `name = "x"`, then the key inside it.
-fn with_line(path: &Path, e: String) -> String {
-    let file = path.display().to_string();
-    let Some(rest) = e.strip_prefix(&format!("{file}: ")) else {
-        return e;
-    };
-    let Some((field, why)) = rest.split_once(": ") else {
-        return e;
-    };
-    if field.starts_with("line ") {
-        return e;
-    }
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return e;
-    };
-    let lines: Vec<&str> = text.lines().collect();
-    let is_header = |l: &str| l.trim_start().starts_with('[');
-    // Where the section or source starts, and the key after it.
-    let (start, key) = if let Some(q) = field
-        .split('"')
-        .nth(1)
-        .filter(|_| field.starts_with("[[source]]"))
-    {
-        let needle = format!("name = \"{q}\"");
-        let start = lines.iter().position(|l| l.trim() == needle);
-        let key = field.rsplit_once("\".").map(|x| x.1.to_string());
-        (start, key)
-    } else if let Some(sec) = field.strip_prefix('[').and_then(|f| f.split_once(']')) {
-        let header = format!("[{}]", sec.0);
-        let start = lines.iter().position(|l| l.trim() == header);
-        let key = sec
-            .1
-            .strip_prefix('.')
-            .map(|k| k.trim_matches('"').to_string());
-        (start, key)
+/// Reads a Tornado or AVL file, maps its controls and moves its moments to the CG.
+fn read_tool(m: &Manifest, s: &Source, t: &ToolSource) -> Result<AeroSource, String> {
+    let p = m.resolve(&t.file);
+    let mut set = if s.kind == Kind::Tornado {
+        tornado::read(&p, &t.controls, t.control_units).map_err(|e| e.to_string())?
     } else {
-        (
-            lines.iter().position(|l| {
-                l.trim_start().starts_with(&format!("{field} "))
-                    || l.trim_start().starts_with(&format!("{field}="))
-            }),
-            None,
-        )
+        avl::read(&p, &t.controls, t.control_units).map_err(|e| e.to_string())?
     };
-    let Some(start) = start else {
-        return e;
-    };
-    let mut line = start + 1;
-    if let Some(k) = key {
-        let k = k.split('.').next().unwrap_or("");
-        let k = k
-            .split(" #")
-            .next()
-            .unwrap_or("")
-            .trim_matches('"')
-            .to_string();
-        for (i, l) in lines.iter().enumerate().skip(start + 1) {
-            if is_header(l) && !l.trim_start().starts_with("[[source.") {
-                break;
-            }
-            let t = l.trim_start().trim_start_matches('"');
-            if !k.is_empty()
-                && t.starts_with(&k)
-                && t[k.len()..]
-                    .trim_start()
-                    .trim_start_matches('"')
-                    .trim_start()
-                    .starts_with('=')
-            {
-                line = i + 1;
-                break;
-            }
+    match (t.reference_point.or(set.reference.point), t.cg) {
+        (Some(r), Some(c)) => {
+            // Tool geometry frames are x aft, y right, z up.
+            let d = [-(r[0] - c[0]), r[1] - c[1], -(r[2] - c[2])];
+            let (b, c) = (m.geometry.b, m.geometry.c);
+            derivs::transfer_to_cg(&mut set, d.map(|x| x * t.length_scale), b, c);
         }
+        (Some(_), None) => set
+            .notes
+            .push("reference point given but no cg: moments taken as about the CG".into()),
+        _ => set
+            .notes
+            .push("no reference point declared: moments taken as about the CG".into()),
     }
-    format!("{file}: line {line}: {field}: {why}")
+    let note = format!(
+        "per rad (control derivatives declared {}), converted to body axes",
+        t.control_units_text
+    );
+    Ok(deriv_source(&s.name, s.kind.name(), &t.file, set, &note))
 }
 
-fn load_inner(path: &Path) -> Result<Loaded, String> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-    let root: Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e
-            .span()
-            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
-        match line {
-            Some(l) => format!("{file}: line {l}: not valid TOML: {}", e.message()),
-            None => format!("{file}: not valid TOML: {}", e.message()),
+/// Fits, imports or reads one source; pushes the files it read onto `inputs`.
+fn read_source(m: &Manifest, s: &Source, inputs: &mut Vec<String>) -> Result<Read, String> {
+    let shown = |p: &std::path::Path| p.display().to_string();
+    match &s.spec {
+        SourceSpec::Sweeps { files, options } => {
+            let paths: Vec<_> = files.iter().map(|f| m.resolve(f)).collect();
+            let (data, fits) = fit::fit_files(&paths, options).map_err(|e| source_err(m, s, e))?;
+            inputs.extend(paths.iter().map(|p| shown(p)));
+            let mut a = fit_source(&s.name, files, &fits, "fit of sweeps");
+            a.fitted = Some(Fitted { data, fits });
+            Ok(Read::Aero(a))
         }
-    })?;
-    if root.get("format").and_then(Value::as_str) != Some(FORMAT) {
-        return Err(err(&file, "format", format!("must be \"{FORMAT}\"")));
+        SourceSpec::Fits { file } => {
+            let p = m.resolve(file);
+            let fits = fit::fits_file::read(&p).map_err(|e| source_err(m, s, e))?;
+            inputs.push(shown(&p));
+            let files = std::slice::from_ref(file);
+            Ok(Read::Aero(fit_source(&s.name, files, &fits, "fit results")))
+        }
+        SourceSpec::Tornado(t) | SourceSpec::Avl(t) => {
+            let a = read_tool(m, s, t)?;
+            inputs.push(shown(&m.resolve(&t.file)));
+            Ok(Read::Aero(a))
+        }
+        SourceSpec::Components(f) | SourceSpec::MassReport(f) => {
+            let p = m.resolve(&f.file);
+            let md = if s.kind == Kind::Components {
+                mass::read_components(&p, f.frame, f.products)
+            } else {
+                mass::read_report(&p, f.frame, f.products)
+            }
+            .map_err(|e| e.to_string())?;
+            inputs.push(shown(&p));
+            Ok(Read::Mass(md))
+        }
+        SourceSpec::Values(v) => Ok(Read::Aero(values_source(&s.name, v))),
     }
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let rel = |s: &str| -> PathBuf { dir.join(s) };
-    let name = root
-        .get("name")
-        .and_then(Value::as_str)
-        .ok_or_else(|| err(&file, "name", "missing"))?
-        .to_string();
-    let section = |k: &str| -> Result<&Table, String> {
-        root.get(k)
-            .and_then(Value::as_table)
-            .ok_or_else(|| err(&file, &format!("[{k}]"), "missing section"))
-    };
-    let g = section("geometry")?;
-    let mut geometry_sources = Vec::new();
-    let mut gv = [0.0; 3];
-    for (i, k) in ["S", "b", "c"].iter().enumerate() {
-        let (v, s) = value_with_source(&file, &format!("[geometry].{k}"), g.get(*k))?;
-        if v.is_nan() || v <= 0.0 {
-            return Err(err(
-                &file,
-                &format!("[geometry].{k}"),
-                format!("must be positive, got {v}"),
+}
+
+impl Characterization {
+    /// The build step's reading: fits every sweeps source with its options, imports the
+    /// Tornado, AVL and fit files, reads the mass data, and takes the aircraft's mass and
+    /// inertia from them.
+    pub fn gather(manifest: Manifest) -> Result<Characterization, String> {
+        let mut inputs = vec![manifest.file()];
+        let mut aero = Vec::new();
+        let mut masses: BTreeMap<String, MassData> = BTreeMap::new();
+        for s in &manifest.sources {
+            match read_source(&manifest, s, &mut inputs)? {
+                Read::Aero(a) => aero.push(a),
+                Read::Mass(md) => {
+                    masses.insert(s.name.clone(), md);
+                }
+            }
+        }
+        let mass_value = match &manifest.mass {
+            MassSpec::Given(v, text) => (*v, text.clone()),
+            MassSpec::Source(n) => (masses[n].mass, format!("{n}: {}", masses[n].file)),
+        };
+        let md = masses[&manifest.inertia].clone();
+        if md.tensor.is_none() {
+            return Err(format!(
+                "{}: line {}: [mass].inertia: source \"{}\" ({}) has masses only, no inertia",
+                manifest.file(),
+                manifest.inertia_line,
+                manifest.inertia,
+                md.file
             ));
         }
-        gv[i] = v;
-        if let Some(s) = s {
-            geometry_sources.push(format!("{k}: {s}"));
-        }
+        let inertia = (md, manifest.inertia.clone());
+        Ok(Characterization {
+            manifest,
+            aero,
+            mass_value,
+            inertia,
+            inputs,
+        })
     }
-    let geometry = Geometry {
-        s: gv[0],
-        b: gv[1],
-        c: gv[2],
-    };
-    let p = section("propulsion")?;
-    let mut pv = [0.0; 3];
-    for (i, k) in ["T0", "T1", "T2"].iter().enumerate() {
-        pv[i] = value_with_source(&file, &format!("[propulsion].{k}"), p.get(*k))?.0;
+
+    /// [`load`] then [`Characterization::gather`].
+    pub fn read(path: &std::path::Path) -> Result<Characterization, String> {
+        Characterization::gather(load(path)?)
     }
-    let propulsion = Propulsion {
-        t0: pv[0],
-        t1: pv[1],
-        t2: pv[2],
-    };
-    let actuators = match root.get("actuators").and_then(Value::as_table) {
-        None => Actuators::default(),
-        Some(a) => {
-            let get = |k: &str| -> Result<Option<f64>, String> {
-                match a.get(k) {
-                    None => Ok(None),
-                    Some(v) => num(v)
-                        .map(Some)
-                        .ok_or_else(|| err(&file, &format!("[actuators].{k}"), "must be a number")),
-                }
-            };
-            Actuators {
-                de_limit: get("de_limit")?,
-                dr_limit: get("dr_limit")?,
-                rate_limit: get("rate_limit")?,
-                delay: get("delay")?,
-                lag: get("lag")?,
-            }
-        }
-    };
-    let mut inputs = vec![file.clone()];
-    let mut aero = Vec::new();
-    let mut masses: BTreeMap<String, MassData> = BTreeMap::new();
-    let sources = root
-        .get("source")
-        .and_then(Value::as_array)
-        .ok_or_else(|| err(&file, "[[source]]", "missing: a manifest names its sources"))?;
-    for (i, sv) in sources.iter().enumerate() {
-        let at = format!("[[source]] #{}", i + 1);
-        let s = sv
-            .as_table()
-            .ok_or_else(|| err(&file, &at, "must be a table"))?;
-        let sname = s
-            .get("name")
-            .and_then(Value::as_str)
-            .ok_or_else(|| err(&file, &format!("{at}.name"), "missing"))?
-            .to_string();
-        let at = format!("[[source]] \"{sname}\"");
-        if sname == "none"
-            || aero.iter().any(|a: &AeroSource| a.name == sname)
-            || masses.contains_key(&sname)
-        {
-            return Err(err(&file, &at, "name is \"none\" or used twice"));
-        }
-        let kind = s
-            .get("kind")
-            .and_then(Value::as_str)
-            .ok_or_else(|| err(&file, &format!("{at}.kind"), "missing"))?;
-        let one_file = || -> Result<(PathBuf, String), String> {
-            let f = s
-                .get("file")
-                .and_then(Value::as_str)
-                .ok_or_else(|| err(&file, &format!("{at}.file"), "missing"))?;
-            Ok((rel(f), f.to_string()))
-        };
-        let str_field = |k: &str| -> Result<&str, String> {
-            s.get(k)
-                .and_then(Value::as_str)
-                .ok_or_else(|| err(&file, &format!("{at}.{k}"), "missing (it must be declared)"))
-        };
-        match kind {
-            "sweeps" => {
-                let files: Vec<String> = s
-                    .get("files")
-                    .and_then(Value::as_array)
-                    .ok_or_else(|| err(&file, &format!("{at}.files"), "missing"))?
-                    .iter()
-                    .map(|v| {
-                        v.as_str()
-                            .map(str::to_string)
-                            .ok_or_else(|| err(&file, &format!("{at}.files"), "must be strings"))
-                    })
-                    .collect::<Result<_, _>>()?;
-                let mut opt = FitOptions::default();
-                if let Some(v) = s.get("robust") {
-                    opt.robust = v.as_bool().ok_or_else(|| {
-                        err(&file, &format!("{at}.robust"), "must be true or false")
-                    })?;
-                }
-                if let Some(v) = s.get("max_order").and_then(Value::as_integer) {
-                    opt.max_order = v.clamp(0, 4) as usize;
-                }
-                if let Some(v) = s.get("level").and_then(num) {
-                    opt.level = v;
-                }
-                if let Some(a) = s.get("constrain").and_then(Value::as_array) {
-                    for c in a {
-                        let t = c.as_str().ok_or_else(|| {
-                            err(&file, &format!("{at}.constrain"), "must be strings")
-                        })?;
-                        opt.constraints.push(
-                            Constraint::parse(t)
-                                .map_err(|e| err(&file, &format!("{at}.constrain"), e))?,
-                        );
-                    }
-                }
-                let paths: Vec<PathBuf> = files.iter().map(|f| rel(f)).collect();
-                let (_, fits) = fit::fit_files(&paths, &opt).map_err(|e| err(&file, &at, e))?;
-                inputs.extend(paths.iter().map(|p| p.display().to_string()));
-                aero.push(fit_source(&sname, &files, &fits, "fit of sweeps"));
-            }
-            "fits" => {
-                let (p, f) = one_file()?;
-                let fits = fit::fits_file::read(&p).map_err(|e| err(&file, &at, e))?;
-                inputs.push(p.display().to_string());
-                aero.push(fit_source(&sname, &[f], &fits, "fit results"));
-            }
-            "tornado" | "avl" => {
-                let (p, shown) = one_file()?;
-                let unit_s = str_field("control_units")?;
-                let unit = AngleUnit::parse(unit_s).ok_or_else(|| {
-                    err(
-                        &file,
-                        &format!("{at}.control_units"),
-                        format!("\"{unit_s}\": must be \"per_rad\" or \"per_deg\""),
-                    )
-                })?;
-                let mut maps = Vec::new();
-                if let Some(a) = s.get("controls").and_then(Value::as_array) {
-                    for (k, c) in a.iter().enumerate() {
-                        let cat = format!("{at}.controls #{}", k + 1);
-                        let t = c
-                            .as_table()
-                            .ok_or_else(|| err(&file, &cat, "must be a table"))?;
-                        let key_name = if kind == "tornado" {
-                            "column"
-                        } else {
-                            "control"
-                        };
-                        let key = match t.get(key_name) {
-                            Some(Value::String(s)) => s.clone(),
-                            Some(Value::Integer(i)) => i.to_string(),
-                            _ => return Err(err(&file, &format!("{cat}.{key_name}"), "missing")),
-                        };
-                        let to = t
-                            .get("to")
-                            .and_then(Value::as_str)
-                            .ok_or_else(|| err(&file, &format!("{cat}.to"), "missing"))?;
-                        let sign = t.get("sign").and_then(num).unwrap_or(1.0);
-                        maps.push(ControlMap {
-                            key,
-                            to: regressor(&file, &format!("{cat}.to"), to)?,
-                            sign,
-                        });
-                    }
-                }
-                let mut set = if kind == "tornado" {
-                    tornado::read(&p, &maps, unit).map_err(|e| e.to_string())?
-                } else {
-                    avl::read(&p, &maps, unit).map_err(|e| e.to_string())?
-                };
-                let refp = vec3(
-                    &file,
-                    &format!("{at}.reference_point"),
-                    s.get("reference_point"),
-                )?
-                .or(set.reference.point);
-                let cg = vec3(&file, &format!("{at}.cg"), s.get("cg"))?;
-                match (refp, cg) {
-                    (Some(r), Some(c)) => {
-                        // Tool geometry frames are x aft, y right, z up.
-                        let d = [-(r[0] - c[0]), r[1] - c[1], -(r[2] - c[2])];
-                        let scale = s.get("length_scale").and_then(num).unwrap_or(1.0);
-                        derivs::transfer_to_cg(
-                            &mut set,
-                            d.map(|x| x * scale),
-                            geometry.b,
-                            geometry.c,
-                        );
-                    }
-                    (Some(_), None) => set.notes.push(
-                        "reference point given but no cg: moments taken as about the CG".into(),
-                    ),
-                    _ => set
-                        .notes
-                        .push("no reference point declared: moments taken as about the CG".into()),
-                }
-                inputs.push(p.display().to_string());
-                let note = format!(
-                    "per rad (control derivatives declared {unit_s}), converted to body axes"
-                );
-                aero.push(deriv_source(&sname, kind, &shown, set, &note));
-            }
-            "components" | "mass_report" => {
-                let (p, _) = one_file()?;
-                let fr = str_field("frame")?;
-                let frame = Frame::parse(fr).map_err(|e| err(&file, &format!("{at}.frame"), e))?;
-                let pr = str_field("products")?;
-                let products = Products::parse(pr).ok_or_else(|| err(&file, &format!("{at}.products"), format!("\"{pr}\": must be \"integral\" (Ixy = +integral x y dm) or \"tensor\" (the tensor's entries, -integral x y dm)")))?;
-                let md = if kind == "components" {
-                    mass::read_components(&p, frame, products)
-                } else {
-                    mass::read_report(&p, frame, products)
-                }
-                .map_err(|e| e.to_string())?;
-                inputs.push(p.display().to_string());
-                masses.insert(sname, md);
-            }
-            "values" => {
-                let mut terms = BTreeMap::new();
-                for (k, tv) in s
-                    .get("term")
-                    .and_then(Value::as_array)
-                    .ok_or_else(|| err(&file, &format!("{at}.term"), "missing [[source.term]]"))?
-                    .iter()
-                    .enumerate()
-                {
-                    let tat = format!("{at}.term #{}", k + 1);
-                    let t = tv
-                        .as_table()
-                        .ok_or_else(|| err(&file, &tat, "must be a table"))?;
-                    let c = t
-                        .get("coef")
-                        .and_then(Value::as_str)
-                        .ok_or_else(|| err(&file, &format!("{tat}.coef"), "missing"))?;
-                    let tm = t
-                        .get("term")
-                        .and_then(Value::as_str)
-                        .ok_or_else(|| err(&file, &format!("{tat}.term"), "missing"))?;
-                    let key = parse_term_key(&file, &tat, &format!("{c} {tm}"))?;
-                    let value = t.get("value").and_then(num).ok_or_else(|| {
-                        err(&file, &format!("{tat}.value"), "missing or not a number")
-                    })?;
-                    let sigma = t.get("sigma").and_then(num);
-                    let note = t.get("note").and_then(Value::as_str).unwrap_or("");
-                    terms.insert(
-                        key,
-                        Offer {
-                            value,
-                            sigma,
-                            source: format!("{sname}: {note}"),
-                        },
-                    );
-                }
-                aero.push(AeroSource {
-                    name: sname,
-                    kind: "values".into(),
-                    files: vec![],
-                    terms,
-                    notes: vec![],
-                    reference: None,
-                    anomalies: vec![],
-                });
-            }
-            other => {
-                return Err(err(&file, &format!("{at}.kind"), format!("\"{other}\": known kinds are sweeps, fits, tornado, avl, components, mass_report, values")));
-            }
-        }
+
+    /// The sweeps sources' data and fits, in manifest order.
+    pub fn tunnel_fits(&self) -> Vec<(&str, &Fitted)> {
+        self.aero
+            .iter()
+            .filter_map(|a| a.fitted.as_ref().map(|f| (a.name.as_str(), f)))
+            .collect()
     }
-    let m = section("mass")?;
-    let mass_value = match m.get("m") {
-        Some(Value::String(src)) => {
-            let md = masses
-                .get(src)
-                .ok_or_else(|| err(&file, "[mass].m", format!("no mass source named \"{src}\"")))?;
-            (md.mass, format!("{src}: {}", md.file))
-        }
-        v => {
-            let (x, s) = value_with_source(&file, "[mass].m", v)?;
-            (x, s.unwrap_or_else(|| "manifest".into()))
-        }
-    };
-    let inertia_src = m.get("inertia").and_then(Value::as_str).ok_or_else(|| {
-        err(
-            &file,
-            "[mass].inertia",
-            "missing: the name of a mass source",
-        )
-    })?;
-    let md = masses
-        .get(inertia_src)
-        .ok_or_else(|| {
-            err(
-                &file,
-                "[mass].inertia",
-                format!("no mass source named \"{inertia_src}\""),
-            )
-        })?
-        .clone();
-    if md.tensor.is_none() {
-        return Err(err(
-            &file,
-            "[mass].inertia",
-            format!(
-                "source \"{inertia_src}\" ({}) has masses only, no inertia",
-                md.file
-            ),
-        ));
-    }
-    let model = match root.get("model").and_then(Value::as_table) {
-        None => None,
-        Some(t) => {
-            let mut out = BTreeMap::new();
-            for (k, v) in t {
-                let coef = Coef::parse(k).ok_or_else(|| {
-                    err(
-                        &file,
-                        &format!("[model].{k}"),
-                        "not CL, CD, CY, Cl, Cm or Cn",
-                    )
-                })?;
-                let arr = v.as_array().ok_or_else(|| {
-                    err(&file, &format!("[model].{k}"), "must be a list of terms")
-                })?;
-                let mut terms = Vec::new();
-                for x in arr {
-                    let s = x
-                        .as_str()
-                        .ok_or_else(|| err(&file, &format!("[model].{k}"), "terms are strings"))?;
-                    terms.push(Monomial::parse(s).map_err(|e| {
-                        err(&file, &format!("[model].{k}"), format!("\"{s}\": {e}"))
-                    })?);
-                }
-                out.insert(coef, terms);
-            }
-            Some(out)
-        }
-    };
-    let mut priority: Vec<String> = aero.iter().map(|a| a.name.clone()).collect();
-    let mut overrides = BTreeMap::new();
-    let mut relative_uncertainty = 0.1;
-    if let Some(ch) = root.get("choose").and_then(Value::as_table) {
-        for (k, v) in ch {
-            if k == "default" {
-                let list: Vec<String> = v
-                    .as_array()
-                    .ok_or_else(|| {
-                        err(&file, "[choose].default", "must be a list of source names")
-                    })?
-                    .iter()
-                    .filter_map(|x| x.as_str().map(str::to_string))
-                    .collect();
-                for n in &list {
-                    if !aero.iter().any(|a| &a.name == n) {
-                        return Err(err(
-                            &file,
-                            "[choose].default",
-                            format!("no aerodynamic source named \"{n}\""),
-                        ));
-                    }
-                }
-                priority = list;
-                continue;
-            }
-            if k == "relative_uncertainty" {
-                relative_uncertainty = num(v).ok_or_else(|| {
-                    err(&file, "[choose].relative_uncertainty", "must be a number")
-                })?;
-                continue;
-            }
-            let key = parse_term_key(&file, &format!("[choose].\"{k}\""), k)?;
-            let src = v.as_str().ok_or_else(|| {
-                err(
-                    &file,
-                    &format!("[choose].\"{k}\""),
-                    "must be a source name or \"none\"",
-                )
-            })?;
-            if src != "none" && !aero.iter().any(|a| a.name == src) {
-                return Err(err(
-                    &file,
-                    &format!("[choose].\"{k}\""),
-                    format!("no aerodynamic source named \"{src}\""),
-                ));
-            }
-            overrides.insert(key, src.to_string());
-        }
-    }
-    Ok(Loaded {
-        path: path.to_path_buf(),
-        name,
-        description: root
-            .get("description")
-            .and_then(Value::as_str)
-            .map(str::to_string),
-        geometry,
-        geometry_sources,
-        mass_value,
-        inertia: (md, inertia_src.to_string()),
-        propulsion,
-        actuators,
-        aero,
-        model,
-        priority,
-        overrides,
-        relative_uncertainty,
-        inputs,
-        notes: Vec::new(),
-    })
 }
 
 /// Where one term of the built model came from.
@@ -800,7 +360,7 @@ pub struct Choice {
     pub why: String,
 }
 
-impl Loaded {
+impl Characterization {
     pub fn source(&self, name: &str) -> Option<&AeroSource> {
         self.aero.iter().find(|a| a.name == name)
     }
@@ -819,7 +379,7 @@ impl Loaded {
 
     /// The model's terms: [model] if given, else every term offered.
     pub fn model_terms(&self) -> Vec<(Coef, Monomial)> {
-        match &self.model {
+        match &self.manifest.model {
             Some(m) => m
                 .iter()
                 .flat_map(|(c, ts)| ts.iter().map(move |t| (*c, t.clone())))
@@ -830,49 +390,54 @@ impl Loaded {
 
     /// Applies the rule to one term.
     pub fn choose(&self, coef: Coef, term: &Monomial) -> Result<Choice, String> {
-        let file = self.path.display().to_string();
         let key = (coef, term.clone());
-        if let Some(src) = self.overrides.get(&key) {
-            if src == "none" {
-                return Ok(Choice {
-                    coef,
-                    term: term.clone(),
-                    source: None,
-                    offer: None,
-                    why: "left out by [choose]".into(),
-                });
-            }
-            let offer = self
-                .source(src)
-                .and_then(|a| a.terms.get(&key))
-                .ok_or_else(|| {
-                    err(
-                        &file,
-                        &format!("[choose].\"{coef} {term}\""),
-                        format!("source \"{src}\" gives no {coef} {term}"),
-                    )
-                })?;
-            return Ok(Choice {
+        match self.manifest.overrides.get(&key) {
+            Some(Pick::LeftOut) => Ok(Choice {
                 coef,
                 term: term.clone(),
-                source: Some(src.clone()),
-                offer: Some(offer.clone()),
-                why: "[choose]".into(),
-            });
+                source: None,
+                offer: None,
+                why: "left out by [choose]".into(),
+            }),
+            Some(Pick::Source(src)) => {
+                let offer = self
+                    .source(src)
+                    .and_then(|a| a.terms.get(&key))
+                    .ok_or_else(|| {
+                        err(
+                            &self.manifest.file(),
+                            &format!("[choose].\"{coef} {term}\""),
+                            format!("source \"{src}\" gives no {coef} {term}"),
+                        )
+                    })?;
+                Ok(Choice {
+                    coef,
+                    term: term.clone(),
+                    source: Some(src.clone()),
+                    offer: Some(offer.clone()),
+                    why: "[choose]".into(),
+                })
+            }
+            None => self.by_priority(coef, term),
         }
-        for name in &self.priority {
+    }
+
+    /// The default rule: the first source in priority order that gives the term.
+    fn by_priority(&self, coef: Coef, term: &Monomial) -> Result<Choice, String> {
+        let key = (coef, term.clone());
+        for name in &self.manifest.priority {
             if let Some(o) = self.source(name).and_then(|a| a.terms.get(&key)) {
                 return Ok(Choice {
                     coef,
                     term: term.clone(),
                     source: Some(name.clone()),
                     offer: Some(o.clone()),
-                    why: format!("default order ({})", self.priority.join(" > ")),
+                    why: format!("default order ({})", self.manifest.priority.join(" > ")),
                 });
             }
         }
         Err(err(
-            &file,
+            &self.manifest.file(),
             "[model]",
             format!("{coef} {term}: no source gives it"),
         ))
@@ -912,12 +477,12 @@ impl Loaded {
         for a in &self.aero {
             if let Some((s, b, c)) = a.reference {
                 for (k, v, g) in [
-                    ("S", s, self.geometry.s),
-                    ("b", b, self.geometry.b),
-                    ("c", c, self.geometry.c),
+                    ("S", s, self.manifest.geometry.s),
+                    ("b", b, self.manifest.geometry.b),
+                    ("c", c, self.manifest.geometry.c),
                 ] {
                     if let Some(v) = v {
-                        if (v - g).abs() > 0.01 * g {
+                        if (v - g).abs() > REFERENCE_TOLERANCE * g {
                             notes.push(format!("source \"{}\": its reference {k} = {v} differs from [geometry].{k} = {g}: its coefficients use other reference values", a.name));
                         }
                     }
@@ -935,13 +500,13 @@ impl Loaded {
             iyz: b.iyz,
         };
         let mut ac = Aircraft {
-            name: self.name.clone(),
+            name: self.manifest.name.clone(),
             revision: 1,
             parent: String::new(),
-            geometry: self.geometry,
+            geometry: self.manifest.geometry,
             mass,
-            propulsion: self.propulsion,
-            actuators: self.actuators,
+            propulsion: self.manifest.propulsion,
+            actuators: self.manifest.actuators,
             aero,
             history: Vec::new(),
         };
@@ -964,7 +529,7 @@ pub struct Row {
 
 /// Side-by-side table of all sources. Two values disagree when |a - b| > 2 sqrt(sa^2 + sb^2),
 /// where a source without a sigma is given `relative_uncertainty` |value| (default 10%).
-pub fn side_by_side(l: &Loaded) -> Vec<Row> {
+pub fn side_by_side(l: &Characterization) -> Vec<Row> {
     let model: Vec<(Coef, Monomial)> = l.model_terms();
     l.all_terms()
         .into_iter()
@@ -979,8 +544,12 @@ pub fn side_by_side(l: &Loaded) -> Vec<Row> {
             for i in 0..offers.len() {
                 for j in i + 1..offers.len() {
                     let (a, b) = (&offers[i].1, &offers[j].1);
-                    let sa = a.sigma.unwrap_or(l.relative_uncertainty * a.value.abs());
-                    let sb = b.sigma.unwrap_or(l.relative_uncertainty * b.value.abs());
+                    let sa = a
+                        .sigma
+                        .unwrap_or(l.manifest.relative_uncertainty * a.value.abs());
+                    let sb = b
+                        .sigma
+                        .unwrap_or(l.manifest.relative_uncertainty * b.value.abs());
                     let s = (sa * sa + sb * sb).sqrt();
                     let d = (a.value - b.value).abs();
                     if d > 2.0 * s {

@@ -33,7 +33,7 @@ pub fn run(a: &BuildArgs) -> Status {
             a.out.display()
         ));
     }
-    let loaded = match mavid::build::load(&a.manifest) {
+    let loaded = match mavid::build::Characterization::read(&a.manifest) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };

@@ -72,6 +72,10 @@ pub fn run(a: &ReportArgs) -> Status {
             }
         }
     };
+    let loaded = match mavid::build::Characterization::read(&a.manifest) {
+        Ok(l) => l,
+        Err(e) => return unusable(e),
+    };
     let flights = if a.mission.is_empty() {
         Vec::new()
     } else {
@@ -80,7 +84,7 @@ pub fn run(a: &ReportArgs) -> Status {
             Some(p) => mavid::model::load(p)
                 .map(|x| x.0)
                 .map_err(|e| e.to_string()),
-            None => mavid::build::load(&a.manifest).and_then(|l| l.build().map(|x| x.0)),
+            None => loaded.build().map(|x| x.0),
         };
         let flown = match flown {
             Ok(x) => x,
@@ -92,7 +96,6 @@ pub fn run(a: &ReportArgs) -> Status {
         }
     };
     let inputs = Inputs {
-        manifest: a.manifest.clone(),
         aircraft: a.aircraft.clone(),
         log: a.log.clone(),
         duration: Some(a.duration),
@@ -102,7 +105,7 @@ pub fn run(a: &ReportArgs) -> Status {
         flights,
         discrepancy: None,
     };
-    let rep = match report::assemble(&inputs) {
+    let rep = match report::assemble(&loaded, &inputs) {
         Ok(r) => r,
         Err(e) => return unusable(e),
     };

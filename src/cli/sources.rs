@@ -24,7 +24,7 @@ pub struct SourcesArgs {
 }
 
 /// dC/dalpha at `a0` from a source's alpha-power terms (other conditions at zero).
-fn local_slopes(l: &mavid::build::Loaded, a0: f64) -> Vec<(String, String, f64)> {
+fn local_slopes(l: &mavid::build::Characterization, a0: f64) -> Vec<(String, String, f64)> {
     use mavid::model::{Coef, Regressor};
     let mut out = Vec::new();
     for c in Coef::ALL {
@@ -46,7 +46,7 @@ fn local_slopes(l: &mavid::build::Loaded, a0: f64) -> Vec<(String, String, f64)>
 }
 
 pub fn run(a: &SourcesArgs) -> Status {
-    let l = match mavid::build::load(&a.manifest) {
+    let l = match mavid::build::Characterization::read(&a.manifest) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };
@@ -57,7 +57,7 @@ pub fn run(a: &SourcesArgs) -> Status {
         print_json(&json!({
             "manifest": a.manifest.display().to_string(),
             "sources": names,
-            "relative_uncertainty": l.relative_uncertainty,
+            "relative_uncertainty": l.manifest.relative_uncertainty,
             "derivatives": rows.iter().map(|r| json!({
                 "coef": r.coef.to_string(),
                 "term": r.term.to_string(),

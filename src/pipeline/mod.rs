@@ -8,10 +8,9 @@
 //! `force`) and returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
 //! failed to make is skipped; a step this build cannot run (validate, discover) says so.
 
-use crate::build::Loaded;
+use crate::build::Characterization;
 use crate::closed_loop::FlightResult;
 use crate::environment::atmosphere::Atmosphere;
-use crate::fit::{CoefFit, SweepData};
 use crate::ident::data::{InputModel, Smoother};
 use crate::ident::identify::{IdentifyConfig, Method};
 use crate::ident::output_error::OeConfig;
@@ -296,8 +295,9 @@ pub struct Context {
     pub progress: bool,
     /// Identify with equation error whatever mavid.toml says (quick runs, tests).
     pub quick: bool,
-    pub loaded: Option<Loaded>,
-    pub fits: Vec<(String, SweepData, Vec<CoefFit>)>,
+    /// The manifest with its sources read (the sweeps fitted): the fit step's, used by build
+    /// and report.
+    pub loaded: Option<Characterization>,
     /// The built aircraft and where it was written.
     pub built: Option<(Aircraft, PathBuf)>,
     pub spec: Option<Spec>,
@@ -373,7 +373,6 @@ impl Context {
             progress: true,
             quick: false,
             loaded: None,
-            fits: Vec::new(),
             built: None,
             spec: None,
             condition: Condition::level(13.0, 100.0),
@@ -477,18 +476,19 @@ macro_rules! try_step {
 /// `fits_<source>.toml` (`mavid fit`'s format) per sweeps source.
 pub fn step_fit(ctx: &mut Context) -> Outcome {
     let manifest = ctx.project.path(&ctx.project.file.build.manifest);
-    let l = try_step!(crate::build::load(&manifest));
-    let fits = try_step!(crate::report::sections::tunnel_fits(&l));
+    let l = try_step!(Characterization::read(&manifest));
+    let fits = l.tunnel_fits();
     let mut products = Vec::new();
     let mut n = 0;
     let mut worst: Option<(f64, String)> = None;
-    for (src, data, f) in &fits {
+    for (src, fitted) in &fits {
+        let data = &fitted.data;
         let inputs: Vec<String> = data.files.iter().map(|p| p.display().to_string()).collect();
         products.push(try_step!(ctx.put(
             &format!("fits_{src}.toml"),
-            crate::fit::fits_file::to_toml(&inputs, f).as_bytes()
+            crate::fit::fits_file::to_toml(&inputs, &fitted.fits).as_bytes()
         )));
-        for c in f {
+        for c in &fitted.fits {
             n += 1;
             if worst.as_ref().is_none_or(|w| c.r2 < w.0) {
                 worst = Some((c.r2, format!("{} ({src})", c.coef)));
@@ -503,7 +503,6 @@ pub fn step_fit(ctx: &mut Context) -> Outcome {
         None => "no sweeps sources in the manifest".into(),
     };
     ctx.loaded = Some(l);
-    ctx.fits = fits;
     Outcome::ok(figure, products)
 }
 
@@ -1033,8 +1032,8 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
 /// report: the SVG figures and `report/report.pdf` from every result in the context.
 pub fn step_report(ctx: &mut Context) -> Outcome {
     let (_, aircraft) = need!(ctx.built.as_ref(), "needs the built aircraft");
+    let loaded = need!(ctx.loaded.as_ref(), "needs the manifest (fit step)");
     let inputs = crate::report::Inputs {
-        manifest: ctx.project.path(&ctx.project.file.build.manifest),
         aircraft: Some(aircraft.clone()),
         log: ctx.log_paths.first().cloned(),
         duration: Some(ctx.project.file.report.replay_seconds),
@@ -1044,7 +1043,7 @@ pub fn step_report(ctx: &mut Context) -> Outcome {
         flights: ctx.flights.iter().map(|f| f.0.clone()).collect(),
         discrepancy: ctx.discrepancy.clone(),
     };
-    let rep = try_step!(crate::report::assemble(&inputs));
+    let rep = try_step!(crate::report::assemble(loaded, &inputs));
     let w = try_step!(crate::report::write(&ctx.out.join("report"), &rep));
     let figure = format!("{} pages, {}", w.pages, w.pdf.display());
     let products = vec![w.pdf.clone()];

@@ -11,7 +11,7 @@ pub mod plots;
 pub mod sections;
 pub mod table;
 
-use crate::build::Loaded;
+use crate::build::Characterization;
 use crate::linear::trim::Condition;
 use crate::model::Aircraft;
 use sections::{Discrepancy, FlightTrack, IdentResults};
@@ -46,11 +46,9 @@ pub enum ReportError {
     },
 }
 
-/// What a report is made from.
+/// What a report is made from besides the characterization.
 #[derive(Debug, Clone)]
 pub struct Inputs {
-    /// The build manifest (sources, mass data, choices).
-    pub manifest: PathBuf,
     /// The aircraft to trim and replay; without it, the one the manifest builds.
     pub aircraft: Option<PathBuf>,
     /// A flight log to replay through the model.
@@ -77,15 +75,16 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
-/// Makes every section whose data exist.
-pub fn assemble(inp: &Inputs) -> Result<Report, ReportError> {
-    let l: Loaded = crate::build::load(&inp.manifest).map_err(ReportError::Input)?;
+/// Makes every section whose data exist, from the manifest's sources as the build step read
+/// them (`l`: the sweeps fitted with their manifest options, the mass data) and `inp`.
+pub fn assemble(l: &Characterization, inp: &Inputs) -> Result<Report, ReportError> {
     let mut figures = Vec::new();
     let mut notes = Vec::new();
     // Wind tunnel: data, fits, residuals; the fit table.
-    for (src, data, fits) in sections::tunnel_fits(&l)? {
-        for f in &fits {
-            match sections::tunnel_figure(&src, &data, f)? {
+    for (src, fitted) in l.tunnel_fits() {
+        let fits = &fitted.fits;
+        for f in fits {
+            match sections::tunnel_figure(src, &fitted.data, f)? {
                 Some(fig) => figures.push(fig),
                 None => notes.push(format!(
                     "{src}: no {} vs alpha figure: alpha takes fewer than 3 values in its symmetric points",
@@ -93,14 +92,14 @@ pub fn assemble(inp: &Inputs) -> Result<Report, ReportError> {
                 )),
             }
         }
-        figures.push(sections::fit_table(&src, &fits).figure(&format!("table_fits_{src}")));
+        figures.push(sections::fit_table(src, fits).figure(&format!("table_fits_{src}")));
     }
-    figures.push(sections::sources_table(&l).figure("table_sources"));
-    match sections::components_table(&l)? {
+    figures.push(sections::sources_table(l).figure("table_sources"));
+    match sections::components_table(l)? {
         Some(t) => figures.push(t.figure("table_components")),
         None => notes.push("no components source in the manifest: no component-mass table".into()),
     }
-    if let Some(t) = sections::inertia_table(&l) {
+    if let Some(t) = sections::inertia_table(l) {
         figures.push(t.figure("table_inertia"));
     }
     // The aircraft: given, or built from the manifest.

@@ -6,16 +6,16 @@
 use super::plots::{self, FitGroup, Phasors, Pole, Trace};
 use super::table::Table;
 use super::{Figure, ReportError};
-use crate::build::{self, Loaded};
+use crate::build::{self, Characterization, SourceSpec};
 use crate::dynamics::simulate::{simulate, InitialCondition, SimConfig};
-use crate::fit::{self, CoefFit, Constraint, FitOptions, SweepData};
+use crate::fit::{self, CoefFit, SweepData};
 use crate::format::g6;
 use crate::ingest::{ControlSchedule, FlightLog};
 use crate::linear::modes::Analysis;
 use crate::model::{Aircraft, Coef, Regressor};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn err(what: &str, e: impl std::fmt::Display) -> ReportError {
     ReportError::Input(format!("{what}: {e}"))
@@ -56,64 +56,6 @@ pub fn pretty_term(t: &str) -> String {
 }
 
 // ---------------------------------------------------------------- wind tunnel
-
-/// The manifest's sweeps sources (`kind = "sweeps"`, raw points), fitted with the options the manifest gives them (as
-/// `mavid build` does): (source name, data, fits).
-pub fn tunnel_fits(l: &Loaded) -> Result<Vec<(String, SweepData, Vec<CoefFit>)>, ReportError> {
-    let text =
-        std::fs::read_to_string(&l.path).map_err(|e| err(&l.path.display().to_string(), e))?;
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e| err(&l.path.display().to_string(), e))?;
-    let dir = l.path.parent().unwrap_or(Path::new("."));
-    let mut out = Vec::new();
-    let sources = doc
-        .get("source")
-        .and_then(|v| v.as_array())
-        .into_iter()
-        .flatten()
-        .filter(|s| s.get("kind").and_then(|k| k.as_str()) == Some("sweeps"));
-    for e in sources {
-        let name = e
-            .get("name")
-            .and_then(|n| n.as_str())
-            .unwrap_or("sweeps")
-            .to_string();
-        let files: Vec<&str> = e
-            .get("files")
-            .and_then(|v| v.as_array())
-            .into_iter()
-            .flatten()
-            .filter_map(|v| v.as_str())
-            .collect();
-        let mut opt = FitOptions::default();
-        {
-            if let Some(b) = e.get("robust").and_then(|v| v.as_bool()) {
-                opt.robust = b;
-            }
-            if let Some(k) = e.get("max_order").and_then(|v| v.as_integer()) {
-                opt.max_order = k.clamp(0, 4) as usize;
-            }
-            if let Some(x) = e.get("level").and_then(|v| v.as_float()) {
-                opt.level = x;
-            }
-            for c in e
-                .get("constrain")
-                .and_then(|v| v.as_array())
-                .into_iter()
-                .flatten()
-                .filter_map(|v| v.as_str())
-            {
-                opt.constraints
-                    .push(Constraint::parse(c).map_err(|e| err(&name, e))?);
-            }
-        }
-        let paths: Vec<PathBuf> = files.iter().map(|f| dir.join(f)).collect();
-        let (data, fits) = fit::fit_files(&paths, &opt).map_err(|e| err(&name, e))?;
-        out.push((name, data, fits));
-    }
-    Ok(out)
-}
 
 /// A fit's value at a point's conditions (alpha, beta, de_sym, de_asy, dr in rad; V in m/s).
 pub fn fit_value(f: &CoefFit, cond: &[f64; 6]) -> f64 {
@@ -301,7 +243,7 @@ pub fn fit_table(source: &str, fits: &[CoefFit]) -> Table {
 // ---------------------------------------------------------------- sources, mass
 
 /// Table 5-4's analogue: every source's value of every derivative, the one used marked.
-pub fn sources_table(l: &Loaded) -> Table {
+pub fn sources_table(l: &Characterization) -> Table {
     let rows = build::side_by_side(l);
     let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
     let mut header = vec!["coefficient".to_string(), "term".to_string()];
@@ -336,8 +278,8 @@ pub fn sources_table(l: &Loaded) -> Table {
         .collect();
     let mut notes = vec![format!(
         "Per radian, mavid body axes. \"used\" is the source `mavid build` takes ([choose] of {}). \"disagree\": two sources differ by more than 2 combined σ (a value without σ counts ±{:.0}%).",
-        l.path.display(),
-        100.0 * l.relative_uncertainty
+        l.manifest.path.display(),
+        100.0 * l.manifest.relative_uncertainty
     )];
     for s in &l.aero {
         for a in &s.anomalies {
@@ -345,7 +287,10 @@ pub fn sources_table(l: &Loaded) -> Table {
         }
     }
     Table {
-        title: format!("{}: aerodynamic derivatives by source (Table 5-4)", l.name),
+        title: format!(
+            "{}: aerodynamic derivatives by source (Table 5-4)",
+            l.manifest.name
+        ),
         header,
         rows: body,
         notes,
@@ -353,24 +298,15 @@ pub fn sources_table(l: &Loaded) -> Table {
 }
 
 /// Table 5-1's analogue: the component masses of the manifest's first `components` source.
-pub fn components_table(l: &Loaded) -> Result<Option<Table>, ReportError> {
-    let path = l.path.display().to_string();
-    let text = std::fs::read_to_string(&l.path).map_err(|e| err(&path, e))?;
-    let doc: toml::Table = text.parse().map_err(|e| err(&path, e))?;
-    let Some(src) = doc.get("source").and_then(|v| v.as_array()).and_then(|a| {
-        a.iter()
-            .find(|s| s.get("kind").and_then(|k| k.as_str()) == Some("components"))
+pub fn components_table(l: &Characterization) -> Result<Option<Table>, ReportError> {
+    let m = &l.manifest;
+    let Some((name, file)) = m.sources.iter().find_map(|s| match &s.spec {
+        SourceSpec::Components(f) => Some((s.name.as_str(), f.file.as_str())),
+        _ => None,
     }) else {
         return Ok(None);
     };
-    let name = src
-        .get("name")
-        .and_then(|v| v.as_str())
-        .unwrap_or("components");
-    let Some(file) = src.get("file").and_then(|v| v.as_str()) else {
-        return Ok(None);
-    };
-    let p = l.path.parent().unwrap_or(Path::new(".")).join(file);
+    let p = m.resolve(file);
     let items = read_component_masses(&p)?;
     let total: f64 = items.iter().map(|x| x.1).sum();
     let mut rows: Vec<Vec<String>> = items
@@ -389,7 +325,7 @@ pub fn components_table(l: &Loaded) -> Result<Option<Table>, ReportError> {
         "100.0".into(),
     ]);
     Ok(Some(Table {
-        title: format!("{}: component masses (Table 5-1)", l.name),
+        title: format!("{}: component masses (Table 5-1)", l.manifest.name),
         header: ["component", "mass (g)", "share (%)"]
             .map(String::from)
             .to_vec(),
@@ -437,7 +373,7 @@ pub fn read_component_masses(path: &Path) -> Result<Vec<(String, f64)>, ReportEr
 }
 
 /// Table 5-2's analogue: the inertia source as its file gives it and in mavid's body axes.
-pub fn inertia_table(l: &Loaded) -> Option<Table> {
+pub fn inertia_table(l: &Characterization) -> Option<Table> {
     let (md, src) = (&l.inertia.0, &l.inertia.1);
     let j = md.tensor?;
     let b = md.to_body()?;
@@ -474,7 +410,10 @@ pub fn inertia_table(l: &Loaded) -> Option<Table> {
     )];
     notes.extend(md.notes.iter().cloned());
     Some(Table {
-        title: format!("{}: mass and inertia about the CG (Table 5-2)", l.name),
+        title: format!(
+            "{}: mass and inertia about the CG (Table 5-2)",
+            l.manifest.name
+        ),
         header: vec![
             "quantity".into(),
             format!("{src} file (its frame)"),
