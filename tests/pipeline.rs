@@ -155,3 +155,48 @@ fn pipeline_refuses_a_bad_project() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("method"));
     assert!(!dir.path().join("o").exists());
 }
+
+#[test]
+fn unknown_project_keys_are_errors_naming_file_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = "format = \"mavid-project\"\nversion = 1\nname = \"x\"\nout = \"o\"\n[build]\nmanifest = \"m.toml\"\n";
+    let cases = [
+        (
+            "[build]\nmanifest = \"m.toml\"\n",
+            "[build]\nmanifest = \"m.toml\"\nmanfest = \"n.toml\"\n",
+            "line 7: [build].manfest",
+            "manfest",
+        ),
+        (
+            "out = \"o\"\n",
+            "out = \"o\"\noutput = \"p\"\n",
+            "line 5: output",
+            "output",
+        ),
+        (
+            "",
+            "[fly]\nmissons = []\n",
+            "line 8: [fly].missons",
+            "missons",
+        ),
+    ];
+    for (from, to, place, key) in cases {
+        let text = if from.is_empty() {
+            format!("{base}{to}")
+        } else {
+            base.replacen(from, to, 1)
+        };
+        std::fs::write(dir.path().join("mavid.toml"), text).unwrap();
+        let e = mavid::pipeline::Project::load(dir.path()).unwrap_err();
+        println!("{e}");
+        assert!(e.contains("mavid.toml: ") && e.contains(place), "{e}");
+        assert!(e.contains(&format!("unknown field `{key}`")), "{e}");
+    }
+    // The repository's project file loads, its integer replay_seconds as seconds.
+    let p = mavid::pipeline::Project::load(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+    assert_eq!(p.file.report.replay_seconds, 8.0);
+    assert_eq!(
+        p.file.identify.unwrap().method,
+        mavid::pipeline::IdentifyMethod::Oe
+    );
+}

@@ -15,218 +15,23 @@ use crate::ident::data::{InputModel, Smoother};
 use crate::ident::identify::{IdentifyConfig, Method};
 use crate::ident::output_error::OeConfig;
 use crate::ingest::load::{load_logs, LoadOptions, LogSpec};
-use crate::ingest::{Between, FlightLog};
+use crate::ingest::FlightLog;
 use crate::linear::check::{evaluate, read_spec, Row as CheckRow, Spec};
 use crate::linear::decoupled::Axes;
 use crate::linear::trim::Condition;
 use crate::model::{revision, Aircraft};
 use crate::report::sections::{Discrepancy, FlightTrack, IdentResults, IdentRow};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-pub const FORMAT: &str = "mavid-project";
+mod project;
 
-/// The identify options of a project.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct IdentifySection {
-    /// "ee" (equation error) or "oe" (equation error, then output error).
-    #[serde(default = "default_method")]
-    pub method: String,
-    /// Output-error segment length (s).
-    #[serde(default = "default_segment")]
-    pub segment: f64,
-    /// Output-error integration steps per log sample.
-    #[serde(default = "default_substeps")]
-    pub substeps: usize,
-    /// "auto", "linear", "hold" or "next".
-    #[serde(default = "default_between")]
-    pub between_samples: String,
-    #[serde(default, rename = "log")]
-    pub logs: Vec<LogEntry>,
-}
-
-fn default_method() -> String {
-    "oe".into()
-}
-fn default_segment() -> f64 {
-    2.5
-}
-fn default_substeps() -> usize {
-    5
-}
-fn default_between() -> String {
-    "auto".into()
-}
-fn default_replay() -> f64 {
-    20.0
-}
-fn default_aircraft_file() -> String {
-    "aircraft.toml".into()
-}
-fn default_fly_model() -> String {
-    "identified".into()
-}
-
-/// One flight log: a conventions CSV, a CSV with a column map, or a PX4 .ulg.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LogEntry {
-    pub path: PathBuf,
-    #[serde(default)]
-    pub map: Option<PathBuf>,
-    #[serde(default)]
-    pub from: Option<f64>,
-    #[serde(default)]
-    pub to: Option<f64>,
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BuildSection {
-    /// The build manifest (`mavid build`'s input).
-    pub manifest: PathBuf,
-    /// File name of the built aircraft in the output folder.
-    #[serde(default = "default_aircraft_file")]
-    pub aircraft: String,
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CheckSection {
-    /// Mode bands (`mavid check`'s spec); its [condition] is also the trim condition.
-    pub spec: PathBuf,
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FlySection {
-    #[serde(default)]
-    pub missions: Vec<PathBuf>,
-    /// Autopilot gains; designed for the flown aircraft when absent.
-    #[serde(default)]
-    pub gains: Option<PathBuf>,
-    /// "identified" (the identify step's model, or the built one when there is none) or
-    /// "built".
-    #[serde(default = "default_fly_model")]
-    pub model: String,
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ReportSection {
-    /// Seconds of the first log replayed open loop in the time-history figure.
-    #[serde(default = "default_replay")]
-    pub replay_seconds: f64,
-}
-
-impl Default for ReportSection {
-    fn default() -> Self {
-        ReportSection {
-            replay_seconds: default_replay(),
-        }
-    }
-}
-
-/// `mavid.toml`, with every path relative to the project folder.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProjectFile {
-    pub format: String,
-    pub version: i64,
-    pub name: String,
-    /// Output folder.
-    pub out: PathBuf,
-    pub build: BuildSection,
-    #[serde(default)]
-    pub check: Option<CheckSection>,
-    #[serde(default)]
-    pub identify: Option<IdentifySection>,
-    #[serde(default)]
-    pub fly: Option<FlySection>,
-    #[serde(default)]
-    pub report: ReportSection,
-}
-
-/// A project: its file, with the paths resolved against its folder.
-#[derive(Debug, Clone)]
-pub struct Project {
-    pub dir: PathBuf,
-    pub file: ProjectFile,
-}
-
-impl Project {
-    /// Reads `DIR/mavid.toml`.
-    pub fn load(dir: &Path) -> Result<Project, String> {
-        let path = dir.join("mavid.toml");
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Project::parse(dir, &text).map_err(|e| format!("{}: {e}", path.display()))
-    }
-
-    pub fn parse(dir: &Path, text: &str) -> Result<Project, String> {
-        let file: ProjectFile = toml::from_str(text).map_err(|e| e.to_string())?;
-        if file.format != FORMAT {
-            return Err(format!(
-                "format is \"{}\", expected \"{FORMAT}\"",
-                file.format
-            ));
-        }
-        if file.version != 1 {
-            return Err(format!("version {} (this mavid reads 1)", file.version));
-        }
-        if let Some(i) = &file.identify {
-            if !["ee", "oe"].contains(&i.method.as_str()) {
-                return Err(format!(
-                    "[identify] method = \"{}\": use \"ee\" or \"oe\"",
-                    i.method
-                ));
-            }
-            if !["auto", "linear", "hold", "next"].contains(&i.between_samples.as_str()) {
-                return Err(format!(
-                    "[identify] between_samples = \"{}\": use auto, linear, hold or next",
-                    i.between_samples
-                ));
-            }
-            if i.segment.is_nan() || i.segment <= 0.0 || i.substeps == 0 {
-                return Err("[identify] segment and substeps must be positive".into());
-            }
-        }
-        if let Some(f) = &file.fly {
-            if !["identified", "built"].contains(&f.model.as_str()) {
-                return Err(format!(
-                    "[fly] model = \"{}\": use \"identified\" or \"built\"",
-                    f.model
-                ));
-            }
-        }
-        if file.report.replay_seconds.is_nan() || file.report.replay_seconds <= 0.0 {
-            return Err("[report] replay_seconds must be positive".into());
-        }
-        let b = Path::new(&file.build.aircraft);
-        if b.components().count() != 1 || file.build.aircraft == "aircraft_identified.toml" {
-            return Err(format!(
-                "[build] aircraft = \"{}\": a plain file name other than aircraft_identified.toml",
-                file.build.aircraft
-            ));
-        }
-        Ok(Project {
-            dir: dir.to_path_buf(),
-            file,
-        })
-    }
-
-    /// A project path (relative to the project folder unless absolute).
-    pub fn path(&self, p: &Path) -> PathBuf {
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.dir.join(p)
-        }
-    }
-}
+pub use project::{
+    BetweenSamples, BuildSection, CheckSection, FlyModel, FlySection, IdentifyMethod,
+    IdentifySection, LogEntry, Project, ProjectFile, ReportSection, FORMAT,
+};
 
 /// How a step ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -656,18 +461,15 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         };
         logs.extend(try_step!(load_logs(std::slice::from_ref(s), &opts)));
     }
-    let method = if ctx.quick || sec.method == "ee" {
+    let method = if ctx.quick || sec.method == IdentifyMethod::Ee {
         Method::EquationError
     } else {
         Method::OutputError
     };
-    let input = match sec.between_samples.as_str() {
-        "linear" => Some(Between::Linear),
-        "hold" => Some(Between::Hold),
-        "next" => Some(Between::Next),
-        _ => None,
-    }
-    .map(|b| InputModel::asked(b, &ac));
+    let input = sec
+        .between_samples
+        .asked()
+        .map(|b| InputModel::asked(b, &ac));
     let cfg = IdentifyConfig {
         method,
         smoother: Smoother::Fourier,
@@ -961,8 +763,8 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
     if sec.missions.is_empty() {
         return Outcome::with(StepStatus::Skipped, "no missions in [fly]");
     }
-    let (ac, _) = match (sec.model.as_str(), &ctx.identified, &ctx.built) {
-        ("identified", Some(i), _) => i.clone(),
+    let (ac, _) = match (sec.model, &ctx.identified, &ctx.built) {
+        (FlyModel::Identified, Some(i), _) => i.clone(),
         (_, _, Some(b)) => b.clone(),
         _ => return Outcome::with(StepStatus::Skipped, "needs the built aircraft"),
     };

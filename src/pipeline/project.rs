@@ -1,0 +1,248 @@
+//! `mavid.toml`, the project file (format in docs/pipeline.md): serde structs that refuse
+//! unknown keys, read once by [`Project::load`]; errors say `FILE: line N: FIELD: why`.
+
+use crate::ingest::Between;
+use crate::toml_file::Doc;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+pub const FORMAT: &str = "mavid-project";
+
+/// The project file's name in its folder.
+pub const FILE_NAME: &str = "mavid.toml";
+
+/// Output-error segment length (s) without `[identify].segment`.
+pub const DEFAULT_SEGMENT: f64 = 2.5;
+/// Output-error integration steps per log sample without `[identify].substeps`.
+pub const DEFAULT_SUBSTEPS: usize = 5;
+/// Seconds of the first log replayed in the report without `[report].replay_seconds`.
+pub const DEFAULT_REPLAY: f64 = 20.0;
+/// File name of the built aircraft without `[build].aircraft`.
+pub const DEFAULT_AIRCRAFT_FILE: &str = "aircraft.toml";
+
+/// `[identify].method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IdentifyMethod {
+    /// Equation error only.
+    Ee,
+    /// Equation error, then output error.
+    #[default]
+    Oe,
+}
+
+/// `[identify].between_samples`: how the inputs are reconstructed between log samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BetweenSamples {
+    /// Chosen by the data.
+    #[default]
+    Auto,
+    Linear,
+    Hold,
+    Next,
+}
+
+impl BetweenSamples {
+    /// The reconstruction asked for; None: chosen by the data.
+    pub fn asked(self) -> Option<Between> {
+        match self {
+            BetweenSamples::Auto => None,
+            BetweenSamples::Linear => Some(Between::Linear),
+            BetweenSamples::Hold => Some(Between::Hold),
+            BetweenSamples::Next => Some(Between::Next),
+        }
+    }
+}
+
+/// `[fly].model`: the aircraft flown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlyModel {
+    /// The identify step's model, or the built one when there is none.
+    #[default]
+    Identified,
+    Built,
+}
+
+/// The identify options of a project.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifySection {
+    #[serde(default)]
+    pub method: IdentifyMethod,
+    /// Output-error segment length (s).
+    #[serde(default = "default_segment")]
+    pub segment: f64,
+    /// Output-error integration steps per log sample.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    #[serde(default)]
+    pub between_samples: BetweenSamples,
+    #[serde(default, rename = "log")]
+    pub logs: Vec<LogEntry>,
+}
+
+fn default_segment() -> f64 {
+    DEFAULT_SEGMENT
+}
+fn default_substeps() -> usize {
+    DEFAULT_SUBSTEPS
+}
+fn default_replay() -> f64 {
+    DEFAULT_REPLAY
+}
+fn default_aircraft_file() -> String {
+    DEFAULT_AIRCRAFT_FILE.into()
+}
+
+/// One flight log: a conventions CSV, a CSV with a column map, or a PX4 .ulg.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogEntry {
+    pub path: PathBuf,
+    #[serde(default)]
+    pub map: Option<PathBuf>,
+    /// Keep only t >= from (s).
+    #[serde(default)]
+    pub from: Option<f64>,
+    /// Keep only t <= to (s).
+    #[serde(default)]
+    pub to: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuildSection {
+    /// The build manifest (`mavid build`'s input).
+    pub manifest: PathBuf,
+    /// File name of the built aircraft in the output folder.
+    #[serde(default = "default_aircraft_file")]
+    pub aircraft: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckSection {
+    /// Mode bands (`mavid check`'s spec); its [condition] is also the trim condition.
+    pub spec: PathBuf,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlySection {
+    #[serde(default)]
+    pub missions: Vec<PathBuf>,
+    /// Autopilot gains; designed for the flown aircraft when absent.
+    #[serde(default)]
+    pub gains: Option<PathBuf>,
+    #[serde(default)]
+    pub model: FlyModel,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSection {
+    /// Seconds of the first log replayed open loop in the time-history figure.
+    #[serde(default = "default_replay")]
+    pub replay_seconds: f64,
+}
+
+impl Default for ReportSection {
+    fn default() -> Self {
+        ReportSection {
+            replay_seconds: default_replay(),
+        }
+    }
+}
+
+/// `mavid.toml`, with every path relative to the project folder.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectFile {
+    pub format: String,
+    pub version: i64,
+    pub name: String,
+    /// Output folder.
+    pub out: PathBuf,
+    pub build: BuildSection,
+    #[serde(default)]
+    pub check: Option<CheckSection>,
+    #[serde(default)]
+    pub identify: Option<IdentifySection>,
+    #[serde(default)]
+    pub fly: Option<FlySection>,
+    #[serde(default)]
+    pub report: ReportSection,
+}
+
+/// A project: its file, with the paths resolved against its folder.
+#[derive(Debug, Clone)]
+pub struct Project {
+    pub dir: PathBuf,
+    pub file: ProjectFile,
+}
+
+impl Project {
+    /// Reads `DIR/mavid.toml`.
+    pub fn load(dir: &Path) -> Result<Project, String> {
+        let doc = Doc::read(&dir.join(FILE_NAME))?;
+        Project::from_doc(dir, &doc)
+    }
+
+    /// A project file's text, as if read from `DIR/mavid.toml`.
+    pub fn parse(dir: &Path, text: &str) -> Result<Project, String> {
+        let doc = Doc {
+            file: dir.join(FILE_NAME).display().to_string(),
+            text: text.to_string(),
+        };
+        Project::from_doc(dir, &doc)
+    }
+
+    fn from_doc(dir: &Path, doc: &Doc) -> Result<Project, String> {
+        let file: ProjectFile = doc.parse()?;
+        check(&file).map_err(|(field, why)| doc.err(field, why))?;
+        Ok(Project {
+            dir: dir.to_path_buf(),
+            file,
+        })
+    }
+
+    /// A project path (relative to the project folder unless absolute).
+    pub fn path(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.dir.join(p)
+        }
+    }
+}
+
+/// What serde cannot check: the format, the version, positive numbers, the aircraft's name.
+fn check(file: &ProjectFile) -> Result<(), (&'static str, String)> {
+    if file.format != FORMAT {
+        let why = format!("is \"{}\", expected \"{FORMAT}\"", file.format);
+        return Err(("format", why));
+    }
+    if file.version != 1 {
+        return Err(("version", format!("{} (this mavid reads 1)", file.version)));
+    }
+    if let Some(i) = &file.identify {
+        if i.segment.is_nan() || i.segment <= 0.0 || i.substeps == 0 {
+            return Err(("[identify]", "segment and substeps must be positive".into()));
+        }
+    }
+    if file.report.replay_seconds.is_nan() || file.report.replay_seconds <= 0.0 {
+        return Err(("[report].replay_seconds", "must be positive".into()));
+    }
+    let b = Path::new(&file.build.aircraft);
+    if b.components().count() != 1 || file.build.aircraft == super::IDENTIFIED {
+        let why = format!(
+            "\"{}\": a plain file name other than {}",
+            file.build.aircraft,
+            super::IDENTIFIED
+        );
+        return Err(("[build].aircraft", why));
+    }
+    Ok(())
+}
