@@ -21,15 +21,27 @@
 //! kind = "tornado"           # file; control_units = "per_rad" | "per_deg" (REQUIRED: declared,
 //! control_units = "per_rad"  #   never guessed); controls = [{ column = "1", to = "de_sym", sign = 1 }]
 //!                            #   optional reference_point = [x, y, z], cg = [x, y, z] (the tool's
-//!                            #   geometry frame, x aft, y right, z up; moments are moved to the CG)
+//!                            #   geometry frame, x aft, y right, z up; moments are moved to the CG),
+//!                            #   length_scale (multiplies reference_point - cg into m; default 1)
 //! [[source]]                 # avl: as tornado, controls = [{ control = "elevator" | "d01", to, sign }]
 //! [[source]]                 # components / mass_report: file, frame = "x=fwd y=left z=up",
 //!                            #   products = "integral" | "tensor" (both REQUIRED)
 //! [[source]]                 # values: [[source.term]] coef, term, value, optional sigma, note
 //! [model]                    # the aircraft's terms per coefficient: CL = ["1", "alpha", ...];
 //!                            #   without [model]: every term any aerodynamic source gives
-//! [choose]                   # default = [source names in priority order]; "COEF TERM" = "source"
+//! [choose]                   # default = [source names in priority order]; "COEF TERM" = "source";
+//!                            #   relative_uncertainty (default 0.1, for `mavid sources`)
 //! ```
+//!
+//! **Reading**: [`load`] ([`Manifest::load`]) reads the file once and deserializes it with serde
+//! into typed values ([`manifest`]): unknown keys are errors everywhere, and so is a key a
+//! source's kind does not take; numbers may be written as integers or floats; frames, product
+//! conventions, units, terms and constraints are parsed on the way in. Every error says
+//! `FILE: line N: FIELD: why` (`[[source]] "tunnel".level`, `[choose]."Cl beta"`). Nothing is
+//! fitted or imported by loading: [`Characterization::gather`] then fits each sweeps source with
+//! its options (keeping the data and the fits, which the report and the pipeline's fit step
+//! use), imports the Tornado, AVL and fit files and reads the mass data; [`Characterization::build`]
+//! makes the aircraft.
 //!
 //! **Default rule**: a term comes from the first source in `[choose].default` (or, without it,
 //! the first aerodynamic source in manifest order) that gives it; a `"COEF TERM" = "name"` entry
