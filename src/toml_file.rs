@@ -164,3 +164,35 @@ fn find_in_value(v: &Spanned<DeValue<'_>>, at: usize, path: &mut Vec<String>) ->
         _ => false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Doc;
+
+    fn field(text: &str, needle: &str) -> Option<String> {
+        let doc = Doc {
+            file: "t.toml".into(),
+            text: text.into(),
+        };
+        let at = text.find(needle).unwrap();
+        doc.field_at(&(at..at + needle.len()))
+    }
+
+    #[test]
+    fn fields_are_written_as_the_formats_document_them() {
+        let t = "name = \"x\"\n[geometry]\nS = 1\n[choose]\n\"Cl beta\" = \"t\"\n\
+                 [[source]]\nname = \"tunnel\"\nlevel = 1\n[[source]]\nkind = \"v\"\n\
+                 [[source.term]]\nvalue = 2\n";
+        assert_eq!(field(t, "\"x\"").as_deref(), Some("name"));
+        assert_eq!(field(t, "S = 1").as_deref(), Some("[geometry].S"));
+        assert_eq!(field(t, "\"t\"").as_deref(), Some("[choose].\"Cl beta\""));
+        assert_eq!(
+            field(t, "level").as_deref(),
+            Some("[[source]] \"tunnel\".level")
+        );
+        assert_eq!(
+            field(t, "value = 2").as_deref(),
+            Some("[[source]] #2.term #1.value")
+        );
+    }
+}

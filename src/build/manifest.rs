@@ -31,8 +31,6 @@ pub const DEFAULT_RELATIVE_UNCERTAINTY: f64 = 0.1;
 #[serde(deny_unknown_fields)]
 struct RawManifest {
     format: Option<Spanned<String>>,
-    /// The format version (1).
-    #[allow(dead_code)]
     version: Option<i64>,
     name: Option<String>,
     description: Option<String>,
@@ -343,6 +341,8 @@ pub struct Source {
 pub struct Manifest {
     /// The file read.
     pub path: PathBuf,
+    /// The format version the file declares (1), if it does.
+    pub version: Option<i64>,
     pub name: String,
     pub description: Option<String>,
     /// Reference area S (m^2), span b and chord c (m).
@@ -397,6 +397,13 @@ impl Manifest {
     }
 }
 
+/// `[choose]`, checked against the sources.
+struct Choice {
+    priority: Vec<String>,
+    overrides: BTreeMap<(Coef, Monomial), Pick>,
+    relative_uncertainty: f64,
+}
+
 /// Turns the raw file into a [`Manifest`], each error placed by the document.
 struct Checker<'a> {
     doc: &'a Doc,
@@ -421,10 +428,10 @@ impl Checker<'_> {
         }
         let sources = self.sources(raw.source)?;
         let (mass_spec, inertia, inertia_line) = self.mass(mass, &sources)?;
-        let (priority, overrides, relative_uncertainty) =
-            self.choose(raw.choose.unwrap_or_default(), &sources)?;
+        let choice = self.choose(raw.choose.unwrap_or_default(), &sources)?;
         Ok(Manifest {
             path: path.to_path_buf(),
+            version: raw.version,
             name,
             description: raw.description,
             geometry,
@@ -444,9 +451,9 @@ impl Checker<'_> {
                     .map(|(c, ts)| (c.0, ts.into_iter().map(|t| t.0).collect()))
                     .collect()
             }),
-            priority,
-            overrides,
-            relative_uncertainty,
+            priority: choice.priority,
+            overrides: choice.overrides,
+            relative_uncertainty: choice.relative_uncertainty,
         })
     }
 
@@ -628,12 +635,7 @@ impl Checker<'_> {
     }
 
     /// `[choose]`: the priority list, the overrides, the relative uncertainty.
-    #[allow(clippy::type_complexity)]
-    fn choose(
-        &self,
-        ch: RawChoose,
-        sources: &[Source],
-    ) -> Result<(Vec<String>, BTreeMap<(Coef, Monomial), Pick>, f64), String> {
+    fn choose(&self, ch: RawChoose, sources: &[Source]) -> Result<Choice, String> {
         let d = self.doc;
         let aero = |n: &str| sources.iter().any(|s| s.name == n && s.kind.is_aero());
         let mut priority: Vec<String> = sources
@@ -661,10 +663,13 @@ impl Checker<'_> {
             };
             overrides.insert((coef, term), pick);
         }
-        let ru = ch
-            .relative_uncertainty
-            .unwrap_or(DEFAULT_RELATIVE_UNCERTAINTY);
-        Ok((priority, overrides, ru))
+        Ok(Choice {
+            priority,
+            overrides,
+            relative_uncertainty: ch
+                .relative_uncertainty
+                .unwrap_or(DEFAULT_RELATIVE_UNCERTAINTY),
+        })
     }
 }
 
