@@ -433,6 +433,48 @@ pub fn step_check(ctx: &mut Context) -> Outcome {
     }
 }
 
+/// The identification table's rows: each identified term with its sigma, the built model's
+/// value (the prior) and the source the new revision records.
+fn ident_rows(
+    built: &crate::model::Aircraft,
+    r: &crate::ident::identify::IdentifyResult,
+) -> Vec<IdentRow> {
+    let mut rows = Vec::new();
+    for f in &r.final_fits {
+        for (m, v, s) in &f.terms {
+            let prior = built.aero.iter().find(|t| t.coef == f.coef && t.term == *m);
+            let now = r
+                .aircraft
+                .aero
+                .iter()
+                .find(|t| t.coef == f.coef && t.term == *m);
+            rows.push(IdentRow {
+                coef: f.coef.to_string(),
+                term: m.to_string(),
+                value: *v,
+                sigma: s.is_finite().then_some(*s),
+                prior: prior.map(|t| t.value),
+                source: now.and_then(|t| t.source.clone()),
+            });
+        }
+    }
+    rows
+}
+
+/// The median relative sigma of the rows with a sigma and a non-zero value.
+fn median_relative_sigma(rows: &[IdentRow]) -> f64 {
+    let mut rel: Vec<f64> = rows
+        .iter()
+        .filter_map(|x| {
+            x.sigma
+                .filter(|_| x.value != 0.0)
+                .map(|s| s / x.value.abs())
+        })
+        .collect();
+    rel.sort_by(f64::total_cmp);
+    rel.get(rel.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
 /// identify: the built aircraft's terms from the flight logs; the new revision
 /// `aircraft_identified.toml` and `identify.json` (the report's identification table).
 pub fn step_identify(ctx: &mut Context) -> Outcome {
@@ -514,25 +556,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
     ));
     let path = ctx.out.join(IDENTIFIED);
     try_step!(revision::save(&r.aircraft, &path, ctx.force));
-    let mut ident_rows = Vec::new();
-    for f in &r.final_fits {
-        for (m, v, s) in &f.terms {
-            let prior = ac.aero.iter().find(|t| t.coef == f.coef && t.term == *m);
-            let now = r
-                .aircraft
-                .aero
-                .iter()
-                .find(|t| t.coef == f.coef && t.term == *m);
-            ident_rows.push(IdentRow {
-                coef: f.coef.to_string(),
-                term: m.to_string(),
-                value: *v,
-                sigma: s.is_finite().then_some(*s),
-                prior: prior.map(|t| t.value),
-                source: now.and_then(|t| t.source.clone()),
-            });
-        }
-    }
+    let ident_rows = ident_rows(&ac, &r);
     let data = sec
         .logs
         .iter()
@@ -568,18 +592,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
     };
     let j = try_step!(serde_json::to_value(&results));
     let jp = try_step!(ctx.put_json("identify.json", &j));
-    let rel: Vec<f64> = results
-        .rows
-        .iter()
-        .filter_map(|x| {
-            x.sigma
-                .filter(|_| x.value != 0.0)
-                .map(|s| s / x.value.abs())
-        })
-        .collect();
-    let mut sorted = rel.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let median = median_relative_sigma(&results.rows);
     let figure = format!(
         "{method_name}: {} terms, revision {}, median σ/|value| {:.1} %",
         results.rows.len(),
