@@ -1,4 +1,5 @@
-//! Writing files safely: every file mavid writes goes through [`write_atomic`].
+//! Files: every file mavid writes goes through [`write_atomic`]; [`is_kind`] tells a file's
+//! format by its extension or its first bytes.
 
 use std::io::Write;
 use std::path::Path;
@@ -25,4 +26,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// True when `path` has the extension `ext` (any case) or starts with the bytes `magic`.
+pub fn is_kind(path: &Path, ext: &str, magic: &[u8]) -> bool {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+    {
+        return true;
+    }
+    use std::io::Read;
+    let mut head = vec![0u8; magic.len()];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok()
+        && head == magic
 }

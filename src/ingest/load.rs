@@ -89,18 +89,7 @@ pub struct LoadedLog {
 }
 
 fn is_ulog(path: &Path) -> bool {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("ulg"))
-    {
-        return true;
-    }
-    use std::io::Read;
-    let mut magic = [0u8; 7];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok()
-        && magic == [0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35]
+    crate::io::is_kind(path, "ulg", &super::ulog::MAGIC)
 }
 
 /// Loads one log (and cuts the segment of `opts`, if any).

@@ -39,18 +39,7 @@ const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
 /// True when `path` is gzip-compressed: a `.gz` name, or the gzip magic bytes at its start
 /// (a compressed log renamed `.csv` is read too).
 pub fn is_gzip(path: &Path) -> bool {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gz"))
-    {
-        return true;
-    }
-    use std::io::Read;
-    let mut magic = [0u8; 2];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok()
-        && magic == GZIP_MAGIC
+    crate::io::is_kind(path, "gz", &GZIP_MAGIC)
 }
 
 /// The decompressed bytes of a gzip file (every member, as `gunzip` does), in memory: no
