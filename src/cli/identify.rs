@@ -9,9 +9,9 @@ use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
 use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Method};
 use mavid::ident::output_error::OeConfig;
 use mavid::ident::stepwise::StepwiseOptions;
+use mavid::ident::summary::{summary, Asked};
 use mavid::ingest::Between;
 use mavid::model::{Aircraft, Coef, Monomial};
-use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -295,55 +295,6 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
     })
 }
 
-/// The JSON summary (stable keys).
-fn json_summary(
-    a: &IdentifyArgs,
-    r: &IdentifyResult,
-    sources: &[String],
-    compat: &[CompatResult],
-) -> Value {
-    let mut coefs = Map::new();
-    for f in &r.final_fits {
-        let (c, terms, r2) = (&f.coef, &f.terms, &f.r2);
-        let list: Vec<Value> = terms
-            .iter()
-            .map(|(m, v, s)| json!({"term": m.to_string(), "value": v, "sigma": if s.is_finite() { json!(s) } else { Value::Null }}))
-            .collect();
-        let mut entry = json!({"terms": list, "r2": r2});
-        if let Some(ee) = r.ee.iter().find(|e| e.coef == c.name()) {
-            if a.stepwise {
-                entry["stepwise"] = json!(ee.stepwise);
-            }
-            if !ee.bounds.is_empty() {
-                entry["bounds"] = json!(ee.bounds);
-            }
-        }
-        coefs.insert(c.to_string(), entry);
-    }
-    let oe = r.oe.as_ref().map(|o| {
-        json!({
-            "iterations": o.iterations,
-            "segments": o.segments,
-            "cost": o.costs,
-            "residual_rms": o.residual_rms.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
-            "parameters": o.estimates.iter().map(|e| format!("{} {}", e.coef, e.term)).collect::<Vec<_>>(),
-            "correlation": (0..o.correlation.nrows()).map(|i| (0..o.correlation.ncols()).map(|j| o.correlation[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        })
-    });
-    json!({
-        "aircraft": a.aircraft.display().to_string(),
-        "logs": sources,
-        "method": if a.method == MethodArg::Oe { "oe" } else { "ee" },
-        "input": {"between": r.input.between.name(), "actuators": r.input.actuators, "candidates": r.candidates},
-        "smoothing": r.data.first().map(|d| d.channels.clone()),
-        "compatibility": compat,
-        "coefficients": coefs,
-        "output_error": oe,
-        "out": a.out.as_ref().map(|p| p.display().to_string()),
-        "revision": r.aircraft.revision,
-    })
-}
-
 /// The human summary: the input reconstruction, the table of terms, stepwise and bounds.
 fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
     println!(
@@ -500,7 +451,15 @@ pub fn run(a: &IdentifyArgs) -> Status {
         }
     }
     if a.json {
-        print_json(&json_summary(a, &r, &sources, &compat));
+        let asked = Asked {
+            aircraft: &a.aircraft,
+            logs: &sources,
+            method: cfg.method,
+            stepwise: a.stepwise,
+            compatibility: &compat,
+            out: a.out.as_deref(),
+        };
+        print_json(&summary(&r, asked));
     } else {
         print_human(a, &ac, &r);
     }

@@ -9,3 +9,4 @@ pub mod output_error;
 pub mod regression;
 pub mod smooth;
 pub mod stepwise;
+pub mod summary;
