@@ -1,7 +1,7 @@
 //! `mavid check AIRCRAFT --spec modes.toml [--speed V --altitude h ...] [--json]`
 
-use super::linearize::AxesArg;
-use super::trim::{load_aircraft, report_failure, ConditionArgs};
+use super::args::{load_aircraft, AxesArg, ConditionArgs};
+use super::trim::report_failure;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::linear::check::{evaluate, read_spec};

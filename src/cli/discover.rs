@@ -1,6 +1,6 @@
 //! `mavid discover AIRCRAFT --log LOG... --out augmented.toml [--json]`
 
-use super::identify::{InputArg, SmootherArg};
+use super::args::{InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::discover::{discover, summary, DiscoverOptions, DiscoverResult, Kind};

@@ -1,7 +1,7 @@
 //! `mavid fly AIRCRAFT --mission M.toml [--gains G.toml] [--out track.csv] [--json]
 //! [--monte-carlo N --seed S] [--design-gains OUT.toml]`
 
-use super::trim::load_aircraft;
+use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::closed_loop::campaign::{dispersed, write_track, Quantiles};

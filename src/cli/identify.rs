@@ -1,16 +1,15 @@
 //! `mavid identify AIRCRAFT --log LOG... [--method ee|oe] [--out new.toml] [--json]`
 
+use super::args::{InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::environment::atmosphere::Atmosphere;
 use mavid::ident::compat::CompatResult;
-use mavid::ident::data::{InputModel, Smoother};
 use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
 use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Method};
 use mavid::ident::output_error::OeConfig;
 use mavid::ident::stepwise::StepwiseOptions;
 use mavid::ident::summary::{summary, Asked};
-use mavid::ingest::Between;
 use mavid::model::{Aircraft, Coef, Monomial};
 use std::path::PathBuf;
 
@@ -20,49 +19,6 @@ pub enum MethodArg {
     Ee,
     /// Equation error, then output error (Levenberg-Marquardt on simulated outputs).
     Oe,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum SmootherArg {
-    /// Global Fourier smoothing, cutoff chosen from the data.
-    Fourier,
-    /// Savitzky-Golay, order 2 over 21 samples.
-    Sg,
-    /// No smoothing, central differences.
-    Raw,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum InputArg {
-    /// Chosen by the data: the reconstruction whose moment equations fit best.
-    Auto,
-    Linear,
-    Hold,
-    Next,
-}
-
-impl SmootherArg {
-    pub fn smoother(self) -> Smoother {
-        match self {
-            SmootherArg::Fourier => Smoother::Fourier,
-            SmootherArg::Sg => Smoother::SavitzkyGolay { order: 2, half: 10 },
-            SmootherArg::Raw => Smoother::Raw,
-        }
-    }
-}
-
-impl InputArg {
-    /// The input model asked for (None: chosen by the data; the rule is
-    /// [`InputModel::asked`]).
-    pub fn model(self, ac: &mavid::model::Aircraft) -> Option<InputModel> {
-        let between = match self {
-            InputArg::Auto => return None,
-            InputArg::Linear => Between::Linear,
-            InputArg::Hold => Between::Hold,
-            InputArg::Next => Between::Next,
-        };
-        Some(InputModel::asked(between, ac))
-    }
 }
 
 /// Identify the aircraft's aerodynamic terms from flight logs.

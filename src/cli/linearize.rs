@@ -1,9 +1,10 @@
 //! `mavid linearize AIRCRAFT --speed V ... [--axes stability|body] [--json]`
 
+use super::args::{load_aircraft, AxesArg, ConditionArgs};
 use super::modes::{matrix_json, matrix_table, modes_json, modes_table};
-use super::trim::{load_aircraft, report_failure, trim_json, trim_table, ConditionArgs};
+use super::trim::{report_failure, trim_json, trim_table};
 use super::{g6, print_json, table, Status};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use mavid::dynamics::Plant;
 use mavid::linear::decoupled::{self, Axes, Model};
 use mavid::linear::jacobian::{INPUTS, STATES};
@@ -12,23 +13,6 @@ use mavid::linear::{analyze, AnalyzeError};
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
 use std::path::PathBuf;
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum AxesArg {
-    /// x along the trim airspeed (the thesis' form).
-    Stability,
-    /// Body axes.
-    Body,
-}
-
-impl From<AxesArg> for Axes {
-    fn from(a: AxesArg) -> Axes {
-        match a {
-            AxesArg::Stability => Axes::Stability,
-            AxesArg::Body => Axes::Body,
-        }
-    }
-}
 
 /// Linearize the nonlinear plant at trim: the full 12-state A and B, the thesis' decoupled
 /// longitudinal and lateral-directional models, the dimensional derivatives (Jacobian and

@@ -3,6 +3,7 @@
 //! its parsed arguments and returns the exit status: 0 success, 1 a check or comparison
 //! failed, 2 unusable input (error on stderr).
 
+pub mod args;
 pub mod build;
 pub mod check;
 pub mod diff;

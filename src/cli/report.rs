@@ -1,7 +1,7 @@
 //! `mavid report [--manifest M] [--aircraft A] [--log LOG] [--ident R.json] [--identified A]
 //! [--mission M.toml [--gains G.toml]] --out DIR [--json]`
 
-use super::trim::ConditionArgs;
+use super::args::ConditionArgs;
 use super::{print_json, unusable, Status};
 use clap::Args;
 use mavid::linear::trim::Condition;

@@ -1,31 +1,14 @@
 //! `mavid simulate AIRCRAFT --inputs controls.csv --out sim.csv`
 
+use super::args::AtmosphereArg;
 use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
-use mavid::environment::atmosphere::Atmosphere;
 use mavid::ingest::{Between, ControlSchedule, FlightLog};
 use mavid::io::write_atomic;
 use nalgebra::Vector3;
 use serde_json::json;
 use std::path::PathBuf;
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum AtmosphereArg {
-    /// U.S. Standard Atmosphere 1976.
-    Standard,
-    /// Thesis Table 2-1 (-200 m to 1000 m, linear interpolation).
-    Table,
-}
-
-impl From<AtmosphereArg> for Atmosphere {
-    fn from(a: AtmosphereArg) -> Atmosphere {
-        match a {
-            AtmosphereArg::Standard => Atmosphere::Standard1976,
-            AtmosphereArg::Table => Atmosphere::Table2_1,
-        }
-    }
-}
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum BetweenArg {

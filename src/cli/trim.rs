@@ -1,57 +1,11 @@
 //! `mavid trim AIRCRAFT --speed V [--altitude h] [--gamma deg] [--bank deg | --turn-rate r]`
 
-use super::simulate::AtmosphereArg;
-use super::{g6, parse_angle, print_json, table, unusable, Status};
+use super::args::{load_aircraft, ConditionArgs};
+use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::linear::trim::{self, Condition, Trim, TrimError, Turn};
-use mavid::model::Aircraft;
+use mavid::linear::trim::{self, Condition, Trim, TrimError};
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
-
-/// The flight condition options shared by trim, linearize and check.
-#[derive(Debug, Clone, Args)]
-pub struct ConditionArgs {
-    /// True airspeed (m/s) [default: 13].
-    #[arg(long)]
-    pub speed: Option<f64>,
-    /// Altitude (m) [default: 100].
-    #[arg(long, allow_hyphen_values = true)]
-    pub altitude: Option<f64>,
-    /// Flight-path angle, climb positive (radians, or "3deg") [default: 0].
-    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
-    pub gamma: Option<f64>,
-    /// Coordinated turn at this bank angle (radians, or "20deg"); the turn rate is solved for.
-    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true, conflicts_with = "turn_rate")]
-    pub bank: Option<f64>,
-    /// Coordinated turn at this rate (rad/s, or "10deg" per second); the bank is solved for.
-    #[arg(long, value_parser = parse_angle, allow_hyphen_values = true)]
-    pub turn_rate: Option<f64>,
-    /// Density model.
-    #[arg(long, value_enum, default_value = "standard")]
-    pub atmosphere: AtmosphereArg,
-}
-
-impl ConditionArgs {
-    /// The condition: these options over `base`.
-    pub fn condition(&self, base: Condition) -> Condition {
-        let mut c = base;
-        if let Some(v) = self.speed {
-            c.speed = v;
-        }
-        if let Some(h) = self.altitude {
-            c.altitude = h;
-        }
-        if let Some(g) = self.gamma {
-            c.gamma = g;
-        }
-        if let Some(b) = self.bank {
-            c.turn = Turn::Bank(b);
-        } else if let Some(r) = self.turn_rate {
-            c.turn = Turn::Rate(r);
-        }
-        c
-    }
-}
+use std::path::PathBuf;
 
 /// Find the steady flight condition (straight, climbing or turning) on the nonlinear plant.
 ///
@@ -66,19 +20,6 @@ pub struct TrimArgs {
     /// Print JSON (keys alpha, theta, de_sym, thr, beta, phi, residual, ...) instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Loads an aircraft, printing its warnings.
-pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {
-    match mavid::model::load(path) {
-        Ok((a, warnings)) => {
-            for w in &warnings {
-                eprintln!("mavid: warning: {}: {w}", path.display());
-            }
-            Ok(a)
-        }
-        Err(e) => Err(unusable(e)),
-    }
 }
 
 /// The trim as JSON (SI, radians).

@@ -1,6 +1,6 @@
 //! `mavid validate AIRCRAFT --log LOG... [--reinit S] [--out sim.csv] [--json]`
 
-use super::identify::InputArg;
+use super::args::InputArg;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::dynamics::simulate::push_num;
