@@ -9,6 +9,9 @@ use mavid::model::{self, Coef, Monomial};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::manifest_copy;
+
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
@@ -404,23 +407,6 @@ fn sources_cli_json() {
     let eq52 = 5.0342 + 2.0 * 10.5381 * 5f64.to_radians();
     println!("dCL/dalpha at 5 deg: fit {got:.4}, eq. 5.2 {eq52:.4}");
     assert!((got - eq52).abs() < 0.1, "{got} vs {eq52}");
-}
-
-/// The repository's manifest with its relative paths made absolute, so a copy can be written
-/// anywhere; `edit` changes its text.
-fn manifest_copy(dir: &Path, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
-    let base = repo("");
-    let text = std::fs::read_to_string(repo("avcaaf.toml"))
-        .unwrap()
-        .replace(
-            "\"wind_tunnel/",
-            &format!("\"{}/wind_tunnel/", base.display()),
-        )
-        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
-        .replace("\"mass/", &format!("\"{}/mass/", base.display()));
-    let p = dir.join(name);
-    std::fs::write(&p, edit(&text)).unwrap();
-    p
 }
 
 /// Line (1-based) of the first line of the repository's manifest containing `needle`.

@@ -491,18 +491,9 @@ fn report_command_flies_a_mission_for_the_track() {
 /// The report's fit table and the aircraft built from a copy of the repository's manifest whose
 /// sweeps source says `extra` (paths made absolute).
 fn fits_and_build(dir: &Path, name: &str, extra: &str) -> (String, Vec<(String, f64)>) {
-    let base = repo("");
-    let text = std::fs::read_to_string(repo("avcaaf.toml"))
-        .unwrap()
-        .replace(
-            "\"wind_tunnel/",
-            &format!("\"{}/wind_tunnel/", base.display()),
-        )
-        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
-        .replace("\"mass/", &format!("\"{}/mass/", base.display()))
-        .replace("kind = \"sweeps\"", &format!("kind = \"sweeps\"\n{extra}"));
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
+    let p = common::manifest_copy(dir, name, |t| {
+        t.replace("kind = \"sweeps\"", &format!("kind = \"sweeps\"\n{extra}"))
+    });
     let c = mavid::build::Characterization::read(&p).unwrap();
     let (ac, _, _) = c.build().unwrap();
     let inputs = Inputs {

@@ -1,6 +1,6 @@
 //! `mavid discover AIRCRAFT --log LOG... --out augmented.toml [--json]`
 
-use super::args::{InputArg, SmootherArg};
+use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::discover::{discover, summary, DiscoverOptions, DiscoverResult, Kind};
@@ -63,13 +63,10 @@ pub struct DiscoverArgs {
 }
 
 pub fn run(a: &DiscoverArgs) -> Status {
-    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
+    let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
-        Err(e) => return unusable(e),
+        Err(s) => return s,
     };
-    for w in &warnings {
-        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
-    }
     for p in [&a.out, &a.histories].into_iter().flatten() {
         if p.exists() && !a.force {
             return unusable(format!(

@@ -4,7 +4,7 @@
 use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::closed_loop::campaign::{dispersed, write_track, Quantiles};
+use mavid::closed_loop::campaign::{dispersed, flight_figures, write_track, Quantiles};
 use mavid::closed_loop::controller::Gains;
 use mavid::closed_loop::design::{design, gains_toml, Choices};
 use mavid::closed_loop::mission::Mission;
@@ -118,20 +118,11 @@ pub fn run(a: &FlyArgs) -> Status {
         }
     }
     if a.json {
-        print_json(&json!({
-            "waypoints_reached": r.waypoints_reached,
-            "laps_completed": r.laps_completed,
-            "max_altitude_error": r.max_altitude_error,
-            "crashed": r.crashed,
-            "success": r.success,
-            "flight_time": r.flight_time,
-            "miss_distances": r.miss_distances,
-            "miss_distance": Quantiles::of(r.miss_distances.clone()).json(),
-            "capture_distances": r.capture_distances,
-            "cross_track_max": r.cross_track_max,
-            "cross_track": Quantiles::of(r.cross_track_max.clone()).json(),
-            "cross_track_rms": r.cross_track_rms,
-        }));
+        let mut m = flight_figures(&r);
+        m.insert("miss_distances".into(), json!(r.miss_distances));
+        m.insert("capture_distances".into(), json!(r.capture_distances));
+        m.insert("cross_track_max".into(), json!(r.cross_track_max));
+        print_json(&m);
     } else {
         print!(
             "{}",

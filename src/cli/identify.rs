@@ -1,6 +1,6 @@
 //! `mavid identify AIRCRAFT --log LOG... [--method ee|oe] [--out new.toml] [--json]`
 
-use super::args::{InputArg, SmootherArg};
+use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::environment::atmosphere::Atmosphere;
@@ -357,13 +357,10 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
 
 /// `mavid identify`: loads, identifies, writes the revision and prints the results.
 pub fn run(a: &IdentifyArgs) -> Status {
-    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
+    let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
-        Err(e) => return unusable(e),
+        Err(s) => return s,
     };
-    for w in &warnings {
-        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
-    }
     if let Some(out) = &a.out {
         if out.exists() && !a.force {
             return unusable(format!(

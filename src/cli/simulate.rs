@@ -1,6 +1,6 @@
 //! `mavid simulate AIRCRAFT --inputs controls.csv --out sim.csv`
 
-use super::args::AtmosphereArg;
+use super::args::{load_aircraft, AtmosphereArg};
 use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
@@ -100,13 +100,10 @@ pub struct SimulateArgs {
 }
 
 pub fn run(a: &SimulateArgs) -> Status {
-    let (aircraft, warnings) = match mavid::model::load(&a.aircraft) {
+    let aircraft = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
-        Err(e) => return unusable(e),
+        Err(s) => return s,
     };
-    for w in &warnings {
-        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
-    }
     let mut inputs = match ControlSchedule::read(&a.inputs) {
         Ok(s) => s,
         Err(e) => return unusable(e),

@@ -1,6 +1,7 @@
 //! `mavid testflight TRUTH.toml --out flight.csv`: fly the standard identification manoeuvre
 //! of flight_logs/avcaaf/README.md with a truth model and log it (see [`mavid::testflight`]).
 
+use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::io::write_atomic;
@@ -79,13 +80,10 @@ pub struct TestflightArgs {
 }
 
 pub fn run(a: &TestflightArgs) -> Status {
-    let (truth, warnings) = match mavid::model::load(&a.truth) {
+    let truth = match load_aircraft(&a.truth) {
         Ok(x) => x,
-        Err(e) => return unusable(e),
+        Err(s) => return s,
     };
-    for w in &warnings {
-        eprintln!("mavid: warning: {}: {w}", a.truth.display());
-    }
     let opts = FlightOptions {
         duration: a.duration,
         noise_level: a.noise,

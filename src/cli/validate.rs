@@ -1,6 +1,6 @@
 //! `mavid validate AIRCRAFT --log LOG... [--reinit S] [--out sim.csv] [--json]`
 
-use super::args::InputArg;
+use super::args::{load_aircraft, InputArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::dynamics::simulate::push_num;
@@ -62,13 +62,10 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: &ValidateArgs) -> Status {
-    let (ac, warnings) = match mavid::model::load(&a.aircraft) {
+    let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
-        Err(e) => return unusable(e),
+        Err(s) => return s,
     };
-    for w in &warnings {
-        eprintln!("mavid: warning: {}: {w}", a.aircraft.display());
-    }
     if !(a.reinit >= 0.0 && a.reinit.is_finite()) {
         return unusable(format!(
             "--reinit must be 0 (never) or a positive number of seconds, got {}",

@@ -130,3 +130,24 @@ impl Quantiles {
         )
     }
 }
+
+/// The figures of one flight that `mavid fly --json` and the pipeline's `fly.json` both report:
+/// waypoints, laps, altitude error, crash, success, flight time, and the quantiles of the miss
+/// distances and of the legs' largest cross-track errors.
+pub fn flight_figures(r: &FlightResult) -> serde_json::Map<String, serde_json::Value> {
+    let v = json!({
+        "waypoints_reached": r.waypoints_reached,
+        "laps_completed": r.laps_completed,
+        "max_altitude_error": r.max_altitude_error,
+        "crashed": r.crashed,
+        "success": r.success,
+        "flight_time": r.flight_time,
+        "miss_distance": Quantiles::of(r.miss_distances.clone()).json(),
+        "cross_track": Quantiles::of(r.cross_track_max.clone()).json(),
+        "cross_track_rms": r.cross_track_rms,
+    });
+    match v {
+        serde_json::Value::Object(m) => m,
+        _ => unreachable!("json! of an object literal"),
+    }
+}

@@ -796,25 +796,13 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
             .file_stem()
             .map_or("mission".into(), |s| s.to_string_lossy().to_string());
         let csv = ctx.out.join(format!("track_{stem}.csv"));
-        let tmp = ctx.out.join(format!(".track_{stem}.csv.tmp"));
-        try_step!(crate::closed_loop::campaign::write_track(&tmp, r)
-            .and_then(|_| std::fs::rename(&tmp, &csv))
+        try_step!(crate::closed_loop::campaign::write_track(&csv, r)
             .map_err(|e| format!("{}: {e}", csv.display())));
         products.push(csv);
-        let q = |v: &[f64]| crate::closed_loop::campaign::Quantiles::of(v.to_vec()).json();
-        results.push(json!({
-            "mission": mp.display().to_string(),
-            "aircraft": track.aircraft,
-            "waypoints_reached": r.waypoints_reached,
-            "laps_completed": r.laps_completed,
-            "max_altitude_error": r.max_altitude_error,
-            "crashed": r.crashed,
-            "success": r.success,
-            "flight_time": r.flight_time,
-            "miss_distance": q(&r.miss_distances),
-            "cross_track": q(&r.cross_track_max),
-            "cross_track_rms": r.cross_track_rms,
-        }));
+        let mut m = crate::closed_loop::campaign::flight_figures(r);
+        m.insert("mission".into(), json!(mp.display().to_string()));
+        m.insert("aircraft".into(), json!(track.aircraft));
+        results.push(serde_json::Value::Object(m));
         ok &= r.success;
     }
     products.push(try_step!(

@@ -67,3 +67,20 @@ pub fn avcaaf_mass() -> MassProps {
         iyz: -9.670e-6,
     }
 }
+
+/// The repository's manifest with its relative paths made absolute, so a copy can be written
+/// anywhere; `edit` changes its text.
+pub fn manifest_copy(dir: &std::path::Path, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
+    let base = repo("");
+    let text = std::fs::read_to_string(repo("avcaaf.toml"))
+        .unwrap()
+        .replace(
+            "\"wind_tunnel/",
+            &format!("\"{}/wind_tunnel/", base.display()),
+        )
+        .replace("\"tornado/", &format!("\"{}/tornado/", base.display()))
+        .replace("\"mass/", &format!("\"{}/mass/", base.display()));
+    let p = dir.join(name);
+    std::fs::write(&p, edit(&text)).unwrap();
+    p
+}
