@@ -5,12 +5,13 @@
 //! on rayon's pool (all cores).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mavid::closed_loop::campaign::dispersed;
-use mavid::closed_loop::controller::Gains;
-use mavid::closed_loop::mission::{Mission, Turbulence};
+use mavid::closed_loop::dispersed;
+use mavid::closed_loop::Gains;
+use mavid::closed_loop::Mission;
 use mavid::closed_loop::{fly, FlightOptions};
 use mavid::dynamics::Plant;
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
+use mavid::environment::Turbulence;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;

@@ -3,7 +3,7 @@
 //! JSBSim clean flight tiled 111 times). Ingest is timed separately.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::ident::data::{prepare, surface_regressors, InputModel, Smoother};
 use mavid::ident::equation_error::identify;
 use mavid::ingest::{FlightLog, Table};

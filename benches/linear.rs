@@ -1,7 +1,7 @@
 //! Trim + linearize + modes of the AVCAAF truth model at 13 m/s, 100 m (target: < 10 ms).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::linear::decoupled::Axes;
 use mavid::linear::trim::Condition;
 use std::hint::black_box;

@@ -2,9 +2,10 @@
 //! Target: at least 2,000,000 RK4 steps per second on one core.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use mavid::controls::ControlSchedule;
 use mavid::dynamics::{rk4_step, simulate, Air, InitialCondition, Plant, SimConfig, Surfaces};
-use mavid::environment::atmosphere::Atmosphere;
-use mavid::ingest::{ControlSchedule, Table};
+use mavid::environment::Atmosphere;
+use mavid::ingest::Table;
 use nalgebra::Vector3;
 use std::hint::black_box;
 use std::path::Path;

@@ -1,6 +1,9 @@
-//! The control inputs in conventions.md's terms: elevator, rudder and throttle. A base module
-//! that the flight-log reader ([`crate::ingest`]) and the equations of motion
-//! ([`crate::dynamics`]) both use.
+//! The control inputs in conventions.md's terms: elevator, rudder and throttle, at one instant
+//! ([`Surfaces`]) and as time histories ([`ControlSchedule`]). A base module that the
+//! flight-log reader ([`crate::ingest`], which reads schedules from tables) and the equations
+//! of motion ([`crate::dynamics`]) both use.
+
+use crate::numerics::interp::Cursor;
 
 /// Surface positions and throttle the aerodynamics see (after the actuators).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -32,5 +35,91 @@ impl Surfaces {
             dr,
             thr,
         }
+    }
+}
+
+/// Control time histories (t, de_l, de_r, dr, thr), linearly interpolated. Elevators may be
+/// given as de_l/de_r or as de_sym/de_asy.
+#[derive(Debug, Clone)]
+pub struct ControlSchedule {
+    /// Sample times (s), increasing.
+    pub t: Vec<f64>,
+    /// Left elevator at each sample, trailing edge down positive (rad).
+    pub de_l: Vec<f64>,
+    /// Right elevator at each sample, trailing edge down positive (rad).
+    pub de_r: Vec<f64>,
+    /// Rudder at each sample, trailing edge left positive (rad).
+    pub dr: Vec<f64>,
+    /// Throttle at each sample, 0..1.
+    pub thr: Vec<f64>,
+    /// How values between samples are reconstructed.
+    pub between: Between,
+    cursor: Cursor,
+}
+
+/// Reconstruction of a sampled control signal between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Between {
+    /// Linear interpolation between neighbouring samples.
+    #[default]
+    Linear,
+    /// Each sample holds until the next one (a command log: the value sent at t_k acts on
+    /// [t_k, t_k+1)).
+    Hold,
+    /// Each sample is the value over the interval that ends at it ((t_k-1, t_k]): a log that
+    /// records a commanded position once the servo has reached it. Through a rate-limited
+    /// actuator this is a ramp towards the next sample, then a hold.
+    Next,
+}
+
+impl Between {
+    /// The mode's name in options and reports: "linear", "hold" or "next".
+    pub fn name(self) -> &'static str {
+        match self {
+            Between::Linear => "linear",
+            Between::Hold => "hold",
+            Between::Next => "next",
+        }
+    }
+}
+
+impl ControlSchedule {
+    /// A schedule from its columns (all of one length, `t` increasing; s, rad, rad, rad, 0..1),
+    /// linearly interpolated until [`ControlSchedule::between`] says otherwise.
+    pub fn new(t: Vec<f64>, de_l: Vec<f64>, de_r: Vec<f64>, dr: Vec<f64>, thr: Vec<f64>) -> Self {
+        ControlSchedule {
+            t,
+            de_l,
+            de_r,
+            dr,
+            thr,
+            between: Between::Linear,
+            cursor: Cursor::default(),
+        }
+    }
+
+    /// Time span covered (first, last).
+    pub fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    /// The controls at time `at` (linear interpolation or hold; held outside the span).
+    pub fn at(&mut self, at: f64) -> Surfaces {
+        let mut c = self.cursor.clone();
+        let mode = self.between;
+        let t = &self.t;
+        let mut f = |y: &[f64]| match mode {
+            Between::Linear => c.interp(t, y, at),
+            Between::Hold => c.hold(t, y, at),
+            Between::Next => c.next(t, y, at),
+        };
+        let s = Surfaces {
+            de_l: f(&self.de_l),
+            de_r: f(&self.de_r),
+            dr: f(&self.dr),
+            thr: f(&self.thr),
+        };
+        self.cursor = c;
+        s
     }
 }

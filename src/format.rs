@@ -1,4 +1,5 @@
-//! Number formatting shared by the printed tables of the command line and the report.
+//! Number formatting shared by the printed tables of the command line, the report and the CSV
+//! writers.
 
 /// Formats a number with 6 significant digits.
 pub fn g6(v: f64) -> String {
@@ -12,6 +13,18 @@ pub fn g6(v: f64) -> String {
         let dec = (5 - mag).max(0) as usize;
         format!("{v:.dec$}")
     }
+}
+
+/// Appends a number in the shortest text that reads back to the same f64, switching to
+/// exponent form for very small or large magnitudes ("2.7892e-12" rather than 0.0000...).
+pub fn push_num(line: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let a = v.abs();
+    let _ = if v == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {
+        write!(line, "{v}")
+    } else {
+        write!(line, "{v:e}")
+    };
 }
 
 #[cfg(test)]

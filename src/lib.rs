@@ -9,6 +9,8 @@
 //! sets the exit status. Frames, units and signs follow `docs/conventions.md` (SI inside; NED
 //! earth frame; body x forward, y right, z down).
 
+#![warn(missing_docs)]
+
 pub mod build;
 pub mod closed_loop;
 pub mod controls;
@@ -25,9 +27,15 @@ pub mod numerics;
 pub mod pipeline;
 pub mod report;
 pub mod testflight;
-pub mod toml_file;
+pub(crate) mod toml_file;
 pub mod validate;
 
 /// Standard gravity (m/s^2), conventions.md.
 pub const G0: f64 = 9.80665;
+
+/// Degrees per radian (180 / pi): the factor of an angle shown or read in degrees.
+pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
+
+/// Radians per degree (pi / 180).
+pub const RAD_PER_DEG: f64 = std::f64::consts::PI / 180.0;
 pub mod ident;

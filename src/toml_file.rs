@@ -16,6 +16,7 @@ use toml::Spanned;
 pub struct Doc {
     /// The file as shown in messages.
     pub file: String,
+    /// The whole text of the file, as read.
     pub text: String,
 }
 

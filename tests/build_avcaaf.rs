@@ -241,7 +241,7 @@ fn build_cli_writes_revisions_and_never_overwrites_without_force() {
         std::fs::write(&f, &first).unwrap();
         model::load(&f).unwrap()
     };
-    assert_eq!(a2.parent, model::revision::content_hash(&p));
+    assert_eq!(a2.parent, model::content_hash(&p));
 }
 
 #[test]

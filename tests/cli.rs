@@ -139,7 +139,7 @@ fn simulate_writes_every_log_column_and_a_json_summary() {
     // The CSV reads back as a flight log with all the required columns.
     let log = mavid::ingest::FlightLog::read(&out).unwrap();
     assert_eq!(log.len(), 251);
-    for c in mavid::ingest::log::OPTIONAL
+    for c in mavid::ingest::OPTIONAL_COLUMNS
         .iter()
         .filter(|c| !["lat", "lon"].contains(c))
     {

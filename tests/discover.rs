@@ -8,8 +8,8 @@
 mod common;
 
 use common::flight as reference;
-use mavid::closed_loop::mission::Turbulence;
 use mavid::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
+use mavid::environment::Turbulence;
 use mavid::ingest::FlightLog;
 use mavid::model::{AeroTerm, Aircraft, Coef, Monomial};
 use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces};

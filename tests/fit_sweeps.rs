@@ -3,9 +3,10 @@
 
 mod common;
 
-use mavid::fit::synth::{self, published, Rng};
+use mavid::fit::synth::{self, published};
 use mavid::fit::{fit_all, fit_coef, Constraint, FitOptions, SweepData};
 use mavid::model::Coef;
+use mavid::numerics::rng::Rng;
 use std::path::{Path, PathBuf};
 
 fn repo(p: &str) -> PathBuf {
@@ -44,7 +45,7 @@ fn committed_sweeps_are_the_generator_output() {
 fn noisy_cubic_is_recovered_with_its_order() {
     // y = 0.1 - 0.8 a + 10 a^2 - 50 a^3 + 0.5 de, noise 0.003, a in -4..12 deg, de in {0, 5, 10} deg.
     let truth = [0.1, -0.8, 10.0, -50.0];
-    let mut rng = Rng::new(7);
+    let mut rng = Rng::from_state(7);
     let mut csv = String::from("alpha_deg,de_sym_deg,Cm\n");
     for de in [0.0f64, 5.0, 10.0] {
         for i in 0..33 {
@@ -55,7 +56,7 @@ fn noisy_cubic_is_recovered_with_its_order() {
                 + truth[2] * a * a
                 + truth[3] * a * a * a
                 + 0.5 * de.to_radians()
-                + 0.003 * rng.normal();
+                + 0.003 * rng.normal_cosine();
             csv.push_str(&format!("{ad},{de},{y:.8}\n"));
         }
     }
@@ -88,12 +89,12 @@ fn noisy_cubic_is_recovered_with_its_order() {
 
 #[test]
 fn a_quadratic_is_not_overfitted_and_a_line_stays_a_line() {
-    let mut rng = Rng::new(11);
+    let mut rng = Rng::from_state(11);
     let mut csv = String::from("alpha,CL,CD\n");
     for i in 0..40 {
         let a = -0.07 + 0.007 * i as f64;
-        let cl = 0.2 + 4.8 * a + 0.01 * rng.normal();
-        let cd = 0.03 + 0.0 * a + 1.2 * a * a + 0.001 * rng.normal();
+        let cl = 0.2 + 4.8 * a + 0.01 * rng.normal_cosine();
+        let cd = 0.03 + 0.0 * a + 1.2 * a * a + 0.001 * rng.normal_cosine();
         csv.push_str(&format!("{a},{cl},{cd}\n"));
     }
     let dir = tempfile::tempdir().unwrap();
@@ -111,11 +112,14 @@ fn a_quadratic_is_not_overfitted_and_a_line_stays_a_line() {
 #[test]
 fn a_bound_is_honoured() {
     // Data whose slope is +0.3: with Cm:alpha<=0 the fit must stop at 0 and say so.
-    let mut rng = Rng::new(3);
+    let mut rng = Rng::from_state(3);
     let mut csv = String::from("alpha_deg,Cm\n");
     for i in -4..=12 {
         let a = (i as f64).to_radians();
-        csv.push_str(&format!("{i},{}\n", 0.01 + 0.3 * a + 0.002 * rng.normal()));
+        csv.push_str(&format!(
+            "{i},{}\n",
+            0.01 + 0.3 * a + 0.002 * rng.normal_cosine()
+        ));
     }
     let dir = tempfile::tempdir().unwrap();
     let p = write(dir.path(), "m.csv", &csv);
@@ -246,13 +250,13 @@ fn reconstructed_avcaaf_sweeps_give_back_eqs_5_1_to_5_3() {
 fn a_missing_shape_shows_in_the_runs_test() {
     // A cubic fitted with max order 1 leaves long same-sign runs.
     let mut csv = String::from("alpha_deg,Cm\n");
-    let mut rng = Rng::new(5);
+    let mut rng = Rng::from_state(5);
     for i in 0..60 {
         let ad = -4.0 + 16.0 * i as f64 / 59.0;
         let a = f64::to_radians(ad);
         csv.push_str(&format!(
             "{ad},{}\n",
-            -50.0 * a * a * a + 10.0 * a * a + 0.001 * rng.normal()
+            -50.0 * a * a * a + 10.0 * a * a + 0.001 * rng.normal_cosine()
         ));
     }
     let dir = tempfile::tempdir().unwrap();
@@ -299,14 +303,14 @@ fn bad_sweep_input_names_file_line_and_column() {
 #[test]
 fn robust_fit_shrugs_off_a_bad_point() {
     // CL = 0.1 + 5 a with scatter 0.005 and one reading off by +0.3 (a balance glitch).
-    let mut rng = Rng::new(17);
+    let mut rng = Rng::from_state(17);
     let mut csv = String::from("alpha_deg,CL\n");
     for i in -4..=12 {
         let a = (i as f64).to_radians();
         let glitch = if i == 6 { 0.3 } else { 0.0 };
         csv.push_str(&format!(
             "{i},{}\n",
-            0.1 + 5.0 * a + 0.005 * rng.normal() + glitch
+            0.1 + 5.0 * a + 0.005 * rng.normal_cosine() + glitch
         ));
     }
     let dir = tempfile::tempdir().unwrap();

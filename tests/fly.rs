@@ -1,11 +1,12 @@
 //! The example mission (thesis Figure 1-8's three waypoints, three laps) flown closed-loop by
 //! the AVCAAF model with the shipped gains: calm air, a steady 3 m/s wind, light turbulence.
 
-use mavid::closed_loop::controller::Gains;
-use mavid::closed_loop::mission::{Mission, Turbulence};
+use mavid::closed_loop::Gains;
+use mavid::closed_loop::Mission;
 use mavid::closed_loop::{fly, FlightOptions};
 use mavid::dynamics::Plant;
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
+use mavid::environment::Turbulence;
 use std::path::Path;
 
 fn run(edit: impl Fn(&mut Mission)) -> mavid::closed_loop::FlightResult {

@@ -61,7 +61,7 @@ fn identify_with(file: &str, method: Method) -> IdentifyResult {
         bounds: Vec::new(),
         stepwise: None,
         oe: OeConfig::default(),
-        atmosphere: mavid::environment::atmosphere::Atmosphere::Standard1976,
+        atmosphere: mavid::environment::Atmosphere::Standard1976,
     };
     run(&start, &[log], &[file.to_string()], &cfg, "test").unwrap()
 }

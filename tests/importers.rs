@@ -1,9 +1,9 @@
 //! Importers on real (tests/data) and faithfully formatted files, values checked against
 //! the files; frame conversions and the products-of-inertia sign convention.
 
-use mavid::ingest::derivs::{AngleUnit, ControlMap, DerivativeSet};
 use mavid::ingest::mass::{self, Frame, Products};
 use mavid::ingest::{avl, tornado};
+use mavid::ingest::{AngleUnit, ControlMap, DerivativeSet};
 use mavid::model::{Coef, Monomial, Regressor};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::{Path, PathBuf};
@@ -358,7 +358,7 @@ fn report_units_and_tensor_convention() {
 
 #[test]
 fn moments_move_from_the_reference_point_to_the_cg() {
-    use mavid::ingest::derivs::{transfer_to_cg, Derivative};
+    use mavid::ingest::{transfer_to_cg, Derivative};
     let d = |c: Coef, t: &str, v: f64| Derivative {
         coef: c,
         term: Monomial::parse(t).unwrap(),

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{flight, gzip_bytes, repo};
-use mavid::ingest::colmap::read_mapped_csv;
+use mavid::ingest::read_mapped_csv;
 
 #[test]
 fn ethz_fixedwing_csv_through_its_column_map() {
@@ -55,7 +55,7 @@ fn ethz_fixedwing_csv_through_its_column_map() {
         "{:?}",
         log.warnings
     );
-    for name in mavid::ingest::log::REQUIRED {
+    for name in mavid::ingest::REQUIRED_COLUMNS {
         assert!(c(name).iter().all(|x| x.is_finite()), "{name}");
     }
 }
@@ -141,10 +141,10 @@ fn sample_map(dir: &tempfile::TempDir) -> std::path::PathBuf {
 
 #[test]
 fn pyulog_sample_as_a_flight_log() {
-    use mavid::ingest::kinematics::quat_to_euler;
-    use mavid::ingest::px4::{read_ulog, ulog_flight_log, ServoMap, UlogOptions};
-    use mavid::ingest::table::interp;
+    use mavid::ingest::quat_to_euler;
     use mavid::ingest::ulog::ULog;
+    use mavid::ingest::{read_ulog, ulog_flight_log, ServoMap, UlogOptions};
+    use mavid::numerics::interp::interp;
     let dir = tempfile::tempdir().unwrap();
     let map = sample_map(&dir);
     let path = std::path::Path::new(ULG);
@@ -321,7 +321,7 @@ fn pyulog_sample_as_a_flight_log() {
 
 #[test]
 fn segments_cut_by_time_and_report_afresh() {
-    use mavid::ingest::load::{load_log, load_logs, LoadOptions, LogSpec};
+    use mavid::ingest::{load_log, load_logs, LoadOptions, LogSpec};
     let csv = repo("tests/data/flight_csv/ethz_ddd_fixedwing_model.csv.gz");
     let map = repo("flight_logs/maps/ethz_ddd_fixedwing_model.toml");
     let log = read_mapped_csv(&csv, &map).unwrap();
@@ -526,7 +526,7 @@ fn log_info_command() {
 fn gzip_logs_read_as_the_plain_file_with_the_same_errors() {
     use mavid::ingest::FlightLog;
     let dir = tempfile::tempdir().unwrap();
-    let text = mavid::ingest::table::read_text(&flight("clean.csv.gz")).unwrap();
+    let text = mavid::ingest::read_text(&flight("clean.csv.gz")).unwrap();
     let plain = dir.path().join("clean.csv");
     std::fs::write(&plain, &text).unwrap();
     let a = FlightLog::read(&plain).unwrap();

@@ -5,9 +5,10 @@
 mod common;
 
 use common::flight;
+use mavid::controls::{Between, ControlSchedule};
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
-use mavid::environment::atmosphere::Atmosphere;
-use mavid::ingest::{Between, ControlSchedule, FlightLog};
+use mavid::environment::Atmosphere;
+use mavid::ingest::FlightLog;
 use nalgebra::Vector3;
 
 /// Replays the first 10 s; returns the worst error as a share of the channel's swing.

@@ -1,7 +1,7 @@
 //! Trim, linearization and modes against the thesis (section 5.6) and the AVCAAF truth model.
 
 use mavid::dynamics::{rk4_step, Plant, StateVec};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::linear::decoupled::{self, Axes};
 use mavid::linear::jacobian::{self, iy, Ctl, Linear};
 use mavid::linear::modes::{analyze, Analysis, Scales};

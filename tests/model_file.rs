@@ -4,8 +4,8 @@
 mod common;
 
 use common::{flight, repo};
-use mavid::model::revision::{child_of, content_hash, save};
-use mavid::model::{check_str, diff::diff, load, Coef, Monomial};
+use mavid::model::{check_str, diff, load, Coef, Monomial};
+use mavid::model::{child_of, content_hash, save};
 use std::path::Path;
 
 fn truth_text() -> String {

@@ -3,9 +3,9 @@
 mod common;
 
 use common::{avcaaf_mass, body};
-use mavid::dynamics::state::{dcm_body_from_ned, euler_from_quat, quat_from_euler};
+use mavid::dynamics::{dcm_body_from_ned, euler_from_quat, quat_from_euler};
 use mavid::dynamics::{rk4_step, Air, Plant, State, Surfaces};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::model::{Coef, MassProps};
 use mavid::G0;
 use nalgebra::Vector3;

@@ -72,7 +72,7 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
     let (built, _) = mavid::model::load(&out.join("aircraft.toml")).unwrap();
     let (ident, _) = mavid::model::load(&out.join("aircraft_identified.toml")).unwrap();
     assert_eq!((built.revision, ident.revision), (1, 2));
-    assert_eq!(ident.parent, mavid::model::revision::content_hash(&built));
+    assert_eq!(ident.parent, mavid::model::content_hash(&built));
     for f in ["trim.json", "check.json", "identify.json", "fly.json"] {
         let t = std::fs::read_to_string(out.join(f)).unwrap();
         serde_json::from_str::<serde_json::Value>(&t).unwrap_or_else(|e| panic!("{f}: {e}"));
@@ -106,7 +106,7 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         let doc = usvg::roxmltree::Document::parse(&text)
             .unwrap_or_else(|e| panic!("{}: not well-formed: {e}", p.display()));
         assert_eq!(doc.root_element().tag_name().name(), "svg");
-        mavid::report::pdf::parse_svg(&text).unwrap();
+        mavid::report::parse_svg(&text).unwrap();
     }
     let text = pdf::squash(&pdf::pdf_text(&bytes));
     for e in [

@@ -1,11 +1,11 @@
 //! `mavid report` end to end: the AVCAAF manifest, a flight log made here, identification
 //! results as plain data; the PDF's pages and text, and every SVG well-formed.
 
-use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
-use mavid::ingest::ControlSchedule;
+use mavid::controls::ControlSchedule;
+use mavid::dynamics::{simulate, write_csv, InitialCondition, SimConfig};
 use mavid::linear::trim::Condition;
-use mavid::report::sections::{IdentResults, IdentRow};
 use mavid::report::{self, Inputs};
+use mavid::report::{IdentResults, IdentRow};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -19,7 +19,7 @@ fn make_log(dir: &Path) -> PathBuf {
     let (aircraft, _, _) = l.build().unwrap();
     let r = mavid::linear::analyze(
         &aircraft,
-        mavid::environment::atmosphere::Atmosphere::Standard1976,
+        mavid::environment::Atmosphere::Standard1976,
         &Condition::level(13.0, 100.0),
         mavid::linear::decoupled::Axes::Stability,
     )
@@ -50,7 +50,7 @@ fn make_log(dir: &Path) -> PathBuf {
         dt: 0.001,
         rate: 100.0,
         duration: 6.0,
-        atmosphere: mavid::environment::atmosphere::Atmosphere::Standard1976,
+        atmosphere: mavid::environment::Atmosphere::Standard1976,
         wind_ned: nalgebra::Vector3::zeros(),
         bypass_actuators: true,
     };
@@ -165,7 +165,7 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
             .unwrap_or_else(|e| panic!("{}: not well-formed: {e}", p.display()));
         assert_eq!(doc.root_element().tag_name().name(), "svg");
         assert!(doc.descendants().any(|n| n.has_tag_name("text")));
-        mavid::report::pdf::parse_svg(&text).unwrap();
+        mavid::report::parse_svg(&text).unwrap();
     }
 
     // The PDF: one page per figure, every title and some table text present.
@@ -279,7 +279,7 @@ fn plotted_fits_and_residuals_are_the_fits_of_mavid_fit() {
             .points
             .iter()
             .filter(|p| p.coef[k].is_finite())
-            .map(|p| p.coef[k] - mavid::report::sections::fit_value(f, &p.cond))
+            .map(|p| p.coef[k] - mavid::report::fit_value(f, &p.cond))
             .collect();
         assert_eq!(res.len(), f.n);
         let rms = (res.iter().map(|r| r * r).sum::<f64>() / res.len() as f64).sqrt();
@@ -291,7 +291,7 @@ fn plotted_fits_and_residuals_are_the_fits_of_mavid_fit() {
         );
     }
     // The source table carries every source's value of a derivative Table 5-4 lists.
-    let t = mavid::report::sections::sources_table(&l);
+    let t = mavid::report::sources_table(&l);
     let row = t
         .rows
         .iter()
@@ -349,14 +349,14 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
     // An "identified" model: the built one with a stronger pitch damping, revision 2.
     let l = mavid::build::Characterization::read(&repo("avcaaf.toml")).unwrap();
     let (built, _, _) = l.build().unwrap();
-    let mut id = mavid::model::revision::child_of(&built, "test", &[], vec!["Cm q_hat".into()]);
+    let mut id = mavid::model::child_of(&built, "test", &[], vec!["Cm q_hat".into()]);
     for t in id.aero.iter_mut() {
         if t.coef == mavid::model::Coef::Cm && t.term.to_string() == "q_hat" {
             t.value *= 1.2;
         }
     }
     let id_path = dir.path().join("identified.toml");
-    mavid::model::revision::save(&id, &id_path, false).unwrap();
+    mavid::model::save(&id, &id_path, false).unwrap();
     let flights = mavid::report::fly_missions(
         &id,
         &[repo("missions/avcaaf_triangle.toml")],
@@ -368,18 +368,18 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
     let n = 50;
     let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
     let wave: Vec<f64> = t.iter().map(|x| x.sin()).collect();
-    let disc = mavid::report::sections::Discrepancy {
+    let disc = mavid::report::Discrepancy {
         log: "flight.csv".into(),
         theil_before: 0.31,
         theil_after: 0.08,
-        channels: vec![mavid::report::sections::ChannelHistory {
+        channels: vec![mavid::report::ChannelHistory {
             y_desc: "pitch rate q (deg/s)".into(),
             t: t.clone(),
             measured: wave.clone(),
             before: wave.iter().map(|v| 1.3 * v).collect(),
             after: wave.iter().map(|v| 1.02 * v).collect(),
         }],
-        effects: vec![mavid::report::sections::EffectRow {
+        effects: vec![mavid::report::EffectRow {
             effect: "pitch damping".into(),
             coef: "Cm".into(),
             term: "q_hat".into(),

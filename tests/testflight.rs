@@ -7,13 +7,14 @@
 mod common;
 
 use common::flight;
-use mavid::dynamics::simulate::COLUMNS;
+use mavid::dynamics::COLUMNS;
 use mavid::dynamics::{ActuatorModel, Sample};
-use mavid::ingest::load::{load_log, LoadOptions, LogSpec};
+use mavid::environment::Turbulence;
 use mavid::ingest::FlightLog;
+use mavid::ingest::{load_log, LoadOptions, LogSpec};
 use mavid::testflight::{
     add_noise, fly, fly_standard, range, samples_to_log, EdgeTiming, FlightOptions, LoggedSurfaces,
-    StandardManoeuvre, TestFlight, Turbulence, NOISE_SIGMAS,
+    StandardManoeuvre, TestFlight, NOISE_SIGMAS,
 };
 use std::path::Path;
 use std::sync::OnceLock;
@@ -757,9 +758,9 @@ fn biased_truth_starts_trimmed() {
 /// 4e-13 over 20 s).
 #[test]
 fn commands_log_replays_through_simulate() {
+    use mavid::controls::{Between, ControlSchedule};
     use mavid::dynamics::{simulate, InitialCondition, SimConfig};
-    use mavid::environment::atmosphere::Atmosphere;
-    use mavid::ingest::{Between, ControlSchedule};
+    use mavid::environment::Atmosphere;
     let mut ac = truth();
     ac.actuators.delay = Some(0.06);
     ac.actuators.lag = Some(0.04);

@@ -407,7 +407,7 @@ fn cli_bad_input_is_exit_2_with_a_clear_error() {
     // A log without the q column.
     let dir = std::env::temp_dir().join(format!("mavid-validate-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let src = mavid::ingest::table::read_text(&flight("clean.csv.gz")).unwrap();
+    let src = mavid::ingest::read_text(&flight("clean.csv.gz")).unwrap();
     let mut lines = src.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let qi = header.iter().position(|h| *h == "q").unwrap();

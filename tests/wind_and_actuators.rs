@@ -3,9 +3,10 @@
 mod common;
 
 use common::flight;
+use mavid::controls::ControlSchedule;
 use mavid::dynamics::{simulate, InitialCondition, SimConfig};
-use mavid::environment::atmosphere::Atmosphere;
-use mavid::ingest::{ControlSchedule, Table};
+use mavid::environment::Atmosphere;
+use mavid::ingest::Table;
 use nalgebra::Vector3;
 use std::path::Path;
 

@@ -15,7 +15,9 @@ use std::fmt;
 /// A number, with the text saying where it comes from when the manifest gives one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quantity {
+    /// The number, in the unit its key documents (S in m^2, b and c in m, m in kg, T0 in N).
     pub value: f64,
+    /// The `source` text of the `{ value, source }` form; None for a bare number.
     pub source: Option<String>,
 }
 

@@ -16,6 +16,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
+/// The `format` key every manifest must carry.
 pub const FORMAT: &str = "mavid-manifest";
 
 /// Highest alpha order a sweeps source's `max_order` may ask for.
@@ -85,16 +86,24 @@ struct RawActuators {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
+    /// Wind-tunnel sweep CSVs, fitted at build time (`files`, fit options).
     Sweeps,
+    /// A `mavid fit --out` results file (`file`).
     Fits,
+    /// A Tornado texport file (`file`, `control_units`, `controls`, moment reference).
     Tornado,
+    /// An AVL stability (`.st`) file (as tornado).
     Avl,
+    /// A CAD component mass table (`file`, `frame`, `products`).
     Components,
+    /// A Creo / Pro/ENGINEER mass-properties report (as components).
     MassReport,
+    /// Fixed term values written in the manifest (`[[source.term]]`).
     Values,
 }
 
 impl Kind {
+    /// The kind as the manifest writes it (`"sweeps"`, `"mass_report"`).
     pub fn name(self) -> &'static str {
         match self {
             Kind::Sweeps => "sweeps",
@@ -277,9 +286,12 @@ pub enum MassSpec {
 pub struct ToolSource {
     /// As written in the manifest (relative to its folder).
     pub file: String,
+    /// Declared unit of the control derivatives (`control_units`, required).
     pub control_units: AngleUnit,
     /// The unit as written, for the provenance text.
     pub control_units_text: String,
+    /// How the tool's control columns (Tornado) or controls (AVL) map onto de_sym, de_asy,
+    /// dr, with a sign.
     pub controls: Vec<ControlMap>,
     /// Moment reference point in the tool's geometry frame (x aft, y right, z up), if declared.
     pub reference_point: Option<[f64; 3]>,
@@ -292,18 +304,26 @@ pub struct ToolSource {
 /// A CAD mass source (components table or mass report): file, frame, product convention.
 #[derive(Debug, Clone)]
 pub struct MassFile {
+    /// As written in the manifest (relative to its folder).
     pub file: String,
+    /// The frame the file's numbers are in (`frame = "x=fwd y=left z=up"`, required).
     pub frame: Frame,
+    /// What its off-diagonal inertia numbers mean (`products`, required).
     pub products: Products,
 }
 
 /// One fixed term of a values source.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValueTerm {
+    /// The coefficient.
     pub coef: Coef,
+    /// The term.
     pub term: Monomial,
+    /// Its value, in mavid's units (per radian, per non-dimensional rate).
     pub value: f64,
+    /// Its 1-sigma uncertainty, if given.
     pub sigma: Option<f64>,
+    /// Provenance text (empty when not given); the term's source reads "NAME: note".
     pub note: String,
 }
 
@@ -312,27 +332,38 @@ pub struct ValueTerm {
 pub enum SourceSpec {
     /// Wind-tunnel sweep files, fitted with these options.
     Sweeps {
+        /// The sweep CSVs as written (relative to the manifest's folder).
         files: Vec<String>,
+        /// `robust`, `max_order` (clamped to 0..=4), `level`, `constrain`; defaults otherwise.
         options: FitOptions,
     },
     /// A `mavid fit` results file.
     Fits {
+        /// As written (relative to the manifest's folder).
         file: String,
     },
+    /// A Tornado texport file.
     Tornado(ToolSource),
+    /// An AVL stability file.
     Avl(ToolSource),
+    /// A CAD component mass table.
     Components(MassFile),
+    /// A CAD mass-properties report.
     MassReport(MassFile),
+    /// Fixed term values.
     Values(Vec<ValueTerm>),
 }
 
 /// A `[[source]]`, checked.
 #[derive(Debug, Clone)]
 pub struct Source {
+    /// Its `name`, unique in the manifest and never `"none"`.
     pub name: String,
     /// Line of its `name` in the manifest (for messages about it).
     pub line: usize,
+    /// Its `kind`.
     pub kind: Kind,
+    /// What it reads, with the keys its kind takes.
     pub spec: SourceSpec,
 }
 
@@ -343,12 +374,15 @@ pub struct Manifest {
     pub path: PathBuf,
     /// The format version the file declares (1), if it does.
     pub version: Option<i64>,
+    /// The aircraft's name, written into the aircraft file.
     pub name: String,
+    /// Free text about the manifest, if given.
     pub description: Option<String>,
     /// Reference area S (m^2), span b and chord c (m).
     pub geometry: Geometry,
     /// "S: text" for each geometry value that says its source.
     pub geometry_sources: Vec<String>,
+    /// Where the mass `m` comes from (`[mass].m`).
     pub mass: MassSpec,
     /// The mass source the inertia comes from.
     pub inertia: String,
@@ -356,13 +390,20 @@ pub struct Manifest {
     pub inertia_line: usize,
     /// Thrust polynomial T0 (N), T1 (N s/m), T2 (N s^2/m^2).
     pub propulsion: Propulsion,
+    /// `[actuators]` as in the aircraft file (limits rad, rate limit rad/s, delay and lag s);
+    /// every value absent without the section.
     pub actuators: Actuators,
+    /// The `[[source]]` entries in manifest order.
     pub sources: Vec<Source>,
     /// `[model]`: the terms per coefficient; None: every term any source gives.
     pub model: Option<BTreeMap<Coef, Vec<Monomial>>>,
     /// Aerodynamic source names in priority order (`[choose].default`, else manifest order).
     pub priority: Vec<String>,
+    /// `[choose]` `"COEF TERM" = "source"` (or `"none"`) entries, which beat the priority.
     pub overrides: BTreeMap<(Coef, Monomial), Pick>,
+    /// Uncertainty of a value without sigma, as a fraction of |value|, when `mavid sources`
+    /// compares sources (`[choose].relative_uncertainty`, default
+    /// [`DEFAULT_RELATIVE_UNCERTAINTY`]).
     pub relative_uncertainty: f64,
 }
 
@@ -392,6 +433,7 @@ impl Manifest {
         self.path.display().to_string()
     }
 
+    /// The source named `name`, if there is one.
     pub fn source(&self, name: &str) -> Option<&Source> {
         self.sources.iter().find(|s| s.name == name)
     }

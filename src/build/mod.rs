@@ -51,7 +51,12 @@
 //! their control derivatives are per the manifest's declared `control_units`.
 
 mod de;
-pub mod manifest;
+pub(crate) mod manifest;
+pub(crate) mod summary;
+
+pub use summary::{
+    build_summary, local_slopes, sources_summary, BuildSummary, Built, LocalSlopes, SourcesSummary,
+};
 
 pub use de::Quantity;
 pub use manifest::{
@@ -72,7 +77,10 @@ const REFERENCE_TOLERANCE: f64 = 0.01;
 /// One source's offer for a term.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Offer {
+    /// The term's value in mavid's units (per radian, per non-dimensional rate).
     pub value: f64,
+    /// Its 1-sigma uncertainty: the fit's standard error, a values source's `sigma`; None
+    /// from Tornado and AVL.
     pub sigma: Option<f64>,
     /// Provenance text for the aircraft file.
     pub source: String,
@@ -81,22 +89,30 @@ pub struct Offer {
 /// A sweeps source's data and the fits made of it (with the source's options).
 #[derive(Debug, Clone)]
 pub struct Fitted {
+    /// The sweep points as read.
     pub data: SweepData,
+    /// One fit per coefficient the sweeps hold.
     pub fits: Vec<CoefFit>,
 }
 
 /// An aerodynamic source, read (fitted or imported).
 #[derive(Debug, Clone)]
 pub struct AeroSource {
+    /// The source's `name` in the manifest.
     pub name: String,
     /// "fit" (sweeps and fits sources), "tornado", "avl" or "values".
     pub kind: String,
+    /// Its files as the manifest writes them (relative to the manifest's folder; none for a
+    /// values source).
     pub files: Vec<String>,
+    /// Every term it gives, by coefficient and term.
     pub terms: BTreeMap<(Coef, Monomial), Offer>,
+    /// What reading it did (the importer's notes, airspeed terms not offered, the moment
+    /// reference).
     pub notes: Vec<String>,
     /// Reference geometry the tool used (S, b, c), if it says.
     pub reference: Option<(Option<f64>, Option<f64>, Option<f64>)>,
-    /// Fit anomalies per coefficient (sweeps / fits sources).
+    /// Fit anomalies, each prefixed by its coefficient (sweeps / fits sources).
     pub anomalies: Vec<String>,
     /// A sweeps source's points and fits.
     pub fitted: Option<Fitted>,
@@ -106,7 +122,9 @@ pub struct AeroSource {
 /// mass and inertia, and the files read.
 #[derive(Debug, Clone)]
 pub struct Characterization {
+    /// The manifest it was read from.
     pub manifest: Manifest,
+    /// The aerodynamic sources, read, in manifest order.
     pub aero: Vec<AeroSource>,
     /// The aircraft's mass (kg) and its provenance text.
     pub mass_value: (f64, String),
@@ -364,15 +382,22 @@ impl Characterization {
 /// Where one term of the built model came from.
 #[derive(Debug, Clone)]
 pub struct Choice {
+    /// The coefficient.
     pub coef: Coef,
+    /// The term.
     pub term: Monomial,
     /// None: left out ("none", or a zero value).
     pub source: Option<String>,
+    /// The chosen source's offer; None when `[choose]` leaves the term out (a zero-valued
+    /// term keeps its offer).
     pub offer: Option<Offer>,
+    /// Why, in words: "default order (a > b)", "[choose]", "left out by [choose]",
+    /// "value 0".
     pub why: String,
 }
 
 impl Characterization {
+    /// The aerodynamic source named `name`, if there is one.
     pub fn source(&self, name: &str) -> Option<&AeroSource> {
         self.aero.iter().find(|a| a.name == name)
     }
@@ -400,7 +425,9 @@ impl Characterization {
         }
     }
 
-    /// Applies the rule to one term.
+    /// Applies the rule to one term: the `[choose]` entry for it, else the first source in
+    /// priority order that gives it. Errors when the chosen source does not give the term, or
+    /// no source does.
     pub fn choose(&self, coef: Coef, term: &Monomial) -> Result<Choice, String> {
         let key = (coef, term.clone());
         match self.manifest.overrides.get(&key) {
@@ -530,10 +557,16 @@ impl Characterization {
 /// A row of `mavid sources`: one derivative, every source's value.
 #[derive(Debug, Clone)]
 pub struct Row {
+    /// The coefficient.
     pub coef: Coef,
+    /// The term.
     pub term: Monomial,
+    /// Every source's value for it: (source name, offer), in manifest order.
     pub offers: Vec<(String, Offer)>,
+    /// The source the default rule chooses; None when the term is not in the model, is left
+    /// out, or the rule fails for it.
     pub chosen: Option<String>,
+    /// The term is in the model (`[model]`, or every term without it).
     pub in_model: bool,
     /// Pairs of sources that disagree beyond their uncertainties, with the difference in sigmas.
     pub disagree: Vec<(String, String, f64)>,

@@ -3,9 +3,9 @@
 
 use super::{parse_angle, unusable, Status};
 use clap::{Args, ValueEnum};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::controls::Between;
+use mavid::environment::Atmosphere;
 use mavid::ident::data::{InputModel, Smoother};
-use mavid::ingest::Between;
 use mavid::linear::decoupled::Axes;
 use mavid::linear::trim::{Condition, Turn};
 use mavid::model::Aircraft;

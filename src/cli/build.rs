@@ -3,8 +3,8 @@
 
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::model::{self, revision};
-use serde_json::json;
+use mavid::build::{build_summary, Built};
+use mavid::model;
 use std::path::PathBuf;
 
 /// Build an aircraft file from a manifest: sources (wind-tunnel sweeps or fits, Tornado, AVL,
@@ -59,7 +59,7 @@ pub fn run(a: &BuildArgs) -> Status {
             None
         }
     };
-    let ac = revision::rebuilt(
+    let ac = model::rebuilt(
         &built,
         previous.as_ref(),
         &command,
@@ -73,26 +73,19 @@ pub fn run(a: &BuildArgs) -> Status {
         }
         return Status::Failed;
     }
-    if let Err(e) = revision::save(&ac, &a.out, a.force) {
+    if let Err(e) = model::save(&ac, &a.out, a.force) {
         return unusable(e);
     }
     let m = ac.mass;
     if a.json {
-        print_json(&json!({
-            "manifest": a.manifest.display().to_string(),
-            "out": a.out.display().to_string(),
-            "revision": ac.revision,
-            "hash": revision::content_hash(&ac),
-            "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz,
-                     "m_source": loaded.mass_value.1, "inertia_source": format!("{}: {}", loaded.inertia.1, loaded.inertia.0.file)},
-            "terms": choices.iter().map(|c| json!({
-                "coef": c.coef.to_string(), "term": c.term.to_string(),
-                "value": c.offer.as_ref().map(|o| o.value), "sigma": c.offer.as_ref().and_then(|o| o.sigma),
-                "from": c.source, "why": c.why,
-                "source": c.offer.as_ref().map(|o| o.source.clone()),
-            })).collect::<Vec<_>>(),
-            "notes": notes,
-            "warnings": report.warnings,
+        print_json(&build_summary(Built {
+            manifest: &a.manifest,
+            loaded: &loaded,
+            aircraft: &ac,
+            out: &a.out,
+            choices: &choices,
+            notes: &notes,
+            warnings: &report.warnings,
         }));
     } else {
         println!(

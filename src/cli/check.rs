@@ -6,7 +6,7 @@ use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::linear::check::{evaluate, read_spec};
 use mavid::linear::{analyze, AnalyzeError};
-use serde_json::json;
+use mavid::linear::{CheckResult, CheckSummary};
 use std::path::PathBuf;
 
 /// Check the modes (and optionally the trim) of an aircraft against a spec of bands, for CI.
@@ -54,13 +54,12 @@ pub fn run(a: &CheckArgs) -> Status {
     let rows = evaluate(&spec, &r);
     let pass = rows.iter().all(|r| r.pass);
     if a.json {
-        print_json(&json!({
-            "aircraft": a.aircraft.display().to_string(),
-            "spec": a.spec.display().to_string(),
-            "condition": {"speed": cond.speed, "altitude": cond.altitude, "gamma": cond.gamma},
-            "pass": pass,
-            "checks": rows,
-        }));
+        print_json(&CheckSummary {
+            aircraft: a.aircraft.display().to_string(),
+            spec: a.spec.display().to_string(),
+            condition: (&cond).into(),
+            result: CheckResult::new(&rows),
+        });
     } else {
         let body: Vec<Vec<String>> = rows
             .iter()

@@ -2,8 +2,8 @@
 
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::model::diff::diff;
-use serde_json::json;
+use mavid::model::diff;
+use mavid::model::DiffSummary;
 use std::path::PathBuf;
 
 /// Compare two aircraft files. Exit status 0 when they are the same model, 1 when they differ.
@@ -32,15 +32,12 @@ pub fn run(args: &DiffArgs) -> Status {
     };
     let d = diff(&a, &b);
     if args.json {
-        print_json(&json!({
-            "a": args.a.display().to_string(),
-            "b": args.b.display().to_string(),
-            "identical": d.is_empty(),
-            "added": d.added,
-            "removed": d.removed,
-            "changed": d.changed,
-            "fields": d.fields,
-        }));
+        print_json(&DiffSummary {
+            a: args.a.display().to_string(),
+            b: args.b.display().to_string(),
+            identical: d.is_empty(),
+            diff: &d,
+        });
     } else if d.is_empty() {
         println!(
             "{} and {} are the same model",

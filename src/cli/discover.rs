@@ -106,7 +106,7 @@ pub fn run(a: &DiscoverArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let (Some(out), Some(m)) = (&a.out, &r.aircraft) {
-        if let Err(e) = mavid::model::revision::save(m, out, a.force) {
+        if let Err(e) = mavid::model::save(m, out, a.force) {
             return unusable(e);
         }
     }
@@ -264,7 +264,7 @@ fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Resul
     text.push('\n');
     let n = r.before.t.len().min(r.after.t.len());
     for i in 0..n {
-        mavid::dynamics::simulate::push_num(&mut text, r.before.t[i]);
+        mavid::format::push_num(&mut text, r.before.t[i]);
         for k in 0..names.len() {
             for v in [
                 r.before.measured[k][i],
@@ -272,7 +272,7 @@ fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Resul
                 r.after.simulated[k][i],
             ] {
                 text.push(',');
-                mavid::dynamics::simulate::push_num(&mut text, v);
+                mavid::format::push_num(&mut text, v);
             }
         }
         text.push('\n');

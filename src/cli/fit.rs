@@ -3,8 +3,8 @@
 
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::fit::{fit_files, fits_file, CoefFit, Constraint, FitOptions};
-use serde_json::{json, Value};
+use mavid::fit::fit_summary;
+use mavid::fit::{fit_files, fits_file, Constraint, FitOptions};
 use std::path::PathBuf;
 
 /// Fit wind-tunnel sweeps: per coefficient (CL, CD, CY, Cl, Cm, Cn) a polynomial in alpha of the
@@ -41,25 +41,6 @@ pub struct FitArgs {
     /// Significance level of the F-tests that choose the order and the alpha products.
     #[arg(long, default_value_t = 0.01)]
     pub level: f64,
-}
-
-/// JSON of one fit (stable keys: order, terms[] {term, value, sigma, t}, r2, ...).
-pub fn fit_json(f: &CoefFit) -> Value {
-    json!({
-        "order": f.order,
-        "order_reason": f.order_reason,
-        "terms": f.terms.iter().map(|t| json!({
-            "term": t.name, "value": t.value, "sigma": t.sigma, "t": t.t, "at_bound": t.at_bound,
-        })).collect::<Vec<_>>(),
-        "r2": f.r2,
-        "rms": f.rms,
-        "cond": f.cond,
-        "n": f.n,
-        "robust": f.robust,
-        "pse": f.pse.iter().map(|(k, v)| json!({"order": k, "pse": v})).collect::<Vec<_>>(),
-        "anomalies": f.anomalies,
-        "notes": f.notes,
-    })
 }
 
 pub fn run(a: &FitArgs) -> Status {
@@ -99,18 +80,7 @@ pub fn run(a: &FitArgs) -> Status {
         }
     }
     if a.json {
-        let mut m = serde_json::Map::new();
-        for f in &fits {
-            m.insert(f.coef.to_string(), fit_json(f));
-        }
-        print_json(&json!({
-            "inputs": inputs,
-            "points": data.points.len(),
-            "units": "per radian",
-            "notes": data.notes,
-            "out": a.out.as_ref().map(|p| p.display().to_string()),
-            "fits": m,
-        }));
+        print_json(&fit_summary(&inputs, &data, &fits, a.out.as_deref()));
     } else {
         println!(
             "{} point(s) from {}; terms per radian{}",

@@ -4,16 +4,15 @@
 use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::closed_loop::campaign::{dispersed, flight_figures, write_track, Quantiles};
-use mavid::closed_loop::controller::Gains;
-use mavid::closed_loop::design::{design, gains_toml, Choices};
-use mavid::closed_loop::mission::Mission;
+use mavid::closed_loop::Gains;
+use mavid::closed_loop::Mission;
+use mavid::closed_loop::{campaign_summary, dispersed, fly_summary, write_track};
+use mavid::closed_loop::{design, gains_toml, Choices};
 use mavid::closed_loop::{fly, FlightOptions, FlightResult};
 use mavid::dynamics::Plant;
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::model::Aircraft;
 use rayon::prelude::*;
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -118,12 +117,9 @@ pub fn run(a: &FlyArgs) -> Status {
         }
     }
     if a.json {
-        let mut m = flight_figures(&r);
-        m.insert("miss_distances".into(), json!(r.miss_distances));
-        m.insert("capture_distances".into(), json!(r.capture_distances));
-        m.insert("cross_track_max".into(), json!(r.cross_track_max));
-        print_json(&m);
+        print_json(&fly_summary(&r));
     } else {
+        let f = fly_summary(&r).figures;
         print!(
             "{}",
             table(
@@ -138,11 +134,11 @@ pub fn run(a: &FlyArgs) -> Status {
                     vec!["crashed".into(), r.crashed.to_string()],
                     vec![
                         "miss distance, closest approach per pass (m)".into(),
-                        Quantiles::of(r.miss_distances.clone()).human()
+                        f.miss_distance.human()
                     ],
                     vec![
                         "largest cross-track error per leg (m)".into(),
-                        Quantiles::of(r.cross_track_max.clone()).human()
+                        f.cross_track.human()
                     ],
                     vec!["cross-track rms (m)".into(), g6(r.cross_track_rms)],
                     vec!["flight time (s)".into(), g6(r.flight_time)],
@@ -183,36 +179,25 @@ fn monte_carlo(
         })
         .collect();
     eprintln!();
-    let ok: Vec<&FlightResult> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
-    let untrimmed = n - ok.len();
-    let successes = ok.iter().filter(|r| r.success).count();
-    let pool = |f: &dyn Fn(&FlightResult) -> &Vec<f64>| {
-        Quantiles::of(ok.iter().flat_map(|r| f(r).iter().cloned()).collect())
-    };
-    let miss = pool(&|r| &r.miss_distances);
-    let capture = pool(&|r| &r.capture_distances);
-    let xt = pool(&|r| &r.cross_track_max);
-    let rate = successes as f64 / n.max(1) as f64;
+    let c = campaign_summary(&results);
     if json_out {
-        print_json(&json!({
-            "runs": n,
-            "successes": successes,
-            "success_rate": rate,
-            "untrimmable": untrimmed,
-            "crashes": ok.iter().filter(|r| r.crashed).count(),
-            "miss_distance": miss.json(),
-            "capture_distance": capture.json(),
-            "cross_track": xt.json(),
-        }));
+        print_json(&c);
     } else {
-        println!("success rate {successes}/{n} ({:.1} %)", 100.0 * rate);
+        println!(
+            "success rate {}/{n} ({:.1} %)",
+            c.successes,
+            100.0 * c.success_rate
+        );
         println!(
             "miss distance, closest approach to each waypoint per pass (m): {}",
-            miss.human()
+            c.miss_distance.human()
         );
-        println!("largest cross-track error of each leg (m): {}", xt.human());
+        println!(
+            "largest cross-track error of each leg (m): {}",
+            c.cross_track.human()
+        );
     }
-    if successes == n {
+    if c.successes == n {
         Status::Success
     } else {
         Status::Failed

@@ -3,13 +3,13 @@
 use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
 use mavid::ident::compat::CompatResult;
 use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
 use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Method};
 use mavid::ident::output_error::OeConfig;
 use mavid::ident::stepwise::StepwiseOptions;
-use mavid::ident::summary::{summary, Asked};
+use mavid::ident::{summary, Asked};
 use mavid::model::{Aircraft, Coef, Monomial};
 use std::path::PathBuf;
 
@@ -399,7 +399,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let Some(out) = &a.out {
-        if let Err(e) = mavid::model::revision::save(&r.aircraft, out, a.force) {
+        if let Err(e) = mavid::model::save(&r.aircraft, out, a.force) {
             return unusable(e);
         }
     }

@@ -2,8 +2,8 @@
 
 use super::{g6, print_json, table, Status};
 use clap::Args;
-use mavid::model::{check_str, Coef};
-use serde_json::{json, Value};
+use mavid::model::check_str;
+use mavid::model::inspect_summary;
 use std::path::PathBuf;
 
 /// Validate an aircraft file and summarise it (geometry, mass, terms, warnings).
@@ -24,42 +24,7 @@ pub fn run(a: &InspectArgs) -> Status {
     let r = check_str(&text, &a.aircraft);
     let file = a.aircraft.display().to_string();
     if a.json {
-        let mut v = json!({
-            "file": file,
-            "valid": r.errors.is_empty(),
-            "errors": r.errors,
-            "warnings": r.warnings,
-        });
-        if let Some(ac) = &r.aircraft {
-            let mut terms = serde_json::Map::new();
-            for c in Coef::ALL {
-                let list: Vec<Value> = ac
-                    .terms_of(c)
-                    .map(|t| json!({"term": t.term.to_string(), "value": t.value, "sigma": t.sigma, "source": t.source}))
-                    .collect();
-                terms.insert(c.to_string(), Value::Array(list));
-            }
-            let g = ac.geometry;
-            let m = ac.mass;
-            let p = ac.propulsion;
-            let act = ac.actuators;
-            let extra = json!({
-                "name": ac.name,
-                "revision": ac.revision,
-                "parent": ac.parent,
-                "hash": mavid::model::revision::content_hash(ac),
-                "geometry": {"S": g.s, "b": g.b, "c": g.c, "aspect_ratio": g.b * g.b / g.s},
-                "mass": {"m": m.m, "Ixx": m.ixx, "Iyy": m.iyy, "Izz": m.izz, "Ixy": m.ixy, "Ixz": m.ixz, "Iyz": m.iyz},
-                "propulsion": {"T0": p.t0, "T1": p.t1, "T2": p.t2},
-                "actuators": {"de_limit": act.de_limit, "dr_limit": act.dr_limit, "rate_limit": act.rate_limit, "delay": act.delay, "lag": act.lag},
-                "terms": terms,
-                "history": ac.history.iter().map(|h| json!({"revision": h.revision, "time": h.time, "command": h.command, "inputs": h.inputs, "changes": h.changes})).collect::<Vec<_>>(),
-            });
-            if let (Value::Object(dst), Value::Object(src)) = (&mut v, extra) {
-                dst.extend(src);
-            }
-        }
-        print_json(&v);
+        print_json(&inspect_summary(&r));
     } else {
         match &r.aircraft {
             Some(ac) => {

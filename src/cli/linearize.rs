@@ -1,17 +1,17 @@
 //! `mavid linearize AIRCRAFT --speed V ... [--axes stability|body] [--json]`
 
 use super::args::{load_aircraft, AxesArg, ConditionArgs};
-use super::modes::{matrix_json, matrix_table, modes_json, modes_table};
-use super::trim::{report_failure, trim_json, trim_table};
+use super::modes::{matrix_table, modes_table};
+use super::trim::{report_failure, trim_table};
 use super::{g6, print_json, table, Status};
 use clap::Args;
 use mavid::dynamics::Plant;
-use mavid::linear::decoupled::{self, Axes, Model};
+use mavid::linear::decoupled::{self, Axes};
 use mavid::linear::jacobian::{INPUTS, STATES};
+use mavid::linear::linearize_summary;
 use mavid::linear::trim::Condition;
 use mavid::linear::{analyze, AnalyzeError};
 use nalgebra::DMatrix;
-use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Linearize the nonlinear plant at trim: the full 12-state A and B, the thesis' decoupled
@@ -34,17 +34,6 @@ pub struct LinearizeArgs {
     pub json: bool,
 }
 
-fn model_json(m: &Model, tb: &Model, modes: Value) -> Value {
-    json!({
-        "states": m.states,
-        "inputs": m.inputs,
-        "A": matrix_json(&m.a),
-        "B": matrix_json(&m.b),
-        "textbook": {"A": matrix_json(&tb.a), "B": matrix_json(&tb.b)},
-        "modes": modes,
-    })
-}
-
 pub fn run(a: &LinearizeArgs) -> Status {
     let aircraft = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
@@ -65,21 +54,7 @@ pub fn run(a: &LinearizeArgs) -> Status {
     let full_a = r.linear.a_dyn();
     let full_b = DMatrix::from_fn(12, 4, |i, j| r.linear.b[(i, j)]);
     if a.json {
-        print_json(&json!({
-            "aircraft": a.aircraft.display().to_string(),
-            "trim": trim_json(&r.trim),
-            "states": STATES,
-            "inputs": INPUTS,
-            "A": matrix_json(&full_a),
-            "B": matrix_json(&full_b),
-            "jacobian_check": r.linear.check,
-            "steps": r.linear.steps.to_vec(),
-            "modes": modes_json(&r.full),
-            "axes": axes.name(),
-            "longitudinal": model_json(&r.lon, &tb.lon, modes_json(&r.lon_modes)),
-            "lateral": model_json(&r.lat, &tb.lat, modes_json(&r.lat_modes)),
-            "derivatives": derivs,
-        }));
+        print_json(&linearize_summary(&a.aircraft, &r, &derivs, &tb));
         return Status::Success;
     }
     println!("{}: linearized at trim", a.aircraft.display());

@@ -4,10 +4,9 @@
 
 use super::{g6, print_json, table, Status};
 use clap::Args;
-use mavid::ingest::load::{load_log_detailed, LoadOptions, LogSpec};
-use mavid::ingest::log::REQUIRED;
-use mavid::ingest::px4::UlogOptions;
-use serde_json::json;
+use mavid::ingest::log_summary;
+use mavid::ingest::UlogOptions;
+use mavid::ingest::{load_log_detailed, LoadOptions, LogSpec};
 use std::path::PathBuf;
 
 /// Read a flight log and summarise it (channels, duration, rate, NaN rows, gaps, ranges).
@@ -36,21 +35,6 @@ pub struct LogInfoArgs {
     pub json: bool,
 }
 
-fn min_max(v: &[f64]) -> (f64, f64, usize) {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    let mut nan = 0;
-    for &x in v {
-        if x.is_nan() {
-            nan += 1;
-        } else {
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-    }
-    (lo, hi, nan)
-}
-
 pub fn run(a: &LogInfoArgs) -> Status {
     let opts = LoadOptions {
         map: a.map.clone(),
@@ -65,70 +49,34 @@ pub fn run(a: &LogInfoArgs) -> Status {
         Ok(l) => l,
         Err(e) => return super::unusable(e),
     };
-    let log = &loaded.log;
-    let t = log.t();
-    let n = t.len();
-    if n == 0 {
-        return super::unusable(format!("{}: the log has no rows", log.table.path.display()));
-    }
-    let (t0, t1) = (t[0], t[n - 1]);
-    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    d.sort_by(f64::total_cmp);
-    let median = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
-    let gaps: Vec<(f64, f64)> = t
-        .windows(2)
-        .filter(|w| w[1] - w[0] > 5.0 * median)
-        .map(|w| (w[0], w[1] - w[0]))
-        .collect();
-    let nan_rows = log.table.nan_lines(&REQUIRED).len();
-    let file = log.table.path.display().to_string();
-    let chans: Vec<(String, (f64, f64, usize))> = log
-        .table
-        .names()
-        .iter()
-        .filter(|c| c.as_str() != "t")
-        .map(|c| (c.clone(), min_max(log.table.get(c).unwrap_or_default())))
-        .collect();
+    let sum = match log_summary(&loaded) {
+        Ok(s) => s,
+        Err(e) => return super::unusable(e),
+    };
     if a.json {
-        let mut channels = serde_json::Map::new();
-        for (c, (lo, hi, nan)) in &chans {
-            let f = |x: f64| if x.is_finite() { json!(x) } else { json!(null) };
-            channels.insert(c.clone(), json!({"min": f(*lo), "max": f(*hi), "nan": nan}));
-        }
-        print_json(&json!({
-            "file": file,
-            "format": loaded.kind,
-            "map": loaded.map.as_ref().map(|m| m.display().to_string()),
-            "rows": n,
-            "t_start": t0,
-            "t_end": t1,
-            "duration": t1 - t0,
-            "rate_hz": 1.0 / median,
-            "nan_rows": nan_rows,
-            "gaps": gaps.iter().map(|(t, l)| json!({"t": t, "length": l})).collect::<Vec<_>>(),
-            "channels": channels,
-            "topics": loaded.topics,
-            "warnings": log.warnings,
-        }));
+        print_json(&sum);
     } else {
         println!(
-            "{file}: {} rows, t = {} .. {} s ({} s), {} Hz",
-            n,
-            g6(t0),
-            g6(t1),
-            g6(t1 - t0),
-            g6(1.0 / median)
+            "{}: {} rows, t = {} .. {} s ({} s), {} Hz",
+            sum.file,
+            sum.rows,
+            g6(sum.t_start),
+            g6(sum.t_end),
+            g6(sum.duration),
+            g6(sum.rate_hz)
         );
         if let Some(m) = &loaded.map {
             println!("map {}", m.display());
         }
         println!(
-            "{nan_rows} row(s) with NaN in required channels; {} time gap(s) longer than 5 sample intervals",
-            gaps.len()
+            "{} row(s) with NaN in required channels; {} time gap(s) longer than 5 sample intervals",
+            sum.nan_rows,
+            sum.gaps.len()
         );
-        let rows: Vec<Vec<String>> = chans
+        let rows: Vec<Vec<String>> = sum
+            .channels
             .iter()
-            .map(|(c, (lo, hi, nan))| vec![c.clone(), g6(*lo), g6(*hi), nan.to_string()])
+            .map(|c| vec![c.name.clone(), g6(c.min), g6(c.max), c.nan.to_string()])
             .collect();
         print!("{}", table(&["channel", "min", "max", "NaN"], &rows));
         if !loaded.topics.is_empty() {
@@ -150,7 +98,7 @@ pub fn run(a: &LogInfoArgs) -> Status {
                 table(&["topic", "messages", "Hz", "gaps", "channels"], &rows)
             );
         }
-        for w in &log.warnings {
+        for w in sum.warnings {
             println!("warning: {w}");
         }
     }

@@ -1,8 +1,8 @@
 //! The flight-log arguments that identify, validate and discover share (one flattened group).
 
 use clap::Args;
-use mavid::ingest::load::{load_logs, LoadError, LoadOptions, LogSpec};
 use mavid::ingest::FlightLog;
+use mavid::ingest::{load_logs, LoadError, LoadOptions, LogSpec};
 use std::path::PathBuf;
 
 /// Flight logs and the segment of them to use.

@@ -3,8 +3,8 @@
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::linear::modes::{analyze, parse_matrix_csv, Analysis, Scales};
+use mavid::linear::modes_summary;
 use nalgebra::DMatrix;
-use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Modal analysis of a state matrix given by the user (from AVL, JSBSim, a paper).
@@ -34,16 +34,6 @@ pub struct ModesArgs {
     pub json: bool,
 }
 
-/// Modes as JSON: name (lower case), eigenvalue [re, im], wn, zeta, period, times, eigenvector.
-/// A matrix as JSON rows.
-pub fn matrix_json(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
-            .collect(),
-    )
-}
-
 /// A matrix as a text table with row and column names.
 pub fn matrix_table(title: &str, rows: &[String], cols: &[String], m: &DMatrix<f64>) -> String {
     let mut header: Vec<&str> = vec![title];
@@ -56,10 +46,6 @@ pub fn matrix_table(title: &str, rows: &[String], cols: &[String], m: &DMatrix<f
         })
         .collect();
     table(&header, &body)
-}
-
-pub fn modes_json(an: &Analysis) -> Value {
-    serde_json::to_value(&an.modes).unwrap_or(Value::Null)
 }
 
 /// Modal table: name, eigenvalue, wn, zeta, period, time to half / double.
@@ -164,13 +150,7 @@ pub fn run(a: &ModesArgs) -> Status {
         }
     };
     if a.json {
-        print_json(&json!({
-            "matrix": a.matrix.display().to_string(),
-            "states": an.states,
-            "A": matrix_json(&m),
-            "v0": an.v0,
-            "modes": modes_json(&an),
-        }));
+        print_json(&modes_summary(&a.matrix, &m, &an));
         return Status::Success;
     }
     print!("{}", matrix_table("A", &an.states, &an.states, &m));

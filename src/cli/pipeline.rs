@@ -2,8 +2,8 @@
 
 use super::{print_json, table, unusable, Status};
 use clap::Args;
+use mavid::pipeline::PipelineSummary;
 use mavid::pipeline::{self, Context, Project, StepStatus};
-use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -56,15 +56,15 @@ pub fn run(a: &PipelineArgs) -> Status {
     let pages = ctx.report.as_ref().map(|w| w.pages);
     let failed = records.iter().any(|r| r.status == StepStatus::Failed);
     if a.json {
-        print_json(&json!({
-            "project": name,
-            "out": out.display().to_string(),
-            "report": pdf,
-            "pages": pages,
-            "seconds": secs,
-            "success": !failed,
-            "steps": records,
-        }));
+        print_json(&PipelineSummary {
+            project: &name,
+            out: out.display().to_string(),
+            report: pdf.clone(),
+            pages,
+            seconds: secs,
+            success: !failed,
+            steps: &records,
+        });
     } else {
         let rows: Vec<Vec<String>> = records
             .iter()

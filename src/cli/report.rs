@@ -5,8 +5,8 @@ use super::args::ConditionArgs;
 use super::{print_json, unusable, Status};
 use clap::Args;
 use mavid::linear::trim::Condition;
-use mavid::report::{self, sections::IdentResults, Inputs};
-use serde_json::json;
+use mavid::report::report_summary;
+use mavid::report::{self, IdentResults, Inputs};
 use std::path::PathBuf;
 
 /// Write the characterization report: SVG figures and tables (wind-tunnel data with fits and
@@ -114,13 +114,7 @@ pub fn run(a: &ReportArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if a.json {
-        print_json(&json!({
-            "out": a.out.display().to_string(),
-            "pdf": w.pdf.display().to_string(),
-            "pages": w.pages,
-            "files": w.svgs.iter().map(|(p, t)| json!({"file": p.display().to_string(), "title": t})).collect::<Vec<_>>(),
-            "notes": rep.notes,
-        }));
+        print_json(&report_summary(&a.out, &w, &rep.notes));
     } else {
         for (p, t) in &w.svgs {
             println!("{}  {t}", p.display());

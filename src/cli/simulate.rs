@@ -3,11 +3,12 @@
 use super::args::{load_aircraft, AtmosphereArg};
 use super::{g6, parse_angle, parse_vec3, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
-use mavid::dynamics::simulate::{simulate, write_csv, InitialCondition, SimConfig};
-use mavid::ingest::{Between, ControlSchedule, FlightLog};
+use mavid::controls::{Between, ControlSchedule};
+use mavid::dynamics::simulate_summary;
+use mavid::dynamics::{simulate, write_csv, InitialCondition, SimConfig};
+use mavid::ingest::FlightLog;
 use mavid::io::write_atomic;
 use nalgebra::Vector3;
-use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -159,31 +160,11 @@ pub fn run(a: &SimulateArgs) -> Status {
             return unusable(format!("{}: cannot write: {e}", out.display()));
         }
     }
-    let last = res.samples.last().copied().unwrap_or_default();
-    let (amin, amax) = res
-        .samples
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-            (lo.min(s.alpha), hi.max(s.alpha))
-        });
+    let sum = simulate_summary(&a.aircraft, a.out.as_deref(), &res, cfg.dt);
     if a.json {
-        print_json(&json!({
-            "aircraft": a.aircraft.display().to_string(),
-            "out": a.out.as_ref().map(|p| p.display().to_string()),
-            "duration": res.duration,
-            "steps": res.steps,
-            "dt": cfg.dt,
-            "samples": res.samples.len(),
-            "alpha_min": amin,
-            "alpha_max": amax,
-            "final": {
-                "t": last.t, "V": last.v, "alpha": last.alpha, "beta": last.beta,
-                "p": last.p, "q": last.q, "r": last.r,
-                "phi": last.phi, "theta": last.theta, "psi": last.psi,
-                "n": last.n, "e": last.e, "d": last.d, "h": -last.d,
-            },
-        }));
+        print_json(&sum);
     } else {
+        let last = &sum.final_state;
         println!(
             "simulated {} s in {} steps of {} s; {} samples{}",
             res.duration,
@@ -196,8 +177,8 @@ pub fn run(a: &SimulateArgs) -> Status {
         );
         println!(
             "alpha range {:.3} .. {:.3} deg\n",
-            amin.to_degrees(),
-            amax.to_degrees()
+            sum.alpha_min.to_degrees(),
+            sum.alpha_max.to_degrees()
         );
         let rows: Vec<Vec<String>> = [
             ("V", last.v, "m/s"),
@@ -211,7 +192,7 @@ pub fn run(a: &SimulateArgs) -> Status {
             ("psi", last.psi.to_degrees(), "deg"),
             ("north", last.n, "m"),
             ("east", last.e, "m"),
-            ("altitude", -last.d, "m"),
+            ("altitude", last.h, "m"),
         ]
         .iter()
         .map(|(n, v, u)| vec![n.to_string(), g6(*v), u.to_string()])
@@ -220,7 +201,7 @@ pub fn run(a: &SimulateArgs) -> Status {
             "{}",
             table(
                 &[
-                    &format!("final state (t = {} s)", g6(last.t)),
+                    &format!("final state (t = {} s)", g6(sum.final_state.t)),
                     "value",
                     "unit"
                 ],

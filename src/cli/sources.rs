@@ -3,7 +3,7 @@
 
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use serde_json::json;
+use mavid::build::{local_slopes, sources_summary};
 use std::path::PathBuf;
 
 /// Print all sources of a manifest side by side for every derivative, mark the chosen one
@@ -23,28 +23,6 @@ pub struct SourcesArgs {
     pub json: bool,
 }
 
-/// dC/dalpha at `a0` from a source's alpha-power terms (other conditions at zero).
-fn local_slopes(l: &mavid::build::Characterization, a0: f64) -> Vec<(String, String, f64)> {
-    use mavid::model::{Coef, Regressor};
-    let mut out = Vec::new();
-    for c in Coef::ALL {
-        for s in &l.aero {
-            let mut slope = None;
-            for ((coef, term), o) in &s.terms {
-                let k = term.power_of(Regressor::Alpha);
-                if *coef != c || k == 0 || term.degree() != k {
-                    continue;
-                }
-                *slope.get_or_insert(0.0) += o.value * k as f64 * a0.powi(k as i32 - 1);
-            }
-            if let Some(v) = slope {
-                out.push((format!("d{c}/dalpha"), s.name.clone(), v));
-            }
-        }
-    }
-    out
-}
-
 pub fn run(a: &SourcesArgs) -> Status {
     let l = match mavid::build::Characterization::read(&a.manifest) {
         Ok(l) => l,
@@ -52,30 +30,11 @@ pub fn run(a: &SourcesArgs) -> Status {
     };
     let rows = mavid::build::side_by_side(&l);
     let names: Vec<String> = l.aero.iter().map(|s| s.name.clone()).collect();
-    let slopes = a.alpha.map(|a0| local_slopes(&l, a0)).unwrap_or_default();
     if a.json {
-        print_json(&json!({
-            "manifest": a.manifest.display().to_string(),
-            "sources": names,
-            "relative_uncertainty": l.manifest.relative_uncertainty,
-            "derivatives": rows.iter().map(|r| json!({
-                "coef": r.coef.to_string(),
-                "term": r.term.to_string(),
-                "values": r.offers.iter().map(|(n, o)| (n.clone(), json!({"value": o.value, "sigma": o.sigma}))).collect::<serde_json::Map<_, _>>(),
-                "chosen": r.chosen,
-                "in_model": r.in_model,
-                "disagree": !r.disagree.is_empty(),
-                "disagreements": r.disagree.iter().map(|(x, y, k)| json!({"a": x, "b": y, "sigmas": k})).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
-            "local_slopes": a.alpha.map(|a0| json!({
-                "alpha": a0,
-                "slopes": slopes.iter().map(|(d, s, v)| json!({"derivative": d, "source": s, "value": v})).collect::<Vec<_>>(),
-            })),
-            "anomalies": l.aero.iter().flat_map(|s| s.anomalies.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
-            "notes": l.aero.iter().flat_map(|s| s.notes.iter().map(move |x| format!("{}: {x}", s.name))).collect::<Vec<_>>(),
-        }));
+        print_json(&sources_summary(&a.manifest, &l, &rows, a.alpha));
         return Status::Success;
     }
+    let slopes = a.alpha.map(|a0| local_slopes(&l, a0)).unwrap_or_default();
     let mut header: Vec<String> = vec!["derivative".into()];
     header.extend(names.iter().cloned());
     header.push("flag".into());
@@ -127,7 +86,7 @@ pub fn run(a: &SourcesArgs) -> Status {
     print!("{}", table(&h, &rows_txt));
     if let Some(a0) = a.alpha {
         println!("\nlocal slopes at alpha = {:.4} deg (polynomials differentiated; a VLM slope is its own, at its run state):", a0.to_degrees());
-        let mut derivs: Vec<String> = slopes.iter().map(|x| x.0.clone()).collect();
+        let mut derivs: Vec<String> = slopes.iter().map(|x| x.derivative.clone()).collect();
         derivs.dedup();
         let rows2: Vec<Vec<String>> = derivs
             .iter()
@@ -137,8 +96,8 @@ pub fn run(a: &SourcesArgs) -> Status {
                     v.push(
                         slopes
                             .iter()
-                            .find(|x| &x.0 == d && &x.1 == n)
-                            .map_or("-".into(), |x| g6(x.2)),
+                            .find(|x| &x.derivative == d && &x.source == n)
+                            .map_or("-".into(), |x| g6(x.value)),
                     );
                 }
                 v

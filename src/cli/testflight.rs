@@ -4,9 +4,10 @@
 use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
+use mavid::environment::Turbulence;
 use mavid::io::write_atomic;
-use mavid::testflight::{fly_standard, range, FlightOptions, LoggedSurfaces, Turbulence};
-use serde_json::json;
+use mavid::testflight::testflight_summary;
+use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -99,41 +100,10 @@ pub fn run(a: &TestflightArgs) -> Status {
     if let Err(e) = write_atomic(&a.out, &flight.csv_bytes()) {
         return unusable(format!("{}: cannot write: {e}", a.out.display()));
     }
-    let s = &flight.truth;
-    let ranges = [
-        ("alpha", range(s, |x| x.alpha), true),
-        ("beta", range(s, |x| x.beta), true),
-        ("V", range(s, |x| x.v), false),
-        ("phi", range(s, |x| x.phi), true),
-        ("theta", range(s, |x| x.theta), true),
-        ("h", range(s, |x| -x.d), false),
-        ("thr", range(s, |x| x.surfaces.thr), false),
-    ];
+    let sum = testflight_summary(&a.truth, &a.out, &flight);
     let tr = &flight.trim;
     if a.json {
-        let mut r = serde_json::Map::new();
-        for (n, (lo, hi), _) in &ranges {
-            r.insert(n.to_string(), json!({"min": lo, "max": hi}));
-        }
-        print_json(&json!({
-            "truth": a.truth.display().to_string(),
-            "out": a.out.display().to_string(),
-            "rows": flight.samples.len(),
-            "duration": opts.duration,
-            "log_rate": opts.log_rate,
-            "plant_rate": opts.plant_rate,
-            "noise": opts.noise_level,
-            "seed": opts.seed,
-            "turbulence": format!("{:?}", opts.turbulence).to_lowercase(),
-            "surfaces": format!("{:?}", opts.surfaces).to_lowercase(),
-            "trim": {
-                "V": tr.condition.speed, "h": tr.condition.altitude, "psi": tr.psi,
-                "alpha": tr.alpha, "beta": tr.beta, "theta": tr.theta, "phi": tr.phi,
-                "de_sym": tr.de_sym, "de_asy": tr.de_asy, "dr": tr.dr, "thr": tr.thr,
-                "residual": tr.residual,
-            },
-            "ranges": r,
-        }));
+        print_json(&sum);
     } else {
         println!(
             "flew the standard manoeuvre for {} s: {} rows at {} Hz written to {}",
@@ -154,15 +124,14 @@ pub fn run(a: &TestflightArgs) -> Status {
             "noise level {}, seed {}, turbulence {:?}, surfaces logged as {:?}\n",
             opts.noise_level, opts.seed, opts.turbulence, opts.surfaces
         );
-        let rows: Vec<Vec<String>> = ranges
+        let rows: Vec<Vec<String>> = sum
+            .ranges
+            .named()
             .iter()
-            .map(|(n, (lo, hi), deg)| {
-                let k = if *deg {
-                    180.0 / std::f64::consts::PI
-                } else {
-                    1.0
-                };
-                let unit = match (*deg, *n) {
+            .map(|(n, rg)| {
+                let (lo, hi, deg) = (rg.min, rg.max, rg.angle);
+                let k = if deg { mavid::DEG_PER_RAD } else { 1.0 };
+                let unit = match (deg, *n) {
                     (true, _) => "deg",
                     (_, "V") => "m/s",
                     (_, "h") => "m",

@@ -4,7 +4,7 @@ use super::args::{load_aircraft, ConditionArgs};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::linear::trim::{self, Condition, Trim, TrimError};
-use serde_json::{json, Value};
+use mavid::linear::{TrimFailure, TrimSummary};
 use std::path::PathBuf;
 
 /// Find the steady flight condition (straight, climbing or turning) on the nonlinear plant.
@@ -20,29 +20,6 @@ pub struct TrimArgs {
     /// Print JSON (keys alpha, theta, de_sym, thr, beta, phi, residual, ...) instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The trim as JSON (SI, radians).
-pub fn trim_json(t: &Trim) -> Value {
-    let w = t.rates();
-    json!({
-        "alpha": t.alpha,
-        "theta": t.theta,
-        "de_sym": t.de_sym,
-        "thr": t.thr,
-        "beta": t.beta,
-        "phi": t.phi,
-        "psi": t.psi,
-        "de_asy": t.de_asy,
-        "dr": t.dr,
-        "turn_rate": t.turn_rate,
-        "p": w.x, "q": w.y, "r": w.z,
-        "speed": t.condition.speed,
-        "altitude": t.condition.altitude,
-        "gamma": t.condition.gamma,
-        "residual": t.residual,
-        "iterations": t.iterations,
-    })
 }
 
 /// The trim as a table; values below 1e-12 (solver round-off of quantities that are zero by
@@ -95,11 +72,7 @@ pub fn report_failure(e: &TrimError, json: bool) -> Status {
         TrimError::BadCondition(m) => unusable(m),
         TrimError::Failed { reasons, closest } => {
             if json {
-                print_json(&json!({
-                    "converged": false,
-                    "reasons": reasons,
-                    "closest": trim_json(closest),
-                }));
+                print_json(&TrimFailure::new(reasons, closest));
             } else {
                 eprintln!("mavid: no trim:");
                 for r in reasons {
@@ -123,9 +96,7 @@ pub fn run(a: &TrimArgs) -> Status {
     match trim::trim(&aircraft, &plant, &cond) {
         Ok(t) => {
             if a.json {
-                let mut v = trim_json(&t);
-                v["converged"] = json!(true);
-                print_json(&v);
+                print_json(&TrimSummary::from(&t));
             } else {
                 println!(
                     "{}: trimmed in {} iterations",

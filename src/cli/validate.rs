@@ -3,11 +3,11 @@
 use super::args::{load_aircraft, InputArg};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::dynamics::simulate::push_num;
-use mavid::environment::atmosphere::Atmosphere;
+use mavid::environment::Atmosphere;
+use mavid::format::push_num;
 use mavid::io::write_atomic;
+use mavid::validate::{summary, Asked};
 use mavid::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
-use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
 /// Validate a model against flight logs: fly it with the logged surfaces and throttle, compare
@@ -103,7 +103,15 @@ pub fn run(a: &ValidateArgs) -> Status {
     }
     let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
     if a.json {
-        print_json(&to_json(&r, a, &sources));
+        print_json(&summary(
+            &r,
+            Asked {
+                aircraft: &a.aircraft,
+                logs: &sources,
+                reinit: vopts.reinit,
+                out: a.out.as_deref(),
+            },
+        ));
     } else {
         print_human(&r, a);
     }
@@ -117,80 +125,6 @@ pub fn run(a: &ValidateArgs) -> Status {
         }
         _ => Status::Success,
     }
-}
-
-/// Non-finite numbers (an R^2 of a constant channel missed) as JSON null.
-fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
-}
-
-fn to_json(r: &ValidateReport, a: &ValidateArgs, sources: &[String]) -> Value {
-    let mut channels = Map::new();
-    for c in &r.channels {
-        channels.insert(
-            c.name.clone(),
-            json!({
-                "units": c.units,
-                "rms": num(c.rms),
-                "theil": num(c.theil),
-                "r2": num(c.r2),
-                "fit_percent": num(c.fit_percent),
-                "theil_raw": num(c.theil_raw),
-                "noise": num(c.noise),
-                "theil_noise": num(c.theil_noise),
-            }),
-        );
-    }
-    let mut coefs = Map::new();
-    for c in &r.coefficients {
-        coefs.insert(
-            c.coef.clone(),
-            json!({"rms": num(c.rms), "r2": num(c.r2), "spread": num(c.spread)}),
-        );
-    }
-    let windows: Vec<Value> = r
-        .windows
-        .iter()
-        .map(|w| {
-            json!({
-                "log": w.log, "start": w.start, "end": w.end, "theil": num(w.theil),
-                "share": num(w.share), "channels": w.channels, "conditions": w.conditions,
-            })
-        })
-        .collect();
-    let conditions: Vec<Value> = r
-        .conditions
-        .iter()
-        .map(|c| {
-            json!({
-                "condition": c.condition, "ratio": num(c.ratio), "text": c.text,
-                "definition": c.definition, "seconds": c.seconds, "channels": c.channels,
-            })
-        })
-        .collect();
-    json!({
-        "aircraft": a.aircraft.display().to_string(),
-        "logs": sources,
-        "reinit": if a.reinit > 0.0 { json!(a.reinit) } else { Value::Null },
-        "input": {"between": r.input.between.name(), "actuators": r.input.actuators},
-        "overall": {
-            "theil": num(r.overall_theil),
-            "noise_floor": num(r.overall_noise_floor),
-            "diverged": r.diverged,
-            "samples": r.t.len(),
-            "restarts": r.reinit_times.len(),
-        },
-        "channels": channels,
-        "coefficients": coefs,
-        "windows": windows,
-        "conditions": conditions,
-        "wind": r.wind.iter().map(|(rms, used)| json!({"fluctuation_rms": num(*rms), "used": used})).collect::<Vec<_>>(),
-        "out": a.out.as_ref().map(|p| p.display().to_string()),
-    })
 }
 
 fn print_human(r: &ValidateReport, a: &ValidateArgs) {

@@ -5,6 +5,8 @@
 use crate::dynamics::{ActuatorModel, Surfaces};
 use crate::model::Actuators as Spec;
 
+/// The actuator part of the closed loop: turns the controller's servo commands into the
+/// surface positions the plant sees, one plant step at a time.
 pub trait Actuators {
     /// Advances the surfaces over a plant step `dt` under the servo command `cmd` issued at `t`.
     fn step(&mut self, t: f64, cmd: Surfaces, dt: f64) -> Surfaces;
@@ -26,6 +28,8 @@ pub fn avcaaf_spec(delay: Option<f64>) -> Spec {
 pub struct Servos(pub ActuatorModel);
 
 impl Servos {
+    /// Servos with the limits of `spec`, the surfaces at the (limited) `initial` command at
+    /// time `t0` (s).
     pub fn new(spec: Spec, t0: f64, initial: Surfaces) -> Servos {
         Servos(ActuatorModel::new(spec, t0, initial))
     }

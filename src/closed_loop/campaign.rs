@@ -1,13 +1,14 @@
 //! What a flight or a Monte Carlo campaign of flights leaves: the track CSV, the dispersed
 //! cases of a campaign, and quantiles of the figures pooled over its runs.
 
-use super::mission::{Mission, Turbulence};
+use super::mission::Mission;
 use super::sensors::Noise;
 use super::{FlightOptions, FlightResult};
+use crate::environment::Turbulence;
 use crate::format::g6;
 use crate::model::Aircraft;
 use crate::numerics::rng::Rng;
-use serde_json::json;
+use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
 
@@ -83,12 +84,15 @@ pub fn dispersed(
 pub struct Quantiles(Vec<f64>);
 
 impl Quantiles {
+    /// The quantiles of the finite values of `v` (NaN and infinities dropped).
     pub fn of(mut v: Vec<f64>) -> Quantiles {
         v.retain(|x| x.is_finite());
         v.sort_by(f64::total_cmp);
         Quantiles(v)
     }
 
+    /// The `p` quantile (p in 0..1: 0 the minimum, 1 the maximum), the value at rank
+    /// round((n - 1) p); NaN when there are no values.
     pub fn q(&self, p: f64) -> f64 {
         let v = &self.0;
         if v.is_empty() {
@@ -98,56 +102,184 @@ impl Quantiles {
         }
     }
 
+    /// Number of finite values.
     pub fn len(&self) -> usize {
         self.0.len()
     }
 
+    /// Whether there is no finite value.
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
 
-    /// `{n, min, median, p50, p90, p95, p99, max}` (p50 is the median, kept for old readers).
-    pub fn json(&self) -> serde_json::Value {
-        json!({
-            "n": self.len(),
-            "min": self.q(0.0),
-            "median": self.q(0.5),
-            "p50": self.q(0.5),
-            "p90": self.q(0.9),
-            "p95": self.q(0.95),
-            "p99": self.q(0.99),
-            "max": self.q(1.0),
-        })
+    /// The quantiles' summary.
+    pub fn summary(&self) -> QuantileSummary {
+        QuantileSummary {
+            n: self.len(),
+            min: self.q(0.0),
+            median: self.q(0.5),
+            p50: self.q(0.5),
+            p90: self.q(0.9),
+            p95: self.q(0.95),
+            p99: self.q(0.99),
+            max: self.q(1.0),
+        }
     }
 
+    /// One line for people: median, 95th percentile, maximum and count.
+    pub fn human(&self) -> String {
+        self.summary().human()
+    }
+}
+
+/// Quantiles of a sample, in the sample's units (NaN, which JSON shows as null, when empty).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct QuantileSummary {
+    /// Sample size.
+    pub n: usize,
+    /// Smallest value.
+    pub min: f64,
+    /// Median.
+    pub median: f64,
+    /// The median again (for readers of the older key).
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl QuantileSummary {
+    /// "median M p95 P max X (n = N)".
     pub fn human(&self) -> String {
         format!(
             "median {} p95 {} max {} (n = {})",
-            g6(self.q(0.5)),
-            g6(self.q(0.95)),
-            g6(self.q(1.0)),
-            self.len()
+            g6(self.median),
+            g6(self.p95),
+            g6(self.max),
+            self.n
         )
     }
 }
 
 /// The figures of one flight that `mavid fly --json` and the pipeline's `fly.json` both report:
-/// waypoints, laps, altitude error, crash, success, flight time, and the quantiles of the miss
-/// distances and of the legs' largest cross-track errors.
-pub fn flight_figures(r: &FlightResult) -> serde_json::Map<String, serde_json::Value> {
-    let v = json!({
-        "waypoints_reached": r.waypoints_reached,
-        "laps_completed": r.laps_completed,
-        "max_altitude_error": r.max_altitude_error,
-        "crashed": r.crashed,
-        "success": r.success,
-        "flight_time": r.flight_time,
-        "miss_distance": Quantiles::of(r.miss_distances.clone()).json(),
-        "cross_track": Quantiles::of(r.cross_track_max.clone()).json(),
-        "cross_track_rms": r.cross_track_rms,
-    });
-    match v {
-        serde_json::Value::Object(m) => m,
-        _ => unreachable!("json! of an object literal"),
+/// waypoints, laps, altitude error (m), crash, success, flight time (s), and the quantiles of
+/// the miss distances and of the legs' largest cross-track errors (m).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct FlightFigures {
+    /// Waypoints reached.
+    pub waypoints_reached: usize,
+    /// Laps completed.
+    pub laps_completed: u32,
+    /// Largest altitude error (m).
+    pub max_altitude_error: f64,
+    /// The flight ended in the ground.
+    pub crashed: bool,
+    /// Every lap flown without a crash.
+    pub success: bool,
+    /// Flight time (s).
+    pub flight_time: f64,
+    /// Closest approach to each waypoint per pass (m).
+    pub miss_distance: QuantileSummary,
+    /// Largest cross-track error of each leg (m).
+    pub cross_track: QuantileSummary,
+    /// RMS cross-track error (m).
+    pub cross_track_rms: f64,
+}
+
+/// The figures of `r`.
+pub fn flight_figures(r: &FlightResult) -> FlightFigures {
+    FlightFigures {
+        waypoints_reached: r.waypoints_reached,
+        laps_completed: r.laps_completed,
+        max_altitude_error: r.max_altitude_error,
+        crashed: r.crashed,
+        success: r.success,
+        flight_time: r.flight_time,
+        miss_distance: Quantiles::of(r.miss_distances.clone()).summary(),
+        cross_track: Quantiles::of(r.cross_track_max.clone()).summary(),
+        cross_track_rms: r.cross_track_rms,
+    }
+}
+
+/// What `mavid fly --json` prints for one flight: its figures and the raw distances (m).
+#[derive(Debug, Clone, Serialize)]
+pub struct FlySummary<'a> {
+    /// The flight's figures.
+    #[serde(flatten)]
+    pub figures: FlightFigures,
+    /// Closest approach to each waypoint per pass (m).
+    pub miss_distances: &'a [f64],
+    /// Distance at which each waypoint was captured (m).
+    pub capture_distances: &'a [f64],
+    /// Largest cross-track error of each leg (m).
+    pub cross_track_max: &'a [f64],
+}
+
+/// The summary of `r`.
+pub fn fly_summary(r: &FlightResult) -> FlySummary<'_> {
+    FlySummary {
+        figures: flight_figures(r),
+        miss_distances: &r.miss_distances,
+        capture_distances: &r.capture_distances,
+        cross_track_max: &r.cross_track_max,
+    }
+}
+
+/// One mission's entry in the pipeline's `fly.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MissionFlight {
+    /// The flight's figures.
+    #[serde(flatten)]
+    pub figures: FlightFigures,
+    /// The mission file.
+    pub mission: String,
+    /// The aircraft flown.
+    pub aircraft: String,
+}
+
+/// What `mavid fly --monte-carlo N --json` prints: success counts and the distances (m) pooled
+/// over the runs that trimmed.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CampaignSummary {
+    /// Runs asked.
+    pub runs: usize,
+    /// Runs flown to the end without a crash.
+    pub successes: usize,
+    /// successes / runs.
+    pub success_rate: f64,
+    /// Runs whose dispersed aircraft did not trim.
+    pub untrimmable: usize,
+    /// Runs that crashed.
+    pub crashes: usize,
+    /// Closest approach to each waypoint per pass (m).
+    pub miss_distance: QuantileSummary,
+    /// Distance at which each waypoint was captured (m).
+    pub capture_distance: QuantileSummary,
+    /// Largest cross-track error of each leg (m).
+    pub cross_track: QuantileSummary,
+}
+
+/// The summary of a campaign's runs (an error for a run that could not fly).
+pub fn campaign_summary(results: &[Result<FlightResult, String>]) -> CampaignSummary {
+    let n = results.len();
+    let ok: Vec<&FlightResult> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
+    let successes = ok.iter().filter(|r| r.success).count();
+    let pool = |f: fn(&FlightResult) -> &Vec<f64>| {
+        Quantiles::of(ok.iter().flat_map(|r| f(r).iter().cloned()).collect()).summary()
+    };
+    CampaignSummary {
+        runs: n,
+        successes,
+        success_rate: successes as f64 / n.max(1) as f64,
+        untrimmable: n - ok.len(),
+        crashes: ok.iter().filter(|r| r.crashed).count(),
+        miss_distance: pool(|r| &r.miss_distances),
+        capture_distance: pool(|r| &r.capture_distances),
+        cross_track: pool(|r| &r.cross_track_max),
     }
 }

@@ -31,16 +31,20 @@ pub const ASYMMETRIC_MIX: f64 = 0.75;
 pub struct Gains {
     /// Roll PI: anti-symmetric elevator command (rad) per rad of roll error, per rad s.
     pub k_phi: f64,
+    /// Roll PI integral gain: anti-symmetric elevator command (rad) per rad s of integrated
+    /// roll error.
     pub ki_phi: f64,
     /// Filter Delta on the measured roll (s).
     pub roll_filter_tau: f64,
     /// Heading loop: roll command (rad) per rad of heading error.
     pub k_psi: f64,
+    /// Limit of the roll command, each side (rad).
     pub max_roll: f64,
     /// Symmetric elevator (rad) per unit of pitch-percentage error (command - measured).
     pub k_sigma: f64,
     /// Pitch-percentage command per metre of altitude error (below target positive), per m s.
     pub k_h: f64,
+    /// Altitude PI integral gain: pitch-percentage command per m s of integrated altitude error.
     pub ki_h: f64,
     /// Altitude error beyond which the switch selects the fixed climb/descent command (m).
     pub altitude_band: f64,
@@ -48,7 +52,9 @@ pub struct Gains {
     pub climb_pitch_percentage: f64,
     /// Symmetric elevator per rad of |roll| (roll-to-elevator coupling).
     pub k_phi_de: f64,
+    /// Lowest pitch-percentage command the limiter lets through (0..1).
     pub pitch_percentage_min: f64,
+    /// Highest pitch-percentage command the limiter lets through (0..1, above the minimum).
     pub pitch_percentage_max: f64,
     /// Throttle per metre of altitude error (below target positive), about the trim throttle.
     /// Not in the thesis (its autopilot moves only the elevators; 0 is that autopilot): at the
@@ -60,6 +66,10 @@ pub struct Gains {
 }
 
 impl Gains {
+    /// Reads a gains file (`format = "mavid-gains"`, a `[gains]` table, an optional
+    /// `[design]` record that is ignored). Errors on another format, unknown or missing keys,
+    /// non-finite gains, a non-positive `roll_filter_tau`, `max_roll` or `altitude_band`, or
+    /// pitch-percentage limits outside 0 <= min < max <= 1.
     pub fn from_toml(text: &str) -> Result<Gains, String> {
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
@@ -113,9 +123,14 @@ impl Gains {
 /// The reference the autopilot flies about: the trim it was started in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reference {
+    /// Symmetric elevator at trim (rad).
     pub de_sym: f64,
+    /// Anti-symmetric elevator command at trim, before the RC mixing (rad; the trim's de_asy
+    /// divided by [`ASYMMETRIC_MIX`]).
     pub de_asy: f64,
+    /// Rudder at trim (rad), held throughout.
     pub dr: f64,
+    /// Throttle at trim (0..1).
     pub thr: f64,
     /// Pitch percentage at trim.
     pub pitch_percentage: f64,
@@ -124,11 +139,15 @@ pub struct Reference {
 /// Where the controller is asked to go.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
+    /// North position of the waypoint (m).
     pub north: f64,
+    /// East position of the waypoint (m).
     pub east: f64,
+    /// Altitude to hold (m, positive up).
     pub altitude: f64,
 }
 
+/// The controller part of the closed loop: servo commands from sensor measurements.
 pub trait Controller {
     /// Servo commands from the measurements and the target (called at the controller rate,
     /// `dt` apart).
@@ -138,7 +157,9 @@ pub trait Controller {
 /// The AVCAAF autopilot's state.
 #[derive(Debug, Clone)]
 pub struct Autopilot {
+    /// The loop gains.
     pub gains: Gains,
+    /// The trim the commands are offsets from.
     pub reference: Reference,
     roll_f: Option<f64>,
     i_phi: f64,
@@ -146,6 +167,8 @@ pub struct Autopilot {
 }
 
 impl Autopilot {
+    /// The autopilot with `gains` about `reference`, integrators at zero and the roll filter
+    /// starting at the first measurement.
     pub fn new(gains: Gains, reference: Reference) -> Autopilot {
         Autopilot {
             gains,

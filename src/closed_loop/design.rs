@@ -28,26 +28,37 @@ use crate::dynamics::Plant;
 use crate::linear::jacobian::{iy, linearize, Linear};
 use crate::linear::trim::{trim, Condition, Trim, Turn};
 use crate::model::Aircraft;
+use crate::numerics::diff::central_derivative;
 use nalgebra::SMatrix;
 
 const NS: usize = 13;
 type M = SMatrix<f64, NS, NS>;
 /// Plant states kept (u v w p q r phi theta psi h).
 const KEEP: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 11];
+/// Slowest decay rate -Re(lambda) every closed-loop mode must have (1/s).
 pub const DECAY_MIN: f64 = 0.5;
+/// Smallest damping ratio every closed-loop mode must have.
 pub const ZETA_MIN: f64 = 0.5;
+/// Largest closed-loop eigenvalue magnitude (rad/s): a third of the 50 Hz update's Nyquist
+/// frequency.
 pub const OMEGA_MAX: f64 = 50.0;
 
 /// Fixed choices of the design (not optimised).
 #[derive(Debug, Clone, Copy)]
 pub struct Choices {
+    /// Camera vertical half-angle (rad) of the pitch-percentage model.
     pub half_angle: f64,
+    /// Time constant of the roll filter Delta (s), copied into the gains.
     pub roll_filter_tau: f64,
+    /// Roll-command limit (rad); also the bank of the trim that gives k_phi_de.
     pub max_roll: f64,
+    /// Altitude error (m) within which the altitude PI acts.
     pub altitude_band: f64,
     /// Pitch change (rad) the switch commands to climb or descend outside the band.
     pub climb_pitch: f64,
+    /// Lower limit of the pitch-percentage command (0..1), copied into the gains.
     pub pitch_percentage_min: f64,
+    /// Upper limit of the pitch-percentage command (0..1), copied into the gains.
     pub pitch_percentage_max: f64,
     /// Share of the throttle headroom (1 - trim throttle) the throttle reaches at the edge of
     /// the altitude band: k_thr_h = share (1 - thr0) / altitude_band. 0 is the thesis'
@@ -73,12 +84,16 @@ impl Default for Choices {
 /// The design's result.
 #[derive(Debug, Clone)]
 pub struct Design {
+    /// The designed gains with the fixed choices filled in.
     pub gains: Gains,
+    /// The level trim the design linearized about.
     pub trim: Trim,
     /// Closed-loop eigenvalues (re, im) of the linear model with the gains.
     pub eigenvalues: Vec<(f64, f64)>,
     /// Open-loop eigenvalues of the same 10 plant states.
     pub open_loop: Vec<(f64, f64)>,
+    /// Final value of the cost J (0 when every eigenvalue requirement is met, apart from the
+    /// small regularisation term).
     pub cost: f64,
     /// d sigma / d theta at trim.
     pub sigma_slope: f64,
@@ -209,6 +224,9 @@ pub fn nelder_mead<const N: usize>(
     pts[0]
 }
 
+/// Pitch step of the horizon sensor's slope at trim (rad).
+const PITCH_SLOPE_STEP: f64 = 1e-5;
+
 /// Designs the gains at level flight at `speed`, `altitude`.
 pub fn design(
     aircraft: &Aircraft,
@@ -220,10 +238,11 @@ pub fn design(
     let cond = Condition::level(speed, altitude);
     let tr = trim(aircraft, plant, &cond).map_err(|e| format!("trim: {e}"))?;
     let lin = linearize(plant, &tr);
-    let hstep = 1e-5;
-    let slope = (pitch_percentage(tr.theta + hstep, 0.0, ch.half_angle)
-        - pitch_percentage(tr.theta - hstep, 0.0, ch.half_angle))
-        / (2.0 * hstep);
+    let slope = central_derivative(
+        |theta| pitch_percentage(theta, 0.0, ch.half_angle),
+        tr.theta,
+        PITCH_SLOPE_STEP,
+    );
     // Signs from the control derivatives: roll acceleration per de_asy, pitch per de_sym.
     let sp = lin.b[(iy::P, 1)].signum();
     let sq = -lin.b[(iy::Q, 0)].signum();

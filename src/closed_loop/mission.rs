@@ -2,55 +2,80 @@
 
 use serde::Deserialize;
 
+/// `[start]`: where and how the flight begins, trimmed in level flight.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Start {
+    /// North position (m).
     pub north: f64,
+    /// East position (m).
     pub east: f64,
+    /// Altitude (m, positive up), above 0.
     pub altitude: f64,
+    /// True airspeed of the start trim (m/s), above 0.
     pub speed: f64,
+    /// Heading (degrees from north, positive toward east), degrees as the file gives it.
     pub heading_deg: f64,
 }
 
+/// One `[[waypoint]]`: a circle to fly through, at an altitude to hold on the way.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Waypoint {
+    /// North position of the centre (m).
     pub north: f64,
+    /// East position of the centre (m).
     pub east: f64,
+    /// Altitude the autopilot holds on the leg to this waypoint (m, positive up).
     pub altitude: f64,
     /// Capture radius (m, horizontal).
     pub radius: f64,
 }
 
-pub use crate::environment::turbulence::Turbulence;
+use crate::environment::turbulence::Turbulence;
 
+/// `[wind]`: the steady wind (velocity of the air mass in NED, m/s; each absent component 0)
+/// and the Dryden turbulence over it.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct Wind {
+    /// Air velocity toward north (m/s).
     #[serde(default)]
     pub north: f64,
+    /// Air velocity toward east (m/s).
     #[serde(default)]
     pub east: f64,
+    /// Air velocity downward (m/s).
     #[serde(default)]
     pub down: f64,
+    /// Turbulence level ("none", "light", "moderate"); none when absent.
     #[serde(default)]
     pub turbulence: Turbulence,
 }
 
+/// A mission file: fly `laps` times through the waypoints in order, from the start.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Mission {
+    /// Number of times the waypoint list is flown, at least 1.
     pub laps: u32,
+    /// `[start]`: position, altitude, speed and heading of the start trim.
     pub start: Start,
+    /// `[[waypoint]]` entries in flight order, at least one.
     #[serde(rename = "waypoint")]
     pub waypoints: Vec<Waypoint>,
+    /// `[wind]`: steady wind and turbulence; still air when absent.
     #[serde(default)]
     pub wind: Wind,
+    /// Seed of the sensor noise and turbulence; the flight uses 1 when absent.
     #[serde(default)]
     pub seed: Option<u64>,
 }
 
 impl Mission {
+    /// Reads and checks a mission's TOML text: at least one lap and one waypoint, finite start
+    /// and wind, positive start speed and altitude, positive waypoint altitudes and radii.
+    /// Errors with the TOML or the check's message.
     pub fn parse(text: &str) -> Result<Mission, String> {
         let m: Mission = toml::from_str(text).map_err(|e| e.to_string())?;
         if m.laps == 0 {

@@ -3,12 +3,20 @@
 //! `plant_dt` (1 ms); the sensors and the controller run at `controller_dt` (50 Hz) and the
 //! servo commands are held between updates (sample and hold).
 
-pub mod actuators;
-pub mod campaign;
-pub mod controller;
-pub mod design;
-pub mod mission;
-pub mod sensors;
+pub(crate) mod actuators;
+pub(crate) mod campaign;
+pub(crate) mod controller;
+pub(crate) mod design;
+pub(crate) mod mission;
+pub(crate) mod sensors;
+
+pub use campaign::{
+    campaign_summary, dispersed, flight_figures, fly_summary, write_track, CampaignSummary,
+    FlightFigures, FlySummary, Quantiles,
+};
+pub use controller::Gains;
+pub use design::{design, gains_toml, Choices};
+pub use mission::{Mission, Start, Waypoint, Wind};
 
 use crate::dynamics::state::{euler_from_quat, State, StateVec};
 use crate::dynamics::{rk4_step, Air, Plant, Surfaces};
@@ -16,8 +24,7 @@ use crate::environment::turbulence::Dryden;
 use crate::linear::trim::{trim, Condition, Trim};
 use crate::model::Aircraft;
 use actuators::{Actuators, Servos};
-use controller::{Autopilot, Controller, Gains, Reference, Target};
-use mission::Mission;
+use controller::{Autopilot, Controller, Reference, Target};
 use nalgebra::Vector3;
 use sensors::{AvcaafSensors, Noise, Sensors};
 use serde::Serialize;
@@ -25,11 +32,15 @@ use serde::Serialize;
 /// Options of a flight beyond the mission.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightOptions {
+    /// Plant (RK4) step (s), rounded so a whole number of steps fills a controller update.
     pub plant_dt: f64,
+    /// Sensor and controller update interval (s); servo commands are held between updates.
     pub controller_dt: f64,
     /// Camera vertical half-angle (rad).
     pub half_angle: f64,
+    /// Sensor noise standard deviations (none by default).
     pub noise: Noise,
+    /// Pure delay of the servo commands (s); none when absent.
     pub actuator_delay: Option<f64>,
     /// Record a track sample every this many controller updates (0: none).
     pub record_every: usize,
@@ -51,28 +62,45 @@ impl Default for FlightOptions {
 /// One row of the track.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TrackRow {
+    /// Time (s) at the end of the controller update.
     pub t: f64,
+    /// North position (m).
     pub n: f64,
+    /// East position (m).
     pub e: f64,
+    /// Altitude -d (m).
     pub h: f64,
+    /// True airspeed at the start of the update (m/s).
     pub v: f64,
+    /// Roll angle (rad).
     pub phi: f64,
+    /// Pitch angle (rad).
     pub theta: f64,
+    /// Heading (rad, 0..2 pi).
     pub psi: f64,
+    /// Camera pitch percentage the controller received (0..1).
     pub pitch_percentage: f64,
+    /// Altimeter reading the controller received (m, whole counts).
     pub altimeter: f64,
+    /// Left elevator position after the servos (rad).
     pub de_l: f64,
+    /// Right elevator position after the servos (rad).
     pub de_r: f64,
+    /// Index of the waypoint flown to (0-based in the mission's list).
     pub waypoint: usize,
 }
 
 /// The outcome of a flight.
 #[derive(Debug, Clone, Serialize)]
 pub struct FlightResult {
+    /// Waypoint captures (entering the capture radius), over all laps.
     pub waypoints_reached: usize,
+    /// Whole laps flown.
     pub laps_completed: u32,
     /// Largest |h - target waypoint altitude| over the flight (m).
     pub max_altitude_error: f64,
+    /// The flight ended early: state not finite, altitude at or below 0, |phi| > 1.6 rad or
+    /// |theta| > 1.2 rad.
     pub crashed: bool,
     /// All laps flown without a crash.
     pub success: bool,
@@ -82,7 +110,7 @@ pub struct FlightResult {
     /// closest approach before the flight ended.
     pub miss_distances: Vec<f64>,
     /// Horizontal distance from the centre at the moment of each capture (m): at most the
-    /// radius by construction (the previous meaning of the miss distance).
+    /// radius by construction.
     pub capture_distances: Vec<f64>,
     /// Largest cross-track error of each leg (m): the distance from the line from the previous
     /// waypoint (the start for the first leg) to the target, from leaving the previous
@@ -90,7 +118,10 @@ pub struct FlightResult {
     pub cross_track_max: Vec<f64>,
     /// RMS cross-track error over those parts of the legs (m).
     pub cross_track_rms: f64,
+    /// Simulated time (s): until the last pass ends, a crash, or the limit of 60 s plus twice
+    /// the mission length over the start speed.
     pub flight_time: f64,
+    /// Samples every [`FlightOptions::record_every`] controller updates (not serialised).
     #[serde(skip)]
     pub track: Vec<TrackRow>,
 }

@@ -86,6 +86,7 @@ pub struct Noise {
 /// What the controller receives at each of its updates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurements {
+    /// Time of the update (s).
     pub t: f64,
     /// Camera pitch percentage (0..1).
     pub pitch_percentage: f64,
@@ -93,13 +94,15 @@ pub struct Measurements {
     pub roll: f64,
     /// Position estimate north, east (m from home), updated at the controller rate.
     pub north: f64,
+    /// Position estimate east (m from home): the last fix, dead-reckoned since.
     pub east: f64,
     /// Heading estimate (rad, 0..2 pi).
     pub heading: f64,
     /// Altimeter reading (m, integer counts).
     pub altitude: f64,
-    /// Latest GPS fix, degrees.
+    /// Latitude of the latest GPS fix (deg).
     pub lat: f64,
+    /// Longitude of the latest GPS fix (deg).
     pub lon: f64,
 }
 
@@ -114,11 +117,13 @@ pub trait Sensors {
 pub struct AvcaafSensors {
     /// Camera vertical half-angle (rad).
     pub half_angle: f64,
-    /// Home point (deg).
+    /// Latitude of the home point, the NED origin (deg).
     pub home_lat: f64,
+    /// Longitude of the home point (deg).
     pub home_lon: f64,
     /// GPS period (s).
     pub gps_period: f64,
+    /// Standard deviations of the noise on each sensor.
     pub noise: Noise,
     rng: Rng,
     /// Initial altimeter reading (counts) and the start's z.

@@ -11,7 +11,9 @@ use crate::model::{Coef, Monomial};
 pub enum Sign {
     /// No sign fixed by textbook physics.
     Any,
+    /// The value must be negative (damping derivatives, Cm_alpha_dot).
     Negative,
+    /// The value must be positive (Cl_r, CY_r, CL_q, CL_alpha_dot).
     Positive,
     /// The same sign as the model's value of another term of the same coefficient (propwash
     /// strengthens a control surface, it does not reverse it). No constraint if the model
@@ -22,9 +24,13 @@ pub enum Sign {
 /// One candidate effect: a term added to one coefficient.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EffectSpec {
+    /// Physical name ("pitch damping", "yawing-moment bias (asymmetry)", ...).
     pub name: &'static str,
+    /// The coefficient the term is added to.
     pub coef: Coef,
+    /// The term, as the aircraft file writes it.
     pub term: &'static str,
+    /// The sign physics expects for its value.
     pub sign: Sign,
     /// Why the sign is what it is (shown when a candidate is rejected on physics).
     pub why: &'static str,
@@ -199,6 +205,7 @@ pub const EFFECTS: &[EffectSpec] = &[
 ];
 
 impl EffectSpec {
+    /// The term as a [`Monomial`] (the library's terms are valid, so this does not fail).
     pub fn monomial(&self) -> Monomial {
         Monomial::parse(self.term).expect("library terms are valid")
     }

@@ -29,10 +29,10 @@
 //!    the residual is what the candidate library cannot explain, i.e. noise and whatever no
 //!    candidate describes.
 
-pub mod library;
+pub(crate) mod library;
 mod summary;
 
-pub use summary::{summary, summary_json, DiscoverSummary};
+pub use summary::{summary, DiscoverSummary};
 
 use crate::environment::atmosphere::Atmosphere;
 use crate::ident::compat;
@@ -89,9 +89,12 @@ impl Default for SensorThresholds {
     }
 }
 
+/// Settings of the search; the defaults are what `mavid discover` uses.
 #[derive(Debug, Clone)]
 pub struct DiscoverOptions {
+    /// How the measured states are differentiated and smoothed for equation error.
     pub smoother: Smoother,
+    /// Atmosphere for the air density where the log has no `rho`.
     pub atmosphere: Atmosphere,
     /// How logged surfaces become positions; None: chosen by the data, as identify does.
     pub input: Option<InputModel>,
@@ -99,6 +102,7 @@ pub struct DiscoverOptions {
     pub f_enter: f64,
     /// Length (s) of the blocks one in four of which is held out of the fit.
     pub block: f64,
+    /// One block in this many is held out of the fit (4: three fitted, one held out).
     pub holdout_every: usize,
     /// Smallest change of its coefficient an effect must make, as a fraction of the
     /// coefficient's RMS variation in the flight.
@@ -110,14 +114,19 @@ pub struct DiscoverOptions {
     pub gap_t: f64,
     /// Search the control path (delay) and the sensors.
     pub control_path: bool,
+    /// Search the sensors (data compatibility) and correct the logs for the errors found.
     pub sensors: bool,
+    /// Smallest sensor errors that count.
     pub sensor_thresholds: SensorThresholds,
     /// Longest delay scanned (s).
     pub max_delay: f64,
     /// Refine the values by output error.
     pub refine: bool,
+    /// Output-error settings of that refinement.
     pub oe: OeConfig,
+    /// Most passes of steps 3-5 (search, values, confirmation) on the augmented model.
     pub max_passes: usize,
+    /// Settings of the validations that measure the gap (re-initialisation, channels).
     pub validate: crate::validate::ValidateOptions,
 }
 
@@ -148,7 +157,9 @@ impl Default for DiscoverOptions {
 /// A time window where an effect acts most.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct WindowShare {
+    /// Start of the window (s, log time).
     pub start: f64,
+    /// End of the window (s).
     pub end: f64,
     /// Fraction of the effect's contribution (squared) inside the window.
     pub share: f64,
@@ -172,63 +183,95 @@ pub struct Evidence {
     pub gap_reduction: f64,
     /// RMS of the effect's contribution relative to the coefficient's RMS variation.
     pub size: f64,
+    /// The three blocks of `block` seconds where the effect's contribution is largest.
     pub windows: Vec<WindowShare>,
     /// How the value was fixed: "equation error", "output error", "delay scan", ...
     pub method: String,
 }
 
+/// An effect the workflow found and accepted.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Effect {
+    /// Physical name ("pitch damping", "control delay", "q sensor bias", ...).
     pub name: String,
     /// Coefficient and term ("" for a delay, a lag or a sensor error).
     pub coef: String,
+    /// The term as the aircraft file writes it ("" for a delay, a lag or a sensor error).
     pub term: String,
+    /// What kind of finding it is.
     pub kind: Kind,
+    /// Its value: the term's value, the delay or lag (s), or the sensor error (its units).
     pub value: f64,
+    /// 1-sigma uncertainty of the value.
     pub sigma: f64,
-    /// For a correction: the model's value before.
+    /// For a correction: the model's value before (for a delay or lag, the model's own when
+    /// not 0).
     pub previous: Option<f64>,
+    /// Why it was accepted: residual and held-out reductions, F, validation gap, windows.
     pub evidence: Evidence,
 }
 
 /// A candidate that was considered and set aside, with the reason.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Rejected {
+    /// The candidate's name (library effect, correction, or sensor error).
     pub name: String,
+    /// Its coefficient ("" for a sensor error).
     pub coef: String,
+    /// Its term ("" for a sensor error).
     pub term: String,
+    /// Why it was set aside (sign, held-out blocks, size, validation gap, ...).
     pub reason: String,
 }
 
 /// Equation-error residual of one coefficient before and after.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CoefGap {
+    /// Coefficient name ("CL".."Cn").
     pub coef: String,
+    /// RMS of the residual with the starting model.
     pub rms_before: f64,
+    /// RMS of the residual with the augmented model.
     pub rms_after: f64,
     /// RMS variation of the measured coefficient (about its mean), for scale.
     pub signal_rms: f64,
 }
 
+/// What [`discover`] concluded.
 #[derive(Debug, Clone)]
 pub struct DiscoverResult {
+    /// The effects found and accepted, in the order found (sensors, control path, then each
+    /// pass's aerodynamic effects).
     pub effects: Vec<Effect>,
+    /// The candidates set aside, each with its reason.
     pub rejected: Vec<Rejected>,
+    /// Validation gap (overall Theil U) of the starting model on the logs as given.
     pub gap_before: f64,
+    /// Validation gap of the augmented model (on the corrected logs when sensor errors were
+    /// found); `gap_before` when nothing was found.
     pub gap_after: f64,
+    /// Validation of the starting model.
     pub before: crate::validate::ValidateReport,
+    /// Validation of the augmented model.
     pub after: crate::validate::ValidateReport,
     /// The augmented model (a new revision), or None when nothing was found.
     pub aircraft: Option<Aircraft>,
+    /// Equation-error residual of each coefficient before and after.
     pub coefficients: Vec<CoefGap>,
+    /// The input reconstruction used: through the actuator model once a delay or lag was
+    /// accepted.
     pub input: InputModel,
+    /// Search passes run.
     pub passes: usize,
 }
 
+/// Why [`discover`] could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum DiscoverError {
+    /// No log, or the logs could not be prepared for equation error.
     #[error("{0}")]
     Data(String),
+    /// A validation run (flying a model along the logs) failed.
     #[error("validation: {0}")]
     Validate(String),
 }

@@ -10,38 +10,56 @@ use std::path::Path;
 /// One coefficient's equation-error residual before and after (and its signal's RMS).
 #[derive(Debug, Clone, Serialize)]
 pub struct CoefRms {
+    /// RMS of the residual with the starting model.
     pub rms_before: f64,
+    /// RMS of the residual with the augmented model.
     pub rms_after: f64,
+    /// RMS variation of the measured coefficient about its mean, for scale.
     pub signal_rms: f64,
 }
 
 /// One channel's validation figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct ChannelFit {
+    /// RMS of model minus log, in the channel's units (as the validation reports them).
     pub rms: f64,
+    /// Theil inequality coefficient U against the smoothed log, about its mean (0 = perfect).
     pub theil: f64,
+    /// Coefficient of determination R^2 of the model against the log.
     pub r2: f64,
 }
 
 /// The input reconstruction the search used.
 #[derive(Debug, Clone, Serialize)]
 pub struct InputUsed {
+    /// Reconstruction between samples: "linear", "hold" or "next".
     pub between: &'static str,
+    /// Whether the surfaces went through the model's actuator block.
     pub actuators: bool,
 }
 
 /// The summary of a discover run (keys as `mavid discover --json` documents them).
 #[derive(Debug, Clone, Serialize)]
 pub struct DiscoverSummary<'a> {
+    /// The effects found and accepted.
     pub effects: &'a [Effect],
+    /// The candidates set aside, with their reasons.
     pub rejected: &'a [Rejected],
+    /// Validation gap (overall Theil U) of the starting model.
     pub gap_before: f64,
+    /// Validation gap of the augmented model.
     pub gap_after: f64,
+    /// True when no new revision was made (nothing found, or only sensor errors).
     pub nothing_missing: bool,
+    /// Each coefficient's equation-error residual, by coefficient name.
     pub coefficients: BTreeMap<&'a str, CoefRms>,
+    /// Each channel's validation figures with the starting model, by channel name.
     pub channels_before: BTreeMap<&'a str, ChannelFit>,
+    /// Each channel's validation figures with the augmented model.
     pub channels_after: BTreeMap<&'a str, ChannelFit>,
+    /// The input reconstruction the search used.
     pub input: InputUsed,
+    /// Search passes run.
     pub passes: usize,
     /// The new revision's number, when something was found.
     pub revision: Option<i64>,
@@ -101,9 +119,4 @@ pub fn summary<'a>(r: &'a DiscoverResult, out: Option<&Path>) -> DiscoverSummary
             .and(out)
             .map(|p| p.display().to_string()),
     }
-}
-
-/// The summary as a JSON value (for callers that store it).
-pub fn summary_json(r: &DiscoverResult, out: Option<&Path>) -> serde_json::Value {
-    serde_json::to_value(summary(r, out)).unwrap_or(serde_json::Value::Null)
 }

@@ -1,4 +1,4 @@
-//! Actuator model from [actuators]: commands are turned into the positions the aerodynamics see
+//! Actuator model from `[actuators]`: commands are turned into the positions the aerodynamics see
 //! through, in this order,
 //!
 //! 1. the pure `delay` of the commands (a delay line, linear interpolation between entries);
@@ -19,6 +19,7 @@ use std::collections::VecDeque;
 /// Actuator state: current surface positions, the lag state and the delay line of past commands.
 #[derive(Debug, Clone)]
 pub struct ActuatorModel {
+    /// The aircraft file's `[actuators]` block: limits (rad), rate limit (rad/s), delay and lag (s).
     pub spec: Actuators,
     pos: Surfaces,
     /// Output of the lag (before the rate limit).

@@ -11,17 +11,7 @@ use crate::G0;
 use nalgebra::{Matrix3, Vector3};
 
 pub use crate::controls::Surfaces;
-
-/// The air the aircraft flies through at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Air {
-    /// Wind velocity in the earth frame (m/s, NED).
-    pub wind_ned: Vector3<f64>,
-    /// Time derivative of the wind seen by the aircraft (m/s^2, NED); zero for a steady wind.
-    pub wind_ned_dot: Vector3<f64>,
-    /// Rotational gust (rad/s, body): the aerodynamic rates are the body rates minus these.
-    pub gust_rates: Vector3<f64>,
-}
+pub use crate::environment::Air;
 
 /// Most factors a compiled term may have (products of more regressors are evaluated by
 /// splitting powers: alpha^2*beta counts as one factor alpha^2 and one beta).
@@ -62,6 +52,8 @@ fn slot(r: usize, k: usize) -> u8 {
 }
 
 impl AeroModel {
+    /// Compiles the `[[aero]]` terms of `a`: constants summed, single linear terms in a flat
+    /// list, other products over the power table, terms beyond 4 factors or power 4 kept general.
     pub fn new(a: &Aircraft) -> AeroModel {
         let mut terms = Vec::new();
         let mut constants = [0.0; 6];
@@ -140,7 +132,7 @@ impl AeroModel {
         c
     }
 
-    /// One coefficient.
+    /// One coefficient (`coef`) at regressor values `x`; computes all six and keeps one.
     pub fn coefficient(&self, coef: Coef, x: &[f64; Regressor::COUNT]) -> f64 {
         self.coefficients(x)[coef.index()]
     }
@@ -150,19 +142,28 @@ impl AeroModel {
 /// outputs, trim and identification read.
 #[derive(Debug, Clone, Copy)]
 pub struct Eval {
+    /// State derivative, in the [`StateVec`] order.
     pub xdot: StateVec,
     /// Air-relative velocity in body axes (m/s).
     pub v_air: Vector3<f64>,
+    /// True airspeed V = |v_air| (m/s).
     pub airspeed: f64,
+    /// Angle of attack atan2(w, u) of the air-relative velocity (rad); 0 below 1e-6 m/s.
     pub alpha: f64,
+    /// Sideslip asin(v / V) of the air-relative velocity (rad); 0 below 1e-6 m/s.
     pub beta: f64,
+    /// Rate of change of alpha (rad/s), from the air-relative acceleration (wind and its
+    /// rate included).
     pub alpha_dot: f64,
+    /// Air density at the state's altitude -d (kg/m^3).
     pub rho: f64,
+    /// Dynamic pressure rho V^2 / 2 (Pa).
     pub qbar: f64,
     /// Regressor values (alpha, beta, p_hat, ..., thr), indexed by `Regressor::index`.
     pub regressors: [f64; Regressor::COUNT],
     /// CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: [f64; 6],
+    /// Thrust along body x (N), conventions.md: thr (T0 + T1 V + T2 V^2).
     pub thrust: f64,
     /// Aerodynamic plus thrust force in body axes (N).
     pub force: Vector3<f64>,
@@ -175,13 +176,19 @@ pub struct Eval {
 /// The aircraft as the equations of motion need it.
 #[derive(Debug, Clone)]
 pub struct Plant {
+    /// Reference area S, span b and chord c of the aircraft file.
     pub geometry: Geometry,
+    /// Mass and inertias about the CG of the aircraft file.
     pub mass: MassProps,
+    /// Thrust polynomial of the aircraft file.
     pub propulsion: Propulsion,
+    /// The aerodynamic model, compiled.
     pub aero: AeroModel,
+    /// Atmosphere that gives the density at the state's altitude.
     pub atmosphere: Atmosphere,
-    /// Inertia tensor (thesis eqs. 3.22-3.24) and its inverse.
+    /// Inertia tensor about the CG in body axes (kg m^2), thesis eqs. 3.22-3.24.
     pub inertia: Matrix3<f64>,
+    /// Inverse of [`Plant::inertia`].
     pub inertia_inv: Matrix3<f64>,
 }
 
@@ -189,6 +196,8 @@ pub struct Plant {
 const V_MIN: f64 = 1e-6;
 
 impl Plant {
+    /// The plant of aircraft `a` flying in `atmosphere`. Panics when the inertia tensor is
+    /// singular, which a validated aircraft's is not.
     pub fn new(a: &Aircraft, atmosphere: Atmosphere) -> Plant {
         let inertia = a.mass.tensor();
         let inertia_inv = inertia
@@ -205,7 +214,7 @@ impl Plant {
         }
     }
 
-    /// The state derivative (the equations of motion).
+    /// The state derivative (the equations of motion): [`Plant::evaluate`]'s `xdot`.
     #[inline]
     pub fn derivative(&self, x: &StateVec, s: &Surfaces, air: &Air) -> StateVec {
         self.evaluate(x, s, air).xdot
@@ -241,7 +250,8 @@ impl Plant {
         e
     }
 
-    /// Evaluation with a given alpha_dot in the aerodynamic regressors.
+    /// Evaluation with `alpha_dot_in` (rad/s) as the alpha_dot of the aerodynamic regressor
+    /// alpha_dot_hat; the returned `alpha_dot` is the one the resulting forces imply.
     pub fn evaluate_with(&self, x: &StateVec, s: &Surfaces, air: &Air, alpha_dot_in: f64) -> Eval {
         let quat = [x[ix::Q0], x[ix::Q0 + 1], x[ix::Q0 + 2], x[ix::Q0 + 3]];
         let vel = Vector3::new(x[ix::U], x[ix::U + 1], x[ix::U + 2]);

@@ -4,25 +4,38 @@ use super::actuators::ActuatorModel;
 use super::eom::{Air, Plant, Surfaces};
 use super::integrator::rk4_step;
 use super::state::{State, StateVec};
+use crate::controls::ControlSchedule;
 use crate::environment::atmosphere::Atmosphere;
-use crate::ingest::{ControlSchedule, FlightLog};
+use crate::format::push_num;
 use crate::model::Aircraft;
 use nalgebra::Vector3;
 
 /// Initial flight condition (air-relative velocity; angles in rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InitialCondition {
+    /// True airspeed (m/s).
     pub v: f64,
+    /// Angle of attack of the air-relative velocity (rad).
     pub alpha: f64,
+    /// Sideslip of the air-relative velocity (rad).
     pub beta: f64,
+    /// Roll angle (rad), 3-2-1 Euler angles.
     pub phi: f64,
+    /// Pitch angle (rad).
     pub theta: f64,
+    /// Heading (rad, from north, positive toward east).
     pub psi: f64,
+    /// Body roll rate (rad/s).
     pub p: f64,
+    /// Body pitch rate (rad/s).
     pub q: f64,
+    /// Body yaw rate (rad/s).
     pub r: f64,
+    /// North position (m).
     pub north: f64,
+    /// East position (m).
     pub east: f64,
+    /// Altitude above the reference, -d (m).
     pub altitude: f64,
 }
 
@@ -46,31 +59,8 @@ impl Default for InitialCondition {
 }
 
 impl InitialCondition {
-    /// The flight condition of row `i` of a log. Position from n, e, d (or h) where present,
-    /// otherwise north = east = 0 and `default_altitude`.
-    pub fn from_log(log: &FlightLog, i: usize, default_altitude: f64) -> InitialCondition {
-        let c = |n: &str| log.col(n)[i];
-        let opt = |n: &str| log.table.get(n).map(|v| v[i]).filter(|v| v.is_finite());
-        let altitude = opt("d")
-            .map(|d| -d)
-            .or_else(|| opt("h"))
-            .unwrap_or(default_altitude);
-        InitialCondition {
-            v: c("V"),
-            alpha: c("alpha"),
-            beta: c("beta"),
-            phi: c("phi"),
-            theta: c("theta"),
-            psi: c("psi"),
-            p: c("p"),
-            q: c("q"),
-            r: c("r"),
-            north: opt("n").unwrap_or(0.0),
-            east: opt("e").unwrap_or(0.0),
-            altitude,
-        }
-    }
-
+    /// The plant state of this condition in the constant wind `wind_ned` (NED, m/s): the
+    /// inertial velocity is the air-relative one plus the wind.
     pub fn state(&self, wind_ned: Vector3<f64>) -> State {
         State::from_flight(
             self.v,
@@ -93,37 +83,58 @@ pub struct SimConfig {
     pub rate: f64,
     /// Length of the run (s) from the first input time.
     pub duration: f64,
+    /// Atmosphere that gives the density along the flight.
     pub atmosphere: Atmosphere,
     /// Constant wind (NED, m/s).
     pub wind_ned: Vector3<f64>,
-    /// Treat the inputs as surface positions (skip the [actuators] model).
+    /// Treat the inputs as surface positions (skip the `[actuators]` model).
     pub bypass_actuators: bool,
 }
 
 /// One output sample: every flight-log column of conventions.md.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
+    /// Time (s).
     pub t: f64,
+    /// True airspeed (m/s).
     pub v: f64,
+    /// Angle of attack (rad).
     pub alpha: f64,
+    /// Sideslip (rad).
     pub beta: f64,
+    /// Body roll rate (rad/s).
     pub p: f64,
+    /// Body pitch rate (rad/s).
     pub q: f64,
+    /// Body yaw rate (rad/s).
     pub r: f64,
+    /// Roll angle (rad).
     pub phi: f64,
+    /// Pitch angle (rad).
     pub theta: f64,
+    /// Heading (rad), wrapped to [0, 2 pi).
     pub psi: f64,
+    /// Specific force along body x at the CG (m/s^2), what an accelerometer reads.
     pub ax: f64,
+    /// Specific force along body y (m/s^2).
     pub ay: f64,
+    /// Specific force along body z (m/s^2); about -9.8 in level flight.
     pub az: f64,
+    /// Surface positions and throttle the plant saw (after the actuators).
     pub surfaces: Surfaces,
-    /// Air-relative body velocity.
+    /// Air-relative body velocity along x (m/s).
     pub u: f64,
+    /// Air-relative body velocity along y (m/s), the log's column `v`.
     pub vv: f64,
+    /// Air-relative body velocity along z (m/s).
     pub w: f64,
+    /// North position (m).
     pub n: f64,
+    /// East position (m).
     pub e: f64,
+    /// Down position (m); the log's `h` is -d.
     pub d: f64,
+    /// Air density (kg/m^3).
     pub rho: f64,
 }
 
@@ -164,6 +175,7 @@ impl Sample {
         }
     }
 
+    /// The sample's values in the [`COLUMNS`] order (SI, h = -d).
     pub fn values(&self) -> [f64; 25] {
         let s = self.surfaces;
         [
@@ -174,30 +186,48 @@ impl Sample {
     }
 }
 
+/// Why [`simulate`] stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// The settings are unusable: step, rate or duration not positive and finite, or the
+    /// output interval not a whole number of steps.
     #[error("bad settings: {0}")]
     Config(String),
+    /// The aircraft left the altitude range of the atmosphere model.
     #[error("at t = {t:.3} s: {source}")]
     Atmosphere {
+        /// Time of the step (s).
         t: f64,
+        /// The altitude and the range it left.
         source: crate::environment::atmosphere::OutOfRange,
     },
+    /// The state stopped being finite.
     #[error("the simulation diverged at t = {t:.3} s (the state is no longer finite; last airspeed {v:.4e} m/s)")]
-    Diverged { t: f64, v: f64 },
+    Diverged {
+        /// End time of the step that diverged (s).
+        t: f64,
+        /// Airspeed of the last sample taken (m/s), NaN when there was none.
+        v: f64,
+    },
 }
 
 /// Result of a run.
 #[derive(Debug, Clone)]
 pub struct SimResult {
+    /// Output samples at the configured rate, the first at the first input time.
     pub samples: Vec<Sample>,
+    /// Integration steps taken.
     pub steps: usize,
+    /// Simulated time (s): steps times dt.
     pub duration: f64,
+    /// Plant state after the last step.
     pub final_state: StateVec,
 }
 
 /// Flies `inputs` from `init` for `cfg.duration` at step `cfg.dt`, sampling at `cfg.rate`.
-/// Surfaces are held over each step at their value at mid-step (after the actuators).
+/// Surfaces are held over each step at their value at mid-step (after the actuators, unless
+/// `cfg.bypass_actuators`). Errors with [`SimError`] on bad settings, on leaving the
+/// atmosphere's altitude range, or when the state diverges.
 pub fn simulate(
     aircraft: &Aircraft,
     init: &InitialCondition,
@@ -206,19 +236,19 @@ pub fn simulate(
 ) -> Result<SimResult, SimError> {
     if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
         return Err(SimError::Config(format!(
-            "--dt must be positive, got {}",
+            "the integration step dt must be positive (s), got {}",
             cfg.dt
         )));
     }
     if !(cfg.rate > 0.0 && cfg.rate.is_finite()) {
         return Err(SimError::Config(format!(
-            "--rate must be positive, got {}",
+            "the output rate must be positive (Hz), got {}",
             cfg.rate
         )));
     }
     if !(cfg.duration >= 0.0 && cfg.duration.is_finite()) {
         return Err(SimError::Config(format!(
-            "--duration must be zero or positive, got {}",
+            "the duration must be zero or positive (s), got {}",
             cfg.duration
         )));
     }
@@ -293,16 +323,4 @@ pub fn write_csv(samples: &[Sample], out: &mut impl std::io::Write) -> std::io::
         out.write_all(line.as_bytes())?;
     }
     Ok(())
-}
-
-/// Appends a number in the shortest text that reads back to the same f64, switching to
-/// exponent form for very small or large magnitudes ("2.7892e-12" rather than 0.0000...).
-pub fn push_num(line: &mut String, v: f64) {
-    use std::fmt::Write as _;
-    let a = v.abs();
-    let _ = if v == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {
-        write!(line, "{v}")
-    } else {
-        write!(line, "{v:e}")
-    };
 }

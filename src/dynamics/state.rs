@@ -4,13 +4,20 @@ use nalgebra::{Matrix3, SVector, Vector3};
 
 /// Number of integrated states: n, e, d, u, v, w, q0, q1, q2, q3, p, q, r.
 pub const NX: usize = 13;
+/// The integrated state as a vector, in the order of [`NX`] (indices in [`ix`]): NED position
+/// (m), body-axis inertial velocity (m/s), attitude quaternion (scalar first), body rates (rad/s).
 pub type StateVec = SVector<f64, NX>;
 
-/// Index of each state in [`StateVec`].
+/// Index of each state in [`StateVec`]: the first of each block, the block's other components
+/// following in order.
 pub mod ix {
+    /// North position n (m); east e and down d follow.
     pub const N: usize = 0;
+    /// Body-axis inertial velocity u (m/s); v and w follow.
     pub const U: usize = 3;
+    /// Scalar part q0 of the attitude quaternion; q1, q2, q3 follow.
     pub const Q0: usize = 6;
+    /// Roll rate p (rad/s); pitch rate q and yaw rate r follow.
     pub const P: usize = 10;
 }
 
@@ -28,6 +35,7 @@ pub struct State {
 }
 
 impl State {
+    /// The state packed into a [`StateVec`] in the [`ix`] order.
     pub fn to_vec(&self) -> StateVec {
         let mut x = StateVec::zeros();
         x.fixed_rows_mut::<3>(ix::N).copy_from(&self.pos);
@@ -39,6 +47,7 @@ impl State {
         x
     }
 
+    /// The typed view of a [`StateVec`] (the quaternion is taken as it is, not renormalised).
     pub fn from_vec(x: &StateVec) -> State {
         State {
             pos: x.fixed_rows::<3>(ix::N).into_owned(),

@@ -7,9 +7,12 @@
 
 use crate::G0;
 
-/// Sea-level values and the gas constant of the 1976 standard (NOAA-S/T 76-1562).
+/// Sea-level values and the gas constant of the 1976 standard (NOAA-S/T 76-1562): sea-level
+/// temperature (K).
 pub const T0: f64 = 288.15;
+/// Sea-level pressure (Pa), 1976 standard.
 pub const P0: f64 = 101_325.0;
+/// Specific gas constant of dry air (J/(kg K)), 1976 standard.
 pub const R_AIR: f64 = 287.052_87;
 /// Effective Earth radius for geopotential altitude (1976 standard), m.
 pub const R_EARTH: f64 = 6_356_766.0;
@@ -53,16 +56,22 @@ pub enum Atmosphere {
     Table2_1,
 }
 
+/// An altitude outside the range a density model covers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("altitude {altitude:.1} m is outside the {model} range {lo} m to {hi} m")]
 pub struct OutOfRange {
+    /// The geometric altitude asked for (m).
     pub altitude: f64,
+    /// The model's name ([`Atmosphere::name`]).
     pub model: &'static str,
+    /// Lowest altitude the model covers (m).
     pub lo: f64,
+    /// Highest altitude the model covers (m).
     pub hi: f64,
 }
 
 impl Atmosphere {
+    /// The model's name in messages and reports.
     pub fn name(self) -> &'static str {
         match self {
             Atmosphere::Standard1976 => "standard 1976 atmosphere",
@@ -70,6 +79,8 @@ impl Atmosphere {
         }
     }
 
+    /// Geometric altitudes (m) the model covers: -5 km to 47 km for the standard, -200 m to
+    /// 1000 m for Table 2-1.
     pub fn range(self) -> (f64, f64) {
         match self {
             Atmosphere::Standard1976 => STANDARD_RANGE,

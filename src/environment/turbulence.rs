@@ -9,7 +9,7 @@
 //! [`Dryden`] leaves the rotational gusts (p_g, q_g, r_g) at zero (the linear gusts carry the
 //! disturbance: what closed-loop missions fly); [`Gusts`] adds them (what test flights fly).
 
-use crate::dynamics::Air;
+use super::Air;
 use crate::numerics::rng::Rng;
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -19,15 +19,20 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Turbulence {
+    /// Still air: no gusts.
     #[default]
     None,
+    /// Light turbulence: W20 = 15 kt (7.7 m/s).
     Light,
+    /// Moderate turbulence: W20 = 30 kt (15.4 m/s).
     Moderate,
 }
 
 const FT: f64 = 0.3048;
 const KT: f64 = 0.514444;
 
+/// Dryden linear gusts (u_g, v_g, w_g) of MIL-F-8785C at one altitude: the intensities and
+/// scale lengths, the shaping-filter states and the noise generator (seeded, reproducible).
 #[derive(Debug, Clone)]
 pub struct Dryden {
     sigma: [f64; 3],

@@ -7,6 +7,7 @@ use crate::model::{Coef, Monomial};
 use std::path::Path;
 use toml::{Table, Value};
 
+/// The `format` key of a fits file; [`read`] refuses any other.
 pub const FORMAT: &str = "mavid-fits";
 
 /// The TOML text of a set of fits.

@@ -7,6 +7,7 @@ use faer::Mat;
 /// A solved linear least-squares problem.
 #[derive(Debug, Clone)]
 pub struct Solution {
+    /// The parameters, one per column, in the columns' units.
     pub beta: Vec<f64>,
     /// 1-sigma standard errors (from s^2 (X'WX)^-1).
     pub sigma: Vec<f64>,
@@ -16,18 +17,26 @@ pub struct Solution {
     pub weights: Vec<f64>,
     /// Weighted residual sum of squares.
     pub rss: f64,
-    /// Residual variance estimate s^2 = rss / (n - p).
-    pub s2: f64,
     /// Parameters held at a bound by a constraint (sigma is then the unconstrained one).
     pub at_bound: Vec<bool>,
 }
 
+/// Why a least-squares problem has no solution.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LsError {
+    /// Not more points than parameters (no residual degree of freedom).
     #[error("{n} points are too few for {p} terms (need at least {})", p + 1)]
-    TooFewPoints { n: usize, p: usize },
+    TooFewPoints {
+        /// Number of points.
+        n: usize,
+        /// Number of parameters.
+        p: usize,
+    },
+    /// The column of this term (1-based) is zero, not finite, or (within 1e-10 of the largest
+    /// pivot of the QR) a combination of the others.
     #[error("term #{0} cannot be separated from the others in this data (its column is zero or a combination of the other columns)")]
     Collinear(usize),
+    /// clarabel did not solve the bound-constrained QP; its status or setup error.
     #[error("the constrained fit failed: {0}")]
     Qp(String),
 }
@@ -35,8 +44,11 @@ pub enum LsError {
 /// A bound on one parameter: beta[index] <= value (upper) or >= value (lower).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bound {
+    /// Index of the parameter (its column).
     pub index: usize,
+    /// True for an upper bound, false for a lower one.
     pub upper: bool,
+    /// The bound.
     pub value: f64,
 }
 
@@ -56,7 +68,8 @@ fn col_norms(cols: &Columns, w: &[f64]) -> Vec<f64> {
 }
 
 /// Weighted least squares with weights `w`. Columns are scaled to unit norm before the QR, so
-/// the answer does not depend on the units of the regressors.
+/// the answer does not depend on the units of the regressors. Errors when there are not more
+/// points than columns, or a column is zero or collinear with the others.
 pub fn wls(cols: &Columns, y: &[f64], w: &[f64]) -> Result<Solution, LsError> {
     let n = y.len();
     let p = cols.len();
@@ -108,7 +121,6 @@ pub fn wls(cols: &Columns, y: &[f64], w: &[f64]) -> Result<Solution, LsError> {
         resid,
         weights: w.to_vec(),
         rss,
-        s2,
         at_bound: vec![false; p],
     })
 }
@@ -239,14 +251,12 @@ pub fn constrained(
         .map(|i| y[i] - (0..p).map(|j| cols[j][i] * beta[j]).sum::<f64>())
         .collect();
     let rss: f64 = resid.iter().zip(w).map(|(r, wi)| wi * r * r).sum();
-    let dof = (n - free.len()).max(1);
     Ok(Solution {
         beta,
         sigma,
         resid,
         weights: w.to_vec(),
         rss,
-        s2: rss / dof as f64,
         at_bound,
     })
 }

@@ -3,10 +3,13 @@
 //! [`synth`] makes the repo's reconstructed AVCAAF sweeps from the thesis' published fits.
 
 pub mod fits_file;
-pub mod ls;
-pub mod stats;
-pub mod sweep;
+pub(crate) mod ls;
+pub(crate) mod stats;
+pub(crate) mod summary;
+pub(crate) mod sweep;
 pub mod synth;
+
+pub use summary::{coef_fit_summary, fit_summary, CoefFitSummary, FitSummary};
 
 pub use sweep::{
     fit_all, fit_coef, fit_files, CoefFit, Constraint, FitError, FitOptions, FitTerm, SweepData,

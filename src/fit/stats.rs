@@ -94,14 +94,6 @@ pub fn f_sf(f: f64, d1: f64, d2: f64) -> f64 {
     beta_inc(d2 / 2.0, d1 / 2.0, d2 / (d2 + d1 * f))
 }
 
-/// Two-sided P(|T| > |t|) for Student's t with `nu` degrees of freedom.
-pub fn t_two_sided(t: f64, nu: f64) -> f64 {
-    if !t.is_finite() {
-        return 0.0;
-    }
-    beta_inc(nu / 2.0, 0.5, nu / (nu + t * t))
-}
-
 /// Complementary error function (Numerical Recipes' Chebyshev fit, |error| < 1.2e-7).
 pub fn erfc(x: f64) -> f64 {
     let z = x.abs();
@@ -157,8 +149,6 @@ mod tests {
         // F(1, 10) upper 5% point is 4.9646; F(3, 20) upper 1% point is 4.9382.
         assert!((f_sf(4.9646, 1.0, 10.0) - 0.05).abs() < 1e-4);
         assert!((f_sf(4.9382, 3.0, 20.0) - 0.01).abs() < 1e-4);
-        // t(10) two-sided 5% point is 2.2281.
-        assert!((t_two_sided(2.2281, 10.0) - 0.05).abs() < 1e-4);
         assert!((normal_two_sided(1.959964) - 0.05).abs() < 1e-6);
     }
 

@@ -6,7 +6,7 @@ use super::ls::{self, Bound, Columns, LsError, Solution};
 use super::stats;
 use crate::ingest::Table;
 use crate::model::{Coef, Monomial, Regressor};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Sweep conditions (CSV columns; `NAME_deg` for degrees). V (m/s) is reported when it varies
 /// but is not a regressor of the aircraft model.
@@ -28,44 +28,78 @@ fn regressor_of(cond: usize) -> Option<Regressor> {
 /// One measured point.
 #[derive(Debug, Clone)]
 pub struct Point {
+    /// The conditions in [`CONDITIONS`] order: alpha, beta, de_sym, de_asy, dr (rad; 0 where
+    /// the file lacks the column) and V (m/s; NaN where the file lacks it).
     pub cond: [f64; 6],
     /// Coefficients indexed by [`Coef::index`]; NaN where the file has none.
     pub coef: [f64; 6],
+    /// Index of the point's file in [`SweepData::files`].
     pub file: usize,
+    /// 1-based line of the point in its file (the header is line 1).
     pub line: usize,
 }
 
 /// All points of one or more sweep files.
 #[derive(Debug, Clone)]
 pub struct SweepData {
+    /// The sweep files, in the order given.
     pub files: Vec<PathBuf>,
+    /// Every data row of every file, in file order.
     pub points: Vec<Point>,
     /// What was assumed while reading (absent columns taken as zero, ...).
     pub notes: Vec<String>,
 }
 
+/// Why sweeps cannot be read or fitted.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
+    /// A sweep CSV is unreadable, has a field that is not a number, or both `NAME` and
+    /// `NAME_deg`.
     #[error(transparent)]
     Table(#[from] crate::ingest::TableError),
+    /// A sweep file without any coefficient column.
     #[error("{file}: no coefficient column (expected any of CL, CD, CY, Cl, Cm, Cn); the file has: {present}")]
-    NoCoefficient { file: String, present: String },
+    NoCoefficient {
+        /// The file as given.
+        file: String,
+        /// Its columns, comma-separated.
+        present: String,
+    },
+    /// A condition value that is empty or not finite.
     #[error("{file}: line {line}, column \"{column}\": empty or not finite")]
     BadCondition {
+        /// The file as given.
         file: String,
+        /// 1-based file line.
         line: usize,
+        /// The column as the header writes it (`alpha_deg`, or `de_l/de_r` for a derived
+        /// de_sym, de_asy).
         column: String,
     },
+    /// A sweep file with a header and no rows.
     #[error("{file}: no data rows")]
-    Empty { file: String },
+    Empty {
+        /// The file as given.
+        file: String,
+    },
+    /// The least-squares fit of one coefficient failed (too few points, collinear terms, the
+    /// constrained QP).
     #[error("{coef}: {source}")]
     Ls {
+        /// The coefficient being fitted.
         coef: Coef,
+        /// The solver's error.
         #[source]
         source: LsError,
     },
+    /// A `--constrain` text that does not parse.
     #[error("constraint \"{text}\": {why}")]
-    Constraint { text: String, why: String },
+    Constraint {
+        /// The constraint as given.
+        text: String,
+        /// What is wrong with it.
+        why: String,
+    },
 }
 
 impl SweepData {
@@ -174,14 +208,22 @@ impl SweepData {
 /// A sign or bound constraint on one term of one coefficient: "Cm:alpha<=0".
 #[derive(Debug, Clone, PartialEq)]
 pub struct Constraint {
+    /// The coefficient whose fit is constrained.
     pub coef: Coef,
+    /// The term whose value is bounded.
     pub term: Monomial,
+    /// True for `<=` (an upper bound), false for `>=`.
     pub upper: bool,
+    /// The bound (per radian, as the fitted values).
     pub value: f64,
+    /// The constraint as written, for messages.
     pub text: String,
 }
 
 impl Constraint {
+    /// Parses `COEF:TERM<=VALUE` or `COEF:TERM>=VALUE` (`Cm:alpha<=0`); errors naming the
+    /// text on an unknown coefficient, a malformed term, no `<=`/`>=`, or a bound that is not
+    /// a finite number.
     pub fn parse(s: &str) -> Result<Constraint, FitError> {
         let bad = |why: &str| FitError::Constraint {
             text: s.to_string(),
@@ -225,6 +267,7 @@ pub struct FitOptions {
     pub level: f64,
     /// Huber IRLS instead of plain least squares.
     pub robust: bool,
+    /// Bounds on terms (`--constrain`), applied to the final fit by a QP.
     pub constraints: Vec<Constraint>,
 }
 
@@ -246,27 +289,48 @@ pub struct FitTerm {
     pub name: String,
     /// The model term; None for "V" (not a regressor of the aircraft model).
     pub term: Option<Monomial>,
+    /// Fitted value (per radian of each angle factor; per m/s for "V").
     pub value: f64,
+    /// 1-sigma standard error (from s^2 (X'WX)^-1; the unconstrained one for a term held at a
+    /// bound).
     pub sigma: f64,
+    /// t statistic value / sigma (infinite when sigma is 0).
     pub t: f64,
+    /// The term is held at a `--constrain` bound.
     pub at_bound: bool,
 }
 
 /// The fit of one coefficient.
 #[derive(Debug, Clone)]
 pub struct CoefFit {
+    /// The coefficient fitted.
     pub coef: Coef,
+    /// The polynomial order in alpha the F-tests chose (0 to 4).
     pub order: usize,
+    /// Why that order, in words: the F-tests of the dropped and kept powers, and whether PSE
+    /// agrees.
     pub order_reason: String,
     /// (order, PSE) for every order tried.
     pub pse: Vec<(usize, f64)>,
+    /// The terms of the final fit: constant, alpha powers, linear terms in the other
+    /// conditions that vary, significant alpha products.
     pub terms: Vec<FitTerm>,
+    /// Coefficient of determination 1 - RSS / TSS of the final fit (NaN when the data do not
+    /// vary).
     pub r2: f64,
+    /// Root mean square residual (unweighted), in the coefficient's units.
     pub rms: f64,
+    /// 2-norm condition number of the unscaled design matrix.
     pub cond: f64,
+    /// Number of points with this coefficient.
     pub n: usize,
+    /// Fitted by Huber IRLS ([`FitOptions::robust`]).
     pub robust: bool,
+    /// What the data show that the fit cannot fix, in words: a lateral coefficient away from
+    /// zero at the symmetric points (beta = de_asy = dr = 0), structured residuals (runs
+    /// test), terms resting on fewer than three settings.
     pub anomalies: Vec<String>,
+    /// What the fit did: alpha products kept or refused, bounds applied, a varying V.
     pub notes: Vec<String>,
 }
 
@@ -756,9 +820,4 @@ pub fn fit_files(
     let data = SweepData::read(paths)?;
     let fits = fit_all(&data, opt)?;
     Ok((data, fits))
-}
-
-/// Display helper for paths in messages.
-pub fn show(p: &Path) -> String {
-    p.display().to_string()
 }

@@ -13,9 +13,13 @@
 //!
 //! Sigmas: the largest of the Cramer-Rao bound, the sensor noise (estimated from the log)
 //! carried through the reconstruction, and a batch-means sandwich on the residuals (see
-//! [`covariance`]).
+//! `covariance`).
 
 use crate::ingest::{FlightLog, Table};
+use crate::numerics::diff::forward_sensitivities;
+use crate::numerics::lm::{
+    levenberg_marquardt, weighted_normal_equations, Damping, Factorization, LmOptions, LmProblem,
+};
 use crate::G0;
 use nalgebra::{DMatrix, DVector};
 
@@ -31,12 +35,15 @@ const STILL_AIR_V_RMS: f64 = 0.3;
 const STILL_AIR_ANGLE_RMS: f64 = 0.01;
 const STILL_AIR_SCALE: f64 = 0.25;
 
+/// The sensor errors data compatibility estimated on one log, with their sigmas and how well the
+/// still-air reconstruction fits.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CompatResult {
     /// (name, value, sigma) for each sensor parameter.
     pub params: Vec<(String, f64, f64)>,
-    /// RMS of the output residuals (V, alpha, beta, phi, theta, psi).
+    /// RMS of the output residuals (V in m/s; alpha, beta, phi, theta, psi in rad), by name.
     pub residual_rms: Vec<(String, f64)>,
+    /// Gauss-Newton/Levenberg-Marquardt iterations of the last window (the whole log).
     pub iterations: usize,
     /// Whether the still-air reconstruction fits the log closely enough for its sensor
     /// estimates to mean anything (residual rms of V under 0.3 m/s, of alpha and beta under
@@ -180,7 +187,7 @@ fn reconstruct(s: &Signals, th: &[f64]) -> Vec<[f64; 6]> {
 /// over windows of growing length (5, 10, 20, 40 s, then the whole log), each starting from
 /// the previous one's values, to stay in the region where Gauss-Newton converges.
 ///
-/// The sigmas are those of [`covariance`]: the sensor noise, estimated from the log itself,
+/// The sigmas are those of `covariance`: the sensor noise, estimated from the log itself,
 /// carried through the reconstruction, and the residuals' own correlation.
 pub fn estimate(log: &FlightLog) -> CompatResult {
     let full = signals(log);
@@ -258,32 +265,100 @@ impl NoiseLevels {
     }
 }
 
+/// Step of the sensitivities to the sensor parameters (rad/s, m/s^2, rad, or a scale factor).
+const SENSOR_STEP: f64 = 1e-6;
+
+/// Relative step of the sensitivities to the initial states, relative to max(|x_0|, 1).
+const STATE_STEP: f64 = 1e-4;
+
 /// Forward-difference sensitivities of the reconstructed outputs `y` (at `th`) to each
 /// parameter: sens[j][i][k] = d y_i,k / d th_j.
 fn sensitivities(s: &Signals, th: &[f64], y: &[[f64; 6]]) -> Vec<Vec<[f64; 6]>> {
-    (0..th.len())
-        .map(|j| {
-            let d = if j >= 10 {
-                1e-4 * th[j].abs().max(1.0)
-            } else {
-                1e-6
-            };
-            let mut t2 = th.to_vec();
-            t2[j] += d;
-            reconstruct(s, &t2)
-                .iter()
-                .zip(y)
-                .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / d))
-                .collect()
-        })
-        .collect()
+    let step = |j: usize, v: f64| {
+        if j >= PARAMS.len() {
+            STATE_STEP * v.abs().max(1.0)
+        } else {
+            SENSOR_STEP
+        }
+    };
+    forward_sensitivities(th, y, step, &|t: &[f64]| reconstruct(s, t))
+}
+
+/// Output weights (variances) the search starts from: the measurement noise scale of V
+/// ((m/s)^2) and of the angles (rad^2), not the first (drifting) fit.
+const START_WEIGHTS: [f64; 6] = [1e-2, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5];
+
+/// The reconstruction search: damping M_kk (1 + lambda) from 1e-3, at most 10 steps tried per
+/// iteration, Cholesky, at most 30 iterations, stop at a relative cost decrease below 1e-7.
+const SOLVER: LmOptions = LmOptions {
+    max_iterations: 30,
+    initial_damping: 1e-3,
+    min_damping: 1e-10,
+    max_damping: f64::INFINITY,
+    max_tries: 10,
+    damping: Damping::Multiplicative,
+    factorization: Factorization::Cholesky,
+    step_limit: None,
+    min_step: None,
+    min_relative_decrease: Some(1e-7),
+};
+
+/// Reconstructed outputs at a parameter vector and their residuals (measured - reconstructed).
+struct CompatPoint {
+    y: Vec<[f64; 6]>,
+    r: Vec<[f64; 6]>,
+}
+
+/// The reconstruction as a least-squares problem: cost sum r^T W^-1 r, the weights W the
+/// residual variances after every accepted step.
+struct CompatLm<'a> {
+    s: &'a Signals,
+    w: [f64; 6],
+}
+
+impl CompatLm<'_> {
+    /// Residual variances (floored at 1e-14).
+    fn variances(&self, r: &[[f64; 6]]) -> [f64; 6] {
+        let n = self.s.t.len();
+        std::array::from_fn(|k| (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / n as f64).max(1e-14))
+    }
+}
+
+impl LmProblem for CompatLm<'_> {
+    type Point = CompatPoint;
+
+    fn evaluate(&self, th: &[f64]) -> CompatPoint {
+        let y = reconstruct(self.s, th);
+        let r = y
+            .iter()
+            .zip(&self.s.z)
+            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
+            .collect();
+        CompatPoint { y, r }
+    }
+
+    fn cost(&self, _th: &[f64], at: &CompatPoint) -> f64 {
+        at.r.iter()
+            .map(|v| (0..6).map(|k| v[k] * v[k] / self.w[k]).sum::<f64>())
+            .sum()
+    }
+
+    fn normal_equations(&mut self, th: &[f64], at: &CompatPoint) -> (DMatrix<f64>, DVector<f64>) {
+        let sens = sensitivities(self.s, th, &at.y);
+        weighted_normal_equations(&sens, &at.r, &self.w)
+    }
+
+    fn iteration_done(&mut self, _th: &[f64], at: &CompatPoint, accepted: bool) {
+        if accepted {
+            self.w = self.variances(&at.r);
+        }
+    }
 }
 
 fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> Fit {
-    let n = s.t.len();
     let z0 = s.z[0];
     let (v0, a0, b0) = (z0[0], z0[1], z0[2]);
-    let mut th = start.unwrap_or_else(|| {
+    let th = start.unwrap_or_else(|| {
         let mut th = vec![0.0; 16];
         th[10] = v0 * a0.cos() * b0.cos();
         th[11] = v0 * b0.sin();
@@ -293,84 +368,18 @@ fn estimate_on(s: &Signals, start: Option<Vec<f64>>) -> Fit {
         th[15] = z0[5];
         th
     });
-    let np = th.len();
-    let resid = |y: &[[f64; 6]]| -> Vec<[f64; 6]> {
-        y.iter()
-            .zip(&s.z)
-            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
-            .collect()
+    let mut problem = CompatLm {
+        s,
+        w: START_WEIGHTS,
     };
-    let var = |r: &[[f64; 6]]| -> [f64; 6] {
-        std::array::from_fn(|k| (r.iter().map(|v| v[k] * v[k]).sum::<f64>() / n as f64).max(1e-14))
-    };
-    let cost = |r: &[[f64; 6]], w: &[f64; 6]| -> f64 {
-        r.iter()
-            .map(|v| (0..6).map(|k| v[k] * v[k] / w[k]).sum::<f64>())
-            .sum()
-    };
-    let mut y = reconstruct(s, &th);
-    let mut r = resid(&y);
-    // Start the weights from the measurement noise scale, not the first (drifting) fit.
-    let mut w: [f64; 6] = [1e-2, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5];
-    let mut iterations = 0;
-    let mut lambda = 1e-3;
-    for _ in 0..30 {
-        iterations += 1;
-        let sens = sensitivities(s, &th, &y);
-        let mut m = DMatrix::<f64>::zeros(np, np);
-        let mut g = DVector::<f64>::zeros(np);
-        for i in 0..n {
-            for a in 0..np {
-                g[a] += (0..6).map(|k| sens[a][i][k] * r[i][k] / w[k]).sum::<f64>();
-                for b in a..np {
-                    m[(a, b)] += (0..6)
-                        .map(|k| sens[a][i][k] * sens[b][i][k] / w[k])
-                        .sum::<f64>();
-                }
-            }
-        }
-        for a in 0..np {
-            for b in 0..a {
-                m[(a, b)] = m[(b, a)];
-            }
-        }
-        let c0 = cost(&r, &w);
-        let mut improved = None;
-        for _ in 0..10 {
-            let mut md = m.clone();
-            for a in 0..np {
-                md[(a, a)] *= 1.0 + lambda;
-            }
-            if let Some(delta) = md.cholesky().map(|c| c.solve(&g)) {
-                let trial: Vec<f64> = th.iter().zip(delta.iter()).map(|(a, b)| a + b).collect();
-                let yt = reconstruct(s, &trial);
-                let rt = resid(&yt);
-                let ct = cost(&rt, &w);
-                if ct.is_finite() && ct < c0 {
-                    improved = Some((trial, yt, rt, (c0 - ct) / c0));
-                    lambda = (lambda / 10.0).max(1e-10);
-                    break;
-                }
-            }
-            lambda *= 10.0;
-        }
-        let Some((t2, y2, r2, dec)) = improved else {
-            break;
-        };
-        th = t2;
-        y = y2;
-        r = r2;
-        w = var(&r);
-        if dec < 1e-7 {
-            break;
-        }
-    }
+    let at0 = problem.evaluate(&th);
+    let out = levenberg_marquardt(&mut problem, th, at0, &SOLVER);
     Fit {
-        th,
-        y,
-        r,
-        w,
-        iterations,
+        th: out.x,
+        y: out.at.y,
+        r: out.at.r,
+        w: problem.w,
+        iterations: out.iterations,
     }
 }
 
@@ -398,7 +407,8 @@ const NOISE_REALIZATIONS: usize = 100;
 ///   rule of the equation-error fits, the longest over the six outputs), which covers what
 ///   the noise model does not (turbulence, model error) as far as it is shorter than a block.
 fn covariance(s: &Signals, fit: &Fit, noise: &NoiseLevels) -> Vec<f64> {
-    use super::regression::{block_rule, lag_grid, lag_products};
+    use super::regression::stats::{block_rule, lag_grid};
+    use crate::numerics::lstsq::lag_products;
     use rayon::prelude::*;
     let (th, y, r, w) = (&fit.th, &fit.y, &fit.r, &fit.w);
     let (n, np) = (s.t.len(), th.len());

@@ -9,9 +9,10 @@
 //! (thesis eqs. 3.25-3.30), with omega_dot from the smoothed differentiation of p, q, r.
 
 use super::smooth::{fourier, savitzky_golay, Smoothed};
+use crate::controls::{Between, ControlSchedule};
 use crate::dynamics::ActuatorModel;
 use crate::environment::atmosphere::Atmosphere;
-use crate::ingest::{Between, ControlSchedule, FlightLog};
+use crate::ingest::FlightLog;
 use crate::model::{Aircraft, Monomial, Regressor};
 use std::sync::Arc;
 
@@ -21,7 +22,12 @@ pub enum Smoother {
     /// Global Fourier smoothing with a data-chosen cutoff (see [`super::smooth`]).
     Fourier,
     /// Savitzky-Golay: polynomial order and half-width in samples.
-    SavitzkyGolay { order: usize, half: usize },
+    SavitzkyGolay {
+        /// Polynomial order (2 or more).
+        order: usize,
+        /// Half-width h of the window of 2h + 1 samples.
+        half: usize,
+    },
     /// No smoothing; derivatives by central differences.
     Raw,
 }
@@ -36,6 +42,8 @@ impl Smoother {
         }
     }
 
+    /// Smooths the evenly sampled signal `x` (sample interval `dt`, s) and differentiates it (units
+    /// of x per second); Raw keeps the samples and takes central differences (one-sided at the ends).
     pub fn apply(&self, x: &[f64], dt: f64) -> Smoothed {
         match *self {
             Smoother::Fourier => fourier(x, dt),
@@ -68,7 +76,8 @@ impl Smoother {
 pub struct InputModel {
     /// Reconstruction between samples (see [`Between`]).
     pub between: Between,
-    /// Pass the reconstruction through the model's [actuators] (limits, rate limit, delay).
+    /// Pass the reconstruction through the model's `[actuators]` (delay, limits, lag, rate
+    /// limit): the logged surfaces are commands, not positions.
     pub actuators: bool,
 }
 
@@ -251,8 +260,12 @@ fn all_finite(v: &[f64]) -> bool {
 /// What smoothing found for one channel.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ChannelInfo {
+    /// Channel name ("p", "q", "r", "alpha", "V", "beta").
     pub channel: String,
+    /// Cutoff frequency (Hz) the data chose; NaN for the smoothers other than Fourier.
     pub cutoff_hz: f64,
+    /// Estimated white-noise standard deviation of the logged channel (its units); NaN for the
+    /// smoothers other than Fourier.
     pub noise_sigma: f64,
 }
 
@@ -261,6 +274,7 @@ pub struct ChannelInfo {
 /// is made only where a term or candidate uses it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Wanted {
+    /// Make alpha_dot_hat = alpha_dot c / (2V) (alpha differentiated by the smoother).
     pub alpha_dot: bool,
 }
 
@@ -299,8 +313,11 @@ pub type Column = Arc<Vec<f64>>;
 /// Equation-error data of one log.
 #[derive(Debug, Clone)]
 pub struct Prepared {
+    /// Path of the log the data comes from (for error messages).
     pub source: String,
+    /// Sample times (s), the log's own column.
     pub t: Column,
+    /// Mean sample interval (s); the samples are evenly spaced.
     pub dt: f64,
     /// Regressor time histories for the force coefficients (CL, CD, CY), indexed by
     /// `Regressor::index`: surfaces at the sample instants, as the measured specific forces are.
@@ -314,6 +331,7 @@ pub struct Prepared {
     pub coefficients: Vec<Vec<f64>>,
     /// Smoothed airspeed (m/s).
     pub v: Vec<f64>,
+    /// What the smoother found for each smoothed channel (p, q, r, alpha, V, beta).
     pub channels: Vec<ChannelInfo>,
 }
 
@@ -346,10 +364,18 @@ impl Prepared {
 /// Index of the first surface regressor (de_sym, de_asy, dr, thr follow in that order).
 pub const FIRST_SURFACE: usize = 6;
 
+/// Why a log cannot be turned into equation-error data.
 #[derive(Debug, thiserror::Error)]
 pub enum PrepareError {
+    /// The log `file` cannot be used: fewer than 20 samples, uneven spacing, missing or NaN values
+    /// (first line named), or an air density it does not give and the atmosphere cannot.
     #[error("{file}: {reason}")]
-    Log { file: String, reason: String },
+    Log {
+        /// Path of the log.
+        file: String,
+        /// What is wrong with it, in a sentence.
+        reason: String,
+    },
 }
 
 /// Channels that are smoothed (their noise would bias the fits as errors in the regressors),

@@ -2,7 +2,8 @@
 //! terms for that coefficient (Klein & Morelli ch. 5), several logs stacked.
 
 use super::data::{Prepared, FIRST_SURFACE};
-use super::joint::{fit_all, Factors, FitSpec};
+use super::regression::joint::fit_all;
+use super::regression::moments::{Factors, FitSpec};
 use super::regression::{bounded_least_squares, Bound, BoundState, LsFit, Prior};
 use super::stepwise::{stepwise_with_priors, Candidate, StepwiseOptions};
 use crate::model::{Aircraft, Coef, Monomial, Regressor};
@@ -11,16 +12,21 @@ use std::borrow::Cow;
 /// One identified term.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TermEstimate {
+    /// The term as the aircraft file writes it ("alpha", "alpha*de_sym", "1").
     pub term: String,
+    /// Estimated value (per unit of the term's regressors: rad, non-dimensional rates).
     pub value: f64,
+    /// Standard error corrected for coloured residuals (batch means, K&M eq. 5.87).
     pub sigma: f64,
     /// Standard error if the residuals were white (the textbook formula), for comparison.
     pub sigma_white: f64,
+    /// t statistic value / sigma (coloured sigma).
     pub t: f64,
     /// "lower" or "upper" when the term is held on a bound (its sigma is then the
     /// unconstrained fit's: see [`bounded_least_squares`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_bound: Option<&'static str>,
+    /// The term as a parsed monomial (not serialised).
     #[serde(skip)]
     pub monomial: Monomial,
 }
@@ -30,19 +36,24 @@ pub struct TermEstimate {
 pub struct StepRecord {
     /// "enter" or "remove".
     pub action: &'static str,
+    /// The term that entered or left.
     pub term: String,
     /// Partial F of the term in the fit with it.
     pub f: f64,
     /// R^2 and predicted squared error of the model after the step.
     pub r2: f64,
+    /// Predicted squared error of the model after the step (K&M eq. 5.88).
     pub pse: f64,
 }
 
 /// A bound on a term and whether the fit holds the term on it.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BoundReport {
+    /// The bounded term.
     pub term: String,
+    /// Lower bound, if any.
     pub lo: Option<f64>,
+    /// Upper bound, if any.
     pub hi: Option<f64>,
     /// "lower", "upper", or None (the fit is inside the bounds).
     pub active: Option<&'static str>,
@@ -53,16 +64,23 @@ pub struct BoundReport {
 /// The fit of one coefficient.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CoefFit {
+    /// Coefficient name ("CL", ..., "Cn").
     pub coef: String,
+    /// The estimated terms, in the order of the fit's columns.
     pub terms: Vec<TermEstimate>,
+    /// R^2 of the fit of the measured coefficient.
     pub r2: f64,
+    /// Residual standard deviation sqrt(RSS / (n - p)) (non-dimensional).
     pub rms: f64,
+    /// Number of samples fitted (all logs).
     pub n: usize,
+    /// Condition number of the regressor matrix with unit-norm columns.
     pub condition: f64,
     /// Stepwise selection steps (empty when the terms were given).
     pub stepwise: Vec<StepRecord>,
     /// Bounds on this coefficient's terms in the fit.
     pub bounds: Vec<BoundReport>,
+    /// The least-squares fit itself (covariance, residual statistics; not serialised).
     #[serde(skip)]
     pub fit: LsFit,
 }
@@ -70,29 +88,41 @@ pub struct CoefFit {
 /// Bounds on a term (either side may be open).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TermBound {
+    /// The coefficient the term belongs to.
     pub coef: Coef,
+    /// The bounded term.
     pub term: Monomial,
+    /// Lower bound, or open.
     pub lo: Option<f64>,
+    /// Upper bound, or open.
     pub hi: Option<f64>,
 }
 
 /// Stepwise selection of terms: the options and the candidates beyond the model's own terms.
 #[derive(Debug, Clone)]
 pub struct StepwiseConfig {
+    /// F-to-enter, F-to-remove and the sigma used for the partial F.
     pub options: StepwiseOptions,
+    /// Candidate terms beyond the aircraft file's (`--candidate COEF:TERM`).
     pub candidates: Vec<(Coef, Monomial)>,
 }
 
 /// Prior knowledge of a term (from a wind tunnel, Tornado, or an earlier model).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TermPrior {
+    /// The coefficient the term belongs to.
     pub coef: Coef,
+    /// The term.
     pub term: Monomial,
+    /// Prior value of the term.
     pub value: f64,
+    /// Its 1-sigma uncertainty; the prior enters as a pseudo-observation of weight s0^2 / sigma^2.
     pub sigma: f64,
 }
 
-/// Regressor column of one term of `coef` over all logs.
+/// Regressor column of one term of `coef` over all logs, stacked in order: the product of the
+/// term's regressor powers (the moment coefficients Cl, Cm, Cn take the surfaces averaged for
+/// the moment equations; see [`Prepared::column`]).
 pub fn term_column(data: &[Prepared], coef: Coef, term: &Monomial) -> Vec<f64> {
     use rayon::prelude::*;
     let mut out = vec![1.0; data.iter().map(|d| d.t.len()).sum()];
@@ -209,7 +239,7 @@ fn factors_of(coef: Coef, term: &Monomial) -> Factors {
 }
 
 /// Fits each coefficient's terms with its priors, all in the same two passes over the data
-/// ([`super::joint::fit_all`]).
+/// ([`super::regression::joint::fit_all`]).
 fn fit_jointly(
     data: &[Prepared],
     jobs: &[(Coef, Vec<Monomial>)],

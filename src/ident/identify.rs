@@ -7,10 +7,12 @@ use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
 use super::output_error::{output_error, OeConfig, OeResult};
+use crate::controls::Between;
 use crate::environment::atmosphere::Atmosphere;
-use crate::ingest::{Between, FlightLog};
+use crate::ingest::FlightLog;
 use crate::model::{revision::child_of, Aircraft, Coef, Monomial};
 
+/// Which identification method `mavid identify` runs (`--method ee|oe`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     /// Equation error only.
@@ -19,54 +21,77 @@ pub enum Method {
     OutputError,
 }
 
+/// How `mavid identify` identifies: method, smoothing, input reconstruction, priors, bounds,
+/// stepwise selection and the output-error settings.
 #[derive(Debug, Clone)]
 pub struct IdentifyConfig {
+    /// Equation error alone, or followed by output error.
     pub method: Method,
+    /// How the logged states are smoothed and differentiated for equation error.
     pub smoother: Smoother,
     /// None: chosen by the data (see [`choose_input_model`]).
     pub input: Option<InputModel>,
+    /// Prior values and sigmas of terms (`--prior`), weighted pseudo-observations in the fits.
     pub priors: Vec<TermPrior>,
     /// Bounds on terms of the equation-error fits (a term the equation error holds on a
     /// bound is held there by output error too).
     pub bounds: Vec<TermBound>,
     /// Choose each coefficient's terms by stepwise regression (None: the model's terms).
     pub stepwise: Option<StepwiseConfig>,
+    /// Output-error settings (segment length, substeps, iterations, tolerance), used with
+    /// [`Method::OutputError`]; its input model and atmosphere are replaced by the ones above.
     pub oe: OeConfig,
+    /// Atmosphere that gives the density where the log has no `rho` column.
     pub atmosphere: Atmosphere,
 }
 
 /// One coefficient of the identified model: (term, value, sigma) and R^2.
 #[derive(Debug, Clone)]
 pub struct FinalFit {
+    /// The coefficient.
     pub coef: Coef,
+    /// Its terms with the final value and 1-sigma standard error.
     pub terms: Vec<(Monomial, f64, f64)>,
+    /// R^2 of the final values on the equation-error data.
     pub r2: f64,
 }
 
 /// How each candidate input reconstruction fitted the moment equations.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct InputCandidate {
+    /// Reconstruction between samples: "linear", "hold" or "next".
     pub between: String,
+    /// Whether the reconstruction went through the model's actuators.
     pub actuators: bool,
     /// Sum over Cl, Cm, Cn of the equation-error residual variance relative to the signal's.
     pub residual: f64,
 }
 
+/// What an identification produced: the new revision, the input model, both methods' fits and
+/// the data they were made on.
 #[derive(Debug, Clone)]
 pub struct IdentifyResult {
+    /// The identified model: a child revision of the input with the identified values, sigmas and
+    /// sources (and, with stepwise selection, the selected terms).
     pub aircraft: Aircraft,
+    /// The input reconstruction used (given, or chosen by the data).
     pub input: InputModel,
+    /// The candidates tried when the data chose (empty when it was given).
     pub candidates: Vec<InputCandidate>,
+    /// The equation-error fits, one per coefficient with terms.
     pub ee: Vec<CoefFit>,
+    /// The output-error result, with [`Method::OutputError`].
     pub oe: Option<OeResult>,
     /// Per coefficient of the final model: its terms and R^2 on the equation-error data.
     pub final_fits: Vec<FinalFit>,
+    /// The equation-error data of every log, in the order given.
     pub data: Vec<Prepared>,
 }
 
 /// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
 /// actuators when it has a rate limit) and keeps the one whose moment equations fit best:
-/// the data say how their surfaces moved between samples.
+/// the data say how their surfaces moved between samples. Returns the choice and every
+/// candidate's score; errors when a log cannot be prepared.
 pub fn choose_input_model(
     ac: &Aircraft,
     logs: &[FlightLog],
@@ -119,7 +144,7 @@ pub fn choose_input_model(
     Ok((best, report))
 }
 
-/// [`prepare_with`] every log.
+/// [`prepare_with`] every log, in order; the error names the log.
 pub fn prepare_all(
     ac: &Aircraft,
     logs: &[FlightLog],
@@ -133,7 +158,9 @@ pub fn prepare_all(
         .collect()
 }
 
-/// Runs the identification; `sources` names the logs for provenance.
+/// Runs the identification of `ac` on `logs` as `cfg` says and makes the child revision;
+/// `sources` names the logs for provenance and `command` is recorded in its history. Errors
+/// (a sentence) when a log cannot be prepared or a fit or output error fails.
 pub fn run(
     ac: &Aircraft,
     logs: &[FlightLog],

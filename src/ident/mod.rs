@@ -4,9 +4,10 @@ pub mod compat;
 pub mod data;
 pub mod equation_error;
 pub mod identify;
-pub mod joint;
 pub mod output_error;
 pub mod regression;
 pub mod smooth;
 pub mod stepwise;
-pub mod summary;
+pub(crate) mod summary;
+
+pub use summary::{summary, Asked, IdentifySummary};

@@ -11,12 +11,16 @@
 
 use super::data::InputModel;
 use super::smooth::fourier_with;
+use crate::controls::ControlSchedule;
 use crate::dynamics::{rk4_step, ActuatorModel, Air, InitialCondition, Plant, Sample};
 use crate::environment::atmosphere::Atmosphere;
-use crate::ingest::{ControlSchedule, FlightLog};
+use crate::ingest::FlightLog;
 use crate::model::{Aircraft, Coef, Monomial};
+use crate::numerics::diff::forward_sensitivities;
+use crate::numerics::lm::{
+    levenberg_marquardt, weighted_normal_equations, Damping, Factorization, LmOptions, LmProblem,
+};
 use nalgebra::{DMatrix, DVector, Vector3};
-use rayon::prelude::*;
 
 /// Number of outputs output error fits.
 pub const NOUT: usize = 11;
@@ -26,16 +30,21 @@ pub const OUTPUTS: [&str; NOUT] = [
     "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "ax", "ay", "az",
 ];
 
+/// Settings of output error: segmentation, integration, iteration limits, input reconstruction
+/// and atmosphere.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OeConfig {
     /// Segment length (s).
     pub segment: f64,
     /// Integration substeps per log sample.
     pub substeps: usize,
+    /// Most Levenberg-Marquardt iterations (default 15).
     pub max_iterations: usize,
     /// Stop when the relative cost decrease is below this.
     pub tolerance: f64,
+    /// How the logged surfaces are rebuilt between samples (and whether through the actuators).
     pub input: InputModel,
+    /// Atmosphere the plant flies in.
     pub atmosphere: Atmosphere,
 }
 
@@ -72,29 +81,43 @@ struct LogData {
     z: Vec<[f64; NOUT]>,
 }
 
+/// One parameter estimated by output error.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct OeEstimate {
+    /// Coefficient name ("CL", ..., "Cn").
     pub coef: String,
+    /// The term as the aircraft file writes it.
     pub term: String,
+    /// Estimated value.
     pub value: f64,
+    /// Standard error: the larger of the batch-means sandwich and the Cramer-Rao bound.
     pub sigma: f64,
 }
 
+/// What output error produced: the model with the estimated values, their sigmas and
+/// correlation, and the fit's progress.
 #[derive(Debug, Clone)]
 pub struct OeResult {
+    /// `start` with the estimated values (terms added where missing).
     pub aircraft: Aircraft,
+    /// The estimates, in the order of the parameter set.
     pub estimates: Vec<OeEstimate>,
+    /// Correlation matrix of the estimates (the sandwich covariance over the reported sigmas).
     pub correlation: DMatrix<f64>,
+    /// Levenberg-Marquardt iterations taken.
     pub iterations: usize,
     /// Maximum-likelihood cost N/2 sum_k ln(residual variance_k) per iteration.
     pub costs: Vec<f64>,
-    /// RMS output residual per channel at the end.
+    /// RMS output residual (measured minus simulated, SI) per channel of [`OUTPUTS`] at the end.
     pub residual_rms: Vec<(String, f64)>,
+    /// Number of segments flown (all logs).
     pub segments: usize,
 }
 
+/// Why output error could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum OeError {
+    /// A log too short or without usable controls, or no segment long enough to fly.
     #[error("{0}")]
     Data(String),
 }
@@ -126,6 +149,13 @@ fn ml_cost(w: &Outputs, n: usize) -> f64 {
     0.5 * n as f64 * w.iter().map(|v| v.ln()).sum::<f64>()
 }
 
+/// Relative step of the output sensitivities (forward differences):
+/// h_j = SENSITIVITY_STEP max(|theta_j|, SENSITIVITY_FLOOR).
+const SENSITIVITY_STEP: f64 = 1e-3;
+
+/// Smallest |theta_j| the sensitivity step is relative to.
+const SENSITIVITY_FLOOR: f64 = 0.01;
+
 /// Output sensitivities dy/dtheta by forward differences (step 1e-3 |theta_j|, at least
 /// 1e-5), one parameter per task in parallel.
 fn sensitivities(
@@ -133,19 +163,8 @@ fn sensitivities(
     y: &[Outputs],
     run: &(dyn Fn(&[f64]) -> Vec<Outputs> + Sync),
 ) -> Vec<Vec<Outputs>> {
-    let steps: Vec<f64> = theta.iter().map(|v| 1e-3 * v.abs().max(0.01)).collect();
-    (0..theta.len())
-        .into_par_iter()
-        .map(|j| {
-            let mut th = theta.to_vec();
-            th[j] += steps[j];
-            let yj = run(&th);
-            yj.iter()
-                .zip(y)
-                .map(|(a, b)| std::array::from_fn(|k| (a[k] - b[k]) / steps[j]))
-                .collect()
-        })
-        .collect()
+    let step = |_, v: f64| SENSITIVITY_STEP * v.abs().max(SENSITIVITY_FLOOR);
+    forward_sensitivities(theta, y, step, run)
 }
 
 /// The information matrix and the gradient of the weighted cost (priors added), from the
@@ -157,24 +176,7 @@ fn normal_equations(
     prior: &[(usize, f64, f64)],
     theta: &[f64],
 ) -> (DMatrix<f64>, DVector<f64>) {
-    let np = sens.len();
-    let mut m = DMatrix::<f64>::zeros(np, np);
-    let mut g = DVector::<f64>::zeros(np);
-    for (i, ri) in r.iter().enumerate() {
-        for a in 0..np {
-            let sa = &sens[a][i];
-            g[a] += (0..NOUT).map(|k| sa[k] * ri[k] / w[k]).sum::<f64>();
-            for b in a..np {
-                let sb = &sens[b][i];
-                m[(a, b)] += (0..NOUT).map(|k| sa[k] * sb[k] / w[k]).sum::<f64>();
-            }
-        }
-    }
-    for a in 0..np {
-        for b in 0..a {
-            m[(a, b)] = m[(b, a)];
-        }
-    }
+    let (mut m, mut g) = weighted_normal_equations(sens, r, w);
     for &(i, v, sg) in prior {
         m[(i, i)] += 1.0 / (sg * sg);
         g[i] += (v - theta[i]) / (sg * sg);
@@ -235,6 +237,88 @@ fn sandwich(
     (sig, correlation)
 }
 
+/// 1/2 sum of ((theta_i - value) / sigma)^2 over the priors (index, value, sigma).
+fn prior_cost(prior: &[(usize, f64, f64)], th: &[f64]) -> f64 {
+    prior
+        .iter()
+        .map(|&(i, v, s)| 0.5 * ((th[i] - v) / s).powi(2))
+        .sum()
+}
+
+/// The output-error search: damping M_kk (1 + lambda) from 1e-3, at most 8 steps tried per
+/// iteration, Cholesky; the iterations and the relative cost decrease that stops it are the
+/// configuration's.
+const SOLVER: LmOptions = LmOptions {
+    max_iterations: 0,
+    initial_damping: 1e-3,
+    min_damping: 1e-9,
+    max_damping: f64::INFINITY,
+    max_tries: 8,
+    damping: Damping::Multiplicative,
+    factorization: Factorization::Cholesky,
+    step_limit: None,
+    min_step: None,
+    min_relative_decrease: None,
+};
+
+/// Simulated outputs at a parameter vector and their residuals (measured - simulated).
+struct OePoint {
+    y: Vec<Outputs>,
+    r: Vec<Outputs>,
+}
+
+impl OePoint {
+    fn of(y: Vec<Outputs>, measured: &[Outputs]) -> OePoint {
+        let r = y
+            .iter()
+            .zip(measured)
+            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
+            .collect();
+        OePoint { y, r }
+    }
+}
+
+/// Output error as a least-squares problem: cost 1/2 sum r^T W^-1 r plus the priors' cost,
+/// weights W the residual variances, re-estimated at the end of every iteration (after which
+/// the weighted cost is always N * NOUT / 2: progress is judged before re-weighting, and the
+/// maximum-likelihood cost N/2 sum(ln w_k) is what is recorded).
+struct OeLm<'a> {
+    run: &'a (dyn Fn(&[f64]) -> Vec<Outputs> + Sync),
+    measured: &'a [Outputs],
+    prior: &'a [(usize, f64, f64)],
+    nobs: usize,
+    w: Outputs,
+    costs: Vec<f64>,
+    /// The information matrix and sensitivities of the last iteration.
+    info: DMatrix<f64>,
+    last_sens: Vec<Vec<Outputs>>,
+}
+
+impl LmProblem for OeLm<'_> {
+    type Point = OePoint;
+
+    fn evaluate(&self, th: &[f64]) -> OePoint {
+        OePoint::of((self.run)(th), self.measured)
+    }
+
+    fn cost(&self, th: &[f64], at: &OePoint) -> f64 {
+        weighted_cost(&at.r, &self.w) + prior_cost(self.prior, th)
+    }
+
+    fn normal_equations(&mut self, th: &[f64], at: &OePoint) -> (DMatrix<f64>, DVector<f64>) {
+        let cols = sensitivities(th, &at.y, self.run);
+        let (m, g) = normal_equations(&cols, &at.r, &self.w, self.prior, th);
+        self.info = m.clone();
+        self.last_sens = cols;
+        (m, g)
+    }
+
+    fn iteration_done(&mut self, _th: &[f64], at: &OePoint, _accepted: bool) {
+        self.w = variances(&at.r);
+        self.costs.push(ml_cost(&self.w, self.nobs));
+    }
+}
+
 /// `priors` (wind tunnel, Tornado, an earlier model) enter the cost as 1/2 ((theta - theta0) /
 /// sigma)^2 per parameter: a maximum a-posteriori estimate, which is how the shape of a
 /// polynomial that the flight's alpha range cannot resolve stays the tunnel's.
@@ -255,19 +339,13 @@ pub fn output_error(
                 .map(|i| (i, p.value, p.sigma))
         })
         .collect();
-    let prior_cost = |th: &[f64]| -> f64 {
-        prior
-            .iter()
-            .map(|&(i, v, s)| 0.5 * ((th[i] - v) / s).powi(2))
-            .sum()
-    };
     if segments.is_empty() {
         return Err(OeError::Data(
             "no segment long enough to fly (logs shorter than one segment?)".into(),
         ));
     }
     let np = params.len();
-    let mut theta: Vec<f64> = params
+    let theta: Vec<f64> = params
         .iter()
         .map(|(c, m)| start.term(*c, m).map(|t| t.value).unwrap_or(0.0))
         .collect();
@@ -276,70 +354,37 @@ pub fn output_error(
         let ac = with_params(start, params, th);
         simulate_all(&ac, &data, &segments, cfg)
     };
-    let mut y = run(&theta);
     let measured: Vec<Outputs> = segments
         .iter()
         .flat_map(|s| (s.i0 + 1..=s.i1).map(move |i| (s.log, i)))
         .map(|(l, i)| data[l].z[i])
         .collect();
-    let resid = |y: &[Outputs]| -> Vec<Outputs> {
-        y.iter()
-            .zip(&measured)
-            .map(|(a, b)| std::array::from_fn(|k| b[k] - a[k]))
-            .collect()
+    let at0 = OePoint::of(run(&theta), &measured);
+    let w = variances(&at0.r);
+    let mut problem = OeLm {
+        run: &run,
+        measured: &measured,
+        prior: &prior,
+        nobs,
+        costs: vec![ml_cost(&w, nobs)],
+        w,
+        info: DMatrix::<f64>::identity(np, np),
+        last_sens: Vec::new(),
     };
-    let mut r = resid(&y);
-    let mut w = variances(&r);
-    let mut j_cost = weighted_cost(&r, &w);
-    let mut costs = vec![ml_cost(&w, nobs)];
-    let mut lambda = 1e-3;
-    let mut info = DMatrix::<f64>::identity(np, np);
-    let mut last_sens: Vec<Vec<Outputs>> = Vec::new();
-    let mut iterations = 0;
-    for _ in 0..cfg.max_iterations {
-        iterations += 1;
-        let cols = sensitivities(&theta, &y, &run);
-        let (m, g) = normal_equations(&cols, &r, &w, &prior, &theta);
-        info = m.clone();
-        last_sens = cols;
-        // Levenberg-Marquardt: try steps with decreasing damping until the cost falls.
-        let mut improved = false;
-        let mut decrease = 0.0;
-        for _ in 0..8 {
-            let mut md = m.clone();
-            for a in 0..np {
-                md[(a, a)] *= 1.0 + lambda;
-            }
-            let Some(delta) = md.cholesky().map(|c| c.solve(&g)) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let trial: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
-            let yt = run(&trial);
-            let rt = resid(&yt);
-            let ct = weighted_cost(&rt, &w) + prior_cost(&trial);
-            let j_now = j_cost + prior_cost(&theta);
-            if ct.is_finite() && ct < j_now {
-                decrease = (j_now - ct) / j_now;
-                theta = trial;
-                y = yt;
-                r = rt;
-                lambda = (lambda / 10.0).max(1e-9);
-                improved = true;
-                break;
-            }
-            lambda *= 10.0;
-        }
-        // Re-weight with the new residual variances (after which the weighted cost is always
-        // N * NOUT / 2: progress is judged before re-weighting, and the maximum-likelihood
-        // cost N/2 sum(ln w_k) is what is recorded).
-        w = variances(&r);
-        j_cost = weighted_cost(&r, &w);
-        costs.push(ml_cost(&w, nobs));
-        if !improved || decrease < cfg.tolerance {
-            break;
-        }
-    }
+    let solver = LmOptions {
+        max_iterations: cfg.max_iterations,
+        min_relative_decrease: Some(cfg.tolerance),
+        ..SOLVER
+    };
+    let out = levenberg_marquardt(&mut problem, theta, at0, &solver);
+    let OeLm {
+        w,
+        info,
+        last_sens,
+        costs,
+        ..
+    } = problem;
+    let (theta, r, iterations) = (out.x, out.at.r, out.iterations);
     let (sig, correlation) = sandwich(&info, &last_sens, &r, &w, &segments, &prior);
     let estimates = params
         .iter()

@@ -26,6 +26,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// A smoothed signal with its time derivative.
 #[derive(Debug, Clone)]
 pub struct Smoothed {
+    /// The smoothed samples (units of the signal).
     pub value: Vec<f64>,
     /// Time derivative (empty when it was not asked for: [`fourier_with`]).
     pub derivative: Vec<f64>,

@@ -23,10 +23,13 @@ use super::regression::{least_squares, LsFit, Prior};
 /// A candidate regressor column.
 #[derive(Debug, Clone)]
 pub struct Candidate {
+    /// The candidate term's name, as its step records it ("alpha^2", "q_hat").
     pub name: String,
+    /// The regressor column, one value per sample.
     pub column: Vec<f64>,
 }
 
+/// F-to-enter, F-to-remove and the sigma used in the partial F of [`stepwise`] (K&M 5.4).
 #[derive(Debug, Clone, Copy)]
 pub struct StepwiseOptions {
     /// Partial F a candidate needs to enter (default 4.0).
@@ -52,13 +55,17 @@ impl Default for StepwiseOptions {
     }
 }
 
+/// What a step did to the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
+    /// A candidate entered the model.
     Enter,
+    /// A selected term left the model.
     Remove,
 }
 
 impl Action {
+    /// "enter" or "remove", as the table and the JSON print it.
     pub fn name(self) -> &'static str {
         match self {
             Action::Enter => "enter",
@@ -71,25 +78,35 @@ impl Action {
 /// of the model after the step.
 #[derive(Debug, Clone)]
 pub struct Step {
+    /// Whether the term entered or left.
     pub action: Action,
+    /// The candidate's name.
     pub name: String,
+    /// Partial F = (theta/sigma)^2 of the term in the fit that contains it.
     pub f: f64,
+    /// R^2 of the model after the step.
     pub r2: f64,
+    /// Predicted squared error of the model after the step (K&M eq. 5.88).
     pub pse: f64,
 }
 
+/// The terms stepwise regression selected, the final fit and the steps taken.
 #[derive(Debug, Clone)]
 pub struct StepwiseResult {
     /// Indices into `candidates` of the selected terms, in the column order of `fit` after the forced ones.
     pub selected: Vec<usize>,
     /// The final fit on forced columns (first, in their order) then the selected candidates.
     pub fit: LsFit,
+    /// Every entry and removal, in order.
     pub steps: Vec<Step>,
+    /// Predicted squared error of the final model.
     pub pse: f64,
+    /// R^2 of the final model.
     pub r2: f64,
 }
 
-/// `forced`: columns always in the model (e.g. the constant term, or existing model terms); may be empty.
+/// Stepwise regression of `y` on `candidates` (module docs, K&M 5.4). `forced`: columns always
+/// in the model (e.g. the constant term, or existing model terms); may be empty.
 pub fn stepwise(
     forced: &[Vec<f64>],
     candidates: &[Candidate],

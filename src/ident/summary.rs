@@ -13,8 +13,11 @@ use std::path::Path;
 /// One identified term (sigma null when it is not finite).
 #[derive(Debug, Clone, Serialize)]
 pub struct TermValue {
+    /// The term as the aircraft file writes it ("1", "alpha", "alpha*de_sym", "q_hat").
     pub term: String,
+    /// Identified value (non-dimensional coefficient per unit of the term's regressors, rad-based).
     pub value: f64,
+    /// Its standard error (1 sigma): coloured-residual sigma of the final method.
     pub sigma: f64,
 }
 
@@ -22,10 +25,14 @@ pub struct TermValue {
 /// bounds when any applied.
 #[derive(Debug, Clone, Serialize)]
 pub struct CoefSummary<'a> {
+    /// The coefficient's identified terms, in the final fit's order.
     pub terms: Vec<TermValue>,
+    /// R^2 of the final fit of the coefficient.
     pub r2: f64,
+    /// Stepwise selection's steps (enter or remove, term, F, PSE, R^2), when `--stepwise` ran.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stepwise: Option<&'a [StepRecord]>,
+    /// The coefficient's bounded terms and whether each is held on a bound, when any applied.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bounds: Option<&'a [BoundReport]>,
 }
@@ -33,8 +40,11 @@ pub struct CoefSummary<'a> {
 /// The input reconstruction used and the candidates' moment residuals.
 #[derive(Debug, Clone, Serialize)]
 pub struct InputSummary<'a> {
+    /// How surfaces are rebuilt between samples ("linear", "hold" or "next").
     pub between: &'static str,
+    /// Whether the logged surfaces went through the model's actuators (commands, not positions).
     pub actuators: bool,
+    /// Every input reconstruction tried, with its moment-equation residual.
     pub candidates: &'a [InputCandidate],
 }
 
@@ -42,26 +52,42 @@ pub struct InputSummary<'a> {
 /// parameters and their correlation matrix (rows).
 #[derive(Debug, Clone, Serialize)]
 pub struct OeSummary<'a> {
+    /// Levenberg-Marquardt iterations of output error.
     pub iterations: usize,
+    /// Number of segments the logs were flown in.
     pub segments: usize,
+    /// The maximum-likelihood cost after each iteration, that of the starting values first.
     pub cost: &'a [f64],
+    /// RMS of each output's residual (measured minus simulated, SI), by channel name.
     pub residual_rms: BTreeMap<&'a str, f64>,
+    /// The estimated parameters as "COEF TERM", in the order of the correlation matrix.
     pub parameters: Vec<String>,
+    /// Correlation matrix of the estimates, row by row.
     pub correlation: Vec<Vec<f64>>,
 }
 
 /// The summary of `mavid identify` (keys as its `--json` documents them).
 #[derive(Debug, Clone, Serialize)]
 pub struct IdentifySummary<'a> {
+    /// Path of the aircraft file identified.
     pub aircraft: String,
+    /// Names of the flight logs used.
     pub logs: &'a [String],
+    /// "ee" (equation error) or "oe" (output error).
     pub method: &'static str,
+    /// The input reconstruction used and the candidates tried.
     pub input: InputSummary<'a>,
+    /// The smoother's cutoff and noise estimate per channel, of the first log.
     pub smoothing: Option<&'a [ChannelInfo]>,
+    /// Data-compatibility results per log (empty without `--correct`).
     pub compatibility: &'a [CompatResult],
+    /// Each identified coefficient by name ("CL", ..., "Cn").
     pub coefficients: BTreeMap<String, CoefSummary<'a>>,
+    /// Output error's figures, when it ran.
     pub output_error: Option<OeSummary<'a>>,
+    /// Path the new revision was written to, if any.
     pub out: Option<String>,
+    /// Revision number of the identified aircraft.
     pub revision: i64,
 }
 
@@ -69,11 +95,17 @@ pub struct IdentifySummary<'a> {
 /// stepwise selection ran, the data-compatibility results, where the revision was written.
 #[derive(Debug, Clone, Copy)]
 pub struct Asked<'a> {
+    /// Path of the aircraft file identified.
     pub aircraft: &'a Path,
+    /// Names of the flight logs used.
     pub logs: &'a [String],
+    /// Equation or output error.
     pub method: Method,
+    /// Whether stepwise selection ran (its steps are reported only then).
     pub stepwise: bool,
+    /// Data-compatibility results per log, when `--correct` ran.
     pub compatibility: &'a [CompatResult],
+    /// Where the identified revision was written, if anywhere.
     pub out: Option<&'a Path>,
 }
 
@@ -102,7 +134,7 @@ fn oe_summary(o: &OeResult) -> OeSummary<'_> {
     }
 }
 
-/// The summary of `r`.
+/// The summary of the identification `r` with what was asked, keyed as `--json` documents it.
 pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'a> {
     let coefficients = r
         .final_fits

@@ -17,29 +17,47 @@ use crate::model::{Coef, Monomial, Regressor};
 use std::collections::HashMap;
 use std::path::Path;
 
+/// Why an AVL stability file cannot be imported; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum AvlError {
+    /// The file cannot be read.
     #[error("{file}: cannot read: {source}")]
     Io {
+        /// The file as given.
         file: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A value that does not parse as a number.
     #[error("{file}: line {line}, field \"{field}\": \"{text}\" is not a number")]
     NotNumber {
+        /// The file as given.
         file: String,
+        /// 1-based line of the value.
         line: usize,
+        /// The AVL name the value belongs to (`CLa`, `Cnb`, ...).
         field: String,
+        /// The value as written.
         text: String,
     },
+    /// A field the import needs (`Alpha`, `Beta`, `CLa`, ...) is absent.
     #[error("{file}: field \"{field}\" missing: not an AVL stability (.st) file?")]
-    Missing { file: String, field: String },
+    Missing {
+        /// The file as given.
+        file: String,
+        /// The AVL name of the missing field.
+        field: String,
+    },
 }
 
 /// Raw name -> value pairs of an AVL output file, in file order (first occurrence wins), plus
 /// the control names by number.
 #[derive(Debug, Clone, Default)]
 pub struct AvlRaw {
+    /// Every value by AVL's name (`Alpha`, `CLtot`, `Cma`, `CLd01`), as printed (degrees for
+    /// Alpha and Beta, AVL's stability axes).
     pub values: HashMap<String, f64>,
+    /// The names in the order they first appear in the file.
     pub order: Vec<String>,
     /// Control names, index 0 = d1 / d01.
     pub controls: Vec<String>,
@@ -56,12 +74,15 @@ impl AvlRaw {
             self.order.push(k.to_string());
         }
     }
+    /// The value AVL prints under the name `k`, if the file has it.
     pub fn get(&self, k: &str) -> Option<f64> {
         self.values.get(k).copied()
     }
 }
 
-/// Parses either layout.
+/// Parses either layout (AVL 3.3x/3.40 `NAME = value`, or AVL 3.52 `DERMATS`) into raw
+/// name/value pairs, no unit or axis conversion. `file` names the file in errors; errors when a
+/// value is not a number.
 pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
     let mut raw = AvlRaw::default();
     let bad = |line: usize, field: &str, tok: &str| AvlError::NotNumber {

@@ -15,33 +15,65 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Why a column map cannot be read or applied; every variant names the map file.
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
+    /// The map file cannot be read.
     #[error("{map}: cannot read: {reason}")]
-    Read { map: String, reason: String },
-    #[error("{map}: {reason}")]
-    Toml { map: String, reason: String },
-    #[error("{map}: channel \"{channel}\", field \"{field}\": {reason}")]
-    Field {
+    Read {
+        /// The map file as given.
         map: String,
-        channel: String,
-        field: String,
+        /// The I/O error.
         reason: String,
     },
+    /// The map is not valid TOML, has unknown or mistyped keys, or a wrong `format`.
+    #[error("{map}: {reason}")]
+    Toml {
+        /// The map file as given.
+        map: String,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A channel's (or `[quaternion]`, `[velocity]`, time `t`) field is invalid: unknown
+    /// channel, unit not for that quantity, sign not +-1, bad range or trim, conflicting
+    /// channels.
+    #[error("{map}: channel \"{channel}\", field \"{field}\": {reason}")]
+    Field {
+        /// The map file as given.
+        map: String,
+        /// The channel (`de_l`, `t`) or section (`quaternion`, `velocity`) at fault.
+        channel: String,
+        /// Its field (`unit`, `scale`, `range`, `column`, ...).
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A source column the map names is not in the CSV.
     #[error("{map}: channel \"{channel}\": source column \"{column}\" is not in {csv} (it has: {})", present.join(", "))]
     NoColumn {
+        /// The map file as given.
         map: String,
+        /// The channel (or section) that names the column.
         channel: String,
+        /// The source column it names.
         column: String,
+        /// The CSV being read.
         csv: String,
+        /// The columns the CSV has.
         present: Vec<String>,
     },
+    /// After mapping and deriving, required flight-log channels are still absent.
     #[error("{map}: no mapping for required channel(s) {} (reading {csv}); give [channels.NAME] (column or constant) or a [quaternion]/[velocity] section", missing.join(", "))]
     Missing {
+        /// The map file as given.
         map: String,
+        /// The CSV being read.
         csv: String,
+        /// The required conventions.md channels nothing gives.
         missing: Vec<String>,
     },
+    /// The CSV itself, or the translated log, failed a table check (unreadable, a bad
+    /// field, time not increasing).
     #[error(transparent)]
     Table(#[from] TableError),
 }
@@ -69,9 +101,11 @@ pub struct ChannelSpec {
     pub trim: Option<f64>,
 }
 
+/// The `[time]` section: where `t` comes from.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
+    /// Source column of the time stamps.
     pub column: String,
     /// s (default), ms or us.
     pub unit: Option<String>,
@@ -81,6 +115,8 @@ pub struct TimeSpec {
     pub zero: Option<bool>,
 }
 
+/// The `[quaternion]` section: phi, theta, psi from a body-to-NED attitude quaternion
+/// (normalised per sample, [`quat_to_euler`]).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QuaternionSpec {
@@ -90,6 +126,8 @@ pub struct QuaternionSpec {
     pub order: Option<String>,
 }
 
+/// The `[velocity]` section: u, v, w from a velocity in body or NED axes, and from them V,
+/// alpha, beta where those are not mapped.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VelocitySpec {
@@ -107,13 +145,20 @@ pub struct VelocitySpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ColumnMap {
+    /// `"mavid-column-map"` when given (anything else is refused).
     pub format: Option<String>,
+    /// Free text saying which logger or layout the map is for.
     pub description: Option<String>,
+    /// The time column (`[time]`).
     pub time: TimeSpec,
+    /// The `[channels.NAME]` entries by conventions.md channel name (plus de_sym, de_asy).
     #[serde(default)]
     pub channels: BTreeMap<String, ChannelSpec>,
+    /// Attitude from a quaternion instead of phi, theta, psi channels.
     pub quaternion: Option<QuaternionSpec>,
+    /// u, v, w (and derived V, alpha, beta) from a velocity.
     pub velocity: Option<VelocitySpec>,
+    /// The map file (not a key of the file: set when read, named in errors).
     #[serde(skip)]
     pub path: PathBuf,
 }
@@ -162,7 +207,7 @@ fn unit_factor(kind: Kind, unit: &str) -> Result<f64, &'static str> {
         },
         Kind::Angle | Kind::Surface => match u {
             "rad" => 1.0,
-            "deg" => std::f64::consts::PI / 180.0,
+            "deg" => crate::RAD_PER_DEG,
             _ => {
                 return Err(if kind == Kind::Surface {
                     "rad, deg, or a normalised command: normalized, percent, pwm (us) with range = [lo, hi] and scale = rad at full deflection"
@@ -173,7 +218,7 @@ fn unit_factor(kind: Kind, unit: &str) -> Result<f64, &'static str> {
         },
         Kind::Rate => match u {
             "rad/s" => 1.0,
-            "deg/s" => std::f64::consts::PI / 180.0,
+            "deg/s" => crate::RAD_PER_DEG,
             _ => return Err("rad/s, deg/s"),
         },
         Kind::Accel => match u {
@@ -200,7 +245,7 @@ fn unit_factor(kind: Kind, unit: &str) -> Result<f64, &'static str> {
         },
         Kind::Degrees => match u {
             "deg" => 1.0,
-            "rad" => 180.0 / std::f64::consts::PI,
+            "rad" => crate::DEG_PER_RAD,
             "1e-7deg" | "degE7" => 1e-7,
             _ => return Err("deg, rad, degE7"),
         },
@@ -949,7 +994,7 @@ mod tests {
     fn velocity_and_quaternion_give_air_data_under_still_air() {
         // Pitched 10 deg nose up, flying level north at 10 m/s.
         let th = 10f64.to_radians();
-        let q = super::super::kinematics::euler_to_quat(0.0, th, 0.0);
+        let q = crate::dynamics::quat_from_euler(0.0, th, 0.0);
         let text = r#"
             [time]
             column = "t"

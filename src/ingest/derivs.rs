@@ -7,8 +7,12 @@ use crate::model::{Coef, Monomial};
 /// One imported term.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Derivative {
+    /// The coefficient the term belongs to (CL .. Cn, in mavid's axes and signs).
     pub coef: Coef,
+    /// The term's regressors ("1" for a constant, "alpha", "q_hat", "de_sym").
     pub term: Monomial,
+    /// The value in mavid's units: per radian for angles and controls, per non-dimensional
+    /// rate for p_hat, q_hat, r_hat.
     pub value: f64,
     /// The field it came from, as the tool names it ("Cm_Q", "Clb", "CLd01").
     pub field: String,
@@ -17,31 +21,44 @@ pub struct Derivative {
 /// A tool's reference values (lengths in the tool's units, as written).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Reference {
+    /// Reference area (Tornado "Reference area", AVL `Sref`), when the file gives it.
     pub s: Option<f64>,
+    /// Reference span (Tornado "Reference span", AVL `Bref`).
     pub b: Option<f64>,
+    /// Reference chord (Tornado "Mean Aero Chord", AVL `Cref`).
     pub c: Option<f64>,
-    /// Moment reference point in the tool's geometry frame.
+    /// Moment reference point in the tool's geometry frame (AVL `Xref, Yref, Zref`, x aft,
+    /// y right, z up); None when the file does not give it (Tornado's texport).
     pub point: Option<[f64; 3]>,
-    /// Run state: alpha, beta (rad), airspeed.
+    /// Angle of attack of the run (rad; 0 when a Tornado file omits it).
     pub alpha: f64,
+    /// Sideslip of the run (rad; 0 when a Tornado file omits it).
     pub beta: f64,
+    /// Airspeed of the run (Tornado "Airspeed"; AVL's `.st` file has none).
     pub v: Option<f64>,
 }
 
 /// A set of derivatives from one file.
 #[derive(Debug, Clone, Default)]
 pub struct DerivativeSet {
+    /// The file the derivatives were read from, as given.
     pub file: String,
+    /// The tool's reference geometry and run state.
     pub reference: Reference,
+    /// The imported terms, converted to mavid's axes and units.
     pub derivatives: Vec<Derivative>,
-    /// Control-derivative columns that no manifest mapping claimed (name, index).
+    /// Control-derivative columns that no manifest mapping claimed: Tornado's by column
+    /// number (`#2`), AVL's by suffix and name (`d02 (aileron)`).
     pub controls: Vec<String>,
     /// Fields the file gives as NaN (not given).
     pub nan_fields: Vec<String>,
+    /// What the import did that a reader should know (dropped blocks, unmapped controls,
+    /// rotations to body axes, moment transfer to the CG).
     pub notes: Vec<String>,
 }
 
 impl DerivativeSet {
+    /// The imported derivative of `coef` with respect to `term`, if the file gave one.
     pub fn get(&self, coef: Coef, term: &Monomial) -> Option<&Derivative> {
         self.derivatives
             .iter()
@@ -54,6 +71,7 @@ impl DerivativeSet {
 pub struct ControlMap {
     /// The tool's name or number for the control ("elevator", "d01", "1").
     pub key: String,
+    /// The mavid control the column is a derivative with respect to (de_sym, de_asy or dr).
     pub to: crate::model::Regressor,
     /// Multiplies the derivative (e.g. -1 when the tool's positive deflection is mavid's
     /// negative).
@@ -63,11 +81,15 @@ pub struct ControlMap {
 /// Units of derivatives with respect to angles, declared per source, never guessed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AngleUnit {
+    /// Per radian (Tornado's own unit).
     PerRad,
+    /// Per degree (AVL's control derivatives, per degree of its deflection variable).
     PerDeg,
 }
 
 impl AngleUnit {
+    /// The unit as a manifest writes it: `per_rad`, `1/rad`, `rad` or `per_deg`, `1/deg`,
+    /// `deg`; None for anything else.
     pub fn parse(s: &str) -> Option<AngleUnit> {
         match s {
             "per_rad" | "1/rad" | "rad" => Some(AngleUnit::PerRad),
@@ -79,7 +101,7 @@ impl AngleUnit {
     pub fn to_per_rad(self) -> f64 {
         match self {
             AngleUnit::PerRad => 1.0,
-            AngleUnit::PerDeg => 180.0 / std::f64::consts::PI,
+            AngleUnit::PerDeg => crate::DEG_PER_RAD,
         }
     }
 }

@@ -16,20 +16,6 @@ pub fn quat_to_euler(q: [f64; 4]) -> (f64, f64, f64) {
     (phi, theta, psi)
 }
 
-/// The quaternion of Euler angles (phi, theta, psi), scalar first (inverse of
-/// [`quat_to_euler`]).
-pub fn euler_to_quat(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
-    let (sr, cr) = (phi / 2.0).sin_cos();
-    let (sp, cp) = (theta / 2.0).sin_cos();
-    let (sy, cy) = (psi / 2.0).sin_cos();
-    [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
-}
-
 /// A NED vector expressed in body axes: R^T v with R = Rz(psi) Ry(theta) Rx(phi) the
 /// body-to-NED rotation of the 3-2-1 Euler angles.
 pub fn ned_to_body(v: [f64; 3], phi: f64, theta: f64, psi: f64) -> [f64; 3] {
@@ -61,11 +47,11 @@ mod tests {
     #[test]
     fn euler_and_quaternion_round_trip() {
         for &(f, t, p) in &[(0.3, -0.2, 2.9), (-1.2, 0.7, -3.0), (0.0, 0.0, 0.0)] {
-            let (f2, t2, p2) = quat_to_euler(euler_to_quat(f, t, p));
+            let (f2, t2, p2) = quat_to_euler(crate::dynamics::quat_from_euler(f, t, p));
             assert!((f - f2).abs() < 1e-12 && (t - t2).abs() < 1e-12 && (p - p2).abs() < 1e-12);
         }
         // q and -q are the same attitude; scale does not matter.
-        let q = euler_to_quat(0.1, 0.2, 0.3).map(|c| -3.0 * c);
+        let q = crate::dynamics::quat_from_euler(0.1, 0.2, 0.3).map(|c| -3.0 * c);
         let (f, t, p) = quat_to_euler(q);
         assert!((f - 0.1).abs() < 1e-12 && (t - 0.2).abs() < 1e-12 && (p - 0.3).abs() < 1e-12);
         assert!(quat_to_euler([0.0; 4]).0.is_nan());

@@ -11,12 +11,17 @@ use super::table::{Table, TableError};
 use super::ulog::ULog;
 use std::path::{Path, PathBuf};
 
+/// Why a log cannot be loaded: the error of the reader its kind goes through.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
+    /// A conventions.md CSV log: unreadable, a bad field, missing columns, time not increasing,
+    /// or a segment that cuts nothing.
     #[error(transparent)]
     Table(#[from] TableError),
+    /// A CSV log in another layout: the column map or its application to the CSV.
     #[error(transparent)]
     Map(#[from] MapError),
+    /// A PX4 ULog: the file, its servo map, or its conversion to a flight log.
     #[error(transparent)]
     Px4(#[from] Px4Error),
 }
@@ -24,7 +29,9 @@ pub enum LoadError {
 /// A log as named on the command line.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LogSpec {
+    /// The log file (CSV, gzip-compressed CSV or PX4 `.ulg`).
     pub path: PathBuf,
+    /// The column map (CSV) or servo map (ULog) given with it after a colon, if any.
     pub map: Option<PathBuf>,
 }
 
@@ -64,8 +71,9 @@ pub struct LoadOptions {
     pub map: Option<PathBuf>,
     /// ULog resampling options.
     pub ulog: UlogOptions,
-    /// Segment to keep (s); None = from the start / to the end.
+    /// Start of the segment to keep (s, log time); None = from the start.
     pub from: Option<f64>,
+    /// End of the segment to keep (s, log time, inclusive); None = to the end.
     pub to: Option<f64>,
 }
 
@@ -73,16 +81,22 @@ pub struct LoadOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LogKind {
+    /// A CSV in the conventions.md layout (`csv` in JSON).
     Csv,
+    /// A CSV in another layout, read through a column map (`mapped-csv`).
     MappedCsv,
+    /// A PX4 ULog, converted through a servo map (`ulog`).
     Ulog,
 }
 
 /// A loaded log with what the reader found on the way.
 #[derive(Debug, Clone)]
 pub struct LoadedLog {
+    /// The log in the conventions.md layout (cut to the segment when one was asked for).
     pub log: FlightLog,
+    /// What kind of file it was read from.
     pub kind: LogKind,
+    /// The map it was read through (its own, or the one for all logs); None when none was.
     pub map: Option<PathBuf>,
     /// ULog: per-topic rates and gaps.
     pub topics: Vec<TopicReport>,

@@ -1,7 +1,8 @@
-//! Flight logs in the conventions.md CSV layout, and control-input schedules.
+//! Flight logs in the conventions.md CSV layout, and control-input schedules read from a table.
 
-use super::table::{Cursor, Table, TableError};
-use crate::controls::Surfaces;
+use super::table::{Table, TableError};
+use crate::controls::{ControlSchedule, Surfaces};
+use crate::dynamics::InitialCondition;
 use std::path::Path;
 
 /// Columns every flight log must have (conventions.md "Flight log").
@@ -9,22 +10,35 @@ pub const REQUIRED: [&str; 17] = [
     "t", "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l",
     "de_r", "dr", "thr",
 ];
-/// Columns a flight log may have.
+/// Optional columns a flight log keeps (conventions.md "Flight log"): air-relative u, v, w
+/// (m/s), NED position n, e, d (m), altitude h (m), density rho (kg/m^3), lat, lon (deg). The
+/// inertial velocity vn, ve, vd that conventions.md also lists is not among them.
 pub const OPTIONAL: [&str; 10] = ["u", "v", "w", "n", "e", "d", "h", "rho", "lat", "lon"];
 
 /// A flight log: the table plus what reading it found (NaN rows, time gaps).
 #[derive(Debug, Clone)]
 pub struct FlightLog {
+    /// The columns, SI (angles in rad, `_deg` columns converted), every [`REQUIRED`] one
+    /// present.
     pub table: Table,
+    /// What reading found, each message naming the file it concerns: rows with NaN in a
+    /// required column, time gaps longer than 5 median sample intervals, and what a column
+    /// map, ULog conversion or segment cut assumed or derived.
     pub warnings: Vec<String>,
 }
 
 impl FlightLog {
+    /// Reads a flight log in the conventions.md CSV layout (plain or gzip-compressed). Errors
+    /// when the file cannot be read, a field is not a number, a [`REQUIRED`] column is missing
+    /// or `t` does not strictly increase.
     pub fn read(path: &Path) -> Result<FlightLog, TableError> {
         let table = Table::read_csv(path)?;
         FlightLog::from_table(table)
     }
 
+    /// Checks a table as a flight log: every [`REQUIRED`] column present and `t` finite and
+    /// strictly increasing (errors otherwise); NaN rows and time gaps longer than 5 median
+    /// sample intervals become warnings, not errors.
     pub fn from_table(table: Table) -> Result<FlightLog, TableError> {
         table.require(&REQUIRED)?;
         let t = table.time()?;
@@ -75,18 +89,23 @@ impl FlightLog {
             .unwrap_or_else(|| panic!("required column {name} checked at read"))
     }
 
+    /// Sample times (s), strictly increasing.
     pub fn t(&self) -> &[f64] {
         self.col("t")
     }
 
+    /// Number of samples (rows).
     pub fn len(&self) -> usize {
         self.table.len()
     }
 
+    /// True when the log has no samples.
     pub fn is_empty(&self) -> bool {
         self.table.is_empty()
     }
 
+    /// The logged controls of row `i`: de_l, de_r, dr (rad) and thr (0..1), as the log holds
+    /// them (measured positions or commands, conventions.md). Panics when `i` is out of range.
     pub fn surfaces(&self, i: usize) -> Surfaces {
         Surfaces {
             de_l: self.col("de_l")[i],
@@ -97,50 +116,17 @@ impl FlightLog {
     }
 }
 
-/// Control time histories (t, de_l, de_r, dr, thr), linearly interpolated. Elevators may be
-/// given as de_l/de_r or as de_sym/de_asy.
-#[derive(Debug, Clone)]
-pub struct ControlSchedule {
-    pub t: Vec<f64>,
-    pub de_l: Vec<f64>,
-    pub de_r: Vec<f64>,
-    pub dr: Vec<f64>,
-    pub thr: Vec<f64>,
-    /// How values between samples are reconstructed.
-    pub between: Between,
-    cursor: Cursor,
-}
-
-/// Reconstruction of a sampled control signal between its samples.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Between {
-    /// Linear interpolation between neighbouring samples.
-    #[default]
-    Linear,
-    /// Each sample holds until the next one (a command log: the value sent at t_k acts on
-    /// [t_k, t_k+1)).
-    Hold,
-    /// Each sample is the value over the interval that ends at it ((t_k-1, t_k]): a log that
-    /// records a commanded position once the servo has reached it. Through a rate-limited
-    /// actuator this is a ramp towards the next sample, then a hold.
-    Next,
-}
-
-impl Between {
-    pub fn name(self) -> &'static str {
-        match self {
-            Between::Linear => "linear",
-            Between::Hold => "hold",
-            Between::Next => "next",
-        }
-    }
-}
-
 impl ControlSchedule {
+    /// Reads a control-input CSV (`mavid simulate --inputs`, plain or gzip-compressed); see
+    /// [`ControlSchedule::from_table`] for the columns and errors.
     pub fn read(path: &Path) -> Result<ControlSchedule, TableError> {
         ControlSchedule::from_table(&Table::read_csv(path)?)
     }
 
+    /// The schedule of a table with `t, de_l, de_r, dr, thr`, or `t, de_sym, de_asy, dr, thr`
+    /// when neither de_l nor de_r is present (then de_l = de_sym + de_asy, de_r = de_sym -
+    /// de_asy, conventions.md). Errors when a column is missing, `t` does not strictly
+    /// increase, or any control value is missing or NaN.
     pub fn from_table(tab: &Table) -> Result<ControlSchedule, TableError> {
         let sym = !(tab.has("de_l") || tab.has("de_r")) && (tab.has("de_sym") || tab.has("de_asy"));
         if sym {
@@ -171,39 +157,33 @@ impl ControlSchedule {
         } else {
             (g("de_l"), g("de_r"))
         };
-        Ok(ControlSchedule {
-            t,
-            de_l,
-            de_r,
-            dr: g("dr"),
-            thr: g("thr"),
-            between: Between::Linear,
-            cursor: Cursor::default(),
-        })
+        Ok(ControlSchedule::new(t, de_l, de_r, g("dr"), g("thr")))
     }
+}
 
-    /// Time span covered (first, last).
-    pub fn span(&self) -> (f64, f64) {
-        (self.t[0], self.t[self.t.len() - 1])
-    }
-
-    /// The controls at time `at` (linear interpolation or hold; held outside the span).
-    pub fn at(&mut self, at: f64) -> Surfaces {
-        let mut c = self.cursor.clone();
-        let mode = self.between;
-        let t = &self.t;
-        let mut f = |y: &[f64]| match mode {
-            Between::Linear => c.interp(t, y, at),
-            Between::Hold => c.hold(t, y, at),
-            Between::Next => c.next(t, y, at),
-        };
-        let s = Surfaces {
-            de_l: f(&self.de_l),
-            de_r: f(&self.de_r),
-            dr: f(&self.dr),
-            thr: f(&self.thr),
-        };
-        self.cursor = c;
-        s
+impl InitialCondition {
+    /// The flight condition of row `i` of a log. Position from n, e, d (or h) where present,
+    /// otherwise north = east = 0 and `default_altitude`.
+    pub fn from_log(log: &FlightLog, i: usize, default_altitude: f64) -> InitialCondition {
+        let c = |n: &str| log.col(n)[i];
+        let opt = |n: &str| log.table.get(n).map(|v| v[i]).filter(|v| v.is_finite());
+        let altitude = opt("d")
+            .map(|d| -d)
+            .or_else(|| opt("h"))
+            .unwrap_or(default_altitude);
+        InitialCondition {
+            v: c("V"),
+            alpha: c("alpha"),
+            beta: c("beta"),
+            phi: c("phi"),
+            theta: c("theta"),
+            psi: c("psi"),
+            p: c("p"),
+            q: c("q"),
+            r: c("r"),
+            north: opt("n").unwrap_or(0.0),
+            east: opt("e").unwrap_or(0.0),
+            altitude,
+        }
     }
 }

@@ -85,6 +85,7 @@ pub enum Products {
 }
 
 impl Products {
+    /// The convention as a manifest writes it: `integral` or `tensor`; None otherwise.
     pub fn parse(s: &str) -> Option<Products> {
         match s {
             "integral" => Some(Products::Integral),
@@ -97,24 +98,37 @@ impl Products {
 /// Mass, CG and inertia tensor about the CG (tensor form, off-diagonals -integral), in a frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MassData {
+    /// The file the data were read from, as given.
     pub file: String,
+    /// Total mass (kg).
     pub mass: f64,
+    /// CG position (m) in the source frame and origin; None when the source gives masses
+    /// only.
     pub cg: Option<Vector3<f64>>,
     /// Inertia tensor about the CG, SI; None when the source has masses only.
     pub tensor: Option<Matrix3<f64>>,
+    /// The frame the source's numbers are in, as the manifest declares it.
     pub frame: Frame,
+    /// What the reader did (component count and total, parallel-axis transfers).
     pub notes: Vec<String>,
 }
 
 /// Body-axis mass properties in mavid's convention.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyInertia {
+    /// Mass (kg).
     pub m: f64,
+    /// Moment of inertia about body x (kg m^2).
     pub ixx: f64,
+    /// Moment of inertia about body y (kg m^2).
     pub iyy: f64,
+    /// Moment of inertia about body z (kg m^2).
     pub izz: f64,
+    /// Product of inertia integral(x y dm) (kg m^2; enters the tensor with a minus sign).
     pub ixy: f64,
+    /// Product of inertia integral(x z dm) (kg m^2; enters the tensor with a minus sign).
     pub ixz: f64,
+    /// Product of inertia integral(y z dm) (kg m^2; enters the tensor with a minus sign).
     pub iyz: f64,
 }
 
@@ -161,22 +175,38 @@ impl MassData {
     }
 }
 
+/// Why a mass-properties source cannot be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum MassError {
+    /// The file cannot be read.
     #[error("{file}: cannot read: {source}")]
     Io {
+        /// The file as given.
         file: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A bad value in a component-table row (not a number, a negative mass).
     #[error("{file}: line {line}, field \"{field}\": {why}")]
     Field {
+        /// The file as given.
         file: String,
+        /// 1-based file line.
         line: usize,
+        /// The column header of the value.
         field: String,
+        /// What is wrong with it.
         why: String,
     },
+    /// The file's layout is wrong: an empty table, no mass column, incomplete position
+    /// columns, a report without `MASS` or inertia.
     #[error("{file}: {why}")]
-    Format { file: String, why: String },
+    Format {
+        /// The file as given.
+        file: String,
+        /// What is wrong.
+        why: String,
+    },
 }
 
 fn length_scale(unit: &str) -> Option<f64> {

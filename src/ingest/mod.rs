@@ -2,16 +2,29 @@
 //! control schedules, and the characterization importers (Tornado, AVL, CAD mass properties).
 
 pub mod avl;
-pub mod colmap;
-pub mod derivs;
-pub mod kinematics;
-pub mod load;
-pub mod log;
+pub(crate) mod colmap;
+pub(crate) mod derivs;
+pub(crate) mod kinematics;
+pub(crate) mod load;
+pub(crate) mod log;
 pub mod mass;
-pub mod px4;
-pub mod table;
+pub(crate) mod px4;
+pub(crate) mod summary;
+pub(crate) mod table;
 pub mod tornado;
 pub mod ulog;
 
-pub use log::{Between, ControlSchedule, FlightLog};
-pub use table::{Table, TableError};
+pub use summary::{log_summary, LogSummary};
+
+pub use colmap::{read_mapped_csv, ColumnMap, MapError};
+pub use derivs::{transfer_to_cg, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
+pub use kinematics::quat_to_euler;
+pub use load::{
+    load_log, load_log_detailed, load_logs, LoadError, LoadOptions, LoadedLog, LogKind, LogSpec,
+};
+pub use log::{FlightLog, OPTIONAL as OPTIONAL_COLUMNS, REQUIRED as REQUIRED_COLUMNS};
+pub use px4::{
+    read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
+    UlogOptions,
+};
+pub use table::{is_gzip, read_text, Table, TableError};

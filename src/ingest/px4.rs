@@ -31,25 +31,59 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Why a PX4 ULog cannot become a flight log: the file, its servo map, or the conversion.
 #[derive(Debug, thiserror::Error)]
 pub enum Px4Error {
+    /// The `.ulg` file cannot be read or decoded.
     #[error(transparent)]
     Ulog(#[from] UlogError),
+    /// The servo map cannot be read.
     #[error("{map}: cannot read: {reason}")]
-    MapRead { map: String, reason: String },
-    #[error("{map}: {reason}")]
-    Map { map: String, reason: String },
-    #[error("{map}: channel \"{channel}\", field \"{field}\": {reason}")]
-    MapField {
+    MapRead {
+        /// The servo map as given.
         map: String,
-        channel: String,
-        field: String,
+        /// The I/O error.
         reason: String,
     },
+    /// The servo map is not valid TOML, has unknown or mistyped keys, or a wrong `format`.
+    #[error("{map}: {reason}")]
+    Map {
+        /// The servo map as given.
+        map: String,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A servo-map value is invalid (range, sign, rad/deg, rate, gap, wind, airspeed topic,
+    /// conflicting elevator channels).
+    #[error("{map}: channel \"{channel}\", field \"{field}\": {reason}")]
+    MapField {
+        /// The servo map as given.
+        map: String,
+        /// The channel (`de_l`, `thr`) or top-level key (`rate`, `wind`) at fault.
+        channel: String,
+        /// The field at fault.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Channels the log (or the servo map) cannot give: every one listed.
     #[error("{file}: cannot make a flight log, missing: {}", missing.join("; "))]
-    Missing { file: String, missing: Vec<String> },
+    Missing {
+        /// The `.ulg` file.
+        file: String,
+        /// One entry per missing channel group, with the topic or map entry it needs.
+        missing: Vec<String>,
+    },
+    /// The conversion cannot proceed: a non-positive rate, no time span common to the
+    /// required topics.
     #[error("{file}: {reason}")]
-    Other { file: String, reason: String },
+    Other {
+        /// The `.ulg` file.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The assembled log failed the flight-log checks.
     #[error(transparent)]
     Table(#[from] TableError),
 }
@@ -65,11 +99,13 @@ pub struct ServoChannel {
     /// ... that mean these deflections in rad (surfaces; or `deg`). Throttle maps range to
     /// 0..1 and takes neither.
     pub rad: Option<[f64; 2]>,
+    /// The deflections at range[0] and range[1] in degrees, instead of `rad`.
     pub deg: Option<[f64; 2]>,
     /// +1 or -1, applied after the linear map.
     pub sign: Option<f64>,
-    /// Topic and instance for this channel, if not the map's.
+    /// Topic for this channel, if not the map's.
     pub topic: Option<String>,
+    /// Topic instance (multi_id) for this channel, if not the map's.
     pub instance: Option<u8>,
 }
 
@@ -77,7 +113,9 @@ pub struct ServoChannel {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoMap {
+    /// `"mavid-servo-map"` when given (anything else is refused).
     pub format: Option<String>,
+    /// Free text saying which airframe and mixer the map is for.
     pub description: Option<String>,
     /// Actuator topic, default "actuator_outputs".
     pub topic: Option<String>,
@@ -94,17 +132,25 @@ pub struct ServoMap {
     /// "none" (still air, default) or "estimate" (subtract wind_estimate) for derived
     /// alpha/beta.
     pub wind: Option<String>,
+    /// Left elevator (rad, trailing edge down positive).
     pub de_l: Option<ServoChannel>,
+    /// Right elevator (rad, trailing edge down positive).
     pub de_r: Option<ServoChannel>,
+    /// Symmetric elevator (de_l + de_r) / 2, with `de_asy` instead of de_l, de_r.
     pub de_sym: Option<ServoChannel>,
+    /// Asymmetric elevator (de_l - de_r) / 2, with `de_sym`.
     pub de_asy: Option<ServoChannel>,
+    /// Rudder (rad, trailing edge left positive).
     pub dr: Option<ServoChannel>,
+    /// Throttle: `range` mapped onto 0..1, clamped.
     pub thr: Option<ServoChannel>,
+    /// The map file (not a key of the file: set when read, named in errors).
     #[serde(skip)]
     pub path: PathBuf,
 }
 
 impl ServoMap {
+    /// Reads and checks a servo map; see [`ServoMap::from_str`] for the errors.
     pub fn read(path: &Path) -> Result<ServoMap, Px4Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Px4Error::MapRead {
             map: path.display().to_string(),
@@ -113,6 +159,11 @@ impl ServoMap {
         ServoMap::from_str(&text, path)
     }
 
+    /// Parses and checks servo-map text (`path` names it in errors). Errors on invalid TOML,
+    /// unknown keys, a wrong `format`, and invalid values: a range of two equal or non-finite
+    /// ends, a sign not +-1, a surface without rad or deg (or with both), rad/deg on
+    /// throttle, a non-positive rate or gap, an unknown wind or airspeed topic, de_l/de_r
+    /// mixed with de_sym/de_asy, or one of de_sym/de_asy alone.
     pub fn from_str(text: &str, path: &Path) -> Result<ServoMap, Px4Error> {
         let mut m: ServoMap = toml::from_str(text).map_err(|e| Px4Error::Map {
             map: path.display().to_string(),
@@ -260,23 +311,33 @@ pub struct UlogOptions {
 /// What one topic contributed.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TopicReport {
+    /// The ULog topic name (`vehicle_attitude`, `actuator_outputs`).
     pub topic: String,
+    /// Its instance (multi_id).
     pub instance: u8,
+    /// Number of messages the topic has.
     pub messages: usize,
     /// Mean rate over the topic's span (Hz).
     pub rate_hz: f64,
+    /// Median interval between messages (s).
     pub median_interval: f64,
+    /// Interval above which the rows in between are NaN (s): the `gap` option, or 5 median
+    /// intervals.
     pub gap_threshold: f64,
     /// Gaps: (start time, length) in s.
     pub gaps: Vec<(f64, f64)>,
+    /// The flight-log channels taken from the topic.
     pub channels: Vec<String>,
 }
 
 /// A ULog converted into a flight log, with what each topic contributed.
 #[derive(Debug, Clone)]
 pub struct UlogFlightLog {
+    /// The flight log on the common time base, conventions.md columns.
     pub log: FlightLog,
+    /// Its sample rate (Hz).
     pub rate: f64,
+    /// One report per topic used (a topic giving several servo channels once).
     pub topics: Vec<TopicReport>,
 }
 
@@ -1086,7 +1147,7 @@ pub fn ulog_flight_log(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::kinematics::euler_to_quat;
+    use crate::dynamics::quat_from_euler as euler_to_quat;
 
     fn topic(name: &str, t_us: &[u64], fields: &[(&str, Vec<f64>)]) -> Topic {
         Topic {

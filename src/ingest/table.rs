@@ -5,30 +5,59 @@ use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// Why a CSV table (or a flight log or control schedule made from one) cannot be used; every
+/// variant names the file, and where it can the 1-based file line (the header is line 1).
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
+    /// The file cannot be read or parsed as CSV, or what it holds is unusable (a control value
+    /// missing, a segment outside the log).
     #[error("{file}: {reason}")]
-    Read { file: String, reason: String },
+    Read {
+        /// The file as given.
+        file: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A field that does not parse as a number.
     #[error("{file}: line {line}, column \"{column}\": \"{text}\" is not a number")]
     NotNumber {
+        /// The file as given.
         file: String,
+        /// 1-based file line of the field.
         line: usize,
+        /// Header name of the field's column.
         column: String,
+        /// The field as written (trimmed).
         text: String,
     },
+    /// Required columns absent (after the `_deg` rule: `alpha_deg` counts as `alpha`).
     #[error("{file}: missing column(s) {}; the file has: {}", missing.join(", "), present.join(", "))]
     Missing {
+        /// The file as given.
         file: String,
+        /// Every required column the file lacks.
         missing: Vec<String>,
+        /// The columns the file has.
         present: Vec<String>,
     },
+    /// Both `NAME` and `NAME_deg` are present, so the unit of NAME is ambiguous.
     #[error("{file}: both \"{name}\" and \"{name}_deg\" are present; keep one")]
-    BothUnits { file: String, name: String },
+    BothUnits {
+        /// The file as given.
+        file: String,
+        /// The quantity given twice, without the `_deg` suffix.
+        name: String,
+    },
+    /// The time column `t` is not finite and strictly increasing.
     #[error("{file}: column \"t\": time must increase, but line {line} has t = {t} after {prev}")]
     TimeNotIncreasing {
+        /// The file as given.
         file: String,
+        /// 1-based file line of the offending sample.
         line: usize,
+        /// Its time (s).
         t: f64,
+        /// The time of the line before (s); NaN for the first data line.
         prev: f64,
     },
 }
@@ -69,6 +98,7 @@ pub fn read_text(path: &Path) -> Result<String, String> {
 /// The columns are shared, not copied, by what is made from them ([`Table::shared`]).
 #[derive(Debug, Clone)]
 pub struct Table {
+    /// The file the table was read from (named in errors and warnings).
     pub path: PathBuf,
     names: Vec<String>,
     cols: Vec<Arc<Vec<f64>>>,
@@ -190,18 +220,24 @@ impl Table {
         })
     }
 
+    /// Number of data rows (the length of the first column; 0 without columns).
     pub fn len(&self) -> usize {
         self.cols.first().map_or(0, |c| c.len())
     }
 
+    /// True when the table has no data rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
+    /// Column names in file order, `_deg` suffixes removed (unless read with
+    /// [`Table::read_csv_raw`]).
     pub fn names(&self) -> &[String] {
         &self.names
     }
 
+    /// The column `name` (in radians when it was read from a `_deg` column), or None when
+    /// absent.
     pub fn get(&self, name: &str) -> Option<&[f64]> {
         self.names
             .iter()
@@ -217,6 +253,7 @@ impl Table {
             .map(|i| self.cols[i].clone())
     }
 
+    /// True when the table has a column `name`.
     pub fn has(&self, name: &str) -> bool {
         self.get(name).is_some()
     }
@@ -273,92 +310,5 @@ impl Table {
             .filter(|(_, b)| **b)
             .map(|(i, _)| i + 2)
             .collect()
-    }
-}
-
-/// Linear interpolation in a sampled signal (`t` increasing), held constant outside.
-pub fn interp(t: &[f64], y: &[f64], at: f64) -> f64 {
-    let n = t.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if at <= t[0] {
-        return y[0];
-    }
-    if at >= t[n - 1] {
-        return y[n - 1];
-    }
-    let i = t.partition_point(|&x| x <= at);
-    let (t0, t1) = (t[i - 1], t[i]);
-    y[i - 1] + (y[i] - y[i - 1]) * (at - t0) / (t1 - t0)
-}
-
-/// A cursor for interpolating many increasing times in one pass (O(1) per call).
-#[derive(Debug, Clone, Default)]
-pub struct Cursor {
-    i: usize,
-}
-
-impl Cursor {
-    /// The sample in force at `at` (zero-order hold: each value held until the next sample).
-    pub fn hold(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
-        let n = t.len();
-        if n == 0 {
-            return f64::NAN;
-        }
-        if at <= t[0] {
-            return y[0];
-        }
-        if self.i >= n || t[self.i] > at {
-            self.i = 0;
-        }
-        while self.i + 1 < n && t[self.i + 1] <= at {
-            self.i += 1;
-        }
-        y[self.i]
-    }
-
-    /// The value of the first sample at or after `at` (each sample stands for the interval
-    /// that ends at it).
-    pub fn next(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
-        let n = t.len();
-        if n == 0 {
-            return f64::NAN;
-        }
-        if at <= t[0] {
-            return y[0];
-        }
-        if at > t[n - 1] {
-            return y[n - 1];
-        }
-        if self.i >= n || t[self.i] > at {
-            self.i = 0;
-        }
-        while self.i + 1 < n && t[self.i + 1] < at {
-            self.i += 1;
-        }
-        // t[i] < at <= t[i + 1]
-        y[(self.i + 1).min(n - 1)]
-    }
-
-    pub fn interp(&mut self, t: &[f64], y: &[f64], at: f64) -> f64 {
-        let n = t.len();
-        if n == 0 {
-            return f64::NAN;
-        }
-        if at <= t[0] {
-            return y[0];
-        }
-        if at >= t[n - 1] {
-            return y[n - 1];
-        }
-        if self.i >= n || t[self.i] > at {
-            self.i = 0;
-        }
-        while self.i + 1 < n && t[self.i + 1] <= at {
-            self.i += 1;
-        }
-        let i = self.i;
-        y[i] + (y[i + 1] - y[i]) * (at - t[i]) / (t[i + 1] - t[i])
     }
 }

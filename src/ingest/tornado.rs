@@ -16,26 +16,43 @@ use super::derivs::{AngleUnit, ControlMap, Derivative, DerivativeSet, Reference}
 use crate::model::{Coef, Monomial, Regressor};
 use std::path::Path;
 
+/// Why a Tornado texport file cannot be imported; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum TornadoError {
+    /// The file cannot be read.
     #[error("{file}: cannot read: {source}")]
     Io {
+        /// The file as given.
         file: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A value that does not parse as a number.
     #[error("{file}: line {line}, field \"{field}\": \"{text}\" is not a number")]
     NotNumber {
+        /// The file as given.
         file: String,
+        /// 1-based line of the value.
         line: usize,
+        /// The label after `%` on that line (`CL_a`, `Cm_Q`).
         field: String,
+        /// The value as written.
         text: String,
     },
+    /// Neither the texport header nor a `% CL_a` line: some other file.
     #[error("{file}: not a Tornado texport file (no \"%Tornado exported result data\" header and no \"% CL_a\" line)")]
-    NotTornado { file: String },
+    NotTornado {
+        /// The file as given.
+        file: String,
+    },
+    /// A field the import needs is absent from its section.
     #[error("{file}: section \"{section}\" field \"{field}\" missing")]
     Missing {
+        /// The file as given.
         file: String,
+        /// The `%`-comment section header it belongs under.
         section: String,
+        /// The label of the missing field.
         field: String,
     },
 }

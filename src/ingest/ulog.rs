@@ -17,16 +17,34 @@ use std::path::{Path, PathBuf};
 pub const MAGIC: [u8; 7] = [0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35];
 const SYNC: [u8; 8] = [0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12];
 
+/// Why a ULog file cannot be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum UlogError {
+    /// The file cannot be read.
     #[error("{file}: cannot read: {reason}")]
-    Read { file: String, reason: String },
+    Read {
+        /// The file as given.
+        file: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The file is shorter than the 16-byte header or does not start with [`MAGIC`].
     #[error("{file}: not a ULog file ({reason})")]
-    NotUlog { file: String, reason: String },
+    NotUlog {
+        /// The file as given.
+        file: String,
+        /// What is wrong with the header.
+        reason: String,
+    },
+    /// A malformed message: too short, an undecodable format, a subscription to an unknown
+    /// format or one without a timestamp, unknown incompatible flag bits.
     #[error("{file}: byte {offset}: {reason}")]
     Bad {
+        /// The file as given.
         file: String,
+        /// Byte offset of the message's header in the file.
         offset: usize,
+        /// What is wrong.
         reason: String,
     },
 }
@@ -34,17 +52,29 @@ pub enum UlogError {
 /// The base types of ULog fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BaseType {
+    /// `int8_t`.
     I8,
+    /// `uint8_t`.
     U8,
+    /// `int16_t`.
     I16,
+    /// `uint16_t`.
     U16,
+    /// `int32_t`.
     I32,
+    /// `uint32_t`.
     U32,
+    /// `int64_t`.
     I64,
+    /// `uint64_t`.
     U64,
+    /// `float` (IEEE 754 single).
     F32,
+    /// `double`.
     F64,
+    /// `bool` (one byte, non-zero is true).
     Bool,
+    /// `char` (one byte; arrays of it are strings).
     Char,
 }
 
@@ -67,6 +97,7 @@ impl BaseType {
         })
     }
 
+    /// Size of one value in bytes.
     pub fn size(self) -> usize {
         match self {
             BaseType::I8 | BaseType::U8 | BaseType::Bool | BaseType::Char => 1,
@@ -97,36 +128,49 @@ impl BaseType {
 /// A field type: a base type or a nested format, optionally an array.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FieldType {
+    /// One of the base types.
     Base(BaseType),
+    /// Another format, by name, whose fields are flattened in place (`esc[1].rpm`).
     Nested(String),
 }
 
+/// One field of a format definition, `type[n] name`.
 #[derive(Debug, Clone)]
 pub struct Field {
+    /// Its type.
     pub ty: FieldType,
+    /// Array length `n`, None for a single value.
     pub array: Option<usize>,
+    /// The field name (`timestamp`, `q`, `_padding0`).
     pub name: String,
 }
 
 /// A format ('F' message): name and fields in order.
 #[derive(Debug, Clone)]
 pub struct Format {
+    /// The message name (`vehicle_attitude`).
     pub name: String,
+    /// Its fields in file order (which is their byte order in a data message).
     pub fields: Vec<Field>,
 }
 
 /// A value of an info or parameter message.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
+    /// An integer type (a `uint64_t` above i64::MAX wraps).
     Int(i64),
+    /// `float` or `double`.
     Float(f64),
+    /// `bool`.
     Bool(bool),
+    /// A `char` array, as text (invalid UTF-8 replaced).
     Str(String),
     /// Arrays of numbers and other types.
     Numbers(Vec<f64>),
 }
 
 impl Value {
+    /// The value as a number (a bool as 0 or 1); None for text and arrays.
     pub fn as_f64(&self) -> Option<f64> {
         match self {
             Value::Int(i) => Some(*i as f64),
@@ -136,6 +180,7 @@ impl Value {
         }
     }
 
+    /// The text of a `char` array value; None for the others.
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::Str(s) => Some(s),
@@ -147,7 +192,9 @@ impl Value {
 /// One logged topic instance (message name and multi_id) with its samples.
 #[derive(Debug, Clone)]
 pub struct Topic {
+    /// The message (format) name.
     pub name: String,
+    /// The instance, for topics logged several times (0 for the first).
     pub multi_id: u8,
     /// `timestamp` field of every message (µs).
     pub timestamp: Vec<u64>,
@@ -156,10 +203,12 @@ pub struct Topic {
 }
 
 impl Topic {
+    /// Number of messages (samples).
     pub fn len(&self) -> usize {
         self.timestamp.len()
     }
 
+    /// True when the topic was subscribed but never logged.
     pub fn is_empty(&self) -> bool {
         self.timestamp.is_empty()
     }
@@ -181,21 +230,31 @@ impl Topic {
 /// A text message ('L' or 'C').
 #[derive(Debug, Clone)]
 pub struct LogText {
+    /// Log level as the byte PX4 writes (ASCII '0' emergency .. '7' debug).
     pub level: u8,
+    /// The tag of a tagged ('C') message; None for 'L'.
     pub tag: Option<u16>,
+    /// Time of the message (µs since boot).
     pub timestamp: u64,
+    /// The message text (invalid UTF-8 replaced).
     pub text: String,
 }
 
 /// A parsed ULog file.
 #[derive(Debug, Clone, Default)]
 pub struct ULog {
+    /// The file it was read from (named in errors and warnings).
     pub path: PathBuf,
+    /// File-format version, the header byte after the magic.
     pub version: u8,
     /// Start of logging (µs), from the header.
     pub start_us: u64,
+    /// Compatible flag bits of the 'B' message (all zero without one).
     pub compat_flags: [u8; 8],
+    /// Incompatible flag bits of the 'B' message; only bit 0 of byte 0 (appended data) is
+    /// known, any other refuses the file.
     pub incompat_flags: [u8; 8],
+    /// The format definitions ('F') by message name.
     pub formats: BTreeMap<String, Format>,
     /// 'I' messages (key without the type).
     pub info: BTreeMap<String, Value>,
@@ -210,9 +269,11 @@ pub struct ULog {
     pub default_params: usize,
     /// Topic instances in order of subscription.
     pub topics: Vec<Topic>,
+    /// Logged text messages ('L', 'C') in file order.
     pub log_text: Vec<LogText>,
     /// Dropouts: (timestamp of the data message read before it, µs; duration, ms).
     pub dropouts: Vec<(u64, u16)>,
+    /// Number of sync ('S') messages (a wrong sync magic is a warning).
     pub syncs: usize,
     /// Things skipped or repaired while reading (unknown message types, truncated tail...).
     pub warnings: Vec<String>,
@@ -500,6 +561,8 @@ impl Parser {
 }
 
 impl ULog {
+    /// Reads and parses a `.ulg` file; see [`ULog::parse`] for what is an error and what a
+    /// warning.
     pub fn read(path: &Path) -> Result<ULog, UlogError> {
         let bytes = std::fs::read(path).map_err(|e| UlogError::Read {
             file: path.display().to_string(),
@@ -508,7 +571,9 @@ impl ULog {
         ULog::parse(&bytes, path)
     }
 
-    /// Parses the bytes of a ULog file (`path` names it in errors).
+    /// Parses the bytes of a ULog file (`path` names it in errors). Errors on a bad header or
+    /// a malformed message; a log cut off inside a message, trailing bytes, unknown message
+    /// types and data for unsubscribed ids are warnings.
     pub fn parse(bytes: &[u8], path: &Path) -> Result<ULog, UlogError> {
         let r = Reader {
             file: path.display().to_string(),

@@ -27,12 +27,16 @@ use toml::{Table, Value};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Which {
+    /// The full 12-state model (`model = "full"`, the default).
     Full,
+    /// The decoupled longitudinal model (u, w, q, theta).
     Longitudinal,
+    /// The decoupled lateral-directional model (beta, p, r, phi, psi).
     Lateral,
 }
 
 impl Which {
+    /// The spec's and the table's name of the model: "full", "longitudinal" or "lateral".
     pub fn name(self) -> &'static str {
         match self {
             Which::Full => "full",
@@ -42,33 +46,47 @@ impl Which {
     }
 }
 
+/// A `[[mode]]` band: the named mode of one model must have its natural frequency and/or damping
+/// ratio inside the given closed ranges.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Band {
+    /// The mode's name as [`crate::linear::modes`] names modes ("short period", "dutch roll", ...).
     pub name: String,
+    /// The linear model whose modes are searched.
     pub model: Which,
+    /// Natural-frequency range [lo, hi] (rad/s), if bounded.
     pub wn: Option<[f64; 2]>,
+    /// Damping-ratio range [lo, hi], if bounded.
     pub zeta: Option<[f64; 2]>,
 }
 
 /// Flight condition fields of a spec (each optional).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SpecCondition {
+    /// True airspeed (m/s).
     pub speed: Option<f64>,
+    /// Altitude (m).
     pub altitude: Option<f64>,
+    /// Flight-path angle (rad), climb positive (`gamma_deg` in the file: degrees).
     pub gamma: Option<f64>,
+    /// Bank angle of a coordinated turn (rad); exclusive with `turn_rate`.
     pub bank: Option<f64>,
+    /// Turn rate psi_dot of a coordinated turn (rad/s); exclusive with `bank`.
     pub turn_rate: Option<f64>,
 }
 
+/// A mode-band spec file: the flight condition, trim bounds and mode bands (module docs).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Spec {
+    /// The `[condition]` table (each field optional).
     pub condition: SpecCondition,
-    /// (quantity, lo, hi) in SI.
+    /// The `[trim]` bounds: (quantity of [`TRIM_KEYS`], lo, hi), SI (`NAME_deg` converted to rad).
     pub trim: Vec<(String, f64, f64)>,
+    /// The `[[mode]]` bands, in file order.
     pub modes: Vec<Band>,
 }
 
-/// Trim quantities a spec may bound.
+/// Trim quantities a spec may bound (the [`crate::linear::trim::Trim`] fields of those names).
 pub const TRIM_KEYS: [&str; 8] = [
     "alpha", "theta", "beta", "phi", "de_sym", "de_asy", "dr", "thr",
 ];
@@ -106,7 +124,9 @@ pub fn read_spec(path: &Path) -> Result<Spec, String> {
     parse_spec(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Parses spec text.
+/// Parses spec text: errors on invalid TOML, unknown keys, a range that is not two finite
+/// numbers lo <= hi, a mode without name or without both of wn and zeta, both bank and
+/// turn_rate, or a spec with nothing to check. Angles given as `NAME_deg` are converted to rad.
 pub fn parse_spec(text: &str) -> Result<Spec, String> {
     let t: Table = text
         .parse()
@@ -258,12 +278,16 @@ pub struct Row {
     pub quantity: String,
     /// None when the mode was not found.
     pub value: Option<f64>,
+    /// Lower bound (SI: rad/s for wn, rad for angles).
     pub lo: f64,
+    /// Upper bound (SI).
     pub hi: f64,
+    /// Whether the value lies in [lo, hi] (false when the mode was not found).
     pub pass: bool,
 }
 
-/// Compares a report with a spec.
+/// Compares a report with a spec: one [`Row`] per trim bound, then one per mode band quantity
+/// (wn, zeta), in spec order.
 pub fn evaluate(spec: &Spec, r: &Report) -> Vec<Row> {
     let mut rows = Vec::new();
     let t = &r.trim;

@@ -1,6 +1,6 @@
 //! The thesis' decoupled models (section 5.6) taken from the full Jacobian, and the dimensional
 //! stability derivatives of Tables 5-5 and 5-8 both read from those models and computed from
-//! the textbook formulas (Nelson, the thesis' ref. [31]).
+//! the textbook formulas (Nelson, the thesis' ref. \[31\]).
 //!
 //! Longitudinal: states (u, w, q, theta), input de_sym. Lateral-directional: states
 //! (beta, p, r, phi, psi), inputs (de_asy, dr); beta replaces v through the linearised
@@ -8,9 +8,9 @@
 //! in stability axes by default (as the thesis writes them: x along the trim airspeed, so that
 //! w0 = 0 and theta0 = gamma) or in body axes.
 //!
-//! Reading the derivatives from the models: Xu = Alon[u,u], ..., Mq = Alon[q,q] (these include
-//! any Mw_dot terms, as the thesis' Alon rows do), Y_beta = V0 Alat[beta,beta],
-//! Y_p = V0 Alat[beta,p], Y_r = V0 (Alat[beta,r] + 1), L_beta = Alat[p,beta], ... The textbook
+//! Reading the derivatives from the models: Xu = `Alon[u,u]`, ..., Mq = `Alon[q,q]` (these include
+//! any Mw_dot terms, as the thesis' Alon rows do), Y_beta = V0 `Alat[beta,beta]`,
+//! Y_p = V0 `Alat[beta,p]`, Y_r = V0 (`Alat[beta,r]` + 1), L_beta = `Alat[p,beta]`, ... The textbook
 //! formulas use the trim coefficients and the model's coefficient slopes at trim, in stability
 //! axes (Cl, Cn and the rates p, r rotated by alpha0), stability-axis Ixx, Iyy, Izz, and no
 //! products of inertia; CLu = CDu = Cmu = 0 because no aerodynamic term depends on V. Where the
@@ -21,6 +21,7 @@
 use super::jacobian::{iy, Linear, NU, NY};
 use crate::dynamics::{Air, Plant};
 use crate::model::{Coef, Regressor};
+use crate::numerics::diff::central_difference;
 use crate::G0;
 use nalgebra::{DMatrix, Matrix3, SMatrix};
 use serde::Serialize;
@@ -28,12 +29,16 @@ use serde::Serialize;
 /// Axes of the decoupled models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Axes {
+    /// Stability axes: body axes rotated by the trim alpha0 about body y, x along the trim airspeed
+    /// (w0 = 0, theta0 = gamma), as the thesis writes the decoupled models.
     #[default]
     Stability,
+    /// Body axes of the full Jacobian (x forward, y right, z down).
     Body,
 }
 
 impl Axes {
+    /// The name printed and written in the JSON: "stability" or "body".
     pub fn name(self) -> &'static str {
         match self {
             Axes::Stability => "stability",
@@ -45,9 +50,13 @@ impl Axes {
 /// A linear state-space model with named states and inputs.
 #[derive(Debug, Clone)]
 pub struct Model {
+    /// State names, in the order of the rows and columns of `a`.
     pub states: Vec<String>,
+    /// Input names, in the order of the columns of `b`.
     pub inputs: Vec<String>,
+    /// State matrix A (SI: 1/s, m/s, m/s^2 per rad, as the states' units make it).
     pub a: DMatrix<f64>,
+    /// Input matrix B (state derivative per rad of surface, or per unit throttle).
     pub b: DMatrix<f64>,
 }
 
@@ -81,7 +90,8 @@ fn pick(
     )
 }
 
-/// Longitudinal model (u, w, q, theta; de_sym).
+/// Longitudinal model (u, w, q, theta; de_sym): those rows and columns of the full Jacobian, in
+/// `axes`.
 pub fn longitudinal(lin: &Linear, axes: Axes) -> Model {
     let (a, b, _) = in_axes(lin, axes);
     let (a, b) = pick(&a, &b, &[iy::U, iy::W, iy::Q, iy::THETA], &[0]);
@@ -93,7 +103,10 @@ pub fn longitudinal(lin: &Linear, axes: Axes) -> Model {
     }
 }
 
-/// The full model with v replaced by beta (linearised), in `axes`.
+/// The full model's A and B in `axes` with the state v replaced by beta (rad), through the
+/// linearised beta = asin(v / V) at the trim; the other states are unchanged.
+///
+/// Panics at beta = 90 deg, where the transform is singular.
 pub fn with_beta(lin: &Linear, axes: Axes) -> (SMatrix<f64, NY, NY>, SMatrix<f64, NY, NU>) {
     let (a, b, y0) = in_axes(lin, axes);
     let (u, v, w) = (y0[iy::U], y0[iy::V], y0[iy::W]);
@@ -109,7 +122,8 @@ pub fn with_beta(lin: &Linear, axes: Axes) -> (SMatrix<f64, NY, NY>, SMatrix<f64
     (m * a * mi, m * b)
 }
 
-/// Lateral-directional model (beta, p, r, phi, psi; de_asy, dr).
+/// Lateral-directional model (beta, p, r, phi, psi; de_asy, dr): those rows and columns of the
+/// full Jacobian in `axes`, v replaced by beta ([`with_beta`]).
 pub fn lateral(lin: &Linear, axes: Axes) -> Model {
     let (a, b) = with_beta(lin, axes);
     let (a, b) = pick(&a, &b, &[iy::V, iy::P, iy::R, iy::PHI, iy::PSI], &[1, 2]);
@@ -124,6 +138,7 @@ pub fn lateral(lin: &Linear, axes: Axes) -> Model {
 /// One dimensional derivative, both ways.
 #[derive(Debug, Clone, Serialize)]
 pub struct Derivative {
+    /// The derivative's name in the thesis' notation ("Xu", "Mq", "L_beta", "N_dr", ...).
     pub name: &'static str,
     /// Read from the decoupled model of the full Jacobian (stability axes).
     pub jacobian: f64,
@@ -134,10 +149,17 @@ pub struct Derivative {
 /// The textbook side: derivatives and the models they build.
 #[derive(Debug, Clone)]
 pub struct Textbook {
+    /// The dimensional derivatives (name, value; SI), in the order of [`from_models`].
     pub derivatives: Vec<(&'static str, f64)>,
+    /// Longitudinal model (u, w, q, theta; de_sym) built from the textbook derivatives.
     pub lon: Model,
+    /// Lateral-directional model (beta, p, r, phi, psi; de_asy, dr) built from the textbook
+    /// derivatives.
     pub lat: Model,
 }
+
+/// Regressor step of the coefficient slopes (rad, or the nondimensional rate).
+const SLOPE_STEP: f64 = 1e-6;
 
 /// Coefficient slopes at trim in stability axes, by central differences on the aero model.
 struct Slopes<'a> {
@@ -163,12 +185,8 @@ impl Slopes<'_> {
     }
 
     fn d(&self, coef: Coef, r: Regressor) -> f64 {
-        let h = 1e-6;
-        let mut xp = self.x0;
-        let mut xm = self.x0;
-        xp[r.index()] += h;
-        xm[r.index()] -= h;
-        (self.coefs(&xp)[coef.index()] - self.coefs(&xm)[coef.index()]) / (2.0 * h)
+        let c = |x: &[f64; Regressor::COUNT]| self.coefs(x)[coef.index()];
+        central_difference(c, &self.x0, r.index(), SLOPE_STEP)
     }
 }
 
@@ -297,7 +315,8 @@ pub fn textbook(plant: &Plant, lin: &Linear) -> Textbook {
     }
 }
 
-/// Derivatives read from the decoupled stability-axis models (see the module docs).
+/// Derivatives read from the decoupled stability-axis models (see the module docs); `u0` is the
+/// trim airspeed V0 (m/s) that scales the Y derivatives.
 pub fn from_models(lon: &Model, lat: &Model, u0: f64) -> Vec<(&'static str, f64)> {
     let (a, b) = (&lon.a, &lon.b);
     let (l, lb) = (&lat.a, &lat.b);
@@ -330,7 +349,8 @@ pub fn from_models(lon: &Model, lat: &Model, u0: f64) -> Vec<(&'static str, f64)
     ]
 }
 
-/// Both columns side by side.
+/// Every dimensional derivative both ways: read from the stability-axis decoupled models and
+/// from the textbook formulas, in the order of [`from_models`].
 pub fn derivatives(plant: &Plant, lin: &Linear) -> Vec<Derivative> {
     let lon = longitudinal(lin, Axes::Stability);
     let lat = lateral(lin, Axes::Stability);

@@ -19,11 +19,16 @@
 use crate::dynamics::state::{euler_from_quat, ix, quat_from_euler, StateVec};
 use crate::dynamics::{Air, Plant, Surfaces};
 use crate::linear::trim::Trim;
+use crate::numerics::diff::central_difference;
 use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 
+/// Number of states of the linear model: u, v, w, p, q, r, phi, theta, psi, n, e, h ([`STATES`]).
 pub const NY: usize = 12;
+/// Number of inputs of the linear model: de_sym, de_asy, dr, thr ([`INPUTS`]).
 pub const NU: usize = 4;
+/// A 12-state vector in the order of [`STATES`] (indices in [`iy`]), SI: m/s, rad/s, rad, m.
 pub type Y = SVector<f64, NY>;
+/// A control vector (de_sym, de_asy, dr in rad; thr 0..1), the order of [`INPUTS`].
 pub type Ctl = SVector<f64, NU>;
 
 /// State names of the 12-state model, in order.
@@ -35,21 +40,34 @@ pub const INPUTS: [&str; NU] = ["de_sym", "de_asy", "dr", "thr"];
 
 /// Indices into [`Y`].
 pub mod iy {
+    /// Body-axis velocity u (m/s), forward.
     pub const U: usize = 0;
+    /// Body-axis velocity v (m/s), right.
     pub const V: usize = 1;
+    /// Body-axis velocity w (m/s), down.
     pub const W: usize = 2;
+    /// Roll rate p (rad/s).
     pub const P: usize = 3;
+    /// Pitch rate q (rad/s).
     pub const Q: usize = 4;
+    /// Yaw rate r (rad/s).
     pub const R: usize = 5;
+    /// Bank angle phi (rad), 3-2-1 Euler angle.
     pub const PHI: usize = 6;
+    /// Pitch angle theta (rad), 3-2-1 Euler angle.
     pub const THETA: usize = 7;
+    /// Heading psi (rad), 3-2-1 Euler angle, kept in (-pi, pi].
     pub const PSI: usize = 8;
+    /// North position n (m), NED.
     pub const N: usize = 9;
+    /// East position e (m), NED.
     pub const E: usize = 10;
+    /// Altitude h = -d (m), up positive.
     pub const H: usize = 11;
 }
 
-/// The plant state of a 12-state vector.
+/// The plant's 13-state vector of a 12-state vector (attitude quaternion from the Euler angles,
+/// down position d = -h).
 pub fn plant_state(y: &Y) -> StateVec {
     let q = quat_from_euler(y[iy::PHI], y[iy::THETA], y[iy::PSI]);
     let mut x = StateVec::zeros();
@@ -94,7 +112,8 @@ pub fn surfaces(u: &Ctl) -> Surfaces {
     Surfaces::from_sym(u[0], u[1], u[2], u[3])
 }
 
-/// y_dot of the 12-state model, from the plant.
+/// y_dot of the 12-state model at `y`, `u` in still air, from [`Plant::evaluate`]; the Euler
+/// rates are the derivative of `euler_from_quat` along the plant's quaternion rate.
 pub fn derivative(plant: &Plant, y: &Y, u: &Ctl) -> Y {
     let x = plant_state(y);
     let xd = plant.evaluate(&x, &surfaces(u), &Air::default()).xdot;
@@ -128,9 +147,13 @@ pub fn derivative(plant: &Plant, y: &Y, u: &Ctl) -> Y {
 /// Full linear model y_dot = A y + B u about a trim.
 #[derive(Debug, Clone)]
 pub struct Linear {
+    /// The 12-state linearization point (the trim, psi in (-pi, pi]).
     pub y0: Y,
+    /// The controls at the linearization point (de_sym, de_asy, dr, thr).
     pub u0: Ctl,
+    /// State matrix A = d(y_dot)/dy (Richardson-extrapolated central differences), body axes.
     pub a: SMatrix<f64, NY, NY>,
+    /// Input matrix B = d(y_dot)/du, body axes.
     pub b: SMatrix<f64, NY, NU>,
     /// Largest |Richardson - central difference| over A and B, relative to the largest entry.
     pub check: f64,
@@ -175,17 +198,9 @@ pub fn linearize_at(plant: &Plant, y0: &Y, u0: &Ctl, step_factor: f64) -> Linear
         steps[k] = h;
         let central = |h: f64| -> Y {
             if k < NY {
-                let mut yp = *y0;
-                let mut ym = *y0;
-                yp[k] += h;
-                ym[k] -= h;
-                (f(&yp, u0) - f(&ym, u0)) / (2.0 * h)
+                central_difference(|y: &Y| f(y, u0), y0, k, h)
             } else {
-                let mut up = *u0;
-                let mut um = *u0;
-                up[k - NY] += h;
-                um[k - NY] -= h;
-                (f(y0, &up) - f(y0, &um)) / (2.0 * h)
+                central_difference(|u: &Ctl| f(y0, u), u0, k - NY, h)
             }
         };
         let d1 = central(h);
@@ -212,7 +227,7 @@ pub fn linearize_at(plant: &Plant, y0: &Y, u0: &Ctl, step_factor: f64) -> Linear
     }
 }
 
-/// Linearizes about a trim.
+/// Linearizes the plant about a trim (its 12-state point and controls) with the default steps.
 pub fn linearize(plant: &Plant, t: &Trim) -> Linear {
     let y0 = euler_state(&t.state());
     linearize_at(plant, &y0, &Ctl::from(t.controls()), 1.0)
@@ -226,16 +241,17 @@ fn euler_rate_matrix(phi: f64, theta: f64) -> Matrix3<f64> {
 }
 
 impl Linear {
+    /// The state matrix A as a dynamically sized matrix (what [`crate::linear::modes::analyze`] takes).
     pub fn a_dyn(&self) -> DMatrix<f64> {
         DMatrix::from_fn(NY, NY, |i, j| self.a[(i, j)])
     }
 
-    /// Trim angle of attack.
+    /// Trim angle of attack alpha0 = atan2(w, u) (rad) of the linearization point.
     pub fn alpha0(&self) -> f64 {
         self.y0[iy::W].atan2(self.y0[iy::U])
     }
 
-    /// Trim airspeed.
+    /// Trim airspeed V0 = |(u, v, w)| (m/s) of the linearization point.
     pub fn v0(&self) -> f64 {
         self.y0.rows(0, 3).norm()
     }
@@ -308,7 +324,7 @@ impl Linear {
     }
 }
 
-/// Body velocity of a trim state, for tests and callers.
+/// Body-axis velocity (u, v, w) (m/s) of a 12-state vector.
 pub fn body_velocity(y: &Y) -> Vector3<f64> {
     Vector3::new(y[iy::U], y[iy::V], y[iy::W])
 }

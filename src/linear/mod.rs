@@ -9,7 +9,13 @@ pub mod check;
 pub mod decoupled;
 pub mod jacobian;
 pub mod modes;
+pub(crate) mod summary;
 pub mod trim;
+
+pub use summary::{
+    analysis_summary, linearize_summary, modes_summary, AnalysisSummary, CheckResult, CheckSummary,
+    LinearizeSummary, ModesSummary, TrimBrief, TrimFailure, TrimSummary,
+};
 
 use crate::dynamics::Plant;
 use crate::environment::atmosphere::Atmosphere;
@@ -22,27 +28,38 @@ use trim::{Condition, Trim, TrimError};
 /// Everything `mavid linearize` reports for one flight condition.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The trim the models are taken at.
     pub trim: Trim,
+    /// The full 12-state linear model (body axes) about the trim.
     pub linear: Linear,
     /// Modes of the full 12-state model.
     pub full: Analysis,
+    /// The decoupled longitudinal model (u, w, q, theta; de_sym) in `axes`.
     pub lon: Model,
+    /// Modes of the longitudinal model.
     pub lon_modes: Analysis,
+    /// The decoupled lateral-directional model (beta, p, r, phi, psi; de_asy, dr) in `axes`.
     pub lat: Model,
+    /// Modes of the lateral-directional model.
     pub lat_modes: Analysis,
+    /// The axes of the decoupled models (stability or body).
     pub axes: Axes,
 }
 
 /// Why [`analyze`] could not finish.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AnalyzeError {
+    /// No trim at the condition (the reasons and the closest point).
     #[error(transparent)]
     Trim(#[from] TrimError),
+    /// The modal analysis of one of the linear models failed.
     #[error("modal analysis of the linear model: {0}")]
     Modes(#[from] modes::ModesError),
 }
 
-/// Trims, linearizes and finds the modes of the full and the decoupled models.
+/// Trims, linearizes and finds the modes of the full and the decoupled models (the scales of
+/// the eigenvectors from the condition's speed and the aircraft's b, c); errors when the trim or
+/// a modal analysis fails.
 pub fn analyze(
     aircraft: &Aircraft,
     atmosphere: Atmosphere,

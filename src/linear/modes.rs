@@ -7,7 +7,7 @@
 //! (a column counts as zero when each of its entries is below 1e-7 of the largest entry of A)
 //! are taken out one by one before the eigen-decomposition, reported as neutral modes named after
 //! the state ("north", "east", "heading", "altitude"), and their components of the other
-//! eigenvectors are put back afterwards (x_j = A[j,:] x / lambda). This keeps the defective
+//! eigenvectors are put back afterwards (`x_j = A[j,:] x / lambda`). This keeps the defective
 //! (Jordan) zero eigenvalue of heading driving east position out of the eigensolver.
 //!
 //! **Naming.** Each component is turned into an angle-equivalent magnitude: velocities over the
@@ -44,21 +44,37 @@ use std::f64::consts::{LN_2, TAU};
 /// The states mavid knows how to read in an eigenvector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
+    /// Body-axis velocity u (m/s), forward.
     U,
+    /// Body-axis velocity v (m/s), right.
     V,
+    /// Body-axis velocity w (m/s), down.
     W,
+    /// Airspeed V (m/s), state name "V".
     Airspeed,
+    /// Angle of attack alpha (rad).
     Alpha,
+    /// Sideslip angle beta (rad).
     Beta,
+    /// Roll rate p (rad/s).
     P,
+    /// Pitch rate q (rad/s).
     Q,
+    /// Yaw rate r (rad/s).
     R,
+    /// Bank angle phi (rad).
     Phi,
+    /// Pitch angle theta (rad).
     Theta,
+    /// Heading psi (rad).
     Psi,
+    /// North position n (m).
     North,
+    /// East position e (m).
     East,
+    /// Altitude h (m), up positive.
     Height,
+    /// Down position d = -h (m).
     Down,
 }
 
@@ -66,6 +82,7 @@ pub enum Kind {
 pub const STATE_NAMES: &str = "u, v, w, V, alpha, beta, p, q, r, phi, theta, psi, n, e, h, d";
 
 impl Kind {
+    /// The kind of a state name of [`STATE_NAMES`]; `None` for any other name.
     pub fn parse(s: &str) -> Option<Kind> {
         Some(match s {
             "u" => Kind::U,
@@ -105,7 +122,10 @@ pub struct Scales {
 /// One eigenvector component in polar form.
 #[derive(Debug, Clone, Serialize)]
 pub struct Component {
+    /// State name, as given to [`analyze`].
     pub state: String,
+    /// Magnitude relative to the reference component (non-dimensional states when the scales are
+    /// known, see the module docs).
     pub magnitude: f64,
     /// Phase in degrees, (-180, 180].
     pub phase_deg: f64,
@@ -114,10 +134,14 @@ pub struct Component {
 /// One mode: a real eigenvalue or a complex pair (reported once, positive imaginary part).
 #[derive(Debug, Clone, Serialize)]
 pub struct Mode {
+    /// The mode's name ("short period", "phugoid", "dutch roll", "roll", "spiral", a neutral state's
+    /// name, ...; module docs).
     pub name: String,
     /// [re, im].
     pub eigenvalue: [f64; 2],
+    /// Natural frequency wn = |lambda| (rad/s); for a real mode the magnitude of the eigenvalue.
     pub wn: f64,
+    /// Damping ratio -sigma / wn; -sign(lambda) for a real mode (-1 for an unstable one).
     pub zeta: f64,
     /// Damped period 2 pi / omega_d (s), oscillatory modes only.
     pub period: Option<f64>,
@@ -125,11 +149,13 @@ pub struct Mode {
     pub time_to_half: Option<f64>,
     /// Time to double amplitude (s), unstable modes only.
     pub time_to_double: Option<f64>,
+    /// Whether the mode is a complex pair.
     pub oscillatory: bool,
     /// The state whose component is 1 at phase 0.
     pub reference: String,
     /// Whether the components are the non-dimensional ones (see the module docs).
     pub nondimensional: bool,
+    /// The scaled eigenvector, one component per state in the order of the analysis' states.
     pub eigenvector: Vec<Component>,
     /// The same eigenvector in SI units, [re, im] per state, same scaling.
     #[serde(skip)]
@@ -139,37 +165,65 @@ pub struct Mode {
 /// Modes of one state matrix.
 #[derive(Debug, Clone, Serialize)]
 pub struct Analysis {
+    /// State names of the analysed matrix, in order.
     pub states: Vec<String>,
     /// Reference speed used for naming (given or read from the matrix).
     pub v0: Option<f64>,
+    /// The modes (complex pairs once), neutral modes included.
     pub modes: Vec<Mode>,
 }
 
 impl Analysis {
+    /// The first mode of that exact name, if any.
     pub fn mode(&self, name: &str) -> Option<&Mode> {
         self.modes.iter().find(|m| m.name == name)
     }
 }
 
+/// Why a state matrix could not be analysed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModesError {
+    /// The matrix is not square (rows, columns).
     #[error("the matrix is {rows} x {cols}; a state matrix must be square")]
-    NotSquare { rows: usize, cols: usize },
+    NotSquare {
+        /// Rows of the matrix.
+        rows: usize,
+        /// Columns of the matrix.
+        cols: usize,
+    },
+    /// The number of state names differs from the matrix size.
     #[error("{names} state names for a {n} x {n} matrix")]
-    Count { names: usize, n: usize },
+    Count {
+        /// Number of state names given.
+        names: usize,
+        /// Size of the matrix.
+        n: usize,
+    },
+    /// A state name not in [`STATE_NAMES`].
     #[error("unknown state \"{0}\" (known: {STATE_NAMES})")]
     UnknownState(String),
+    /// A state name given twice.
     #[error("state \"{0}\" appears twice")]
     Duplicate(String),
+    /// A NaN or infinite entry (0-based row, column).
     #[error("the matrix has a non-finite entry at row {row}, column {col}")]
-    NotFinite { row: usize, col: usize },
+    NotFinite {
+        /// Row of the entry (0-based).
+        row: usize,
+        /// Column of the entry (0-based).
+        col: usize,
+    },
+    /// Velocity or position states without a reference speed V0 given or readable from the matrix.
     #[error("the states include velocities (u, v, w or V) but no reference speed: pass it (--speed) or include the u0 entry (w_dot from q, v_dot from r)")]
     NoSpeed,
+    /// faer's eigensolver did not converge.
     #[error("the eigen-decomposition did not converge")]
     NoConvergence,
 }
 
-/// Eigenvalues and right eigenvectors of a real square matrix (faer, sequential).
+/// Eigenvalues and right eigenvectors of a real square matrix (faer, sequential); a complex
+/// pair is returned as both conjugates, each with its eigenvector. Errors with
+/// [`ModesError::NoConvergence`].
 pub fn eigen(a: &DMatrix<f64>) -> Result<(Vec<Complex64>, Vec<Vec<Complex64>>), ModesError> {
     let n = a.nrows();
     if n == 0 {
@@ -222,7 +276,7 @@ pub fn eigen(a: &DMatrix<f64>) -> Result<(Vec<Complex64>, Vec<Vec<Complex64>>), 
     Ok((vals, vecs))
 }
 
-/// Parses state names.
+/// Parses state names into their kinds; errors on an unknown or a repeated name.
 pub fn parse_states(names: &[String]) -> Result<Vec<Kind>, ModesError> {
     let mut kinds = Vec::with_capacity(names.len());
     for (i, s) in names.iter().enumerate() {
@@ -235,7 +289,9 @@ pub fn parse_states(names: &[String]) -> Result<Vec<Kind>, ModesError> {
     Ok(kinds)
 }
 
-/// The full analysis of `a` with states `names`.
+/// The full analysis of `a` with states `names`: neutral states set aside, eigen-decomposition,
+/// naming, figures and scaled eigenvectors (module docs). Errors when `a` is not square or not
+/// finite, the names do not match it, or velocities or positions come without a reference speed.
 pub fn analyze(
     a: &DMatrix<f64>,
     names: &[String],

@@ -14,6 +14,10 @@
 use crate::dynamics::state::{ix, State, StateVec};
 use crate::dynamics::{Air, Eval, Plant, Surfaces};
 use crate::model::{Aircraft, Coef, Regressor};
+use crate::numerics::diff::{central_difference, central_jacobian};
+use crate::numerics::lm::{
+    levenberg_marquardt, Damping, Factorization, LmOptions, LmProblem, StepLimit,
+};
 use crate::G0;
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -37,6 +41,7 @@ pub struct Condition {
     pub altitude: f64,
     /// Flight-path angle (rad), climb positive.
     pub gamma: f64,
+    /// Straight flight or a coordinated turn, and which of bank and turn rate is given.
     pub turn: Turn,
     /// Heading (rad).
     pub psi: f64,
@@ -58,19 +63,31 @@ impl Condition {
 /// A trimmed flight condition.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trim {
+    /// The condition that was trimmed.
     pub condition: Condition,
+    /// Angle of attack alpha (rad), air-relative (still air: also the inertial one).
     pub alpha: f64,
+    /// Sideslip angle beta (rad), positive with the relative wind from the right.
     pub beta: f64,
+    /// Pitch angle theta (rad), 3-2-1 Euler angle.
     pub theta: f64,
+    /// Bank angle phi (rad), right wing down positive: 0 straight, given or solved for in a turn.
     pub phi: f64,
+    /// Heading psi (rad), the condition's heading (not solved for).
     pub psi: f64,
+    /// Turn rate psi_dot (rad/s), positive to the right: 0 straight, given or solved for in a turn.
     pub turn_rate: f64,
+    /// Symmetric elevator de_sym = (de_l + de_r) / 2 (rad), trailing edge down positive.
     pub de_sym: f64,
+    /// Asymmetric elevator de_asy = (de_l - de_r) / 2 (rad), the roll control.
     pub de_asy: f64,
+    /// Rudder dr (rad), trailing edge left positive.
     pub dr: f64,
+    /// Throttle (0..1 when the trim is feasible; outside when it saturates).
     pub thr: f64,
     /// Largest equation residual (SI: m/s^2, rad/s^2, m/s).
     pub residual: f64,
+    /// Levenberg-Marquardt iterations of the start that gave this point.
     pub iterations: usize,
 }
 
@@ -94,11 +111,12 @@ impl Trim {
         .to_vec()
     }
 
+    /// The trim controls as plant surfaces (de_l, de_r from de_sym, de_asy).
     pub fn surfaces(&self) -> Surfaces {
         Surfaces::from_sym(self.de_sym, self.de_asy, self.dr, self.thr)
     }
 
-    /// Controls in the order of [`crate::linear::jacobian::INPUTS`].
+    /// Controls de_sym, de_asy, dr (rad), thr: the input order of the linear model.
     pub fn controls(&self) -> [f64; 4] {
         [self.de_sym, self.de_asy, self.dr, self.thr]
     }
@@ -107,17 +125,24 @@ impl Trim {
 /// Why no trim was found, and the closest point.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrimError {
+    /// The condition itself cannot be trimmed (speed not positive, altitude outside the atmosphere
+    /// model, |gamma| >= 1.2 rad, |bank| >= 1.4 rad, a non-finite turn rate); the text says which.
     #[error("{0}")]
     BadCondition(String),
+    /// The solve did not converge, or converged to a point that stalls (negative lift-curve slope) or
+    /// needs surfaces or throttle beyond their limits.
     #[error("no trim: {}", reasons.join("; "))]
     Failed {
+        /// Every reason the point is not a trim, one sentence each (the control and value needed, or the
+        /// CL shortfall).
         reasons: Vec<String>,
         /// The best point found (the unconstrained solution when it converged).
         closest: Box<Trim>,
     },
 }
 
-/// Residual below which the equations count as solved.
+/// Largest equation residual (SI: m/s^2, rad/s^2, m/s) below which the trim equations count as
+/// solved.
 pub const TOLERANCE: f64 = 1e-9;
 
 fn turn_rates(psi_dot: f64, phi: f64, theta: f64) -> Vector3<f64> {
@@ -183,70 +208,12 @@ impl Problem<'_> {
         r
     }
 
-    fn jacobian(&self, z: &DVector<f64>) -> DMatrix<f64> {
-        let n = self.n();
-        let mut j = DMatrix::zeros(n, n);
-        for k in 0..n {
-            let h = 1e-6 * (1.0 + z[k].abs());
-            let mut zp = z.clone();
-            let mut zm = z.clone();
-            zp[k] += h;
-            zm[k] -= h;
-            let d = (self.residual(&zp) - self.residual(&zm)) / (2.0 * h);
-            j.set_column(k, &d);
-        }
-        j
-    }
-
-    /// Levenberg-Marquardt from `z`; returns the best point and its residual norm.
-    fn solve(&self, mut z: DVector<f64>) -> (DVector<f64>, f64, usize) {
-        let n = self.n();
-        let mut r = self.residual(&z);
-        let mut cost = r.norm_squared();
-        let mut mu = 1e-4;
-        let mut it = 0;
-        while it < 200 {
-            if !cost.is_finite() || r.amax() < 1e-13 {
-                break;
-            }
-            it += 1;
-            let j = self.jacobian(&z);
-            let jt = j.transpose();
-            let jtj = &jt * &j;
-            let g = &jt * &r;
-            let mut improved = false;
-            while mu < 1e12 {
-                let mut m = jtj.clone();
-                for k in 0..n {
-                    m[(k, k)] += mu * jtj[(k, k)].max(1e-12);
-                }
-                let Some(step) = m.lu().solve(&(-&g)) else {
-                    mu *= 10.0;
-                    continue;
-                };
-                // Keep angle steps moderate so the search does not leave the model's range.
-                let big = step.rows(0, 3).amax();
-                let step = if big > 0.2 { step * (0.2 / big) } else { step };
-                let zn = &z + &step;
-                let rn = self.residual(&zn);
-                let cn = rn.norm_squared();
-                if cn.is_finite() && cn < cost {
-                    let tiny = step.amax() < 1e-15 * (1.0 + z.amax());
-                    z = zn;
-                    r = rn;
-                    cost = cn;
-                    mu = (mu / 10.0).max(1e-12);
-                    improved = !tiny;
-                    break;
-                }
-                mu *= 10.0;
-            }
-            if !improved {
-                break;
-            }
-        }
-        let rmax = r.amax();
-        (z, rmax, it)
+    /// Levenberg-Marquardt from `z`; returns the best point, its largest residual and the
+    /// iterations.
+    fn solve(&self, z: DVector<f64>) -> (DVector<f64>, f64, usize) {
+        let r0 = self.residual(&z);
+        let out = levenberg_marquardt(&mut TrimLm(self), z.as_slice().to_vec(), r0, &SOLVER);
+        (DVector::from_vec(out.x), out.at.amax(), out.iterations)
     }
 
     fn guess(&self, alpha: f64) -> DVector<f64> {
@@ -261,6 +228,62 @@ impl Problem<'_> {
             Turn::Rate(r) => z[7] = (v * r / G0).atan(),
         }
         z
+    }
+}
+
+/// Largest |residual| at which the search stops (SI: m/s^2, rad/s^2, m/s).
+const SOLVED: f64 = 1e-13;
+
+/// Relative step of the central-difference Jacobian: h_k = JACOBIAN_STEP (1 + |z_k|).
+const JACOBIAN_STEP: f64 = 1e-6;
+
+/// The trim search: damping Marquardt-scaled (floored for a zero column), LU, the angle steps
+/// (alpha, beta, theta) at most 0.2 rad so that the search does not leave the model's range,
+/// stop at a step below 1e-15 of the point.
+const SOLVER: LmOptions = LmOptions {
+    max_iterations: 200,
+    initial_damping: 1e-4,
+    min_damping: 1e-12,
+    max_damping: 1e12,
+    max_tries: usize::MAX,
+    damping: Damping::Additive { floor: 1e-12 },
+    factorization: Factorization::Lu,
+    step_limit: Some(StepLimit {
+        start: 0,
+        len: 3,
+        max: 0.2,
+    }),
+    min_step: Some(1e-15),
+    min_relative_decrease: None,
+};
+
+/// The trim equations as a least-squares problem: cost |r|^2, normal equations
+/// J^T J dz = -J^T r with J by central differences.
+struct TrimLm<'p, 'a>(&'p Problem<'a>);
+
+impl LmProblem for TrimLm<'_, '_> {
+    type Point = DVector<f64>;
+
+    fn evaluate(&self, z: &[f64]) -> DVector<f64> {
+        self.0.residual(&DVector::from_column_slice(z))
+    }
+
+    fn cost(&self, _z: &[f64], r: &DVector<f64>) -> f64 {
+        r.norm_squared()
+    }
+
+    fn normal_equations(&mut self, z: &[f64], r: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+        let j = central_jacobian(
+            |z| self.0.residual(z),
+            &DVector::from_column_slice(z),
+            |_, zk| JACOBIAN_STEP * (1.0 + zk.abs()),
+        );
+        let jt = j.transpose();
+        (&jt * &j, -(&jt * r))
+    }
+
+    fn converged(&self, _z: &[f64], r: &DVector<f64>) -> bool {
+        !r.norm_squared().is_finite() || r.amax() < SOLVED
     }
 }
 
@@ -378,16 +401,15 @@ fn regressors_at(plant: &Plant, t: &Trim) -> [f64; Regressor::COUNT] {
         .regressors
 }
 
+/// Alpha step of [`lift_slope`] (rad).
+const LIFT_SLOPE_STEP: f64 = 1e-6;
+
 /// dCL/dalpha at the trim point, other regressors held.
 fn lift_slope(plant: &Plant, _pb: &Problem, t: &Trim) -> f64 {
-    let mut x = regressors_at(plant, t);
-    let a = x[Regressor::Alpha.index()];
-    let h = 1e-6;
-    x[Regressor::Alpha.index()] = a + h;
-    let p = plant.aero.coefficient(Coef::CL, &x);
-    x[Regressor::Alpha.index()] = a - h;
-    let m = plant.aero.coefficient(Coef::CL, &x);
-    (p - m) / (2.0 * h)
+    let x = regressors_at(plant, t);
+    let ia = Regressor::Alpha.index();
+    let cl = |x: &[f64; Regressor::COUNT]| plant.aero.coefficient(Coef::CL, x);
+    central_difference(cl, &x, ia, LIFT_SLOPE_STEP)
 }
 
 /// The largest CL over alpha in -10..40 deg (other regressors of the point `t`), its alpha, and

@@ -5,27 +5,39 @@ use super::term::{Coef, Monomial};
 use nalgebra::Matrix3;
 use std::fmt::Write as _;
 
+/// The `format` key every aircraft file carries.
 pub const FORMAT: &str = "mavid-aircraft";
+/// The file-format `version` mavid reads and writes (conventions.md: the first version).
 pub const VERSION: i64 = 1;
 
-/// [geometry]: reference area S (m^2), span b (m), mean aerodynamic chord c (m).
+/// `[geometry]`: reference area S (m^2), span b (m), mean aerodynamic chord c (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Geometry {
+    /// Reference (wing) area S (m^2).
     pub s: f64,
+    /// Wing span b (m), the reference length of Cl, Cn, p_hat and r_hat.
     pub b: f64,
+    /// Mean aerodynamic chord c (m), the reference length of Cm, q_hat and alpha_dot_hat.
     pub c: f64,
 }
 
-/// [mass]: mass (kg) and inertia about the CG in body axes (kg m^2); products are
+/// `[mass]`: mass (kg) and inertia about the CG in body axes (kg m^2); products are
 /// Ixy = integral(x y dm), entering the tensor with a minus sign (thesis eqs. 3.16-3.24).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassProps {
+    /// Mass (kg).
     pub m: f64,
+    /// Roll moment of inertia Ixx = integral((y^2 + z^2) dm) (kg m^2).
     pub ixx: f64,
+    /// Pitch moment of inertia Iyy (kg m^2).
     pub iyy: f64,
+    /// Yaw moment of inertia Izz (kg m^2).
     pub izz: f64,
+    /// Product of inertia Ixy = integral(x y dm) (kg m^2); -Ixy in the tensor.
     pub ixy: f64,
+    /// Product of inertia Ixz = integral(x z dm) (kg m^2); -Ixz in the tensor.
     pub ixz: f64,
+    /// Product of inertia Iyz = integral(y z dm) (kg m^2); -Iyz in the tensor.
     pub iyz: f64,
 }
 
@@ -40,11 +52,14 @@ impl MassProps {
     }
 }
 
-/// [propulsion]: T = thr (T0 + T1 V + T2 V^2), along body x through the CG.
+/// `[propulsion]`: T = thr (T0 + T1 V + T2 V^2), along body x through the CG.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Propulsion {
+    /// Static thrust at full throttle T0 (N).
     pub t0: f64,
+    /// Linear airspeed coefficient T1 (N s/m).
     pub t1: f64,
+    /// Quadratic airspeed coefficient T2 (N s^2/m^2).
     pub t2: f64,
 }
 
@@ -56,9 +71,9 @@ impl Propulsion {
     }
 }
 
-/// [actuators]: each limit optional; absent means no limit, no delay, no lag.
+/// `[actuators]`: each limit optional; absent means no limit, no delay, no lag.
 ///
-/// `lag` is mavid's extension of the conventions' [actuators] block (which are silent about
+/// `lag` is mavid's extension of the conventions. `[actuators]` block (which are silent about
 /// it): the first-order time constant (s) with which the surface positions follow the
 /// commands. The chain a command goes through is: delay, position limits, lag, rate limit
 /// (see [`crate::dynamics::ActuatorModel`]); the lag acts on the surfaces, not on the
@@ -77,38 +92,57 @@ pub struct Actuators {
     pub lag: Option<f64>,
 }
 
-/// One [[aero]] entry.
+/// One `[[aero]]` entry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AeroTerm {
+    /// The coefficient the term adds to (CL, CD, CY, Cl, Cm, Cn).
     pub coef: Coef,
+    /// The product of regressors the value multiplies ("1" for the constant term).
     pub term: Monomial,
+    /// The derivative's value (per rad for angles and deflections; non-dimensional rates and
+    /// thr are themselves dimensionless).
     pub value: f64,
+    /// 1-sigma uncertainty of `value`, when the source gives one.
     pub sigma: Option<f64>,
+    /// Provenance text: where the value came from (fit, Tornado, AVL, identification, ...).
     pub source: Option<String>,
 }
 
-/// One [[history]] record: how a revision was made.
+/// One `[[history]]` record: how a revision was made.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct HistoryEntry {
+    /// The revision this record made.
     pub revision: i64,
+    /// When, as ISO 8601 UTC ("2026-12-13T09:30:00Z").
     pub time: String,
+    /// The mavid command that made it (build, identify, discover, ...).
     pub command: String,
+    /// The files it read (manifest, flight logs, parent model).
     pub inputs: Vec<String>,
+    /// What changed, one line each (terms added, removed, changed; other fields).
     pub changes: Vec<String>,
 }
 
 /// A whole aircraft model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aircraft {
+    /// The vehicle's name.
     pub name: String,
+    /// Revision number: 1 for a first model, +1 for every model written from a parent.
     pub revision: i64,
     /// sha256 (hex) of the parent's canonical content; "" for a first revision.
     pub parent: String,
+    /// `[geometry]`: reference area, span, chord.
     pub geometry: Geometry,
+    /// `[mass]`: mass and inertias about the CG.
     pub mass: MassProps,
+    /// `[propulsion]`: the thrust polynomial.
     pub propulsion: Propulsion,
+    /// `[actuators]`: limits, rate limit, delay and lag; all absent when the file has none.
     pub actuators: Actuators,
+    /// `[[aero]]`: the terms of the six coefficients, in canonical order once loaded.
     pub aero: Vec<AeroTerm>,
+    /// `[[history]]`: how each revision was made, oldest first.
     pub history: Vec<HistoryEntry>,
 }
 

@@ -4,35 +4,55 @@ use super::aircraft::Aircraft;
 use super::term::Coef;
 use serde::Serialize;
 
+/// One `[[aero]]` term added, removed or changed between two models; the `old_*` fields are
+/// None for an added term, the `new_*` ones for a removed term.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct TermChange {
+    /// Coefficient name ("CL".."Cn").
     pub coef: String,
+    /// The term as the file writes it ("alpha*de_sym").
     pub term: String,
+    /// Value in the first model.
     pub old_value: Option<f64>,
+    /// Value in the second model.
     pub new_value: Option<f64>,
+    /// 1-sigma uncertainty in the first model.
     pub old_sigma: Option<f64>,
+    /// 1-sigma uncertainty in the second model.
     pub new_sigma: Option<f64>,
+    /// Provenance text in the first model.
     pub old_source: Option<String>,
+    /// Provenance text in the second model.
     pub new_source: Option<String>,
 }
 
+/// One scalar field that differs, both values as text ("none" for an absent actuator key).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct FieldChange {
+    /// Dotted name as in the file: "name", "revision", "geometry.S", "mass.Ixz", "actuators.lag".
     pub field: String,
+    /// Value in the first model.
     pub old: String,
+    /// Value in the second model.
     pub new: String,
 }
 
+/// Everything that differs from a first model to a second (`mavid diff A B`); parent hash
+/// and history are not compared.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct Diff {
+    /// Terms only the second model has.
     pub added: Vec<TermChange>,
+    /// Terms only the first model has.
     pub removed: Vec<TermChange>,
+    /// Terms both have with a different value, sigma or source.
     pub changed: Vec<TermChange>,
     /// Header, geometry, mass, propulsion and actuator fields that differ.
     pub fields: Vec<FieldChange>,
 }
 
 impl Diff {
+    /// Whether the two models have the same terms and fields.
     pub fn is_empty(&self) -> bool {
         self.added.is_empty()
             && self.removed.is_empty()
@@ -41,6 +61,8 @@ impl Diff {
     }
 }
 
+/// What changed from `a` to `b`: terms by coefficient in canonical order, then fields. An
+/// absent actuator delay or lag equals 0.
 pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
     let mut d = Diff::default();
     let mut field = |name: &str, x: String, y: String| {

@@ -11,24 +11,49 @@ use toml::{Table, Value};
 /// What validation found: the model (if it could be read at all), errors and warnings.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The file checked (as given; used in messages).
     pub file: PathBuf,
+    /// The model, canonicalized; None when there is any error.
     pub aircraft: Option<Aircraft>,
+    /// Findings that make the model unusable, each naming the field and the reason.
     pub errors: Vec<String>,
+    /// Findings that leave the model usable but suspect.
     pub warnings: Vec<String>,
 }
 
 /// An aircraft file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// The file could not be read.
     #[error("{file}: cannot read: {source}")]
     Io {
+        /// Path of the aircraft file, as given.
         file: String,
+        /// What the operating system reported.
         source: std::io::Error,
     },
+    /// The file could not be written (a new revision saved).
+    #[error("{file}: cannot write: {source}")]
+    Write {
+        /// Path of the aircraft file, as given.
+        file: String,
+        /// What the operating system reported.
+        source: std::io::Error,
+    },
+    /// The file was read but validation found errors.
     #[error("{file}: {} error(s):\n  {}", errors.len(), errors.join("\n  "))]
-    Invalid { file: String, errors: Vec<String> },
+    Invalid {
+        /// Path of the aircraft file, as given.
+        file: String,
+        /// Every error, each naming the field and the reason.
+        errors: Vec<String>,
+    },
+    /// Saving would replace an existing file and `force` was not given.
     #[error("{file}: already exists; pass --force to replace it")]
-    Exists { file: String },
+    Exists {
+        /// Path of the existing file.
+        file: String,
+    },
 }
 
 /// Reads and validates; errors make the model unusable, warnings are returned with it.

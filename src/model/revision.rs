@@ -1,5 +1,5 @@
 //! Revisions: every model mavid writes is a child of the one it came from (revision + 1,
-//! `parent` = sha256 of the parent's canonical TOML, a [[history]] record), and files are
+//! `parent` = sha256 of the parent's canonical TOML, a `[[history]]` record), and files are
 //! written atomically and never replaced without `force`.
 
 use super::aircraft::{Aircraft, HistoryEntry};
@@ -41,7 +41,7 @@ pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
             file: path.display().to_string(),
         });
     }
-    write_atomic(path, a.to_toml().as_bytes()).map_err(|e| ModelError::Io {
+    write_atomic(path, a.to_toml().as_bytes()).map_err(|e| ModelError::Write {
         file: path.display().to_string(),
         source: e,
     })

@@ -6,17 +6,25 @@ use std::fmt;
 /// The six aerodynamic coefficients, in the order mavid stores and prints them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Coef {
+    /// Lift coefficient, stability axes (positive up, opposite body z at zero alpha).
     CL,
+    /// Drag coefficient, stability axes (positive aft).
     CD,
+    /// Side-force coefficient along body y (positive right).
     CY,
+    /// Rolling-moment coefficient about body x (L = qbar S b Cl, positive right wing down).
     Cl,
+    /// Pitching-moment coefficient about body y (M = qbar S c Cm, positive nose up).
     Cm,
+    /// Yawing-moment coefficient about body z (N = qbar S b Cn, positive nose right).
     Cn,
 }
 
 impl Coef {
+    /// The six coefficients in storage order.
     pub const ALL: [Coef; 6] = [Coef::CL, Coef::CD, Coef::CY, Coef::Cl, Coef::Cm, Coef::Cn];
 
+    /// The name the aircraft file uses ("CL", "Cl", ...).
     pub fn name(self) -> &'static str {
         match self {
             Coef::CL => "CL",
@@ -33,6 +41,7 @@ impl Coef {
         Coef::ALL.into_iter().find(|c| c.name() == s)
     }
 
+    /// Position in [`Coef::ALL`] (0 for CL to 5 for Cn), the index of six-element arrays.
     pub fn index(self) -> usize {
         self as usize
     }
@@ -47,19 +56,30 @@ impl fmt::Display for Coef {
 /// Regressors a term may use (conventions.md), in canonical order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Regressor {
+    /// Angle of attack alpha = atan2(w, u) (rad).
     Alpha,
+    /// Sideslip beta = asin(v / V) (rad).
     Beta,
+    /// Non-dimensional roll rate p b / (2V).
     PHat,
+    /// Non-dimensional pitch rate q c / (2V).
     QHat,
+    /// Non-dimensional yaw rate r b / (2V).
     RHat,
+    /// Non-dimensional rate of change of alpha, alpha_dot c / (2V).
     AlphaDotHat,
+    /// Symmetric elevator (de_l + de_r) / 2 (rad, trailing edge down positive).
     DeSym,
+    /// Asymmetric elevator (de_l - de_r) / 2 (rad), the elevons' aileron action.
     DeAsy,
+    /// Rudder (rad, trailing edge left positive).
     Dr,
+    /// Throttle, 0..1.
     Thr,
 }
 
 impl Regressor {
+    /// The regressors in canonical order.
     pub const ALL: [Regressor; 10] = [
         Regressor::Alpha,
         Regressor::Beta,
@@ -72,8 +92,10 @@ impl Regressor {
         Regressor::Dr,
         Regressor::Thr,
     ];
+    /// Number of regressors, the length of regressor-value arrays.
     pub const COUNT: usize = 10;
 
+    /// The name terms and logs use ("alpha", "p_hat", "de_sym", ...).
     pub fn name(self) -> &'static str {
         match self {
             Regressor::Alpha => "alpha",
@@ -89,10 +111,12 @@ impl Regressor {
         }
     }
 
+    /// The regressor of that exact name, if any.
     pub fn parse(s: &str) -> Option<Regressor> {
         Regressor::ALL.into_iter().find(|r| r.name() == s)
     }
 
+    /// Position in [`Regressor::ALL`], the index of regressor-value arrays.
     pub fn index(self) -> usize {
         self as usize
     }
@@ -108,23 +132,41 @@ pub struct Monomial {
 /// Why a term string could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TermError {
+    /// The term string is empty or blank.
     #[error("empty term (write \"1\" for a constant)")]
     Empty,
+    /// A factor between '*' is empty; holds the whole term.
     #[error("empty factor in \"{0}\" (two '*' in a row, or a leading/trailing '*')")]
     EmptyFactor(String),
+    /// A factor names no regressor.
     #[error("unknown regressor \"{name}\" (known: {known})")]
-    UnknownRegressor { name: String, known: String },
+    UnknownRegressor {
+        /// The name found.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// A power is not an integer from 1 to 9.
     #[error("bad power \"{power}\" on \"{name}\": powers are integers from 1 to 9")]
-    BadPower { name: String, power: String },
+    BadPower {
+        /// The regressor the power is on.
+        name: String,
+        /// The power text found.
+        power: String,
+    },
+    /// "1" appears as a factor of a product.
     #[error("\"1\" may only stand alone as the constant term")]
     ConstantInProduct,
 }
 
 impl Monomial {
+    /// The constant term "1" (the empty product).
     pub fn constant() -> Self {
         Monomial::default()
     }
 
+    /// The product of (regressor, power) factors, canonicalised: repeated regressors have
+    /// their powers added, power-0 factors are dropped.
     pub fn of(factors: &[(Regressor, u32)]) -> Self {
         let mut m = Monomial::default();
         for &(r, p) in factors {
@@ -187,10 +229,12 @@ impl Monomial {
         Ok(m)
     }
 
+    /// The (regressor, power) factors, sorted by regressor, powers >= 1; empty for "1".
     pub fn factors(&self) -> &[(Regressor, u32)] {
         &self.factors
     }
 
+    /// Whether this is the constant term "1".
     pub fn is_constant(&self) -> bool {
         self.factors.is_empty()
     }

@@ -6,7 +6,7 @@
 //! what earlier steps left in the context, writes its products into the output folder (each
 //! file through a temporary file and a rename; an aircraft file is never replaced without
 //! `force`) and returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
-//! failed to make is skipped; a step this build cannot run (validate, discover) says so.
+//! failed to make, or whose section `mavid.toml` lacks, is skipped.
 
 use crate::build::Characterization;
 use crate::closed_loop::FlightResult;
@@ -22,11 +22,13 @@ use crate::linear::trim::Condition;
 use crate::model::{revision, Aircraft};
 use crate::report::sections::{Discrepancy, FlightTrack, IdentResults, IdentRow};
 use serde::Serialize;
-use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 
 mod project;
+pub(crate) mod summary;
+
+pub use summary::{FlyProduct, PipelineSummary};
 
 pub use project::{
     BetweenSamples, BuildSection, CheckSection, FlyModel, FlySection, IdentifyMethod,
@@ -37,6 +39,7 @@ pub use project::{
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StepStatus {
+    /// Ran, and its result is a success.
     Ok,
     /// Ran, and its result is a failure (a check out of band, a crash, an error).
     Failed,
@@ -45,6 +48,7 @@ pub enum StepStatus {
 }
 
 impl StepStatus {
+    /// The status as the summary and `--json` write it: "ok", "failed", "skipped".
     pub fn name(self) -> &'static str {
         match self {
             StepStatus::Ok => "ok",
@@ -57,6 +61,7 @@ impl StepStatus {
 /// What a step returns.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// How the step ended.
     pub status: StepStatus,
     /// The key figure, or why it was skipped / failed.
     pub figure: String,
@@ -84,17 +89,25 @@ impl Outcome {
 /// A step's record in the summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct StepRecord {
+    /// The step's name ([`Step::name`]).
     pub step: &'static str,
+    /// How it ended.
     pub status: StepStatus,
+    /// Its key figure, or why it was skipped or failed.
     pub figure: String,
+    /// Wall-clock time the step took (s).
     pub seconds: f64,
+    /// Paths of the files it wrote.
     pub products: Vec<String>,
 }
 
 /// Everything the steps share: the project, the options, and each step's results.
 pub struct Context {
+    /// The project read from `mavid.toml`.
     pub project: Project,
+    /// Output folder (the project's `out`, or `--out`).
     pub out: PathBuf,
+    /// Aircraft files already in the output folder may be replaced, each by a new revision.
     pub force: bool,
     /// Print progress lines (stderr).
     pub progress: bool,
@@ -105,24 +118,36 @@ pub struct Context {
     pub loaded: Option<Characterization>,
     /// The built aircraft and where it was written.
     pub built: Option<(Aircraft, PathBuf)>,
+    /// The `[check]` mode bands, read by the trim step.
     pub spec: Option<Spec>,
+    /// The trim condition: the spec's, or level flight at 13 m/s and 100 m without one.
     pub condition: Condition,
+    /// Trim, linearization and modes of the built aircraft at `condition` (trim step).
     pub analysis: Option<crate::linear::Report>,
+    /// Each band with its value and pass/fail (check step).
     pub checks: Option<Vec<CheckRow>>,
+    /// The flight logs the identify step loaded, in the conventions layout.
     pub logs: Vec<FlightLog>,
+    /// The paths of those logs, in the same order.
     pub log_paths: Vec<PathBuf>,
+    /// The identified revision and where it was written (identify step).
     pub identified: Option<(Aircraft, PathBuf)>,
+    /// The identification table the report shows (identify step).
     pub ident: Option<IdentResults>,
-    /// The discrepancy workflow's results for the report (validate before/after and
-    /// discover's effects): filled by [`step_validate`] and [`step_discover`] once they exist.
+    /// The discrepancy workflow's results for the report (validation before/after and
+    /// discover's effects): filled by [`step_discover`].
     pub discrepancy: Option<Discrepancy>,
+    /// Each mission's track for the report and its flight result (fly step).
     pub flights: Vec<(FlightTrack, FlightResult)>,
+    /// The files the report step wrote.
     pub report: Option<crate::report::Written>,
 }
 
 /// One step: a name and a function over the context.
 pub struct Step {
+    /// Name in the status lines and the summary ("fit", "build", ...).
     pub name: &'static str,
+    /// The step's function.
     pub run: fn(&mut Context) -> Outcome,
 }
 
@@ -170,6 +195,8 @@ pub const STEPS: [Step; 9] = [
 pub const IDENTIFIED: &str = "aircraft_identified.toml";
 
 impl Context {
+    /// A context before any step: progress lines on, `quick` off, no results, the trim
+    /// condition level flight at 13 m/s and 100 m.
     pub fn new(project: Project, out: PathBuf, force: bool) -> Context {
         Context {
             project,
@@ -216,7 +243,7 @@ impl Context {
         Ok(p)
     }
 
-    fn put_json(&self, name: &str, v: &serde_json::Value) -> Result<PathBuf, String> {
+    fn put_json(&self, name: &str, v: &impl Serialize) -> Result<PathBuf, String> {
         let s = serde_json::to_string_pretty(v).map_err(|e| e.to_string())?;
         self.put(name, format!("{s}\n").as_bytes())
     }
@@ -363,15 +390,7 @@ pub fn step_trim(ctx: &mut Context) -> Outcome {
         Axes::Stability
     ));
     let t = &r.trim;
-    let modes: Vec<&crate::linear::modes::Mode> = r.full.modes.iter().collect();
-    let v = json!({
-        "condition": {"speed": t.condition.speed, "altitude": t.condition.altitude, "gamma": t.condition.gamma},
-        "trim": {"alpha": t.alpha, "theta": t.theta, "beta": t.beta, "phi": t.phi, "de_sym": t.de_sym,
-                 "de_asy": t.de_asy, "dr": t.dr, "thr": t.thr, "residual": t.residual},
-        "modes": modes,
-        "longitudinal": r.lon_modes.modes,
-        "lateral": r.lat_modes.modes,
-    });
+    let v = crate::linear::summary::analysis_summary(&r);
     let p = try_step!(ctx.put_json("trim.json", &v));
     let unstable: Vec<&str> = r
         .full
@@ -404,7 +423,7 @@ pub fn step_check(ctx: &mut Context) -> Outcome {
     let pass = rows.iter().filter(|r| r.pass).count();
     let p = try_step!(ctx.put_json(
         "check.json",
-        &json!({"pass": pass == rows.len(), "checks": rows})
+        &crate::linear::summary::CheckResult::new(&rows)
     ));
     let failed: Vec<String> = rows
         .iter()
@@ -590,8 +609,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         rows: ident_rows,
         notes,
     };
-    let j = try_step!(serde_json::to_value(&results));
-    let jp = try_step!(ctx.put_json("identify.json", &j));
+    let jp = try_step!(ctx.put_json("identify.json", &results));
     let median = median_relative_sigma(&results.rows);
     let figure = format!(
         "{method_name}: {} terms, revision {}, median σ/|value| {:.1} %",
@@ -621,7 +639,7 @@ pub fn step_validate(ctx: &mut Context) -> Outcome {
     if models.is_empty() {
         return Outcome::with(StepStatus::Skipped, "no model to validate");
     }
-    let mut out = serde_json::Map::new();
+    let mut reports = Vec::new();
     let mut figure = Vec::new();
     let mut floor = f64::NAN;
     for (name, ac) in &models {
@@ -632,23 +650,13 @@ pub fn step_validate(ctx: &mut Context) -> Outcome {
         };
         floor = r.overall_noise_floor;
         figure.push(format!("{name} U {:.3}", r.overall_theil));
-        let mut ch = serde_json::Map::new();
-        for c in &r.channels {
-            ch.insert(
-                c.name.clone(),
-                serde_json::json!({"rms": c.rms, "theil": c.theil, "r2": c.r2, "fit_percent": c.fit_percent}),
-            );
-        }
-        out.insert(
-            name.to_string(),
-            serde_json::json!({
-                "overall": {"theil": r.overall_theil, "noise_floor": r.overall_noise_floor},
-                "channels": ch,
-                "conditions": r.conditions.iter().map(|c| c.text.clone()).collect::<Vec<_>>(),
-            }),
-        );
+        reports.push((*name, r));
     }
-    let p = match ctx.put_json("validate.json", &serde_json::Value::Object(out)) {
+    let out: summary::ValidateProduct = reports
+        .iter()
+        .map(|(name, r)| (*name, crate::validate::summary::brief(r)))
+        .collect();
+    let p = match ctx.put_json("validate.json", &out) {
         Ok(p) => p,
         Err(e) => return Outcome::with(StepStatus::Failed, e),
     };
@@ -706,7 +714,7 @@ pub fn step_discover(ctx: &mut Context) -> Outcome {
         }
         products.push(model_path.clone());
     }
-    let json = crate::discover::summary_json(&r, r.aircraft.as_ref().map(|_| model_path.as_path()));
+    let json = crate::discover::summary(&r, r.aircraft.as_ref().map(|_| model_path.as_path()));
     match ctx.put_json("discover.json", &json) {
         Ok(p) => products.push(p),
         Err(e) => return Outcome::with(StepStatus::Failed, e),
@@ -718,7 +726,7 @@ pub fn step_discover(ctx: &mut Context) -> Outcome {
         .iter()
         .filter_map(|name| {
             let k = r.before.channels.iter().position(|c| c.name == *name)?;
-            let deg = 180.0 / std::f64::consts::PI;
+            let deg = crate::DEG_PER_RAD;
             let unit = if matches!(*name, "p" | "q" | "r") {
                 "deg/s"
             } else {
@@ -799,14 +807,15 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
         try_step!(crate::closed_loop::campaign::write_track(&csv, r)
             .map_err(|e| format!("{}: {e}", csv.display())));
         products.push(csv);
-        let mut m = crate::closed_loop::campaign::flight_figures(r);
-        m.insert("mission".into(), json!(mp.display().to_string()));
-        m.insert("aircraft".into(), json!(track.aircraft));
-        results.push(serde_json::Value::Object(m));
+        results.push(crate::closed_loop::campaign::MissionFlight {
+            figures: crate::closed_loop::campaign::flight_figures(r),
+            mission: mp.display().to_string(),
+            aircraft: track.aircraft.clone(),
+        });
         ok &= r.success;
     }
     products.push(try_step!(
-        ctx.put_json("fly.json", &json!({ "flights": results }))
+        ctx.put_json("fly.json", &summary::FlyProduct { flights: results })
     ));
     let (t0, r0) = &flights[0];
     let figure = if flights.len() == 1 {

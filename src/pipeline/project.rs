@@ -1,11 +1,12 @@
 //! `mavid.toml`, the project file (format in docs/pipeline.md): serde structs that refuse
 //! unknown keys, read once by [`Project::load`]; errors say `FILE: line N: FIELD: why`.
 
-use crate::ingest::Between;
+use crate::controls::Between;
 use crate::toml_file::Doc;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// The `format` key every project file carries.
 pub const FORMAT: &str = "mavid-project";
 
 /// The project file's name in its folder.
@@ -38,8 +39,11 @@ pub enum BetweenSamples {
     /// Chosen by the data.
     #[default]
     Auto,
+    /// Linear interpolation between samples ([`Between::Linear`]).
     Linear,
+    /// Each sample held until the next ([`Between::Hold`]).
     Hold,
+    /// Each sample the value over the interval ending at it ([`Between::Next`]).
     Next,
 }
 
@@ -62,6 +66,7 @@ pub enum FlyModel {
     /// The identify step's model, or the built one when there is none.
     #[default]
     Identified,
+    /// The build step's aircraft.
     Built,
 }
 
@@ -69,6 +74,7 @@ pub enum FlyModel {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentifySection {
+    /// Equation error, or equation error then output error (the default).
     #[serde(default)]
     pub method: IdentifyMethod,
     /// Output-error segment length (s).
@@ -77,8 +83,10 @@ pub struct IdentifySection {
     /// Output-error integration steps per log sample.
     #[serde(default = "default_substeps")]
     pub substeps: usize,
+    /// How the inputs are reconstructed between log samples (chosen by the data by default).
     #[serde(default)]
     pub between_samples: BetweenSamples,
+    /// The `[[identify.log]]` entries: the flight logs identified from.
     #[serde(default, rename = "log")]
     pub logs: Vec<LogEntry>,
 }
@@ -100,7 +108,9 @@ fn default_aircraft_file() -> String {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LogEntry {
+    /// The log file (CSV, gzip-compressed CSV, or .ulg).
     pub path: PathBuf,
+    /// Column map (CSV) or servo map (ULog) that turns the log into the conventions layout.
     #[serde(default)]
     pub map: Option<PathBuf>,
     /// Keep only t >= from (s).
@@ -111,6 +121,7 @@ pub struct LogEntry {
     pub to: Option<f64>,
 }
 
+/// `[build]` (required): the manifest and the built aircraft's file name.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BuildSection {
@@ -121,25 +132,30 @@ pub struct BuildSection {
     pub aircraft: String,
 }
 
+/// `[check]`: the mode bands to check; without it, trim at 13 m/s, 100 m and no check.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CheckSection {
-    /// Mode bands (`mavid check`'s spec); its [condition] is also the trim condition.
+    /// Mode bands (`mavid check`'s spec); its `[condition]` is also the trim condition.
     pub spec: PathBuf,
 }
 
+/// `[fly]`: the missions flown closed-loop; without it, no flight.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlySection {
+    /// Mission files (TOML), flown in order.
     #[serde(default)]
     pub missions: Vec<PathBuf>,
     /// Autopilot gains; designed for the flown aircraft when absent.
     #[serde(default)]
     pub gains: Option<PathBuf>,
+    /// Which aircraft flies: the identified one (the default) or the built one.
     #[serde(default)]
     pub model: FlyModel,
 }
 
+/// `[report]`: options of the report step.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReportSection {
@@ -160,26 +176,37 @@ impl Default for ReportSection {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProjectFile {
+    /// Must be [`FORMAT`].
     pub format: String,
+    /// File-format version; this mavid reads 1.
     pub version: i64,
+    /// Project name, for the summary and the report.
     pub name: String,
     /// Output folder.
     pub out: PathBuf,
+    /// `[build]`: manifest and aircraft file name.
     pub build: BuildSection,
+    /// `[check]`: mode bands; no check when absent.
     #[serde(default)]
     pub check: Option<CheckSection>,
+    /// `[identify]`: method and logs; no identification when absent.
     #[serde(default)]
     pub identify: Option<IdentifySection>,
+    /// `[fly]`: missions and gains; no closed-loop flight when absent.
     #[serde(default)]
     pub fly: Option<FlySection>,
+    /// `[report]`: report options; defaults when absent.
     #[serde(default)]
     pub report: ReportSection,
 }
 
-/// A project: its file, with the paths resolved against its folder.
+/// A project: its folder and its checked file; [`Project::path`] resolves the file's paths
+/// against the folder.
 #[derive(Debug, Clone)]
 pub struct Project {
+    /// The project folder (the one holding `mavid.toml`).
     pub dir: PathBuf,
+    /// The project file as read, paths as written.
     pub file: ProjectFile,
 }
 

@@ -32,6 +32,7 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    /// Metrics of the embedded font (panics only if the embedded font does not parse).
     pub fn new() -> Metrics {
         let face = ttf_parser::Face::parse(FONT, 0).expect("the embedded font parses");
         let units_per_em = face.units_per_em() as f64;
@@ -57,7 +58,9 @@ impl Metrics {
         units * size / self.units_per_em
     }
 
-    /// Whether the font has a glyph for every character of `text`.
+    /// Whether the font has a glyph for every character of `text` (the tests check the report's
+    /// characters with it).
+    #[cfg(test)]
     pub fn covers(&self, text: &str) -> bool {
         text.chars()
             .all(|c| c.is_whitespace() || self.face.glyph_index(c).is_some())

@@ -2,19 +2,27 @@
 //! from the same SVGs (krilla + krilla-svg, text in the embedded font of [`font`]).
 //!
 //! [`sections`] turns mavid's results into figures and [`table::Table`]s (tables are SVG
-//! pages too); [`plots`] draws; [`pdf`] assembles; [`write`] puts the files in place, each
+//! pages too); [`plots`] draws; [`pdf`] assembles; [`write()`] puts the files in place, each
 //! through a temporary file and a rename.
 
-pub mod font;
-pub mod pdf;
-pub mod plots;
-pub mod sections;
-pub mod table;
+pub(crate) mod font;
+pub(crate) mod pdf;
+pub(crate) mod plots;
+pub(crate) mod sections;
+pub(crate) mod table;
+
+pub use pdf::parse_svg;
+pub use sections::{
+    fit_value, sources_table, ChannelHistory, Discrepancy, EffectRow, IdentResults, IdentRow,
+};
+pub(crate) mod summary;
+
+pub use summary::{report_summary, ReportSummary};
 
 use crate::build::Characterization;
 use crate::linear::trim::Condition;
 use crate::model::Aircraft;
-use sections::{Discrepancy, FlightTrack, IdentResults};
+use sections::FlightTrack;
 use std::path::{Path, PathBuf};
 
 /// One page of the report: an SVG document with its title and file stem.
@@ -22,25 +30,41 @@ use std::path::{Path, PathBuf};
 pub struct Figure {
     /// File stem: `NAME.svg`.
     pub name: String,
+    /// Page title: the PDF outline entry and the SVG list's caption.
     pub title: String,
+    /// The SVG document's text.
     pub svg: String,
 }
 
+/// Why a report could not be made or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// An input could not be read or used: aircraft, log, gains, mission, trim, gain design.
     #[error("{0}")]
     Input(String),
+    /// plotters failed to draw a figure.
     #[error("drawing: {0}")]
     Draw(String),
+    /// An SVG could not be parsed (usvg).
     #[error("SVG: {0}")]
     Svg(String),
+    /// A figure could not become a PDF page.
     #[error("figure {name}: {why}")]
-    Figure { name: String, why: String },
+    Figure {
+        /// The figure's file stem.
+        name: String,
+        /// What went wrong (parse error, zero page size).
+        why: String,
+    },
+    /// The PDF document could not be finished (krilla).
     #[error("PDF: {0}")]
     Pdf(String),
+    /// A file or folder could not be written.
     #[error("{path}: {source}")]
     Io {
+        /// The file or folder.
         path: String,
+        /// What the operating system reported.
         #[source]
         source: std::io::Error,
     },
@@ -70,8 +94,11 @@ pub struct Inputs {
 /// The report: its pages in order, and what was left out and why.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// Document title ("NAME: characterization report (mavid)").
     pub title: String,
+    /// The pages in order.
     pub figures: Vec<Figure>,
+    /// One line for each section left out, saying why (missing input, failed trim).
     pub notes: Vec<String>,
 }
 
@@ -180,8 +207,11 @@ pub fn assemble(l: &Characterization, inp: &Inputs) -> Result<Report, ReportErro
 /// A written report: the files (SVGs in page order, then the PDF).
 #[derive(Debug, Clone)]
 pub struct Written {
+    /// Each SVG written, with its figure's title, in page order.
     pub svgs: Vec<(PathBuf, String)>,
+    /// Path of `report.pdf`.
     pub pdf: PathBuf,
+    /// Number of pages of the PDF (one per figure).
     pub pages: usize,
 }
 

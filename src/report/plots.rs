@@ -8,8 +8,9 @@ use super::{Figure, ReportError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-/// Figure size (px).
+/// Figure width (px).
 pub const W: u32 = 960;
+/// Figure height (px).
 pub const H: u32 = 680;
 const FONT: &str = "sans-serif";
 const TITLE_PX: u32 = 24;
@@ -216,8 +217,11 @@ pub fn fit_figure(
 /// One eigenvalue for the s-plane.
 #[derive(Debug, Clone)]
 pub struct Pole {
+    /// Name of the mode the eigenvalue belongs to (the legend entry).
     pub mode: String,
+    /// Real part (1/s).
     pub re: f64,
+    /// Imaginary part (rad/s); the conjugate is drawn too when it is not 0.
     pub im: f64,
 }
 
@@ -290,9 +294,11 @@ pub fn s_plane(name: &str, title: &str, poles: &[Pole]) -> Result<Figure, Report
 /// One mode shape: (state, magnitude, phase in degrees), scaled to the largest = 1.
 #[derive(Debug, Clone)]
 pub struct Phasors {
+    /// Name of the mode (the panel title).
     pub mode: String,
     /// Eigenvalue text for the panel caption.
     pub caption: String,
+    /// (state name, relative magnitude 0..1, phase in degrees) of each state.
     pub components: Vec<(String, f64, f64)>,
 }
 
@@ -454,9 +460,13 @@ pub fn thin(points: Vec<(f64, f64)>, n: usize) -> Vec<(f64, f64)> {
 /// A waypoint as the track figure draws it.
 #[derive(Debug, Clone, Copy)]
 pub struct WaypointMark {
+    /// North position of the centre (m).
     pub north: f64,
+    /// East position of the centre (m).
     pub east: f64,
+    /// Target altitude (m).
     pub altitude: f64,
+    /// Capture radius (m), drawn as a circle.
     pub radius: f64,
 }
 

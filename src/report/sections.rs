@@ -7,10 +7,11 @@ use super::plots::{self, FitGroup, Phasors, Pole, Trace};
 use super::table::Table;
 use super::{Figure, ReportError};
 use crate::build::{self, Characterization, SourceSpec};
+use crate::controls::ControlSchedule;
 use crate::dynamics::simulate::{simulate, InitialCondition, SimConfig};
 use crate::fit::{self, CoefFit, SweepData};
 use crate::format::g6;
-use crate::ingest::{ControlSchedule, FlightLog};
+use crate::ingest::FlightLog;
 use crate::linear::modes::Analysis;
 use crate::model::{Aircraft, Coef, Regressor};
 use nalgebra::Vector3;
@@ -623,7 +624,7 @@ pub fn replay_models(
         let v = log.col(col);
         plots::thin((0..n_log).map(|i| (t[i] - t[0], v[i] * k)).collect(), 2500)
     };
-    let d = 180.0 / std::f64::consts::PI;
+    let d = crate::DEG_PER_RAD;
     let sim = |f: &dyn Fn(&crate::dynamics::simulate::Sample) -> f64| -> Vec<Vec<(f64, f64)>> {
         results
             .iter()
@@ -688,7 +689,10 @@ pub struct IdentResults {
     pub method: String,
     /// The flight log(s) identified from.
     pub data: String,
+    /// One row per estimated term.
     pub rows: Vec<IdentRow>,
+    /// Lines printed under the table (how the inputs were reconstructed, output-error
+    /// iterations); none when absent.
     #[serde(default)]
     pub notes: Vec<String>,
 }
@@ -696,9 +700,13 @@ pub struct IdentResults {
 /// One identified term.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IdentRow {
+    /// Coefficient name ("CL".."Cn").
     pub coef: String,
+    /// The term as the aircraft file writes it ("alpha*de_sym").
     pub term: String,
+    /// Identified value.
     pub value: f64,
+    /// 1-sigma uncertainty of the identified value, when the method gives one.
     pub sigma: Option<f64>,
     /// The prior model's value, if any.
     #[serde(default)]
@@ -768,9 +776,11 @@ pub struct FlightTrack {
     pub mission: String,
     /// Aircraft flown (name and revision).
     pub aircraft: String,
+    /// Start position (north, east) (m).
     pub start: (f64, f64),
+    /// The mission's waypoints with their capture circles.
     pub waypoints: Vec<plots::WaypointMark>,
-    /// (t, north, east, h, target altitude).
+    /// (t, north, east, h, target altitude) (s, m).
     pub track: Vec<(f64, f64, f64, f64, f64)>,
     /// One line: laps, altitude error, miss distances.
     pub summary: String,
@@ -846,22 +856,33 @@ pub fn flight_track(f: &FlightTrack, index: usize) -> Result<Figure, ReportError
 pub struct ChannelHistory {
     /// Axis text with unit: "q (deg/s)".
     pub y_desc: String,
+    /// Time base (s).
     pub t: Vec<f64>,
+    /// The log's values, in the unit of `y_desc`.
     pub measured: Vec<f64>,
+    /// The model's values before the workflow, same unit.
     pub before: Vec<f64>,
+    /// The model's values after the workflow (effects added), same unit.
     pub after: Vec<f64>,
 }
 
 /// A physical effect the discrepancy workflow named (a term added to the model).
 #[derive(Debug, Clone)]
 pub struct EffectRow {
+    /// The effect's name in discover's library.
     pub effect: String,
+    /// Coefficient the term was added to ("CL".."Cn").
     pub coef: String,
+    /// The term added, as the aircraft file writes it.
     pub term: String,
+    /// Estimated value of the term.
     pub value: f64,
+    /// 1-sigma uncertainty of the value.
     pub sigma: Option<f64>,
     /// The validation gap (e.g. Theil's U) before and after adding the effect.
     pub gap_before: f64,
+    /// The validation gap after adding the effect (the pipeline gives every row the gaps of
+    /// the whole workflow, all effects added).
     pub gap_after: f64,
 }
 
@@ -870,10 +891,15 @@ pub struct EffectRow {
 /// `crate::discover`'s result into it).
 #[derive(Debug, Clone)]
 pub struct Discrepancy {
+    /// The flight log(s) validated on, for the captions.
     pub log: String,
+    /// Overall Theil inequality coefficient of the model before the workflow (0 = perfect).
     pub theil_before: f64,
+    /// Overall Theil inequality coefficient after the effects were added.
     pub theil_after: f64,
+    /// Channels to draw, one panel each.
     pub channels: Vec<ChannelHistory>,
+    /// The effects named, one table row each.
     pub effects: Vec<EffectRow>,
 }
 

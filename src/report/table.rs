@@ -9,8 +9,11 @@ use std::fmt::Write;
 /// A table of text cells. The first column is left-aligned, the others right-aligned (numbers).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
+    /// Title above the table.
     pub title: String,
+    /// Column headings (with units).
     pub header: Vec<String>,
+    /// The cells, row by row, as many as the header has columns.
     pub rows: Vec<Vec<String>>,
     /// Lines under the table (units, sources, flags), wrapped.
     pub notes: Vec<String>,

@@ -51,8 +51,11 @@ use std::f64::consts::PI;
 /// Which input a pulse goes to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Channel {
+    /// Symmetric elevator de_sym, added to the pilot's command.
     DeSym,
+    /// Anti-symmetric elevator de_asy, added to the pilot's command.
     DeAsy,
+    /// Rudder dr (no yaw loop: the pulse is the rudder input).
     Dr,
 }
 
@@ -78,10 +81,15 @@ impl Shape {
 /// One pulse input: `shape` starting at `start` (s), segments of `unit` (s), +-`amplitude` (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pulse {
+    /// The input the pulse goes to.
     pub channel: Channel,
+    /// 3-2-1-1 or doublet.
     pub shape: Shape,
+    /// Time of the first edge (s).
     pub start: f64,
+    /// Length of one unit segment (s): the 3-2-1-1 unit, the doublet half.
     pub unit: f64,
+    /// Deflection of the positive segments (rad); negative segments are -amplitude.
     pub amplitude: f64,
 }
 
@@ -91,12 +99,18 @@ pub enum ThrottleSetting {
     /// An absolute setting.
     Fixed(f64),
     /// thr_trim + amplitude sin(2 pi (t - start) / period).
-    Sine { amplitude: f64, period: f64 },
+    Sine {
+        /// Throttle amplitude about the trim (0..1 units).
+        amplitude: f64,
+        /// Period of the sine (s).
+        period: f64,
+    },
 }
 
 /// The three-input multisine.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Multisine {
+    /// Time the multisine starts, tau = 0 (s).
     pub start: f64,
     /// Period T (s): the harmonics are k / T.
     pub period: f64,
@@ -238,12 +252,15 @@ pub struct ManoeuvreInput {
 /// The standard manoeuvre (the table in the module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StandardManoeuvre {
+    /// The 3-2-1-1s and doublets, in time order.
     pub pulses: Vec<Pulse>,
     /// Throttle settings over [start, end); trim elsewhere.
     pub throttle: Vec<(f64, f64, ThrottleSetting)>,
+    /// The three-input multisine (45-75 s).
     pub multisine: Multisine,
     /// Bank references over [start, end) (rad); wings level elsewhere.
     pub bank: Vec<(f64, f64, f64)>,
+    /// Where the pulse edges fall: exactly, or as the reference generator rounded them.
     pub timing: EdgeTiming,
     /// Length of the manoeuvre (s).
     pub duration: f64,

@@ -27,10 +27,13 @@
 //!   rates minus the gust rates); logged p, q, r are the body rates (gyros), V, alpha, beta,
 //!   u, v, w air-relative.
 
-pub mod manoeuvre;
+pub(crate) mod manoeuvre;
+pub(crate) mod summary;
+
+pub use summary::{testflight_summary, TestflightSummary};
 
 use crate::environment::turbulence::Gusts;
-pub use crate::environment::turbulence::Turbulence;
+use crate::environment::turbulence::Turbulence;
 pub use manoeuvre::{EdgeTiming, ManoeuvreInput, StandardManoeuvre};
 
 use crate::dynamics::simulate::{write_csv, COLUMNS};
@@ -128,11 +131,15 @@ pub struct FlightOptions {
     pub noise_level: f64,
     /// Seed of the noise and of the turbulence.
     pub seed: u64,
+    /// Dryden turbulence level (linear and rotational gusts); none by default.
     pub turbulence: Turbulence,
+    /// Whether the surface columns hold positions or commands.
     pub surfaces: LoggedSurfaces,
+    /// The attitude-hold pilot's rate and gains.
     pub pilot: Pilot,
     /// Trim airspeed (m/s) and altitude (m) of the start.
     pub speed: f64,
+    /// Trim altitude of the start (m), also the altitude of the turbulence scales.
     pub altitude: f64,
 }
 
@@ -153,19 +160,30 @@ impl Default for FlightOptions {
     }
 }
 
+/// Why a test flight could not be flown.
 #[derive(Debug, thiserror::Error)]
 pub enum TestFlightError {
+    /// Rates, speed, duration or noise level not usable: not positive (or negative) and
+    /// finite, or the plant rate not a whole multiple of the pilot or log rate.
     #[error("bad flight options: {0}")]
     Options(String),
+    /// The truth model has no straight level trim at the start speed and altitude.
     #[error("cannot trim the truth model at the start: {0}")]
     Trim(#[from] TrimError),
+    /// The aircraft left the altitude range of the standard atmosphere.
     #[error("the test flight left the atmosphere model's range at t = {t:.3} s ({source})")]
     Atmosphere {
+        /// Time of the step (s).
         t: f64,
+        /// The altitude and the range it left.
         source: crate::environment::atmosphere::OutOfRange,
     },
+    /// The state stopped being finite.
     #[error("the test flight diverged at t = {t:.3} s (the state is no longer finite)")]
-    Diverged { t: f64 },
+    Diverged {
+        /// End time of the step that diverged (s).
+        t: f64,
+    },
 }
 
 /// A test flight: the log as recorded and the noise-free truth behind it.
@@ -177,6 +195,7 @@ pub struct TestFlight {
     pub truth: Vec<Sample>,
     /// The trim the flight started from.
     pub trim: Trim,
+    /// The options the flight was flown with.
     pub options: FlightOptions,
 }
 

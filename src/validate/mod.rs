@@ -50,15 +50,18 @@
 //! measured regressors, its RMS and R^2. It needs no simulation and names the coefficient
 //! directly; a missing term shows up in its coefficient's residual.
 //!
-//! **Where**: see [`locate`]: windows of `window` seconds ranked by their share of the total
+//! **Where**: see `locate`: windows of `window` seconds ranked by their share of the total
 //! normalised squared error, and flight conditions (high/low throttle, high/low alpha, large
 //! |beta|, high |p|, elevator/aileron/rudder inputs) with the ratio of the mean normalised
 //! squared error inside the condition to outside it.
 
-pub mod locate;
+pub(crate) mod locate;
 mod sim;
-pub mod stats;
-pub mod wind;
+pub(crate) mod stats;
+pub(crate) mod summary;
+pub(crate) mod wind;
+
+pub use summary::{brief, summary, Asked, ValidateBrief, ValidateSummary};
 
 use crate::environment::atmosphere::Atmosphere;
 use crate::ident::data::{InputModel, Smoother, Wanted};
@@ -70,7 +73,7 @@ use crate::model::{Aircraft, Coef};
 
 pub use stats::{fit_percent, r_squared, rms_error, theil_u};
 
-/// Number of compared channels.
+/// Number of compared channels (the output-error outputs).
 pub const NCH: usize = 11;
 /// The compared channels, in report order.
 pub const CHANNELS: [&str; NCH] = OUTPUTS;
@@ -87,17 +90,19 @@ pub struct ValidateOptions {
     pub reinit: Option<f64>,
     /// How logged surfaces are rebuilt; None = chosen from the data as `identify` does.
     pub input: Option<InputModel>,
+    /// Atmosphere model the plant flies in (density from the altitude).
     pub atmosphere: Atmosphere,
     /// Plant integration steps per log sample.
     pub substeps: usize,
     /// Length (s) of the windows used to locate the disagreement.
     pub window: f64,
-    /// Fly the model through the wind the log shows (see [`wind`]): position derivative
+    /// Fly the model through the wind the log shows (see `wind`): position derivative
     /// minus air-relative velocity, when the log has n, e, d. Turbulence then stops counting
     /// as model error (its translational part).
     pub wind_from_log: bool,
-    /// ... when the estimate fluctuates by more than this RMS (m/s); below it the log is
-    /// taken as still air (the estimate's noise would only add error).
+    /// With `wind_from_log`, the log's wind is used only when its estimate fluctuates by more
+    /// than this RMS (m/s); below it the log is taken as still air (the estimate's noise would
+    /// only add error).
     pub wind_min_rms: f64,
 }
 
@@ -118,13 +123,18 @@ impl Default for ValidateOptions {
 /// Agreement of one channel.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ChannelStats {
+    /// Channel name, one of [`CHANNELS`].
     pub name: String,
+    /// RMS of measured minus simulated, on the logged signal (channel units, SI).
     pub rms: f64,
     /// Theil U against the smoothed logged signal, both about the log's measured mean (see
     /// the module doc).
     pub theil: f64,
+    /// Coefficient of determination R^2 against the logged signal ([`r_squared`]).
     pub r2: f64,
+    /// Fit percentage against the logged signal ([`fit_percent`]).
     pub fit_percent: f64,
+    /// The channel's SI unit ([`UNITS`]).
     pub units: &'static str,
     /// Textbook Theil U on the logged signals themselves (not smoothed, not about the mean).
     pub theil_raw: f64,
@@ -141,8 +151,11 @@ pub struct ChannelStats {
 /// Equation-error residual of one coefficient: measured coefficient minus the model's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct CoefResidual {
+    /// Coefficient name ("CL", "CD", "CY", "Cl", "Cm", "Cn").
     pub coef: String,
+    /// RMS of the residual (non-dimensional).
     pub rms: f64,
+    /// R^2 of the model's prediction of the measured coefficient.
     pub r2: f64,
     /// RMS of the measured coefficient about its mean (what the residual compares with).
     pub spread: f64,
@@ -153,7 +166,9 @@ pub struct CoefResidual {
 pub struct Window {
     /// Index of the log (order given).
     pub log: usize,
+    /// Start time of the window (s, the log's own time).
     pub start: f64,
+    /// End time of the window (s).
     pub end: f64,
     /// Mean channel Theil U (about the log mean) within the window.
     pub theil: f64,
@@ -182,6 +197,8 @@ pub struct ConditionFinding {
     pub channels: Vec<String>,
 }
 
+/// Everything `mavid validate` reports: channel statistics, coefficient residuals, where the
+/// disagreement concentrates, and the time histories behind them.
 #[derive(Debug, Clone)]
 pub struct ValidateReport {
     /// V, alpha, beta, p, q, r, phi, theta, ax, ay, az in this order.
@@ -190,6 +207,7 @@ pub struct ValidateReport {
     pub overall_theil: f64,
     /// Mean of the channel noise-floor U's: what a perfect model would score.
     pub overall_noise_floor: f64,
+    /// Equation-error residuals of the six coefficients, in the order CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: Vec<CoefResidual>,
     /// Worst windows first.
     pub windows: Vec<Window>,
@@ -197,8 +215,10 @@ pub struct ValidateReport {
     pub conditions: Vec<ConditionFinding>,
     /// Time of every sample, all logs one after another (see `log_starts`).
     pub t: Vec<f64>,
-    /// `measured[c][i]`, `simulated[c][i]`: channel c (CHANNELS order) at sample i.
+    /// `measured[c][i]`, `simulated[c][i]`: channel c ([`CHANNELS`] order) at sample i, the
+    /// logged value as it is (SI).
     pub measured: Vec<Vec<f64>>,
+    /// The model's simulated channels, indexed as `measured`.
     pub simulated: Vec<Vec<f64>>,
     /// Index into `t` where each log begins.
     pub log_starts: Vec<usize>,
@@ -214,15 +234,22 @@ pub struct ValidateReport {
     pub wind: Vec<(f64, bool)>,
 }
 
+/// Why a model could not be validated against the logs.
 #[derive(Debug, thiserror::Error)]
 pub enum ValidateError {
+    /// Invalid options: no log, a re-initialisation interval or window length that is not positive
+    /// and finite, zero substeps.
     #[error("{0}")]
     Options(String),
+    /// A log the simulation or the equation-error data cannot use (the text names the log and the
+    /// problem), or no input model could be chosen from it.
     #[error("{0}")]
     Data(String),
 }
 
-/// Flies `ac` along every log and compares (see the module documentation).
+/// Flies `ac` along every log and compares (see the module documentation). Errors with
+/// [`ValidateError::Options`] for invalid options and [`ValidateError::Data`] for a log that
+/// cannot be flown or turned into equation-error data.
 pub fn validate(
     ac: &Aircraft,
     logs: &[FlightLog],
@@ -370,7 +397,7 @@ pub fn validate(
 
 /// Equation-error residual of each of the six coefficients over all logs: the measured
 /// coefficient (ident's `prepare`, Fourier smoothing) minus the model's terms evaluated on the
-/// measured regressors.
+/// measured regressors. Errors with [`ValidateError::Data`] when a log cannot be prepared.
 pub fn coefficient_residuals(
     ac: &Aircraft,
     logs: &[FlightLog],

@@ -3,12 +3,13 @@
 //! smoothed logged state at every re-initialisation boundary.
 
 use super::{ValidateError, ValidateOptions, NCH};
+use crate::controls::ControlSchedule;
 use crate::dynamics::state::ix;
 use crate::dynamics::{rk4_step, Air, InitialCondition, Plant, Sample};
 use crate::ident::data::InputModel;
 use crate::ident::output_error::{substep_surfaces, OeConfig, OUTPUTS};
 use crate::ident::smooth::fourier_with;
-use crate::ingest::{ControlSchedule, FlightLog};
+use crate::ingest::FlightLog;
 use crate::model::Aircraft;
 use nalgebra::Vector3;
 

@@ -24,7 +24,8 @@ pub fn theil_u(measured: &[f64], simulated: &[f64]) -> f64 {
 }
 
 /// Coefficient of determination 1 - sum(e^2) / sum((y - mean y)^2); 1 when y is constant and
-/// matched exactly, -inf-like large negatives when y is constant and missed.
+/// matched exactly, negative infinity when y is constant and missed. Compares the first
+/// min(len) samples of each.
 pub fn r_squared(measured: &[f64], simulated: &[f64]) -> f64 {
     let (sse, sst) = sums(measured, simulated);
     if sst > 0.0 {
@@ -49,7 +50,7 @@ pub fn fit_percent(measured: &[f64], simulated: &[f64]) -> f64 {
     }
 }
 
-/// Root mean square of y - yhat.
+/// Root mean square of y - yhat over the first min(len) samples; 0 for empty signals.
 pub fn rms_error(measured: &[f64], simulated: &[f64]) -> f64 {
     let n = measured.len().min(simulated.len());
     if n == 0 {
