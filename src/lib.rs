@@ -2,7 +2,8 @@
 //!
 //! The library mirrors the pipeline: [`model`] (aircraft file), [`environment`] (atmosphere, turbulence), [`dynamics`]
 //! (equations of motion, integrator, actuators, simulation), [`ingest`] (CSV tables, flight
-//! logs, importers), [`fit`] and [`build`] (characterization), [`linear`] (trim, Jacobian,
+//! logs, importers), [`airdata`] (flight-path reconstruction of logs without air-flow vanes),
+//! [`fit`] and [`build`] (characterization), [`linear`] (trim, Jacobian,
 //! modes), [`ident`] (identification), [`validate`] and [`discover`], [`closed_loop`] (sensors,
 //! autopilot, missions), [`testflight`], [`report`] and [`pipeline`]. It never sees the command
 //! line: the `mavid` binary (`src/main.rs`, `src/cli/`) parses arguments, prints results and
@@ -11,6 +12,7 @@
 
 #![warn(missing_docs)]
 
+pub mod airdata;
 pub mod build;
 pub mod closed_loop;
 pub mod controls;

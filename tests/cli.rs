@@ -141,7 +141,7 @@ fn simulate_writes_every_log_column_and_a_json_summary() {
     assert_eq!(log.len(), 251);
     for c in mavid::ingest::OPTIONAL_COLUMNS
         .iter()
-        .filter(|c| !["lat", "lon"].contains(c))
+        .filter(|c| !["lat", "lon", "vn", "ve", "vd"].contains(c))
     {
         assert!(log.table.has(c), "column {c} missing");
     }

@@ -75,7 +75,7 @@ pub fn run(a: &DiscoverArgs) -> Status {
             ));
         }
     }
-    let (specs, logs) = match a.logs.load() {
+    let super::logs::Loaded { specs, logs, .. } = match a.logs.load(&ac) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };

@@ -5,6 +5,7 @@ use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::environment::Atmosphere;
 use mavid::ident::compat::CompatResult;
+use mavid::ident::consider::add_consider_covariance;
 use mavid::ident::equation_error::{StepwiseConfig, TermBound, TermPrior};
 use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Method};
 use mavid::ident::output_error::OeConfig;
@@ -369,7 +370,12 @@ pub fn run(a: &IdentifyArgs) -> Status {
             ));
         }
     }
-    let (specs, mut logs) = match a.logs.load() {
+    let super::logs::Loaded {
+        specs,
+        mut logs,
+        air_data,
+        wind_perturbed,
+    } = match a.logs.load(&ac) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };
@@ -394,10 +400,13 @@ pub fn run(a: &IdentifyArgs) -> Status {
             "ee"
         }
     );
-    let r = match identify(&ac, &logs, &sources, &cfg, &command) {
+    let mut r = match identify(&ac, &logs, &sources, &cfg, &command) {
         Ok(r) => r,
         Err(e) => return unusable(e),
     };
+    if let Err(e) = add_consider_covariance(&mut r, &logs, &wind_perturbed, &cfg) {
+        return unusable(e);
+    }
     if let Some(out) = &a.out {
         if let Err(e) = mavid::model::save(&r.aircraft, out, a.force) {
             return unusable(e);
@@ -411,6 +420,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
             stepwise: a.stepwise,
             compatibility: &compat,
             out: a.out.as_deref(),
+            air_data: &air_data,
         };
         print_json(&summary(&r, asked));
     } else {

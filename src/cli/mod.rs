@@ -17,6 +17,7 @@ pub mod log_info;
 pub mod logs;
 pub mod modes;
 pub mod pipeline;
+pub mod reconstruct;
 pub mod report;
 pub mod simulate;
 pub mod sources;

@@ -78,7 +78,7 @@ pub fn run(a: &ValidateArgs) -> Status {
     if a.substeps == 0 {
         return unusable("--substeps must be at least 1");
     }
-    let (specs, logs) = match a.logs.load() {
+    let super::logs::Loaded { specs, logs, .. } = match a.logs.load(&ac) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };

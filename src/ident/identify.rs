@@ -86,6 +86,9 @@ pub struct IdentifyResult {
     pub final_fits: Vec<FinalFit>,
     /// The equation-error data of every log, in the order given.
     pub data: Vec<Prepared>,
+    /// The part of each term's sigma that quantities estimated before the identification
+    /// bring (the reconstructed wind; [`super::consider`]); empty when none were considered.
+    pub consider: super::consider::ConsiderSigmas,
 }
 
 /// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
@@ -306,6 +309,7 @@ pub fn run(
         oe,
         final_fits,
         data,
+        consider: Vec::new(),
     })
 }
 

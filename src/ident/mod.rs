@@ -1,6 +1,7 @@
 //! Flight-log identification (thesis 4.5; Klein & Morelli, "Aircraft System Identification").
 
 pub mod compat;
+pub mod consider;
 pub mod data;
 pub mod equation_error;
 pub mod identify;

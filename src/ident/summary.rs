@@ -6,6 +6,7 @@ use super::data::ChannelInfo;
 use super::equation_error::{BoundReport, StepRecord};
 use super::identify::{IdentifyResult, InputCandidate, Method};
 use super::output_error::OeResult;
+use crate::airdata::AirDataSummary;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -17,8 +18,13 @@ pub struct TermValue {
     pub term: String,
     /// Identified value (non-dimensional coefficient per unit of the term's regressors, rad-based).
     pub value: f64,
-    /// Its standard error (1 sigma): coloured-residual sigma of the final method.
+    /// Its standard error (1 sigma): coloured-residual sigma of the final method, with the
+    /// air-data reconstruction's share added where logs were reconstructed.
     pub sigma: f64,
+    /// The share of `sigma` the reconstructed wind's uncertainty brings (1 sigma; the total
+    /// is the root sum of squares); absent when no log was reconstructed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_air_data: Option<f64>,
 }
 
 /// One coefficient: its terms and R^2; the stepwise steps when stepwise selection ran, the
@@ -89,6 +95,13 @@ pub struct IdentifySummary<'a> {
     pub out: Option<String>,
     /// Revision number of the identified aircraft.
     pub revision: i64,
+    /// What the air-data reconstruction found, for the first log reconstructed (a log
+    /// without alpha and beta, or any with `--reconstruct`); absent when none was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub air_data: Option<&'a AirDataSummary>,
+    /// The same for the other reconstructed logs.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub air_data_other_logs: &'a [AirDataSummary],
 }
 
 /// What the identification was asked: the aircraft file, the logs' names, the method, whether
@@ -107,6 +120,8 @@ pub struct Asked<'a> {
     pub compatibility: &'a [CompatResult],
     /// Where the identified revision was written, if anywhere.
     pub out: Option<&'a Path>,
+    /// The air-data reconstructions run, one per reconstructed log.
+    pub air_data: &'a [AirDataSummary],
 }
 
 fn oe_summary(o: &OeResult) -> OeSummary<'_> {
@@ -149,6 +164,11 @@ pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'
                         term: m.to_string(),
                         value: *v,
                         sigma: *s,
+                        sigma_air_data: r
+                            .consider
+                            .iter()
+                            .find(|c| c.0 == f.coef && &c.1 == m)
+                            .map(|c| c.2),
                     })
                     .collect(),
                 r2: f.r2,
@@ -179,5 +199,7 @@ pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'
         output_error: r.oe.as_ref().map(oe_summary),
         out: asked.out.map(|p| p.display().to_string()),
         revision: r.aircraft.revision,
+        air_data: asked.air_data.first(),
+        air_data_other_logs: asked.air_data.get(1..).unwrap_or_default(),
     }
 }

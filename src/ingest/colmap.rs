@@ -8,7 +8,7 @@
 //! deflection that `scale` turns into radians).
 
 use super::kinematics::{air_angles, ned_to_body, quat_to_euler};
-use super::log::{FlightLog, OPTIONAL, REQUIRED};
+use super::log::{layout_columns, FlightLog, REQUIRED};
 use super::table::{Table, TableError};
 use crate::G0;
 use serde::Deserialize;
@@ -806,8 +806,8 @@ impl ColumnMap {
         }
         let mut names = Vec::new();
         let mut cols = Vec::new();
-        for c in REQUIRED.iter().chain(OPTIONAL.iter()) {
-            if let Some(v) = out.remove(*c) {
+        for c in layout_columns() {
+            if let Some(v) = out.remove(c) {
                 names.push(c.to_string());
                 cols.push(v);
             }

@@ -16,18 +16,29 @@ pub fn quat_to_euler(q: [f64; 4]) -> (f64, f64, f64) {
     (phi, theta, psi)
 }
 
-/// A NED vector expressed in body axes: R^T v with R = Rz(psi) Ry(theta) Rx(phi) the
-/// body-to-NED rotation of the 3-2-1 Euler angles.
-pub fn ned_to_body(v: [f64; 3], phi: f64, theta: f64, psi: f64) -> [f64; 3] {
+/// The rotation from NED to body axes of the 3-2-1 Euler angles: R^T with R = Rz(psi)
+/// Ry(theta) Rx(phi) the body-to-NED rotation (thesis eq. 3.1's E_B).
+pub fn body_from_ned(phi: f64, theta: f64, psi: f64) -> nalgebra::Matrix3<f64> {
     let (sf, cf) = phi.sin_cos();
     let (st, ct) = theta.sin_cos();
     let (sp, cp) = psi.sin_cos();
-    let [n, e, d] = v;
-    [
-        ct * cp * n + ct * sp * e - st * d,
-        (sf * st * cp - cf * sp) * n + (sf * st * sp + cf * cp) * e + sf * ct * d,
-        (cf * st * cp + sf * sp) * n + (cf * st * sp - sf * cp) * e + cf * ct * d,
-    ]
+    nalgebra::Matrix3::new(
+        ct * cp,
+        ct * sp,
+        -st,
+        sf * st * cp - cf * sp,
+        sf * st * sp + cf * cp,
+        sf * ct,
+        cf * st * cp + sf * sp,
+        cf * st * sp - sf * cp,
+        cf * ct,
+    )
+}
+
+/// A NED vector expressed in body axes: [`body_from_ned`] applied to `v`.
+pub fn ned_to_body(v: [f64; 3], phi: f64, theta: f64, psi: f64) -> [f64; 3] {
+    let b = body_from_ned(phi, theta, psi) * nalgebra::Vector3::from(v);
+    [b.x, b.y, b.z]
 }
 
 /// V, alpha, beta of the air-relative body velocity (u, v, w), conventions.md:

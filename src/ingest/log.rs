@@ -5,21 +5,40 @@ use crate::controls::{ControlSchedule, Surfaces};
 use crate::dynamics::InitialCondition;
 use std::path::Path;
 
-/// Columns every flight log must have (conventions.md "Flight log").
-pub const REQUIRED: [&str; 17] = [
-    "t", "V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l",
-    "de_r", "dr", "thr",
+/// Columns every flight log must have (conventions.md "Flight log"), besides the air-flow
+/// angles [`AIR_ANGLES`].
+pub const REQUIRED: [&str; 15] = [
+    "t", "V", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l", "de_r", "dr", "thr",
 ];
+/// The air-flow angles alpha, beta (rad): required unless the log has the inertial velocity
+/// (vn, ve, vd) or the position (n, e, d) to reconstruct them from (conventions.md).
+pub const AIR_ANGLES: [&str; 2] = ["alpha", "beta"];
+/// The inertial velocity vn, ve, vd (m/s, NED: GPS/EKF).
+pub const INERTIAL_VELOCITY: [&str; 3] = ["vn", "ve", "vd"];
+/// The NED position n, e, d (m).
+pub const POSITION: [&str; 3] = ["n", "e", "d"];
 /// Optional columns a flight log keeps (conventions.md "Flight log"): air-relative u, v, w
-/// (m/s), NED position n, e, d (m), altitude h (m), density rho (kg/m^3), lat, lon (deg). The
-/// inertial velocity vn, ve, vd that conventions.md also lists is not among them.
-pub const OPTIONAL: [&str; 10] = ["u", "v", "w", "n", "e", "d", "h", "rho", "lat", "lon"];
+/// (m/s), NED position n, e, d (m), altitude h (m), density rho (kg/m^3), lat, lon (deg),
+/// inertial velocity vn, ve, vd (m/s).
+pub const OPTIONAL: [&str; 13] = [
+    "u", "v", "w", "n", "e", "d", "h", "rho", "lat", "lon", "vn", "ve", "vd",
+];
+
+/// Every column of the flight-log layout, in order: [`REQUIRED`], [`AIR_ANGLES`],
+/// [`OPTIONAL`] (what readers of other layouts produce and keep).
+pub fn layout_columns() -> impl Iterator<Item = &'static str> {
+    REQUIRED
+        .iter()
+        .chain(AIR_ANGLES.iter())
+        .chain(OPTIONAL.iter())
+        .copied()
+}
 
 /// A flight log: the table plus what reading it found (NaN rows, time gaps).
 #[derive(Debug, Clone)]
 pub struct FlightLog {
     /// The columns, SI (angles in rad, `_deg` columns converted), every [`REQUIRED`] one
-    /// present.
+    /// present, and the [`AIR_ANGLES`] or what reconstructs them.
     pub table: Table,
     /// What reading found, each message naming the file it concerns: rows with NaN in a
     /// required column, time gaps longer than 5 median sample intervals, and what a column
@@ -36,15 +55,20 @@ impl FlightLog {
         FlightLog::from_table(table)
     }
 
-    /// Checks a table as a flight log: every [`REQUIRED`] column present and `t` finite and
-    /// strictly increasing (errors otherwise); NaN rows and time gaps longer than 5 median
-    /// sample intervals become warnings, not errors.
+    /// Checks a table as a flight log: every [`REQUIRED`] column present, alpha and beta
+    /// present or the inertial velocity or position to reconstruct them from, and `t` finite
+    /// and strictly increasing (errors otherwise); NaN rows and time gaps longer than 5
+    /// median sample intervals become warnings, not errors.
     pub fn from_table(table: Table) -> Result<FlightLog, TableError> {
         table.require(&REQUIRED)?;
+        let has = |cols: &[&str]| cols.iter().all(|c| table.has(c));
+        if !has(&AIR_ANGLES) && !has(&INERTIAL_VELOCITY) && !has(&POSITION) {
+            table.require(&AIR_ANGLES)?;
+        }
         let t = table.time()?;
         let mut warnings = Vec::new();
         let file = table.path.display().to_string();
-        let nan = table.nan_lines(&REQUIRED);
+        let nan = checked_nan_lines(&table);
         if !nan.is_empty() {
             let shown: Vec<String> = nan.iter().take(5).map(usize::to_string).collect();
             warnings.push(format!(
@@ -82,7 +106,20 @@ impl FlightLog {
         Ok(FlightLog { table, warnings })
     }
 
-    /// A required column (present by construction).
+    /// Rows (1-based file lines) with NaN in a required column (alpha and beta included
+    /// where present).
+    pub fn nan_lines(&self) -> Vec<usize> {
+        checked_nan_lines(&self.table)
+    }
+
+    /// True when the log has the air-flow angles alpha and beta (vanes, or reconstructed);
+    /// otherwise `col("alpha")` and `col("beta")` panic.
+    pub fn has_air_angles(&self) -> bool {
+        AIR_ANGLES.iter().all(|c| self.table.has(c))
+    }
+
+    /// A required column (present by construction; alpha and beta only when
+    /// [`FlightLog::has_air_angles`]).
     pub fn col(&self, name: &str) -> &[f64] {
         self.table
             .get(name)
@@ -114,6 +151,16 @@ impl FlightLog {
             thr: self.col("thr")[i],
         }
     }
+}
+
+/// Rows (1-based file lines) with NaN in a required column or in alpha, beta where present.
+fn checked_nan_lines(table: &Table) -> Vec<usize> {
+    let checked: Vec<&str> = REQUIRED
+        .iter()
+        .chain(AIR_ANGLES.iter().filter(|c| table.has(c)))
+        .copied()
+        .collect();
+    table.nan_lines(&checked)
 }
 
 impl ControlSchedule {

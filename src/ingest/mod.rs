@@ -22,7 +22,10 @@ pub use kinematics::quat_to_euler;
 pub use load::{
     load_log, load_log_detailed, load_logs, LoadError, LoadOptions, LoadedLog, LogKind, LogSpec,
 };
-pub use log::{FlightLog, OPTIONAL as OPTIONAL_COLUMNS, REQUIRED as REQUIRED_COLUMNS};
+pub use log::{
+    layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
+    POSITION, REQUIRED as REQUIRED_COLUMNS,
+};
 pub use px4::{
     read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
     UlogOptions,

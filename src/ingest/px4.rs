@@ -24,7 +24,7 @@
 //! in between are NaN, not interpolated; outside a topic's span they are NaN too.
 
 use super::kinematics::{air_angles, ned_to_body, quat_to_euler};
-use super::log::{FlightLog, OPTIONAL, REQUIRED};
+use super::log::{layout_columns, FlightLog, REQUIRED};
 use super::table::{Table, TableError};
 use super::ulog::{Topic, ULog, UlogError};
 use serde::Deserialize;
@@ -1054,15 +1054,15 @@ fn assemble(
 ) -> Result<FlightLog, Px4Error> {
     let mut names = vec!["t".to_string()];
     let mut cols = vec![base];
-    for c in REQUIRED.iter().skip(1).chain(OPTIONAL.iter()) {
-        if let Some(v) = out.remove(*c) {
+    for c in layout_columns().skip(1) {
+        if let Some(v) = out.remove(c) {
             names.push(c.to_string());
             cols.push(v);
         }
     }
     let table = Table::from_columns(&u.path, names, cols)?;
     let mut log = FlightLog::from_table(table)?;
-    let nan = log.table.nan_lines(&REQUIRED);
+    let nan = log.nan_lines();
     for w in log.warnings.iter_mut() {
         if w.contains("row(s) with missing or NaN values in required columns") {
             let t = log.table.get("t").unwrap_or_default();

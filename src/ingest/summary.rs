@@ -2,7 +2,6 @@
 //! prints. Times in s, rates in Hz, channel ranges in the channel's SI units.
 
 use super::load::{LoadedLog, LogKind};
-use super::log::REQUIRED;
 use super::px4::TopicReport;
 use serde::{Serialize, Serializer};
 
@@ -121,7 +120,7 @@ pub fn log_summary(loaded: &LoadedLog) -> Result<LogSummary<'_>, String> {
         t_end: t1,
         duration: t1 - t0,
         rate_hz: 1.0 / median,
-        nan_rows: log.table.nan_lines(&REQUIRED).len(),
+        nan_rows: log.nan_lines().len(),
         gaps,
         channels,
         topics: &loaded.topics,

@@ -295,6 +295,27 @@ impl Table {
         Ok(t)
     }
 
+    /// The table as CSV text: a header of the column names, then one line per row, each value
+    /// in the shortest form that reads back to the same f64 ([`crate::format::push_num`]);
+    /// a NaN or infinite value is written as an empty field (read back as missing).
+    pub fn csv_bytes(&self) -> Vec<u8> {
+        let mut out = String::with_capacity(self.len() * self.cols.len() * 12 + 64);
+        out.push_str(&self.names.join(","));
+        out.push('\n');
+        for i in 0..self.len() {
+            for (j, c) in self.cols.iter().enumerate() {
+                if j > 0 {
+                    out.push(',');
+                }
+                if c[i].is_finite() {
+                    crate::format::push_num(&mut out, c[i]);
+                }
+            }
+            out.push('\n');
+        }
+        out.into_bytes()
+    }
+
     /// Rows (1-based file lines) where any of `cols` is NaN.
     pub fn nan_lines(&self, cols: &[&str]) -> Vec<usize> {
         // Columns looked up once, rows scanned column by column.

@@ -1,0 +1,52 @@
+//! Flight-path reconstruction on the JSBSim flights logged as a small UAV logs them
+//! (flight_logs/avcaaf/real: no vanes, steady wind, IMU biases, servo commands), against the
+//! truth beside them.
+
+mod common;
+
+use mavid::airdata::{complete_log, Options, Sideslip};
+use mavid::ingest::{FlightLog, Table};
+
+/// The reconstruction of real/wind.csv.gz against wind_truth.csv.gz: RMS errors of alpha and
+/// beta (rad) and the error of the mean wind (m/s).
+fn errors(aircraft: Option<&mavid::model::Aircraft>) -> (f64, f64, [f64; 3], Sideslip) {
+    let log = FlightLog::read(&common::flight("real/wind.csv.gz")).unwrap();
+    assert!(!log.has_air_angles());
+    let done = complete_log(&log, aircraft, &Options::default()).unwrap();
+    let truth = Table::read_csv(&common::flight("real/wind_truth.csv.gz")).unwrap();
+    let rms = |name: &str| {
+        let (a, b) = (done.log.col(name), truth.get(name).unwrap());
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+    };
+    let c = &done.reconstruction.constants;
+    let wind_err = [c.wind[0] - 1.5, c.wind[1] + 3.0, c.wind[2]];
+    eprintln!(
+        "alpha rms {:.3} deg, beta rms {:.3} deg, V rms {:.3} m/s, wind {:?} +- {:?}, gyro {:?} accel {:?} pitot {:.4}, rms {:?}",
+        rms("alpha").to_degrees(),
+        rms("beta").to_degrees(),
+        rms("V"),
+        c.wind,
+        c.wind_sigma,
+        c.gyro,
+        c.accel,
+        c.pitot_scale,
+        done.reconstruction.rms
+    );
+    (
+        rms("alpha"),
+        rms("beta"),
+        wind_err,
+        done.reconstruction.sideslip,
+    )
+}
+
+#[test]
+fn wind_log_air_data_within_half_a_degree_and_the_wind_within_0_3_m_s() {
+    let (a, b, w, s) = errors(None);
+    assert_eq!(s, Sideslip::Prior(0.2));
+    assert!(
+        a.to_degrees() < 0.5 && b.to_degrees() < 0.5,
+        "alpha {a} beta {b}"
+    );
+    assert!(w.iter().all(|e| e.abs() < 0.3), "wind error {w:?}");
+}

@@ -1,0 +1,73 @@
+//! Identification from logs as a small UAV records them (flight_logs/avcaaf/real: no vanes,
+//! steady wind, IMU biases, servo commands through a 30 ms delay): the air data reconstructed
+//! first, then equation error and output error from the truth's term list with every value
+//! zero ([actuators] kept).
+
+mod common;
+
+use common::accuracy::{ee_primaries, identify_logs, primaries, print_table, Row};
+use common::flight;
+use mavid::airdata::{complete_logs, Options};
+use mavid::ident::consider::add_consider_covariance;
+use mavid::ident::identify::Method;
+use mavid::ingest::FlightLog;
+use mavid::model::Aircraft;
+
+fn truth() -> Aircraft {
+    mavid::model::load(&flight("real/truth.toml")).unwrap().0
+}
+
+/// The primaries of `method` on real/wind.csv.gz, printed.
+fn wind_log_rows(method: Method) -> Vec<Row> {
+    let log = FlightLog::read(&flight("real/wind.csv.gz")).unwrap();
+    let t = truth();
+    let start = common::accuracy::zeroed(&t);
+    let done = complete_logs(vec![log], Some(&start), false, &Options::default()).unwrap();
+    assert_eq!(done.summaries.len(), 1);
+    assert_eq!(done.wind_perturbed.len(), 3);
+    let mut r = identify_logs(&t, &done.logs, &["real/wind.csv.gz".to_string()], method);
+    let cfg = common::accuracy::config(method);
+    let consider = add_consider_covariance(&mut r, &done.logs, &done.wind_perturbed, &cfg).unwrap();
+    for (c, m, s) in &consider {
+        eprintln!("{c} {m}: sigma from the wind {s:.3e}");
+    }
+    let rows = match method {
+        Method::EquationError => ee_primaries(&t, &r),
+        Method::OutputError => primaries(&t, &r),
+    };
+    print_table(&format!("real/wind.csv, {method:?}"), &r, &rows);
+    rows
+}
+
+fn check(rows: &[Row]) {
+    let mut misses = Vec::new();
+    for x in rows {
+        let rel = (x.value - x.truth).abs() / x.truth.abs();
+        assert!(
+            rel < 0.10,
+            "{}: {} vs truth {} ({:.2}%)",
+            x.name,
+            x.value,
+            x.truth,
+            100.0 * rel
+        );
+        if (x.value - x.truth).abs() >= 3.0 * x.sigma {
+            misses.push(format!(
+                "{} {:.1} sigma",
+                x.name,
+                (x.value - x.truth) / x.sigma
+            ));
+        }
+    }
+    assert!(misses.is_empty(), "outside 3 sigma: {misses:?}");
+}
+
+#[test]
+fn wind_log_equation_error_within_10_percent_and_3_sigma() {
+    check(&wind_log_rows(Method::EquationError));
+}
+
+#[test]
+fn wind_log_output_error_within_10_percent_and_3_sigma() {
+    check(&wind_log_rows(Method::OutputError));
+}
