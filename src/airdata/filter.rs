@@ -86,6 +86,9 @@ pub(crate) struct Smoothed {
     pub p: Vec<P>,
     /// Per channel: the sum of squared innovations and their number.
     pub innovations: Vec<(Channel, f64, usize)>,
+    /// Covariance of the wind averaged over the log ((m/s)^2): every pair of samples'
+    /// smoothed cross-covariance, not only each sample's own.
+    pub wind_mean_cov: Matrix3<f64>,
 }
 
 /// One scalar measurement update (Kalman gain, state and covariance).
@@ -141,19 +144,31 @@ pub(crate) fn run(setup: &Setup, x0: X, p0: P) -> Smoothed {
         xs.push(x);
         ps.push(p);
     }
-    smooth(setup, &mut xs, &mut ps);
+    let wind_mean_cov = smooth(setup, &mut xs, &mut ps);
     Smoothed {
         x: xs,
         p: ps,
         innovations,
+        wind_mean_cov,
     }
 }
 
 /// The Rauch-Tung-Striebel pass, in place: on entry the filtered estimates, on return the
 /// smoothed ones. C_k = P_k F_k^T P_{k+1|k}^-1, x_k += C_k (x_{k+1|n} - x_{k+1|k}),
-/// P_k += C_k (P_{k+1|n} - P_{k+1|k}) C_k^T.
-fn smooth(setup: &Setup, xs: &mut [X], ps: &mut [P]) {
-    for k in (0..xs.len().saturating_sub(1)).rev() {
+/// P_k += C_k (P_{k+1|n} - P_{k+1|k}) C_k^T. Returns the covariance of the log-mean wind:
+/// with Cov(x_k, x_j | n) = C_k Cov(x_{k+1}, x_j | n) for j > k, the sums
+/// S_k = sum_{j >= k} Cov(x_k, w_j) = P_k E + C_k S_{k+1} (E the wind columns) give
+/// sum_{k,j} Cov(w_k, w_j) = sum_k (S_k,w + S_k,w^T - P_k,ww) in one backward pass.
+fn smooth(setup: &Setup, xs: &mut [X], ps: &mut [P]) -> Matrix3<f64> {
+    let n = xs.len();
+    if n == 0 {
+        return Matrix3::zeros();
+    }
+    let wind_cols = |p: &P| -> nalgebra::SMatrix<f64, N, 3> { p.fixed_columns::<3>(WIND).into() };
+    let mut s = wind_cols(&ps[n - 1]);
+    let own = |p: &P| -> Matrix3<f64> { p.fixed_view::<3, 3>(WIND, WIND).into() };
+    let mut total = own(&ps[n - 1]);
+    for k in (0..n - 1).rev() {
         let (xp, f, pp) = predict_step(setup, &xs[k], &ps[k], k);
         let fp = f * ps[k];
         // C^T = P_{k+1|k}^-1 F P_k (both covariances symmetric).
@@ -170,7 +185,11 @@ fn smooth(setup: &Setup, xs: &mut [X], ps: &mut [P]) {
         xs[k] += c * dx;
         let pk = ps[k] + c * dp * ct;
         ps[k] = (pk + pk.transpose()) * 0.5;
+        s = wind_cols(&ps[k]) + c * s;
+        let sw: Matrix3<f64> = s.fixed_rows::<3>(WIND).into();
+        total += sw + sw.transpose() - own(&ps[k]);
     }
+    total / (n * n) as f64
 }
 
 #[cfg(test)]

@@ -150,13 +150,14 @@ impl Reconstruction {
     }
 }
 
-/// The constants of a reconstruction: means over the log and their 1-sigma (root-mean
-/// smoothed variance).
+/// The constants of a reconstruction: means over the log and their 1-sigma (the biases and
+/// the pitot scale: root-mean smoothed variance; the wind: the mean's own covariance).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Constants {
     /// Mean wind n, e, d (m/s).
     pub wind: [f64; 3],
-    /// Its 1-sigma (m/s).
+    /// 1-sigma of the mean wind (m/s), from the smoothed covariances of every pair of
+    /// samples.
     pub wind_sigma: [f64; 3],
     /// Gyro biases (rad/s).
     pub gyro: [f64; 3],
@@ -170,8 +171,7 @@ pub struct Constants {
     pub pitot_scale: f64,
     /// Its 1-sigma.
     pub pitot_scale_sigma: f64,
-    /// Covariance of the wind n, e, d ((m/s)^2): the smoothed covariance averaged over the
-    /// log, an error common to every sample.
+    /// Covariance of the mean wind n, e, d ((m/s)^2): the error common to every sample.
     pub wind_cov: [[f64; 3]; 3],
 }
 
@@ -563,15 +563,12 @@ fn assemble(
         let v: [(f64, f64); 3] = std::array::from_fn(|i| ms(k + i));
         (v.map(|a| a.0), v.map(|a| a.1))
     };
-    let (wind, wind_sigma) = three(WIND);
+    let (wind, _) = three(WIND);
+    let wind_sigma = std::array::from_fn(|i| out.wind_mean_cov[(i, i)].max(0.0).sqrt());
     let (gyro, gyro_sigma) = three(GYRO);
     let (accel, accel_sigma) = three(ACCEL);
     let (pitot_scale, pitot_scale_sigma) = ms(PITOT);
-    let wind_cov = std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            out.p.iter().map(|p| p[(WIND + i, WIND + j)]).sum::<f64>() / n as f64
-        })
-    });
+    let wind_cov = std::array::from_fn(|i| std::array::from_fn(|j| out.wind_mean_cov[(i, j)]));
     let [airspeed, alpha, beta] = air;
     Reconstruction {
         t: m.t.clone(),
