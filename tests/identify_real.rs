@@ -71,3 +71,26 @@ fn wind_log_equation_error_within_10_percent_and_3_sigma() {
 fn wind_log_output_error_within_10_percent_and_3_sigma() {
     check(&wind_log_rows(Method::OutputError));
 }
+
+#[test]
+fn testflight_in_a_crosswind_output_error_within_10_percent_and_3_sigma() {
+    use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces, Sensors};
+    let t = truth();
+    let opts = FlightOptions {
+        noise_level: 1.0,
+        seed: 11,
+        surfaces: LoggedSurfaces::Commands,
+        wind: [0.5, 3.5, 0.0],
+        sensors: Sensors::SmallUav,
+        ..FlightOptions::default()
+    };
+    let log = fly_standard(&t, &opts).unwrap().flight_log();
+    let start = common::accuracy::zeroed(&t);
+    let done = complete_logs(vec![log], Some(&start), false, &Options::default()).unwrap();
+    let mut r = identify_logs(&t, &done.logs, &["testflight".to_string()], Method::OutputError);
+    let cfg = common::accuracy::config(Method::OutputError);
+    add_consider_covariance(&mut r, &done.logs, &done.wind_perturbed, &cfg).unwrap();
+    let rows = primaries(&t, &r);
+    print_table("testflight, 3.5 m/s crosswind, output error", &r, &rows);
+    check(&rows);
+}

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use mavid::environment::Turbulence;
 use mavid::io::write_atomic;
 use mavid::testflight::testflight_summary;
-use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces};
+use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces, Sensors};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -47,6 +47,14 @@ impl From<SurfacesArg> for LoggedSurfaces {
     }
 }
 
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SensorsArg {
+    /// Air-flow vanes and the conventions columns.
+    Research,
+    /// What a small UAV logs: no vanes, IMU biases, GPS/EKF velocity and position.
+    SmallUav,
+}
+
 /// Fly the standard identification manoeuvre with a truth model and write the flight log.
 ///
 /// Trimmed start at 13 m/s, 100 m, heading north; 3-2-1-1s, doublets, throttle steps, a
@@ -72,6 +80,15 @@ pub struct TestflightArgs {
     /// What the surface columns hold.
     #[arg(long, value_enum, default_value = "positions")]
     pub surfaces: SurfacesArg,
+    /// Steady wind N,E,D (m/s, NED: the air's velocity over the ground); the start is in
+    /// trim relative to the air.
+    #[arg(long, value_parser = super::parse_vec3, allow_hyphen_values = true, default_value = "0,0,0")]
+    pub wind: [f64; 3],
+    /// What the log records: research (vanes, the conventions columns) or small-uav (no
+    /// vanes; IMU biases, pitot, GPS/EKF velocity and position: flight_logs/avcaaf/README.md,
+    /// real/; the noise level scales its errors).
+    #[arg(long, value_enum, default_value = "research")]
+    pub sensors: SensorsArg,
     /// Length of the flight (s); the manoeuvre's inputs end at 86.5 s.
     #[arg(long, default_value_t = 90.0)]
     pub duration: f64,
@@ -91,6 +108,11 @@ pub fn run(a: &TestflightArgs) -> Status {
         seed: a.seed,
         turbulence: a.turbulence.into(),
         surfaces: a.surfaces.into(),
+        wind: a.wind,
+        sensors: match a.sensors {
+            SensorsArg::Research => Sensors::Research,
+            SensorsArg::SmallUav => Sensors::SmallUav,
+        },
         ..FlightOptions::default()
     };
     let flight = match fly_standard(&truth, &opts) {

@@ -58,6 +58,49 @@ pub enum LoggedSurfaces {
     Commands,
 }
 
+/// What the log records besides the surfaces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sensors {
+    /// A research log: air-flow vanes (alpha, beta), still-air noise ([`NOISE_SIGMAS`]), the
+    /// conventions.md columns of [`COLUMNS`].
+    #[default]
+    Research,
+    /// What a small UAV logs (the README's `real/` files): no vanes; IMU with biases,
+    /// attitude, pitot, GPS/EKF velocity and position, barometric height
+    /// ([`SMALL_UAV_SENSORS`]); columns [`SMALL_UAV_COLUMNS`].
+    SmallUav,
+}
+
+/// The columns of a [`Sensors::SmallUav`] log (flight_logs/avcaaf/README.md, `real/`).
+pub const SMALL_UAV_COLUMNS: [&str; 23] = [
+    "t", "V", "p", "q", "r", "phi", "theta", "psi", "ax", "ay", "az", "de_l", "de_r", "dr", "thr",
+    "vn", "ve", "vd", "n", "e", "d", "h", "rho",
+];
+
+/// Small-UAV sensor errors at noise level 1 (README `real/` table): (column, 1-sigma white
+/// noise, constant bias). Columns not listed are logged without error.
+pub const SMALL_UAV_SENSORS: [(&str, f64, f64); 16] = [
+    ("p", 0.005, 0.004),
+    ("q", 0.005, -0.003),
+    ("r", 0.005, 0.005),
+    ("ax", 0.05, 0.06),
+    ("ay", 0.05, -0.04),
+    ("az", 0.05, 0.08),
+    ("phi", 0.005, 0.0),
+    ("theta", 0.005, 0.0),
+    ("psi", 0.005, 0.0),
+    ("V", 0.3, 0.0),
+    ("vn", 0.1, 0.0),
+    ("ve", 0.1, 0.0),
+    ("vd", 0.1, 0.0),
+    ("n", 0.5, 0.0),
+    ("e", 0.5, 0.0),
+    ("d", 0.5, 0.0),
+];
+
+/// Barometric height noise at level 1 (m, 1-sigma).
+const SMALL_UAV_HEIGHT_SIGMA: f64 = 0.3;
+
 /// The README's attitude-hold pilot:
 /// de_sym = de_sym_trim + k_theta (theta - theta_trim) + k_q q,
 /// de_asy = de_asy_trim + k_phi (phi - phi_ref) + k_p p, dr = dr_trim, no yaw loop, and the
@@ -141,6 +184,11 @@ pub struct FlightOptions {
     pub speed: f64,
     /// Trim altitude of the start (m), also the altitude of the turbulence scales.
     pub altitude: f64,
+    /// Steady wind n, e, d (m/s, NED: the air's velocity over the ground); the start is in
+    /// trim relative to the air.
+    pub wind: [f64; 3],
+    /// What the log records.
+    pub sensors: Sensors,
 }
 
 impl Default for FlightOptions {
@@ -156,6 +204,8 @@ impl Default for FlightOptions {
             pilot: Pilot::default(),
             speed: 13.0,
             altitude: 100.0,
+            wind: [0.0; 3],
+            sensors: Sensors::Research,
         }
     }
 }
@@ -193,6 +243,8 @@ pub struct TestFlight {
     pub samples: Vec<Sample>,
     /// The same rows without noise (states, surfaces as logged).
     pub truth: Vec<Sample>,
+    /// The inertial velocity vn, ve, vd (m/s, NED) of each truth row.
+    pub velocity: Vec<[f64; 3]>,
     /// The trim the flight started from.
     pub trim: Trim,
     /// The options the flight was flown with.
@@ -200,25 +252,57 @@ pub struct TestFlight {
 }
 
 impl TestFlight {
-    /// The log in the conventions.md columns ([`COLUMNS`]), as [`crate::ingest`] reads it.
+    /// The log as [`crate::ingest`] reads it: the conventions.md columns ([`COLUMNS`]) of
+    /// a research log, or [`SMALL_UAV_COLUMNS`].
     pub fn flight_log(&self) -> FlightLog {
-        samples_to_log(&self.samples)
+        match self.options.sensors {
+            Sensors::Research => samples_to_log(&self.samples),
+            Sensors::SmallUav => FlightLog::from_table(self.small_uav_table())
+                .expect("the small-UAV columns make a flight log"),
+        }
     }
 
-    /// Writes the log as CSV ([`COLUMNS`], SI, full precision).
-    pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
-        write_csv(&self.samples, out)
-    }
-
-    /// The CSV text.
+    /// The CSV text of the log (SI, full precision).
     pub fn csv_bytes(&self) -> Vec<u8> {
-        let mut buf = Vec::with_capacity(self.samples.len() * 400);
-        self.write_csv(&mut buf)
-            .expect("writing to a Vec cannot fail");
-        buf
+        match self.options.sensors {
+            Sensors::Research => {
+                let mut buf = Vec::with_capacity(self.samples.len() * 400);
+                write_csv(&self.samples, &mut buf).expect("writing to a Vec cannot fail");
+                buf
+            }
+            Sensors::SmallUav => self.small_uav_table().csv_bytes(),
+        }
     }
 
-    /// Writes the CSV to `path` atomically (temporary file, then rename).
+    /// The small-UAV log: the truth rows with [`SMALL_UAV_SENSORS`] x noise level (white
+    /// noise drawn row by row in the table's order, then the height's, from a generator
+    /// seeded with the seed; biases x noise level).
+    fn small_uav_table(&self) -> Table {
+        let level = self.options.noise_level;
+        let mut rng = Rng::new(self.options.seed);
+        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(self.truth.len()); 23];
+        for (s, v) in self.truth.iter().zip(&self.velocity) {
+            let mut row = [
+                s.t, s.v, s.p, s.q, s.r, s.phi, s.theta, s.psi, s.ax, s.ay, s.az,
+                s.surfaces.de_l, s.surfaces.de_r, s.surfaces.dr, s.surfaces.thr, v[0], v[1],
+                v[2], s.n, s.e, s.d, -s.d, s.rho,
+            ];
+            for (name, sigma, bias) in SMALL_UAV_SENSORS {
+                let k = SMALL_UAV_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+                row[k] += level * (bias + sigma * rng.normal());
+            }
+            row[21] += level * SMALL_UAV_HEIGHT_SIGMA * rng.normal();
+            for (c, x) in cols.iter_mut().zip(row) {
+                c.push(x);
+            }
+        }
+        let names = SMALL_UAV_COLUMNS.iter().map(|s| s.to_string()).collect();
+        Table::from_columns(Path::new("testflight"), names, cols)
+            .expect("the small-UAV columns have no _deg duplicates")
+    }
+
+    /// Writes the CSV ([`TestFlight::csv_bytes`]) to `path` atomically (temporary file, then
+    /// rename).
     pub fn write_csv_file(&self, path: &Path) -> std::io::Result<()> {
         crate::io::write_atomic(path, &self.csv_bytes())
     }
@@ -293,10 +377,23 @@ pub fn fly(
     let atmosphere = Atmosphere::Standard1976;
     let plant = Plant::new(truth, atmosphere);
     let tr = trim(truth, &plant, &Condition::level(opts.speed, opts.altitude))?;
+    let wind = nalgebra::Vector3::from(opts.wind);
     let mut x = tr.state();
+    {
+        // In trim relative to the air: the inertial velocity is the air's plus the wind.
+        let st = State::from_vec(&x);
+        let w_b = dcm_body_from_ned(&st.quat) * wind;
+        for (i, w) in w_b.iter().enumerate() {
+            x[ix::U + i] += w;
+        }
+    }
     let mut act = ActuatorModel::new(truth.actuators, 0.0, tr.surfaces());
     let mut gusts = Gusts::new(opts.turbulence, opts.altitude, truth.geometry.b, opts.seed);
-    let mut air = Air::default();
+    let mut air = Air {
+        wind_ned: wind,
+        ..Air::default()
+    };
+    let mut velocity = Vec::with_capacity(steps / per_log + 1);
     let mut cmd = tr.surfaces();
     let mut pos = act.position();
     let mut truth_rows = Vec::with_capacity(steps / per_log + 1);
@@ -316,6 +413,9 @@ pub fn fly(
                 s.surfaces = cmd;
             }
             truth_rows.push(s);
+            let st = State::from_vec(&x);
+            let v = dcm_body_from_ned(&st.quat).transpose() * st.vel;
+            velocity.push([v.x, v.y, v.z]);
         }
         if j == steps {
             break;
@@ -324,6 +424,7 @@ pub fn fly(
             let st = State::from_vec(&x);
             let v_air = st.vel - dcm_body_from_ned(&st.quat) * air.wind_ned;
             air = g.step(dt, v_air.norm(), st.euler()[2]);
+            air.wind_ned += wind;
         }
         pos = act.step(t, cmd, dt);
         x = rk4_step(&plant, &x, &pos, &air, dt);
@@ -338,6 +439,7 @@ pub fn fly(
     Ok(TestFlight {
         samples,
         truth: truth_rows,
+        velocity,
         trim: tr,
         options: opts.clone(),
     })

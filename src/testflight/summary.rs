@@ -91,6 +91,10 @@ pub struct TestflightSummary {
     pub turbulence: String,
     /// What the surface columns hold ("positions", "commands").
     pub surfaces: String,
+    /// Steady wind n, e, d (m/s).
+    pub wind: [f64; 3],
+    /// What the log records ("research": vanes; "small-uav": no vanes, IMU biases, GPS).
+    pub sensors: &'static str,
     /// The start trim.
     pub trim: StartTrim,
     /// Noise-free ranges.
@@ -117,6 +121,11 @@ pub fn testflight_summary(truth: &Path, out: &Path, f: &TestFlight) -> Testfligh
         seed: o.seed,
         turbulence: format!("{:?}", o.turbulence).to_lowercase(),
         surfaces: format!("{:?}", o.surfaces).to_lowercase(),
+        wind: o.wind,
+        sensors: match o.sensors {
+            super::Sensors::Research => "research",
+            super::Sensors::SmallUav => "small-uav",
+        },
         trim: StartTrim {
             v: tr.condition.speed,
             h: tr.condition.altitude,
