@@ -55,7 +55,9 @@ fn wind_log_air_data_within_half_a_degree_and_the_wind_within_0_3_m_s() {
 /// as a small UAV logs it (commands, no vanes, IMU biases, GPS), in a steady wind.
 fn small_uav_flight(wind: [f64; 3], seed: u64) -> mavid::testflight::TestFlight {
     use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces, Sensors};
-    let truth = mavid::model::load(&common::flight("real/truth.toml")).unwrap().0;
+    let truth = mavid::model::load(&common::flight("real/truth.toml"))
+        .unwrap()
+        .0;
     let opts = FlightOptions {
         noise_level: 1.0,
         seed,
@@ -69,15 +71,24 @@ fn small_uav_flight(wind: [f64; 3], seed: u64) -> mavid::testflight::TestFlight 
 
 #[test]
 fn testflights_in_other_winds_reconstruct_within_half_a_degree_and_3_sigma_of_the_wind() {
-    let truth = mavid::model::load(&common::flight("real/truth.toml")).unwrap().0;
+    let truth = mavid::model::load(&common::flight("real/truth.toml"))
+        .unwrap()
+        .0;
     let start = common::accuracy::zeroed(&truth);
-    for (wind, seed) in [([-2.5, 2.5, 0.0], 7), ([0.0, -4.0, 0.0], 8), ([3.0, 1.0, 0.0], 9)] {
+    for (wind, seed) in [
+        ([-2.5, 2.5, 0.0], 7),
+        ([0.0, -4.0, 0.0], 8),
+        ([3.0, 1.0, 0.0], 9),
+    ] {
         let f = small_uav_flight(wind, seed);
         let log = f.flight_log();
         assert!(!log.has_air_angles());
         let done = complete_log(&log, Some(&start), &Options::default()).unwrap();
         let rms = |a: &[f64], b: &dyn Fn(usize) -> f64| {
-            (a.iter().enumerate().map(|(i, x)| (x - b(i)).powi(2)).sum::<f64>()
+            (a.iter()
+                .enumerate()
+                .map(|(i, x)| (x - b(i)).powi(2))
+                .sum::<f64>()
                 / a.len() as f64)
                 .sqrt()
         };
@@ -94,7 +105,24 @@ fn testflights_in_other_winds_reconstruct_within_half_a_degree_and_3_sigma_of_th
         assert!(ea.to_degrees() < 0.5 && eb.to_degrees() < 0.5);
         for i in 0..3 {
             let err = c.wind[i] - wind[i];
-            assert!(err.abs() < 3.0 * c.wind_sigma[i], "wind {wind:?} axis {i}: {err}");
+            assert!(
+                err.abs() < 3.0 * c.wind_sigma[i],
+                "wind {wind:?} axis {i}: {err}"
+            );
         }
     }
+}
+
+#[test]
+fn the_aircraft_side_force_model_makes_the_sideslip_observable() {
+    let truth = mavid::model::load(&common::flight("real/truth.toml"))
+        .unwrap()
+        .0;
+    let (a, b, w, s) = errors(Some(&truth));
+    assert_eq!(s, Sideslip::SideForce(-0.7121));
+    assert!(
+        a.to_degrees() < 0.5 && b.to_degrees() < 0.5,
+        "alpha {a} beta {b}"
+    );
+    assert!(w.iter().all(|e| e.abs() < 0.3), "wind error {w:?}");
 }

@@ -258,3 +258,80 @@ fn correct_leaves_a_log_the_still_air_reconstruction_cannot_fit() {
         Value::Bool(true)
     );
 }
+
+/// A log without vanes (real/wind.csv.gz): identify reconstructs its air data and says what it
+/// found under `air_data`; `mavid reconstruct` writes the log with the reconstructed columns;
+/// a log with neither vanes nor velocity or position is refused naming alpha and beta.
+#[test]
+fn vaneless_log_is_reconstructed_and_reported() {
+    let truth = flight("real/truth.toml").display().to_string();
+    let log = flight("real/wind.csv.gz").display().to_string();
+    let o = mavid(&[
+        "identify", &truth, "--log", &log, "--method", "ee", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&o);
+    let a = &v["air_data"];
+    for (k, truth) in [(0, 1.5), (1, -3.0), (2, 0.0)] {
+        let w = a["wind"][k].as_f64().unwrap();
+        assert!((w - truth).abs() < 0.3, "wind[{k}] = {w}");
+        assert!(a["wind_sigma"][k].as_f64().unwrap() > 0.0);
+    }
+    let gyro = a["biases"]["gyro"].as_array().unwrap();
+    assert!((gyro[0].as_f64().unwrap() - 0.004).abs() < 5e-4);
+    assert!((a["biases"]["pitot_scale"].as_f64().unwrap() - 1.0).abs() < 0.03);
+    assert!(a["rms"]["V"].as_f64().unwrap() > 0.0);
+    assert_eq!(a["sideslip"], "side force");
+    let cl_p = &v["coefficients"]["Cl"]["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["term"] == "p_hat")
+        .unwrap()
+        .clone();
+    let (s, s_air) = (
+        cl_p["sigma"].as_f64().unwrap(),
+        cl_p["sigma_air_data"].as_f64().unwrap(),
+    );
+    assert!(
+        s_air > 0.0 && s_air < s,
+        "sigma {s}, from the air data {s_air}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec.csv");
+    let o = mavid(&[
+        "reconstruct",
+        &log,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["sideslip"], "prior");
+    let rec = mavid::ingest::FlightLog::read(&out).unwrap();
+    for c in [
+        "alpha", "beta", "u", "v", "w", "V_pitot", "wind_n", "wind_e", "wind_d",
+    ] {
+        assert!(rec.table.has(c), "{c} missing");
+    }
+    let again = mavid(&["reconstruct", &log, "--out", out.to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("already exists"));
+
+    let bare = dir.path().join("bare.csv");
+    std::fs::write(
+        &bare,
+        "t,V,p,q,r,phi,theta,psi,ax,ay,az,de_l,de_r,dr,thr\n0,13,0,0,0,0,0.16,0,0,0,-9.8,0,0,0,0.3\n",
+    )
+    .unwrap();
+    let o = mavid(&[
+        "identify",
+        &truth,
+        "--log",
+        bare.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("alpha, beta"), "{}", stderr(&o));
+}

@@ -87,7 +87,12 @@ fn testflight_in_a_crosswind_output_error_within_10_percent_and_3_sigma() {
     let log = fly_standard(&t, &opts).unwrap().flight_log();
     let start = common::accuracy::zeroed(&t);
     let done = complete_logs(vec![log], Some(&start), false, &Options::default()).unwrap();
-    let mut r = identify_logs(&t, &done.logs, &["testflight".to_string()], Method::OutputError);
+    let mut r = identify_logs(
+        &t,
+        &done.logs,
+        &["testflight".to_string()],
+        Method::OutputError,
+    );
     let cfg = common::accuracy::config(Method::OutputError);
     add_consider_covariance(&mut r, &done.logs, &done.wind_perturbed, &cfg).unwrap();
     let rows = primaries(&t, &r);

@@ -120,6 +120,14 @@ pub(crate) fn run(setup: &Setup, x0: X, p0: P) -> Smoothed {
     let mut innovations: Vec<(Channel, f64, usize)> = Vec::new();
     let (mut x, mut p) = (x0, p0);
     for k in 0..n {
+        let dt = if k > 0 {
+            setup.samples[k].t - setup.samples[k - 1].t
+        } else {
+            setup
+                .samples
+                .get(1)
+                .map_or(1.0, |b| b.t - setup.samples[0].t)
+        };
         if k > 0 {
             let (xp, _, pp) = predict_step(setup, &xs[k - 1], &ps[k - 1], k - 1);
             (x, p) = (xp, pp);
@@ -138,7 +146,11 @@ pub(crate) fn run(setup: &Setup, x0: X, p0: P) -> Smoothed {
                 }
                 None => innovations.push((ch, e * e, 1)),
             }
-            update(&mut x, &mut p, &pr.h, e, (setup.variance)(ch));
+            let model = match (ch, setup.side) {
+                (Channel::SideForce, Some(m)) => m.model_variance(&s.ctx, dt),
+                _ => 0.0,
+            };
+            update(&mut x, &mut p, &pr.h, e, (setup.variance)(ch) + model);
         }
         p = (p + p.transpose()) * 0.5;
         xs.push(x);
@@ -215,6 +227,7 @@ mod tests {
                     gyro: Vector3::zeros(),
                     controls: [0.0; 4],
                     rho: 1.2,
+                    airspeed: 0.0,
                 },
                 measured: (0..3)
                     .map(|j| (Channel::Attitude(j), 0.003 * rng.normal()))

@@ -47,13 +47,16 @@ impl Channel {
 }
 
 /// What a sample gives the nonlinear measurement equations besides the state: the measured
-/// body rates, the controls and the air density.
+/// body rates, the controls, the air density and the pitot's airspeed.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Context {
     pub gyro: Vector3<f64>,
     /// de_sym, de_asy, dr (rad), thr (0..1).
     pub controls: [f64; 4],
     pub rho: f64,
+    /// The pitot's airspeed (m/s): the side force's dynamic pressure, so that the side force
+    /// tells the sideslip and not the airspeed (which the aircraft model would then set).
+    pub airspeed: f64,
 }
 
 /// The aircraft's side-force model: ay = qbar S CY(alpha, beta, p_hat, q_hat, r_hat,
@@ -68,6 +71,13 @@ pub struct SideForceModel {
     /// dCY/dbeta of the file's linear beta term (1/rad).
     pub cy_beta: f64,
 }
+
+/// How well an aircraft file's side-force model is taken to hold, as an equivalent sideslip
+/// (rad, 0.5 deg): the side force is no better a sideslip sensor than that.
+const MODEL_SIDESLIP_SIGMA: f64 = 0.5 * crate::RAD_PER_DEG;
+
+/// Correlation time of the side-force model's error (s): a manoeuvre's length.
+const MODEL_ERROR_TIME: f64 = 0.5;
 
 /// The smallest |CY_beta| (1/rad) that makes the side force a usable sideslip sensor: below
 /// it, 1 deg of sideslip moves ay by under about 0.02 m/s^2 on a small UAV, less than an
@@ -90,10 +100,12 @@ impl SideForceModel {
         })
     }
 
-    /// The lateral specific force (m/s^2) of state `x` without the accelerometer bias.
+    /// The lateral specific force (m/s^2) of state `x` without the accelerometer bias, at the
+    /// measured dynamic pressure: only the flow angles come from the state.
     fn ay(&self, x: &X, ctx: &Context) -> f64 {
-        let [v, alpha, beta] = air_data(x);
-        if v <= 0.0 {
+        let [_, alpha, beta] = air_data(x);
+        let v = ctx.airspeed;
+        if v.is_nan() || v <= 0.0 {
             return 0.0;
         }
         let w = ctx.gyro - v3(x, GYRO);
@@ -107,8 +119,21 @@ impl SideForceModel {
         reg[Regressor::DeAsy.index()] = ctx.controls[1];
         reg[Regressor::Dr.index()] = ctx.controls[2];
         reg[Regressor::Thr.index()] = ctx.controls[3];
-        let qbar = 0.5 * ctx.rho * v * v;
-        qbar * self.s * self.aero.coefficient(Coef::CY, &reg) / self.m
+        self.scale(ctx) * self.aero.coefficient(Coef::CY, &reg)
+    }
+
+    /// qbar S / m (m/s^2 per unit CY) at the sample's measured airspeed.
+    fn scale(&self, ctx: &Context) -> f64 {
+        0.5 * ctx.rho * ctx.airspeed * ctx.airspeed * self.s / self.m
+    }
+
+    /// The side force's error variance ((m/s^2)^2) beyond the accelerometer's noise, per
+    /// sample of interval `dt` (s): the model's, the side force of [`MODEL_SIDESLIP_SIGMA`] of
+    /// sideslip, correlated over [`MODEL_ERROR_TIME`] and so counted as white noise of
+    /// 2 tau / dt times its variance (a correlated error averages out no faster than that).
+    pub(crate) fn model_variance(&self, ctx: &Context, dt: f64) -> f64 {
+        let white = 2.0 * MODEL_ERROR_TIME / dt.max(1e-6);
+        (self.scale(ctx) * self.cy_beta * MODEL_SIDESLIP_SIGMA).powi(2) * white.max(1.0)
     }
 }
 
@@ -266,6 +291,7 @@ mod tests {
             gyro: Vector3::zeros(),
             controls: [0.0; 4],
             rho: 1.2,
+            airspeed: 13.0,
         };
         let p = predict(Channel::Airspeed, &x, &ctx, None);
         assert!((p.value - 1.1 * 13.0).abs() < 1e-12);

@@ -424,6 +424,7 @@ fn samples(m: &Measurements, use_side: bool) -> Vec<Sample> {
                     gyro: Vector3::new(last[0], last[1], last[2]),
                     controls,
                     rho: m.rho[k],
+                    airspeed: m.airspeed[k],
                 },
                 measured,
             }

@@ -30,7 +30,8 @@ fn values(
 /// Adds to `r`'s sigmas (final fits, equation-error fits, output-error estimates and
 /// correlation, the identified aircraft) the consider covariance of `perturbed`: sets of logs
 /// like `logs`, each moved by one column of the considered quantities' Cholesky factor.
-/// Returns the part each term's sigma comes from them; nothing when `perturbed` is empty.
+/// Returns the part of each term's sigma that comes from them (also kept as `r.consider`);
+/// nothing when `perturbed` is empty.
 pub fn add_consider_covariance(
     r: &mut IdentifyResult,
     logs: &[FlightLog],
@@ -64,11 +65,12 @@ pub fn add_consider_covariance(
     }
     let index = |c: Coef, t: &Monomial| base.iter().position(|b| b.0 == c && &b.1 == t);
     apply(r, &d, &index);
-    Ok(base
+    r.consider = base
         .iter()
         .enumerate()
         .map(|(i, b)| (b.0, b.1.clone(), d[(i, i)].sqrt()))
-        .collect())
+        .collect();
+    Ok(r.consider.clone())
 }
 
 /// sqrt(sigma^2 + extra), extra >= 0.

@@ -522,6 +522,19 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         };
         logs.extend(try_step!(load_logs(std::slice::from_ref(s), &opts)));
     }
+    let vaneless = logs.iter().filter(|l| !l.has_air_angles()).count();
+    if vaneless > 0 {
+        ctx.say(&format!(
+            "      reconstructing the air data of {vaneless} log(s) without alpha, beta"
+        ));
+    }
+    let completed = try_step!(crate::airdata::complete_logs(
+        logs,
+        Some(&ac),
+        false,
+        &crate::airdata::Options::default()
+    ));
+    let logs = completed.logs;
     let method = if ctx.quick || sec.method == IdentifyMethod::Ee {
         Method::EquationError
     } else {
@@ -570,8 +583,14 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
             "ee"
         }
     );
-    let r = try_step!(crate::ident::identify::run(
+    let mut r = try_step!(crate::ident::identify::run(
         &ac, &logs, &sources, &cfg, &command
+    ));
+    try_step!(crate::ident::consider::add_consider_covariance(
+        &mut r,
+        &logs,
+        &completed.wind_perturbed,
+        &cfg
     ));
     let path = ctx.out.join(IDENTIFIED);
     try_step!(revision::save(&r.aircraft, &path, ctx.force));
@@ -601,6 +620,12 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         notes.push(format!(
             "Output error: {} iterations over {} segments of {} s.",
             o.iterations, o.segments, sec.segment
+        ));
+    }
+    for a in &completed.summaries {
+        notes.push(format!(
+            "Air data of {} reconstructed (no vanes): mean wind n {:.2}, e {:.2}, d {:.2} m/s; sigmas include the wind's uncertainty.",
+            a.log, a.wind[0], a.wind[1], a.wind[2]
         ));
     }
     let results = IdentResults {

@@ -280,15 +280,40 @@ impl TestFlight {
     fn small_uav_table(&self) -> Table {
         let level = self.options.noise_level;
         let mut rng = Rng::new(self.options.seed);
-        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(self.truth.len()); 23];
+        let mut cols: Vec<Vec<f64>> = (0..SMALL_UAV_COLUMNS.len())
+            .map(|_| Vec::with_capacity(self.truth.len()))
+            .collect();
         for (s, v) in self.truth.iter().zip(&self.velocity) {
             let mut row = [
-                s.t, s.v, s.p, s.q, s.r, s.phi, s.theta, s.psi, s.ax, s.ay, s.az,
-                s.surfaces.de_l, s.surfaces.de_r, s.surfaces.dr, s.surfaces.thr, v[0], v[1],
-                v[2], s.n, s.e, s.d, -s.d, s.rho,
+                s.t,
+                s.v,
+                s.p,
+                s.q,
+                s.r,
+                s.phi,
+                s.theta,
+                s.psi,
+                s.ax,
+                s.ay,
+                s.az,
+                s.surfaces.de_l,
+                s.surfaces.de_r,
+                s.surfaces.dr,
+                s.surfaces.thr,
+                v[0],
+                v[1],
+                v[2],
+                s.n,
+                s.e,
+                s.d,
+                -s.d,
+                s.rho,
             ];
             for (name, sigma, bias) in SMALL_UAV_SENSORS {
-                let k = SMALL_UAV_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+                let k = SMALL_UAV_COLUMNS
+                    .iter()
+                    .position(|c| *c == name)
+                    .unwrap_or(0);
                 row[k] += level * (bias + sigma * rng.normal());
             }
             row[21] += level * SMALL_UAV_HEIGHT_SIGMA * rng.normal();
