@@ -184,7 +184,7 @@ fn pyulog_sample_as_a_flight_log() {
     assert!(
         log.warnings
             .iter()
-            .any(|w| w.contains("640 row(s) with missing or NaN")),
+            .any(|w| w.contains("17 row(s) with missing or NaN")),
         "{:?}",
         log.warnings
     );
@@ -238,16 +238,34 @@ fn pyulog_sample_as_a_flight_log() {
     assert!(log.table.get("h").unwrap()[17..]
         .iter()
         .all(|&h| (85.7..86.4).contains(&h)));
-    assert!(log.table.has("n") && log.table.has("u"));
-    // alpha/beta are not logged: derived, and the warning says under which assumption.
+    assert!(log.table.has("n") && log.table.has("vn"));
+    // alpha/beta are not logged: left to the air-data reconstruction, and said so; the map's
+    // wind = "none" derives them under still air instead.
+    assert!(!log.has_air_angles() && !log.table.has("u"));
     assert!(log
         .warnings
         .iter()
+        .any(|w| w.contains("alpha, beta left to the air-data reconstruction")));
+    let still = dir.path().join("still.toml");
+    std::fs::write(&still, format!("wind = \"none\"\n{SAMPLE_SERVO_MAP}")).unwrap();
+    let derived = read_ulog(path, Some(&still), &UlogOptions::default()).unwrap().log;
+    assert!(derived.has_air_angles() && derived.table.has("u"));
+    assert!(derived
+        .warnings
+        .iter()
         .any(|w| w.contains("alpha, beta derived") && w.contains("still air")));
+    for c in ["u", "v", "alpha", "beta"] {
+        assert!(derived.table.get(c).unwrap().iter().all(|x| x.is_nan()), "{c}");
+    }
+    // Every row then has a NaN in a required column (alpha, beta), not only the first 17.
+    assert!(derived
+        .warnings
+        .iter()
+        .any(|w| w.contains("640 row(s) with missing or NaN")));
     // ... but on the ground without GPS the EKF flags its horizontal position and velocity
     // invalid (xy_valid = v_xy_valid = false in all 636 messages): those are not used, so
-    // n, e and the derived alpha, beta are NaN in every row (hence all 640 rows counted
-    // above); the vertical ones are valid and used.
+    // n, e, vn, ve (and the derived alpha, beta above) are NaN in every row; the vertical
+    // ones are valid and used.
     for w in [
         "vx, vy flagged invalid (v_xy_valid = false) in 636 of 636",
         "x, y flagged invalid (xy_valid = false) in 636 of 636",
@@ -258,7 +276,7 @@ fn pyulog_sample_as_a_flight_log() {
             log.warnings
         );
     }
-    for c in ["n", "e", "u", "v", "alpha", "beta"] {
+    for c in ["n", "e", "vn", "ve"] {
         assert!(log.table.get(c).unwrap().iter().all(|x| x.is_nan()), "{c}");
     }
     let lp = u.topic("vehicle_local_position", 0).unwrap();

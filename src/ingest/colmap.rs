@@ -180,7 +180,7 @@ enum Kind {
 /// Channels a map may give: the conventions.md columns (t excepted) and de_sym/de_asy.
 fn kind_of(channel: &str) -> Option<Kind> {
     Some(match channel {
-        "V" | "u" | "v" | "w" => Kind::Speed,
+        "V" | "u" | "v" | "w" | "vn" | "ve" | "vd" => Kind::Speed,
         "alpha" | "beta" | "phi" | "theta" | "psi" => Kind::Angle,
         "p" | "q" | "r" => Kind::Rate,
         "ax" | "ay" | "az" => Kind::Accel,

@@ -6,9 +6,12 @@
 //! - `sensor_combined.accelerometer_m_s2` (else `vehicle_acceleration.xyz`) → ax, ay, az;
 //! - `airspeed_validated` or `airspeed` (`true_airspeed_m_s`, the one with more messages
 //!   unless the servo map names one) → V;
-//! - `airflow_aoa.aoa_rad` / `airflow_slip.slip_rad` → alpha, beta when logged, otherwise
-//!   derived from `vehicle_local_position` (vx, vy, vz) and the attitude under still air
-//!   (or minus `wind_estimate` when the map says `wind = "estimate"`), with a warning;
+//! - `airflow_aoa.aoa_rad` / `airflow_slip.slip_rad` → alpha, beta when logged; otherwise
+//!   (the servo map's `wind`, default `"reconstruct"`) left out, with `vehicle_local_position`
+//!   (vx, vy, vz) → vn, ve, vd, so that the air data are reconstructed when the log is used
+//!   ([`crate::airdata`]); or derived from the velocity and the attitude under still air
+//!   (`wind = "none"`, also when the log has no airspeed topic) or minus `wind_estimate`
+//!   (`wind = "estimate"`), with a warning;
 //! - `vehicle_local_position` x, y, z → n, e, d and the derived u, v, w (samples PX4 flags
 //!   invalid through xy_valid, z_valid, v_xy_valid, v_z_valid are NaN, with a warning);
 //! - `vehicle_air_data` rho, baro_alt_meter → rho, h;
@@ -129,8 +132,9 @@ pub struct ServoMap {
     pub gap: Option<f64>,
     /// "airspeed" or "airspeed_validated" instead of the one with more messages.
     pub airspeed_topic: Option<String>,
-    /// "none" (still air, default) or "estimate" (subtract wind_estimate) for derived
-    /// alpha/beta.
+    /// Without air-flow topics: "reconstruct" (default: alpha, beta left out, vn, ve, vd
+    /// logged, the air data reconstructed where the log is used), "none" (alpha, beta derived
+    /// under still air) or "estimate" (derived minus PX4's wind_estimate).
     pub wind: Option<String>,
     /// Left elevator (rad, trailing edge down positive).
     pub de_l: Option<ServoChannel>,
@@ -217,12 +221,12 @@ impl ServoMap {
             }
         }
         match self.wind.as_deref() {
-            None | Some("none") | Some("estimate") => {}
+            None | Some("reconstruct") | Some("none") | Some("estimate") => {}
             Some(w) => {
                 return Err(self.err(
                     "wind",
                     "wind",
-                    format!("\"{w}\": expected \"none\" or \"estimate\""),
+                    format!("\"{w}\": expected \"reconstruct\", \"none\" or \"estimate\""),
                 ))
             }
         }
@@ -988,12 +992,39 @@ fn gap_warnings(file: &str, u: &ULog, reports: &[TopicReport], warnings: &mut Ve
     }
 }
 
-/// u, v, w from the inertial velocity (minus the wind estimate, if any) and the attitude, and
+/// Whether a log without air-flow topics keeps its inertial velocity for the reconstruction
+/// (the servo map's `wind` absent or "reconstruct", and an airspeed logged) instead of
+/// deriving alpha, beta under an assumed wind.
+fn reconstructs(map: Option<&ServoMap>, r: &Resampled) -> bool {
+    let asked = matches!(
+        map.and_then(|m| m.wind.as_deref()),
+        None | Some("reconstruct")
+    );
+    asked && r.out.contains_key("V") && !(r.out.contains_key("alpha") && r.out.contains_key("beta"))
+}
+
+/// The inertial velocity as vn, ve, vd; then, unless the log is left to the reconstruction
+/// ([`reconstructs`]), u, v, w from it (minus the wind estimate, if any) and the attitude, and
 /// V, alpha, beta from them where the log has no airspeed or air-flow topic.
-fn derive_air_data(file: &str, r: &mut Resampled, nrows: usize, warnings: &mut Vec<String>) {
+fn derive_air_data(
+    file: &str,
+    r: &mut Resampled,
+    map: Option<&ServoMap>,
+    nrows: usize,
+    warnings: &mut Vec<String>,
+) {
     let Some([vn, ve, vd]) = &r.vel else {
         return;
     };
+    r.out.insert("vn", vn.clone());
+    r.out.insert("ve", ve.clone());
+    r.out.insert("vd", vd.clone());
+    if reconstructs(map, r) {
+        warnings.push(format!(
+            "{file}: no air-flow topics: alpha, beta left to the air-data reconstruction (vn, ve, vd from vehicle_local_position; wind = \"none\" in the servo map derives them under still air)"
+        ));
+        return;
+    }
     let out = &mut r.out;
     let (phi, th, psi) = (&out["phi"], &out["theta"], &out["psi"]);
     let mut uvw = [
@@ -1135,7 +1166,7 @@ pub fn ulog_flight_log(
         r.out
             .insert("de_r", s.iter().zip(&a).map(|(s, a)| s - a).collect());
     }
-    derive_air_data(&file, &mut r, nrows, &mut warnings);
+    derive_air_data(&file, &mut r, map, nrows, &mut warnings);
     let log = assemble(u, &file, base, r.out, warnings)?;
     Ok(UlogFlightLog {
         log,
@@ -1276,7 +1307,13 @@ mod tests {
     #[test]
     fn synthetic_log_resampling_holds_commands_and_marks_gaps() {
         let u = synthetic();
+        // Without air-flow topics the default leaves alpha, beta to the reconstruction.
         let m = ServoMap::from_str(MAP, Path::new("s.toml")).unwrap();
+        let r = ulog_flight_log(&u, Some(&m), &UlogOptions::default()).unwrap();
+        assert!(!r.log.has_air_angles());
+        assert!((r.log.table.get("vn").unwrap()[50] - 20.0).abs() < 1e-9);
+        let m = ServoMap::from_str(&format!("wind = \"none\"\n{MAP}"), Path::new("s.toml"))
+            .unwrap();
         let r = ulog_flight_log(
             &u,
             Some(&m),
