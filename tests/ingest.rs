@@ -248,14 +248,19 @@ fn pyulog_sample_as_a_flight_log() {
         .any(|w| w.contains("alpha, beta left to the air-data reconstruction")));
     let still = dir.path().join("still.toml");
     std::fs::write(&still, format!("wind = \"none\"\n{SAMPLE_SERVO_MAP}")).unwrap();
-    let derived = read_ulog(path, Some(&still), &UlogOptions::default()).unwrap().log;
+    let derived = read_ulog(path, Some(&still), &UlogOptions::default())
+        .unwrap()
+        .log;
     assert!(derived.has_air_angles() && derived.table.has("u"));
     assert!(derived
         .warnings
         .iter()
         .any(|w| w.contains("alpha, beta derived") && w.contains("still air")));
     for c in ["u", "v", "alpha", "beta"] {
-        assert!(derived.table.get(c).unwrap().iter().all(|x| x.is_nan()), "{c}");
+        assert!(
+            derived.table.get(c).unwrap().iter().all(|x| x.is_nan()),
+            "{c}"
+        );
     }
     // Every row then has a NaN in a required column (alpha, beta), not only the first 17.
     assert!(derived

@@ -65,7 +65,19 @@ pub struct InputCandidate {
     pub actuators: bool,
     /// Sum over Cl, Cm, Cn of the equation-error residual variance relative to the signal's.
     pub residual: f64,
+    /// Effective number of independent samples of its residuals: n times the smallest, over
+    /// the three fits, of the median (white sigma / coloured sigma)^2.
+    pub effective_samples: f64,
+    /// The linear interpolation's residual over this one's (1 for linear itself).
+    pub f: f64,
+    /// P(F > f) with (its, linear's) effective samples as degrees of freedom: the chance that
+    /// noise alone makes it fit this much better (1 for linear itself).
+    pub p: f64,
 }
+
+/// Significance a reconstruction other than linear interpolation needs to be chosen: a
+/// smaller residual alone is not evidence (noise, and few effective samples in a short log).
+pub const INPUT_SIGNIFICANCE: f64 = 0.01;
 
 /// What an identification produced: the new revision, the input model, both methods' fits and
 /// the data they were made on.
@@ -78,6 +90,8 @@ pub struct IdentifyResult {
     pub input: InputModel,
     /// The candidates tried when the data chose (empty when it was given).
     pub candidates: Vec<InputCandidate>,
+    /// Why the input reconstruction is the one used.
+    pub input_reason: String,
     /// The equation-error fits, one per coefficient with terms.
     pub ee: Vec<CoefFit>,
     /// The output-error result, with [`Method::OutputError`].
@@ -92,15 +106,17 @@ pub struct IdentifyResult {
 }
 
 /// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
-/// actuators when it has a rate limit) and keeps the one whose moment equations fit best:
-/// the data say how their surfaces moved between samples. Returns the choice and every
-/// candidate's score; errors when a log cannot be prepared.
+/// actuators when it has a rate limit) and lets the data say how the surfaces moved between
+/// samples: linear interpolation (what sampled positions are) unless another fits the moment
+/// equations significantly better, by an F test on the residuals' effective samples
+/// ([`INPUT_SIGNIFICANCE`]); of those that do, the best. Returns the choice, every
+/// candidate's score and the reason; errors when a log cannot be prepared.
 pub fn choose_input_model(
     ac: &Aircraft,
     logs: &[FlightLog],
     smoother: Smoother,
     atm: Atmosphere,
-) -> Result<(InputModel, Vec<InputCandidate>), String> {
+) -> Result<(InputModel, Vec<InputCandidate>, String), String> {
     let with_act = ac.actuators.rate_limit.is_some();
     let mut candidates = vec![
         InputModel {
@@ -120,31 +136,105 @@ pub fn choose_input_model(
     let mut scored = Vec::new();
     for input in candidates {
         let data = prepare_all(ac, logs, smoother, input, atm, Wanted::of(ac))?;
-        let mut total = 0.0;
-        for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
-            let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
-            if terms.is_empty() {
-                continue;
-            }
-            let f = fit_terms(&data, c, &terms, &[]);
-            total += 1.0 - f.r2;
-        }
-        scored.push((input, total));
+        let (total, eff) = moment_residual(ac, &data);
+        scored.push((input, total, eff));
     }
-    let best = scored
+    let (reference, r0, n0) = scored[0];
+    let report: Vec<InputCandidate> = scored
         .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|x| x.0)
-        .unwrap_or_default();
-    let report = scored
-        .iter()
-        .map(|(i, r)| InputCandidate {
-            between: i.between.name().into(),
-            actuators: i.actuators,
-            residual: *r,
+        .map(|&(i, r, n)| {
+            let f = if r > 0.0 { r0 / r } else { f64::INFINITY };
+            InputCandidate {
+                between: i.between.name().into(),
+                actuators: i.actuators,
+                residual: r,
+                effective_samples: n,
+                f: if i == reference { 1.0 } else { f },
+                p: if i == reference {
+                    1.0
+                } else {
+                    crate::fit::stats::f_sf(f, n, n0)
+                },
+            }
         })
         .collect();
-    Ok((best, report))
+    let winner = report
+        .iter()
+        .zip(&scored)
+        .filter(|(c, _)| c.p < INPUT_SIGNIFICANCE)
+        .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+    let name = |c: &InputCandidate| {
+        format!(
+            "{}{}",
+            c.between,
+            if c.actuators {
+                " through the actuators"
+            } else {
+                ""
+            }
+        )
+    };
+    let (best, reason) = match winner {
+        Some((c, s)) => (
+            s.0,
+            format!(
+                "{}: its moment residual is {:.3} of linear interpolation's (F = {:.3} on {:.0} and {:.0} effective samples, p = {:.1e} < {INPUT_SIGNIFICANCE})",
+                name(c),
+                1.0 / c.f,
+                c.f,
+                c.effective_samples,
+                n0,
+                c.p
+            ),
+        ),
+        None => {
+            let runner = report[1..]
+                .iter()
+                .min_by(|a, b| a.residual.total_cmp(&b.residual));
+            (
+                reference,
+                match runner {
+                    Some(c) => format!(
+                        "linear interpolation (sampled surfaces): no other reconstruction fits significantly better (best {}: F = {:.3}, p = {:.2})",
+                        name(c),
+                        c.f,
+                        c.p
+                    ),
+                    None => "linear interpolation (the only candidate)".into(),
+                },
+            )
+        }
+    };
+    Ok((best, report, reason))
+}
+
+/// The moment equations' relative residual summed over Cl, Cm, Cn, and the effective number
+/// of independent samples of their residuals (n (sigma_white / sigma)^2, median over a fit's
+/// terms, the smallest over the fits).
+fn moment_residual(ac: &Aircraft, data: &[Prepared]) -> (f64, f64) {
+    let mut total = 0.0;
+    let mut eff = f64::INFINITY;
+    for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
+        let terms: Vec<Monomial> = ac.terms_of(c).map(|t| t.term.clone()).collect();
+        if terms.is_empty() {
+            continue;
+        }
+        let f = fit_terms(data, c, &terms, &[]);
+        total += 1.0 - f.r2;
+        let mut ratio: Vec<f64> = f
+            .fit
+            .sigma
+            .iter()
+            .zip(&f.fit.sigma_white)
+            .filter(|(s, w)| s.is_finite() && w.is_finite() && **s > 0.0)
+            .map(|(s, w)| (w / s).powi(2).min(1.0))
+            .collect();
+        ratio.sort_by(f64::total_cmp);
+        if let Some(m) = ratio.get(ratio.len() / 2) {
+            eff = eff.min(f.fit.n as f64 * m);
+        }
+    }
+    (total, if eff.is_finite() { eff.max(1.0) } else { 1.0 })
 }
 
 /// [`prepare_with`] every log, in order; the error names the log.
@@ -171,8 +261,8 @@ pub fn run(
     cfg: &IdentifyConfig,
     command: &str,
 ) -> Result<IdentifyResult, String> {
-    let (input, candidates) = match cfg.input {
-        Some(i) => (i, Vec::new()),
+    let (input, candidates, input_reason) = match cfg.input {
+        Some(i) => (i, Vec::new(), "given".to_string()),
         None => choose_input_model(ac, logs, cfg.smoother, cfg.atmosphere)?,
     };
     // The regressors of the model's terms and of the stepwise candidates.
@@ -305,6 +395,7 @@ pub fn run(
         aircraft: out,
         input,
         candidates,
+        input_reason,
         ee,
         oe,
         final_fits,

@@ -50,8 +50,11 @@ pub struct InputSummary<'a> {
     pub between: &'static str,
     /// Whether the logged surfaces went through the model's actuators (commands, not positions).
     pub actuators: bool,
-    /// Every input reconstruction tried, with its moment-equation residual.
+    /// Every input reconstruction tried, with its moment-equation residual and its test
+    /// against linear interpolation.
     pub candidates: &'a [InputCandidate],
+    /// Why this reconstruction is used.
+    pub reason: &'a str,
 }
 
 /// Output error: iterations, segments, the cost per iteration, residual RMS per channel, the
@@ -192,6 +195,7 @@ pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'
             between: r.input.between.name(),
             actuators: r.input.actuators,
             candidates: &r.candidates,
+            reason: &r.input_reason,
         },
         smoothing: r.data.first().map(|d| d.channels.as_slice()),
         compatibility: asked.compatibility,

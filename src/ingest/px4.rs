@@ -1312,8 +1312,8 @@ mod tests {
         let r = ulog_flight_log(&u, Some(&m), &UlogOptions::default()).unwrap();
         assert!(!r.log.has_air_angles());
         assert!((r.log.table.get("vn").unwrap()[50] - 20.0).abs() < 1e-9);
-        let m = ServoMap::from_str(&format!("wind = \"none\"\n{MAP}"), Path::new("s.toml"))
-            .unwrap();
+        let m =
+            ServoMap::from_str(&format!("wind = \"none\"\n{MAP}"), Path::new("s.toml")).unwrap();
         let r = ulog_flight_log(
             &u,
             Some(&m),

@@ -516,6 +516,79 @@ pub fn condition_number<C: AsRef<[f64]>>(cols: &[C]) -> f64 {
     }
 }
 
+/// The middle matrix of Klein & Morelli's coloured-residual covariance (eq. 5.87) with the
+/// residual autocorrelation over every lag (SIDPAC's `r_colores`):
+/// M = sum_i sum_j x_i R(i - j) x_j^T, R(k) = sum_i r_i r_(i+k) / n. Each column is convolved
+/// with R by FFT (zero-padded to a power of two of at least 2n: no wrap-around), then
+/// M_ab = sum_i x_ia z_ib: O(p n log n + p^2 n).
+pub fn autocorrelation_middle<C: AsRef<[f64]>>(cols: &[C], res: &[f64]) -> DMatrix<f64> {
+    use realfft::RealFftPlanner;
+    let n = res.len();
+    let p = cols.len();
+    if n == 0 || p == 0 {
+        return DMatrix::zeros(p, p);
+    }
+    let len = (2 * n).next_power_of_two();
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(len);
+    let inv = planner.plan_fft_inverse(len);
+    let spectrum = |x: &[f64]| {
+        let mut buf = vec![0.0; len];
+        buf[..x.len()].copy_from_slice(x);
+        let mut out = fwd.make_output_vec();
+        fwd.process(&mut buf, &mut out)
+            .expect("buffer lengths of the plan");
+        out
+    };
+    let back = |mut spec: Vec<realfft::num_complex::Complex<f64>>| {
+        let mut out = inv.make_output_vec();
+        // The imaginary parts of the first and last bins of a real signal's spectrum are zero
+        // up to rounding; realfft insists on exact zeros.
+        spec[0].im = 0.0;
+        if let Some(last) = spec.last_mut() {
+            last.im = 0.0;
+        }
+        inv.process(&mut spec, &mut out)
+            .expect("buffer lengths of the plan");
+        out.iter_mut().for_each(|v| *v /= len as f64);
+        out
+    };
+    // R(k) for k = 0..n-1 from |FFT(r)|^2.
+    let power: Vec<_> = spectrum(res)
+        .iter()
+        .map(|c| realfft::num_complex::Complex::new(c.norm_sqr(), 0.0))
+        .collect();
+    let acf = back(power);
+    let mut kernel = vec![0.0; len];
+    kernel[0] = acf[0] / n as f64;
+    for k in 1..n {
+        let r = acf[k] / n as f64;
+        kernel[k] = r;
+        kernel[len - k] = r;
+    }
+    let h = spectrum(&kernel);
+    let z: Vec<Vec<f64>> = cols
+        .iter()
+        .map(|x| {
+            let s: Vec<_> = spectrum(x.as_ref())
+                .iter()
+                .zip(&h)
+                .map(|(a, b)| a * b)
+                .collect();
+            back(s)[..n].to_vec()
+        })
+        .collect();
+    let mut m = DMatrix::zeros(p, p);
+    for a in 0..p {
+        for b in a..p {
+            let v = 0.5 * (dot(cols[a].as_ref(), &z[b]) + dot(cols[b].as_ref(), &z[a]));
+            m[(a, b)] = v;
+            m[(b, a)] = v;
+        }
+    }
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,7 +17,7 @@
 
 use super::moments::{columns, eval_col, first_pass, FitSpec, Moments, BUF, SUB};
 use super::solve::{least_squares_materialized, residuals, LsFit, COND_DIRECT};
-use super::stats::{block_from_near, block_unit, lag_grid, LOOK};
+use super::stats::{block_from_near, block_unit, lag_grid, LOOK, SHORT_RECORD};
 use crate::numerics::lstsq::{
     add_vec, dot, lag_dots, middle_from_scores, residual_into, scaled_condition, unit_scores, CHUNK,
 };
@@ -233,9 +233,10 @@ pub fn fit_all(bases: &[&[f64]], ys: &[&[f64]], specs: &[FitSpec]) -> Vec<LsFit>
         least_squares_materialized(&cols, ys[spec.y], &spec.priors, spec.prior_scale)
     };
     let mut out: Vec<Option<LsFit>> = vec![None; specs.len()];
-    // Fits without columns, or too short for the passes' bookkeeping, go the materialized way.
+    // Fits without columns, and short records (whose coloured-residual covariance is formed
+    // from the whole residual autocorrelation), go the materialized way.
     let joint: Vec<usize> = (0..specs.len())
-        .filter(|&f| !specs[f].cols.is_empty() && n >= 2)
+        .filter(|&f| !specs[f].cols.is_empty() && n >= SHORT_RECORD)
         .collect();
     let js: Vec<&FitSpec> = joint.iter().map(|&f| &specs[f]).collect();
     let moments = first_pass(bases, ys, &js, n);

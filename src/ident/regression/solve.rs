@@ -4,7 +4,8 @@
 //! information as weighted pseudo-observations.
 
 use super::moments::gram_of;
-use super::stats::{batch_means, correlation_block};
+use super::stats::{batch_means, correlation_block, SHORT_RECORD};
+use crate::numerics::lstsq::autocorrelation_middle;
 use crate::numerics::lstsq::{
     add_vec, dot, par_dot, par_sum, residual_into, scaled_condition, CHUNK,
 };
@@ -165,7 +166,11 @@ pub(crate) fn least_squares_materialized<C: AsRef<[f64]> + Sync>(
     // over blocks longer than the residual correlation: the same quantity for correlation
     // shorter than a block, at O(n p) cost instead of O(n p^2 lags).
     let block = correlation_block(&res, rss);
-    let mut m = batch_means(cols, &res, block);
+    let mut m = if n < SHORT_RECORD {
+        autocorrelation_middle(cols, &res)
+    } else {
+        batch_means(cols, &res, block)
+    };
     // A prior row w e_j (w^2 = s0^2 / sigma_j^2) observes w theta0_j with variance s0^2.
     for pr in priors {
         m[(pr.index, pr.index)] += s2_0 * s2_0 / (pr.sigma * pr.sigma);

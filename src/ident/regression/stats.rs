@@ -9,11 +9,16 @@ use nalgebra::DMatrix;
 /// is tested on materialized residuals.
 pub(crate) const LOOK: usize = 64;
 
+/// Records shorter than this many samples are short: too few batches for batch means to
+/// estimate the coloured-residual covariance well, so it is formed from the residual
+/// autocorrelation over every lag ([`crate::numerics::lstsq::autocorrelation_middle`]).
+pub(crate) const SHORT_RECORD: usize = 6400;
+
 /// Batch-means blocks are a whole number of units of this many samples (16 for records of
-/// 6400 samples or more, else 1): the joint passes keep the scores X^T r of every unit block
-/// and add them up for the block length the residuals ask for.
+/// [`SHORT_RECORD`] samples or more, else 1): the joint passes keep the scores X^T r of every
+/// unit block and add them up for the block length the residuals ask for.
 pub(crate) fn block_unit(n: usize) -> usize {
-    if n >= 6400 {
+    if n >= SHORT_RECORD {
         16
     } else {
         1
