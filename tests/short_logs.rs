@@ -1,7 +1,8 @@
 //! A short log of measured surface positions (20 s at 50 Hz, as published real-flight data
 //! sets are): the input reconstruction between samples is linear interpolation unless the data
 //! clearly say otherwise, and the coloured-residual sigmas agree with Klein & Morelli's
-//! residual-autocorrelation form (eq. 5.87's sum over all lags, SIDPAC's r_colores).
+//! residual-autocorrelation form (eq. 5.87; over all lags as SIDPAC's r_colores sums it) and
+//! with the scatter of the estimates over noise seeds.
 
 mod common;
 
@@ -54,12 +55,20 @@ fn sampled_positions_are_interpolated_unless_the_data_clearly_say_otherwise() {
     }
 }
 
-/// Klein & Morelli eq. 5.87 with the residual autocorrelation over every lag:
-/// (X^T X)^-1 [sum_i sum_j x_i R(i - j) x_j^T] (X^T X)^-1, R(k) = sum_i r_i r_(i+k) / N.
-fn r_colores(x: &DMatrix<f64>, r: &DVector<f64>) -> DMatrix<f64> {
+/// Klein & Morelli eq. 5.87: (X^T X)^-1 [sum_i sum_j x_i w(i - j) R(i - j) x_j^T] (X^T X)^-1,
+/// R(k) = sum_i r_i r_(i+k) / N, over |k| <= `lags` with Bartlett weights
+/// w(k) = 1 - |k| / (lags + 1) (`None`: every lag, unweighted, as SIDPAC's r_colores).
+fn r_colores(x: &DMatrix<f64>, r: &DVector<f64>, lags: Option<usize>) -> DMatrix<f64> {
     let (n, p) = x.shape();
     let rr: Vec<f64> = (0..n)
-        .map(|k| (0..n - k).map(|i| r[i] * r[i + k]).sum::<f64>() / n as f64)
+        .map(|k| {
+            let w = match lags {
+                None => 1.0,
+                Some(l) if k <= l => 1.0 - k as f64 / (l + 1) as f64,
+                Some(_) => 0.0,
+            };
+            w * (0..n - k).map(|i| r[i] * r[i + k]).sum::<f64>() / n as f64
+        })
         .collect();
     let mut mid = DMatrix::<f64>::zeros(p, p);
     for i in 0..n {
@@ -105,12 +114,20 @@ fn coloured_sigmas_agree_with_the_residual_autocorrelation_form_on_a_short_log()
         let x = DMatrix::from_fn(n, terms.len(), |i, j| cols[j][i]);
         let theta = DVector::from_vec(fit.fit.theta.clone());
         let r = DVector::from_vec(y) - &x * theta;
-        let cov = r_colores(&x, &r);
+        // mavid's window: two batch-means blocks of lags, Bartlett-tapered.
+        let windowed = r_colores(&x, &r, Some(2 * fit.fit.block));
+        let every_lag = r_colores(&x, &r, None);
         for (j, t) in terms.iter().enumerate() {
-            let reference = cov[(j, j)].sqrt();
-            let ratio = fit.fit.sigma[j] / reference;
+            let s = fit.fit.sigma[j];
             // mavid forms it by FFT convolution; here the double sum is written out.
-            assert!((ratio - 1.0).abs() < 1e-6, "{c} {t}: ratio {ratio}");
+            let exact = s / windowed[(j, j)].sqrt();
+            assert!((exact - 1.0).abs() < 1e-6, "{c} {t}: {exact}");
+            let ratio = s / every_lag[(j, j)].sqrt();
+            eprintln!("{c} {t}: sigma {s:.3e}, against every lag's {ratio:.2}");
+            assert!(
+                (0.7..1.4).contains(&ratio),
+                "{c} {t}: against every lag {ratio}"
+            );
         }
     }
 }

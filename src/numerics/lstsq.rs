@@ -516,12 +516,19 @@ pub fn condition_number<C: AsRef<[f64]>>(cols: &[C]) -> f64 {
     }
 }
 
-/// The middle matrix of Klein & Morelli's coloured-residual covariance (eq. 5.87) with the
-/// residual autocorrelation over every lag (SIDPAC's `r_colores`):
-/// M = sum_i sum_j x_i R(i - j) x_j^T, R(k) = sum_i r_i r_(i+k) / n. Each column is convolved
-/// with R by FFT (zero-padded to a power of two of at least 2n: no wrap-around), then
-/// M_ab = sum_i x_ia z_ib: O(p n log n + p^2 n).
-pub fn autocorrelation_middle<C: AsRef<[f64]>>(cols: &[C], res: &[f64]) -> DMatrix<f64> {
+/// The middle matrix of Klein & Morelli's coloured-residual covariance (eq. 5.87),
+/// M = sum_i sum_j x_i w(i - j) R(i - j) x_j^T with the residual autocorrelation
+/// R(k) = sum_i r_i r_(i+k) / n, over the lags |k| <= `max_lag` with Bartlett weights
+/// w(k) = 1 - |k| / (max_lag + 1) (max_lag >= n - 1 and no taper: every lag, as SIDPAC's
+/// `r_colores`; the taper keeps M positive semi-definite and the far lags' noise out). Each
+/// column is convolved with w R by FFT (zero-padded to a power of two of at least 2n: no
+/// wrap-around), then M_ab = sum_i x_ia z_ib: O(p n log n + p^2 n).
+pub fn autocorrelation_middle<C: AsRef<[f64]>>(
+    cols: &[C],
+    res: &[f64],
+    max_lag: usize,
+    taper: bool,
+) -> DMatrix<f64> {
     use realfft::RealFftPlanner;
     let n = res.len();
     let p = cols.len();
@@ -561,8 +568,14 @@ pub fn autocorrelation_middle<C: AsRef<[f64]>>(cols: &[C], res: &[f64]) -> DMatr
     let acf = back(power);
     let mut kernel = vec![0.0; len];
     kernel[0] = acf[0] / n as f64;
-    for k in 1..n {
-        let r = acf[k] / n as f64;
+    let top = max_lag.min(n - 1);
+    for k in 1..=top {
+        let w = if taper {
+            1.0 - k as f64 / (top + 1) as f64
+        } else {
+            1.0
+        };
+        let r = w * acf[k] / n as f64;
         kernel[k] = r;
         kernel[len - k] = r;
     }

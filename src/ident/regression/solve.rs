@@ -6,6 +6,11 @@
 use super::moments::gram_of;
 use super::stats::{batch_means, correlation_block, SHORT_RECORD};
 use crate::numerics::lstsq::autocorrelation_middle;
+
+/// A short record's autocorrelation window, in batch-means blocks (a block is four
+/// decorrelation lags): wide enough for the correlation the block rule saw, narrow enough
+/// that the far lags' sampling noise stays out.
+const SHORT_LAGS_PER_BLOCK: usize = 2;
 use crate::numerics::lstsq::{
     add_vec, dot, par_dot, par_sum, residual_into, scaled_condition, CHUNK,
 };
@@ -167,7 +172,7 @@ pub(crate) fn least_squares_materialized<C: AsRef<[f64]> + Sync>(
     // shorter than a block, at O(n p) cost instead of O(n p^2 lags).
     let block = correlation_block(&res, rss);
     let mut m = if n < SHORT_RECORD {
-        autocorrelation_middle(cols, &res)
+        autocorrelation_middle(cols, &res, SHORT_LAGS_PER_BLOCK * block, true)
     } else {
         batch_means(cols, &res, block)
     };
