@@ -1,6 +1,6 @@
 //! A short log of measured surface positions (20 s at 50 Hz, as published real-flight data
-//! sets are): the input reconstruction between samples is linear interpolation unless the data
-//! clearly say otherwise, and the coloured-residual sigmas agree with Klein & Morelli's
+//! sets are): the input reconstruction between samples is not a hold unless the data clearly
+//! say so, and the coloured-residual sigmas agree with Klein & Morelli's
 //! residual-autocorrelation form (eq. 5.87; over all lags as SIDPAC's r_colores sums it) and
 //! with the scatter of the estimates over noise seeds.
 
@@ -34,7 +34,7 @@ fn short_log(seed: u64) -> mavid::ingest::FlightLog {
 }
 
 #[test]
-fn sampled_positions_are_interpolated_unless_the_data_clearly_say_otherwise() {
+fn sampled_positions_are_not_held_unless_the_data_clearly_say_so() {
     for seed in [1, 2, 3] {
         let log = short_log(seed);
         let (input, cands, reason) = choose_input_model(
@@ -45,10 +45,9 @@ fn sampled_positions_are_interpolated_unless_the_data_clearly_say_otherwise() {
         )
         .unwrap();
         eprintln!("seed {seed}: {reason}");
-        assert_eq!(input.between.name(), "linear", "{reason}");
-        assert!(cands[1..]
-            .iter()
-            .all(|c| c.p >= INPUT_SIGNIFICANCE || c.f > 1.0));
+        assert_ne!(input.between.name(), "hold", "{reason}");
+        let hold = cands.iter().find(|c| c.between == "hold").unwrap();
+        assert!(hold.p >= INPUT_SIGNIFICANCE, "{reason}");
         assert!(cands
             .iter()
             .all(|c| c.effective_samples >= 1.0 && c.effective_samples <= log.len() as f64));

@@ -68,14 +68,15 @@ pub struct InputCandidate {
     /// Effective number of independent samples of its residuals: n times the smallest, over
     /// the three fits, of the median (white sigma / coloured sigma)^2.
     pub effective_samples: f64,
-    /// The linear interpolation's residual over this one's (1 for linear itself).
+    /// The reference's residual over this one's (1 for the reference itself: the better of
+    /// linear interpolation and "each sample ends its interval").
     pub f: f64,
-    /// P(F > f) with (its, linear's) effective samples as degrees of freedom: the chance that
-    /// noise alone makes it fit this much better (1 for linear itself).
+    /// P(F > f) with (its, the reference's) effective samples as degrees of freedom: the
+    /// chance that noise alone makes it fit this much better (1 for the reference).
     pub p: f64,
 }
 
-/// Significance a reconstruction other than linear interpolation needs to be chosen: a
+/// Significance hold needs to be chosen over the reconstructions without a timing shift: a
 /// smaller residual alone is not evidence (noise, and few effective samples in a short log).
 pub const INPUT_SIGNIFICANCE: f64 = 0.01;
 
@@ -107,10 +108,11 @@ pub struct IdentifyResult {
 
 /// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
 /// actuators when it has a rate limit) and lets the data say how the surfaces moved between
-/// samples: linear interpolation (what sampled positions are) unless another fits the moment
-/// equations significantly better, by an F test on the residuals' effective samples
-/// ([`INPUT_SIGNIFICANCE`]); of those that do, the best. Returns the choice, every
-/// candidate's score and the reason; errors when a log cannot be prepared.
+/// samples: the better fit of the moment equations of linear interpolation and
+/// each-sample-ends-its-interval, unless hold (a half-sample shift of every surface against
+/// them, what held commands are) fits significantly better by an F test on the residuals'
+/// effective samples ([`INPUT_SIGNIFICANCE`]). Returns the choice, every candidate's score
+/// and the reason; errors when a log cannot be prepared.
 pub fn choose_input_model(
     ac: &Aircraft,
     logs: &[FlightLog],
@@ -139,18 +141,27 @@ pub fn choose_input_model(
         let (total, eff) = moment_residual(ac, &data);
         scored.push((input, total, eff));
     }
-    let (reference, r0, n0) = scored[0];
+    // The reference: the better of the reconstructions without a timing shift (linear
+    // interpolation, each sample ends its interval); hold (a half-sample shift of every
+    // surface against them) has to beat it significantly.
+    let (reference, r0, n0) = scored
+        .iter()
+        .copied()
+        .filter(|s| s.0.between != Between::Hold)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or(scored[0]);
     let report: Vec<InputCandidate> = scored
         .iter()
         .map(|&(i, r, n)| {
             let f = if r > 0.0 { r0 / r } else { f64::INFINITY };
+            let own = i == reference;
             InputCandidate {
                 between: i.between.name().into(),
                 actuators: i.actuators,
                 residual: r,
                 effective_samples: n,
-                f: if i == reference { 1.0 } else { f },
-                p: if i == reference {
+                f: if own { 1.0 } else { f },
+                p: if own {
                     1.0
                 } else {
                     crate::fit::stats::f_sf(f, n, n0)
@@ -158,52 +169,48 @@ pub fn choose_input_model(
             }
         })
         .collect();
-    let winner = report
-        .iter()
-        .zip(&scored)
-        .filter(|(c, _)| c.p < INPUT_SIGNIFICANCE)
-        .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
-    let name = |c: &InputCandidate| {
+    let name = |m: InputModel| {
         format!(
             "{}{}",
-            c.between,
-            if c.actuators {
+            m.between.name(),
+            if m.actuators {
                 " through the actuators"
             } else {
                 ""
             }
         )
     };
-    let (best, reason) = match winner {
-        Some((c, s)) => (
+    let hold = report
+        .iter()
+        .zip(&scored)
+        .find(|(_, s)| s.0.between == Between::Hold && s.0 != reference);
+    let (best, reason) = match hold {
+        Some((c, s)) if c.p < INPUT_SIGNIFICANCE => (
             s.0,
             format!(
-                "{}: its moment residual is {:.3} of linear interpolation's (F = {:.3} on {:.0} and {:.0} effective samples, p = {:.1e} < {INPUT_SIGNIFICANCE})",
-                name(c),
+                "{}: its moment residual is {:.3} of {}'s (F = {:.3} on {:.0} and {:.0} effective samples, p = {:.1e} < {INPUT_SIGNIFICANCE})",
+                name(s.0),
                 1.0 / c.f,
+                name(reference),
                 c.f,
                 c.effective_samples,
                 n0,
                 c.p
             ),
         ),
-        None => {
-            let runner = report[1..]
-                .iter()
-                .min_by(|a, b| a.residual.total_cmp(&b.residual));
-            (
-                reference,
-                match runner {
-                    Some(c) => format!(
-                        "linear interpolation (sampled surfaces): no other reconstruction fits significantly better (best {}: F = {:.3}, p = {:.2})",
-                        name(c),
-                        c.f,
-                        c.p
-                    ),
-                    None => "linear interpolation (the only candidate)".into(),
-                },
-            )
-        }
+        Some((c, _)) => (
+            reference,
+            format!(
+                "{}: the smallest moment residual without a timing shift; hold is not significantly better (F = {:.3}, p = {:.2})",
+                name(reference),
+                c.f,
+                c.p
+            ),
+        ),
+        None => (
+            reference,
+            format!("{}: the smallest moment residual", name(reference)),
+        ),
     };
     Ok((best, report, reason))
 }
