@@ -69,7 +69,8 @@ pub struct InputCandidate {
     /// the three fits, of the median (white sigma / coloured sigma)^2.
     pub effective_samples: f64,
     /// The reference's residual over this one's (1 for the reference itself: the better of
-    /// linear interpolation and "each sample ends its interval").
+    /// linear interpolation and "each sample ends its interval"; 1 when either residual is
+    /// not finite).
     pub f: f64,
     /// P(F > f) with (its, the reference's) effective samples as degrees of freedom: the
     /// chance that noise alone makes it fit this much better (1 for the reference).
@@ -153,8 +154,10 @@ pub fn choose_input_model(
     let report: Vec<InputCandidate> = scored
         .iter()
         .map(|&(i, r, n)| {
-            let f = if r > 0.0 { r0 / r } else { f64::INFINITY };
-            let own = i == reference;
+            // A residual that is not finite (a fit without excitation) proves nothing: F 1.
+            let comparable = r.is_finite() && r0.is_finite() && r > 0.0;
+            let f = if comparable { r0 / r } else { 1.0 };
+            let own = i == reference || !comparable;
             InputCandidate {
                 between: i.between.name().into(),
                 actuators: i.actuators,
