@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::accuracy::{ee_primaries, identify_logs, primaries, print_table};
+use common::accuracy::{assert_within, ee_primaries, identify_logs, primaries, print_table};
 use common::flight;
 use mavid::ident::identify::{IdentifyResult, Method};
 use mavid::ingest::FlightLog;
@@ -29,17 +29,7 @@ fn clean_log_gives_the_truth_within_2_percent() {
     let r = identify("clean.csv.gz");
     let rows = primaries(&truth(), &r);
     print_table("clean.csv", &r, &rows);
-    for x in &rows {
-        let rel = (x.value - x.truth).abs() / x.truth.abs();
-        assert!(
-            rel < 0.02,
-            "{}: {} vs truth {} ({:.2}%)",
-            x.name,
-            x.value,
-            x.truth,
-            100.0 * rel
-        );
-    }
+    assert_within(&rows, 0.02, f64::INFINITY);
 }
 
 #[test]
@@ -47,25 +37,7 @@ fn noisy_log_within_10_percent_and_3_sigma_and_what_turbulence_costs() {
     let noisy = identify("noisy.csv.gz");
     let rows = primaries(&truth(), &noisy);
     print_table("noisy.csv", &noisy, &rows);
-    for x in &rows {
-        let rel = (x.value - x.truth).abs() / x.truth.abs();
-        assert!(
-            rel < 0.10,
-            "{}: {} vs truth {} ({:.2}%)",
-            x.name,
-            x.value,
-            x.truth,
-            100.0 * rel
-        );
-        assert!(
-            (x.value - x.truth).abs() < 3.0 * x.sigma,
-            "{}: {} vs truth {}: {:.2} sigma",
-            x.name,
-            x.value,
-            x.truth,
-            (x.value - x.truth) / x.sigma
-        );
-    }
+    assert_within(&rows, 0.10, 3.0);
     // Light Dryden turbulence moves the air the aircraft flies through: process noise. Output
     // error flies the model open loop between segment starts and cannot explain it; its
     // lateral estimates run away (measured once: Cl p_hat -16.9 against -0.386). Equation

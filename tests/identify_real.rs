@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::accuracy::{ee_primaries, identify_logs, primaries, print_table, Row};
+use common::accuracy::{assert_within, ee_primaries, identify_logs, primaries, print_table, Row};
 use common::flight;
 use mavid::airdata::{complete_logs, Options};
 use mavid::ident::consider::add_consider_covariance;
@@ -39,37 +39,14 @@ fn wind_log_rows(method: Method) -> Vec<Row> {
     rows
 }
 
-fn check(rows: &[Row]) {
-    let mut misses = Vec::new();
-    for x in rows {
-        let rel = (x.value - x.truth).abs() / x.truth.abs();
-        assert!(
-            rel < 0.10,
-            "{}: {} vs truth {} ({:.2}%)",
-            x.name,
-            x.value,
-            x.truth,
-            100.0 * rel
-        );
-        if (x.value - x.truth).abs() >= 3.0 * x.sigma {
-            misses.push(format!(
-                "{} {:.1} sigma",
-                x.name,
-                (x.value - x.truth) / x.sigma
-            ));
-        }
-    }
-    assert!(misses.is_empty(), "outside 3 sigma: {misses:?}");
-}
-
 #[test]
 fn wind_log_equation_error_within_10_percent_and_3_sigma() {
-    check(&wind_log_rows(Method::EquationError));
+    assert_within(&wind_log_rows(Method::EquationError), 0.10, 3.0);
 }
 
 #[test]
 fn wind_log_output_error_within_10_percent_and_3_sigma() {
-    check(&wind_log_rows(Method::OutputError));
+    assert_within(&wind_log_rows(Method::OutputError), 0.10, 3.0);
 }
 
 #[test]
@@ -97,5 +74,5 @@ fn testflight_in_a_crosswind_output_error_within_10_percent_and_3_sigma() {
     add_consider_covariance(&mut r, &done.logs, &done.wind_perturbed, &cfg).unwrap();
     let rows = primaries(&t, &r);
     print_table("testflight, 3.5 m/s crosswind, output error", &r, &rows);
-    check(&rows);
+    assert_within(&rows, 0.10, 3.0);
 }

@@ -33,6 +33,20 @@ fn short_log(seed: u64) -> mavid::ingest::FlightLog {
     fly_standard(&truth(), &opts).unwrap().flight_log()
 }
 
+/// The equation-error data of `log` with the surfaces interpolated linearly.
+fn prepared(ac: &Aircraft, log: &mavid::ingest::FlightLog) -> Vec<mavid::ident::data::Prepared> {
+    let model = mavid::ident::data::InputModel::asked(mavid::controls::Between::Linear, ac);
+    prepare_all(
+        ac,
+        std::slice::from_ref(log),
+        Smoother::Fourier,
+        model,
+        mavid::environment::Atmosphere::Standard1976,
+        Wanted::of(ac),
+    )
+    .unwrap()
+}
+
 #[test]
 fn sampled_positions_are_not_held_unless_the_data_clearly_say_so() {
     for seed in [1, 2, 3] {
@@ -89,17 +103,7 @@ fn r_colores(x: &DMatrix<f64>, r: &DVector<f64>, lags: Option<usize>) -> DMatrix
 fn coloured_sigmas_agree_with_the_residual_autocorrelation_form_on_a_short_log() {
     let ac = truth();
     let log = short_log(4);
-    let input = mavid::controls::Between::Linear;
-    let model = mavid::ident::data::InputModel::asked(input, &ac);
-    let data = prepare_all(
-        &ac,
-        std::slice::from_ref(&log),
-        Smoother::Fourier,
-        model,
-        mavid::environment::Atmosphere::Standard1976,
-        Wanted::of(&ac),
-    )
-    .unwrap();
+    let data = prepared(&ac, &log);
     for c in [Coef::Cl, Coef::Cm, Coef::Cn] {
         let terms: Vec<Monomial> = ac
             .terms_of(c)
@@ -136,21 +140,11 @@ fn coloured_sigmas_agree_with_the_residual_autocorrelation_form_on_a_short_log()
 #[test]
 fn coloured_sigmas_match_the_scatter_over_noise_seeds() {
     let ac = truth();
-    let model = mavid::ident::data::InputModel::asked(mavid::controls::Between::Linear, &ac);
     let terms: Vec<Monomial> = ac.terms_of(Coef::Cl).map(|t| t.term.clone()).collect();
     let mut est = Vec::new();
     let mut sig = Vec::new();
     for seed in 10..40 {
-        let log = short_log(seed);
-        let data = prepare_all(
-            &ac,
-            std::slice::from_ref(&log),
-            Smoother::Fourier,
-            model,
-            mavid::environment::Atmosphere::Standard1976,
-            Wanted::of(&ac),
-        )
-        .unwrap();
+        let data = prepared(&ac, &short_log(seed));
         let fit = fit_terms(&data, Coef::Cl, &terms, &[]);
         est.push(fit.fit.theta.clone());
         sig.push(fit.fit.sigma.clone());

@@ -1,6 +1,7 @@
 //! The reconstruction as the `--json` outputs give it (stable keys).
 
 use super::{Reconstruction, Sideslip};
+use crate::numerics::rms;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -42,10 +43,6 @@ pub struct AirDataSummary {
     pub beta_sigma_rms: f64,
     /// How the vertical wind was treated.
     pub vertical_wind: String,
-}
-
-fn rms(v: &[f64]) -> f64 {
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
 /// The summary of the reconstruction `r` of log `log`; `vertical_sigma` is the vertical

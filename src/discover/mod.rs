@@ -45,6 +45,7 @@ use crate::ident::stepwise::{stepwise, Candidate, StepwiseOptions};
 use crate::ingest::FlightLog;
 use crate::model::revision::child_of;
 use crate::model::{AeroTerm, Aircraft, Coef, Monomial};
+use crate::numerics::rms;
 use library::{lookup, sign_ok, term_name, EffectSpec};
 
 /// What the search may conclude.
@@ -289,10 +290,6 @@ fn holdout_mask(data: &[Prepared], block: f64, every: usize) -> Vec<bool> {
         }));
     }
     out
-}
-
-fn rms(x: &[f64]) -> f64 {
-    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
 }
 
 fn rms_about_mean(x: &[f64]) -> f64 {

@@ -1,10 +1,15 @@
 //! Numerics that no vehicle model owns (as JSBSim keeps `src/math/`): finite-difference
 //! derivatives ([`diff`]), the Levenberg-Marquardt driver ([`lm`]), least-squares kernels
 //! ([`lstsq`]), interpolation in sampled signals ([`interp`]) and a reproducible random
-//! generator ([`rng`]). Nothing here depends on the vehicle modules.
+//! generator ([`rng`]), and the [`rms`] of a signal. Nothing here depends on the vehicle modules.
 
 pub mod diff;
 pub mod interp;
 pub mod lm;
 pub mod lstsq;
 pub mod rng;
+
+/// Root mean square of a signal (0 for an empty one).
+pub fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}

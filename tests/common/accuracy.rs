@@ -218,3 +218,29 @@ pub fn print_table(title: &str, r: &IdentifyResult, rows: &[Row]) {
         println!("output-error residual rms: {}", rms.join(", "));
     }
 }
+
+/// Asserts every primary within `rel` of its truth and, when `sigmas` is finite, within that
+/// many reported sigmas; names every miss.
+pub fn assert_within(rows: &[Row], rel: f64, sigmas: f64) {
+    let mut misses = Vec::new();
+    for x in rows {
+        let err = (x.value - x.truth).abs() / x.truth.abs();
+        if err >= rel {
+            misses.push(format!(
+                "{}: {} vs truth {} ({:.2}%)",
+                x.name,
+                x.value,
+                x.truth,
+                100.0 * err
+            ));
+        }
+        if (x.value - x.truth).abs() >= sigmas * x.sigma {
+            misses.push(format!(
+                "{}: {:.1} sigma",
+                x.name,
+                (x.value - x.truth) / x.sigma
+            ));
+        }
+    }
+    assert!(misses.is_empty(), "{misses:?}");
+}
