@@ -1,12 +1,13 @@
 //! Numerics that no vehicle model owns (as JSBSim keeps `src/math/`): finite-difference
 //! derivatives ([`diff`]), the Levenberg-Marquardt driver ([`lm`]), least-squares kernels
-//! ([`lstsq`]), interpolation in sampled signals ([`interp`]) and a reproducible random
+//! ([`lstsq`]), white-noise levels ([`noise`]), interpolation in sampled signals ([`interp`]) and a reproducible random
 //! generator ([`rng`]), and the [`rms`] of a signal. Nothing here depends on the vehicle modules.
 
 pub mod diff;
 pub mod interp;
 pub mod lm;
 pub mod lstsq;
+pub mod noise;
 pub mod rng;
 
 /// Root mean square of a signal (0 for an empty one).
