@@ -264,6 +264,8 @@ fn identify_writes_a_new_revision_with_sigmas_and_sources() {
     assert!((q["value"].as_f64().unwrap() + 6.0391).abs() < 0.3, "{q}");
     assert!(q["sigma"].as_f64().unwrap() > 0.0);
     assert!(["linear", "hold", "next"].contains(&v["input"]["between"].as_str().unwrap()));
+    assert_eq!(v["method"], "ee");
+    assert_eq!(v["method_reason"], "given");
     let (model, _) = mavid::model::load(&out).unwrap();
     assert_eq!(model.revision, 2);
     assert_eq!(

@@ -33,7 +33,7 @@ fn wind_log_rows(method: Method) -> Vec<Row> {
     }
     let rows = match method {
         Method::EquationError => ee_primaries(&t, &r),
-        Method::OutputError => primaries(&t, &r),
+        _ => primaries(&t, &r),
     };
     print_table(&format!("real/wind.csv, {method:?}"), &r, &rows);
     rows

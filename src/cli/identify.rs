@@ -1,4 +1,4 @@
-//! `mavid identify AIRCRAFT --log LOG... [--method ee|oe] [--out new.toml] [--json]`
+//! `mavid identify AIRCRAFT --log LOG... [--method auto|ee|oe|fem] [--out new.toml] [--json]`
 
 use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
@@ -16,22 +16,40 @@ use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum MethodArg {
+    /// Equation error, then output error, or the filter-error method when the logs' wind
+    /// history shows turbulence.
+    Auto,
     /// Equation error (least squares on measured coefficients).
     Ee,
     /// Equation error, then output error (Levenberg-Marquardt on simulated outputs).
     Oe,
+    /// Equation error, then the filter-error method (output error through a Kalman filter
+    /// with process noise on the velocity and the rates: for turbulent air).
+    Fem,
 }
 
 /// Identify the aircraft's aerodynamic terms from flight logs.
 ///
 /// Starts from the aircraft file's term list (its values are only a starting point) and writes
 /// a new revision whose terms carry value, sigma and source.
+impl MethodArg {
+    /// The library's method.
+    pub fn method(self) -> Method {
+        match self {
+            MethodArg::Auto => Method::Auto,
+            MethodArg::Ee => Method::EquationError,
+            MethodArg::Oe => Method::OutputError,
+            MethodArg::Fem => Method::FilterError,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct IdentifyArgs {
     pub aircraft: PathBuf,
     #[command(flatten)]
     pub logs: super::logs::LogArgs,
-    #[arg(long, value_enum, default_value = "oe")]
+    #[arg(long, value_enum, default_value = "auto")]
     pub method: MethodArg,
     #[arg(long, value_enum, default_value = "fourier")]
     pub smoother: SmootherArg,
@@ -233,11 +251,7 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
     });
     let input = a.between_samples.model(ac);
     Ok(IdentifyConfig {
-        method: if a.method == MethodArg::Oe {
-            Method::OutputError
-        } else {
-            Method::EquationError
-        },
+        method: a.method.method(),
         smoother: a.smoother.smoother(),
         input,
         priors,
@@ -269,11 +283,26 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
             c.between, c.actuators, c.residual
         );
     }
+    println!("method: {} ({})", r.method.name(), r.method_reason);
     if let Some(o) = &r.oe {
-        println!(
-            "output error: {} iterations over {} segments",
-            o.iterations, o.segments
-        );
+        if r.method == Method::FilterError {
+            let noise: Vec<String> = o
+                .process_noise
+                .iter()
+                .map(|(n, v)| format!("{n} {}", g6(*v)))
+                .collect();
+            println!(
+                "filter error: {} iterations over {} logs; process noise {}",
+                o.iterations,
+                o.segments,
+                noise.join(", ")
+            );
+        } else {
+            println!(
+                "output error: {} iterations over {} segments",
+                o.iterations, o.segments
+            );
+        }
     }
     let mut rows = Vec::new();
     for f in &r.final_fits {
@@ -384,22 +413,20 @@ pub fn run(a: &IdentifyArgs) -> Status {
         Ok(c) => c,
         Err(e) => return unusable(e),
     };
-    if !a.json && cfg.method == Method::OutputError {
+    if !a.json && cfg.method.refines() {
         eprintln!(
-            "mavid: identifying {} terms from {} log(s): equation error, then output error ...",
+            "mavid: identifying {} terms from {} log(s): equation error, then {} ...",
             ac.aero.len(),
-            logs.len()
+            logs.len(),
+            match cfg.method {
+                Method::FilterError => "the filter-error method",
+                Method::Auto => "output error or the filter-error method",
+                _ => "output error",
+            }
         );
     }
     let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();
-    let command = format!(
-        "mavid identify --method {}",
-        if a.method == MethodArg::Oe {
-            "oe"
-        } else {
-            "ee"
-        }
-    );
+    let command = format!("mavid identify --method {}", cfg.method.name());
     let mut r = match identify(&ac, &logs, &sources, &cfg, &command) {
         Ok(r) => r,
         Err(e) => return unusable(e),
@@ -416,7 +443,6 @@ pub fn run(a: &IdentifyArgs) -> Status {
         let asked = Asked {
             aircraft: &a.aircraft,
             logs: &sources,
-            method: cfg.method,
             stepwise: a.stepwise,
             compatibility: &compat,
             out: a.out.as_deref(),

@@ -6,26 +6,50 @@ use super::data::{prepare_with, InputModel, Prepared, Smoother, Wanted};
 use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
+use super::filter_error::filter_error;
 use super::output_error::{output_error, OeConfig, OeResult};
 use crate::controls::Between;
 use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::FlightLog;
 use crate::model::{revision::child_of, Aircraft, Coef, Monomial};
 
-/// Which identification method `mavid identify` runs (`--method ee|oe`).
+/// Which identification method `mavid identify` runs (`--method auto|ee|oe|fem`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     /// Equation error only.
     EquationError,
     /// Equation error, then output error from its values.
     OutputError,
+    /// Equation error, then the filter-error method from its values
+    /// ([`super::filter_error`]).
+    FilterError,
+    /// Equation error, then output error, or the filter-error method when the logs show
+    /// turbulence ([`super::turbulence::choose_method`]).
+    Auto,
+}
+
+impl Method {
+    /// The name `--method` and the JSON use: "ee", "oe", "fem" or "auto".
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::EquationError => "ee",
+            Method::OutputError => "oe",
+            Method::FilterError => "fem",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// Whether equation error is followed by output error or the filter-error method.
+    pub fn refines(self) -> bool {
+        self != Method::EquationError
+    }
 }
 
 /// How `mavid identify` identifies: method, smoothing, input reconstruction, priors, bounds,
 /// stepwise selection and the output-error settings.
 #[derive(Debug, Clone)]
 pub struct IdentifyConfig {
-    /// Equation error alone, or followed by output error.
+    /// Equation error alone, or followed by output error or the filter-error method.
     pub method: Method,
     /// How the logged states are smoothed and differentiated for equation error.
     pub smoother: Smoother,
@@ -85,6 +109,10 @@ pub const INPUT_SIGNIFICANCE: f64 = 0.01;
 /// the data they were made on.
 #[derive(Debug, Clone)]
 pub struct IdentifyResult {
+    /// The method that ran (never [`Method::Auto`]).
+    pub method: Method,
+    /// Why it is the one that ran ("given" when it was asked for).
+    pub method_reason: String,
     /// The identified model: a child revision of the input with the identified values, sigmas and
     /// sources (and, with stepwise selection, the selected terms).
     pub aircraft: Aircraft,
@@ -96,7 +124,8 @@ pub struct IdentifyResult {
     pub input_reason: String,
     /// The equation-error fits, one per coefficient with terms.
     pub ee: Vec<CoefFit>,
-    /// The output-error result, with [`Method::OutputError`].
+    /// The output-error result, with [`Method::OutputError`] (or the filter-error method's,
+    /// with [`Method::FilterError`]).
     pub oe: Option<OeResult>,
     /// Per coefficient of the final model: its terms and R^2 on the equation-error data.
     pub final_fits: Vec<FinalFit>,
@@ -329,8 +358,12 @@ pub fn run(
             );
         }
     }
+    let (method, method_reason) = match cfg.method {
+        Method::Auto => super::turbulence::choose_method(logs),
+        m => (m, "given".to_string()),
+    };
     let mut oe = None;
-    if cfg.method == Method::OutputError {
+    if method.refines() {
         // Terms the equation error holds on a bound stay there.
         let held = |c: Coef, m: &Monomial| {
             ee.iter().any(|f| {
@@ -351,23 +384,24 @@ pub fn run(
             atmosphere: cfg.atmosphere,
             ..cfg.oe
         };
-        let r =
-            output_error(&model, logs, &params, &cfg.priors, &oe_cfg).map_err(|e| e.to_string())?;
+        let r = if method == Method::FilterError {
+            filter_error(&model, logs, &params, &cfg.priors, &oe_cfg)
+        } else {
+            output_error(&model, logs, &params, &cfg.priors, &oe_cfg)
+        }
+        .map_err(|e| e.to_string())?;
+        let how = if method == Method::FilterError {
+            "filter error"
+        } else {
+            "output error"
+        };
         changes.retain(|c| c.contains("(stepwise)"));
         // Held terms keep their equation-error values.
         let mut m2 = model.clone();
         for e in &r.estimates {
             let coef = Coef::parse(&e.coef).expect("estimates are named by Coef");
             let term = Monomial::parse(&e.term).expect("estimates carry canonical terms");
-            set(
-                &mut changes,
-                &mut m2,
-                coef,
-                &term,
-                e.value,
-                e.sigma,
-                "output error",
-            );
+            set(&mut changes, &mut m2, coef, &term, e.value, e.sigma, how);
         }
         model = m2;
         oe = Some(r);
@@ -402,6 +436,8 @@ pub fn run(
     let mut out = child_of(ac, command, sources, changes);
     out.aero = model.aero;
     Ok(IdentifyResult {
+        method,
+        method_reason,
         aircraft: out,
         input,
         candidates,

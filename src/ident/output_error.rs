@@ -63,22 +63,26 @@ impl Default for OeConfig {
 
 /// One segment of one log: samples i0..=i1, its initial condition.
 #[derive(Debug, Clone)]
-struct Segment {
-    log: usize,
-    i0: usize,
-    i1: usize,
-    init: InitialCondition,
+pub(super) struct Segment {
+    pub(super) log: usize,
+    pub(super) i0: usize,
+    pub(super) i1: usize,
+    pub(super) init: InitialCondition,
 }
 
 /// The data of one log as output error needs it.
 #[derive(Debug, Clone)]
-struct LogData {
-    t: Vec<f64>,
+pub(super) struct LogData {
+    pub(super) t: Vec<f64>,
     /// Surfaces held over each integration substep (substeps per sample, the whole log): the
     /// mean over the substep of the rebuilt surface motion (through the actuators if asked).
-    surfaces: Vec<crate::dynamics::Surfaces>,
+    pub(super) surfaces: Vec<crate::dynamics::Surfaces>,
     /// Measured outputs, OUTPUTS order, per sample.
-    z: Vec<[f64; NOUT]>,
+    pub(super) z: Vec<[f64; NOUT]>,
+    /// Altitude per sample (m): the log's h, or -d, or 100 m.
+    pub(super) alt: Vec<f64>,
+    /// The smoothed measured state at the first sample.
+    pub(super) start: InitialCondition,
 }
 
 /// One parameter estimated by output error.
@@ -110,8 +114,12 @@ pub struct OeResult {
     pub costs: Vec<f64>,
     /// RMS output residual (measured minus simulated, SI) per channel of [`OUTPUTS`] at the end.
     pub residual_rms: Vec<(String, f64)>,
-    /// Number of segments flown (all logs).
+    /// Number of segments flown (all logs; one per log for the filter-error method).
     pub segments: usize,
+    /// Filter-error method only: the estimated process-noise level per state it drives
+    /// (state name, 1-sigma intensity in the state's unit per second per sqrt(Hz)); empty
+    /// for output error.
+    pub process_noise: Vec<(String, f64)>,
 }
 
 /// Why output error could not run.
@@ -126,7 +134,7 @@ pub enum OeError {
 pub type ParamSet = Vec<(Coef, Monomial)>;
 
 /// One sample of the outputs, in [`OUTPUTS`] order.
-type Outputs = [f64; NOUT];
+pub(super) type Outputs = [f64; NOUT];
 
 /// Per-output mean squares of the residuals (floored at 1e-12): the maximum-likelihood
 /// weights.
@@ -189,7 +197,7 @@ fn normal_equations(
 /// M^-1 is used, with g_b the score of block b of BLOCK consecutive samples (batch means): it
 /// holds for any residual correlation shorter than a block. The larger of the two is
 /// reported.
-fn sandwich(
+pub(super) fn sandwich(
     info: &DMatrix<f64>,
     sens: &[Vec<Outputs>],
     r: &[Outputs],
@@ -230,8 +238,16 @@ fn sandwich(
     } else {
         &minv * meat * &minv
     };
+    // A singular information matrix leaves a sigma unknown (NaN), never zero.
     let sig: Vec<f64> = (0..np)
-        .map(|i| cov[(i, i)].max(minv[(i, i)]).max(0.0).sqrt())
+        .map(|i| {
+            let (c, m) = (cov[(i, i)], minv[(i, i)]);
+            if c.is_finite() && m.is_finite() {
+                c.max(m).max(0.0).sqrt()
+            } else {
+                f64::NAN
+            }
+        })
         .collect();
     let correlation = DMatrix::from_fn(np, np, |a, b| cov[(a, b)] / (sig[a] * sig[b]));
     (sig, correlation)
@@ -330,26 +346,13 @@ pub fn output_error(
     cfg: &OeConfig,
 ) -> Result<OeResult, OeError> {
     let (data, segments) = build(logs, start.actuators, cfg)?;
-    let prior: Vec<(usize, f64, f64)> = priors
-        .iter()
-        .filter_map(|p| {
-            params
-                .iter()
-                .position(|(c, m)| *c == p.coef && *m == p.term)
-                .map(|i| (i, p.value, p.sigma))
-        })
-        .collect();
+    let prior = prior_indices(params, priors);
     if segments.is_empty() {
         return Err(OeError::Data(
             "no segment long enough to fly (logs shorter than one segment?)".into(),
         ));
     }
-    let np = params.len();
-    let theta: Vec<f64> = params
-        .iter()
-        .map(|(c, m)| start.term(*c, m).map(|t| t.value).unwrap_or(0.0))
-        .collect();
-    let nobs: usize = segments.iter().map(|s| s.i1 - s.i0).sum();
+    let theta = start_values(start, params);
     let run = |th: &[f64]| -> Vec<Outputs> {
         let ac = with_params(start, params, th);
         simulate_all(&ac, &data, &segments, cfg)
@@ -359,12 +362,56 @@ pub fn output_error(
         .flat_map(|s| (s.i0 + 1..=s.i1).map(move |i| (s.log, i)))
         .map(|(l, i)| data[l].z[i])
         .collect();
-    let at0 = OePoint::of(run(&theta), &measured);
+    let fitted = search(&run, &measured, &prior, theta, cfg);
+    let (sig, correlation) = sandwich(
+        &fitted.info,
+        &fitted.sens,
+        &fitted.r,
+        &fitted.w,
+        &segments,
+        &prior,
+    );
+    Ok(OeResult {
+        aircraft: with_params(start, params, &fitted.theta),
+        estimates: estimates(params, &fitted.theta, &sig),
+        correlation,
+        iterations: fitted.iterations,
+        costs: fitted.costs,
+        residual_rms: residual_rms(&fitted.w),
+        segments: segments.len(),
+        process_noise: Vec::new(),
+    })
+}
+
+/// Where the output-error search ended: the parameters, residuals and their variances, the
+/// information matrix and sensitivities of the last iteration, the cost per iteration.
+pub(super) struct Fitted {
+    pub(super) theta: Vec<f64>,
+    pub(super) r: Vec<Outputs>,
+    pub(super) w: Outputs,
+    pub(super) info: DMatrix<f64>,
+    pub(super) sens: Vec<Vec<Outputs>>,
+    pub(super) costs: Vec<f64>,
+    pub(super) iterations: usize,
+}
+
+/// Levenberg-Marquardt on the outputs `run` predicts against `measured`, from `theta`, with
+/// the priors (index, value, sigma) and the residual variances re-estimated every iteration.
+pub(super) fn search(
+    run: &(dyn Fn(&[f64]) -> Vec<Outputs> + Sync),
+    measured: &[Outputs],
+    prior: &[(usize, f64, f64)],
+    theta: Vec<f64>,
+    cfg: &OeConfig,
+) -> Fitted {
+    let np = theta.len();
+    let nobs = measured.len();
+    let at0 = OePoint::of(run(&theta), measured);
     let w = variances(&at0.r);
     let mut problem = OeLm {
-        run: &run,
-        measured: &measured,
-        prior: &prior,
+        run,
+        measured,
+        prior,
         nobs,
         costs: vec![ml_cost(&w, nobs)],
         w,
@@ -377,39 +424,63 @@ pub fn output_error(
         ..SOLVER
     };
     let out = levenberg_marquardt(&mut problem, theta, at0, &solver);
-    let OeLm {
-        w,
-        info,
-        last_sens,
-        costs,
-        ..
-    } = problem;
-    let (theta, r, iterations) = (out.x, out.at.r, out.iterations);
-    let (sig, correlation) = sandwich(&info, &last_sens, &r, &w, &segments, &prior);
-    let estimates = params
+    Fitted {
+        theta: out.x,
+        r: out.at.r,
+        w: problem.w,
+        info: problem.info,
+        sens: problem.last_sens,
+        costs: problem.costs,
+        iterations: out.iterations,
+    }
+}
+
+/// The estimates of `params` at `theta` with sigmas `sig`.
+pub(super) fn estimates(params: &ParamSet, theta: &[f64], sig: &[f64]) -> Vec<OeEstimate> {
+    params
         .iter()
-        .zip(theta.iter().zip(&sig))
+        .zip(theta.iter().zip(sig))
         .map(|((c, m), (v, s))| OeEstimate {
             coef: c.to_string(),
             term: m.to_string(),
             value: *v,
             sigma: *s,
         })
-        .collect();
-    let residual_rms = OUTPUTS
+        .collect()
+}
+
+/// RMS residual per output channel from the residual variances.
+pub(super) fn residual_rms(w: &Outputs) -> Vec<(String, f64)> {
+    OUTPUTS
         .iter()
         .enumerate()
         .map(|(k, n)| (n.to_string(), w[k].sqrt()))
-        .collect();
-    Ok(OeResult {
-        aircraft: with_params(start, params, &theta),
-        estimates,
-        correlation,
-        iterations,
-        costs,
-        residual_rms,
-        segments: segments.len(),
-    })
+        .collect()
+}
+
+/// The priors on `params` as (parameter index, value, sigma); priors on other terms are
+/// left out.
+pub(super) fn prior_indices(
+    params: &ParamSet,
+    priors: &[super::equation_error::TermPrior],
+) -> Vec<(usize, f64, f64)> {
+    priors
+        .iter()
+        .filter_map(|p| {
+            params
+                .iter()
+                .position(|(c, m)| *c == p.coef && *m == p.term)
+                .map(|i| (i, p.value, p.sigma))
+        })
+        .collect()
+}
+
+/// The starting value of each parameter: the term's value in `ac`, 0 where it has none.
+pub(super) fn start_values(ac: &Aircraft, params: &ParamSet) -> Vec<f64> {
+    params
+        .iter()
+        .map(|(c, m)| ac.term(*c, m).map(|t| t.value).unwrap_or(0.0))
+        .collect()
 }
 
 /// A copy of `ac` with the parameter values set (terms added where missing).
@@ -473,7 +544,7 @@ pub(crate) fn substep_surfaces(
     out
 }
 
-fn build(
+pub(super) fn build(
     logs: &[FlightLog],
     actuators: crate::model::Actuators,
     cfg: &OeConfig,
@@ -515,32 +586,39 @@ fn build(
             (_, Some(d)) => d.iter().map(|d| -d).collect(),
             _ => vec![100.0; n],
         };
+        let init_at = |i: usize| InitialCondition {
+            v: v[i],
+            alpha: a[i],
+            beta: b[i],
+            phi: phi[i],
+            theta: th[i],
+            psi: psi[i],
+            p: p[i],
+            q: q[i],
+            r: r[i],
+            north: 0.0,
+            east: 0.0,
+            altitude: alt[i],
+        };
         let per = ((cfg.segment / dt).round() as usize).max(2);
         let mut i0 = 0;
         while i0 + per < n {
-            let init = InitialCondition {
-                v: v[i0],
-                alpha: a[i0],
-                beta: b[i0],
-                phi: phi[i0],
-                theta: th[i0],
-                psi: psi[i0],
-                p: p[i0],
-                q: q[i0],
-                r: r[i0],
-                north: 0.0,
-                east: 0.0,
-                altitude: alt[i0],
-            };
             segments.push(Segment {
                 log: li,
                 i0,
                 i1: i0 + per,
-                init,
+                init: init_at(i0),
             });
             i0 += per;
         }
-        data.push(LogData { t, surfaces, z });
+        let start = init_at(0);
+        data.push(LogData {
+            t,
+            surfaces,
+            z,
+            alt,
+            start,
+        });
     }
     Ok((data, segments))
 }
@@ -568,19 +646,17 @@ fn simulate_all(
                 x = rk4_step(&plant, &x, &surf, &air, h);
             }
             let smp = Sample::of(&plant, t0 + k as f64 * dt, &x, &surf, &air);
-            let o = [
-                smp.v, smp.alpha, smp.beta, smp.p, smp.q, smp.r, smp.phi, smp.theta, smp.ax,
-                smp.ay, smp.az,
-            ];
-            // A diverged segment gives large, finite residuals rather than NaN.
-            out.push(std::array::from_fn(|i| {
-                if o[i].is_finite() {
-                    o[i]
-                } else {
-                    1e3
-                }
-            }));
+            out.push(outputs_of(&smp));
         }
     }
     out
+}
+
+/// The compared outputs of a simulated sample, in [`OUTPUTS`] order; a diverged simulation
+/// gives large, finite values (1e3) rather than NaN.
+pub(super) fn outputs_of(smp: &Sample) -> Outputs {
+    let o = [
+        smp.v, smp.alpha, smp.beta, smp.p, smp.q, smp.r, smp.phi, smp.theta, smp.ax, smp.ay, smp.az,
+    ];
+    o.map(|v| if v.is_finite() { v } else { 1e3 })
 }

@@ -4,7 +4,7 @@
 use super::compat::CompatResult;
 use super::data::ChannelInfo;
 use super::equation_error::{BoundReport, StepRecord};
-use super::identify::{IdentifyResult, InputCandidate, Method};
+use super::identify::{IdentifyResult, InputCandidate};
 use super::output_error::OeResult;
 use crate::airdata::AirDataSummary;
 use serde::Serialize;
@@ -73,6 +73,10 @@ pub struct OeSummary<'a> {
     pub parameters: Vec<String>,
     /// Correlation matrix of the estimates, row by row.
     pub correlation: Vec<Vec<f64>>,
+    /// The filter-error method's process-noise intensity per state it drives (u, v, w in
+    /// m/s, p, q, r in rad/s, per sqrt(s)); absent for output error.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub process_noise: BTreeMap<&'a str, f64>,
 }
 
 /// The summary of `mavid identify` (keys as its `--json` documents them).
@@ -82,8 +86,11 @@ pub struct IdentifySummary<'a> {
     pub aircraft: String,
     /// Names of the flight logs used.
     pub logs: &'a [String],
-    /// "ee" (equation error) or "oe" (output error).
+    /// The method that ran: "ee" (equation error), "oe" (output error) or "fem" (filter
+    /// error).
     pub method: &'static str,
+    /// Why that method ran: "given" when `--method` named it, else what the logs showed.
+    pub method_reason: &'a str,
     /// The input reconstruction used and the candidates tried.
     pub input: InputSummary<'a>,
     /// The smoother's cutoff and noise estimate per channel, of the first log.
@@ -115,8 +122,6 @@ pub struct Asked<'a> {
     pub aircraft: &'a Path,
     /// Names of the flight logs used.
     pub logs: &'a [String],
-    /// Equation or output error.
-    pub method: Method,
     /// Whether stepwise selection ran (its steps are reported only then).
     pub stepwise: bool,
     /// Data-compatibility results per log, when `--correct` ran.
@@ -148,6 +153,11 @@ fn oe_summary(o: &OeResult) -> OeSummary<'_> {
                     .map(|j| o.correlation[(i, j)])
                     .collect()
             })
+            .collect(),
+        process_noise: o
+            .process_noise
+            .iter()
+            .map(|(n, v)| (n.as_str(), *v))
             .collect(),
     }
 }
@@ -186,11 +196,8 @@ pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'
     IdentifySummary {
         aircraft: asked.aircraft.display().to_string(),
         logs: asked.logs,
-        method: if asked.method == Method::OutputError {
-            "oe"
-        } else {
-            "ee"
-        },
+        method: r.method.name(),
+        method_reason: &r.method_reason,
         input: InputSummary {
             between: r.input.between.name(),
             actuators: r.input.actuators,

@@ -1,0 +1,360 @@
+//! Filter-error identification (Jategaonkar, "Flight Vehicle System Identification", ch. 5;
+//! Maine & Iliff, "Application of Parameter Estimation to Aircraft Stability and Control",
+//! NASA RP-1168, ch. 7): output error in which a Kalman filter carries process noise, so that
+//! gusts the model cannot predict are absorbed by the filter instead of biasing the terms.
+//!
+//! The plant is mavid's nonlinear one ([`Plant::evaluate`]) flown with the logged surfaces;
+//! its filter state is the air-relative body velocity u, v, w, the roll and pitch angles, the
+//! body rates p, q, r (heading and position do not act on the dynamics of the air-relative
+//! motion; the density follows the logged altitude) and the rotational gusts p_g, q_g, r_g
+//! (the aerodynamic rates are the body rates minus these). Process noise drives u, v, w (the
+//! translational gusts change the air-relative velocity) and the rotational gusts, each a
+//! first-order Gauss-Markov process with the Dryden break frequency of MIL-F-8785C
+//! (pi V / 4b for p_g and q_g, pi V / 3b for r_g); the body rates have no noise of their own,
+//! so the roll, pitch and yaw dynamics stay in the fit. Each sample is predicted by
+//! the nonlinear plant from the previous corrected state (RK4 over the substeps) and corrected
+//! by a steady-state gain:
+//!
+//! x-_k = f(x+_{k-1}, u), nu_k = z_k - g(x-_k, u_k), x+_k = x-_k + K nu_k, with
+//! K = P C^T S^-1, S = C P C^T + R and P the discrete Riccati solution of the plant linearized
+//! about the log's mean flight condition (A and C by central differences of the nonlinear
+//! one-sample map and outputs, rebuilt at every parameter value).
+//!
+//! The measurement-noise covariance R is the white-noise level of each logged channel
+//! (second differences, [`white_noise_sigma`]); the process-noise intensities are estimated
+//! with the terms (log-parameterized, a weak prior on each logarithm). The cost is the
+//! innovations' maximum-likelihood cost with the innovation variances re-estimated every
+//! iteration (the same Levenberg-Marquardt search as output error, sensitivities of the whole
+//! filter, gain included, by forward differences).
+
+use super::equation_error::TermPrior;
+use super::output_error::{
+    build, estimates, outputs_of, prior_indices, residual_rms, sandwich, search, start_values,
+    with_params, LogData, OeConfig, OeError, OeResult, Outputs, ParamSet, Segment, NOUT,
+};
+use crate::dynamics::{
+    quat_from_euler, rk4_step, Air, InitialCondition, Plant, Sample, State, StateVec, Surfaces,
+};
+use crate::model::Aircraft;
+use crate::numerics::noise::white_noise_sigma;
+use nalgebra::{SMatrix, SVector, Vector3};
+
+/// Filter states: u, v, w (m/s, air-relative, body), phi, theta (rad), p, q, r (rad/s, body
+/// rates), p_g, q_g, r_g (rad/s, rotational gusts).
+const NZ: usize = 11;
+type Z = SVector<f64, NZ>;
+type Gain = SMatrix<f64, NZ, NOUT>;
+
+/// The states process noise drives, as reported.
+pub const NOISE_STATES: [&str; 6] = ["u", "v", "w", "p_g", "q_g", "r_g"];
+
+/// Index in the filter state of each of [`NOISE_STATES`].
+const NOISE_INDEX: [usize; 6] = [0, 1, 2, 8, 9, 10];
+
+/// Index of the first rotational gust state.
+const GUST: usize = 8;
+
+/// Dryden break frequencies of the rotational gusts over V / b (MIL-F-8785C): p_g and q_g
+/// pi V / (4 b), r_g pi V / (3 b).
+const GUST_BREAK: [f64; 3] = [
+    std::f64::consts::PI / 4.0,
+    std::f64::consts::PI / 4.0,
+    std::f64::consts::PI / 3.0,
+];
+
+/// Starting process-noise intensity of every driven state (m/s or rad/s, per sqrt(s)).
+const NOISE_START: f64 = 0.1;
+
+/// 1-sigma of the weak prior on each process-noise intensity's natural logarithm, centred on
+/// [`NOISE_START`]: it only keeps the intensity of a state with no process noise finite.
+const NOISE_PRIOR_SIGMA: f64 = 3.0;
+
+/// Smallest measurement-noise 1-sigma per output ([`super::output_error::OUTPUTS`] order:
+/// m/s, rad, rad/s, m/s^2), so that a noise-free channel is not trusted infinitely.
+const MEASUREMENT_FLOOR: [f64; NOUT] = [
+    0.01, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3,
+];
+
+/// Angle outputs (differenced wrapped by the noise estimate): alpha, beta, phi, theta.
+const ANGLE_OUTPUTS: [usize; 4] = [1, 2, 6, 7];
+
+/// Riccati iterations at most, and the relative change that ends them.
+const RICCATI_ITERATIONS: usize = 5000;
+const RICCATI_TOLERANCE: f64 = 1e-12;
+
+/// Relative step of the central differences that linearize the one-sample map.
+const LINEARIZATION_STEP: f64 = 1e-6;
+
+/// The air of filter state `z`: still, with its rotational gusts.
+fn air_of(z: &Z) -> Air {
+    Air {
+        gust_rates: Vector3::new(z[GUST], z[GUST + 1], z[GUST + 2]),
+        ..Air::default()
+    }
+}
+
+/// The plant state of filter state `z` at altitude `alt` (heading 0, over the origin).
+fn to_plant(z: &Z, alt: f64) -> StateVec {
+    State {
+        pos: Vector3::new(0.0, 0.0, -alt),
+        vel: Vector3::new(z[0], z[1], z[2]),
+        quat: quat_from_euler(z[3], z[4], 0.0),
+        omega: Vector3::new(z[5], z[6], z[7]),
+    }
+    .to_vec()
+}
+
+/// The filter state of plant state `x` with rotational gusts `gust`.
+fn from_plant(x: &StateVec, gust: [f64; 3]) -> Z {
+    let s = State::from_vec(x);
+    let [phi, theta, _] = s.euler();
+    Z::from([
+        s.vel.x, s.vel.y, s.vel.z, phi, theta, s.omega.x, s.omega.y, s.omega.z, gust[0], gust[1],
+        gust[2],
+    ])
+}
+
+/// The filter state of a flight condition (air-relative V, alpha, beta; no gusts).
+fn of_condition(c: &InitialCondition) -> Z {
+    from_plant(&c.state(Vector3::zeros()).to_vec(), [0.0; 3])
+}
+
+/// One sample ahead: RK4 over `surfaces` (one per substep of length `h`) with the gusts held,
+/// then the gusts decayed over the sample at their break frequencies.
+fn propagate(plant: &Plant, z: &Z, surfaces: &[Surfaces], h: f64, alt: f64) -> Z {
+    let air = air_of(z);
+    let mut x = to_plant(z, alt);
+    for s in surfaces {
+        x = rk4_step(plant, &x, s, &air, h);
+    }
+    let dt = h * surfaces.len() as f64;
+    let v = x.fixed_rows::<3>(crate::dynamics::ix::U).norm();
+    let decay = GUST_BREAK.map(|k| (-k * v / plant.geometry.b * dt).exp());
+    from_plant(&x, std::array::from_fn(|i| z[GUST + i] * decay[i]))
+}
+
+/// The outputs the plant predicts at filter state `z` with surfaces `s`.
+fn predicted(plant: &Plant, z: &Z, s: &Surfaces, alt: f64) -> Outputs {
+    outputs_of(&Sample::of(plant, 0.0, &to_plant(z, alt), s, &air_of(z)))
+}
+
+/// The one-sample map and the outputs linearized about `z` (central differences).
+fn linearize(
+    plant: &Plant,
+    z: &Z,
+    surfaces: &[Surfaces],
+    h: f64,
+    alt: f64,
+) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NOUT, NZ>) {
+    let last = surfaces[surfaces.len() - 1];
+    let mut a = SMatrix::<f64, NZ, NZ>::zeros();
+    let mut c = SMatrix::<f64, NOUT, NZ>::zeros();
+    for j in 0..NZ {
+        let d = LINEARIZATION_STEP * z[j].abs().max(1.0);
+        let (mut up, mut down) = (*z, *z);
+        up[j] += d;
+        down[j] -= d;
+        let col = (propagate(plant, &up, surfaces, h, alt)
+            - propagate(plant, &down, surfaces, h, alt))
+            / (2.0 * d);
+        a.set_column(j, &col);
+        let (yu, yd) = (
+            predicted(plant, &up, &last, alt),
+            predicted(plant, &down, &last, alt),
+        );
+        for k in 0..NOUT {
+            c[(k, j)] = (yu[k] - yd[k]) / (2.0 * d);
+        }
+    }
+    (a, c)
+}
+
+/// The steady-state Kalman gain K = P C^T S^-1 of the discrete Riccati equation
+/// P = A (P - P C^T S^-1 C P) A^T + Q, S = C P C^T + R, for diagonal Q (per sample) and R;
+/// None when the iteration does not settle to finite values.
+fn steady_gain(
+    a: &SMatrix<f64, NZ, NZ>,
+    c: &SMatrix<f64, NOUT, NZ>,
+    q: &[f64; NZ],
+    r: &Outputs,
+) -> Option<Gain> {
+    let qm = SMatrix::<f64, NZ, NZ>::from_diagonal(&SVector::from(*q));
+    let rm = SMatrix::<f64, NOUT, NOUT>::from_diagonal(&SVector::from(*r));
+    let mut p = qm;
+    for _ in 0..RICCATI_ITERATIONS {
+        let s = c * p * c.transpose() + rm;
+        let k = p * c.transpose() * s.try_inverse()?;
+        let next = a * (p - k * c * p) * a.transpose() + qm;
+        let next = 0.5 * (next + next.transpose());
+        let change = (next - p).abs().max();
+        p = next;
+        if !change.is_finite() {
+            return None;
+        }
+        if change <= RICCATI_TOLERANCE * p.abs().max().max(1e-300) {
+            break;
+        }
+    }
+    let s = c * p * c.transpose() + rm;
+    let k = p * c.transpose() * s.try_inverse()?;
+    k.iter().all(|v| v.is_finite()).then_some(k)
+}
+
+/// What the filter needs of one log besides [`LogData`]: the measurement-noise variances,
+/// the mean flight condition it is linearized about, and its surfaces.
+struct FilterLog {
+    r: Outputs,
+    reference: Z,
+    reference_surfaces: Vec<Surfaces>,
+    reference_alt: f64,
+}
+
+impl FilterLog {
+    fn of(d: &LogData, substeps: usize) -> FilterLog {
+        let n = d.z.len() as f64;
+        let r = std::array::from_fn(|k| {
+            let y: Vec<f64> = d.z.iter().map(|z| z[k]).collect();
+            let s = white_noise_sigma(&y, ANGLE_OUTPUTS.contains(&k)).unwrap_or(0.0);
+            s.max(MEASUREMENT_FLOOR[k]).powi(2)
+        });
+        let mean = |k: usize| d.z.iter().map(|z| z[k]).sum::<f64>() / n;
+        let condition = InitialCondition {
+            v: mean(0),
+            alpha: mean(1),
+            beta: mean(2),
+            phi: mean(6),
+            theta: mean(7),
+            p: 0.0,
+            q: 0.0,
+            r: 0.0,
+            ..d.start
+        };
+        let m = d.surfaces.len() as f64;
+        let sum = d.surfaces.iter().fold([0.0; 4], |acc, s| {
+            [
+                acc[0] + s.de_l,
+                acc[1] + s.de_r,
+                acc[2] + s.dr,
+                acc[3] + s.thr,
+            ]
+        });
+        let mean_surface = Surfaces {
+            de_l: sum[0] / m,
+            de_r: sum[1] / m,
+            dr: sum[2] / m,
+            thr: sum[3] / m,
+        };
+        FilterLog {
+            r,
+            reference: of_condition(&condition),
+            reference_surfaces: vec![mean_surface; substeps],
+            reference_alt: d.alt.iter().sum::<f64>() / d.alt.len() as f64,
+        }
+    }
+}
+
+/// The filter's predicted outputs at samples 1..n of one log (the innovations are the
+/// measured minus these); the gain is zero where the Riccati equation does not settle (the
+/// filter is then output error over the whole log, and its cost shows it).
+fn filter_log(
+    plant: &Plant,
+    d: &LogData,
+    f: &FilterLog,
+    noise: &[f64],
+    substeps: usize,
+) -> Vec<Outputs> {
+    let n = d.t.len();
+    let dt = (d.t[n - 1] - d.t[0]) / (n - 1) as f64;
+    let h = dt / substeps as f64;
+    let mut q = [0.0; NZ];
+    for (i, l) in NOISE_INDEX.iter().zip(noise) {
+        q[*i] = l.exp().powi(2) * dt;
+    }
+    let (a, c) = linearize(
+        plant,
+        &f.reference,
+        &f.reference_surfaces,
+        h,
+        f.reference_alt,
+    );
+    let k = steady_gain(&a, &c, &q, &f.r).unwrap_or_else(Gain::zeros);
+    let mut z = of_condition(&d.start);
+    let mut out = Vec::with_capacity(n - 1);
+    for i in 1..n {
+        let surfaces = &d.surfaces[(i - 1) * substeps..i * substeps];
+        let prior = propagate(plant, &z, surfaces, h, d.alt[i - 1]);
+        let y = predicted(plant, &prior, &surfaces[substeps - 1], d.alt[i]);
+        let nu = SVector::<f64, NOUT>::from_fn(|k, _| d.z[i][k] - y[k]);
+        z = prior + k * nu;
+        if !z.iter().all(|v| v.is_finite()) {
+            z = of_condition(&d.start);
+        }
+        out.push(y);
+    }
+    out
+}
+
+/// The filter-error estimate of `params` (and of the process noise) from `start`, as
+/// [`super::output_error::output_error`] takes them; `priors` enter the cost the same way.
+/// The result's `segments` is the number of logs, `process_noise` the estimated intensities.
+pub fn filter_error(
+    start: &Aircraft,
+    logs: &[crate::ingest::FlightLog],
+    params: &ParamSet,
+    priors: &[TermPrior],
+    cfg: &OeConfig,
+) -> Result<OeResult, OeError> {
+    let (data, _) = build(logs, start.actuators, cfg)?;
+    let filters: Vec<FilterLog> = data
+        .iter()
+        .map(|d| FilterLog::of(d, cfg.substeps))
+        .collect();
+    let np = params.len();
+    let mut prior = prior_indices(params, priors);
+    prior.extend((0..NOISE_STATES.len()).map(|j| (np + j, NOISE_START.ln(), NOISE_PRIOR_SIGMA)));
+    let mut theta = start_values(start, params);
+    theta.extend([NOISE_START.ln(); NOISE_STATES.len()]);
+    let run = |th: &[f64]| -> Vec<Outputs> {
+        let (aero, noise) = th.split_at(np);
+        let plant = Plant::new(&with_params(start, params, aero), cfg.atmosphere);
+        data.iter()
+            .zip(&filters)
+            .flat_map(|(d, f)| filter_log(&plant, d, f, noise, cfg.substeps))
+            .collect()
+    };
+    let measured: Vec<Outputs> = data.iter().flat_map(|d| d.z[1..].iter().copied()).collect();
+    let fitted = search(&run, &measured, &prior, theta, cfg);
+    let blocks: Vec<Segment> = data
+        .iter()
+        .enumerate()
+        .map(|(log, d)| Segment {
+            log,
+            i0: 0,
+            i1: d.t.len() - 1,
+            init: d.start,
+        })
+        .collect();
+    let (sig, correlation) = sandwich(
+        &fitted.info,
+        &fitted.sens,
+        &fitted.r,
+        &fitted.w,
+        &blocks,
+        &prior,
+    );
+    let aero = &fitted.theta[..np];
+    Ok(OeResult {
+        aircraft: with_params(start, params, aero),
+        estimates: estimates(params, aero, &sig[..np]),
+        correlation: correlation.view((0, 0), (np, np)).into_owned(),
+        iterations: fitted.iterations,
+        costs: fitted.costs,
+        residual_rms: residual_rms(&fitted.w),
+        segments: data.len(),
+        process_noise: NOISE_STATES
+            .iter()
+            .zip(&fitted.theta[np..])
+            .map(|(s, l)| (s.to_string(), l.exp()))
+            .collect(),
+    })
+}
