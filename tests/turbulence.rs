@@ -88,13 +88,13 @@ fn the_filter_error_method_removes_the_roll_bias_of_turbulence() {
     print_table("turbulent.csv, filter error", &fem, &rows);
     let o = fem.oe.as_ref().unwrap();
     println!("process noise {:?}", o.process_noise);
-    assert_eq!(o.process_noise.len(), 6);
-    assert!(o
-        .process_noise
+    assert_eq!(o.process_noise.len(), 7);
+    assert!(o.process_noise[..6]
         .iter()
         .all(|(_, v)| v.is_finite() && *v > 0.0));
     // Equation error misses roll damping and dihedral by far more than half; the filter
-    // error method brings both within 20%, and keeps the rest within 30%.
+    // error method brings both within 20%, the pitch derivatives within 2% and 3 sigmas (the
+    // pitch gust follows the vertical gust), and keeps the rest within 30%.
     for name in ["Cl beta", "Cl p_hat"] {
         assert!(
             error(&ee_rows, name) > 0.5,
@@ -103,6 +103,13 @@ fn the_filter_error_method_removes_the_roll_bias_of_turbulence() {
         );
         assert!(error(&rows, name) < 0.2, "{name}: {}", error(&rows, name));
     }
+    let pitch: Vec<Row> = rows
+        .iter()
+        .filter(|r| r.name.starts_with("Cm") || r.name.starts_with("dC"))
+        .cloned()
+        .collect();
+    assert_eq!(pitch.len(), 4);
+    common::accuracy::assert_within(&pitch, 0.02, 3.0);
     for r in &rows {
         assert!(
             error(&rows, &r.name) < 0.3,

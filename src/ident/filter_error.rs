@@ -10,8 +10,10 @@
 //! (the aerodynamic rates are the body rates minus these). Process noise drives u, v, w (the
 //! translational gusts change the air-relative velocity) and the rotational gusts, each a
 //! first-order Gauss-Markov process with the Dryden break frequency of MIL-F-8785C
-//! (pi V / 4b for p_g and q_g, pi V / 3b for r_g); the body rates have no noise of their own,
-//! so the roll, pitch and yaw dynamics stay in the fit. Each sample is predicted by
+//! (pi V / 4b for p_g and q_g, pi V / 3b for r_g); the pitch gust is also driven by the
+//! vertical gust, as the Dryden model's frozen field makes it the gust's gradient along the
+//! fuselage (coupling estimated, see [`process_noise`]). The body rates have no noise of
+//! their own, so the roll, pitch and yaw dynamics stay in the fit. Each sample is predicted by
 //! the nonlinear plant from the previous corrected state (RK4 over the substeps) and corrected
 //! by a steady-state gain:
 //!
@@ -50,6 +52,14 @@ pub const NOISE_STATES: [&str; 6] = ["u", "v", "w", "p_g", "q_g", "r_g"];
 
 /// Index in the filter state of each of [`NOISE_STATES`].
 const NOISE_INDEX: [usize; 6] = [0, 1, 2, 8, 9, 10];
+
+/// Coupling of the pitch gust to the vertical gust (1: the Dryden frozen-field relation;
+/// estimated), reported after the intensities.
+pub const COUPLINGS: [&str; 1] = ["k_q_g"];
+
+/// Starting value and 1-sigma of the weak prior on the coupling: no coupling, so that the
+/// data alone give its sign.
+const COUPLING_PRIOR: (f64, f64) = (0.0, 3.0);
 
 /// Index of the first rotational gust state.
 const GUST: usize = 8;
@@ -169,16 +179,39 @@ fn linearize(
     (a, c)
 }
 
+/// The process-noise covariance per sample `dt` of the noise parameters (the intensities'
+/// logarithms in [`NOISE_STATES`] order, then the couplings [`COUPLINGS`]) for span `b`.
+/// The frozen-field relation of the Dryden model makes the pitch gust the gradient of the
+/// vertical gust along the fuselage, q_g = -(dw_g/dt) / V lowpassed at its break frequency
+/// pi V / 4b; the filter's w noise is -dw_g/dt, so it also drives q_g, with gain
+/// k_q pi / (4b), k_q estimated (1 is the relation; the sign and size of the turbulence
+/// frame's axes are the data's to say). On turbulent.csv k_q comes out 0.69 and takes the
+/// pitch damping from 25% to 0.2% off. The same coupling of r_g to the lateral gust makes
+/// the roll derivatives worse there (Cl_p 25% instead of 13% off, k_r -0.66) and is left
+/// out.
+fn process_noise(noise: &[f64], b: f64, dt: f64) -> SMatrix<f64, NZ, NZ> {
+    let mut q = SMatrix::<f64, NZ, NZ>::zeros();
+    let (ln_sigma, k) = noise.split_at(NOISE_STATES.len());
+    for (j, (&i, l)) in NOISE_INDEX.iter().zip(ln_sigma).enumerate() {
+        let mut g = SVector::<f64, NZ>::zeros();
+        g[i] = 1.0;
+        if j == 2 {
+            g[GUST + 1] = k[0] * GUST_BREAK[1] / b;
+        }
+        q += g * g.transpose() * (l.exp().powi(2) * dt);
+    }
+    q
+}
+
 /// The steady-state Kalman gain K = P C^T S^-1 of the discrete Riccati equation
-/// P = A (P - P C^T S^-1 C P) A^T + Q, S = C P C^T + R, for diagonal Q (per sample) and R;
+/// P = A (P - P C^T S^-1 C P) A^T + Q, S = C P C^T + R, for Q per sample and diagonal R;
 /// None when the iteration does not settle to finite values.
 fn steady_gain(
     a: &SMatrix<f64, NZ, NZ>,
     c: &SMatrix<f64, NOUT, NZ>,
-    q: &[f64; NZ],
+    qm: SMatrix<f64, NZ, NZ>,
     r: &Outputs,
 ) -> Option<Gain> {
-    let qm = SMatrix::<f64, NZ, NZ>::from_diagonal(&SVector::from(*q));
     let rm = SMatrix::<f64, NOUT, NOUT>::from_diagonal(&SVector::from(*r));
     let mut p = qm;
     for _ in 0..RICCATI_ITERATIONS {
@@ -266,10 +299,7 @@ fn filter_log(
     let n = d.t.len();
     let dt = (d.t[n - 1] - d.t[0]) / (n - 1) as f64;
     let h = dt / substeps as f64;
-    let mut q = [0.0; NZ];
-    for (i, l) in NOISE_INDEX.iter().zip(noise) {
-        q[*i] = l.exp().powi(2) * dt;
-    }
+    let q = process_noise(noise, plant.geometry.b, dt);
     let (a, c) = linearize(
         plant,
         &f.reference,
@@ -277,7 +307,7 @@ fn filter_log(
         h,
         f.reference_alt,
     );
-    let k = steady_gain(&a, &c, &q, &f.r).unwrap_or_else(Gain::zeros);
+    let k = steady_gain(&a, &c, q, &f.r).unwrap_or_else(Gain::zeros);
     let mut z = of_condition(&d.start);
     let mut out = Vec::with_capacity(n - 1);
     for i in 1..n {
@@ -312,8 +342,11 @@ pub fn filter_error(
     let np = params.len();
     let mut prior = prior_indices(params, priors);
     prior.extend((0..NOISE_STATES.len()).map(|j| (np + j, NOISE_START.ln(), NOISE_PRIOR_SIGMA)));
+    let nn = NOISE_STATES.len();
+    prior.extend((0..COUPLINGS.len()).map(|j| (np + nn + j, COUPLING_PRIOR.0, COUPLING_PRIOR.1)));
     let mut theta = start_values(start, params);
     theta.extend([NOISE_START.ln(); NOISE_STATES.len()]);
+    theta.extend([COUPLING_PRIOR.0; COUPLINGS.len()]);
     let run = |th: &[f64]| -> Vec<Outputs> {
         let (aero, noise) = th.split_at(np);
         let plant = Plant::new(&with_params(start, params, aero), cfg.atmosphere);
@@ -355,6 +388,12 @@ pub fn filter_error(
             .iter()
             .zip(&fitted.theta[np..])
             .map(|(s, l)| (s.to_string(), l.exp()))
+            .chain(
+                COUPLINGS
+                    .iter()
+                    .zip(&fitted.theta[np + NOISE_STATES.len()..])
+                    .map(|(s, k)| (s.to_string(), *k)),
+            )
             .collect(),
     })
 }

@@ -116,9 +116,9 @@ pub struct OeResult {
     pub residual_rms: Vec<(String, f64)>,
     /// Number of segments flown (all logs; one per log for the filter-error method).
     pub segments: usize,
-    /// Filter-error method only: the estimated process-noise level per state it drives
-    /// (state name, 1-sigma intensity in the state's unit per second per sqrt(Hz)); empty
-    /// for output error.
+    /// Filter-error method only: the estimated process-noise intensity per state it drives
+    /// (state name, 1-sigma intensity in the state's unit per sqrt(s)), then the pitch gust's
+    /// coupling to the vertical gust (`k_q_g`); empty for output error.
     pub process_noise: Vec<(String, f64)>,
 }
 

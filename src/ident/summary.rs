@@ -74,7 +74,8 @@ pub struct OeSummary<'a> {
     /// Correlation matrix of the estimates, row by row.
     pub correlation: Vec<Vec<f64>>,
     /// The filter-error method's process-noise intensity per state it drives (u, v, w in
-    /// m/s, p, q, r in rad/s, per sqrt(s)); absent for output error.
+    /// m/s, p_g, q_g, r_g in rad/s, per sqrt(s)) and the pitch gust's coupling to the
+    /// vertical gust, `k_q_g`; absent for output error.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub process_noise: BTreeMap<&'a str, f64>,
 }

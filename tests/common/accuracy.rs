@@ -70,6 +70,7 @@ pub fn identify_logs(
 }
 
 /// One primary derivative: identified value, reported sigma, truth.
+#[derive(Clone)]
 pub struct Row {
     pub name: String,
     pub value: f64,
