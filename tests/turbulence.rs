@@ -6,9 +6,10 @@ mod common;
 
 use common::accuracy::{ee_primaries, identify_logs, primaries, print_table, Row};
 use common::flight;
-use mavid::airdata::{complete_logs, Options};
+use mavid::airdata::{complete_logs, Options, TURBULENT_WIND_WALK};
+use mavid::airdata::{gust_rms, TURBULENT_GUST_RMS};
 use mavid::ident::identify::Method;
-use mavid::ident::turbulence::{choose_method, gust_rms, TURBULENT_GUST_RMS};
+use mavid::ident::turbulence::choose_method;
 use mavid::ingest::FlightLog;
 use mavid::model::Aircraft;
 
@@ -53,6 +54,26 @@ fn the_wind_history_tells_turbulent_logs_from_still_and_steady_air() {
         let done = complete_logs(vec![read(f)], Some(&start), false, &Options::default()).unwrap();
         let g = level(&done.logs[0]);
         assert_eq!(g >= TURBULENT_GUST_RMS, turbulent, "{f}: {g}");
+        // In turbulence the wind is reconstructed as a faster random walk; its mean over the
+        // log is then within 0.5 m/s of the truth's (gusts included).
+        let s = &done.summaries[0];
+        let walk = if turbulent {
+            TURBULENT_WIND_WALK
+        } else {
+            Options::default().wind_walk
+        };
+        assert_eq!(s.wind_walk, walk, "{f}");
+        let answers = f.replace(".csv.gz", "_truth.csv.gz");
+        let truth = mavid::ingest::Table::read_csv(&flight(&answers)).unwrap();
+        for (k, c) in ["wn", "we", "wd"].iter().enumerate() {
+            let w = truth.get(c).unwrap();
+            let mean = w.iter().sum::<f64>() / w.len() as f64;
+            assert!(
+                (s.wind[k] - mean).abs() < 0.5,
+                "{f} {c}: {} vs {mean}",
+                s.wind[k]
+            );
+        }
     }
     // Without inertial velocity or position nothing can be seen: output error, said so.
     let noisy = read("noisy.csv.gz");

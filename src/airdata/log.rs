@@ -71,6 +71,8 @@ pub struct Completed {
     pub log: FlightLog,
     /// The reconstruction itself.
     pub reconstruction: Reconstruction,
+    /// The settings it was made with (the wind walk raised in turbulence).
+    pub options: Options,
 }
 
 /// Columns the completed log replaces or adds, in order.
@@ -92,7 +94,36 @@ const ADDED: [&str; 13] = [
 
 /// Reconstructs the air data of `log` (with the side-force model of `aircraft` where it has
 /// one) and writes it into the log's columns ([`Completed::log`]). Other columns are kept.
+/// When the completed log's gust level shows turbulence ([`super::TURBULENT_GUST_RMS`]) and
+/// the wind walk is slower than [`super::TURBULENT_WIND_WALK`], the log is reconstructed again
+/// with that walk, and a warning says so.
 pub fn complete_log(
+    log: &FlightLog,
+    aircraft: Option<&Aircraft>,
+    o: &Options,
+) -> Result<Completed, AirDataError> {
+    let done = complete_once(log, aircraft, o)?;
+    let level = super::gust_level(&done.log).unwrap_or(0.0);
+    if level < super::TURBULENT_GUST_RMS || o.wind_walk >= super::TURBULENT_WIND_WALK {
+        return Ok(done);
+    }
+    let faster = Options {
+        wind_walk: super::TURBULENT_WIND_WALK,
+        ..*o
+    };
+    let mut again = complete_once(log, aircraft, &faster)?;
+    again.log.warnings.push(format!(
+        "{}: turbulence (the wind history varies by {level:.2} m/s RMS): the wind \
+         reconstructed as a random walk of {} m/s per sqrt(s) instead of {}",
+        log.table.path.display(),
+        faster.wind_walk,
+        o.wind_walk
+    ));
+    Ok(again)
+}
+
+/// [`complete_log`] with the wind walk of `o`, whatever the gusts.
+fn complete_once(
     log: &FlightLog,
     aircraft: Option<&Aircraft>,
     o: &Options,
@@ -164,6 +195,7 @@ pub fn complete_log(
     Ok(Completed {
         log: out,
         reconstruction: r,
+        options: *o,
     })
 }
 
@@ -256,7 +288,7 @@ pub fn complete_logs(
         out.summaries.push(super::air_data_summary(
             &log.table.path.display().to_string(),
             &done.reconstruction,
-            o.vertical_wind_sigma,
+            &done.options,
         ));
         perturbed.push((out.logs.len(), done.wind_perturbed()));
         out.logs.push(done.log);

@@ -12,11 +12,13 @@
 //! pitot cannot tell it from angle of attack.
 
 mod filter;
+mod gusts;
 mod log;
 mod measure;
 mod state;
 mod summary;
 
+pub use gusts::{gust_level, gust_rms, NOISE_WINDOW, TREND_WINDOW, TURBULENT_GUST_RMS};
 pub use log::{complete_log, complete_logs, Completed, CompletedLogs};
 pub use measure::SideForceModel;
 pub use summary::{air_data_summary, AirDataSummary, Biases};
@@ -54,7 +56,9 @@ pub struct Measurements {
 /// Settings of the reconstruction; [`Options::default`] gives the documented values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
-    /// Horizontal wind random walk (m/s per sqrt(s)): how fast the wind may drift.
+    /// Horizontal wind random walk (m/s per sqrt(s)): how fast the wind may drift. A log
+    /// whose reconstruction shows turbulence ([`TURBULENT_GUST_RMS`]) is reconstructed again
+    /// with at least [`TURBULENT_WIND_WALK`].
     pub wind_walk: f64,
     /// Prior 1-sigma of the vertical wind (m/s), a constant of prior value zero.
     pub vertical_wind_sigma: f64,
@@ -80,6 +84,11 @@ impl Default for Options {
         }
     }
 }
+
+/// Horizontal wind random walk (m/s per sqrt(s)) of a log in turbulence: fast enough for
+/// the wind to follow the slow part of the gusts (on real/turbulent.csv the mean wind comes
+/// out 0.14 m/s off instead of 0.52 m/s with the still-air walk).
+pub const TURBULENT_WIND_WALK: f64 = 0.3;
 
 /// How the sideslip was made observable.
 #[derive(Debug, Clone, Copy, PartialEq)]

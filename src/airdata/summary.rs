@@ -43,11 +43,14 @@ pub struct AirDataSummary {
     pub beta_sigma_rms: f64,
     /// How the vertical wind was treated.
     pub vertical_wind: String,
+    /// The horizontal wind's random walk (m/s per sqrt(s)): the default, or the faster one of
+    /// a log in turbulence.
+    pub wind_walk: f64,
 }
 
-/// The summary of the reconstruction `r` of log `log`; `vertical_sigma` is the vertical
-/// wind's prior 1-sigma (m/s).
-pub fn air_data_summary(log: &str, r: &Reconstruction, vertical_sigma: f64) -> AirDataSummary {
+/// The summary of the reconstruction `r` of log `log`, made with the settings `o`.
+pub fn air_data_summary(log: &str, r: &Reconstruction, o: &super::Options) -> AirDataSummary {
+    let vertical_sigma = o.vertical_wind_sigma;
     let c = &r.constants;
     let (sideslip, sideslip_value) = match r.sideslip {
         Sideslip::SideForce(cy) => ("side force", cy),
@@ -76,5 +79,6 @@ pub fn air_data_summary(log: &str, r: &Reconstruction, vertical_sigma: f64) -> A
         vertical_wind: format!(
             "constant, prior 0 +- {vertical_sigma} m/s (a pitot cannot tell it from angle of attack)"
         ),
+        wind_walk: o.wind_walk,
     }
 }

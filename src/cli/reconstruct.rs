@@ -61,7 +61,7 @@ pub fn run(a: &ReconstructArgs) -> Status {
         return unusable(format!("{}: cannot write: {e}", a.out.display()));
     }
     let name = a.log.path.display().to_string();
-    let s = air_data_summary(&name, &done.reconstruction, opts.vertical_wind_sigma);
+    let s = air_data_summary(&name, &done.reconstruction, &done.options);
     if a.json {
         print_json(&s);
     } else {
