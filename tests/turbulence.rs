@@ -96,7 +96,7 @@ fn the_wind_history_tells_turbulent_logs_from_still_and_steady_air() {
 }
 
 #[test]
-fn the_filter_error_method_removes_the_roll_bias_of_turbulence() {
+fn the_filter_error_method_gets_every_primary_within_15_percent_in_turbulence() {
     let t = truth("avcaaf_truth.toml");
     let logs = [read("turbulent.csv.gz")];
     let names = ["turbulent.csv".to_string()];
@@ -109,21 +109,22 @@ fn the_filter_error_method_removes_the_roll_bias_of_turbulence() {
     print_table("turbulent.csv, filter error", &fem, &rows);
     let o = fem.oe.as_ref().unwrap();
     println!("process noise {:?}", o.process_noise);
-    assert_eq!(o.process_noise.len(), 7);
+    assert_eq!(o.process_noise.len(), 8);
     assert!(o.process_noise[..6]
         .iter()
         .all(|(_, v)| v.is_finite() && *v > 0.0));
     // Equation error misses roll damping and dihedral by far more than half; the filter
-    // error method brings both within 20%, the pitch derivatives within 2% and 3 sigmas (the
-    // pitch gust follows the vertical gust), and keeps the rest within 30%.
+    // error method brings every primary within 15% (the sigmas are still too small: up to
+    // 3.8 sigmas in yaw), the pitch derivatives within 2% and 3 sigmas (the pitch gust follows
+    // the vertical gust).
     for name in ["Cl beta", "Cl p_hat"] {
         assert!(
             error(&ee_rows, name) > 0.5,
             "{name}: {}",
             error(&ee_rows, name)
         );
-        assert!(error(&rows, name) < 0.2, "{name}: {}", error(&rows, name));
     }
+    common::accuracy::assert_within(&rows, 0.15, f64::INFINITY);
     let pitch: Vec<Row> = rows
         .iter()
         .filter(|r| r.name.starts_with("Cm") || r.name.starts_with("dC"))
@@ -132,12 +133,6 @@ fn the_filter_error_method_removes_the_roll_bias_of_turbulence() {
     assert_eq!(pitch.len(), 4);
     common::accuracy::assert_within(&pitch, 0.02, 3.0);
     for r in &rows {
-        assert!(
-            error(&rows, &r.name) < 0.3,
-            "{}: {}",
-            r.name,
-            error(&rows, &r.name)
-        );
         assert!(r.sigma.is_finite() && r.sigma > 0.0, "{}", r.name);
     }
 }

@@ -10,7 +10,8 @@
 //! (the aerodynamic rates are the body rates minus these). Process noise drives u, v, w (the
 //! translational gusts change the air-relative velocity) and the rotational gusts, each a
 //! first-order Gauss-Markov process with the Dryden break frequency of MIL-F-8785C
-//! (pi V / 4b for p_g and q_g, pi V / 3b for r_g); the pitch gust is also driven by the
+//! (pi V / 4b for p_g and q_g, pi V / 3b for r_g; the roll gust's is estimated as a multiple
+//! of it, [`ROLL_GUST_BREAK`]); the pitch gust is also driven by the
 //! vertical gust, as the Dryden model's frozen field makes it the gust's gradient along the
 //! fuselage (coupling estimated, see [`process_noise`]). The body rates have no noise of
 //! their own, so the roll, pitch and yaw dynamics stay in the fit. Each sample is predicted by
@@ -60,6 +61,15 @@ pub const COUPLINGS: [&str; 1] = ["k_q_g"];
 /// Starting value and 1-sigma of the weak prior on the coupling: no coupling, so that the
 /// data alone give its sign.
 const COUPLING_PRIOR: (f64, f64) = (0.0, 3.0);
+
+/// The roll gust's break frequency is estimated as a multiple of the Dryden one (its natural
+/// logarithm, weak prior 0 +- 3), reported under this name after the coupling: on
+/// turbulent.csv the roll derivatives are 13-27% low with the Dryden break, 6-14% high with a
+/// quarter of it, and 1-11% off with the estimate (0.35).
+pub const ROLL_GUST_BREAK: &str = "p_g_break";
+
+/// 1-sigma of the weak prior on the logarithm of the roll gust's break multiple.
+const ROLL_GUST_BREAK_PRIOR_SIGMA: f64 = 3.0;
 
 /// Index of the first rotational gust state.
 const GUST: usize = 8;
@@ -130,8 +140,15 @@ fn of_condition(c: &InitialCondition) -> Z {
 }
 
 /// One sample ahead: RK4 over `surfaces` (one per substep of length `h`) with the gusts held,
-/// then the gusts decayed over the sample at their break frequencies.
-fn propagate(plant: &Plant, z: &Z, surfaces: &[Surfaces], h: f64, alt: f64) -> Z {
+/// then the gusts decayed over the sample at their break frequencies `breaks` (over V / b).
+fn propagate(
+    plant: &Plant,
+    z: &Z,
+    surfaces: &[Surfaces],
+    h: f64,
+    alt: f64,
+    breaks: &[f64; 3],
+) -> Z {
     let air = air_of(z);
     let mut x = to_plant(z, alt);
     for s in surfaces {
@@ -139,7 +156,7 @@ fn propagate(plant: &Plant, z: &Z, surfaces: &[Surfaces], h: f64, alt: f64) -> Z
     }
     let dt = h * surfaces.len() as f64;
     let v = x.fixed_rows::<3>(crate::dynamics::ix::U).norm();
-    let decay = GUST_BREAK.map(|k| (-k * v / plant.geometry.b * dt).exp());
+    let decay = breaks.map(|k| (-k * v / plant.geometry.b * dt).exp());
     from_plant(&x, std::array::from_fn(|i| z[GUST + i] * decay[i]))
 }
 
@@ -155,6 +172,7 @@ fn linearize(
     surfaces: &[Surfaces],
     h: f64,
     alt: f64,
+    breaks: &[f64; 3],
 ) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NOUT, NZ>) {
     let last = surfaces[surfaces.len() - 1];
     let mut a = SMatrix::<f64, NZ, NZ>::zeros();
@@ -164,8 +182,8 @@ fn linearize(
         let (mut up, mut down) = (*z, *z);
         up[j] += d;
         down[j] -= d;
-        let col = (propagate(plant, &up, surfaces, h, alt)
-            - propagate(plant, &down, surfaces, h, alt))
+        let col = (propagate(plant, &up, surfaces, h, alt, breaks)
+            - propagate(plant, &down, surfaces, h, alt, breaks))
             / (2.0 * d);
         a.set_column(j, &col);
         let (yu, yd) = (
@@ -300,19 +318,22 @@ fn filter_log(
     let dt = (d.t[n - 1] - d.t[0]) / (n - 1) as f64;
     let h = dt / substeps as f64;
     let q = process_noise(noise, plant.geometry.b, dt);
+    let mut breaks = GUST_BREAK;
+    breaks[0] *= noise[NOISE_STATES.len() + COUPLINGS.len()].exp();
     let (a, c) = linearize(
         plant,
         &f.reference,
         &f.reference_surfaces,
         h,
         f.reference_alt,
+        &breaks,
     );
     let k = steady_gain(&a, &c, q, &f.r).unwrap_or_else(Gain::zeros);
     let mut z = of_condition(&d.start);
     let mut out = Vec::with_capacity(n - 1);
     for i in 1..n {
         let surfaces = &d.surfaces[(i - 1) * substeps..i * substeps];
-        let prior = propagate(plant, &z, surfaces, h, d.alt[i - 1]);
+        let prior = propagate(plant, &z, surfaces, h, d.alt[i - 1], &breaks);
         let y = predicted(plant, &prior, &surfaces[substeps - 1], d.alt[i]);
         let nu = SVector::<f64, NOUT>::from_fn(|k, _| d.z[i][k] - y[k]);
         z = prior + k * nu;
@@ -347,6 +368,8 @@ pub fn filter_error(
     let mut theta = start_values(start, params);
     theta.extend([NOISE_START.ln(); NOISE_STATES.len()]);
     theta.extend([COUPLING_PRIOR.0; COUPLINGS.len()]);
+    prior.push((theta.len(), 0.0, ROLL_GUST_BREAK_PRIOR_SIGMA));
+    theta.push(0.0);
     let run = |th: &[f64]| -> Vec<Outputs> {
         let (aero, noise) = th.split_at(np);
         let plant = Plant::new(&with_params(start, params, aero), cfg.atmosphere);
@@ -394,6 +417,10 @@ pub fn filter_error(
                     .zip(&fitted.theta[np + NOISE_STATES.len()..])
                     .map(|(s, k)| (s.to_string(), *k)),
             )
+            .chain(std::iter::once((
+                ROLL_GUST_BREAK.to_string(),
+                fitted.theta[fitted.theta.len() - 1].exp(),
+            )))
             .collect(),
     })
 }

@@ -118,7 +118,8 @@ pub struct OeResult {
     pub segments: usize,
     /// Filter-error method only: the estimated process-noise intensity per state it drives
     /// (state name, 1-sigma intensity in the state's unit per sqrt(s)), then the pitch gust's
-    /// coupling to the vertical gust (`k_q_g`); empty for output error.
+    /// coupling to the vertical gust (`k_q_g`) and the roll gust's break frequency over the
+    /// Dryden one (`p_g_break`); empty for output error.
     pub process_noise: Vec<(String, f64)>,
 }
 

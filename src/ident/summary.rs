@@ -74,8 +74,9 @@ pub struct OeSummary<'a> {
     /// Correlation matrix of the estimates, row by row.
     pub correlation: Vec<Vec<f64>>,
     /// The filter-error method's process-noise intensity per state it drives (u, v, w in
-    /// m/s, p_g, q_g, r_g in rad/s, per sqrt(s)) and the pitch gust's coupling to the
-    /// vertical gust, `k_q_g`; absent for output error.
+    /// m/s, p_g, q_g, r_g in rad/s, per sqrt(s)), the pitch gust's coupling to the vertical
+    /// gust `k_q_g` and the roll gust's break frequency over the Dryden one `p_g_break`;
+    /// absent for output error.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub process_noise: BTreeMap<&'a str, f64>,
 }
