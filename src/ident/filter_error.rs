@@ -39,6 +39,7 @@ use crate::dynamics::{
     quat_from_euler, rk4_step, Air, InitialCondition, Plant, Sample, State, StateVec, Surfaces,
 };
 use crate::model::Aircraft;
+use crate::numerics::diff::central_difference;
 use crate::numerics::noise::white_noise_sigma;
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -177,22 +178,12 @@ fn linearize(
     let last = surfaces[surfaces.len() - 1];
     let mut a = SMatrix::<f64, NZ, NZ>::zeros();
     let mut c = SMatrix::<f64, NOUT, NZ>::zeros();
+    let output = |z: &Z| SVector::<f64, NOUT>::from(predicted(plant, z, &last, alt));
     for j in 0..NZ {
         let d = LINEARIZATION_STEP * z[j].abs().max(1.0);
-        let (mut up, mut down) = (*z, *z);
-        up[j] += d;
-        down[j] -= d;
-        let col = (propagate(plant, &up, surfaces, h, alt, breaks)
-            - propagate(plant, &down, surfaces, h, alt, breaks))
-            / (2.0 * d);
-        a.set_column(j, &col);
-        let (yu, yd) = (
-            predicted(plant, &up, &last, alt),
-            predicted(plant, &down, &last, alt),
-        );
-        for k in 0..NOUT {
-            c[(k, j)] = (yu[k] - yd[k]) / (2.0 * d);
-        }
+        let next = |z: &Z| propagate(plant, z, surfaces, h, alt, breaks);
+        a.set_column(j, &central_difference(next, z, j, d));
+        c.set_column(j, &central_difference(output, z, j, d));
     }
     (a, c)
 }
