@@ -3,12 +3,16 @@
 //! noise level 1) from a truth model, and discover gets a base model without the effect.
 //! Each case: the effect is named, its value is within 20 % of the truth, and the validation
 //! gap (overall Theil U) at least halves; the control case adds nothing. Plus the
-//! independent engine's no_pitch_damping flight.
+//! independent engine's no_pitch_damping flight. In light turbulence the gap is the filter's
+//! (each model's one-sample-ahead predictions with its own process noise) and a model cannot
+//! beat the truth by much: there the effects are named within 20 %, no derivative changes
+//! sign, and the gap ends within 5 % of the true model's own; the true model, flown by
+//! mavid or by JSBSim, gets nothing added.
 
 mod common;
 
 use common::flight as reference;
-use mavid::discover::{discover, DiscoverOptions, DiscoverResult, Kind};
+use mavid::discover::{discover, DiscoverOptions, DiscoverResult, GapMeasure, Kind};
 use mavid::environment::Turbulence;
 use mavid::ingest::FlightLog;
 use mavid::model::{AeroTerm, Aircraft, Coef, Monomial};
@@ -267,23 +271,20 @@ fn side_force_and_yaw_bias() {
     assert_found(&r, "side-force bias", 0.01);
 }
 
-/// Two effects in light turbulence: a 60 ms control delay and propwash on the elevator. (Rate
-/// damping is the wrong thing to hide here: the aerodynamics see body rates minus gust rates,
-/// which no log records, so rate derivatives from a turbulent flight are biased; see the
-/// identification notes on turbulent.csv.)
+/// Two effects in light turbulence, the surface commands logged: a 60 ms control delay and
+/// propwash on the elevator.
 #[test]
-fn two_effects_in_turbulence() {
+fn delay_and_propwash_in_turbulence() {
     let mut t = truth();
     set(&mut t, Coef::Cm, "de_sym*thr", -1.2);
     t.actuators.delay = Some(0.06);
     let base = truth();
-    let r = run(
-        &base,
-        flight(&t, 17, Turbulence::Light, LoggedSurfaces::Commands),
-        "delay and propwash, light turbulence",
-    );
-    assert_found(&r, "delay", 0.06);
-    assert_found(&r, "propwash on the elevator", -1.2);
+    let log = flight(&t, 17, Turbulence::Light, LoggedSurfaces::Commands);
+    let r = run(&base, log.clone(), "delay and propwash, light turbulence");
+    assert_found_value(&r, "delay", 0.06);
+    assert_found_value(&r, "propwash on the elevator", -1.2);
+    assert_no_reversal(&r);
+    assert_gap_near_truth(&r, truth_gap(&t, &log, &r));
 }
 
 #[test]
@@ -306,4 +307,121 @@ fn independent_engine_no_pitch_damping() {
     let log = FlightLog::read(&dir.join("flight.csv.gz")).unwrap();
     let r = run(&base, log, "JSBSim no_pitch_damping");
     assert_found(&r, "pitch damping", -6.0391);
+}
+
+/// No effect changes the sign of a term the model had.
+fn assert_no_reversal(r: &DiscoverResult) {
+    for e in &r.effects {
+        if let Some(p) = e.previous {
+            assert!(
+                p * e.value >= 0.0,
+                "{} {} {}: {p} -> {} reverses the sign",
+                e.name,
+                e.coef,
+                e.term,
+                e.value
+            );
+        }
+    }
+}
+
+/// The gap of a turbulent-flight run is the filter's, and it ends within 5 % of `truth_gap`.
+fn assert_gap_near_truth(r: &DiscoverResult, truth_gap: f64) {
+    assert_eq!(r.gap_measure, GapMeasure::Filter, "{}", r.gap_reason);
+    assert!(
+        r.gap_after <= 1.05 * truth_gap,
+        "gap {} -> {} against the true model's own {truth_gap}",
+        r.gap_before,
+        r.gap_after
+    );
+}
+
+/// Light turbulence, two hidden effects: propwash on the elevator missing and the roll damping
+/// halved. Equation error alone names the propwash, misses the roll damping and reverses
+/// Cl de_asy; the simulation gap rewards that (the pilot's aileron answers to the gusts do
+/// not move a model in still air). The true model on the same flight adds nothing, and its
+/// gap is the one to reach.
+#[test]
+fn roll_damping_and_propwash_in_turbulence() {
+    let mut t = truth();
+    set(&mut t, Coef::Cm, "de_sym*thr", -1.2);
+    let log = flight(&t, 23, Turbulence::Light, LoggedSurfaces::Positions);
+    let own = run(&t, log.clone(), "true model, light turbulence");
+    assert!(own.effects.is_empty(), "found {:?}", own.effects);
+    assert_eq!(own.gap_measure, GapMeasure::Filter);
+    let mut base = t.clone();
+    remove(&mut base, Coef::Cm, "de_sym*thr");
+    set(&mut base, Coef::Cl, "p_hat", -0.5 * 0.3857);
+    let r = run(&base, log, "propwash and roll damping, light turbulence");
+    assert_found_value(&r, "propwash on the elevator", -1.2);
+    assert_found_value(&r, "roll damping", -0.3857);
+    assert_no_reversal(&r);
+    assert_gap_near_truth(&r, own.gap_before);
+}
+
+/// Light turbulence, pitch damping missing: equation error gives Cm q_hat +0.37 (the wrong
+/// sign) and the filter with the base model's process noise keeps it there; with the noise
+/// estimated too it is found.
+#[test]
+fn missing_pitch_damping_in_turbulence() {
+    let t = truth();
+    let log = flight(&t, 24, Turbulence::Light, LoggedSurfaces::Positions);
+    let mut base = t.clone();
+    remove(&mut base, Coef::Cm, "q_hat");
+    let r = run(&base, log.clone(), "no pitch damping, light turbulence");
+    assert_found_value(&r, "pitch damping", -6.0391);
+    assert_no_reversal(&r);
+    assert_gap_near_truth(&r, truth_gap(&t, &log, &r));
+}
+
+/// The true model on the independent engine's light-turbulence flight: nothing to add.
+#[test]
+fn independent_engine_turbulence_adds_nothing() {
+    let log = FlightLog::read(&reference("turbulent.csv.gz")).unwrap();
+    let r = run(&truth(), log, "JSBSim turbulent.csv, true model");
+    assert_eq!(r.gap_measure, GapMeasure::Filter, "{}", r.gap_reason);
+    assert!(r.effects.is_empty(), "found {:?}", r.effects);
+    assert!(r.aircraft.is_none());
+}
+
+/// The effect named `name` is there with a value within 20 % of `value`.
+fn assert_found_value(r: &DiscoverResult, name: &str, value: f64) {
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.name.contains(name))
+        .unwrap_or_else(|| {
+            panic!(
+                "no effect named \"{name}\" among {:?}",
+                r.effects.iter().map(|e| &e.name).collect::<Vec<_>>()
+            )
+        });
+    let err = (e.value - value).abs() / value.abs();
+    assert!(
+        err < 0.2,
+        "{name}: {} against the truth {value} ({:.1} % off)",
+        e.value,
+        100.0 * err
+    );
+}
+
+/// The true model's own filter gap on `log` (its process noise estimated), as `r` measured.
+fn truth_gap(t: &Aircraft, log: &FlightLog, r: &DiscoverResult) -> f64 {
+    use mavid::ident::filter_error::{estimate_noise, ProcessNoise};
+    use mavid::ident::output_error::OeConfig;
+    use mavid::validate::{validate, Predictor, ValidateOptions};
+    let logs = std::slice::from_ref(log);
+    let cfg = OeConfig {
+        input: r.input,
+        ..OeConfig::default()
+    };
+    let noise = estimate_noise(t, logs, &cfg, &ProcessNoise::default()).unwrap();
+    let v = ValidateOptions {
+        input: Some(r.input),
+        predictor: Predictor::Filter(noise),
+        ..ValidateOptions::default()
+    };
+    let gap = validate(t, logs, &v).unwrap().overall_theil;
+    println!("true model's own filter gap {gap:.5}");
+    gap
 }

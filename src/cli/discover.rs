@@ -178,8 +178,13 @@ pub fn human(r: &DiscoverResult, out: Option<&PathBuf>) -> String {
             &rows,
         ));
     }
+    let measure = match r.gap_measure {
+        mavid::discover::GapMeasure::Simulation => "simulation",
+        mavid::discover::GapMeasure::Filter => "filter predictions",
+    };
     s.push_str(&format!(
-        "\nValidation gap (overall Theil U): {:.4} before, {:.4} after ({:+.1} %)\n",
+        "\nValidation gap (overall Theil U, {measure}; {}): {:.4} before, {:.4} after ({:+.1} %)\n",
+        r.gap_reason,
         r.gap_before,
         r.gap_after,
         100.0 * (r.gap_after - r.gap_before) / r.gap_before.max(f64::MIN_POSITIVE)

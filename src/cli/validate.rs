@@ -5,9 +5,10 @@ use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::environment::Atmosphere;
 use mavid::format::push_num;
+use mavid::ident::filter_error::ProcessNoise;
 use mavid::io::write_atomic;
+use mavid::validate::{own_filter, validate, ValidateOptions, ValidateReport, CHANNELS};
 use mavid::validate::{summary, Asked};
-use mavid::validate::{validate, ValidateOptions, ValidateReport, CHANNELS};
 use std::path::PathBuf;
 
 /// Validate a model against flight logs: fly it with the logged surfaces and throttle, compare
@@ -55,6 +56,13 @@ pub struct ValidateArgs {
     /// turbulence does not count as model error.
     #[arg(long)]
     pub still_air: bool,
+    /// Judge the model by its filter's one-sample-ahead predictions instead of its simulation:
+    /// the filter-error method's Kalman filter carries the gusts, with the model's own process
+    /// noise (estimated first). For turbulent logs, where the simulation's error is mostly the
+    /// gusts' and the pilot's answers to them; the overall U is then the channels' geometric
+    /// mean, and --reinit only sets the segments the windows and conditions use.
+    #[arg(long)]
+    pub filter: bool,
     /// JSON on stdout: channels.<name>.{rms,theil,r2,fit_percent,...}, overall.theil,
     /// coefficients.<coef>.{rms,r2}, windows[], conditions[], wind[].
     #[arg(long)]
@@ -92,6 +100,16 @@ pub fn run(a: &ValidateArgs) -> Status {
         wind_from_log: !a.still_air,
         ..ValidateOptions::default()
     };
+    let mut vopts = vopts;
+    if a.filter {
+        if !a.json {
+            eprintln!("mavid: validate: estimating the filter's process noise");
+        }
+        vopts.predictor = match own_filter(&ac, &logs, &vopts, &ProcessNoise::default()) {
+            Ok(p) => p,
+            Err(e) => return unusable(e),
+        };
+    }
     let r = match validate(&ac, &logs, &vopts) {
         Ok(r) => r,
         Err(e) => return unusable(e),

@@ -38,14 +38,18 @@ use crate::environment::atmosphere::Atmosphere;
 use crate::ident::compat;
 use crate::ident::data::{InputModel, Prepared, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};
+use crate::ident::filter_error::{fit, Noise, ProcessNoise};
+use crate::ident::identify::Method;
 use crate::ident::identify::{choose_input_model, prepare_all};
 use crate::ident::output_error::{output_error, OeConfig};
 use crate::ident::regression::least_squares;
 use crate::ident::stepwise::{stepwise, Candidate, StepwiseOptions};
+use crate::ident::turbulence::choose_method;
 use crate::ingest::FlightLog;
 use crate::model::revision::child_of;
 use crate::model::{AeroTerm, Aircraft, Coef, Monomial};
 use crate::numerics::rms;
+use crate::validate::Predictor;
 use library::{lookup, sign_ok, term_name, EffectSpec};
 
 /// What the search may conclude.
@@ -129,6 +133,9 @@ pub struct DiscoverOptions {
     pub max_passes: usize,
     /// Settings of the validations that measure the gap (re-initialisation, channels).
     pub validate: crate::validate::ValidateOptions,
+    /// In turbulence (the rule of [`crate::ident::turbulence::choose_method`]), measure the
+    /// gap with the filter's predictions and fix the values by the filter-error method.
+    pub filter_in_turbulence: bool,
 }
 
 impl Default for DiscoverOptions {
@@ -151,6 +158,7 @@ impl Default for DiscoverOptions {
             oe: OeConfig::default(),
             max_passes: 3,
             validate: crate::validate::ValidateOptions::default(),
+            filter_in_turbulence: true,
         }
     }
 }
@@ -264,6 +272,21 @@ pub struct DiscoverResult {
     pub input: InputModel,
     /// Search passes run.
     pub passes: usize,
+    /// What the gaps measure: the simulation, or in turbulence the filter's predictions.
+    pub gap_measure: GapMeasure,
+    /// Why: the logs' gust level, as identification's choice of method gives it.
+    pub gap_reason: String,
+}
+
+/// What the validation gap of a discover run measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GapMeasure {
+    /// The model flown along the logs (re-initialised every few seconds).
+    Simulation,
+    /// The one-sample-ahead predictions of the model's filter, each model with its own
+    /// process noise (turbulence).
+    Filter,
 }
 
 /// Why [`discover`] could not run.
@@ -366,6 +389,19 @@ fn candidates(ac: &Aircraft, coef: Coef, excluded: &[(Coef, Monomial)]) -> Vec<A
     out
 }
 
+/// Why a correction to `value` is refused when it reverses the sign of the model's term: a
+/// derivative of the opposite sign is not a missing effect but a sign error (or, in
+/// turbulence, the pilot's answers to the gusts: on a light-turbulence flight equation error
+/// turns Cl de_asy from -0.0675 to +0.029), for identification to settle.
+fn reverses(c: &AeroCandidate, value: f64) -> Option<String> {
+    (c.kind == Kind::Correction && c.base * value < 0.0).then(|| {
+        format!(
+            "value {value:.4} reverses the sign of the model's {:.4}: a reversed derivative is a sign error for identification to settle, not a missing effect",
+            c.base
+        )
+    })
+}
+
 /// One aerodynamic effect selected for one coefficient, with its equation-error value.
 #[derive(Debug, Clone)]
 struct Selected {
@@ -429,8 +465,16 @@ fn first_failure(
     for (j, &ci) in sel.selected.iter().enumerate() {
         let c = &pool[ci];
         let delta = full[j];
-        if let Err(why) = sign_ok(c.spec, c.base + delta, model_value) {
-            return Some((ci, why));
+        // In turbulence the equation-error value's sign is the gusts' as much as the
+        // aircraft's (a missing pitch damping comes out +0.37 instead of -6.0): the
+        // filter-error value is checked instead (`filter_value`).
+        if filter_noise(opts).is_none() {
+            if let Err(why) = sign_ok(c.spec, c.base + delta, model_value) {
+                return Some((ci, why));
+            }
+            if let Some(why) = reverses(c, c.base + delta) {
+                return Some((ci, why));
+            }
         }
         let size = rms(&cols.all[j]) * delta.abs() / split.signal;
         if size < opts.min_effect {
@@ -752,8 +796,8 @@ fn scan_delay(
 }
 
 /// Per re-initialised segment, the mean over channels of the squared error normalised by the
-/// channel's variance in the log: the unit in which two models are compared segment by
-/// segment.
+/// channel's variance in the log (of its logarithm, with the filter's predictions): the unit
+/// in which two models are compared segment by segment.
 fn segment_errors(r: &crate::validate::ValidateReport) -> Vec<f64> {
     let n = r.t.len();
     let nch = r.measured.len();
@@ -790,13 +834,24 @@ fn segment_errors(r: &crate::validate::ValidateReport) -> Vec<f64> {
         .windows(2)
         .filter(|w| w[1] > w[0])
         .map(|w| {
-            let mut s = 0.0;
-            for ((ym, ys), vk) in r.measured.iter().zip(&r.simulated).zip(&var) {
-                for i in w[0]..w[1] {
-                    s += (ym[i] - ys[i]).powi(2) / vk;
-                }
+            let per_channel =
+                r.measured
+                    .iter()
+                    .zip(&r.simulated)
+                    .zip(&var)
+                    .map(|((ym, ys), vk)| {
+                        let s: f64 = (w[0]..w[1]).map(|i| (ym[i] - ys[i]).powi(2)).sum();
+                        s / ((w[1] - w[0]) as f64 * vk)
+                    });
+            if r.filtered {
+                // As the filter's gap: each channel's relative error alike.
+                per_channel
+                    .map(|e| e.max(f64::MIN_POSITIVE).ln())
+                    .sum::<f64>()
+                    / nch as f64
+            } else {
+                per_channel.sum::<f64>() / nch as f64
             }
-            s / ((w[1] - w[0]) * nch) as f64
         })
         .collect()
 }
@@ -1129,6 +1184,8 @@ struct Current<'a> {
     report: crate::validate::ValidateReport,
     logs: &'a [FlightLog],
     vopts: DiscoverOptions,
+    /// In turbulence: the gap's process noise was estimated for `model`.
+    noise_fresh: bool,
 }
 
 impl Current<'_> {
@@ -1140,73 +1197,151 @@ impl Current<'_> {
 /// A selected effect's equation-error value: (coefficient, term, value, sigma).
 type Valued = (Coef, Monomial, f64, f64);
 
+/// The process noise the gap is measured with, when it is the filter's (turbulence).
+fn filter_noise(vopts: &DiscoverOptions) -> Option<ProcessNoise> {
+    match vopts.validate.predictor {
+        Predictor::Filter(n) => Some(n),
+        Predictor::Simulation => None,
+    }
+}
+
+/// The output-error (and filter-error) settings of the search's current input model.
+fn oe_config(vopts: &DiscoverOptions) -> OeConfig {
+    OeConfig {
+        input: vopts.input.expect("the input model is chosen"),
+        atmosphere: vopts.atmosphere,
+        ..vopts.oe
+    }
+}
+
+/// In turbulence, the gap's process noise re-estimated for `model` (the noise of a wrong
+/// model carries its errors: it is each model's own that makes gaps comparable).
+fn renoise(model: &Aircraft, logs: &[FlightLog], vopts: &mut DiscoverOptions) -> Result<()> {
+    if let Some(from) = filter_noise(vopts) {
+        let mut v = vopts.validate;
+        v.input = v.input.or(vopts.input);
+        vopts.validate.predictor = crate::validate::own_filter(model, logs, &v, &from)
+            .map_err(|e| DiscoverError::Validate(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// In turbulence, the filter-error value of one selected effect from its equation-error
+/// value `ee` (equation error sees the body rates, not the aerodynamic ones, and the pilot's
+/// answers to the gusts correlate with its errors), the current model's other terms held:
+/// first with the gap's process noise held; when that value has the wrong sign, again with the
+/// noise estimated too (the noise of a model that lacks an effect carries it: without pitch
+/// damping the held noise leaves Cm q_hat at +0.37, estimated with it it comes out
+/// negative). Err carries why the value is refused (sign). Also returns the noise that goes
+/// with the value.
+fn filter_value(
+    cur: &Current,
+    s: &Selected,
+    ee: &Valued,
+    noise: &ProcessNoise,
+) -> std::result::Result<(Valued, ProcessNoise), String> {
+    let start = apply(&cur.model, std::slice::from_ref(ee), "");
+    let params = vec![(ee.0, ee.1.clone())];
+    let value_with = |noise: Noise| -> std::result::Result<(Valued, ProcessNoise), String> {
+        let (r, n) = fit(
+            &start,
+            cur.logs,
+            &params,
+            &[],
+            &oe_config(&cur.vopts),
+            noise,
+        )
+        .map_err(|e| format!("the filter-error method cannot value it: {e}"))?;
+        let e = &r.estimates[0];
+        if !e.value.is_finite() {
+            return Err("the filter-error method gives no finite value".into());
+        }
+        sign_ok(s.cand.spec, e.value, |t| {
+            Monomial::parse(t)
+                .ok()
+                .and_then(|m| cur.model.term(s.cand.coef, &m).map(|x| x.value))
+        })?;
+        if let Some(why) = reverses(&s.cand, e.value) {
+            return Err(why);
+        }
+        Ok(((ee.0, ee.1.clone(), e.value, e.sigma), n))
+    };
+    value_with(Noise::Hold(*noise)).or_else(|_| value_with(Noise::Estimate(*noise)))
+}
+
 /// Step 5 for each selected effect alone: kept (index, gap reduction, paired t) when adding it
-/// to the current model lowers the gap significantly; set aside and excluded otherwise.
+/// to the current model lowers the gap significantly; set aside and excluded otherwise. In
+/// turbulence each value is first replaced by its filter-error one ([`filter_value`]).
 fn confirm_alone(
     cur: &Current,
     found: &[Selected],
-    ee: &[Valued],
+    values: &mut [Valued],
     opts: &DiscoverOptions,
     f: &mut Findings,
 ) -> Result<Vec<(usize, f64, f64)>> {
     let mut keep = Vec::new();
     for (k, s) in found.iter().enumerate() {
-        let m_alone = apply(&cur.model, std::slice::from_ref(&ee[k]), "");
-        let r_alone = validate(&m_alone, cur.logs, &cur.vopts)?;
+        let reject = |f: &mut Findings, reason: String| {
+            f.rejected.push(Rejected {
+                name: s.cand.name.clone(),
+                coef: s.cand.coef.to_string(),
+                term: s.cand.term.to_string(),
+                reason,
+            });
+            f.excluded.push((s.cand.coef, s.cand.term.clone()));
+        };
+        let mut vopts = cur.vopts.clone();
+        if let Some(noise) = filter_noise(&cur.vopts) {
+            match filter_value(cur, s, &values[k], &noise) {
+                Ok((v, n)) => {
+                    values[k] = v;
+                    vopts.validate.predictor = Predictor::Filter(n);
+                }
+                Err(why) => {
+                    reject(f, why);
+                    continue;
+                }
+            }
+        }
+        let m_alone = apply(&cur.model, std::slice::from_ref(&values[k]), "");
+        let r_alone = validate(&m_alone, cur.logs, &vopts)?;
         let red = (cur.gap() - r_alone.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
         let t = paired_t(&cur.report, &r_alone);
         if red >= opts.min_gap_reduction && t <= -opts.gap_t {
             keep.push((k, red, t));
             continue;
         }
-        f.rejected.push(Rejected {
-            name: s.cand.name.clone(),
-            coef: s.cand.coef.to_string(),
-            term: s.cand.term.to_string(),
-            reason: format!(
-                "does not improve the simulation: alone it changes the validation gap by {:+.1} % (paired t over the segments {t:.1}; needs -{:.1} % and t <= -{:.0})",
+        reject(
+            f,
+            format!(
+                "does not improve the {}: alone it changes the validation gap by {:+.1} % (paired t over the segments {t:.1}; needs -{:.1} % and t <= -{:.0})",
+                gap_word(&cur.vopts),
                 -100.0 * red,
                 100.0 * opts.min_gap_reduction,
                 opts.gap_t
             ),
-        });
-        f.excluded.push((s.cand.coef, s.cand.term.clone()));
+        );
     }
     Ok(keep)
 }
 
-/// Step 4's output-error refinement of the kept effects' values, from the equation-error model
-/// `next`: the refined model and its validation when every sign is still physical and it
-/// validates better, else `None`.
-#[allow(clippy::too_many_arguments)]
-fn refine_by_output_error(
+/// What the gap measures, in words.
+fn gap_word(vopts: &DiscoverOptions) -> &'static str {
+    match vopts.validate.predictor {
+        Predictor::Simulation => "simulation",
+        Predictor::Filter(_) => "filter's predictions",
+    }
+}
+
+/// Whether every value of a pass's kept effects is finite, has the sign physics expects and
+/// keeps the sign of the model's term.
+fn physical(
     cur: &Current,
-    next: &Aircraft,
-    r_next: &crate::validate::ValidateReport,
-    together: &[Valued],
     keep: &[(usize, f64, f64)],
     found: &[Selected],
-    opts: &DiscoverOptions,
-    what: &str,
-) -> Result<Option<(Vec<Valued>, Aircraft, crate::validate::ValidateReport)>> {
-    let params: Vec<(Coef, Monomial)> = together
-        .iter()
-        .map(|(c, m, _, _)| (*c, m.clone()))
-        .collect();
-    let oe_cfg = OeConfig {
-        input: cur.vopts.input.expect("the input model is chosen"),
-        atmosphere: opts.atmosphere,
-        ..opts.oe
-    };
-    let Ok(r) = output_error(next, cur.logs, &params, &[], &oe_cfg) else {
-        return Ok(None);
-    };
-    let oe_vals: Vec<Valued> = params
-        .iter()
-        .zip(&r.estimates)
-        .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
-        .collect();
-    let signs_ok = keep.iter().zip(&oe_vals).all(|(&(k, _, _), v)| {
+    vals: &[Valued],
+) -> bool {
+    keep.iter().zip(vals).all(|(&(k, _, _), v)| {
         let s = &found[k];
         v.2.is_finite()
             && sign_ok(s.cand.spec, v.2, |t| {
@@ -1215,14 +1350,55 @@ fn refine_by_output_error(
                     .and_then(|m| cur.model.term(s.cand.coef, &m).map(|x| x.value))
             })
             .is_ok()
-    });
-    if !signs_ok {
+            && reverses(&s.cand, v.2).is_none()
+    })
+}
+
+/// The method of step 4's joint refinement: output error, or in turbulence the filter-error
+/// method with the gap's process noise held.
+fn refining_method(vopts: &DiscoverOptions) -> &'static str {
+    match vopts.validate.predictor {
+        Predictor::Simulation => "output error",
+        Predictor::Filter(_) => "filter error",
+    }
+}
+
+/// Step 4's joint refinement ([`refining_method`]) of the kept effects' values, from the model
+/// `next` with the values of one effect at a time: the refined model and its validation when
+/// every sign is still physical and it validates better, else `None`.
+fn refine_jointly(
+    cur: &Current,
+    next: &Aircraft,
+    r_next: &crate::validate::ValidateReport,
+    together: &[Valued],
+    keep: &[(usize, f64, f64)],
+    found: &[Selected],
+    what: &str,
+) -> Result<Option<(Vec<Valued>, Aircraft, crate::validate::ValidateReport)>> {
+    let params: Vec<(Coef, Monomial)> = together
+        .iter()
+        .map(|(c, m, _, _)| (*c, m.clone()))
+        .collect();
+    let oe_cfg = oe_config(&cur.vopts);
+    let fitted = match filter_noise(&cur.vopts) {
+        Some(noise) => fit(next, cur.logs, &params, &[], &oe_cfg, Noise::Hold(noise)).map(|r| r.0),
+        None => output_error(next, cur.logs, &params, &[], &oe_cfg),
+    };
+    let Ok(r) = fitted else {
+        return Ok(None);
+    };
+    let oe_vals: Vec<Valued> = params
+        .iter()
+        .zip(&r.estimates)
+        .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
+        .collect();
+    if !physical(cur, keep, found, &oe_vals) {
         return Ok(None);
     }
     let m_oe = apply(
         &cur.model,
         &oe_vals,
-        &format!("discover: flight {what}, output error"),
+        &format!("discover: flight {what}, {}", refining_method(&cur.vopts)),
     );
     let r_oe = validate(&m_oe, cur.logs, &cur.vopts)?;
     Ok((r_oe.overall_theil < r_next.overall_theil).then_some((oe_vals, m_oe, r_oe)))
@@ -1270,6 +1446,80 @@ fn record_pass(
     }
 }
 
+/// `next` with one effect taken out again: its term back to `model`'s value, or removed.
+fn without(next: &Aircraft, model: &Aircraft, effect: &Valued) -> Aircraft {
+    let (coef, term) = (effect.0, &effect.1);
+    let mut a = next.clone();
+    match model.term(coef, term) {
+        Some(t) => {
+            if let Some(x) = a
+                .aero
+                .iter_mut()
+                .find(|x| x.coef == coef && &x.term == term)
+            {
+                *x = t.clone();
+            }
+        }
+        None => a.aero.retain(|x| !(x.coef == coef && &x.term == term)),
+    }
+    a
+}
+
+/// A pass's kept effects (indices into `found`, gap reduction and t), their values, the model
+/// with them and its validation.
+type PassModel = (
+    Vec<(usize, f64, f64)>,
+    Vec<Valued>,
+    Aircraft,
+    crate::validate::ValidateReport,
+);
+
+/// Step 5 with the others in place: each of a pass's effects, taken out of the pass's model
+/// again, must raise the gap by `min_gap_reduction` (an effect that only made up for another
+/// one's error, as a dihedral correction does for a halved roll damping, does not); the
+/// weakest that fails is set aside and the rest checked again.
+fn needed_together(
+    cur: &Current,
+    found: &[Selected],
+    pass: PassModel,
+    vopts: &DiscoverOptions,
+    opts: &DiscoverOptions,
+    f: &mut Findings,
+) -> Result<PassModel> {
+    let (mut keep, mut chosen, mut next, mut r_next) = pass;
+    while keep.len() > 1 {
+        let mut weakest: Option<(usize, f64, Aircraft, crate::validate::ValidateReport)> = None;
+        for (j, effect) in chosen.iter().enumerate() {
+            let m = without(&next, &cur.model, effect);
+            let r = validate(&m, cur.logs, vopts)?;
+            let red =
+                (r.overall_theil - r_next.overall_theil) / r.overall_theil.max(f64::MIN_POSITIVE);
+            if red < opts.min_gap_reduction && weakest.as_ref().is_none_or(|w| red < w.1) {
+                weakest = Some((j, red, m, r));
+            }
+        }
+        let Some((j, red, m, r)) = weakest else {
+            break;
+        };
+        let s = &found[keep[j].0];
+        f.rejected.push(Rejected {
+            name: s.cand.name.clone(),
+            coef: s.cand.coef.to_string(),
+            term: s.cand.term.to_string(),
+            reason: format!(
+                "not needed with the pass's other effects in place: it lowers the validation gap by {:+.1} % there (needs {:.1} %)",
+                100.0 * red,
+                100.0 * opts.min_gap_reduction
+            ),
+        });
+        f.excluded.push((s.cand.coef, s.cand.term.clone()));
+        keep.remove(j);
+        chosen.remove(j);
+        (next, r_next) = (m, r);
+    }
+    Ok((keep, chosen, next, r_next))
+}
+
 /// One pass of steps 3-5 on the current model: stepwise selection per coefficient,
 /// confirmation alone and together by validation, output-error refinement. Returns `None`
 /// when the selection finds nothing (the passes end), else whether the model changed.
@@ -1301,7 +1551,7 @@ fn aero_pass(
     // Equation-error values, confirmed one by one by validation: each effect added alone to
     // this pass's model must lower the gap significantly (paired over the re-initialised
     // segments), and so must the kept ones together.
-    let ee: Vec<Valued> = found
+    let mut values: Vec<Valued> = found
         .iter()
         .map(|s| {
             (
@@ -1316,18 +1566,22 @@ fn aero_pass(
         "pass {pass}: confirming {} candidate(s) by validation",
         found.len()
     ));
-    let keep = confirm_alone(cur, &found, &ee, opts, f)?;
+    let keep = confirm_alone(cur, &found, &mut values, opts, f)?;
     if keep.is_empty() {
         return Ok(Some(false));
     }
-    let together: Vec<Valued> = keep.iter().map(|&(k, _, _)| ee[k].clone()).collect();
-    let m_ee = apply(
-        &cur.model,
-        &together,
-        &format!("discover: flight {what}, equation error"),
-    );
-    let r_ee = validate(&m_ee, cur.logs, &cur.vopts)?;
-    let red_together = (cur.gap() - r_ee.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
+    let together: Vec<Valued> = keep.iter().map(|&(k, _, _)| values[k].clone()).collect();
+    let joint = match filter_noise(&cur.vopts) {
+        Some(noise) => {
+            progress(&format!(
+                "pass {pass}: filter-error estimate of {} effect(s) with the process noise",
+                keep.len()
+            ));
+            filter_together(cur, &together, &keep, &found, noise, what)?
+        }
+        None => simulation_together(cur, together, &keep, &found, opts, pass, what, progress)?,
+    };
+    let red_together = (cur.gap() - joint.report.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
     if red_together < opts.min_gap_reduction {
         for &(k, _, _) in &keep {
             let s = &found[k];
@@ -1344,22 +1598,146 @@ fn aero_pass(
         }
         return Ok(Some(false));
     }
-    let (mut chosen, mut method, mut next, mut r_next) = (together, "equation error", m_ee, r_ee);
-    if opts.refine {
+    let Joint {
+        values,
+        method,
+        model,
+        report,
+        vopts,
+    } = joint;
+    let (keep, chosen, next, r_next) =
+        needed_together(cur, &found, (keep, values, model, report), &vopts, opts, f)?;
+    record_pass(&cur.model, &found, &keep, &chosen, method, f);
+    cur.model = next;
+    cur.report = r_next;
+    cur.vopts = vopts;
+    cur.noise_fresh = true;
+    Ok(Some(true))
+}
+
+/// A pass's kept effects together: their values, how they were fixed, the model with them,
+/// its validation and the settings (the process noise, in turbulence) that validation used.
+struct Joint {
+    values: Vec<Valued>,
+    method: &'static str,
+    model: Aircraft,
+    report: crate::validate::ValidateReport,
+    vopts: DiscoverOptions,
+}
+
+/// Step 4 in still or steady air: the equation-error values together, then (with `refine`)
+/// refined by output error when that validates better.
+#[allow(clippy::too_many_arguments)]
+fn simulation_together(
+    cur: &Current,
+    together: Vec<Valued>,
+    keep: &[(usize, f64, f64)],
+    found: &[Selected],
+    opts: &DiscoverOptions,
+    pass: usize,
+    what: &str,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Joint> {
+    let m_ee = apply(
+        &cur.model,
+        &together,
+        &format!("discover: flight {what}, equation error"),
+    );
+    let r_ee = validate(&m_ee, cur.logs, &cur.vopts)?;
+    let mut joint = Joint {
+        values: together,
+        method: "equation error",
+        model: m_ee,
+        report: r_ee,
+        vopts: cur.vopts.clone(),
+    };
+    let red = (cur.gap() - joint.report.overall_theil) / cur.gap().max(f64::MIN_POSITIVE);
+    if opts.refine && red >= opts.min_gap_reduction {
         progress(&format!(
             "pass {pass}: output-error refinement of {} effect(s)",
             keep.len()
         ));
-        let refined =
-            refine_by_output_error(cur, &next, &r_next, &chosen, &keep, &found, opts, what)?;
+        let refined = refine_jointly(
+            cur,
+            &joint.model,
+            &joint.report,
+            &joint.values,
+            keep,
+            found,
+            what,
+        )?;
         if let Some((vals, m, r)) = refined {
-            (chosen, method, next, r_next) = (vals, "output error", m, r);
+            (joint.values, joint.method, joint.model, joint.report) = (vals, "output error", m, r);
         }
     }
-    record_pass(&cur.model, &found, &keep, &chosen, method, f);
-    cur.model = next;
-    cur.report = r_next;
-    Ok(Some(true))
+    Ok(joint)
+}
+
+/// Step 4 in turbulence: the kept effects' values estimated jointly with the process noise by
+/// the filter-error method (from their one-at-a-time values and the current noise); when a
+/// joint value leaves the physical sign, the one-at-a-time values with the noise estimated for
+/// them.
+fn filter_together(
+    cur: &Current,
+    together: &[Valued],
+    keep: &[(usize, f64, f64)],
+    found: &[Selected],
+    noise: ProcessNoise,
+    what: &str,
+) -> Result<Joint> {
+    let one_at_a_time = "filter error, one effect at a time";
+    let m_alone = apply(
+        &cur.model,
+        together,
+        &format!("discover: flight {what}, {one_at_a_time}"),
+    );
+    let params: Vec<(Coef, Monomial)> = together
+        .iter()
+        .map(|(c, m, _, _)| (*c, m.clone()))
+        .collect();
+    let cfg = oe_config(&cur.vopts);
+    let joint = fit(
+        &m_alone,
+        cur.logs,
+        &params,
+        &[],
+        &cfg,
+        Noise::Estimate(noise),
+    )
+    .ok()
+    .map(|(r, n)| {
+        let vals: Vec<Valued> = params
+            .iter()
+            .zip(&r.estimates)
+            .map(|((c, m), e)| (*c, m.clone(), e.value, e.sigma))
+            .collect();
+        (vals, n)
+    })
+    .filter(|(vals, _)| physical(cur, keep, found, vals));
+    let mut vopts = cur.vopts.clone();
+    let (values, method, model) = match joint {
+        Some((vals, n)) => {
+            let m = apply(
+                &cur.model,
+                &vals,
+                &format!("discover: flight {what}, filter error"),
+            );
+            vopts.validate.predictor = Predictor::Filter(n);
+            (vals, "filter error", m)
+        }
+        None => {
+            renoise(&m_alone, cur.logs, &mut vopts)?;
+            (together.to_vec(), one_at_a_time, m_alone)
+        }
+    };
+    let report = validate(&model, cur.logs, &vopts)?;
+    Ok(Joint {
+        values,
+        method,
+        model,
+        report,
+        vopts,
+    })
 }
 
 /// Runs the workflow (see the module documentation) on `base` against `logs`; `sources` name
@@ -1384,15 +1762,20 @@ pub fn discover(
                 .0
         }
     };
+    let (method, reason) = choose_method(logs);
+    let mut opts = DiscoverOptions {
+        input: Some(input),
+        ..opts.clone()
+    };
+    let turbulent = opts.filter_in_turbulence && method == Method::FilterError;
+    if turbulent {
+        progress("turbulence: estimating the filter's process noise");
+        opts.validate.predictor = Predictor::Filter(ProcessNoise::default());
+        renoise(base, logs, &mut opts)?;
+    }
+    let opts = &opts;
     progress("validating the starting model");
-    let before = validate(
-        base,
-        logs,
-        &DiscoverOptions {
-            input: Some(input),
-            ..opts.clone()
-        },
-    )?;
+    let before = validate(base, logs, opts)?;
     let mut f = Findings::default();
     let mut model = base.clone();
     let mut logs: Vec<FlightLog> = logs.to_vec();
@@ -1438,11 +1821,13 @@ pub fn discover(
             })
             .collect()
     };
+    let noise_fresh = model == *base;
     let mut cur = Current {
         model,
         report,
         logs: &logs,
         vopts: vopts.clone(),
+        noise_fresh,
     };
     let mut passes = 0;
     for pass in 0..opts.max_passes {
@@ -1450,6 +1835,14 @@ pub fn discover(
         progress(&format!(
             "pass {passes}: stepwise search of the candidate effects"
         ));
+        if turbulent && !cur.noise_fresh {
+            progress(&format!(
+                "pass {passes}: re-estimating the filter's process noise"
+            ));
+            renoise(&cur.model, &logs, &mut cur.vopts)?;
+            cur.report = validate(&cur.model, &logs, &cur.vopts)?;
+            cur.noise_fresh = true;
+        }
         let data = prepare_for(&cur.model)?;
         let step = aero_pass(&mut cur, &data, passes, opts, &what, progress, &mut f)?;
         if step.is_none() {
@@ -1457,9 +1850,13 @@ pub fn discover(
         }
     }
     let model = cur.model;
+    let mut vopts = cur.vopts;
     let found_any = f.effects.iter().any(|e| e.kind != Kind::SensorBias) || !f.changes.is_empty();
     progress("validating the augmented model");
     let after = if found_any {
+        if !cur.noise_fresh {
+            renoise(&model, &logs, &mut vopts)?;
+        }
         validate(&model, &logs, &vopts)?
     } else {
         before.clone()
@@ -1491,6 +1888,12 @@ pub fn discover(
         coefficients,
         input: input_used,
         passes,
+        gap_measure: if turbulent {
+            GapMeasure::Filter
+        } else {
+            GapMeasure::Simulation
+        },
+        gap_reason: reason,
     })
 }
 

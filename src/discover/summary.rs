@@ -1,7 +1,7 @@
 //! The result of [`super::discover`] as a typed summary with stable keys: what `mavid discover
 //! --json` prints and the pipeline stores (`discover.json`).
 
-use super::{DiscoverResult, Effect, Rejected};
+use super::{DiscoverResult, Effect, GapMeasure, Rejected};
 use crate::validate::ValidateReport;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -49,6 +49,11 @@ pub struct DiscoverSummary<'a> {
     pub gap_before: f64,
     /// Validation gap of the augmented model.
     pub gap_after: f64,
+    /// What the gaps measure: "simulation", or in turbulence "filter" (the one-sample-ahead
+    /// predictions of each model's filter, with its own process noise).
+    pub gap_measure: GapMeasure,
+    /// Why that measure: the logs' gust level.
+    pub gap_reason: &'a str,
     /// True when no new revision was made (nothing found, or only sensor errors).
     pub nothing_missing: bool,
     /// Each coefficient's equation-error residual, by coefficient name.
@@ -90,6 +95,8 @@ pub fn summary<'a>(r: &'a DiscoverResult, out: Option<&Path>) -> DiscoverSummary
         rejected: &r.rejected,
         gap_before: r.gap_before,
         gap_after: r.gap_after,
+        gap_measure: r.gap_measure,
+        gap_reason: &r.gap_reason,
         nothing_missing: r.aircraft.is_none(),
         coefficients: r
             .coefficients

@@ -33,11 +33,12 @@
 use super::equation_error::TermPrior;
 use super::output_error::{
     build, estimates, outputs_of, prior_indices, residual_rms, sandwich, search, start_values,
-    with_params, LogData, OeConfig, OeError, OeResult, Outputs, ParamSet, Segment, NOUT,
+    with_params, LogData, OeConfig, OeError, OeResult, Outputs, ParamSet, Segment, BLOCK, NOUT,
 };
 use crate::dynamics::{
     quat_from_euler, rk4_step, Air, InitialCondition, Plant, Sample, State, StateVec, Surfaces,
 };
+use crate::ingest::FlightLog;
 use crate::model::Aircraft;
 use crate::numerics::diff::central_difference;
 use crate::numerics::noise::white_noise_sigma;
@@ -295,22 +296,97 @@ impl FilterLog {
     }
 }
 
-/// The filter's predicted outputs at samples 1..n of one log (the innovations are the
-/// measured minus these); the gain is zero where the Riccati equation does not settle (the
-/// filter is then output error over the whole log, and its cost shows it).
+/// The noise parameters' count: the intensities' logarithms ([`NOISE_STATES`]), the
+/// couplings ([`COUPLINGS`]) and the logarithm of the roll gust's break multiple.
+const NOISE_PARAMS: usize = NOISE_STATES.len() + COUPLINGS.len() + 1;
+
+/// The filter's process noise: what [`fit`] estimates besides the terms, and what a filter
+/// run with a given model needs ([`predictions`], [`fit`] with it held).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcessNoise {
+    /// [`NOISE_PARAMS`] values in the order of the type's documentation.
+    theta: [f64; NOISE_PARAMS],
+}
+
+impl Default for ProcessNoise {
+    /// Where the estimate starts, which is also the centre of its weak priors.
+    fn default() -> ProcessNoise {
+        ProcessNoise::start()
+    }
+}
+
+impl ProcessNoise {
+    /// Where the estimate starts, which is also the centre of its weak priors.
+    fn start() -> ProcessNoise {
+        let mut theta = [NOISE_START.ln(); NOISE_PARAMS];
+        let nn = NOISE_STATES.len();
+        theta[nn..nn + COUPLINGS.len()].fill(COUPLING_PRIOR.0);
+        theta[NOISE_PARAMS - 1] = 0.0;
+        ProcessNoise { theta }
+    }
+
+    /// The weak priors (index from `offset`, centre, 1-sigma) on the noise parameters.
+    fn priors(offset: usize) -> Vec<(usize, f64, f64)> {
+        let nn = NOISE_STATES.len();
+        let centre = ProcessNoise::start().theta;
+        (0..NOISE_PARAMS)
+            .map(|j| {
+                let sigma = match j {
+                    j if j < nn => NOISE_PRIOR_SIGMA,
+                    j if j < nn + COUPLINGS.len() => COUPLING_PRIOR.1,
+                    _ => ROLL_GUST_BREAK_PRIOR_SIGMA,
+                };
+                (offset + j, centre[j], sigma)
+            })
+            .collect()
+    }
+
+    /// The noise as reported: each driven state's 1-sigma intensity (its unit per sqrt(s)),
+    /// the couplings, and the roll gust's break multiple.
+    pub fn named(&self) -> Vec<(String, f64)> {
+        let nn = NOISE_STATES.len();
+        let th = &self.theta;
+        NOISE_STATES
+            .iter()
+            .zip(&th[..nn])
+            .map(|(s, l)| (s.to_string(), l.exp()))
+            .chain(
+                COUPLINGS
+                    .iter()
+                    .zip(&th[nn..nn + COUPLINGS.len()])
+                    .map(|(s, k)| (s.to_string(), *k)),
+            )
+            .chain(std::iter::once((
+                ROLL_GUST_BREAK.to_string(),
+                th[NOISE_PARAMS - 1].exp(),
+            )))
+            .collect()
+    }
+
+    /// The break frequencies over V / b of the rotational gusts.
+    fn breaks(&self) -> [f64; 3] {
+        let mut breaks = GUST_BREAK;
+        breaks[0] *= self.theta[NOISE_PARAMS - 1].exp();
+        breaks
+    }
+}
+
+/// The filter over one log with `plant` and `noise`: the predicted outputs at samples 1..n
+/// (the innovations are the measured minus these); the gain is zero where the Riccati
+/// equation does not settle (the filter is then output error over the whole log, and its
+/// cost shows it).
 fn filter_log(
     plant: &Plant,
     d: &LogData,
     f: &FilterLog,
-    noise: &[f64],
+    noise: &ProcessNoise,
     substeps: usize,
 ) -> Vec<Outputs> {
     let n = d.t.len();
     let dt = (d.t[n - 1] - d.t[0]) / (n - 1) as f64;
     let h = dt / substeps as f64;
-    let q = process_noise(noise, plant.geometry.b, dt);
-    let mut breaks = GUST_BREAK;
-    breaks[0] *= noise[NOISE_STATES.len() + COUPLINGS.len()].exp();
+    let q = process_noise(&noise.theta, plant.geometry.b, dt);
+    let breaks = noise.breaks();
     let (a, c) = linearize(
         plant,
         &f.reference,
@@ -336,42 +412,137 @@ fn filter_log(
     out
 }
 
+/// The logs as the filter reads them.
+struct Filtered {
+    data: Vec<LogData>,
+    filters: Vec<FilterLog>,
+}
+
+impl Filtered {
+    fn of(logs: &[FlightLog], start: &Aircraft, cfg: &OeConfig) -> Result<Filtered, OeError> {
+        let (data, _) = build(logs, start.actuators, cfg)?;
+        let filters = data
+            .iter()
+            .map(|d| FilterLog::of(d, cfg.substeps))
+            .collect();
+        Ok(Filtered { data, filters })
+    }
+
+    /// The predicted outputs at samples 1..n of every log, one log after another.
+    fn run(&self, plant: &Plant, noise: &ProcessNoise, substeps: usize) -> Vec<Outputs> {
+        self.data
+            .iter()
+            .zip(&self.filters)
+            .flat_map(|(d, f)| filter_log(plant, d, f, noise, substeps))
+            .collect()
+    }
+}
+
+/// The one-sample-ahead predictions of `ac`'s filter with `noise` along every log: per log,
+/// one output vector ([`super::output_error::OUTPUTS`] order, SI) per sample, the first the
+/// outputs of the log's smoothed start (what the filter starts from). This is the model's
+/// prediction when the gusts it cannot foresee are carried by the filter: where it departs
+/// from the log, the model is wrong, not the air.
+pub fn predictions(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    noise: &ProcessNoise,
+    cfg: &OeConfig,
+) -> Result<Vec<Vec<[f64; NOUT]>>, OeError> {
+    let fl = Filtered::of(logs, ac, cfg)?;
+    let plant = Plant::new(ac, cfg.atmosphere);
+    Ok(fl
+        .data
+        .iter()
+        .zip(&fl.filters)
+        .map(|(d, f)| {
+            let z0 = of_condition(&d.start);
+            let first = predicted(&plant, &z0, &d.surfaces[0], d.alt[0]);
+            std::iter::once(first)
+                .chain(filter_log(&plant, d, f, noise, cfg.substeps))
+                .collect()
+        })
+        .collect())
+}
+
 /// The filter-error estimate of `params` (and of the process noise) from `start`, as
 /// [`super::output_error::output_error`] takes them; `priors` enter the cost the same way.
 /// The result's `segments` is the number of logs, `process_noise` the estimated intensities.
 pub fn filter_error(
     start: &Aircraft,
-    logs: &[crate::ingest::FlightLog],
+    logs: &[FlightLog],
     params: &ParamSet,
     priors: &[TermPrior],
     cfg: &OeConfig,
 ) -> Result<OeResult, OeError> {
-    let (data, _) = build(logs, start.actuators, cfg)?;
-    let filters: Vec<FilterLog> = data
-        .iter()
-        .map(|d| FilterLog::of(d, cfg.substeps))
-        .collect();
+    fit(
+        start,
+        logs,
+        params,
+        priors,
+        cfg,
+        Noise::Estimate(ProcessNoise::start()),
+    )
+    .map(|(r, _)| r)
+}
+
+/// The process noise of `ac`'s filter along `logs` (maximum likelihood with the model's terms
+/// held, from `from`): what [`predictions`] needs to judge the model in turbulence.
+pub fn estimate_noise(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    cfg: &OeConfig,
+    from: &ProcessNoise,
+) -> Result<ProcessNoise, OeError> {
+    fit(ac, logs, &Vec::new(), &[], cfg, Noise::Estimate(*from)).map(|(_, n)| n)
+}
+
+/// How [`fit`] treats the process noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Noise {
+    /// Estimated with the terms, starting from this value (the weak priors stay centred on
+    /// the default start).
+    Estimate(ProcessNoise),
+    /// Held at this value: only the terms are estimated.
+    Hold(ProcessNoise),
+}
+
+/// [`filter_error`] with the process noise as `noise` says; also returns the noise the
+/// filter ended with.
+pub fn fit(
+    start: &Aircraft,
+    logs: &[FlightLog],
+    params: &ParamSet,
+    priors: &[TermPrior],
+    cfg: &OeConfig,
+    noise: Noise,
+) -> Result<(OeResult, ProcessNoise), OeError> {
+    let fl = Filtered::of(logs, start, cfg)?;
     let np = params.len();
     let mut prior = prior_indices(params, priors);
-    prior.extend((0..NOISE_STATES.len()).map(|j| (np + j, NOISE_START.ln(), NOISE_PRIOR_SIGMA)));
-    let nn = NOISE_STATES.len();
-    prior.extend((0..COUPLINGS.len()).map(|j| (np + nn + j, COUPLING_PRIOR.0, COUPLING_PRIOR.1)));
     let mut theta = start_values(start, params);
-    theta.extend([NOISE_START.ln(); NOISE_STATES.len()]);
-    theta.extend([COUPLING_PRIOR.0; COUPLINGS.len()]);
-    prior.push((theta.len(), 0.0, ROLL_GUST_BREAK_PRIOR_SIGMA));
-    theta.push(0.0);
-    let run = |th: &[f64]| -> Vec<Outputs> {
-        let (aero, noise) = th.split_at(np);
-        let plant = Plant::new(&with_params(start, params, aero), cfg.atmosphere);
-        data.iter()
-            .zip(&filters)
-            .flat_map(|(d, f)| filter_log(&plant, d, f, noise, cfg.substeps))
-            .collect()
+    if let Noise::Estimate(from) = noise {
+        prior.extend(ProcessNoise::priors(np));
+        theta.extend(from.theta);
+    }
+    let noise_of = |th: &[f64]| match noise {
+        Noise::Hold(n) => n,
+        Noise::Estimate(_) => ProcessNoise {
+            theta: std::array::from_fn(|j| th[np + j]),
+        },
     };
-    let measured: Vec<Outputs> = data.iter().flat_map(|d| d.z[1..].iter().copied()).collect();
+    let run = |th: &[f64]| -> Vec<Outputs> {
+        let plant = Plant::new(&with_params(start, params, &th[..np]), cfg.atmosphere);
+        fl.run(&plant, &noise_of(th), cfg.substeps)
+    };
+    let measured: Vec<Outputs> = fl
+        .data
+        .iter()
+        .flat_map(|d| d.z[1..].iter().copied())
+        .collect();
     let fitted = search(&run, &measured, &prior, theta, cfg);
-    let blocks: Vec<Segment> = data
+    let blocks: Vec<Segment> = fl
+        .data
         .iter()
         .enumerate()
         .map(|(log, d)| Segment {
@@ -388,30 +559,19 @@ pub fn filter_error(
         &fitted.w,
         &blocks,
         &prior,
+        BLOCK,
     );
     let aero = &fitted.theta[..np];
-    Ok(OeResult {
+    let final_noise = noise_of(&fitted.theta);
+    let result = OeResult {
         aircraft: with_params(start, params, aero),
         estimates: estimates(params, aero, &sig[..np]),
         correlation: correlation.view((0, 0), (np, np)).into_owned(),
         iterations: fitted.iterations,
         costs: fitted.costs,
         residual_rms: residual_rms(&fitted.w),
-        segments: data.len(),
-        process_noise: NOISE_STATES
-            .iter()
-            .zip(&fitted.theta[np..])
-            .map(|(s, l)| (s.to_string(), l.exp()))
-            .chain(
-                COUPLINGS
-                    .iter()
-                    .zip(&fitted.theta[np + NOISE_STATES.len()..])
-                    .map(|(s, k)| (s.to_string(), *k)),
-            )
-            .chain(std::iter::once((
-                ROLL_GUST_BREAK.to_string(),
-                fitted.theta[fitted.theta.len() - 1].exp(),
-            )))
-            .collect(),
-    })
+        segments: fl.data.len(),
+        process_noise: final_noise.named(),
+    };
+    Ok((result, final_noise))
 }

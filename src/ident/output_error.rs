@@ -195,8 +195,8 @@ fn normal_equations(
 
 /// Parameter sigmas and correlation. The Cramer-Rao form M^-1 assumes white residuals; here
 /// they are coloured (model error, segment starts), so the sandwich M^-1 (sum_b g_b g_b^T)
-/// M^-1 is used, with g_b the score of block b of BLOCK consecutive samples (batch means): it
-/// holds for any residual correlation shorter than a block. The larger of the two is
+/// M^-1 is used, with g_b the score of block b of `block` consecutive samples (batch means):
+/// it holds for any residual correlation shorter than a block. The larger of the two is
 /// reported.
 pub(super) fn sandwich(
     info: &DMatrix<f64>,
@@ -205,6 +205,7 @@ pub(super) fn sandwich(
     w: &Outputs,
     segments: &[Segment],
     prior: &[(usize, f64, f64)],
+    block: usize,
 ) -> (Vec<f64>, DMatrix<f64>) {
     let np = info.nrows();
     let minv = info
@@ -217,7 +218,7 @@ pub(super) fn sandwich(
         let len = sgm.i1 - sgm.i0;
         let mut start = 0;
         while start < len {
-            let end = (start + BLOCK).min(len);
+            let end = (start + block).min(len);
             let mut g = DVector::<f64>::zeros(np);
             for ii in base + start..base + end {
                 for a in 0..np {
@@ -371,6 +372,7 @@ pub fn output_error(
         &fitted.w,
         &segments,
         &prior,
+        BLOCK,
     );
     Ok(OeResult {
         aircraft: with_params(start, params, &fitted.theta),
@@ -503,7 +505,7 @@ pub fn with_params(ac: &Aircraft, params: &ParamSet, theta: &[f64]) -> Aircraft 
 }
 
 /// Samples per block of the batch-means covariance (0.5 s at 100 Hz).
-const BLOCK: usize = 50;
+pub(super) const BLOCK: usize = 50;
 
 /// Micro-steps per substep for averaging the surface motion.
 const MICRO: usize = 8;

@@ -45,6 +45,19 @@
 //! 0.0620 (3.1x), its U 9.4x larger in q, 6.9x in az, 4.2x in theta, 2.7x in alpha and within
 //! 1.1x in beta, phi, ay.
 //!
+//! **Filter prediction** ([`Predictor::Filter`]): in turbulence the simulation's error is
+//! mostly the gusts', and the pilot's answers to them make a model that ignores the ailerons
+//! look better than the true one (on a light-turbulence flight of the AVCAAF truth, halving
+//! and then reversing Cl de_asy lowers the simulation's U from 0.165 to 0.151). With the
+//! filter-error method's filter ([`crate::ident::filter_error::predictions`]) the model's side
+//! is its one-sample-ahead prediction, each sample predicted from the previous one corrected
+//! by the measurements with the gusts carried by the filter: the statistics then measure what
+//! the model gets wrong over one sample, with the same formulas, except that the overall U is
+//! the channels' geometric mean: the filter's innovations are mostly sensor noise in some
+//! channels (alpha, az) and small in others (q, p), and the filter's likelihood, N/2 sum_k
+//! ln(innovation variance_k), weighs each channel's relative change alike (a missing
+//! propwash term that doubles the q channel's U moves the arithmetic mean by 1 %).
+//!
 //! **Coefficient residuals**: the equation-error view (the data of [`crate::ident::data`]):
 //! each of the six measured non-dimensional coefficients minus the model's prediction from the
 //! measured regressors, its RMS and R^2. It needs no simulation and names the coefficient
@@ -66,8 +79,9 @@ pub use summary::{brief, summary, Asked, ValidateBrief, ValidateSummary};
 use crate::environment::atmosphere::Atmosphere;
 use crate::ident::data::{InputModel, Smoother, Wanted};
 use crate::ident::equation_error::{measured, term_column};
+use crate::ident::filter_error::{estimate_noise, predictions, ProcessNoise};
 use crate::ident::identify::{choose_input_model, prepare_all};
-use crate::ident::output_error::OUTPUTS;
+use crate::ident::output_error::{OeConfig, OUTPUTS};
 use crate::ingest::FlightLog;
 use crate::model::{Aircraft, Coef};
 
@@ -104,6 +118,19 @@ pub struct ValidateOptions {
     /// than this RMS (m/s); below it the log is taken as still air (the estimate's noise would
     /// only add error).
     pub wind_min_rms: f64,
+    /// What the model's outputs are: its simulation (the default), or, in turbulence, the
+    /// one-sample-ahead predictions of its filter (see the module documentation).
+    pub predictor: Predictor,
+}
+
+/// How the model's side of the comparison is made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Predictor {
+    /// The model flown with the log's surfaces, re-initialised as `reinit` says.
+    Simulation,
+    /// The filter-error method's filter with this process noise: each sample predicted from
+    /// the previous one corrected by the measurements, the gusts carried by the filter.
+    Filter(ProcessNoise),
 }
 
 impl Default for ValidateOptions {
@@ -116,6 +143,7 @@ impl Default for ValidateOptions {
             window: 2.0,
             wind_from_log: true,
             wind_min_rms: 0.3,
+            predictor: Predictor::Simulation,
         }
     }
 }
@@ -203,9 +231,11 @@ pub struct ConditionFinding {
 pub struct ValidateReport {
     /// V, alpha, beta, p, q, r, phi, theta, ax, ay, az in this order.
     pub channels: Vec<ChannelStats>,
-    /// Mean of the channel Theil U's (smoothed log, about its mean).
+    /// Mean of the channel Theil U's (smoothed log, about its mean); with the filter's
+    /// predictions their geometric mean (see the module documentation).
     pub overall_theil: f64,
-    /// Mean of the channel noise-floor U's: what a perfect model would score.
+    /// Mean of the channel noise-floor U's: what a perfect model would score (geometric, as
+    /// `overall_theil`, with the filter's predictions).
     pub overall_noise_floor: f64,
     /// Equation-error residuals of the six coefficients, in the order CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: Vec<CoefResidual>,
@@ -227,6 +257,9 @@ pub struct ValidateReport {
     /// A run left the finite state or the atmosphere's range; its last output was held until
     /// the next restart.
     pub diverged: bool,
+    /// The model's outputs are its filter's predictions ([`Predictor::Filter`]), not its
+    /// simulation.
+    pub filtered: bool,
     /// The input model used.
     pub input: InputModel,
     /// Per log: fluctuation RMS of the wind estimate (m/s) and whether the model flew
@@ -282,10 +315,13 @@ pub fn validate(
                 .0
         }
     };
-    let flights = logs
+    let mut flights = logs
         .iter()
         .map(|l| sim::fly(ac, l, input, opts))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Predictor::Filter(noise) = &opts.predictor {
+        filter_outputs(ac, logs, input, opts, noise, &mut flights)?;
+    }
 
     // Concatenate; measured (raw and smoothed) and simulated about each log's measured mean.
     let mut t = Vec::new();
@@ -347,8 +383,17 @@ pub fn validate(
             }
         })
         .collect();
-    let overall_theil = channels.iter().map(|c| c.theil).sum::<f64>() / NCH as f64;
-    let overall_noise_floor = channels.iter().map(|c| c.theil_noise).sum::<f64>() / NCH as f64;
+    let filtered = matches!(opts.predictor, Predictor::Filter(_));
+    let overall_theil = if filtered {
+        geometric_mean(channels.iter().map(|c| c.theil))
+    } else {
+        channels.iter().map(|c| c.theil).sum::<f64>() / NCH as f64
+    };
+    let overall_noise_floor = if filtered {
+        geometric_mean(channels.iter().map(|c| c.theil_noise))
+    } else {
+        channels.iter().map(|c| c.theil_noise).sum::<f64>() / NCH as f64
+    };
 
     // Normalised squared errors for locating: against the smoothed measurement, each channel
     // scaled by its spread about the mean.
@@ -390,9 +435,69 @@ pub fn validate(
         log_starts: bounds,
         reinit_times,
         diverged,
+        filtered,
         input,
         wind: flights.iter().map(|f| (f.wind_rms, f.wind_used)).collect(),
     })
+}
+
+/// exp(mean ln x) of positive values (0 when one is 0).
+fn geometric_mean(x: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = x.fold((0.0, 0usize), |(s, n), v| (s + v.max(0.0).ln(), n + 1));
+    (sum / n.max(1) as f64).exp()
+}
+
+/// The settings the filter runs with: the validation's input model, atmosphere and substeps.
+fn filter_config(opts: &ValidateOptions, input: InputModel) -> OeConfig {
+    OeConfig {
+        substeps: opts.substeps.max(1),
+        input,
+        atmosphere: opts.atmosphere,
+        ..OeConfig::default()
+    }
+}
+
+/// The filter predictor of `ac` on `logs` with the model's own process noise (maximum
+/// likelihood with its terms held, the search started at `from`): what judges a model in
+/// turbulence, where the noise of a wrong model absorbs its error.
+pub fn own_filter(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    opts: &ValidateOptions,
+    from: &ProcessNoise,
+) -> Result<Predictor, ValidateError> {
+    let input = match opts.input {
+        Some(i) => i,
+        None => {
+            choose_input_model(ac, logs, Smoother::Fourier, opts.atmosphere)
+                .map_err(ValidateError::Data)?
+                .0
+        }
+    };
+    estimate_noise(ac, logs, &filter_config(opts, input), from)
+        .map(Predictor::Filter)
+        .map_err(|e| ValidateError::Data(format!("filter-error method: {e}")))
+}
+
+/// Replaces each flight's simulated outputs by the filter's one-sample-ahead predictions.
+fn filter_outputs(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    input: InputModel,
+    opts: &ValidateOptions,
+    noise: &ProcessNoise,
+    flights: &mut [sim::Flight],
+) -> Result<(), ValidateError> {
+    let cfg = filter_config(opts, input);
+    let preds =
+        predictions(ac, logs, noise, &cfg).map_err(|e| ValidateError::Data(e.to_string()))?;
+    for (f, p) in flights.iter_mut().zip(preds) {
+        for (k, sim) in f.simulated.iter_mut().enumerate() {
+            *sim = p.iter().map(|y| y[k]).collect();
+        }
+        f.diverged = false;
+    }
+    Ok(())
 }
 
 /// Equation-error residual of each of the six coefficients over all logs: the measured

@@ -96,6 +96,9 @@ pub struct ValidateSummary<'a> {
     pub logs: &'a [String],
     /// Re-initialisation interval (s), null for one open-loop run.
     pub reinit: Option<f64>,
+    /// What the model's outputs are: "simulation", or "filter" (its filter's one-sample-ahead
+    /// predictions; the overall U is then the channels' geometric mean).
+    pub predictor: &'static str,
     /// The input reconstruction.
     pub input: InputUsed,
     /// The overall agreement.
@@ -139,6 +142,7 @@ pub fn summary<'a>(r: &'a ValidateReport, asked: Asked<'a>) -> ValidateSummary<'
         aircraft: asked.aircraft.display().to_string(),
         logs: asked.logs,
         reinit: asked.reinit,
+        predictor: if r.filtered { "filter" } else { "simulation" },
         input: InputUsed {
             between: r.input.between.name(),
             actuators: r.input.actuators,
