@@ -87,7 +87,7 @@ const MIN_CY_BETA: f64 = 0.05;
 
 impl SideForceModel {
     /// The side-force model of `ac`, or None when its CY has no beta term of at least
-    /// [`MIN_CY_BETA`] in magnitude (then the side force says nothing about sideslip).
+    /// `MIN_CY_BETA` in magnitude (then the side force says nothing about sideslip).
     pub fn of(ac: &Aircraft) -> Option<SideForceModel> {
         let beta = crate::model::Monomial::of(&[(Regressor::Beta, 1)]);
         let cy_beta = ac.term(Coef::CY, &beta).map_or(0.0, |t| t.value);

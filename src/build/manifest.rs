@@ -403,7 +403,7 @@ pub struct Manifest {
     pub overrides: BTreeMap<(Coef, Monomial), Pick>,
     /// Uncertainty of a value without sigma, as a fraction of |value|, when `mavid sources`
     /// compares sources (`[choose].relative_uncertainty`, default
-    /// [`DEFAULT_RELATIVE_UNCERTAINTY`]).
+    /// `DEFAULT_RELATIVE_UNCERTAINTY`).
     pub relative_uncertainty: f64,
 }
 

@@ -34,7 +34,7 @@
 //! ```
 //!
 //! **Reading**: [`load`] ([`Manifest::load`]) reads the file once and deserializes it with serde
-//! into typed values ([`manifest`]): unknown keys are errors everywhere, and so is a key a
+//! into typed values (`manifest`): unknown keys are errors everywhere, and so is a key a
 //! source's kind does not take; numbers may be written as integers or floats; frames, product
 //! conventions, units, terms and constraints are parsed on the way in. Every error says
 //! `FILE: line N: FIELD: why` (`[[source]] "tunnel".level`, `[choose]."Cl beta"`). Nothing is
@@ -391,7 +391,7 @@ pub struct Choice {
     /// The chosen source's offer; None when `[choose]` leaves the term out (a zero-valued
     /// term keeps its offer).
     pub offer: Option<Offer>,
-    /// Why, in words: "default order (a > b)", "[choose]", "left out by [choose]",
+    /// Why, in words: "default order (a > b)", "\[choose\]", "left out by \[choose\]",
     /// "value 0".
     pub why: String,
 }
@@ -414,7 +414,7 @@ impl Characterization {
         v
     }
 
-    /// The model's terms: [model] if given, else every term offered.
+    /// The model's terms: `[model]` if given, else every term offered.
     pub fn model_terms(&self) -> Vec<(Coef, Monomial)> {
         match &self.manifest.model {
             Some(m) => m

@@ -14,7 +14,7 @@
 //!    coefficient minus the model's) is regressed by stepwise regression
 //!    ([`crate::ident::stepwise`]: F-to-enter with coloured-residual sigmas, F-to-remove,
 //!    predicted squared error) on the candidates: every library effect the model lacks
-//!    ([`library::EFFECTS`]) and a correction of every term it has. The fit uses three of
+//!    (`library::EFFECTS`) and a correction of every term it has. The fit uses three of
 //!    every four blocks of `block` seconds; a selected effect must also lower the residual of
 //!    the held-out blocks, have the sign physics expects, and change its coefficient by at
 //!    least `min_effect` of the coefficient's RMS variation in the flight. A candidate that

@@ -13,7 +13,7 @@
 //! (pi V / 4b for p_g and q_g, pi V / 3b for r_g; the roll gust's is estimated as a multiple
 //! of it, [`ROLL_GUST_BREAK`]); the pitch gust is also driven by the
 //! vertical gust, as the Dryden model's frozen field makes it the gust's gradient along the
-//! fuselage (coupling estimated, see [`process_noise`]). The body rates have no noise of
+//! fuselage (coupling estimated, see `process_noise`). The body rates have no noise of
 //! their own, so the roll, pitch and yaw dynamics stay in the fit. Each sample is predicted by
 //! the nonlinear plant from the previous corrected state (RK4 over the substeps) and corrected
 //! by a steady-state gain:

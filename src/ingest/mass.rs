@@ -153,7 +153,7 @@ pub fn tensor_from(m: [f64; 6], products: Products) -> Matrix3<f64> {
 }
 
 impl MassData {
-    /// Converts to body axes: J_body = C J C^T; Ixy = -J_body[0][1] etc.
+    /// Converts to body axes: J_body = C J C^T; Ixy = -`J_body[0][1]` etc.
     pub fn to_body(&self) -> Option<BodyInertia> {
         let j = self.tensor?;
         let c = self.frame.c;

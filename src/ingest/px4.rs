@@ -102,7 +102,7 @@ pub struct ServoChannel {
     /// ... that mean these deflections in rad (surfaces; or `deg`). Throttle maps range to
     /// 0..1 and takes neither.
     pub rad: Option<[f64; 2]>,
-    /// The deflections at range[0] and range[1] in degrees, instead of `rad`.
+    /// The deflections at `range[0]` and `range[1]` in degrees, instead of `rad`.
     pub deg: Option<[f64; 2]>,
     /// +1 or -1, applied after the linear map.
     pub sign: Option<f64>,

@@ -51,7 +51,7 @@ pub fn central_jacobian(
 }
 
 /// Forward-difference sensitivities of a sampled output: `y` is `run(theta)`, a series of
-/// `K`-vectors, and the result is sens[j][i][k] = d y_i,k / d theta_j
+/// `K`-vectors, and the result is `sens[j][i][k]` = d y_i,k / d theta_j
 /// ~ (run(theta + h_j e_j)_i,k - y_i,k) / h_j, with h_j = `step(j, theta_j)`. One run per
 /// parameter, the parameters in parallel (the result does not depend on the thread count).
 pub fn forward_sensitivities<const K: usize>(

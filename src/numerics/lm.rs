@@ -220,7 +220,7 @@ pub fn levenberg_marquardt<P: LmProblem>(
 
 /// Gauss-Newton normal equations of a weighted multi-output fit (Klein & Morelli eq. 6.14):
 /// M = sum_i S_i^T W^-1 S_i and g = sum_i S_i^T W^-1 r_i, from the sensitivities
-/// sens[j][i][k] = d y_i,k / d theta_j, the residuals r_i = z_i - y_i and the output weights
+/// `sens[j][i][k]` = d y_i,k / d theta_j, the residuals r_i = z_i - y_i and the output weights
 /// (variances) w_k. The undamped step solves M dtheta = g.
 pub fn weighted_normal_equations<const K: usize>(
     sens: &[Vec<[f64; K]>],

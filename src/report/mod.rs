@@ -1,8 +1,8 @@
 //! `mavid report`: the characterization report as SVG figures (plotters) and one PDF made
-//! from the same SVGs (krilla + krilla-svg, text in the embedded font of [`font`]).
+//! from the same SVGs (krilla + krilla-svg, text in the embedded font of `font`).
 //!
-//! [`sections`] turns mavid's results into figures and [`table::Table`]s (tables are SVG
-//! pages too); [`plots`] draws; [`pdf`] assembles; [`write()`] puts the files in place, each
+//! `sections` turns mavid's results into figures and `table::Table`s (tables are SVG
+//! pages too); `plots` draws; `pdf` assembles; [`write()`] puts the files in place, each
 //! through a temporary file and a rename.
 
 pub(crate) mod font;

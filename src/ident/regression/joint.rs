@@ -13,7 +13,7 @@
 //! coloured-residual covariance (K&M eq. 5.87) follows for any block length. Fits whose
 //! conditioning needs more (QR, two refinement steps), or whose residual correlation outlasts
 //! the lags of the second pass, are finished on materialized columns by
-//! [`super::solve::least_squares_materialized`], which applies the same rules.
+//! `super::solve::least_squares_materialized`, which applies the same rules.
 
 use super::moments::{columns, eval_col, first_pass, FitSpec, Moments, BUF, SUB};
 use super::solve::{least_squares_materialized, residuals, LsFit, COND_DIRECT};

@@ -27,7 +27,7 @@ pub fn least_squares<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64], priors: &[Pr
 /// [`least_squares`] with the priors' weighting residual variance given (`prior_scale`)
 /// instead of taken from the fit without priors. Two passes over the samples
 /// ([`joint::fit_all`]) where the conditioning allows, else the materialized passes of
-/// [`solve::least_squares_materialized`].
+/// `solve::least_squares_materialized`.
 pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
     cols: &[C],
     y: &[f64],
@@ -47,7 +47,7 @@ pub fn least_squares_scaled<C: AsRef<[f64]> + Sync>(
 }
 
 /// Gram matrix [X y]^T [X y] in one pass over the samples (the first joint pass,
-/// [`moments::gram_of`]): X^T X (p x p), X^T y and y^T y.
+/// `moments::gram_of`): X^T X (p x p), X^T y and y^T y.
 pub fn gram<C: AsRef<[f64]> + Sync>(cols: &[C], y: &[f64]) -> (DMatrix<f64>, Vec<f64>, f64) {
     let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_ref()).collect();
     let (xtx, xty, yty, _) = moments::gram_of(&cols, y);
