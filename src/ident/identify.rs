@@ -335,12 +335,18 @@ pub fn run(
             .iter_mut()
             .find(|t| t.coef == coef && &t.term == term)
         {
+            let spread = if sigma.is_finite() {
+                format!("{sigma:.2e}")
+            } else {
+                "unknown (singular information)".to_string()
+            };
             changes.push(format!(
-                "{coef} {term}: {} -> {value:.6} +- {sigma:.2e} ({method})",
+                "{coef} {term}: {} -> {value:.6} +- {spread} ({method})",
                 t.value
             ));
             t.value = value;
-            t.sigma = Some(sigma);
+            // An unknown sigma is left out of the file, never written as NaN.
+            t.sigma = sigma.is_finite().then_some(sigma);
             t.source = Some(format!("flight: {what}, {method}"));
         }
     };

@@ -48,6 +48,15 @@ pub enum ModelError {
         /// Every error, each naming the field and the reason.
         errors: Vec<String>,
     },
+    /// The model would not load again (a non-finite value, a term the reader refuses): it
+    /// is not written.
+    #[error("{file}: not written: the model would not load again:\n  {}", errors.join("\n  "))]
+    Unloadable {
+        /// Path the model was to be written to.
+        file: String,
+        /// What the reader would refuse, each naming the field.
+        errors: Vec<String>,
+    },
     /// Saving would replace an existing file and `force` was not given.
     #[error("{file}: already exists; pass --force to replace it")]
     Exists {

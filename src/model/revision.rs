@@ -34,14 +34,40 @@ pub fn child_of(
     a
 }
 
-/// Writes the model; an existing file is replaced only with `force`.
+/// Writes the model; an existing file is replaced only with `force`. A model the reader would
+/// refuse (a non-finite value, a term out of the grammar) is not written: mavid never writes
+/// an aircraft file it cannot load.
 pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
     if path.exists() && !force {
         return Err(ModelError::Exists {
             file: path.display().to_string(),
         });
     }
-    write_atomic(path, a.to_toml().as_bytes()).map_err(|e| ModelError::Write {
+    let unloadable = |errors| ModelError::Unloadable {
+        file: path.display().to_string(),
+        errors,
+    };
+    let non_finite: Vec<String> = a
+        .aero
+        .iter()
+        .flat_map(|t| {
+            [("value", Some(t.value)), ("sigma", t.sigma)]
+                .into_iter()
+                .filter_map(move |(k, v)| {
+                    v.filter(|v| !v.is_finite())
+                        .map(|v| format!("[[aero]] {} {}: {k} is {v}", t.coef, t.term))
+                })
+        })
+        .collect();
+    if !non_finite.is_empty() {
+        return Err(unloadable(non_finite));
+    }
+    let text = a.to_toml();
+    let check = super::load::check_str(&text, path);
+    if !check.errors.is_empty() {
+        return Err(unloadable(check.errors));
+    }
+    write_atomic(path, text.as_bytes()).map_err(|e| ModelError::Write {
         file: path.display().to_string(),
         source: e,
     })
@@ -151,5 +177,23 @@ mod tests {
         assert_eq!(format_utc(0), "1970-01-01T00:00:00Z");
         assert_eq!(format_utc(951_782_400), "2000-02-29T00:00:00Z");
         assert_eq!(format_utc(1_796_891_445), "2026-12-10T08:30:45Z");
+    }
+
+    #[test]
+    fn a_model_that_would_not_load_is_not_written() {
+        let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = repo.join("flight_logs/avcaaf/avcaaf_truth.toml");
+        let (mut ac, _) = crate::model::load(&path).unwrap();
+        let dir = std::env::temp_dir().join(format!("mavid-save-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("saved.toml");
+        save(&ac, &out, false).unwrap();
+        assert!(crate::model::load(&out).is_ok());
+        ac.aero[0].value = f64::NAN;
+        let before = std::fs::read(&out).unwrap();
+        let e = save(&ac, &out, true).unwrap_err().to_string();
+        assert!(e.contains("not written") && e.contains("value is NaN"), "{e}");
+        assert_eq!(std::fs::read(&out).unwrap(), before, "the old file stays");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
