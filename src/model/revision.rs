@@ -192,7 +192,10 @@ mod tests {
         ac.aero[0].value = f64::NAN;
         let before = std::fs::read(&out).unwrap();
         let e = save(&ac, &out, true).unwrap_err().to_string();
-        assert!(e.contains("not written") && e.contains("value is NaN"), "{e}");
+        assert!(
+            e.contains("not written") && e.contains("value is NaN"),
+            "{e}"
+        );
         assert_eq!(std::fs::read(&out).unwrap(), before, "the old file stays");
         std::fs::remove_dir_all(&dir).unwrap();
     }
