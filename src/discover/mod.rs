@@ -27,7 +27,17 @@
 //!    the augmented model and put back; one that does not is dropped as "does not change the
 //!    simulation". Steps 3-5 repeat on the augmented model until nothing new is found: then
 //!    the residual is what the candidate library cannot explain, i.e. noise and whatever no
-//!    candidate describes.
+//!    candidate describes. An effect must also still be needed once the pass's other effects
+//!    are in (taken out again it must raise the gap as much), and a correction may not
+//!    reverse the sign of the model's term.
+//!
+//! **In turbulence** (the logs' gust level, [`crate::ident::turbulence::choose_method`]) a
+//! still-air simulation is the wrong judge: the pilot's answers to gusts the model does not
+//! see make a model that ignores the ailerons fly closer to the log. The gap is then the
+//! filter's ([`crate::validate::Predictor::Filter`], each model with its own process noise),
+//! the equation-error search only proposes (its signs are not checked), each candidate is
+//! valued by the filter-error method ([`crate::ident::filter_error::fit`]) and a pass's effects
+//! are estimated jointly with the process noise.
 
 pub(crate) mod library;
 mod summary;
@@ -1354,19 +1364,10 @@ fn physical(
     })
 }
 
-/// The method of step 4's joint refinement: output error, or in turbulence the filter-error
-/// method with the gap's process noise held.
-fn refining_method(vopts: &DiscoverOptions) -> &'static str {
-    match vopts.validate.predictor {
-        Predictor::Simulation => "output error",
-        Predictor::Filter(_) => "filter error",
-    }
-}
-
-/// Step 4's joint refinement ([`refining_method`]) of the kept effects' values, from the model
-/// `next` with the values of one effect at a time: the refined model and its validation when
-/// every sign is still physical and it validates better, else `None`.
-fn refine_jointly(
+/// Step 4's output-error refinement (still or steady air) of the kept effects' values, from
+/// the equation-error model `next`: the refined model and its validation when every sign is
+/// still physical and it validates better, else `None`.
+fn refine_by_output_error(
     cur: &Current,
     next: &Aircraft,
     r_next: &crate::validate::ValidateReport,
@@ -1379,12 +1380,7 @@ fn refine_jointly(
         .iter()
         .map(|(c, m, _, _)| (*c, m.clone()))
         .collect();
-    let oe_cfg = oe_config(&cur.vopts);
-    let fitted = match filter_noise(&cur.vopts) {
-        Some(noise) => fit(next, cur.logs, &params, &[], &oe_cfg, Noise::Hold(noise)).map(|r| r.0),
-        None => output_error(next, cur.logs, &params, &[], &oe_cfg),
-    };
-    let Ok(r) = fitted else {
+    let Ok(r) = output_error(next, cur.logs, &params, &[], &oe_config(&cur.vopts)) else {
         return Ok(None);
     };
     let oe_vals: Vec<Valued> = params
@@ -1398,7 +1394,7 @@ fn refine_jointly(
     let m_oe = apply(
         &cur.model,
         &oe_vals,
-        &format!("discover: flight {what}, {}", refining_method(&cur.vopts)),
+        &format!("discover: flight {what}, output error"),
     );
     let r_oe = validate(&m_oe, cur.logs, &cur.vopts)?;
     Ok((r_oe.overall_theil < r_next.overall_theil).then_some((oe_vals, m_oe, r_oe)))
@@ -1657,7 +1653,7 @@ fn simulation_together(
             "pass {pass}: output-error refinement of {} effect(s)",
             keep.len()
         ));
-        let refined = refine_jointly(
+        let refined = refine_by_output_error(
             cur,
             &joint.model,
             &joint.report,
