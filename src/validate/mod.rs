@@ -441,9 +441,13 @@ pub fn validate(
     })
 }
 
-/// exp(mean ln x) of positive values (0 when one is 0).
+/// exp(mean ln x) of non-negative values: 0 when one is 0, NaN when one is NaN or negative
+/// (a channel that cannot be scored never makes the whole look perfect).
 fn geometric_mean(x: impl Iterator<Item = f64>) -> f64 {
-    let (sum, n) = x.fold((0.0, 0usize), |(s, n), v| (s + v.max(0.0).ln(), n + 1));
+    let (sum, n) = x.fold((0.0, 0usize), |(s, n), v| {
+        let l = if v >= 0.0 { v.ln() } else { f64::NAN };
+        (s + l, n + 1)
+    });
     (sum / n.max(1) as f64).exp()
 }
 
@@ -539,4 +543,21 @@ pub fn coefficient_residuals(
             }
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::geometric_mean;
+
+    #[test]
+    fn geometric_mean_never_hides_a_channel() {
+        assert!((geometric_mean([1.0, 4.0].into_iter()) - 2.0).abs() < 1e-12);
+        assert_eq!(geometric_mean([0.0, 4.0].into_iter()), 0.0);
+        assert!(geometric_mean([f64::NAN, 4.0].into_iter()).is_nan());
+        assert!(geometric_mean([-1.0, 4.0].into_iter()).is_nan());
+        assert_eq!(
+            geometric_mean([f64::INFINITY, 4.0].into_iter()),
+            f64::INFINITY
+        );
+    }
 }
