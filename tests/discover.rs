@@ -97,23 +97,7 @@ fn run(base: &Aircraft, log: FlightLog, what: &str) -> DiscoverResult {
 
 /// The effect named `name` is there with a value within 20 % of `value`, and the gap halved.
 fn assert_found(r: &DiscoverResult, name: &str, value: f64) {
-    let e = r
-        .effects
-        .iter()
-        .find(|e| e.name.contains(name))
-        .unwrap_or_else(|| {
-            panic!(
-                "no effect named \"{name}\" among {:?}",
-                r.effects.iter().map(|e| &e.name).collect::<Vec<_>>()
-            )
-        });
-    let err = (e.value - value).abs() / value.abs();
-    assert!(
-        err < 0.2,
-        "{name}: {} against the truth {value} ({:.1} % off)",
-        e.value,
-        100.0 * err
-    );
+    assert_found_value(r, name, value);
     assert!(
         r.gap_after <= 0.5 * r.gap_before,
         "gap {} -> {}: not halved",

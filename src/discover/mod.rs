@@ -1215,13 +1215,20 @@ fn filter_noise(vopts: &DiscoverOptions) -> Option<ProcessNoise> {
     }
 }
 
-/// The output-error (and filter-error) settings of the search's current input model.
+/// The output-error settings of the search's current input model.
 fn oe_config(vopts: &DiscoverOptions) -> OeConfig {
     OeConfig {
         input: vopts.input.expect("the input model is chosen"),
         atmosphere: vopts.atmosphere,
         ..vopts.oe
     }
+}
+
+/// The filter-error settings: those the gap's filter runs with, so that a value fitted with
+/// the gap's noise is judged by the same filter.
+fn filter_config(vopts: &DiscoverOptions) -> OeConfig {
+    let input = vopts.input.expect("the input model is chosen");
+    crate::validate::filter_config(&vopts.validate, input)
 }
 
 /// In turbulence, the gap's process noise re-estimated for `model` (the noise of a wrong
@@ -1258,7 +1265,7 @@ fn filter_value(
             cur.logs,
             &params,
             &[],
-            &oe_config(&cur.vopts),
+            &filter_config(&cur.vopts),
             noise,
         )
         .map_err(|e| format!("the filter-error method cannot value it: {e}"))?;
@@ -1691,7 +1698,7 @@ fn filter_together(
         .iter()
         .map(|(c, m, _, _)| (*c, m.clone()))
         .collect();
-    let cfg = oe_config(&cur.vopts);
+    let cfg = filter_config(&cur.vopts);
     let joint = fit(
         &m_alone,
         cur.logs,

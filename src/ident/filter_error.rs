@@ -141,52 +141,51 @@ fn of_condition(c: &InitialCondition) -> Z {
     from_plant(&c.state(Vector3::zeros()).to_vec(), [0.0; 3])
 }
 
-/// One sample ahead: RK4 over `surfaces` (one per substep of length `h`) with the gusts held,
-/// then the gusts decayed over the sample at their break frequencies `breaks` (over V / b).
-fn propagate(
-    plant: &Plant,
-    z: &Z,
-    surfaces: &[Surfaces],
+/// One sample of the filter's plant: the surfaces of its substeps (each of length `h`), the
+/// altitude (density) and the rotational gusts' break frequencies (over V / b).
+struct Step<'a> {
+    plant: &'a Plant,
+    surfaces: &'a [Surfaces],
     h: f64,
     alt: f64,
-    breaks: &[f64; 3],
-) -> Z {
-    let air = air_of(z);
-    let mut x = to_plant(z, alt);
-    for s in surfaces {
-        x = rk4_step(plant, &x, s, &air, h);
+    breaks: &'a [f64; 3],
+}
+
+impl Step<'_> {
+    /// One sample ahead from `z`: RK4 over the substeps with the gusts held, then the gusts
+    /// decayed over the sample at their break frequencies.
+    fn next(&self, z: &Z) -> Z {
+        let air = air_of(z);
+        let mut x = to_plant(z, self.alt);
+        for s in self.surfaces {
+            x = rk4_step(self.plant, &x, s, &air, self.h);
+        }
+        let dt = self.h * self.surfaces.len() as f64;
+        let v = x.fixed_rows::<3>(crate::dynamics::ix::U).norm();
+        let b = self.plant.geometry.b;
+        let decay = self.breaks.map(|k| (-k * v / b * dt).exp());
+        from_plant(&x, std::array::from_fn(|i| z[GUST + i] * decay[i]))
     }
-    let dt = h * surfaces.len() as f64;
-    let v = x.fixed_rows::<3>(crate::dynamics::ix::U).norm();
-    let decay = breaks.map(|k| (-k * v / plant.geometry.b * dt).exp());
-    from_plant(&x, std::array::from_fn(|i| z[GUST + i] * decay[i]))
+
+    /// The one-sample map and the outputs (with the last substep's surfaces) linearized
+    /// about `z` (central differences).
+    fn linearize(&self, z: &Z) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NOUT, NZ>) {
+        let last = self.surfaces[self.surfaces.len() - 1];
+        let mut a = SMatrix::<f64, NZ, NZ>::zeros();
+        let mut c = SMatrix::<f64, NOUT, NZ>::zeros();
+        let output = |z: &Z| SVector::<f64, NOUT>::from(predicted(self.plant, z, &last, self.alt));
+        for j in 0..NZ {
+            let d = LINEARIZATION_STEP * z[j].abs().max(1.0);
+            a.set_column(j, &central_difference(|z: &Z| self.next(z), z, j, d));
+            c.set_column(j, &central_difference(output, z, j, d));
+        }
+        (a, c)
+    }
 }
 
 /// The outputs the plant predicts at filter state `z` with surfaces `s`.
 fn predicted(plant: &Plant, z: &Z, s: &Surfaces, alt: f64) -> Outputs {
     outputs_of(&Sample::of(plant, 0.0, &to_plant(z, alt), s, &air_of(z)))
-}
-
-/// The one-sample map and the outputs linearized about `z` (central differences).
-fn linearize(
-    plant: &Plant,
-    z: &Z,
-    surfaces: &[Surfaces],
-    h: f64,
-    alt: f64,
-    breaks: &[f64; 3],
-) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NOUT, NZ>) {
-    let last = surfaces[surfaces.len() - 1];
-    let mut a = SMatrix::<f64, NZ, NZ>::zeros();
-    let mut c = SMatrix::<f64, NOUT, NZ>::zeros();
-    let output = |z: &Z| SVector::<f64, NOUT>::from(predicted(plant, z, &last, alt));
-    for j in 0..NZ {
-        let d = LINEARIZATION_STEP * z[j].abs().max(1.0);
-        let next = |z: &Z| propagate(plant, z, surfaces, h, alt, breaks);
-        a.set_column(j, &central_difference(next, z, j, d));
-        c.set_column(j, &central_difference(output, z, j, d));
-    }
-    (a, c)
 }
 
 /// The process-noise covariance per sample `dt` of the noise parameters (the intensities'
@@ -387,20 +386,27 @@ fn filter_log(
     let h = dt / substeps as f64;
     let q = process_noise(&noise.theta, plant.geometry.b, dt);
     let breaks = noise.breaks();
-    let (a, c) = linearize(
+    let (a, c) = Step {
         plant,
-        &f.reference,
-        &f.reference_surfaces,
+        surfaces: &f.reference_surfaces,
         h,
-        f.reference_alt,
-        &breaks,
-    );
+        alt: f.reference_alt,
+        breaks: &breaks,
+    }
+    .linearize(&f.reference);
     let k = steady_gain(&a, &c, q, &f.r).unwrap_or_else(Gain::zeros);
     let mut z = of_condition(&d.start);
     let mut out = Vec::with_capacity(n - 1);
     for i in 1..n {
         let surfaces = &d.surfaces[(i - 1) * substeps..i * substeps];
-        let prior = propagate(plant, &z, surfaces, h, d.alt[i - 1], &breaks);
+        let step = Step {
+            plant,
+            surfaces,
+            h,
+            alt: d.alt[i - 1],
+            breaks: &breaks,
+        };
+        let prior = step.next(&z);
         let y = predicted(plant, &prior, &surfaces[substeps - 1], d.alt[i]);
         let nu = SVector::<f64, NOUT>::from_fn(|k, _| d.z[i][k] - y[k]);
         z = prior + k * nu;

@@ -451,8 +451,9 @@ fn geometric_mean(x: impl Iterator<Item = f64>) -> f64 {
     (sum / n.max(1) as f64).exp()
 }
 
-/// The settings the filter runs with: the validation's input model, atmosphere and substeps.
-fn filter_config(opts: &ValidateOptions, input: InputModel) -> OeConfig {
+/// The settings the filter runs with: the validation's input model, atmosphere and substeps
+/// (for the predictions, the noise estimate and the filter-error fits that go with them).
+pub(crate) fn filter_config(opts: &ValidateOptions, input: InputModel) -> OeConfig {
     OeConfig {
         substeps: opts.substeps.max(1),
         input,
