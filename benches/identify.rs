@@ -1,11 +1,15 @@
 //! Speed of equation-error identification: smoothing and differentiation, regressors,
 //! the six least-squares fits with coloured-residual sigmas, on a 1,000,000-sample log (the
-//! JSBSim clean flight tiled 111 times). Ingest is timed separately.
+//! JSBSim clean flight tiled 111 times). Ingest is timed separately, and the whole path from
+//! the file as `mavid identify --method ee` runs it (read, input-reconstruction choice,
+//! preparation, fits).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use mavid::environment::Atmosphere;
 use mavid::ident::data::{prepare, surface_regressors, InputModel, Smoother};
 use mavid::ident::equation_error::identify;
+use mavid::ident::identify::{run, IdentifyConfig, Method};
+use mavid::ident::output_error::OeConfig;
 use mavid::ingest::{FlightLog, Table};
 use mavid::model::Aircraft;
 use std::hint::black_box;
@@ -153,6 +157,31 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     g.bench_function("six_fits_only_1M_samples", |b| {
         b.iter(|| identify(&truth, black_box(std::slice::from_ref(&d)), &[]).len())
+    });
+    drop(d);
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("long.csv");
+    std::fs::write(&file, big.table.csv_bytes()).unwrap();
+    drop(big);
+    g.bench_function("csv_read_1M_samples", |b| {
+        b.iter(|| Table::read_csv(black_box(&file)).unwrap().len())
+    });
+    let cfg = IdentifyConfig {
+        method: Method::EquationError,
+        smoother: Smoother::Fourier,
+        input: None,
+        priors: Vec::new(),
+        bounds: Vec::new(),
+        stepwise: None,
+        oe: OeConfig::default(),
+        atmosphere: Atmosphere::Standard1976,
+    };
+    let names = [file.display().to_string()];
+    g.bench_function("identify_from_file_1M_samples", |b| {
+        b.iter(|| {
+            let log = FlightLog::read(black_box(&file)).unwrap();
+            run(&truth, &[log], &names, &cfg, "bench").unwrap().ee.len()
+        })
     });
     g.finish();
 }

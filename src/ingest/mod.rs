@@ -8,6 +8,7 @@ pub(crate) mod kinematics;
 pub(crate) mod load;
 pub(crate) mod log;
 pub mod mass;
+pub(crate) mod numeric_csv;
 pub(crate) mod px4;
 pub(crate) mod summary;
 pub(crate) mod table;

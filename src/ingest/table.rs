@@ -94,6 +94,76 @@ pub fn read_text(path: &Path) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
 }
 
+/// A row error of the numeric parser as the table error naming `file`, the line and the
+/// column.
+fn row_error(e: super::numeric_csv::RowError, bytes: &[u8], file: &str) -> TableError {
+    use super::numeric_csv::RowError;
+    match e {
+        RowError::NotNumber { line, column, text } => {
+            let header = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+            let name = String::from_utf8_lossy(header)
+                .trim_end_matches('\r')
+                .split(',')
+                .nth(column)
+                .map(|n| n.trim().to_string())
+                .unwrap_or_default();
+            TableError::NotNumber {
+                file: file.to_string(),
+                line,
+                column: name,
+                text,
+            }
+        }
+        RowError::Fields {
+            line,
+            found,
+            expected,
+        } => TableError::Read {
+            file: file.to_string(),
+            reason: format!("line {line} has {found} field(s); the header names {expected}"),
+        },
+    }
+}
+
+/// Why a column's values cannot be had.
+enum ColumnError {
+    Polars(PolarsError),
+    Table(TableError),
+}
+
+/// The f64 values of column `s` (named `name`, of `file`): f64 as read (missing fields NaN),
+/// or text fields parsed one by one (trimmed; empty ones NaN), the first that is not a
+/// number an error naming its line and column.
+fn column_values(s: &Series, name: &str, file: &str) -> Result<Vec<f64>, ColumnError> {
+    if s.dtype() == &DataType::String {
+        let ca = s.str().map_err(ColumnError::Polars)?;
+        let mut v = Vec::with_capacity(ca.len());
+        for (i, x) in ca.iter().enumerate() {
+            match x.map(str::trim) {
+                None | Some("") => v.push(f64::NAN),
+                Some(t) => match t.parse::<f64>() {
+                    Ok(f) => v.push(f),
+                    Err(_) => {
+                        return Err(ColumnError::Table(TableError::NotNumber {
+                            file: file.to_string(),
+                            line: i + 2,
+                            column: name.to_string(),
+                            text: t.to_string(),
+                        }))
+                    }
+                },
+            }
+        }
+        return Ok(v);
+    }
+    let f = s.cast(&DataType::Float64).map_err(ColumnError::Polars)?;
+    let ca = f.f64().map_err(ColumnError::Polars)?.rechunk();
+    if let Ok(values) = ca.cont_slice() {
+        return Ok(values.to_vec());
+    }
+    Ok(ca.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
 /// A table of f64 columns (empty fields are NaN). Angles from `_deg` columns are in radians.
 /// The columns are shared, not copied, by what is made from them ([`Table::shared`]).
 #[derive(Debug, Clone)]
@@ -122,7 +192,9 @@ impl Table {
         })
     }
 
-    /// The header names and f64 columns of a CSV (no unit rule applied).
+    /// The header names and f64 columns of a CSV (no unit rule applied): plain numeric CSV
+    /// by the parallel parser of [`super::numeric_csv`], anything else (quoted fields, an
+    /// irregular header) by polars' general reader as text, each field then parsed.
     fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), TableError> {
         let file = path.display().to_string();
         let rerr = |e: PolarsError| TableError::Read {
@@ -135,57 +207,35 @@ impl Table {
                 reason: "no such file".into(),
             });
         }
-        let options = CsvReadOptions::default()
-            .with_has_header(true)
-            .with_infer_schema_length(None);
-        let df = if is_gzip(path) {
-            let text = read_gzip(path).map_err(|reason| TableError::Read {
-                file: file.clone(),
-                reason,
-            })?;
-            options
-                .into_reader_with_file_handle(std::io::Cursor::new(text))
-                .finish()
+        let bytes = if is_gzip(path) {
+            read_gzip(path)
         } else {
-            options
-                .try_into_reader_with_file_path(Some(path.to_path_buf()))
-                .map_err(rerr)?
-                .finish()
+            std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
         }
-        .map_err(rerr)?;
+        .map_err(|reason| TableError::Read {
+            file: file.clone(),
+            reason,
+        })?;
+        match super::numeric_csv::parse(&bytes) {
+            Some(Ok(parsed)) => return Ok(parsed),
+            Some(Err(e)) => return Err(row_error(e, &bytes, &file)),
+            None => {}
+        }
+        let df = CsvReadOptions::default()
+            .with_has_header(true)
+            .with_infer_schema_length(Some(0))
+            .into_reader_with_file_handle(std::io::Cursor::new(&bytes))
+            .finish()
+            .map_err(rerr)?;
         let mut names = Vec::new();
         let mut cols = Vec::new();
         for c in df.columns() {
             let name = c.name().trim().to_string();
-            let s = c.as_materialized_series();
-            let values: Vec<f64> = match s.dtype() {
-                DataType::String => {
-                    let ca = s.str().map_err(rerr)?;
-                    let mut v = Vec::with_capacity(ca.len());
-                    for (i, x) in ca.iter().enumerate() {
-                        match x.map(str::trim) {
-                            None | Some("") => v.push(f64::NAN),
-                            Some(t) => match t.parse::<f64>() {
-                                Ok(f) => v.push(f),
-                                Err(_) => {
-                                    return Err(TableError::NotNumber {
-                                        file,
-                                        line: i + 2,
-                                        column: name,
-                                        text: t.to_string(),
-                                    })
-                                }
-                            },
-                        }
-                    }
-                    v
-                }
-                _ => {
-                    let f = s.cast(&DataType::Float64).map_err(rerr)?;
-                    let ca = f.f64().map_err(rerr)?.rechunk();
-                    ca.iter().map(|x| x.unwrap_or(f64::NAN)).collect()
-                }
-            };
+            let values =
+                column_values(c.as_materialized_series(), &name, &file).map_err(|e| match e {
+                    ColumnError::Polars(e) => rerr(e),
+                    ColumnError::Table(e) => e,
+                })?;
             names.push(name);
             cols.push(values);
         }

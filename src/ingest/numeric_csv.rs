@@ -1,0 +1,346 @@
+//! The parser of plain numeric CSV: a header of unquoted, distinct names, then rows of
+//! numbers (empty fields are missing values), what every flight log, sweep and schedule is.
+//! The body is cut at line ends into chunks parsed on all cores, each field by
+//! `fast_float2` (the float parser polars uses) straight into its column; no row is
+//! allocated. Files with quotes, or a header that is not plain names, are left to polars'
+//! general reader ([`super::table`]).
+
+use rayon::prelude::*;
+
+/// Chunks per thread: enough that an uneven chunk does not leave a core idle.
+const CHUNKS_PER_THREAD: usize = 4;
+
+/// Smallest chunk (bytes): below it, splitting costs more than it saves.
+const MIN_CHUNK: usize = 1 << 20;
+
+/// The header names and the f64 columns of a table, in file order.
+pub(crate) type Columns = (Vec<String>, Vec<Vec<f64>>);
+
+/// One chunk's columns, or its index and the error in it.
+type ChunkResult = Result<Vec<Vec<f64>>, (usize, RowError)>;
+
+/// Why a row of a plain numeric CSV cannot be used: the 1-based file line (the header is
+/// line 1) and what is wrong there.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum RowError {
+    /// A field that is not a number: its column's index and its text (trimmed).
+    NotNumber {
+        line: usize,
+        column: usize,
+        text: String,
+    },
+    /// A row with another number of fields than the header has names.
+    Fields {
+        line: usize,
+        found: usize,
+        expected: usize,
+    },
+}
+
+/// The header names and f64 columns of `bytes`, or None when the file is not plain numeric
+/// CSV as the module describes it (then the caller reads it another way). Blank lines are
+/// skipped; a `\r\n` line end is accepted.
+pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
+    let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
+    let names = plain_header(&bytes[..header_end])?;
+    let body = bytes.get(header_end + 1..).unwrap_or_default();
+    if memchr::memchr(b'"', body).is_some() {
+        return None;
+    }
+    let chunks = split_at_lines(body);
+    let parsed: Vec<ChunkResult> = chunks
+        .par_iter()
+        .enumerate()
+        .map(|(i, c)| parse_chunk(c, names.len()).map_err(|e| (i, e)))
+        .collect();
+    let mut parts = Vec::with_capacity(parsed.len());
+    for p in parsed {
+        match p {
+            Ok(cols) => parts.push(cols),
+            Err((i, e)) => return Some(Err(at_file_line(e, bytes, header_end, &chunks, i))),
+        }
+    }
+    let cols = (0..names.len())
+        .into_par_iter()
+        .map(|k| concat(parts.iter().map(|p| p[k].as_slice())))
+        .collect();
+    Some(Ok((names, cols)))
+}
+
+/// The names of a plain header line: comma-separated, trimmed, none empty or quoted, no two
+/// alike.
+fn plain_header(line: &[u8]) -> Option<Vec<String>> {
+    let text = std::str::from_utf8(line).ok()?.trim_end_matches('\r');
+    let names: Vec<String> = text.split(',').map(|n| n.trim().to_string()).collect();
+    let plain = names.iter().all(|n| !n.is_empty() && !n.contains('"'));
+    let distinct = names.iter().collect::<std::collections::HashSet<_>>().len() == names.len();
+    (plain && distinct).then_some(names)
+}
+
+/// `body` cut into about [`CHUNKS_PER_THREAD`] chunks per thread, each ending just after a
+/// line end (the last at the end of the body).
+fn split_at_lines(body: &[u8]) -> Vec<&[u8]> {
+    let wanted = rayon::current_num_threads() * CHUNKS_PER_THREAD;
+    let size = (body.len() / wanted.max(1)).max(MIN_CHUNK);
+    let mut chunks = Vec::new();
+    let mut start = 0;
+    while start < body.len() {
+        let nominal = (start + size).min(body.len());
+        let end = match memchr::memchr(b'\n', &body[nominal..]) {
+            Some(k) if nominal < body.len() => nominal + k + 1,
+            _ => body.len(),
+        };
+        chunks.push(&body[start..end]);
+        start = end;
+    }
+    chunks
+}
+
+/// The columns of one chunk of whole lines, in one pass over its bytes. Errors carry the
+/// line's index within the chunk (0-based, blank lines counted).
+fn parse_chunk(chunk: &[u8], ncols: usize) -> Result<Vec<Vec<f64>>, RowError> {
+    // A field takes about 9 bytes; the estimate only sizes the first allocation.
+    let rows = chunk.len() / (9 * ncols).max(1) + 1;
+    let mut cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::with_capacity(rows)).collect();
+    let mut cur = Cursor { bytes: chunk, i: 0 };
+    let mut line = 0;
+    while cur.i < chunk.len() {
+        cur.skip_blanks();
+        if cur.at_line_end() {
+            cur.end_line();
+            line += 1;
+            continue;
+        }
+        for (k, col) in cols.iter_mut().enumerate() {
+            let value = cur.field().ok_or_else(|| RowError::NotNumber {
+                line,
+                column: k,
+                text: cur.field_text(),
+            })?;
+            col.push(value);
+            let last = k + 1 == ncols;
+            match (cur.peek(), last) {
+                (Some(b','), false) => cur.i += 1,
+                (Some(b','), true) => {
+                    return Err(RowError::Fields {
+                        line,
+                        found: ncols + cur.commas_left(),
+                        expected: ncols,
+                    })
+                }
+                _ if cur.at_line_end() && !last => {
+                    return Err(RowError::Fields {
+                        line,
+                        found: k + 1,
+                        expected: ncols,
+                    })
+                }
+                _ if cur.at_line_end() => {}
+                _ => {
+                    return Err(RowError::NotNumber {
+                        line,
+                        column: k,
+                        text: cur.field_text(),
+                    })
+                }
+            }
+        }
+        cur.end_line();
+        line += 1;
+    }
+    Ok(cols)
+}
+
+/// A position in a chunk's bytes.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    i: usize,
+}
+
+impl Cursor<'_> {
+    #[inline]
+    fn peek(&self) -> Option<u8> {
+        self.bytes.get(self.i).copied()
+    }
+
+    /// Past spaces and tabs.
+    #[inline]
+    fn skip_blanks(&mut self) {
+        while matches!(self.peek(), Some(b' ' | b'\t')) {
+            self.i += 1;
+        }
+    }
+
+    /// At `\n`, `\r\n` or the end of the chunk.
+    #[inline]
+    fn at_line_end(&self) -> bool {
+        match self.peek() {
+            None | Some(b'\n') => true,
+            Some(b'\r') => matches!(self.bytes.get(self.i + 1), None | Some(b'\n')),
+            _ => false,
+        }
+    }
+
+    /// Past the line end it is at.
+    #[inline]
+    fn end_line(&mut self) {
+        if self.peek() == Some(b'\r') {
+            self.i += 1;
+        }
+        if self.peek() == Some(b'\n') {
+            self.i += 1;
+        }
+    }
+
+    /// The value of the field starting here, the cursor left after it and its trailing
+    /// blanks: NaN when empty, else the number it writes (Rust's f64 parser reads what the
+    /// fast parser declines); None, the cursor within the field, when it is not one.
+    #[inline]
+    fn field(&mut self) -> Option<f64> {
+        self.skip_blanks();
+        if self.peek() == Some(b',') || self.at_line_end() {
+            return Some(f64::NAN);
+        }
+        let start = self.i;
+        let value = match fast_float2::parse_partial::<f64, _>(&self.bytes[start..]) {
+            Ok((v, used)) => {
+                self.i += used;
+                v
+            }
+            Err(_) => {
+                let end = self.field_end();
+                let v = std::str::from_utf8(&self.bytes[start..end])
+                    .ok()?
+                    .trim()
+                    .parse()
+                    .ok()?;
+                self.i = end;
+                v
+            }
+        };
+        self.skip_blanks();
+        Some(value)
+    }
+
+    /// Where the field the cursor is in ends (at `,`, `\r` or `\n`).
+    fn field_end(&self) -> usize {
+        let rest = &self.bytes[self.i..];
+        self.i + memchr::memchr3(b',', b'\r', b'\n', rest).unwrap_or(rest.len())
+    }
+
+    /// The text of the field the cursor is in, from its start (back to the last comma or
+    /// line start) to its end, trimmed.
+    fn field_text(&self) -> String {
+        let before = &self.bytes[..self.i];
+        let start = memchr::memrchr2(b',', b'\n', before).map_or(0, |k| k + 1);
+        let end = self.field_end();
+        String::from_utf8_lossy(self.bytes[start..end].trim_ascii()).into_owned()
+    }
+
+    /// The commas left on the current line.
+    fn commas_left(&self) -> usize {
+        let rest = &self.bytes[self.i..];
+        let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
+        memchr::memchr_iter(b',', &rest[..end]).count()
+    }
+}
+
+/// `e` (a line index within chunk `i`) with its 1-based file line: the header is line 1,
+/// the body starts at line 2.
+fn at_file_line(
+    e: RowError,
+    bytes: &[u8],
+    header_end: usize,
+    chunks: &[&[u8]],
+    i: usize,
+) -> RowError {
+    let before: usize = chunks[..i].iter().map(|c| c.len()).sum();
+    let start = (header_end + 1 + before).min(bytes.len());
+    let first = 2 + memchr::memchr_iter(b'\n', &bytes[header_end + 1..start]).count();
+    match e {
+        RowError::NotNumber { line, column, text } => RowError::NotNumber {
+            line: first + line,
+            column,
+            text,
+        },
+        RowError::Fields {
+            line,
+            found,
+            expected,
+        } => RowError::Fields {
+            line: first + line,
+            found,
+            expected,
+        },
+    }
+}
+
+/// The parts one after another in one vector.
+fn concat<'a>(parts: impl Iterator<Item = &'a [f64]> + Clone) -> Vec<f64> {
+    let mut out = Vec::with_capacity(parts.clone().map(<[f64]>::len).sum());
+    for p in parts {
+        out.extend_from_slice(p);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+        parse(text.as_bytes()).expect("plain").expect("parses")
+    }
+
+    #[test]
+    fn columns_missing_values_and_line_ends() {
+        let (names, cols) = ok("t, a,b\r\n0,1.5,\n\n0.01,-2e-3, 7 \r\n");
+        assert_eq!(names, ["t", "a", "b"]);
+        assert_eq!(cols[0], [0.0, 0.01]);
+        assert_eq!(cols[1], [1.5, -2e-3]);
+        assert!(cols[2][0].is_nan());
+        assert_eq!(cols[2][1], 7.0);
+        // Forms only Rust's parser takes are still numbers.
+        let (_, cols) = ok("x\n+1.5\ninf\n");
+        assert_eq!(cols[0], [1.5, f64::INFINITY]);
+    }
+
+    #[test]
+    fn errors_name_the_file_line_across_chunks() {
+        // Enough rows for several chunks; the bad field far down the file.
+        let mut text = String::from("t,x\n");
+        for i in 0..400_000 {
+            text.push_str(&format!("{i},{}\n", i % 7));
+        }
+        text.push_str("400000,abc\n");
+        let e = parse(text.as_bytes()).unwrap().unwrap_err();
+        assert_eq!(
+            e,
+            RowError::NotNumber {
+                line: 400_002,
+                column: 1,
+                text: "abc".into()
+            }
+        );
+        let (_, cols) = ok(&text.replace("abc", "1"));
+        assert_eq!(cols[0].len(), 400_001);
+        assert_eq!(cols[0][399_999], 399_999.0);
+        let e = parse(b"t,x\n0,1\n1,2,3\n").unwrap().unwrap_err();
+        assert_eq!(
+            e,
+            RowError::Fields {
+                line: 3,
+                found: 3,
+                expected: 2
+            }
+        );
+    }
+
+    #[test]
+    fn quoted_or_irregular_headers_are_left_to_the_general_reader() {
+        assert!(parse(b"\"t\",x\n0,1\n").is_none());
+        assert!(parse(b"t,x\n0,\"1\"\n").is_none());
+        assert!(parse(b"t,t\n0,1\n").is_none());
+        assert!(parse(b"t,,x\n0,1,2\n").is_none());
+    }
+}
