@@ -149,6 +149,27 @@ pub fn choose_input_model(
     smoother: Smoother,
     atm: Atmosphere,
 ) -> Result<(InputModel, Vec<InputCandidate>, String), String> {
+    choose_input_keeping_data(ac, logs, smoother, atm).map(|c| (c.input, c.candidates, c.reason))
+}
+
+/// What [`choose_input_keeping_data`] found: the choice, every candidate's score, the reason,
+/// and the chosen reconstruction's prepared data (the aircraft's own terms' regressors).
+struct InputChoice {
+    input: InputModel,
+    candidates: Vec<InputCandidate>,
+    reason: String,
+    data: Vec<Prepared>,
+}
+
+/// [`choose_input_model`], keeping the chosen candidate's data so that it is not prepared
+/// again. The candidates without a timing shift are prepared first and only the better one's
+/// data kept, then hold's: at most two candidates' data are held at once.
+fn choose_input_keeping_data(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    atm: Atmosphere,
+) -> Result<InputChoice, String> {
     let with_act = ac.actuators.rate_limit.is_some();
     let mut candidates = vec![
         InputModel {
@@ -165,12 +186,28 @@ pub fn choose_input_model(
         },
     ];
     candidates.dedup();
-    let mut scored = Vec::new();
-    for input in candidates {
+    let is_hold = |m: &InputModel| m.between == Between::Hold;
+    let order = (0..candidates.len())
+        .filter(|&i| !is_hold(&candidates[i]))
+        .chain((0..candidates.len()).filter(|&i| is_hold(&candidates[i])));
+    let mut slots = vec![None; candidates.len()];
+    let mut best_plain: Option<(f64, InputModel, Vec<Prepared>)> = None;
+    let mut hold_data = None;
+    for i in order {
+        let input = candidates[i];
         let data = prepare_all(ac, logs, smoother, input, atm, Wanted::of(ac))?;
         let (total, eff) = moment_residual(ac, &data);
-        scored.push((input, total, eff));
+        slots[i] = Some((input, total, eff));
+        if is_hold(&input) {
+            hold_data = Some((input, data));
+        } else if best_plain
+            .as_ref()
+            .is_none_or(|b| total.total_cmp(&b.0).is_lt())
+        {
+            best_plain = Some((total, input, data));
+        }
     }
+    let scored: Vec<(InputModel, f64, f64)> = slots.into_iter().flatten().collect();
     // The reference: the better of the reconstructions without a timing shift (linear
     // interpolation, each sample ends its interval); hold (a half-sample shift of every
     // surface against them) has to beat it significantly.
@@ -244,7 +281,17 @@ pub fn choose_input_model(
             format!("{}: the smallest moment residual", name(reference)),
         ),
     };
-    Ok((best, report, reason))
+    let data = match (hold_data, best_plain) {
+        (Some((h, d)), _) if h == best => d,
+        (_, Some((_, _, d))) => d,
+        _ => unreachable!("linear interpolation is always a candidate"),
+    };
+    Ok(InputChoice {
+        input: best,
+        candidates: report,
+        reason,
+        data,
+    })
 }
 
 /// The moment equations' relative residual summed over Cl, Cm, Cn, and the effective number
@@ -300,17 +347,24 @@ pub fn run(
     cfg: &IdentifyConfig,
     command: &str,
 ) -> Result<IdentifyResult, String> {
-    let (input, candidates, input_reason) = match cfg.input {
-        Some(i) => (i, Vec::new(), "given".to_string()),
-        None => choose_input_model(ac, logs, cfg.smoother, cfg.atmosphere)?,
+    let (input, candidates, input_reason, chosen) = match cfg.input {
+        Some(i) => (i, Vec::new(), "given".to_string(), None),
+        None => {
+            let c = choose_input_keeping_data(ac, logs, cfg.smoother, cfg.atmosphere)?;
+            (c.input, c.candidates, c.reason, Some(c.data))
+        }
     };
-    // The regressors of the model's terms and of the stepwise candidates.
+    // The regressors of the model's terms and of the stepwise candidates; the choice's data
+    // serve when they are the same.
     let wanted = Wanted::of(ac).or(Wanted::of_terms(
         cfg.stepwise
             .iter()
             .flat_map(|s| s.candidates.iter().map(|(_, m)| m)),
     ));
-    let data = prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere, wanted)?;
+    let data = match chosen {
+        Some(d) if wanted == Wanted::of(ac) => d,
+        _ => prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere, wanted)?,
+    };
     let ee = identify_with(ac, &data, &cfg.priors, &cfg.bounds, cfg.stepwise.as_ref())?;
     let mut changes = Vec::new();
     // Stepwise: the model's term list becomes the selected terms (new ones start at zero).
