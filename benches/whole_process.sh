@@ -38,4 +38,4 @@ cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')
 printf '%-28s %10s %10s\n' "job ($samples samples, $size_mb MB)" "wall (s)" "peak (MB)"
 printf '%-28s %10s %10s\n' "mavid identify --method ee" "$mavid_s" "$mavid_mb"
 printf '%-28s %10s %10s\n' "pandas + numpy" "$peer_s" "$peer_mb"
-echo "mavid is ${ratio}x faster; machine: $(nproc) cores, $cpu"
+echo "peer time / mavid time: ${ratio}; machine: $(nproc) cores, $cpu"

@@ -68,8 +68,9 @@ pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
 }
 
 /// The names of a plain header line: comma-separated, trimmed, none empty or quoted, no two
-/// alike.
+/// alike (a UTF-8 byte-order mark before the first is dropped).
 fn plain_header(line: &[u8]) -> Option<Vec<String>> {
+    let line = line.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(line);
     let text = std::str::from_utf8(line).ok()?.trim_end_matches('\r');
     let names: Vec<String> = text.split(',').map(|n| n.trim().to_string()).collect();
     let plain = names.iter().all(|n| !n.is_empty() && !n.contains('"'));
@@ -334,6 +335,13 @@ mod tests {
                 expected: 2
             }
         );
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_name() {
+        let (names, cols) = ok("\u{feff}t,x\n0,1\n");
+        assert_eq!(names, ["t", "x"]);
+        assert_eq!(cols[1], [1.0]);
     }
 
     #[test]

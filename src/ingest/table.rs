@@ -102,6 +102,7 @@ fn row_error(e: super::numeric_csv::RowError, bytes: &[u8], file: &str) -> Table
         RowError::NotNumber { line, column, text } => {
             let header = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
             let name = String::from_utf8_lossy(header)
+                .trim_start_matches('\u{feff}')
                 .trim_end_matches('\r')
                 .split(',')
                 .nth(column)
