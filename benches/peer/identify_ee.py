@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 G0 = 9.80665
-CUTOFF_HZ = 2.0
+CUTOFF_HZ = 10.0
 
 
 def fourier(x, dt, cutoff, derivative=False):
