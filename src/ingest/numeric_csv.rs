@@ -23,10 +23,10 @@ type ChunkResult = Result<Vec<Vec<f64>>, (usize, RowError)>;
 /// line 1) and what is wrong there.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum RowError {
-    /// A field that is not a number: its column's index and its text (trimmed).
+    /// A field that is not a number: its column's header name and its text (trimmed).
     NotNumber {
         line: usize,
-        column: usize,
+        column: String,
         text: String,
     },
     /// A row with another number of fields than the header has names.
@@ -51,7 +51,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
     let parsed: Vec<ChunkResult> = chunks
         .par_iter()
         .enumerate()
-        .map(|(i, c)| parse_chunk(c, names.len()).map_err(|e| (i, e)))
+        .map(|(i, c)| parse_chunk(c, &names).map_err(|e| (i, e)))
         .collect();
     let mut parts = Vec::with_capacity(parsed.len());
     for p in parsed {
@@ -99,7 +99,8 @@ fn split_at_lines(body: &[u8]) -> Vec<&[u8]> {
 
 /// The columns of one chunk of whole lines, in one pass over its bytes. Errors carry the
 /// line's index within the chunk (0-based, blank lines counted).
-fn parse_chunk(chunk: &[u8], ncols: usize) -> Result<Vec<Vec<f64>>, RowError> {
+fn parse_chunk(chunk: &[u8], names: &[String]) -> Result<Vec<Vec<f64>>, RowError> {
+    let ncols = names.len();
     // A field takes about 9 bytes; the estimate only sizes the first allocation.
     let rows = chunk.len() / (9 * ncols).max(1) + 1;
     let mut cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::with_capacity(rows)).collect();
@@ -115,7 +116,7 @@ fn parse_chunk(chunk: &[u8], ncols: usize) -> Result<Vec<Vec<f64>>, RowError> {
         for (k, col) in cols.iter_mut().enumerate() {
             let value = cur.field().ok_or_else(|| RowError::NotNumber {
                 line,
-                column: k,
+                column: names[k].clone(),
                 text: cur.field_text(),
             })?;
             col.push(value);
@@ -140,7 +141,7 @@ fn parse_chunk(chunk: &[u8], ncols: usize) -> Result<Vec<Vec<f64>>, RowError> {
                 _ => {
                     return Err(RowError::NotNumber {
                         line,
-                        column: k,
+                        column: names[k].clone(),
                         text: cur.field_text(),
                     })
                 }
@@ -319,7 +320,7 @@ mod tests {
             e,
             RowError::NotNumber {
                 line: 400_002,
-                column: 1,
+                column: "x".into(),
                 text: "abc".into()
             }
         );

@@ -83,38 +83,33 @@ fn read_gzip(path: &Path) -> Result<Vec<u8>, String> {
     Ok(text)
 }
 
+/// The bytes of a file that may be gzip-compressed ([`is_gzip`]), decompressed in memory.
+/// The error is the reason, for the caller to name the file.
+fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
+    if is_gzip(path) {
+        read_gzip(path)
+    } else {
+        std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
+    }
+}
+
 /// The text of a file that may be gzip-compressed ([`is_gzip`]), for readers that parse text
 /// themselves. The error is the reason, for the caller to name the file.
 pub fn read_text(path: &Path) -> Result<String, String> {
-    let bytes = if is_gzip(path) {
-        read_gzip(path)?
-    } else {
-        std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?
-    };
-    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
+    String::from_utf8(read_bytes(path)?).map_err(|e| format!("not UTF-8 text: {e}"))
 }
 
 /// A row error of the numeric parser as the table error naming `file`, the line and the
 /// column.
-fn row_error(e: super::numeric_csv::RowError, bytes: &[u8], file: &str) -> TableError {
+fn row_error(e: super::numeric_csv::RowError, file: &str) -> TableError {
     use super::numeric_csv::RowError;
     match e {
-        RowError::NotNumber { line, column, text } => {
-            let header = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
-            let name = String::from_utf8_lossy(header)
-                .trim_start_matches('\u{feff}')
-                .trim_end_matches('\r')
-                .split(',')
-                .nth(column)
-                .map(|n| n.trim().to_string())
-                .unwrap_or_default();
-            TableError::NotNumber {
-                file: file.to_string(),
-                line,
-                column: name,
-                text,
-            }
-        }
+        RowError::NotNumber { line, column, text } => TableError::NotNumber {
+            file: file.to_string(),
+            line,
+            column,
+            text,
+        },
         RowError::Fields {
             line,
             found,
@@ -132,37 +127,30 @@ enum ColumnError {
     Table(TableError),
 }
 
-/// The f64 values of column `s` (named `name`, of `file`): f64 as read (missing fields NaN),
-/// or text fields parsed one by one (trimmed; empty ones NaN), the first that is not a
-/// number an error naming its line and column.
+/// The f64 values of column `s` (named `name`, of `file`), read as text: each field parsed
+/// (trimmed; empty ones NaN), the first that is not a number an error naming its line and
+/// column.
 fn column_values(s: &Series, name: &str, file: &str) -> Result<Vec<f64>, ColumnError> {
-    if s.dtype() == &DataType::String {
-        let ca = s.str().map_err(ColumnError::Polars)?;
-        let mut v = Vec::with_capacity(ca.len());
-        for (i, x) in ca.iter().enumerate() {
-            match x.map(str::trim) {
-                None | Some("") => v.push(f64::NAN),
-                Some(t) => match t.parse::<f64>() {
-                    Ok(f) => v.push(f),
-                    Err(_) => {
-                        return Err(ColumnError::Table(TableError::NotNumber {
-                            file: file.to_string(),
-                            line: i + 2,
-                            column: name.to_string(),
-                            text: t.to_string(),
-                        }))
-                    }
-                },
-            }
+    let text = s.cast(&DataType::String).map_err(ColumnError::Polars)?;
+    let ca = text.str().map_err(ColumnError::Polars)?;
+    let mut v = Vec::with_capacity(ca.len());
+    for (i, x) in ca.iter().enumerate() {
+        match x.map(str::trim) {
+            None | Some("") => v.push(f64::NAN),
+            Some(t) => match t.parse::<f64>() {
+                Ok(f) => v.push(f),
+                Err(_) => {
+                    return Err(ColumnError::Table(TableError::NotNumber {
+                        file: file.to_string(),
+                        line: i + 2,
+                        column: name.to_string(),
+                        text: t.to_string(),
+                    }))
+                }
+            },
         }
-        return Ok(v);
     }
-    let f = s.cast(&DataType::Float64).map_err(ColumnError::Polars)?;
-    let ca = f.f64().map_err(ColumnError::Polars)?.rechunk();
-    if let Ok(values) = ca.cont_slice() {
-        return Ok(values.to_vec());
-    }
-    Ok(ca.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+    Ok(v)
 }
 
 /// A table of f64 columns (empty fields are NaN). Angles from `_deg` columns are in radians.
@@ -208,18 +196,13 @@ impl Table {
                 reason: "no such file".into(),
             });
         }
-        let bytes = if is_gzip(path) {
-            read_gzip(path)
-        } else {
-            std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
-        }
-        .map_err(|reason| TableError::Read {
+        let bytes = read_bytes(path).map_err(|reason| TableError::Read {
             file: file.clone(),
             reason,
         })?;
         match super::numeric_csv::parse(&bytes) {
             Some(Ok(parsed)) => return Ok(parsed),
-            Some(Err(e)) => return Err(row_error(e, &bytes, &file)),
+            Some(Err(e)) => return Err(row_error(e, &file)),
             None => {}
         }
         let df = CsvReadOptions::default()
@@ -382,5 +365,44 @@ impl Table {
             .filter(|(_, b)| **b)
             .map(|(i, _)| i + 2)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn plain_and_quoted_files_read_alike_and_errors_name_line_and_column() {
+        let (_d, plain) = table("plain.csv", "t,alpha_deg\n0,10\n0.01,\n");
+        let (_e, quoted) = table("quoted.csv", "\"t\",\"alpha_deg\"\n0,\"10\"\n0.01,\n");
+        for path in [&plain, &quoted] {
+            let t = Table::read_csv(path).unwrap();
+            assert_eq!(t.names(), ["t", "alpha"]);
+            assert_eq!(t.get("alpha").unwrap()[0], 10f64.to_radians());
+            assert!(t.get("alpha").unwrap()[1].is_nan());
+        }
+        for text in ["t,x\n0,1\n0.01,1.5e\n", "\"t\",x\n0,1\n0.01,1.5e\n"] {
+            let (_f, bad) = table("bad.csv", text);
+            match Table::read_csv(&bad) {
+                Err(TableError::NotNumber {
+                    line, column, text, ..
+                }) => assert_eq!((line, column.as_str(), text.as_str()), (3, "x", "1.5e")),
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        let (_g, ragged) = table("ragged.csv", "t,x\n0,1\n0.01,1,2\n");
+        let e = Table::read_csv(&ragged).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3 has 3 field(s); the header names 2"),
+            "{e}"
+        );
     }
 }
