@@ -249,6 +249,15 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
         },
         candidates,
     });
+    if !(a.segment.is_finite() && a.segment > 0.0) {
+        return Err(format!(
+            "--segment must be a positive number of seconds, got {}",
+            a.segment
+        ));
+    }
+    if a.substeps == 0 {
+        return Err("--substeps must be at least 1".into());
+    }
     let input = a.between_samples.model(ac);
     Ok(IdentifyConfig {
         method: a.method.method(),
@@ -259,7 +268,7 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
         stepwise,
         oe: OeConfig {
             segment: a.segment,
-            substeps: a.substeps.max(1),
+            substeps: a.substeps,
             ..OeConfig::default()
         },
         atmosphere: Atmosphere::Standard1976,
@@ -284,6 +293,15 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
         );
     }
     println!("method: {} ({})", r.method.name(), r.method_reason);
+    for h in &r.unidentifiable {
+        println!(
+            "not identifiable: {} {} kept at {} ({})",
+            h.coef,
+            h.term,
+            g6(h.value),
+            h.reason
+        );
+    }
     if let Some(o) = &r.oe {
         if r.method == Method::FilterError {
             let noise: Vec<String> = o
@@ -399,6 +417,10 @@ pub fn run(a: &IdentifyArgs) -> Status {
             ));
         }
     }
+    let cfg = match config(a, &ac) {
+        Ok(c) => c,
+        Err(e) => return unusable(e),
+    };
     let super::logs::Loaded {
         specs,
         mut logs,
@@ -409,10 +431,6 @@ pub fn run(a: &IdentifyArgs) -> Status {
         Err(e) => return unusable(e),
     };
     let compat = correct_logs(a, &mut logs);
-    let cfg = match config(a, &ac) {
-        Ok(c) => c,
-        Err(e) => return unusable(e),
-    };
     if !a.json && cfg.method.refines() {
         eprintln!(
             "mavid: identifying {} terms from {} log(s): equation error, then {} ...",

@@ -7,6 +7,7 @@ use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
 use super::filter_error::filter_error;
+use super::identifiability::{correct_for_held, unidentifiable, without_held, Unidentifiable};
 use super::output_error::{output_error, OeConfig, OeResult};
 use crate::controls::Between;
 use crate::environment::atmosphere::Atmosphere;
@@ -134,6 +135,9 @@ pub struct IdentifyResult {
     /// The part of each term's sigma that quantities estimated before the identification
     /// bring (the reconstructed wind; [`super::consider`]); empty when none were considered.
     pub consider: super::consider::ConsiderSigmas,
+    /// Terms the data cannot determine ([`super::identifiability`]): left out of every fit,
+    /// they keep the input model's values.
+    pub unidentifiable: Vec<Unidentifiable>,
 }
 
 /// Tries linear interpolation, hold, and each-sample-ends-its-interval (through the model's
@@ -365,11 +369,33 @@ pub fn run(
         Some(d) if wanted == Wanted::of(ac) => d,
         _ => prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere, wanted)?,
     };
-    let ee = identify_with(ac, &data, &cfg.priors, &cfg.bounds, cfg.stepwise.as_ref())?;
+    let held = unidentifiable(ac, &data, &cfg.priors);
+    if held.len() == ac.aero.len() {
+        return Err(format!(
+            "no term of the model can be identified from this data: {}",
+            held_list(&held)
+        ));
+    }
+    let fitted = without_held(ac, &held);
+    let mut ee = identify_with(
+        &fitted,
+        &data,
+        &cfg.priors,
+        &cfg.bounds,
+        cfg.stepwise.as_ref(),
+    )?;
+    for f in &mut ee {
+        let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
+        for (k, t) in f.terms.iter_mut().enumerate() {
+            let d = correct_for_held(&held, coef, &t.monomial);
+            t.value -= d;
+            f.fit.theta[k] -= d;
+        }
+    }
     let mut changes = Vec::new();
     // Stepwise: the model's term list becomes the selected terms (new ones start at zero).
     let base = if cfg.stepwise.is_some() {
-        let (b, ch) = with_terms_of(ac, &ee);
+        let (b, ch) = with_terms_of(ac, &ee, &held);
         changes = ch;
         b
     } else {
@@ -418,6 +444,12 @@ pub fn run(
             );
         }
     }
+    for h in &held {
+        changes.push(format!(
+            "{} {}: kept at {} ({})",
+            h.coef, h.term, h.value, h.reason
+        ));
+    }
     let (method, method_reason) = match cfg.method {
         Method::Auto => super::turbulence::choose_method(logs),
         m => (m, "given".to_string()),
@@ -425,7 +457,7 @@ pub fn run(
     let mut oe = None;
     if method.refines() {
         // Terms the equation error holds on a bound stay there.
-        let held = |c: Coef, m: &Monomial| {
+        let on_bound = |c: Coef, m: &Monomial| {
             ee.iter().any(|f| {
                 f.coef == c.name()
                     && f.terms
@@ -436,7 +468,12 @@ pub fn run(
         let params: Vec<(Coef, Monomial)> = base
             .aero
             .iter()
-            .filter(|t| !held(t.coef, &t.term))
+            .filter(|t| !on_bound(t.coef, &t.term))
+            .filter(|t| {
+                !held
+                    .iter()
+                    .any(|h| h.coef == t.coef.name() && h.monomial == t.term)
+            })
             .map(|t| (t.coef, t.term.clone()))
             .collect();
         let oe_cfg = OeConfig {
@@ -455,7 +492,7 @@ pub fn run(
         } else {
             "output error"
         };
-        changes.retain(|c| c.contains("(stepwise)"));
+        changes.retain(|c| c.contains("(stepwise)") || c.contains(": kept at "));
         // Held terms keep their equation-error values.
         let mut m2 = model.clone();
         for e in &r.estimates {
@@ -507,17 +544,33 @@ pub fn run(
         final_fits,
         data,
         consider: Vec::new(),
+        unidentifiable: held,
     })
+}
+
+/// "CY dr (its regressor is zero throughout the data); ..." for an error message.
+fn held_list(held: &[Unidentifiable]) -> String {
+    held.iter()
+        .map(|h| format!("{} {} ({})", h.coef, h.term, h.reason))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// `ac` with each fitted coefficient's terms replaced by those of its fit: unselected terms
 /// dropped, newly selected ones added (value 0 until identified), and the changes described.
-fn with_terms_of(ac: &Aircraft, ee: &[CoefFit]) -> (Aircraft, Vec<String>) {
+fn with_terms_of(
+    ac: &Aircraft,
+    ee: &[CoefFit],
+    held: &[Unidentifiable],
+) -> (Aircraft, Vec<String>) {
     let mut out = ac.clone();
     let mut changes = Vec::new();
     for f in ee {
         let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
-        let keep = |m: &Monomial| f.terms.iter().any(|t| t.monomial == *m);
+        let keep = |m: &Monomial| {
+            f.terms.iter().any(|t| t.monomial == *m)
+                || held.iter().any(|h| h.coef == f.coef && h.monomial == *m)
+        };
         for t in ac.terms_of(coef).filter(|t| !keep(&t.term)) {
             changes.push(format!(
                 "{coef} {}: not selected, dropped (stepwise)",

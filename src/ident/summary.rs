@@ -101,6 +101,9 @@ pub struct IdentifySummary<'a> {
     pub compatibility: &'a [CompatResult],
     /// Each identified coefficient by name ("CL", ..., "Cn").
     pub coefficients: BTreeMap<String, CoefSummary<'a>>,
+    /// Terms the data cannot determine, with the reason: left out of every fit, they keep the
+    /// input model's values.
+    pub unidentifiable: &'a [crate::ident::identifiability::Unidentifiable],
     /// Output error's figures, when it ran.
     pub output_error: Option<OeSummary<'a>>,
     /// Path the new revision was written to, if any.
@@ -209,6 +212,7 @@ pub fn summary<'a>(r: &'a IdentifyResult, asked: Asked<'a>) -> IdentifySummary<'
         smoothing: r.data.first().map(|d| d.channels.as_slice()),
         compatibility: asked.compatibility,
         coefficients,
+        unidentifiable: &r.unidentifiable,
         output_error: r.oe.as_ref().map(oe_summary),
         out: asked.out.map(|p| p.display().to_string()),
         revision: r.aircraft.revision,
