@@ -23,6 +23,7 @@ pub mod fit;
 pub mod format;
 pub mod ingest;
 pub mod io;
+pub mod limits;
 pub mod linear;
 pub mod model;
 pub mod numerics;

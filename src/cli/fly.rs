@@ -54,6 +54,9 @@ pub fn run(a: &FlyArgs) -> Status {
         Ok(x) => x,
         Err(s) => return s,
     };
+    if a.monte_carlo == Some(0) {
+        return unusable("--monte-carlo needs at least 1 flight");
+    }
     let plant = Plant::new(&aircraft, Atmosphere::Standard1976);
     let mission = match &a.mission {
         None => None,

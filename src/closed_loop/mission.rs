@@ -33,6 +33,7 @@ pub struct Waypoint {
 }
 
 use crate::environment::turbulence::Turbulence;
+use crate::limits::{MAX_ALTITUDE_M, MAX_MISSION_LENGTH_M, MAX_MISSION_RADIUS_M};
 
 /// `[wind]`: the steady wind (velocity of the air mass in NED, m/s; each absent component 0)
 /// and the Dryden turbulence over it.
@@ -72,6 +73,32 @@ pub struct Mission {
     pub seed: Option<u64>,
 }
 
+/// Checks waypoint `n` (1-based): finite, positive altitude (at most [`MAX_ALTITUDE_M`]) and
+/// radius, within [`MAX_MISSION_RADIUS_M`] of the start.
+fn check_waypoint(n: usize, w: &Waypoint, s: &Start) -> Result<(), String> {
+    let finite = [w.north, w.east, w.altitude, w.radius]
+        .iter()
+        .all(|v| v.is_finite());
+    if !(finite && w.radius > 0.0 && w.altitude > 0.0) {
+        return Err(format!(
+            "waypoint {n}: need finite north/east, positive finite altitude and radius"
+        ));
+    }
+    if w.altitude > MAX_ALTITUDE_M {
+        return Err(format!(
+            "waypoint {n}: altitude {} m is above the {MAX_ALTITUDE_M} m a MAV mission may fly",
+            w.altitude
+        ));
+    }
+    let d = (w.north - s.north).hypot(w.east - s.east);
+    if d > MAX_MISSION_RADIUS_M {
+        return Err(format!(
+            "waypoint {n}: {d:.3e} m from the start, beyond the {MAX_MISSION_RADIUS_M} m a MAV mission may reach"
+        ));
+    }
+    Ok(())
+}
+
 impl Mission {
     /// Reads and checks a mission's TOML text: at least one lap and one waypoint, finite start
     /// and wind, positive start speed and altitude, positive waypoint altitudes and radii.
@@ -101,13 +128,21 @@ impl Mission {
         if s.speed <= 0.0 || s.altitude <= 0.0 {
             return Err("[start] speed and altitude must be positive".into());
         }
+        if s.altitude > MAX_ALTITUDE_M {
+            return Err(format!(
+                "[start] altitude {} m is above the {MAX_ALTITUDE_M} m a MAV mission may fly",
+                s.altitude
+            ));
+        }
         for (i, w) in m.waypoints.iter().enumerate() {
-            if !(w.radius > 0.0 && w.north.is_finite() && w.east.is_finite() && w.altitude > 0.0) {
-                return Err(format!(
-                    "waypoint {}: need finite north/east, positive altitude and radius",
-                    i + 1
-                ));
-            }
+            check_waypoint(i + 1, w, s)?;
+        }
+        let length = m.length();
+        if length > MAX_MISSION_LENGTH_M {
+            return Err(format!(
+                "the mission's path over {} lap(s) is {length:.3e} m, longer than the {MAX_MISSION_LENGTH_M:.0e} m mavid flies",
+                m.laps
+            ));
         }
         Ok(m)
     }

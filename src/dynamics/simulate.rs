@@ -261,6 +261,8 @@ pub fn simulate(
             cfg.dt
         )));
     }
+    crate::limits::check_run("the simulation", cfg.duration, cfg.rate, cfg.dt)
+        .map_err(SimError::Config)?;
     let plant = Plant::new(aircraft, cfg.atmosphere);
     let air = Air {
         wind_ned: cfg.wind_ned,

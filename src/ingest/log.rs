@@ -182,6 +182,13 @@ impl ControlSchedule {
             tab.require(&["t", "de_l", "de_r", "dr", "thr"])?;
         }
         let t = tab.time()?.to_vec();
+        if t.is_empty() {
+            return Err(TableError::Read {
+                file: tab.path.display().to_string(),
+                reason: "the inputs have a header but no rows; a schedule needs at least one"
+                    .into(),
+            });
+        }
         let chans: &[&str] = if sym {
             &["de_sym", "de_asy", "dr", "thr"]
         } else {

@@ -1148,6 +1148,12 @@ pub fn ulog_flight_log(
     let srcs = sources(u, &sel.uses, gap_opt);
     let (t0, t1) = common_span(&file, &sel, &srcs)?;
     let dt = 1.0 / rate;
+    crate::limits::check_run("resampling the log", t1 - t0, rate, dt).map_err(|reason| {
+        Px4Error::Other {
+            file: file.clone(),
+            reason,
+        }
+    })?;
     let nrows = ((t1 - t0) / dt + 1e-9).floor() as usize + 1;
     let base: Vec<f64> = (0..nrows).map(|k| t0 + k as f64 * dt).collect();
 

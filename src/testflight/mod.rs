@@ -394,6 +394,13 @@ pub fn fly(
             opts.noise_level
         )));
     }
+    crate::limits::check_run(
+        "the test flight",
+        opts.duration,
+        opts.log_rate,
+        1.0 / opts.plant_rate,
+    )
+    .map_err(TestFlightError::Options)?;
     let per_pilot = whole_ratio(opts.plant_rate, opts.pilot.rate, "the plant rate")?;
     let per_log = whole_ratio(opts.plant_rate, opts.log_rate, "the plant rate")?;
     let dt = 1.0 / opts.plant_rate;
