@@ -437,10 +437,23 @@ fn segments_cut_by_time_and_report_afresh() {
     let dir = tempfile::tempdir().unwrap();
     let servo = sample_map(&dir);
     let opts = LoadOptions {
-        map: Some(servo),
+        map: Some(servo.clone()),
         ..LoadOptions::default()
     };
-    assert_eq!(load_log(&LogSpec::parse(ULG), &opts).unwrap().len(), 640);
+    // The sample was logged on the ground: an airspeed of 0 makes it unusable for
+    // identification, named by channel, and readable when implausible values only warn.
+    let e = load_log(&LogSpec::parse(ULG), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("V: airspeed outside 0 < V <= 100 m/s"), "{e}");
+    let opts = LoadOptions {
+        map: Some(servo),
+        implausible_as_warnings: true,
+        ..LoadOptions::default()
+    };
+    let log = load_log(&LogSpec::parse(ULG), &opts).unwrap();
+    assert_eq!(log.len(), 640);
+    assert!(log.warnings.iter().any(|w| w.contains("V: airspeed")));
     // A ULog without a map: the missing controls are named.
     let e = load_log(&LogSpec::parse(ULG), &LoadOptions::default())
         .unwrap_err()

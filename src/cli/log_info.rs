@@ -44,6 +44,7 @@ pub fn run(a: &LogInfoArgs) -> Status {
         },
         from: a.from,
         to: a.to,
+        implausible_as_warnings: true,
     };
     let loaded = match load_log_detailed(&a.log, &opts) {
         Ok(l) => l,

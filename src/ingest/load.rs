@@ -24,6 +24,10 @@ pub enum LoadError {
     /// A PX4 ULog: the file, its servo map, or its conversion to a flight log.
     #[error(transparent)]
     Px4(#[from] Px4Error),
+    /// Values no MAV log holds in the conventions.md units ([`super::plausibility`]), one
+    /// finding per line.
+    #[error("{}", .0.join("\n"))]
+    Implausible(Vec<String>),
 }
 
 /// A log as named on the command line.
@@ -75,6 +79,9 @@ pub struct LoadOptions {
     pub from: Option<f64>,
     /// End of the segment to keep (s, log time, inclusive); None = to the end.
     pub to: Option<f64>,
+    /// Report implausible values ([`super::plausibility`]) as warnings of the log instead of
+    /// refusing it (for looking at a log, not for using it).
+    pub implausible_as_warnings: bool,
 }
 
 /// What kind of file a log was read from.
@@ -142,6 +149,12 @@ pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog
             opts.to.unwrap_or(f64::INFINITY),
         )?;
     }
+    let findings = super::plausibility::check(&loaded.log);
+    if !findings.errors.is_empty() && !opts.implausible_as_warnings {
+        return Err(LoadError::Implausible(findings.errors));
+    }
+    loaded.log.warnings.extend(findings.errors);
+    loaded.log.warnings.extend(findings.warnings);
     Ok(loaded)
 }
 

@@ -9,6 +9,7 @@ pub(crate) mod load;
 pub(crate) mod log;
 pub mod mass;
 pub(crate) mod numeric_csv;
+pub mod plausibility;
 pub(crate) mod px4;
 pub(crate) mod summary;
 pub(crate) mod table;

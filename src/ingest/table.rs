@@ -96,7 +96,12 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
 /// The text of a file that may be gzip-compressed ([`is_gzip`]), for readers that parse text
 /// themselves. The error is the reason, for the caller to name the file.
 pub fn read_text(path: &Path) -> Result<String, String> {
-    String::from_utf8(read_bytes(path)?).map_err(|e| format!("not UTF-8 text: {e}"))
+    let text = String::from_utf8(read_bytes(path)?).map_err(|e| format!("not UTF-8 text: {e}"))?;
+    // A UTF-8 byte-order mark (spreadsheet exports) is not part of the text.
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
 }
 
 /// A row error of the numeric parser as the table error naming `file`, the line and the
@@ -108,7 +113,7 @@ fn row_error(e: super::numeric_csv::RowError, file: &str) -> TableError {
             file: file.to_string(),
             line,
             column,
-            text,
+            text: crate::format::excerpt(&text),
         },
         RowError::Fields {
             line,
@@ -118,6 +123,56 @@ fn row_error(e: super::numeric_csv::RowError, file: &str) -> TableError {
             file: file.to_string(),
             reason: format!("line {line} has {found} field(s); the header names {expected}"),
         },
+    }
+}
+
+/// Errors when a column name appears twice (after the `_deg` rule): which of the two a
+/// reader would take is a guess.
+fn refuse_duplicates(path: &Path, names: &[String]) -> Result<(), TableError> {
+    for (j, n) in names.iter().enumerate() {
+        if let Some(k) = names[..j].iter().position(|m| m == n) {
+            return Err(TableError::Read {
+                file: path.display().to_string(),
+                reason: format!(
+                    "column \"{n}\" appears twice (fields {} and {}); each channel must be logged once",
+                    k + 1,
+                    j + 1
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Errors at the first infinite value (row-major order of the file), naming its line and column
+/// and how many there are: infinity is never a measurement (a missing value is an empty
+/// field or NaN).
+fn refuse_infinite(path: &Path, names: &[String], cols: &[Vec<f64>]) -> Result<(), TableError> {
+    use rayon::prelude::*;
+    let firsts: Vec<Option<(usize, usize)>> = cols
+        .par_iter()
+        .map(|c| {
+            let count = c.iter().filter(|x| x.is_infinite()).count();
+            c.iter().position(|x| x.is_infinite()).map(|i| (i, count))
+        })
+        .collect();
+    let total: usize = firsts.iter().flatten().map(|(_, n)| n).sum();
+    let first = firsts
+        .iter()
+        .enumerate()
+        .filter_map(|(j, f)| f.map(|(i, _)| (i, j)))
+        .min();
+    match first {
+        None => Ok(()),
+        Some((i, j)) => Err(TableError::Read {
+            file: path.display().to_string(),
+            reason: format!(
+                "line {}, column \"{}\": {} is not a measurement ({total} infinite value(s) in the file); leave a missing value empty or write NaN",
+                i + 2,
+                names[j],
+                cols[j][i]
+            ),
+        }),
     }
 }
 
@@ -144,7 +199,7 @@ fn column_values(s: &Series, name: &str, file: &str) -> Result<Vec<f64>, ColumnE
                         file: file.to_string(),
                         line: i + 2,
                         column: name.to_string(),
-                        text: t.to_string(),
+                        text: crate::format::excerpt(t),
                     }))
                 }
             },
@@ -205,6 +260,13 @@ impl Table {
             Some(Err(e)) => return Err(row_error(e, &file)),
             None => {}
         }
+        // polars renames a repeated name ("V_duplicated_0"): refuse it first.
+        let header = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+        let header_names: Vec<String> = String::from_utf8_lossy(header)
+            .split(',')
+            .map(|n| n.trim().trim_matches('"').trim().to_string())
+            .collect();
+        refuse_duplicates(path, &header_names)?;
         let df = CsvReadOptions::default()
             .with_has_header(true)
             .with_infer_schema_length(Some(0))
@@ -247,6 +309,8 @@ impl Table {
                 out_names[i] = base.to_string();
             }
         }
+        refuse_duplicates(path, &out_names)?;
+        refuse_infinite(path, &out_names, &cols)?;
         Ok(Table {
             path: path.to_path_buf(),
             names: out_names,
