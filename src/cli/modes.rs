@@ -111,9 +111,9 @@ pub fn vectors_table(an: &Analysis) -> String {
 }
 
 pub fn run(a: &ModesArgs) -> Status {
-    let text = match std::fs::read_to_string(&a.matrix) {
+    let text = match mavid::ingest::read_text(&a.matrix) {
         Ok(t) => t,
-        Err(e) => return unusable(format!("{}: cannot read: {e}", a.matrix.display())),
+        Err(e) => return unusable(format!("{}: {e}", a.matrix.display())),
     };
     let m = match parse_matrix_csv(&text) {
         Ok(m) => m,

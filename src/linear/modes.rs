@@ -4,7 +4,8 @@
 //!
 //! **Neutral states.** A state nothing depends on (its column of A is zero: north and east
 //! position; heading once they are set aside) adds an eigenvalue 0 and nothing else. Such states
-//! (a column counts as zero when each of its entries is below 1e-7 of the largest entry of A)
+//! (a column counts as zero when each of its entries is below 1e-7 of the largest other entry
+//! of its row, and of 1)
 //! are taken out one by one before the eigen-decomposition, reported as neutral modes named after
 //! the state ("north", "east", "heading", "altitude"), and their components of the other
 //! eigenvectors are put back afterwards (`x_j = A[j,:] x / lambda`). This keeps the defective
@@ -40,6 +41,10 @@ use nalgebra::DMatrix;
 type Complex64 = nalgebra::Complex<f64>;
 use serde::Serialize;
 use std::f64::consts::{LN_2, TAU};
+
+/// An entry of A at most this fraction of its row's largest other entry (and of 1) is zero
+/// when neutral states are looked for.
+const NEUTRAL_TOLERANCE: f64 = 1e-7;
 
 /// The states mavid knows how to read in an eigenvector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -339,16 +344,22 @@ pub fn analyze(
         return Err(ModesError::NoSpeed);
     }
 
-    // Set aside neutral states (zero columns), repeatedly.
-    let amax = a.iter().fold(0.0_f64, |m, v| m.max(v.abs())).max(1.0);
-    let tol = 1e-7 * amax;
+    // Set aside neutral states (zero columns), repeatedly. An entry counts as zero against
+    // its own row's other entries, so one large entry elsewhere does not zero a column.
+    let row_scale = |i: usize, j: usize, active: &[usize]| {
+        active
+            .iter()
+            .filter(|&&k| k != j)
+            .fold(1.0_f64, |m, &k| m.max(a[(i, k)].abs()))
+    };
     let mut active: Vec<usize> = (0..n).collect();
     let mut removed: Vec<usize> = Vec::new();
     loop {
         let pick = active.iter().copied().find(|&j| {
             active.len() > 1
-                && active.iter().all(|&i| i == j || a[(i, j)].abs() <= tol)
-                && a[(j, j)].abs() <= tol
+                && active
+                    .iter()
+                    .all(|&i| a[(i, j)].abs() <= NEUTRAL_TOLERANCE * row_scale(i, j, &active))
         });
         match pick {
             Some(j) => {
