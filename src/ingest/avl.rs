@@ -41,12 +41,24 @@ pub enum AvlError {
         text: String,
     },
     /// A field the import needs (`Alpha`, `Beta`, `CLa`, ...) is absent.
-    #[error("{file}: field \"{field}\" missing: not an AVL stability (.st) file?")]
+    #[error(
+        "{file}: field \"{field}\" missing: not an AVL stability (.st) file, or one cut short?"
+    )]
     Missing {
         /// The file as given.
         file: String,
         /// The AVL name of the missing field.
         field: String,
+    },
+    /// A control the manifest maps is not among the file's.
+    #[error("{file}: the manifest maps control \"{key}\", which the file does not have (its controls: {known})")]
+    UnknownControl {
+        /// The file as given.
+        file: String,
+        /// The manifest's control key.
+        key: String,
+        /// The file's controls, "d1 (elevator), d2 (aileron)".
+        known: String,
     },
 }
 
@@ -89,7 +101,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
         file: file.to_string(),
         line,
         field: field.to_string(),
-        text: tok.to_string(),
+        text: crate::format::excerpt(tok),
     };
     if text.trim_start().starts_with("DERMAT") {
         let lines: Vec<&str> = text.lines().collect();
@@ -204,6 +216,54 @@ fn push(set: &mut DerivativeSet, coef: Coef, term: Monomial, value: f64, field: 
 /// A first-degree term of one regressor.
 fn single(r: Regressor) -> Monomial {
     Monomial::of(&[(r, 1)])
+}
+
+/// The angle and rate derivatives every AVL stability file holds (both layouts).
+const COMPLETE: [&str; 25] = [
+    "CLa", "CLb", "CYa", "CYb", "Cla", "Clb", "Cma", "Cmb", "Cna", "Cnb", "CLp", "CLq", "CLr",
+    "CYp", "CYq", "CYr", "Clp", "Clq", "Clr", "Cmp", "Cmq", "Cmr", "Cnp", "Cnq", "Cnr",
+];
+
+/// Errors when a control the manifest maps is not in the file, or the file lacks one of its
+/// derivatives (a file cut short).
+fn check_controls(
+    raw: &AvlRaw,
+    file: &str,
+    controls: &[ControlMap],
+    vars: &[(String, Monomial, f64)],
+) -> Result<(), AvlError> {
+    let names: Vec<String> = (1..=raw.controls.len().max(vars.len().saturating_sub(2)))
+        .map(|k| {
+            let n = raw.controls.get(k - 1).cloned().unwrap_or_default();
+            format!("d{k} ({n})")
+        })
+        .collect();
+    for c in controls {
+        let found = raw.controls.iter().any(|n| *n == c.key)
+            || (1..=names.len()).any(|k| c.key == format!("d{k}") || c.key == format!("d{k:02}"));
+        if !found {
+            return Err(AvlError::UnknownControl {
+                file: file.to_string(),
+                key: c.key.clone(),
+                known: if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                },
+            });
+        }
+    }
+    for (suf, _, _) in vars.iter().skip(2) {
+        for nm in ["CL", "CY", "Cl", "Cm", "Cn"] {
+            if raw.get(&format!("{nm}{suf}")).is_none() {
+                return Err(AvlError::Missing {
+                    file: file.to_string(),
+                    field: format!("{nm}{suf}"),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Stability-axis name of each mavid coefficient that AVL gives directly.
@@ -403,7 +463,11 @@ pub fn convert(
     };
     let alpha = need("Alpha")?.to_radians();
     let beta = need("Beta")?.to_radians();
-    need("CLa")?;
+    // A file cut short (or edited) loses its last derivatives: every one of them is needed,
+    // or the build would fill the gap from other sources without a word.
+    for k in COMPLETE {
+        need(k)?;
+    }
     let rot = (alpha.cos(), alpha.sin());
     let mut set = DerivativeSet {
         file: file.to_string(),
@@ -422,6 +486,7 @@ pub fn convert(
         ..Default::default()
     };
     let (vars, unmapped) = variables(raw, controls, control_unit);
+    check_controls(raw, file, controls, &vars)?;
     variable_derivatives(raw, &vars, rot, &mut set);
     rate_derivatives(raw, rot, &mut set);
     constant_terms(raw, alpha, beta, &mut set);

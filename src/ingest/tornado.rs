@@ -55,6 +55,16 @@ pub enum TornadoError {
         /// The label of the missing field.
         field: String,
     },
+    /// A control column the manifest maps is beyond the file's columns.
+    #[error("{file}: the manifest maps control column \"{key}\", but the file's control derivatives have {columns} column(s) (keys 1 to {columns})")]
+    UnknownControl {
+        /// The file as given.
+        file: String,
+        /// The manifest's column key.
+        key: String,
+        /// Number of control columns in the file.
+        columns: usize,
+    },
 }
 
 /// A raw line of values with its label and section.
@@ -94,7 +104,7 @@ fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>, TornadoError> {
                         file: file.to_string(),
                         line: i + 1,
                         field: label,
-                        text: tok.to_string(),
+                        text: crate::format::excerpt(tok),
                     })
                 }
             }
@@ -243,10 +253,11 @@ fn constant_terms(entries: &[Entry], alpha: f64, beta: f64, set: &mut Derivative
 /// manifest (unmapped columns listed in `set.controls`).
 fn control_derivatives(
     entries: &[Entry],
+    file: &str,
     controls: &[ControlMap],
     control_unit: AngleUnit,
     set: &mut DerivativeSet,
-) {
+) -> Result<(), TornadoError> {
     let ctrl_rows: Vec<&Entry> = entries
         .iter()
         .filter(|e| {
@@ -255,6 +266,16 @@ fn control_derivatives(
         })
         .collect();
     let ncols = ctrl_rows.iter().map(|e| e.values.len()).max().unwrap_or(0);
+    if let Some(m) = controls
+        .iter()
+        .find(|m| !(1..=ncols).any(|k| m.key == k.to_string()))
+    {
+        return Err(TornadoError::UnknownControl {
+            file: file.to_string(),
+            key: m.key.clone(),
+            columns: ncols,
+        });
+    }
     for k in 0..ncols {
         let key = (k + 1).to_string();
         let Some(map) = controls.iter().find(|m| m.key == key) else {
@@ -277,6 +298,7 @@ fn control_derivatives(
             }
         }
     }
+    Ok(())
 }
 
 /// The derivatives of a Tornado text export in mavid's terms: angle, rate and control
@@ -318,7 +340,7 @@ pub fn parse(
     };
     block_derivatives(&entries, &mut set);
     constant_terms(&entries, alpha, beta, &mut set);
-    control_derivatives(&entries, controls, control_unit, &mut set);
+    control_derivatives(&entries, file, controls, control_unit, &mut set)?;
     if !set.nan_fields.is_empty() {
         set.notes.push(format!(
             "{} field(s) are NaN in the file (not given) and make no term: {}",
