@@ -39,3 +39,26 @@ mod tests {
         assert_eq!(g6(0.0), "0");
     }
 }
+
+/// Longest text of a file quoted whole in an error message (chars).
+pub const EXCERPT_CHARS: usize = 60;
+
+/// `text` as an error message quotes it: whole when at most [`EXCERPT_CHARS`] characters,
+/// else its start and how long it was ("xxxx... (2000000 bytes)").
+pub fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(EXCERPT_CHARS) {
+        None => text.to_string(),
+        Some((end, _)) => format!("{}... ({} bytes)", &text[..end], text.len()),
+    }
+}
+
+#[cfg(test)]
+mod excerpt_tests {
+    #[test]
+    fn a_long_field_is_cut_and_a_short_one_kept() {
+        assert_eq!(super::excerpt("1.5e"), "1.5e");
+        let long = "x".repeat(2_000_000);
+        let e = super::excerpt(&long);
+        assert!(e.len() < 100 && e.ends_with("(2000000 bytes)"), "{e}");
+    }
+}

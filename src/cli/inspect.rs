@@ -8,7 +8,8 @@ use std::path::PathBuf;
 
 /// Validate an aircraft file and summarise it (geometry, mass, terms, warnings).
 ///
-/// Exit status 0 when valid, 1 when it has errors, 2 when it cannot be read.
+/// Exit status 0 when valid, 1 when it has errors, 2 when it cannot be read (missing, not
+/// UTF-8 text, or not TOML).
 #[derive(Debug, Args)]
 pub struct InspectArgs {
     pub aircraft: PathBuf,
@@ -17,9 +18,9 @@ pub struct InspectArgs {
 }
 
 pub fn run(a: &InspectArgs) -> Status {
-    let text = match std::fs::read_to_string(&a.aircraft) {
+    let text = match mavid::ingest::read_text(&a.aircraft) {
         Ok(t) => t,
-        Err(e) => return super::unusable(format!("{}: cannot read: {e}", a.aircraft.display())),
+        Err(e) => return super::unusable(format!("{}: {e}", a.aircraft.display())),
     };
     let r = check_str(&text, &a.aircraft);
     let file = a.aircraft.display().to_string();
@@ -93,6 +94,9 @@ pub fn run(a: &InspectArgs) -> Status {
     }
     if r.errors.is_empty() {
         Status::Success
+    } else if text.parse::<toml::Table>().is_err() {
+        // Not TOML at all: the file cannot be read as an aircraft file.
+        Status::Unusable
     } else {
         Status::Failed
     }

@@ -83,11 +83,14 @@ pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
     if parts.len() != 3 {
         return Err(format!("\"{s}\": expected three numbers N,E,D"));
     }
-    let mut v = [0.0; 3];
+    let mut v = [0.0_f64; 3];
     for (i, p) in parts.iter().enumerate() {
         v[i] = p
             .parse()
             .map_err(|_| format!("\"{p}\" in \"{s}\" is not a number"))?;
+        if !v[i].is_finite() {
+            return Err(format!("\"{p}\" in \"{s}\" is not finite"));
+        }
     }
     Ok(v)
 }

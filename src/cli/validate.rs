@@ -86,6 +86,11 @@ pub fn run(a: &ValidateArgs) -> Status {
     if a.substeps == 0 {
         return unusable("--substeps must be at least 1");
     }
+    if let Some(m) = a.max_theil.filter(|m| !(m.is_finite() && *m >= 0.0)) {
+        return unusable(format!(
+            "--max-theil must be a number of at least 0, got {m}"
+        ));
+    }
     let super::logs::Loaded { specs, logs, .. } = match a.logs.load(&ac) {
         Ok(x) => x,
         Err(e) => return unusable(e),
@@ -114,6 +119,18 @@ pub fn run(a: &ValidateArgs) -> Status {
         Ok(r) => r,
         Err(e) => return unusable(e),
     };
+    let unscored: Vec<&str> = r
+        .channels
+        .iter()
+        .filter(|c| !c.theil.is_finite())
+        .map(|c| c.name.as_str())
+        .collect();
+    if !unscored.is_empty() || !r.overall_theil.is_finite() {
+        return unusable(format!(
+            "the model cannot be scored: Theil U is not finite for {} (a channel with missing values throughout, or a simulation that left the flight envelope)",
+            if unscored.is_empty() { "the overall score".to_string() } else { unscored.join(", ") }
+        ));
+    }
     if let Some(out) = &a.out {
         if let Err(e) = write_atomic(out, time_histories(&r).as_bytes()) {
             return unusable(format!("{}: cannot write: {e}", out.display()));

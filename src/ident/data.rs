@@ -466,15 +466,26 @@ fn air_density(
             return Ok(rho.into());
         }
     }
-    let h: Vec<f64> =
-        match (log.table.get("h"), log.table.get("d")) {
-            (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
-            (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
-            _ => return Err(
+    let h: Vec<f64> = match (log.table.get("h"), log.table.get("d")) {
+        (Some(h), _) if h.iter().all(|x| x.is_finite()) => h.to_vec(),
+        (_, Some(d)) if d.iter().all(|x| x.is_finite()) => d.iter().map(|d| -d).collect(),
+        _ => return Err(match log.table.get("rho") {
+            Some(rho) => {
+                let bad = rho
+                    .iter()
+                    .position(|x| !(x.is_finite() && *x > 0.0))
+                    .unwrap_or(0);
+                format!(
+                        "needs air density: rho is missing or not positive at line {} (and h or d, which would give it by the standard atmosphere, is not complete either)",
+                        bad + 2
+                    )
+            }
+            None => {
                 "needs air density: a rho column, or altitude (h or d) for the standard atmosphere"
-                    .into(),
-            ),
-        };
+                    .into()
+            }
+        }),
+    };
     Ok(h.par_iter()
         .map(|&h| atmosphere.density(h))
         .collect::<Vec<f64>>()

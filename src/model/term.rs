@@ -122,6 +122,9 @@ impl Regressor {
     }
 }
 
+/// Highest power of a regressor in a term.
+pub const MAX_POWER: u32 = 9;
+
 /// A product of regressor powers in canonical form: factors sorted by regressor, each regressor
 /// at most once, powers >= 1. The empty product is the constant term "1".
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -208,14 +211,14 @@ impl Monomial {
                 Some((n, p)) => {
                     let n = n.trim();
                     let pw = p.trim();
-                    let v: u32 =
-                        pw.parse()
-                            .ok()
-                            .filter(|v| (1..=9).contains(v))
-                            .ok_or_else(|| TermError::BadPower {
-                                name: n.to_string(),
-                                power: pw.to_string(),
-                            })?;
+                    let v: u32 = pw
+                        .parse()
+                        .ok()
+                        .filter(|v| (1..=MAX_POWER).contains(v))
+                        .ok_or_else(|| TermError::BadPower {
+                            name: n.to_string(),
+                            power: pw.to_string(),
+                        })?;
                     (n, v)
                 }
                 None => (f, 1),
@@ -225,6 +228,13 @@ impl Monomial {
                 known: Regressor::ALL.map(|r| r.name()).join(", "),
             })?;
             m.multiply(r, power);
+        }
+        // Repeated factors add their powers: the sum obeys the same limit.
+        if let Some(&(r, p)) = m.factors.iter().find(|f| f.1 > MAX_POWER) {
+            return Err(TermError::BadPower {
+                name: r.name().to_string(),
+                power: format!("{p} (the factors of \"{s}\" combined)"),
+            });
         }
         Ok(m)
     }
