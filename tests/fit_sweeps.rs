@@ -346,7 +346,7 @@ fn robust_fit_shrugs_off_a_bad_point() {
 fn fits_file_round_trip() {
     let data = SweepData::read(&[repo("wind_tunnel/avcaaf_alpha_sweeps.csv")]).unwrap();
     let fits = fit_all(&data, &FitOptions::default()).unwrap();
-    let text = mavid::fit::fits_file::to_toml(&["a.csv".into()], &fits);
+    let text = mavid::fit::fits_file::to_toml(&["a.csv".into()], &fits).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = write(dir.path(), "fits.toml", &text);
     let back = mavid::fit::fits_file::read(&p).unwrap();

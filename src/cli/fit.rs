@@ -74,7 +74,10 @@ pub fn run(a: &FitArgs) -> Status {
     };
     let inputs: Vec<String> = a.sweeps.iter().map(|p| p.display().to_string()).collect();
     if let Some(out) = &a.out {
-        let text = fits_file::to_toml(&inputs, &fits);
+        let text = match fits_file::to_toml(&inputs, &fits) {
+            Ok(t) => t,
+            Err(e) => return unusable(format!("{}: {e}", out.display())),
+        };
         if let Err(e) = mavid::io::write_atomic(out, text.as_bytes()) {
             return unusable(format!("{}: cannot write: {e}", out.display()));
         }

@@ -10,8 +10,28 @@ use toml::{Table, Value};
 /// The `format` key of a fits file; [`read`] refuses any other.
 pub const FORMAT: &str = "mavid-fits";
 
-/// The TOML text of a set of fits.
-pub fn to_toml(inputs: &[String], fits: &[CoefFit]) -> String {
+/// The figures of `f` that must be finite to be written, as (key, value).
+fn required_figures(f: &CoefFit) -> Vec<(String, f64)> {
+    let mut v = vec![("rms".to_string(), f.rms), ("cond".to_string(), f.cond)];
+    for t in &f.terms {
+        v.push((format!("{} value", t.name), t.value));
+        v.push((format!("{} sigma", t.name), t.sigma));
+    }
+    v
+}
+
+/// The TOML text of a set of fits; `t` (value over sigma) and R^2 are left out where they are
+/// not finite (an exact fit, a constant coefficient). Errors, naming the coefficient and the
+/// figure, when a value, sigma, RMS or condition number is not finite: never written.
+pub fn to_toml(inputs: &[String], fits: &[CoefFit]) -> Result<String, String> {
+    for f in fits {
+        if let Some((k, v)) = required_figures(f)
+            .into_iter()
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(format!("{} {k} is {v}: the fit is not written", f.coef));
+        }
+    }
     let mut root = Table::new();
     root.insert("format".into(), Value::String(FORMAT.into()));
     root.insert("version".into(), Value::Integer(1));
@@ -29,7 +49,9 @@ pub fn to_toml(inputs: &[String], fits: &[CoefFit]) -> String {
         t.insert("coef".into(), Value::String(f.coef.to_string()));
         t.insert("order".into(), Value::Integer(f.order as i64));
         t.insert("order_reason".into(), Value::String(f.order_reason.clone()));
-        t.insert("r2".into(), Value::Float(f.r2));
+        if f.r2.is_finite() {
+            t.insert("r2".into(), Value::Float(f.r2));
+        }
         t.insert("rms".into(), Value::Float(f.rms));
         t.insert("cond".into(), Value::Float(f.cond));
         t.insert("n".into(), Value::Integer(f.n as i64));
@@ -51,7 +73,9 @@ pub fn to_toml(inputs: &[String], fits: &[CoefFit]) -> String {
                 x.insert("term".into(), Value::String(term.name.clone()));
                 x.insert("value".into(), Value::Float(term.value));
                 x.insert("sigma".into(), Value::Float(term.sigma));
-                x.insert("t".into(), Value::Float(term.t));
+                if term.t.is_finite() {
+                    x.insert("t".into(), Value::Float(term.t));
+                }
                 if term.at_bound {
                     x.insert("at_bound".into(), Value::Boolean(true));
                 }
@@ -62,7 +86,7 @@ pub fn to_toml(inputs: &[String], fits: &[CoefFit]) -> String {
         arr.push(Value::Table(t));
     }
     root.insert("fit".into(), Value::Array(arr));
-    toml::to_string(&root).unwrap_or_default()
+    Ok(toml::to_string(&root).unwrap_or_default())
 }
 
 /// Reads a fits file back (only what `build` needs: coef, order, terms, r2, anomalies).
@@ -147,7 +171,12 @@ pub fn read(path: &Path) -> Result<Vec<CoefFit>, String> {
                 .to_string(),
             pse: Vec::new(),
             terms,
-            r2: num("r2")?,
+            // R^2 is absent where it is not defined (a constant coefficient).
+            r2: if t.contains_key("r2") {
+                num("r2")?
+            } else {
+                f64::NAN
+            },
             rms: num("rms")?,
             cond: num("cond")?,
             n: num("n")? as usize,

@@ -170,6 +170,24 @@ impl SweepData {
                     t.len()
                 ));
             }
+            for c in Coef::ALL {
+                if let Some(v) = t.get(c.name()) {
+                    let gaps: Vec<String> = v
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, x)| !x.is_finite())
+                        .map(|(i, _)| (i + 2).to_string())
+                        .collect();
+                    if !gaps.is_empty() {
+                        notes.push(format!(
+                            "{file}: {c} missing in {} row(s) (lines {}{}): those rows are left out of the {c} fit",
+                            gaps.len(),
+                            gaps.iter().take(5).cloned().collect::<Vec<_>>().join(", "),
+                            if gaps.len() > 5 { ", ..." } else { "" }
+                        ));
+                    }
+                }
+            }
             for i in 0..t.len() {
                 let mut cond = [0.0; 6];
                 for k in 0..6 {

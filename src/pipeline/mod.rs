@@ -316,10 +316,10 @@ pub fn step_fit(ctx: &mut Context) -> Outcome {
     for (src, fitted) in &fits {
         let data = &fitted.data;
         let inputs: Vec<String> = data.files.iter().map(|p| p.display().to_string()).collect();
-        products.push(try_step!(ctx.put(
-            &format!("fits_{src}.toml"),
-            crate::fit::fits_file::to_toml(&inputs, &fitted.fits).as_bytes()
-        )));
+        let text = try_step!(crate::fit::fits_file::to_toml(&inputs, &fitted.fits));
+        products.push(try_step!(
+            ctx.put(&format!("fits_{src}.toml"), text.as_bytes())
+        ));
         for c in &fitted.fits {
             n += 1;
             if worst.as_ref().is_none_or(|w| c.r2 < w.0) {
