@@ -468,6 +468,13 @@ pub fn convert(
     for k in COMPLETE {
         need(k)?;
     }
+    // Both layouts end with the neutral point: without it the file was cut.
+    if !raw.values.keys().any(|k| k.ends_with("Xnp")) {
+        return Err(AvlError::Missing {
+            file: file.to_string(),
+            field: "Xnp (the neutral point, the file's last block)".into(),
+        });
+    }
     let rot = (alpha.cos(), alpha.sin());
     let mut set = DerivativeSet {
         file: file.to_string(),
