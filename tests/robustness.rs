@@ -263,6 +263,52 @@ fn csv_problems_name_the_line_and_quote_a_sane_length() {
         .collect();
     std::fs::write(&comma, decimal_commas).unwrap();
     assert_unusable(&mavid(&["log-info", s(&comma)]), "line 2 has");
+    // A gap is reported at the line before it, not at the start of the file.
+    let gapped: String = text
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| !(300..400).contains(i))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    let gap = dir.path().join("gap.csv");
+    std::fs::write(&gap, gapped).unwrap();
+    let o = mavid(&["log-info", s(&gap)]);
+    let all = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(all.contains("gap after t = 2.98 (line 300)"), "{all}");
+    // A missing density cell in a log without altitude names its line.
+    let keep: Vec<usize> = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .enumerate()
+        .filter(|(_, n)| !matches!(*n, "h" | "d"))
+        .map(|(i, _)| i)
+        .collect();
+    let rho = col("rho");
+    let no_alt_text: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let f: Vec<&str> = l.split(',').collect();
+            let row: Vec<&str> = keep
+                .iter()
+                .map(|&k| if i == 6 && k == rho { "" } else { f[k] })
+                .collect();
+            row.join(",") + "\n"
+        })
+        .collect();
+    let no_alt = dir.path().join("no_alt.csv");
+    std::fs::write(&no_alt, no_alt_text).unwrap();
+    let o = mavid(&[
+        "identify",
+        s(&truth()),
+        "--log",
+        s(&no_alt),
+        "--method",
+        "ee",
+    ]);
+    assert_unusable(&o, "rho is missing or not positive at line 7");
     // Blank lines at the end are not rows.
     let blank = dir.path().join("blank.csv");
     std::fs::write(&blank, format!("{text}\n\n\n")).unwrap();
