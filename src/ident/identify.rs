@@ -165,10 +165,83 @@ struct InputChoice {
     data: Vec<Prepared>,
 }
 
+/// Logs longer than this in all (samples) choose their input reconstruction on
+/// [`CHOICE_BLOCKS`] blocks of each log spread over its length, [`CHOICE_SAMPLES`] in all: how
+/// the logger held its surfaces between samples does not change along a log, and a third of
+/// a million samples decide it with effective samples to spare, at a fraction of the cost of
+/// preparing every candidate on every sample.
+pub const CHOICE_SAMPLES: usize = 300_000;
+
+/// Blocks per log that a long log's input choice is made on ([`CHOICE_SAMPLES`]).
+pub const CHOICE_BLOCKS: usize = 10;
+
+/// Shortest block of a long log's input choice (samples): long against the smoother's edges.
+const MIN_CHOICE_BLOCK: usize = 2_000;
+
 /// [`choose_input_model`], keeping the chosen candidate's data so that it is not prepared
-/// again. The candidates without a timing shift are prepared first and only the better one's
-/// data kept, then hold's: at most two candidates' data are held at once.
+/// again; logs longer than [`CHOICE_SAMPLES`] in all choose on blocks of themselves
+/// ([`choice_blocks`]), and the chosen reconstruction is then prepared on every sample.
 fn choose_input_keeping_data(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    atm: Atmosphere,
+) -> Result<InputChoice, String> {
+    match choice_blocks(logs)? {
+        None => choose_on(ac, logs, smoother, atm),
+        Some(blocks) => {
+            let mut c = choose_on(ac, &blocks, smoother, atm)?;
+            drop(blocks);
+            drop(std::mem::take(&mut c.data));
+            c.data = prepare_all(ac, logs, smoother, c.input, atm, Wanted::of(ac))?;
+            c.reason = format!(
+                "{} (chosen on {} blocks of {} samples spread over the logs)",
+                c.reason,
+                CHOICE_BLOCKS * logs.len(),
+                block_len(logs)
+            );
+            Ok(c)
+        }
+    }
+}
+
+/// Samples per block of a long log's input choice.
+fn block_len(logs: &[FlightLog]) -> usize {
+    (CHOICE_SAMPLES / (CHOICE_BLOCKS * logs.len().max(1))).max(MIN_CHOICE_BLOCK)
+}
+
+/// The blocks a long log set's input choice is made on: [`CHOICE_BLOCKS`] per log, evenly
+/// spread from its start to its end (the whole log when it is shorter than the blocks); None
+/// when the logs hold at most [`CHOICE_SAMPLES`] samples in all.
+fn choice_blocks(logs: &[FlightLog]) -> Result<Option<Vec<FlightLog>>, String> {
+    let total: usize = logs.iter().map(FlightLog::len).sum();
+    if total <= CHOICE_SAMPLES {
+        return Ok(None);
+    }
+    let len = block_len(logs);
+    let mut blocks = Vec::new();
+    for log in logs {
+        let n = log.len();
+        if n <= len * CHOICE_BLOCKS {
+            blocks.push(log.clone());
+            continue;
+        }
+        let t = log.t();
+        for k in 0..CHOICE_BLOCKS {
+            let start = k * (n - len) / (CHOICE_BLOCKS - 1);
+            let seg = log
+                .segment(t[start], t[start + len - 1])
+                .map_err(|e| e.to_string())?;
+            blocks.push(seg);
+        }
+    }
+    Ok(Some(blocks))
+}
+
+/// The choice of [`choose_input_keeping_data`] on `logs` themselves. The candidates without a
+/// timing shift are prepared first and only the better one's data kept, then hold's: at most
+/// two candidates' data are held at once.
+fn choose_on(
     ac: &Aircraft,
     logs: &[FlightLog],
     smoother: Smoother,

@@ -239,7 +239,7 @@ fn check_controls(
         })
         .collect();
     for c in controls {
-        let found = raw.controls.iter().any(|n| *n == c.key)
+        let found = raw.controls.contains(&c.key)
             || (1..=names.len()).any(|k| c.key == format!("d{k}") || c.key == format!("d{k:02}"));
         if !found {
             return Err(AvlError::UnknownControl {

@@ -147,7 +147,7 @@ fn outliers(v: &[f64]) -> Vec<usize> {
     let mad = quantile(&mut finite, 0.5);
     let spread = quantile(&mut values, 0.99) - quantile(&mut values, 0.01);
     let scale = (1.4826 * mad).max(OUTLIER_SCALE_FLOOR * spread);
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return Vec::new();
     }
     e.iter()
