@@ -1,5 +1,5 @@
 //! The `mavid` command line: parses arguments, calls the library, prints, and returns the exit
-//! status (0 success, 1 a check or comparison failed, 2 unusable input).
+//! status (0 success, 1 a check or comparison failed, 2 unusable input or a refused output).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

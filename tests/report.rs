@@ -116,7 +116,7 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
     };
     let rep = report::assemble(&avcaaf(), &inputs).unwrap();
     let out = dir.path().join("reports/avcaaf");
-    let w = report::write(&out, &rep).unwrap();
+    let w = report::write(&out, &rep, false).unwrap();
 
     // The sections that exist today, each once.
     let names: Vec<&str> = rep.figures.iter().map(|f| f.name.as_str()).collect();
@@ -442,7 +442,7 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
         .svg
         .contains("pitch damping"));
     let out = dir.path().join("r");
-    let w = report::write(&out, &rep).unwrap();
+    let w = report::write(&out, &rep, false).unwrap();
     let pdf = std::fs::read(&w.pdf).unwrap();
     assert_eq!(page_count(&pdf), rep.figures.len());
     let text = squash(&pdf_text(&pdf));

@@ -459,7 +459,7 @@ fn ingest_reads_the_csv() {
     let f = clean(EdgeTiming::Exact);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("flight.csv");
-    f.write_csv_file(&path).unwrap();
+    f.write_csv_file(&path, false).unwrap();
     let log = FlightLog::read(&path).unwrap();
     assert!(log.warnings.is_empty(), "{:?}", log.warnings);
     assert_eq!(log.len(), 9001);

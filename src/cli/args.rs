@@ -133,6 +133,11 @@ impl ConditionArgs {
     }
 }
 
+/// Help of every command's `--force`: one wording for the one output rule
+/// ([`mavid::io`], docs/robustness.md).
+pub const FORCE_HELP: &str = "Replace outputs that exist (written atomically; a symbolic link \
+or a non-regular file is never replaced, and without --force an existing output is refused)";
+
 /// Loads an aircraft, printing its warnings.
 pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {
     match mavid::model::load(path) {

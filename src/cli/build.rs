@@ -15,11 +15,10 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct BuildArgs {
     pub manifest: PathBuf,
-    /// The aircraft file to write.
+    /// The aircraft file to write (over an existing one, with --force: its child revision).
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
-    /// Replace an existing output (the new model becomes its child revision).
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     /// Print JSON: out, revision, hash, mass, terms[] {coef, term, value, sigma, from, source}.
     #[arg(long)]
@@ -27,11 +26,8 @@ pub struct BuildArgs {
 }
 
 pub fn run(a: &BuildArgs) -> Status {
-    if a.out.exists() && !a.force {
-        return unusable(format!(
-            "{}: already exists; pass --force to replace it",
-            a.out.display()
-        ));
+    if let Err(s) = super::check_outputs(&[Some(&a.out)], a.force) {
+        return s;
     }
     let loaded = match mavid::build::Characterization::read(&a.manifest) {
         Ok(l) => l,

@@ -52,7 +52,7 @@ pub struct DiscoverArgs {
     /// significant is missing.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     /// Write the before/after validation time histories (t, then measured/before/after per
     /// channel) here.
@@ -63,18 +63,13 @@ pub struct DiscoverArgs {
 }
 
 pub fn run(a: &DiscoverArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref(), a.histories.as_deref()], a.force) {
+        return s;
+    }
     let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
     };
-    for p in [&a.out, &a.histories].into_iter().flatten() {
-        if p.exists() && !a.force {
-            return unusable(format!(
-                "{}: already exists; pass --force to replace it",
-                p.display()
-            ));
-        }
-    }
     let super::logs::Loaded { specs, logs, .. } = match a.logs.load(&ac) {
         Ok(x) => x,
         Err(e) => return unusable(e),
@@ -111,8 +106,8 @@ pub fn run(a: &DiscoverArgs) -> Status {
         }
     }
     if let Some(h) = &a.histories {
-        if let Err(e) = write_histories(h, &r) {
-            return unusable(format!("{}: {e}", h.display()));
+        if let Err(e) = write_histories(h, &r, a.force) {
+            return unusable(e);
         }
     }
     if a.json {
@@ -260,7 +255,11 @@ pub fn human(r: &DiscoverResult, out: Option<&PathBuf>) -> String {
 }
 
 /// Before/after validation time histories: t, then for each channel measured, before, after.
-fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Result<()> {
+fn write_histories(
+    path: &std::path::Path,
+    r: &DiscoverResult,
+    force: bool,
+) -> Result<(), mavid::io::OutputError> {
     let names: Vec<&str> = r.before.channels.iter().map(|c| c.name.as_str()).collect();
     let mut text = String::from("t");
     for n in &names {
@@ -282,5 +281,5 @@ fn write_histories(path: &std::path::Path, r: &DiscoverResult) -> std::io::Resul
         }
         text.push('\n');
     }
-    mavid::io::write_atomic(path, text.as_bytes())
+    mavid::io::write_output(path, text.as_bytes(), force)
 }

@@ -22,8 +22,7 @@ pub struct FitArgs {
     /// Write the fits to this file (format "mavid-fits"), usable as a `mavid build` source.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Replace --out if it exists.
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     /// Print JSON: fits.<coef>.order, .terms[] {term, value, sigma, t}, .r2, .rms, .cond, .n.
     #[arg(long)]
@@ -44,6 +43,9 @@ pub struct FitArgs {
 }
 
 pub fn run(a: &FitArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
+        return s;
+    }
     if !(a.level > 0.0 && a.level < 1.0) {
         return unusable(format!("--level {} must be between 0 and 1", a.level));
     }
@@ -52,14 +54,6 @@ pub fn run(a: &FitArgs) -> Status {
         match Constraint::parse(c) {
             Ok(c) => constraints.push(c),
             Err(e) => return unusable(e),
-        }
-    }
-    if let Some(out) = &a.out {
-        if out.exists() && !a.force {
-            return unusable(format!(
-                "{}: already exists; pass --force to replace it",
-                out.display()
-            ));
         }
     }
     let opt = FitOptions {
@@ -75,8 +69,8 @@ pub fn run(a: &FitArgs) -> Status {
     let inputs: Vec<String> = a.sweeps.iter().map(|p| p.display().to_string()).collect();
     if let Some(out) = &a.out {
         let text = fits_file::to_toml(&inputs, &fits);
-        if let Err(e) = mavid::io::write_atomic(out, text.as_bytes()) {
-            return unusable(format!("{}: cannot write: {e}", out.display()));
+        if let Err(e) = mavid::io::write_output(out, text.as_bytes(), a.force) {
+            return unusable(e);
         }
     }
     if a.json {

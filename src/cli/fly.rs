@@ -37,6 +37,8 @@ pub struct FlyArgs {
     /// Write the track (CSV) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -50,6 +52,10 @@ pub struct FlyArgs {
 }
 
 pub fn run(a: &FlyArgs) -> Status {
+    let outs = [a.out.as_deref(), a.design_gains.as_deref()];
+    if let Err(s) = super::check_outputs(&outs, a.force) {
+        return s;
+    }
     let aircraft = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
@@ -87,8 +93,9 @@ pub fn run(a: &FlyArgs) -> Status {
             Err(e) => return unusable(e),
         };
         if let Some(out) = &a.design_gains {
-            if let Err(e) = std::fs::write(out, gains_toml(&d, &aircraft.name)) {
-                return unusable(format!("{}: {e}", out.display()));
+            let text = gains_toml(&d, &aircraft.name);
+            if let Err(e) = mavid::io::write_output(out, text.as_bytes(), a.force) {
+                return unusable(e);
             }
             eprintln!("mavid: gains written to {}", out.display());
             for (re, im) in &d.eigenvalues {
@@ -112,8 +119,8 @@ pub fn run(a: &FlyArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let Some(out) = &a.out {
-        if let Err(e) = write_track(out, &r) {
-            return unusable(format!("{}: {e}", out.display()));
+        if let Err(e) = write_track(out, &r, a.force) {
+            return unusable(e);
         }
     }
     if a.json {

@@ -99,8 +99,7 @@ pub struct IdentifyArgs {
     /// Write the identified model here (a new revision).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Replace --out if it exists.
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     #[arg(long)]
     pub json: bool,
@@ -387,18 +386,13 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
 
 /// `mavid identify`: loads, identifies, writes the revision and prints the results.
 pub fn run(a: &IdentifyArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
+        return s;
+    }
     let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
     };
-    if let Some(out) = &a.out {
-        if out.exists() && !a.force {
-            return unusable(format!(
-                "{}: already exists; pass --force to replace it",
-                out.display()
-            ));
-        }
-    }
     let super::logs::Loaded {
         specs,
         mut logs,

@@ -1,7 +1,9 @@
 //! What each `mavid` subcommand does: argument parsing (clap), printing (tables and `--json`)
 //! and exit status, over the library, which never sees the command line. Each subcommand takes
 //! its parsed arguments and returns the exit status: 0 success, 1 a check or comparison
-//! failed, 2 unusable input (error on stderr).
+//! failed, 2 unusable input or a refused output (error on stderr). Outputs follow one rule
+//! ([`mavid::io`]): every command checks its outputs before its work starts
+//! ([`check_outputs`], [`check_output_folder`]) and writes them through the library.
 
 pub mod args;
 pub mod build;
@@ -27,6 +29,7 @@ pub mod validate;
 
 pub use mavid::format::g6;
 use std::fmt::Display;
+use std::path::Path;
 
 /// Exit status across mavid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,6 +49,21 @@ impl Status {
 pub fn unusable(e: impl Display) -> Status {
     eprintln!("mavid: error: {e}");
     Status::Unusable
+}
+
+/// The preflight of a command's output files, before its work starts
+/// ([`mavid::io::check_writable`]): the first one that cannot be written is printed and the
+/// command ends with [`Status::Unusable`].
+pub fn check_outputs(files: &[Option<&Path>], force: bool) -> Result<(), Status> {
+    for p in files.iter().flatten() {
+        mavid::io::check_writable(p, force).map_err(unusable)?;
+    }
+    Ok(())
+}
+
+/// The preflight of a command's output folder ([`mavid::io::check_folder`]).
+pub fn check_output_folder(dir: &Path, force: bool) -> Result<(), Status> {
+    mavid::io::check_folder(dir, force).map_err(unusable)
 }
 
 /// Prints a value as pretty JSON on stdout.

@@ -12,17 +12,18 @@ use std::time::Instant;
 /// Progress on stderr, then a summary (step, status, key figure, time) and the report's path.
 ///
 /// Exit status 0 when every step that ran succeeded, 1 when one failed (a mode out of band, a
-/// crashed mission, an error), 2 for an unusable project or existing models without --force.
+/// crashed mission, an error), 2 for an unusable project or an output folder that is not empty without --force.
 #[derive(Debug, Args)]
 pub struct PipelineArgs {
     /// Project folder with a mavid.toml [default: the repository's AVCAAF example].
     #[arg(default_value = ".")]
     pub project: PathBuf,
-    /// Output folder [default: mavid.toml's `out`, relative to the project].
+    /// Output folder [default: mavid.toml's `out`, relative to the project]; one that is not
+    /// empty is refused without --force, and with it the aircraft files there become new
+    /// revisions.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Make new revisions of aircraft files already in the output folder.
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     /// Identify by equation error only, whatever mavid.toml says (seconds instead of
     /// minutes; for trial runs and tests).

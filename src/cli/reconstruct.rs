@@ -27,19 +27,15 @@ pub struct ReconstructArgs {
     /// The CSV to write.
     #[arg(long)]
     pub out: PathBuf,
-    /// Replace OUT if it exists.
-    #[arg(long)]
+    #[arg(long, help = super::args::FORCE_HELP)]
     pub force: bool,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: &ReconstructArgs) -> Status {
-    if a.out.exists() && !a.force {
-        return unusable(format!(
-            "{}: already exists; pass --force to replace it",
-            a.out.display()
-        ));
+    if let Err(s) = super::check_outputs(&[Some(&a.out)], a.force) {
+        return s;
     }
     let ac = match &a.aircraft {
         Some(p) => match super::args::load_aircraft(p) {
@@ -57,8 +53,8 @@ pub fn run(a: &ReconstructArgs) -> Status {
         Ok(d) => d,
         Err(e) => return unusable(e),
     };
-    if let Err(e) = mavid::io::write_atomic(&a.out, &done.log.table.csv_bytes()) {
-        return unusable(format!("{}: cannot write: {e}", a.out.display()));
+    if let Err(e) = mavid::io::write_output(&a.out, &done.log.table.csv_bytes(), a.force) {
+        return unusable(e);
     }
     let name = a.log.path.display().to_string();
     let s = air_data_summary(&name, &done.reconstruction, &done.options);

@@ -15,7 +15,8 @@ use std::path::PathBuf;
 /// identified model), the closed-loop mission track) and one PDF
 /// of them all, `report.pdf`, with its font embedded.
 ///
-/// Exit status 0 when written, 2 for unusable input.
+/// Exit status 0 when written, 2 for unusable input or a refused output (a folder that is
+/// not empty without --force).
 #[derive(Debug, Args)]
 pub struct ReportArgs {
     /// Build manifest (sources, mass data, choices).
@@ -48,15 +49,21 @@ pub struct ReportArgs {
     pub gains: Option<PathBuf>,
     #[command(flatten)]
     pub condition: ConditionArgs,
-    /// Output folder (created); SVGs and report.pdf are written into it.
+    /// Output folder (created); SVGs and report.pdf are written into it. A folder that is not
+    /// empty is refused without --force.
     #[arg(long)]
     pub out: PathBuf,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
     /// Print JSON: files[] {file, title}, pdf, pages, notes.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: &ReportArgs) -> Status {
+    if let Err(s) = super::check_output_folder(&a.out, a.force) {
+        return s;
+    }
     if !(a.duration > 0.0 && a.duration.is_finite()) {
         return unusable(format!("--duration must be positive, got {}", a.duration));
     }
@@ -109,7 +116,7 @@ pub fn run(a: &ReportArgs) -> Status {
         Ok(r) => r,
         Err(e) => return unusable(e),
     };
-    let w = match report::write(&a.out, &rep) {
+    let w = match report::write(&a.out, &rep, a.force) {
         Ok(w) => w,
         Err(e) => return unusable(e),
     };

@@ -7,7 +7,7 @@ use mavid::controls::{Between, ControlSchedule};
 use mavid::dynamics::simulate_summary;
 use mavid::dynamics::{simulate, write_csv, InitialCondition, SimConfig};
 use mavid::ingest::FlightLog;
-use mavid::io::write_atomic;
+use mavid::io::write_output_with;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -43,9 +43,11 @@ pub struct SimulateArgs {
     /// de_l, de_r); linear interpolation between rows. A flight log works as it is.
     #[arg(long)]
     pub inputs: PathBuf,
-    /// Output CSV with every flight-log column of conventions.md (written atomically).
+    /// Output CSV with every flight-log column of conventions.md.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
     /// Take the initial state from the first row of this flight log (V, alpha, beta, p, q, r,
     /// phi, theta, psi, and n, e, d or h). Options given as well override single values.
     #[arg(long, value_name = "LOG.csv")]
@@ -101,6 +103,9 @@ pub struct SimulateArgs {
 }
 
 pub fn run(a: &SimulateArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
+        return s;
+    }
     let aircraft = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
@@ -154,10 +159,8 @@ pub fn run(a: &SimulateArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let Some(out) = &a.out {
-        let mut buf = Vec::with_capacity(res.samples.len() * 300);
-        let written = write_csv(&res.samples, &mut buf).and_then(|_| write_atomic(out, &buf));
-        if let Err(e) = written {
-            return unusable(format!("{}: cannot write: {e}", out.display()));
+        if let Err(e) = write_output_with(out, a.force, |mut w| write_csv(&res.samples, &mut w)) {
+            return unusable(e);
         }
     }
     let sum = simulate_summary(&a.aircraft, a.out.as_deref(), &res, cfg.dt);

@@ -5,7 +5,6 @@ use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::{Args, ValueEnum};
 use mavid::environment::Turbulence;
-use mavid::io::write_atomic;
 use mavid::testflight::testflight_summary;
 use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces, Sensors};
 use std::path::PathBuf;
@@ -64,9 +63,11 @@ pub enum SensorsArg {
 pub struct TestflightArgs {
     /// The truth model (mavid-aircraft TOML).
     pub truth: PathBuf,
-    /// Output flight log (CSV, conventions.md columns; written atomically).
+    /// Output flight log (CSV, conventions.md columns).
     #[arg(long)]
     pub out: PathBuf,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
     /// Measurement noise: 0 clean, 1 the reference sigmas (V 0.1 m/s, alpha/beta 0.004 rad,
     /// p/q/r 0.003 rad/s, phi/theta/psi 0.003 rad, ax/ay/az 0.03 m/s^2), scaled linearly.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -98,6 +99,9 @@ pub struct TestflightArgs {
 }
 
 pub fn run(a: &TestflightArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[Some(&a.out)], a.force) {
+        return s;
+    }
     let truth = match load_aircraft(&a.truth) {
         Ok(x) => x,
         Err(s) => return s,
@@ -119,8 +123,8 @@ pub fn run(a: &TestflightArgs) -> Status {
         Ok(f) => f,
         Err(e) => return unusable(e),
     };
-    if let Err(e) = write_atomic(&a.out, &flight.csv_bytes()) {
-        return unusable(format!("{}: cannot write: {e}", a.out.display()));
+    if let Err(e) = flight.write_csv_file(&a.out, a.force) {
+        return unusable(e);
     }
     let sum = testflight_summary(&a.truth, &a.out, &flight);
     let tr = &flight.trim;

@@ -6,7 +6,7 @@ use clap::Args;
 use mavid::environment::Atmosphere;
 use mavid::format::push_num;
 use mavid::ident::filter_error::ProcessNoise;
-use mavid::io::write_atomic;
+use mavid::io::write_output;
 use mavid::validate::{own_filter, validate, ValidateOptions, ValidateReport, CHANNELS};
 use mavid::validate::{summary, Asked};
 use std::path::PathBuf;
@@ -48,6 +48,8 @@ pub struct ValidateArgs {
     /// NAME_sim for every channel).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
     /// Exit with status 1 when the overall Theil U is above this.
     #[arg(long)]
     pub max_theil: Option<f64>,
@@ -70,6 +72,9 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: &ValidateArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
+        return s;
+    }
     let ac = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
@@ -115,8 +120,8 @@ pub fn run(a: &ValidateArgs) -> Status {
         Err(e) => return unusable(e),
     };
     if let Some(out) = &a.out {
-        if let Err(e) = write_atomic(out, time_histories(&r).as_bytes()) {
-            return unusable(format!("{}: cannot write: {e}", out.display()));
+        if let Err(e) = write_output(out, time_histories(&r).as_bytes(), a.force) {
+            return unusable(e);
         }
     }
     let sources: Vec<String> = specs.iter().map(|s| s.path.display().to_string()).collect();

@@ -13,9 +13,18 @@ use std::io::Write;
 use std::path::Path;
 
 /// Writes the track CSV (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint`)
-/// atomically ([`crate::io::write_atomic`]): a failed write leaves the old file as it was.
-pub fn write_track(path: &Path, r: &FlightResult) -> std::io::Result<()> {
-    let mut f = Vec::with_capacity(120 * (r.track.len() + 1));
+/// through [`crate::io::write_output`]: atomic (a failed write leaves the old file as it was),
+/// an existing file replaced only with `force`.
+pub fn write_track(
+    path: &Path,
+    r: &FlightResult,
+    force: bool,
+) -> Result<(), crate::io::OutputError> {
+    crate::io::write_output_with(path, force, |f| track_csv(f, r))
+}
+
+/// The track CSV of `r` into `f`.
+fn track_csv(f: &mut dyn Write, r: &FlightResult) -> std::io::Result<()> {
     writeln!(
         f,
         "t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint"
@@ -39,7 +48,7 @@ pub fn write_track(path: &Path, r: &FlightResult) -> std::io::Result<()> {
             s.waypoint
         )?;
     }
-    crate::io::write_atomic(path, &f)
+    Ok(())
 }
 
 /// One dispersed case: every aero term with a sigma drawn from N(value, sigma); a steady wind

@@ -32,14 +32,10 @@ pub enum ModelError {
         /// What the operating system reported.
         source: std::io::Error,
     },
-    /// The file could not be written (a new revision saved).
-    #[error("{file}: cannot write: {source}")]
-    Write {
-        /// Path of the aircraft file, as given.
-        file: String,
-        /// What the operating system reported.
-        source: std::io::Error,
-    },
+    /// The file was not written: it exists (without force), is of a kind mavid never
+    /// replaces, or the write failed ([`crate::io::OutputError`]).
+    #[error(transparent)]
+    Output(#[from] crate::io::OutputError),
     /// The file was read but validation found errors.
     #[error("{file}: {} error(s):\n  {}", errors.len(), errors.join("\n  "))]
     Invalid {
@@ -56,12 +52,6 @@ pub enum ModelError {
         file: String,
         /// What the reader would refuse, each naming the field.
         errors: Vec<String>,
-    },
-    /// Saving would replace an existing file and `force` was not given.
-    #[error("{file}: already exists; pass --force to replace it")]
-    Exists {
-        /// Path of the existing file.
-        file: String,
     },
 }
 

@@ -4,7 +4,7 @@
 
 use super::aircraft::{Aircraft, HistoryEntry};
 use super::load::ModelError;
-use crate::io::write_atomic;
+use crate::io::write_output;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
@@ -34,15 +34,12 @@ pub fn child_of(
     a
 }
 
-/// Writes the model; an existing file is replaced only with `force`. A model the reader would
-/// refuse (a non-finite value, a term out of the grammar) is not written: mavid never writes
-/// an aircraft file it cannot load.
+/// Writes the model through [`crate::io::write_output`]: an existing file is replaced only
+/// with `force`, a new one is created exclusively, a symbolic link or non-regular file is
+/// never replaced, and the write is atomic. A model the reader would refuse (a non-finite
+/// value, a term out of the grammar) is not written: mavid never writes an aircraft file it
+/// cannot load.
 pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
-    if path.exists() && !force {
-        return Err(ModelError::Exists {
-            file: path.display().to_string(),
-        });
-    }
     let unloadable = |errors| ModelError::Unloadable {
         file: path.display().to_string(),
         errors,
@@ -67,10 +64,7 @@ pub fn save(a: &Aircraft, path: &Path, force: bool) -> Result<(), ModelError> {
     if !check.errors.is_empty() {
         return Err(unloadable(check.errors));
     }
-    write_atomic(path, text.as_bytes()).map_err(|e| ModelError::Write {
-        file: path.display().to_string(),
-        source: e,
-    })
+    Ok(write_output(path, text.as_bytes(), force)?)
 }
 
 /// The model a build writes: revision 1 of `built` when there is no `previous` model at the

@@ -4,8 +4,8 @@
 //!
 //! The job is a list of [`Step`]s, each one function over a typed [`Context`]: a step reads
 //! what earlier steps left in the context, writes its products into the output folder (each
-//! file through a temporary file and a rename; an aircraft file is never replaced without
-//! `force`) and returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
+//! file through [`crate::io::write_output`]: atomic, never replaced without `force`) and
+//! returns an [`Outcome`] with its key figure. A step whose inputs an earlier step
 //! failed to make, or whose section `mavid.toml` lacks, is skipped.
 
 use crate::build::Characterization;
@@ -220,26 +220,17 @@ impl Context {
         }
     }
 
-    /// The aircraft files the run would write that exist already (refused without force).
-    pub fn existing_models(&self) -> Vec<PathBuf> {
-        let mut v = vec![self.out.join(&self.project.file.build.aircraft)];
-        if self.project.file.identify.is_some() {
-            v.push(self.out.join(IDENTIFIED));
-        }
-        v.retain(|p| p.exists());
-        v
-    }
-
     fn say(&self, s: &str) {
         if self.progress {
             eprintln!("{s}");
         }
     }
 
-    /// Writes a product atomically.
+    /// Writes a product into the output folder ([`crate::io::write_output`]: atomic, an
+    /// existing file replaced only with `force`).
     fn put(&self, name: &str, bytes: &[u8]) -> Result<PathBuf, String> {
         let p = self.out.join(name);
-        crate::io::write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+        crate::io::write_output(&p, bytes, self.force).map_err(|e| e.to_string())?;
         Ok(p)
     }
 
@@ -249,18 +240,12 @@ impl Context {
     }
 }
 
-/// Runs every step in order and returns their records. The output folder is created first;
-/// aircraft files already in it make the run refuse (before any step) unless `ctx.force`.
+/// Runs every step in order and returns their records. The output folder is checked
+/// ([`crate::io::check_folder`]: one with files in it, such as an earlier run's, makes the
+/// run refuse before any step unless `ctx.force`, naming what is there) and created first.
 pub fn run(ctx: &mut Context) -> Result<Vec<StepRecord>, String> {
-    let existing = ctx.existing_models();
-    if !ctx.force && !existing.is_empty() {
-        let list: Vec<String> = existing.iter().map(|p| p.display().to_string()).collect();
-        return Err(format!(
-            "{} already exist(s); pass --force to make new revisions of them",
-            list.join(", ")
-        ));
-    }
-    std::fs::create_dir_all(&ctx.out).map_err(|e| format!("{}: {e}", ctx.out.display()))?;
+    crate::io::check_folder(&ctx.out, ctx.force).map_err(|e| e.to_string())?;
+    crate::io::create_folder(&ctx.out).map_err(|e| e.to_string())?;
     let mut records = Vec::new();
     let n = STEPS.len();
     for (i, step) in STEPS.iter().enumerate() {
@@ -829,8 +814,9 @@ pub fn step_fly(ctx: &mut Context) -> Outcome {
             .file_stem()
             .map_or("mission".into(), |s| s.to_string_lossy().to_string());
         let csv = ctx.out.join(format!("track_{stem}.csv"));
-        try_step!(crate::closed_loop::campaign::write_track(&csv, r)
-            .map_err(|e| format!("{}: {e}", csv.display())));
+        try_step!(crate::closed_loop::campaign::write_track(
+            &csv, r, ctx.force
+        ));
         products.push(csv);
         results.push(crate::closed_loop::campaign::MissionFlight {
             figures: crate::closed_loop::campaign::flight_figures(r),
@@ -881,7 +867,11 @@ pub fn step_report(ctx: &mut Context) -> Outcome {
         discrepancy: ctx.discrepancy.clone(),
     };
     let rep = try_step!(crate::report::assemble(loaded, &inputs));
-    let w = try_step!(crate::report::write(&ctx.out.join("report"), &rep));
+    let w = try_step!(crate::report::write(
+        &ctx.out.join("report"),
+        &rep,
+        ctx.force
+    ));
     let figure = format!("{} pages, {}", w.pages, w.pdf.display());
     let products = vec![w.pdf.clone()];
     ctx.report = Some(w);

@@ -59,15 +59,9 @@ pub enum ReportError {
     /// The PDF document could not be finished (krilla).
     #[error("PDF: {0}")]
     Pdf(String),
-    /// A file or folder could not be written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file or folder.
-        path: String,
-        /// What the operating system reported.
-        #[source]
-        source: std::io::Error,
-    },
+    /// A file or the folder was not written ([`crate::io::OutputError`]).
+    #[error(transparent)]
+    Output(#[from] crate::io::OutputError),
 }
 
 /// What a report is made from besides the characterization.
@@ -215,21 +209,15 @@ pub struct Written {
     pub pages: usize,
 }
 
-/// Renders the PDF, then writes every SVG and `report.pdf` into `out` (created if needed),
-/// each through a temporary file and a rename, so no reader sees half a file. Nothing is
+/// Renders the PDF, then writes every SVG and `report.pdf` into the output folder `out`
+/// (created if needed; one that is not empty only with `force`: [`crate::io::check_folder`]),
+/// each file through [`crate::io::write_output`], so no reader sees half a file. Nothing is
 /// written when any figure fails to convert.
-pub fn write(out: &Path, report: &Report) -> Result<Written, ReportError> {
+pub fn write(out: &Path, report: &Report, force: bool) -> Result<Written, ReportError> {
+    crate::io::check_folder(out, force)?;
     let pdf = pdf::render(&report.title, &report.figures)?;
-    std::fs::create_dir_all(out).map_err(|e| ReportError::Io {
-        path: out.display().to_string(),
-        source: e,
-    })?;
-    let put = |p: &Path, bytes: &[u8]| {
-        crate::io::write_atomic(p, bytes).map_err(|e| ReportError::Io {
-            path: p.display().to_string(),
-            source: e,
-        })
-    };
+    crate::io::create_folder(out)?;
+    let put = |p: &Path, bytes: &[u8]| crate::io::write_output(p, bytes, force);
     let mut svgs = Vec::new();
     for f in &report.figures {
         let p = out.join(format!("{}.svg", f.name));

@@ -326,10 +326,10 @@ impl TestFlight {
             .expect("the small-UAV columns have no _deg duplicates")
     }
 
-    /// Writes the CSV ([`TestFlight::csv_bytes`]) to `path` atomically (temporary file, then
-    /// rename).
-    pub fn write_csv_file(&self, path: &Path) -> std::io::Result<()> {
-        crate::io::write_atomic(path, &self.csv_bytes())
+    /// Writes the CSV ([`TestFlight::csv_bytes`]) to `path` through
+    /// [`crate::io::write_output`]: atomic, an existing file replaced only with `force`.
+    pub fn write_csv_file(&self, path: &Path, force: bool) -> Result<(), crate::io::OutputError> {
+        crate::io::write_output(path, &self.csv_bytes(), force)
     }
 }
 
