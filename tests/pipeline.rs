@@ -130,11 +130,12 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         );
     }
 
-    // A second run into the same folder refuses to replace the models, and writes nothing.
+    // A second run into the same folder refuses, naming what is there, and writes nothing.
     let before = std::fs::read(out.join("aircraft.toml")).unwrap();
     let again = pipeline(&out, &[]);
     assert_eq!(again.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    let e = String::from_utf8_lossy(&again.stderr);
+    assert!(e.contains("--force") && e.contains("aircraft.toml"), "{e}");
     assert_eq!(std::fs::read(out.join("aircraft.toml")).unwrap(), before);
 }
 

@@ -585,17 +585,24 @@ fn command_line_writes_the_log_and_reports_the_flight() {
     )
     .unwrap();
     assert_eq!(log.col("alpha"), f.flight_log().col("alpha"));
-    // Human output, and unusable input.
+    // The log is there now: refused without --force, replaced with it.
     let o = run(&["--duration", "3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("already exists"));
+    assert_eq!(FlightLog::read(&out).unwrap().len(), 1001);
+    // Human output, and unusable input.
+    let o = run(&["--duration", "3", "--force"]);
     assert_eq!(o.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&o.stdout).contains("range"));
-    let o = run(&["--noise", "-1"]);
+    assert_eq!(FlightLog::read(&out).unwrap().len(), 301);
+    let o = run(&["--noise", "-1", "--force"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("noise"));
     let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
         .args([
             "testflight",
             "/nonexistent.toml",
+            "--force",
             "--out",
             out.to_str().unwrap(),
         ])
