@@ -223,10 +223,15 @@ pub fn write_output_with(
 
 /// Moves the finished temporary file `tmp` to `path`: an exclusive hard link without
 /// `force`, a rename with it (after checking once more that `path` is not a link or a
-/// non-regular file). The caller removes `tmp` afterwards (a no-op after the rename).
+/// non-regular file; the new file takes the old one's permissions). The caller removes `tmp`
+/// afterwards (a no-op after the rename).
 fn place(tmp: &Path, path: &Path, force: bool) -> Result<(), OutputError> {
     if force {
-        check_target(path, true)?;
+        if check_target(path, true)? {
+            if let Ok(old) = std::fs::metadata(path) {
+                let _ = std::fs::set_permissions(tmp, old.permissions());
+            }
+        }
         return std::fs::rename(tmp, path).map_err(|e| OutputError::io(path, e));
     }
     match std::fs::hard_link(tmp, path) {
@@ -355,8 +360,16 @@ mod tests {
         assert!(matches!(e, OutputError::Exists { .. }), "{e}");
         assert!(e.to_string().contains("already exists") && e.to_string().contains("--force"));
         assert_eq!(std::fs::read(&p).unwrap(), b"first\n");
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
         write_output(&p, b"second\n", true).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"second\n");
+        let mode = std::fs::metadata(&p).unwrap().permissions().mode();
+        assert_eq!(
+            mode & 0o777,
+            0o600,
+            "the replaced file keeps its permissions"
+        );
         assert!(leftovers(dir.path(), &["out.csv"]).is_empty());
     }
 
