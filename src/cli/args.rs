@@ -135,8 +135,9 @@ impl ConditionArgs {
 
 /// Help of every command's `--force`: one wording for the one output rule
 /// ([`mavid::io`], docs/robustness.md).
-pub const FORCE_HELP: &str = "Replace outputs that exist (written atomically; a symbolic link \
-or a non-regular file is never replaced, and without --force an existing output is refused)";
+pub const FORCE_HELP: &str = "Replace outputs that exist: without it an existing file, or an \
+output folder that is not empty, is refused. A symbolic link or a non-regular file is never \
+replaced (docs/robustness.md)";
 
 /// Loads an aircraft, printing its warnings.
 pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {

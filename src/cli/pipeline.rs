@@ -12,7 +12,8 @@ use std::time::Instant;
 /// Progress on stderr, then a summary (step, status, key figure, time) and the report's path.
 ///
 /// Exit status 0 when every step that ran succeeded, 1 when one failed (a mode out of band, a
-/// crashed mission, an error), 2 for an unusable project or an output folder that is not empty without --force.
+/// crashed mission, an error), 2 for an unusable project or an output folder that is not
+/// empty without --force.
 #[derive(Debug, Args)]
 pub struct PipelineArgs {
     /// Project folder with a mavid.toml [default: the repository's AVCAAF example].
