@@ -459,7 +459,7 @@ fn ingest_reads_the_csv() {
     let f = clean(EdgeTiming::Exact);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("flight.csv");
-    f.write_csv_file(&path).unwrap();
+    f.write_csv_file(&path, false).unwrap();
     let log = FlightLog::read(&path).unwrap();
     assert!(log.warnings.is_empty(), "{:?}", log.warnings);
     assert_eq!(log.len(), 9001);
@@ -585,17 +585,24 @@ fn command_line_writes_the_log_and_reports_the_flight() {
     )
     .unwrap();
     assert_eq!(log.col("alpha"), f.flight_log().col("alpha"));
-    // Human output, and unusable input.
+    // The log is there now: refused without --force, replaced with it.
     let o = run(&["--duration", "3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("already exists"));
+    assert_eq!(FlightLog::read(&out).unwrap().len(), 1001);
+    // Human output, and unusable input.
+    let o = run(&["--duration", "3", "--force"]);
     assert_eq!(o.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&o.stdout).contains("range"));
-    let o = run(&["--noise", "-1"]);
+    assert_eq!(FlightLog::read(&out).unwrap().len(), 301);
+    let o = run(&["--noise", "-1", "--force"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("noise"));
     let o = Command::new(env!("CARGO_BIN_EXE_mavid"))
         .args([
             "testflight",
             "/nonexistent.toml",
+            "--force",
             "--out",
             out.to_str().unwrap(),
         ])
