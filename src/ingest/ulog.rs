@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 /// The first bytes of every ULog file ("ULog", then the version byte and magic).
 pub const MAGIC: [u8; 7] = [0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35];
 const SYNC: [u8; 8] = [0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12];
+/// Longest message body (its size is a uint16): no format or array can be longer, so a
+/// definition claiming more is refused before anything is allocated for it.
+const MAX_MESSAGE: usize = u16::MAX as usize;
 
 /// Why a ULog file cannot be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -683,6 +686,11 @@ fn parse_format(text: &str) -> Result<Format, String> {
                     .strip_suffix(']')
                     .and_then(|n| n.parse().ok())
                     .ok_or_else(|| format!("format \"{name}\": bad array type \"{ty}\""))?;
+                if n > MAX_MESSAGE {
+                    return Err(format!(
+                        "format \"{name}\": array type \"{ty}\" is longer than a ULog message ({MAX_MESSAGE} bytes) can hold"
+                    ));
+                }
                 (b, Some(n))
             }
             None => (ty, None),
@@ -738,7 +746,7 @@ fn parse_kv(m: &[u8]) -> Result<(String, Value), String> {
             }
         }
         (Some(b), Some(n)) => {
-            if v.len() < n * b.size() {
+            if n.checked_mul(b.size()).is_none_or(|need| v.len() < need) {
                 return Err(format!("value of \"{name}\" shorter than its type {ty}"));
             }
             Value::Numbers((0..n).map(|i| b.read(&v[i * b.size()..])).collect())
@@ -754,6 +762,12 @@ fn layout(
     formats: &BTreeMap<String, Format>,
     name: &str,
 ) -> Result<(Vec<Leaf>, usize, Option<usize>, usize), String> {
+    let total = format_size(formats, name, 0)?;
+    if total > MAX_MESSAGE {
+        return Err(format!(
+            "format \"{name}\" is {total} bytes, more than a ULog message ({MAX_MESSAGE} bytes) can hold"
+        ));
+    }
     let mut leaves = Vec::new();
     let size = flatten(formats, name, "", 0, &mut leaves, 0)?;
     let f = &formats[name];
@@ -783,9 +797,18 @@ fn field_size(
 ) -> Result<usize, String> {
     let one = match &f.ty {
         FieldType::Base(b) => b.size(),
-        FieldType::Nested(n) => format_size(formats, n, depth + 1)?,
+        FieldType::Nested(n) => match format_size(formats, n, depth + 1)? {
+            0 => {
+                return Err(format!(
+                    "format \"{n}\" of field \"{}\" has no fields",
+                    f.name
+                ))
+            }
+            size => size,
+        },
     };
-    Ok(one * f.array.unwrap_or(1))
+    one.checked_mul(f.array.unwrap_or(1))
+        .ok_or_else(|| format!("field \"{}\": size overflows", f.name))
 }
 
 fn format_size(
@@ -799,9 +822,11 @@ fn format_size(
     let f = formats
         .get(name)
         .ok_or_else(|| format!("no format definition for \"{name}\""))?;
-    let mut s = 0;
+    let mut s = 0usize;
     for fld in &f.fields {
-        s += field_size(formats, fld, depth)?;
+        s = s
+            .checked_add(field_size(formats, fld, depth)?)
+            .ok_or_else(|| format!("format \"{name}\": size overflows"))?;
     }
     Ok(s)
 }
@@ -1038,5 +1063,54 @@ mod tests {
         f.extend(msg(b'A', &a));
         let e = ULog::parse(&f, Path::new("y.ulg")).unwrap_err().to_string();
         assert!(e.contains("y.ulg") && e.contains("\"nothing\""), "{e}");
+    }
+
+    /// A header, format definitions, and a subscription to `name`.
+    fn subscribed(formats: &[&[u8]], name: &[u8]) -> Vec<u8> {
+        let mut f = MAGIC.to_vec();
+        f.push(1);
+        f.extend_from_slice(&0u64.to_le_bytes());
+        for fmt in formats {
+            f.extend(msg(b'F', fmt));
+        }
+        let mut a = vec![0u8, 1, 0];
+        a.extend_from_slice(name);
+        f.extend(msg(b'A', &a));
+        f
+    }
+
+    fn refused(f: &[u8]) -> String {
+        ULog::parse(f, Path::new("big.ulg"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn formats_longer_than_a_message_are_refused_before_decoding() {
+        // From fuzzing the sample log: an array length of i64::MAX made the decoder loop for
+        // ever (and a product overflow in the size).
+        let huge: &[u8] = b"t:uint64_t timestamp;float[9223372036854775807] q;";
+        let e = refused(&subscribed(&[huge], b"t"));
+        assert!(
+            e.contains("big.ulg") && e.contains("float[9223372036854775807]"),
+            "{e}"
+        );
+        // Nested arrays, each short, multiplying past a message.
+        let nested: [&[u8]; 2] = [b"v:float[1000] x;", b"t:uint64_t timestamp;v[1000] w;"];
+        let e = refused(&subscribed(&nested, b"t"));
+        assert!(e.contains("4000008 bytes") && e.contains("65535"), "{e}");
+        // Arrays of an empty format: no bytes, endless elements.
+        let empty: [&[u8]; 2] = [b"e:", b"t:uint64_t timestamp;e[60000] w;"];
+        let e = refused(&subscribed(&empty, b"t"));
+        assert!(e.contains("\"e\" of field \"w\" has no fields"), "{e}");
+    }
+
+    #[test]
+    fn an_info_array_length_overflowing_the_size_is_refused() {
+        let mut f = MAGIC.to_vec();
+        f.push(1);
+        f.extend_from_slice(&0u64.to_le_bytes());
+        f.extend(msg(b'I', &kv("float[4611686018427387904] x", &[0; 8])));
+        assert!(refused(&f).contains("shorter than its type"));
     }
 }
