@@ -40,6 +40,18 @@ pub enum AvlError {
         /// The value as written.
         text: String,
     },
+    /// A control number or count above [`MAX_CONTROLS`]: a corrupt file, not a run.
+    #[error("{file}: line {line}: {what} {value}: an AVL run has at most {MAX_CONTROLS} controls")]
+    TooManyControls {
+        /// The file as given.
+        file: String,
+        /// 1-based line of the number.
+        line: usize,
+        /// What the number is (`control count`, `control d123`).
+        what: String,
+        /// The number as written.
+        value: String,
+    },
     /// A field the import needs (`Alpha`, `Beta`, `CLa`, ...) is absent.
     #[error("{file}: field \"{field}\" missing: not an AVL stability (.st) file?")]
     Missing {
@@ -62,6 +74,11 @@ pub struct AvlRaw {
     /// Control names, index 0 = d1 / d01.
     pub controls: Vec<String>,
 }
+
+/// Most controls a file may name: AVL's control derivatives are printed with two-digit
+/// numbers (`CLd01` .. `CLd99`). A larger number or count is refused before anything is
+/// allocated for it.
+pub const MAX_CONTROLS: usize = 99;
 
 fn is_dnum(t: &str) -> bool {
     t.len() > 1 && t.starts_with('d') && t[1..].bytes().all(|b| b.is_ascii_digit())
@@ -91,6 +108,12 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
         field: field.to_string(),
         text: tok.to_string(),
     };
+    let too_many = |line: usize, what: &str, value: &str| AvlError::TooManyControls {
+        file: file.to_string(),
+        line,
+        what: what.to_string(),
+        value: value.to_string(),
+    };
     if text.trim_start().starts_with("DERMAT") {
         let lines: Vec<&str> = text.lines().collect();
         let mut i = 0;
@@ -100,6 +123,9 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
                 let label = label.trim();
                 if label.starts_with("# control vars") {
                     let n: usize = vals.trim().parse().unwrap_or(0);
+                    if n > MAX_CONTROLS {
+                        return Err(too_many(i + 1, "control count", vals.trim()));
+                    }
                     for k in 0..n {
                         if let Some(name) = lines.get(i + 1 + k) {
                             raw.controls.push(name.trim().to_string());
@@ -137,7 +163,10 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
             && toks.iter().skip(1).step_by(2).all(|t| is_dnum(t))
         {
             for pair in toks.chunks(2) {
-                let k: usize = pair[1][1..].parse().unwrap_or(0);
+                let k: usize = pair[1][1..].parse().unwrap_or(usize::MAX);
+                if k > MAX_CONTROLS {
+                    return Err(too_many(i + 1, "control", pair[1]));
+                }
                 if k >= 1 {
                     if raw.controls.len() < k {
                         raw.controls.resize(k, String::new());
@@ -439,4 +468,31 @@ pub fn convert(
         control_unit
     ));
     Ok(set)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_numbers_beyond_an_avl_run_are_refused_before_allocating() {
+        // Found by fuzzing the AVL samples: a huge number in the control header made the
+        // reader allocate a name for every number up to it (capacity overflow or abort).
+        let classic = "  slat d1  flap d4000000000000\n Alpha = 1.0\n";
+        let e = parse_raw(classic, "b737.st").unwrap_err().to_string();
+        assert!(
+            e.contains("b737.st: line 1") && e.contains("d4000000000000") && e.contains("99"),
+            "{e}"
+        );
+        // The machine-readable layout's control count: a loop over every number up to it.
+        let dermat = "DERMATS\n 18446744073709551615 | # control vars\nflap\n";
+        let e = parse_raw(dermat, "supra.st").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("control count"), "{e}");
+        // Within the limit both still read.
+        let raw = parse_raw("  slat d1  flap d99\n", "x.st").unwrap();
+        assert_eq!(
+            (raw.controls.len(), raw.controls[98].as_str()),
+            (99, "flap")
+        );
+    }
 }
