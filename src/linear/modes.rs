@@ -216,6 +216,15 @@ pub enum ModesError {
     /// Velocity or position states without a reference speed V0 given or readable from the matrix.
     #[error("the states include velocities (u, v, w or V) but no reference speed: pass it (--speed) or include the u0 entry (w_dot from q, v_dot from r)")]
     NoSpeed,
+    /// An eigenvalue or eigenvector entry came out NaN or infinite: the finite entries are too
+    /// large for the decomposition in double precision.
+    #[error(
+        "the eigen-decomposition overflows (largest entry magnitude {largest:e}): scale the matrix"
+    )]
+    Overflow {
+        /// The largest entry magnitude of the matrix.
+        largest: f64,
+    },
     /// faer's eigensolver did not converge.
     #[error("the eigen-decomposition did not converge")]
     NoConvergence,
@@ -376,6 +385,11 @@ pub fn analyze(
                 let s: Complex64 = (0..n).map(|k| a[(j, k)] * x[k]).sum();
                 x[j] = s / lam;
             }
+        }
+        if !(lam.is_finite() && x.iter().all(|z| z.is_finite())) {
+            return Err(ModesError::Overflow {
+                largest: a.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            });
         }
         raw_modes.push((*lam, x, None));
     }
@@ -633,7 +647,7 @@ fn build_mode(
         &[]
     };
     let largest = (0..shown.len())
-        .max_by(|&i, &j| shown[i].norm().partial_cmp(&shown[j].norm()).unwrap())
+        .max_by(|&i, &j| shown[i].norm().total_cmp(&shown[j].norm()))
         .unwrap_or(0);
     let peak = shown.iter().fold(0.0_f64, |m, z| m.max(z.norm()));
     let refi = prefs
@@ -783,5 +797,26 @@ mod tests {
         ));
         assert!(parse_matrix_csv("1,2\n3").unwrap_err().contains("line 2"));
         assert!(parse_matrix_csv("1,2\n3,x").unwrap_err().contains("\"x\""));
+    }
+
+    #[test]
+    fn a_finite_matrix_too_large_to_decompose_is_refused() {
+        // From fuzzing thesis Table 5-6: theta_dot = q + 1e308 theta gave NaN eigenvectors,
+        // and choosing the reference component panicked on them.
+        let m = parse_matrix_csv(
+            "-0.1799,0.4617,0,-9.81\n-1.1198,-9.4678,13,0\n0.0942,-1.8271,-3.2945,0\n0,0,1,1e308\n",
+        )
+        .unwrap();
+        let scales = Scales {
+            v0: Some(13.0),
+            b: None,
+            c: Some(0.093),
+        };
+        let e = analyze(&m, &names("u,w,q,theta"), &scales).unwrap_err();
+        assert!(
+            matches!(e, ModesError::Overflow { largest } if largest == 1e308),
+            "{e}"
+        );
+        assert!(e.to_string().contains("scale the matrix"), "{e}");
     }
 }
