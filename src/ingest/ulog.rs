@@ -1099,7 +1099,8 @@ mod tests {
         let nested: [&[u8]; 2] = [b"v:float[1000] x;", b"t:uint64_t timestamp;v[1000] w;"];
         let e = refused(&subscribed(&nested, b"t"));
         assert!(e.contains("4000008 bytes") && e.contains("65535"), "{e}");
-        // Arrays of an empty format: no bytes, endless elements.
+        // Arrays of an empty format: zero bytes, so the size bound alone would not bound the
+        // number of elements decoded.
         let empty: [&[u8]; 2] = [b"e:", b"t:uint64_t timestamp;e[60000] w;"];
         let e = refused(&subscribed(&empty, b"t"));
         assert!(e.contains("\"e\" of field \"w\" has no fields"), "{e}");
