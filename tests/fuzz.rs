@@ -1045,7 +1045,7 @@ fn fits_file() {
     let paths: Vec<PathBuf> = inputs.iter().map(|p| repo(p)).collect();
     let (_, fits) = fit_files(&paths, &FitOptions::default()).unwrap();
     let names: Vec<String> = inputs.iter().map(|s| s.to_string()).collect();
-    let text = fits_file::to_toml(&names, &fits);
+    let text = fits_file::to_toml(&names, &fits).unwrap();
     fuzz(reader(
         "fits_file",
         vec![("fits of the sample sweeps".into(), text.into_bytes())],
