@@ -93,16 +93,18 @@ pub fn check(log: &FlightLog) -> Findings {
     if let Some(msg) = interval_finding(log) {
         f.errors.push(format!("{file}: {msg}"));
     }
-    for name in log.table.names().iter().filter(|n| n.as_str() != "t") {
-        let v = log.table.get(name).unwrap_or_default();
-        let out = outliers(v);
-        if !out.is_empty() {
-            f.warnings.push(format!(
-                "{file}: {name}: {} isolated outlier(s) more than {OUTLIER_Z} robust sigmas from their neighbours ({})",
-                out.len(),
-                rows_text(&out)
-            ));
-        }
+    use rayon::prelude::*;
+    let names: Vec<&String> = log.table.names().iter().filter(|n| *n != "t").collect();
+    let found: Vec<(&String, Vec<usize>)> = names
+        .par_iter()
+        .map(|name| (*name, outliers(log.table.get(name).unwrap_or_default())))
+        .collect();
+    for (name, out) in found.into_iter().filter(|(_, o)| !o.is_empty()) {
+        f.warnings.push(format!(
+            "{file}: {name}: {} isolated outlier(s) more than {OUTLIER_Z} robust sigmas from their neighbours ({})",
+            out.len(),
+            rows_text(&out)
+        ));
     }
     f
 }
@@ -123,37 +125,42 @@ fn interval_finding(log: &FlightLog) -> Option<String> {
     })
 }
 
+/// Most samples the outlier scale and range are estimated on (evenly spaced through the
+/// channel): the statistics of a million samples are those of a tenth of them.
+const SCALE_SAMPLES: usize = 100_000;
+
 /// Rows (0-based) of isolated outliers: samples far from the median of themselves and their
 /// neighbours ([`OUTLIER_Z`]).
 fn outliers(v: &[f64]) -> Vec<usize> {
     if v.len() < 5 {
         return Vec::new();
     }
-    let med3 = |a: f64, b: f64, c: f64| a.max(b).min(a.min(b).max(c));
-    let e: Vec<f64> = (1..v.len() - 1)
-        .map(|i| v[i] - med3(v[i - 1], v[i], v[i + 1]))
-        .collect();
     // The scale: the robust spread of the sample-to-sample differences (sqrt 2 sigma for
-    // white noise; slopes of a smooth signal add to it).
-    let mut finite: Vec<f64> = v
-        .windows(2)
-        .map(|w| (w[1] - w[0]).abs())
+    // white noise; slopes of a smooth signal add to it), on evenly spaced samples.
+    let stride = (v.len() / SCALE_SAMPLES).max(1);
+    let mut diffs: Vec<f64> = (1..v.len())
+        .step_by(stride)
+        .map(|i| (v[i] - v[i - 1]).abs())
         .filter(|x| x.is_finite())
         .collect();
-    let mut values: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if finite.len() < 3 || values.len() < 3 {
+    let mut values: Vec<f64> = v
+        .iter()
+        .step_by(stride)
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect();
+    if diffs.len() < 3 || values.len() < 3 {
         return Vec::new();
     }
-    let mad = quantile(&mut finite, 0.5);
+    let mad = quantile(&mut diffs, 0.5);
     let spread = quantile(&mut values, 0.99) - quantile(&mut values, 0.01);
-    let scale = (1.4826 * mad).max(OUTLIER_SCALE_FLOOR * spread);
-    if scale.is_nan() || scale <= 0.0 {
+    let limit = OUTLIER_Z * (1.4826 * mad).max(OUTLIER_SCALE_FLOOR * spread);
+    if limit.is_nan() || limit <= 0.0 {
         return Vec::new();
     }
-    e.iter()
-        .enumerate()
-        .filter(|(_, x)| x.abs() > OUTLIER_Z * scale)
-        .map(|(i, _)| i + 1)
+    let med3 = |a: f64, b: f64, c: f64| a.max(b).min(a.min(b).max(c));
+    (1..v.len() - 1)
+        .filter(|&i| (v[i] - med3(v[i - 1], v[i], v[i + 1])).abs() > limit)
         .collect()
 }
 
