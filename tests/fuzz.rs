@@ -8,6 +8,9 @@
 //!
 //! `MAVID_FUZZ_CASES=N` sets the cases per reader (default `CASES_PER_READER`).
 
+mod common;
+
+use common::SAMPLE_SERVO_MAP;
 use flate2::{read::GzDecoder, write::GzEncoder, Compression};
 use mavid::closed_loop::{Gains, Mission};
 use mavid::controls::ControlSchedule;
@@ -848,29 +851,6 @@ fn control_schedule_csv() {
     ));
 }
 
-/// The servo map of tests/ingest.rs for the sample log's AUX outputs.
-const SERVO_MAP: &str = r#"
-format = "mavid-servo-map"
-topic = "actuator_outputs"
-instance = 1
-[thr]
-channel = 0
-range = [1000, 2000]
-[de_l]
-channel = 1
-range = [1000, 2000]
-deg = [-25, 25]
-[de_r]
-channel = 2
-range = [1000, 2000]
-deg = [25, -25]
-[dr]
-channel = 3
-range = [1000, 2000]
-rad = [-0.3, 0.3]
-sign = -1
-"#;
-
 const ULOG_SAMPLE: &str = "tests/data/ulog/pyulog_sample_log_small.ulg";
 
 /// The sample ULog cut after the first message ending past `bytes` (definitions and the
@@ -891,7 +871,7 @@ fn ulog_head(bytes: usize) -> (String, Vec<u8>) {
 /// The ULog parsed and converted to a flight log through the servo map.
 #[test]
 fn ulog_file() {
-    let servo = ServoMap::from_str(SERVO_MAP, Path::new("servo.toml")).unwrap();
+    let servo = ServoMap::from_str(SAMPLE_SERVO_MAP, Path::new("servo.toml")).unwrap();
     fuzz(reader(
         "ulog_file",
         vec![seed(ULOG_SAMPLE), ulog_head(200_000)],
@@ -911,7 +891,7 @@ fn servo_map_file() {
         "servo_map_file",
         vec![(
             "tests/ingest.rs servo map".into(),
-            SERVO_MAP.as_bytes().to_vec(),
+            SAMPLE_SERVO_MAP.as_bytes().to_vec(),
         )],
         TEXT,
         move |b, dir| {

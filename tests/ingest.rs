@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{flight, gzip_bytes, repo};
+use common::{flight, gzip_bytes, repo, run_mavid as mavid, SAMPLE_SERVO_MAP};
 use mavid::ingest::read_mapped_csv;
 
 #[test]
@@ -106,32 +106,6 @@ fn pyulog_sample_topics_counts_and_parameters() {
         .unwrap();
     assert!(tas.iter().all(|&v| (-4.0..0.0).contains(&v)));
 }
-
-/// A servo map for the sample log's AUX outputs (actuator_outputs instance 1). Which
-/// output drives which surface on this airframe is not documented in the log; this map is
-/// for checking the conversion (shapes, time base, values passed through unaltered), not a
-/// statement about the aircraft.
-const SAMPLE_SERVO_MAP: &str = r#"
-format = "mavid-servo-map"
-topic = "actuator_outputs"
-instance = 1
-[thr]
-channel = 0
-range = [1000, 2000]
-[de_l]
-channel = 1
-range = [1000, 2000]
-deg = [-25, 25]
-[de_r]
-channel = 2
-range = [1000, 2000]
-deg = [25, -25]
-[dr]
-channel = 3
-range = [1000, 2000]
-rad = [-0.3, 0.3]
-sign = -1
-"#;
 
 fn sample_map(dir: &tempfile::TempDir) -> std::path::PathBuf {
     let p = dir.path().join("servo.toml");
@@ -459,13 +433,6 @@ fn segments_cut_by_time_and_report_afresh() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("de_l, de_r, dr, thr"), "{e}");
-}
-
-fn mavid(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_mavid"))
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 #[test]

@@ -5,21 +5,9 @@
 
 mod common;
 
-use common::flight;
+use common::{flight, run_mavid as mavid, stderr_of as stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn mavid(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mavid"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

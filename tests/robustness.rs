@@ -5,20 +5,9 @@
 
 mod common;
 
-use common::{flight, repo};
+use common::{flight, repo, run_mavid as mavid, stderr_of as stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn mavid(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mavid"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
+use std::process::Output;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -325,6 +314,16 @@ fn bad_options_are_refused_before_any_work() {
     let header_only = dir.path().join("hdr.csv");
     std::fs::write(&header_only, "t,de_l,de_r,dr,thr\n").unwrap();
     let tf = dir.path().join("tf.csv");
+    // Input times in microseconds: a 1 s schedule spans 1e6 s.
+    let micro = dir.path().join("micro.csv");
+    std::fs::write(
+        &micro,
+        "t,de_l,de_r,dr,thr\n0,0,0,0,0.3\n1000000,0,0,0,0.3\n",
+    )
+    .unwrap();
+    let servo = dir.path().join("servo.toml");
+    std::fs::write(&servo, common::SAMPLE_SERVO_MAP).unwrap();
+    let ulog = repo("tests/data/ulog/pyulog_sample_log_small.ulg");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec![
@@ -392,6 +391,14 @@ fn bad_options_are_refused_before_any_work() {
                 "1e9",
             ],
             "longer than the 86400 s",
+        ),
+        (
+            vec!["simulate", s(&truth), "--inputs", s(&micro)],
+            "longer than the 86400 s",
+        ),
+        (
+            vec!["log-info", s(&ulog), "--map", s(&servo), "--rate", "1e9"],
+            "samples, more than the 1e7",
         ),
     ];
     for (args, needle) in &cases {

@@ -712,3 +712,46 @@ pub fn alpha_slope(
 pub fn is_shape_term(m: &Monomial) -> bool {
     m.factors().len() == 1 && m.power_of(crate::model::Regressor::Alpha) >= 2
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::{Table, AIR_ANGLES, REQUIRED_COLUMNS};
+
+    /// A log of `n` samples at 100 Hz, every channel but t zero (the block layout needs no
+    /// flight).
+    fn log_of(n: usize) -> FlightLog {
+        let names: Vec<String> = REQUIRED_COLUMNS
+            .iter()
+            .chain(AIR_ANGLES.iter())
+            .map(|c| c.to_string())
+            .collect();
+        let cols = names
+            .iter()
+            .map(|c| match c.as_str() {
+                "t" => (0..n).map(|i| i as f64 * 0.01).collect(),
+                "V" => vec![13.0; n],
+                _ => vec![0.0; n],
+            })
+            .collect();
+        let table = Table::from_columns(std::path::Path::new("long.csv"), names, cols).unwrap();
+        FlightLog::from_table(table).unwrap()
+    }
+
+    #[test]
+    fn a_long_log_chooses_on_ten_blocks_from_its_start_to_its_end_and_a_short_one_on_itself() {
+        assert!(choice_blocks(&[log_of(CHOICE_SAMPLES)]).unwrap().is_none());
+        let n = 400_000;
+        let blocks = choice_blocks(&[log_of(n)]).unwrap().expect("blocks");
+        assert_eq!(blocks.len(), CHOICE_BLOCKS);
+        let len = CHOICE_SAMPLES / CHOICE_BLOCKS;
+        assert!(blocks.iter().all(|b| b.len() == len));
+        assert_eq!(blocks[0].t()[0], 0.0);
+        let last = blocks[CHOICE_BLOCKS - 1].t();
+        assert_eq!(last[last.len() - 1], (n - 1) as f64 * 0.01);
+        // Blocks do not overlap: each starts after the previous one ends.
+        for w in blocks.windows(2) {
+            assert!(w[1].t()[0] > w[0].t()[w[0].len() - 1]);
+        }
+    }
+}

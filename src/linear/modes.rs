@@ -397,7 +397,9 @@ pub fn analyze(
                 x[j] = s / lam;
             }
         }
-        if !(lam.is_finite() && x.iter().all(|z| z.is_finite())) {
+        // A zero eigenvector is the decomposition's underflow, as a NaN one is its overflow.
+        let vector = x.iter().all(|z| z.is_finite()) && x.iter().any(|z| z.norm() > 0.0);
+        if !(lam.is_finite() && vector) {
             return Err(ModesError::Overflow {
                 largest: a.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
             });

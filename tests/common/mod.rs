@@ -8,6 +8,21 @@ use mavid::model::{
     Actuators, AeroTerm, Aircraft, Coef, Geometry, MassProps, Monomial, Propulsion,
 };
 use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// Runs the mavid binary with `args` from the repository's folder.
+pub fn run_mavid(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A finished command's stderr as text.
+pub fn stderr_of(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
 
 /// A file of the AVCAAF reference flights (`flight_logs/avcaaf/`: JSBSim flights of the truth
 /// model and the truth files).
@@ -85,3 +100,29 @@ pub fn manifest_copy(dir: &std::path::Path, name: &str, edit: impl Fn(&str) -> S
     std::fs::write(&p, edit(&text)).unwrap();
     p
 }
+
+/// A servo map for the sample log's AUX outputs (actuator_outputs instance 1). Which
+/// output drives which surface on this airframe is not documented in the log; this map is
+/// for checking the conversion (shapes, time base, values passed through unaltered), not a
+/// statement about the aircraft.
+pub const SAMPLE_SERVO_MAP: &str = r#"
+format = "mavid-servo-map"
+topic = "actuator_outputs"
+instance = 1
+[thr]
+channel = 0
+range = [1000, 2000]
+[de_l]
+channel = 1
+range = [1000, 2000]
+deg = [-25, 25]
+[de_r]
+channel = 2
+range = [1000, 2000]
+deg = [25, -25]
+[dr]
+channel = 3
+range = [1000, 2000]
+rad = [-0.3, 0.3]
+sign = -1
+"#;
