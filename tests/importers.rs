@@ -413,3 +413,66 @@ fn avl_stability_to_body_rotation_matches_avls_own_body_axis_output() {
     let e = avl::read(&sample("avl/AVLWrapper_b737.sb"), &[], AngleUnit::PerDeg);
     assert!(e.unwrap_err().to_string().contains("CLa"));
 }
+
+#[test]
+fn avl_constant_terms_leave_out_the_trim_deflections_of_the_mapped_controls() {
+    // AVL trims with its controls: the constant term is the coefficient with mavid's controls
+    // at zero. By hand from the B737 .st: Cmtot 0, Cma -1.884644 at alpha 1.91840 deg, the
+    // elevator (d4) at 0.89680 deg with Cmd4 -0.071575 per deg.
+    let b737 = sample("avl/AVLWrapper_b737.st");
+    let elevator = [ctl("elevator", Regressor::DeSym, 1.0)];
+    let s = avl::read(&b737, &elevator, AngleUnit::PerDeg).unwrap();
+    let a = 1.91840f64.to_radians();
+    let by_hand = 0.0 - (-1.884644) * a - (-0.071575) * 0.89680;
+    let cm0 = val(&s, Coef::Cm, "1");
+    assert!((cm0 - by_hand).abs() < 1e-12, "{cm0} vs {by_hand}");
+    assert!((cm0 - 0.1273).abs() < 5e-5, "{cm0}");
+    // CL: CLtot 0.54444 - CLa alpha - CLd4 d4.
+    let cl0 = 0.54444 - 7.299206 * a - 0.015022 * 0.89680;
+    assert!((val(&s, Coef::CL, "1") - cl0).abs() < 1e-12);
+    // An unmapped elevator keeps its deflection inside the constant term.
+    let s = avl::read(&b737, &[], AngleUnit::PerDeg).unwrap();
+    assert!((val(&s, Coef::Cm, "1") - 1.884644 * a).abs() < 1e-12);
+    // The Supra (AVL 3.52): Cmtot ~ 0, Cma -0.6890394, alpha 3.7096090 deg, elevator (d03)
+    // at -0.9818777 deg with Cmd03 -0.03042236 per deg.
+    let supra = sample("avl/AVLWrapper_avl352_supra.st");
+    let s = avl::read(&supra, &elevator, AngleUnit::PerDeg).unwrap();
+    let a = 3.709608961378886f64.to_radians();
+    let by_hand = -3.890117394877990E-16
+        - (-6.890394233604423E-01) * a
+        - (-3.042235899570256E-02) * (-9.818777433702485E-01);
+    let cm0 = val(&s, Coef::Cm, "1");
+    assert!((cm0 - by_hand).abs() < 1e-12, "{cm0} vs {by_hand}");
+    assert!((cm0 - 0.0147).abs() < 5e-5, "{cm0}");
+}
+
+#[test]
+fn derivatives_a_file_lacks_are_listed_as_absent_not_zero() {
+    // The classic .st layout prints no CD derivatives; the texport's pitch-rate block is the
+    // roll-rate block again (Tornado's export bug).
+    let s = avl::read(&sample("avl/AVLWrapper_b737.st"), &[], AngleUnit::PerDeg).unwrap();
+    let absent = |s: &DerivativeSet, c: Coef, t: &str| {
+        let m = Monomial::parse(t).unwrap();
+        s.absent.iter().any(|a| a.coef == c && a.term == m) && s.get(c, &m).is_none()
+    };
+    for t in ["alpha", "beta", "p_hat", "q_hat", "r_hat"] {
+        assert!(absent(&s, Coef::CD, t), "CD {t}");
+    }
+    assert!(!absent(&s, Coef::CL, "alpha"));
+    let s = avl::read(
+        &sample("avl/AVLWrapper_avl352_supra.st"),
+        &[],
+        AngleUnit::PerDeg,
+    )
+    .unwrap();
+    assert!(s.absent.is_empty(), "{:?}", s.absent);
+    let t = tornado::read(
+        &sample("tornado/c182_q1_texport.txt"),
+        &[],
+        AngleUnit::PerRad,
+    )
+    .unwrap();
+    for c in Coef::ALL {
+        assert!(absent(&t, c, "q_hat"), "{c} q_hat");
+    }
+}

@@ -107,6 +107,9 @@ pub struct AeroSource {
     pub files: Vec<String>,
     /// Every term it gives, by coefficient and term.
     pub terms: BTreeMap<(Coef, Monomial), Offer>,
+    /// Terms a file of its kind gives but this one does not, with the reason (the importer's
+    /// [`crate::ingest::Absent`] list): shown as absent, never taken as 0.
+    pub absent: BTreeMap<(Coef, Monomial), String>,
     /// What reading it did (the importer's notes, airspeed terms not offered, the moment
     /// reference).
     pub notes: Vec<String>,
@@ -190,6 +193,7 @@ fn fit_source(name: &str, files: &[String], fits: &[CoefFit], what: &str) -> Aer
         kind: "fit".into(),
         files: files.to_vec(),
         terms,
+        absent: BTreeMap::new(),
         notes,
         reference: None,
         anomalies,
@@ -215,11 +219,23 @@ fn deriv_source(
             },
         );
     }
+    let absent = set
+        .absent
+        .iter()
+        .filter(|a| !terms.contains_key(&(a.coef, a.term.clone())))
+        .map(|a| {
+            (
+                (a.coef, a.term.clone()),
+                format!("{}: {}", a.field, a.reason),
+            )
+        })
+        .collect();
     AeroSource {
         name: name.into(),
         kind: kind.into(),
         files: vec![shown.to_string()],
         terms,
+        absent,
         notes: set.notes.clone(),
         reference: Some((set.reference.s, set.reference.b, set.reference.c)),
         anomalies: Vec::new(),
@@ -244,6 +260,7 @@ fn values_source(name: &str, values: &[ValueTerm]) -> AeroSource {
         kind: "values".into(),
         files: vec![],
         terms,
+        absent: BTreeMap::new(),
         notes: vec![],
         reference: None,
         anomalies: vec![],
@@ -475,11 +492,52 @@ impl Characterization {
                 });
             }
         }
+        let why: Vec<String> = self
+            .aero
+            .iter()
+            .filter_map(|a| {
+                a.absent
+                    .get(&key)
+                    .map(|r| format!("absent from \"{}\": {r}", a.name))
+            })
+            .collect();
+        let why = if why.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", why.join("; "))
+        };
         Err(err(
             &self.manifest.file(),
             "[model]",
-            format!("{coef} {term}: no source gives it"),
+            format!("{coef} {term}: no source gives it{why}"),
         ))
+    }
+
+    /// What the build does about each term a source should give and does not: taken from
+    /// another source, or (when no `[model]` names the terms and no other source gives it) left
+    /// out of the model. One warning per absent term and source, in source order.
+    pub fn absent_warnings(&self, choices: &[Choice]) -> Vec<String> {
+        let mut out = Vec::new();
+        for a in &self.aero {
+            for ((coef, term), reason) in &a.absent {
+                let chosen = choices
+                    .iter()
+                    .find(|c| c.coef == *coef && &c.term == term)
+                    .and_then(|c| c.source.as_deref());
+                let head = format!(
+                    "{coef} {term}: absent from source \"{}\" ({reason})",
+                    a.name
+                );
+                match chosen {
+                    Some(other) => out.push(format!("{head}; taken from \"{other}\"")),
+                    None if self.manifest.model.is_none() => out.push(format!(
+                        "{head}, and no other source gives it: the model has no such term"
+                    )),
+                    None => {}
+                }
+            }
+        }
+        out
     }
 
     /// Builds the aircraft (revision 1, no parent; the caller makes it a child of an existing
@@ -570,14 +628,19 @@ pub struct Row {
     pub in_model: bool,
     /// Pairs of sources that disagree beyond their uncertainties, with the difference in sigmas.
     pub disagree: Vec<(String, String, f64)>,
+    /// Sources whose file should give the term and does not: (source name, reason).
+    pub absent: Vec<(String, String)>,
 }
 
 /// Side-by-side table of all sources. Two values disagree when |a - b| > 2 sqrt(sa^2 + sb^2),
 /// where a source without a sigma is given `relative_uncertainty` |value| (default 10%).
 pub fn side_by_side(l: &Characterization) -> Vec<Row> {
     let model: Vec<(Coef, Monomial)> = l.model_terms();
-    l.all_terms()
-        .into_iter()
+    let mut keys = l.all_terms();
+    keys.extend(l.aero.iter().flat_map(|a| a.absent.keys().cloned()));
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
         .map(|(coef, term)| {
             let key = (coef, term.clone());
             let offers: Vec<(String, Offer)> = l
@@ -612,6 +675,11 @@ pub fn side_by_side(l: &Characterization) -> Vec<Row> {
             } else {
                 None
             };
+            let absent = l
+                .aero
+                .iter()
+                .filter_map(|a| a.absent.get(&key).map(|r| (a.name.clone(), r.clone())))
+                .collect();
             Row {
                 coef,
                 term,
@@ -619,6 +687,7 @@ pub fn side_by_side(l: &Characterization) -> Vec<Row> {
                 chosen,
                 in_model,
                 disagree,
+                absent,
             }
         })
         .collect()

@@ -148,6 +148,8 @@ pub struct DerivativeSources<'a> {
     pub disagree: bool,
     /// The pairs that disagree.
     pub disagreements: Vec<Disagreement<'a>>,
+    /// Sources whose file should give the term and does not, with the reason, by source name.
+    pub absent: BTreeMap<&'a str, &'a str>,
 }
 
 /// A source's local slope dC/dalpha of one coefficient.
@@ -237,6 +239,11 @@ fn derivative_sources(r: &Row) -> DerivativeSources<'_> {
             .disagree
             .iter()
             .map(|(a, b, k)| Disagreement { a, b, sigmas: *k })
+            .collect(),
+        absent: r
+            .absent
+            .iter()
+            .map(|(n, why)| (n.as_str(), why.as_str()))
             .collect(),
     }
 }

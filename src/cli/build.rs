@@ -62,13 +62,16 @@ pub fn run(a: &BuildArgs) -> Status {
         &loaded.inputs,
         &a.manifest,
     );
-    let report = model::check_str(&ac.to_toml(), &a.out);
+    let mut report = model::check_str(&ac.to_toml(), &a.out);
     if !report.errors.is_empty() {
         for e in &report.errors {
             eprintln!("mavid: built model is invalid: {e}");
         }
         return Status::Failed;
     }
+    let mut warnings = loaded.absent_warnings(&choices);
+    warnings.append(&mut report.warnings);
+    report.warnings = warnings;
     if let Err(e) = model::save(&ac, &a.out, a.force) {
         return unusable(e);
     }

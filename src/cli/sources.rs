@@ -18,7 +18,8 @@ pub struct SourcesArgs {
     /// degrees with a deg suffix: 5deg), the form of Table 5-4's alpha rows.
     #[arg(long, value_parser = super::parse_angle)]
     pub alpha: Option<f64>,
-    /// Print JSON: derivatives[] {coef, term, values.<source> {value, sigma}, chosen, disagree}.
+    /// Print JSON: derivatives[] {coef, term, values.<source> {value, sigma}, chosen, disagree,
+    /// absent.<source> (why the source's file lacks the term)}.
     #[arg(long)]
     pub json: bool,
 }
@@ -44,6 +45,7 @@ pub fn run(a: &SourcesArgs) -> Status {
             let mut v = vec![format!("{} {}", r.coef, r.term)];
             for n in &names {
                 let cell = match r.offers.iter().find(|(m, _)| m == n) {
+                    None if r.absent.iter().any(|(m, _)| m == n) => "absent".to_string(),
                     None => "-".to_string(),
                     Some((_, o)) => {
                         let mut s = g6(o.value);
@@ -118,6 +120,9 @@ pub fn run(a: &SourcesArgs) -> Status {
         }
         for n in &s.notes {
             println!("note ({}): {n}", s.name);
+        }
+        for ((coef, term), why) in &s.absent {
+            println!("absent ({}): {coef} {term}: {why}", s.name);
         }
     }
     Status::Success

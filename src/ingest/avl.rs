@@ -109,6 +109,49 @@ impl AvlRaw {
     }
 }
 
+/// The `CONTROL` or `DESIGN` block of the machine-readable layout at line index `at`: a count,
+/// then one `value name` line per variable (the run's deflection, in AVL's unit), stored under
+/// the name as the human-readable layout's `name = value` lines are. Returns the index of the
+/// line after the block.
+fn run_values_block(
+    lines: &[&str],
+    at: usize,
+    raw: &mut AvlRaw,
+    file: &str,
+) -> Result<usize, AvlError> {
+    let count = lines.get(at + 1).map_or("", |l| l.trim());
+    let n: usize = count.parse().map_err(|_| AvlError::NotNumber {
+        file: file.to_string(),
+        line: at + 2,
+        field: format!("{} count", lines[at].trim()),
+        text: crate::format::excerpt(count),
+    })?;
+    if n > MAX_CONTROLS {
+        return Err(AvlError::TooManyControls {
+            file: file.to_string(),
+            line: at + 2,
+            what: format!("{} count", lines[at].trim()),
+            value: count.to_string(),
+        });
+    }
+    for k in 0..n {
+        let Some(line) = lines.get(at + 2 + k) else {
+            break;
+        };
+        let mut toks = line.split_whitespace();
+        if let (Some(v), Some(name)) = (toks.next(), toks.next()) {
+            let v: f64 = v.parse().map_err(|_| AvlError::NotNumber {
+                file: file.to_string(),
+                line: at + 3 + k,
+                field: name.to_string(),
+                text: crate::format::excerpt(v),
+            })?;
+            raw.put(name, v);
+        }
+    }
+    Ok(at + 2 + n)
+}
+
 /// Parses either layout (AVL 3.3x/3.40 `NAME = value`, or AVL 3.52 `DERMATS`) into raw
 /// name/value pairs, no unit or axis conversion. `file` names the file in errors; errors when a
 /// value is not a number.
@@ -131,6 +174,10 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
         let mut i = 0;
         while i < lines.len() {
             let l = lines[i];
+            if matches!(l.trim(), "CONTROL" | "DESIGN") {
+                i = run_values_block(&lines, i, &mut raw, file)?;
+                continue;
+            }
             if let Some((vals, label)) = l.split_once('|') {
                 let label = label.trim();
                 if label.starts_with("# control vars") {
@@ -259,7 +306,7 @@ fn check_controls(
     raw: &AvlRaw,
     file: &str,
     controls: &[ControlMap],
-    vars: &[(String, Monomial, f64)],
+    vars: &[Variable],
 ) -> Result<(), AvlError> {
     let names: Vec<String> = (1..=raw.controls.len().max(vars.len().saturating_sub(2)))
         .map(|k| {
@@ -282,7 +329,8 @@ fn check_controls(
             });
         }
     }
-    for (suf, _, _) in vars.iter().skip(2) {
+    for v in vars.iter().skip(2) {
+        let suf = &v.suffix;
         for nm in ["CL", "CY", "Cl", "Cm", "Cn"] {
             if raw.get(&format!("{nm}{suf}")).is_none() {
                 return Err(AvlError::Missing {
@@ -303,18 +351,33 @@ const STABILITY: [(Coef, &str); 4] = [
     (Coef::Cm, "Cm"),
 ];
 
-/// The derivative variables: alpha and beta, then every control the manifest maps, as
-/// (AVL suffix, mavid term, scale to per radian of the mavid regressor); and the controls no
-/// map names.
+/// A derivative variable of the file: alpha, beta or a control the manifest maps.
+struct Variable {
+    /// AVL's suffix of its derivatives (`a`, `b`, `d4`, `d03`).
+    suffix: String,
+    /// The mavid term the derivatives are with respect to.
+    term: Monomial,
+    /// Scale to per radian of the mavid regressor (control sign and unit).
+    scale: f64,
+    /// AVL's name of the control (the name its run deflection is printed under); None for
+    /// alpha and beta.
+    control: Option<String>,
+}
+
+/// The derivative variables: alpha and beta, then every control the manifest maps; and the
+/// controls no map names.
 fn variables(
     raw: &AvlRaw,
     controls: &[ControlMap],
     control_unit: AngleUnit,
-) -> (Vec<(String, Monomial, f64)>, Vec<String>) {
-    let mut vars: Vec<(String, Monomial, f64)> = vec![
-        ("a".into(), single(Regressor::Alpha), 1.0),
-        ("b".into(), single(Regressor::Beta), 1.0),
-    ];
+) -> (Vec<Variable>, Vec<String>) {
+    let angle = |suffix: &str, r: Regressor| Variable {
+        suffix: suffix.into(),
+        term: single(r),
+        scale: 1.0,
+        control: None,
+    };
+    let mut vars = vec![angle("a", Regressor::Alpha), angle("b", Regressor::Beta)];
     let mut unmapped = Vec::new();
     let ncontrols = raw
         .order
@@ -334,25 +397,41 @@ fn variables(
             format!("d{k}")
         };
         match map {
-            Some(c) => vars.push((suffix, single(c.to), c.sign * control_unit.to_per_rad())),
+            Some(c) => vars.push(Variable {
+                suffix,
+                term: single(c.to),
+                scale: c.sign * control_unit.to_per_rad(),
+                control: Some(name),
+            }),
             None => unmapped.push(format!("{suffix} ({name})")),
         }
     }
     (vars, unmapped)
 }
 
+/// Why a derivative the classic layout does not print is absent.
+const NOT_PRINTED: &str = "not in the file (this AVL layout prints no such derivative)";
+
 /// Angle and control derivatives; Cl', Cn' rotated from stability to body axes (angles and
 /// controls rotate nothing else).
 fn variable_derivatives(
     raw: &AvlRaw,
-    vars: &[(String, Monomial, f64)],
+    vars: &[Variable],
     (ca, sa): (f64, f64),
     set: &mut DerivativeSet,
 ) {
-    for (suf, term, scale) in vars {
+    for Variable {
+        suffix: suf,
+        term,
+        scale,
+        ..
+    } in vars
+    {
         for (coef, nm) in STABILITY {
-            if let Some(v) = raw.get(&format!("{nm}{suf}")) {
-                push(set, coef, term.clone(), v * scale, format!("{nm}{suf}"));
+            let field = format!("{nm}{suf}");
+            match raw.get(&field) {
+                Some(v) => push(set, coef, term.clone(), v * scale, field),
+                None => set.mark_absent(coef, term.clone(), &field, NOT_PRINTED),
             }
         }
         if let (Some(l), Some(n)) = (raw.get(&format!("Cl{suf}")), raw.get(&format!("Cn{suf}"))) {
@@ -378,8 +457,10 @@ fn variable_derivatives(
 /// Rate derivatives: q' = q; p' and r' rotate, and Clp..Cnr as D_body = R M R^T.
 fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet) {
     for (coef, nm) in STABILITY {
-        if let Some(v) = raw.get(&format!("{nm}q")) {
-            push(set, coef, single(Regressor::QHat), v, format!("{nm}q"));
+        let field = format!("{nm}q");
+        match raw.get(&field) {
+            Some(v) => push(set, coef, single(Regressor::QHat), v, field),
+            None => set.mark_absent(coef, single(Regressor::QHat), &field, NOT_PRINTED),
         }
     }
     if let (Some(lq), Some(nq)) = (raw.get("Clq"), raw.get("Cnq")) {
@@ -394,6 +475,11 @@ fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet)
         push(set, Coef::Cn, single(Regressor::QHat), sa * lq + ca * nq, f);
     }
     for (coef, nm) in STABILITY {
+        if raw.get(&format!("{nm}p")).is_none() || raw.get(&format!("{nm}r")).is_none() {
+            for r in [Regressor::PHat, Regressor::RHat] {
+                set.mark_absent(coef, single(r), &format!("{nm}p, {nm}r"), NOT_PRINTED);
+            }
+        }
         if let (Some(p), Some(r)) = (raw.get(&format!("{nm}p")), raw.get(&format!("{nm}r"))) {
             let f = format!("{nm}p, {nm}r rotated");
             push(
@@ -435,42 +521,101 @@ fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet)
     }
 }
 
-/// Totals at the run state turned into constant terms (C0 = C - C_alpha alpha - C_beta beta);
-/// Cl'tot and Cn'tot rotated to body axes.
-fn constant_terms(raw: &AvlRaw, alpha: f64, beta: f64, set: &mut DerivativeSet) {
-    let (ca, sa) = (alpha.cos(), alpha.sin());
+/// The coefficient totals at the run state in mavid's axes: CL, CD, CY, Cm as printed, Cl'tot
+/// and Cn'tot rotated to body axes (a file with only Cltot, Cntot gives those as they are).
+fn body_totals(raw: &AvlRaw, (ca, sa): (f64, f64)) -> Vec<(Coef, f64)> {
     let tot = |k: &str| raw.get(k);
     let lt = tot("Cl'tot").or(tot("Cltot"));
     let nt = tot("Cn'tot").or(tot("Cntot"));
-    let body_l = match (lt, nt, tot("Cl'tot")) {
-        (Some(l), Some(n), Some(_)) => Some((ca * l - sa * n, sa * l + ca * n)),
-        (Some(l), Some(n), None) => Some((l, n)),
-        _ => None,
-    };
-    let mut totals: Vec<(Coef, f64)> = Vec::new();
-    for (coef, k) in [
+    let mut totals: Vec<(Coef, f64)> = [
         (Coef::CL, "CLtot"),
         (Coef::CD, "CDtot"),
         (Coef::CY, "CYtot"),
         (Coef::Cm, "Cmtot"),
-    ] {
-        if let Some(v) = tot(k) {
-            totals.push((coef, v));
+    ]
+    .into_iter()
+    .filter_map(|(c, k)| tot(k).map(|v| (c, v)))
+    .collect();
+    match (lt, nt, tot("Cl'tot")) {
+        (Some(l), Some(n), Some(_)) => {
+            totals.push((Coef::Cl, ca * l - sa * n));
+            totals.push((Coef::Cn, sa * l + ca * n));
+        }
+        (Some(l), Some(n), None) => {
+            totals.push((Coef::Cl, l));
+            totals.push((Coef::Cn, n));
+        }
+        _ => {}
+    }
+    totals
+}
+
+/// The mapped controls' share of each coefficient at the run deflections, sum of C_d * d in
+/// AVL's own unit (stability-axis Cl', Cn' rotated to body axes), by coefficient in
+/// [`Coef::ALL`] order; a control whose run deflection the file does not print counts 0 and is
+/// noted.
+fn control_shares(
+    raw: &AvlRaw,
+    vars: &[Variable],
+    (ca, sa): (f64, f64),
+    set: &mut DerivativeSet,
+) -> [f64; 6] {
+    let mut stab = [0.0; 6];
+    for v in vars {
+        let Some(name) = &v.control else { continue };
+        let Some(d) = raw.get(name) else {
+            set.notes.push(format!(
+                "the run deflection of control {} ({name}) is not in the file: its terms taken as 0 in the constant terms",
+                v.suffix
+            ));
+            continue;
+        };
+        for (i, c) in Coef::ALL.iter().enumerate() {
+            let field = format!("{}{}", c.name(), v.suffix);
+            stab[i] += raw.get(&field).unwrap_or(0.0) * d;
         }
     }
-    if let Some((l, n)) = body_l {
-        totals.push((Coef::Cl, l));
-        totals.push((Coef::Cn, n));
-    }
-    for (coef, v) in totals {
-        let s = |r: Regressor| set.get(coef, &single(r)).map_or(0.0, |d| d.value);
-        let c0 = v - s(Regressor::Alpha) * alpha - s(Regressor::Beta) * beta;
+    let idx = |c: Coef| Coef::ALL.iter().position(|x| *x == c).unwrap_or(0);
+    let (l, n) = (stab[idx(Coef::Cl)], stab[idx(Coef::Cn)]);
+    stab[idx(Coef::Cl)] = ca * l - sa * n;
+    stab[idx(Coef::Cn)] = sa * l + ca * n;
+    stab
+}
+
+/// Totals at the run state turned into constant terms: C0 = Ctot minus every term of the
+/// expansion at the run state, i.e. the alpha and beta terms, the body-rate terms at pb/2V,
+/// qc/2V, rb/2V, and the mapped controls at their run deflections (AVL trims with its controls:
+/// C0 is the coefficient with mavid's controls at zero). A control no map names keeps its run
+/// deflection inside C0 (the model holds it there).
+fn constant_terms(
+    raw: &AvlRaw,
+    vars: &[Variable],
+    (alpha, beta): (f64, f64),
+    set: &mut DerivativeSet,
+) {
+    let rot = (alpha.cos(), alpha.sin());
+    let state = [
+        (Regressor::Alpha, alpha),
+        (Regressor::Beta, beta),
+        (Regressor::PHat, raw.get("pb/2V").unwrap_or(0.0)),
+        (Regressor::QHat, raw.get("qc/2V").unwrap_or(0.0)),
+        (Regressor::RHat, raw.get("rb/2V").unwrap_or(0.0)),
+    ];
+    let shares = control_shares(raw, vars, rot, set);
+    for (coef, v) in body_totals(raw, rot) {
+        let terms: f64 = state
+            .iter()
+            .map(|&(r, x)| set.get(coef, &single(r)).map_or(0.0, |d| d.value) * x)
+            .sum();
+        let i = Coef::ALL.iter().position(|x| *x == coef).unwrap_or(0);
         push(
             set,
             coef,
             Monomial::constant(),
-            c0,
-            format!("{coef}tot at the run state minus the alpha and beta terms"),
+            v - terms - shares[i],
+            format!(
+                "{coef}tot at the run state minus its alpha, beta, rate and mapped-control terms"
+            ),
         );
     }
 }
@@ -525,10 +670,10 @@ pub fn convert(
     check_controls(raw, file, controls, &vars)?;
     variable_derivatives(raw, &vars, rot, &mut set);
     rate_derivatives(raw, rot, &mut set);
-    constant_terms(raw, alpha, beta, &mut set);
+    constant_terms(raw, &vars, (alpha, beta), &mut set);
     if !unmapped.is_empty() {
         set.notes.push(format!(
-            "AVL control(s) {} not mapped to de_sym/de_asy/dr by the manifest: ignored",
+            "AVL control(s) {} not mapped to de_sym/de_asy/dr by the manifest: ignored (their run deflections stay in the constant terms)",
             unmapped.join(", ")
         ));
     }

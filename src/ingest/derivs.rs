@@ -52,12 +52,38 @@ pub struct DerivativeSet {
     pub controls: Vec<String>,
     /// Fields the file gives as NaN (not given).
     pub nan_fields: Vec<String>,
+    /// Terms a file of its kind gives but this one does not (a field the tool's layout leaves
+    /// out, a block the tool writes wrongly, a NaN): reported, never taken as 0.
+    pub absent: Vec<Absent>,
     /// What the import did that a reader should know (dropped blocks, unmapped controls,
     /// rotations to body axes, moment transfer to the CG).
     pub notes: Vec<String>,
 }
 
+/// A term the file should give and does not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Absent {
+    /// The coefficient.
+    pub coef: Coef,
+    /// The term.
+    pub term: Monomial,
+    /// The tool's name for the missing field ("CDa", "Cm_Q").
+    pub field: String,
+    /// Why it is not there.
+    pub reason: String,
+}
+
 impl DerivativeSet {
+    /// Records `coef term` (the tool's `field`) as absent from the file, for `reason`.
+    pub fn mark_absent(&mut self, coef: Coef, term: Monomial, field: &str, reason: &str) {
+        self.absent.push(Absent {
+            coef,
+            term,
+            field: field.to_string(),
+            reason: reason.to_string(),
+        });
+    }
+
     /// The imported derivative of `coef` with respect to `term`, if the file gave one.
     pub fn get(&self, coef: Coef, term: &Monomial) -> Option<&Derivative> {
         self.derivatives

@@ -19,7 +19,9 @@ pub mod ulog;
 pub use summary::{log_summary, LogSummary};
 
 pub use colmap::{read_mapped_csv, ColumnMap, MapError};
-pub use derivs::{transfer_to_cg, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
+pub use derivs::{
+    transfer_to_cg, Absent, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference,
+};
 pub use kinematics::quat_to_euler;
 pub use load::{
     load_log, load_log_detailed, load_logs, LoadError, LoadOptions, LoadedLog, LogKind, LogSpec,

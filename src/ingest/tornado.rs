@@ -150,6 +150,7 @@ pub fn read(
 fn push(set: &mut DerivativeSet, coef: Coef, term: Monomial, v: f64, field: &str) {
     if v.is_nan() {
         set.nan_fields.push(field.to_string());
+        set.mark_absent(coef, term, field, "NaN in the file (not given)");
         return;
     }
     set.derivatives.push(Derivative {
@@ -193,6 +194,7 @@ fn block_derivatives(entries: &[Entry], set: &mut DerivativeSet) {
         if section == "Pitch rate derivatives" && rows.iter().any(|e| e.label.ends_with("_P")) {
             if labelled(entries, section) == roll {
                 set.notes.push("\"Pitch rate derivatives\" repeats the roll-rate block (Tornado texport bug): no q_hat derivatives from this file".into());
+                mark_pitch_rates_absent(&roll, set);
                 continue;
             }
             set.notes.push("\"Pitch rate derivatives\" block is labelled *_P but differs from the roll-rate block: read as q derivatives".into());
@@ -215,6 +217,23 @@ fn block_derivatives(entries: &[Entry], set: &mut DerivativeSet) {
                 name,
             );
         }
+    }
+}
+
+/// The q_hat derivatives of a file whose pitch-rate block repeats the roll-rate block: absent,
+/// one per coefficient of the roll-rate block (the `*-Cx.mat` result holds them).
+fn mark_pitch_rates_absent(roll: &[(String, f64)], set: &mut DerivativeSet) {
+    for (label, _) in roll {
+        let name = label.split_whitespace().next().unwrap_or("");
+        let Some(coef) = name.strip_suffix("_P").and_then(coef_of) else {
+            continue;
+        };
+        set.mark_absent(
+            coef,
+            Monomial::of(&[(Regressor::QHat, 1)]),
+            &format!("{}_Q", coef.name()),
+            "the texport's \"Pitch rate derivatives\" block repeats the roll-rate block (a Tornado export bug); the *-Cx.mat result holds the values",
+        );
     }
 }
 
