@@ -535,3 +535,90 @@ fn integer_and_float_numbers_load_alike() {
     assert_eq!(a.propulsion, b.propulsion);
     assert_eq!(a.actuators, b.actuators);
 }
+
+/// A manifest of AVL files only: the Supra's 3.52 stability file with its geometry file and its
+/// body-axis file as cross-checks, the Allegro's mass file (inches and grams) for mass and
+/// inertia.
+fn avl_manifest(dir: &Path, geometry_zref_matches: bool) -> PathBuf {
+    let data = |f: &str| repo(&format!("tests/data/avl/{f}")).display().to_string();
+    let geometry = if geometry_zref_matches {
+        let text = std::fs::read_to_string(data("AVLWrapper_supra.avl")).unwrap();
+        let p = dir.join("supra.avl");
+        std::fs::write(&p, text.replace("3.750  0.0   1.5", "3.750  0.0   0.0")).unwrap();
+        p.display().to_string()
+    } else {
+        data("AVLWrapper_supra.avl")
+    };
+    let text = format!(
+        r#"format = "mavid-manifest"
+version = 1
+name = "Supra"
+[geometry]
+S = 0.66709544
+b = 3.400044
+c = 0.19304
+[mass]
+m = "mass"
+inertia = "mass"
+[propulsion]
+T0 = 0.0
+T1 = 0.0
+T2 = 0.0
+[[source]]
+name = "avl"
+kind = "avl"
+file = "{}"
+control_units = "per_deg"
+controls = [{{ control = "elevator", to = "de_sym" }}]
+length_scale = 0.0254
+geometry = "{geometry}"
+body_axes = "{}"
+[[source]]
+name = "mass"
+kind = "avl_mass"
+file = "{}"
+products = "integral"
+"#,
+        data("AVLWrapper_avl352_supra.st"),
+        data("AVLWrapper_avl352_supra.sb"),
+        data("allegro.mass")
+    );
+    let m = dir.join("supra.toml");
+    std::fs::write(&m, text).unwrap();
+    m
+}
+
+#[test]
+fn avl_sources_mass_file_and_cross_checks_build_an_aircraft() {
+    let dir = tempfile::tempdir().unwrap();
+    let l = build::Characterization::read(&avl_manifest(dir.path(), true)).unwrap();
+    let avl = l.source("avl").unwrap();
+    assert!(avl.anomalies.is_empty(), "{:?}", avl.anomalies);
+    assert!(avl
+        .notes
+        .iter()
+        .any(|n| n.contains("27 body-axis derivatives agree")));
+    assert!(avl
+        .notes
+        .iter()
+        .any(|n| n.contains("agree with the geometry file")));
+    // Sref 1034 in^2 and Bref 133.86 in in metres match [geometry]: no reference note.
+    let (ac, _, notes) = l.build().unwrap();
+    assert!(!notes.iter().any(|n| n.contains("reference")), "{notes:?}");
+    // Mass and inertia from the AVL mass file (0.514 kg; Ixx by the parallel-axis sum).
+    assert!((ac.mass.m - 0.514).abs() < 1e-12);
+    assert!((ac.mass.ixx - 0.063_915_633_433_696_5).abs() < 1e-12);
+    // Cm0 with the elevator's trim deflection taken out (0.0147, by hand from the .st).
+    let cm0 = ac
+        .aero
+        .iter()
+        .find(|t| t.coef == Coef::Cm && t.term == Monomial::constant())
+        .unwrap();
+    assert!((cm0.value - 0.0147).abs() < 5e-5, "{}", cm0.value);
+
+    // The unchanged geometry file puts Zref at 1.5 in, the run at 0: an anomaly naming it.
+    let dir2 = tempfile::tempdir().unwrap();
+    let l = build::Characterization::read(&avl_manifest(dir2.path(), false)).unwrap();
+    let an = &l.source("avl").unwrap().anomalies;
+    assert!(an.len() == 1 && an[0].contains("Zref 0 in"), "{an:?}");
+}

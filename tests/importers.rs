@@ -438,7 +438,7 @@ fn avl_constant_terms_leave_out_the_trim_deflections_of_the_mapped_controls() {
     let supra = sample("avl/AVLWrapper_avl352_supra.st");
     let s = avl::read(&supra, &elevator, AngleUnit::PerDeg).unwrap();
     let a = 3.709608961378886f64.to_radians();
-    let by_hand = -3.890117394877990E-16
+    let by_hand = -3.89011739487799E-16
         - (-6.890394233604423E-01) * a
         - (-3.042235899570256E-02) * (-9.818777433702485E-01);
     let cm0 = val(&s, Coef::Cm, "1");
@@ -475,4 +475,94 @@ fn derivatives_a_file_lacks_are_listed_as_absent_not_zero() {
     for c in Coef::ALL {
         assert!(absent(&t, c, "q_hat"), "{c} q_hat");
     }
+}
+
+#[test]
+fn avl_mass_file_gives_mass_cg_and_inertia_in_body_axes() {
+    // allegro.mass: 13 items in grams and inches (Lunit = 0.0254 m, Munit = 0.001 kg), AVL's
+    // axes x aft, y right, z up. Figures from an independent sum over the file's rows:
+    // M = 514 g, CG (0.0873286, 0, 0.0124035) m in AVL's axes, inertia about the CG by the
+    // parallel-axis theorem.
+    use mavid::ingest::avl_input;
+    let md = avl_input::read_mass(&sample("avl/allegro.mass"), Products::Integral).unwrap();
+    assert!((md.mass - 0.514).abs() < 1e-12);
+    let cg = md.cg_body().unwrap();
+    assert!((cg.x + 0.087_328_560_311_284).abs() < 1e-12, "{cg}");
+    assert!(cg.y.abs() < 1e-15 && (cg.z + 0.012_403_501_945_525).abs() < 1e-12);
+    let b = md.to_body().unwrap();
+    assert!((b.ixx - 0.063_915_633_433_696_5).abs() < 1e-12, "{b:?}");
+    assert!((b.iyy - 0.019_656_801_052_831).abs() < 1e-12);
+    assert!((b.izz - 0.082_788_655_459_135).abs() < 1e-12);
+    // integral(x z dm): both axes flip between AVL's frame and the body's, so the sign stays.
+    assert!((b.ixz - 7.207_913_285_914e-4).abs() < 1e-12);
+    assert!(b.ixy.abs() < 1e-15 && b.iyz.abs() < 1e-15);
+
+    // Multiplier and adder lines apply to the lines after them; units are required.
+    let text = "Lunit = 1 m\nMunit = 1 kg\n* 2 1 1 1 1 1 1\n+ 0 0.5 0 0 0 0 0\n1 0 0 0 0 0 0\n* 1 1 1 1 1 1 1\n+ 0 0 0 0 0 0 0\n2 -1 0 0 0 0 0 ! nose\n";
+    let md = avl_input::parse_mass(text, "t.mass", Products::Integral).unwrap();
+    assert_eq!(md.mass, 4.0);
+    // Items at x = 0.5 (2 kg) and -1 (2 kg): CG at x = -0.25 aft-positive, Iyy = 2 (0.75^2) * 2.
+    assert!((md.cg.unwrap().x + 0.25).abs() < 1e-15);
+    assert!((md.to_body().unwrap().iyy - 2.25).abs() < 1e-12);
+    for (text, want) in [
+        ("1 0 0 0 0 0 0\n", "before the Lunit and Munit lines"),
+        (
+            "Lunit = 1 furlong\nMunit = 1 kg\n1 0 0 0 0 0 0\n",
+            "furlong",
+        ),
+        (
+            "Lunit = 1 m\nMunit = 1 kg\n1 0 0 0 0 0 0 0\n",
+            "7 (no products of inertia) or 10",
+        ),
+        (
+            "Lunit = 1 m\nMunit = 1 kg\n1 0 x 0 0 0 0\n",
+            "line 3, field \"y\"",
+        ),
+        (
+            "Lunit = 1 m\nMunit = 1 kg\n-1 0 0 0 0 0 0\n",
+            "negative mass",
+        ),
+    ] {
+        let e = avl_input::parse_mass(text, "t.mass", Products::Integral)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("t.mass") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
+fn avl_geometry_file_header_and_body_axis_cross_check() {
+    use mavid::ingest::avl_input;
+    let g = avl_input::read_geometry(&sample("avl/AVLWrapper_supra.avl")).unwrap();
+    assert_eq!(g.title, "Supra 3.4m F3J");
+    assert_eq!((g.sref, g.cref, g.bref), (1034.0, 7.60, 133.86));
+    assert_eq!(g.reference_point, [3.750, 0.0, 1.5]);
+    let g = avl_input::read_geometry(&sample("avl/allegro.avl")).unwrap();
+    assert_eq!((g.sref, g.cref, g.bref, g.mach), (530.0, 6.6, 78.6, 0.0));
+    let e = avl_input::parse_geometry("Plane\n0.0\n0 0 0\n100 x 10\n", "p.avl")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("p.avl: line 4, field \"Cref\""), "{e}");
+
+    // The same run as .st and .sb, both layouts: every derivative both print agrees once the
+    // .st's are rotated to body axes.
+    let raw = |p: &str| avl::parse_raw(&std::fs::read_to_string(sample(p)).unwrap(), p).unwrap();
+    for (st, sb, n) in [
+        ("avl/AVLWrapper_b737.st", "avl/AVLWrapper_b737.sb", 31),
+        (
+            "avl/AVLWrapper_avl352_supra.st",
+            "avl/AVLWrapper_avl352_supra.sb",
+            27,
+        ),
+    ] {
+        let (compared, bad) = avl::body_axis_check(&raw(st), &raw(sb));
+        assert!(bad.is_empty(), "{st}: {bad:?}");
+        assert_eq!(compared, n, "{st}");
+    }
+    // A changed .sb value is found and named.
+    let mut sb = raw("avl/AVLWrapper_b737.sb");
+    sb.values.insert("Cnr".into(), -0.4);
+    let (_, bad) = avl::body_axis_check(&raw("avl/AVLWrapper_b737.st"), &sb);
+    assert_eq!(bad.len(), 1);
+    assert!(bad[0].starts_with("Cnr: the .st gives -0.485"), "{bad:?}");
 }

@@ -98,6 +98,8 @@ pub enum Kind {
     Components,
     /// A Creo / Pro/ENGINEER mass-properties report (as components).
     MassReport,
+    /// An AVL mass file (`file`, `products`; AVL's axes x aft, y right, z up).
+    AvlMass,
     /// Fixed term values written in the manifest (`[[source.term]]`).
     Values,
 }
@@ -112,13 +114,14 @@ impl Kind {
             Kind::Avl => "avl",
             Kind::Components => "components",
             Kind::MassReport => "mass_report",
+            Kind::AvlMass => "avl_mass",
             Kind::Values => "values",
         }
     }
 
     /// Gives aerodynamic terms (the others give mass data).
     pub fn is_aero(self) -> bool {
-        !matches!(self, Kind::Components | Kind::MassReport)
+        !matches!(self, Kind::Components | Kind::MassReport | Kind::AvlMass)
     }
 
     /// The keys a source of this kind takes besides `name` and `kind`.
@@ -126,7 +129,7 @@ impl Kind {
         match self {
             Kind::Sweeps => &["files", "robust", "max_order", "level", "constrain"],
             Kind::Fits => &["file"],
-            Kind::Tornado | Kind::Avl => &[
+            Kind::Tornado => &[
                 "file",
                 "control_units",
                 "controls",
@@ -134,7 +137,18 @@ impl Kind {
                 "cg",
                 "length_scale",
             ],
+            Kind::Avl => &[
+                "file",
+                "control_units",
+                "controls",
+                "reference_point",
+                "cg",
+                "length_scale",
+                "geometry",
+                "body_axes",
+            ],
             Kind::Components | Kind::MassReport => &["file", "frame", "products"],
+            Kind::AvlMass => &["file", "products"],
             Kind::Values => &["term"],
         }
     }
@@ -157,6 +171,8 @@ struct RawSource {
     reference_point: Option<[f64; 3]>,
     cg: Option<[f64; 3]>,
     length_scale: Option<f64>,
+    geometry: Option<String>,
+    body_axes: Option<String>,
     frame: Option<Parsed<Frame>>,
     products: Option<Parsed<Products>>,
     term: Option<Vec<RawValueTerm>>,
@@ -177,6 +193,8 @@ impl RawSource {
             ("reference_point", self.reference_point.is_some()),
             ("cg", self.cg.is_some()),
             ("length_scale", self.length_scale.is_some()),
+            ("geometry", self.geometry.is_some()),
+            ("body_axes", self.body_axes.is_some()),
             ("frame", self.frame.is_some()),
             ("products", self.products.is_some()),
             ("term", self.term.is_some()),
@@ -297,8 +315,16 @@ pub struct ToolSource {
     pub reference_point: Option<[f64; 3]>,
     /// The CG in the same frame.
     pub cg: Option<[f64; 3]>,
-    /// Multiplies reference_point - cg into metres (1 when they are in metres).
+    /// Metres per length unit of the tool's file (1 when it is in metres): multiplies
+    /// reference_point - cg, and the file's reference span and chord (its area by the square)
+    /// before they are compared with `[geometry]`.
     pub length_scale: f64,
+    /// AVL: the run's geometry file (`.avl`), whose reference quantities are checked against
+    /// the stability file's, as written in the manifest.
+    pub geometry: Option<String>,
+    /// AVL: the same run's body-axis derivatives (`.sb`), checked against the stability file's
+    /// rotated to body axes, as written in the manifest.
+    pub body_axes: Option<String>,
 }
 
 /// A CAD mass source (components table or mass report): file, frame, product convention.
@@ -350,6 +376,8 @@ pub enum SourceSpec {
     Components(MassFile),
     /// A CAD mass-properties report.
     MassReport(MassFile),
+    /// An AVL mass file (its frame is AVL's geometry axes).
+    AvlMass(MassFile),
     /// Fixed term values.
     Values(Vec<ValueTerm>),
 }
@@ -609,6 +637,11 @@ impl Checker<'_> {
                     SourceSpec::MassReport(m)
                 }
             }
+            Kind::AvlMass => SourceSpec::AvlMass(MassFile {
+                file: file(s.file)?,
+                frame: crate::ingest::avl_input::avl_frame(),
+                products: s.products.ok_or_else(|| missing("products", declared))?.0,
+            }),
             Kind::Values => SourceSpec::Values(
                 s.term
                     .ok_or_else(|| missing("term", "missing [[source.term]]"))?
@@ -647,6 +680,8 @@ impl Checker<'_> {
             reference_point: s.reference_point,
             cg: s.cg,
             length_scale: s.length_scale.unwrap_or(1.0),
+            geometry: s.geometry,
+            body_axes: s.body_axes,
         })
     }
 

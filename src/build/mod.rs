@@ -66,7 +66,7 @@ pub use manifest::{
 use crate::fit::{self, CoefFit, SweepData};
 use crate::ingest::derivs::{self, DerivativeSet};
 use crate::ingest::mass::{self, MassData};
-use crate::ingest::{avl, tornado};
+use crate::ingest::{avl, avl_input, tornado};
 use crate::model::{AeroTerm, Aircraft, Coef, MassProps, Monomial};
 use std::collections::BTreeMap;
 
@@ -296,11 +296,93 @@ fn read_tool(m: &Manifest, s: &Source, t: &ToolSource) -> Result<AeroSource, Str
             .notes
             .push("no reference point declared: moments taken as about the CG".into()),
     }
+    let ls = t.length_scale;
+    let r = &mut set.reference;
+    (r.s, r.b, r.c) = (
+        r.s.map(|v| v * ls * ls),
+        r.b.map(|v| v * ls),
+        r.c.map(|v| v * ls),
+    );
     let note = format!(
         "per rad (control derivatives declared {}), converted to body axes",
         t.control_units_text
     );
-    Ok(deriv_source(&s.name, s.kind.name(), &t.file, set, &note))
+    let mut a = deriv_source(&s.name, s.kind.name(), &t.file, set, &note);
+    avl_checks(m, t, &p, &mut a)?;
+    Ok(a)
+}
+
+/// Relative difference at which an AVL geometry file's reference quantity no longer matches
+/// the stability file's (both print them to 5 significant digits or more).
+const GEOMETRY_TOLERANCE: f64 = 1e-3;
+
+/// An AVL source's optional cross-checks: the geometry file's reference quantities against the
+/// stability file's, and the body-axis file's derivatives against the stability file's
+/// rotated to body axes. A disagreement is an anomaly of the source; agreement a note.
+fn avl_checks(
+    m: &Manifest,
+    t: &ToolSource,
+    st_path: &std::path::Path,
+    a: &mut AeroSource,
+) -> Result<(), String> {
+    if t.geometry.is_none() && t.body_axes.is_none() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(st_path)
+        .map_err(|e| format!("{}: cannot read: {e}", st_path.display()))?;
+    let st = avl::parse_raw(&text, &st_path.display().to_string()).map_err(|e| e.to_string())?;
+    if let Some(g) = &t.geometry {
+        let geo = avl_input::read_geometry(&m.resolve(g)).map_err(|e| e.to_string())?;
+        let [x, y, z] = geo.reference_point;
+        let pairs = [
+            ("Sref", geo.sref),
+            ("Cref", geo.cref),
+            ("Bref", geo.bref),
+            ("Xref", x),
+            ("Yref", y),
+            ("Zref", z),
+        ];
+        let scale = [geo.sref, geo.cref, geo.bref, geo.cref, geo.bref, geo.cref];
+        let mut differ = Vec::new();
+        for ((k, v), size) in pairs.iter().zip(scale) {
+            if let Some(run) = st.get(k) {
+                if (run - v).abs() > GEOMETRY_TOLERANCE * size {
+                    differ.push(format!("{k} {run} in {}, {v} in {g}", t.file));
+                }
+            }
+        }
+        if differ.is_empty() {
+            a.notes.push(format!(
+                "reference quantities agree with the geometry file {g}"
+            ));
+        } else {
+            a.anomalies.push(format!(
+                "the run's reference quantities differ from the geometry file's (was the run made with another geometry?): {}",
+                differ.join("; ")
+            ));
+        }
+    }
+    if let Some(b) = &t.body_axes {
+        let p = m.resolve(b);
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+        let sb = avl::parse_raw(&text, &p.display().to_string()).map_err(|e| e.to_string())?;
+        let (n, bad) = avl::body_axis_check(&st, &sb);
+        if n == 0 {
+            return Err(format!("{}: no body-axis derivative (CYv, Clv, Clp, ...) to check {} against: not an AVL .sb file?", p.display(), t.file));
+        }
+        if bad.is_empty() {
+            a.notes
+                .push(format!("{n} body-axis derivatives agree with {b}"));
+        } else {
+            a.anomalies.push(format!(
+                "{} of {n} body-axis derivatives disagree with {b}: {}",
+                bad.len(),
+                bad.join("; ")
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Fits, imports or reads one source; pushes the files it read onto `inputs`.
@@ -325,14 +407,17 @@ fn read_source(m: &Manifest, s: &Source, inputs: &mut Vec<String>) -> Result<Rea
         SourceSpec::Tornado(t) | SourceSpec::Avl(t) => {
             let a = read_tool(m, s, t)?;
             inputs.push(shown(&m.resolve(&t.file)));
+            for f in t.geometry.iter().chain(&t.body_axes) {
+                inputs.push(shown(&m.resolve(f)));
+            }
             Ok(Read::Aero(a))
         }
-        SourceSpec::Components(f) | SourceSpec::MassReport(f) => {
+        SourceSpec::Components(f) | SourceSpec::MassReport(f) | SourceSpec::AvlMass(f) => {
             let p = m.resolve(&f.file);
-            let md = if s.kind == Kind::Components {
-                mass::read_components(&p, f.frame, f.products)
-            } else {
-                mass::read_report(&p, f.frame, f.products)
+            let md = match s.kind {
+                Kind::Components => mass::read_components(&p, f.frame, f.products),
+                Kind::MassReport => mass::read_report(&p, f.frame, f.products),
+                _ => avl_input::read_mass(&p, f.products),
             }
             .map_err(|e| e.to_string())?;
             inputs.push(shown(&p));
@@ -528,12 +613,15 @@ impl Characterization {
                     "{coef} {term}: absent from source \"{}\" ({reason})",
                     a.name
                 );
-                match chosen {
-                    Some(other) => out.push(format!("{head}; taken from \"{other}\"")),
-                    None if self.manifest.model.is_none() => out.push(format!(
+                let key = (*coef, term.clone());
+                let offered = self.aero.iter().find(|o| o.terms.contains_key(&key));
+                match (chosen, offered) {
+                    (Some(other), _) => out.push(format!("{head}; taken from \"{other}\"")),
+                    (None, Some(o)) => out.push(format!("{head}; \"{}\" gives it", o.name)),
+                    (None, None) if self.manifest.model.is_none() => out.push(format!(
                         "{head}, and no other source gives it: the model has no such term"
                     )),
-                    None => {}
+                    (None, None) => {}
                 }
             }
         }

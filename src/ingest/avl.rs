@@ -11,6 +11,13 @@
 //! and rate derivatives are per radian and per non-dimensional rate (AVL's own); control
 //! derivatives are per unit of AVL's deflection variable, which is degrees in AVL: the manifest
 //! declares the unit. Xref, Yref, Zref are in AVL's geometry frame (x aft, y right, z up).
+//! The human-readable layout prints its control Cl, Cn derivatives in body axes under the
+//! stability-axis labels (AVL 3.3x's DERMATS writes the body-axis values): those are taken
+//! as they are.
+//!
+//! Constant terms are the totals at the run state minus every other term there: the alpha and
+//! beta terms, the rate terms, and the mapped controls at their run deflections (the `CONTROL`
+//! values, or the `name = value` lines after the totals).
 
 use super::derivs::{AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
 use crate::model::{Coef, Monomial, Regressor};
@@ -85,6 +92,9 @@ pub struct AvlRaw {
     pub order: Vec<String>,
     /// Control names, index 0 = d1 / d01.
     pub controls: Vec<String>,
+    /// The machine-readable `DERMATS`/`DERMATB` layout of AVL 3.52 (false: the human-readable
+    /// layout of AVL 3.3x/3.40).
+    pub machine_readable: bool,
 }
 
 /// Most controls a file may name: AVL's control derivatives are printed with two-digit
@@ -170,6 +180,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<AvlRaw, AvlError> {
         value: value.to_string(),
     };
     if text.trim_start().starts_with("DERMAT") {
+        raw.machine_readable = true;
         let lines: Vec<&str> = text.lines().collect();
         let mut i = 0;
         while i < lines.len() {
@@ -435,7 +446,13 @@ fn variable_derivatives(
             }
         }
         if let (Some(l), Some(n)) = (raw.get(&format!("Cl{suf}")), raw.get(&format!("Cn{suf}"))) {
-            let field = format!("Cl'{suf}, Cn'{suf} rotated to body axes");
+            let body = control_moments_in_body_axes(raw, suf);
+            let (ca, sa) = if body { (1.0, 0.0) } else { (ca, sa) };
+            let field = if body {
+                format!("Cl{suf}, Cn{suf} (body axes, as this layout prints them)")
+            } else {
+                format!("Cl'{suf}, Cn'{suf} rotated to body axes")
+            };
             push(
                 set,
                 Coef::Cl,
@@ -452,6 +469,16 @@ fn variable_derivatives(
             );
         }
     }
+}
+
+/// Whether the file's roll and yaw moment derivatives with respect to variable `suffix` are
+/// already in body axes: the control derivatives of the human-readable layout are. AVL 3.3x
+/// computes their stability-axis values and prints the body-axis ones (`DIR*CRTOT_D`,
+/// `DIR*CNTOT_D` in DERMATS, under the `Cl'`, `Cn'` labels): the B737 `.st` and `.sb` of one run
+/// print the same Cld, Cnd where a rotation by its 1.9 deg would change Cnd3 by half. AVL 3.52's
+/// machine-readable layout prints them in stability axes, as its `.sb` confirms.
+fn control_moments_in_body_axes(raw: &AvlRaw, suffix: &str) -> bool {
+    !raw.machine_readable && suffix.starts_with('d')
 }
 
 /// Rate derivatives: q' = q; p' and r' rotate, and Clp..Cnr as D_body = R M R^T.
@@ -551,7 +578,7 @@ fn body_totals(raw: &AvlRaw, (ca, sa): (f64, f64)) -> Vec<(Coef, f64)> {
 }
 
 /// The mapped controls' share of each coefficient at the run deflections, sum of C_d * d in
-/// AVL's own unit (stability-axis Cl', Cn' rotated to body axes), by coefficient in
+/// AVL's own unit (Cl, Cn in body axes: see [`control_moments_in_body_axes`]), by coefficient in
 /// [`Coef::ALL`] order; a control whose run deflection the file does not print counts 0 and is
 /// noted.
 fn control_shares(
@@ -576,6 +603,11 @@ fn control_shares(
         }
     }
     let idx = |c: Coef| Coef::ALL.iter().position(|x| *x == c).unwrap_or(0);
+    let (ca, sa) = if raw.machine_readable {
+        (ca, sa)
+    } else {
+        (1.0, 0.0)
+    };
     let (l, n) = (stab[idx(Coef::Cl)], stab[idx(Coef::Cn)]);
     stab[idx(Coef::Cl)] = ca * l - sa * n;
     stab[idx(Coef::Cn)] = sa * l + ca * n;
@@ -685,6 +717,100 @@ pub fn convert(
         control_unit
     ));
     Ok(set)
+}
+
+/// How closely a `.sb` value must match the `.st` value rotated to body axes: absolute (the
+/// classic layout prints 6 decimals, and a rotation of printed values differs by a few units of
+/// the last one) plus relative.
+const BODY_AXIS_ABS: f64 = 1e-5;
+/// The relative part of the `.sb` check's tolerance.
+const BODY_AXIS_REL: f64 = 2e-3;
+
+/// The `.st` (stability-axis) derivatives of a run rotated to AVL's body axes, by the `.sb`
+/// file's names: CYv (CYb - CDvis), Clv, Cnv (per v/V, i.e. per beta), Cmw (Cma cos alpha), the rate
+/// derivatives CYp, CYr, Clp, Clr, Cnp, Cnr, Cmq, and each control's CY, Cl, Cm, Cn (rotated
+/// only where the layout prints them in stability axes).
+fn st_in_body_axes(st: &AvlRaw) -> Vec<(String, f64)> {
+    let a = st.get("Alpha").unwrap_or(0.0).to_radians();
+    let (ca, sa) = (a.cos(), a.sin());
+    let g = |k: &str| st.get(k);
+    let mut out = Vec::new();
+    let mut put = |name: String, v: Option<f64>| {
+        if let Some(v) = v {
+            out.push((name, v));
+        }
+    };
+    // The body-axis side force per v/V also carries the profile drag's side component, which
+    // the stability-axis CYb leaves out: CYv = CYb - CDvis.
+    put(
+        "CYv".into(),
+        g("CYb").map(|y| y - g("CDvis").unwrap_or(0.0)),
+    );
+    put("Cmw".into(), g("Cma").map(|m| m * ca));
+    put("Cmq".into(), g("Cmq"));
+    let rot =
+        |l: Option<f64>, n: Option<f64>| l.zip(n).map(|(l, n)| (ca * l - sa * n, sa * l + ca * n));
+    if let Some((l, n)) = rot(g("Clb"), g("Cnb")) {
+        put("Clv".into(), Some(l));
+        put("Cnv".into(), Some(n));
+    }
+    if let Some((p, r)) = rot(g("CYp"), g("CYr")) {
+        put("CYp".into(), Some(p));
+        put("CYr".into(), Some(r));
+    }
+    if let (Some((lp, np)), Some((lr, nr))) = (rot(g("Clp"), g("Cnp")), rot(g("Clr"), g("Cnr"))) {
+        // D_body = R M R^T: rotate the columns (done above), then the rows.
+        put("Clp".into(), Some(ca * lp - sa * lr));
+        put("Clr".into(), Some(sa * lp + ca * lr));
+        put("Cnp".into(), Some(ca * np - sa * nr));
+        put("Cnr".into(), Some(sa * np + ca * nr));
+    }
+    for k in 1..=st.controls.len().max(1) {
+        for suf in [format!("d{k}"), format!("d{k:02}")] {
+            put(format!("CY{suf}"), g(&format!("CY{suf}")));
+            put(format!("Cm{suf}"), g(&format!("Cm{suf}")));
+            let (l, n) = (g(&format!("Cl{suf}")), g(&format!("Cn{suf}")));
+            let body = if st.machine_readable {
+                rot(l, n)
+            } else {
+                l.zip(n)
+            };
+            if let Some((l, n)) = body {
+                put(format!("Cl{suf}"), Some(l));
+                put(format!("Cn{suf}"), Some(n));
+            }
+        }
+    }
+    out
+}
+
+/// Cross-checks a run's `.st` against the same run's `.sb` (AVL's body-axis derivatives):
+/// every derivative both give, the `.st` one rotated by the run alpha. Returns how many were
+/// compared and one line per disagreement beyond the printed precision
+/// (|st - sb| > 1e-5 + 2e-3 |sb|).
+pub fn body_axis_check(st: &AvlRaw, sb: &AvlRaw) -> (usize, Vec<String>) {
+    let mut compared = 0;
+    let mut bad = Vec::new();
+    for (name, ours) in st_in_body_axes(st) {
+        let Some(theirs) = sb.get(&name) else {
+            continue;
+        };
+        compared += 1;
+        if (ours - theirs).abs() > BODY_AXIS_ABS + BODY_AXIS_REL * theirs.abs() {
+            bad.push(format!(
+                "{name}: the .st gives {ours:.6} in body axes, the .sb {theirs:.6}"
+            ));
+        }
+    }
+    let (a_st, a_sb) = (st.get("Alpha"), sb.get("Alpha"));
+    if let (Some(x), Some(y)) = (a_st, a_sb) {
+        if (x - y).abs() > BODY_AXIS_ABS {
+            bad.push(format!(
+                "Alpha: the .st's run is at {x} deg, the .sb's at {y} deg (not the same run)"
+            ));
+        }
+    }
+    (compared, bad)
 }
 
 #[cfg(test)]

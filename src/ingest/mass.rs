@@ -209,7 +209,7 @@ pub enum MassError {
     },
 }
 
-fn length_scale(unit: &str) -> Option<f64> {
+pub(crate) fn length_scale(unit: &str) -> Option<f64> {
     Some(match unit {
         "" | "m" => 1.0,
         "mm" => 1e-3,
@@ -220,13 +220,33 @@ fn length_scale(unit: &str) -> Option<f64> {
     })
 }
 
-fn mass_scale(unit: &str) -> Option<f64> {
+pub(crate) fn mass_scale(unit: &str) -> Option<f64> {
     Some(match unit {
         "" | "kg" | "kilogram" => 1.0,
         "g" | "gram" => 1e-3,
         "lb" | "pound" | "lbm" => 0.453_592_37,
         _ => return None,
     })
+}
+
+/// One item of a mass breakdown: mass (kg), position of its own CG (m) and its inertia tensor
+/// about that CG (kg m^2, tensor form), all in the source frame.
+pub(crate) type Part = (f64, Vector3<f64>, Matrix3<f64>);
+
+/// The combined CG and the inertia tensor about it of `parts` whose masses sum to `total`:
+/// J = sum(J_own + m (|d|^2 I - d d^T)), d the item's offset from the combined CG
+/// (parallel-axis theorem).
+pub(crate) fn combine(parts: &[Part], total: f64) -> (Vector3<f64>, Matrix3<f64>) {
+    let cg = parts
+        .iter()
+        .fold(Vector3::zeros(), |acc, (m, r, _)| acc + *m * r)
+        / total;
+    let mut j = Matrix3::zeros();
+    for (m, r, own) in parts {
+        let d = r - cg;
+        j += own + *m * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
+    }
+    (cg, j)
 }
 
 /// Reads a component table (CSV with a header). Columns: `name`; `mass` (kg) or `mass_g`,
@@ -298,7 +318,7 @@ pub fn read_components(
         .map(|s| find(s, &inertia_scale))
         .collect();
     let mut total = 0.0;
-    let mut parts: Vec<(f64, Vector3<f64>, Matrix3<f64>)> = Vec::new();
+    let mut parts: Vec<Part> = Vec::new();
     for (ln, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let lineno = ln + 1;
@@ -357,15 +377,7 @@ pub fn read_components(
         total
     )];
     let (cg, tensor) = if has_pos {
-        let cg = parts
-            .iter()
-            .fold(Vector3::zeros(), |acc, (m, r, _)| acc + *m * r)
-            / total;
-        let mut j = Matrix3::zeros();
-        for (m, r, own) in &parts {
-            let d = r - cg;
-            j += own + *m * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
-        }
+        let (cg, j) = combine(&parts, total);
         notes.push("inertia about the combined CG by the parallel-axis theorem".into());
         (Some(cg), Some(j))
     } else {

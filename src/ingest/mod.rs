@@ -2,6 +2,7 @@
 //! control schedules, and the characterization importers (Tornado, AVL, CAD mass properties).
 
 pub mod avl;
+pub mod avl_input;
 pub(crate) mod colmap;
 pub(crate) mod derivs;
 pub(crate) mod kinematics;
