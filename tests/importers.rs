@@ -410,8 +410,13 @@ fn avl_stability_to_body_rotation_matches_avls_own_body_axis_output() {
         );
     }
     // A .sb is not a stability file: refused by name.
-    let e = avl::read(&sample("avl/AVLWrapper_b737.sb"), &[], AngleUnit::PerDeg);
-    assert!(e.unwrap_err().to_string().contains("CLa"));
+    for sb in ["avl/AVLWrapper_b737.sb", "avl/AVLWrapper_aircraft-1.sb"] {
+        let e = avl::read(&sample(sb), &[], AngleUnit::PerDeg).unwrap_err();
+        assert!(
+            e.to_string().contains("give the .sb as its body_axes"),
+            "{e}"
+        );
+    }
 }
 
 #[test]

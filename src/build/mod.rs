@@ -13,7 +13,8 @@
 //! [mass]                     # m: a number/{value, source}, or the name of a mass source;
 //! inertia = "cad"            #   inertia: the name of a mass source (converted to body axes)
 //! [propulsion]               # T0, T1, T2 ; [actuators] optional, as in the aircraft file
-//! [[source]]                 # kinds: sweeps | fits | tornado | avl | components | mass_report | values
+//! [[source]]                 # kinds: sweeps | fits | tornado | avl | components | mass_report |
+//!                            #   avl_mass | values
 //! name = "tunnel"
 //! kind = "sweeps"            # files = [...]; optional robust, max_order, level, constrain = [...]
 //! [[source]]
@@ -22,8 +23,12 @@
 //! control_units = "per_rad"  #   never guessed); controls = [{ column = "1", to = "de_sym", sign = 1 }]
 //!                            #   optional reference_point = [x, y, z], cg = [x, y, z] (the tool's
 //!                            #   geometry frame, x aft, y right, z up; moments are moved to the CG),
-//!                            #   length_scale (multiplies reference_point - cg into m; default 1)
-//! [[source]]                 # avl: as tornado, controls = [{ control = "elevator" | "d01", to, sign }]
+//!                            #   length_scale (metres per tool length unit: multiplies
+//!                            #   reference_point - cg, and Bref, Cref, Sref before the
+//!                            #   [geometry] check; default 1)
+//! [[source]]                 # avl: as tornado, controls = [{ control = "elevator" | "d01", to, sign }];
+//!                            #   optional geometry = "run.avl", body_axes = "run.sb" (cross-checks)
+//! [[source]]                 # avl_mass: file (AVL .mass), products = "integral" | "tensor" (REQUIRED)
 //! [[source]]                 # components / mass_report: file, frame = "x=fwd y=left z=up",
 //!                            #   products = "integral" | "tensor" (both REQUIRED)
 //! [[source]]                 # values: [[source.term]] coef, term, value, optional sigma, note

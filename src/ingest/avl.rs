@@ -69,6 +69,12 @@ pub enum AvlError {
         /// The AVL name of the missing field.
         field: String,
     },
+    /// A body-axis (`.sb`) file where a stability (`.st`) file is read.
+    #[error("{file}: AVL body-axis derivatives (.sb, CXu .. Cnr): an avl source reads the stability file (.st) of the run; give the .sb as its body_axes cross-check")]
+    BodyAxes {
+        /// The file as given.
+        file: String,
+    },
     /// A control the manifest maps is not among the file's.
     #[error("{file}: the manifest maps control \"{key}\", which the file does not have (its controls: {known})")]
     UnknownControl {
@@ -667,6 +673,11 @@ pub fn convert(
             field: k.to_string(),
         })
     };
+    if raw.get("CLa").is_none() && raw.get("Clv").is_some() {
+        return Err(AvlError::BodyAxes {
+            file: file.to_string(),
+        });
+    }
     let alpha = need("Alpha")?.to_radians();
     let beta = need("Beta")?.to_radians();
     // A file cut short (or edited) loses its last derivatives: every one of them is needed,
