@@ -18,8 +18,8 @@ use mavid::fit::{fit_files, fits_file, FitOptions};
 use mavid::ingest::mass::{self, Frame, Products};
 use mavid::ingest::ulog::ULog;
 use mavid::ingest::{
-    avl, load_log_detailed, read_mapped_csv, tornado, ulog_flight_log, AngleUnit, ColumnMap,
-    ControlMap, LoadOptions, LogSpec, ServoMap, UlogOptions,
+    avl, avl_input, load_log_detailed, read_mapped_csv, tornado, ulog_flight_log, AngleUnit,
+    ColumnMap, ControlMap, LoadOptions, LogSpec, ServoMap, UlogOptions,
 };
 use mavid::linear::check::read_spec;
 use mavid::linear::modes::{analyze, parse_matrix_csv, Scales};
@@ -955,6 +955,44 @@ fn avl_raw_output() {
         ],
         TEXT,
         |b, _| ok(avl::parse_raw(text(b)?, "run.sb")).map(drop),
+    ));
+}
+
+#[test]
+fn avl_geometry_file() {
+    fuzz(reader(
+        "avl_geometry_file",
+        vec![
+            seed("tests/data/avl/AVLWrapper_supra.avl"),
+            seed("tests/data/avl/allegro.avl"),
+        ],
+        TEXT,
+        |b, _| ok(avl_input::parse_geometry(text(b)?, "run.avl")).map(drop),
+    ));
+}
+
+/// Whatever the mass file holds, what is read is finite.
+#[test]
+fn avl_mass_file() {
+    fuzz(reader(
+        "avl_mass_file",
+        vec![seed("tests/data/avl/allegro.mass")],
+        TEXT,
+        |b, _| {
+            let d = ok(avl_input::parse_mass(
+                text(b)?,
+                "run.mass",
+                Products::Integral,
+            ))?;
+            let j = d.tensor.expect("a mass file gives an inertia");
+            let cg = d.cg.expect("a mass file gives a CG");
+            assert!(
+                d.mass.is_finite() && j.iter().chain(cg.iter()).all(|x| x.is_finite()),
+                "non-finite mass data read: {} kg, CG {cg}, {j}",
+                d.mass
+            );
+            Ok(())
+        },
     ));
 }
 

@@ -256,6 +256,13 @@ pub fn parse_mass(text: &str, file: &str, products: Products) -> Result<MassData
         });
     }
     let (cg, j) = combine(&parts, total);
+    if !total.is_finite() || cg.iter().chain(j.iter()).any(|x| !x.is_finite()) {
+        return Err(MassError::Format {
+            file: file.to_string(),
+            why: "the items' mass, CG or inertia sum overflows: values beyond any aircraft's"
+                .into(),
+        });
+    }
     Ok(MassData {
         file: file.to_string(),
         mass: total,
