@@ -293,3 +293,63 @@ fn identify_writes_a_new_revision_with_sigmas_and_sources() {
     assert_eq!(again.status.code(), Some(2));
     assert!(stderr(&again).contains("--force"));
 }
+
+/// The truth file with the given principal moments (kg m^2) and no products of inertia.
+fn with_inertia(dir: &std::path::Path, ixx: f64, iyy: f64, izz: f64) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(flight("avcaaf_truth.toml")).unwrap();
+    let mut out = Vec::new();
+    let mut in_mass = false;
+    for line in text.lines() {
+        if line.starts_with('[') {
+            in_mass = line == "[mass]";
+        }
+        let key = line.split('=').next().unwrap_or("").trim();
+        let value = match key {
+            "Ixx" => Some(ixx),
+            "Iyy" => Some(iyy),
+            "Izz" => Some(izz),
+            "Ixy" | "Ixz" | "Iyz" => Some(0.0),
+            _ => None,
+        };
+        match value.filter(|_| in_mass) {
+            Some(v) => out.push(format!("{key} = {v:e}")),
+            None => out.push(line.to_string()),
+        }
+    }
+    let p = dir.join(format!("inertia_{izz}.toml"));
+    std::fs::write(&p, out.join("\n")).unwrap();
+    p
+}
+
+#[test]
+fn a_measured_inertia_just_outside_the_triangle_inequality_loads_with_a_warning() {
+    // The UMN UltraStick 25e's published principal moments: 0.0692 + 0.0864 = 0.1556 < 0.1560,
+    // short by 0.26% of the largest (a measurement's error, not an impossible body).
+    let dir = tempfile::tempdir().unwrap();
+    let p = with_inertia(dir.path(), 0.0692, 0.0864, 0.1560);
+    let o = mavid(&["inspect", p.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = stdout_json(&o);
+    assert_eq!(v["valid"], true);
+    let warnings: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    assert!(
+        warnings.iter().any(|w| w.contains("[mass]")
+            && w.contains("triangle inequality")
+            && w.contains("0.26%")),
+        "{warnings:?}"
+    );
+    // Short by 3% of the largest: no measurement is that far off; an error, exit 1.
+    let p = with_inertia(dir.path(), 0.0692, 0.0864, 0.1556 / 0.97);
+    let o = mavid(&["inspect", p.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let errors = stdout_json(&o)["errors"].to_string();
+    assert!(
+        errors.contains("triangle inequality") && errors.contains("3.00%"),
+        "{errors}"
+    );
+}

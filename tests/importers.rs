@@ -571,3 +571,18 @@ fn avl_geometry_file_header_and_body_axis_cross_check() {
     assert_eq!(bad.len(), 1);
     assert!(bad[0].starts_with("Cnr: the .st gives -0.485"), "{bad:?}");
 }
+
+#[test]
+fn avl_side_force_per_beta_carries_the_profile_drag() {
+    // mavid's CY is along body y with no sideslip rotation of the drag: CY_beta is AVL's
+    // body-axis CYv = CYb - CDvis (Supra: -0.2303605 - 0.015), not the stability-axis CYb.
+    let s = avl::read(
+        &sample("avl/AVLWrapper_avl352_supra.st"),
+        &[],
+        AngleUnit::PerDeg,
+    )
+    .unwrap();
+    let want = -2.303605444603359E-01 - 1.5E-02;
+    assert!((val(&s, Coef::CY, "beta") - want).abs() < 1e-15);
+    assert!((val(&s, Coef::CY, "beta") - -2.453605444603358E-01).abs() < 1e-12);
+}

@@ -447,6 +447,19 @@ fn variable_derivatives(
         for (coef, nm) in STABILITY {
             let field = format!("{nm}{suf}");
             match raw.get(&field) {
+                Some(v) if coef == Coef::CY && suf == "b" => {
+                    // mavid's side force is along body y with no sideslip rotation of the drag
+                    // (conventions.md): the profile drag's side component -CDvis beta belongs
+                    // to CY_beta, as AVL's own body-axis CYv = CYb - CDvis shows.
+                    let cdv = raw.get("CDvis").unwrap_or(0.0);
+                    push(
+                        set,
+                        coef,
+                        term.clone(),
+                        (v - cdv) * scale,
+                        format!("{field} - CDvis"),
+                    );
+                }
                 Some(v) => push(set, coef, term.clone(), v * scale, field),
                 None => set.mark_absent(coef, term.clone(), &field, NOT_PRINTED),
             }

@@ -339,44 +339,66 @@ fn read_mass(t: &Table, cx: &mut Cx) -> Option<MassProps> {
         ixz: ixz?,
         iyz: iyz?,
     };
-    let mut ok = true;
-    for (a, b, c, na, nb, nc) in [
-        (mp.ixx, mp.iyy, mp.izz, "Ixx", "Iyy", "Izz"),
-        (mp.iyy, mp.izz, mp.ixx, "Iyy", "Izz", "Ixx"),
-        (mp.izz, mp.ixx, mp.iyy, "Izz", "Ixx", "Iyy"),
-    ] {
-        if a + b < c * (1.0 - 1e-12) {
-            cx.e(
-                S,
-                format!("inertia breaks the triangle inequality: {na} + {nb} = {} < {nc} = {c} (no real body has this)", a + b),
-            );
-            ok = false;
-        }
-    }
     let eig = SymmetricEigen::new(mp.tensor()).eigenvalues;
-    let (lo, hi) = (eig.min(), eig.max());
-    if lo <= 0.0 {
+    if eig.min() <= 0.0 {
         cx.e(
             S,
             format!("inertia tensor is not positive definite (principal moments {:.4e}, {:.4e}, {:.4e}); check the products of inertia and their sign", eig[0], eig[1], eig[2]),
         );
-        ok = false;
-    } else {
-        let mut p: Vec<f64> = eig.iter().copied().collect();
-        p.sort_by(f64::total_cmp);
-        if p[0] + p[1] < p[2] * (1.0 - 1e-9) {
-            cx.e(
-                S,
-                format!(
-                    "principal moments {:.4e}, {:.4e}, {:.4e} break the triangle inequality",
-                    p[0], p[1], p[2]
-                ),
-            );
-            ok = false;
-        }
-        let _ = hi;
+        return None;
+    }
+    let mut p: Vec<f64> = eig.iter().copied().collect();
+    p.sort_by(f64::total_cmp);
+    let mut ok = true;
+    for (a, b, c, what) in [
+        (mp.ixx, mp.iyy, mp.izz, "Ixx + Iyy < Izz"),
+        (mp.iyy, mp.izz, mp.ixx, "Iyy + Izz < Ixx"),
+        (mp.izz, mp.ixx, mp.iyy, "Izz + Ixx < Iyy"),
+        (
+            p[0],
+            p[1],
+            p[2],
+            "the two smaller principal moments < the largest",
+        ),
+    ] {
+        ok &= triangle(cx, (a, b, c), what, p[2]);
     }
     ok.then_some(mp)
+}
+
+/// How far a measured inertia may break the triangle inequality (a + b >= c, which every real
+/// body's moments obey) and still load, as a fraction of the largest principal moment:
+/// published measurements (the UltraStick 25e's, the Skywalker X8's) miss it by a fraction of
+/// a percent.
+pub const TRIANGLE_TOLERANCE: f64 = 0.02;
+
+/// Checks a + b >= c for one set of moments (kg m^2): a shortfall within
+/// [`TRIANGLE_TOLERANCE`] of `largest` is a warning (measurement error), beyond it an error.
+/// Returns false on the error.
+fn triangle(cx: &mut Cx, (a, b, c): (f64, f64, f64), what: &str, largest: f64) -> bool {
+    const S: &str = "[mass]";
+    let short = c - (a + b);
+    if short <= 1e-12 * c {
+        return true;
+    }
+    let share = short / largest;
+    let text = format!(
+        "inertia breaks the triangle inequality: {what} by {short:.4e} kg m^2 ({:.2}% of the largest principal moment {largest:.4e})",
+        100.0 * share
+    );
+    if share <= TRIANGLE_TOLERANCE {
+        cx.w(S, format!("{text}: within the {:.0}% a measured inertia may miss by, loaded (the equations of motion need only a positive-definite tensor)", 100.0 * TRIANGLE_TOLERANCE));
+        true
+    } else {
+        cx.e(
+            S,
+            format!(
+                "{text}: more than the {:.0}% a measurement can miss by; no real body has this",
+                100.0 * TRIANGLE_TOLERANCE
+            ),
+        );
+        false
+    }
 }
 
 fn read_actuators(t: &Table, cx: &mut Cx) -> Actuators {
