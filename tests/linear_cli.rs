@@ -1,5 +1,6 @@
 //! The trim, linearize, modes and check subcommands as a user runs them.
 
+use serde_json::Value;
 use std::process::Command;
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/flight_logs/avcaaf");
@@ -132,4 +133,104 @@ fn check_passes_the_truth_and_fails_a_model_without_pitch_damping() {
     let (code, _, err) = mavid(&["check", &truth(), "--spec", bad.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("mode[0].wn"), "{err}");
+}
+
+#[test]
+fn linearize_exports_state_space_systems_as_json_and_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json_out, csv_out) = (dir.path().join("lin.json"), dir.path().join("lin.csv"));
+    let t = truth();
+    for (fmt, out) in [("json", &json_out), ("csv", &csv_out)] {
+        let args = [
+            "linearize",
+            &t,
+            "--export",
+            fmt,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let (code, _, err) = mavid(&args);
+        assert_eq!(code, 0, "{err}");
+        // The output rule: an existing export is not replaced without --force.
+        let (code, _, err) = mavid(&args);
+        assert!(code == 2 && err.contains("--force"), "{err}");
+    }
+    let (_, printed, _) = mavid(&["linearize", &t, "--json"]);
+    let printed: Value = serde_json::from_str(&printed).unwrap();
+    let e: Value = serde_json::from_str(&std::fs::read_to_string(&json_out).unwrap()).unwrap();
+    let names: Vec<&str> = e["models"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["full", "longitudinal", "lateral"]);
+    let full = &e["models"][0];
+    assert_eq!(full["A"], printed["A"]);
+    assert_eq!(full["B"], printed["B"]);
+    assert_eq!(full["outputs"][12], "V");
+    assert_eq!(full["D"].as_array().unwrap().len(), 15);
+    // The air-data rows of C are the gradients of V, alpha, beta at the trim state.
+    let (v0, a0, b0) = (
+        e["trim"]["speed"].as_f64().unwrap(),
+        e["trim"]["alpha"].as_f64().unwrap(),
+        e["trim"]["beta"].as_f64().unwrap(),
+    );
+    let x0 = [
+        v0 * a0.cos() * b0.cos(),
+        v0 * b0.sin(),
+        v0 * a0.sin() * b0.cos(),
+    ];
+    let air = |x: [f64; 3]| {
+        let v = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        [v, x[2].atan2(x[0]), (x[1] / v).asin()]
+    };
+    for k in 0..3 {
+        let h = 1e-6;
+        let (mut xp, mut xm) = (x0, x0);
+        xp[k] += h;
+        xm[k] -= h;
+        for (row, (p, m)) in air(xp).iter().zip(air(xm)).enumerate() {
+            let fd = (p - m) / (2.0 * h);
+            let c = full["C"][12 + row][k].as_f64().unwrap();
+            assert!(
+                (c - fd).abs() < 1e-7,
+                "C[{}][{k}] = {c}, finite difference {fd}",
+                12 + row
+            );
+        }
+    }
+    // The CSV holds the same numbers, one line per entry.
+    let csv = std::fs::read_to_string(&csv_out).unwrap();
+    let line = csv
+        .lines()
+        .find(|l| l.starts_with("lateral,A,p,beta,"))
+        .unwrap();
+    let v: f64 = line.rsplit(',').next().unwrap().parse().unwrap();
+    let lat = &e["models"][2];
+    let (i, j) = (
+        lat["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .position(|s| s == "p")
+            .unwrap(),
+        lat["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .position(|s| s == "beta")
+            .unwrap(),
+    );
+    assert_eq!(v, lat["A"][i][j].as_f64().unwrap());
+    let entries: usize = e["models"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            let n = |k: &str| m[k].as_array().unwrap().len();
+            (n("states") + n("outputs")) * (n("states") + n("inputs"))
+        })
+        .sum();
+    assert_eq!(csv.lines().count(), 1 + entries);
 }

@@ -7,6 +7,7 @@ use super::{g6, print_json, table, Status};
 use clap::Args;
 use mavid::dynamics::Plant;
 use mavid::linear::decoupled::{self, Axes};
+use mavid::linear::export;
 use mavid::linear::jacobian::{INPUTS, STATES};
 use mavid::linear::linearize_summary;
 use mavid::linear::trim::Condition;
@@ -32,9 +33,78 @@ pub struct LinearizeArgs {
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Write the full and the decoupled models as state-space systems (A, B, C, D with state,
+    /// input and output names) to --out, in this format.
+    #[arg(long, value_enum, requires = "out")]
+    pub export: Option<ExportFormat>,
+    /// The export's file.
+    #[arg(long, requires = "export")]
+    pub out: Option<PathBuf>,
+    /// Replace an existing --out file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Formats of `--export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// One JSON object: aircraft, trim, axes, models[] {name, states, inputs, outputs, A, B,
+    /// C, D (rows)}.
+    Json,
+    /// Long CSV: model,matrix,row,column,value.
+    Csv,
+}
+
+/// The export file's JSON.
+#[derive(serde::Serialize)]
+struct Export {
+    aircraft: String,
+    trim: mavid::linear::TrimValues,
+    axes: &'static str,
+    models: Vec<export::StateSpaceJson>,
+}
+
+/// Writes the models of `r` to `out` in `format` (the project's output rule).
+fn write_export(
+    a: &LinearizeArgs,
+    r: &mavid::linear::Report,
+    format: ExportFormat,
+    out: &std::path::Path,
+) -> Result<(), Status> {
+    let systems = [
+        export::full(&r.linear),
+        export::decoupled("longitudinal", &r.lon),
+        export::decoupled("lateral", &r.lat),
+    ];
+    if let Some(s) = systems.iter().find(|s| !s.is_finite()) {
+        eprintln!(
+            "mavid: the {} model has a non-finite entry: nothing written to {}",
+            s.name,
+            out.display()
+        );
+        return Err(Status::Failed);
+    }
+    let bytes = match format {
+        ExportFormat::Csv => export::to_csv(&systems).into_bytes(),
+        ExportFormat::Json => {
+            let e = Export {
+                aircraft: a.aircraft.display().to_string(),
+                trim: (&r.trim).into(),
+                axes: r.axes.name(),
+                models: systems.iter().map(|s| s.to_json()).collect(),
+            };
+            let mut text = serde_json::to_string_pretty(&e).map_err(super::unusable)?;
+            text.push('\n');
+            text.into_bytes()
+        }
+    };
+    mavid::io::write_output(out, &bytes, a.force).map_err(super::unusable)
 }
 
 pub fn run(a: &LinearizeArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
+        return s;
+    }
     let aircraft = match load_aircraft(&a.aircraft) {
         Ok(x) => x,
         Err(s) => return s,
@@ -47,6 +117,11 @@ pub fn run(a: &LinearizeArgs) -> Status {
         Err(AnalyzeError::Trim(e)) => return report_failure(&e, a.json),
         Err(e) => return super::unusable(e),
     };
+    if let (Some(f), Some(out)) = (a.export, &a.out) {
+        if let Err(s) = write_export(a, &r, f, out) {
+            return s;
+        }
+    }
     let plant = Plant::new(&aircraft, atm);
     let derivs = decoupled::derivatives(&plant, &r.linear);
     let tb = decoupled::textbook(&plant, &r.linear);

@@ -7,6 +7,7 @@
 
 pub mod check;
 pub mod decoupled;
+pub mod export;
 pub mod jacobian;
 pub mod modes;
 pub(crate) mod summary;
@@ -14,7 +15,7 @@ pub mod trim;
 
 pub use summary::{
     analysis_summary, linearize_summary, modes_summary, AnalysisSummary, CheckResult, CheckSummary,
-    LinearizeSummary, ModesSummary, TrimBrief, TrimFailure, TrimSummary,
+    LinearizeSummary, ModesSummary, TrimBrief, TrimFailure, TrimSummary, TrimValues,
 };
 
 use crate::dynamics::Plant;
