@@ -3,6 +3,7 @@
 
 pub mod avl;
 pub(crate) mod colmap;
+pub mod dataflash;
 pub(crate) mod derivs;
 pub(crate) mod kinematics;
 pub(crate) mod load;
