@@ -1,28 +1,32 @@
 //! `mavid log-info LOG [--map M] [--rate HZ] [--gap S] [--from T] [--to T] [--json]`: read a
-//! flight log (CSV, CSV through a column map, PX4 ULog through a servo map) and say what is
-//! in it: channels, span, rate, NaN rows, gaps, per-channel range.
+//! flight log (CSV, CSV through a column map, PX4 ULog or ArduPilot DataFlash through a servo
+//! map) and say what is in it: channels, span, rate, NaN rows, gaps, per-channel range. A
+//! ULog or DataFlash log given without a map is listed instead: its topics or messages,
+//! fields, rates and spans ([`mavid::ingest::list_log`]).
 
 use super::{g6, print_json, table, Status};
 use clap::Args;
 use mavid::ingest::log_summary;
 use mavid::ingest::UlogOptions;
-use mavid::ingest::{load_log_detailed, LoadOptions, LogSpec};
+use mavid::ingest::{list_log, load_log_detailed, LoadOptions, LogListing, LogSpec};
 use std::path::PathBuf;
 
 /// Read a flight log and summarise it (channels, duration, rate, NaN rows, gaps, ranges).
 ///
-/// LOG is a CSV in the conventions.md layout, LOG.csv:MAP.toml (column map), or a PX4 .ulg
-/// (with a servo map: LOG.ulg:SERVO.toml or --map). Exit status 0 when read, 2 when not.
+/// LOG is a CSV in the conventions.md layout, LOG.csv:MAP.toml (column map), a PX4 .ulg or an
+/// ArduPilot DataFlash .bin/.log (with a servo map: LOG.ulg:SERVO.toml or --map). A .ulg or
+/// DataFlash log without a map is listed: its topics or messages with their fields, message
+/// counts, rates and time spans. Exit status 0 when read, 2 when not.
 #[derive(Debug, Args)]
 pub struct LogInfoArgs {
     pub log: LogSpec,
-    /// Column map (CSV) or servo map (ULog) for a log given without one.
+    /// Column map (CSV) or servo map (ULog, DataFlash) for a log given without one.
     #[arg(long)]
     pub map: Option<PathBuf>,
-    /// ULog: resampling rate (Hz; default the map's, else 100).
+    /// ULog, DataFlash: resampling rate (Hz; default the map's, else 100).
     #[arg(long)]
     pub rate: Option<f64>,
-    /// ULog: gap threshold (s; default 5 median sample intervals of each topic).
+    /// ULog, DataFlash: gap threshold (s; default 5 median sample intervals of each topic).
     #[arg(long)]
     pub gap: Option<f64>,
     /// Keep only t >= FROM (s).
@@ -36,6 +40,13 @@ pub struct LogInfoArgs {
 }
 
 pub fn run(a: &LogInfoArgs) -> Status {
+    if a.log.map.is_none() && a.map.is_none() {
+        match list_log(&a.log.path) {
+            Ok(Some(l)) => return print_listing(&l, a.json),
+            Ok(None) => {}
+            Err(e) => return super::unusable(e),
+        }
+    }
     let opts = LoadOptions {
         map: a.map.clone(),
         ulog: UlogOptions {
@@ -103,5 +114,60 @@ pub fn run(a: &LogInfoArgs) -> Status {
             println!("warning: {w}");
         }
     }
+    Status::Success
+}
+
+/// Prints a log read without a map: one row per topic or message, then each one's fields
+/// (a closed pipe ends the printing, it is no error).
+fn print_listing(l: &LogListing, json: bool) -> Status {
+    use std::io::Write;
+    if json {
+        print_json(l);
+        return Status::Success;
+    }
+    let kind = serde_json::to_value(l.kind)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    let mut text = format!(
+        "{}: {kind} log, {} topic(s) or message(s), {} parameter(s); no map given, listed (a servo map reads it as a flight log)\n",
+        l.file,
+        l.topics.len(),
+        l.params
+    );
+    let opt = |x: Option<f64>| x.map_or("-".to_string(), g6);
+    let rows: Vec<Vec<String>> = l
+        .topics
+        .iter()
+        .map(|t| {
+            vec![
+                format!("{} {}", t.name, t.instance),
+                t.messages.to_string(),
+                t.rate_hz.map_or("-".into(), |r| format!("{r:.2}")),
+                opt(t.t_start),
+                opt(t.t_end),
+                t.fields.len().to_string(),
+            ]
+        })
+        .collect();
+    text.push_str(&table(
+        &["topic", "messages", "Hz", "t start", "t end", "fields"],
+        &rows,
+    ));
+    for t in &l.topics {
+        let fields: Vec<String> = t
+            .fields
+            .iter()
+            .map(|f| match &f.unit {
+                Some(u) => format!("{} [{u}]", f.name),
+                None => f.name.clone(),
+            })
+            .collect();
+        text.push_str(&format!("{} {}: {}\n", t.name, t.instance, fields.join(", ")));
+    }
+    for w in &l.warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
     Status::Success
 }

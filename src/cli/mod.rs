@@ -8,6 +8,7 @@
 pub mod args;
 pub mod build;
 pub mod check;
+pub mod convert;
 pub mod diff;
 pub mod discover;
 pub mod fit;

@@ -599,13 +599,14 @@ fn binary_fmt(
     b.fmt_seen += 1;
     let (id, length) = (vals[0] as u8, vals[1] as usize);
     let name = s(2);
+    if id == FMT_ID || name == "FMT" {
+        // The FMT of FMT: its own layout is known (old logs give it four labels).
+        return;
+    }
     match make_format(id, &name, length, &s(3), &s(4), true) {
-        Ok(f) if id != FMT_ID => {
+        Ok(f) => {
             b.df.formats.insert(f.name.clone(), f.clone());
             by_id.insert(id, f);
-        }
-        Ok(f) => {
-            b.df.formats.insert(f.name.clone(), f);
         }
         Err(e) => b.bad_fmt.push(format!("byte {pos}: {e}")),
     }
@@ -663,6 +664,10 @@ fn text_fmt(
         .parse()
         .map_err(|_| bad(format!("FMT length \"{}\" is not a number", parts[2])))?;
     b.fmt_seen += 1;
+    if parts[3] == "FMT" {
+        // The FMT of FMT: its own layout is known (old logs give it four labels).
+        return Ok(());
+    }
     match make_format(id, parts[3], length, parts[4], &parts[5..].join(","), false) {
         Ok(f) => {
             b.df.formats.insert(f.name.clone(), f);

@@ -1,10 +1,14 @@
 //! Loading flight logs as the command line names them, and cutting segments out of them.
 //!
 //! A log is `LOG.csv` (conventions.md layout), `LOG.csv:MAP.toml` (another layout through a
-//! column map), `LOG.ulg` or `LOG.ulg:SERVO.toml` (PX4 ULog with a servo map). A map given
-//! with the log wins over one given for all logs (`--map`).
+//! column map), `LOG.ulg` or `LOG.ulg:SERVO.toml` (PX4 ULog with a servo map), `LOG.bin` or
+//! `LOG.log` with `:SERVO.toml` (ArduPilot DataFlash, binary or text, with a servo map naming
+//! RCOU fields). ULog and DataFlash logs are told by their content, whatever their names. A
+//! map given with the log wins over one given for all logs (`--map`).
 
+use super::ardupilot::dataflash_flight_log;
 use super::colmap::{ColumnMap, MapError};
+use super::dataflash::{is_dataflash, DataFlash};
 use super::log::FlightLog;
 use super::px4::{ulog_flight_log, Px4Error, ServoMap, TopicReport, UlogOptions};
 use super::table::{Table, TableError};
@@ -33,9 +37,9 @@ pub enum LoadError {
 /// A log as named on the command line.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LogSpec {
-    /// The log file (CSV, gzip-compressed CSV or PX4 `.ulg`).
+    /// The log file (CSV, gzip-compressed CSV, PX4 `.ulg`, ArduPilot DataFlash `.bin`/`.log`).
     pub path: PathBuf,
-    /// The column map (CSV) or servo map (ULog) given with it after a colon, if any.
+    /// The column map (CSV) or servo map (ULog, DataFlash) given with it after a colon, if any.
     pub map: Option<PathBuf>,
 }
 
@@ -73,7 +77,7 @@ impl std::str::FromStr for LogSpec {
 pub struct LoadOptions {
     /// Map for logs given without their own.
     pub map: Option<PathBuf>,
-    /// ULog resampling options.
+    /// ULog and DataFlash resampling options.
     pub ulog: UlogOptions,
     /// Start of the segment to keep (s, log time); None = from the start.
     pub from: Option<f64>,
@@ -94,6 +98,9 @@ pub enum LogKind {
     MappedCsv,
     /// A PX4 ULog, converted through a servo map (`ulog`).
     Ulog,
+    /// An ArduPilot DataFlash log (binary `.bin` or text `.log`), converted through a servo
+    /// map (`dataflash`).
+    Dataflash,
 }
 
 /// A loaded log with what the reader found on the way.
@@ -105,11 +112,12 @@ pub struct LoadedLog {
     pub kind: LogKind,
     /// The map it was read through (its own, or the one for all logs); None when none was.
     pub map: Option<PathBuf>,
-    /// ULog: per-topic rates and gaps.
+    /// ULog and DataFlash: per-topic (message) rates and gaps.
     pub topics: Vec<TopicReport>,
 }
 
-fn is_ulog(path: &Path) -> bool {
+/// Is this file a PX4 ULog (by its extension or its magic bytes)?
+pub fn is_ulog(path: &Path) -> bool {
     crate::io::is_kind(path, "ulg", &super::ulog::MAGIC)
 }
 
@@ -123,6 +131,16 @@ pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog
         LoadedLog {
             log: r.log,
             kind: LogKind::Ulog,
+            map,
+            topics: r.topics,
+        }
+    } else if is_dataflash(&spec.path) {
+        let df = DataFlash::read(&spec.path).map_err(Px4Error::from)?;
+        let m = map.as_deref().map(ServoMap::read).transpose()?;
+        let r = dataflash_flight_log(&df, m.as_ref(), &opts.ulog)?;
+        LoadedLog {
+            log: r.log,
+            kind: LogKind::Dataflash,
             map,
             topics: r.topics,
         }

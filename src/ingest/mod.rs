@@ -1,11 +1,14 @@
-//! Reading measured and computed data: CSV tables, flight logs (CSV, column maps, PX4 ULog),
-//! control schedules, and the characterization importers (Tornado, AVL, CAD mass properties).
+//! Reading measured and computed data: CSV tables, flight logs (CSV, column maps, PX4 ULog,
+//! ArduPilot DataFlash), log listings, control schedules, and the characterization importers
+//! (Tornado, AVL, CAD mass properties).
 
+pub(crate) mod ardupilot;
 pub mod avl;
 pub(crate) mod colmap;
 pub mod dataflash;
 pub(crate) mod derivs;
 pub(crate) mod kinematics;
+pub(crate) mod listing;
 pub(crate) mod load;
 pub(crate) mod log;
 pub mod mass;
@@ -17,6 +20,7 @@ pub(crate) mod table;
 pub mod tornado;
 pub mod ulog;
 
+pub use listing::{list_log, ListedField, ListedTopic, LogListing};
 pub use summary::{log_summary, LogSummary};
 
 pub use colmap::{read_mapped_csv, ColumnMap, MapError};
@@ -29,8 +33,10 @@ pub use log::{
     layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
+pub use ardupilot::{dataflash_flight_log, density};
+pub use dataflash::{is_dataflash, DataFlash, DataflashError, DfField, DfFormat};
 pub use px4::{
-    read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
-    UlogOptions,
+    read_ulog, ulog_flight_log, LogFamily, Px4Error, ServoChannel, ServoMap, TopicReport,
+    UlogFlightLog, UlogOptions,
 };
 pub use table::{is_gzip, read_text, Table, TableError};

@@ -34,12 +34,16 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Why a PX4 ULog cannot become a flight log: the file, its servo map, or the conversion.
+/// Why a PX4 ULog or an ArduPilot DataFlash log cannot become a flight log: the file, its
+/// servo map, or the conversion.
 #[derive(Debug, thiserror::Error)]
 pub enum Px4Error {
     /// The `.ulg` file cannot be read or decoded.
     #[error(transparent)]
     Ulog(#[from] UlogError),
+    /// The DataFlash `.bin` or `.log` file cannot be read or decoded.
+    #[error(transparent)]
+    Dataflash(#[from] super::dataflash::DataflashError),
     /// The servo map cannot be read.
     #[error("{map}: cannot read: {reason}")]
     MapRead {
@@ -95,8 +99,10 @@ pub enum Px4Error {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoChannel {
-    /// 0-based index into the topic's array field (`output[i]`, `control[i]`).
-    pub channel: usize,
+    /// ULog: 0-based index into the topic's array field (`output[i]`, `control[i]`).
+    pub channel: Option<usize>,
+    /// DataFlash: the field of the output message (`C1` of `RCOU`, PWM µs).
+    pub field: Option<String>,
     /// Output values [a, b] ...
     pub range: [f64; 2],
     /// ... that mean these deflections in rad (surfaces; or `deg`). Throttle maps range to
@@ -112,7 +118,26 @@ pub struct ServoChannel {
     pub instance: Option<u8>,
 }
 
-/// A servo-to-surface map (TOML) plus the ULog ingest options.
+/// The kind of log a servo map is applied to: it says how a channel names its output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFamily {
+    /// PX4 ULog: `channel` = index into the actuator topic's array field.
+    Ulog,
+    /// ArduPilot DataFlash: `field` = a field of the output message (`RCOU` `C1`).
+    Dataflash,
+}
+
+impl LogFamily {
+    /// The actuator topic (message) when the map names none.
+    pub fn default_servo_topic(self) -> &'static str {
+        match self {
+            LogFamily::Ulog => "actuator_outputs",
+            LogFamily::Dataflash => "RCOU",
+        }
+    }
+}
+
+/// A servo-to-surface map (TOML) plus the ULog and DataFlash ingest options.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoMap {
@@ -124,7 +149,7 @@ pub struct ServoMap {
     pub topic: Option<String>,
     /// Its multi_id, default 0.
     pub instance: Option<u8>,
-    /// Array field, default "output" for actuator_outputs, otherwise "control".
+    /// ULog: array field, default "output" for actuator_outputs, otherwise "control".
     pub field: Option<String>,
     /// Default resampling rate (Hz) when no --rate is given.
     pub rate: Option<f64>,
@@ -241,6 +266,13 @@ impl ServoMap {
             }
         }
         for (name, c) in self.channels() {
+            if c.channel.is_some() == c.field.is_some() {
+                return Err(self.err(
+                    name,
+                    "channel",
+                    "give channel (ULog: index into the actuator output array) or field (DataFlash: a field of the output message, C1 of RCOU), one of them",
+                ));
+            }
             let [a, b] = c.range;
             if !(a.is_finite() && b.is_finite()) || a == b {
                 return Err(self.err(
@@ -295,6 +327,26 @@ impl ServoMap {
         Ok(())
     }
 
+    /// Checks that the map names its outputs as a `family` log does: `channel` for a ULog,
+    /// `field` for a DataFlash log (and no top-level `field`, a ULog array name).
+    pub fn check_kind(&self, family: LogFamily) -> Result<(), Px4Error> {
+        for (name, c) in self.channels() {
+            match family {
+                LogFamily::Ulog if c.field.is_some() => {
+                    return Err(self.err(name, "field", "field names a DataFlash message field; a ULog servo map gives channel = N (index into the actuator output array)"));
+                }
+                LogFamily::Dataflash if c.channel.is_some() => {
+                    return Err(self.err(name, "channel", "channel indexes a ULog actuator array; a DataFlash servo map gives field = \"C1\" (a field of the output message, RCOU by default)"));
+                }
+                _ => {}
+            }
+        }
+        if family == LogFamily::Dataflash && self.field.is_some() {
+            return Err(self.err("field", "field", "a top-level field names a ULog array field; a DataFlash servo map gives field per channel"));
+        }
+        Ok(())
+    }
+
     /// The linear map of a surface channel: (deflection at range[0], at range[1]) in rad.
     fn rad(c: &ServoChannel) -> [f64; 2] {
         c.rad
@@ -343,6 +395,38 @@ pub struct UlogFlightLog {
     pub rate: f64,
     /// One report per topic used (a topic giving several servo channels once).
     pub topics: Vec<TopicReport>,
+}
+
+/// The topics of a log as the conversion reads them: a ULog's topics, or a DataFlash log's
+/// messages ([`super::ardupilot`]), with the reader's warnings and logger dropouts.
+pub(super) struct Topics<'a> {
+    /// The log file.
+    pub path: &'a Path,
+    /// Its topics, timestamps in µs.
+    pub topics: &'a [Topic],
+    /// The reader's warnings, repeated in the flight log's.
+    pub warnings: &'a [String],
+    /// Logger dropouts: (timestamp µs, length ms).
+    pub dropouts: &'a [(u64, u16)],
+}
+
+impl<'a> Topics<'a> {
+    /// The topics of a parsed ULog.
+    fn of_ulog(u: &'a ULog) -> Topics<'a> {
+        Topics {
+            path: &u.path,
+            topics: &u.topics,
+            warnings: &u.warnings,
+            dropouts: &u.dropouts,
+        }
+    }
+
+    /// Topic `name`, instance `multi_id`.
+    pub fn topic(&self, name: &str, multi_id: u8) -> Option<&'a Topic> {
+        self.topics
+            .iter()
+            .find(|t| t.name == name && t.multi_id == multi_id)
+    }
 }
 
 /// A topic's samples prepared for resampling: times (s, increasing), gap threshold.
@@ -446,17 +530,17 @@ pub fn read_ulog(
 
 /// Which topic gives what: the flight-log channels, the topic and instance, its fields, and
 /// whether the values are commands held between messages (servo outputs) or interpolated.
-struct Use {
-    channels: Vec<&'static str>,
-    topic: String,
-    instance: u8,
-    fields: Vec<String>,
-    hold: bool,
+pub(super) struct Use {
+    pub channels: Vec<&'static str>,
+    pub topic: String,
+    pub instance: u8,
+    pub fields: Vec<String>,
+    pub hold: bool,
 }
 
 impl Use {
     /// Instance 0, interpolated.
-    fn of(channels: Vec<&'static str>, topic: &str, fields: Vec<String>) -> Use {
+    pub fn of(channels: Vec<&'static str>, topic: &str, fields: Vec<String>) -> Use {
         Use {
             channels,
             topic: topic.into(),
@@ -469,13 +553,13 @@ impl Use {
 
 /// The topics chosen for each channel, and what the log lacks.
 #[derive(Default)]
-struct Selection {
-    uses: Vec<Use>,
-    missing: Vec<String>,
+pub(super) struct Selection {
+    pub uses: Vec<Use>,
+    pub missing: Vec<String>,
     /// The airspeed topic, if any.
-    airspeed: Option<String>,
+    pub airspeed: Option<String>,
     /// Some of V, alpha, beta must come from the local-position velocity.
-    need_velocity: bool,
+    pub need_velocity: bool,
 }
 
 /// Field names `base[0]` .. `base[n-1]`.
@@ -484,13 +568,13 @@ fn indexed(base: &str, n: usize) -> Vec<String> {
 }
 
 /// True when topic `name` (instance 0) has at least two messages and every field of `fields`.
-fn has_fields<S: AsRef<str>>(u: &ULog, name: &str, fields: &[S]) -> bool {
+pub(super) fn has_fields<S: AsRef<str>>(u: &Topics, name: &str, fields: &[S]) -> bool {
     u.topic(name, 0)
         .is_some_and(|t| t.len() >= 2 && fields.iter().all(|f| t.field(f.as_ref()).is_some()))
 }
 
 /// Attitude, body rates and specific force.
-fn select_inertial(u: &ULog, sel: &mut Selection) {
+fn select_inertial(u: &Topics, sel: &mut Selection) {
     let q = indexed("q", 4);
     if has_fields(u, "vehicle_attitude", &q) {
         sel.uses
@@ -530,7 +614,7 @@ fn select_inertial(u: &ULog, sel: &mut Selection) {
 
 /// The airspeed topic: the one the servo map names, else whichever of airspeed_validated and
 /// airspeed has more messages.
-fn select_airspeed(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+fn select_airspeed(u: &Topics, map: Option<&ServoMap>, sel: &mut Selection) {
     let tas = ["true_airspeed_m_s"];
     let airspeed = match map.and_then(|m| m.airspeed_topic.clone()) {
         Some(a) => {
@@ -565,7 +649,7 @@ fn select_airspeed(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
 
 /// Airspeed, air-flow angles, local position and velocity, the wind estimate, air data and
 /// global position.
-fn select_air_data(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+fn select_air_data(u: &Topics, map: Option<&ServoMap>, sel: &mut Selection) {
     select_airspeed(u, map, sel);
     let lpos_fields: Vec<String> = ["x", "y", "z", "vx", "vy", "vz"]
         .iter()
@@ -643,7 +727,12 @@ fn select_air_data(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
 }
 
 /// The surfaces and throttle, from the servo map's actuator outputs.
-fn select_servos(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
+pub(super) fn select_servos(
+    u: &Topics,
+    map: Option<&ServoMap>,
+    family: LogFamily,
+    sel: &mut Selection,
+) {
     let Some(m) = map else {
         sel.missing.push("de_l, de_r, dr, thr: no servo map given (a TOML file mapping actuator outputs to surfaces, --map)".into());
         return;
@@ -672,14 +761,19 @@ fn select_servos(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
             .topic
             .clone()
             .or(m.topic.clone())
-            .unwrap_or("actuator_outputs".into());
+            .unwrap_or(family.default_servo_topic().into());
         let instance = c.instance.or(m.instance).unwrap_or(0);
-        let base = m.field.clone().unwrap_or(if topic == "actuator_outputs" {
-            "output".into()
-        } else {
-            "control".into()
-        });
-        let field = format!("{base}[{}]", c.channel);
+        let field = match (&c.field, c.channel) {
+            (Some(f), _) => f.clone(),
+            (None, ch) => {
+                let base = m.field.clone().unwrap_or(if topic == "actuator_outputs" {
+                    "output".into()
+                } else {
+                    "control".into()
+                });
+                format!("{base}[{}]", ch.unwrap_or_default())
+            }
+        };
         match u.topic(&topic, instance) {
             Some(t) if t.len() >= 2 && t.field(&field).is_some() => {}
             Some(t) if t.len() >= 2 => sel.missing.push(format!(
@@ -702,7 +796,7 @@ fn select_servos(u: &ULog, map: Option<&ServoMap>, sel: &mut Selection) {
 }
 
 /// The sample times and values of each chosen topic.
-fn sources<'a>(u: &'a ULog, uses: &[Use], gap: Option<f64>) -> Vec<Src<'a>> {
+fn sources<'a>(u: &Topics<'a>, uses: &[Use], gap: Option<f64>) -> Vec<Src<'a>> {
     uses.iter()
         .map(|us| {
             let t = u.topic(&us.topic, us.instance).expect("checked above");
@@ -751,7 +845,20 @@ fn common_span(file: &str, sel: &Selection, srcs: &[Src]) -> Result<(f64, f64), 
 struct Resampled {
     out: BTreeMap<&'static str, Vec<f64>>,
     vel: Option<[Vec<f64>; 3]>,
+    /// The topic the inertial velocity comes from.
+    vel_from: String,
     wind: Option<[Vec<f64>; 2]>,
+}
+
+/// An angle (rad) wrapped to (-pi, pi]; NaN stays NaN.
+fn wrap_pi(x: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let y = x.rem_euclid(TAU);
+    if y > PI {
+        y - TAU
+    } else {
+        y
+    }
 }
 
 /// phi, theta, psi from the attitude quaternion, interpolated with sign continuity (q and -q
@@ -826,7 +933,8 @@ fn position_columns(
         .collect();
     for (flag, (fields, k)) in invalid {
         warnings.push(format!(
-            "{file}: vehicle_local_position: {} flagged invalid ({flag} = false) in {k} of {} messages; those samples are NaN",
+            "{file}: {}: {} flagged invalid ({flag} = false) in {k} of {} messages; those samples are NaN",
+            us.topic,
             fields.join(", "),
             s.t.len()
         ));
@@ -890,7 +998,7 @@ fn resample_use(
 ) {
     let get = |f: &str| s.values(f).expect("checked above");
     match us.channels[0] {
-        "phi" => {
+        "phi" if us.fields.len() == 4 => {
             let [phi, theta, psi] = attitude_columns(us, s, base);
             r.out.insert("phi", phi);
             r.out.insert("theta", theta);
@@ -903,15 +1011,28 @@ fn resample_use(
             r.out.insert("e", next());
             r.out.insert("d", next());
             r.vel = Some([next(), next(), next()]);
+            r.vel_from = us.topic.clone();
         }
         "wind" => {
             let mut c = us.fields.iter().map(|f| s.resample(&get(f), base, false));
             r.wind = Some([c.next().expect("north"), c.next().expect("east")]);
         }
+        "phi" if us.fields.len() == 3 => {
+            // Euler angles in rad (DataFlash ATT, AHR2): yaw unwrapped by the caller,
+            // interpolated, wrapped back to (-pi, pi].
+            for (ch, f) in us.channels.iter().zip(&us.fields) {
+                let mut v = s.resample(&get(f), base, false);
+                if *ch == "psi" {
+                    v.iter_mut().for_each(|x| *x = wrap_pi(*x));
+                }
+                r.out.insert(ch, v);
+            }
+        }
         "h" | "rho" => {
-            r.out.insert("rho", s.resample(&get("rho"), base, false));
             r.out
-                .insert("h", s.resample(&get("baro_alt_meter"), base, false));
+                .insert("rho", s.resample(&get(&us.fields[0]), base, false));
+            r.out
+                .insert("h", s.resample(&get(&us.fields[1]), base, false));
         }
         name if us.hold => {
             let m = map.expect("servo channels come from a map");
@@ -966,7 +1087,7 @@ fn merge_reports(reports: Vec<TopicReport>) -> Vec<TopicReport> {
 }
 
 /// Warnings for the topics' gaps and the logger's dropouts.
-fn gap_warnings(file: &str, u: &ULog, reports: &[TopicReport], warnings: &mut Vec<String>) {
+fn gap_warnings(file: &str, u: &Topics, reports: &[TopicReport], warnings: &mut Vec<String>) {
     for r in reports.iter().filter(|r| !r.gaps.is_empty()) {
         let shown: Vec<String> = r
             .gaps
@@ -984,7 +1105,7 @@ fn gap_warnings(file: &str, u: &ULog, reports: &[TopicReport], warnings: &mut Ve
             if r.gaps.len() > 3 { ", ..." } else { "" }
         ));
     }
-    for (ts, ms) in &u.dropouts {
+    for (ts, ms) in u.dropouts {
         warnings.push(format!(
             "{file}: logger dropout of {ms} ms after t = {:.3} s",
             *ts as f64 * 1e-6
@@ -1021,7 +1142,8 @@ fn derive_air_data(
     r.out.insert("vd", vd.clone());
     if reconstructs(map, r) {
         warnings.push(format!(
-            "{file}: no air-flow topics: alpha, beta left to the air-data reconstruction (vn, ve, vd from vehicle_local_position; wind = \"none\" in the servo map derives them under still air)"
+            "{file}: no air-flow topics: alpha, beta left to the air-data reconstruction (vn, ve, vd from {}; wind = \"none\" in the servo map derives them under still air)",
+            r.vel_from
         ));
         return;
     }
@@ -1057,6 +1179,7 @@ fn derive_air_data(
     out.insert("u", uu);
     out.insert("v", vv);
     out.insert("w", ww);
+    let from = r.vel_from.clone();
     let air = if r.wind.is_some() {
         "minus the EKF wind estimate (wind_estimate, horizontal)"
     } else {
@@ -1064,12 +1187,12 @@ fn derive_air_data(
     };
     if !derived.is_empty() {
         warnings.push(format!(
-            "{file}: {} derived from vehicle_local_position velocity and attitude {air}; u, v, w likewise",
+            "{file}: {} derived from {from} velocity and attitude {air}; u, v, w likewise",
             derived.join(", ")
         ));
     } else {
         warnings.push(format!(
-            "{file}: u, v, w from vehicle_local_position velocity and attitude {air}"
+            "{file}: u, v, w from {from} velocity and attitude {air}"
         ));
     }
 }
@@ -1077,7 +1200,7 @@ fn derive_air_data(
 /// The flight log from the resampled columns; its NaN-row warning names times, not lines (a
 /// .ulg has none).
 fn assemble(
-    u: &ULog,
+    u: &Topics,
     file: &str,
     base: Vec<f64>,
     mut out: BTreeMap<&'static str, Vec<f64>>,
@@ -1091,7 +1214,7 @@ fn assemble(
             cols.push(v);
         }
     }
-    let table = Table::from_columns(&u.path, names, cols)?;
+    let table = Table::from_columns(u.path, names, cols)?;
     let mut log = FlightLog::from_table(table)?;
     let nan = log.nan_lines();
     for w in log.warnings.iter_mut() {
@@ -1110,7 +1233,7 @@ fn assemble(
             );
         }
     }
-    for w in &u.warnings {
+    for w in u.warnings {
         warnings.push(format!("{file}: {w}"));
     }
     warnings.append(&mut log.warnings);
@@ -1126,6 +1249,27 @@ pub fn ulog_flight_log(
     map: Option<&ServoMap>,
     opts: &UlogOptions,
 ) -> Result<UlogFlightLog, Px4Error> {
+    if let Some(m) = map {
+        m.check_kind(LogFamily::Ulog)?;
+    }
+    let u = Topics::of_ulog(u);
+    let mut sel = Selection::default();
+    select_inertial(&u, &mut sel);
+    select_air_data(&u, map, &mut sel);
+    select_servos(&u, map, LogFamily::Ulog, &mut sel);
+    convert(&u, &sel, map, opts)
+}
+
+/// The conversion once the topics are chosen (ULog and DataFlash alike): refuses what is
+/// missing, resamples every chosen topic onto a common time base at the map's (or the
+/// option's) rate, marks gaps, derives the air data a log without air-flow sensors lacks, and
+/// reports what each topic contributed.
+pub(super) fn convert(
+    u: &Topics,
+    sel: &Selection,
+    map: Option<&ServoMap>,
+    opts: &UlogOptions,
+) -> Result<UlogFlightLog, Px4Error> {
     let file = u.path.display().to_string();
     let gap_opt = opts.gap.or(map.and_then(|m| m.gap));
     let rate = opts.rate.or(map.and_then(|m| m.rate)).unwrap_or(100.0);
@@ -1135,18 +1279,14 @@ pub fn ulog_flight_log(
             reason: format!("rate {rate} Hz: must be > 0"),
         });
     }
-    let mut sel = Selection::default();
-    select_inertial(u, &mut sel);
-    select_air_data(u, map, &mut sel);
-    select_servos(u, map, &mut sel);
     if !sel.missing.is_empty() {
         return Err(Px4Error::Missing {
             file,
-            missing: sel.missing,
+            missing: sel.missing.clone(),
         });
     }
     let srcs = sources(u, &sel.uses, gap_opt);
-    let (t0, t1) = common_span(&file, &sel, &srcs)?;
+    let (t0, t1) = common_span(&file, sel, &srcs)?;
     let dt = 1.0 / rate;
     crate::limits::check_run("resampling the log", t1 - t0, rate, dt).map_err(|reason| {
         Px4Error::Other {
