@@ -10,6 +10,7 @@
 
 mod common;
 
+use common::dataflash::{self, SERVO_MAP as DF_SERVO_MAP};
 use common::SAMPLE_SERVO_MAP;
 use flate2::{read::GzDecoder, write::GzEncoder, Compression};
 use mavid::closed_loop::{Gains, Mission};
@@ -18,8 +19,8 @@ use mavid::fit::{fit_files, fits_file, FitOptions};
 use mavid::ingest::mass::{self, Frame, Products};
 use mavid::ingest::ulog::ULog;
 use mavid::ingest::{
-    avl, load_log_detailed, read_mapped_csv, tornado, ulog_flight_log, AngleUnit, ColumnMap,
-    ControlMap, LoadOptions, LogSpec, ServoMap, UlogOptions,
+    avl, dataflash_flight_log, load_log_detailed, read_mapped_csv, tornado, ulog_flight_log,
+    AngleUnit, ColumnMap, ControlMap, DataFlash, LoadOptions, LogSpec, ServoMap, UlogOptions,
 };
 use mavid::linear::check::read_spec;
 use mavid::linear::modes::{analyze, parse_matrix_csv, Scales};
@@ -153,6 +154,7 @@ enum Kind {
     DuplicateLine,
     UlogMessageBody,
     UlogMessageSize,
+    DataflashRecord,
 }
 
 const BYTES: &[Kind] = &[
@@ -187,6 +189,19 @@ const ULOG: &[Kind] = &[
     Kind::UlogMessageBody,
     Kind::UlogMessageBody,
     Kind::UlogMessageSize,
+];
+
+/// DataFlash binary logs: byte mutations and records edited in place (ids, FMT lengths and
+/// format characters), since those drive the decoder's sizes.
+const DATAFLASH: &[Kind] = &[
+    Kind::BitFlip,
+    Kind::DeleteSpan,
+    Kind::InsertBytes,
+    Kind::DuplicateSpan,
+    Kind::Truncate,
+    Kind::DataflashRecord,
+    Kind::DataflashRecord,
+    Kind::DataflashRecord,
 ];
 
 /// Mutations of one ULog message body: numbers (array lengths in a format, key lengths)
@@ -240,7 +255,33 @@ fn mutate(rng: &mut Rng, data: &mut Vec<u8>, kind: Kind) -> String {
         Kind::ReplaceNumber => replace_number(rng, data),
         Kind::SwapLines | Kind::JunkLine | Kind::DuplicateLine => line_mutation(rng, data, kind),
         Kind::UlogMessageBody | Kind::UlogMessageSize => ulog_mutation(rng, data, kind),
+        Kind::DataflashRecord => dataflash_mutation(rng, data),
     }
+}
+
+/// Edits one DataFlash record in place: its id byte, or for an FMT record (id 128) its
+/// type, length or a format character.
+fn dataflash_mutation(rng: &mut Rng, data: &mut [u8]) -> String {
+    let heads: Vec<usize> = data
+        .windows(3)
+        .enumerate()
+        .filter(|(_, w)| w[0] == 0xA3 && w[1] == 0x95)
+        .map(|(i, _)| i)
+        .collect();
+    if heads.is_empty() {
+        return bit_flip(rng, data);
+    }
+    let at = *rng.pick(&heads);
+    let b = rng.next() as u8;
+    let fmt = data[at + 2] == 128 && at + 8 + 16 <= data.len();
+    let (what, off) = match (fmt, rng.below(3)) {
+        (true, 0) => ("FMT type", at + 3),
+        (true, 1) => ("FMT length", at + 4),
+        (true, _) => ("FMT format character", at + 9 + rng.below(16)),
+        (false, _) => ("record id", at + 2),
+    };
+    data[off] = b;
+    format!("{what} of the record at byte {at} set to {b:#04x}")
 }
 
 fn bit_flip(rng: &mut Rng, data: &mut [u8]) -> String {
@@ -880,6 +921,65 @@ fn ulog_file() {
             let u = ok(ULog::parse(b, Path::new("case.ulg")))?;
             ok(ulog_flight_log(&u, Some(&servo), &UlogOptions::default())).map(drop)
         },
+    ));
+}
+
+/// The DataFlash binary log the tests write, parsed and converted through its servo map.
+#[test]
+fn dataflash_binary_file() {
+    let servo = ServoMap::from_str(DF_SERVO_MAP, Path::new("servo.toml")).unwrap();
+    fuzz(reader(
+        "dataflash_binary_file",
+        vec![(
+            "tests/common/dataflash.rs binary".into(),
+            dataflash::binary(),
+        )],
+        DATAFLASH,
+        move |b, _| {
+            let df = ok(DataFlash::parse(b, Path::new("case.bin")))?;
+            ok(dataflash_flight_log(
+                &df,
+                Some(&servo),
+                &UlogOptions::default(),
+            ))
+            .map(drop)
+        },
+    ));
+}
+
+/// The DataFlash text log the tests write, parsed and converted through its servo map.
+#[test]
+fn dataflash_text_file() {
+    let servo = ServoMap::from_str(DF_SERVO_MAP, Path::new("servo.toml")).unwrap();
+    fuzz(reader(
+        "dataflash_text_file",
+        vec![(
+            "tests/common/dataflash.rs text".into(),
+            dataflash::text().into_bytes(),
+        )],
+        TEXT,
+        move |b, _| {
+            let df = ok(DataFlash::parse(b, Path::new("case.log")))?;
+            ok(dataflash_flight_log(
+                &df,
+                Some(&servo),
+                &UlogOptions::default(),
+            ))
+            .map(drop)
+        },
+    ));
+}
+
+/// The real ArduCopter text excerpt (old format), parsed (a copter log converts to nothing).
+#[test]
+fn dataflash_old_text_file() {
+    fuzz(reader(
+        "dataflash_old_text_file",
+        vec![seed(
+            "tests/data/dataflash/ardupilot_LogAnalyzer_nan_log_excerpt.log",
+        )],
+        TEXT,
+        |b, _| ok(DataFlash::parse(b, Path::new("case.log"))).map(drop),
     ));
 }
 

@@ -163,7 +163,12 @@ fn print_listing(l: &LogListing, json: bool) -> Status {
                 None => f.name.clone(),
             })
             .collect();
-        text.push_str(&format!("{} {}: {}\n", t.name, t.instance, fields.join(", ")));
+        text.push_str(&format!(
+            "{} {}: {}\n",
+            t.name,
+            t.instance,
+            fields.join(", ")
+        ));
     }
     for w in &l.warnings {
         text.push_str(&format!("warning: {w}\n"));

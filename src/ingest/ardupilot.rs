@@ -44,11 +44,9 @@ fn first_with<'a>(u: &Topics, candidates: &[&'a str], fields: &[&str]) -> Option
 fn select_inertial(u: &Topics, sel: &mut Selection) {
     let rpy = ["Roll", "Pitch", "Yaw"];
     match first_with(u, &["ATT", "AHR2"], &rpy) {
-        Some(m) => sel.uses.push(Use::of(
-            vec!["phi", "theta", "psi"],
-            m,
-            names(&rpy),
-        )),
+        Some(m) => sel
+            .uses
+            .push(Use::of(vec!["phi", "theta", "psi"], m, names(&rpy))),
         None => sel
             .missing
             .push("phi, theta, psi: message ATT or AHR2 (Roll, Pitch, Yaw)".into()),
@@ -56,13 +54,15 @@ fn select_inertial(u: &Topics, sel: &mut Selection) {
     let gyr = ["GyrX", "GyrY", "GyrZ"];
     let acc = ["AccX", "AccY", "AccZ"];
     if has_fields(u, "IMU", &gyr) {
-        sel.uses.push(Use::of(vec!["p", "q", "r"], "IMU", names(&gyr)));
+        sel.uses
+            .push(Use::of(vec!["p", "q", "r"], "IMU", names(&gyr)));
     } else {
         sel.missing
             .push("p, q, r: message IMU (GyrX, GyrY, GyrZ)".into());
     }
     if has_fields(u, "IMU", &acc) {
-        sel.uses.push(Use::of(vec!["ax", "ay", "az"], "IMU", names(&acc)));
+        sel.uses
+            .push(Use::of(vec!["ax", "ay", "az"], "IMU", names(&acc)));
     } else {
         sel.missing
             .push("ax, ay, az: message IMU (AccX, AccY, AccZ)".into());
@@ -130,11 +130,7 @@ fn prepared(df: &DataFlash) -> Vec<Topic> {
                 }
                 "BARO" => {
                     if let (Some(p), Some(tc)) = (t.field("Press"), t.field("Temp")) {
-                        let rho = p
-                            .iter()
-                            .zip(tc)
-                            .map(|(p, c)| density(*p, *c))
-                            .collect();
+                        let rho = p.iter().zip(tc).map(|(p, c)| density(*p, *c)).collect();
                         t.fields.push(("rho".into(), rho));
                     }
                 }

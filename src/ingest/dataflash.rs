@@ -708,7 +708,10 @@ fn text_record(
             nums.push(f64::NAN);
             strs.push((k, s));
         } else {
+            let id_char = matches!(f.name.as_str(), "UNIT" | "MULT") && fl.name == "Id";
             match s.parse::<f64>() {
+                // UNIT and MULT ids are characters (`s`, `-`, `0`), written as such.
+                _ if id_char && s.chars().count() == 1 => nums.push(s.as_bytes()[0] as f64),
                 Ok(x) => nums.push(x),
                 Err(_) => {
                     nums.push(f64::NAN);

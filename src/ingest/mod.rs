@@ -23,7 +23,9 @@ pub mod ulog;
 pub use listing::{list_log, ListedField, ListedTopic, LogListing};
 pub use summary::{log_summary, LogSummary};
 
+pub use ardupilot::{dataflash_flight_log, density};
 pub use colmap::{read_mapped_csv, ColumnMap, MapError};
+pub use dataflash::{is_dataflash, DataFlash, DataflashError, DfField, DfFormat};
 pub use derivs::{transfer_to_cg, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
 pub use kinematics::quat_to_euler;
 pub use load::{
@@ -33,8 +35,6 @@ pub use log::{
     layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
-pub use ardupilot::{dataflash_flight_log, density};
-pub use dataflash::{is_dataflash, DataFlash, DataflashError, DfField, DfFormat};
 pub use px4::{
     read_ulog, ulog_flight_log, LogFamily, Px4Error, ServoChannel, ServoMap, TopicReport,
     UlogFlightLog, UlogOptions,

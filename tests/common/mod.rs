@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod accuracy;
+pub mod dataflash;
 pub mod pdf;
 
 use mavid::model::{
