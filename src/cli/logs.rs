@@ -11,7 +11,8 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct LogArgs {
     /// Flight logs: CSV in the conventions layout (plain or .csv.gz), CSV with a column map as
-    /// `FILE.csv:MAP.toml`, or PX4 .ulg. Several logs pool their data.
+    /// `FILE.csv:MAP.toml`, or PX4 .ulg or ArduPilot DataFlash .bin/.log with a servo map
+    /// (`FILE.bin:SERVO.toml`). Several logs pool their data.
     #[arg(long, required = true, num_args = 1..)]
     pub log: Vec<String>,
     /// Column map applied to every CSV log without its own.

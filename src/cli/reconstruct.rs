@@ -11,9 +11,9 @@ use std::path::PathBuf;
 /// Reconstruct a log's air data (flight-path reconstruction with wind estimation) and write
 /// the log with it.
 ///
-/// Reads LOG (CSV in the conventions layout, LOG.csv:MAP.toml, or a PX4 .ulg with its servo
-/// map) and runs an extended Kalman filter and smoother over its IMU, attitude, GPS/EKF
-/// velocity or position and pitot (docs/identification.md). Writes the log with alpha, beta,
+/// Reads LOG (CSV in the conventions layout, LOG.csv:MAP.toml, or a PX4 .ulg or ArduPilot
+/// DataFlash log with its servo map) and runs an extended Kalman filter and smoother over its
+/// IMU, attitude, GPS/EKF velocity or position and pitot (docs/identification.md). Writes the log with alpha, beta,
 /// u, v, w, the true airspeed V (the pitot's reading kept as V_pitot), the wind wind_n,
 /// wind_e, wind_d, the de-biased IMU and the 1-sigma of alpha, beta and V. Exit status 0 when
 /// written, 2 when the log cannot be used.

@@ -1,4 +1,6 @@
-//! PX4 ULog → conventions.md flight log, for fixed-wing identification.
+//! PX4 ULog → conventions.md flight log, for fixed-wing identification. The conversion after
+//! the topics are chosen ([`convert`]: resampling, gaps, servo maps, derived air data,
+//! assembly) is shared with ArduPilot DataFlash logs ([`super::ardupilot`]).
 //!
 //! Topics (instance 0 unless said otherwise):
 //! - `vehicle_attitude.q` (body-to-NED quaternion) → phi, theta, psi;
@@ -145,7 +147,8 @@ pub struct ServoMap {
     pub format: Option<String>,
     /// Free text saying which airframe and mixer the map is for.
     pub description: Option<String>,
-    /// Actuator topic, default "actuator_outputs".
+    /// Actuator topic, default "actuator_outputs" (ULog) or message, default "RCOU"
+    /// (DataFlash).
     pub topic: Option<String>,
     /// Its multi_id, default 0.
     pub instance: Option<u8>,
