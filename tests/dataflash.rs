@@ -269,6 +269,13 @@ fn convert_round_trips_a_dataflash_log() {
             );
         }
     }
+    // With its map, log-info reads the log as a flight log.
+    let o = mavid(&["log-info", &spec, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "dataflash");
+    assert_eq!(v["rows"], 401);
+    assert_eq!(v["channels"]["V"]["nan"], 49);
     let o = mavid(&["convert", &spec, "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr_of(&o).contains("f.csv"), "{}", stderr_of(&o));

@@ -109,12 +109,37 @@ fn select_air_data(u: &Topics, map: Option<&ServoMap>, sel: &mut Selection) {
     }
 }
 
-/// The log's topics in the conversion's units: ATT and AHR2 angles in rad (yaw unwrapped,
+/// The messages the conversion reads (besides the servo map's).
+const MESSAGES: [&str; 10] = [
+    "ATT", "AHR2", "IMU", "ARSP", "XKF1", "NKF1", "XKF2", "NKF2", "BARO", "GPS",
+];
+
+/// The output messages a servo map names (RCOU when it names none).
+fn servo_messages(map: Option<&ServoMap>) -> Vec<String> {
+    let default = LogFamily::Dataflash.default_servo_topic().to_string();
+    let Some(m) = map else {
+        return vec![default];
+    };
+    let top = m.topic.clone().unwrap_or(default);
+    let mut v = vec![top];
+    for c in [&m.de_l, &m.de_r, &m.de_sym, &m.de_asy, &m.dr, &m.thr]
+        .into_iter()
+        .flatten()
+    {
+        v.extend(c.topic.clone());
+    }
+    v
+}
+
+/// The log's topics the conversion reads (copies of the [`MESSAGES`] and the servo map's output
+/// messages), in its units: ATT and AHR2 angles in rad (yaw unwrapped,
 /// so that interpolation does not cross the 0/360 deg cut), BARO with a `rho` field
 /// (kg/m³) from Press and Temp.
-fn prepared(df: &DataFlash) -> Vec<Topic> {
+fn prepared(df: &DataFlash, map: Option<&ServoMap>) -> Vec<Topic> {
+    let servo = servo_messages(map);
     df.topics
         .iter()
+        .filter(|t| MESSAGES.contains(&t.name.as_str()) || servo.contains(&t.name))
         .map(|t| {
             let mut t = t.clone();
             match t.name.as_str() {
@@ -187,7 +212,7 @@ pub fn dataflash_flight_log(
     if let Some(m) = map {
         m.check_kind(LogFamily::Dataflash)?;
     }
-    let topics = prepared(df);
+    let topics = prepared(df, map);
     let u = Topics {
         path: &df.path,
         topics: &topics,

@@ -288,6 +288,22 @@ impl Builder {
     /// One record of format `f`: `vals` per field (NaN for text fields), `strs` the text
     /// fields by label.
     fn record(&mut self, f: &DfFormat, vals: &[f64], strs: &[(usize, String)]) {
+        if self.metadata(f, vals, strs) {
+            return;
+        }
+        let Some(t) = time_us(f, vals) else {
+            *self.df.untimed.entry(f.name.clone()).or_default() += 1;
+            return;
+        };
+        if !(t.is_finite() && t >= 0.0 && t < u64::MAX as f64) {
+            self.bad_time += 1;
+            return;
+        }
+        self.push(f, vals, t as u64);
+    }
+
+    /// FMTU, UNIT and MULT records (consumed: true), PARM and MSG (kept as records too).
+    fn metadata(&mut self, f: &DfFormat, vals: &[f64], strs: &[(usize, String)]) -> bool {
         let s = |label: &str| {
             let i = f.fields.iter().position(|x| x.name == label)?;
             strs.iter().find(|(k, _)| *k == i).map(|(_, v)| v.clone())
@@ -303,19 +319,19 @@ impl Builder {
                 if let (Some(t), Some(u), Some(m)) = (v("FmtType"), s("UnitIds"), s("MultIds")) {
                     self.fmtu.push((t as u8, u, m));
                 }
-                return;
+                return true;
             }
             "UNIT" => {
                 if let (Some(id), Some(l)) = (v("Id"), s("Label")) {
                     self.units.insert(id as u8, l);
                 }
-                return;
+                return true;
             }
             "MULT" => {
                 if let (Some(id), Some(m)) = (v("Id"), v("Mult")) {
                     self.mults.insert(id as u8, m);
                 }
-                return;
+                return true;
             }
             "PARM" => {
                 if let (Some(n), Some(x)) = (s("Name"), v("Value")) {
@@ -329,14 +345,11 @@ impl Builder {
             }
             _ => {}
         }
-        let Some(t) = time_us(f, vals) else {
-            *self.df.untimed.entry(f.name.clone()).or_default() += 1;
-            return;
-        };
-        if !(t.is_finite() && t >= 0.0 && t < u64::MAX as f64) {
-            self.bad_time += 1;
-            return;
-        }
+        false
+    }
+
+    /// A timed record (time `t` µs) onto the topic of its message and instance.
+    fn push(&mut self, f: &DfFormat, vals: &[f64], t: u64) {
         let inst = instance(f, vals);
         let numeric: Vec<f64> = f
             .fields
@@ -373,7 +386,7 @@ impl Builder {
             self.redefined += 1;
             return;
         }
-        topic.timestamp.push(t as u64);
+        topic.timestamp.push(t);
         for ((_, col), x) in topic.fields.iter_mut().zip(numeric) {
             col.push(x);
         }
