@@ -168,7 +168,7 @@ fn a_dataflash_log_becomes_a_flight_log() {
 fn the_arducopter_excerpt_is_listed_and_refused_for_what_it_lacks() {
     let p = repo("tests/data/dataflash/ardupilot_LogAnalyzer_nan_log_excerpt.log");
     let l = list_log(&p).unwrap().unwrap();
-    assert_eq!(l.kind, LogKind::Dataflash);
+    assert_eq!(l.format, LogKind::Dataflash);
     let find = |n: &str| l.topics.iter().find(|t| t.name == n).unwrap();
     assert_eq!(find("IMU").messages, 8);
     assert_eq!(find("ATT").messages, 2);
@@ -190,10 +190,22 @@ fn the_arducopter_excerpt_is_listed_and_refused_for_what_it_lacks() {
         "{e}"
     );
     assert!(e.contains("no servo map given"), "{e}");
+    let o = mavid(&[
+        "identify",
+        repo("models/avcaaf.toml").to_str().unwrap(),
+        "--log",
+        p.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr_of(&o).contains("message ARSP (Airspeed)"),
+        "{}",
+        stderr_of(&o)
+    );
     let o = mavid(&["log-info", p.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["kind"], "dataflash");
+    assert_eq!(v["format"], "dataflash");
     let names: Vec<&str> = v["topics"]
         .as_array()
         .unwrap()
@@ -290,7 +302,7 @@ fn log_info_lists_a_ulog_without_a_map() {
     let o = mavid(&["log-info", p.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["kind"], "ulog");
+    assert_eq!(v["format"], "ulog");
     assert_eq!(v["params"], 980);
     let topics = v["topics"].as_array().unwrap();
     assert_eq!(topics.len(), 72);

@@ -125,7 +125,7 @@ fn print_listing(l: &LogListing, json: bool) -> Status {
         print_json(l);
         return Status::Success;
     }
-    let kind = serde_json::to_value(l.kind)
+    let kind = serde_json::to_value(l.format)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
         .unwrap_or_default();

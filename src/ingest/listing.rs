@@ -41,8 +41,9 @@ pub struct ListedTopic {
 pub struct LogListing {
     /// The file as given.
     pub file: String,
-    /// What kind of file it is (`ulog`, `dataflash`).
-    pub kind: LogKind,
+    /// What kind of file it is (`ulog`, `dataflash`), as `format` in the summary of a mapped
+    /// log.
+    pub format: LogKind,
     /// Every topic or message, in the order the log defines them.
     pub topics: Vec<ListedTopic>,
     /// Number of parameters the log records.
@@ -122,7 +123,7 @@ pub fn list_log(path: &Path) -> Result<Option<LogListing>, LoadError> {
         let u = ULog::read(path).map_err(Px4Error::from)?;
         return Ok(Some(LogListing {
             file,
-            kind: LogKind::Ulog,
+            format: LogKind::Ulog,
             topics: u.topics.iter().map(|t| listed(t, |_| None)).collect(),
             params: u.params.len(),
             warnings: u.warnings.clone(),
@@ -132,7 +133,7 @@ pub fn list_log(path: &Path) -> Result<Option<LogListing>, LoadError> {
         let df = DataFlash::read(path).map_err(Px4Error::from)?;
         return Ok(Some(LogListing {
             file,
-            kind: LogKind::Dataflash,
+            format: LogKind::Dataflash,
             topics: dataflash_listing(&df),
             params: df.params.len(),
             warnings: df.warnings.clone(),
