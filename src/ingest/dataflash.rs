@@ -511,7 +511,8 @@ pub fn is_dataflash(path: &Path) -> bool {
         return true;
     }
     let text = String::from_utf8_lossy(head);
-    text.lines()
+    text.trim_start_matches('\u{feff}')
+        .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .take(3)
@@ -629,6 +630,7 @@ fn binary_fmt(
 fn parse_text(bytes: &[u8], b: &mut Builder) -> Result<(), DataflashError> {
     let file = b.df.path.display().to_string();
     let text = String::from_utf8_lossy(bytes);
+    let text = text.trim_start_matches('\u{feff}');
     let mut unparsed = (0usize, None::<(usize, String)>);
     for (k, line) in text.lines().enumerate() {
         let lineno = k + 1;
@@ -814,6 +816,13 @@ mod tests {
         assert_eq!(a.timestamp, vec![95_891_000]);
         assert_eq!(a.field("Roll").unwrap(), &[-0.25]);
         assert_eq!(df.topic("GPS", 0).unwrap().timestamp, vec![95_901_000]);
+        // A byte-order mark and CRLF line ends are no part of the records.
+        let crlf = format!("\u{feff}{}", text.replace('\n', "\r\n"));
+        let df2 = DataFlash::parse(crlf.as_bytes(), Path::new("t.log")).unwrap();
+        assert_eq!(
+            df2.topic("ATT", 0).unwrap().field("Yaw").unwrap(),
+            &[189.54]
+        );
         let e = DataFlash::parse(b"FMT, x, 3, A, B, C\n", Path::new("t.log"))
             .unwrap_err()
             .to_string();

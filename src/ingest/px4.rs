@@ -78,7 +78,7 @@ pub enum Px4Error {
     /// Channels the log (or the servo map) cannot give: every one listed.
     #[error("{file}: cannot make a flight log, missing: {}", missing.join("; "))]
     Missing {
-        /// The `.ulg` file.
+        /// The log file (`.ulg`, DataFlash).
         file: String,
         /// One entry per missing channel group, with the topic or map entry it needs.
         missing: Vec<String>,
@@ -87,7 +87,7 @@ pub enum Px4Error {
     /// required topics.
     #[error("{file}: {reason}")]
     Other {
-        /// The `.ulg` file.
+        /// The log file (`.ulg`, DataFlash).
         file: String,
         /// What is wrong.
         reason: String,
@@ -358,7 +358,7 @@ impl ServoMap {
     }
 }
 
-/// Options of the ULog conversion.
+/// Options of the ULog and DataFlash conversion.
 #[derive(Debug, Clone, Default)]
 pub struct UlogOptions {
     /// Resampling rate (Hz); default the map's, else 100.
@@ -1200,8 +1200,8 @@ fn derive_air_data(
     }
 }
 
-/// The flight log from the resampled columns; its NaN-row warning names times, not lines (a
-/// .ulg has none).
+/// The flight log from the resampled columns; its NaN-row warning names times, not lines (the
+/// resampled rows are no lines of the file).
 fn assemble(
     u: &Topics,
     file: &str,
