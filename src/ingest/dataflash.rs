@@ -2,9 +2,9 @@
 //!
 //! A binary log is a sequence of records, each `0xA3 0x95 id` followed by the fields of the
 //! format `id` (little-endian, packed). Formats are defined in the log by FMT records (id
-//! 128: type u8, length u8 (bytes, header included), name char[4], format char[16], labels
-//! char[64]); FMTU records give each field's unit and multiplier ids, UNIT and MULT records
-//! what the ids mean. A text log has one record per line, comma-separated: `FMT, type,
+//! 128: type u8, length u8 (bytes, header included), name `char[4]`, format `char[16]`,
+//! labels `char[64]`); FMTU records give each field's unit and multiplier ids, UNIT and MULT
+//! records what the ids mean. A text log has one record per line, comma-separated: `FMT, type,
 //! length, name, format, label1, label2, ...` and `NAME, value1, value2, ...`.
 //!
 //! Values are f64 in the log's units after ArduPilot's scalings: format characters `c C e E`
