@@ -1031,7 +1031,8 @@ fn resample_use(
                 r.out.insert(ch, v);
             }
         }
-        "h" | "rho" => {
+        "rho" => {
+            // Channels rho, h from the fields (density kg/m^3, altitude m) of one topic.
             r.out
                 .insert("rho", s.resample(&get(&us.fields[0]), base, false));
             r.out
