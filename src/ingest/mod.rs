@@ -8,6 +8,7 @@ pub(crate) mod kinematics;
 pub(crate) mod load;
 pub(crate) mod log;
 pub mod mass;
+pub mod mat;
 pub(crate) mod numeric_csv;
 pub mod plausibility;
 pub(crate) mod px4;
@@ -28,6 +29,7 @@ pub use log::{
     layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
+pub use mat::{is_mat, MatError, MatFile, MatValue, MatVar, NumClass};
 pub use px4::{
     read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
     UlogOptions,
