@@ -11,8 +11,16 @@
 //! are per non-dimensional rate (p b / 2V, q c / 2V, r b / 2V). Known Tornado bug: the "Pitch
 //! rate derivatives" block repeats the roll-rate values and `_P` labels; when it does, mavid
 //! drops that block and says so.
+//!
+//! Tornado's MAT results file (`JID-Cx.mat`, saved by its solver) holds the same values
+//! without that bug: the struct `results` (CL .. Cn, CL_a .. Cn_a, *_b, *_P, *_Q, *_R, and the
+//! control rows *_d), `state` (AS, alpha, betha), `ref` (S_ref, b_ref, C_mac) and `geo`
+//! (ref_point). [`read`] tells the two apart by content (the MAT header), and both go through
+//! the same conversion: the MAT fields become the rows the text export would hold, labelled
+//! and sectioned alike.
 
 use super::derivs::{AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
+use super::mat::{MatError, MatFile, MatValue};
 use crate::model::{Coef, Monomial, Regressor};
 use std::path::Path;
 
@@ -55,6 +63,10 @@ pub enum TornadoError {
         /// The label of the missing field.
         field: String,
     },
+    /// A Tornado MAT results file that cannot be read, or a `results` field of the wrong
+    /// class or shape.
+    #[error(transparent)]
+    Mat(#[from] MatError),
     /// A control column the manifest maps is beyond the file's columns.
     #[error("{file}: the manifest maps control column \"{key}\", but the file's control derivatives have {columns} column(s) (keys 1 to {columns})")]
     UnknownControl {
@@ -130,7 +142,7 @@ fn coef_sign(c: Coef) -> f64 {
     }
 }
 
-/// Reads a Tornado texport file. `controls` maps control-surface columns ("1", "2", ...) to
+/// Reads a Tornado texport file or MAT results file (told apart by content). `controls` maps control-surface columns ("1", "2", ...) to
 /// mavid controls; `control_unit` declares the control derivatives' unit (Tornado's own are per
 /// radian); alpha/beta derivatives are per radian in Tornado and read as such.
 pub fn read(
@@ -139,6 +151,10 @@ pub fn read(
     control_unit: AngleUnit,
 ) -> Result<DerivativeSet, TornadoError> {
     let file = path.display().to_string();
+    if super::mat::is_mat(path) {
+        let m = MatFile::read(path)?;
+        return from_mat(&m, controls, control_unit);
+    }
     let text = std::fs::read_to_string(path).map_err(|e| TornadoError::Io {
         file: file.clone(),
         source: e,
@@ -323,24 +339,36 @@ pub fn parse(
             .find(|e| e.section == section && e.label.starts_with(prefix))
             .and_then(|e| e.values.first().copied())
     };
-    let mut set = DerivativeSet {
-        file: file.to_string(),
-        ..Default::default()
-    };
-    let alpha = find("State", "Angle of attack").unwrap_or(0.0);
-    let beta = find("State", "Angle of sideslip").unwrap_or(0.0);
-    set.reference = Reference {
+    let reference = Reference {
         s: find("Reference units", "Reference area"),
         b: find("Reference units", "Reference span"),
         c: find("Reference units", "Mean Aero Chord"),
         point: None,
-        alpha,
-        beta,
+        alpha: find("State", "Angle of attack").unwrap_or(0.0),
+        beta: find("State", "Angle of sideslip").unwrap_or(0.0),
         v: find("State", "Airspeed"),
     };
-    block_derivatives(&entries, &mut set);
-    constant_terms(&entries, alpha, beta, &mut set);
-    control_derivatives(&entries, file, controls, control_unit, &mut set)?;
+    convert(&entries, file, reference, controls, control_unit)
+}
+
+/// The rows of a text export or a MAT file turned into mavid's terms (the one conversion
+/// both go through).
+fn convert(
+    entries: &[Entry],
+    file: &str,
+    reference: Reference,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, TornadoError> {
+    let (alpha, beta) = (reference.alpha, reference.beta);
+    let mut set = DerivativeSet {
+        file: file.to_string(),
+        reference,
+        ..Default::default()
+    };
+    block_derivatives(entries, &mut set);
+    constant_terms(entries, alpha, beta, &mut set);
+    control_derivatives(entries, file, controls, control_unit, &mut set)?;
     if !set.nan_fields.is_empty() {
         set.notes.push(format!(
             "{} field(s) are NaN in the file (not given) and make no term: {}",
@@ -361,5 +389,105 @@ pub fn parse(
             field: "CL_a".into(),
         });
     }
+    Ok(set)
+}
+
+/// Section of the coefficients at the run state.
+const COEFFICIENTS: &str = "Coefficients";
+/// Section of the control derivatives.
+const CONTROLS: &str = "Control surface deflection derivatives";
+
+/// The real scalar `path` of a MAT file, None when absent; an error when present but not a
+/// real scalar.
+fn mat_scalar(m: &MatFile, path: &str) -> Result<Option<f64>, TornadoError> {
+    match m.lookup(path) {
+        Err(MatError::Missing { .. }) => Ok(None),
+        Err(e) => Err(e.into()),
+        Ok(v) => match v.scalar() {
+            Some(x) if !x.is_infinite() => Ok(Some(x)),
+            _ => Err(m
+                .wrong(path, "a real scalar, finite or NaN (not given)", v)
+                .into()),
+        },
+    }
+}
+
+/// The rows a text export would hold, from the MAT file's `results` struct: the run-state
+/// coefficients, the five derivative blocks (the pitch-rate block with its own *_Q values),
+/// the control rows.
+fn mat_entries(m: &MatFile) -> Result<Vec<Entry>, TornadoError> {
+    let mut out = Vec::new();
+    let mut row = |section: &str, label: String, values: Vec<f64>| {
+        out.push(Entry {
+            section: section.to_string(),
+            label,
+            values,
+        })
+    };
+    for c in Coef::ALL {
+        if let Some(v) = mat_scalar(m, &format!("results.{}", c.name()))? {
+            row(COEFFICIENTS, c.name().to_string(), vec![v]);
+        }
+    }
+    for (section, suffix, _, _) in BLOCKS {
+        for c in Coef::ALL {
+            let label = format!("{}{suffix}", c.name());
+            if let Some(v) = mat_scalar(m, &format!("results.{label}"))? {
+                row(section, label, vec![v]);
+            }
+        }
+    }
+    for c in Coef::ALL {
+        let path = format!("results.{}_d", c.name());
+        match m.lookup(&path) {
+            Err(MatError::Missing { .. }) => {}
+            Err(e) => return Err(e.into()),
+            Ok(MatValue::Numeric { data, .. }) => {
+                row(CONTROLS, format!("{}_d", c.name()), data.clone())
+            }
+            Ok(v) => return Err(m.wrong(&path, "a real numeric row", v).into()),
+        }
+    }
+    Ok(out)
+}
+
+/// The derivatives of a Tornado MAT results file (struct `results`, with `state`, `ref`
+/// and `geo` where present), converted as the text export is.
+pub fn from_mat(
+    m: &MatFile,
+    controls: &[ControlMap],
+    control_unit: AngleUnit,
+) -> Result<DerivativeSet, TornadoError> {
+    m.lookup("results")?;
+    if mat_scalar(m, "results.CL_a")?.is_none() {
+        return Err(TornadoError::Missing {
+            file: m.file.clone(),
+            section: "results".into(),
+            field: "CL_a".into(),
+        });
+    }
+    let entries = mat_entries(m)?;
+    let point = match m.lookup("geo.ref_point") {
+        Ok(MatValue::Numeric { data, .. }) if data.len() == 3 => Some([data[0], data[1], data[2]]),
+        _ => None,
+    };
+    let reference = Reference {
+        s: mat_scalar(m, "ref.S_ref")?,
+        b: mat_scalar(m, "ref.b_ref")?,
+        c: mat_scalar(m, "ref.C_mac")?,
+        point,
+        alpha: mat_scalar(m, "state.alpha")?.unwrap_or(0.0),
+        beta: mat_scalar(m, "state.betha")?.unwrap_or(0.0),
+        v: mat_scalar(m, "state.AS")?,
+    };
+    let mut set = convert(&entries, &m.file, reference, controls, control_unit)?;
+    set.notes.push(format!(
+        "read from the MAT results (struct results{}): pitch-rate derivatives *_Q included",
+        if point.is_some() {
+            ", moment reference geo.ref_point"
+        } else {
+            ""
+        }
+    ));
     Ok(set)
 }

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod accuracy;
+pub mod matw;
 pub mod pdf;
 
 use mavid::model::{
