@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::matw::{col, mat_file, num, COMPRESSED, PLAIN, W};
+use common::matw::{col, mat_file, num, Opts, COMPRESSED, PLAIN, W};
 use mavid::ingest::{tornado, AngleUnit, ControlMap, DerivativeSet};
 use mavid::model::{Coef, Monomial, Regressor};
 use std::path::{Path, PathBuf};
@@ -136,5 +136,227 @@ fn tornado_mat_is_told_by_content_and_errors_name_the_field() {
     assert!(
         e.contains("no variable \"results\"") && e.contains("x"),
         "{e}"
+    );
+}
+
+// ------------------------------------------------------------------ logs
+
+/// Source channels of the test log: (label, values at sample i of 200 at 50 Hz).
+fn log_channel(label: &str, i: usize) -> f64 {
+    let t = i as f64 * 0.02;
+    let s = (t * 3.0).sin();
+    match label {
+        "time" => t,
+        "ias" => 18.0 + s,
+        "aoa" => 4.0 + 2.0 * s, // deg
+        "aos" => 0.5 * s,       // deg
+        "p" | "r" => 0.1 * s,
+        "q" => 0.2 * s,
+        "roll" => 0.05 * s,
+        "pitch" => 0.06 + 0.02 * s,
+        "yaw" => 1.0,
+        "ax" => 0.3,
+        "ay" => 0.05 * s,
+        "az" => -9.8 + 0.5 * s,
+        "elev" => -0.05 + 0.02 * s,
+        "ail" => 0.01 * s,
+        "rud" => 0.0,
+        _ => 0.55, // thr
+    }
+}
+
+const LABELS: [&str; 16] = [
+    "time", "ias", "aoa", "aos", "p", "q", "r", "roll", "pitch", "yaw", "ax", "ay", "az", "elev",
+    "ail", "rud",
+];
+const ROWS: usize = 200;
+
+fn log_columns() -> Vec<(String, Vec<f64>)> {
+    LABELS
+        .iter()
+        .chain(["thr"].iter())
+        .map(|l| {
+            (
+                l.to_string(),
+                (0..ROWS).map(|i| log_channel(l, i)).collect(),
+            )
+        })
+        .collect()
+}
+
+/// The map by labels; `by_index` names time, alpha and q by their 1-based position instead.
+fn log_map(by_index: bool) -> String {
+    let (t, a, q) = if by_index {
+        ("1", "3", "6")
+    } else {
+        ("\"time\"", "\"aoa\"", "\"q\"")
+    };
+    format!(
+        r#"format = "mavid-column-map"
+[time]
+column = {t}
+[channels]
+V = {{ column = "ias" }}
+alpha = {{ column = {a}, unit = "deg" }}
+beta = {{ column = "aos", unit = "deg" }}
+p = {{ column = "p" }}
+q = {{ column = {q} }}
+r = {{ column = "r" }}
+phi = {{ column = "roll" }}
+theta = {{ column = "pitch" }}
+psi = {{ column = "yaw" }}
+ax = {{ column = "ax" }}
+ay = {{ column = "ay" }}
+az = {{ column = "az" }}
+de_sym = {{ column = "elev" }}
+de_asy = {{ column = "ail" }}
+dr = {{ column = "rud" }}
+thr = {{ column = "thr" }}
+"#
+    )
+}
+
+fn load(dir: &Path, log: &Path, map: &str) -> mavid::ingest::LoadedLog {
+    let m = write(dir, "map.toml", map.as_bytes());
+    let spec = mavid::ingest::LogSpec {
+        path: log.to_path_buf(),
+        map: Some(m),
+    };
+    mavid::ingest::load_log_detailed(&spec, &Default::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", log.display()))
+}
+
+fn same_log(a: &mavid::ingest::FlightLog, b: &mavid::ingest::FlightLog) {
+    assert_eq!(a.table.names(), b.table.names());
+    for n in a.table.names() {
+        assert_eq!(a.table.get(n), b.table.get(n), "channel {n}");
+    }
+}
+
+#[test]
+fn mat_logs_read_through_a_column_map_equal_the_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let cols = log_columns();
+    let mut csv = cols
+        .iter()
+        .map(|c| c.0.clone())
+        .collect::<Vec<_>>()
+        .join(",")
+        + "\n";
+    for i in 0..ROWS {
+        let row: Vec<String> = cols.iter().map(|c| format!("{:?}", c.1[i])).collect();
+        csv += &(row.join(",") + "\n");
+    }
+    let csv = write(dir.path(), "log.csv", csv.as_bytes());
+    let reference = load(dir.path(), &csv, &log_map(false));
+    assert_eq!(reference.log.t().len(), ROWS);
+    // alpha read in degrees: 4 deg at t = 0.
+    assert_eq!(
+        reference.log.table.get("alpha").unwrap()[0],
+        4f64.to_radians()
+    );
+    // SIDPAC: fdata n x m, varlab as a char matrix (compressed) and as a cell (big-endian).
+    let mut fdata = Vec::new();
+    for c in &cols {
+        fdata.extend_from_slice(&c.1);
+    }
+    let names: Vec<String> = cols.iter().map(|c| c.0.clone()).collect();
+    let m = vec![ROWS, cols.len()];
+    let layouts = [
+        (W::Rows(names.clone()), COMPRESSED),
+        (
+            W::Cell(
+                vec![names.len(), 1],
+                names.iter().map(|n| W::Str(n.clone())).collect(),
+            ),
+            Opts {
+                compress: false,
+                big_endian: true,
+            },
+        ),
+    ];
+    for (k, (labels, o)) in layouts.into_iter().enumerate() {
+        let bytes = mat_file(
+            &[
+                ("fdata", W::Num(m.clone(), fdata.clone())),
+                ("varlab", labels),
+            ],
+            o,
+        );
+        let p = write(dir.path(), &format!("sidpac{k}.mat"), &bytes);
+        let l = load(dir.path(), &p, &log_map(false));
+        assert_eq!(l.kind, mavid::ingest::LogKind::Mat);
+        same_log(&reference.log, &l.log);
+        same_log(&reference.log, &load(dir.path(), &p, &log_map(true)).log);
+    }
+    // One vector per channel (plus a scalar the layout leaves out, with a warning).
+    let mut vars: Vec<(&str, W)> = cols.iter().map(|c| (c.0.as_str(), col(&c.1))).collect();
+    vars.insert(3, ("rate_hz", num(50.0)));
+    let p = write(dir.path(), "channels.mat", &mat_file(&vars, COMPRESSED));
+    let l = load(dir.path(), &p, &log_map(false));
+    same_log(&reference.log, &l.log);
+    assert!(l
+        .log
+        .warnings
+        .iter()
+        .any(|w| w.contains("left out") && w.contains("rate_hz")));
+    // Positions count the vectors, not the left-out scalar: the same log by index.
+    same_log(&reference.log, &load(dir.path(), &p, &log_map(true)).log);
+    // A position beyond the columns names the map, the channel and the columns there are.
+    let m = write(
+        dir.path(),
+        "far.toml",
+        log_map(true)
+            .replace("column = 6 ", "column = 60 ")
+            .as_bytes(),
+    );
+    let spec = mavid::ingest::LogSpec {
+        path: p.clone(),
+        map: Some(m),
+    };
+    let e = mavid::ingest::load_log_detailed(&spec, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("far.toml")
+            && e.contains("channel \"q\"")
+            && e.contains("\"#60\"")
+            && e.contains("ias, aoa"),
+        "{e}"
+    );
+    // The CSV by index too.
+    same_log(&reference.log, &load(dir.path(), &csv, &log_map(true)).log);
+}
+
+#[test]
+fn a_mat_log_without_a_map_lists_its_variables() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = mat_file(
+        &[
+            ("fdata", W::Num(vec![2, 2], vec![0., 1., 2., 3.])),
+            ("varlab", W::Rows(vec!["t".into(), "V".into()])),
+        ],
+        PLAIN,
+    );
+    let p = write(dir.path(), "flight.mat", &bytes);
+    let spec = mavid::ingest::LogSpec {
+        path: p.clone(),
+        map: None,
+    };
+    let e = mavid::ingest::load_log_detailed(&spec, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("column map")
+            && e.contains("fdata (double 2x2)")
+            && e.contains("varlab (char 2x1)"),
+        "{e}"
+    );
+    let o = common::run_mavid(&["log-info", p.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", common::stderr_of(&o));
+    assert!(
+        out.contains("fdata") && out.contains("2x2") && out.contains("char"),
+        "{out}"
     );
 }

@@ -1,6 +1,7 @@
 //! `mavid log-info LOG [--map M] [--rate HZ] [--gap S] [--from T] [--to T] [--json]`: read a
-//! flight log (CSV, CSV through a column map, PX4 ULog through a servo map) and say what is
-//! in it: channels, span, rate, NaN rows, gaps, per-channel range.
+//! flight log (CSV, CSV or MAT through a column map, PX4 ULog through a servo map) and say what
+//! is in it: channels, span, rate, NaN rows, gaps, per-channel range; a MAT file without a map:
+//! its variables.
 
 use super::{g6, print_json, table, Status};
 use clap::Args;
@@ -36,6 +37,9 @@ pub struct LogInfoArgs {
 }
 
 pub fn run(a: &LogInfoArgs) -> Status {
+    if a.map.is_none() && a.log.map.is_none() && mavid::ingest::is_mat(&a.log.path) {
+        return mat_variables(a);
+    }
     let opts = LoadOptions {
         map: a.map.clone(),
         ulog: UlogOptions {
@@ -102,6 +106,38 @@ pub fn run(a: &LogInfoArgs) -> Status {
         for w in sum.warnings {
             println!("warning: {w}");
         }
+    }
+    Status::Success
+}
+
+/// A MAT file without a column map: its variables (name, class, dimensions), so that a map
+/// can be written for it.
+fn mat_variables(a: &LogInfoArgs) -> Status {
+    let m = match mavid::ingest::MatFile::read(&a.log.path) {
+        Ok(m) => m,
+        Err(e) => return super::unusable(e),
+    };
+    let rows: Vec<Vec<String>> = m
+        .listing()
+        .into_iter()
+        .map(|(n, c, d)| vec![n, c, d])
+        .collect();
+    if a.json {
+        let vars: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| serde_json::json!({"name": r[0], "class": r[1], "dims": r[2]}))
+            .collect();
+        print_json(&serde_json::json!({"file": m.file, "variables": vars, "warnings": m.warnings}));
+        return Status::Success;
+    }
+    println!(
+        "{}: MAT file, {} variable(s); read it as a log through a column map (LOG.mat:MAP.toml)",
+        m.file,
+        rows.len()
+    );
+    print!("{}", table(&["variable", "class", "dims"], &rows));
+    for w in &m.warnings {
+        println!("warning: {w}");
     }
     Status::Success
 }

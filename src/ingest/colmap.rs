@@ -78,12 +78,34 @@ pub enum MapError {
     Table(#[from] TableError),
 }
 
+/// A source column, named by its header label (`column = "alpha"`) or by its 1-based
+/// position (`column = 3`: the third column of the CSV, of a MAT log's matrix, or of its
+/// per-channel arrays in file order).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(untagged)]
+pub enum ColumnRef {
+    /// 1-based position.
+    Index(usize),
+    /// Header label.
+    Name(String),
+}
+
+impl std::fmt::Display for ColumnRef {
+    /// A label as it is, a position as `#3`.
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            ColumnRef::Index(k) => write!(f, "#{k}"),
+            ColumnRef::Name(n) => f.write_str(n),
+        }
+    }
+}
+
 /// One channel: where it comes from and how it becomes SI.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelSpec {
-    /// Source column in the CSV.
-    pub column: Option<String>,
+    /// Source column in the log (label or 1-based position).
+    pub column: Option<ColumnRef>,
     /// A constant value (SI) instead of a column, for a channel the log does not have
     /// (reported as a warning).
     pub constant: Option<f64>,
@@ -105,8 +127,8 @@ pub struct ChannelSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
-    /// Source column of the time stamps.
-    pub column: String,
+    /// Source column of the time stamps (label or 1-based position).
+    pub column: ColumnRef,
     /// s (default), ms or us.
     pub unit: Option<String>,
     /// Seconds added after unit conversion.
@@ -120,8 +142,8 @@ pub struct TimeSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QuaternionSpec {
-    /// Four source columns.
-    pub columns: Vec<String>,
+    /// Four source columns (labels or 1-based positions).
+    pub columns: Vec<ColumnRef>,
     /// "wxyz" (scalar first, default, PX4) or "xyzw".
     pub order: Option<String>,
 }
@@ -131,8 +153,8 @@ pub struct QuaternionSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VelocitySpec {
-    /// Three source columns.
-    pub columns: Vec<String>,
+    /// Three source columns (labels or 1-based positions).
+    pub columns: Vec<ColumnRef>,
     /// "ned" (earth frame, needs the attitude) or "body".
     pub frame: String,
     /// Speed unit of the columns (default m/s).
@@ -547,9 +569,13 @@ impl ColumnMap {
         &self,
         raw: &'t Table,
         channel: &str,
-        column: &str,
+        column: &ColumnRef,
     ) -> Result<&'t [f64], MapError> {
-        raw.get(column).ok_or_else(|| MapError::NoColumn {
+        let found = match column {
+            ColumnRef::Name(n) => raw.get(n),
+            ColumnRef::Index(k) => k.checked_sub(1).and_then(|i| raw.get_at(i)),
+        };
+        found.ok_or_else(|| MapError::NoColumn {
             map: self.name(),
             channel: channel.to_string(),
             column: column.to_string(),
@@ -722,7 +748,11 @@ impl ColumnMap {
             "{}: u, v, w are the {} velocity ({}){} {air}",
             self.name(),
             vs.frame.to_uppercase(),
-            vs.columns.join(", "),
+            vs.columns
+                .iter()
+                .map(ColumnRef::to_string)
+                .collect::<Vec<_>>()
+                .join(", "),
             if vs.frame == "ned" {
                 " rotated into body axes,"
             } else {

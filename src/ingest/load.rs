@@ -1,11 +1,14 @@
 //! Loading flight logs as the command line names them, and cutting segments out of them.
 //!
 //! A log is `LOG.csv` (conventions.md layout), `LOG.csv:MAP.toml` (another layout through a
-//! column map), `LOG.ulg` or `LOG.ulg:SERVO.toml` (PX4 ULog with a servo map). A map given
-//! with the log wins over one given for all logs (`--map`).
+//! column map), `LOG.mat:MAP.toml` (a MATLAB MAT file through a column map: the SIDPAC
+//! `fdata`/`varlab` matrix or one vector per channel, [`super::mat::MatFile::log_columns`]),
+//! `LOG.ulg` or `LOG.ulg:SERVO.toml` (PX4 ULog with a servo map). A map given with the log
+//! wins over one given for all logs (`--map`). ULog and MAT files are told by their content.
 
 use super::colmap::{ColumnMap, MapError};
 use super::log::FlightLog;
+use super::mat::{is_mat, MatError, MatFile};
 use super::px4::{ulog_flight_log, Px4Error, ServoMap, TopicReport, UlogOptions};
 use super::table::{Table, TableError};
 use super::ulog::ULog;
@@ -24,6 +27,17 @@ pub enum LoadError {
     /// A PX4 ULog: the file, its servo map, or its conversion to a flight log.
     #[error(transparent)]
     Px4(#[from] Px4Error),
+    /// A MAT log: the file, or its layout.
+    #[error(transparent)]
+    Mat(#[from] MatError),
+    /// A MAT log given without a column map.
+    #[error("{file}: a MAT log is read through a column map (LOG.mat:MAP.toml or --map); the file has: {vars}")]
+    MatNeedsMap {
+        /// The file as given.
+        file: String,
+        /// Its variables with class and dimensions.
+        vars: String,
+    },
     /// Values no MAV log holds in the conventions.md units ([`super::plausibility`]), one
     /// finding per line.
     #[error("{}", .0.join("\n"))]
@@ -94,6 +108,8 @@ pub enum LogKind {
     MappedCsv,
     /// A PX4 ULog, converted through a servo map (`ulog`).
     Ulog,
+    /// A MATLAB MAT file, read through a column map (`mat`).
+    Mat,
 }
 
 /// A loaded log with what the reader found on the way.
@@ -126,6 +142,13 @@ pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog
             map,
             topics: r.topics,
         }
+    } else if is_mat(&spec.path) {
+        LoadedLog {
+            log: mat_log(&spec.path, map.as_deref())?,
+            kind: LogKind::Mat,
+            map,
+            topics: Vec::new(),
+        }
     } else if let Some(m) = &map {
         let cm = ColumnMap::read(m)?;
         let raw = Table::read_csv_raw(&spec.path)?;
@@ -156,6 +179,31 @@ pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog
     loaded.log.warnings.extend(findings.errors);
     loaded.log.warnings.extend(findings.warnings);
     Ok(loaded)
+}
+
+/// A MAT log through its column map (the columns as [`MatFile::log_columns`] finds them).
+fn mat_log(path: &Path, map: Option<&Path>) -> Result<FlightLog, LoadError> {
+    let m = MatFile::read(path)?;
+    let Some(map) = map else {
+        return Err(LoadError::MatNeedsMap {
+            file: m.file.clone(),
+            vars: m.listing_text(),
+        });
+    };
+    let cm = ColumnMap::read(map)?;
+    let c = m.log_columns()?;
+    let raw = Table::from_raw_columns(path, c.names, c.cols)?;
+    let mut log = cm.apply(&raw)?;
+    if !c.left_out.is_empty() {
+        log.warnings.push(format!(
+            "{}: columns from {}; left out (not vectors of that length): {}",
+            m.file,
+            c.layout,
+            c.left_out.join(", ")
+        ));
+    }
+    log.warnings.extend(m.warnings);
+    Ok(log)
 }
 
 /// Loads one log.

@@ -489,6 +489,148 @@ impl MatFile {
     }
 }
 
+/// The SIDPAC names of a log matrix and its labels.
+pub const SIDPAC_DATA: &str = "fdata";
+/// See [`SIDPAC_DATA`].
+pub const SIDPAC_LABELS: &str = "varlab";
+
+/// The columns of a log held in a MAT file, ready for a column map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatColumns {
+    /// Which layout was found ("fdata 500x4 with labels varlab", "3 vectors of 500").
+    pub layout: String,
+    /// Variables the per-channel layout leaves out (not numeric vectors of the log's length).
+    pub left_out: Vec<String>,
+    /// Column names: the labels, or the variable names (a column without a label is named
+    /// by its position, `#3`).
+    pub names: Vec<String>,
+    /// The columns, each of the same length.
+    pub cols: Vec<Vec<f64>>,
+}
+
+impl MatFile {
+    /// The log columns of the file: the SIDPAC layout (`fdata`, an n x m numeric matrix, one
+    /// column per channel, with `varlab`, an m-row char matrix or m-cell array of labels,
+    /// when present), else every numeric vector of the most common length above 1, in file
+    /// order (other variables are left out and listed in `left_out`).
+    pub fn log_columns(&self) -> Result<MatColumns, MatError> {
+        if let Some(v) = self.get(SIDPAC_DATA) {
+            return self.sidpac(v);
+        }
+        let len = |v: &MatValue| match v {
+            MatValue::Numeric { dims, data, .. } if dims.len() == 2 && dims.contains(&1) => {
+                Some(data.len())
+            }
+            _ => None,
+        };
+        let mut counts: Vec<(usize, usize)> = Vec::new();
+        for n in self.vars.iter().filter_map(|v| len(&v.value)) {
+            match counts.iter_mut().find(|c| c.0 == n) {
+                Some(c) => c.1 += 1,
+                None => counts.push((n, 1)),
+            }
+        }
+        let best = counts
+            .iter()
+            .filter(|c| c.0 > 1)
+            .max_by_key(|c| (c.1, c.0))
+            .map(|c| c.0)
+            .ok_or_else(|| MatError::WrongType {
+                file: self.file.clone(),
+                var: "(file)".into(),
+                expected: "a log: fdata (with varlab), or numeric vectors of one length".into(),
+                found: self.listing_text(),
+            })?;
+        let (mut names, mut cols, mut left) = (Vec::new(), Vec::new(), Vec::new());
+        for v in &self.vars {
+            match (len(&v.value), v.value.numbers()) {
+                (Some(n), Some(d)) if n == best => {
+                    names.push(v.name.clone());
+                    cols.push(d.to_vec());
+                }
+                _ => left.push(v.name.clone()),
+            }
+        }
+        Ok(MatColumns {
+            layout: format!("{} vectors of {best}", names.len()),
+            left_out: left,
+            names,
+            cols,
+        })
+    }
+
+    fn sidpac(&self, v: &MatValue) -> Result<MatColumns, MatError> {
+        let (dims, data) = match v {
+            MatValue::Numeric { dims, data, .. } if dims.len() == 2 => (dims, data),
+            other => return Err(self.wrong(SIDPAC_DATA, "a numeric n x m matrix", other)),
+        };
+        let (n, m) = (dims[0], dims[1]);
+        let cols: Vec<Vec<f64>> = (0..m).map(|j| data[j * n..(j + 1) * n].to_vec()).collect();
+        let mut names: Vec<String> = (1..=m).map(|k| format!("#{k}")).collect();
+        let mut layout = format!("{SIDPAC_DATA} {n}x{m}");
+        if let Some(l) = self.get(SIDPAC_LABELS) {
+            let labels = self.labels(l)?;
+            if labels.len() != m {
+                return Err(self.wrong(
+                    SIDPAC_LABELS,
+                    &format!("{m} labels (one per column of {SIDPAC_DATA})"),
+                    l,
+                ));
+            }
+            for (k, lab) in labels.into_iter().enumerate() {
+                if !lab.is_empty() {
+                    names[k] = lab;
+                }
+            }
+            layout += &format!(" with labels {SIDPAC_LABELS}");
+        }
+        Ok(MatColumns {
+            layout,
+            left_out: Vec::new(),
+            names,
+            cols,
+        })
+    }
+
+    /// Labels, trimmed, from a char matrix (one per row) or a cell array of char rows.
+    fn labels(&self, v: &MatValue) -> Result<Vec<String>, MatError> {
+        let trimmed = |s: &str| s.trim().to_string();
+        match v {
+            MatValue::Char { .. } => Ok(v
+                .char_rows()
+                .unwrap_or_default()
+                .iter()
+                .map(|s| trimmed(s))
+                .collect()),
+            MatValue::Cell { elems, .. } => elems
+                .iter()
+                .map(|e| match e.char_rows().as_deref() {
+                    Some([s]) => Ok(trimmed(s)),
+                    Some([]) => Ok(String::new()),
+                    _ => Err(self.wrong(SIDPAC_LABELS, "a cell array of char rows", v)),
+                })
+                .collect(),
+            other => Err(self.wrong(
+                SIDPAC_LABELS,
+                "a char matrix or cell array of labels",
+                other,
+            )),
+        }
+    }
+
+    /// "x (double 1x1), fdata (double 500x4)": the variables, for messages.
+    pub fn listing_text(&self) -> String {
+        if self.vars.is_empty() {
+            return "no variables".into();
+        }
+        self.vars
+            .iter()
+            .map(|v| format!("{} ({})", v.name, v.value.describe()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
 /// Checks the header; true for a big-endian file.
 fn header(bytes: &[u8], file: &str) -> Result<bool, MatError> {
     let not = |reason: &str| MatError::NotMat {

@@ -1,5 +1,6 @@
-//! Reading measured and computed data: CSV tables, flight logs (CSV, column maps, PX4 ULog),
-//! control schedules, and the characterization importers (Tornado, AVL, CAD mass properties).
+//! Reading measured and computed data: CSV tables, flight logs (CSV, column maps, PX4 ULog,
+//! MAT files), control schedules, and the characterization importers (Tornado, AVL, CAD mass
+//! properties, MAT parameter sets).
 
 pub mod avl;
 pub(crate) mod colmap;
@@ -19,7 +20,7 @@ pub mod ulog;
 
 pub use summary::{log_summary, LogSummary};
 
-pub use colmap::{read_mapped_csv, ColumnMap, MapError};
+pub use colmap::{read_mapped_csv, ColumnMap, ColumnRef, MapError};
 pub use derivs::{transfer_to_cg, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference};
 pub use kinematics::quat_to_euler;
 pub use load::{
@@ -29,7 +30,7 @@ pub use log::{
     layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
-pub use mat::{is_mat, MatError, MatFile, MatValue, MatVar, NumClass};
+pub use mat::{is_mat, MatColumns, MatError, MatFile, MatValue, MatVar, NumClass};
 pub use px4::{
     read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
     UlogOptions,

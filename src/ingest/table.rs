@@ -236,6 +236,21 @@ impl Table {
         })
     }
 
+    /// Columns as they are (names untouched, no `_deg` rule; infinite values refused), for
+    /// logs in another layout read from other files (MAT), translated through a column map.
+    pub fn from_raw_columns(
+        path: &Path,
+        names: Vec<String>,
+        cols: Vec<Vec<f64>>,
+    ) -> Result<Table, TableError> {
+        refuse_infinite(path, &names, &cols)?;
+        Ok(Table {
+            path: path.to_path_buf(),
+            names,
+            cols: cols.into_iter().map(Arc::new).collect(),
+        })
+    }
+
     /// The header names and f64 columns of a CSV (no unit rule applied): plain numeric CSV
     /// by the parallel parser of [`super::numeric_csv`], anything else (quoted fields, an
     /// irregular header) by polars' general reader as text, each field then parsed.
@@ -341,6 +356,11 @@ impl Table {
             .iter()
             .position(|n| n == name)
             .map(|i| self.cols[i].as_slice())
+    }
+
+    /// The column at 0-based position `i`, if there is one.
+    pub fn get_at(&self, i: usize) -> Option<&[f64]> {
+        self.cols.get(i).map(|c| c.as_slice())
     }
 
     /// The column `name` itself, shared (no copy).
