@@ -360,3 +360,178 @@ fn a_mat_log_without_a_map_lists_its_variables() {
         "{out}"
     );
 }
+
+// ------------------------------------------------------------------ parameter sets
+
+/// The X8 file's layout (flat real scalars) with made-up values; C_L_alpha per degree in the
+/// map, C_L_q normalised by V (rates = "V"), to exercise both conversions.
+fn parameter_vars() -> Vec<(&'static str, W)> {
+    vec![
+        ("r_cg", col(&[0.0, 0.0, 0.0])),
+        ("mass", num(2.5)),
+        ("Jx", num(0.3)),
+        ("Jy", num(0.2)),
+        ("Jz", num(0.45)),
+        ("Jxz", num(0.02)),
+        ("S_wing", num(0.6)),
+        ("b", num(1.8)),
+        ("c", num(0.33)),
+        ("C_L_0", num(0.1)),
+        ("C_L_alpha", num(0.08)),
+        ("C_L_q", num(2.0)),
+        ("C_m_alpha", num(-0.5)),
+        ("C_m_q", num(-1.2)),
+        ("C_l_p", num(-0.4)),
+        ("C_n_r", num(-0.07)),
+        ("C_l_delta_a", num(0.12)),
+        ("C_D_alpha2", num(1.0)),
+        ("label", W::Str("made-up X8 layout".into())),
+    ]
+}
+
+const PARAMETER_MAP: &str = r#"format = "mavid-parameter-map"
+rates = "V"
+[reference]
+S = "S_wing"
+b = "b"
+c = "c"
+[mass]
+m = "mass"
+Ixx = "Jx"
+Iyy = "Jy"
+Izz = "Jz"
+Ixz = "Jxz"
+[[term]]
+variable = "C_L_0"
+coef = "CL"
+term = "1"
+[[term]]
+variable = "C_L_alpha"
+coef = "CL"
+term = "alpha"
+unit = "per_deg"
+[[term]]
+variable = "C_L_q"
+coef = "CL"
+term = "q_hat"
+[[term]]
+variable = "C_m_alpha"
+coef = "Cm"
+term = "alpha"
+unit = "per_rad"
+[[term]]
+variable = "C_m_q"
+coef = "Cm"
+term = "q_hat"
+[[term]]
+variable = "C_l_p"
+coef = "Cl"
+term = "p_hat"
+[[term]]
+variable = "C_n_r"
+coef = "Cn"
+term = "r_hat"
+[[term]]
+variable = "C_l_delta_a"
+coef = "Cl"
+term = "de_asy"
+unit = "per_rad"
+sign = -1
+[[term]]
+variable = "C_D_alpha2"
+coef = "CD"
+term = "alpha^2"
+unit = "per_deg"
+"#;
+
+const PARAMETER_MANIFEST: &str = r#"format = "mavid-manifest"
+name = "X8 layout"
+[geometry]
+S = 0.6
+b = 1.8
+c = 0.33
+[mass]
+m = "set"
+inertia = "set"
+[propulsion]
+T0 = 0
+T1 = 0
+T2 = 0
+[[source]]
+name = "set"
+kind = "parameters"
+file = "set.mat"
+map = "set_map.toml"
+"#;
+
+#[test]
+fn a_parameter_set_builds_an_aircraft_with_the_mat_values() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "set.mat",
+        &mat_file(&parameter_vars(), COMPRESSED),
+    );
+    write(dir.path(), "set_map.toml", PARAMETER_MAP.as_bytes());
+    let man = write(dir.path(), "manifest.toml", PARAMETER_MANIFEST.as_bytes());
+    let ch = mavid::build::Characterization::read(&man).unwrap();
+    let (ac, _, _) = ch.build().unwrap();
+    let v = |c: Coef, t: &str| {
+        let t = Monomial::parse(t).unwrap();
+        ac.aero
+            .iter()
+            .find(|a| a.coef == c && a.term == t)
+            .unwrap_or_else(|| panic!("no {c} {t}"))
+            .value
+    };
+    let deg = 180.0 / std::f64::consts::PI;
+    assert_eq!(v(Coef::CL, "1"), 0.1);
+    assert_eq!(v(Coef::CL, "alpha"), 0.08 * deg);
+    assert_eq!(v(Coef::CD, "alpha^2"), 1.0 * deg * deg);
+    // Rates normalised by V: C * (q c / V) = 2 C * (q c / 2V).
+    assert_eq!(v(Coef::CL, "q_hat"), 4.0);
+    assert_eq!(v(Coef::Cm, "q_hat"), -2.4);
+    assert_eq!(v(Coef::Cl, "p_hat"), -0.8);
+    assert_eq!(v(Coef::Cn, "r_hat"), -0.14);
+    assert_eq!(v(Coef::Cm, "alpha"), -0.5);
+    assert_eq!(v(Coef::Cl, "de_asy"), -0.12);
+    assert_eq!(ac.aero.len(), 9);
+    assert_eq!(ac.mass.m, 2.5);
+    assert_eq!(
+        [ac.mass.ixx, ac.mass.iyy, ac.mass.izz, ac.mass.ixz],
+        [0.3, 0.2, 0.45, 0.02]
+    );
+    let src = ch.source("set").unwrap();
+    assert_eq!(src.reference, Some((Some(0.6), Some(1.8), Some(0.33))));
+}
+
+#[test]
+fn parameter_map_errors_name_the_file_the_entry_and_the_variable() {
+    let dir = tempfile::tempdir().unwrap();
+    let mat = write(dir.path(), "set.mat", &mat_file(&parameter_vars(), PLAIN));
+    let err = |map: &str| {
+        let m = write(dir.path(), "m.toml", map.as_bytes());
+        mavid::ingest::params::read_parameters(&mat, &m)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err(&PARAMETER_MAP.replace("\"C_m_q\"", "\"C_m_qq\""));
+    assert!(
+        e.contains("set.mat") && e.contains("C_m_qq") && e.contains("C_m_q,"),
+        "{e}"
+    );
+    let e = err(&PARAMETER_MAP.replace(
+        "unit = \"per_deg\"\n[[term]]\nvariable = \"C_L_q\"",
+        "[[term]]\nvariable = \"C_L_q\"",
+    ));
+    assert!(
+        e.contains("m.toml") && e.contains("term \"C_L_alpha\"") && e.contains("unit missing"),
+        "{e}"
+    );
+    let e = err(&PARAMETER_MAP.replace("rates = \"V\"\n", ""));
+    assert!(e.contains("term \"C_L_q\"") && e.contains("rates"), "{e}");
+    let e = err(&PARAMETER_MAP.replace("variable = \"C_L_0\"", "variable = \"label\""));
+    assert!(e.contains("\"label\"") && e.contains("char 1x17"), "{e}");
+    let e = err(&PARAMETER_MAP.replace("mavid-parameter-map", "mavid-column-map"));
+    assert!(e.contains("expected \"mavid-parameter-map\""), "{e}");
+}

@@ -100,6 +100,9 @@ pub enum Kind {
     MassReport,
     /// Fixed term values written in the manifest (`[[source.term]]`).
     Values,
+    /// A MAT parameter set read through a parameter map (`file`, `map`); gives terms and,
+    /// when the map names them, mass and inertia.
+    Parameters,
 }
 
 impl Kind {
@@ -113,12 +116,18 @@ impl Kind {
             Kind::Components => "components",
             Kind::MassReport => "mass_report",
             Kind::Values => "values",
+            Kind::Parameters => "parameters",
         }
     }
 
-    /// Gives aerodynamic terms (the others give mass data).
+    /// Gives aerodynamic terms (components and mass reports give mass data only).
     pub fn is_aero(self) -> bool {
         !matches!(self, Kind::Components | Kind::MassReport)
+    }
+
+    /// May give mass data (`[mass].m` and `[mass].inertia` may name it).
+    pub fn gives_mass(self) -> bool {
+        matches!(self, Kind::Components | Kind::MassReport | Kind::Parameters)
     }
 
     /// The keys a source of this kind takes besides `name` and `kind`.
@@ -136,6 +145,7 @@ impl Kind {
             ],
             Kind::Components | Kind::MassReport => &["file", "frame", "products"],
             Kind::Values => &["term"],
+            Kind::Parameters => &["file", "map"],
         }
     }
 }
@@ -147,6 +157,7 @@ struct RawSource {
     name: Spanned<String>,
     kind: Option<Kind>,
     file: Option<String>,
+    map: Option<String>,
     files: Option<Vec<String>>,
     robust: Option<bool>,
     max_order: Option<i64>,
@@ -167,6 +178,7 @@ impl RawSource {
     fn given(&self) -> Vec<&'static str> {
         let present = [
             ("file", self.file.is_some()),
+            ("map", self.map.is_some()),
             ("files", self.files.is_some()),
             ("robust", self.robust.is_some()),
             ("max_order", self.max_order.is_some()),
@@ -352,6 +364,13 @@ pub enum SourceSpec {
     MassReport(MassFile),
     /// Fixed term values.
     Values(Vec<ValueTerm>),
+    /// A MAT parameter set and its parameter map.
+    Parameters {
+        /// The MAT file as written (relative to the manifest's folder).
+        file: String,
+        /// The parameter map as written (relative to the manifest's folder).
+        map: String,
+    },
 }
 
 /// A `[[source]]`, checked.
@@ -525,7 +544,7 @@ impl Checker<'_> {
 
     fn mass(&self, m: RawMass, sources: &[Source]) -> Result<(MassSpec, String, usize), String> {
         let d = self.doc;
-        let is_mass = |n: &str| sources.iter().any(|s| s.name == n && !s.kind.is_aero());
+        let is_mass = |n: &str| sources.iter().any(|s| s.name == n && s.kind.gives_mass());
         let spec = match m.m.get_ref() {
             MassValue::Source(n) if !is_mass(n) => {
                 let why = format!("no mass source named \"{n}\"");
@@ -609,6 +628,10 @@ impl Checker<'_> {
                     SourceSpec::MassReport(m)
                 }
             }
+            Kind::Parameters => SourceSpec::Parameters {
+                file: file(s.file)?,
+                map: s.map.ok_or_else(|| missing("map", "missing"))?,
+            },
             Kind::Values => SourceSpec::Values(
                 s.term
                     .ok_or_else(|| missing("term", "missing [[source.term]]"))?

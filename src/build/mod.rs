@@ -13,7 +13,7 @@
 //! [mass]                     # m: a number/{value, source}, or the name of a mass source;
 //! inertia = "cad"            #   inertia: the name of a mass source (converted to body axes)
 //! [propulsion]               # T0, T1, T2 ; [actuators] optional, as in the aircraft file
-//! [[source]]                 # kinds: sweeps | fits | tornado | avl | components | mass_report | values
+//! [[source]]                 # kinds: sweeps | fits | tornado | avl | components | mass_report | values | parameters
 //! name = "tunnel"
 //! kind = "sweeps"            # files = [...]; optional robust, max_order, level, constrain = [...]
 //! [[source]]
@@ -27,6 +27,8 @@
 //! [[source]]                 # components / mass_report: file, frame = "x=fwd y=left z=up",
 //!                            #   products = "integral" | "tensor" (both REQUIRED)
 //! [[source]]                 # values: [[source.term]] coef, term, value, optional sigma, note
+//! [[source]]                 # parameters: file (a MAT parameter set), map (its parameter map,
+//!                            #   src/ingest/params.rs); may also be [mass].m / [mass].inertia
 //! [model]                    # the aircraft's terms per coefficient: CL = ["1", "alpha", ...];
 //!                            #   without [model]: every term any aerodynamic source gives
 //! [choose]                   # default = [source names in priority order]; "COEF TERM" = "source";
@@ -66,7 +68,7 @@ pub use manifest::{
 use crate::fit::{self, CoefFit, SweepData};
 use crate::ingest::derivs::{self, DerivativeSet};
 use crate::ingest::mass::{self, MassData};
-use crate::ingest::{avl, tornado};
+use crate::ingest::{avl, params, tornado};
 use crate::model::{AeroTerm, Aircraft, Coef, MassProps, Monomial};
 use std::collections::BTreeMap;
 
@@ -100,7 +102,7 @@ pub struct Fitted {
 pub struct AeroSource {
     /// The source's `name` in the manifest.
     pub name: String,
-    /// "fit" (sweeps and fits sources), "tornado", "avl" or "values".
+    /// "fit" (sweeps and fits sources), "tornado", "avl", "values" or "parameters".
     pub kind: String,
     /// Its files as the manifest writes them (relative to the manifest's folder; none for a
     /// values source).
@@ -255,6 +257,34 @@ fn values_source(name: &str, values: &[ValueTerm]) -> AeroSource {
 enum Read {
     Aero(AeroSource),
     Mass(MassData),
+    /// A parameter set: terms, and mass data when its map names them.
+    Both(AeroSource, Option<Box<MassData>>),
+}
+
+/// A MAT parameter set through its parameter map: its terms, and its mass and inertia (body
+/// axes) as mass data when the map has `[mass]`.
+fn read_parameters(m: &Manifest, s: &Source, file: &str, map: &str) -> Result<Read, String> {
+    let (p, mp) = (m.resolve(file), m.resolve(map));
+    let set = params::read_parameters(&p, &mp).map_err(|e| e.to_string())?;
+    let shown = format!("{file} (map {map})");
+    let note = "per rad and per non-dimensional rate after the map's units";
+    let aero = deriv_source(&s.name, s.kind.name(), &shown, set.derivatives, note);
+    let md = set.mass.map(|sm| {
+        let [ixx, iyy, izz, ixz] = sm.inertia;
+        MassData {
+            file: p.display().to_string(),
+            mass: sm.m,
+            cg: None,
+            tensor: Some(nalgebra::Matrix3::new(
+                ixx, 0.0, -ixz, 0.0, iyy, 0.0, -ixz, 0.0, izz,
+            )),
+            frame: mass::Frame::body(),
+            notes: vec![format!(
+                "mass and inertia from {file} through {map} (body axes)"
+            )],
+        }
+    });
+    Ok(Read::Both(aero, md.map(Box::new)))
 }
 
 /// Reads a Tornado or AVL file, maps its controls and moves its moments to the CG.
@@ -322,7 +352,29 @@ fn read_source(m: &Manifest, s: &Source, inputs: &mut Vec<String>) -> Result<Rea
             Ok(Read::Mass(md))
         }
         SourceSpec::Values(v) => Ok(Read::Aero(values_source(&s.name, v))),
+        SourceSpec::Parameters { file, map } => {
+            let r = read_parameters(m, s, file, map)?;
+            inputs.push(shown(&m.resolve(file)));
+            inputs.push(shown(&m.resolve(map)));
+            Ok(r)
+        }
     }
+}
+
+/// The mass data of source `n`, or an error when it gives none (a parameter map without
+/// `[mass]`).
+fn mass_of<'a>(
+    m: &Manifest,
+    masses: &'a BTreeMap<String, MassData>,
+    n: &str,
+    key: &str,
+) -> Result<&'a MassData, String> {
+    masses.get(n).ok_or_else(|| {
+        format!(
+            "{}: [mass].{key}: source \"{n}\" gives no mass data (its parameter map has no [mass])",
+            m.file()
+        )
+    })
 }
 
 impl Characterization {
@@ -339,13 +391,22 @@ impl Characterization {
                 Read::Mass(md) => {
                     masses.insert(s.name.clone(), md);
                 }
+                Read::Both(a, md) => {
+                    aero.push(a);
+                    if let Some(md) = md {
+                        masses.insert(s.name.clone(), *md);
+                    }
+                }
             }
         }
         let mass_value = match &manifest.mass {
             MassSpec::Given(v, text) => (*v, text.clone()),
-            MassSpec::Source(n) => (masses[n].mass, format!("{n}: {}", masses[n].file)),
+            MassSpec::Source(n) => {
+                let md = mass_of(&manifest, &masses, n, "m")?;
+                (md.mass, format!("{n}: {}", md.file))
+            }
         };
-        let md = masses[&manifest.inertia].clone();
+        let md = mass_of(&manifest, &masses, &manifest.inertia, "inertia")?.clone();
         if md.tensor.is_none() {
             return Err(format!(
                 "{}: line {}: [mass].inertia: source \"{}\" ({}) has masses only, no inertia",

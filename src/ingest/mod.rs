@@ -11,6 +11,7 @@ pub(crate) mod log;
 pub mod mass;
 pub mod mat;
 pub(crate) mod numeric_csv;
+pub mod params;
 pub mod plausibility;
 pub(crate) mod px4;
 pub(crate) mod summary;
