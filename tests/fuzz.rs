@@ -1152,3 +1152,90 @@ fn a_hanging_reader_is_reported() {
         "{m}"
     );
 }
+
+/// MAT seeds: the Tornado results (compressed, as MATLAB writes them) and files of every
+/// class the writer has, uncompressed (so that mutations reach the element tags, sizes and
+/// data) and big-endian.
+fn mat_seeds() -> Vec<(String, Vec<u8>)> {
+    use common::matw::{col, mat_file, num, Opts, PLAIN, W};
+    let vars = vec![
+        (
+            "fdata",
+            W::Num(vec![3, 2], vec![0., 0.1, 0.2, 15., 15.5, 16.]),
+        ),
+        ("varlab", W::Rows(vec!["time".into(), "ias".into()])),
+        ("k", W::Int(vec![1, 2], vec![-1, 7])),
+        ("ok", W::Bool(vec![1, 1], vec![true])),
+        (
+            "results",
+            W::Struct(vec![
+                ("CL_a".into(), num(5.2)),
+                ("Cm_Q".into(), num(-14.5)),
+                ("CL_d".into(), W::Num(vec![1, 2], vec![0.8, 0.1])),
+            ]),
+        ),
+        (
+            "c",
+            W::Cell(vec![1, 2], vec![W::Utf8("alpha".into()), col(&[1., 2.])]),
+        ),
+        (
+            "arr",
+            W::StructArray(vec!["a".into()], vec![vec![num(1.)], vec![num(2.)]]),
+        ),
+    ];
+    let be = Opts {
+        compress: false,
+        big_endian: true,
+    };
+    vec![
+        seed("tests/data/tornado/iff-gsc_q1-Cx.mat"),
+        ("written.mat".into(), mat_file(&vars, PLAIN)),
+        ("written-be.mat".into(), mat_file(&vars, be)),
+    ]
+}
+
+/// The MAT reader and what reads its values: the log layouts and the Tornado results.
+#[test]
+fn mat_file() {
+    fuzz(reader("mat_file", mat_seeds(), BYTES, |b, _| {
+        let m = ok(mavid::ingest::MatFile::parse(b, "fuzz.mat"))?;
+        let _ = m.log_columns();
+        let _ = tornado::from_mat(&m, &[ctl("1", Regressor::DeSym)], AngleUnit::PerRad);
+        Ok(())
+    }));
+}
+
+/// Parameter maps (text mutations) over a written parameter set.
+#[test]
+fn parameter_map() {
+    use common::matw::{mat_file, num, PLAIN};
+    let dir = tempfile::tempdir().unwrap();
+    // Every variable the X8 map names, with made-up values (the real file is not shipped).
+    let map = std::fs::read_to_string(repo("examples/parameter_maps/skywalker_x8.toml")).unwrap();
+    let mut names: Vec<String> = Vec::new();
+    for line in map.lines() {
+        let Some((key, v)) = line.split_once(" = \"") else {
+            continue;
+        };
+        let key = key.trim();
+        if ["format", "description", "rates", "coef", "term", "unit"].contains(&key) {
+            continue;
+        }
+        names.push(v.trim_end_matches('"').to_string());
+    }
+    let vars: Vec<(&str, common::matw::W)> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.as_str(), num(0.1 * (k + 1) as f64)))
+        .collect();
+    let mat = put(dir.path(), "set.mat", &mat_file(&vars, PLAIN));
+    fuzz(reader(
+        "parameter_map",
+        vec![seed("examples/parameter_maps/skywalker_x8.toml")],
+        TEXT,
+        move |b, d| {
+            let p = put(d, "map.toml", b);
+            ok(mavid::ingest::params::read_parameters(&mat, &p)).map(drop)
+        },
+    ));
+}
