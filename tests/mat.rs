@@ -535,3 +535,37 @@ fn parameter_map_errors_name_the_file_the_entry_and_the_variable() {
     let e = err(&PARAMETER_MAP.replace("mavid-parameter-map", "mavid-column-map"));
     assert!(e.contains("expected \"mavid-parameter-map\""), "{e}");
 }
+
+#[test]
+fn a_parameters_source_is_checked_by_the_manifest() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "set.mat", &mat_file(&parameter_vars(), PLAIN));
+    let no_mass = PARAMETER_MAP.replace(
+        "[mass]\nm = \"mass\"\nIxx = \"Jx\"\nIyy = \"Jy\"\nIzz = \"Jz\"\nIxz = \"Jxz\"\n",
+        "",
+    );
+    write(dir.path(), "set_map.toml", no_mass.as_bytes());
+    let man = write(dir.path(), "manifest.toml", PARAMETER_MANIFEST.as_bytes());
+    let e = mavid::build::Characterization::read(&man).unwrap_err();
+    assert!(
+        e.contains("manifest.toml") && e.contains("[mass].m") && e.contains("gives no mass data"),
+        "{e}"
+    );
+    let stray = PARAMETER_MANIFEST.replace(
+        "map = \"set_map.toml\"",
+        "map = \"set_map.toml\"\ncontrol_units = \"per_rad\"",
+    );
+    let man = write(dir.path(), "manifest.toml", stray.as_bytes());
+    let e = mavid::build::load(&man).unwrap_err();
+    assert!(
+        e.contains("control_units") && e.contains("it takes file, map"),
+        "{e}"
+    );
+    let nomap = PARAMETER_MANIFEST.replace("map = \"set_map.toml\"\n", "");
+    let man = write(dir.path(), "manifest.toml", nomap.as_bytes());
+    let e = mavid::build::load(&man).unwrap_err();
+    assert!(
+        e.contains("[[source]] \"set\".map") && e.contains("missing"),
+        "{e}"
+    );
+}
