@@ -951,6 +951,36 @@ mod tests {
     }
 
     #[test]
+    fn columns_by_position_read_what_their_labels_read() {
+        let by_name = ColumnMap::from_str(FULL, Path::new("m.toml")).unwrap();
+        let by_index = FULL
+            .replace("column = \"time_ms\"", "column = 1")
+            .replace("column = \"aoa\"", "column = 3")
+            .replace("column = \"alt\"", "column = 17");
+        let m = ColumnMap::from_str(&by_index, Path::new("m.toml")).unwrap();
+        assert_eq!(m.time.column, ColumnRef::Index(1));
+        let (a, b) = (
+            by_name.apply(&full_table()).unwrap(),
+            m.apply(&full_table()).unwrap(),
+        );
+        for n in ["t", "alpha", "h"] {
+            assert_eq!(a.table.get(n), b.table.get(n), "{n}");
+        }
+        // Position 0 and positions past the last column name the channel and the columns.
+        for k in [0, 18] {
+            let bad = by_index.replace("column = 17", &format!("column = {k}"));
+            let m = ColumnMap::from_str(&bad, Path::new("m.toml")).unwrap();
+            let e = m.apply(&full_table()).unwrap_err().to_string();
+            assert!(
+                e.contains("channel \"h\"")
+                    && e.contains(&format!("\"#{k}\""))
+                    && e.contains("time_ms, ias"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
     fn errors_name_the_map_channel_and_field() {
         let e = |text: &str| {
             ColumnMap::from_str(text, Path::new("m.toml"))

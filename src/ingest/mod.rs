@@ -32,6 +32,7 @@ pub use log::{
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
 pub use mat::{is_mat, MatColumns, MatError, MatFile, MatValue, MatVar, NumClass};
+pub use params::{read_parameters, ParamError, ParameterSet, SetMass};
 pub use px4::{
     read_ulog, ulog_flight_log, Px4Error, ServoChannel, ServoMap, TopicReport, UlogFlightLog,
     UlogOptions,
