@@ -569,3 +569,35 @@ fn a_parameters_source_is_checked_by_the_manifest() {
         "{e}"
     );
 }
+
+#[test]
+fn a_manifest_builds_cm_q_from_the_tornado_mat() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "set.mat",
+        &mat_file(&parameter_vars(), COMPRESSED),
+    );
+    write(dir.path(), "set_map.toml", PARAMETER_MAP.as_bytes());
+    let tornado = sample("tornado/iff-gsc_q1-Cx.mat");
+    let text = format!(
+        "{PARAMETER_MANIFEST}[[source]]\nname = \"vlm\"\nkind = \"tornado\"\nfile = {:?}\ncontrol_units = \"per_rad\"\n[model]\nCm = [\"alpha\", \"q_hat\"]\n[choose]\ndefault = [\"vlm\", \"set\"]\n",
+        tornado.display().to_string()
+    );
+    let man = write(dir.path(), "manifest.toml", text.as_bytes());
+    let (ac, _, _) = mavid::build::Characterization::read(&man)
+        .unwrap()
+        .build()
+        .unwrap();
+    let q = ac
+        .aero
+        .iter()
+        .find(|a| a.coef == Coef::Cm && a.term == Monomial::parse("q_hat").unwrap())
+        .unwrap();
+    assert_eq!(q.value, -14.556101588509238);
+    assert!(
+        q.source.as_deref().unwrap().contains("Cm_Q"),
+        "{:?}",
+        q.source
+    );
+}
