@@ -1,8 +1,9 @@
 //! `mavid log-info LOG [--map M] [--rate HZ] [--gap S] [--from T] [--to T] [--json]`: read a
-//! flight log (CSV, CSV through a column map, PX4 ULog or ArduPilot DataFlash through a servo
-//! map) and say what is in it: channels, span, rate, NaN rows, gaps, per-channel range. A
+//! flight log (CSV, CSV or MAT through a column map, PX4 ULog or ArduPilot DataFlash through a
+//! servo map) and say what is in it: channels, span, rate, NaN rows, gaps, per-channel range. A
 //! ULog or DataFlash log given without a map is listed instead: its topics or messages,
-//! fields, rates and spans ([`mavid::ingest::list_log`]).
+//! fields, rates and spans ([`mavid::ingest::list_log`]); a MAT file without a map: its
+//! variables.
 
 use super::{g6, print_json, table, Status};
 use clap::Args;
@@ -40,6 +41,9 @@ pub struct LogInfoArgs {
 }
 
 pub fn run(a: &LogInfoArgs) -> Status {
+    if a.map.is_none() && a.log.map.is_none() && mavid::ingest::is_mat(&a.log.path) {
+        return mat_variables(a);
+    }
     if a.log.map.is_none() && a.map.is_none() {
         match list_log(&a.log.path) {
             Ok(Some(l)) => return print_listing(&l, a.json),
@@ -174,5 +178,37 @@ fn print_listing(l: &LogListing, json: bool) -> Status {
         text.push_str(&format!("warning: {w}\n"));
     }
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    Status::Success
+}
+
+/// A MAT file without a column map: its variables (name, class, dimensions), so that a map
+/// can be written for it.
+fn mat_variables(a: &LogInfoArgs) -> Status {
+    let m = match mavid::ingest::MatFile::read(&a.log.path) {
+        Ok(m) => m,
+        Err(e) => return super::unusable(e),
+    };
+    let rows: Vec<Vec<String>> = m
+        .listing()
+        .into_iter()
+        .map(|(n, c, d)| vec![n, c, d])
+        .collect();
+    if a.json {
+        let vars: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| serde_json::json!({"name": r[0], "class": r[1], "dims": r[2]}))
+            .collect();
+        print_json(&serde_json::json!({"file": m.file, "variables": vars, "warnings": m.warnings}));
+        return Status::Success;
+    }
+    println!(
+        "{}: MAT file, {} variable(s); read it as a log through a column map (LOG.mat:MAP.toml)",
+        m.file,
+        rows.len()
+    );
+    print!("{}", table(&["variable", "class", "dims"], &rows));
+    for w in &m.warnings {
+        println!("warning: {w}");
+    }
     Status::Success
 }

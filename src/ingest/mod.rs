@@ -1,6 +1,6 @@
 //! Reading measured and computed data: CSV tables, flight logs (CSV, column maps, PX4 ULog,
-//! ArduPilot DataFlash), log listings, control schedules, and the characterization importers
-//! (Tornado, AVL, CAD mass properties).
+//! ArduPilot DataFlash, MAT files), log listings, control schedules, and the characterization
+//! importers (Tornado, AVL, CAD mass properties, MAT parameter sets).
 
 pub(crate) mod ardupilot;
 pub mod avl;
@@ -13,7 +13,9 @@ pub(crate) mod listing;
 pub(crate) mod load;
 pub(crate) mod log;
 pub mod mass;
+pub mod mat;
 pub(crate) mod numeric_csv;
+pub mod params;
 pub mod plausibility;
 pub(crate) mod px4;
 pub(crate) mod summary;
@@ -25,7 +27,7 @@ pub use listing::{list_log, ListedField, ListedTopic, LogListing};
 pub use summary::{log_summary, LogSummary};
 
 pub use ardupilot::{dataflash_flight_log, density};
-pub use colmap::{read_mapped_csv, ColumnMap, MapError};
+pub use colmap::{read_mapped_csv, ColumnMap, ColumnRef, MapError};
 pub use dataflash::{is_dataflash, DataFlash, DataflashError, DfField, DfFormat};
 pub use derivs::{
     transfer_to_cg, Absent, AngleUnit, ControlMap, Derivative, DerivativeSet, Reference,
@@ -38,6 +40,8 @@ pub use log::{
     layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
     POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
+pub use mat::{is_mat, MatColumns, MatError, MatFile, MatValue, MatVar, NumClass};
+pub use params::{read_parameters, ParamError, ParameterSet, SetMass};
 pub use px4::{
     read_ulog, ulog_flight_log, LogFamily, Px4Error, ServoChannel, ServoMap, TopicReport,
     UlogFlightLog, UlogOptions,

@@ -3,6 +3,7 @@
 
 pub mod accuracy;
 pub mod dataflash;
+pub mod matw;
 pub mod pdf;
 
 use mavid::model::{
