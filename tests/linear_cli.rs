@@ -234,3 +234,73 @@ fn linearize_exports_state_space_systems_as_json_and_csv() {
         .sum();
     assert_eq!(csv.lines().count(), 1 + entries);
 }
+
+#[test]
+/// The MAT export read back by mavid's reader; by hand, scipy.io.loadmat 1.x reads the same file
+/// (structs full, longitudinal, lateral, trim; full.A[0, :3] = -0.13809, 0, 1.26780).
+fn linearize_exports_a_mat_file_matlab_loads() {
+    use mavid::ingest::{MatFile, MatValue};
+    let dir = tempfile::tempdir().unwrap();
+    let (mat, json) = (dir.path().join("lin.mat"), dir.path().join("lin.json"));
+    let t = truth();
+    for (fmt, out) in [("mat", &mat), ("json", &json)] {
+        let (code, _, err) = mavid(&[
+            "linearize",
+            &t,
+            "--export",
+            fmt,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let e: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    // Read back by mavid's MAT reader: the structs, column-major matrices and name cells.
+    let m = MatFile::read(&mat).unwrap();
+    assert!(m.header.starts_with("MATLAB 5.0 MAT-file"), "{}", m.header);
+    for (k, model) in ["full", "longitudinal", "lateral"].iter().enumerate() {
+        let want = &e["models"][k];
+        for letter in ["A", "B", "C", "D"] {
+            let v = m.lookup(&format!("{model}.{letter}")).unwrap();
+            let MatValue::Numeric { dims, data, .. } = v else {
+                panic!("{model}.{letter}: {v:?}")
+            };
+            let rows = want[letter].as_array().unwrap();
+            assert_eq!(dims[0], rows.len(), "{model}.{letter}");
+            for (i, row) in rows.iter().enumerate() {
+                for (j, x) in row.as_array().unwrap().iter().enumerate() {
+                    assert_eq!(
+                        data[j * dims[0] + i],
+                        x.as_f64().unwrap(),
+                        "{model}.{letter}[{i}][{j}]"
+                    );
+                }
+            }
+        }
+        let MatValue::Cell { elems, .. } = m.lookup(&format!("{model}.states")).unwrap() else {
+            panic!("{model}.states is not a cell array")
+        };
+        let names: Vec<String> = elems
+            .iter()
+            .map(|c| match c {
+                MatValue::Char { chars, .. } => chars.iter().collect(),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        let want: Vec<&str> = want["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap())
+            .collect();
+        assert_eq!(names, want);
+    }
+    assert_eq!(
+        m.scalar("trim.speed").unwrap(),
+        e["trim"]["speed"].as_f64().unwrap()
+    );
+    assert_eq!(
+        m.scalar("trim.alpha").unwrap(),
+        e["trim"]["alpha"].as_f64().unwrap()
+    );
+}

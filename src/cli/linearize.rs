@@ -53,6 +53,9 @@ pub enum ExportFormat {
     Json,
     /// Long CSV: model,matrix,row,column,value.
     Csv,
+    /// MATLAB MAT file (level 5): structs full, longitudinal, lateral {A, B, C, D, states,
+    /// inputs, outputs} and trim.
+    Mat,
 }
 
 /// The export file's JSON.
@@ -84,12 +87,27 @@ fn write_export(
         );
         return Err(Status::Failed);
     }
+    let trim: mavid::linear::TrimValues = (&r.trim).into();
     let bytes = match format {
         ExportFormat::Csv => export::to_csv(&systems).into_bytes(),
+        ExportFormat::Mat => {
+            let scalars: Vec<(String, f64)> = match serde_json::to_value(trim) {
+                Ok(serde_json::Value::Object(m)) => m
+                    .into_iter()
+                    .filter_map(|(k, v)| v.as_f64().map(|x| (k, x)))
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let what = format!("mavid linearize {}", a.aircraft.display());
+            export::to_mat(&systems, &scalars, &what).map_err(|e| {
+                eprintln!("mavid: cannot write {}: {e}", out.display());
+                Status::Unusable
+            })?
+        }
         ExportFormat::Json => {
             let e = Export {
                 aircraft: a.aircraft.display().to_string(),
-                trim: (&r.trim).into(),
+                trim,
                 axes: r.axes.name(),
                 models: systems.iter().map(|s| s.to_json()).collect(),
             };

@@ -21,6 +21,8 @@
 use std::io::Read;
 use std::path::Path;
 
+pub mod write;
+
 /// Length of the header (descriptive text, subsystem offset, version, endian indicator).
 pub const HEADER_LEN: usize = 128;
 /// Largest decompressed `miCOMPRESSED` element, and largest total per file (bytes, 1 GiB).

@@ -2,7 +2,8 @@
 //! control-design tools: the full 12-state body-axis model with the air data as extra
 //! outputs, and the decoupled longitudinal and lateral-directional models; written as JSON
 //! (one object per model) or as a long CSV (`model,matrix,row,column,value`, which pandas
-//! pivots and MATLAB's `readtable` reads).
+//! pivots and MATLAB's `readtable` reads) or a MAT file ([`to_mat`], through the MAT reader's own
+//! format code in [`crate::ingest::mat::write`]).
 //!
 //! States, inputs and outputs are deviations from the trim, SI (m/s, rad/s, rad, m; inputs
 //! rad, throttle 0..1). The full model's outputs are its 12 states and the airspeed V, angle of
@@ -169,4 +170,49 @@ pub fn to_csv(systems: &[StateSpace]) -> String {
         }
     }
     out
+}
+
+/// The systems as a MAT file (level 5, what MATLAB's `load` reads): one struct per system,
+/// named after it (`full`, `longitudinal`, `lateral`), with fields `A`, `B`, `C`, `D` and the
+/// cell arrays `states`, `inputs`, `outputs`; and a struct `trim` of the trim's scalars. In
+/// MATLAB: `load lin.mat; sys = ss(full.A, full.B, full.C, full.D)`.
+pub fn to_mat(
+    systems: &[StateSpace],
+    trim: &[(String, f64)],
+    description: &str,
+) -> Result<Vec<u8>, String> {
+    use crate::ingest::mat::write::{matrix_value, names_value, struct_value};
+    use crate::ingest::{MatValue, MatVar};
+    let dense = |m: &DMatrix<f64>| {
+        let rows: Vec<f64> = (0..m.nrows())
+            .flat_map(|i| m.row(i).iter().copied().collect::<Vec<_>>())
+            .collect();
+        matrix_value(m.nrows(), m.ncols(), &rows)
+    };
+    let mut vars: Vec<MatVar> = systems
+        .iter()
+        .map(|s| {
+            let mut fields: Vec<(String, MatValue)> = s
+                .matrices()
+                .iter()
+                .map(|(k, m, _, _)| (k.to_string(), dense(m)))
+                .collect();
+            fields.push(("states".into(), names_value(&s.states)));
+            fields.push(("inputs".into(), names_value(&s.inputs)));
+            fields.push(("outputs".into(), names_value(&s.outputs)));
+            MatVar {
+                name: s.name.clone(),
+                value: struct_value(fields),
+            }
+        })
+        .collect();
+    let scalars = trim
+        .iter()
+        .map(|(k, v)| (k.clone(), matrix_value(1, 1, &[*v])))
+        .collect();
+    vars.push(MatVar {
+        name: "trim".into(),
+        value: struct_value(scalars),
+    });
+    crate::ingest::mat::write::to_bytes(&vars, description)
 }
