@@ -235,9 +235,9 @@ fn linearize_exports_state_space_systems_as_json_and_csv() {
     assert_eq!(csv.lines().count(), 1 + entries);
 }
 
-#[test]
 /// The MAT export read back by mavid's reader; by hand, scipy.io.loadmat 1.x reads the same file
 /// (structs full, longitudinal, lateral, trim; full.A[0, :3] = -0.13809, 0, 1.26780).
+#[test]
 fn linearize_exports_a_mat_file_matlab_loads() {
     use mavid::ingest::{MatFile, MatValue};
     let dir = tempfile::tempdir().unwrap();
