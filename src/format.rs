@@ -1,9 +1,13 @@
 //! Number formatting shared by the printed tables of the command line, the report and the CSV
 //! writers.
 
-/// Formats a number with 6 significant digits.
+/// Formats a number with 6 significant digits (a negative zero, as a rounding leaves it, is
+/// "0").
 pub fn g6(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
         return format!("{v}");
     }
     let mag = v.abs().log10().floor() as i32;
@@ -37,6 +41,8 @@ mod tests {
         assert_eq!(g6(0.161288), "0.161288");
         assert_eq!(g6(1.5e-7), "1.50000e-7");
         assert_eq!(g6(0.0), "0");
+        // A damping ratio of -0 (a rounding of a neutral mode) prints as 0.
+        assert_eq!(g6(-0.0), "0");
     }
 }
 

@@ -314,6 +314,14 @@ fn manifest_errors_name_the_field() {
             ),
             "left-handed",
         ),
+        (
+            text.replace("kind = \"sweeps\"\n", "kind = \"sweeps\"\nlevel = 1.5\n"),
+            "\"tunnel\".level: 1.5: a significance level is between 0 and 1",
+        ),
+        (
+            text.replace("kind = \"sweeps\"\n", "kind = \"sweeps\"\nmax_order = 7\n"),
+            "\"tunnel\".max_order: 7: the fit order is 0 ..= 4",
+        ),
     ];
     // Where each error should point: the source's name line when a key is missing, the key's
     // own line otherwise.
@@ -324,6 +332,8 @@ fn manifest_errors_name_the_field() {
         line_of("\"Cl beta\" ="),
         line_of("CL = [\"1\","),
         line_of("frame = \"x=fwd y=left z=up\""),
+        line_of("name = \"tunnel\""),
+        line_of("name = \"tunnel\""),
     ];
     for (i, (t, want)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("m{i}.toml"));

@@ -632,10 +632,20 @@ impl Checker<'_> {
         let file = |f: Option<String>| f.ok_or_else(|| missing("file", "missing"));
         let declared = "missing (it must be declared)";
         let spec = match kind {
-            Kind::Sweeps => SourceSpec::Sweeps {
-                files: s.files.clone().ok_or_else(|| missing("files", "missing"))?,
-                options: fit_options(&s),
-            },
+            Kind::Sweeps => {
+                if let Some(k) = s.max_order.filter(|k| !(0..=MAX_FIT_ORDER).contains(k)) {
+                    let why = format!("{k}: the fit order is 0 ..= {MAX_FIT_ORDER}");
+                    return Err(missing("max_order", &why));
+                }
+                if let Some(x) = s.level.filter(|x| !(*x > 0.0 && *x < 1.0)) {
+                    let why = format!("{x}: a significance level is between 0 and 1");
+                    return Err(missing("level", &why));
+                }
+                SourceSpec::Sweeps {
+                    files: s.files.clone().ok_or_else(|| missing("files", "missing"))?,
+                    options: fit_options(&s),
+                }
+            }
             Kind::Fits => SourceSpec::Fits {
                 file: file(s.file)?,
             },
@@ -782,7 +792,7 @@ fn fit_options(s: &RawSource) -> FitOptions {
         opt.robust = r;
     }
     if let Some(k) = s.max_order {
-        opt.max_order = k.clamp(0, MAX_FIT_ORDER) as usize;
+        opt.max_order = k as usize;
     }
     if let Some(x) = s.level {
         opt.level = x;

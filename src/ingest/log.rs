@@ -97,8 +97,9 @@ impl FlightLog {
                 .collect();
             if !gaps.is_empty() {
                 warnings.push(format!(
-                    "{file}: {} time gap(s) longer than 5 sample intervals ({median} s): {}",
+                    "{file}: {} time gap(s) longer than 5 sample intervals ({} s): {}",
                     gaps.len(),
+                    crate::format::g6(median),
                     gaps.iter().take(3).cloned().collect::<Vec<_>>().join("; ")
                 ));
             }
