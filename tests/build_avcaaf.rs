@@ -316,7 +316,7 @@ fn manifest_errors_name_the_field() {
         ),
         (
             text.replace("kind = \"sweeps\"\n", "kind = \"sweeps\"\nlevel = 1.5\n"),
-            "\"tunnel\".level: 1.5: a significance level is between 0 and 1",
+            "\"tunnel\".level: 1.5: a significance level is above 0 and at most 1",
         ),
         (
             text.replace("kind = \"sweeps\"\n", "kind = \"sweeps\"\nmax_order = 7\n"),

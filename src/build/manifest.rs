@@ -637,8 +637,8 @@ impl Checker<'_> {
                     let why = format!("{k}: the fit order is 0 ..= {MAX_FIT_ORDER}");
                     return Err(missing("max_order", &why));
                 }
-                if let Some(x) = s.level.filter(|x| !(*x > 0.0 && *x < 1.0)) {
-                    let why = format!("{x}: a significance level is between 0 and 1");
+                if let Some(x) = s.level.filter(|x| !(*x > 0.0 && *x <= 1.0)) {
+                    let why = format!("{x}: a significance level is above 0 and at most 1");
                     return Err(missing("level", &why));
                 }
                 SourceSpec::Sweeps {

@@ -46,8 +46,11 @@ pub fn run(a: &FitArgs) -> Status {
     if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
         return s;
     }
-    if !(a.level > 0.0 && a.level < 1.0) {
-        return unusable(format!("--level {} must be between 0 and 1", a.level));
+    if !(a.level > 0.0 && a.level <= 1.0) {
+        return unusable(format!(
+            "--level {}: a significance level is above 0 and at most 1",
+            a.level
+        ));
     }
     let mut constraints = Vec::new();
     for c in &a.constrain {
