@@ -312,10 +312,18 @@ fn read_parameters(m: &Manifest, s: &Source, file: &str, map: &str) -> Result<Re
 /// Reads a Tornado or AVL file, maps its controls and moves its moments to the CG.
 fn read_tool(m: &Manifest, s: &Source, t: &ToolSource) -> Result<AeroSource, String> {
     let p = m.resolve(&t.file);
-    let mut set = if s.kind == Kind::Tornado {
-        tornado::read(&p, &t.controls, t.control_units).map_err(|e| e.to_string())?
+    // An AVL file is parsed once: the import and the cross-checks read the same values.
+    let st = if s.kind == Kind::Avl {
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+        Some(avl::parse_raw(&text, &p.display().to_string()).map_err(|e| e.to_string())?)
     } else {
-        avl::read(&p, &t.controls, t.control_units).map_err(|e| e.to_string())?
+        None
+    };
+    let mut set = match &st {
+        None => tornado::read(&p, &t.controls, t.control_units).map_err(|e| e.to_string())?,
+        Some(raw) => avl::convert(raw, &p.display().to_string(), &t.controls, t.control_units)
+            .map_err(|e| e.to_string())?,
     };
     match (t.reference_point.or(set.reference.point), t.cg) {
         (Some(r), Some(c)) => {
@@ -343,7 +351,9 @@ fn read_tool(m: &Manifest, s: &Source, t: &ToolSource) -> Result<AeroSource, Str
         t.control_units_text
     );
     let mut a = deriv_source(&s.name, s.kind.name(), &t.file, set, &note);
-    avl_checks(m, t, &p, &mut a)?;
+    if let Some(raw) = &st {
+        avl_checks(m, t, raw, &mut a)?;
+    }
     Ok(a)
 }
 
@@ -357,15 +367,9 @@ const GEOMETRY_TOLERANCE: f64 = 1e-3;
 fn avl_checks(
     m: &Manifest,
     t: &ToolSource,
-    st_path: &std::path::Path,
+    st: &avl::AvlRaw,
     a: &mut AeroSource,
 ) -> Result<(), String> {
-    if t.geometry.is_none() && t.body_axes.is_none() {
-        return Ok(());
-    }
-    let text = std::fs::read_to_string(st_path)
-        .map_err(|e| format!("{}: cannot read: {e}", st_path.display()))?;
-    let st = avl::parse_raw(&text, &st_path.display().to_string()).map_err(|e| e.to_string())?;
     if let Some(g) = &t.geometry {
         let geo = avl_input::read_geometry(&m.resolve(g)).map_err(|e| e.to_string())?;
         let [x, y, z] = geo.reference_point;
@@ -402,7 +406,7 @@ fn avl_checks(
         let text = std::fs::read_to_string(&p)
             .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
         let sb = avl::parse_raw(&text, &p.display().to_string()).map_err(|e| e.to_string())?;
-        let (n, bad) = avl::body_axis_check(&st, &sb);
+        let (n, bad) = avl::body_axis_check(st, &sb);
         if n == 0 {
             return Err(format!("{}: no body-axis derivative (CYv, Clv, Clp, ...) to check {} against: not an AVL .sb file?", p.display(), t.file));
         }

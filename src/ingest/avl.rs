@@ -472,20 +472,9 @@ fn variable_derivatives(
             } else {
                 format!("Cl'{suf}, Cn'{suf} rotated to body axes")
             };
-            push(
-                set,
-                Coef::Cl,
-                term.clone(),
-                scale * (ca * l - sa * n),
-                field.clone(),
-            );
-            push(
-                set,
-                Coef::Cn,
-                term.clone(),
-                scale * (sa * l + ca * n),
-                field,
-            );
+            let (bl, bn) = to_body((ca, sa), l, n);
+            push(set, Coef::Cl, term.clone(), scale * bl, field.clone());
+            push(set, Coef::Cn, term.clone(), scale * bn, field);
         }
     }
 }
@@ -500,6 +489,22 @@ fn control_moments_in_body_axes(raw: &AvlRaw, suffix: &str) -> bool {
     !raw.machine_readable && suffix.starts_with('d')
 }
 
+/// A stability-axis (x', z') pair, a roll and a yaw quantity, in body axes:
+/// [x; z] = R [x'; z'], R = [[cos a, -sin a], [sin a, cos a]].
+fn to_body((ca, sa): (f64, f64), l: f64, n: f64) -> (f64, f64) {
+    (ca * l - sa * n, sa * l + ca * n)
+}
+
+/// The roll/yaw rate-derivative matrix M = [[Clp, Clr], [Cnp, Cnr]] in body axes,
+/// D_body = R M R^T (moments and rates both rotate).
+fn rates_to_body(rot: (f64, f64), m: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let (lp, np) = to_body(rot, m[0][0], m[1][0]);
+    let (lr, nr) = to_body(rot, m[0][1], m[1][1]);
+    let (dlp, dlr) = to_body(rot, lp, lr);
+    let (dnp, dnr) = to_body(rot, np, nr);
+    [[dlp, dlr], [dnp, dnr]]
+}
+
 /// Rate derivatives: q' = q; p' and r' rotate, and Clp..Cnr as D_body = R M R^T.
 fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet) {
     for (coef, nm) in STABILITY {
@@ -511,14 +516,9 @@ fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet)
     }
     if let (Some(lq), Some(nq)) = (raw.get("Clq"), raw.get("Cnq")) {
         let f = "Clq, Cnq rotated".to_string();
-        push(
-            set,
-            Coef::Cl,
-            single(Regressor::QHat),
-            ca * lq - sa * nq,
-            f.clone(),
-        );
-        push(set, Coef::Cn, single(Regressor::QHat), sa * lq + ca * nq, f);
+        let (l, n) = to_body((ca, sa), lq, nq);
+        push(set, Coef::Cl, single(Regressor::QHat), l, f.clone());
+        push(set, Coef::Cn, single(Regressor::QHat), n, f);
     }
     for (coef, nm) in STABILITY {
         if raw.get(&format!("{nm}p")).is_none() || raw.get(&format!("{nm}r")).is_none() {
@@ -528,14 +528,9 @@ fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet)
         }
         if let (Some(p), Some(r)) = (raw.get(&format!("{nm}p")), raw.get(&format!("{nm}r"))) {
             let f = format!("{nm}p, {nm}r rotated");
-            push(
-                set,
-                coef,
-                single(Regressor::PHat),
-                ca * p - sa * r,
-                f.clone(),
-            );
-            push(set, coef, single(Regressor::RHat), sa * p + ca * r, f);
+            let (bp, br) = to_body((ca, sa), p, r);
+            push(set, coef, single(Regressor::PHat), bp, f.clone());
+            push(set, coef, single(Regressor::RHat), br, f);
         }
     }
     if let (Some(lp), Some(lr), Some(np), Some(nr)) = (
@@ -544,21 +539,7 @@ fn rate_derivatives(raw: &AvlRaw, (ca, sa): (f64, f64), set: &mut DerivativeSet)
         raw.get("Cnp"),
         raw.get("Cnr"),
     ) {
-        // D_body = R M R^T with M = [[Clp, Clr], [Cnp, Cnr]].
-        let mm = [[lp, lr], [np, nr]];
-        let r = [[ca, -sa], [sa, ca]];
-        let mut rm = [[0.0; 2]; 2];
-        for i in 0..2 {
-            for j in 0..2 {
-                rm[i][j] = (0..2).map(|k| r[i][k] * mm[k][j]).sum();
-            }
-        }
-        let mut d = [[0.0; 2]; 2];
-        for i in 0..2 {
-            for j in 0..2 {
-                d[i][j] = (0..2).map(|k| rm[i][k] * r[j][k]).sum();
-            }
-        }
+        let d = rates_to_body((ca, sa), [[lp, lr], [np, nr]]);
         let f = "Clp, Clr, Cnp, Cnr rotated to body axes".to_string();
         push(set, Coef::Cl, single(Regressor::PHat), d[0][0], f.clone());
         push(set, Coef::Cl, single(Regressor::RHat), d[0][1], f.clone());
@@ -584,8 +565,9 @@ fn body_totals(raw: &AvlRaw, (ca, sa): (f64, f64)) -> Vec<(Coef, f64)> {
     .collect();
     match (lt, nt, tot("Cl'tot")) {
         (Some(l), Some(n), Some(_)) => {
-            totals.push((Coef::Cl, ca * l - sa * n));
-            totals.push((Coef::Cn, sa * l + ca * n));
+            let (l, n) = to_body((ca, sa), l, n);
+            totals.push((Coef::Cl, l));
+            totals.push((Coef::Cn, n));
         }
         (Some(l), Some(n), None) => {
             totals.push((Coef::Cl, l));
@@ -628,8 +610,7 @@ fn control_shares(
         (1.0, 0.0)
     };
     let (l, n) = (stab[idx(Coef::Cl)], stab[idx(Coef::Cn)]);
-    stab[idx(Coef::Cl)] = ca * l - sa * n;
-    stab[idx(Coef::Cn)] = sa * l + ca * n;
+    (stab[idx(Coef::Cl)], stab[idx(Coef::Cn)]) = to_body((ca, sa), l, n);
     stab
 }
 
@@ -772,8 +753,7 @@ fn st_in_body_axes(st: &AvlRaw) -> Vec<(String, f64)> {
     );
     put("Cmw".into(), g("Cma").map(|m| m * ca));
     put("Cmq".into(), g("Cmq"));
-    let rot =
-        |l: Option<f64>, n: Option<f64>| l.zip(n).map(|(l, n)| (ca * l - sa * n, sa * l + ca * n));
+    let rot = |l: Option<f64>, n: Option<f64>| l.zip(n).map(|(l, n)| to_body((ca, sa), l, n));
     if let Some((l, n)) = rot(g("Clb"), g("Cnb")) {
         put("Clv".into(), Some(l));
         put("Cnv".into(), Some(n));
@@ -782,12 +762,12 @@ fn st_in_body_axes(st: &AvlRaw) -> Vec<(String, f64)> {
         put("CYp".into(), Some(p));
         put("CYr".into(), Some(r));
     }
-    if let (Some((lp, np)), Some((lr, nr))) = (rot(g("Clp"), g("Cnp")), rot(g("Clr"), g("Cnr"))) {
-        // D_body = R M R^T: rotate the columns (done above), then the rows.
-        put("Clp".into(), Some(ca * lp - sa * lr));
-        put("Clr".into(), Some(sa * lp + ca * lr));
-        put("Cnp".into(), Some(ca * np - sa * nr));
-        put("Cnr".into(), Some(sa * np + ca * nr));
+    if let (Some(lp), Some(lr), Some(np), Some(nr)) = (g("Clp"), g("Clr"), g("Cnp"), g("Cnr")) {
+        let d = rates_to_body((ca, sa), [[lp, lr], [np, nr]]);
+        put("Clp".into(), Some(d[0][0]));
+        put("Clr".into(), Some(d[0][1]));
+        put("Cnp".into(), Some(d[1][0]));
+        put("Cnr".into(), Some(d[1][1]));
     }
     for k in 1..=st.controls.len().max(1) {
         for suf in [format!("d{k}"), format!("d{k:02}")] {
