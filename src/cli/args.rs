@@ -151,3 +151,32 @@ pub fn load_aircraft(path: &Path) -> Result<Aircraft, Status> {
         Err(e) => Err(unusable(e)),
     }
 }
+
+/// How one log is read: the map for a log given without one, and the ULog/DataFlash
+/// resampling (log-info, convert).
+#[derive(Debug, Args)]
+pub struct LogReadArgs {
+    /// Column map (CSV) or servo map (ULog, DataFlash) for a log given without one.
+    #[arg(long)]
+    pub map: Option<std::path::PathBuf>,
+    /// ULog, DataFlash: resampling rate (Hz; default the map's, else 100).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// ULog, DataFlash: gap threshold (s; default 5 median sample intervals of each topic).
+    #[arg(long)]
+    pub gap: Option<f64>,
+}
+
+impl LogReadArgs {
+    /// The load options these arguments give (no segment; implausible values refused).
+    pub fn options(&self) -> mavid::ingest::LoadOptions {
+        mavid::ingest::LoadOptions {
+            map: self.map.clone(),
+            ulog: mavid::ingest::UlogOptions {
+                rate: self.rate,
+                gap: self.gap,
+            },
+            ..Default::default()
+        }
+    }
+}

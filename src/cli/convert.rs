@@ -4,7 +4,7 @@
 
 use super::{unusable, Status};
 use clap::Args;
-use mavid::ingest::{load_log_detailed, LoadOptions, LogSpec, UlogOptions};
+use mavid::ingest::{load_log_detailed, LogSpec};
 use std::path::PathBuf;
 
 /// Write a log (CSV through a column map, PX4 .ulg or ArduPilot DataFlash .bin/.log through a
@@ -17,15 +17,8 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
     pub log: LogSpec,
-    /// Column map (CSV) or servo map (ULog, DataFlash) for a log given without one.
-    #[arg(long)]
-    pub map: Option<PathBuf>,
-    /// ULog, DataFlash: resampling rate (Hz; default the map's, else 100).
-    #[arg(long)]
-    pub rate: Option<f64>,
-    /// ULog, DataFlash: gap threshold (s; default 5 median sample intervals of each topic).
-    #[arg(long)]
-    pub gap: Option<f64>,
+    #[command(flatten)]
+    pub read: super::args::LogReadArgs,
     /// The CSV to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -37,15 +30,7 @@ pub fn run(a: &ConvertArgs) -> Status {
     if let Err(s) = super::check_outputs(&[Some(&a.out)], a.force) {
         return s;
     }
-    let opts = LoadOptions {
-        map: a.map.clone(),
-        ulog: UlogOptions {
-            rate: a.rate,
-            gap: a.gap,
-        },
-        ..LoadOptions::default()
-    };
-    let loaded = match load_log_detailed(&a.log, &opts) {
+    let loaded = match load_log_detailed(&a.log, &a.read.options()) {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };

@@ -8,9 +8,7 @@
 use super::{g6, print_json, table, Status};
 use clap::Args;
 use mavid::ingest::log_summary;
-use mavid::ingest::UlogOptions;
 use mavid::ingest::{list_log, load_log_detailed, LoadOptions, LogListing, LogSpec};
-use std::path::PathBuf;
 
 /// Read a flight log and summarise it (channels, duration, rate, NaN rows, gaps, ranges).
 ///
@@ -21,15 +19,8 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct LogInfoArgs {
     pub log: LogSpec,
-    /// Column map (CSV) or servo map (ULog, DataFlash) for a log given without one.
-    #[arg(long)]
-    pub map: Option<PathBuf>,
-    /// ULog, DataFlash: resampling rate (Hz; default the map's, else 100).
-    #[arg(long)]
-    pub rate: Option<f64>,
-    /// ULog, DataFlash: gap threshold (s; default 5 median sample intervals of each topic).
-    #[arg(long)]
-    pub gap: Option<f64>,
+    #[command(flatten)]
+    pub read: super::args::LogReadArgs,
     /// Keep only t >= FROM (s).
     #[arg(long)]
     pub from: Option<f64>,
@@ -41,10 +32,10 @@ pub struct LogInfoArgs {
 }
 
 pub fn run(a: &LogInfoArgs) -> Status {
-    if a.map.is_none() && a.log.map.is_none() && mavid::ingest::is_mat(&a.log.path) {
+    if a.read.map.is_none() && a.log.map.is_none() && mavid::ingest::is_mat(&a.log.path) {
         return mat_variables(a);
     }
-    if a.log.map.is_none() && a.map.is_none() {
+    if a.log.map.is_none() && a.read.map.is_none() {
         match list_log(&a.log.path) {
             Ok(Some(l)) => return print_listing(&l, a.json),
             Ok(None) => {}
@@ -52,14 +43,10 @@ pub fn run(a: &LogInfoArgs) -> Status {
         }
     }
     let opts = LoadOptions {
-        map: a.map.clone(),
-        ulog: UlogOptions {
-            rate: a.rate,
-            gap: a.gap,
-        },
         from: a.from,
         to: a.to,
         implausible_as_warnings: true,
+        ..a.read.options()
     };
     let loaded = match load_log_detailed(&a.log, &opts) {
         Ok(l) => l,
