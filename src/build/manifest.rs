@@ -70,6 +70,50 @@ struct RawPropulsion {
     t1: Quantity,
     #[serde(rename = "T2")]
     t2: Quantity,
+    thrust_x: Option<Quantity>,
+    thrust_y: Option<Quantity>,
+    thrust_z: Option<Quantity>,
+    thrust_angle: Option<Quantity>,
+    thrust_yaw: Option<Quantity>,
+    torque_per_thrust: Option<Quantity>,
+    #[serde(rename = "Q0")]
+    q0: Option<Quantity>,
+    #[serde(rename = "Q1")]
+    q1: Option<Quantity>,
+    #[serde(rename = "Q2")]
+    q2: Option<Quantity>,
+    rotor_inertia: Option<Quantity>,
+    rotor_speed: Option<Quantity>,
+}
+
+impl RawPropulsion {
+    /// The propulsion: T0, T1, T2 and the optional keys (absent: 0), checked as the aircraft
+    /// file's loader checks them.
+    fn propulsion(self, d: &Doc) -> Result<Propulsion, String> {
+        let mut p = Propulsion::polynomial(self.t0.value, self.t1.value, self.t2.value);
+        let optional = [
+            self.thrust_x,
+            self.thrust_y,
+            self.thrust_z,
+            self.thrust_angle,
+            self.thrust_yaw,
+            self.torque_per_thrust,
+            self.q0,
+            self.q1,
+            self.q2,
+            self.rotor_inertia,
+            self.rotor_speed,
+        ];
+        for (k, q) in optional.into_iter().enumerate() {
+            if let Some(q) = q {
+                p.set_optional(k, q.value);
+            }
+        }
+        match p.problems().into_iter().next() {
+            Some((key, why)) => Err(d.err(&format!("[propulsion].{key}"), why)),
+            None => Ok(p),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -513,7 +557,10 @@ impl Checker<'_> {
         let section = |k: &str| d.err(&format!("[{k}]"), "missing section");
         let (geometry, geometry_sources) =
             self.geometry(raw.geometry.ok_or_else(|| section("geometry"))?)?;
-        let p = raw.propulsion.ok_or_else(|| section("propulsion"))?;
+        let propulsion = raw
+            .propulsion
+            .ok_or_else(|| section("propulsion"))?
+            .propulsion(d)?;
         let mass = raw.mass.ok_or_else(|| section("mass"))?;
         if raw.source.is_empty() {
             return Err(d.err("[[source]]", "missing: a manifest names its sources"));
@@ -531,11 +578,7 @@ impl Checker<'_> {
             mass: mass_spec,
             inertia,
             inertia_line,
-            propulsion: Propulsion {
-                t0: p.t0.value,
-                t1: p.t1.value,
-                t2: p.t2.value,
-            },
+            propulsion,
             actuators: raw.actuators.map(actuators).unwrap_or_default(),
             sources,
             model: raw.model.map(|m| {

@@ -12,7 +12,8 @@
 //! [geometry]                 # S (m^2), b, c (m): numbers, or { value = .., source = ".." }
 //! [mass]                     # m: a number/{value, source}, or the name of a mass source;
 //! inertia = "cad"            #   inertia: the name of a mass source (converted to body axes)
-//! [propulsion]               # T0, T1, T2 ; [actuators] optional, as in the aircraft file
+//! [propulsion]               # T0, T1, T2 and the optional thrust-line keys; [actuators]
+//!                            #   optional; both as in the aircraft file
 //! [[source]]                 # kinds: sweeps | fits | tornado | avl | components | mass_report |
 //!                            #   avl_mass | values | parameters
 //! name = "tunnel"

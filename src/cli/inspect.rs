@@ -60,11 +60,13 @@ pub fn run(a: &InspectArgs) -> Status {
                 );
                 let p = ac.propulsion;
                 println!(
-                    "thrust    T = thr ({} + {} V + {} V^2) N\n",
+                    "thrust    T = thr ({} + {} V + {} V^2) N",
                     g6(p.t0),
                     g6(p.t1),
                     g6(p.t2)
                 );
+                print_propulsion_geometry(&p);
+                println!();
                 let rows: Vec<Vec<String>> = ac
                     .aero
                     .iter()
@@ -99,5 +101,37 @@ pub fn run(a: &InspectArgs) -> Status {
         Status::Unusable
     } else {
         Status::Failed
+    }
+}
+
+/// The optional `[propulsion]` keys that are set, with their units, one line per group.
+fn print_propulsion_geometry(p: &mavid::model::Propulsion) {
+    let [x, y, z] = p.offset;
+    if p.offset != [0.0; 3] || p.angle != 0.0 || p.yaw != 0.0 {
+        println!(
+            "  line    through ({}, {}, {}) m from the CG, tilted {} rad up, {} rad right",
+            g6(x),
+            g6(y),
+            g6(z),
+            g6(p.angle),
+            g6(p.yaw)
+        );
+    }
+    let [q0, q1, q2] = p.torque;
+    if p.torque_per_thrust != 0.0 || p.torque != [0.0; 3] {
+        println!(
+            "  torque  Q = {} m T + thr ({} + {} V + {} V^2) N m about the thrust line",
+            g6(p.torque_per_thrust),
+            g6(q0),
+            g6(q1),
+            g6(q2)
+        );
+    }
+    if p.rotor_inertia != 0.0 {
+        println!(
+            "  rotor   {} kg m^2 at thr x {} rad/s",
+            g6(p.rotor_inertia),
+            g6(p.rotor_speed)
+        );
     }
 }

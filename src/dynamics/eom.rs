@@ -3,10 +3,11 @@
 //! `state, surfaces, air -> derivative` that every stage (simulation, trim, linearization,
 //! identification) uses.
 
+use super::propulsion::Thruster;
 use super::state::{dcm_body_from_ned, ix, StateVec};
 use crate::environment::atmosphere::Atmosphere;
 use crate::model::term::{Coef, Regressor};
-use crate::model::{Aircraft, Geometry, MassProps, Propulsion};
+use crate::model::{Aircraft, Geometry, MassProps};
 use crate::G0;
 use nalgebra::{Matrix3, Vector3};
 
@@ -163,11 +164,11 @@ pub struct Eval {
     pub regressors: [f64; Regressor::COUNT],
     /// CL, CD, CY, Cl, Cm, Cn.
     pub coefficients: [f64; 6],
-    /// Thrust along body x (N), conventions.md: thr (T0 + T1 V + T2 V^2).
+    /// Thrust magnitude (N), conventions.md: thr (T0 + T1 V + T2 V^2), along the thrust line.
     pub thrust: f64,
     /// Aerodynamic plus thrust force in body axes (N).
     pub force: Vector3<f64>,
-    /// Aerodynamic moment about the CG in body axes (N m).
+    /// Aerodynamic plus propulsion moment about the CG in body axes (N m).
     pub moment: Vector3<f64>,
     /// Specific force at the CG in body axes: (aero + thrust) / m, what an accelerometer reads.
     pub specific_force: Vector3<f64>,
@@ -180,8 +181,8 @@ pub struct Plant {
     pub geometry: Geometry,
     /// Mass and inertias about the CG of the aircraft file.
     pub mass: MassProps,
-    /// Thrust polynomial of the aircraft file.
-    pub propulsion: Propulsion,
+    /// The aircraft file's propulsion, compiled.
+    pub propulsion: Thruster,
     /// The aerodynamic model, compiled.
     pub aero: AeroModel,
     /// Atmosphere that gives the density at the state's altitude.
@@ -206,7 +207,7 @@ impl Plant {
         Plant {
             geometry: a.geometry,
             mass: a.mass,
-            propulsion: a.propulsion,
+            propulsion: Thruster::new(&a.propulsion),
             aero: AeroModel::new(a),
             atmosphere,
             inertia,
@@ -293,7 +294,8 @@ impl Plant {
         let coefficients = self.aero.coefficients(&reg);
         let [cl, cd, cy, croll, cm, cn] = coefficients;
 
-        // Forces (conventions.md): CL, CD in stability axes, CY along body y, thrust along x.
+        // Forces (conventions.md): CL, CD in stability axes, CY along body y; the propulsion's
+        // force and moment from its thrust line, torque and rotor (crate::model::Propulsion).
         // sin and cos of alpha = atan2(w, u) straight from the velocity.
         let uw = (v_air.x * v_air.x + v_air.z * v_air.z).sqrt();
         let (sa, ca) = if uw > V_MIN {
@@ -301,14 +303,12 @@ impl Plant {
         } else {
             (0.0, 1.0)
         };
-        let thrust = self.propulsion.thrust(s.thr, airspeed);
+        let prop = self.propulsion.load(s.thr, airspeed, &omega);
+        let thrust = prop.thrust;
         let qs = qbar * area;
-        let force = Vector3::new(
-            qs * (cl * sa - cd * ca) + thrust,
-            qs * cy,
-            -qs * (cl * ca + cd * sa),
-        );
-        let moment = Vector3::new(qs * b * croll, qs * c * cm, qs * b * cn);
+        let force =
+            Vector3::new(qs * (cl * sa - cd * ca), qs * cy, -qs * (cl * ca + cd * sa)) + prop.force;
+        let moment = Vector3::new(qs * b * croll, qs * c * cm, qs * b * cn) + prop.moment;
 
         let m = self.mass.m;
         let specific_force = force / m;

@@ -3,14 +3,16 @@
 //! coefficients (all six).
 //!
 //! Forces: the aerodynamic force is the measured specific force times the mass, minus the
-//! model's thrust along body x; CL and CD come from the body-axis force by the stability-axis
-//! rotation of conventions.md (CL = X sin(alpha) - Z cos(alpha), CD = -X cos(alpha) -
-//! Z sin(alpha), with X, Z the body forces over qbar S). Moments: J omega_dot + omega x J omega
-//! (thesis eqs. 3.25-3.30), with omega_dot from the smoothed differentiation of p, q, r.
+//! model's propulsion force (thrust along its thrust line, [`crate::dynamics::Thruster`]); CL
+//! and CD come from the body-axis force by the stability-axis rotation of conventions.md (CL =
+//! X sin(alpha) - Z cos(alpha), CD = -X cos(alpha) - Z sin(alpha), with X, Z the body forces
+//! over qbar S). Moments: J omega_dot + omega x J omega (thesis eqs. 3.25-3.30), with
+//! omega_dot from the smoothed differentiation of p, q, r, minus the propulsion's moment
+//! (thrust-line offset, motor torque, rotor gyroscopics).
 
 use super::smooth::{fourier, savitzky_golay, Smoothed};
 use crate::controls::{Between, ControlSchedule};
-use crate::dynamics::ActuatorModel;
+use crate::dynamics::{ActuatorModel, Thruster};
 use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::FlightLog;
 use crate::model::{Aircraft, Monomial, Regressor};
@@ -650,7 +652,7 @@ struct CoefConstants {
     b: f64,
     c: f64,
     s: f64,
-    prop: crate::model::Propulsion,
+    prop: Thruster,
 }
 
 impl CoefConstants {
@@ -662,21 +664,27 @@ impl CoefConstants {
             b: ac.geometry.b,
             c: ac.geometry.c,
             s: ac.geometry.s,
-            prop: ac.propulsion,
+            prop: Thruster::new(&ac.propulsion),
         }
     }
 
-    /// The body force coefficients X and Z (specific force times mass minus thrust, over
-    /// qbar S) and 1 / (qbar S), at airspeed `v` (already bounded below).
+    /// The body force coefficients X, Y, Z (specific force times mass minus the propulsion
+    /// force, over qbar S), 1 / (qbar S) and the propulsion moment (N m), at airspeed `v`
+    /// (already bounded below) and body rates `w` (rad/s).
     #[inline(always)]
-    fn xz(&self, v: f64, rho: f64, thr: f64, ax: f64, az: f64) -> (f64, f64, f64) {
+    fn forces(&self, v: f64, rho: f64, thr: f64, a: [f64; 3], w: [f64; 3]) -> ([f64; 4], [f64; 3]) {
         let qs = 0.5 * rho * v * v * self.s;
         let inv_qs = 1.0 / qs;
-        let thrust = self.prop.thrust(thr, v);
+        let prop = self.prop.load(thr, v, &nalgebra::Vector3::from(w));
+        let f = prop.force;
         (
-            (self.m * ax - thrust) * inv_qs,
-            self.m * az * inv_qs,
-            inv_qs,
+            [
+                (self.m * a[0] - f.x) * inv_qs,
+                (self.m * a[1] - f.y) * inv_qs,
+                (self.m * a[2] - f.z) * inv_qs,
+                inv_qs,
+            ],
+            prop.moment.into(),
         )
     }
 }
@@ -741,9 +749,10 @@ fn coefficient_chunk<const AD: bool>(
         // Two divisions per sample: 1/(2V) and 1/(qbar S).
         let half_inv_v = 0.5 / vi;
         let (kb, kc) = (k.b * half_inv_v, k.c * half_inv_v);
-        let (fx, fz, inv_qs) = k.xz(vi, rho[s], thr[s], ax[s], az[s]);
-        let (sa, ca) = sin_cos_quarter(a);
         let (wx, wy, wz) = (p[s], q[s], r[s]);
+        let acc = [ax[s], ay[s], az[s]];
+        let ([fx, fy, fz, inv_qs], mp) = k.forces(vi, rho[s], thr[s], acc, [wx, wy, wz]);
+        let (sa, ca) = sin_cos_quarter(a);
         let (dx, dy, dz) = (pd[s], qd[s], rd[s]);
         // J omega and J omega_dot.
         let hx = j[0] * wx + j[1] * wy + j[2] * wz;
@@ -752,10 +761,10 @@ fn coefficient_chunk<const AD: bool>(
         let ex = j[0] * dx + j[1] * dy + j[2] * dz;
         let ey = j[3] * dx + j[4] * dy + j[5] * dz;
         let ez = j[6] * dx + j[7] * dy + j[8] * dz;
-        // J omega_dot + omega x J omega.
-        let mx = ex + (wy * hz - wz * hy);
-        let my = ey + (wz * hx - wx * hz);
-        let mz = ez + (wx * hy - wy * hx);
+        // J omega_dot + omega x J omega, less the propulsion's moment.
+        let mx = ex + (wy * hz - wz * hy) - mp[0];
+        let my = ey + (wz * hx - wx * hz) - mp[1];
+        let mz = ez + (wx * hy - wy * hx) - mp[2];
         // Regressors (alpha, beta, dr and thr are their own).
         p[s] = wx * kb;
         q[s] = wy * kc;
@@ -766,7 +775,7 @@ fn coefficient_chunk<const AD: bool>(
         // Coefficients.
         cl[s] = fx * sa - fz * ca;
         cd[s] = -fx * ca - fz * sa;
-        cy[s] = k.m * ay[s] * inv_qs;
+        cy[s] = fy;
         pd[s] = mx * inv_qs * inv_b;
         qd[s] = my * inv_qs * inv_c;
         rd[s] = mz * inv_qs * inv_b;
@@ -781,7 +790,9 @@ fn coefficient_chunk<const AD: bool>(
             let a = alpha[s];
             if a.abs() > std::f64::consts::FRAC_PI_4 {
                 let vi = vv[s].max(0.1);
-                let (fx, fz, _) = k.xz(vi, rho[s], thr[s], ax[s], az[s]);
+                // The forces do not depend on the rates (p, q, r hold the hats by now).
+                let acc = [ax[s], ay[s], az[s]];
+                let ([fx, _, fz, _], _) = k.forces(vi, rho[s], thr[s], acc, [0.0; 3]);
                 let (sa, ca) = a.sin_cos();
                 cl[s] = fx * sa - fz * ca;
                 cd[s] = -fx * ca - fz * sa;

@@ -52,7 +52,22 @@ impl MassProps {
     }
 }
 
-/// `[propulsion]`: T = thr (T0 + T1 V + T2 V^2), along body x through the CG.
+/// `[propulsion]`: the thrust T = thr (T0 + T1 V + T2 V^2) (conventions.md) and, in mavid's
+/// optional keys (absent = 0, which is the conventions' thrust along body x through the CG
+/// with no moment), where it acts and what moments the propeller adds:
+///
+/// - the thrust line passes through (`thrust_x`, `thrust_y`, `thrust_z`) (m, body axes, from
+///   the CG; a line 4.6 cm below the CG has `thrust_z = 0.046`) with the direction
+///   d = (cos e cos y, cos e sin y, -sin e), e = `thrust_angle` (rad, nose up positive) and
+///   y = `thrust_yaw` (rad, towards the right wing positive);
+/// - the motor's reaction torque on the airframe, Q = `torque_per_thrust` T +
+///   thr (Q0 + Q1 V + Q2 V^2) (N m), acts about d, signed about d: a propeller turning
+///   right-handed about d (clockwise seen from behind) rolls a tractor airframe left, Q < 0;
+/// - the rotor's angular momentum h = `rotor_inertia` Omega d (kg m^2/s) with the rotor
+///   speed Omega = thr `rotor_speed` (rad/s at full throttle, signed about d) gives the
+///   gyroscopic moment -omega x h.
+///
+/// [`crate::dynamics::Thruster`] turns this into the force and moment on the airframe.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Propulsion {
     /// Static thrust at full throttle T0 (N).
@@ -61,13 +76,119 @@ pub struct Propulsion {
     pub t1: f64,
     /// Quadratic airspeed coefficient T2 (N s^2/m^2).
     pub t2: f64,
+    /// A point of the thrust line from the CG, body axes (m): `thrust_x, thrust_y, thrust_z`.
+    pub offset: [f64; 3],
+    /// Thrust-line elevation above body x (rad, nose up positive): `thrust_angle`.
+    pub angle: f64,
+    /// Thrust-line azimuth from body x towards body y (rad): `thrust_yaw`.
+    pub yaw: f64,
+    /// Reaction torque per newton of thrust (m), about d: `torque_per_thrust`.
+    pub torque_per_thrust: f64,
+    /// Reaction torque polynomial thr (Q0 + Q1 V + Q2 V^2) (N m, N s, N s^2/m), about d.
+    pub torque: [f64; 3],
+    /// Polar moment of inertia of the rotor (propeller and motor rotor) about d (kg m^2).
+    pub rotor_inertia: f64,
+    /// Rotor speed at full throttle, signed about d (rad/s); Omega = thr rotor_speed.
+    pub rotor_speed: f64,
 }
 
+/// The optional `[propulsion]` keys, in the canonical file's order.
+pub const PROPULSION_OPTIONAL: [&str; 11] = [
+    "thrust_x",
+    "thrust_y",
+    "thrust_z",
+    "thrust_angle",
+    "thrust_yaw",
+    "torque_per_thrust",
+    "Q0",
+    "Q1",
+    "Q2",
+    "rotor_inertia",
+    "rotor_speed",
+];
+
 impl Propulsion {
+    /// The conventions' thrust polynomial alone: along body x through the CG, no moment.
+    pub fn polynomial(t0: f64, t1: f64, t2: f64) -> Propulsion {
+        Propulsion {
+            t0,
+            t1,
+            t2,
+            ..Propulsion::default()
+        }
+    }
+
     /// Thrust (N) at throttle `thr` and airspeed `v` (conventions.md).
     #[inline]
     pub fn thrust(&self, thr: f64, v: f64) -> f64 {
         thr * (self.t0 + v * (self.t1 + v * self.t2))
+    }
+
+    /// The optional keys' values, in [`PROPULSION_OPTIONAL`]'s order.
+    pub fn optional(&self) -> [f64; 11] {
+        let [x, y, z] = self.offset;
+        let [q0, q1, q2] = self.torque;
+        [
+            x,
+            y,
+            z,
+            self.angle,
+            self.yaw,
+            self.torque_per_thrust,
+            q0,
+            q1,
+            q2,
+            self.rotor_inertia,
+            self.rotor_speed,
+        ]
+    }
+
+    /// Sets the optional key `PROPULSION_OPTIONAL[k]` to `v`.
+    pub fn set_optional(&mut self, k: usize, v: f64) {
+        match k {
+            0..=2 => self.offset[k] = v,
+            3 => self.angle = v,
+            4 => self.yaw = v,
+            5 => self.torque_per_thrust = v,
+            6..=8 => self.torque[k - 6] = v,
+            9 => self.rotor_inertia = v,
+            10 => self.rotor_speed = v,
+            _ => panic!("no optional [propulsion] key {k}"),
+        }
+    }
+
+    /// What makes the optional keys unusable, as (key, reason): a thrust line tilted 90 deg or
+    /// more, a negative rotor inertia, a rotor inertia without a speed or the reverse.
+    pub fn problems(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        for (key, v) in [("thrust_angle", self.angle), ("thrust_yaw", self.yaw)] {
+            if v.abs() >= std::f64::consts::FRAC_PI_2 {
+                out.push((
+                    key,
+                    format!("{v} rad is not between -pi/2 and pi/2 (the thrust line's tilt from body x, in radians)"),
+                ));
+            }
+        }
+        if self.rotor_inertia < 0.0 {
+            let why = format!("must be zero or positive, got {}", self.rotor_inertia);
+            out.push(("rotor_inertia", why));
+        }
+        if (self.rotor_inertia == 0.0) != (self.rotor_speed == 0.0) {
+            let (set, missing) = if self.rotor_inertia != 0.0 {
+                ("rotor_inertia", "rotor_speed")
+            } else {
+                ("rotor_speed", "rotor_inertia")
+            };
+            let why = format!("given without {missing}: the gyroscopic moment needs both");
+            out.push((set, why));
+        }
+        out
+    }
+
+    /// Whether any optional key is set: the thrust then acts off the CG, tilted, or with
+    /// moments.
+    pub fn has_geometry(&self) -> bool {
+        self.optional().iter().any(|&v| v != 0.0)
     }
 }
 
@@ -205,6 +326,12 @@ impl Aircraft {
             f(p.t1),
             f(p.t2)
         );
+        // Optional keys only when set, so a model without them keeps its text and its hash.
+        for (k, v) in PROPULSION_OPTIONAL.iter().zip(p.optional()) {
+            if v != 0.0 {
+                let _ = writeln!(o, "{k} = {}", f(v));
+            }
+        }
         let a = &self.actuators;
         if a != &Actuators::default() {
             o.push_str("\n[actuators]\n");

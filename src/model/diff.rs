@@ -94,6 +94,14 @@ pub fn diff(a: &Aircraft, b: &Aircraft) -> Diff {
     ] {
         field(k, x.to_string(), y.to_string());
     }
+    let (pa, pb) = (a.propulsion.optional(), b.propulsion.optional());
+    for (k, key) in super::aircraft::PROPULSION_OPTIONAL.iter().enumerate() {
+        field(
+            &format!("propulsion.{key}"),
+            pa[k].to_string(),
+            pb[k].to_string(),
+        );
+    }
     let (aa, ba) = (a.actuators, b.actuators);
     for (k, x, y) in [
         ("actuators.de_limit", aa.de_limit, ba.de_limit),

@@ -289,17 +289,7 @@ fn read(root: &Table, cx: &mut Cx) -> Option<Aircraft> {
         })
     });
     let mass = section(cx, root, "mass", true).and_then(|t| read_mass(t, cx));
-    let propulsion = section(cx, root, "propulsion", true).and_then(|t| {
-        cx.unknown_keys(t, "[propulsion]", &["T0", "T1", "T2"]);
-        let t0 = cx.num(t, "[propulsion]", "T0");
-        let t1 = cx.num(t, "[propulsion]", "T1");
-        let t2 = cx.num(t, "[propulsion]", "T2");
-        Some(Propulsion {
-            t0: t0?,
-            t1: t1?,
-            t2: t2?,
-        })
-    });
+    let propulsion = section(cx, root, "propulsion", true).and_then(|t| read_propulsion(t, cx));
     let actuators = section(cx, root, "actuators", false)
         .map(|t| read_actuators(t, cx))
         .unwrap_or_default();
@@ -399,6 +389,31 @@ fn triangle(cx: &mut Cx, (a, b, c): (f64, f64, f64), what: &str, largest: f64) -
         );
         false
     }
+}
+
+/// `[propulsion]`: T0, T1, T2 required, the optional keys of [`PROPULSION_OPTIONAL`] finite
+/// where given (absent: 0); the rotor's inertia and speed only together.
+fn read_propulsion(t: &Table, cx: &mut Cx) -> Option<Propulsion> {
+    const S: &str = "[propulsion]";
+    let known: Vec<&str> = ["T0", "T1", "T2"]
+        .into_iter()
+        .chain(PROPULSION_OPTIONAL)
+        .collect();
+    cx.unknown_keys(t, S, &known);
+    let t0 = cx.num(t, S, "T0");
+    let t1 = cx.num(t, S, "T1");
+    let t2 = cx.num(t, S, "T2");
+    let mut p = Propulsion::polynomial(t0?, t1?, t2?);
+    for (k, key) in PROPULSION_OPTIONAL.iter().enumerate() {
+        if let Some(v) = cx.opt_num(t, S, key) {
+            p.set_optional(k, v);
+        }
+    }
+    let problems = p.problems();
+    for (key, why) in &problems {
+        cx.e(&field_name(S, key), why.clone());
+    }
+    problems.is_empty().then_some(p)
 }
 
 fn read_actuators(t: &Table, cx: &mut Cx) -> Actuators {
@@ -626,6 +641,16 @@ fn plausibility(a: &Aircraft, cx: &mut Cx) {
             format!(
                 "static thrust {} N is more than 20 times the weight ({weight:.3} N)",
                 p.t0
+            ),
+        );
+    }
+    let span = a.geometry.b.max(a.geometry.c);
+    if p.offset.iter().map(|x| x * x).sum::<f64>().sqrt() > span {
+        cx.w(
+            "[propulsion].thrust_x",
+            format!(
+                "thrust line {:?} m from the CG, farther than the span: millimetres given where metres are expected?",
+                p.offset
             ),
         );
     }

@@ -11,7 +11,10 @@ pub use summary::{
     aircraft_summary, inspect_summary, AircraftSummary, DiffSummary, InspectSummary,
 };
 
-pub use aircraft::{Actuators, AeroTerm, Aircraft, Geometry, HistoryEntry, MassProps, Propulsion};
+pub use aircraft::{
+    Actuators, AeroTerm, Aircraft, Geometry, HistoryEntry, MassProps, Propulsion,
+    PROPULSION_OPTIONAL,
+};
 pub use diff::diff;
 pub use load::{check_str, load, ModelError, Report};
 pub use revision::{child_of, content_hash, rebuilt, save};

@@ -62,7 +62,7 @@ impl From<MassProps> for MassSummary {
 }
 
 /// Thrust polynomial T = thr (T0 + T1 V + T2 V^2).
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct PropulsionSummary {
     /// Static thrust at full throttle (N).
     #[serde(rename = "T0")]
@@ -73,6 +73,10 @@ pub struct PropulsionSummary {
     /// Quadratic speed coefficient (N s^2/m^2).
     #[serde(rename = "T2")]
     pub t2: f64,
+    /// The optional keys (thrust line, motor torque, rotor), each present, 0 where the file
+    /// has none: `thrust_x` ... `rotor_speed` as [`crate::model::PROPULSION_OPTIONAL`] names them.
+    #[serde(flatten)]
+    pub optional: std::collections::BTreeMap<&'static str, f64>,
 }
 
 /// The `[actuators]` table (null where absent).
@@ -208,6 +212,10 @@ pub fn aircraft_summary(ac: &Aircraft) -> AircraftSummary<'_> {
             t0: p.t0,
             t1: p.t1,
             t2: p.t2,
+            optional: super::aircraft::PROPULSION_OPTIONAL
+                .into_iter()
+                .zip(p.optional())
+                .collect(),
         },
         actuators: ActuatorsSummary {
             de_limit: act.de_limit,
