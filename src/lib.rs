@@ -28,6 +28,7 @@ pub mod linear;
 pub mod model;
 pub mod numerics;
 pub mod pipeline;
+pub mod progress;
 pub mod report;
 pub mod testflight;
 pub(crate) mod toml_file;

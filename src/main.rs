@@ -14,6 +14,10 @@ mod cli;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Show no progress (bars on a terminal, occasional lines in a log) and no status lines;
+    /// warnings and errors still go to stderr.
+    #[arg(long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -33,6 +37,7 @@ enum Command {
     Modes(cli::modes::ModesArgs),
     Check(cli::check::CheckArgs),
     Fly(Box<cli::fly::FlyArgs>),
+    Merge(cli::merge::MergeArgs),
     Report(Box<cli::report::ReportArgs>),
     Discover(Box<cli::discover::DiscoverArgs>),
     Validate(Box<cli::validate::ValidateArgs>),
@@ -49,6 +54,7 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    cli::progress::install(cli.quiet);
     let status = match &cli.command {
         Command::Simulate(a) => cli::simulate::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
@@ -65,6 +71,7 @@ fn main() -> ExitCode {
         Command::Modes(a) => cli::modes::run(a),
         Command::Check(a) => cli::check::run(a),
         Command::Fly(a) => cli::fly::run(a),
+        Command::Merge(a) => cli::merge::run(a),
         Command::Report(a) => cli::report::run(a),
         Command::Discover(a) => cli::discover::run(a),
         Command::Validate(a) => cli::validate::run(a),

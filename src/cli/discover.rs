@@ -93,7 +93,8 @@ pub fn run(a: &DiscoverArgs) -> Status {
     let t0 = std::time::Instant::now();
     let mut progress = |s: &str| {
         if !quiet {
-            eprintln!("mavid: discover [{:6.1} s] {s}", t0.elapsed().as_secs_f64());
+            let line = format!("mavid: discover [{:6.1} s] {s}", t0.elapsed().as_secs_f64());
+            mavid::progress::note(&line);
         }
     };
     let r = match discover(&ac, &logs, &sources, &opts, &command, &mut progress) {

@@ -1,20 +1,19 @@
 //! `mavid fly AIRCRAFT --mission M.toml [--gains G.toml] [--out track.csv] [--json]
-//! [--monte-carlo N --seed S] [--design-gains OUT.toml]`
+//! [--monte-carlo N --seed S [--shard K/M]] [--design-gains OUT.toml]`
 
 use super::args::load_aircraft;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::closed_loop::Gains;
 use mavid::closed_loop::Mission;
-use mavid::closed_loop::{campaign_summary, dispersed, fly_summary, write_track};
+use mavid::closed_loop::{campaign_id, fly_runs, Shard, ShardFile, SHARD_FORMAT, SHARD_VERSION};
+use mavid::closed_loop::{campaign_summary, fly_summary, write_track, CampaignSummary};
 use mavid::closed_loop::{design, gains_toml, Choices};
-use mavid::closed_loop::{fly, FlightOptions, FlightResult};
+use mavid::closed_loop::{fly, FlightOptions};
 use mavid::dynamics::Plant;
 use mavid::environment::Atmosphere;
 use mavid::model::Aircraft;
-use rayon::prelude::*;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Fly a waypoint mission closed-loop: the AVCAAF camera/GPS/altimeter, servos and autopilot,
 /// trimmed at the mission's start. Exit 0 when every lap is flown without a crash (in Monte
@@ -49,6 +48,10 @@ pub struct FlyArgs {
     /// Seed of the Monte Carlo dispersions (and of the flight when the mission has none).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Run only the K-th of M slices of the --monte-carlo runs (K = 1..M, as Slurm's
+    /// --array=1-M); its --json holds each run's figures for `mavid merge`.
+    #[arg(long, value_name = "K/M", requires = "monte_carlo")]
+    pub shard: Option<String>,
 }
 
 pub fn run(a: &FlyArgs) -> Status {
@@ -115,7 +118,7 @@ pub fn run(a: &FlyArgs) -> Status {
         ..FlightOptions::default()
     };
     if let Some(n) = a.monte_carlo {
-        return monte_carlo(&aircraft, &mission, &gains, n, a.seed.unwrap_or(1), a.json);
+        return monte_carlo(&aircraft, &mission, &gains, n, a);
     }
     let r = match fly(&aircraft, &plant, &mission, &gains, &opts) {
         Ok(r) => r,
@@ -168,46 +171,81 @@ fn monte_carlo(
     mission: &Mission,
     gains: &Gains,
     n: usize,
-    seed: u64,
-    json_out: bool,
+    a: &FlyArgs,
 ) -> Status {
-    let done = AtomicUsize::new(0);
-    let results: Vec<Result<FlightResult, String>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let (a, m, o) = dispersed(
-                aircraft,
-                mission,
-                seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
-            );
-            let plant = Plant::new(&a, Atmosphere::Standard1976);
-            let r = fly(&a, &plant, &m, gains, &o);
-            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-            let bar = 30 * k / n.max(1);
-            eprint!("\r[{}{}] {k}/{n}", "#".repeat(bar), " ".repeat(30 - bar));
-            r
-        })
-        .collect();
-    eprintln!();
-    let c = campaign_summary(&results);
-    if json_out {
-        print_json(&c);
+    let seed = a.seed.unwrap_or(1);
+    let shard = match a.shard.as_deref().map(Shard::parse).transpose() {
+        Ok(s) => s,
+        Err(e) => return unusable(e),
+    };
+    let runs = shard.map_or(0..n, |s| s.runs(n));
+    let records = fly_runs(aircraft, mission, gains, seed, runs.clone());
+    let Some(s) = shard else {
+        let c = campaign_summary(&records);
+        return print_campaign(&c, a.json);
+    };
+    let file = ShardFile {
+        format: SHARD_FORMAT.into(),
+        version: SHARD_VERSION,
+        campaign: campaign_id(aircraft, mission, gains, n, seed),
+        runs_total: n,
+        seed,
+        shard: s.k,
+        shards: s.m,
+        runs: records,
+    };
+    let c = campaign_summary(&file.runs);
+    if a.json {
+        print_json(&file);
     } else {
         println!(
-            "success rate {}/{n} ({:.1} %)",
-            c.successes,
-            100.0 * c.success_rate
+            "shard {}/{}: runs {}..{} of {n} (merge the shards' --json with mavid merge)",
+            s.k, s.m, runs.start, runs.end
         );
-        println!(
-            "miss distance, closest approach to each waypoint per pass (m): {}",
-            c.miss_distance.human()
-        );
-        println!(
-            "largest cross-track error of each leg (m): {}",
-            c.cross_track.human()
+        print_campaign(&c, false);
+    }
+    campaign_status(&c)
+}
+
+/// Prints a campaign's summary (JSON or a table) and returns its status.
+pub fn print_campaign(c: &CampaignSummary, json: bool) -> Status {
+    if json {
+        print_json(c);
+    } else {
+        print!(
+            "{}",
+            table(
+                &["quantity", "value"],
+                &[
+                    vec![
+                        "success rate".into(),
+                        format!(
+                            "{}/{} ({:.1} %)",
+                            c.successes,
+                            c.runs,
+                            100.0 * c.success_rate
+                        )
+                    ],
+                    vec!["crashes".into(), c.crashes.to_string()],
+                    vec!["untrimmable".into(), c.untrimmable.to_string()],
+                    vec![
+                        "miss distance, closest approach per pass (m)".into(),
+                        c.miss_distance.human()
+                    ],
+                    vec![
+                        "largest cross-track error per leg (m)".into(),
+                        c.cross_track.human()
+                    ],
+                ]
+            )
         );
     }
-    if c.successes == n {
+    campaign_status(c)
+}
+
+/// Success when every run flew every lap without a crash.
+fn campaign_status(c: &CampaignSummary) -> Status {
+    if c.successes == c.runs {
         Status::Success
     } else {
         Status::Failed

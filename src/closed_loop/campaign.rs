@@ -2,6 +2,7 @@
 //! cases of a campaign, and quantiles of the figures pooled over its runs.
 
 use super::mission::Mission;
+use super::monte_carlo::RunRecord;
 use super::sensors::Noise;
 use super::{FlightOptions, FlightResult};
 use crate::environment::Turbulence;
@@ -273,12 +274,13 @@ pub struct CampaignSummary {
     pub cross_track: QuantileSummary,
 }
 
-/// The summary of a campaign's runs (an error for a run that could not fly).
-pub fn campaign_summary(results: &[Result<FlightResult, String>]) -> CampaignSummary {
-    let n = results.len();
-    let ok: Vec<&FlightResult> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
+/// The summary of a campaign's runs ([`super::monte_carlo::RunRecord`]s: the whole campaign's,
+/// or the shards' pooled by [`super::monte_carlo::merge`]).
+pub fn campaign_summary(runs: &[RunRecord]) -> CampaignSummary {
+    let n = runs.len();
+    let ok: Vec<&RunRecord> = runs.iter().filter(|r| r.error.is_none()).collect();
     let successes = ok.iter().filter(|r| r.success).count();
-    let pool = |f: fn(&FlightResult) -> &Vec<f64>| {
+    let pool = |f: fn(&RunRecord) -> &Vec<f64>| {
         Quantiles::of(ok.iter().flat_map(|r| f(r).iter().cloned()).collect()).summary()
     };
     CampaignSummary {

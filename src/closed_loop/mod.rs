@@ -8,6 +8,7 @@ pub(crate) mod campaign;
 pub(crate) mod controller;
 pub(crate) mod design;
 pub(crate) mod mission;
+pub(crate) mod monte_carlo;
 pub(crate) mod sensors;
 
 pub use campaign::{
@@ -17,6 +18,10 @@ pub use campaign::{
 pub use controller::Gains;
 pub use design::{design, gains_toml, Choices};
 pub use mission::{Mission, Start, Waypoint, Wind};
+pub use monte_carlo::{
+    campaign_id, fly_runs, merge, run_seed, RunRecord, Shard, ShardFile, SHARD_FORMAT,
+    SHARD_VERSION,
+};
 
 use crate::dynamics::state::{euler_from_quat, State, StateVec};
 use crate::dynamics::{rk4_step, Air, Plant, Surfaces};

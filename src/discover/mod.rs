@@ -1297,7 +1297,9 @@ fn confirm_alone(
     f: &mut Findings,
 ) -> Result<Vec<(usize, f64, f64)>> {
     let mut keep = Vec::new();
+    let task = crate::progress::Task::new("discover: candidates", Some(found.len() as u64));
     for (k, s) in found.iter().enumerate() {
+        task.set(k as u64, &s.cand.name);
         let reject = |f: &mut Findings, reason: String| {
             f.rejected.push(Rejected {
                 name: s.cand.name.clone(),

@@ -310,6 +310,8 @@ struct OeLm<'a> {
     /// The information matrix and sensitivities of the last iteration.
     info: DMatrix<f64>,
     last_sens: Vec<Vec<Outputs>>,
+    /// Where the iterations are reported ([`crate::progress`]).
+    task: Option<&'a crate::progress::Task>,
 }
 
 impl LmProblem for OeLm<'_> {
@@ -333,7 +335,11 @@ impl LmProblem for OeLm<'_> {
 
     fn iteration_done(&mut self, _th: &[f64], at: &OePoint, _accepted: bool) {
         self.w = variances(&at.r);
-        self.costs.push(ml_cost(&self.w, self.nobs));
+        let cost = ml_cost(&self.w, self.nobs);
+        self.costs.push(cost);
+        if let Some(t) = self.task {
+            t.set(self.costs.len() as u64 - 1, &format!("cost {cost:.6e}"));
+        }
     }
 }
 
@@ -411,6 +417,8 @@ pub(super) fn search(
     let nobs = measured.len();
     let at0 = OePoint::of(run(&theta), measured);
     let w = variances(&at0.r);
+    let task =
+        crate::progress::Task::new("output-error iterations", Some(cfg.max_iterations as u64));
     let mut problem = OeLm {
         run,
         measured,
@@ -420,6 +428,7 @@ pub(super) fn search(
         w,
         info: DMatrix::<f64>::identity(np, np),
         last_sens: Vec::new(),
+        task: Some(&task),
     };
     let solver = LmOptions {
         max_iterations: cfg.max_iterations,

@@ -452,6 +452,7 @@ impl DataFlash {
     /// Reads a DataFlash log, binary or text by its content (a binary log starts with
     /// [`HEAD`]); see [`DataFlash::parse`].
     pub fn read(path: &Path) -> Result<DataFlash, DataflashError> {
+        let _task = crate::progress::reading(path);
         let file = path.display().to_string();
         let err = |reason: String| DataflashError::Read {
             file: file.clone(),

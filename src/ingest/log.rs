@@ -51,6 +51,7 @@ impl FlightLog {
     /// when the file cannot be read, a field is not a number, a [`REQUIRED`] column is missing
     /// or `t` does not strictly increase.
     pub fn read(path: &Path) -> Result<FlightLog, TableError> {
+        let _task = crate::progress::reading(path);
         let table = Table::read_csv(path)?;
         FlightLog::from_table(table)
     }

@@ -567,6 +567,7 @@ impl ULog {
     /// Reads and parses a `.ulg` file; see [`ULog::parse`] for what is an error and what a
     /// warning.
     pub fn read(path: &Path) -> Result<ULog, UlogError> {
+        let _task = crate::progress::reading(path);
         let bytes = std::fs::read(path).map_err(|e| UlogError::Read {
             file: path.display().to_string(),
             reason: e.to_string(),

@@ -109,7 +109,7 @@ pub struct Context {
     pub out: PathBuf,
     /// Aircraft files already in the output folder may be replaced, each by a new revision.
     pub force: bool,
-    /// Print progress lines (stderr).
+    /// Send the step status lines to the progress reporter ([`crate::progress`]).
     pub progress: bool,
     /// Identify with equation error whatever mavid.toml says (quick runs, tests).
     pub quick: bool,
@@ -222,7 +222,7 @@ impl Context {
 
     fn say(&self, s: &str) {
         if self.progress {
-            eprintln!("{s}");
+            crate::progress::note(s);
         }
     }
 
@@ -248,6 +248,8 @@ pub fn run(ctx: &mut Context) -> Result<Vec<StepRecord>, String> {
     crate::io::create_folder(&ctx.out).map_err(|e| e.to_string())?;
     let mut records = Vec::new();
     let n = STEPS.len();
+    // The steps' status lines are the pipeline's progress (crate::progress::note: above the
+    // bars of a step's own long work on a terminal, plain lines in a log).
     for (i, step) in STEPS.iter().enumerate() {
         ctx.say(&format!("[{}/{n}] {} ...", i + 1, step.name));
         let t0 = Instant::now();
@@ -702,7 +704,7 @@ pub fn step_discover(ctx: &mut Context) -> Outcome {
     let progress = ctx.progress;
     let mut say = |s: &str| {
         if progress {
-            eprintln!("discover: {s}");
+            crate::progress::note(&format!("discover: {s}"));
         }
     };
     let r = match discover(
