@@ -4,7 +4,7 @@
 //! (equations of motion, integrator, actuators, simulation), [`ingest`] (CSV tables, flight
 //! logs, importers), [`airdata`] (flight-path reconstruction of logs without air-flow vanes),
 //! [`fit`] and [`build`] (characterization), [`linear`] (trim, Jacobian,
-//! modes), [`ident`] (identification), [`validate`] and [`discover`], [`closed_loop`] (sensors,
+//! modes), [`export`] (other simulators' model files), [`ident`] (identification), [`validate`] and [`discover`], [`closed_loop`] (sensors,
 //! autopilot, missions), [`testflight`], [`report`] and [`pipeline`]. It never sees the command
 //! line: the `mavid` binary (`src/main.rs`, `src/cli/`) parses arguments, prints results and
 //! sets the exit status. Frames, units and signs follow `docs/conventions.md` (SI inside; NED
@@ -19,6 +19,7 @@ pub mod controls;
 pub mod discover;
 pub mod dynamics;
 pub mod environment;
+pub mod export;
 pub mod fit;
 pub mod format;
 pub mod ingest;

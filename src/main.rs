@@ -38,6 +38,7 @@ enum Command {
     Validate(Box<cli::validate::ValidateArgs>),
     Testflight(Box<cli::testflight::TestflightArgs>),
     Pipeline(Box<cli::pipeline::PipelineArgs>),
+    Export(cli::export::ExportArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +71,7 @@ fn main() -> ExitCode {
         Command::Validate(a) => cli::validate::run(a),
         Command::Testflight(a) => cli::testflight::run(a),
         Command::Pipeline(a) => cli::pipeline::run(a),
+        Command::Export(a) => cli::export::run(a),
     };
     ExitCode::from(status.code())
 }

@@ -11,6 +11,7 @@ pub mod check;
 pub mod convert;
 pub mod diff;
 pub mod discover;
+pub mod export;
 pub mod fit;
 pub mod fly;
 pub mod identify;
