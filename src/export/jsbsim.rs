@@ -94,7 +94,8 @@ pub struct JsbsimExport {
     /// Air density of mavid's standard atmosphere at the reference altitude (kg/m^3), which
     /// JSBSim's US-1976 atmosphere reproduces.
     pub rho_reference: f64,
-    /// Delay of the commands in JSBSim frames (0: no delay element).
+    /// Delay of the commands in JSBSim frames (0: no delay element). The file's `<delay>`
+    /// says one frame more: a JSBSim delay line of N frames delays by N - 1.
     pub delay_frames: u32,
     /// Number of `[[aero]]` terms written.
     pub terms: usize,
@@ -299,8 +300,11 @@ fn header(a: &Aircraft, sha256: &str, o: &JsbsimOptions, delay_frames: u32) -> S
         num(o.dt)
     );
     h.push_str(
-        "  Start: ic/ properties (ic/h-sl-meters, ic/u-fps, ic/v-fps, ic/w-fps, ic/phi-rad,\n  \
-         ic/theta-rad, ic/psi-rad), the commands at their trim values, then run_ic().\n-->\n",
+        "  Integrators: Adams-Bashforth 3 (simulation/integrator/*/* = 4) for mavid's accuracy.\n  \
+         Start: ic/lat-geod-deg, ic/long-gc-deg, ic/h-sl-ft, ic/phi-rad, ic/theta-rad,\n  \
+         ic/psi-true-rad, ic/u-fps, ic/v-fps, ic/w-fps, ic/p-rad_sec, ic/q-rad_sec,\n  \
+         ic/r-rad_sec; the commands at their trim values; then set_trim_status(True),\n  \
+         run_ic(), set_trim_status(False), so that the delay lines start full of the trim.\n-->\n",
     );
     h
 }
@@ -420,7 +424,9 @@ pub fn propulsion_xml(a: &Aircraft) -> String {
 /// One stage of an actuator channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Stage {
-    /// Unit gain with a delay (frames, 0: none) and position limits (min, max).
+    /// Delay (frames, 0: none) and position limits (min, max): a unit gain, or an actuator
+    /// when there is a delay. A pure delay commutes with the other (time-invariant) stages,
+    /// so where JSBSim applies it inside the component does not matter.
     Gain {
         delay: u32,
         clip: Option<(f64, f64)>,
@@ -456,10 +462,16 @@ fn stage_xml(stage: Stage, name: &str, input: &str) -> String {
     let mut s = String::new();
     match stage {
         Stage::Gain { delay, clip } => {
-            let _ = writeln!(s, "      <pure_gain name=\"{name}\">");
-            let _ = writeln!(s, "        <input>{input}</input>\n        <gain>1</gain>");
+            // JSBSim's pure_gain ignores <delay>; an actuator with no lag or rate limit is
+            // the delay followed by the clip.
+            let tag = if delay > 0 { "actuator" } else { "pure_gain" };
+            let _ = writeln!(s, "      <{tag} name=\"{name}\">");
+            let _ = writeln!(s, "        <input>{input}</input>");
             if delay > 0 {
-                let _ = writeln!(s, "        <delay type=\"frames\">{delay}</delay>");
+                // A JSBSim delay line of N frames delays by N - 1 frames.
+                let _ = writeln!(s, "        <delay type=\"frames\">{}</delay>", delay + 1);
+            } else {
+                s.push_str("        <gain>1</gain>\n");
             }
             if let Some((lo, hi)) = clip {
                 let _ = writeln!(
@@ -469,7 +481,7 @@ fn stage_xml(stage: Stage, name: &str, input: &str) -> String {
                     num(hi)
                 );
             }
-            s.push_str("      </pure_gain>\n");
+            let _ = writeln!(s, "      </{tag}>");
         }
         Stage::Lag { tau } => {
             let _ = writeln!(s, "      <lag_filter name=\"{name}\">");
@@ -782,8 +794,8 @@ mod tests {
         let ch = &x.xml[x.xml.find("<channel name=\"de_l\">").unwrap()..];
         let ch = &ch[..ch.find("</channel>").unwrap()];
         let at = |s: &str| ch.find(s).unwrap_or_else(|| panic!("{s} missing"));
-        assert!(at("<delay type=\"frames\">30</delay>") < at("<clipto> <min>-0.3</min>"));
-        assert!(at("<pure_gain name=\"fcs/de_l-limited\">") < at("<lag_filter"));
+        assert!(at("<delay type=\"frames\">31</delay>") < at("<clipto> <min>-0.3</min>"));
+        assert!(at("<actuator name=\"fcs/de_l-limited\">") < at("<lag_filter"));
         assert!(at("<c1>20.0</c1>") < at("<actuator name=\"fcs/de_l-pos-rad\">"));
         assert!(at("<rate_limit>4.0</rate_limit>") > at("<lag_filter"));
         // Rudder: no position limit, so the delay alone, then lag and rate limit.
