@@ -201,6 +201,25 @@ fn exported_delay_flies_in_jsbsim_as_in_mavid() {
     }
 }
 
+/// The same with the 30 ms delay and a 50 ms first-order lag ahead of the rate limit (JSBSim's
+/// lag is the bilinear discretisation, mavid's the exact one for a held input).
+#[test]
+fn exported_lag_flies_in_jsbsim_as_in_mavid() {
+    if !jsbsim_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(flight("real/truth.toml")).unwrap();
+    assert!(text.contains("\ndelay = 0.03\n"));
+    let path = tmp.path().join("lag.toml");
+    std::fs::write(
+        &path,
+        text.replace("\ndelay = 0.03\n", "\ndelay = 0.03\nlag = 0.05\n"),
+    )
+    .unwrap();
+    cross_check(&path);
+}
+
 #[test]
 fn export_refuses_to_overwrite_without_force_and_reports_json() {
     let tmp = tempfile::tempdir().unwrap();

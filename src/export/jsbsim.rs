@@ -14,7 +14,8 @@
 //!   body axes X, Y, Z, ROLL, PITCH, YAW (lbf, ft lbf) from conventions.md's force equations.
 //! - `<external_reactions>`: the thrust, along body x through the CG ([`propulsion_xml`]).
 //! - `<flight_control>`: mavid's actuator chain per control (delay, position limit, lag,
-//!   rate limit), from the `fcs/*-cmd-*` commands to the `fcs/*-pos-*` positions.
+//!   rate limit), from the `fcs/*-cmd-*` commands to the `fcs/*-pos-*` positions: a first
+//!   component with the delay and the limits, an actuator with the lag and the rate limit.
 //! - `<planet>`: mavid's world as JSBSim can hold it: a non-rotating sphere of radius
 //!   [`PLANET_RADIUS`], J2 = 0, whose gravity is exactly [`G0`] at the reference altitude.
 
@@ -431,10 +432,10 @@ enum Stage {
         delay: u32,
         clip: Option<(f64, f64)>,
     },
-    /// First-order lag of time constant `tau` (s).
-    Lag { tau: f64 },
-    /// Rate limit (units/s).
-    Rate { limit: f64 },
+    /// A JSBSim actuator: the first-order lag of time constant `tau` (s), then the rate
+    /// limit (units/s), as mavid orders them. (A separate lag_filter would start from 0 after
+    /// run_ic with the trim status on; the actuator's lag starts at its input.)
+    Servo { tau: Option<f64>, rate: Option<f64> },
 }
 
 /// The stages of one surface, in mavid's order (delay, position limit, lag, rate limit),
@@ -445,11 +446,10 @@ fn surface_stages(limit: Option<f64>, a: &Aircraft, delay: u32) -> Vec<Stage> {
     if delay > 0 || clip.is_some() {
         v.push(Stage::Gain { delay, clip });
     }
-    if let Some(tau) = a.actuators.lag.filter(|&t| t > 0.0) {
-        v.push(Stage::Lag { tau });
-    }
-    if let Some(limit) = a.actuators.rate_limit {
-        v.push(Stage::Rate { limit });
+    let tau = a.actuators.lag.filter(|&t| t > 0.0);
+    let rate = a.actuators.rate_limit;
+    if tau.is_some() || rate.is_some() {
+        v.push(Stage::Servo { tau, rate });
     }
     if v.is_empty() {
         v.push(Stage::Gain { delay, clip: None });
@@ -483,23 +483,16 @@ fn stage_xml(stage: Stage, name: &str, input: &str) -> String {
             }
             let _ = writeln!(s, "      </{tag}>");
         }
-        Stage::Lag { tau } => {
-            let _ = writeln!(s, "      <lag_filter name=\"{name}\">");
-            let _ = writeln!(s, "        <input>{input}</input>");
-            let _ = writeln!(
-                s,
-                "        <c1>{}</c1>\n      </lag_filter>",
-                num(1.0 / tau)
-            );
-        }
-        Stage::Rate { limit } => {
+        Stage::Servo { tau, rate } => {
             let _ = writeln!(s, "      <actuator name=\"{name}\">");
             let _ = writeln!(s, "        <input>{input}</input>");
-            let _ = writeln!(
-                s,
-                "        <rate_limit>{}</rate_limit>\n      </actuator>",
-                num(limit)
-            );
+            if let Some(tau) = tau {
+                let _ = writeln!(s, "        <lag>{}</lag>", num(1.0 / tau));
+            }
+            if let Some(r) = rate {
+                let _ = writeln!(s, "        <rate_limit>{}</rate_limit>", num(r));
+            }
+            s.push_str("      </actuator>\n");
         }
     }
     s
@@ -514,12 +507,8 @@ fn channel_xml(control: &str, command: &str, position: &str, stages: &[Stage]) -
         let name = if i + 1 == stages.len() {
             position.to_string()
         } else {
-            let kind = match st {
-                Stage::Gain { .. } => "limited",
-                Stage::Lag { .. } => "lagged",
-                Stage::Rate { .. } => "rate-limited",
-            };
-            format!("fcs/{control}-{kind}")
+            // Only the delay-and-limit stage is ever followed by another.
+            format!("fcs/{control}-limited")
         };
         s.push_str(&stage_xml(*st, &name, &input));
         input = name;
@@ -795,9 +784,10 @@ mod tests {
         let ch = &ch[..ch.find("</channel>").unwrap()];
         let at = |s: &str| ch.find(s).unwrap_or_else(|| panic!("{s} missing"));
         assert!(at("<delay type=\"frames\">31</delay>") < at("<clipto> <min>-0.3</min>"));
-        assert!(at("<actuator name=\"fcs/de_l-limited\">") < at("<lag_filter"));
-        assert!(at("<c1>20.0</c1>") < at("<actuator name=\"fcs/de_l-pos-rad\">"));
-        assert!(at("<rate_limit>4.0</rate_limit>") > at("<lag_filter"));
+        assert!(at("<actuator name=\"fcs/de_l-limited\">") < at("<clipto>"));
+        assert!(at("<clipto>") < at("<actuator name=\"fcs/de_l-pos-rad\">"));
+        assert!(at("<actuator name=\"fcs/de_l-pos-rad\">") < at("<lag>20.0</lag>"));
+        assert!(at("<lag>20.0</lag>") < at("<rate_limit>4.0</rate_limit>"));
         // Rudder: no position limit, so the delay alone, then lag and rate limit.
         let dr = &x.xml[x.xml.find("<channel name=\"dr\">").unwrap()..];
         let dr = &dr[..dr.find("</channel>").unwrap()];
