@@ -20,9 +20,11 @@ pub enum ExportFormat {
     Jsbsim(JsbsimArgs),
 }
 
-/// A JSBSim 1.3 aircraft: DIR/<model>/<model>.xml, DIR being JSBSim's aircraft path
-/// (docs/export.md). Commands go to fcs/de_l-cmd-rad, fcs/de_r-cmd-rad, fcs/dr-cmd-rad,
-/// fcs/thr-cmd-norm.
+/// Write a JSBSim 1.3 aircraft, DIR/<model>/<model>.xml.
+///
+/// DIR is JSBSim's aircraft path; <model> the aircraft name in lower case (docs/export.md).
+/// Commands go to fcs/de_l-cmd-rad, fcs/de_r-cmd-rad, fcs/dr-cmd-rad (rad) and
+/// fcs/thr-cmd-norm (0..1); the surface positions are fcs/*-pos-rad, fcs/thr-pos-norm.
 #[derive(Debug, Args)]
 pub struct JsbsimArgs {
     /// Aircraft file (mavid-aircraft TOML).

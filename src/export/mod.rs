@@ -1,4 +1,4 @@
-//! Exports of an aircraft model to other simulators: [`jsbsim`] writes a JSBSim 1.3 aircraft
+//! Exports of an aircraft model to other simulators: [`mod@jsbsim`] writes a JSBSim 1.3 aircraft
 //! (docs/export.md).
 
 pub mod jsbsim;
