@@ -135,6 +135,9 @@ fn cross_check(truth_path: &Path) {
     let sim = dir.join("mavid.csv");
     let alpha = trim["alpha"].as_f64().unwrap().to_string();
     let theta = trim["theta"].as_f64().unwrap().to_string();
+    // A trim with a propulsion moment (a motor torque) flies with some sideslip.
+    let beta = trim["beta"].as_f64().unwrap().to_string();
+    let phi = trim["phi"].as_f64().unwrap().to_string();
     mavid_ok(&[
         "simulate",
         truth,
@@ -146,6 +149,10 @@ fn cross_check(truth_path: &Path) {
         &alpha,
         "--theta",
         &theta,
+        "--beta",
+        &beta,
+        "--phi",
+        &phi,
         "--altitude",
         "100",
         "--between-samples",
@@ -217,6 +224,25 @@ fn exported_lag_flies_in_jsbsim_as_in_mavid() {
         text.replace("\ndelay = 0.03\n", "\ndelay = 0.03\nlag = 0.05\n"),
     )
     .unwrap();
+    cross_check(&path);
+}
+
+/// A thrust line 3 cm below the CG, tilted 3 deg up and 1 deg right, a motor torque and a
+/// spinning rotor: JSBSim's external force at its location (r x F), the torque and the three
+/// gyroscopic moments must fly as mavid's propulsion does.
+#[test]
+fn exported_propulsion_geometry_flies_in_jsbsim_as_in_mavid() {
+    if !jsbsim_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(flight("avcaaf_truth.toml")).unwrap();
+    let keys = "T2 = 0.0\nthrust_x = 0.05\nthrust_z = 0.03\nthrust_angle = 0.05\n\
+                thrust_yaw = 0.02\ntorque_per_thrust = -0.01\nrotor_inertia = 2e-5\n\
+                rotor_speed = 1500.0\n";
+    assert!(text.contains("T2 = 0.0\n"));
+    let path = tmp.path().join("geared.toml");
+    std::fs::write(&path, text.replacen("T2 = 0.0\n", keys, 1)).unwrap();
     cross_check(&path);
 }
 

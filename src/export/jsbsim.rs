@@ -391,34 +391,129 @@ fn planet_xml(gm: f64) -> String {
     )
 }
 
-/// `<external_reactions>`: the propulsion. Thrust T = thr (T0 + T1 V + T2 V^2) (N, V the
-/// true airspeed in m/s) along body x through the CG, written in lbf. Everything the
-/// propulsion adds to the FDM is made here.
+/// N m in ft lbf.
+const FT_LBF_PER_N_M: f64 = LBF_PER_N / M_PER_FT;
+
+/// `<external_reactions>`: the propulsion ([`crate::dynamics::Thruster`], docs/conventions.md).
+/// Thrust T = thr (T0 + T1 V + T2 V^2) (N, V the true airspeed in m/s, written in lbf) along the
+/// body-axis direction d through the thrust line's point (structural frame: x aft, z up, from
+/// the CG), which makes JSBSim add r x T d; the motor's reaction torque Q d (ft lbf); the
+/// rotor's gyroscopic moment -omega x h = I Omega_max thr (d x omega) as three body-axis
+/// moments of the body rates. Everything the propulsion adds to the FDM is made here.
 pub fn propulsion_xml(a: &Aircraft) -> String {
     let p = &a.propulsion;
     let thr = POSITIONS[3].1;
+    let d = thrust_direction(p);
     let mut s = String::from("  <external_reactions>\n");
     s.push_str("    <!-- Thrust (lbf) = LBF_PER_N * thr * (T0 + T1 V + T2 V^2), V in m/s. -->\n");
     s.push_str("    <force name=\"thrust\" frame=\"BODY\">\n      <function>\n        <product>\n");
     let _ = writeln!(s, "          <value>{}</value>", num(LBF_PER_N));
     let _ = writeln!(s, "          <property>{thr}</property>");
+    s.push_str(&speed_polynomial([p.t0, p.t1, p.t2]));
+    s.push_str("        </product>\n      </function>\n");
+    let [x, y, z] = p.offset;
+    let _ = writeln!(
+        s,
+        "      <location unit=\"M\"> <x>{}</x> <y>{}</y> <z>{}</z> </location>",
+        num(-x),
+        num(y),
+        num(-z)
+    );
+    s.push_str(&format!("{}    </force>\n", direction_xml(d)));
+    if p.torque_per_thrust != 0.0 || p.torque != [0.0; 3] {
+        s.push_str(&torque_xml(p, d, thr));
+    }
+    if p.rotor_inertia != 0.0 {
+        s.push_str(&gyro_xml(p, d, thr));
+    }
+    s.push_str("  </external_reactions>\n");
+    s
+}
+
+/// The unit thrust direction d in body axes (docs/conventions.md).
+fn thrust_direction(p: &crate::model::Propulsion) -> [f64; 3] {
+    let (se, ce) = p.angle.sin_cos();
+    let (sy, cy) = p.yaw.sin_cos();
+    [ce * cy, ce * sy, -se]
+}
+
+/// `<direction>` of a body-axis vector.
+fn direction_xml(d: [f64; 3]) -> String {
+    format!(
+        "      <direction> <x>{}</x> <y>{}</y> <z>{}</z> </direction>\n",
+        num(d[0]),
+        num(d[1]),
+        num(d[2])
+    )
+}
+
+/// `<sum>` c0 + c1 V + c2 V^2 with V the true airspeed in m/s.
+fn speed_polynomial(c: [f64; 3]) -> String {
     let v = format!(
         "<product><value>{}</value><property>velocities/vt-fps</property></product>",
         num(M_PER_FT)
     );
-    let _ = writeln!(
-        s,
+    format!(
         "          <sum>\n            <value>{}</value>\n            \
          <product><value>{}</value>{v}</product>\n            \
-         <product><value>{}</value>{v}{v}</product>\n          </sum>",
-        num(p.t0),
-        num(p.t1),
-        num(p.t2)
+         <product><value>{}</value>{v}{v}</product>\n          </sum>\n",
+        num(c[0]),
+        num(c[1]),
+        num(c[2])
+    )
+}
+
+/// The motor's reaction torque Q = torque_per_thrust T + thr (Q0 + Q1 V + Q2 V^2) about d:
+/// thr ((k T0 + Q0) + (k T1 + Q1) V + (k T2 + Q2) V^2), in ft lbf.
+fn torque_xml(p: &crate::model::Propulsion, d: [f64; 3], thr: &str) -> String {
+    let k = p.torque_per_thrust;
+    let c = [
+        k * p.t0 + p.torque[0],
+        k * p.t1 + p.torque[1],
+        k * p.t2 + p.torque[2],
+    ];
+    let mut s = String::from(
+        "    <!-- Motor reaction torque (ft lbf) about the thrust line. -->\n    \
+         <moment name=\"motor_torque\" frame=\"BODY\">\n      <function>\n        <product>\n",
     );
+    let _ = writeln!(s, "          <value>{}</value>", num(FT_LBF_PER_N_M));
+    let _ = writeln!(s, "          <property>{thr}</property>");
+    s.push_str(&speed_polynomial(c));
     s.push_str("        </product>\n      </function>\n");
-    s.push_str("      <location unit=\"M\"> <x>0</x> <y>0</y> <z>0</z> </location>\n");
-    s.push_str("      <direction> <x>1</x> <y>0</y> <z>0</z> </direction>\n    </force>\n");
-    s.push_str("  </external_reactions>\n");
+    s.push_str(&format!("{}    </moment>\n", direction_xml(d)));
+    s
+}
+
+/// The gyroscopic moment I Omega_max thr (d x omega), one body-axis moment per component:
+/// (d_y r - d_z q, d_z p - d_x r, d_x q - d_y p), in ft lbf.
+fn gyro_xml(p: &crate::model::Propulsion, d: [f64; 3], thr: &str) -> String {
+    let h = p.rotor_inertia * p.rotor_speed * FT_LBF_PER_N_M;
+    let rate = [
+        "velocities/p-rad_sec",
+        "velocities/q-rad_sec",
+        "velocities/r-rad_sec",
+    ];
+    let mut s = String::from("    <!-- Rotor gyroscopic moment -omega x h (ft lbf). -->\n");
+    for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+        // Component `axis` of d x omega = d[j] w[k] - d[k] w[j], (j, k) the next two axes.
+        let (j, k) = ((axis + 1) % 3, (axis + 2) % 3);
+        let _ = write!(
+            s,
+            "    <moment name=\"rotor_gyroscopic_{name}\" frame=\"BODY\">\n      <function>\n        \
+             <product>\n          <value>{}</value>\n          <property>{thr}</property>\n          \
+             <difference>\n            <product><value>{}</value><property>{}</property></product>\n            \
+             <product><value>{}</value><property>{}</property></product>\n          </difference>\n        \
+             </product>\n      </function>\n",
+            num(h),
+            num(d[j]),
+            rate[k],
+            num(d[k]),
+            rate[j]
+        );
+        let mut unit = [0.0; 3];
+        unit[axis] = 1.0;
+        s.push_str(&format!("{}    </moment>\n", direction_xml(unit)));
+    }
     s
 }
 
