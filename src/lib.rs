@@ -22,6 +22,7 @@ pub mod environment;
 pub mod export;
 pub mod fit;
 pub mod format;
+pub mod freq;
 pub mod ingest;
 pub mod io;
 pub mod limits;

@@ -12,6 +12,7 @@ pub(crate) mod sections;
 pub(crate) mod table;
 
 pub use pdf::parse_svg;
+pub use plots::{bode, BodeCurve};
 pub use sections::{
     fit_value, sources_table, ChannelHistory, Discrepancy, EffectRow, IdentResults, IdentRow,
 };

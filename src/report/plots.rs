@@ -615,3 +615,84 @@ pub fn mission_track(
         Ok(())
     })
 }
+
+/// One frequency-response curve of a Bode plot: label and points (f Hz, magnitude dB, phase
+/// deg, coherence; NaN coherence for a model, which has none).
+pub type BodeCurve<'a> = (&'a str, Vec<BodePoint>);
+
+/// (f Hz, magnitude dB, phase deg, coherence) of a Bode plot.
+pub type BodePoint = (f64, f64, f64, f64);
+
+/// Which value of a [`BodePoint`] a panel shows.
+type Pick = fn(&BodePoint) -> f64;
+
+/// A Bode plot with coherence: magnitude (dB), phase (deg) and coherence against frequency
+/// (Hz, log axis); the first curve drawn as points (measured), the others as lines.
+pub fn bode(name: &str, title: &str, curves: &[BodeCurve]) -> Result<Figure, ReportError> {
+    let all = || curves.iter().flat_map(|c| c.1.iter());
+    let (f0, f1) = range(all().map(|p| p.0), 0.0);
+    let panels: [(&str, Pick); 3] = [
+        ("magnitude (dB)", |p| p.1),
+        ("phase (deg)", |p| p.2),
+        ("coherence", |p| p.3),
+    ];
+    figure(name, title, (W, H + 120), |area| {
+        let rows = area.split_evenly((3, 1));
+        for (k, ((desc, get), panel)) in panels.iter().zip(rows.iter()).enumerate() {
+            let (y0, y1) = if k == 2 {
+                (0.0, 1.05)
+            } else {
+                range(all().map(get), 0.08)
+            };
+            let mut chart = ChartBuilder::on(panel)
+                .margin(8)
+                .margin_right(16)
+                .x_label_area_size(if k == 2 { 38 } else { 24 })
+                .y_label_area_size(70)
+                .build_cartesian_2d((f0..f1).log_scale(), y0..y1)?;
+            chart
+                .configure_mesh()
+                .x_desc(if k == 2 { "frequency (Hz)" } else { "" })
+                .y_desc(*desc)
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 15))
+                .light_line_style(RGBColor(238, 238, 238))
+                .draw()?;
+            for (i, (label, pts)) in curves.iter().enumerate() {
+                let c = if i == 0 {
+                    BLACK
+                } else {
+                    COLORS[(i - 1) % COLORS.len()]
+                };
+                let xy: Vec<(f64, f64)> = pts
+                    .iter()
+                    .map(|p| (p.0, get(p)))
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                if i == 0 {
+                    chart
+                        .draw_series(xy.iter().map(|&p| Circle::new(p, 3, c.filled())))?
+                        .label(*label)
+                        .legend(move |(x, y)| Circle::new((x + 11, y), 3, c.filled()));
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(xy, c.stroke_width(2)))?
+                        .label(*label)
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
+                        });
+                }
+            }
+            if k == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.9))
+                    .border_style(BLACK)
+                    .label_font((FONT, 13))
+                    .draw()?;
+            }
+        }
+        Ok(())
+    })
+}

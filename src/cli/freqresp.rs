@@ -1,0 +1,335 @@
+//! `mavid freqresp LOG[:MAP] --input CH --output CH [--band LO,HI] [--out FR.csv] [--plot
+//! FR.svg] [--json]` and the channel arguments `mavid loes` shares.
+
+use super::{g6, print_json, table, unusable, Status};
+use clap::Args;
+use mavid::freq::{bandwidth, log_grid, multi_input_response, Bandwidth, Options, Point, Record};
+use mavid::ingest::LogSpec;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Outputs that are attitudes: their responses get the ADS-33 bandwidth and phase delay.
+const ATTITUDES: [&str; 6] = ["phi", "theta", "psi", "phi_deg", "theta_deg", "psi_deg"];
+
+/// Where the channels come from and which band: shared by freqresp and loes.
+#[derive(Debug, Args)]
+pub struct ChannelArgs {
+    /// The log: any flight log mavid reads (LOG:MAP with a column or servo map), or a CSV with
+    /// a `t` column whose other columns are channels, used as they are.
+    pub log: String,
+    /// Input channel (a column; de_sym and de_asy are derived from de_l, de_r).
+    #[arg(long)]
+    pub input: String,
+    /// Output channel.
+    #[arg(long)]
+    pub output: String,
+    /// Frequency band LO,HI (Hz).
+    #[arg(long, value_name = "LO,HI")]
+    pub band: Option<String>,
+    /// Use the samples from this time on (s).
+    #[arg(long)]
+    pub from: Option<f64>,
+    /// Use the samples up to this time (s).
+    #[arg(long)]
+    pub to: Option<f64>,
+}
+
+/// The band's default: 0.1 Hz to a quarter of the sample rate, at most 10 Hz.
+const DEFAULT_BAND_LO: f64 = 0.1;
+const DEFAULT_BAND_HI: f64 = 10.0;
+
+impl ChannelArgs {
+    /// The record, the input and output samples and the band (Hz).
+    pub fn read(&self) -> Result<(Record, Vec<f64>, Vec<f64>, (f64, f64)), String> {
+        let rec = Record::read(&LogSpec::parse(&self.log), self.from, self.to)?;
+        let x = rec.channel(&self.input)?;
+        let y = rec.channel(&self.output)?;
+        let nyquist = 0.5 / rec.dt;
+        let band = match &self.band {
+            Some(b) => parse_band(b)?,
+            None => (DEFAULT_BAND_LO, (nyquist / 2.0).min(DEFAULT_BAND_HI)),
+        };
+        if band.1 >= nyquist {
+            return Err(format!(
+                "--band {}: the upper edge must be below the Nyquist frequency {nyquist} Hz",
+                g6(band.1)
+            ));
+        }
+        Ok((rec, x, y, band))
+    }
+}
+
+/// "LO,HI" in Hz, 0 < LO < HI.
+pub fn parse_band(s: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("--band {s:?}: expected LO,HI in Hz with 0 < LO < HI");
+    let (a, b) = s.split_once(',').ok_or_else(bad)?;
+    let (lo, hi) = (
+        a.trim().parse::<f64>().map_err(|_| bad())?,
+        b.trim().parse::<f64>().map_err(|_| bad())?,
+    );
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Err(bad());
+    }
+    Ok((lo, hi))
+}
+
+/// Frequency response of one channel to another from a log: magnitude, phase, coherence and
+/// random error on a log-spaced grid, averaged over overlapping windows of several lengths
+/// (docs/frequency.md).
+#[derive(Debug, Args)]
+pub struct FreqrespArgs {
+    #[command(flatten)]
+    pub channels: ChannelArgs,
+    /// Frequencies on the log-spaced grid.
+    #[arg(long, default_value_t = 100)]
+    pub points: usize,
+    /// Other inputs the response is conditioned on (comma-separated channels): what they do to
+    /// the output is taken out, and the coherence is the input's partial coherence (a
+    /// multi-input estimate, as CIFER's MISO option).
+    #[arg(long, value_delimiter = ',')]
+    pub others: Vec<String>,
+    /// Window lengths (s), comma-separated; default a composite of five (half the record,
+    /// a quarter, ...).
+    #[arg(long, value_delimiter = ',')]
+    pub windows: Vec<f64>,
+    /// Compare with this aircraft's linear model (12 states, at trim in straight level flight
+    /// at --speed and --altitude): its response for the same input (de_sym, de_asy, dr, thr)
+    /// and output (a state: u v w p q r phi theta psi) goes into the JSON and the plot.
+    #[arg(long, requires = "speed")]
+    pub model: Option<PathBuf>,
+    /// Trim airspeed of --model (m/s).
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Trim altitude of --model (m).
+    #[arg(long, default_value_t = 100.0)]
+    pub altitude: f64,
+    /// Write the points as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write a Bode plot with coherence (SVG) here.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    #[arg(long, help = super::args::FORCE_HELP)]
+    pub force: bool,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `mavid freqresp --json`.
+#[derive(Debug, Serialize)]
+struct FreqrespSummary<'a> {
+    log: &'a str,
+    input: &'a str,
+    output: &'a str,
+    /// The inputs the response is conditioned on.
+    others: &'a [String],
+    band_hz: [f64; 2],
+    dt: f64,
+    duration: f64,
+    points: &'a [Point],
+    /// ADS-33 bandwidth and phase delay, for attitude outputs whose phase reaches -180 deg.
+    bandwidth: Option<Bandwidth>,
+    /// The --model's response at the same frequencies: f_hz, magnitude_db, phase_deg.
+    model: Option<Vec<ModelPoint>>,
+}
+
+/// One frequency of the --model's response.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct ModelPoint {
+    f_hz: f64,
+    magnitude_db: f64,
+    phase_deg: f64,
+}
+
+/// The --model's response at the points' frequencies, phases unwrapped near the measured ones.
+fn model_response(a: &FreqrespArgs, points: &[Point]) -> Result<Option<Vec<ModelPoint>>, String> {
+    use mavid::linear::jacobian::{INPUTS, STATES};
+    let Some(path) = &a.model else {
+        return Ok(None);
+    };
+    let ch = &a.channels;
+    let input = INPUTS
+        .iter()
+        .position(|&n| n == ch.input)
+        .ok_or_else(|| format!("--model: the input must be one of {}", INPUTS.join(", ")))?;
+    let output = STATES[..9]
+        .iter()
+        .position(|&n| n == ch.output)
+        .ok_or_else(|| {
+            format!(
+                "--model: the output must be one of {}",
+                STATES[..9].join(", ")
+            )
+        })?;
+    let ac = mavid::model::load(path).map_err(|e| e.to_string())?.0;
+    let plant = mavid::dynamics::Plant::new(&ac, mavid::environment::Atmosphere::Standard1976);
+    let cond = mavid::linear::trim::Condition::level(a.speed.unwrap_or(0.0), a.altitude);
+    let t = mavid::linear::trim::trim(&ac, &plant, &cond)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let lin = mavid::linear::jacobian::linearize(&plant, &t);
+    let am = nalgebra::DMatrix::from_iterator(12, 12, lin.a.iter().cloned());
+    let bm = nalgebra::DMatrix::from_iterator(12, 4, lin.b.iter().cloned());
+    let cm = nalgebra::DMatrix::<f64>::identity(12, 12);
+    let f: Vec<f64> = points.iter().map(|p| p.f_hz).collect();
+    let h = mavid::freq::linear_response(&am, &bm, &cm, (output, input), &f);
+    Ok(Some(
+        points
+            .iter()
+            .zip(h)
+            .map(|(p, h)| {
+                // The model's phase within 180 deg of the measured one.
+                let d = (h / p.h).arg().to_degrees();
+                ModelPoint {
+                    f_hz: p.f_hz,
+                    magnitude_db: 20.0 * h.norm().log10(),
+                    phase_deg: p.phase_deg + d,
+                }
+            })
+            .collect(),
+    ))
+}
+
+pub fn run(a: &FreqrespArgs) -> Status {
+    if let Err(s) = super::check_outputs(&[a.out.as_deref(), a.plot.as_deref()], a.force) {
+        return s;
+    }
+    let (rec, x, y, band) = match a.channels.read() {
+        Ok(v) => v,
+        Err(e) => return unusable(e),
+    };
+    if a.points < 2 || a.windows.iter().any(|w| !(*w > 0.0 && w.is_finite())) {
+        return unusable("--points must be at least 2 and --windows positive lengths (s)");
+    }
+    let opts = Options {
+        freqs: log_grid(band.0, band.1, a.points),
+        windows: a.windows.clone(),
+    };
+    let mut others = Vec::new();
+    for c in &a.others {
+        match rec.channel(c) {
+            Ok(v) => others.push(v),
+            Err(e) => return unusable(e),
+        }
+    }
+    let inputs: Vec<&[f64]> = std::iter::once(&x[..])
+        .chain(others.iter().map(|c| &c[..]))
+        .collect();
+    let points = multi_input_response(&inputs, &y, rec.dt, &opts);
+    if points.is_empty() {
+        return unusable(format!(
+            "{}: no frequency of the band is resolved by the record ({} s): lower the band or use longer windows",
+            rec.file,
+            g6(rec.duration())
+        ));
+    }
+    let ch = &a.channels;
+    let bw = ATTITUDES
+        .contains(&ch.output.as_str())
+        .then(|| bandwidth(&points))
+        .flatten();
+    let model = match model_response(a, &points) {
+        Ok(m) => m,
+        Err(e) => return unusable(e),
+    };
+    if let Err(e) = write_products(a, &points, model.as_deref()) {
+        return unusable(e);
+    }
+    if a.json {
+        print_json(&FreqrespSummary {
+            log: &rec.file,
+            input: &ch.input,
+            output: &ch.output,
+            others: &a.others,
+            band_hz: [band.0, band.1],
+            dt: rec.dt,
+            duration: rec.duration(),
+            points: &points,
+            bandwidth: bw,
+            model,
+        });
+    } else {
+        print_human(&ch.output, &ch.input, &points, bw);
+    }
+    Status::Success
+}
+
+fn write_products(
+    a: &FreqrespArgs,
+    points: &[Point],
+    model: Option<&[ModelPoint]>,
+) -> Result<(), String> {
+    if let Some(p) = &a.out {
+        let mut s = String::from("f_hz,magnitude_db,phase_deg,coherence,random_error,window_s\n");
+        for q in points {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{}",
+                q.f_hz, q.magnitude_db, q.phase_deg, q.coherence, q.random_error, q.window_s
+            );
+        }
+        mavid::io::write_output(p, s.as_bytes(), a.force).map_err(|e| e.to_string())?;
+    }
+    if let Some(p) = &a.plot {
+        let ch = &a.channels;
+        let curve: Vec<(f64, f64, f64, f64)> = points
+            .iter()
+            .map(|q| (q.f_hz, q.magnitude_db, q.phase_deg, q.coherence))
+            .collect();
+        let title = format!("{} / {} from {}", ch.output, ch.input, ch.log);
+        let mut curves = vec![("measured", curve)];
+        if let Some(m) = model {
+            let line = m
+                .iter()
+                .map(|q| (q.f_hz, q.magnitude_db, q.phase_deg, f64::NAN))
+                .collect();
+            curves.push(("linear model", line));
+        }
+        let fig = mavid::report::bode("freqresp", &title, &curves).map_err(|e| e.to_string())?;
+        mavid::io::write_output(p, fig.svg.as_bytes(), a.force).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn print_human(output: &str, input: &str, points: &[Point], bw: Option<Bandwidth>) {
+    println!("{output} / {input}");
+    let rows: Vec<Vec<String>> = points
+        .iter()
+        .map(|p| {
+            vec![
+                format!("{:.4}", p.f_hz),
+                format!("{:.2}", p.magnitude_db),
+                format!("{:.1}", p.phase_deg),
+                format!("{:.3}", p.coherence),
+                format!("{:.3}", p.random_error),
+                g6(p.window_s),
+            ]
+        })
+        .collect();
+    print!(
+        "{}",
+        table(
+            &[
+                "f (Hz)",
+                "|H| (dB)",
+                "phase (deg)",
+                "coherence",
+                "random error",
+                "window (s)"
+            ],
+            &rows
+        )
+    );
+    if let Some(b) = bw {
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "bandwidth {:.3} rad/s (gain {}, phase {}), w180 {:.3} rad/s, phase delay {} s",
+            b.bandwidth,
+            opt(b.gain_bandwidth),
+            opt(b.phase_bandwidth),
+            b.w180,
+            opt(b.phase_delay)
+        );
+    }
+}

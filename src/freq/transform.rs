@@ -1,0 +1,167 @@
+//! Finite Fourier transforms at chosen frequencies (Klein & Morelli 7.2): X(f) = dt sum_n
+//! x_n exp(-j 2 pi f t_n), t_n = n dt, evaluated per frequency by the Goertzel recurrence
+//! (one multiply and two adds per sample), so any grid (log-spaced for frequency responses,
+//! uniform for fits) costs samples x frequencies and no zero padding.
+
+use nalgebra::Complex;
+
+/// A complex number in mavid's frequency-domain code.
+pub type C64 = Complex<f64>;
+
+/// The transform of `x` (sampled every `dt` s, the first sample at t = 0) at `f_hz`:
+/// dt sum_n x_n exp(-j 2 pi f n dt).
+pub fn dft_at(x: &[f64], dt: f64, f_hz: f64) -> C64 {
+    let w = std::f64::consts::TAU * f_hz * dt;
+    let (sw, cw) = w.sin_cos();
+    let coeff = 2.0 * cw;
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for &v in x {
+        let s0 = v + coeff * s1 - s2;
+        s2 = s1;
+        s1 = s0;
+    }
+    // sum_n x_n z^-n with z = exp(jw): y_{N-1} = s1 - z^-1 s2 evaluated at the last sample,
+    // times z^-(N-1) to refer it to n = 0.
+    let n = x.len();
+    if n == 0 {
+        return C64::new(0.0, 0.0);
+    }
+    let last = C64::new(s1 - cw * s2, sw * s2);
+    let phase = -w * (n - 1) as f64;
+    let rot = C64::new(phase.cos(), phase.sin());
+    last * rot * dt
+}
+
+/// The transforms of `x` at every frequency of `f_hz`.
+pub fn dft(x: &[f64], dt: f64, f_hz: &[f64]) -> Vec<C64> {
+    f_hz.iter().map(|&f| dft_at(x, dt, f)).collect()
+}
+
+/// `x` less its mean and its least-squares line over the samples (a segment's trend, which
+/// would leak into every frequency).
+pub fn detrended(x: &[f64]) -> Vec<f64> {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return vec![0.0; x.len()];
+    }
+    let mid = (n - 1.0) / 2.0;
+    let mean = x.iter().sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (i, &v) in x.iter().enumerate() {
+        let d = i as f64 - mid;
+        sxy += d * (v - mean);
+        sxx += d * d;
+    }
+    let slope = sxy / sxx;
+    x.iter()
+        .enumerate()
+        .map(|(i, &v)| v - mean - slope * (i as f64 - mid))
+        .collect()
+}
+
+/// The Hann window of `n` samples, w_i = sin^2(pi i / (n - 1)).
+pub fn hann(n: usize) -> Vec<f64> {
+    if n < 2 {
+        return vec![1.0; n];
+    }
+    (0..n)
+        .map(|i| {
+            (std::f64::consts::PI * i as f64 / (n - 1) as f64)
+                .sin()
+                .powi(2)
+        })
+        .collect()
+}
+
+/// `n` frequencies spaced evenly in log from `lo` to `hi` (Hz), both included.
+pub fn log_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n < 2 {
+        return vec![lo];
+    }
+    let (a, b) = (lo.ln(), hi.ln());
+    (0..n)
+        .map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// The harmonics k / T (Hz) of a record of length `t_s` within [lo, hi], k >= 1.
+pub fn harmonic_grid(t_s: f64, lo: f64, hi: f64) -> Vec<f64> {
+    let k0 = (lo * t_s).ceil().max(1.0) as usize;
+    let k1 = (hi * t_s).floor() as usize;
+    (k0..=k1).map(|k| k as f64 / t_s).collect()
+}
+
+/// The response C (jw I - A)^-1 B of the linear system (A, B, C) from input column `input` to
+/// output row `output`, at each frequency of `f_hz` (no D term: the plant's outputs are states).
+pub fn linear_response(
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DMatrix<f64>,
+    c: &nalgebra::DMatrix<f64>,
+    (output, input): (usize, usize),
+    f_hz: &[f64],
+) -> Vec<C64> {
+    let n = a.nrows();
+    let ac = a.map(|v| C64::new(-v, 0.0));
+    let bc = b.column(input).map(|v| C64::new(v, 0.0));
+    f_hz.iter()
+        .map(|&f| {
+            let mut m = ac.clone();
+            for i in 0..n {
+                m[(i, i)] += C64::new(0.0, std::f64::consts::TAU * f);
+            }
+            let x = m
+                .lu()
+                .solve(&bc)
+                .unwrap_or_else(|| bc.map(|_| C64::new(f64::NAN, 0.0)));
+            (0..n).map(|k| x[k] * c[(output, k)]).sum()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goertzel_matches_the_direct_sum() {
+        let dt = 0.01;
+        let x: Vec<f64> = (0..1234)
+            .map(|i| (0.37 * i as f64).sin() + 0.2 * (i as f64 * 0.011).cos() + 0.1)
+            .collect();
+        for f in [0.0, 0.13, 1.7, 12.5, 49.0] {
+            let direct: C64 = x
+                .iter()
+                .enumerate()
+                .map(|(n, &v)| {
+                    let a = -std::f64::consts::TAU * f * n as f64 * dt;
+                    C64::new(a.cos(), a.sin()) * v
+                })
+                .sum::<C64>()
+                * dt;
+            let g = dft_at(&x, dt, f);
+            assert!(
+                (g - direct).norm() < 1e-9 * (1.0 + direct.norm()),
+                "{f}: {g} vs {direct}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_cosine_over_whole_periods_has_its_amplitude_at_its_frequency() {
+        // A cos(2 pi f t) over T = 10 s: X(f) = A T / 2.
+        let (dt, f, a) = (0.01, 0.7, 3.0);
+        let x: Vec<f64> = (0..1000)
+            .map(|i| a * (std::f64::consts::TAU * f * i as f64 * dt).cos())
+            .collect();
+        let xf = dft_at(&x, dt, f);
+        assert!(
+            (xf.re - a * 10.0 / 2.0).abs() < 1e-9 && xf.im.abs() < 1e-9,
+            "{xf}"
+        );
+        assert!(dft_at(&x, dt, 0.8).norm() < 1e-9);
+        assert_eq!(
+            harmonic_grid(10.0, 0.25, 0.7),
+            vec![0.3, 0.4, 0.5, 0.6, 0.7]
+        );
+    }
+}

@@ -1,0 +1,158 @@
+//! Frequency-domain analysis: low-order equivalent systems recovered exactly from a known
+//! system, frequency responses of the JSBSim flights against the truth's linear model.
+
+mod common;
+
+use mavid::freq::{fit_loes, LoesMethod, LoesSpec};
+use std::f64::consts::TAU;
+
+/// A tapered multisine: harmonics k / 20 s between 0.1 and 3 Hz with Schroeder phases, on
+/// from 1 s to 41 s with 2 s cosine tapers, zero outside.
+fn input(t: f64) -> f64 {
+    if !(1.0..=41.0).contains(&t) {
+        return 0.0;
+    }
+    let taper = |x: f64| 0.5 - 0.5 * (std::f64::consts::PI * x.clamp(0.0, 2.0) / 2.0).cos();
+    let env = taper(t - 1.0).min(taper(41.0 - t));
+    let (k0, k1) = (2, 60);
+    let m = (k1 - k0 + 1) as f64;
+    let s: f64 = (k0..=k1)
+        .map(|k| {
+            let i = (k - k0) as f64;
+            (TAU * k as f64 / 20.0 * t - std::f64::consts::PI * i * i / m).cos()
+        })
+        .sum();
+    env * s / m.sqrt()
+}
+
+/// y of K wn^2 e^(-tau s) / (s^2 + 2 zeta wn s + wn^2) for the input above, RK4 at 1 ms on
+/// the input's exact values, sampled every 10 ms over 50 s.
+fn second_order(k: f64, wn: f64, zeta: f64, tau: f64) -> (Vec<f64>, Vec<f64>) {
+    let h = 1e-3;
+    let f = |t: f64, x: [f64; 2]| {
+        [
+            x[1],
+            k * wn * wn * input(t - tau) - 2.0 * zeta * wn * x[1] - wn * wn * x[0],
+        ]
+    };
+    let (mut x, mut u, mut y) = ([0.0; 2], Vec::new(), Vec::new());
+    for i in 0..50_000 {
+        let t = i as f64 * h;
+        if i % 10 == 0 {
+            u.push(input(t));
+            y.push(x[0]);
+        }
+        let add = |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * b[0], a[1] + s * b[1]];
+        let k1 = f(t, x);
+        let k2 = f(t + h / 2.0, add(x, k1, h / 2.0));
+        let k3 = f(t + h / 2.0, add(x, k2, h / 2.0));
+        let k4 = f(t + h, add(x, k3, h));
+        x = [
+            x[0] + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            x[1] + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        ];
+    }
+    (u, y)
+}
+
+#[test]
+fn a_delayed_second_order_system_is_recovered_within_a_percent() {
+    let (k, wn, zeta, tau) = (2.0, 6.0, 0.5, 0.08);
+    let (u, y) = second_order(k, wn, zeta, tau);
+    let want_num = [k * wn * wn];
+    let want_den = [1.0, 2.0 * zeta * wn, wn * wn];
+    for method in [LoesMethod::EquationError, LoesMethod::OutputError] {
+        let spec = LoesSpec {
+            num: 0,
+            den: 2,
+            delay: true,
+            method,
+        };
+        let r = fit_loes(&u, &y, 0.01, (0.1, 3.0), &[], spec).unwrap();
+        println!(
+            "{method:?}: num {:?} den {:?} tau {:.5} (sigma {:?}, {:.2e}), residual {:.2e}, modes {:?}",
+            r.num, r.den, r.tau, r.sigma.num, r.sigma.tau, r.fit.residual, r.modes
+        );
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(
+            rel(r.num[0], want_num[0]) < 0.01,
+            "{method:?} num {:?}",
+            r.num
+        );
+        for i in 1..3 {
+            assert!(
+                rel(r.den[i], want_den[i]) < 0.01,
+                "{method:?} den {:?}",
+                r.den
+            );
+        }
+        assert_eq!(r.den[0], 1.0);
+        assert!(rel(r.tau, tau) < 0.01, "{method:?} tau {}", r.tau);
+        assert!((r.modes[0].wn - wn).abs() < 0.01 * wn && (r.modes[0].zeta - zeta).abs() < 0.01);
+    }
+}
+
+/// The truth's linear response (12-state model at the log's trim, 13 m/s, 100 m) from input
+/// `input` (de_sym 0, de_asy 1) to state `state`, at `f_hz`.
+fn truth_response(state: usize, input: usize, f_hz: &[f64]) -> Vec<mavid::freq::C64> {
+    use mavid::linear::trim::Condition;
+    let (ac, _) = mavid::model::load(&common::flight("avcaaf_truth.toml")).unwrap();
+    let plant = mavid::dynamics::Plant::new(&ac, mavid::environment::Atmosphere::Standard1976);
+    let t = mavid::linear::trim::trim(&ac, &plant, &Condition::level(13.0, 100.0)).unwrap();
+    let lin = mavid::linear::jacobian::linearize(&plant, &t);
+    let a = nalgebra::DMatrix::from_iterator(12, 12, lin.a.iter().cloned());
+    let b = nalgebra::DMatrix::from_iterator(12, 4, lin.b.iter().cloned());
+    let c = nalgebra::DMatrix::<f64>::identity(12, 12);
+    mavid::freq::linear_response(&a, &b, &c, (state, input), f_hz)
+}
+
+/// The frequency responses of q / de_sym and p / de_asy over the noisy JSBSim flight's
+/// multisine (45-75 s), each conditioned on the other three inputs, against the truth's
+/// linear model at the flight's trim, wherever the partial coherence is at least 0.8.
+/// Measured: q / de_sym 0.96 dB and 8.9 deg at worst over 38 points, p / de_asy see the
+/// printout; docs/frequency.md has the table. The phase errors left are the flight's
+/// excursions about the trim (V 12.3-14.5 m/s, theta 0-16 deg, phi +-9 deg), which the
+/// linear model at 13 m/s does not have.
+#[test]
+fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
+    use mavid::freq::{log_grid, multi_input_response, Options, Record};
+    use mavid::linear::jacobian::iy;
+    let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
+    let rec = Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
+    let pairs = [
+        ("de_sym", "q", 0, iy::Q, ["de_asy", "dr", "thr"], 1.0, 10.0),
+        ("de_asy", "p", 1, iy::P, ["de_sym", "dr", "thr"], 1.0, 10.0),
+    ];
+    for (input, output, col, state, others, max_db, max_deg) in pairs {
+        let y = rec.channel(output).unwrap();
+        let u: Vec<Vec<f64>> = std::iter::once(input)
+            .chain(others)
+            .map(|c| rec.channel(c).unwrap())
+            .collect();
+        let inputs: Vec<&[f64]> = u.iter().map(|c| &c[..]).collect();
+        let opts = Options {
+            freqs: log_grid(0.2, 3.0, 60),
+            windows: Vec::new(),
+        };
+        let pts = multi_input_response(&inputs, &y, rec.dt, &opts);
+        let f: Vec<f64> = pts.iter().map(|p| p.f_hz).collect();
+        let truth = truth_response(state, col, &f);
+        let (mut used, mut worst_db, mut worst_deg) = (0, 0.0f64, 0.0f64);
+        for (p, h) in pts.iter().zip(&truth) {
+            if p.coherence >= 0.8 {
+                used += 1;
+                worst_db = worst_db.max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
+                worst_deg = worst_deg.max((p.h / h).arg().to_degrees().abs());
+            }
+        }
+        println!(
+            "{output}/{input}: {used} of {} points with partial coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg",
+            pts.len()
+        );
+        assert!(used >= 20, "{output}/{input}: {used} coherent points");
+        assert!(
+            worst_db < max_db && worst_deg < max_deg,
+            "{output}/{input}: {worst_db} dB {worst_deg} deg"
+        );
+    }
+}
