@@ -39,9 +39,21 @@ pub struct ChannelArgs {
 const DEFAULT_BAND_LO: f64 = 0.1;
 const DEFAULT_BAND_HI: f64 = 10.0;
 
+/// What [`ChannelArgs::read`] gives: the record, the input and output samples, the band (Hz).
+pub struct Channels {
+    /// The record the channels come from.
+    pub rec: Record,
+    /// Input samples.
+    pub x: Vec<f64>,
+    /// Output samples.
+    pub y: Vec<f64>,
+    /// The band (Hz).
+    pub band: (f64, f64),
+}
+
 impl ChannelArgs {
     /// The record, the input and output samples and the band (Hz).
-    pub fn read(&self) -> Result<(Record, Vec<f64>, Vec<f64>, (f64, f64)), String> {
+    pub fn read(&self) -> Result<Channels, String> {
         let rec = Record::read(&LogSpec::parse(&self.log), self.from, self.to)?;
         let x = rec.channel(&self.input)?;
         let y = rec.channel(&self.output)?;
@@ -56,7 +68,7 @@ impl ChannelArgs {
                 g6(band.1)
             ));
         }
-        Ok((rec, x, y, band))
+        Ok(Channels { rec, x, y, band })
     }
 }
 
@@ -195,7 +207,7 @@ pub fn run(a: &FreqrespArgs) -> Status {
     if let Err(s) = super::check_outputs(&[a.out.as_deref(), a.plot.as_deref()], a.force) {
         return s;
     }
-    let (rec, x, y, band) = match a.channels.read() {
+    let Channels { rec, x, y, band } = match a.channels.read() {
         Ok(v) => v,
         Err(e) => return unusable(e),
     };

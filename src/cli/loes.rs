@@ -1,7 +1,7 @@
 //! `mavid loes LOG[:MAP] --input CH --output CH --num N --den D [--delay] [--band LO,HI]
 //! [--method ee|oe|response] [--json]`
 
-use super::freqresp::ChannelArgs;
+use super::freqresp::{ChannelArgs, Channels};
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::freq::{fit_loes, frequency_response, log_grid, Loes, LoesMethod, LoesSpec, Options};
@@ -65,7 +65,7 @@ pub fn run(a: &LoesArgs) -> Status {
             "--num and --den must be at most {MAX_ORDER}, --den at least 1"
         ));
     }
-    let (rec, x, y, band) = match a.channels.read() {
+    let Channels { rec, x, y, band } = match a.channels.read() {
         Ok(v) => v,
         Err(e) => return unusable(e),
     };
