@@ -151,6 +151,18 @@ pub fn run(a: &FlyArgs) -> Status {
                         f.cross_track.human()
                     ],
                     vec!["cross-track rms (m)".into(), g6(r.cross_track_rms)],
+                    vec![
+                        "max altitude error from the reference (m)".into(),
+                        g6(r.max_altitude_reference_error)
+                    ],
+                    vec![
+                        "distance from the path, rms / max (m)".into(),
+                        format!(
+                            "{} / {}",
+                            g6(r.cross_track_path_rms),
+                            g6(r.cross_track_path_max)
+                        )
+                    ],
                     vec!["flight time (s)".into(), g6(r.flight_time)],
                 ]
             )

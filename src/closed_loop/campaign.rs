@@ -12,7 +12,8 @@ use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
 
-/// Writes the track CSV (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint`)
+/// Writes the track CSV
+/// (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance`)
 /// through [`crate::io::write_output`]: atomic (a failed write leaves the old file as it was),
 /// an existing file replaced only with `force`.
 pub fn write_track(
@@ -27,12 +28,12 @@ pub fn write_track(
 fn track_csv(f: &mut dyn Write, r: &FlightResult) -> std::io::Result<()> {
     writeln!(
         f,
-        "t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint"
+        "t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance"
     )?;
     for s in &r.track {
         writeln!(
             f,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.t,
             s.n,
             s.e,
@@ -45,7 +46,9 @@ fn track_csv(f: &mut dyn Write, r: &FlightResult) -> std::io::Result<()> {
             s.altimeter,
             s.de_l,
             s.de_r,
-            s.waypoint
+            s.waypoint,
+            s.h_ref,
+            s.path_distance
         )?;
     }
     Ok(())
@@ -198,6 +201,13 @@ pub struct FlightFigures {
     pub cross_track: QuantileSummary,
     /// RMS cross-track error (m).
     pub cross_track_rms: f64,
+    /// RMS distance from the mission's path over the whole flight (m;
+    /// [`FlightResult::cross_track_path_rms`]).
+    pub cross_track_rms_m: f64,
+    /// Largest distance from the mission's path over the whole flight (m).
+    pub cross_track_max_m: f64,
+    /// Largest |h - altitude reference| (m; [`FlightResult::max_altitude_reference_error`]).
+    pub max_altitude_reference_error_m: f64,
 }
 
 /// The figures of `r`.
@@ -212,6 +222,9 @@ pub fn flight_figures(r: &FlightResult) -> FlightFigures {
         miss_distance: Quantiles::of(r.miss_distances.clone()).summary(),
         cross_track: Quantiles::of(r.cross_track_max.clone()).summary(),
         cross_track_rms: r.cross_track_rms,
+        cross_track_rms_m: r.cross_track_path_rms,
+        cross_track_max_m: r.cross_track_path_max,
+        max_altitude_reference_error_m: r.max_altitude_reference_error,
     }
 }
 

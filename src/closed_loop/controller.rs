@@ -2,8 +2,11 @@
 //!
 //! - Lateral SAS (Figure 1-4): the measured horizon roll through the filter Delta (first-order
 //!   lag, time constant `roll_filter_tau`), PI on the roll error -> anti-symmetric elevator.
-//! - Directional loop (Figure 1-6), outside the roll loop: roll command = K_psi times the error
-//!   between the bearing to the waypoint and the GPS heading estimate, limited to +-`max_roll`.
+//! - Lateral guidance, outside the roll loop, one of two laws (`[guidance] law` of the mission,
+//!   [`super::guidance`]): path following (the default), the L1 law on the leg between the
+//!   waypoints converted to a bank command phi_c = atan(a / g); or the thesis' directional loop
+//!   (Figure 1-6): roll command = K_psi times the error between the bearing to the waypoint and
+//!   the GPS heading estimate. Either is limited to +-`max_roll`.
 //! - Longitudinal SAS (Figure 1-5): P on the pitch-percentage error -> symmetric elevator.
 //! - Altitude loop (Figure 1-7): PI on the altimeter error gives the pitch-percentage command
 //!   while the error is within `altitude_band`; outside it the switch selects a fixed climb or
@@ -14,8 +17,14 @@
 //! - RC mixing: each elevator servo gets 100% of the symmetric and 75% of the anti-symmetric
 //!   command (left +, right -). The rudder stays at trim.
 //! - Throttle (not in the thesis, whose autopilot moves only the elevators): trim plus
-//!   `k_thr_h` times the altitude error; `k_thr_h = 0` is the thesis' autopilot.
+//!   `k_thr_h` times the altitude error plus `k_thr_phi` |phi| (the power a banked turn
+//!   needs); `k_thr_h = k_thr_phi = 0` is the thesis' autopilot.
+//! - Climbs (path following only): the altitude reference ramps along the leg; its climb
+//!   gradient times the ground speed over the trim airspeed is a flight-path angle gamma that
+//!   is fed forward, `k_sigma_gamma` gamma into the pitch-percentage command and
+//!   `k_thr_gamma` gamma into the throttle (the trim differences of a climb, from the design).
 
+use super::guidance::{altitude_reference, keep_turn_direction, leg_position, PathMode, L1};
 use super::sensors::Measurements;
 use crate::dynamics::Surfaces;
 use serde::{Deserialize, Serialize};
@@ -63,6 +72,21 @@ pub struct Gains {
     /// only come back from the elevator by trading airspeed the aircraft does not have.
     #[serde(default)]
     pub k_thr_h: f64,
+    /// L1 period (s) of path-following guidance, used when the mission's `[guidance]` gives
+    /// none; absent (the design does not write it): the default, 8 s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l1_period: Option<f64>,
+    /// Throttle per rad of commanded flight-path angle (climb feedforward, path following);
+    /// 0 when absent.
+    #[serde(default)]
+    pub k_thr_gamma: f64,
+    /// Pitch-percentage command per rad of commanded flight-path angle (climb feedforward,
+    /// path following; negative: nose up shows less ground); 0 when absent.
+    #[serde(default)]
+    pub k_sigma_gamma: f64,
+    /// Throttle per rad of |roll| (the extra power of a coordinated turn); 0 when absent.
+    #[serde(default)]
+    pub k_thr_phi: f64,
 }
 
 impl Gains {
@@ -103,9 +127,16 @@ impl Gains {
             g.pitch_percentage_min,
             g.pitch_percentage_max,
             g.k_thr_h,
+            g.k_thr_gamma,
+            g.k_sigma_gamma,
+            g.k_thr_phi,
+            g.l1_period.unwrap_or(1.0),
         ];
         if all.iter().any(|v| !v.is_finite()) {
             return Err("gains must be finite".into());
+        }
+        if g.l1_period.is_some_and(|p| p <= 0.0) {
+            return Err("l1_period must be positive".into());
         }
         if g.roll_filter_tau <= 0.0 || g.max_roll <= 0.0 || g.altitude_band <= 0.0 {
             return Err("roll_filter_tau, max_roll and altitude_band must be positive".into());
@@ -134,17 +165,41 @@ pub struct Reference {
     pub thr: f64,
     /// Pitch percentage at trim.
     pub pitch_percentage: f64,
+    /// True airspeed of the trim (m/s).
+    pub speed: f64,
 }
 
-/// Where the controller is asked to go.
+/// Where the controller is asked to go: the leg from the previous waypoint (the start for
+/// the first leg) to the waypoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
     /// North position of the waypoint (m).
     pub north: f64,
     /// East position of the waypoint (m).
     pub east: f64,
-    /// Altitude to hold (m, positive up).
+    /// Altitude of the waypoint (m, positive up).
     pub altitude: f64,
+    /// North position of the leg's start (m).
+    pub from_north: f64,
+    /// East position of the leg's start (m).
+    pub from_east: f64,
+    /// Altitude at the leg's start (m, positive up).
+    pub from_altitude: f64,
+    /// Distance along the leg from its start to its end (m): the leg's length less the turn
+    /// anticipation; the altitude ramp reaches the waypoint's altitude there.
+    pub leg_end: f64,
+}
+
+impl Target {
+    /// The leg's start (north, east), m.
+    pub fn from(&self) -> (f64, f64) {
+        (self.from_north, self.from_east)
+    }
+
+    /// The waypoint (north, east), m.
+    pub fn to(&self) -> (f64, f64) {
+        (self.north, self.east)
+    }
 }
 
 /// The controller part of the closed loop: servo commands from sensor measurements.
@@ -152,7 +207,16 @@ pub trait Controller {
     /// Servo commands from the measurements and the target (called at the controller rate,
     /// `dt` apart).
     fn update(&mut self, m: &Measurements, target: &Target, dt: f64) -> Surfaces;
+
+    /// How the mission's sequencer treats the legs for this controller's guidance; the
+    /// thesis' waypoint captures unless the controller follows paths.
+    fn path_mode(&self) -> PathMode {
+        PathMode::Waypoints
+    }
 }
+
+/// Largest flight-path angle (rad) the climb feedforward commands.
+const MAX_FEEDFORWARD_GAMMA: f64 = 0.15;
 
 /// The AVCAAF autopilot's state.
 #[derive(Debug, Clone)]
@@ -161,22 +225,68 @@ pub struct Autopilot {
     pub gains: Gains,
     /// The trim the commands are offsets from.
     pub reference: Reference,
+    /// Path following with these L1 parameters, or the thesis' heading law (None).
+    pub l1: Option<L1>,
     roll_f: Option<f64>,
     i_phi: f64,
     i_h: f64,
+    last_eta: f64,
 }
 
 impl Autopilot {
     /// The autopilot with `gains` about `reference`, integrators at zero and the roll filter
-    /// starting at the first measurement.
-    pub fn new(gains: Gains, reference: Reference) -> Autopilot {
+    /// starting at the first measurement; path following with `l1`, or the thesis' heading
+    /// law when None.
+    pub fn new(gains: Gains, reference: Reference, l1: Option<L1>) -> Autopilot {
         Autopilot {
             gains,
             reference,
+            l1,
             roll_f: None,
             i_phi: 0.0,
             i_h: 0.0,
+            last_eta: 0.0,
         }
+    }
+
+    /// Roll command (rad, within +-max_roll) of the guidance law: L1 on the leg from the GPS
+    /// ground velocity (course and ground speed), or k_psi times the bearing error.
+    fn roll_command(&mut self, m: &Measurements, target: &Target) -> f64 {
+        let g = &self.gains;
+        let phi_c = match self.l1 {
+            Some(l1) => {
+                let vg = m.ground_speed;
+                let vel = (vg * m.heading.cos(), vg * m.heading.sin());
+                let p = (m.north, m.east);
+                let eta = l1.eta(target.from(), target.to(), p, vel);
+                let eta = keep_turn_direction(eta, self.last_eta);
+                self.last_eta = eta;
+                (l1.acceleration(eta, vg) / crate::G0).atan()
+            }
+            None => {
+                let bearing = (target.east - m.east).atan2(target.north - m.north);
+                g.k_psi * wrap_pi(bearing - m.heading)
+            }
+        };
+        phi_c.clamp(-g.max_roll, g.max_roll)
+    }
+
+    /// Altitude to hold (m) and the flight-path angle to feed forward (rad): the ramp along
+    /// the leg at the measured position (path following), or the waypoint's altitude and 0.
+    fn altitude_command(&self, m: &Measurements, target: &Target) -> (f64, f64) {
+        if self.l1.is_none() {
+            return (target.altitude, 0.0);
+        }
+        let leg = leg_position(target.from(), target.to(), (m.north, m.east));
+        let (h, grad) = altitude_reference(
+            target.from_altitude,
+            target.altitude,
+            leg.along,
+            target.leg_end,
+        );
+        let gamma = (grad * m.ground_speed / self.reference.speed.max(1.0))
+            .clamp(-MAX_FEEDFORWARD_GAMMA, MAX_FEEDFORWARD_GAMMA);
+        (h, gamma)
     }
 }
 
@@ -202,16 +312,15 @@ pub fn mix(de_sym: f64, de_asy: f64, dr: f64, thr: f64) -> Surfaces {
 
 impl Controller for Autopilot {
     fn update(&mut self, m: &Measurements, target: &Target, dt: f64) -> Surfaces {
-        let g = &self.gains;
-        let r = &self.reference;
-        // Lateral: filter, heading loop, roll PI.
+        let g = self.gains;
+        let r = self.reference;
+        // Lateral: filter, guidance, roll PI.
         let rf = match self.roll_f {
             None => m.roll,
             Some(p) => p + (m.roll - p) * (dt / g.roll_filter_tau).min(1.0),
         };
         self.roll_f = Some(rf);
-        let bearing = (target.east - m.east).atan2(target.north - m.north);
-        let phi_c = (g.k_psi * wrap_pi(bearing - m.heading)).clamp(-g.max_roll, g.max_roll);
+        let phi_c = self.roll_command(m, target);
         let e_phi = phi_c - rf;
         // Anti-windup: integrate only while the command is within the elevator authority.
         let asy_lim = 20f64.to_radians() / ASYMMETRIC_MIX;
@@ -221,14 +330,16 @@ impl Controller for Autopilot {
         }
         let de_asy = r.de_asy + g.k_phi * e_phi + g.ki_phi * self.i_phi;
         // Longitudinal: altitude switch, PI, limiter, pitch-percentage P, coupling.
-        let e_h = target.altitude - m.altitude;
+        let (h_c, gamma) = self.altitude_command(m, target);
+        let e_h = h_c - m.altitude;
+        let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
         let sigma_c = if e_h.abs() <= g.altitude_band {
             let next = self.i_h + e_h * dt;
-            let s = r.pitch_percentage - (g.k_h * e_h + g.ki_h * next);
+            let s = sigma_ff - (g.k_h * e_h + g.ki_h * next);
             if s > g.pitch_percentage_min && s < g.pitch_percentage_max {
                 self.i_h = next;
             }
-            r.pitch_percentage - (g.k_h * e_h + g.ki_h * self.i_h)
+            sigma_ff - (g.k_h * e_h + g.ki_h * self.i_h)
         } else {
             r.pitch_percentage - e_h.signum() * g.climb_pitch_percentage
         };
@@ -236,8 +347,17 @@ impl Controller for Autopilot {
         let de_sym = r.de_sym + g.k_sigma * (sigma_c - m.pitch_percentage) + g.k_phi_de * rf.abs();
         // Throttle: proportional on the altitude error (no integrator: the altitude PI above
         // removes the steady error), inside the motor's 0..1.
-        let thr = (r.thr + g.k_thr_h * e_h).clamp(0.0, 1.0);
-        mix(de_sym, de_asy, r.dr, thr)
+        let thr = r.thr + g.k_thr_h * e_h + g.k_thr_gamma * gamma + g.k_thr_phi * rf.abs();
+        mix(de_sym, de_asy, r.dr, thr.clamp(0.0, 1.0))
+    }
+
+    fn path_mode(&self) -> PathMode {
+        match self.l1 {
+            Some(_) => PathMode::Legs {
+                bank: self.gains.max_roll,
+            },
+            None => PathMode::Waypoints,
+        }
     }
 }
 

@@ -287,7 +287,11 @@ pub fn design(
             fb = v;
         }
     }
-    let k = gains_of(&best, &sign);
+    let mut k = gains_of(&best, &sign);
+    k[5] = altitude_integral_floor(&k, |k| {
+        eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, k, k_thr))
+    });
+    let fb = f(&k.map(|x| x.abs().ln()));
     let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr));
     let mut a10 = SMatrix::<f64, 10, 10>::zeros();
     for (i, &r) in KEEP.iter().enumerate() {
@@ -305,6 +309,8 @@ pub fn design(
     bank.turn = Turn::Bank(ch.max_roll);
     let tb = trim(aircraft, plant, &bank).map_err(|e| format!("banked trim: {e}"))?;
     let k_phi_de = (tb.de_sym - tr.de_sym) / ch.max_roll;
+    let k_thr_phi = (tb.thr - tr.thr) / ch.max_roll;
+    let (k_thr_gamma, k_sigma_gamma) = climb_feedforward(aircraft, plant, &cond, &tr, ch)?;
     let sigma0 = pitch_percentage(tr.theta, 0.0, ch.half_angle);
     let climb = (sigma0 - pitch_percentage(tr.theta + ch.climb_pitch, 0.0, ch.half_angle)).abs();
     let gains = Gains {
@@ -322,6 +328,10 @@ pub fn design(
         pitch_percentage_min: ch.pitch_percentage_min,
         pitch_percentage_max: ch.pitch_percentage_max,
         k_thr_h: k_thr,
+        l1_period: None,
+        k_thr_gamma,
+        k_sigma_gamma,
+        k_thr_phi,
     };
     Ok(Design {
         gains,
@@ -331,6 +341,62 @@ pub fn design(
         cost: fb,
         sigma_slope: slope,
     })
+}
+
+/// Slowest decay rate (1/s) the altitude integrator's closed-loop mode is given after the
+/// optimisation (a 67 s time constant), for gust rejection: the eigenvalue cost alone leaves it
+/// near -0.005 1/s, where light turbulence at 100 m takes the AVCAAF 14 m off a ramped
+/// altitude reference.
+pub const ALTITUDE_INTEGRATOR_DECAY: f64 = 0.015;
+/// Step factor of the search for the altitude integral gain.
+const KI_H_STEP: f64 = 1.1;
+/// Largest factor by which the search may raise the optimised altitude integral gain.
+const KI_H_MAX_FACTOR: f64 = 20.0;
+
+/// The altitude integral gain ki_h: the optimised one (`k[5]`), raised in steps of
+/// [`KI_H_STEP`] until every closed-loop mode decays at [`ALTITUDE_INTEGRATOR_DECAY`] or faster
+/// (at most [`KI_H_MAX_FACTOR`] times; every mode stays stable), `eigs_of` giving the
+/// closed-loop eigenvalues of a gain set.
+fn altitude_integral_floor(k: &[f64; 6], eigs_of: impl Fn(&[f64; 6]) -> Vec<(f64, f64)>) -> f64 {
+    let slowest = |k: &[f64; 6]| {
+        eigs_of(k)
+            .iter()
+            .map(|e| -e.0)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut best = *k;
+    let mut trial = *k;
+    while slowest(&best) < ALTITUDE_INTEGRATOR_DECAY
+        && trial[5].abs() < KI_H_MAX_FACTOR * k[5].abs()
+    {
+        trial[5] *= KI_H_STEP;
+        if slowest(&trial) > slowest(&best) {
+            best = trial;
+        }
+    }
+    best[5]
+}
+
+/// Flight-path angle (rad) of the climbing trim that gives the climb feedforward.
+const CLIMB_TRIM_GAMMA: f64 = 0.05;
+
+/// Climb feedforward (throttle, pitch percentage) per rad of flight-path angle: the
+/// differences between a trim climbing at [`CLIMB_TRIM_GAMMA`] and the level trim `tr`.
+fn climb_feedforward(
+    aircraft: &Aircraft,
+    plant: &Plant,
+    level: &Condition,
+    tr: &Trim,
+    ch: &Choices,
+) -> Result<(f64, f64), String> {
+    let mut c = *level;
+    c.gamma = CLIMB_TRIM_GAMMA;
+    let tc = trim(aircraft, plant, &c).map_err(|e| format!("climbing trim: {e}"))?;
+    let sigma = |theta: f64| pitch_percentage(theta, 0.0, ch.half_angle);
+    Ok((
+        (tc.thr - tr.thr) / CLIMB_TRIM_GAMMA,
+        (sigma(tc.theta) - sigma(tr.theta)) / CLIMB_TRIM_GAMMA,
+    ))
 }
 
 /// The gains file text, with the design's eigenvalues as a record.
@@ -358,6 +424,9 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
         ("pitch_percentage_min", g.pitch_percentage_min),
         ("pitch_percentage_max", g.pitch_percentage_max),
         ("k_thr_h", g.k_thr_h),
+        ("k_thr_gamma", g.k_thr_gamma),
+        ("k_sigma_gamma", g.k_sigma_gamma),
+        ("k_thr_phi", g.k_thr_phi),
     ];
     for (k, v) in rows {
         s.push_str(&format!("{k} = {v:.6e}\n"));

@@ -1,4 +1,5 @@
-//! Missions (TOML): `laps`, `[start]`, `[[waypoint]]`, optional `[wind]` and `seed`.
+//! Missions (TOML): `laps`, `[start]`, `[[waypoint]]`, optional `[wind]`, `[guidance]` and
+//! `seed`.
 
 use serde::Deserialize;
 
@@ -32,6 +33,7 @@ pub struct Waypoint {
     pub radius: f64,
 }
 
+use super::guidance::Guidance;
 use crate::environment::turbulence::Turbulence;
 use crate::limits::{MAX_ALTITUDE_M, MAX_MISSION_LENGTH_M, MAX_MISSION_RADIUS_M};
 
@@ -68,6 +70,10 @@ pub struct Mission {
     /// `[wind]`: steady wind and turbulence; still air when absent.
     #[serde(default)]
     pub wind: Wind,
+    /// `[guidance]`: the lateral guidance law and its parameters; path following (L1) with
+    /// the default parameters when absent.
+    #[serde(default)]
+    pub guidance: Guidance,
     /// Seed of the sensor noise and turbulence; the flight uses 1 when absent.
     #[serde(default)]
     pub seed: Option<u64>,
@@ -137,6 +143,7 @@ impl Mission {
         for (i, w) in m.waypoints.iter().enumerate() {
             check_waypoint(i + 1, w, s)?;
         }
+        m.guidance.check()?;
         let length = m.length();
         if length > MAX_MISSION_LENGTH_M {
             return Err(format!(
@@ -198,11 +205,28 @@ turbulence = "light"
         assert_eq!(m.waypoints.len(), 2);
         assert_eq!(m.wind.turbulence, Turbulence::Light);
         assert_eq!(m.seed, Some(9));
+        assert_eq!(m.guidance, Guidance::default());
+        assert_eq!(m.guidance.law, super::super::guidance::Law::L1);
         // Start -> 1 -> 2, then 2 -> 1 -> 2: four legs of 100 m.
         assert!((m.length() - 400.0).abs() < 1e-12);
         assert!(Mission::parse(
             "laps = 1\n[start]\nnorth=0\neast=0\naltitude=5\nspeed=1\nheading_deg=0\n"
         )
         .is_err());
+    }
+
+    #[test]
+    fn guidance_block() {
+        let base = "laps = 1\n[start]\nnorth=0\neast=0\naltitude=50\nspeed=13\nheading_deg=0\n\
+                    [[waypoint]]\nnorth=100\neast=0\naltitude=50\nradius=15\n";
+        let m = Mission::parse(&format!("{base}[guidance]\nlaw = \"heading\"\n")).unwrap();
+        assert_eq!(m.guidance.law, super::super::guidance::Law::Heading);
+        let m = Mission::parse(&format!("{base}[guidance]\nperiod = 10\ndamping = 0.8\n")).unwrap();
+        assert_eq!(
+            (m.guidance.period, m.guidance.damping),
+            (Some(10.0), Some(0.8))
+        );
+        assert!(Mission::parse(&format!("{base}[guidance]\nperiod = -1\n")).is_err());
+        assert!(Mission::parse(&format!("{base}[guidance]\nlaw = \"pid\"\n")).is_err());
     }
 }

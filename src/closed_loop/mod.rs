@@ -7,6 +7,7 @@ pub(crate) mod actuators;
 pub(crate) mod campaign;
 pub(crate) mod controller;
 pub(crate) mod design;
+pub(crate) mod guidance;
 pub(crate) mod mission;
 pub(crate) mod sensors;
 
@@ -16,6 +17,7 @@ pub use campaign::{
 };
 pub use controller::Gains;
 pub use design::{design, gains_toml, Choices};
+pub use guidance::{Guidance, Law, PathMode, L1};
 pub use mission::{Mission, Start, Waypoint, Wind};
 
 use crate::dynamics::state::{euler_from_quat, State, StateVec};
@@ -88,6 +90,10 @@ pub struct TrackRow {
     pub de_r: f64,
     /// Index of the waypoint flown to (0-based in the mission's list).
     pub waypoint: usize,
+    /// Altitude reference the guidance holds (m; [`FlightResult::max_altitude_reference_error`]).
+    pub h_ref: f64,
+    /// Distance from the mission's path (m; [`FlightResult::cross_track_path_rms`]).
+    pub path_distance: f64,
 }
 
 /// The outcome of a flight.
@@ -118,6 +124,17 @@ pub struct FlightResult {
     pub cross_track_max: Vec<f64>,
     /// RMS cross-track error over those parts of the legs (m).
     pub cross_track_rms: f64,
+    /// RMS distance from the mission's path over the whole flight (m): at each controller
+    /// update, the distance to the nearer of the leg flown and the leg before it (segments
+    /// between waypoints, the start for the first), so a turn that cuts a corner counts its
+    /// distance from the corner's two legs.
+    pub cross_track_path_rms: f64,
+    /// Largest of those distances (m).
+    pub cross_track_path_max: f64,
+    /// Largest |h - altitude reference| over the flight (m): the reference is the altitude
+    /// the guidance holds (path following: ramped along each leg; the heading law: the
+    /// target waypoint's, so this is then `max_altitude_error`).
+    pub max_altitude_reference_error: f64,
     /// Simulated time (s): until the last pass ends, a crash, or the limit of 60 s plus twice
     /// the mission length over the start speed.
     pub flight_time: f64,
@@ -148,7 +165,75 @@ pub fn start_state(t: &Trim, m: &Mission) -> StateVec {
     .to_vec()
 }
 
+/// Start (north, east, altitude) of the leg to visit `k` (0-based over all laps): the start
+/// for the first, the previous waypoint otherwise.
+fn leg_start(mission: &Mission, k: usize) -> (f64, f64, f64) {
+    if k == 0 {
+        let s = &mission.start;
+        (s.north, s.east, s.altitude)
+    } else {
+        let w = mission.waypoints[(k - 1) % mission.waypoints.len()];
+        (w.north, w.east, w.altitude)
+    }
+}
+
+/// The target of visit `k` at ground speed `vg` (m/s): its leg, and the leg's end moved back
+/// by the turn anticipation onto the next leg when the mode follows paths and a next visit
+/// follows.
+fn visit_target(mission: &Mission, k: usize, mode: PathMode, vg: f64) -> Target {
+    let nwp = mission.waypoints.len();
+    let visits = nwp * mission.laps as usize;
+    let wp = mission.waypoints[k % nwp];
+    let (fn_, fe, fh) = leg_start(mission, k);
+    let length = (wp.north - fn_).hypot(wp.east - fe);
+    let anticipation = match mode {
+        PathMode::Legs { bank } if k + 1 < visits => {
+            let next = mission.waypoints[(k + 1) % nwp];
+            let (b, c) = ((wp.north, wp.east), (next.north, next.east));
+            guidance::turn_distance((fn_, fe), b, c, vg, bank)
+        }
+        _ => 0.0,
+    };
+    Target {
+        north: wp.north,
+        east: wp.east,
+        altitude: wp.altitude,
+        from_north: fn_,
+        from_east: fe,
+        from_altitude: fh,
+        leg_end: length - anticipation,
+    }
+}
+
+/// Distance (m) from `p` to the mission's path about visit `k`: the nearer of its leg and
+/// the leg before it.
+fn path_distance(mission: &Mission, k: usize, t: &Target, p: (f64, f64)) -> f64 {
+    let here = guidance::segment_distance(t.from(), t.to(), p);
+    if k == 0 {
+        return here;
+    }
+    let (pn, pe, _) = leg_start(mission, k - 1);
+    here.min(guidance::segment_distance((pn, pe), t.from(), p))
+}
+
+/// The altitude reference (m) of `mode` at `p` on the leg of `t`.
+fn reference_altitude(mode: PathMode, t: &Target, p: (f64, f64)) -> f64 {
+    match mode {
+        PathMode::Waypoints => t.altitude,
+        PathMode::Legs { .. } => {
+            let along = guidance::leg_position(t.from(), t.to(), p).along;
+            guidance::altitude_reference(t.from_altitude, t.altitude, along, t.leg_end).0
+        }
+    }
+}
+
 /// Flies the mission with the given parts. The loop is generic over the three swappable parts.
+///
+/// The sequencer (which waypoint is flown to) uses the true position: a waypoint is reached
+/// inside its radius, or, when the controller follows paths ([`PathMode::Legs`]), also when
+/// the along-track distance passes the leg's end: the line across the leg the turn
+/// anticipation R tan(dchi / 2) before the waypoint (R = Vg^2 / (g tan(bank)) at the ground
+/// speed; 0 for the last waypoint, whose line is through the waypoint).
 #[allow(clippy::too_many_arguments)]
 pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     plant: &Plant,
@@ -183,6 +268,11 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     let (mut xt_sq, mut xt_n) = (0.0, 0usize);
     let mut leg_from = (mission.start.north, mission.start.east);
     let mut max_alt_err: f64 = 0.0;
+    let mode = controller.path_mode();
+    let (mut path_sq, mut path_max, mut path_n, mut ref_err) = (0.0, 0.0f64, 0usize, 0.0f64);
+    let s0 = State::from_vec(&x);
+    let mut last_pos = (s0.pos[0], s0.pos[1]);
+    let mut vg = mission.start.speed;
     let mut crashed = false;
     let mut track = Vec::new();
     let mut k = 0usize;
@@ -199,11 +289,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         // After the last capture the autopilot heads for the next waypoint of the cycle, as it
         // does after every capture, while the pass is finished.
         let wp = mission.waypoints[reached % nwp];
-        let target = Target {
-            north: wp.north,
-            east: wp.east,
-            altitude: wp.altitude,
-        };
+        let target = visit_target(mission, reached, mode, vg);
         cmd = controller.update(&m, &target, opts.controller_dt);
         let mut pos = Surfaces::default();
         for j in 0..sub {
@@ -225,6 +311,18 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         }
         max_alt_err = max_alt_err.max((h - wp.altitude).abs());
         let (pn, pe) = (s.pos[0], s.pos[1]);
+        vg = (pn - last_pos.0).hypot(pe - last_pos.1) / opts.controller_dt;
+        last_pos = (pn, pe);
+        let h_ref = reference_altitude(mode, &target, (pn, pe));
+        ref_err = ref_err.max((h - h_ref).abs());
+        let dp = path_distance(mission, reached.min(visits - 1), &target, (pn, pe));
+        if reached < visits {
+            path_sq += dp * dp;
+            path_max = path_max.max(dp);
+            path_n += 1;
+        }
+        let past_end = matches!(mode, PathMode::Legs { .. })
+            && guidance::leg_position(target.from(), target.to(), (pn, pe)).along >= target.leg_end;
         let d = (pn - wp.north).hypot(pe - wp.east);
         closest = closest.min(d);
         if let Some((i, c, slot)) = passing {
@@ -246,7 +344,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
             xt_sq += xt * xt;
             xt_n += 1;
         }
-        if reached < visits && d <= wp.radius {
+        if reached < visits && (d <= wp.radius || past_end) {
             captures.push(d);
             misses.push(closest);
             passing = Some((reached % nwp, closest, misses.len() - 1));
@@ -271,6 +369,8 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
                 de_l: pos.de_l,
                 de_r: pos.de_r,
                 waypoint: reached % nwp,
+                h_ref,
+                path_distance: dp,
             });
         }
         k += 1;
@@ -294,6 +394,13 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         } else {
             0.0
         },
+        cross_track_path_rms: if path_n > 0 {
+            (path_sq / path_n as f64).sqrt()
+        } else {
+            0.0
+        },
+        cross_track_path_max: path_max,
+        max_altitude_reference_error: ref_err,
         flight_time: t,
         track,
     }
@@ -310,8 +417,26 @@ pub fn cross_track(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
     ((p.0 - a.0) * de - (p.1 - a.1) * dn).abs() / len
 }
 
+/// The L1 parameters a mission flies with, None for the heading law: the period from the
+/// mission's `[guidance]`, else the gains' designed `l1_period`, else
+/// [`guidance::DEFAULT_L1_PERIOD`]; the damping from the mission, else
+/// [`guidance::DEFAULT_L1_DAMPING`].
+pub fn l1_of(mission: &Mission, gains: &Gains) -> Option<L1> {
+    let g = &mission.guidance;
+    match g.law {
+        Law::Heading => None,
+        Law::L1 => Some(L1 {
+            period: g
+                .period
+                .or(gains.l1_period)
+                .unwrap_or(guidance::DEFAULT_L1_PERIOD),
+            damping: g.damping.unwrap_or(guidance::DEFAULT_L1_DAMPING),
+        }),
+    }
+}
+
 /// Flies the mission with the AVCAAF parts: trimmed at the start, sensors of 6.1, servos of
-/// 6.2, the autopilot with `gains`.
+/// 6.2, the autopilot with `gains` and the mission's guidance ([`l1_of`]).
 pub fn fly(
     aircraft: &Aircraft,
     plant: &Plant,
@@ -329,8 +454,9 @@ pub fn fly(
         dr: tr.dr,
         thr: tr.thr,
         pitch_percentage: sensors::pitch_percentage(tr.theta, tr.phi, opts.half_angle),
+        speed: tr.condition.speed,
     };
-    let mut ctl = Autopilot::new(*gains, reference);
+    let mut ctl = Autopilot::new(*gains, reference, l1_of(mission, gains));
     let mut sens = AvcaafSensors::new(&s0, mission.start.speed, opts.half_angle, opts.noise, seed);
     let initial = controller::mix(
         tr.de_sym,

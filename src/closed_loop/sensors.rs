@@ -96,8 +96,12 @@ pub struct Measurements {
     pub north: f64,
     /// Position estimate east (m from home): the last fix, dead-reckoned since.
     pub east: f64,
-    /// Heading estimate (rad, 0..2 pi).
+    /// Heading estimate (rad, 0..2 pi): the GPS course over the ground (the chord between
+    /// fixes), dead-reckoned between them.
     pub heading: f64,
+    /// Ground speed estimate (m/s): the chord between the last two GPS fixes over their
+    /// interval (the start speed before the second fix).
+    pub ground_speed: f64,
     /// Altimeter reading (m, integer counts).
     pub altitude: f64,
     /// Latitude of the latest GPS fix (deg).
@@ -253,6 +257,7 @@ impl Sensors for AvcaafSensors {
             north: self.est_n,
             east: self.est_e,
             heading: self.est_psi.rem_euclid(2.0 * PI),
+            ground_speed: self.ground_speed,
             altitude: self.altimeter(x.pos[2]),
             lat,
             lon,
