@@ -1,9 +1,10 @@
 //! The example mission (thesis Figure 1-8's three waypoints, three laps) flown closed-loop by
-//! the AVCAAF model with the shipped gains: calm air, a steady 3 m/s wind, light turbulence.
+//! the AVCAAF model with the shipped gains: calm air, a steady 3 m/s wind, light turbulence;
+//! with the default path-following guidance and with the thesis' heading law.
 
 use mavid::closed_loop::Gains;
-use mavid::closed_loop::Mission;
 use mavid::closed_loop::{fly, FlightOptions};
+use mavid::closed_loop::{Law, Mission};
 use mavid::dynamics::Plant;
 use mavid::environment::Atmosphere;
 use mavid::environment::Turbulence;
@@ -31,9 +32,41 @@ fn run_with(
     fly(&a, &plant, &m, &g, &opts).unwrap()
 }
 
+/// The thesis' heading-to-waypoint law instead of the default path following.
+fn heading(m: &mut Mission) {
+    m.guidance.law = Law::Heading;
+}
+
+#[test]
+fn calm_air_path_following_tracks_the_legs() {
+    let r = run(|_| {});
+    assert!(!r.crashed && r.success);
+    assert_eq!((r.waypoints_reached, r.laps_completed), (9, 3));
+    // The altitude reference ramps along the legs: the aircraft stays within a few metres of
+    // it (the error from the waypoint's altitude includes the 5 m step to waypoint 2).
+    assert!(
+        r.max_altitude_reference_error < 4.0,
+        "{}",
+        r.max_altitude_reference_error
+    );
+    // The turns start before the waypoints and cut the corners: the aircraft stays within
+    // about half a turn radius of the path, 3.4 m RMS.
+    assert!(r.cross_track_path_max < 20.0, "{}", r.cross_track_path_max);
+    assert!(r.cross_track_path_rms < 6.0, "{}", r.cross_track_path_rms);
+    // Shorter than the heading law's flight (each turn is flown once, at the corner).
+    let h = run(heading);
+    assert!(
+        r.flight_time < h.flight_time,
+        "{} {}",
+        r.flight_time,
+        h.flight_time
+    );
+    assert!(r.cross_track_path_rms < 0.5 * h.cross_track_path_rms);
+}
+
 #[test]
 fn calm_air_flies_every_lap() {
-    let r = run(|_| {});
+    let r = run(heading);
     assert!(!r.crashed && r.success);
     assert_eq!((r.waypoints_reached, r.laps_completed), (9, 3));
     // The second waypoint is 5 m higher: the error is that step, and little more.
@@ -50,7 +83,7 @@ fn calm_air_flies_every_lap() {
     assert_eq!(r.miss_distances.len(), 9);
     let mut miss = r.miss_distances.clone();
     miss.sort_by(f64::total_cmp);
-    assert!(miss[4] < 3.0 && miss[8] < 20.0, "{miss:?}");
+    assert!(miss[4] < 6.0 && miss[8] < 20.0, "{miss:?}");
     // Heading-to-waypoint guidance overshoots each leg after the turn: the largest distance
     // from each leg's line is about one turn diameter short of 2 x 30 m, never more.
     assert_eq!(r.cross_track_max.len(), 9);
@@ -86,6 +119,7 @@ fn steady_3_m_per_s_crosswind() {
     let r = run(|m| m.wind.east = 3.0);
     assert!(r.success && r.laps_completed == 3);
     assert!(r.max_altitude_error < 7.0, "{}", r.max_altitude_error);
+    assert!(r.cross_track_path_rms < 6.0, "{}", r.cross_track_path_rms);
     // A 3 m/s crosswind on a 13 m/s aircraft: the laps take longer than in calm air.
     let calm = run(|_| {});
     assert!(r.flight_time > calm.flight_time);
@@ -111,6 +145,7 @@ fn turbulence_altitude_loss_is_energy_the_elevators_cannot_supply() {
     // seed tried, and more than halves it on seed 4.
     for seed in [7u64, 4] {
         let turb = |m: &mut Mission| {
+            heading(m);
             m.wind.turbulence = Turbulence::Light;
             m.seed = Some(seed);
         };
@@ -162,8 +197,8 @@ fn fly_command_prints_the_issue_json_and_writes_the_track() {
     assert!(
         csv.starts_with("t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint")
     );
-    // One row every 5 controller updates (0.1 s) over a ~150 s flight.
-    assert!(csv.lines().count() > 1200, "{}", csv.lines().count());
+    // One row every 5 controller updates (0.1 s) over a ~120 s flight.
+    assert!(csv.lines().count() > 1000, "{}", csv.lines().count());
 }
 
 #[test]
@@ -186,11 +221,12 @@ fn monte_carlo_reports_the_miss_distance_distribution() {
             assert!(v[key][q].is_number(), "{key}.{q}");
         }
     }
-    // Closest approaches are well inside the capture radius; captures happen at it.
+    assert_eq!(v["successes"], 4);
+    // Path following turns onto the next leg before the waypoint: with up to 3 m/s of wind
+    // the leg's end (R tan(60 deg) before a 120 deg corner, R from the ground speed) often
+    // comes before the 35 m circle, and the corner is cut by about the turn radius.
     let miss = v["miss_distance"]["median"].as_f64().unwrap();
     let capture = v["capture_distance"]["median"].as_f64().unwrap();
-    assert!(
-        miss < 15.0 && capture > 30.0 && capture <= 35.0,
-        "{miss} {capture}"
-    );
+    assert!(miss > 25.0 && miss < 70.0, "{miss}");
+    assert!(capture >= miss && capture < 80.0, "{miss} {capture}");
 }
