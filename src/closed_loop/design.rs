@@ -483,7 +483,7 @@ mod tests {
             .iter()
             .any(|e| (e.0 - 0.62).abs() < 0.01 && e.1 == 0.0));
         assert_eq!(d.eigenvalues.len(), 13);
-        // (The slowest, -0.0055 1/s, is the altitude integrator: the throttle carries the fast
+        // (The slowest, -0.015 1/s, is the altitude integrator: the throttle carries the fast
         // part of altitude hold.)
         assert!(
             d.eigenvalues.iter().all(|e| e.0 < -0.005),
@@ -511,5 +511,18 @@ mod tests {
         // Throttle: full at the edge of the 8 m band from the 0.284 trim.
         assert!((d.gains.k_thr_h - (1.0 - d.trim.thr) / 8.0).abs() < 1e-12);
         assert!(rel(shipped.k_thr_h, d.gains.k_thr_h) < 1e-5);
+        // The altitude integrator's floor: every mode decays at 0.015 1/s or faster.
+        assert!(d
+            .eigenvalues
+            .iter()
+            .all(|e| e.0 <= -ALTITUDE_INTEGRATOR_DECAY));
+        assert!(rel(shipped.ki_h, d.gains.ki_h) < 1e-5);
+        // Feedforward from trims: a climb needs throttle and nose up (less ground in view),
+        // a 30 deg turn more throttle.
+        assert!(d.gains.k_thr_gamma > 0.0 && d.gains.k_sigma_gamma < 0.0);
+        assert!(d.gains.k_thr_phi > 0.0);
+        assert!(rel(shipped.k_thr_gamma, d.gains.k_thr_gamma) < 1e-5);
+        assert!(rel(shipped.k_thr_phi, d.gains.k_thr_phi) < 1e-5);
+        assert_eq!(shipped.l1_period, None);
     }
 }
