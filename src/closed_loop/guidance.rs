@@ -244,10 +244,22 @@ mod tests {
         // turn R tan(60 deg) before it.
         let r = turn_radius(13.0, 30f64.to_radians());
         assert!((r - 29.85).abs() < 0.01, "{r}");
-        let d90 = turn_distance((0.0, 0.0), (200.0, 0.0), (200.0, 200.0), 13.0, 0.5236);
+        let d90 = turn_distance(
+            (0.0, 0.0),
+            (200.0, 0.0),
+            (200.0, 200.0),
+            13.0,
+            std::f64::consts::FRAC_PI_6,
+        );
         assert!((d90 - r).abs() < 0.01, "{d90}");
         let c = (200.0 - 200.0 * 0.5, 200.0 * 0.75f64.sqrt());
-        let d120 = turn_distance((0.0, 0.0), (200.0, 0.0), c, 13.0, 0.5236);
+        let d120 = turn_distance(
+            (0.0, 0.0),
+            (200.0, 0.0),
+            c,
+            13.0,
+            std::f64::consts::FRAC_PI_6,
+        );
         assert!((d120 - r * 3f64.sqrt()).abs() < 0.02, "{d120}");
         // A straight continuation needs none.
         assert!(turn_distance((0.0, 0.0), (1.0, 0.0), (2.0, 0.0), 13.0, 0.5) < 1e-6);

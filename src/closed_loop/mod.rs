@@ -99,7 +99,8 @@ pub struct TrackRow {
 /// The outcome of a flight.
 #[derive(Debug, Clone, Serialize)]
 pub struct FlightResult {
-    /// Waypoint captures (entering the capture radius), over all laps.
+    /// Waypoint captures over all laps: entering the capture radius, or (path following)
+    /// passing the leg's end.
     pub waypoints_reached: usize,
     /// Whole laps flown.
     pub laps_completed: u32,
@@ -116,7 +117,7 @@ pub struct FlightResult {
     /// closest approach before the flight ended.
     pub miss_distances: Vec<f64>,
     /// Horizontal distance from the centre at the moment of each capture (m): at most the
-    /// radius by construction.
+    /// radius for a capture inside the circle, more for one at the leg's end.
     pub capture_distances: Vec<f64>,
     /// Largest cross-track error of each leg (m): the distance from the line from the previous
     /// waypoint (the start for the first leg) to the target, from leaving the previous
