@@ -16,8 +16,9 @@
 use serde::Deserialize;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Default L1 period T (s) when neither the mission nor the gains give one: about three times
-/// the AVCAAF's designed roll-and-heading response time, so the roll loop follows the command.
+/// Default L1 period T (s) when neither the mission nor the gains give one: a guidance natural
+/// frequency 2 pi / T = 0.79 rad/s, near the designed AVCAAF closed loop's lateral modes
+/// (about 0.8 rad/s); 6, 10 and 12 s flew the tight triangle no better (docs/closed_loop.md).
 pub const DEFAULT_L1_PERIOD: f64 = 8.0;
 /// Default L1 damping ratio zeta (ArduPilot's NAVL1_DAMPING default).
 pub const DEFAULT_L1_DAMPING: f64 = 0.75;
