@@ -79,12 +79,8 @@ fn a_delayed_second_order_system_is_recovered_within_a_percent() {
             "{method:?} num {:?}",
             r.num
         );
-        for i in 1..3 {
-            assert!(
-                rel(r.den[i], want_den[i]) < 0.01,
-                "{method:?} den {:?}",
-                r.den
-            );
+        for (got, want) in r.den.iter().zip(want_den).skip(1) {
+            assert!(rel(*got, want) < 0.01, "{method:?} den {:?}", r.den);
         }
         assert_eq!(r.den[0], 1.0);
         assert!(rel(r.tau, tau) < 0.01, "{method:?} tau {}", r.tau);
