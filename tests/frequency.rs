@@ -152,3 +152,154 @@ fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
         );
     }
 }
+
+/// LOES q / de_sym (numerator order 1, denominator 2, a delay) over the multisine of a
+/// clean testflight whose servos have a pure delay, the surface columns holding the commands:
+/// the equivalent delay is the servo delay plus what the second-order fit leaves of the
+/// aircraft's own high-frequency lag, so the difference between a 40 ms flight and a
+/// delay-free one is the servo delay.
+#[test]
+fn loes_equivalent_delay_includes_a_servo_delay() {
+    use mavid::testflight::{fly_standard, FlightOptions, LoggedSurfaces};
+    let tau_of = |delay: f64| {
+        let (mut truth, _) = mavid::model::load(&common::flight("avcaaf_truth.toml")).unwrap();
+        truth.actuators.delay = Some(delay);
+        let opts = FlightOptions {
+            surfaces: LoggedSurfaces::Commands,
+            ..FlightOptions::default()
+        };
+        let log = fly_standard(&truth, &opts).unwrap().flight_log();
+        let t = log.table.get("t").unwrap();
+        let (i0, i1) = (
+            t.iter().position(|&x| x >= 45.0).unwrap(),
+            t.iter().position(|&x| x >= 75.0).unwrap(),
+        );
+        let (l, r) = (
+            log.table.get("de_l").unwrap(),
+            log.table.get("de_r").unwrap(),
+        );
+        let u: Vec<f64> = (i0..i1).map(|i| 0.5 * (l[i] + r[i])).collect();
+        let q = log.table.get("q").unwrap()[i0..i1].to_vec();
+        let spec = LoesSpec {
+            num: 1,
+            den: 2,
+            delay: true,
+            method: LoesMethod::OutputError,
+        };
+        let fit = fit_loes(&u, &q, 0.01, (0.4, 3.0), &[], spec).unwrap();
+        println!(
+            "servo delay {delay} s: tau {:.4} s (sigma {:.4}), num {:?}, den {:?}, residual {:.3}",
+            fit.tau, fit.sigma.tau, fit.num, fit.den, fit.fit.residual
+        );
+        fit.tau
+    };
+    let (with, without) = (tau_of(0.04), tau_of(0.0));
+    assert!(
+        with >= 0.04,
+        "the equivalent delay {with} s must include the 40 ms"
+    );
+    assert!(
+        ((with - without) - 0.04).abs() < 0.005,
+        "{with} - {without} should be the servo delay"
+    );
+}
+
+#[test]
+fn commands_report_the_documented_json_keys() {
+    use common::run_mavid;
+    let log = common::flight("noisy.csv.gz");
+    let log = log.to_str().unwrap();
+    let ok = |args: &[&str]| {
+        let o = run_mavid(args);
+        assert!(o.status.success(), "{args:?}: {}", common::stderr_of(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let window = ["--from", "45", "--to", "75", "--band", "0.3,3"];
+    let mut a = vec![
+        "freqresp", log, "--input", "de_sym", "--output", "theta", "--json",
+    ];
+    a.extend(window);
+    let v = ok(&a);
+    let p = &v["points"][0];
+    for k in [
+        "f_hz",
+        "magnitude_db",
+        "phase_deg",
+        "coherence",
+        "random_error",
+    ] {
+        assert!(p[k].is_number(), "points[].{k}");
+    }
+    let mut a = vec![
+        "loes", log, "--input", "de_sym", "--output", "q", "--num", "1", "--den", "2", "--delay",
+        "--json",
+    ];
+    a.extend(window);
+    let v = ok(&a);
+    assert_eq!(v["num"].as_array().unwrap().len(), 2);
+    assert_eq!(v["den"].as_array().unwrap().len(), 3);
+    assert_eq!(v["den"][0], 1.0);
+    for k in ["tau", "fit", "modes", "sigma"] {
+        assert!(!v[k].is_null(), "{k}");
+    }
+    assert_eq!(v["sigma"]["den"].as_array().unwrap().len(), 3);
+    // A bad band and an unknown channel are refused, naming them.
+    let o = run_mavid(&[
+        "loes", log, "--input", "de_sym", "--output", "q", "--num", "0", "--den", "2", "--band",
+        "3,1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(common::stderr_of(&o).contains("--band"));
+    let o = run_mavid(&["freqresp", log, "--input", "elevator", "--output", "q"]);
+    assert!(
+        common::stderr_of(&o).contains("no channel \"elevator\""),
+        "{}",
+        common::stderr_of(&o)
+    );
+    // design-input: a control CSV about the trim that mavid simulate flies.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("ms.csv");
+    let truth = common::flight("avcaaf_truth.toml");
+    let v = ok(&[
+        "design-input",
+        "--channels",
+        "de_sym,de_asy,dr",
+        "--band",
+        "0.2,2",
+        "--duration",
+        "20",
+        "--amplitude",
+        "0.03,0.03,0.05",
+        "--aircraft",
+        truth.to_str().unwrap(),
+        "--speed",
+        "13",
+        "--out",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    for c in v["channels"].as_array().unwrap() {
+        let (rpf, schroeder) = (
+            c["relative_peak_factor"].as_f64().unwrap(),
+            c["relative_peak_factor_schroeder"].as_f64().unwrap(),
+        );
+        assert!(rpf < schroeder, "{c}");
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("t,de_l,de_r,dr,thr\n"));
+    assert_eq!(text.lines().count(), 1 + 2001);
+    let sim = dir.path().join("sim.csv");
+    let o = run_mavid(&[
+        "simulate",
+        truth.to_str().unwrap(),
+        "--inputs",
+        csv.to_str().unwrap(),
+        "--speed",
+        "13",
+        "--alpha",
+        "9.2411deg",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr_of(&o));
+}
