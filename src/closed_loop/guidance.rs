@@ -60,9 +60,9 @@ pub struct Guidance {
     /// The law; "l1" when absent.
     #[serde(default)]
     pub law: Law,
-    /// L1 period T (s); absent: the gains' `l1_period`, else [`DEFAULT_L1_PERIOD`].
+    /// L1 period T (s); absent: the gains' `l1_period`, else `DEFAULT_L1_PERIOD`.
     pub period: Option<f64>,
-    /// L1 damping ratio zeta; absent: [`DEFAULT_L1_DAMPING`].
+    /// L1 damping ratio zeta; absent: `DEFAULT_L1_DAMPING`.
     pub damping: Option<f64>,
 }
 
@@ -88,8 +88,8 @@ pub enum PathMode {
     /// its leg.
     Waypoints,
     /// Path following: reached inside the radius OR past the leg's end (the line across the
-    /// leg [`turn_distance`] before the waypoint, with turn radius V^2 / (g tan(bank)) at this
-    /// bank, rad); the altitude reference ramped along the leg ([`altitude_reference`]).
+    /// leg `turn_distance` before the waypoint, with turn radius V^2 / (g tan(bank)) at this
+    /// bank, rad); the altitude reference ramped along the leg (`altitude_reference`).
     Legs {
         /// Bank angle (rad) of the anticipated turn: the roll-command limit.
         bank: f64,

@@ -258,24 +258,11 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     let dt = opts.controller_dt / sub as f64;
     let t_max = 60.0 + 2.0 * mission.length() / mission.start.speed;
     let nwp = mission.waypoints.len();
-    let visits = nwp * mission.laps as usize;
+    let mode = controller.path_mode();
+    let mut tally = Tally::new(mission);
     let mut x = x0;
     let mut t = 0.0;
     let mut cmd = initial_cmd;
-    let mut reached = 0usize;
-    let mut closest = f64::INFINITY;
-    let mut misses = Vec::with_capacity(visits);
-    let mut captures = Vec::with_capacity(visits);
-    // The pass of the waypoint last captured, while the aircraft is still inside its circle:
-    // (waypoint, closest so far, index into misses).
-    let mut passing: Option<(usize, f64, usize)> = None;
-    let mut xt_max = Vec::with_capacity(visits);
-    let mut xt_leg: f64 = 0.0;
-    let (mut xt_sq, mut xt_n) = (0.0, 0usize);
-    let mut leg_from = (mission.start.north, mission.start.east);
-    let mut max_alt_err: f64 = 0.0;
-    let mode = controller.path_mode();
-    let (mut path_sq, mut path_max, mut path_n, mut ref_err) = (0.0, 0.0f64, 0usize, 0.0f64);
     let s0 = State::from_vec(&x);
     let mut last_pos = (s0.pos[0], s0.pos[1]);
     let mut vg = mission.start.speed;
@@ -288,14 +275,13 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
     };
     // After the last capture the flight goes on while the aircraft is inside that waypoint's
     // circle, to finish its pass.
-    while (reached < visits || passing.is_some()) && t < t_max {
+    while tally.flying() && t < t_max {
         let s = State::from_vec(&x);
         let ev = plant.evaluate(&x, &cmd, &air);
         let m = sensors.measure(t, &s, ev.airspeed);
         // After the last capture the autopilot heads for the next waypoint of the cycle, as it
         // does after every capture, while the pass is finished.
-        let wp = mission.waypoints[reached % nwp];
-        let target = visit_target(mission, reached, mode, vg);
+        let target = visit_target(mission, tally.reached, mode, vg);
         cmd = controller.update(&m, &target, opts.controller_dt);
         let mut pos = Surfaces::default();
         for j in 0..sub {
@@ -315,51 +301,10 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
             crashed = true;
             break;
         }
-        max_alt_err = max_alt_err.max((h - wp.altitude).abs());
         let (pn, pe) = (s.pos[0], s.pos[1]);
         vg = (pn - last_pos.0).hypot(pe - last_pos.1) / opts.controller_dt;
         last_pos = (pn, pe);
-        let h_ref = reference_altitude(mode, &target, (pn, pe));
-        ref_err = ref_err.max((h - h_ref).abs());
-        let dp = path_distance(mission, reached.min(visits - 1), &target, (pn, pe));
-        if reached < visits {
-            path_sq += dp * dp;
-            path_max = path_max.max(dp);
-            path_n += 1;
-        }
-        let past_end = matches!(mode, PathMode::Legs { .. })
-            && guidance::leg_position(target.from(), target.to(), (pn, pe)).along >= target.leg_end;
-        let d = (pn - wp.north).hypot(pe - wp.east);
-        closest = closest.min(d);
-        if let Some((i, c, slot)) = passing {
-            let w = mission.waypoints[i];
-            let dp = (pn - w.north).hypot(pe - w.east);
-            if dp <= w.radius {
-                let c = c.min(dp);
-                misses[slot] = c;
-                passing = Some((i, c, slot));
-            } else {
-                passing = None;
-            }
-        }
-        // Cross-track error from the leg (previous waypoint -> target), once out of the
-        // previous waypoint's circle (inside it the aircraft is still turning onto the leg).
-        if passing.is_none() && reached < visits {
-            let xt = cross_track(leg_from, (wp.north, wp.east), (pn, pe));
-            xt_leg = xt_leg.max(xt);
-            xt_sq += xt * xt;
-            xt_n += 1;
-        }
-        if reached < visits && (d <= wp.radius || past_end) {
-            captures.push(d);
-            misses.push(closest);
-            passing = Some((reached % nwp, closest, misses.len() - 1));
-            closest = f64::INFINITY;
-            xt_max.push(xt_leg);
-            xt_leg = 0.0;
-            leg_from = (wp.north, wp.east);
-            reached += 1;
-        }
+        let (h_ref, dp) = tally.observe(mission, mode, &target, (pn, pe), h);
         if opts.record_every > 0 && k.is_multiple_of(opts.record_every) {
             track.push(TrackRow {
                 t,
@@ -374,41 +319,157 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
                 altimeter: m.altitude,
                 de_l: pos.de_l,
                 de_r: pos.de_r,
-                waypoint: reached % nwp,
+                waypoint: tally.reached % nwp,
                 h_ref,
                 path_distance: dp,
             });
         }
         k += 1;
     }
-    if reached < visits && closest.is_finite() {
-        misses.push(closest);
-        xt_max.push(xt_leg);
+    tally.finish(mission, crashed, t, track)
+}
+
+/// The figures of a flight as it goes: waypoints reached, miss and capture distances, the
+/// cross-track errors from the legs and from the path, the altitude errors.
+struct Tally {
+    /// Visits (waypoint captures) the mission asks for.
+    visits: usize,
+    /// Visits made.
+    reached: usize,
+    /// Closest approach to the current target so far (m).
+    closest: f64,
+    misses: Vec<f64>,
+    captures: Vec<f64>,
+    /// The pass of the waypoint last captured, while the aircraft is still inside its circle:
+    /// (waypoint, closest so far, index into misses).
+    passing: Option<(usize, f64, usize)>,
+    xt_max: Vec<f64>,
+    xt_leg: f64,
+    xt_sq: f64,
+    xt_n: usize,
+    leg_from: (f64, f64),
+    max_alt_err: f64,
+    path_sq: f64,
+    path_max: f64,
+    path_n: usize,
+    ref_err: f64,
+}
+
+impl Tally {
+    fn new(mission: &Mission) -> Tally {
+        let visits = mission.waypoints.len() * mission.laps as usize;
+        Tally {
+            visits,
+            reached: 0,
+            closest: f64::INFINITY,
+            misses: Vec::with_capacity(visits),
+            captures: Vec::with_capacity(visits),
+            passing: None,
+            xt_max: Vec::with_capacity(visits),
+            xt_leg: 0.0,
+            xt_sq: 0.0,
+            xt_n: 0,
+            leg_from: (mission.start.north, mission.start.east),
+            max_alt_err: 0.0,
+            path_sq: 0.0,
+            path_max: 0.0,
+            path_n: 0,
+            ref_err: 0.0,
+        }
     }
-    let laps = (reached / nwp) as u32;
-    FlightResult {
-        waypoints_reached: reached,
-        laps_completed: laps,
-        max_altitude_error: max_alt_err,
-        crashed,
-        success: !crashed && laps == mission.laps,
-        miss_distances: misses,
-        capture_distances: captures,
-        cross_track_max: xt_max,
-        cross_track_rms: if xt_n > 0 {
-            (xt_sq / xt_n as f64).sqrt()
-        } else {
-            0.0
-        },
-        cross_track_path_rms: if path_n > 0 {
-            (path_sq / path_n as f64).sqrt()
-        } else {
-            0.0
-        },
-        cross_track_path_max: path_max,
-        max_altitude_reference_error: ref_err,
-        flight_time: t,
-        track,
+
+    /// Whether the flight goes on: visits left, or the last capture's pass unfinished.
+    fn flying(&self) -> bool {
+        self.reached < self.visits || self.passing.is_some()
+    }
+
+    /// Counts the aircraft at `(pn, pe)` (m) and altitude `h` (m) flying to `target`; returns
+    /// the altitude reference and the distance from the path (m).
+    fn observe(
+        &mut self,
+        mission: &Mission,
+        mode: PathMode,
+        target: &Target,
+        (pn, pe): (f64, f64),
+        h: f64,
+    ) -> (f64, f64) {
+        let (visits, nwp) = (self.visits, mission.waypoints.len());
+        let wp = mission.waypoints[self.reached % nwp];
+        self.max_alt_err = self.max_alt_err.max((h - wp.altitude).abs());
+        let h_ref = reference_altitude(mode, target, (pn, pe));
+        self.ref_err = self.ref_err.max((h - h_ref).abs());
+        let dp = path_distance(mission, self.reached.min(visits - 1), target, (pn, pe));
+        if self.reached < visits {
+            self.path_sq += dp * dp;
+            self.path_max = self.path_max.max(dp);
+            self.path_n += 1;
+        }
+        let past_end = matches!(mode, PathMode::Legs { .. })
+            && guidance::leg_position(target.from(), target.to(), (pn, pe)).along >= target.leg_end;
+        let d = (pn - wp.north).hypot(pe - wp.east);
+        self.closest = self.closest.min(d);
+        if let Some((i, c, slot)) = self.passing {
+            let w = mission.waypoints[i];
+            let dw = (pn - w.north).hypot(pe - w.east);
+            if dw <= w.radius {
+                let c = c.min(dw);
+                self.misses[slot] = c;
+                self.passing = Some((i, c, slot));
+            } else {
+                self.passing = None;
+            }
+        }
+        // Cross-track error from the leg (previous waypoint -> target), once out of the
+        // previous waypoint's circle (inside it the aircraft is still turning onto the leg).
+        if self.passing.is_none() && self.reached < visits {
+            let xt = cross_track(self.leg_from, (wp.north, wp.east), (pn, pe));
+            self.xt_leg = self.xt_leg.max(xt);
+            self.xt_sq += xt * xt;
+            self.xt_n += 1;
+        }
+        if self.reached < visits && (d <= wp.radius || past_end) {
+            self.captures.push(d);
+            self.misses.push(self.closest);
+            self.passing = Some((self.reached % nwp, self.closest, self.misses.len() - 1));
+            self.closest = f64::INFINITY;
+            self.xt_max.push(self.xt_leg);
+            self.xt_leg = 0.0;
+            self.leg_from = (wp.north, wp.east);
+            self.reached += 1;
+        }
+        (h_ref, dp)
+    }
+
+    /// The flight's result after `t` s.
+    fn finish(
+        mut self,
+        mission: &Mission,
+        crashed: bool,
+        t: f64,
+        track: Vec<TrackRow>,
+    ) -> FlightResult {
+        if self.reached < self.visits && self.closest.is_finite() {
+            self.misses.push(self.closest);
+            self.xt_max.push(self.xt_leg);
+        }
+        let rms = |sq: f64, n: usize| if n > 0 { (sq / n as f64).sqrt() } else { 0.0 };
+        let laps = (self.reached / mission.waypoints.len()) as u32;
+        FlightResult {
+            waypoints_reached: self.reached,
+            laps_completed: laps,
+            max_altitude_error: self.max_alt_err,
+            crashed,
+            success: !crashed && laps == mission.laps,
+            miss_distances: self.misses,
+            capture_distances: self.captures,
+            cross_track_max: self.xt_max,
+            cross_track_rms: rms(self.xt_sq, self.xt_n),
+            cross_track_path_rms: rms(self.path_sq, self.path_n),
+            cross_track_path_max: self.path_max,
+            max_altitude_reference_error: self.ref_err,
+            flight_time: t,
+            track,
+        }
     }
 }
 
@@ -425,8 +486,8 @@ pub fn cross_track(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
 
 /// The L1 parameters a mission flies with, None for the heading law: the period from the
 /// mission's `[guidance]`, else the gains' designed `l1_period`, else
-/// [`guidance::DEFAULT_L1_PERIOD`]; the damping from the mission, else
-/// [`guidance::DEFAULT_L1_DAMPING`].
+/// `guidance::DEFAULT_L1_PERIOD`; the damping from the mission, else
+/// `guidance::DEFAULT_L1_DAMPING`.
 pub fn l1_of(mission: &Mission, gains: &Gains) -> Option<L1> {
     let g = &mission.guidance;
     match g.law {
