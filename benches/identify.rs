@@ -175,6 +175,7 @@ fn bench(c: &mut Criterion) {
         stepwise: None,
         oe: OeConfig::default(),
         atmosphere: Atmosphere::Standard1976,
+        band: None,
     };
     let names = [file.display().to_string()];
     g.bench_function("identify_from_file_1M_samples", |b| {

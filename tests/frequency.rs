@@ -303,3 +303,52 @@ fn commands_report_the_documented_json_keys() {
     ]);
     assert!(o.status.success(), "{}", common::stderr_of(&o));
 }
+
+/// Frequency-domain equation error on the noisy JSBSim flight over 0.1-3 Hz, from the zeroed
+/// truth with the wind tunnel's shape priors (as the time-domain accuracy tests): the
+/// primaries within 10%, the time-domain tests' bound for this flight. Measured: worst Cm
+/// q_hat -7.3%, the lateral ones 1.6-5.2% (all smaller in magnitude than the truth).
+#[test]
+fn frequency_domain_equation_error_on_the_noisy_flight() {
+    use common::accuracy::{config, ee_primaries, print_table, zeroed};
+    use mavid::ident::identify::{run, IdentifyConfig, Method};
+    let truth = mavid::model::load(&common::flight("avcaaf_truth.toml"))
+        .unwrap()
+        .0;
+    let log = mavid::ingest::FlightLog::read(&common::flight("noisy.csv.gz")).unwrap();
+    let cfg = IdentifyConfig {
+        band: Some((0.1, 3.0)),
+        ..config(Method::FrequencyEquationError)
+    };
+    let r = run(&zeroed(&truth), &[log], &["noisy.csv".into()], &cfg, "test").unwrap();
+    assert_eq!(r.method.name(), "fdee");
+    assert!(r.oe.is_none());
+    let rows = ee_primaries(&truth, &r);
+    print_table(
+        "noisy.csv, frequency-domain equation error, 0.1-3 Hz",
+        &r,
+        &rows,
+    );
+    for x in &rows {
+        let err = ((x.value - x.truth) / x.truth).abs();
+        assert!(
+            err < 0.10,
+            "{}: {} vs {} ({:.1}%)",
+            x.name,
+            x.value,
+            x.truth,
+            100.0 * err
+        );
+    }
+    // The identified revision says where its values came from.
+    let t = r.aircraft.term(
+        mavid::model::Coef::Cm,
+        &mavid::model::Monomial::parse("q_hat").unwrap(),
+    );
+    assert!(t
+        .unwrap()
+        .source
+        .as_deref()
+        .unwrap()
+        .contains("frequency-domain equation error"));
+}

@@ -1,4 +1,4 @@
-//! `mavid identify AIRCRAFT --log LOG... [--method auto|ee|oe|fem] [--out new.toml] [--json]`
+//! `mavid identify AIRCRAFT --log LOG... [--method auto|ee|oe|fem|fdee [--band LO,HI]] [--out new.toml] [--json]`
 
 use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
@@ -26,6 +26,9 @@ pub enum MethodArg {
     /// Equation error, then the filter-error method (output error through a Kalman filter
     /// with process noise on the velocity and the rates: for turbulent air).
     Fem,
+    /// Frequency-domain equation error over --band (the Fourier transforms of the measured
+    /// coefficients and the regressors at each log's harmonics in the band).
+    Fdee,
 }
 
 /// Identify the aircraft's aerodynamic terms from flight logs.
@@ -40,6 +43,7 @@ impl MethodArg {
             MethodArg::Ee => Method::EquationError,
             MethodArg::Oe => Method::OutputError,
             MethodArg::Fem => Method::FilterError,
+            MethodArg::Fdee => Method::FrequencyEquationError,
         }
     }
 }
@@ -51,6 +55,9 @@ pub struct IdentifyArgs {
     pub logs: super::logs::LogArgs,
     #[arg(long, value_enum, default_value = "auto")]
     pub method: MethodArg,
+    /// Band LO,HI (Hz) of --method fdee (default 0.1,2).
+    #[arg(long, value_name = "LO,HI")]
+    pub band: Option<String>,
     #[arg(long, value_enum, default_value = "fourier")]
     pub smoother: SmootherArg,
     /// How logged surfaces are rebuilt between samples.
@@ -258,6 +265,14 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
         return Err("--substeps must be at least 1".into());
     }
     let input = a.between_samples.model(ac);
+    let band = a
+        .band
+        .as_deref()
+        .map(super::freqresp::parse_band)
+        .transpose()?;
+    if band.is_some() && a.method != MethodArg::Fdee {
+        return Err("--band is the band of --method fdee".into());
+    }
     Ok(IdentifyConfig {
         method: a.method.method(),
         smoother: a.smoother.smoother(),
@@ -271,6 +286,7 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
             ..OeConfig::default()
         },
         atmosphere: Atmosphere::Standard1976,
+        band,
     })
 }
 

@@ -265,7 +265,7 @@ fn fit_jointly(
 }
 
 /// The priors of `coef` on `terms`, indexed by position in `terms`.
-fn priors_of(coef: Coef, terms: &[Monomial], priors: &[TermPrior]) -> Vec<Prior> {
+pub(super) fn priors_of(coef: Coef, terms: &[Monomial], priors: &[TermPrior]) -> Vec<Prior> {
     priors
         .iter()
         .filter(|p| p.coef == coef)
@@ -279,7 +279,7 @@ fn priors_of(coef: Coef, terms: &[Monomial], priors: &[TermPrior]) -> Vec<Prior>
         .collect()
 }
 
-fn coef_fit(
+pub(super) fn coef_fit(
     coef: Coef,
     terms: &[Monomial],
     fit: LsFit,

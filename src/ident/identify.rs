@@ -27,6 +27,8 @@ pub enum Method {
     /// Equation error, then output error, or the filter-error method when the logs show
     /// turbulence ([`super::turbulence::choose_method`]).
     Auto,
+    /// Frequency-domain equation error over a band ([`super::frequency_domain`]), alone.
+    FrequencyEquationError,
 }
 
 impl Method {
@@ -37,12 +39,13 @@ impl Method {
             Method::OutputError => "oe",
             Method::FilterError => "fem",
             Method::Auto => "auto",
+            Method::FrequencyEquationError => "fdee",
         }
     }
 
     /// Whether equation error is followed by output error or the filter-error method.
     pub fn refines(self) -> bool {
-        self != Method::EquationError
+        !matches!(self, Method::EquationError | Method::FrequencyEquationError)
     }
 }
 
@@ -68,6 +71,9 @@ pub struct IdentifyConfig {
     pub oe: OeConfig,
     /// Atmosphere that gives the density where the log has no `rho` column.
     pub atmosphere: Atmosphere,
+    /// Band (Hz) of [`Method::FrequencyEquationError`]; None:
+    /// [`super::frequency_domain::DEFAULT_BAND`].
+    pub band: Option<(f64, f64)>,
 }
 
 /// One coefficient of the identified model: (term, value, sigma) and R^2.
@@ -450,13 +456,30 @@ pub fn run(
         ));
     }
     let fitted = without_held(ac, &held);
-    let mut ee = identify_with(
-        &fitted,
-        &data,
-        &cfg.priors,
-        &cfg.bounds,
-        cfg.stepwise.as_ref(),
-    )?;
+    let frequency = cfg.method == Method::FrequencyEquationError;
+    let mut ee = if frequency {
+        if !cfg.bounds.is_empty() || cfg.stepwise.is_some() {
+            return Err(
+                "the frequency-domain equation error takes neither bounds nor stepwise selection"
+                    .into(),
+            );
+        }
+        let band = cfg.band.unwrap_or(super::frequency_domain::DEFAULT_BAND);
+        super::frequency_domain::fit_all(&fitted, &data, &cfg.priors, band)?
+    } else {
+        identify_with(
+            &fitted,
+            &data,
+            &cfg.priors,
+            &cfg.bounds,
+            cfg.stepwise.as_ref(),
+        )?
+    };
+    let ee_name = if frequency {
+        "frequency-domain equation error"
+    } else {
+        "equation error"
+    };
     for f in &mut ee {
         let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
         for (k, t) in f.terms.iter_mut().enumerate() {
@@ -513,7 +536,7 @@ pub fn run(
                 &t.monomial,
                 t.value,
                 t.sigma,
-                "equation error",
+                ee_name,
             );
         }
     }

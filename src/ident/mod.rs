@@ -5,6 +5,7 @@ pub mod consider;
 pub mod data;
 pub mod equation_error;
 pub mod filter_error;
+pub mod frequency_domain;
 pub mod identifiability;
 pub mod identify;
 pub mod output_error;

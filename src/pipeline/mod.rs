@@ -544,6 +544,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         atmosphere: Atmosphere::Standard1976,
         bounds: Vec::new(),
         stepwise: None,
+        band: None,
     };
     let rows: usize = logs.iter().map(|l| l.len()).sum();
     let method_name = if method == Method::OutputError {

@@ -56,6 +56,7 @@ pub fn config(method: Method) -> IdentifyConfig {
         stepwise: None,
         oe: OeConfig::default(),
         atmosphere: mavid::environment::Atmosphere::Standard1976,
+        band: None,
     }
 }
 
