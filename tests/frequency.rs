@@ -91,15 +91,9 @@ fn a_delayed_second_order_system_is_recovered_within_a_percent() {
 /// The truth's linear response (12-state model at the log's trim, 13 m/s, 100 m) from input
 /// `input` (de_sym 0, de_asy 1) to state `state`, at `f_hz`.
 fn truth_response(state: usize, input: usize, f_hz: &[f64]) -> Vec<mavid::freq::C64> {
-    use mavid::linear::trim::Condition;
     let (ac, _) = mavid::model::load(&common::flight("avcaaf_truth.toml")).unwrap();
-    let plant = mavid::dynamics::Plant::new(&ac, mavid::environment::Atmosphere::Standard1976);
-    let t = mavid::linear::trim::trim(&ac, &plant, &Condition::level(13.0, 100.0)).unwrap();
-    let lin = mavid::linear::jacobian::linearize(&plant, &t);
-    let a = nalgebra::DMatrix::from_iterator(12, 12, lin.a.iter().cloned());
-    let b = nalgebra::DMatrix::from_iterator(12, 4, lin.b.iter().cloned());
-    let c = nalgebra::DMatrix::<f64>::identity(12, 12);
-    mavid::freq::linear_response(&a, &b, &c, (state, input), f_hz)
+    let cond = mavid::linear::trim::Condition::level(13.0, 100.0);
+    mavid::freq::model_response(&ac, &cond, (state, input), f_hz).unwrap()
 }
 
 /// The frequency responses of q / de_sym and p / de_asy over the noisy JSBSim flight's

@@ -176,16 +176,10 @@ fn model_response(a: &FreqrespArgs, points: &[Point]) -> Result<Option<Vec<Model
             )
         })?;
     let ac = mavid::model::load(path).map_err(|e| e.to_string())?.0;
-    let plant = mavid::dynamics::Plant::new(&ac, mavid::environment::Atmosphere::Standard1976);
     let cond = mavid::linear::trim::Condition::level(a.speed.unwrap_or(0.0), a.altitude);
-    let t = mavid::linear::trim::trim(&ac, &plant, &cond)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let lin = mavid::linear::jacobian::linearize(&plant, &t);
-    let am = nalgebra::DMatrix::from_iterator(12, 12, lin.a.iter().cloned());
-    let bm = nalgebra::DMatrix::from_iterator(12, 4, lin.b.iter().cloned());
-    let cm = nalgebra::DMatrix::<f64>::identity(12, 12);
     let f: Vec<f64> = points.iter().map(|p| p.f_hz).collect();
-    let h = mavid::freq::linear_response(&am, &bm, &cm, (output, input), &f);
+    let h = mavid::freq::model_response(&ac, &cond, (output, input), &f)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(Some(
         points
             .iter()

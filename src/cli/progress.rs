@@ -68,7 +68,8 @@ impl Reporter for Bars {
 
     fn update(&self, id: u64, done: u64, message: &str) {
         if let Some(pb) = self.bars.lock().unwrap().get(&id) {
-            pb.set_position(done);
+            // Parallel workers' updates may arrive out of order.
+            pb.set_position(done.max(pb.position()));
             if !message.is_empty() {
                 pb.set_message(message.to_string());
             }
@@ -110,7 +111,9 @@ impl LineTask {
         };
         let gap = now.duration_since(at);
         match self.total {
-            Some(n) => gap >= PLAIN_MIN_GAP && (done - last) * 100 >= PLAIN_EVERY_PERCENT * n,
+            Some(n) => {
+                gap >= PLAIN_MIN_GAP && done.saturating_sub(last) * 100 >= PLAIN_EVERY_PERCENT * n
+            }
             None => gap >= PLAIN_MIN_GAP * 10,
         }
     }
@@ -146,6 +149,8 @@ impl Reporter for Lines {
         let Some(t) = tasks.get_mut(&id) else {
             return;
         };
+        // Parallel workers' updates may arrive out of order: the count never goes back.
+        let done = done.max(t.done);
         t.done = done;
         let now = Instant::now();
         if t.due(now, done) {
@@ -166,5 +171,31 @@ impl Reporter for Lines {
 
     fn note(&self, line: &str) {
         eprintln!("{line}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plain_task_takes_updates_out_of_order_and_prints_by_tens_of_percent() {
+        let start = Instant::now();
+        let t = LineTask {
+            name: "runs".into(),
+            total: Some(100),
+            started: start,
+            printed: Some((start, 50)),
+            done: 50,
+        };
+        let later = start + PLAIN_AFTER + PLAIN_MIN_GAP;
+        // An update of a worker that finished before the last printed count: no line, no panic.
+        assert!(!t.due(later, 49));
+        assert!(!t.due(later, 59));
+        assert!(t.due(later, 60));
+        // Too early for any line.
+        let fresh = LineTask { printed: None, ..t };
+        assert!(!fresh.due(start, 100));
+        assert!(fresh.due(start + PLAIN_AFTER, 1));
     }
 }

@@ -21,6 +21,8 @@ pub struct Thruster {
     q: [f64; 3],
     /// Rotor angular momentum per unit throttle, rotor_inertia rotor_speed (kg m^2/s).
     h_per_thr: f64,
+    /// No optional key set: the thrust along body x through the CG, no moment.
+    axial: bool,
 }
 
 /// What the propulsion does to the airframe at one instant, body axes.
@@ -46,6 +48,7 @@ impl Thruster {
             torque_per_thrust: p.torque_per_thrust,
             q: p.torque,
             h_per_thr: p.rotor_inertia * p.rotor_speed,
+            axial: !p.has_geometry(),
         }
     }
 
@@ -58,6 +61,15 @@ impl Thruster {
     pub fn load(&self, thr: f64, v: f64, omega: &Vector3<f64>) -> PropulsionLoad {
         let [t0, t1, t2] = self.t;
         let thrust = thr * (t0 + v * (t1 + v * t2));
+        if self.axial {
+            // The conventions' model, without the geometry's arithmetic (every evaluation of
+            // the plant and every sample of identification's coefficient pass comes here).
+            return PropulsionLoad {
+                thrust,
+                force: Vector3::new(thrust, 0.0, 0.0),
+                moment: Vector3::zeros(),
+            };
+        }
         let force = self.dir * thrust;
         let [q0, q1, q2] = self.q;
         let torque = self.torque_per_thrust * thrust + thr * (q0 + v * (q1 + v * q2));

@@ -48,7 +48,7 @@ impl Record {
             file,
             dt,
             t0: t[first],
-            table: table.clone(),
+            table,
             rows: first..last,
         })
     }

@@ -13,6 +13,6 @@ pub use channels::Record;
 pub use loes::{fit as fit_loes, Loes, LoesError, Method as LoesMethod, Spec as LoesSpec};
 pub use multisine::{design as design_multisine, relative_peak_factor, Design, DesignError};
 pub use response::{
-    bandwidth, frequency_response, multi_input_response, Bandwidth, Options, Point,
+    bandwidth, frequency_response, model_response, multi_input_response, Bandwidth, Options, Point,
 };
 pub use transform::{dft, dft_at, harmonic_grid, linear_response, log_grid, C64};

@@ -213,6 +213,31 @@ pub fn multi_input_response(inputs: &[&[f64]], y: &[f64], dt: f64, opts: &Option
     points
 }
 
+/// The response of `aircraft`'s 12-state linear model at the trim of `cond` (`mavid
+/// linearize`'s) from input `input` ([`crate::linear::jacobian::INPUTS`] index) to state
+/// `output` ([`crate::linear::jacobian::STATES`] index), at each frequency of `f_hz`.
+pub fn model_response(
+    aircraft: &crate::model::Aircraft,
+    cond: &crate::linear::trim::Condition,
+    (output, input): (usize, usize),
+    f_hz: &[f64],
+) -> Result<Vec<C64>, crate::linear::trim::TrimError> {
+    use crate::linear::jacobian::{NU, NY};
+    let plant = crate::dynamics::Plant::new(aircraft, crate::environment::Atmosphere::Standard1976);
+    let t = crate::linear::trim::trim(aircraft, &plant, cond)?;
+    let lin = crate::linear::jacobian::linearize(&plant, &t);
+    let a = DMatrix::from_iterator(NY, NY, lin.a.iter().cloned());
+    let b = DMatrix::from_iterator(NY, NU, lin.b.iter().cloned());
+    let c = DMatrix::<f64>::identity(NY, NY);
+    Ok(super::transform::linear_response(
+        &a,
+        &b,
+        &c,
+        (output, input),
+        f_hz,
+    ))
+}
+
 /// Removes the 360 deg jumps between successive points.
 fn unwrap_phase(points: &mut [Point]) {
     let mut offset = 0.0;
