@@ -105,14 +105,12 @@ impl ControlSchedule {
 
     /// The controls at time `at` (linear interpolation or hold; held outside the span).
     pub fn at(&mut self, at: f64) -> Surfaces {
+        if let Some((s, _)) = self.held(at) {
+            return s;
+        }
         let mut c = self.cursor.clone();
-        let mode = self.between;
         let t = &self.t;
-        let mut f = |y: &[f64]| match mode {
-            Between::Linear => c.interp(t, y, at),
-            Between::Hold => c.hold(t, y, at),
-            Between::Next => c.next(t, y, at),
-        };
+        let mut f = |y: &[f64]| c.interp(t, y, at);
         let s = Surfaces {
             de_l: f(&self.de_l),
             de_r: f(&self.de_r),
@@ -121,5 +119,26 @@ impl ControlSchedule {
         };
         self.cursor = c;
         s
+    }
+
+    /// For a held reconstruction ([`Between::Hold`] or [`Between::Next`]) of a schedule with
+    /// samples, the controls at time `at` and a time before which every later time gets the
+    /// same controls (the next switch); None for linear interpolation.
+    pub fn held(&mut self, at: f64) -> Option<(Surfaces, f64)> {
+        if self.t.is_empty() {
+            return None;
+        }
+        let (i, until) = match self.between {
+            Between::Linear => return None,
+            Between::Hold => self.cursor.hold_index(&self.t, at),
+            Between::Next => self.cursor.next_index(&self.t, at),
+        };
+        let s = Surfaces {
+            de_l: self.de_l[i],
+            de_r: self.de_r[i],
+            dr: self.dr[i],
+            thr: self.thr[i],
+        };
+        Some((s, until))
     }
 }

@@ -91,6 +91,15 @@ impl ActuatorModel {
         self.pos
     }
 
+    /// Whether a [`ActuatorModel::step`] with the command `cmd` would leave every state as it
+    /// is: no delay (the delay line then holds only the latest command), and the lag state and
+    /// the positions already at the limited command. A caller may skip such a step: the
+    /// positions after it are the same bit for bit (a move of zero, a lag update of zero).
+    pub fn settled_on(&self, cmd: Surfaces) -> bool {
+        let target = self.limit(cmd);
+        self.spec.delay.unwrap_or(0.0) == 0.0 && self.pos == target && self.lagged == target
+    }
+
     /// The command in force at time `td` (older than everything: the first command).
     fn delayed(&mut self, td: f64) -> Surfaces {
         while self.line.len() >= 2 && self.line[1].0 <= td {
@@ -244,5 +253,51 @@ mod tests {
             );
         }
         assert!((r[299].de_l - 0.2).abs() < 1e-9);
+    }
+
+    /// Held commands (each for 25 steps of 1 ms) through the actuators with and without the
+    /// settled steps skipped: the same positions bit for bit, with and without a lag; a delay
+    /// is never settled.
+    #[test]
+    fn skipping_settled_steps_changes_nothing() {
+        let held = |k: usize| {
+            let j = (k / 25) as f64;
+            Surfaces {
+                de_l: 0.05 * (0.3 * j).sin(),
+                de_r: -0.04 * (0.2 * j).cos(),
+                dr: 0.06 * (0.25 * j).sin(),
+                thr: 0.5 + 0.6 * (0.9 * j).sin(),
+            }
+        };
+        for lag in [None, Some(0.004)] {
+            let spec = Actuators { lag, ..spec() };
+            let spec = Actuators {
+                delay: None,
+                ..spec
+            };
+            let (mut full, mut skip) = (
+                ActuatorModel::new(spec, 0.0, held(0)),
+                ActuatorModel::new(spec, 0.0, held(0)),
+            );
+            let mut skipped = 0;
+            for k in 0..2000 {
+                let (t, c) = (k as f64 * 1e-3, held(k));
+                let a = full.step(t, c, 1e-3);
+                let b = if skip.settled_on(c) {
+                    skipped += 1;
+                    skip.position()
+                } else {
+                    skip.step(t, c, 1e-3)
+                };
+                assert_eq!(a, b, "step {k}, lag {lag:?}");
+            }
+            // Without a lag the positions reach a held command exactly (the rate limit's last
+            // move lands on it) and most steps are skipped.
+            if lag.is_none() {
+                assert!(skipped > 1000, "{skipped} of 2000 steps skipped");
+            }
+        }
+        let a = ActuatorModel::new(spec(), 0.0, held(0));
+        assert!(!a.settled_on(held(0)));
     }
 }
