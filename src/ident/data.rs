@@ -11,7 +11,7 @@
 //! (thrust-line offset, motor torque, rotor gyroscopics).
 
 use super::smooth::{fourier, savitzky_golay, Smoothed};
-use crate::controls::{Between, ControlSchedule};
+use crate::controls::{Between, ControlSchedule, Surfaces};
 use crate::dynamics::{ActuatorModel, Thruster};
 use crate::environment::atmosphere::Atmosphere;
 use crate::ingest::FlightLog;
@@ -131,34 +131,113 @@ pub fn surface_regressors(
     // its interval's substeps, and the position at the sample instant exactly: the actuator
     // state at the end of the substep that ends at t_k.
     let start = t[0] - 0.5 * dt;
-    let mut act = ActuatorModel::new(ac.actuators, start, sched.at(start));
+    let mut act = HeldActuator::new(ActuatorModel::new(ac.actuators, start, sched.at(start)));
     let mut at_sample = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut mean = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     for k in 0..n {
+        let tm = |j: usize| start + ((k * SUBSTEPS + j) as f64 + 0.5) * h;
         let mut sum = [0.0; 4];
-        for jj in 0..SUBSTEPS {
-            let tm = start + ((k * SUBSTEPS + jj) as f64 + 0.5) * h;
-            let s = act.step(tm, sched.at(tm), h);
-            let v = [
-                0.5 * (s.de_l + s.de_r),
-                0.5 * (s.de_l - s.de_r),
-                s.dr,
-                s.thr,
-            ];
+        let mut jj = 0;
+        while jj < SUBSTEPS {
+            let v = act.step(&mut sched, tm(jj), h);
+            // The substeps a settled actuator spends on this command add its positions once
+            // each: counted, not stepped.
+            let end = act.settled_until(jj, tm);
             for (a, b) in sum.iter_mut().zip(v) {
-                *a += b;
+                *a += (end - jj) as f64 * b;
             }
-            if jj == SUBSTEPS / 2 - 1 {
+            if (jj..end).contains(&(SUBSTEPS / 2 - 1)) {
                 for (c, b) in at_sample.iter_mut().zip(v) {
                     c[k] = b;
                 }
             }
+            jj = end;
         }
         for (c, a) in mean.iter_mut().zip(sum) {
             c[k] = a / SUBSTEPS as f64;
         }
     }
     (at_sample.map(Arc::new), mean)
+}
+
+/// The actuators driven by a schedule substep after substep, as the surface regressors see
+/// them (de_sym, de_asy, dr, thr). A held command (hold or next) is looked up only when it
+/// switches, and a settled actuator on an unchanged command is not stepped: it stays where it
+/// is (most substeps of a held command), so its substeps until the next switch are counted
+/// rather than stepped, the same positions as stepping every substep (the interval means
+/// differ from a substep-by-substep sum by rounding alone).
+struct HeldActuator {
+    act: ActuatorModel,
+    /// The command in force and the time it holds until (−inf: look it up every substep).
+    cmd: Surfaces,
+    until: f64,
+    /// The actuator stands still on `cmd`.
+    settled: bool,
+    /// The regressors of the current positions.
+    v: [f64; 4],
+}
+
+impl HeldActuator {
+    fn new(act: ActuatorModel) -> HeldActuator {
+        let v = Self::split(act.position());
+        HeldActuator {
+            act,
+            cmd: Surfaces::default(),
+            until: f64::NEG_INFINITY,
+            settled: false,
+            v,
+        }
+    }
+
+    fn split(s: Surfaces) -> [f64; 4] {
+        [s.de_sym(), s.de_asy(), s.dr, s.thr]
+    }
+
+    /// Advances over the substep of length `h` whose midpoint is `tm` (increasing).
+    fn step(&mut self, sched: &mut ControlSchedule, tm: f64, h: f64) -> [f64; 4] {
+        if self.until.is_nan() || tm >= self.until {
+            (self.cmd, self.until) = match sched.held(tm) {
+                Some(held) => held,
+                None => (sched.at(tm), f64::NEG_INFINITY),
+            };
+            self.settled = false;
+        }
+        if !self.settled {
+            self.settled = self.act.settled_on(self.cmd);
+            if !self.settled {
+                self.v = Self::split(self.act.step(tm, self.cmd, h));
+            }
+        }
+        self.v
+    }
+
+    /// After [`HeldActuator::step`] at substep `j` of a sample's interval (substep midpoints
+    /// `tm`), the substep before which the state stays as it is: past `j` only when the
+    /// actuator is settled, up to the first substep at or after the command's switch (at most
+    /// [`SUBSTEPS`]).
+    fn settled_until(&self, j: usize, tm: impl Fn(usize) -> f64) -> usize {
+        let first = j + 1;
+        if !self.settled || self.until.is_nan() || self.until <= tm(j) {
+            return first;
+        }
+        let after = |i: usize| tm(i) >= self.until;
+        // The estimate from the substep length, then corrected by the same comparison the
+        // step makes.
+        let h = tm(first) - tm(j);
+        let guess = ((self.until - tm(j)) / h).ceil();
+        let mut end = if guess.is_finite() {
+            (j as f64 + guess).clamp(first as f64, SUBSTEPS as f64) as usize
+        } else {
+            SUBSTEPS
+        };
+        while end > first && after(end - 1) {
+            end -= 1;
+        }
+        while end < SUBSTEPS && !after(end) {
+            end += 1;
+        }
+        end
+    }
 }
 
 /// The same without an actuator model, in closed form: the mean over [t_k - dt/2, t_k + dt/2]
@@ -430,30 +509,33 @@ fn smooth_channels(
     dt: f64,
     wanted: Wanted,
 ) -> ([Smoothed; 6], ([Column; 4], [Vec<f64>; 4])) {
+    rayon::join(
+        || smooth_all(log, smoother, dt, wanted),
+        || surface_regressors(ac, log, input),
+    )
+}
+
+/// The [`SMOOTHED`] channels of `log` (sample step `dt`), in parallel in [`SCHEDULE`] order,
+/// returned in [`SMOOTHED`] order.
+fn smooth_all(log: &FlightLog, smoother: Smoother, dt: f64, wanted: Wanted) -> [Smoothed; 6] {
     use rayon::prelude::*;
     if smoother == Smoother::Fourier {
         super::smooth::prepare_length(log.len());
     }
-    let (smoothed, surfaces) = rayon::join(
-        || {
-            SCHEDULE
-                .par_iter()
-                .map(|&i| {
-                    let (name, d) = SMOOTHED[i];
-                    let d = d && (name != "alpha" || wanted.alpha_dot);
-                    smoother.apply_with(log.col(name), dt, d)
-                })
-                .collect::<Vec<Smoothed>>()
-        },
-        || surface_regressors(ac, log, input),
-    );
+    let smoothed: Vec<Smoothed> = SCHEDULE
+        .par_iter()
+        .map(|&i| {
+            let (name, d) = SMOOTHED[i];
+            let d = d && (name != "alpha" || wanted.alpha_dot);
+            smoother.apply_with(log.col(name), dt, d)
+        })
+        .collect();
     // Back to report order.
     let mut slots: [Option<Smoothed>; 6] = Default::default();
     for (&i, sm) in SCHEDULE.iter().zip(smoothed) {
         slots[i] = Some(sm);
     }
-    let smoothed = slots.map(|s| s.unwrap_or_else(|| unreachable!("SCHEDULE covers SMOOTHED")));
-    (smoothed, surfaces)
+    slots.map(|s| s.unwrap_or_else(|| unreachable!("SCHEDULE covers SMOOTHED")))
 }
 
 /// Air density at each sample (kg/m^3): the log's rho where it is finite and positive, else
@@ -504,9 +586,41 @@ pub fn prepare_with(
     atmosphere: Atmosphere,
     wanted: Wanted,
 ) -> Result<Prepared, PrepareError> {
-    let file = log.table.path.display().to_string();
+    let dt = checked_step(log)?;
+    let (smoothed, surfaces) = smooth_channels(ac, log, smoother, input, dt, wanted);
+    prepare_from(ac, log, dt, smoothed, surfaces, atmosphere, wanted)
+}
+
+/// The channels of `log` smoothed as [`prepare_with`] smooths them, for several
+/// [`prepare_smoothed`] calls (the candidates of an input choice) to share.
+pub fn smooth_log(
+    log: &FlightLog,
+    smoother: Smoother,
+    wanted: Wanted,
+) -> Result<[Smoothed; 6], PrepareError> {
+    let dt = checked_step(log)?;
+    Ok(smooth_all(log, smoother, dt, wanted))
+}
+
+/// [`prepare_with`] on the channels [`smooth_log`] smoothed (of this log, with the same
+/// wanted regressors): the surfaces rebuilt as `input` says, the smoothing not repeated.
+pub fn prepare_smoothed(
+    ac: &Aircraft,
+    log: &FlightLog,
+    smoothed: &[Smoothed; 6],
+    input: InputModel,
+    atmosphere: Atmosphere,
+    wanted: Wanted,
+) -> Result<Prepared, PrepareError> {
+    let dt = checked_step(log)?;
+    let surfaces = surface_regressors(ac, log, input);
+    prepare_from(ac, log, dt, smoothed.clone(), surfaces, atmosphere, wanted)
+}
+
+/// The sample step of a log that can be prepared: at least 20 samples, evenly spaced.
+fn checked_step(log: &FlightLog) -> Result<f64, PrepareError> {
     let err = |reason: String| PrepareError::Log {
-        file: file.clone(),
+        file: log.table.path.display().to_string(),
         reason,
     };
     let t = log.t();
@@ -515,7 +629,6 @@ pub fn prepare_with(
         return Err(err(format!("{n} samples are too few to identify anything")));
     }
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-    use rayon::prelude::*;
     if let Some(i) = first_uneven_step(t, dt) {
         return Err(err(format!(
             "samples are not evenly spaced (line {}: step {} s against a mean of {dt} s); resample the log first",
@@ -523,6 +636,28 @@ pub fn prepare_with(
             t[i] - t[i - 1]
         )));
     }
+    Ok(dt)
+}
+
+/// The rest of [`prepare_with`] once the channels are smoothed and the surfaces rebuilt: the
+/// regressors and the measured coefficients in one parallel pass over the samples.
+#[allow(clippy::type_complexity)]
+fn prepare_from(
+    ac: &Aircraft,
+    log: &FlightLog,
+    dt: f64,
+    smoothed: [Smoothed; 6],
+    (surf, msurf): ([Column; 4], [Vec<f64>; 4]),
+    atmosphere: Atmosphere,
+    wanted: Wanted,
+) -> Result<Prepared, PrepareError> {
+    let file = log.table.path.display().to_string();
+    let err = |reason: String| PrepareError::Log {
+        file: file.clone(),
+        reason,
+    };
+    let n = log.len();
+    use rayon::prelude::*;
     let used: Vec<&str> = SMOOTHED.iter().map(|(c, _)| *c).chain(AS_LOGGED).collect();
     let nan_error = || {
         let nan = log.table.nan_lines(&used);
@@ -534,7 +669,6 @@ pub fn prepare_with(
             None => "the log's values give NaN regressors (infinite entries?)".into(),
         })
     };
-    let (smoothed, (surf, msurf)) = smooth_channels(ac, log, smoother, input, dt, wanted);
     let channels: Vec<ChannelInfo> = SMOOTHED
         .iter()
         .zip(&smoothed)
@@ -1061,6 +1195,75 @@ mod tests {
             assert_eq!(at[0][..], s);
             assert_eq!(at[2][..], s);
             assert!(at[1].iter().all(|v| *v == 0.0));
+        }
+    }
+
+    /// The surfaces through a rate-limited actuator, rebuilt with the settled substeps
+    /// counted, against every substep stepped: the same positions at the samples, the same
+    /// interval means to rounding, for hold and next, with and without a lag, on a log with a
+    /// jittered clock (switches off the substep grid's regular places).
+    #[test]
+    fn counted_settled_substeps_match_stepping_every_substep() {
+        let flights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flight_logs/avcaaf");
+        let (mut ac, _) = crate::model::load(&flights.join("avcaaf_truth.toml")).unwrap();
+        let n = 3000;
+        let dt = 0.01;
+        let t: Vec<f64> = (0..n)
+            .map(|i| i as f64 * dt + 2e-5 * ((i * 7919) % 11) as f64)
+            .collect();
+        let wave = |a: f64, w: f64| -> Vec<f64> {
+            (0..n).map(|i| a * (w * i as f64 * dt).sin()).collect()
+        };
+        let names = ["t", "de_l", "de_r", "dr", "thr"]
+            .map(String::from)
+            .to_vec();
+        let cols = vec![
+            t.clone(),
+            wave(0.1, 3.0),
+            wave(0.05, 11.0),
+            wave(0.2, 0.7),
+            wave(0.8, 2.0),
+        ];
+        let log = FlightLog {
+            table: Table::from_columns(std::path::Path::new("s.csv"), names, cols).unwrap(),
+            warnings: Vec::new(),
+        };
+        for lag in [None, Some(0.02)] {
+            ac.actuators.lag = lag;
+            for between in [Between::Hold, Between::Next] {
+                let input = InputModel {
+                    between,
+                    actuators: true,
+                };
+                let (at, mean) = surface_regressors(&ac, &log, input);
+                // The reference: every substep stepped, as the actuator model defines it.
+                let mut sched = ControlSchedule::from_table(&log.table).unwrap();
+                sched.between = between;
+                let h = (t[n - 1] - t[0]) / (n - 1) as f64 / SUBSTEPS as f64;
+                let start = t[0] - 0.5 * h * SUBSTEPS as f64;
+                let mut act = ActuatorModel::new(ac.actuators, start, sched.at(start));
+                for k in 0..n {
+                    let mut sum = [0.0; 4];
+                    for jj in 0..SUBSTEPS {
+                        let tm = start + ((k * SUBSTEPS + jj) as f64 + 0.5) * h;
+                        let p = act.step(tm, sched.at(tm), h);
+                        let v = [p.de_sym(), p.de_asy(), p.dr, p.thr];
+                        for c in 0..4 {
+                            sum[c] += v[c];
+                            if jj == SUBSTEPS / 2 - 1 {
+                                assert_eq!(at[c][k], v[c], "{between:?} {lag:?} {c} {k}");
+                            }
+                        }
+                    }
+                    for c in 0..4 {
+                        let want = sum[c] / SUBSTEPS as f64;
+                        assert!(
+                            (mean[c][k] - want).abs() <= 1e-15,
+                            "{between:?} {lag:?} {c} {k}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

@@ -2,7 +2,9 @@
 //! (by the data), run equation error, optionally refine by output error, and write the result
 //! into a new revision of the model.
 
-use super::data::{prepare_with, InputModel, Prepared, Smoother, Wanted};
+use super::data::{
+    prepare_smoothed, prepare_with, smooth_log, InputModel, Prepared, Smoother, Wanted,
+};
 use super::equation_error::{
     fit_terms, identify_with, CoefFit, StepwiseConfig, TermBound, TermPrior,
 };
@@ -276,9 +278,21 @@ fn choose_on(
     let mut slots = vec![None; candidates.len()];
     let mut best_plain: Option<(f64, InputModel, Vec<Prepared>)> = None;
     let mut hold_data = None;
+    // The candidates differ in the surfaces alone: the channels are smoothed once.
+    let wanted = Wanted::of(ac);
+    let smoothed = logs
+        .iter()
+        .map(|l| smooth_log(l, smoother, wanted))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
     for i in order {
         let input = candidates[i];
-        let data = prepare_all(ac, logs, smoother, input, atm, Wanted::of(ac))?;
+        let data = logs
+            .iter()
+            .zip(&smoothed)
+            .map(|(l, sm)| prepare_smoothed(ac, l, sm, input, atm, wanted))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?;
         let (total, eff) = moment_residual(ac, &data);
         slots[i] = Some((input, total, eff));
         if is_hold(&input) {
