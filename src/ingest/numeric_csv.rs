@@ -16,9 +16,6 @@ const MIN_CHUNK: usize = 1 << 20;
 /// The header names and the f64 columns of a table, in file order.
 pub(crate) type Columns = (Vec<String>, Vec<Vec<f64>>);
 
-/// One chunk's columns, or its index and the error in it.
-type ChunkResult = Result<Vec<Vec<f64>>, (usize, RowError)>;
-
 /// Why a row of a plain numeric CSV cannot be used: the 1-based file line (the header is
 /// line 1) and what is wrong there.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,23 +45,65 @@ pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
         return None;
     }
     let chunks = split_at_lines(body);
-    let parsed: Vec<ChunkResult> = chunks
+    // Every chunk parses straight into its own rows of the final columns: a line holds at
+    // most one row, so each chunk's region is its line count; blank lines leave gaps that
+    // are closed afterwards.
+    let lines: Vec<usize> = chunks.par_iter().map(|c| line_count(c)).collect();
+    let total: usize = lines.iter().sum();
+    let mut cols: Vec<Vec<f64>> = (0..names.len()).map(|_| vec![0.0; total]).collect();
+    let regions = chunk_regions(&mut cols, &lines);
+    let rows: Vec<Result<usize, RowError>> = chunks
         .par_iter()
-        .enumerate()
-        .map(|(i, c)| parse_chunk(c, &names).map_err(|e| (i, e)))
+        .zip(regions)
+        .map(|(c, mut region)| parse_chunk(c, &names, &mut region))
         .collect();
-    let mut parts = Vec::with_capacity(parsed.len());
-    for p in parsed {
-        match p {
-            Ok(cols) => parts.push(cols),
-            Err((i, e)) => return Some(Err(at_file_line(e, bytes, header_end, &chunks, i))),
+    let mut filled = Vec::with_capacity(rows.len());
+    for (i, r) in rows.into_iter().enumerate() {
+        match r {
+            Ok(n) => filled.push(n),
+            Err(e) => return Some(Err(at_file_line(e, bytes, header_end, &chunks, i))),
         }
     }
-    let cols = (0..names.len())
-        .into_par_iter()
-        .map(|k| concat(parts.iter().map(|p| p[k].as_slice())))
-        .collect();
+    close_gaps(&mut cols, &lines, &filled);
     Some(Ok((names, cols)))
+}
+
+/// Lines in a chunk (the last one counted without its line end).
+fn line_count(chunk: &[u8]) -> usize {
+    let ends = memchr::memchr_iter(b'\n', chunk).count();
+    ends + usize::from(chunk.last().is_some_and(|&b| b != b'\n'))
+}
+
+/// Each chunk's rows of every column: the columns cut at the chunks' line counts.
+fn chunk_regions<'a>(cols: &'a mut [Vec<f64>], lines: &[usize]) -> Vec<Vec<&'a mut [f64]>> {
+    let mut regions: Vec<Vec<&mut [f64]>> = lines.iter().map(|_| Vec::new()).collect();
+    for col in cols.iter_mut() {
+        let mut rest = col.as_mut_slice();
+        for (region, &n) in regions.iter_mut().zip(lines) {
+            let (mine, after) = std::mem::take(&mut rest).split_at_mut(n);
+            region.push(mine);
+            rest = after;
+        }
+    }
+    regions
+}
+
+/// Moves each chunk's `filled` rows up against the previous chunk's (regions of `lines`
+/// rows) and cuts the columns to the rows there are; nothing moves without blank lines.
+fn close_gaps(cols: &mut [Vec<f64>], lines: &[usize], filled: &[usize]) {
+    let rows: usize = filled.iter().sum();
+    if rows == lines.iter().sum::<usize>() {
+        return;
+    }
+    for col in cols.iter_mut() {
+        let (mut from, mut to) = (0, 0);
+        for (&n, &f) in lines.iter().zip(filled) {
+            col.copy_within(from..from + f, to);
+            from += n;
+            to += f;
+        }
+        col.truncate(rows);
+    }
 }
 
 /// The names of a plain header line: comma-separated, trimmed, none empty or quoted, no two
@@ -97,13 +136,12 @@ fn split_at_lines(body: &[u8]) -> Vec<&[u8]> {
     chunks
 }
 
-/// The columns of one chunk of whole lines, in one pass over its bytes. Errors carry the
-/// line's index within the chunk (0-based, blank lines counted).
-fn parse_chunk(chunk: &[u8], names: &[String]) -> Result<Vec<Vec<f64>>, RowError> {
+/// The rows of one chunk of whole lines written into `cols` (one slice per column, at least
+/// as many rows as the chunk has lines), in one pass over its bytes; the number of rows.
+/// Errors carry the line's index within the chunk (0-based, blank lines counted).
+fn parse_chunk(chunk: &[u8], names: &[String], cols: &mut [&mut [f64]]) -> Result<usize, RowError> {
     let ncols = names.len();
-    // A field takes about 9 bytes; the estimate only sizes the first allocation.
-    let rows = chunk.len() / (9 * ncols).max(1) + 1;
-    let mut cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::with_capacity(rows)).collect();
+    let mut row = 0;
     let mut cur = Cursor { bytes: chunk, i: 0 };
     let mut line = 0;
     while cur.i < chunk.len() {
@@ -119,7 +157,7 @@ fn parse_chunk(chunk: &[u8], names: &[String]) -> Result<Vec<Vec<f64>>, RowError
                 column: names[k].clone(),
                 text: cur.field_text(),
             })?;
-            col.push(value);
+            col[row] = value;
             let last = k + 1 == ncols;
             match (cur.peek(), last) {
                 (Some(b','), false) => cur.i += 1,
@@ -149,8 +187,9 @@ fn parse_chunk(chunk: &[u8], names: &[String]) -> Result<Vec<Vec<f64>>, RowError
         }
         cur.end_line();
         line += 1;
+        row += 1;
     }
-    Ok(cols)
+    Ok(row)
 }
 
 /// A position in a chunk's bytes.
@@ -204,7 +243,10 @@ impl Cursor<'_> {
             return Some(f64::NAN);
         }
         let start = self.i;
-        let value = match fast_float2::parse_partial::<f64, _>(&self.bytes[start..]) {
+        let parsed = short_decimal(&self.bytes[start..])
+            .map(Ok)
+            .unwrap_or_else(|| fast_float2::parse_partial::<f64, _>(&self.bytes[start..]));
+        let value = match parsed {
             Ok((v, used)) => {
                 self.i += used;
                 v
@@ -247,6 +289,47 @@ impl Cursor<'_> {
     }
 }
 
+/// Powers of ten exact in f64 (10^0 ..= 10^22).
+const EXACT_POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// Largest integer below which every integer is exact in f64 (2^53).
+const EXACT_INTEGERS: u64 = 1 << 53;
+
+/// The number at the start of `b` and the bytes it takes, when it is a plain decimal
+/// (optional sign, digits, optional point and digits, no exponent) whose digits form an
+/// integer m below 2^53 with at most 22 after the point: then m / 10^k is the correctly
+/// rounded value, both operands being exact (Clinger's fast path, the one fast_float takes
+/// first for such numbers, so the value is the same bit for bit). None for anything else,
+/// which the general parser reads.
+#[inline]
+fn short_decimal(b: &[u8]) -> Option<(f64, usize)> {
+    let negative = b.first() == Some(&b'-');
+    let mut i = usize::from(matches!(b.first(), Some(b'-' | b'+')));
+    let (mut m, mut digits, mut after_point) = (0u64, 0usize, None);
+    while let Some(&c) = b.get(i) {
+        match c {
+            b'0'..=b'9' => {
+                m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+                digits += 1;
+                after_point = after_point.map(|k: usize| k + 1);
+            }
+            b'.' if after_point.is_none() => after_point = Some(0),
+            _ => break,
+        }
+        i += 1;
+    }
+    let k = after_point.unwrap_or(0);
+    let exponent = matches!(b.get(i), Some(b'e' | b'E'));
+    if digits == 0 || digits > 19 || m >= EXACT_INTEGERS || k > 22 || exponent {
+        return None;
+    }
+    let v = m as f64 / EXACT_POWERS_OF_TEN[k];
+    Some((if negative { -v } else { v }, i))
+}
+
 /// `e` (a line index within chunk `i`) with its 1-based file line: the header is line 1,
 /// the body starts at line 2.
 fn at_file_line(
@@ -277,18 +360,61 @@ fn at_file_line(
     }
 }
 
-/// The parts one after another in one vector.
-fn concat<'a>(parts: impl Iterator<Item = &'a [f64]> + Clone) -> Vec<f64> {
-    let mut out = Vec::with_capacity(parts.clone().map(<[f64]>::len).sum());
-    for p in parts {
-        out.extend_from_slice(p);
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plain-decimal fast path gives Rust's own correctly rounded value, bit for bit, on
+    /// decimals of every length and scale (pseudo-random digits), and leaves exponents,
+    /// long mantissas and non-numbers to the general parser.
+    #[test]
+    fn short_decimals_are_read_exactly() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut taken = 0;
+        for _ in 0..200_000 {
+            let r = next();
+            let int_digits = (r % 8) as usize;
+            let frac_digits = ((r >> 8) % 18) as usize;
+            let digit = |x: u64| char::from(b'0' + (x % 10) as u8);
+            let mut text = String::new();
+            if (r >> 16) % 3 == 0 {
+                text.push('-');
+            }
+            (0..int_digits).for_each(|_| text.push(digit(next())));
+            if frac_digits > 0 || int_digits == 0 {
+                text.push('.');
+            }
+            (0..frac_digits.max(usize::from(int_digits == 0)))
+                .for_each(|_| text.push(digit(next())));
+            let want: f64 = text.parse().unwrap();
+            if let Some((v, used)) = short_decimal(text.as_bytes()) {
+                assert_eq!(v.to_bits(), want.to_bits(), "{text}");
+                assert_eq!(used, text.len(), "{text}");
+                taken += 1;
+            }
+        }
+        assert!(taken > 100_000, "{taken} of 200000 taken by the fast path");
+        for other in [
+            "1e5",
+            "2.5E-3",
+            "12345678901234567890",
+            "inf",
+            "nan",
+            ".",
+            "-",
+            "",
+        ] {
+            assert_eq!(short_decimal(other.as_bytes()), None, "{other}");
+        }
+        assert_eq!(short_decimal(b"-0"), Some((-0.0, 2)));
+        assert_eq!(short_decimal(b"1.5,2"), Some((1.5, 3)));
+    }
 
     fn ok(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
         parse(text.as_bytes()).expect("plain").expect("parses")

@@ -83,6 +83,49 @@ fn read_gzip(path: &Path) -> Result<Vec<u8>, String> {
     Ok(text)
 }
 
+/// Plain files from this size (bytes) are mapped into memory instead of read: no copy of a
+/// long log into a buffer of its own.
+const MAP_FROM: u64 = 16 << 20;
+
+/// A file's bytes: mapped (a large plain file) or held in memory (read, or decompressed).
+enum FileBytes {
+    Mapped(memmap2::Mmap),
+    Held(Vec<u8>),
+}
+
+impl std::ops::Deref for FileBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            FileBytes::Mapped(m) => m,
+            FileBytes::Held(v) => v,
+        }
+    }
+}
+
+/// The bytes of a file that may be gzip-compressed ([`is_gzip`]), decompressed in memory;
+/// a plain file of at least [`MAP_FROM`] bytes mapped. The error is the reason, for the
+/// caller to name the file.
+fn file_bytes(path: &Path) -> Result<FileBytes, String> {
+    if is_gzip(path) {
+        return read_gzip(path).map(FileBytes::Held);
+    }
+    let cannot = |e: std::io::Error| format!("cannot read: {e}");
+    let f = std::fs::File::open(path).map_err(cannot)?;
+    if f.metadata().map_err(cannot)?.len() >= MAP_FROM {
+        // SAFETY: the map is read-only and lives only while the table is parsed. Its one
+        // hazard, as for every reader that maps files (ripgrep's among them), is another
+        // process truncating or rewriting the file during the parse; a log being read is not
+        // being written. Where mapping fails the file is read instead.
+        if let Ok(m) = unsafe { memmap2::MmapOptions::new().populate().map(&f) } {
+            return Ok(FileBytes::Mapped(m));
+        }
+    }
+    read_bytes(path)
+        .map(FileBytes::Held)
+        .map_err(|e| e.to_string())
+}
+
 /// The bytes of a file that may be gzip-compressed ([`is_gzip`]), decompressed in memory.
 /// The error is the reason, for the caller to name the file.
 fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
@@ -266,7 +309,7 @@ impl Table {
                 reason: "no such file".into(),
             });
         }
-        let bytes = read_bytes(path).map_err(|reason| TableError::Read {
+        let bytes = file_bytes(path).map_err(|reason| TableError::Read {
             file: file.clone(),
             reason,
         })?;
@@ -285,7 +328,7 @@ impl Table {
         let df = CsvReadOptions::default()
             .with_has_header(true)
             .with_infer_schema_length(Some(0))
-            .into_reader_with_file_handle(std::io::Cursor::new(&bytes))
+            .into_reader_with_file_handle(std::io::Cursor::new(&bytes[..]))
             .finish()
             .map_err(rerr)?;
         let mut names = Vec::new();
