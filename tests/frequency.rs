@@ -346,3 +346,55 @@ fn frequency_domain_equation_error_on_the_noisy_flight() {
         .unwrap()
         .contains("frequency-domain equation error"));
 }
+
+/// Frequency-domain output error on the noisy JSBSim flight over 0.1-3 Hz from the zeroed
+/// truth with the wind tunnel's shape priors, started from the frequency-domain equation
+/// error: the primaries against the truth. Measured: worst Cm q_hat +11.6%, the lateral ones
+/// 2.5-6.3%, dCm/dalpha -0.2%; the bound is the worst plus a margin. The in-band q residual
+/// is 4.3e-3 rad/s against the 0.2 rad/s of the signal (3.4e-2 without the nonlinear
+/// remainder in the model).
+#[test]
+fn frequency_domain_output_error_on_the_noisy_flight() {
+    use common::accuracy::{config, primaries, print_table, zeroed};
+    use mavid::ident::identify::{run, IdentifyConfig, Method};
+    let truth = mavid::model::load(&common::flight("avcaaf_truth.toml"))
+        .unwrap()
+        .0;
+    let log = mavid::ingest::FlightLog::read(&common::flight("noisy.csv.gz")).unwrap();
+    let cfg = IdentifyConfig {
+        band: Some((0.1, 3.0)),
+        ..config(Method::FrequencyOutputError)
+    };
+    let r = run(&zeroed(&truth), &[log], &["noisy.csv".into()], &cfg, "test").unwrap();
+    assert_eq!(r.method.name(), "fdoe");
+    let rows = primaries(&truth, &r);
+    print_table(
+        "noisy.csv, frequency-domain output error, 0.1-3 Hz",
+        &r,
+        &rows,
+    );
+    let oe = r.oe.as_ref().unwrap();
+    let q_rms = oe.residual_rms.iter().find(|(n, _)| n == "q").unwrap().1;
+    assert!(q_rms < 6e-3, "q residual {q_rms} rad/s");
+    for x in &rows {
+        let err = ((x.value - x.truth) / x.truth).abs();
+        assert!(
+            err < 0.13,
+            "{}: {} vs {} ({:.1}%)",
+            x.name,
+            x.value,
+            x.truth,
+            100.0 * err
+        );
+    }
+    let t = r.aircraft.term(
+        mavid::model::Coef::Cm,
+        &mavid::model::Monomial::parse("q_hat").unwrap(),
+    );
+    assert!(t
+        .unwrap()
+        .source
+        .as_deref()
+        .unwrap()
+        .contains("frequency-domain output error"));
+}

@@ -1,4 +1,4 @@
-//! `mavid identify AIRCRAFT --log LOG... [--method auto|ee|oe|fem|fdee [--band LO,HI]] [--out new.toml] [--json]`
+//! `mavid identify AIRCRAFT --log LOG... [--method auto|ee|oe|fem|fdee|fdoe [--band LO,HI]] [--out new.toml] [--json]`
 
 use super::args::{load_aircraft, InputArg, SmootherArg};
 use super::{g6, print_json, table, unusable, Status};
@@ -29,6 +29,10 @@ pub enum MethodArg {
     /// Frequency-domain equation error over --band (the Fourier transforms of the measured
     /// coefficients and the regressors at each log's harmonics in the band).
     Fdee,
+    /// Frequency-domain equation error, then frequency-domain output error over --band (the
+    /// measured outputs' transforms against the linear model's at each log's mean flight
+    /// condition).
+    Fdoe,
 }
 
 /// Identify the aircraft's aerodynamic terms from flight logs.
@@ -44,6 +48,7 @@ impl MethodArg {
             MethodArg::Oe => Method::OutputError,
             MethodArg::Fem => Method::FilterError,
             MethodArg::Fdee => Method::FrequencyEquationError,
+            MethodArg::Fdoe => Method::FrequencyOutputError,
         }
     }
 }
@@ -55,7 +60,7 @@ pub struct IdentifyArgs {
     pub logs: super::logs::LogArgs,
     #[arg(long, value_enum, default_value = "auto")]
     pub method: MethodArg,
-    /// Band LO,HI (Hz) of --method fdee (default 0.1,2).
+    /// Band LO,HI (Hz) of --method fdee and fdoe (default 0.1,2).
     #[arg(long, value_name = "LO,HI")]
     pub band: Option<String>,
     #[arg(long, value_enum, default_value = "fourier")]
@@ -270,8 +275,8 @@ fn config(a: &IdentifyArgs, ac: &Aircraft) -> Result<IdentifyConfig, String> {
         .as_deref()
         .map(super::freqresp::parse_band)
         .transpose()?;
-    if band.is_some() && a.method != MethodArg::Fdee {
-        return Err("--band is the band of --method fdee".into());
+    if band.is_some() && !matches!(a.method, MethodArg::Fdee | MethodArg::Fdoe) {
+        return Err("--band is the band of --method fdee and fdoe".into());
     }
     Ok(IdentifyConfig {
         method: a.method.method(),
@@ -329,6 +334,11 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
                 o.iterations,
                 o.segments,
                 noise.join(", ")
+            );
+        } else if r.method == Method::FrequencyOutputError {
+            println!(
+                "frequency-domain output error: {} iterations over {} logs",
+                o.iterations, o.segments
             );
         } else {
             println!(
@@ -449,6 +459,8 @@ pub fn run(a: &IdentifyArgs) -> Status {
             match cfg.method {
                 Method::FilterError => "the filter-error method",
                 Method::Auto => "output error or the filter-error method",
+                Method::FrequencyOutputError =>
+                    "frequency-domain output error (after frequency-domain equation error)",
                 _ => "output error",
             }
         );

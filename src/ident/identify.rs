@@ -29,10 +29,14 @@ pub enum Method {
     Auto,
     /// Frequency-domain equation error over a band ([`super::frequency_domain`]), alone.
     FrequencyEquationError,
+    /// Frequency-domain equation error, then frequency-domain output error on the linear
+    /// model at each log's mean flight condition over the same band
+    /// ([`super::frequency_output_error`]).
+    FrequencyOutputError,
 }
 
 impl Method {
-    /// The name `--method` and the JSON use: "ee", "oe", "fem" or "auto".
+    /// The name `--method` and the JSON use: "ee", "oe", "fem", "auto", "fdee" or "fdoe".
     pub fn name(self) -> &'static str {
         match self {
             Method::EquationError => "ee",
@@ -40,6 +44,7 @@ impl Method {
             Method::FilterError => "fem",
             Method::Auto => "auto",
             Method::FrequencyEquationError => "fdee",
+            Method::FrequencyOutputError => "fdoe",
         }
     }
 
@@ -71,7 +76,7 @@ pub struct IdentifyConfig {
     pub oe: OeConfig,
     /// Atmosphere that gives the density where the log has no `rho` column.
     pub atmosphere: Atmosphere,
-    /// Band (Hz) of [`Method::FrequencyEquationError`]; None:
+    /// Band (Hz) of [`Method::FrequencyEquationError`] and [`Method::FrequencyOutputError`]; None:
     /// [`super::frequency_domain::DEFAULT_BAND`].
     pub band: Option<(f64, f64)>,
 }
@@ -420,6 +425,45 @@ pub fn prepare_all(
         .collect()
 }
 
+/// The refinement `method` runs from `model` on `params` (output error, the filter-error
+/// method or the frequency-domain output error) and the name the sources give it.
+fn refine(
+    method: Method,
+    model: &Aircraft,
+    logs: &[FlightLog],
+    data: &[Prepared],
+    params: &super::output_error::ParamSet,
+    cfg: &IdentifyConfig,
+    input: InputModel,
+) -> Result<(OeResult, &'static str), String> {
+    let oe_cfg = OeConfig {
+        input,
+        atmosphere: cfg.atmosphere,
+        ..cfg.oe
+    };
+    match method {
+        Method::FilterError => filter_error(model, logs, params, &cfg.priors, &oe_cfg)
+            .map(|r| (r, "filter error"))
+            .map_err(|e| e.to_string()),
+        Method::FrequencyOutputError => super::frequency_output_error::fdoe(
+            model,
+            logs,
+            data,
+            params,
+            &cfg.priors,
+            &super::frequency_output_error::FdoeSettings {
+                band: cfg.band.unwrap_or(super::frequency_domain::DEFAULT_BAND),
+                between: input.between,
+                atmosphere: cfg.atmosphere,
+            },
+        )
+        .map(|r| (r, "frequency-domain output error")),
+        _ => output_error(model, logs, params, &cfg.priors, &oe_cfg)
+            .map(|r| (r, "output error"))
+            .map_err(|e| e.to_string()),
+    }
+}
+
 /// Runs the identification of `ac` on `logs` as `cfg` says and makes the child revision;
 /// `sources` names the logs for provenance and `command` is recorded in its history. Errors
 /// (a sentence) when a log cannot be prepared or a fit or output error fails.
@@ -456,7 +500,10 @@ pub fn run(
         ));
     }
     let fitted = without_held(ac, &held);
-    let frequency = cfg.method == Method::FrequencyEquationError;
+    let frequency = matches!(
+        cfg.method,
+        Method::FrequencyEquationError | Method::FrequencyOutputError
+    );
     let mut ee = if frequency {
         if !cfg.bounds.is_empty() || cfg.stepwise.is_some() {
             return Err(
@@ -572,22 +619,7 @@ pub fn run(
             })
             .map(|t| (t.coef, t.term.clone()))
             .collect();
-        let oe_cfg = OeConfig {
-            input,
-            atmosphere: cfg.atmosphere,
-            ..cfg.oe
-        };
-        let r = if method == Method::FilterError {
-            filter_error(&model, logs, &params, &cfg.priors, &oe_cfg)
-        } else {
-            output_error(&model, logs, &params, &cfg.priors, &oe_cfg)
-        }
-        .map_err(|e| e.to_string())?;
-        let how = if method == Method::FilterError {
-            "filter error"
-        } else {
-            "output error"
-        };
+        let (r, how) = refine(method, &model, logs, &data, &params, cfg, input)?;
         changes.retain(|c| c.contains("(stepwise)") || c.contains(": kept at "));
         // Held terms keep their equation-error values.
         let mut m2 = model.clone();

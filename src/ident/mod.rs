@@ -6,6 +6,7 @@ pub mod data;
 pub mod equation_error;
 pub mod filter_error;
 pub mod frequency_domain;
+pub mod frequency_output_error;
 pub mod identifiability;
 pub mod identify;
 pub mod output_error;

@@ -88,8 +88,8 @@ pub struct IdentifySummary<'a> {
     pub aircraft: String,
     /// Names of the flight logs used.
     pub logs: &'a [String],
-    /// The method that ran: "ee" (equation error), "oe" (output error) or "fem" (filter
-    /// error).
+    /// The method that ran: "ee" (equation error), "oe" (output error), "fem" (filter
+    /// error), "fdee" or "fdoe" (frequency-domain equation or output error).
     pub method: &'static str,
     /// Why that method ran: "given" when `--method` named it, else what the logs showed.
     pub method_reason: &'a str,
