@@ -609,3 +609,38 @@ pub fn fdoe(
         process_noise: Vec::new(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The transform of a signal held at each sample over the interval that starts (hold) or
+    /// ends (next) at it, integrated exactly, equals the samples' transform times the
+    /// reconstruction factor.
+    #[test]
+    fn a_held_signal_is_its_samples_times_the_hold_factor() {
+        let dt = 0.01;
+        let x: Vec<f64> = (0..500)
+            .map(|i| (0.9 * i as f64 * dt).sin() + 0.3 * (7.0 * i as f64 * dt).cos())
+            .collect();
+        for (between, shift) in [(Between::Hold, 0.0), (Between::Next, -dt)] {
+            let f = 3.0;
+            let w = std::f64::consts::TAU * f;
+            // Sample n holds over [n dt + shift, n dt + shift + dt).
+            let exact: C64 = x
+                .iter()
+                .enumerate()
+                .map(|(n, &v)| {
+                    let a = n as f64 * dt + shift;
+                    let e = |t: f64| C64::from_polar(1.0, -w * t);
+                    (e(a) - e(a + dt)) / C64::new(0.0, w) * v
+                })
+                .sum();
+            let factored = dft(&x, dt, &[f])[0] * reconstruction_factor(between, f, dt);
+            assert!(
+                (exact - factored).norm() < 1e-9 * exact.norm(),
+                "{between:?}: {exact} vs {factored}"
+            );
+        }
+    }
+}
