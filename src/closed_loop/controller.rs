@@ -288,6 +288,67 @@ impl Autopilot {
             .clamp(-MAX_FEEDFORWARD_GAMMA, MAX_FEEDFORWARD_GAMMA);
         (h, gamma)
     }
+
+    /// Symmetric elevator (rad) and throttle (0..1) from the longitudinal loops at bank
+    /// |phi| = `bank` (rad): the altitude switch, the altitude PI (conditional anti-windup,
+    /// [`integrates`]), the climb feedforward, the throttle-to-pitch transfer, the limiter,
+    /// the pitch-percentage P and the turn coupling.
+    fn longitudinal(
+        &mut self,
+        m: &Measurements,
+        target: &Target,
+        bank: f64,
+        dt: f64,
+    ) -> (f64, f64) {
+        let g = self.gains;
+        let r = self.reference;
+        let (h_c, gamma) = self.altitude_command(m, target);
+        let e_h = h_c - m.altitude;
+        let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
+        let limits = (g.pitch_percentage_min, g.pitch_percentage_max);
+        // Throttle: proportional on the altitude error (no integrator: the altitude PI
+        // removes the steady error), inside the motor's 0..1.
+        let thr_c = r.thr + g.k_thr_h * e_h + g.k_thr_gamma * gamma + g.k_thr_phi * bank;
+        let thr = thr_c.clamp(0.0, 1.0);
+        // The flight-path angle the clamped throttle cannot give, asked of the elevator
+        // instead (trading airspeed: idle in an updraft, full power in a downdraft).
+        let transfer = throttle_transfer(&g, thr_c - thr);
+        let sigma_c = if e_h.abs() <= g.altitude_band {
+            let pi = |i: f64| sigma_ff + transfer - (g.k_h * e_h + g.ki_h * i);
+            let next = self.i_h + e_h * dt;
+            if integrates(pi(self.i_h), pi(next), limits) {
+                self.i_h = next;
+            }
+            pi(self.i_h)
+        } else {
+            r.pitch_percentage + transfer - e_h.signum() * g.climb_pitch_percentage
+        };
+        let sigma_c = sigma_c.clamp(limits.0, limits.1);
+        let de_sym = r.de_sym + g.k_sigma * (sigma_c - m.pitch_percentage) + g.k_phi_de * bank;
+        (de_sym, thr)
+    }
+}
+
+/// Pitch-percentage command that stands in for `unmet` throttle (the commanded throttle less
+/// the motor's 0..1 limit): the flight-path angle unmet / `k_thr_gamma` that throttle would
+/// have given, as the pitch-percentage change `k_sigma_gamma` per rad of it (both from the
+/// design's climbing trim); 0 without climb feedforward gains.
+fn throttle_transfer(g: &Gains, unmet: f64) -> f64 {
+    if g.k_thr_gamma.abs() < MIN_CLIMB_THROTTLE_GAIN {
+        return 0.0;
+    }
+    g.k_sigma_gamma * unmet / g.k_thr_gamma
+}
+
+/// Smallest |k_thr_gamma| (throttle per rad) the throttle-to-pitch transfer divides by.
+const MIN_CLIMB_THROTTLE_GAIN: f64 = 1e-6;
+
+/// Whether an integrator may take the step that moves its loop's command from `now` to
+/// `next`: when `next` lies inside the open interval `limits` (low, high), or when the step
+/// leads back from a limit the command has reached (conditional anti-windup: the integrator
+/// never winds further into a saturation, and always unwinds out of one).
+pub fn integrates(now: f64, next: f64, (low, high): (f64, f64)) -> bool {
+    (next > low && next < high) || (now <= low && next > now) || (now >= high && next < now)
 }
 
 /// Angle wrapped to (-pi, pi].
@@ -329,26 +390,8 @@ impl Controller for Autopilot {
             self.i_phi += e_phi * dt;
         }
         let de_asy = r.de_asy + g.k_phi * e_phi + g.ki_phi * self.i_phi;
-        // Longitudinal: altitude switch, PI, limiter, pitch-percentage P, coupling.
-        let (h_c, gamma) = self.altitude_command(m, target);
-        let e_h = h_c - m.altitude;
-        let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
-        let sigma_c = if e_h.abs() <= g.altitude_band {
-            let next = self.i_h + e_h * dt;
-            let s = sigma_ff - (g.k_h * e_h + g.ki_h * next);
-            if s > g.pitch_percentage_min && s < g.pitch_percentage_max {
-                self.i_h = next;
-            }
-            sigma_ff - (g.k_h * e_h + g.ki_h * self.i_h)
-        } else {
-            r.pitch_percentage - e_h.signum() * g.climb_pitch_percentage
-        };
-        let sigma_c = sigma_c.clamp(g.pitch_percentage_min, g.pitch_percentage_max);
-        let de_sym = r.de_sym + g.k_sigma * (sigma_c - m.pitch_percentage) + g.k_phi_de * rf.abs();
-        // Throttle: proportional on the altitude error (no integrator: the altitude PI above
-        // removes the steady error), inside the motor's 0..1.
-        let thr = r.thr + g.k_thr_h * e_h + g.k_thr_gamma * gamma + g.k_thr_phi * rf.abs();
-        mix(de_sym, de_asy, r.dr, thr.clamp(0.0, 1.0))
+        let (de_sym, thr) = self.longitudinal(m, target, rf.abs(), dt);
+        mix(de_sym, de_asy, r.dr, thr)
     }
 
     fn path_mode(&self) -> PathMode {
@@ -374,5 +417,15 @@ mod tests {
         assert!((s.de_sym() + 0.04).abs() < 1e-15 && (s.de_asy() - 0.075).abs() < 1e-15);
         assert!((wrap_pi(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
         assert!((wrap_pi(-PI) - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn integrator_unwinds_out_of_a_saturated_command() {
+        let lim = (0.1, 0.9);
+        assert!(integrates(0.5, 0.51, lim));
+        // At the lower limit: no further down, but back up.
+        assert!(!integrates(0.1, 0.09, lim) && integrates(0.05, 0.06, lim));
+        // At the upper limit: no further up, but back down.
+        assert!(!integrates(0.95, 0.96, lim) && integrates(0.95, 0.94, lim));
     }
 }
