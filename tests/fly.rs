@@ -229,4 +229,22 @@ fn monte_carlo_reports_the_miss_distance_distribution() {
     let capture = v["capture_distance"]["median"].as_f64().unwrap();
     assert!(miss > 25.0 && miss < 70.0, "{miss}");
     assert!(capture >= miss && capture < 80.0, "{miss} {capture}");
+    // One figure per run for the whole-flight path and altitude figures.
+    for key in [
+        "cross_track_rms_m",
+        "cross_track_max_m",
+        "max_altitude_reference_error_m",
+    ] {
+        assert_eq!(v[key]["n"], 4, "{key}");
+        let (lo, hi) = (
+            v[key]["min"].as_f64().unwrap(),
+            v[key]["max"].as_f64().unwrap(),
+        );
+        assert!(lo > 0.0 && lo <= hi, "{key}");
+    }
+    // Measured: path RMS 5.6-7.7 m, path max 19.7-30.8 m, altitude error 5.1-11.2 m.
+    let max_of = |k: &str| v[k]["max"].as_f64().unwrap();
+    assert!(max_of("cross_track_rms_m") < 10.0, "{v}");
+    assert!(max_of("cross_track_max_m") < 40.0, "{v}");
+    assert!(max_of("max_altitude_reference_error_m") < 15.0, "{v}");
 }

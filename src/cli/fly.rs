@@ -248,6 +248,18 @@ pub fn print_campaign(c: &CampaignSummary, json: bool) -> Status {
                         "largest cross-track error per leg (m)".into(),
                         c.cross_track.human()
                     ],
+                    vec![
+                        "RMS distance from the path per run (m)".into(),
+                        c.cross_track_rms_m.human()
+                    ],
+                    vec![
+                        "largest distance from the path per run (m)".into(),
+                        c.cross_track_max_m.human()
+                    ],
+                    vec![
+                        "largest altitude reference error per run (m)".into(),
+                        c.max_altitude_reference_error_m.human()
+                    ],
                 ]
             )
         );

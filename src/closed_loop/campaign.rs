@@ -285,6 +285,14 @@ pub struct CampaignSummary {
     pub capture_distance: QuantileSummary,
     /// Largest cross-track error of each leg (m).
     pub cross_track: QuantileSummary,
+    /// Each run's RMS distance from the mission's path (m;
+    /// [`FlightResult::cross_track_path_rms`]).
+    pub cross_track_rms_m: QuantileSummary,
+    /// Each run's largest distance from the mission's path (m).
+    pub cross_track_max_m: QuantileSummary,
+    /// Each run's largest |h - altitude reference| (m;
+    /// [`FlightResult::max_altitude_reference_error`]).
+    pub max_altitude_reference_error_m: QuantileSummary,
 }
 
 /// The summary of a campaign's runs ([`super::monte_carlo::RunRecord`]s: the whole campaign's,
@@ -296,6 +304,9 @@ pub fn campaign_summary(runs: &[RunRecord]) -> CampaignSummary {
     let pool = |f: fn(&RunRecord) -> &Vec<f64>| {
         Quantiles::of(ok.iter().flat_map(|r| f(r).iter().cloned()).collect()).summary()
     };
+    let per_run = |f: fn(&RunRecord) -> Option<f64>| {
+        Quantiles::of(ok.iter().filter_map(|r| f(r)).collect()).summary()
+    };
     CampaignSummary {
         runs: n,
         successes,
@@ -305,5 +316,8 @@ pub fn campaign_summary(runs: &[RunRecord]) -> CampaignSummary {
         miss_distance: pool(|r| &r.miss_distances),
         capture_distance: pool(|r| &r.capture_distances),
         cross_track: pool(|r| &r.cross_track_max),
+        cross_track_rms_m: per_run(|r| r.cross_track_rms_m),
+        cross_track_max_m: per_run(|r| r.cross_track_max_m),
+        max_altitude_reference_error_m: per_run(|r| r.max_altitude_reference_error_m),
     }
 }

@@ -11,14 +11,17 @@
 //! - Altitude loop (Figure 1-7): PI on the altimeter error gives the pitch-percentage command
 //!   while the error is within `altitude_band`; outside it the switch selects a fixed climb or
 //!   descent pitch-percentage command (trim -+ `climb_pitch_percentage`) and holds the
-//!   integrator. The roll-to-elevator coupling K_phi_de adds K_phi_de |phi| of symmetric
+//!   integrator. Inside the band the integrator does not wind further into the limiter's
+//!   bounds but always unwinds out of them ([`integrates`]). The roll-to-elevator coupling K_phi_de adds K_phi_de |phi| of symmetric
 //!   elevator in turns; the limiter keeps the pitch-percentage command in
 //!   [`pitch_percentage_min`, `pitch_percentage_max`] so the horizon stays in view.
 //! - RC mixing: each elevator servo gets 100% of the symmetric and 75% of the anti-symmetric
 //!   command (left +, right -). The rudder stays at trim.
 //! - Throttle (not in the thesis, whose autopilot moves only the elevators): trim plus
 //!   `k_thr_h` times the altitude error plus `k_thr_phi` |phi| (the power a banked turn
-//!   needs); `k_thr_h = k_thr_phi = 0` is the thesis' autopilot.
+//!   needs); `k_thr_h = k_thr_phi = 0` is the thesis' autopilot. A throttle command beyond
+//!   0..1 is passed to the pitch-percentage command as the flight-path angle it stands for
+//!   (`k_sigma_gamma / k_thr_gamma` per unit; none without climb feedforward gains).
 //! - Climbs (path following only): the altitude reference ramps along the leg; its climb
 //!   gradient times the ground speed over the trim airspeed is a flight-path angle gamma that
 //!   is fed forward, `k_sigma_gamma` gamma into the pitch-percentage command and

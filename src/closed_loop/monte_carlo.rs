@@ -43,6 +43,18 @@ pub struct RunRecord {
     pub capture_distances: Vec<f64>,
     /// Largest cross-track error of each leg (m; finite values only).
     pub cross_track_max: Vec<f64>,
+    /// RMS distance from the mission's path over the flight (m;
+    /// [`FlightResult::cross_track_path_rms`]); None when the run did not fly (or, in a
+    /// shard written without it, is not recorded).
+    #[serde(default)]
+    pub cross_track_rms_m: Option<f64>,
+    /// Largest distance from the mission's path over the flight (m); None as above.
+    #[serde(default)]
+    pub cross_track_max_m: Option<f64>,
+    /// Largest |h - altitude reference| over the flight (m;
+    /// [`FlightResult::max_altitude_reference_error`]); None as above.
+    #[serde(default)]
+    pub max_altitude_reference_error_m: Option<f64>,
 }
 
 impl RunRecord {
@@ -50,6 +62,7 @@ impl RunRecord {
     /// summary's quantiles leave them out.
     pub fn of(index: usize, r: &Result<FlightResult, String>) -> RunRecord {
         let finite = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).collect();
+        let one = |x: f64| Some(x).filter(|x| x.is_finite());
         match r {
             Ok(f) => RunRecord {
                 index,
@@ -59,6 +72,9 @@ impl RunRecord {
                 miss_distances: finite(&f.miss_distances),
                 capture_distances: finite(&f.capture_distances),
                 cross_track_max: finite(&f.cross_track_max),
+                cross_track_rms_m: one(f.cross_track_path_rms),
+                cross_track_max_m: one(f.cross_track_path_max),
+                max_altitude_reference_error_m: one(f.max_altitude_reference_error),
             },
             Err(e) => RunRecord {
                 index,
@@ -68,6 +84,9 @@ impl RunRecord {
                 miss_distances: Vec::new(),
                 capture_distances: Vec::new(),
                 cross_track_max: Vec::new(),
+                cross_track_rms_m: None,
+                cross_track_max_m: None,
+                max_altitude_reference_error_m: None,
             },
         }
     }
