@@ -285,6 +285,9 @@ fn choose_on(
     let mut hold_data = None;
     // The candidates differ in the surfaces alone: the channels are smoothed once.
     let wanted = Wanted::of(ac);
+    // The logs (a long log's blocks) are prepared in parallel: rebuilding the surfaces
+    // through the actuators is a sequential pass over each.
+    use rayon::prelude::*;
     let smoothed = logs
         .iter()
         .map(|l| smooth_log(l, smoother, wanted))
@@ -293,7 +296,7 @@ fn choose_on(
     for i in order {
         let input = candidates[i];
         let data = logs
-            .iter()
+            .par_iter()
             .zip(&smoothed)
             .map(|(l, sm)| prepare_smoothed(ac, l, sm, input, atm, wanted))
             .collect::<Result<Vec<_>, _>>()
