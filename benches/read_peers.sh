@@ -56,7 +56,7 @@ row() {
     read -r m_s m_mb < <(measure target/release/mavid log-info "$file")
     read -r p_s p_mb < <(measure python3 -c "$code" "$file")
     printf '%-44s %10s %10s %10s   (peak %s MB / %s MB)\n' "$label, $(size "$file")" \
-        "$m_s" "$p_s" "$(python3 -c "print(f'{$p_s / $m_s:.1f}')")" "$m_mb" "$p_mb"
+        "$m_s" "$p_s" "$(python3 -c "print(f'{$p_s / max($m_s, 0.01):.0f}' if $m_s < 0.05 else f'{$p_s / $m_s:.1f}')")" "$m_mb" "$p_mb"
 }
 row "ULog sample vs pyulog" "$ulog" "$pyulog"
 row "ULog x$ulog_copies vs pyulog" "$work/long.ulg" "$pyulog"
