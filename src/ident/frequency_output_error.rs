@@ -10,7 +10,7 @@
 //! transform of x_dot = A x + B u + n over a record of length T at a harmonic w_k = 2 pi k / T
 //! is jw X = A X + B U + N - (x(T) - x(0)) (K&M eq. 7.40), so the predicted outputs are
 //! Y(w) = (jw I - A)^-1 (B U(w) + N(w) + d), d = x(0) - x(T) one real 8-vector per log, n the
-//! plant's nonlinear remainder at the measured states ([`nonlinear_remainder`]). The
+//! plant's nonlinear remainder at the measured states (`nonlinear_remainder`). The
 //! constant trim offsets of states and surfaces have no component at the harmonics; d, the
 //! drift of the states over the record, is estimated at every evaluation by weighted least
 //! squares (the fit's nuisance parameters, projected out of the cost as in variable
@@ -18,7 +18,7 @@
 //!
 //! **Data.** Inputs are the surfaces as equation error rebuilt them (de_sym, de_asy, dr, thr at
 //! the sample instants, [`Prepared`]), their transforms times that of the reconstruction
-//! between samples ([`reconstruction_factor`]); outputs are the log's p, q, r, phi, theta and the body
+//! between samples (`reconstruction_factor`); outputs are the log's p, q, r, phi, theta and the body
 //! velocity u = V cos alpha cos beta, v = V sin beta, w = V sin alpha cos beta, all transformed
 //! at the log's harmonics within the band ([`crate::freq::transform::dft`]).
 //!
