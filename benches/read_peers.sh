@@ -30,17 +30,7 @@ for _ in range(int(sys.argv[2])):
     sys.stdout.write(body)
 EOF
 
-# Best wall time (s) and largest peak RSS (MB) of RUNS runs of the command.
-measure() {
-    local best=1e9 peak=0
-    for _ in $(seq "$runs"); do
-        /usr/bin/time -f "%e %M" -o "$work/time" "$@" > /dev/null
-        read -r wall kb < "$work/time"
-        best=$(python3 -c "print(min($best, $wall))")
-        peak=$(python3 -c "print(max($peak, $kb / 1024))")
-    done
-    printf '%s %.0f\n' "$best" "$peak"
-}
+source benches/measure.sh
 
 pyulog='import sys; from pyulog import ULog; ULog(sys.argv[1])'
 pymavlink='import sys

@@ -18,17 +18,7 @@ cargo build --release --quiet
 python3 benches/peer/tile_log.py flight_logs/avcaaf/clean.csv.gz "$samples" > "$log"
 size_mb=$(python3 -c "import os; print(f'{os.path.getsize(\"$log\") / 1e6:.0f}')")
 
-# Best wall time (s) and largest peak RSS (MB) of RUNS runs of the command.
-measure() {
-    local best=1e9 peak=0
-    for _ in $(seq "$runs"); do
-        /usr/bin/time -f "%e %M" -o "$work/time" "$@" > /dev/null
-        read -r wall kb < "$work/time"
-        best=$(python3 -c "print(min($best, $wall))")
-        peak=$(python3 -c "print(max($peak, $kb / 1024))")
-    done
-    printf '%s %.0f\n' "$best" "$peak"
-}
+source benches/measure.sh
 
 read -r mavid_s mavid_mb < <(measure target/release/mavid identify "$aircraft" --log "$log" --method ee --json)
 read -r peer_s peer_mb < <(measure python3 benches/peer/identify_ee.py "$aircraft" "$log")

@@ -323,28 +323,8 @@ fn frequency_domain_equation_error_on_the_noisy_flight() {
         &r,
         &rows,
     );
-    for x in &rows {
-        let err = ((x.value - x.truth) / x.truth).abs();
-        assert!(
-            err < 0.10,
-            "{}: {} vs {} ({:.1}%)",
-            x.name,
-            x.value,
-            x.truth,
-            100.0 * err
-        );
-    }
-    // The identified revision says where its values came from.
-    let t = r.aircraft.term(
-        mavid::model::Coef::Cm,
-        &mavid::model::Monomial::parse("q_hat").unwrap(),
-    );
-    assert!(t
-        .unwrap()
-        .source
-        .as_deref()
-        .unwrap()
-        .contains("frequency-domain equation error"));
+    within(&rows, 0.10);
+    assert_source(&r, "frequency-domain equation error");
 }
 
 /// Frequency-domain output error on the noisy JSBSim flight over 0.1-3 Hz from the zeroed
@@ -376,10 +356,16 @@ fn frequency_domain_output_error_on_the_noisy_flight() {
     let oe = r.oe.as_ref().unwrap();
     let q_rms = oe.residual_rms.iter().find(|(n, _)| n == "q").unwrap().1;
     assert!(q_rms < 6e-3, "q residual {q_rms} rad/s");
-    for x in &rows {
+    within(&rows, 0.13);
+    assert_source(&r, "frequency-domain output error");
+}
+
+/// Every row's relative error from the truth below `bound`.
+fn within(rows: &[common::accuracy::Row], bound: f64) {
+    for x in rows {
         let err = ((x.value - x.truth) / x.truth).abs();
         assert!(
-            err < 0.13,
+            err < bound,
             "{}: {} vs {} ({:.1}%)",
             x.name,
             x.value,
@@ -387,14 +373,14 @@ fn frequency_domain_output_error_on_the_noisy_flight() {
             100.0 * err
         );
     }
+}
+
+/// The identified revision says where its values came from: Cm q_hat's source names `method`.
+fn assert_source(r: &mavid::ident::identify::IdentifyResult, method: &str) {
     let t = r.aircraft.term(
         mavid::model::Coef::Cm,
         &mavid::model::Monomial::parse("q_hat").unwrap(),
     );
-    assert!(t
-        .unwrap()
-        .source
-        .as_deref()
-        .unwrap()
-        .contains("frequency-domain output error"));
+    let source = t.unwrap().source.as_deref().unwrap();
+    assert!(source.contains(method), "{source}");
 }

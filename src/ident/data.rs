@@ -591,15 +591,27 @@ pub fn prepare_with(
     prepare_from(ac, log, dt, smoothed, surfaces, atmosphere, wanted)
 }
 
+/// A log's channels smoothed as [`prepare_with`] smooths them ([`smooth_log`]), with the
+/// checked sample step.
+pub struct SmoothedLog {
+    /// Sample step (s).
+    dt: f64,
+    /// The [`SMOOTHED`] channels, in that order.
+    channels: [Smoothed; 6],
+}
+
 /// The channels of `log` smoothed as [`prepare_with`] smooths them, for several
 /// [`prepare_smoothed`] calls (the candidates of an input choice) to share.
 pub fn smooth_log(
     log: &FlightLog,
     smoother: Smoother,
     wanted: Wanted,
-) -> Result<[Smoothed; 6], PrepareError> {
+) -> Result<SmoothedLog, PrepareError> {
     let dt = checked_step(log)?;
-    Ok(smooth_all(log, smoother, dt, wanted))
+    Ok(SmoothedLog {
+        dt,
+        channels: smooth_all(log, smoother, dt, wanted),
+    })
 }
 
 /// [`prepare_with`] on the channels [`smooth_log`] smoothed (of this log, with the same
@@ -607,14 +619,14 @@ pub fn smooth_log(
 pub fn prepare_smoothed(
     ac: &Aircraft,
     log: &FlightLog,
-    smoothed: &[Smoothed; 6],
+    smoothed: &SmoothedLog,
     input: InputModel,
     atmosphere: Atmosphere,
     wanted: Wanted,
 ) -> Result<Prepared, PrepareError> {
-    let dt = checked_step(log)?;
     let surfaces = surface_regressors(ac, log, input);
-    prepare_from(ac, log, dt, smoothed.clone(), surfaces, atmosphere, wanted)
+    let channels = smoothed.channels.clone();
+    prepare_from(ac, log, smoothed.dt, channels, surfaces, atmosphere, wanted)
 }
 
 /// The sample step of a log that can be prepared: at least 20 samples, evenly spaced.
