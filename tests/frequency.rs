@@ -88,32 +88,45 @@ fn a_delayed_second_order_system_is_recovered_within_a_percent() {
     }
 }
 
-/// The truth's linear response (12-state model at the log's trim, 13 m/s, 100 m) from input
-/// `input` (de_sym 0, de_asy 1) to state `state`, at `f_hz`.
-fn truth_response(state: usize, input: usize, f_hz: &[f64]) -> Vec<mavid::freq::C64> {
+/// The truth's linear response (12-state model at trim in level flight at the record's mean
+/// airspeed and altitude) from `input` to `output` at `f_hz`, its input taken as the log
+/// holds its surfaces: each sample the value over the interval that ends at it (`next`, half
+/// a sample ahead of its instant).
+fn truth_response(
+    rec: &mavid::freq::Record,
+    (output, input): (&str, &str),
+    f_hz: &[f64],
+) -> Vec<mavid::freq::C64> {
     let (ac, _) = mavid::model::load(&common::flight("avcaaf_truth.toml")).unwrap();
-    let cond = mavid::linear::trim::Condition::level(13.0, 100.0);
-    mavid::freq::model_response(&ac, &cond, (state, input), f_hz).unwrap()
+    let cond = mavid::freq::model_condition(rec, None, None).unwrap();
+    let between = (mavid::controls::Between::Next, rec.dt);
+    let (h, trim) =
+        mavid::freq::held_model_response(&ac, (output, input), cond, between, f_hz).unwrap();
+    assert_eq!(trim.between_samples, "next");
+    h
 }
+
+/// The phase error (deg) allowed where the estimate's random error is small.
+const MAX_PHASE_DEG: f64 = 5.0;
 
 /// The frequency responses of q / de_sym and p / de_asy over the noisy JSBSim flight's
 /// multisine (45-75 s), each conditioned on the other three inputs, against the truth's
-/// linear model at the flight's trim, wherever the partial coherence is at least 0.8.
-/// Measured: q / de_sym 0.96 dB and 8.9 deg at worst over 38 points, p / de_asy see the
-/// printout; docs/frequency.md has the table. The phase errors left are the flight's
-/// excursions about the trim (V 12.3-14.5 m/s, theta 0-16 deg, phi +-9 deg), which the
-/// linear model at 13 m/s does not have.
+/// linear model at the segment's mean airspeed and altitude (13.07 m/s, 108 m), wherever the
+/// partial coherence is at least 0.8: within 1 dB, and within 5 deg or, where the estimate's
+/// own random error is larger than 2.5 deg, within two random errors. Measured: q / de_sym
+/// 0.92 dB and 4.95 deg at worst over 38 points; p / de_asy 0.87 dB, and at 1.7-2.1 Hz,
+/// where the partial coherence is 0.80-0.86 and the random error 4.2-5.2 deg, up to 7.8 deg
+/// (1.7 random errors; the clean flight gives the same). docs/frequency.md has the table.
 #[test]
 fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
     use mavid::freq::{log_grid, multi_input_response, Options, Record};
-    use mavid::linear::jacobian::iy;
     let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
     let rec = Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
     let pairs = [
-        ("de_sym", "q", 0, iy::Q, ["de_asy", "dr", "thr"], 1.0, 10.0),
-        ("de_asy", "p", 1, iy::P, ["de_sym", "dr", "thr"], 1.0, 10.0),
+        ("de_sym", "q", ["de_asy", "dr", "thr"]),
+        ("de_asy", "p", ["de_sym", "dr", "thr"]),
     ];
-    for (input, output, col, state, others, max_db, max_deg) in pairs {
+    for (input, output, others) in pairs {
         let y = rec.channel(output).unwrap();
         let u: Vec<Vec<f64>> = std::iter::once(input)
             .chain(others)
@@ -126,23 +139,26 @@ fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
         };
         let pts = multi_input_response(&inputs, &y, rec.dt, &opts);
         let f: Vec<f64> = pts.iter().map(|p| p.f_hz).collect();
-        let truth = truth_response(state, col, &f);
-        let (mut used, mut worst_db, mut worst_deg) = (0, 0.0f64, 0.0f64);
+        let truth = truth_response(&rec, (output, input), &f);
+        let (mut used, mut worst_db, mut worst_deg, mut worst_ratio) = (0, 0.0f64, 0.0f64, 0.0f64);
         for (p, h) in pts.iter().zip(&truth) {
             if p.coherence >= 0.8 {
                 used += 1;
+                let deg = (p.h / h).arg().to_degrees().abs();
+                let allowed = MAX_PHASE_DEG.max(2.0 * p.random_error.to_degrees());
                 worst_db = worst_db.max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
-                worst_deg = worst_deg.max((p.h / h).arg().to_degrees().abs());
+                worst_deg = worst_deg.max(deg);
+                worst_ratio = worst_ratio.max(deg / allowed);
             }
         }
         println!(
-            "{output}/{input}: {used} of {} points with partial coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg",
+            "{output}/{input}: {used} of {} points with partial coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg, {worst_ratio:.2} of the allowed phase error",
             pts.len()
         );
         assert!(used >= 20, "{output}/{input}: {used} coherent points");
         assert!(
-            worst_db < max_db && worst_deg < max_deg,
-            "{output}/{input}: {worst_db} dB {worst_deg} deg"
+            worst_db < 1.0 && worst_ratio < 1.0,
+            "{output}/{input}: {worst_db} dB, {worst_deg} deg ({worst_ratio} of the allowed)"
         );
     }
 }
@@ -300,8 +316,9 @@ fn commands_report_the_documented_json_keys() {
 
 /// Frequency-domain equation error on the noisy JSBSim flight over 0.1-3 Hz, from the zeroed
 /// truth with the wind tunnel's shape priors (as the time-domain accuracy tests): the
-/// primaries within 10%, the time-domain tests' bound for this flight. Measured: worst Cm
-/// q_hat -7.3%, the lateral ones 1.6-5.2% (all smaller in magnitude than the truth).
+/// primaries within 5% and 3 sigmas. Measured: worst Cm q_hat +2.6% (-0.9 sigma), dCL/dalpha
+/// +1.0% (2.1 sigmas), the lateral ones within 0.7%; without the bias compensation for the
+/// regressors' noise Cm q_hat is 7.3% and Cn r_hat 5.2% off.
 #[test]
 fn frequency_domain_equation_error_on_the_noisy_flight() {
     use common::accuracy::{config, ee_primaries, print_table, zeroed};
@@ -323,7 +340,11 @@ fn frequency_domain_equation_error_on_the_noisy_flight() {
         &r,
         &rows,
     );
-    within(&rows, 0.10);
+    within(&rows, 0.05);
+    for x in &rows {
+        let sigmas = (x.value - x.truth) / x.sigma;
+        assert!(sigmas.abs() < 3.0, "{}: {sigmas:.1} sigmas", x.name);
+    }
     assert_source(&r, "frequency-domain equation error");
 }
 

@@ -1,9 +1,14 @@
 //! `mavid freqresp LOG[:MAP] --input CH --output CH [--band LO,HI] [--out FR.csv] [--plot
 //! FR.svg] [--json]` and the channel arguments `mavid loes` shares.
 
+use super::simulate::BetweenArg;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::freq::{bandwidth, log_grid, multi_input_response, Bandwidth, Options, Point, Record};
+use mavid::freq::compare::phases_near;
+use mavid::freq::{
+    bandwidth, held_model_response, log_grid, model_condition, multi_input_response, Bandwidth,
+    ModelTrim, Options, Point, Record,
+};
 use mavid::ingest::LogSpec;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -108,14 +113,19 @@ pub struct FreqrespArgs {
     /// Compare with this aircraft's linear model (12 states, at trim in straight level flight
     /// at --speed and --altitude): its response for the same input (de_sym, de_asy, dr, thr)
     /// and output (a state: u v w p q r phi theta psi) goes into the JSON and the plot.
-    #[arg(long, requires = "speed")]
+    #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Trim airspeed of --model (m/s).
+    /// Trim airspeed of --model (m/s); default the record's mean `V`.
     #[arg(long)]
     pub speed: Option<f64>,
-    /// Trim altitude of --model (m).
-    #[arg(long, default_value_t = 100.0)]
-    pub altitude: f64,
+    /// Trim altitude of --model (m); default the record's mean `h`, else 100.
+    #[arg(long)]
+    pub altitude: Option<f64>,
+    /// How the logged input acts between its samples, applied to --model's response (the
+    /// samples' transform times the reconstruction's: `next` a lead of half a sample, `hold`
+    /// a lag of half a sample, `linear` none).
+    #[arg(long, value_enum, default_value = "linear")]
+    pub between_samples: BetweenArg,
     /// Write the points as CSV here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -145,6 +155,8 @@ struct FreqrespSummary<'a> {
     bandwidth: Option<Bandwidth>,
     /// The --model's response at the same frequencies: f_hz, magnitude_db, phase_deg.
     model: Option<Vec<ModelPoint>>,
+    /// Where --model was linearized and how its input was taken between samples.
+    model_trim: Option<ModelTrim>,
 }
 
 /// One frequency of the --model's response.
@@ -155,46 +167,34 @@ struct ModelPoint {
     phase_deg: f64,
 }
 
-/// The --model's response at the points' frequencies, phases unwrapped near the measured ones.
-fn model_response(a: &FreqrespArgs, points: &[Point]) -> Result<Option<Vec<ModelPoint>>, String> {
-    use mavid::linear::jacobian::{INPUTS, STATES};
+/// The --model's response at the points' frequencies (phases near the measured ones) and its
+/// trim.
+fn model_response(
+    a: &FreqrespArgs,
+    rec: &Record,
+    points: &[Point],
+) -> Result<Option<(Vec<ModelPoint>, ModelTrim)>, String> {
     let Some(path) = &a.model else {
         return Ok(None);
     };
-    let ch = &a.channels;
-    let input = INPUTS
-        .iter()
-        .position(|&n| n == ch.input)
-        .ok_or_else(|| format!("--model: the input must be one of {}", INPUTS.join(", ")))?;
-    let output = STATES[..9]
-        .iter()
-        .position(|&n| n == ch.output)
-        .ok_or_else(|| {
-            format!(
-                "--model: the output must be one of {}",
-                STATES[..9].join(", ")
-            )
-        })?;
     let ac = mavid::model::load(path).map_err(|e| e.to_string())?.0;
-    let cond = mavid::linear::trim::Condition::level(a.speed.unwrap_or(0.0), a.altitude);
+    let cond = model_condition(rec, a.speed, a.altitude)?;
     let f: Vec<f64> = points.iter().map(|p| p.f_hz).collect();
-    let h = mavid::freq::model_response(&ac, &cond, (output, input), &f)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(Some(
-        points
-            .iter()
-            .zip(h)
-            .map(|(p, h)| {
-                // The model's phase within 180 deg of the measured one.
-                let d = (h / p.h).arg().to_degrees();
-                ModelPoint {
-                    f_hz: p.f_hz,
-                    magnitude_db: 20.0 * h.norm().log10(),
-                    phase_deg: p.phase_deg + d,
-                }
-            })
-            .collect(),
-    ))
+    let ch = &a.channels;
+    let between = a.between_samples.into();
+    let (h, trim) = held_model_response(&ac, (&ch.output, &ch.input), cond, (between, rec.dt), &f)
+        .map_err(|e| format!("--model {}: {e}", path.display()))?;
+    let curve = points
+        .iter()
+        .zip(&h)
+        .zip(phases_near(points, &h))
+        .map(|((p, h), phase_deg)| ModelPoint {
+            f_hz: p.f_hz,
+            magnitude_db: 20.0 * h.norm().log10(),
+            phase_deg,
+        })
+        .collect();
+    Ok(Some((curve, trim)))
 }
 
 pub fn run(a: &FreqrespArgs) -> Status {
@@ -235,8 +235,9 @@ pub fn run(a: &FreqrespArgs) -> Status {
         .contains(&ch.output.as_str())
         .then(|| bandwidth(&points))
         .flatten();
-    let model = match model_response(a, &points) {
-        Ok(m) => m,
+    let (model, model_trim) = match model_response(a, &rec, &points) {
+        Ok(Some((m, t))) => (Some(m), Some(t)),
+        Ok(None) => (None, None),
         Err(e) => return unusable(e),
     };
     if let Err(e) = write_products(a, &points, model.as_deref()) {
@@ -254,6 +255,7 @@ pub fn run(a: &FreqrespArgs) -> Status {
             points: &points,
             bandwidth: bw,
             model,
+            model_trim,
         });
     } else {
         print_human(&ch.output, &ch.input, &points, bw);

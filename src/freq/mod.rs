@@ -1,18 +1,23 @@
 //! Frequency-domain analysis of flight data: finite Fourier transforms on any grid
 //! ([`transform`]), frequency responses with coherence and random error ([`response`]),
-//! low-order equivalent systems with a time delay ([`loes`]) and orthogonal multisine inputs
+//! a model's response beside a measured one ([`compare`]), low-order equivalent systems with
+//! a time delay ([`loes`]) and orthogonal multisine inputs
 //! of low peak factor ([`multisine`]). Frequencies in Hz everywhere outside the formulas.
 
 pub mod channels;
+pub mod compare;
 pub mod loes;
 pub mod multisine;
 pub mod response;
 pub mod transform;
 
 pub use channels::Record;
+pub use compare::{agreement, held_model_response, model_condition, Agreement, ModelTrim};
 pub use loes::{fit as fit_loes, Loes, LoesError, Method as LoesMethod, Spec as LoesSpec};
 pub use multisine::{design as design_multisine, relative_peak_factor, Design, DesignError};
 pub use response::{
     bandwidth, frequency_response, model_response, multi_input_response, Bandwidth, Options, Point,
 };
-pub use transform::{dft, dft_at, harmonic_grid, linear_response, log_grid, C64};
+pub use transform::{
+    dft, dft_at, harmonic_grid, linear_response, log_grid, reconstruction_factor, C64,
+};

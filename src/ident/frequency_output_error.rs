@@ -39,7 +39,7 @@ use super::output_error::{estimates, prior_indices, start_values, with_params, O
 use crate::controls::Between;
 use crate::dynamics::Plant;
 use crate::environment::atmosphere::Atmosphere;
-use crate::freq::transform::{dft, harmonic_grid, C64};
+use crate::freq::transform::{dft, harmonic_grid, reconstruction_factor, C64};
 use crate::ingest::FlightLog;
 use crate::linear::jacobian::{derivative, iy, linearize, Ctl};
 use crate::linear::trim::{trim, Condition};
@@ -200,21 +200,6 @@ fn nonlinear_remainder(
         }
     }
     out
-}
-
-/// The transform of the continuous surface motion over that of its samples at f (Hz), for
-/// samples dt apart reconstructed as `between` says: each sample held over the interval
-/// that starts at it (Hold: sinc(pi f dt) e^(-j pi f dt)) or ends at it (Next: sinc(pi f dt)
-/// e^(+j pi f dt)), or linear interpolation (sinc^2(pi f dt)). A hold shifts the surface by
-/// half a sample against its samples: 5.4 deg at 3 Hz at 100 Hz.
-fn reconstruction_factor(between: Between, f: f64, dt: f64) -> C64 {
-    let x = std::f64::consts::PI * f * dt;
-    let sinc = if x == 0.0 { 1.0 } else { x.sin() / x };
-    match between {
-        Between::Linear => C64::new(sinc * sinc, 0.0),
-        Between::Hold => C64::from_polar(sinc, -x),
-        Between::Next => C64::from_polar(sinc, x),
-    }
 }
 
 /// One log's spectra over `band` (Hz), the surfaces reconstructed between samples as
@@ -608,39 +593,4 @@ pub fn fdoe(
         segments: logs.len(),
         process_noise: Vec::new(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The transform of a signal held at each sample over the interval that starts (hold) or
-    /// ends (next) at it, integrated exactly, equals the samples' transform times the
-    /// reconstruction factor.
-    #[test]
-    fn a_held_signal_is_its_samples_times_the_hold_factor() {
-        let dt = 0.01;
-        let x: Vec<f64> = (0..500)
-            .map(|i| (0.9 * i as f64 * dt).sin() + 0.3 * (7.0 * i as f64 * dt).cos())
-            .collect();
-        for (between, shift) in [(Between::Hold, 0.0), (Between::Next, -dt)] {
-            let f = 3.0;
-            let w = std::f64::consts::TAU * f;
-            // Sample n holds over [n dt + shift, n dt + shift + dt).
-            let exact: C64 = x
-                .iter()
-                .enumerate()
-                .map(|(n, &v)| {
-                    let a = n as f64 * dt + shift;
-                    let e = |t: f64| C64::from_polar(1.0, -w * t);
-                    (e(a) - e(a + dt)) / C64::new(0.0, w) * v
-                })
-                .sum();
-            let factored = dft(&x, dt, &[f])[0] * reconstruction_factor(between, f, dt);
-            assert!(
-                (exact - factored).norm() < 1e-9 * exact.norm(),
-                "{between:?}: {exact} vs {factored}"
-            );
-        }
-    }
 }
