@@ -47,7 +47,18 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
     let names: Vec<&str> = steps.iter().map(|s| s["step"].as_str().unwrap()).collect();
     assert_eq!(
         names,
-        ["fit", "build", "trim", "check", "identify", "validate", "discover", "fly", "report"]
+        [
+            "fit",
+            "build",
+            "trim",
+            "check",
+            "identify",
+            "validate",
+            "frequency",
+            "discover",
+            "fly",
+            "report"
+        ]
     );
     for s in steps {
         for k in ["step", "status", "figure", "seconds", "products"] {
@@ -63,7 +74,7 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         .as_str()
         .unwrap()
         .contains("13/13 checks pass"));
-    assert!(steps[7]["figure"]
+    assert!(steps[8]["figure"]
         .as_str()
         .unwrap()
         .starts_with("3 of 3 laps"));
@@ -73,7 +84,13 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
     let (ident, _) = mavid::model::load(&out.join("aircraft_identified.toml")).unwrap();
     assert_eq!((built.revision, ident.revision), (1, 2));
     assert_eq!(ident.parent, mavid::model::content_hash(&built));
-    for f in ["trim.json", "check.json", "identify.json", "fly.json"] {
+    for f in [
+        "trim.json",
+        "check.json",
+        "identify.json",
+        "frequency.json",
+        "fly.json",
+    ] {
         let t = std::fs::read_to_string(out.join(f)).unwrap();
         serde_json::from_str::<serde_json::Value>(&t).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
@@ -81,6 +98,21 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         serde_json::from_str(&std::fs::read_to_string(out.join("fly.json")).unwrap()).unwrap();
     assert_eq!(fly["flights"][0]["laps_completed"], 3);
     assert!(fly["flights"][0]["miss_distance"]["median"].is_number());
+    // The multisine's responses beside the identified model's (measured: q / de_sym 0.99 dB
+    // and 4.9 deg, p / de_asy 0.78 dB and 7.9 deg at worst where coherent).
+    let freq: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("frequency.json")).unwrap())
+            .unwrap();
+    assert_eq!(freq["model"], "identified");
+    let responses = freq["responses"].as_array().unwrap();
+    assert_eq!(responses.len(), 3);
+    for r in &responses[..2] {
+        let a = &r["agreement"];
+        assert!(a["coherent_points"].as_u64().unwrap() >= 30, "{a}");
+        assert!(a["worst_magnitude_db"].as_f64().unwrap() < 1.5, "{a}");
+        assert!(a["worst_phase_deg"].as_f64().unwrap() < 10.0, "{a}");
+        assert_eq!(r["trim"]["between_samples"], "next");
+    }
     let track = std::fs::read_to_string(out.join("track_avcaaf_triangle.csv")).unwrap();
     assert!(track.starts_with("t,n,e,h,"));
 
@@ -99,8 +131,9 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
     assert_eq!(svgs.len(), pages);
     // The example's sections: 4 tunnel figures, fit table, sources, components, inertia,
     // trim, modes, s-plane, mode shapes, identification, time histories, the discrepancy
-    // workflow's validation plot and effects table, mission track.
-    assert_eq!(pages, 17);
+    // workflow's validation plot and effects table, three Bode plots and their table, mission
+    // track.
+    assert_eq!(pages, 21);
     for p in &svgs {
         let text = std::fs::read_to_string(p).unwrap();
         let doc = usvg::roxmltree::Document::parse(&text)
@@ -123,6 +156,8 @@ fn pipeline_runs_the_embedded_example_into_a_report() {
         "north (m)",
         "Discrepancy workflow: effects named",
         "Discrepancy workflow: validation on",
+        "Frequency response q / de_sym from noisy.csv.gz",
+        "Frequency responses from noisy.csv.gz against the linear model",
     ] {
         assert!(
             text.contains(&pdf::squash(e)),

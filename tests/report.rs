@@ -113,6 +113,7 @@ fn report_writes_svgs_and_a_pdf_with_every_title_and_table_text() {
         identified: None,
         flights: Vec::new(),
         discrepancy: None,
+        frequency: Vec::new(),
     };
     let rep = report::assemble(&avcaaf(), &inputs).unwrap();
     let out = dir.path().join("reports/avcaaf");
@@ -398,6 +399,7 @@ fn report_draws_the_identified_replay_the_mission_track_and_the_discrepancy_sect
         identified: Some(id_path),
         flights: flights.into_iter().map(|f| f.0).collect(),
         discrepancy: Some(disc),
+        frequency: Vec::new(),
     };
     let rep = report::assemble(&avcaaf(), &inputs).unwrap();
     let get = |name: &str| {
@@ -505,6 +507,7 @@ fn fits_and_build(dir: &Path, name: &str, extra: &str) -> (String, Vec<(String, 
         identified: None,
         flights: Vec::new(),
         discrepancy: None,
+        frequency: Vec::new(),
     };
     let rep = report::assemble(&c, &inputs).unwrap();
     let table = rep

@@ -4,10 +4,9 @@
 use super::simulate::BetweenArg;
 use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
-use mavid::freq::compare::phases_near;
 use mavid::freq::{
-    bandwidth, held_model_response, log_grid, model_condition, multi_input_response, Bandwidth,
-    ModelTrim, Options, Point, Record,
+    bandwidth, held_model_response, log_grid, model_condition, model_points, multi_input_response,
+    Bandwidth, ModelPoint, ModelTrim, Options, Point, Record,
 };
 use mavid::ingest::LogSpec;
 use serde::Serialize;
@@ -40,10 +39,6 @@ pub struct ChannelArgs {
     pub to: Option<f64>,
 }
 
-/// The band's default: 0.1 Hz to a quarter of the sample rate, at most 10 Hz.
-const DEFAULT_BAND_LO: f64 = 0.1;
-const DEFAULT_BAND_HI: f64 = 10.0;
-
 /// What [`ChannelArgs::read`] gives: the record, the input and output samples, the band (Hz).
 pub struct Channels {
     /// The record the channels come from.
@@ -62,17 +57,8 @@ impl ChannelArgs {
         let rec = Record::read(&LogSpec::parse(&self.log), self.from, self.to)?;
         let x = rec.channel(&self.input)?;
         let y = rec.channel(&self.output)?;
-        let nyquist = 0.5 / rec.dt;
-        let band = match &self.band {
-            Some(b) => parse_band(b)?,
-            None => (DEFAULT_BAND_LO, (nyquist / 2.0).min(DEFAULT_BAND_HI)),
-        };
-        if band.1 >= nyquist {
-            return Err(format!(
-                "--band {}: the upper edge must be below the Nyquist frequency {nyquist} Hz",
-                g6(band.1)
-            ));
-        }
+        let band = self.band.as_deref().map(parse_band).transpose()?;
+        let band = rec.band(band).map_err(|e| format!("--band: {e}"))?;
         Ok(Channels { rec, x, y, band })
     }
 }
@@ -159,14 +145,6 @@ struct FreqrespSummary<'a> {
     model_trim: Option<ModelTrim>,
 }
 
-/// One frequency of the --model's response.
-#[derive(Debug, Clone, Copy, Serialize)]
-struct ModelPoint {
-    f_hz: f64,
-    magnitude_db: f64,
-    phase_deg: f64,
-}
-
 /// The --model's response at the points' frequencies (phases near the measured ones) and its
 /// trim.
 fn model_response(
@@ -184,17 +162,7 @@ fn model_response(
     let between = a.between_samples.into();
     let (h, trim) = held_model_response(&ac, (&ch.output, &ch.input), cond, (between, rec.dt), &f)
         .map_err(|e| format!("--model {}: {e}", path.display()))?;
-    let curve = points
-        .iter()
-        .zip(&h)
-        .zip(phases_near(points, &h))
-        .map(|((p, h), phase_deg)| ModelPoint {
-            f_hz: p.f_hz,
-            magnitude_db: 20.0 * h.norm().log10(),
-            phase_deg,
-        })
-        .collect();
-    Ok(Some((curve, trim)))
+    Ok(Some((model_points(points, &h), trim)))
 }
 
 pub fn run(a: &FreqrespArgs) -> Status {

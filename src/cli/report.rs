@@ -111,6 +111,7 @@ pub fn run(a: &ReportArgs) -> Status {
         identified: a.identified.clone(),
         flights,
         discrepancy: None,
+        frequency: Vec::new(),
     };
     let rep = match report::assemble(&loaded, &inputs) {
         Ok(r) => r,

@@ -82,7 +82,26 @@ impl Record {
     pub fn duration(&self) -> f64 {
         self.rows.len() as f64 * self.dt
     }
+
+    /// `band` (Hz), or the default: [`DEFAULT_BAND_LO`] to a quarter of the sample rate, at
+    /// most [`DEFAULT_BAND_HI`]; errors when the upper edge is not below the Nyquist frequency.
+    pub fn band(&self, band: Option<(f64, f64)>) -> Result<(f64, f64), String> {
+        let nyquist = 0.5 / self.dt;
+        let band = band.unwrap_or((DEFAULT_BAND_LO, (nyquist / 2.0).min(DEFAULT_BAND_HI)));
+        if band.1 >= nyquist {
+            return Err(format!(
+                "band {}-{} Hz: the upper edge must be below the Nyquist frequency {nyquist} Hz",
+                band.0, band.1
+            ));
+        }
+        Ok(band)
+    }
 }
+
+/// Lower edge (Hz) of the default band.
+pub const DEFAULT_BAND_LO: f64 = 0.1;
+/// Upper edge (Hz) of the default band at most (a quarter of the sample rate below).
+pub const DEFAULT_BAND_HI: f64 = 10.0;
 
 fn finite(v: &[f64], name: &str, file: &str) -> Result<Vec<f64>, String> {
     match v.iter().position(|x| !x.is_finite()) {

@@ -5,8 +5,8 @@
 //! measurement is coherent.
 
 use super::channels::Record;
-use super::response::{model_response, Point};
-use super::transform::{reconstruction_factor, C64};
+use super::response::{model_response, multi_input_response, Options, Point};
+use super::transform::{log_grid, reconstruction_factor, C64};
 use crate::controls::Between;
 use crate::linear::jacobian::{INPUTS, STATES};
 use crate::model::Aircraft;
@@ -39,6 +39,105 @@ pub struct Agreement {
     pub worst_magnitude_db: f64,
     /// Largest |phase difference| (deg).
     pub worst_phase_deg: f64,
+}
+
+/// One point of a model's response.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModelPoint {
+    /// Frequency (Hz).
+    pub f_hz: f64,
+    /// 20 log10 |H| (dB).
+    pub magnitude_db: f64,
+    /// Phase (deg), within 180 deg of the measured one at the same frequency.
+    pub phase_deg: f64,
+}
+
+/// A response measured from a record beside a model's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// The input channel.
+    pub input: String,
+    /// The output channel.
+    pub output: String,
+    /// The inputs the measured response is conditioned on.
+    pub others: Vec<String>,
+    /// The band (Hz).
+    pub band_hz: [f64; 2],
+    /// The model's trim and input reconstruction.
+    pub trim: ModelTrim,
+    /// How far apart the two are where the measurement is coherent.
+    pub agreement: Agreement,
+    /// The measured response.
+    pub points: Vec<Point>,
+    /// The model's, at the same frequencies.
+    pub model: Vec<ModelPoint>,
+}
+
+/// The response of `output` to `input` (a surface input, [`INPUTS`]) over `rec` on `points`
+/// log-spaced frequencies of `band` (Hz), conditioned on the other surface inputs, beside
+/// `aircraft`'s linear response at the record's mean airspeed and altitude with the input
+/// reconstructed between samples as `between` says.
+pub fn compare(
+    rec: &Record,
+    aircraft: &Aircraft,
+    (output, input): (&str, &str),
+    band: (f64, f64),
+    points: usize,
+    between: Between,
+) -> Result<Comparison, String> {
+    let others: Vec<String> = INPUTS
+        .iter()
+        .filter(|&&n| n != input)
+        .map(|n| n.to_string())
+        .collect();
+    let x = rec.channel(input)?;
+    let y = rec.channel(output)?;
+    let rest = others
+        .iter()
+        .map(|c| rec.channel(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let inputs: Vec<&[f64]> = std::iter::once(&x[..])
+        .chain(rest.iter().map(|c| &c[..]))
+        .collect();
+    let opts = Options {
+        freqs: log_grid(band.0, band.1, points),
+        windows: Vec::new(),
+    };
+    let measured = multi_input_response(&inputs, &y, rec.dt, &opts);
+    if measured.is_empty() {
+        return Err(format!(
+            "{}: {output}/{input}: no frequency of {}-{} Hz is resolved by the record",
+            rec.file, band.0, band.1
+        ));
+    }
+    let f: Vec<f64> = measured.iter().map(|p| p.f_hz).collect();
+    let cond = model_condition(rec, None, None)?;
+    let (h, trim) = held_model_response(aircraft, (output, input), cond, (between, rec.dt), &f)?;
+    Ok(Comparison {
+        input: input.to_string(),
+        output: output.to_string(),
+        others,
+        band_hz: [band.0, band.1],
+        trim,
+        agreement: agreement(&measured, &h),
+        model: model_points(&measured, &h),
+        points: measured,
+    })
+}
+
+/// The model's response `model` at `points`' frequencies as [`ModelPoint`]s, phases near the
+/// measured ones.
+pub fn model_points(points: &[Point], model: &[C64]) -> Vec<ModelPoint> {
+    points
+        .iter()
+        .zip(model)
+        .zip(phases_near(points, model))
+        .map(|((p, h), phase_deg)| ModelPoint {
+            f_hz: p.f_hz,
+            magnitude_db: 20.0 * h.norm().log10(),
+            phase_deg,
+        })
+        .collect()
 }
 
 /// The trim airspeed (m/s) and altitude (m): as given, else the record's mean `V` and `h`

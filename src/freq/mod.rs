@@ -12,7 +12,10 @@ pub mod response;
 pub mod transform;
 
 pub use channels::Record;
-pub use compare::{agreement, held_model_response, model_condition, Agreement, ModelTrim};
+pub use compare::{
+    agreement, compare, held_model_response, model_condition, model_points, Agreement, Comparison,
+    ModelPoint, ModelTrim,
+};
 pub use loes::{fit as fit_loes, Loes, LoesError, Method as LoesMethod, Spec as LoesSpec};
 pub use multisine::{design as design_multisine, relative_peak_factor, Design, DesignError};
 pub use response::{

@@ -134,6 +134,10 @@ pub struct Context {
     pub identified: Option<(Aircraft, PathBuf)>,
     /// The identification table the report shows (identify step).
     pub ident: Option<IdentResults>,
+    /// The input reconstruction between samples the identify step used.
+    pub input_between: Option<crate::controls::Between>,
+    /// The frequency responses against the model (frequency step), for the report.
+    pub frequency: Vec<crate::freq::Comparison>,
     /// The discrepancy workflow's results for the report (validation before/after and
     /// discover's effects): filled by [`step_discover`].
     pub discrepancy: Option<Discrepancy>,
@@ -152,7 +156,7 @@ pub struct Step {
 }
 
 /// The job, in order.
-pub const STEPS: [Step; 9] = [
+pub const STEPS: [Step; 10] = [
     Step {
         name: "fit",
         run: step_fit,
@@ -176,6 +180,10 @@ pub const STEPS: [Step; 9] = [
     Step {
         name: "validate",
         run: step_validate,
+    },
+    Step {
+        name: "frequency",
+        run: step_frequency,
     },
     Step {
         name: "discover",
@@ -214,6 +222,8 @@ impl Context {
             log_paths: Vec::new(),
             identified: None,
             ident: None,
+            input_between: None,
+            frequency: Vec::new(),
             discrepancy: None,
             flights: Vec::new(),
             report: None,
@@ -634,6 +644,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
     ctx.log_paths = specs.iter().map(|s| s.path.clone()).collect();
     ctx.identified = Some((r.aircraft, path.clone()));
     ctx.ident = Some(results);
+    ctx.input_between = Some(r.input.between);
     Outcome::ok(figure, vec![path, jp])
 }
 
@@ -675,6 +686,76 @@ pub fn step_validate(ctx: &mut Context) -> Outcome {
     };
     Outcome::ok(
         format!("{} (noise floor {floor:.3})", figure.join(", ")),
+        vec![p],
+    )
+}
+
+/// "OUTPUT/INPUT" of a `[frequency]` response.
+fn response_pair(s: &str) -> Result<(&str, &str), String> {
+    s.split_once('/')
+        .map(|(o, i)| (o.trim(), i.trim()))
+        .filter(|(o, i)| !o.is_empty() && !i.is_empty())
+        .ok_or_else(|| format!("[frequency].responses: {s:?}: expected OUTPUT/INPUT (q/de_sym)"))
+}
+
+/// frequency: each `[frequency]` response of the first `[[identify.log]]`, conditioned on the
+/// other surface inputs, beside the identified model's linear response (the built one's
+/// without identification) at the record's mean airspeed and altitude; `frequency.json`
+/// and the report's Bode pages.
+pub fn step_frequency(ctx: &mut Context) -> Outcome {
+    use crate::freq::{compare, Record};
+    let sec = need!(ctx.project.file.frequency.clone(), "no [frequency] section");
+    let ident = need!(
+        ctx.project.file.identify.as_ref(),
+        "no [identify] section: no log"
+    );
+    let entry = need!(ident.logs.first(), "no [[identify.log]]").clone();
+    let (model_name, ac) = match (&ctx.identified, &ctx.built) {
+        (Some((a, _)), _) => ("identified", a.clone()),
+        (None, Some((a, _))) => ("built", a.clone()),
+        _ => return Outcome::with(StepStatus::Skipped, "no model"),
+    };
+    let spec = LogSpec {
+        path: ctx.project.path(&entry.path),
+        map: entry.map.as_ref().map(|m| ctx.project.path(m)),
+    };
+    let rec = try_step!(Record::read(
+        &spec,
+        sec.from.or(entry.from),
+        sec.to.or(entry.to)
+    ));
+    let band = try_step!(rec.band(sec.band.map(|b| (b[0], b[1]))));
+    let between = sec
+        .between_samples
+        .asked()
+        .or(ctx.input_between)
+        .unwrap_or(crate::controls::Between::Linear);
+    let mut out = Vec::new();
+    let mut figure = Vec::new();
+    for r in &sec.responses {
+        let pair = try_step!(response_pair(r));
+        ctx.say(&format!("      {r}: the {model_name} model beside the log"));
+        let c = try_step!(compare(&rec, &ac, pair, band, sec.points, between));
+        figure.push(format!(
+            "{r} {:.2} dB {:.1} deg",
+            c.agreement.worst_magnitude_db, c.agreement.worst_phase_deg
+        ));
+        out.push(c);
+    }
+    let p = try_step!(ctx.put_json(
+        "frequency.json",
+        &summary::FrequencyProduct {
+            log: &rec.file,
+            model: model_name,
+            responses: &out,
+        }
+    ));
+    ctx.frequency = out;
+    Outcome::ok(
+        format!(
+            "{model_name} model, worst where coherent: {}",
+            figure.join(", ")
+        ),
         vec![p],
     )
 }
@@ -868,6 +949,7 @@ pub fn step_report(ctx: &mut Context) -> Outcome {
         identified: ctx.identified.as_ref().map(|x| x.1.clone()),
         flights: ctx.flights.iter().map(|f| f.0.clone()).collect(),
         discrepancy: ctx.discrepancy.clone(),
+        frequency: ctx.frequency.clone(),
     };
     let rep = try_step!(crate::report::assemble(loaded, &inputs));
     let w = try_step!(crate::report::write(

@@ -172,6 +172,39 @@ impl Default for ReportSection {
     }
 }
 
+/// Frequencies of each response of `[frequency]` without `points`.
+pub const DEFAULT_FREQUENCY_POINTS: usize = 60;
+
+/// `[frequency]`: frequency responses of the first `[[identify.log]]` beside the model's
+/// linear ones.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrequencySection {
+    /// The responses, each "OUTPUT/INPUT" (`q/de_sym`): a state u v w p q r phi theta psi
+    /// over a surface input de_sym de_asy dr thr, conditioned on the other three.
+    pub responses: Vec<String>,
+    /// Band [LO, HI] (Hz); default 0.1 Hz to a quarter of the sample rate, at most 10 Hz.
+    #[serde(default)]
+    pub band: Option<[f64; 2]>,
+    /// Keep only t >= from (s); default the log entry's.
+    #[serde(default)]
+    pub from: Option<f64>,
+    /// Keep only t <= to (s); default the log entry's.
+    #[serde(default)]
+    pub to: Option<f64>,
+    /// Log-spaced frequencies per response.
+    #[serde(default = "default_frequency_points")]
+    pub points: usize,
+    /// How the logged inputs act between samples in the model's response; `auto`: as the
+    /// identify step reconstructed them (linear without identification).
+    #[serde(default)]
+    pub between_samples: BetweenSamples,
+}
+
+fn default_frequency_points() -> usize {
+    DEFAULT_FREQUENCY_POINTS
+}
+
 /// `mavid.toml`, with every path relative to the project folder.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -192,6 +225,9 @@ pub struct ProjectFile {
     /// `[identify]`: method and logs; no identification when absent.
     #[serde(default)]
     pub identify: Option<IdentifySection>,
+    /// `[frequency]`: frequency responses against the model; none when absent.
+    #[serde(default)]
+    pub frequency: Option<FrequencySection>,
     /// `[fly]`: missions and gains; no closed-loop flight when absent.
     #[serde(default)]
     pub fly: Option<FlySection>,

@@ -1,5 +1,5 @@
 //! The pipeline's summary and the shapes of its own JSON products (`validate.json`,
-//! `fly.json`); the other products are the library's summaries as the commands print them.
+//! `frequency.json`, `fly.json`); the other products are the library's summaries as the commands print them.
 
 use super::StepRecord;
 use crate::closed_loop::campaign::MissionFlight;
@@ -28,6 +28,17 @@ pub struct PipelineSummary<'a> {
 
 /// `validate.json`: each model validated ("built", "identified") and its agreement.
 pub type ValidateProduct<'a> = BTreeMap<&'a str, ValidateBrief<'a>>;
+
+/// `frequency.json`: the log, the model compared ("identified" or "built") and each response.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrequencyProduct<'a> {
+    /// The log the responses were measured from.
+    pub log: &'a str,
+    /// The model beside them.
+    pub model: &'a str,
+    /// Each response with the model's and their agreement.
+    pub responses: &'a [crate::freq::Comparison],
+}
 
 /// `fly.json`: one entry per mission.
 #[derive(Debug, Clone, Serialize)]

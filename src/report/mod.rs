@@ -84,6 +84,8 @@ pub struct Inputs {
     pub flights: Vec<FlightTrack>,
     /// The discrepancy workflow's results (validate before/after, discover's effects).
     pub discrepancy: Option<Discrepancy>,
+    /// Frequency responses of the log beside the model's.
+    pub frequency: Vec<crate::freq::Comparison>,
 }
 
 /// The report: its pages in order, and what was left out and why.
@@ -185,6 +187,15 @@ pub fn assemble(l: &Characterization, inp: &Inputs) -> Result<Report, ReportErro
         None => notes.push(
             "no discrepancy-workflow results (validate, discover): no before/after section".into(),
         ),
+    }
+    if inp.frequency.is_empty() {
+        notes.push("no frequency responses: no Bode section".into());
+    } else {
+        let log = inp.log.as_ref().map_or("the log".to_string(), |p| {
+            p.file_name()
+                .map_or(p.display().to_string(), |f| f.to_string_lossy().to_string())
+        });
+        figures.extend(sections::frequency(&inp.frequency, &log)?);
     }
     if inp.flights.is_empty() {
         notes.push("no mission flown: no closed-loop track".into());

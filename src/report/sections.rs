@@ -1,7 +1,8 @@
 //! The report's sections, each made from mavid's own results: the wind-tunnel fits, the
 //! source comparison, the mass properties, trim and modes, a replay of a flight log through the
 //! model, identification results (given as plain data, [`IdentResults`]), the closed-loop
-//! mission track ([`FlightTrack`]) and the discrepancy workflow ([`Discrepancy`]).
+//! mission track ([`FlightTrack`]), the discrepancy workflow ([`Discrepancy`]) and frequency
+//! responses beside the model's ([`crate::freq::Comparison`]).
 
 use super::plots::{self, FitGroup, Phasors, Pole, Trace};
 use super::table::Table;
@@ -959,4 +960,68 @@ pub fn discrepancy(d: &Discrepancy) -> Result<Vec<Figure>, ReportError> {
         notes: vec!["Gap: the validation's Theil inequality coefficient (0 = perfect).".into()],
     };
     Ok(vec![fig, table.figure("table_discrepancy_effects")])
+}
+
+/// The frequency-response pages: one Bode plot with coherence per response (the measured
+/// points, the model's line) and a table of how far apart they are where the measurement is
+/// coherent.
+pub fn frequency(list: &[crate::freq::Comparison], log: &str) -> Result<Vec<Figure>, ReportError> {
+    let mut figures = Vec::new();
+    let mut rows = Vec::new();
+    for c in list {
+        let measured: Vec<plots::BodePoint> = c
+            .points
+            .iter()
+            .map(|p| (p.f_hz, p.magnitude_db, p.phase_deg, p.coherence))
+            .collect();
+        let model: Vec<plots::BodePoint> = c
+            .model
+            .iter()
+            .map(|p| (p.f_hz, p.magnitude_db, p.phase_deg, f64::NAN))
+            .collect();
+        let name = format!("freqresp_{}_{}", c.output, c.input);
+        let title = format!(
+            "Frequency response {} / {} from {log} (conditioned on {})",
+            c.output,
+            c.input,
+            c.others.join(", ")
+        );
+        figures.push(plots::bode(
+            &name,
+            &title,
+            &[("measured", measured), ("linear model", model)],
+        )?);
+        let a = &c.agreement;
+        rows.push(vec![
+            format!("{} / {}", c.output, c.input),
+            format!("{}-{}", g6(c.band_hz[0]), g6(c.band_hz[1])),
+            format!("{} of {}", a.coherent_points, c.points.len()),
+            format!("{:.2}", a.worst_magnitude_db),
+            format!("{:.1}", a.worst_phase_deg),
+            format!(
+                "{:.2} m/s, {:.0} m, {}",
+                c.trim.speed, c.trim.altitude, c.trim.between_samples
+            ),
+        ]);
+    }
+    let table = Table {
+        title: format!("Frequency responses from {log} against the linear model"),
+        header: [
+            "response",
+            "band (Hz)",
+            "points with coherence >= 0.8",
+            "worst |dB|",
+            "worst |deg|",
+            "model trim, input between samples",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+        notes: vec![
+            "Measured: spectra averaged over overlapping windows (a composite of five lengths), each response conditioned on the other surface inputs; coherence is the partial coherence.".into(),
+            "Model: the 12-state linear model at trim in level flight at the record's mean airspeed and altitude, its input taken between samples as the log holds it.".into(),
+        ],
+    };
+    figures.push(table.figure("table_frequency"));
+    Ok(figures)
 }
