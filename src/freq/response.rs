@@ -4,13 +4,13 @@
 //! the windows, as CIFER combines them).
 //!
 //! Per window length L: segments of L samples overlapping by half, each detrended and
-//! Hann-windowed, transformed at every frequency ([`super::transform::dft_at`]); Gxx, Gyy,
+//! Hann-windowed, transformed at every frequency ([`super::transform::dft`]); Gxx, Gyy,
 //! Gxy their averages over the n_d segments; H = Gxy / Gxx, coherence g^2 = |Gxy|^2 / (Gxx
 //! Gyy), the normalized random error of |H| (Bendat & Piersol, eq. 9.90): sqrt(1 - g^2) /
 //! (|g| sqrt(2 n_d)). A window is used at a frequency only when it holds at least
 //! [`MIN_PERIODS`] periods and [`MIN_SEGMENTS`] segments.
 
-use super::transform::{detrended, dft_at, hann, C64};
+use super::transform::{detrended, dft, hann, C64};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -142,11 +142,11 @@ fn spectra(u: &[&[f64]], y: &[f64], dt: f64, len: usize, freqs: &[f64]) -> Vec<S
                 .map(|(a, b)| a * b)
                 .collect()
         };
-        let us: Vec<Vec<f64>> = u.iter().map(|c| win(c)).collect();
-        let ys = win(y);
-        for (o, &f) in out.iter_mut().zip(freqs) {
-            let xf: Vec<C64> = us.iter().map(|c| dft_at(c, dt, f)).collect();
-            let yf = dft_at(&ys, dt, f);
+        let us: Vec<Vec<C64>> = u.iter().map(|c| dft(&win(c), dt, freqs)).collect();
+        let ys = dft(&win(y), dt, freqs);
+        for (k, o) in out.iter_mut().enumerate() {
+            let xf: Vec<C64> = us.iter().map(|c| c[k]).collect();
+            let yf = ys[k];
             for i in 0..m {
                 for j in 0..m {
                     o.guu[(i, j)] += xf[i].conj() * xf[j];

@@ -14,24 +14,57 @@ pub type C64 = Complex<f64>;
 /// dt sum_n x_n exp(-j 2 pi f n dt).
 pub fn dft_at(x: &[f64], dt: f64, f_hz: f64) -> C64 {
     let w = std::f64::consts::TAU * f_hz * dt;
-    let (sw, cw) = w.sin_cos();
-    let coeff = 2.0 * cw;
+    let coeff = 2.0 * w.cos();
     let (mut s1, mut s2) = (0.0, 0.0);
     for &v in x {
         let s0 = v + coeff * s1 - s2;
         s2 = s1;
         s1 = s0;
     }
-    // sum_n x_n z^-n with z = exp(jw): y_{N-1} = s1 - z^-1 s2 evaluated at the last sample,
-    // times z^-(N-1) to refer it to n = 0.
-    let n = x.len();
+    goertzel_result(s1, s2, w, x.len(), dt)
+}
+
+/// Frequencies per pass of [`dft`]: independent recurrences side by side, which the
+/// processor overlaps (and the compiler vectorizes) where one recurrence waits on itself.
+const LANES: usize = 8;
+
+/// The transforms of `x` at every frequency of `f_hz` ([`dft_at`]'s, eight frequencies per
+/// pass over the samples).
+pub fn dft(x: &[f64], dt: f64, f_hz: &[f64]) -> Vec<C64> {
+    let mut out = Vec::with_capacity(f_hz.len());
+    for chunk in f_hz.chunks(LANES) {
+        let mut coeff = [0.0; LANES];
+        let mut w = [0.0; LANES];
+        for (k, &f) in chunk.iter().enumerate() {
+            w[k] = std::f64::consts::TAU * f * dt;
+            coeff[k] = 2.0 * w[k].cos();
+        }
+        let (mut s1, mut s2) = ([0.0; LANES], [0.0; LANES]);
+        for &v in x {
+            for k in 0..LANES {
+                let s0 = v + coeff[k] * s1[k] - s2[k];
+                s2[k] = s1[k];
+                s1[k] = s0;
+            }
+        }
+        for k in 0..chunk.len() {
+            out.push(goertzel_result(s1[k], s2[k], w[k], x.len(), dt));
+        }
+    }
+    out
+}
+
+/// The transform from the Goertzel recurrence's last two values over `n` samples at the
+/// normalized frequency `w` (rad per sample): sum_n x_n z^-n with z = exp(jw) is
+/// y_{N-1} = s1 - z^-1 s2 at the last sample, times z^-(N-1) to refer it to n = 0, times dt.
+fn goertzel_result(s1: f64, s2: f64, w: f64, n: usize, dt: f64) -> C64 {
     if n == 0 {
         return C64::new(0.0, 0.0);
     }
+    let (sw, cw) = w.sin_cos();
     let last = C64::new(s1 - cw * s2, sw * s2);
     let phase = -w * (n - 1) as f64;
-    let rot = C64::new(phase.cos(), phase.sin());
-    last * rot * dt
+    last * C64::from_polar(1.0, phase) * dt
 }
 
 /// The transform of the continuous surface motion over that of its samples at f (Hz), for
@@ -47,11 +80,6 @@ pub fn reconstruction_factor(between: Between, f: f64, dt: f64) -> C64 {
         Between::Hold => C64::from_polar(sinc, -x),
         Between::Next => C64::from_polar(sinc, x),
     }
-}
-
-/// The transforms of `x` at every frequency of `f_hz`.
-pub fn dft(x: &[f64], dt: f64, f_hz: &[f64]) -> Vec<C64> {
-    f_hz.iter().map(|&f| dft_at(x, dt, f)).collect()
 }
 
 /// `x` less its mean and its least-squares line over the samples (a segment's trend, which
@@ -190,6 +218,19 @@ mod tests {
                 (g - direct).norm() < 1e-9 * (1.0 + direct.norm()),
                 "{f}: {g} vs {direct}"
             );
+        }
+    }
+
+    /// The batched transform equals the single-frequency one, also for a partial batch.
+    #[test]
+    fn batched_transforms_equal_single_ones() {
+        let dt = 0.01;
+        let x: Vec<f64> = (0..2345).map(|i| (0.21 * i as f64).sin() + 0.3).collect();
+        let freqs: Vec<f64> = (0..11).map(|k| 0.1 + 0.37 * k as f64).collect();
+        let many = dft(&x, dt, &freqs);
+        assert_eq!(many.len(), freqs.len());
+        for (m, &f) in many.iter().zip(&freqs) {
+            assert_eq!(*m, dft_at(&x, dt, f), "{f}");
         }
     }
 
