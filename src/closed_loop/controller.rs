@@ -1,7 +1,10 @@
 //! The AVCAAF waypoint autopilot (thesis 1.2.3, 6.3) as a swappable part.
 //!
 //! - Lateral SAS (Figure 1-4): the measured horizon roll through the filter Delta (first-order
-//!   lag, time constant `roll_filter_tau`), PI on the roll error -> anti-symmetric elevator.
+//!   lag, time constant `roll_filter_tau`), PI on the roll error -> anti-symmetric elevator,
+//!   plus roll-rate damping (not in the thesis): `k_roll_rate` times the rate of the filtered
+//!   roll, (roll - filtered) / `roll_filter_tau`, the filter's own derivative (the AVCAAF has
+//!   no rate gyro); `k_roll_rate = 0` is the thesis' PI.
 //! - Lateral guidance, outside the roll loop, one of two laws (`[guidance] law` of the mission,
 //!   [`super::guidance`]): path following (the default), the L1 law on the leg between the
 //!   waypoints converted to a bank command phi_c = atan(a / g); or the thesis' directional loop
@@ -25,7 +28,9 @@
 //! - Climbs (path following only): the altitude reference ramps along the leg; its climb
 //!   gradient times the ground speed over the trim airspeed is a flight-path angle gamma that
 //!   is fed forward, `k_sigma_gamma` gamma into the pitch-percentage command and
-//!   `k_thr_gamma` gamma into the throttle (the trim differences of a climb, from the design).
+//!   `k_thr_gamma` gamma into the throttle (the trim differences of a climb, from the design),
+//!   all of it on or behind the ramp, fading to none as the aircraft gets `altitude_band` ahead
+//!   of it ([`feedforward_share`]).
 
 use super::guidance::{altitude_reference, keep_turn_direction, leg_position, PathMode, L1};
 use super::sensors::Measurements;
@@ -90,6 +95,10 @@ pub struct Gains {
     /// Throttle per rad of |roll| (the extra power of a coordinated turn); 0 when absent.
     #[serde(default)]
     pub k_thr_phi: f64,
+    /// Roll-rate damping: anti-symmetric elevator command (rad) per rad/s of the filtered
+    /// horizon roll's rate (its sign opposite to `k_phi`'s); 0 when absent (the thesis' PI).
+    #[serde(default)]
+    pub k_roll_rate: f64,
 }
 
 impl Gains {
@@ -133,6 +142,7 @@ impl Gains {
             g.k_thr_gamma,
             g.k_sigma_gamma,
             g.k_thr_phi,
+            g.k_roll_rate,
             g.l1_period.unwrap_or(1.0),
         ];
         if all.iter().any(|v| !v.is_finite()) {
@@ -307,6 +317,7 @@ impl Autopilot {
         let r = self.reference;
         let (h_c, gamma) = self.altitude_command(m, target);
         let e_h = h_c - m.altitude;
+        let gamma = gamma * feedforward_share(gamma, e_h, g.altitude_band);
         let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
         let limits = (g.pitch_percentage_min, g.pitch_percentage_max);
         // Throttle: proportional on the altitude error (no integrator: the altitude PI
@@ -341,6 +352,21 @@ fn throttle_transfer(g: &Gains, unmet: f64) -> f64 {
         return 0.0;
     }
     g.k_sigma_gamma * unmet / g.k_thr_gamma
+}
+
+/// Share (0..1) of the climb feedforward `gamma` (rad) flown at the altitude error `e_h` (m,
+/// reference above the aircraft positive): all of it while the aircraft is on or behind the
+/// ramp (below a climbing one, above a descending one), fading linearly to none as it gets
+/// `band` (the altitude band, m) ahead of it. The feedforward is the climb that follows the
+/// ramp; an aircraft already above a climbing ramp need not climb, and with the feedforward's
+/// throttle (4.7 per rad: a 0.1 rad ramp is the throttle of 5 m of altitude error) it would
+/// keep climbing past the ramp until the error outweighed it.
+pub fn feedforward_share(gamma: f64, e_h: f64, band: f64) -> f64 {
+    let ahead = -gamma.signum() * e_h;
+    if ahead <= 0.0 || band <= 0.0 {
+        return 1.0;
+    }
+    (1.0 - ahead / band).max(0.0)
 }
 
 /// Smallest |k_thr_gamma| (throttle per rad) the throttle-to-pitch transfer divides by.
@@ -378,21 +404,25 @@ impl Controller for Autopilot {
     fn update(&mut self, m: &Measurements, target: &Target, dt: f64) -> Surfaces {
         let g = self.gains;
         let r = self.reference;
-        // Lateral: filter, guidance, roll PI.
-        let rf = match self.roll_f {
-            None => m.roll,
-            Some(p) => p + (m.roll - p) * (dt / g.roll_filter_tau).min(1.0),
+        // Lateral: filter, guidance, roll PI with rate damping.
+        let (rf, rate) = match self.roll_f {
+            None => (m.roll, 0.0),
+            Some(p) => (
+                p + (m.roll - p) * (dt / g.roll_filter_tau).min(1.0),
+                (m.roll - p) / g.roll_filter_tau,
+            ),
         };
         self.roll_f = Some(rf);
         let phi_c = self.roll_command(m, target);
         let e_phi = phi_c - rf;
+        let damping = g.k_roll_rate * rate;
         // Anti-windup: integrate only while the command is within the elevator authority.
         let asy_lim = 20f64.to_radians() / ASYMMETRIC_MIX;
-        let asy_try = g.k_phi * e_phi + g.ki_phi * (self.i_phi + e_phi * dt);
+        let asy_try = g.k_phi * e_phi + g.ki_phi * (self.i_phi + e_phi * dt) + damping;
         if asy_try.abs() < asy_lim {
             self.i_phi += e_phi * dt;
         }
-        let de_asy = r.de_asy + g.k_phi * e_phi + g.ki_phi * self.i_phi;
+        let de_asy = r.de_asy + g.k_phi * e_phi + g.ki_phi * self.i_phi + damping;
         let (de_sym, thr) = self.longitudinal(m, target, rf.abs(), dt);
         mix(de_sym, de_asy, r.dr, thr)
     }
@@ -420,6 +450,17 @@ mod tests {
         assert!((s.de_sym() + 0.04).abs() < 1e-15 && (s.de_asy() - 0.075).abs() < 1e-15);
         assert!((wrap_pi(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
         assert!((wrap_pi(-PI) - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn climb_feedforward_fades_ahead_of_the_ramp() {
+        // Below a climbing ramp, or above a descending one: all of it.
+        assert_eq!(feedforward_share(0.1, 3.0, 8.0), 1.0);
+        assert_eq!(feedforward_share(-0.05, -3.0, 8.0), 1.0);
+        // Ahead of it: linear to none at the band's edge.
+        assert!((feedforward_share(0.1, -2.0, 8.0) - 0.75).abs() < 1e-15);
+        assert!((feedforward_share(-0.05, 4.0, 8.0) - 0.5).abs() < 1e-15);
+        assert_eq!(feedforward_share(0.1, -9.0, 8.0), 0.0);
     }
 
     #[test]

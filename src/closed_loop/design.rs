@@ -5,15 +5,18 @@
 //! sigma = sigma0 + S dtheta with S = d sigma / d theta from the camera model (its roll
 //! derivative is zero by symmetry), horizon roll = phi, GPS heading = psi, altimeter = h.
 //! With the roll filter, the roll integrator and the altitude integrator that is a 13-state
-//! closed loop A_cl(K). The six loop gains K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h) are
-//! chosen by multi-start Nelder-Mead on log|K| (signs fixed by the control derivatives) to
+//! closed loop A_cl(K); the roll-rate damping acts on the roll filter's derivative
+//! (phi - phi_f) / tau, so it adds no state. The seven loop gains
+//! K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h, k_roll_rate) are chosen by multi-start Nelder-Mead on log|K| (signs fixed by the control derivatives) to
 //! minimise the squared violations of the closed-loop eigenvalue requirements
 //!
 //!   J = sum_i [ max(0, Re l_i + 0.5)^2 + 10 max(0, 0.5 - zeta_i)^2 + max(0, |l_i| - 50)^2 ]
 //!       + 1e-4 sum log(K / K0)^2,
 //!
 //! i.e. every mode decaying at 0.5 1/s or faster, damping ratio 0.5 or more, none faster than
-//! 50 rad/s (a third of the 50 Hz update's Nyquist frequency). Modes the elevators cannot move
+//! 50 rad/s (a third of the 50 Hz update's Nyquist frequency), and no oscillatory one faster
+//! than the servos' rate limit over their deflection limit, 13 rad/s
+//! ([`oscillation_omega_max`]: in place of 50 in the last term). Modes the elevators cannot move
 //! (the Dutch roll, the slow speed mode with the throttle held) add a constant to J.
 //! The throttle gain k_thr_h is not optimised either: it is fixed first so the throttle
 //! reaches full (or idle) at the edge of the altitude band, `throttle_share` (1 - thr0) /
@@ -42,6 +45,19 @@ pub const ZETA_MIN: f64 = 0.5;
 /// Largest closed-loop eigenvalue magnitude (rad/s): a third of the 50 Hz update's Nyquist
 /// frequency.
 pub const OMEGA_MAX: f64 = 50.0;
+
+/// Largest magnitude (rad/s) of an oscillatory closed-loop mode: the servos' rate limit over
+/// their deflection limit (260 deg/s over 20 deg, thesis 6.2). A faster oscillation at full
+/// deflection outruns the servos, and rate limiting adds the phase lag that turns such a mode
+/// into a limit cycle (the linear model knows neither limit). The open-loop short period
+/// (10.5 rad/s) and Dutch roll (12.6 rad/s) are within it.
+pub fn oscillation_omega_max() -> f64 {
+    let spec = super::actuators::avcaaf_spec(None);
+    match (spec.rate_limit, spec.de_limit) {
+        (Some(rate), Some(limit)) => rate / limit,
+        _ => OMEGA_MAX,
+    }
+}
 
 /// Fixed choices of the design (not optimised).
 #[derive(Debug, Clone, Copy)]
@@ -99,19 +115,22 @@ pub struct Design {
     pub sigma_slope: f64,
 }
 
+/// Number of loop gains the optimiser chooses.
+pub const NK: usize = 7;
+
 /// Signed gains from log-magnitudes.
-fn gains_of(p: &[f64; 6], sign: &[f64; 6]) -> [f64; 6] {
-    let mut k = [0.0; 6];
-    for i in 0..6 {
+fn gains_of(p: &[f64; NK], sign: &[f64; NK]) -> [f64; NK] {
+    let mut k = [0.0; NK];
+    for i in 0..NK {
         k[i] = sign[i] * p[i].exp();
     }
     k
 }
 
-/// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h) and the throttle
-/// gain `k_thr` (throttle per metre of altitude error).
-pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6], k_thr: f64) -> M {
-    let [k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h] = *k;
+/// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h, k_roll_rate) and the
+/// throttle gain `k_thr` (throttle per metre of altitude error).
+pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; NK], k_thr: f64) -> M {
+    let [k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h, k_rate] = *k;
     let mut a = M::zeros();
     for (i, &r) in KEEP.iter().enumerate() {
         for (j, &c) in KEEP.iter().enumerate() {
@@ -121,7 +140,8 @@ pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6], k_thr: f64)
     let (f, ip, ih) = (10, 11, 12);
     let (th, psi, h, phi) = (7, 8, 9, 6);
     // de_sym = k_sigma (k_h dh - ki_h I_h - S dtheta)
-    // de_asy (aero) = 0.75 (k_phi (-k_psi dpsi - phi_f) + ki_phi I_phi)
+    // de_asy (aero) = 0.75 (k_phi (-k_psi dpsi - phi_f) + ki_phi I_phi
+    //                       + k_rate (phi - phi_f) / tau)
     for (i, &r) in KEEP.iter().enumerate() {
         let bs = lin.b[(r, 0)];
         let ba = lin.b[(r, 1)] * ASYMMETRIC_MIX;
@@ -133,6 +153,8 @@ pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; 6], k_thr: f64)
         a[(i, psi)] += -ba * k_phi * k_psi;
         a[(i, f)] += -ba * k_phi;
         a[(i, ip)] += ba * ki_phi;
+        a[(i, phi)] += ba * k_rate / tau;
+        a[(i, f)] += -ba * k_rate / tau;
     }
     a[(f, phi)] = 1.0 / tau;
     a[(f, f)] = -1.0 / tau;
@@ -149,17 +171,19 @@ fn eigs(a: &M) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn cost(ev: &[(f64, f64)], p: &[f64; 6], p0: &[f64; 6]) -> f64 {
+fn cost(ev: &[(f64, f64)], p: &[f64; NK], p0: &[f64; NK]) -> f64 {
     if ev.iter().any(|e| !e.0.is_finite()) {
         return f64::INFINITY;
     }
     let mut j = 0.0;
+    let omega_osc = oscillation_omega_max();
     for &(re, im) in ev {
         let mag = re.hypot(im);
         let zeta = if mag > 0.0 { -re / mag } else { 1.0 };
+        let omega_max = if im != 0.0 { omega_osc } else { OMEGA_MAX };
         j += (re + DECAY_MIN).max(0.0).powi(2)
             + 10.0 * (ZETA_MIN - zeta).max(0.0).powi(2)
-            + (mag - OMEGA_MAX).max(0.0).powi(2);
+            + (mag - omega_max).max(0.0).powi(2);
     }
     let reg: f64 = p.iter().zip(p0).map(|(a, b)| (a - b).powi(2)).sum();
     j + 1e-4 * reg
@@ -224,6 +248,10 @@ pub fn nelder_mead<const N: usize>(
     pts[0]
 }
 
+/// Start magnitude of the roll-rate damping gain (rad of anti-symmetric elevator per rad/s):
+/// about half the roll gain's start per rad, i.e. a damping time of half a second.
+const ROLL_RATE_START: f64 = 0.1;
+
 /// Pitch step of the horizon sensor's slope at trim (rad).
 const PITCH_SLOPE_STEP: f64 = 1e-5;
 
@@ -246,7 +274,8 @@ pub fn design(
     // Signs from the control derivatives: roll acceleration per de_asy, pitch per de_sym.
     let sp = lin.b[(iy::P, 1)].signum();
     let sq = -lin.b[(iy::Q, 0)].signum();
-    let sign = [sp, sp, 1.0, sq, 1.0, 1.0];
+    // Rate damping opposes the roll rate: the sign opposite to the roll gains'.
+    let sign = [sp, sp, 1.0, sq, 1.0, 1.0, -sp];
     let k_thr = ch.throttle_share * (1.0 - tr.thr).max(0.0) / ch.altitude_band;
     // Start: rough loop-closure magnitudes.
     let p0 = [
@@ -256,8 +285,9 @@ pub fn design(
         1.0f64.ln(),
         0.02f64.ln(),
         0.004f64.ln(),
+        ROLL_RATE_START.ln(),
     ];
-    let f = |p: &[f64; 6]| {
+    let f = |p: &[f64; NK]| {
         let k = gains_of(p, &sign);
         cost(
             &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr)),
@@ -332,6 +362,7 @@ pub fn design(
         k_thr_gamma,
         k_sigma_gamma,
         k_thr_phi,
+        k_roll_rate: k[6],
     };
     Ok(Design {
         gains,
@@ -357,8 +388,8 @@ const KI_H_MAX_FACTOR: f64 = 20.0;
 /// [`KI_H_STEP`] until every closed-loop mode decays at [`ALTITUDE_INTEGRATOR_DECAY`] or faster
 /// (at most [`KI_H_MAX_FACTOR`] times; every mode stays stable), `eigs_of` giving the
 /// closed-loop eigenvalues of a gain set.
-fn altitude_integral_floor(k: &[f64; 6], eigs_of: impl Fn(&[f64; 6]) -> Vec<(f64, f64)>) -> f64 {
-    let slowest = |k: &[f64; 6]| {
+fn altitude_integral_floor(k: &[f64; NK], eigs_of: impl Fn(&[f64; NK]) -> Vec<(f64, f64)>) -> f64 {
+    let slowest = |k: &[f64; NK]| {
         eigs_of(k)
             .iter()
             .map(|e| -e.0)
@@ -427,6 +458,7 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
         ("k_thr_gamma", g.k_thr_gamma),
         ("k_sigma_gamma", g.k_sigma_gamma),
         ("k_thr_phi", g.k_thr_phi),
+        ("k_roll_rate", g.k_roll_rate),
     ];
     for (k, v) in rows {
         s.push_str(&format!("{k} = {v:.6e}\n"));
@@ -524,5 +556,16 @@ mod tests {
         assert!(rel(shipped.k_thr_gamma, d.gains.k_thr_gamma) < 1e-5);
         assert!(rel(shipped.k_thr_phi, d.gains.k_thr_phi) < 1e-5);
         assert_eq!(shipped.l1_period, None);
+        // Roll-rate damping: damps the roll the same way as the roll gain (the opposite sign
+        // per rad/s), and within the servo-rate bound on oscillatory modes the eigenvalue
+        // requirements ask for almost none of it.
+        assert!(d.gains.k_roll_rate >= 0.0 && d.gains.k_roll_rate < 1e-3);
+        assert!((shipped.k_roll_rate - d.gains.k_roll_rate).abs() < 1e-8);
+        let omega = oscillation_omega_max();
+        assert!((omega - 13.0).abs() < 1e-12);
+        assert!(d
+            .eigenvalues
+            .iter()
+            .all(|e| e.1 == 0.0 || e.0.hypot(e.1) <= omega + 0.1));
     }
 }
