@@ -436,8 +436,10 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
     let mut s = String::new();
     s.push_str("# mavid autopilot gains: written by `mavid fly --design-gains`\n");
     s.push_str(&format!(
-        "# design: multi-start Nelder-Mead on the 13-state closed-loop linear model at V = {} m/s,\n# h = {} m: decay >= {DECAY_MIN} 1/s, damping >= {ZETA_MIN}, |lambda| <= {OMEGA_MAX} rad/s (squared violations).\n",
-        d.trim.condition.speed, d.trim.condition.altitude
+        "# design: multi-start Nelder-Mead on the 13-state closed-loop linear model at V = {} m/s,\n# h = {} m: decay >= {DECAY_MIN} 1/s, damping >= {ZETA_MIN}, |lambda| <= {OMEGA_MAX} rad/s,\n# oscillatory |lambda| <= {} rad/s (squared violations).\n",
+        d.trim.condition.speed,
+        d.trim.condition.altitude,
+        oscillation_omega_max()
     ));
     s.push_str("format = \"mavid-gains\"\n\n[gains]\n");
     let rows = [
