@@ -1,6 +1,6 @@
 //! Frequency-domain analysis of flight data: finite Fourier transforms on any grid
 //! ([`transform`]), frequency responses with coherence and random error ([`response`]),
-//! a model's response beside a measured one ([`compare`]), low-order equivalent systems with
+//! a model's response beside a measured one ([`mod@compare`]), low-order equivalent systems with
 //! a time delay ([`loes`]) and orthogonal multisine inputs
 //! of low peak factor ([`multisine`]). Frequencies in Hz everywhere outside the formulas.
 

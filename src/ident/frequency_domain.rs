@@ -10,7 +10,7 @@
 //! derivatives come out 2-6% small in magnitude). The fit is bias-compensated least squares
 //! (Soderstrom, "Errors-in-variables methods in system identification", Automatica 43, 2007,
 //! sec. 5): theta = (X^T X + W - N)^-1 (X^T y + W theta_prior), N the expected noise part of
-//! X^T X ([`noise_gram`]) from each smoothed channel's white-noise level. The measured
+//! X^T X (`noise_gram`) from each smoothed channel's white-noise level. The measured
 //! coefficient's own noise is left out of the correction: it comes from the derivative of a
 //! state (whose transform is the state's times j w: no real cross term with the state's) or
 //! from channels no regressor uses (the accelerometers).
