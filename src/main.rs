@@ -49,7 +49,22 @@ enum Command {
     Export(cli::export::ExportArgs),
 }
 
+/// Restores the default action of SIGPIPE (the Rust runtime ignores it, so that a write to a
+/// closed pipe fails and `println!` panics): output piped into `head` or a pager that quits
+/// ends the process quietly, as it ends other command-line tools.
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: called first thing in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn default_sigpipe() {}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -353,3 +353,35 @@ fn a_measured_inertia_just_outside_the_triangle_inequality_loads_with_a_warning(
         "{errors}"
     );
 }
+
+/// Output piped into a reader that has gone (`mavid ... | head` after head quit) ends the
+/// process quietly, by SIGPIPE as other command-line tools end, not by a panic (exit 101).
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_pipe_ends_the_process_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    const SIGPIPE: i32 = 13;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mavid"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "simulate",
+            "examples/avcaaf/aircraft.toml",
+            "--inputs",
+            "examples/avcaaf/maneuver.csv",
+            "--speed",
+            "13",
+            "--alpha",
+            "9.2411deg",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes before the simulation has printed anything.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(o.status.signal(), Some(SIGPIPE), "{:?}: {stderr}", o.status);
+}
