@@ -321,17 +321,8 @@ fn commands_report_the_documented_json_keys() {
 /// regressors' noise Cm q_hat is 7.3% and Cn r_hat 5.2% off.
 #[test]
 fn frequency_domain_equation_error_on_the_noisy_flight() {
-    use common::accuracy::{config, ee_primaries, print_table, zeroed};
-    use mavid::ident::identify::{run, IdentifyConfig, Method};
-    let truth = mavid::model::load(&common::flight("avcaaf_truth.toml"))
-        .unwrap()
-        .0;
-    let log = mavid::ingest::FlightLog::read(&common::flight("noisy.csv.gz")).unwrap();
-    let cfg = IdentifyConfig {
-        band: Some((0.1, 3.0)),
-        ..config(Method::FrequencyEquationError)
-    };
-    let r = run(&zeroed(&truth), &[log], &["noisy.csv".into()], &cfg, "test").unwrap();
+    use common::accuracy::{assert_within, ee_primaries, print_table};
+    let (truth, r) = identify_noisy(mavid::ident::identify::Method::FrequencyEquationError);
     assert_eq!(r.method.name(), "fdee");
     assert!(r.oe.is_none());
     let rows = ee_primaries(&truth, &r);
@@ -340,33 +331,21 @@ fn frequency_domain_equation_error_on_the_noisy_flight() {
         &r,
         &rows,
     );
-    within(&rows, 0.05);
-    for x in &rows {
-        let sigmas = (x.value - x.truth) / x.sigma;
-        assert!(sigmas.abs() < 3.0, "{}: {sigmas:.1} sigmas", x.name);
-    }
+    assert_within(&rows, 0.05, 3.0);
     assert_source(&r, "frequency-domain equation error");
 }
 
 /// Frequency-domain output error on the noisy JSBSim flight over 0.1-3 Hz from the zeroed
 /// truth with the wind tunnel's shape priors, started from the frequency-domain equation
-/// error: the primaries against the truth. Measured: worst Cm q_hat +11.6%, the lateral ones
-/// 2.5-6.3%, dCm/dalpha -0.2%; the bound is the worst plus a margin. The in-band q residual
+/// error: the primaries against the truth. Measured: worst Cm q_hat 12.8% small, the lateral
+/// ones 2.5-6.3%, dCm/dalpha -0.4%; the bound, 13%, is barely above the worst (the estimate
+/// moves with its start: 11.6% from the uncompensated equation error). The in-band q residual
 /// is 4.3e-3 rad/s against the 0.2 rad/s of the signal (3.4e-2 without the nonlinear
 /// remainder in the model).
 #[test]
 fn frequency_domain_output_error_on_the_noisy_flight() {
-    use common::accuracy::{config, primaries, print_table, zeroed};
-    use mavid::ident::identify::{run, IdentifyConfig, Method};
-    let truth = mavid::model::load(&common::flight("avcaaf_truth.toml"))
-        .unwrap()
-        .0;
-    let log = mavid::ingest::FlightLog::read(&common::flight("noisy.csv.gz")).unwrap();
-    let cfg = IdentifyConfig {
-        band: Some((0.1, 3.0)),
-        ..config(Method::FrequencyOutputError)
-    };
-    let r = run(&zeroed(&truth), &[log], &["noisy.csv".into()], &cfg, "test").unwrap();
+    use common::accuracy::{assert_within, primaries, print_table};
+    let (truth, r) = identify_noisy(mavid::ident::identify::Method::FrequencyOutputError);
     assert_eq!(r.method.name(), "fdoe");
     let rows = primaries(&truth, &r);
     print_table(
@@ -377,23 +356,30 @@ fn frequency_domain_output_error_on_the_noisy_flight() {
     let oe = r.oe.as_ref().unwrap();
     let q_rms = oe.residual_rms.iter().find(|(n, _)| n == "q").unwrap().1;
     assert!(q_rms < 6e-3, "q residual {q_rms} rad/s");
-    within(&rows, 0.13);
+    assert_within(&rows, 0.13, f64::INFINITY);
     assert_source(&r, "frequency-domain output error");
 }
 
-/// Every row's relative error from the truth below `bound`.
-fn within(rows: &[common::accuracy::Row], bound: f64) {
-    for x in rows {
-        let err = ((x.value - x.truth) / x.truth).abs();
-        assert!(
-            err < bound,
-            "{}: {} vs {} ({:.1}%)",
-            x.name,
-            x.value,
-            x.truth,
-            100.0 * err
-        );
-    }
+/// The truth, and `method` over 0.1-3 Hz on the noisy JSBSim flight from the zeroed truth with
+/// the wind tunnel's shape priors (as the time-domain accuracy tests).
+fn identify_noisy(
+    method: mavid::ident::identify::Method,
+) -> (
+    mavid::model::Aircraft,
+    mavid::ident::identify::IdentifyResult,
+) {
+    use common::accuracy::{config, zeroed};
+    use mavid::ident::identify::{run, IdentifyConfig};
+    let truth = mavid::model::load(&common::flight("avcaaf_truth.toml"))
+        .unwrap()
+        .0;
+    let log = mavid::ingest::FlightLog::read(&common::flight("noisy.csv.gz")).unwrap();
+    let cfg = IdentifyConfig {
+        band: Some((0.1, 3.0)),
+        ..config(method)
+    };
+    let r = run(&zeroed(&truth), &[log], &["noisy.csv".into()], &cfg, "test").unwrap();
+    (truth, r)
 }
 
 /// The identified revision says where its values came from: Cm q_hat's source names `method`.

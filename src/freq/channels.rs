@@ -29,6 +29,17 @@ impl Record {
     pub fn read(spec: &LogSpec, from: Option<f64>, to: Option<f64>) -> Result<Record, String> {
         let file = spec.path.display().to_string();
         let table = read_table(spec).map_err(|e| format!("{file}: {e}"))?;
+        Record::from_table(file, table, from, to)
+    }
+
+    /// A record of `table` (read from `file`, named in errors), its samples with
+    /// `from <= t <= to` (s).
+    pub fn from_table(
+        file: String,
+        table: Table,
+        from: Option<f64>,
+        to: Option<f64>,
+    ) -> Result<Record, String> {
         let t = table
             .get("t")
             .ok_or_else(|| format!("{file}: no `t` column (time, s)"))?;

@@ -698,31 +698,26 @@ fn response_pair(s: &str) -> Result<(&str, &str), String> {
         .ok_or_else(|| format!("[frequency].responses: {s:?}: expected OUTPUT/INPUT (q/de_sym)"))
 }
 
-/// frequency: each `[frequency]` response of the first `[[identify.log]]`, conditioned on the
-/// other surface inputs, beside the identified model's linear response (the built one's
-/// without identification) at the record's mean airspeed and altitude; `frequency.json`
-/// and the report's Bode pages.
+/// frequency: each `[frequency]` response of the first log the identify step loaded (its
+/// columns as identification saw them, not read again), conditioned on the other surface
+/// inputs, beside the identified model's linear response at the record's mean airspeed and
+/// altitude; `frequency.json` and the report's Bode pages.
 pub fn step_frequency(ctx: &mut Context) -> Outcome {
     use crate::freq::{compare, Record};
     let sec = need!(ctx.project.file.frequency.clone(), "no [frequency] section");
-    let ident = need!(
-        ctx.project.file.identify.as_ref(),
-        "no [identify] section: no log"
-    );
-    let entry = need!(ident.logs.first(), "no [[identify.log]]").clone();
-    let (model_name, ac) = match (&ctx.identified, &ctx.built) {
-        (Some((a, _)), _) => ("identified", a.clone()),
-        (None, Some((a, _))) => ("built", a.clone()),
-        _ => return Outcome::with(StepStatus::Skipped, "no model"),
-    };
-    let spec = LogSpec {
-        path: ctx.project.path(&entry.path),
-        map: entry.map.as_ref().map(|m| ctx.project.path(m)),
-    };
-    let rec = try_step!(Record::read(
-        &spec,
-        sec.from.or(entry.from),
-        sec.to.or(entry.to)
+    let log = need!(ctx.logs.first(), "no flight log (identify made none)");
+    let (ac, _) = need!(ctx.identified.as_ref(), "no identified model");
+    let ac = ac.clone();
+    let model_name = "identified";
+    let name = ctx
+        .log_paths
+        .first()
+        .map_or_else(|| "log".to_string(), |p| p.display().to_string());
+    let rec = try_step!(Record::from_table(
+        name,
+        log.table.clone(),
+        sec.from,
+        sec.to
     ));
     let band = try_step!(rec.band(sec.band.map(|b| (b[0], b[1]))));
     let between = sec

@@ -186,10 +186,10 @@ pub struct FrequencySection {
     /// Band [LO, HI] (Hz); default 0.1 Hz to a quarter of the sample rate, at most 10 Hz.
     #[serde(default)]
     pub band: Option<[f64; 2]>,
-    /// Keep only t >= from (s); default the log entry's.
+    /// Keep only t >= from (s) of the log (already cut to its entry's from and to).
     #[serde(default)]
     pub from: Option<f64>,
-    /// Keep only t <= to (s); default the log entry's.
+    /// Keep only t <= to (s) of the log.
     #[serde(default)]
     pub to: Option<f64>,
     /// Log-spaced frequencies per response.
