@@ -15,8 +15,8 @@ const WIND: f64 = 3.2;
 const DIRECTIONS: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 const SEEDS: [u64; 2] = [7, 4];
 /// Bounds every flight of the sweep keeps (m): distance from the path (RMS) and altitude
-/// error from the reference (max). The worst flights measured: 7.7 m RMS, 9.0 m altitude
-/// (seed 7, wind toward 180 deg: the climb after the corner turn in seed 7's updraft).
+/// error from the reference (max). The worst flights measured: 8.3 m RMS (seed 7, wind toward
+/// 0 deg), 7.9 m altitude (seed 4, wind toward 90 deg).
 const PATH_RMS_MAX: f64 = 10.0;
 const ALTITUDE_ERROR_MAX: f64 = 10.0;
 

@@ -30,7 +30,10 @@
 //!   is fed forward, `k_sigma_gamma` gamma into the pitch-percentage command and
 //!   `k_thr_gamma` gamma into the throttle (the trim differences of a climb, from the design),
 //!   all of it on or behind the ramp, fading to none as the aircraft gets `altitude_band` ahead
-//!   of it ([`feedforward_share`]).
+//!   of it ([`feedforward_share`]). The altitude held follows the ramp at a limited rate
+//!   ([`vertical_rates`], as TECS limits its height demand to the climb and sink rates the
+//!   aircraft can keep): a ramp steeper than the aircraft climbs with throttle in reserve is
+//!   flown at that rate, and reached later, so a downdraft still meets spare throttle.
 
 use super::guidance::{altitude_reference, keep_turn_direction, leg_position, PathMode, L1};
 use super::sensors::Measurements;
@@ -226,10 +229,44 @@ pub trait Controller {
     fn path_mode(&self) -> PathMode {
         PathMode::Waypoints
     }
+
+    /// The altitude (m) the last update held, when it is not the target's nor the leg's
+    /// ramp at the aircraft's position (a reference the controller shapes itself); the
+    /// flight's altitude-reference error is measured from it.
+    fn altitude_reference(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Largest flight-path angle (rad) the climb feedforward commands.
 const MAX_FEEDFORWARD_GAMMA: f64 = 0.15;
+
+/// Share of the climb and sink rates the throttle's range gives about trim that the altitude
+/// reference asks for; the rest is kept for gusts. The AVCAAF climbs about 2 m/s at full
+/// throttle at 13 m/s, light turbulence's vertical gust at 100 m has a standard deviation of
+/// 0.77 m/s (MIL-F-8785C): 0.3 asks for 0.6 m/s and keeps 1.4 m/s, about two standard
+/// deviations, for a downdraft.
+pub const VERTICAL_RATE_SHARE: f64 = 0.3;
+
+/// Time constant (s) with which an altitude reference held back by the rate limits closes on
+/// the leg's ramp.
+const REFERENCE_CATCH_UP: f64 = 1.0;
+
+/// Climb and sink rates (m/s, both positive) the altitude reference may ask for:
+/// [`VERTICAL_RATE_SHARE`] of the flight-path angles the throttle's range gives about trim,
+/// (1 - thr) / k_thr_gamma up and thr / k_thr_gamma down (`k_thr_gamma` from the design's
+/// climbing trim; thr the trim throttle), at the trim airspeed. Unbounded without climb
+/// feedforward gains.
+pub fn vertical_rates(g: &Gains, r: &Reference) -> (f64, f64) {
+    if g.k_thr_gamma.abs() < MIN_CLIMB_THROTTLE_GAIN {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let per_throttle = VERTICAL_RATE_SHARE * r.speed / g.k_thr_gamma.abs();
+    (
+        per_throttle * (1.0 - r.thr).max(0.0),
+        per_throttle * r.thr.max(0.0),
+    )
+}
 
 /// The AVCAAF autopilot's state.
 #[derive(Debug, Clone)]
@@ -244,6 +281,8 @@ pub struct Autopilot {
     i_phi: f64,
     i_h: f64,
     last_eta: f64,
+    /// The altitude reference of the last update (path following), m.
+    h_ref: Option<f64>,
 }
 
 impl Autopilot {
@@ -259,6 +298,7 @@ impl Autopilot {
             i_phi: 0.0,
             i_h: 0.0,
             last_eta: 0.0,
+            h_ref: None,
         }
     }
 
@@ -284,22 +324,37 @@ impl Autopilot {
         phi_c.clamp(-g.max_roll, g.max_roll)
     }
 
-    /// Altitude to hold (m) and the flight-path angle to feed forward (rad): the ramp along
-    /// the leg at the measured position (path following), or the waypoint's altitude and 0.
-    fn altitude_command(&self, m: &Measurements, target: &Target) -> (f64, f64) {
+    /// Altitude to hold (m) and the flight-path angle to feed forward (rad), `dt` s after the
+    /// last update: path following holds the ramp along the leg at the measured position,
+    /// followed at no more than [`vertical_rates`] (closing on it with the time constant
+    /// [`REFERENCE_CATCH_UP`] when held back), and feeds forward its rate over the trim
+    /// airspeed; the thesis' law holds the waypoint's altitude and feeds forward nothing.
+    fn altitude_command(&mut self, m: &Measurements, target: &Target, dt: f64) -> (f64, f64) {
         if self.l1.is_none() {
             return (target.altitude, 0.0);
         }
         let leg = leg_position(target.from(), target.to(), (m.north, m.east));
-        let (h, grad) = altitude_reference(
+        let (ramp, grad) = altitude_reference(
             target.from_altitude,
             target.altitude,
             leg.along,
             target.leg_end,
         );
-        let gamma = (grad * m.ground_speed / self.reference.speed.max(1.0))
-            .clamp(-MAX_FEEDFORWARD_GAMMA, MAX_FEEDFORWARD_GAMMA);
-        (h, gamma)
+        let Some(last) = self.h_ref else {
+            self.h_ref = Some(ramp);
+            return (ramp, self.feedforward_gamma(grad * m.ground_speed));
+        };
+        let (climb, sink) = vertical_rates(&self.gains, &self.reference);
+        let rate = (grad * m.ground_speed + (ramp - last) / REFERENCE_CATCH_UP).clamp(-sink, climb);
+        let h = last + rate * dt;
+        self.h_ref = Some(h);
+        (h, self.feedforward_gamma(rate))
+    }
+
+    /// The flight-path angle (rad) of a climb at `rate` (m/s) at the trim airspeed, within
+    /// +-[`MAX_FEEDFORWARD_GAMMA`].
+    fn feedforward_gamma(&self, rate: f64) -> f64 {
+        (rate / self.reference.speed.max(1.0)).clamp(-MAX_FEEDFORWARD_GAMMA, MAX_FEEDFORWARD_GAMMA)
     }
 
     /// Symmetric elevator (rad) and throttle (0..1) from the longitudinal loops at bank
@@ -315,7 +370,7 @@ impl Autopilot {
     ) -> (f64, f64) {
         let g = self.gains;
         let r = self.reference;
-        let (h_c, gamma) = self.altitude_command(m, target);
+        let (h_c, gamma) = self.altitude_command(m, target, dt);
         let e_h = h_c - m.altitude;
         let gamma = gamma * feedforward_share(gamma, e_h, g.altitude_band);
         let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
@@ -435,6 +490,10 @@ impl Controller for Autopilot {
             None => PathMode::Waypoints,
         }
     }
+
+    fn altitude_reference(&self) -> Option<f64> {
+        self.h_ref
+    }
 }
 
 #[cfg(test)]
@@ -461,6 +520,78 @@ mod tests {
         assert!((feedforward_share(0.1, -2.0, 8.0) - 0.75).abs() < 1e-15);
         assert!((feedforward_share(-0.05, 4.0, 8.0) - 0.5).abs() < 1e-15);
         assert_eq!(feedforward_share(0.1, -9.0, 8.0), 0.0);
+    }
+
+    fn shipped() -> (Gains, Reference) {
+        let text = std::fs::read_to_string("gains/avcaaf.toml").unwrap();
+        let reference = Reference {
+            de_sym: -0.04,
+            de_asy: 0.0,
+            dr: 0.0,
+            thr: 0.284,
+            pitch_percentage: 0.3,
+            speed: 13.0,
+        };
+        (Gains::from_toml(&text).unwrap(), reference)
+    }
+
+    #[test]
+    fn the_altitude_reference_climbs_no_faster_than_the_throttle_reserve_allows() {
+        let (g, r) = shipped();
+        // 30% of 13 m/s (1 - 0.284) / 4.708 and of 13 m/s 0.284 / 4.708.
+        let (climb, sink) = vertical_rates(&g, &r);
+        assert!((climb - 0.5931).abs() < 1e-3 && (sink - 0.2352).abs() < 1e-3);
+        let flat = Gains {
+            k_thr_gamma: 0.0,
+            ..g
+        };
+        assert_eq!(vertical_rates(&flat, &r).0, f64::INFINITY);
+        // A 15 m climb over a 100 m leg at 13 m/s asks for 1.95 m/s: the reference climbs at
+        // the limit, its feedforward the flight-path angle of that rate, and reaches the
+        // waypoint's altitude after the leg's end.
+        let mut ap = Autopilot::new(
+            g,
+            r,
+            Some(L1 {
+                period: 8.0,
+                damping: 0.75,
+            }),
+        );
+        let target = Target {
+            north: 100.0,
+            east: 0.0,
+            altitude: 115.0,
+            from_north: 0.0,
+            from_east: 0.0,
+            from_altitude: 100.0,
+            leg_end: 100.0,
+        };
+        let dt = 0.02;
+        let mut m = Measurements {
+            t: 0.0,
+            pitch_percentage: 0.3,
+            roll: 0.0,
+            north: 0.0,
+            east: 0.0,
+            heading: 0.0,
+            ground_speed: 13.0,
+            altitude: 100.0,
+            lat: 0.0,
+            lon: 0.0,
+        };
+        let (h0, _) = ap.altitude_command(&m, &target, dt);
+        assert_eq!(h0, 100.0);
+        for k in 1..=250 {
+            m.north = 13.0 * dt * k as f64;
+            let (h, gamma) = ap.altitude_command(&m, &target, dt);
+            assert!(
+                (h - (100.0 + climb * dt * k as f64)).abs() < 1e-9,
+                "step {k}: {h}"
+            );
+            assert!((gamma - climb / 13.0).abs() < 1e-12);
+        }
+        let held = ap.altitude_reference().unwrap();
+        assert!((held - (100.0 + climb * 5.0)).abs() < 1e-9);
     }
 
     #[test]

@@ -138,8 +138,8 @@ pub struct FlightResult {
     /// Largest of those distances (m).
     pub cross_track_path_max: f64,
     /// Largest |h - altitude reference| over the flight (m): the reference is the altitude
-    /// the guidance holds (path following: ramped along each leg; the heading law: the
-    /// target waypoint's, so this is then `max_altitude_error`).
+    /// the controller holds (path following: the rate-limited ramp along each leg; the
+    /// heading law: the target waypoint's, so this is then `max_altitude_error`).
     pub max_altitude_reference_error: f64,
     /// Simulated time (s): until the last pass ends, a crash, or the limit of 60 s plus twice
     /// the mission length over the start speed.
@@ -304,7 +304,8 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
         let (pn, pe) = (s.pos[0], s.pos[1]);
         vg = (pn - last_pos.0).hypot(pe - last_pos.1) / opts.controller_dt;
         last_pos = (pn, pe);
-        let (h_ref, dp) = tally.observe(mission, mode, &target, (pn, pe), h);
+        let held = controller.altitude_reference();
+        let (h_ref, dp) = tally.observe(mission, (mode, held), &target, (pn, pe), h);
         if opts.record_every > 0 && k.is_multiple_of(opts.record_every) {
             track.push(TrackRow {
                 t,
@@ -383,12 +384,13 @@ impl Tally {
         self.reached < self.visits || self.passing.is_some()
     }
 
-    /// Counts the aircraft at `(pn, pe)` (m) and altitude `h` (m) flying to `target`; returns
-    /// the altitude reference and the distance from the path (m).
+    /// Counts the aircraft at `(pn, pe)` (m) and altitude `h` (m) flying to `target`, its
+    /// controller holding the altitude `held` (or, when None, the reference of `mode`);
+    /// returns the altitude reference and the distance from the path (m).
     fn observe(
         &mut self,
         mission: &Mission,
-        mode: PathMode,
+        (mode, held): (PathMode, Option<f64>),
         target: &Target,
         (pn, pe): (f64, f64),
         h: f64,
@@ -396,7 +398,7 @@ impl Tally {
         let (visits, nwp) = (self.visits, mission.waypoints.len());
         let wp = mission.waypoints[self.reached % nwp];
         self.max_alt_err = self.max_alt_err.max((h - wp.altitude).abs());
-        let h_ref = reference_altitude(mode, target, (pn, pe));
+        let h_ref = held.unwrap_or_else(|| reference_altitude(mode, target, (pn, pe)));
         self.ref_err = self.ref_err.max((h - h_ref).abs());
         let dp = path_distance(mission, self.reached.min(visits - 1), target, (pn, pe));
         if self.reached < visits {
