@@ -222,6 +222,22 @@ fn build_cli_writes_revisions_and_never_overwrites_without_force() {
     );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["revision"], 1);
+    // The manifest's { value, source } texts reach the summary: S, b, c and T0, T1 (T2 is a
+    // bare number).
+    let texts = |key: &str| -> Vec<String> {
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap().split(':').next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(texts("geometry_sources"), ["S", "b", "c"]);
+    assert_eq!(texts("propulsion_sources"), ["T0", "T1"]);
+    assert!(v["propulsion_sources"][0]
+        .as_str()
+        .unwrap()
+        .contains("static thrust 3.2 N"));
     let first = std::fs::read_to_string(&out).unwrap();
     let o = run(&[]);
     assert_eq!(o.status.code(), Some(2));

@@ -88,30 +88,40 @@ struct RawPropulsion {
 
 impl RawPropulsion {
     /// The propulsion: T0, T1, T2 and the optional keys (absent: 0), checked as the aircraft
-    /// file's loader checks them.
-    fn propulsion(self, d: &Doc) -> Result<Propulsion, String> {
+    /// file's loader checks them, with "KEY: text" for each value that says its source.
+    fn propulsion(self, d: &Doc) -> Result<(Propulsion, Vec<String>), String> {
         let mut p = Propulsion::polynomial(self.t0.value, self.t1.value, self.t2.value);
+        let mut sources = Vec::new();
+        let mut note = |key: &str, q: &Quantity| {
+            if let Some(s) = &q.source {
+                sources.push(format!("{key}: {s}"));
+            }
+        };
+        for (key, q) in [("T0", &self.t0), ("T1", &self.t1), ("T2", &self.t2)] {
+            note(key, q);
+        }
         let optional = [
-            self.thrust_x,
-            self.thrust_y,
-            self.thrust_z,
-            self.thrust_angle,
-            self.thrust_yaw,
-            self.torque_per_thrust,
-            self.q0,
-            self.q1,
-            self.q2,
-            self.rotor_inertia,
-            self.rotor_speed,
+            ("thrust_x", self.thrust_x),
+            ("thrust_y", self.thrust_y),
+            ("thrust_z", self.thrust_z),
+            ("thrust_angle", self.thrust_angle),
+            ("thrust_yaw", self.thrust_yaw),
+            ("torque_per_thrust", self.torque_per_thrust),
+            ("Q0", self.q0),
+            ("Q1", self.q1),
+            ("Q2", self.q2),
+            ("rotor_inertia", self.rotor_inertia),
+            ("rotor_speed", self.rotor_speed),
         ];
-        for (k, q) in optional.into_iter().enumerate() {
+        for (k, (key, q)) in optional.into_iter().enumerate() {
             if let Some(q) = q {
+                note(key, &q);
                 p.set_optional(k, q.value);
             }
         }
         match p.problems().into_iter().next() {
             Some((key, why)) => Err(d.err(&format!("[propulsion].{key}"), why)),
-            None => Ok(p),
+            None => Ok((p, sources)),
         }
     }
 }
@@ -484,6 +494,8 @@ pub struct Manifest {
     pub inertia_line: usize,
     /// Thrust polynomial T0 (N), T1 (N s/m), T2 (N s^2/m^2).
     pub propulsion: Propulsion,
+    /// "T0: text" for each `[propulsion]` value that says its source.
+    pub propulsion_sources: Vec<String>,
     /// `[actuators]` as in the aircraft file (limits rad, rate limit rad/s, delay and lag s);
     /// every value absent without the section.
     pub actuators: Actuators,
@@ -557,7 +569,7 @@ impl Checker<'_> {
         let section = |k: &str| d.err(&format!("[{k}]"), "missing section");
         let (geometry, geometry_sources) =
             self.geometry(raw.geometry.ok_or_else(|| section("geometry"))?)?;
-        let propulsion = raw
+        let (propulsion, propulsion_sources) = raw
             .propulsion
             .ok_or_else(|| section("propulsion"))?
             .propulsion(d)?;
@@ -579,6 +591,7 @@ impl Checker<'_> {
             inertia,
             inertia_line,
             propulsion,
+            propulsion_sources,
             actuators: raw.actuators.map(actuators).unwrap_or_default(),
             sources,
             model: raw.model.map(|m| {

@@ -52,6 +52,10 @@ pub struct BuildSummary<'a> {
     pub hash: String,
     /// Mass properties and their sources.
     pub mass: BuildMass,
+    /// "KEY: text" for each `[geometry]` value (S, b, c) that says its source.
+    pub geometry_sources: &'a [String],
+    /// "KEY: text" for each `[propulsion]` value (T0, T1, ...) that says its source.
+    pub propulsion_sources: &'a [String],
     /// Every term of the model and the choice made for it.
     pub terms: Vec<BuildTerm<'a>>,
     /// Notes from the build.
@@ -93,6 +97,8 @@ pub fn build_summary(b: Built<'_>) -> BuildSummary<'_> {
             m_source: l.mass_value.1.clone(),
             inertia_source: format!("{}: {}", l.inertia.1, l.inertia.0.file),
         },
+        geometry_sources: &l.manifest.geometry_sources,
+        propulsion_sources: &l.manifest.propulsion_sources,
         terms: b
             .choices
             .iter()

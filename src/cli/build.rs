@@ -99,6 +99,14 @@ pub fn run(a: &BuildArgs) -> Status {
             g6(m.m), loaded.mass_value.1, loaded.inertia.1, loaded.inertia.0.file,
             g6(m.ixx), g6(m.iyy), g6(m.izz), g6(m.ixy), g6(m.ixz), g6(m.iyz)
         );
+        for (what, list) in [
+            ("geometry", &loaded.manifest.geometry_sources),
+            ("propulsion", &loaded.manifest.propulsion_sources),
+        ] {
+            if !list.is_empty() {
+                println!("{what} from: {}", list.join("; "));
+            }
+        }
         let rows: Vec<Vec<String>> = choices
             .iter()
             .map(|c| {
