@@ -63,8 +63,34 @@ fn default_sigpipe() {
 #[cfg(not(unix))]
 fn default_sigpipe() {}
 
+/// Largest allocation (bytes) glibc's malloc serves from its heap rather than from a fresh
+/// mapping of its own, and the free memory at the heap's top it keeps rather than returning.
+/// A long log's columns (8 MB per million samples each) are allocated and freed many times
+/// between reading and fitting; served from fresh mappings, every one is zero-filled page by
+/// page on first touch again (glibc's default threshold starts at 128 KiB). Kept in the heap
+/// they are reused: for the equation-error identification of a 1,000,000-sample CSV a quarter
+/// fewer page faults and a median wall time of 1.11 s against 1.29 s (README, Speed). The peak memory is unchanged;
+/// memory freed late in a run is returned at exit instead of at once.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MALLOC_KEEP: libc::c_int = 1 << 30;
+
+/// Lets glibc's malloc reuse large freed blocks ([`MALLOC_KEEP`]).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn reuse_large_allocations() {
+    // SAFETY: called first thing in main, before any thread exists or anything is allocated
+    // by mavid; mallopt only sets allocator parameters (a refusal leaves the defaults).
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, MALLOC_KEEP);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, MALLOC_KEEP);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn reuse_large_allocations() {}
+
 fn main() -> ExitCode {
     default_sigpipe();
+    reuse_large_allocations();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
