@@ -74,13 +74,20 @@ fn default_sigpipe() {}
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 const MALLOC_KEEP: libc::c_int = 1 << 30;
 
+/// The mmap threshold asked for where a glibc refuses [`MALLOC_KEEP`] (some versions cap it
+/// at half their 64 MiB arena size).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MALLOC_KEEP_FALLBACK: libc::c_int = 32 << 20;
+
 /// Lets glibc's malloc reuse large freed blocks ([`MALLOC_KEEP`]).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn reuse_large_allocations() {
     // SAFETY: called first thing in main, before any thread exists or anything is allocated
     // by mavid; mallopt only sets allocator parameters (a refusal leaves the defaults).
     unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, MALLOC_KEEP);
+        if libc::mallopt(libc::M_MMAP_THRESHOLD, MALLOC_KEEP) == 0 {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MALLOC_KEEP_FALLBACK);
+        }
         libc::mallopt(libc::M_TRIM_THRESHOLD, MALLOC_KEEP);
     }
 }
