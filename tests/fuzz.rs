@@ -1217,6 +1217,7 @@ fn ident_results_json() {
             row("Cm", "q_hat", -14.556, None),
         ],
         notes: vec!["inputs held between samples".into()],
+        held: Vec::new(),
     };
     let json = serde_json::to_string_pretty(&results).unwrap();
     fuzz(reader(

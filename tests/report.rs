@@ -85,6 +85,7 @@ fn ident() -> IdentResults {
             },
         ],
         notes: vec!["Cramér-Rao bounds scaled for coloured residuals".into()],
+        held: Vec::new(),
     }
 }
 

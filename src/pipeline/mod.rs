@@ -20,7 +20,7 @@ use crate::linear::check::{evaluate, read_spec, Row as CheckRow, Spec};
 use crate::linear::decoupled::Axes;
 use crate::linear::trim::Condition;
 use crate::model::{revision, Aircraft};
-use crate::report::sections::{Discrepancy, FlightTrack, IdentResults, IdentRow};
+use crate::report::sections::{Discrepancy, FlightTrack, HeldTerm, IdentResults, IdentRow};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -626,11 +626,22 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
             a.log, a.wind[0], a.wind[1], a.wind[2]
         ));
     }
+    let held = r
+        .unidentifiable
+        .iter()
+        .map(|h| HeldTerm {
+            coef: h.coef.clone(),
+            term: h.term.clone(),
+            value: h.value,
+            reason: h.reason.clone(),
+        })
+        .collect();
     let results = IdentResults {
         method: method_name.into(),
         data,
         rows: ident_rows,
         notes,
+        held,
     };
     let jp = try_step!(ctx.put_json("identify.json", &results));
     let median = median_relative_sigma(&results.rows);

@@ -14,7 +14,8 @@ pub(crate) mod table;
 pub use pdf::parse_svg;
 pub use plots::{bode, BodeCurve};
 pub use sections::{
-    fit_value, sources_table, ChannelHistory, Discrepancy, EffectRow, IdentResults, IdentRow,
+    fit_value, sources_table, ChannelHistory, Discrepancy, EffectRow, HeldTerm, IdentResults,
+    IdentRow,
 };
 pub(crate) mod summary;
 

@@ -696,6 +696,22 @@ pub struct IdentResults {
     /// iterations); none when absent.
     #[serde(default)]
     pub notes: Vec<String>,
+    /// Terms the logs cannot identify, kept at the prior model's value; none when absent.
+    #[serde(default)]
+    pub held: Vec<HeldTerm>,
+}
+
+/// A term the identification kept at the prior model's value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeldTerm {
+    /// Coefficient name ("CL".."Cn").
+    pub coef: String,
+    /// The term as the aircraft file writes it.
+    pub term: String,
+    /// The value it keeps.
+    pub value: f64,
+    /// Why the logs cannot identify it.
+    pub reason: String,
 }
 
 /// One identified term.
@@ -750,6 +766,15 @@ pub fn ident_table(r: &IdentResults) -> Table {
         r.method, r.data
     )];
     notes.extend(r.notes.iter().cloned());
+    notes.extend(r.held.iter().map(|h| {
+        format!(
+            "{} {} kept at the prior's {} (not identifiable from the data: {}).",
+            h.coef,
+            h.term,
+            crate::format::g6(h.value),
+            h.reason
+        )
+    }));
     Table {
         title: format!("Identification results ({})", r.method),
         header: [
@@ -1024,4 +1049,37 @@ pub fn frequency(list: &[crate::freq::Comparison], log: &str) -> Result<Vec<Figu
     };
     figures.push(table.figure("table_frequency"));
     Ok(figures)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn held_terms_are_named_under_the_identification_table() {
+        let r = IdentResults {
+            method: "equation error".into(),
+            data: "flight.csv".into(),
+            rows: Vec::new(),
+            notes: Vec::new(),
+            held: vec![HeldTerm {
+                coef: "CY".into(),
+                term: "de_asy".into(),
+                value: 0.1556,
+                reason: "its regressor is zero throughout the data".into(),
+            }],
+        };
+        let t = ident_table(&r);
+        assert_eq!(
+            t.notes.last().unwrap(),
+            "CY de_asy kept at the prior's 0.155600 (not identifiable from the data: its \
+             regressor is zero throughout the data)."
+        );
+        // identify.json written before the field existed still reads.
+        let old = r#"{"method": "ee", "data": "f.csv", "rows": []}"#;
+        assert!(serde_json::from_str::<IdentResults>(old)
+            .unwrap()
+            .held
+            .is_empty());
+    }
 }
