@@ -1,10 +1,16 @@
 //! `mavid report [--manifest M] [--aircraft A] [--log LOG] [--ident R.json] [--identified A]
-//! [--mission M.toml [--gains G.toml]] --out DIR [--json]`
+//! [--mission M.toml [--gains G.toml]] [--response OUT/IN [--band LO,HI] [--from S] [--to S]]
+//! --out DIR [--json]`
 
 use super::args::ConditionArgs;
+use super::freqresp::parse_band;
 use super::{print_json, unusable, Status};
 use clap::Args;
+use mavid::controls::Between;
+use mavid::freq::{compare, response_pair, Comparison, Record, DEFAULT_POINTS};
+use mavid::ingest::LogSpec;
 use mavid::linear::trim::Condition;
+use mavid::model::Aircraft;
 use mavid::report::report_summary;
 use mavid::report::{self, IdentResults, Inputs};
 use std::path::PathBuf;
@@ -47,6 +53,22 @@ pub struct ReportArgs {
     /// Autopilot gains for --mission [default: designed for the aircraft].
     #[arg(long, value_name = "GAINS.toml")]
     pub gains: Option<PathBuf>,
+    /// Frequency response for a Bode page, OUTPUT/INPUT (q/de_sym; repeatable): measured from
+    /// --log, conditioned on the other surface inputs, beside the linear response of the
+    /// identified aircraft (else the report's) at the log's mean airspeed and altitude, the
+    /// input linear between samples (docs/frequency.md).
+    #[arg(long, value_name = "OUTPUT/INPUT")]
+    pub response: Vec<String>,
+    /// Band of --response, LO,HI (Hz) [default: 0.1 Hz to a quarter of the sample rate, at
+    /// most 10 Hz].
+    #[arg(long, value_name = "LO,HI")]
+    pub band: Option<String>,
+    /// Measure --response from this time of the log on (s).
+    #[arg(long, value_name = "S")]
+    pub from: Option<f64>,
+    /// Measure --response up to this time of the log (s).
+    #[arg(long, value_name = "S")]
+    pub to: Option<f64>,
     #[command(flatten)]
     pub condition: ConditionArgs,
     /// Output folder (created); SVGs and report.pdf are written into it. A folder that is not
@@ -83,24 +105,36 @@ pub fn run(a: &ReportArgs) -> Status {
         Ok(l) => l,
         Err(e) => return unusable(e),
     };
-    let flights = if a.mission.is_empty() {
-        Vec::new()
+    // The aircraft flown and compared: the identified one, else the report's.
+    let model = if a.mission.is_empty() && a.response.is_empty() {
+        None
     } else {
-        // The aircraft flown: the identified one, else the report's.
-        let flown = match a.identified.as_ref().or(a.aircraft.as_ref()) {
+        let m = match a.identified.as_ref().or(a.aircraft.as_ref()) {
             Some(p) => mavid::model::load(p)
                 .map(|x| x.0)
                 .map_err(|e| e.to_string()),
             None => loaded.build().map(|x| x.0),
         };
-        let flown = match flown {
-            Ok(x) => x,
-            Err(e) => return unusable(e),
-        };
-        match report::fly_missions(&flown, &a.mission, a.gains.as_deref()) {
-            Ok(f) => f.into_iter().map(|x| x.0).collect(),
+        match m {
+            Ok(x) => Some(x),
             Err(e) => return unusable(e),
         }
+    };
+    let flights = match &model {
+        Some(m) if !a.mission.is_empty() => {
+            match report::fly_missions(m, &a.mission, a.gains.as_deref()) {
+                Ok(f) => f.into_iter().map(|x| x.0).collect(),
+                Err(e) => return unusable(e),
+            }
+        }
+        _ => Vec::new(),
+    };
+    let frequency = match &model {
+        Some(m) if !a.response.is_empty() => match responses(a, m) {
+            Ok(c) => c,
+            Err(e) => return unusable(e),
+        },
+        _ => Vec::new(),
     };
     let inputs = Inputs {
         aircraft: a.aircraft.clone(),
@@ -111,7 +145,7 @@ pub fn run(a: &ReportArgs) -> Status {
         identified: a.identified.clone(),
         flights,
         discrepancy: None,
-        frequency: Vec::new(),
+        frequency,
     };
     let rep = match report::assemble(&loaded, &inputs) {
         Ok(r) => r,
@@ -133,4 +167,21 @@ pub fn run(a: &ReportArgs) -> Status {
         println!("wrote {} ({} pages)", w.pdf.display(), w.pages);
     }
     Status::Success
+}
+
+/// The `--response` pairs measured from `--log` over `--band` (`--from`, `--to`) beside
+/// `model`'s linear responses.
+fn responses(a: &ReportArgs, model: &Aircraft) -> Result<Vec<Comparison>, String> {
+    let log = a.log.as_ref().ok_or("--response needs --log")?;
+    let spec = LogSpec::parse(&log.to_string_lossy());
+    let rec = Record::read(&spec, a.from, a.to)?;
+    let band = a.band.as_deref().map(parse_band).transpose()?;
+    let band = rec.band(band).map_err(|e| format!("--band: {e}"))?;
+    a.response
+        .iter()
+        .map(|r| {
+            let pair = response_pair(r).map_err(|e| format!("--response {e}"))?;
+            compare(&rec, model, pair, band, DEFAULT_POINTS, Between::Linear)
+        })
+        .collect()
 }

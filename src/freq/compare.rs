@@ -18,6 +18,17 @@ pub const DEFAULT_ALTITUDE: f64 = 100.0;
 /// Partial coherence from which a measured point is compared with the model.
 pub const MIN_COHERENCE: f64 = 0.8;
 
+/// Log-spaced frequencies of a compared response when none are asked for.
+pub const DEFAULT_POINTS: usize = 60;
+
+/// "OUTPUT/INPUT" (`q/de_sym`) split into the output and the input channel.
+pub fn response_pair(s: &str) -> Result<(&str, &str), String> {
+    s.split_once('/')
+        .map(|(o, i)| (o.trim(), i.trim()))
+        .filter(|(o, i)| !o.is_empty() && !i.is_empty())
+        .ok_or_else(|| format!("{s:?}: expected OUTPUT/INPUT (q/de_sym)"))
+}
+
 /// Where the model was linearized and how its input was taken between samples.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ModelTrim {

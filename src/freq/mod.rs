@@ -13,8 +13,8 @@ pub mod transform;
 
 pub use channels::Record;
 pub use compare::{
-    agreement, compare, held_model_response, model_condition, model_points, Agreement, Comparison,
-    ModelPoint, ModelTrim,
+    agreement, compare, held_model_response, model_condition, model_points, response_pair,
+    Agreement, Comparison, ModelPoint, ModelTrim, DEFAULT_POINTS,
 };
 pub use loes::{fit as fit_loes, Loes, LoesError, Method as LoesMethod, Spec as LoesSpec};
 pub use multisine::{design as design_multisine, relative_peak_factor, Design, DesignError};

@@ -701,14 +701,6 @@ pub fn step_validate(ctx: &mut Context) -> Outcome {
     )
 }
 
-/// "OUTPUT/INPUT" of a `[frequency]` response.
-fn response_pair(s: &str) -> Result<(&str, &str), String> {
-    s.split_once('/')
-        .map(|(o, i)| (o.trim(), i.trim()))
-        .filter(|(o, i)| !o.is_empty() && !i.is_empty())
-        .ok_or_else(|| format!("[frequency].responses: {s:?}: expected OUTPUT/INPUT (q/de_sym)"))
-}
-
 /// frequency: each `[frequency]` response of the first log the identify step loaded (its
 /// columns as identification saw them, not read again), conditioned on the other surface
 /// inputs, beside the identified model's linear response at the record's mean airspeed and
@@ -739,7 +731,9 @@ pub fn step_frequency(ctx: &mut Context) -> Outcome {
     let mut out = Vec::new();
     let mut figure = Vec::new();
     for r in &sec.responses {
-        let pair = try_step!(response_pair(r));
+        let pair = try_step!(
+            crate::freq::response_pair(r).map_err(|e| format!("[frequency].responses: {e}"))
+        );
         ctx.say(&format!("      {r}: the {model_name} model beside the log"));
         let c = try_step!(compare(&rec, &ac, pair, band, sec.points, between));
         figure.push(format!(

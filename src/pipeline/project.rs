@@ -173,7 +173,7 @@ impl Default for ReportSection {
 }
 
 /// Frequencies of each response of `[frequency]` without `points`.
-pub const DEFAULT_FREQUENCY_POINTS: usize = 60;
+pub const DEFAULT_FREQUENCY_POINTS: usize = crate::freq::DEFAULT_POINTS;
 
 /// `[frequency]`: frequency responses of the first `[[identify.log]]` beside the model's
 /// linear ones.
