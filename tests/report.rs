@@ -495,39 +495,24 @@ fn report_command_flies_a_mission_for_the_track() {
 fn report_command_adds_bode_pages_of_the_log_beside_the_model() {
     let dir = tempfile::tempdir().unwrap();
     let run = |out: &str, extra: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_mavid"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["report", "--json", "--aircraft"])
-            .arg("flight_logs/avcaaf/avcaaf_truth.toml")
-            .args(extra)
-            .arg("--out")
-            .arg(dir.path().join(out))
-            .output()
-            .unwrap()
+        let out = dir.path().join(out);
+        let base = ["report", "--json", "--aircraft"];
+        let truth = "flight_logs/avcaaf/avcaaf_truth.toml";
+        let out = ["--out", out.to_str().unwrap()];
+        let args: Vec<&str> = base
+            .iter()
+            .chain([&truth])
+            .chain(extra)
+            .chain(&out)
+            .copied()
+            .collect();
+        common::run_mavid(&args)
     };
-    let o = run(
-        "r",
-        &[
-            "--log",
-            "flight_logs/avcaaf/noisy.csv.gz",
-            "--response",
-            "q/de_sym",
-            "--response",
-            "p/de_asy",
-            "--from",
-            "45",
-            "--to",
-            "75",
-            "--band",
-            "0.2,3",
-        ],
-    );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let log = ["--log", "flight_logs/avcaaf/noisy.csv.gz"];
+    let pairs = ["--response", "q/de_sym", "--response", "p/de_asy"];
+    let segment = ["--from", "45", "--to", "75", "--band", "0.2,3"];
+    let o = run("r", &[&log[..], &pairs, &segment].concat());
+    assert_eq!(o.status.code(), Some(0), "{}", common::stderr_of(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let titles: Vec<&str> = v["files"]
         .as_array()
@@ -536,16 +521,12 @@ fn report_command_adds_bode_pages_of_the_log_beside_the_model() {
         .map(|f| f["title"].as_str().unwrap())
         .collect();
     for pair in ["q / de_sym", "p / de_asy"] {
-        assert!(
-            titles
-                .iter()
-                .any(|t| t.starts_with(&format!("Frequency response {pair} from"))),
-            "{titles:?}"
-        );
+        let title = format!("Frequency response {pair} from");
+        assert!(titles.iter().any(|t| t.starts_with(&title)), "{titles:?}");
     }
     let o = run("bad", &["--response", "q/de_sym"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--response needs --log"));
+    assert!(common::stderr_of(&o).contains("--response needs --log"));
 }
 
 /// The report's fit table and the aircraft built from a copy of the repository's manifest whose
