@@ -199,6 +199,16 @@ fn fly_command_prints_the_issue_json_and_writes_the_track() {
     );
     // One row every 5 controller updates (0.1 s) over a ~120 s flight.
     assert!(csv.lines().count() > 1000, "{}", csv.lines().count());
+    // The last column is the throttle: the level trim's 0.284 at 13 m/s at the start
+    // (docs/closed_loop.md), within the motor's 0..1 throughout.
+    assert!(csv.lines().next().unwrap().ends_with(",thr"));
+    let thr: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!((thr[0] - 0.284).abs() < 0.01, "start throttle {}", thr[0]);
+    assert!(thr.iter().all(|t| (0.0..=1.0).contains(t)));
 }
 
 #[test]

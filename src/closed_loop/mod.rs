@@ -99,6 +99,8 @@ pub struct TrackRow {
     pub h_ref: f64,
     /// Distance from the mission's path (m; [`FlightResult::cross_track_path_rms`]).
     pub path_distance: f64,
+    /// Throttle after the motor's limits (0..1).
+    pub thr: f64,
 }
 
 /// The outcome of a flight.
@@ -323,6 +325,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
                 waypoint: tally.reached % nwp,
                 h_ref,
                 path_distance: dp,
+                thr: pos.thr,
             });
         }
         k += 1;
