@@ -106,11 +106,18 @@ pub fn quat_from_euler(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
 /// Euler angles (phi, theta, psi) of a unit quaternion; psi wrapped to [0, 2 pi) as the
 /// thesis' Angle Limiter does, theta in [-pi/2, pi/2], phi in (-pi, pi].
 pub fn euler_from_quat(q: &[f64; 4]) -> [f64; 3] {
+    let [phi, theta, psi] = euler_321(q);
+    [phi, theta, wrap_2pi(psi)]
+}
+
+/// Euler angles (phi, theta, psi) of a unit quaternion (scalar first, body to NED), each as
+/// atan2 or asin gives it: phi and psi in (-pi, pi], theta in [-pi/2, pi/2].
+pub fn euler_321(q: &[f64; 4]) -> [f64; 3] {
     let [q0, q1, q2, q3] = *q;
     let phi = (2.0 * (q0 * q1 + q2 * q3)).atan2(1.0 - 2.0 * (q1 * q1 + q2 * q2));
     let theta = (2.0 * (q0 * q2 - q3 * q1)).clamp(-1.0, 1.0).asin();
     let psi = (2.0 * (q0 * q3 + q1 * q2)).atan2(1.0 - 2.0 * (q2 * q2 + q3 * q3));
-    [phi, theta, wrap_2pi(psi)]
+    [phi, theta, psi]
 }
 
 /// Angle wrapped to [0, 2 pi).

@@ -3,16 +3,13 @@
 
 /// Euler angles (phi, theta, psi) of a body-to-NED attitude quaternion (Hamilton, scalar
 /// first: q0 = w, q1..q3 = x, y, z, the PX4 `vehicle_attitude.q` convention). The
-/// quaternion is normalised first; NaN in, NaN out.
+/// quaternion is normalised first; NaN in, NaN out; psi in (-pi, pi], as atan2 gives it.
 pub fn quat_to_euler(q: [f64; 4]) -> (f64, f64, f64) {
     let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     if n.is_nan() || n <= 0.0 || !n.is_finite() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
-    let [w, x, y, z] = q.map(|c| c / n);
-    let phi = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
-    let theta = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
-    let psi = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    let [phi, theta, psi] = crate::dynamics::state::euler_321(&q.map(|c| c / n));
     (phi, theta, psi)
 }
 
