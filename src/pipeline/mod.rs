@@ -532,30 +532,8 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
         &crate::airdata::Options::default()
     ));
     let logs = completed.logs;
-    let method = if ctx.quick || sec.method == IdentifyMethod::Ee {
-        Method::EquationError
-    } else {
-        Method::OutputError
-    };
-    let input = sec
-        .between_samples
-        .asked()
-        .map(|b| InputModel::asked(b, &ac));
-    let cfg = IdentifyConfig {
-        method,
-        smoother: Smoother::Fourier,
-        input,
-        priors: Vec::new(),
-        oe: OeConfig {
-            segment: sec.segment,
-            substeps: sec.substeps,
-            ..OeConfig::default()
-        },
-        atmosphere: Atmosphere::Standard1976,
-        bounds: Vec::new(),
-        stepwise: None,
-        band: None,
-    };
+    let cfg = identify_config(&sec, &ac, ctx.quick);
+    let method = cfg.method;
     let rows: usize = logs.iter().map(|l| l.len()).sum();
     let method_name = if method == Method::OutputError {
         "output error"
@@ -592,7 +570,61 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
     ));
     let path = ctx.out.join(IDENTIFIED);
     try_step!(revision::save(&r.aircraft, &path, ctx.force));
-    let ident_rows = ident_rows(&ac, &r);
+    let results = ident_results(&sec, &ac, &r, method_name, &completed.summaries);
+    let jp = try_step!(ctx.put_json("identify.json", &results));
+    let median = median_relative_sigma(&results.rows);
+    let figure = format!(
+        "{method_name}: {} terms, revision {}, median σ/|value| {:.1} %",
+        results.rows.len(),
+        r.aircraft.revision,
+        100.0 * median
+    );
+    ctx.logs = logs;
+    ctx.log_paths = specs.iter().map(|s| s.path.clone()).collect();
+    ctx.identified = Some((r.aircraft, path.clone()));
+    ctx.ident = Some(results);
+    ctx.input_between = Some(r.input.between);
+    Outcome::ok(figure, vec![path, jp])
+}
+
+/// The identification the `[identify]` section asks for: output error unless it asks for
+/// equation error or the run is `--quick`.
+fn identify_config(sec: &IdentifySection, ac: &Aircraft, quick: bool) -> IdentifyConfig {
+    let method = if quick || sec.method == IdentifyMethod::Ee {
+        Method::EquationError
+    } else {
+        Method::OutputError
+    };
+    IdentifyConfig {
+        method,
+        smoother: Smoother::Fourier,
+        input: sec
+            .between_samples
+            .asked()
+            .map(|b| InputModel::asked(b, ac)),
+        priors: Vec::new(),
+        oe: OeConfig {
+            segment: sec.segment,
+            substeps: sec.substeps,
+            ..OeConfig::default()
+        },
+        atmosphere: Atmosphere::Standard1976,
+        bounds: Vec::new(),
+        stepwise: None,
+        band: None,
+    }
+}
+
+/// identify.json of the identification `r` of `ac`: the rows, the log names, the notes
+/// (input reconstruction, output-error iterations, reconstructed air data) and the terms
+/// held at the built value.
+fn ident_results(
+    sec: &IdentifySection,
+    ac: &Aircraft,
+    r: &crate::ident::identify::IdentifyResult,
+    method_name: &str,
+    airdata: &[crate::airdata::AirDataSummary],
+) -> IdentResults {
     let data = sec
         .logs
         .iter()
@@ -620,7 +652,7 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
             o.iterations, o.segments, sec.segment
         ));
     }
-    for a in &completed.summaries {
+    for a in airdata {
         notes.push(format!(
             "Air data of {} reconstructed (no vanes): mean wind n {:.2}, e {:.2}, d {:.2} m/s; sigmas include the wind's uncertainty.",
             a.log, a.wind[0], a.wind[1], a.wind[2]
@@ -636,27 +668,13 @@ pub fn step_identify(ctx: &mut Context) -> Outcome {
             reason: h.reason.clone(),
         })
         .collect();
-    let results = IdentResults {
+    IdentResults {
         method: method_name.into(),
         data,
-        rows: ident_rows,
+        rows: ident_rows(ac, r),
         notes,
         held,
-    };
-    let jp = try_step!(ctx.put_json("identify.json", &results));
-    let median = median_relative_sigma(&results.rows);
-    let figure = format!(
-        "{method_name}: {} terms, revision {}, median σ/|value| {:.1} %",
-        results.rows.len(),
-        r.aircraft.revision,
-        100.0 * median
-    );
-    ctx.logs = logs;
-    ctx.log_paths = specs.iter().map(|s| s.path.clone()).collect();
-    ctx.identified = Some((r.aircraft, path.clone()));
-    ctx.ident = Some(results);
-    ctx.input_between = Some(r.input.between);
-    Outcome::ok(figure, vec![path, jp])
+    }
 }
 
 /// validate: the built and the identified models flown along the logs (`mavid validate`'s
