@@ -288,25 +288,7 @@ pub fn validate(
     logs: &[FlightLog],
     opts: &ValidateOptions,
 ) -> Result<ValidateReport, ValidateError> {
-    if logs.is_empty() {
-        return Err(ValidateError::Options("no flight log given".into()));
-    }
-    if let Some(r) = opts.reinit {
-        if !(r > 0.0 && r.is_finite()) {
-            return Err(ValidateError::Options(format!(
-                "re-initialisation interval must be positive (got {r}); use None for one open-loop run"
-            )));
-        }
-    }
-    if !(opts.window > 0.0 && opts.window.is_finite()) {
-        return Err(ValidateError::Options(format!(
-            "window length must be positive (got {})",
-            opts.window
-        )));
-    }
-    if opts.substeps == 0 {
-        return Err(ValidateError::Options("substeps must be at least 1".into()));
-    }
+    check_options(logs, opts)?;
     let input = match opts.input {
         Some(i) => i,
         None => {
@@ -323,45 +305,21 @@ pub fn validate(
         filter_outputs(ac, logs, input, opts, noise, &mut flights)?;
     }
 
-    // Concatenate; measured (raw and smoothed) and simulated about each log's measured mean.
-    let mut t = Vec::new();
-    let mut bounds = vec![0];
-    let mut dts = Vec::new();
-    let mut meas = vec![Vec::new(); NCH];
-    let mut simu = vec![Vec::new(); NCH];
-    let mut ym = vec![Vec::new(); NCH];
-    let mut yf = vec![Vec::new(); NCH];
-    let mut ys = vec![Vec::new(); NCH];
-    let mut noise2 = [0.0; NCH];
-    let mut inband2 = [0.0; NCH];
-    let mut cond = sim::CondSignals::default();
-    let mut reinit_times = Vec::new();
-    let mut diverged = false;
-    for f in &flights {
-        let n = f.t.len();
-        t.extend_from_slice(&f.t);
-        bounds.push(bounds.last().copied().unwrap_or(0) + n);
-        dts.push(f.dt);
-        for k in 0..NCH {
-            let mean = f.measured[k].iter().sum::<f64>() / n as f64;
-            meas[k].extend_from_slice(&f.measured[k]);
-            simu[k].extend_from_slice(&f.simulated[k]);
-            ym[k].extend(f.measured[k].iter().map(|v| v - mean));
-            yf[k].extend(f.reference[k].iter().map(|v| v - mean));
-            ys[k].extend(f.simulated[k].iter().map(|v| v - mean));
-            noise2[k] += f.noise[k] * f.noise[k] * n as f64;
-            inband2[k] += f.noise_inband[k] * f.noise_inband[k] * n as f64;
-        }
-        cond.thr.extend_from_slice(&f.cond.thr);
-        cond.alpha.extend_from_slice(&f.cond.alpha);
-        cond.beta.extend_from_slice(&f.cond.beta);
-        cond.p.extend_from_slice(&f.cond.p);
-        cond.de_sym.extend_from_slice(&f.cond.de_sym);
-        cond.de_asy.extend_from_slice(&f.cond.de_asy);
-        cond.dr.extend_from_slice(&f.cond.dr);
-        reinit_times.extend_from_slice(&f.reinit_times);
-        diverged |= f.diverged;
-    }
+    let Pooled {
+        t,
+        mut bounds,
+        dts,
+        meas,
+        simu,
+        ym,
+        yf,
+        ys,
+        noise2,
+        inband2,
+        cond,
+        reinit_times,
+        diverged,
+    } = pool(&flights);
     let ntot = t.len() as f64;
     let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
     let channels: Vec<ChannelStats> = (0..NCH)
@@ -439,6 +397,97 @@ pub fn validate(
         input,
         wind: flights.iter().map(|f| (f.wind_rms, f.wind_used)).collect(),
     })
+}
+
+/// Errors with [`ValidateError::Options`] for no log, a re-initialisation interval or window
+/// length that is not positive and finite, or zero substeps.
+fn check_options(logs: &[FlightLog], opts: &ValidateOptions) -> Result<(), ValidateError> {
+    if logs.is_empty() {
+        return Err(ValidateError::Options("no flight log given".into()));
+    }
+    if let Some(r) = opts.reinit {
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(ValidateError::Options(format!(
+                "re-initialisation interval must be positive (got {r}); use None for one open-loop run"
+            )));
+        }
+    }
+    if !(opts.window > 0.0 && opts.window.is_finite()) {
+        return Err(ValidateError::Options(format!(
+            "window length must be positive (got {})",
+            opts.window
+        )));
+    }
+    if opts.substeps == 0 {
+        return Err(ValidateError::Options("substeps must be at least 1".into()));
+    }
+    Ok(())
+}
+
+/// Every flight's samples end to end: measured and simulated as they are and (ym, yf, ys:
+/// measured, smoothed measured, simulated) about each log's measured mean; noise levels as
+/// sums of squares weighted by sample counts.
+struct Pooled {
+    t: Vec<f64>,
+    /// Start index of each log, then the total length.
+    bounds: Vec<usize>,
+    dts: Vec<f64>,
+    meas: Vec<Vec<f64>>,
+    simu: Vec<Vec<f64>>,
+    ym: Vec<Vec<f64>>,
+    yf: Vec<Vec<f64>>,
+    ys: Vec<Vec<f64>>,
+    noise2: [f64; NCH],
+    inband2: [f64; NCH],
+    cond: sim::CondSignals,
+    reinit_times: Vec<f64>,
+    diverged: bool,
+}
+
+/// The flights concatenated ([`Pooled`]).
+fn pool(flights: &[sim::Flight]) -> Pooled {
+    let mut p = Pooled {
+        t: Vec::new(),
+        bounds: vec![0],
+        dts: Vec::new(),
+        meas: vec![Vec::new(); NCH],
+        simu: vec![Vec::new(); NCH],
+        ym: vec![Vec::new(); NCH],
+        yf: vec![Vec::new(); NCH],
+        ys: vec![Vec::new(); NCH],
+        noise2: [0.0; NCH],
+        inband2: [0.0; NCH],
+        cond: sim::CondSignals::default(),
+        reinit_times: Vec::new(),
+        diverged: false,
+    };
+    for f in flights {
+        let n = f.t.len();
+        p.t.extend_from_slice(&f.t);
+        p.bounds.push(p.bounds.last().copied().unwrap_or(0) + n);
+        p.dts.push(f.dt);
+        for k in 0..NCH {
+            let mean = f.measured[k].iter().sum::<f64>() / n as f64;
+            p.meas[k].extend_from_slice(&f.measured[k]);
+            p.simu[k].extend_from_slice(&f.simulated[k]);
+            p.ym[k].extend(f.measured[k].iter().map(|v| v - mean));
+            p.yf[k].extend(f.reference[k].iter().map(|v| v - mean));
+            p.ys[k].extend(f.simulated[k].iter().map(|v| v - mean));
+            p.noise2[k] += f.noise[k] * f.noise[k] * n as f64;
+            p.inband2[k] += f.noise_inband[k] * f.noise_inband[k] * n as f64;
+        }
+        let c = &mut p.cond;
+        c.thr.extend_from_slice(&f.cond.thr);
+        c.alpha.extend_from_slice(&f.cond.alpha);
+        c.beta.extend_from_slice(&f.cond.beta);
+        c.p.extend_from_slice(&f.cond.p);
+        c.de_sym.extend_from_slice(&f.cond.de_sym);
+        c.de_asy.extend_from_slice(&f.cond.de_asy);
+        c.dr.extend_from_slice(&f.cond.dr);
+        p.reinit_times.extend_from_slice(&f.reinit_times);
+        p.diverged |= f.diverged;
+    }
+    p
 }
 
 /// exp(mean ln x) of non-negative values: 0 when one is 0, NaN when one is NaN or negative
