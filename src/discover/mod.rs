@@ -1745,20 +1745,16 @@ fn filter_together(
     })
 }
 
-/// Runs the workflow (see the module documentation) on `base` against `logs`; `sources` name
-/// the logs, `command` goes into the new revision's history, `progress` hears each stage.
-pub fn discover(
+/// The options the search runs with: the input model chosen from the logs unless given, and
+/// in turbulence (when `filter_in_turbulence` and the logs' residuals show it) the filter
+/// predictor with its process noise estimated on `base`. Also returns that input model,
+/// whether the logs are turbulent and the method choice's reason.
+fn starting_options(
     base: &Aircraft,
     logs: &[FlightLog],
-    sources: &[String],
     opts: &DiscoverOptions,
-    command: &str,
     progress: &mut dyn FnMut(&str),
-) -> Result<DiscoverResult> {
-    if logs.is_empty() {
-        return Err(DiscoverError::Data("no flight log given".into()));
-    }
-    let what = sources.join(" + ");
+) -> Result<(DiscoverOptions, InputModel, bool, String)> {
     let input = match opts.input {
         Some(i) => i,
         None => {
@@ -1778,6 +1774,24 @@ pub fn discover(
         opts.validate.predictor = Predictor::Filter(ProcessNoise::default());
         renoise(base, logs, &mut opts)?;
     }
+    Ok((opts, input, turbulent, reason))
+}
+
+/// Runs the workflow (see the module documentation) on `base` against `logs`; `sources` name
+/// the logs, `command` goes into the new revision's history, `progress` hears each stage.
+pub fn discover(
+    base: &Aircraft,
+    logs: &[FlightLog],
+    sources: &[String],
+    opts: &DiscoverOptions,
+    command: &str,
+    progress: &mut dyn FnMut(&str),
+) -> Result<DiscoverResult> {
+    if logs.is_empty() {
+        return Err(DiscoverError::Data("no flight log given".into()));
+    }
+    let what = sources.join(" + ");
+    let (opts, input, turbulent, reason) = starting_options(base, logs, opts, progress)?;
     let opts = &opts;
     progress("validating the starting model");
     let before = validate(base, logs, opts)?;
