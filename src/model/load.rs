@@ -577,6 +577,14 @@ fn read_history(root: &Table, cx: &mut Cx) -> Vec<HistoryEntry> {
 /// a known kind of slip: cm^2 for m^2 (thesis Table 1-1's 5.67 cm^2 wing area for a 61 cm x
 /// 9.3 cm wing), per-degree for per-radian, grams for kilograms.
 fn plausibility(a: &Aircraft, cx: &mut Cx) {
+    plausible_geometry(a, cx);
+    plausible_mass(a, cx);
+    plausible_propulsion_and_actuators(a, cx);
+    plausible_aero(a, cx);
+}
+
+/// Wing area against span times chord, aspect ratio, chord against span, span.
+fn plausible_geometry(a: &Aircraft, cx: &mut Cx) {
     let g = a.geometry;
     let bc = g.b * g.c;
     let ratio = g.s / bc;
@@ -611,6 +619,11 @@ fn plausibility(a: &Aircraft, cx: &mut Cx) {
             ),
         );
     }
+}
+
+/// Mass, radii of gyration against the span, products of inertia.
+fn plausible_mass(a: &Aircraft, cx: &mut Cx) {
+    let g = a.geometry;
     let m = a.mass;
     if !(0.002..=50.0).contains(&m.m) {
         cx.w("[mass].m", format!("mass {} kg is far outside the MAV/small-UAV range (0.002..50 kg): grams for kilograms?", m.m));
@@ -633,7 +646,12 @@ fn plausibility(a: &Aircraft, cx: &mut Cx) {
             );
         }
     }
-    let weight = m.m * crate::G0;
+}
+
+/// Static thrust against the weight, the thrust line's offset, surface limits, servo delay
+/// and lag.
+fn plausible_propulsion_and_actuators(a: &Aircraft, cx: &mut Cx) {
+    let weight = a.mass.m * crate::G0;
     let p = a.propulsion;
     if p.t0 > 20.0 * weight {
         cx.w(
@@ -689,6 +707,10 @@ fn plausibility(a: &Aircraft, cx: &mut Cx) {
             );
         }
     }
+}
+
+/// Lift-curve slope, the sign of Cm alpha, the size of first-order derivatives.
+fn plausible_aero(a: &Aircraft, cx: &mut Cx) {
     let slope = |coef: Coef| {
         a.term(coef, &Monomial::of(&[(super::term::Regressor::Alpha, 1)]))
             .map(|t| t.value)
