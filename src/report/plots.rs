@@ -489,131 +489,149 @@ pub fn mission_track(
             (FONT, TICK_PX).into_font().color(&RGBColor(50, 50, 50)),
         ))?;
         let (left, right) = rest.split_horizontally(W / 2);
-        // Equal scales: one square span for east and north.
-        let east = track
-            .iter()
-            .map(|p| p.2)
-            .chain(
-                waypoints
-                    .iter()
-                    .flat_map(|w| [w.east - w.radius, w.east + w.radius]),
-            )
-            .chain([start.1]);
-        let north = track
-            .iter()
-            .map(|p| p.1)
-            .chain(
-                waypoints
-                    .iter()
-                    .flat_map(|w| [w.north - w.radius, w.north + w.radius]),
-            )
-            .chain([start.0]);
-        let (e0, e1) = range(east, 0.05);
-        let (n0, n1) = range(north, 0.05);
-        let half = 0.5 * (e1 - e0).max(n1 - n0);
-        let (ec, nc) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
-        let mut chart = ChartBuilder::on(&left)
-            .margin(10)
-            .x_label_area_size(44)
-            .y_label_area_size(70)
-            .build_cartesian_2d(ec - half..ec + half, nc - half..nc + half)?;
-        chart
-            .configure_mesh()
-            .x_desc("east (m)")
-            .y_desc("north (m)")
-            .label_style((FONT, TICK_PX))
-            .axis_desc_style((FONT, LABEL_PX))
-            .light_line_style(RGBColor(238, 238, 238))
-            .draw()?;
-        chart
-            .draw_series(LineSeries::new(
-                track.iter().map(|p| (p.2, p.1)),
-                COLORS[0].stroke_width(2),
-            ))?
-            .label("flown track")
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], COLORS[0].stroke_width(2))
-            });
-        let circle = |w: &WaypointMark| {
-            (0..=72)
-                .map(|i| {
-                    let a = std::f64::consts::TAU * i as f64 / 72.0;
-                    (w.east + w.radius * a.sin(), w.north + w.radius * a.cos())
-                })
-                .collect::<Vec<_>>()
-        };
-        let c = COLORS[1];
-        for (i, w) in waypoints.iter().enumerate() {
-            let s = chart.draw_series(LineSeries::new(circle(w), c.stroke_width(1)))?;
-            if i == 0 {
-                s.label("capture radius")
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c));
-            }
-        }
-        chart
-            .draw_series(
-                waypoints
-                    .iter()
-                    .map(|w| Cross::new((w.east, w.north), 7, c.stroke_width(2))),
-            )?
-            .label("waypoint")
-            .legend(move |(x, y)| Cross::new((x + 11, y), 6, c.stroke_width(2)));
-        chart.draw_series(waypoints.iter().enumerate().map(|(i, w)| {
-            Text::new(
-                format!("{}", i + 1),
-                (w.east + 0.04 * half, w.north + 0.04 * half),
-                (FONT, LABEL_PX),
-            )
-        }))?;
-        chart
-            .draw_series([TriangleMarker::new(
-                (start.1, start.0),
-                8,
-                COLORS[2].filled(),
-            )])?
-            .label("start")
-            .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, COLORS[2].filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()?;
-        let (t0, t1) = range(track.iter().map(|p| p.0), 0.0);
-        let (h0, h1) = range(track.iter().flat_map(|p| [p.3, p.4]), 0.1);
-        let mut ch = ChartBuilder::on(&right)
-            .margin(10)
-            .x_label_area_size(44)
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, h0..h1)?;
-        ch.configure_mesh()
-            .x_desc("time t (s)")
-            .y_desc("altitude h (m)")
-            .label_style((FONT, TICK_PX))
-            .axis_desc_style((FONT, LABEL_PX))
-            .light_line_style(RGBColor(238, 238, 238))
-            .draw()?;
-        ch.draw_series(LineSeries::new(
-            track.iter().map(|p| (p.0, p.4)),
-            COLORS[1].stroke_width(1),
-        ))?
-        .label("target (waypoint altitude)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], COLORS[1].stroke_width(1)));
-        ch.draw_series(LineSeries::new(
-            track.iter().map(|p| (p.0, p.3)),
+        mission_plan(&left, waypoints, start, track)?;
+        mission_altitude(&right, track)
+    })
+}
+
+/// Left half of [`mission_track`]: north against east at equal scales with the waypoints,
+/// their capture circles, the start and the flown track.
+fn mission_plan(
+    left: &DrawingArea<SVGBackend, Shift>,
+    waypoints: &[WaypointMark],
+    start: (f64, f64),
+    track: &[(f64, f64, f64, f64, f64)],
+) -> DrawResult {
+    // Equal scales: one square span for east and north.
+    let east = track
+        .iter()
+        .map(|p| p.2)
+        .chain(
+            waypoints
+                .iter()
+                .flat_map(|w| [w.east - w.radius, w.east + w.radius]),
+        )
+        .chain([start.1]);
+    let north = track
+        .iter()
+        .map(|p| p.1)
+        .chain(
+            waypoints
+                .iter()
+                .flat_map(|w| [w.north - w.radius, w.north + w.radius]),
+        )
+        .chain([start.0]);
+    let (e0, e1) = range(east, 0.05);
+    let (n0, n1) = range(north, 0.05);
+    let half = 0.5 * (e1 - e0).max(n1 - n0);
+    let (ec, nc) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
+    let mut chart = ChartBuilder::on(left)
+        .margin(10)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(ec - half..ec + half, nc - half..nc + half)?;
+    chart
+        .configure_mesh()
+        .x_desc("east (m)")
+        .y_desc("north (m)")
+        .label_style((FONT, TICK_PX))
+        .axis_desc_style((FONT, LABEL_PX))
+        .light_line_style(RGBColor(238, 238, 238))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(
+            track.iter().map(|p| (p.2, p.1)),
             COLORS[0].stroke_width(2),
         ))?
-        .label("flown altitude")
+        .label("flown track")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], COLORS[0].stroke_width(2)));
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()?;
-        Ok(())
-    })
+    let circle = |w: &WaypointMark| {
+        (0..=72)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 72.0;
+                (w.east + w.radius * a.sin(), w.north + w.radius * a.cos())
+            })
+            .collect::<Vec<_>>()
+    };
+    let c = COLORS[1];
+    for (i, w) in waypoints.iter().enumerate() {
+        let s = chart.draw_series(LineSeries::new(circle(w), c.stroke_width(1)))?;
+        if i == 0 {
+            s.label("capture radius")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c));
+        }
+    }
+    chart
+        .draw_series(
+            waypoints
+                .iter()
+                .map(|w| Cross::new((w.east, w.north), 7, c.stroke_width(2))),
+        )?
+        .label("waypoint")
+        .legend(move |(x, y)| Cross::new((x + 11, y), 6, c.stroke_width(2)));
+    chart.draw_series(waypoints.iter().enumerate().map(|(i, w)| {
+        Text::new(
+            format!("{}", i + 1),
+            (w.east + 0.04 * half, w.north + 0.04 * half),
+            (FONT, LABEL_PX),
+        )
+    }))?;
+    chart
+        .draw_series([TriangleMarker::new(
+            (start.1, start.0),
+            8,
+            COLORS[2].filled(),
+        )])?
+        .label("start")
+        .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, COLORS[2].filled()));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT, 13))
+        .draw()?;
+    Ok(())
+}
+
+/// Right half of [`mission_track`]: the flown and the target altitude against time.
+fn mission_altitude(
+    right: &DrawingArea<SVGBackend, Shift>,
+    track: &[(f64, f64, f64, f64, f64)],
+) -> DrawResult {
+    let (t0, t1) = range(track.iter().map(|p| p.0), 0.0);
+    let (h0, h1) = range(track.iter().flat_map(|p| [p.3, p.4]), 0.1);
+    let mut ch = ChartBuilder::on(right)
+        .margin(10)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1, h0..h1)?;
+    ch.configure_mesh()
+        .x_desc("time t (s)")
+        .y_desc("altitude h (m)")
+        .label_style((FONT, TICK_PX))
+        .axis_desc_style((FONT, LABEL_PX))
+        .light_line_style(RGBColor(238, 238, 238))
+        .draw()?;
+    ch.draw_series(LineSeries::new(
+        track.iter().map(|p| (p.0, p.4)),
+        COLORS[1].stroke_width(1),
+    ))?
+    .label("target (waypoint altitude)")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], COLORS[1].stroke_width(1)));
+    ch.draw_series(LineSeries::new(
+        track.iter().map(|p| (p.0, p.3)),
+        COLORS[0].stroke_width(2),
+    ))?
+    .label("flown altitude")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], COLORS[0].stroke_width(2)));
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT, 13))
+        .draw()?;
+    Ok(())
 }
 
 /// One frequency-response curve of a Bode plot: label and points (f Hz, magnitude dB, phase
