@@ -11,6 +11,7 @@ use mavid::ident::identify::{run as identify, IdentifyConfig, IdentifyResult, Me
 use mavid::ident::output_error::OeConfig;
 use mavid::ident::stepwise::StepwiseOptions;
 use mavid::ident::{summary, Asked};
+use mavid::ingest::ColumnsRead;
 use mavid::model::{Aircraft, Coef, Monomial};
 use std::path::PathBuf;
 
@@ -428,6 +429,16 @@ fn print_human(a: &IdentifyArgs, ac: &Aircraft, r: &IdentifyResult) {
     }
 }
 
+/// The log columns the run keeps: equation error alone (no data compatibility, no air-data
+/// reconstruction asked for) keeps only its own ([`ColumnsRead::EquationError`]).
+fn columns_read(a: &IdentifyArgs) -> ColumnsRead {
+    if a.method == MethodArg::Ee && !a.correct && !a.logs.reconstruct {
+        ColumnsRead::EquationError
+    } else {
+        ColumnsRead::All
+    }
+}
+
 /// `mavid identify`: loads, identifies, writes the revision and prints the results.
 pub fn run(a: &IdentifyArgs) -> Status {
     if let Err(s) = super::check_outputs(&[a.out.as_deref()], a.force) {
@@ -446,7 +457,7 @@ pub fn run(a: &IdentifyArgs) -> Status {
         mut logs,
         air_data,
         wind_perturbed,
-    } = match a.logs.load(&ac) {
+    } = match a.logs.load_columns(&ac, columns_read(a)) {
         Ok(x) => x,
         Err(e) => return unusable(e),
     };

@@ -2,8 +2,8 @@
 
 use clap::Args;
 use mavid::airdata::{complete_logs, AirDataSummary, Options};
-use mavid::ingest::FlightLog;
 use mavid::ingest::{load_logs, LoadOptions, LogSpec};
+use mavid::ingest::{ColumnsRead, FlightLog};
 use mavid::model::Aircraft;
 use std::path::PathBuf;
 
@@ -49,11 +49,22 @@ impl LogArgs {
     /// those without alpha and beta (with `aircraft`'s side-force model), and prints their
     /// warnings.
     pub fn load(&self, aircraft: &Aircraft) -> Result<Loaded, String> {
+        self.load_columns(aircraft, ColumnsRead::All)
+    }
+
+    /// [`LogArgs::load`] keeping only the columns `columns` says of CSV logs in the
+    /// conventions.md layout.
+    pub fn load_columns(
+        &self,
+        aircraft: &Aircraft,
+        columns: ColumnsRead,
+    ) -> Result<Loaded, String> {
         let specs: Vec<LogSpec> = self.log.iter().map(|s| LogSpec::parse(s)).collect();
         let opts = LoadOptions {
             map: self.map.clone(),
             from: self.from,
             to: self.to,
+            columns,
             ..LoadOptions::default()
         };
         let logs = load_logs(&specs, &opts).map_err(|e| e.to_string())?;

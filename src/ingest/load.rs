@@ -100,6 +100,9 @@ pub struct LoadOptions {
     /// Report implausible values ([`super::plausibility`]) as warnings of the log instead of
     /// refusing it (for looking at a log, not for using it).
     pub implausible_as_warnings: bool,
+    /// The columns kept of a CSV log in the conventions.md layout (other logs are kept
+    /// whole).
+    pub columns: super::log::ColumnsRead,
 }
 
 /// What kind of file a log was read from.
@@ -178,7 +181,7 @@ pub fn load_log_detailed(spec: &LogSpec, opts: &LoadOptions) -> Result<LoadedLog
         }
     } else {
         LoadedLog {
-            log: FlightLog::read(&spec.path)?,
+            log: FlightLog::read_columns(&spec.path, opts.columns)?,
             kind: LogKind::Csv,
             map: None,
             topics: Vec::new(),

@@ -34,6 +34,43 @@ pub fn layout_columns() -> impl Iterator<Item = &'static str> {
         .copied()
 }
 
+/// Which columns of a CSV log in the conventions.md layout are kept.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ColumnsRead {
+    /// Every column.
+    #[default]
+    All,
+    /// The columns equation-error identification uses: all but the air-relative velocity
+    /// u, v, w, lat and lon, and — when the log has alpha and beta, so that nothing is
+    /// reconstructed from them — the position n, e and the inertial velocity vn, ve, vd.
+    /// The altitude h, d and the density rho are kept (the air density comes from them).
+    EquationError,
+}
+
+/// Columns equation-error identification never uses ([`ColumnsRead::EquationError`]).
+const UNUSED_BY_EQUATION_ERROR: [&str; 5] = ["u", "v", "w", "lat", "lon"];
+
+/// Columns equation-error identification uses only to reconstruct alpha and beta.
+const RECONSTRUCTION_ONLY: [&str; 5] = ["n", "e", "vn", "ve", "vd"];
+
+impl ColumnsRead {
+    /// Whether the column `name` of a header with `names` is kept (a `NAME_deg` column as
+    /// NAME).
+    pub fn keeps(self, name: &str, names: &[String]) -> bool {
+        if self == ColumnsRead::All {
+            return true;
+        }
+        let base = |n: &str| n.strip_suffix("_deg").unwrap_or(n).to_string();
+        let quantity = base(name);
+        if UNUSED_BY_EQUATION_ERROR.contains(&quantity.as_str()) {
+            return false;
+        }
+        let has = |c: &str| names.iter().any(|n| base(n) == c);
+        let angles = AIR_ANGLES.iter().all(|c| has(c));
+        !(angles && RECONSTRUCTION_ONLY.contains(&quantity.as_str()))
+    }
+}
+
 /// A flight log: the table plus what reading it found (NaN rows, time gaps).
 #[derive(Debug, Clone)]
 pub struct FlightLog {
@@ -51,8 +88,15 @@ impl FlightLog {
     /// when the file cannot be read, a field is not a number, a [`REQUIRED`] column is missing
     /// or `t` does not strictly increase.
     pub fn read(path: &Path) -> Result<FlightLog, TableError> {
+        FlightLog::read_columns(path, ColumnsRead::All)
+    }
+
+    /// [`FlightLog::read`] keeping the columns `columns` says: every field is parsed and
+    /// checked as a number, the other columns are dropped before the table's checks (units,
+    /// infinite values) and the plausibility checks of [`super::load_log`].
+    pub fn read_columns(path: &Path, columns: ColumnsRead) -> Result<FlightLog, TableError> {
         let _task = crate::progress::reading(path);
-        let table = Table::read_csv(path)?;
+        let table = Table::read_csv_keeping(path, &|n, all| columns.keeps(n, all))?;
         FlightLog::from_table(table)
     }
 
@@ -81,8 +125,8 @@ impl FlightLog {
         }
         if t.len() >= 3 {
             let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-            d.sort_by(f64::total_cmp);
-            let median = d[d.len() / 2];
+            let mid = d.len() / 2;
+            let median = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
             let gaps: Vec<String> = t
                 .windows(2)
                 .enumerate()
@@ -241,5 +285,42 @@ impl InitialCondition {
             east: opt("e").unwrap_or(0.0),
             altitude,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(list: &[&str]) -> Vec<String> {
+        list.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn equation_error_keeps_what_reconstruction_needs_when_the_angles_are_missing() {
+        let vanes = names(&[
+            "t",
+            "alpha_deg",
+            "beta",
+            "u",
+            "n",
+            "d",
+            "vn",
+            "lat_deg",
+            "rho",
+        ]);
+        let keeps = |all: &[String], n: &str| ColumnsRead::EquationError.keeps(n, all);
+        for n in ["t", "alpha_deg", "beta", "d", "rho"] {
+            assert!(keeps(&vanes, n), "{n}");
+        }
+        for n in ["u", "n", "vn", "lat_deg"] {
+            assert!(!keeps(&vanes, n), "{n}");
+        }
+        let vaneless = names(&["t", "u", "n", "e", "d", "vn", "ve", "vd"]);
+        for n in ["n", "e", "d", "vn", "ve", "vd"] {
+            assert!(keeps(&vaneless, n), "{n}");
+        }
+        assert!(!keeps(&vaneless, "u"));
+        assert!(vanes.iter().all(|n| ColumnsRead::All.keeps(n, &vanes)));
     }
 }

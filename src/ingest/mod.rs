@@ -37,8 +37,8 @@ pub use load::{
     load_log, load_log_detailed, load_logs, LoadError, LoadOptions, LoadedLog, LogKind, LogSpec,
 };
 pub use log::{
-    layout_columns, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY, OPTIONAL as OPTIONAL_COLUMNS,
-    POSITION, REQUIRED as REQUIRED_COLUMNS,
+    layout_columns, ColumnsRead, FlightLog, AIR_ANGLES, INERTIAL_VELOCITY,
+    OPTIONAL as OPTIONAL_COLUMNS, POSITION, REQUIRED as REQUIRED_COLUMNS,
 };
 pub use mat::{is_mat, MatColumns, MatError, MatFile, MatValue, MatVar, NumClass};
 pub use params::{read_parameters, ParamError, ParameterSet, SetMass};

@@ -219,6 +219,25 @@ fn refuse_infinite(path: &Path, names: &[String], cols: &[Vec<f64>]) -> Result<(
     }
 }
 
+/// Rows per block of the parallel scan for missing values ([`Table::nan_lines`]).
+const NAN_SCAN_ROWS: usize = 1 << 16;
+
+/// The columns of `names` that `keep` accepts (given a name and every name), in order; the
+/// others are freed.
+fn kept_columns(
+    names: Vec<String>,
+    cols: Vec<Vec<f64>>,
+    keep: &dyn Fn(&str, &[String]) -> bool,
+) -> (Vec<String>, Vec<Vec<f64>>) {
+    let kept: Vec<bool> = names.iter().map(|n| keep(n, &names)).collect();
+    names
+        .into_iter()
+        .zip(cols)
+        .zip(kept)
+        .filter_map(|(c, k)| k.then_some(c))
+        .unzip()
+}
+
 /// Why a column's values cannot be had.
 enum ColumnError {
     Polars(PolarsError),
@@ -264,14 +283,24 @@ pub struct Table {
 impl Table {
     /// Reads a CSV with a header row, plain or gzip-compressed ([`is_gzip`]).
     pub fn read_csv(path: &Path) -> Result<Table, TableError> {
-        let (names, cols) = Table::read_columns(path)?;
+        Table::read_csv_keeping(path, &|_, _| true)
+    }
+
+    /// [`Table::read_csv`] keeping the columns `keep` accepts (given a header name and every
+    /// name of the header): every field is still parsed and checked, the other columns are
+    /// freed at once and go through none of the table's checks.
+    pub fn read_csv_keeping(
+        path: &Path,
+        keep: &dyn Fn(&str, &[String]) -> bool,
+    ) -> Result<Table, TableError> {
+        let (names, cols) = Table::read_columns(path, keep)?;
         Table::from_columns(path, names, cols)
     }
 
     /// Reads a CSV with a header row as it is: names untouched, no `_deg` conversion (for
     /// logs in another layout, translated through a column map).
     pub fn read_csv_raw(path: &Path) -> Result<Table, TableError> {
-        let (names, cols) = Table::read_columns(path)?;
+        let (names, cols) = Table::read_columns(path, &|_, _| true)?;
         Ok(Table {
             path: path.to_path_buf(),
             names,
@@ -296,8 +325,12 @@ impl Table {
 
     /// The header names and f64 columns of a CSV (no unit rule applied): plain numeric CSV
     /// by the parallel parser of [`super::numeric_csv`], anything else (quoted fields, an
-    /// irregular header) by polars' general reader as text, each field then parsed.
-    fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), TableError> {
+    /// irregular header) by polars' general reader as text, each field then parsed; the
+    /// columns `keep` accepts.
+    fn read_columns(
+        path: &Path,
+        keep: &dyn Fn(&str, &[String]) -> bool,
+    ) -> Result<(Vec<String>, Vec<Vec<f64>>), TableError> {
         let file = path.display().to_string();
         let rerr = |e: PolarsError| TableError::Read {
             file: file.clone(),
@@ -313,8 +346,9 @@ impl Table {
             file: file.clone(),
             reason,
         })?;
-        match super::numeric_csv::parse(&bytes) {
-            Some(Ok(parsed)) => return Ok(parsed),
+        let pp = super::numeric_csv::parse(&bytes);
+        match pp {
+            Some(Ok((names, cols))) => return Ok(kept_columns(names, cols, keep)),
             Some(Err(e)) => return Err(row_error(e, &file)),
             None => {}
         }
@@ -343,7 +377,7 @@ impl Table {
             names.push(name);
             cols.push(values);
         }
-        Ok((names, cols))
+        Ok(kept_columns(names, cols, keep))
     }
 
     /// Builds a table, applying the `_deg` rule.
@@ -479,19 +513,28 @@ impl Table {
 
     /// Rows (1-based file lines) where any of `cols` is NaN.
     pub fn nan_lines(&self, cols: &[&str]) -> Vec<usize> {
-        // Columns looked up once, rows scanned column by column.
+        use rayon::prelude::*;
+        // Columns looked up once; blocks of rows in parallel, each scanned column by column.
         let cols: Vec<&[f64]> = cols.iter().filter_map(|c| self.get(c)).collect();
-        let mut bad = vec![false; self.len()];
-        for v in cols {
-            for (b, x) in bad.iter_mut().zip(v) {
-                *b |= x.is_nan();
-            }
-        }
-        bad.iter()
-            .enumerate()
-            .filter(|(_, b)| **b)
-            .map(|(i, _)| i + 2)
-            .collect()
+        let blocks = self.len().div_ceil(NAN_SCAN_ROWS);
+        let lines: Vec<Vec<usize>> = (0..blocks)
+            .into_par_iter()
+            .map(|k| {
+                let rows = k * NAN_SCAN_ROWS..((k + 1) * NAN_SCAN_ROWS).min(self.len());
+                let mut bad = vec![false; rows.len()];
+                for v in &cols {
+                    for (b, x) in bad.iter_mut().zip(&v[rows.clone()]) {
+                        *b |= x.is_nan();
+                    }
+                }
+                bad.iter()
+                    .enumerate()
+                    .filter(|(_, b)| **b)
+                    .map(|(i, _)| rows.start + i + 2)
+                    .collect()
+            })
+            .collect();
+        lines.concat()
     }
 }
 
@@ -504,6 +547,38 @@ mod tests {
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
         (dir, path)
+    }
+
+    #[test]
+    fn missing_values_are_found_on_every_block_of_rows() {
+        let n = 3 * NAN_SCAN_ROWS + 5;
+        let mut x = vec![0.0; n];
+        let mut y = vec![1.0; n];
+        for &i in &[0, NAN_SCAN_ROWS - 1, NAN_SCAN_ROWS, 2 * NAN_SCAN_ROWS + 7] {
+            x[i] = f64::NAN;
+        }
+        y[NAN_SCAN_ROWS] = f64::NAN;
+        y[n - 1] = f64::NAN;
+        let t: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let names = vec!["t".to_string(), "x".to_string(), "y".to_string()];
+        let tab = Table::from_columns(Path::new("m.csv"), names, vec![t, x, y]).unwrap();
+        let want = vec![
+            2,
+            NAN_SCAN_ROWS + 1,
+            NAN_SCAN_ROWS + 2,
+            2 * NAN_SCAN_ROWS + 9,
+            n + 1,
+        ];
+        assert_eq!(tab.nan_lines(&["x", "y", "absent"]), want);
+    }
+
+    #[test]
+    fn columns_not_kept_are_left_out_in_file_order() {
+        let (_d, path) = table("k.csv", "t,u,alpha_deg,v\n0,1,10,2\n0.01,1,20,2\n");
+        let t = Table::read_csv_keeping(&path, &|n, all| n != "u" && n != "v" && all.len() == 4)
+            .unwrap();
+        assert_eq!(t.names(), ["t", "alpha"]);
+        assert_eq!(t.get("alpha").unwrap()[1], 20f64.to_radians());
     }
 
     #[test]
