@@ -335,3 +335,69 @@ fn vaneless_log_is_reconstructed_and_reported() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("alpha, beta"), "{}", stderr(&o));
 }
+
+/// The clean log's text with the columns `drop` left out and the field of `blank` (column,
+/// 0-based data row) emptied.
+fn clean_log_text(drop: &[&str], blank: Option<(&str, usize)>) -> String {
+    use std::io::Read;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(flight("clean.csv.gz")).unwrap())
+        .read_to_string(&mut text)
+        .unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let kept: Vec<usize> = (0..header.len())
+        .filter(|&j| !drop.contains(&header[j]))
+        .collect();
+    let row_of = |fields: &[&str]| {
+        kept.iter()
+            .map(|&j| fields[j])
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut out = row_of(&header) + "\n";
+    for (i, line) in lines.enumerate() {
+        let mut fields: Vec<&str> = line.split(',').collect();
+        if let Some((c, row)) = blank {
+            if row == i {
+                fields[header.iter().position(|h| *h == c).unwrap()] = "";
+            }
+        }
+        out += &(row_of(&fields) + "\n");
+    }
+    out
+}
+
+#[test]
+fn equation_error_is_the_same_without_the_columns_it_does_not_use() {
+    let truth = flight("avcaaf_truth.toml").display().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let (full, lean) = (dir.path().join("full.csv"), dir.path().join("lean.csv"));
+    std::fs::write(&full, clean_log_text(&[], None)).unwrap();
+    std::fs::write(&lean, clean_log_text(&["u", "v", "w", "n", "e"], None)).unwrap();
+    let run = |log: &std::path::Path| {
+        let o = mavid(&base_args(&truth, log.to_str().unwrap()));
+        assert!(o.status.success(), "{}", stderr(&o));
+        json(&o)
+    };
+    let (a, b) = (run(&full), run(&lean));
+    assert_eq!(a["coefficients"], b["coefficients"]);
+    assert_eq!(a["input"], b["input"]);
+}
+
+#[test]
+fn a_missing_surface_value_through_the_actuators_is_an_error_naming_its_line() {
+    let truth = flight("avcaaf_truth.toml").display().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("gap.csv");
+    std::fs::write(&log, clean_log_text(&[], Some(("de_l", 499)))).unwrap();
+    let mut args = base_args(&truth, log.to_str().unwrap());
+    args.extend(["--between-samples", "next"]);
+    let o = mavid(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("first at line 501") && !e.contains("panicked"),
+        "{e}"
+    );
+}

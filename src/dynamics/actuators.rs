@@ -49,6 +49,7 @@ impl ActuatorModel {
     }
 
     /// Clamps to the position limits (and throttle to 0..1).
+    #[inline]
     pub fn limit(&self, c: Surfaces) -> Surfaces {
         let clamp = |v: f64, lim: Option<f64>| lim.map_or(v, |l| v.clamp(-l, l));
         Surfaces {
@@ -63,8 +64,17 @@ impl ActuatorModel {
     /// the command delayed by `delay` (linear interpolation in the delay line) is limited,
     /// followed with the first-order `lag` and approached at no more than `rate_limit`.
     pub fn step(&mut self, t: f64, cmd: Surfaces, dt: f64) -> Surfaces {
-        self.line.push_back((t, cmd));
-        let target = self.delayed(t - self.spec.delay.unwrap_or(0.0));
+        let delay = self.spec.delay.unwrap_or(0.0);
+        let target = if delay == 0.0 {
+            // Without a delay the command in force is this one: the line keeps it alone, as
+            // the general path leaves it (every older entry is passed).
+            self.line.clear();
+            self.line.push_back((t, cmd));
+            cmd
+        } else {
+            self.line.push_back((t, cmd));
+            self.delayed(t - delay)
+        };
         let target = self.limit(target);
         self.lagged = match self.spec.lag.filter(|&l| l > 0.0) {
             None => target,

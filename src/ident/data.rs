@@ -120,10 +120,10 @@ pub fn surface_regressors(
     }
     let t = log.t();
     let n = t.len();
-    let mut sched = match ControlSchedule::from_table(&log.table) {
-        Ok(s) => s,
-        Err(_) => unreachable!("flight logs carry the control columns"),
-    };
+    // The log's own columns: its time was checked at reading, and missing surface values
+    // come out as NaN regressors, which preparing refuses naming their lines.
+    let col = |c: &str| log.col(c).to_vec();
+    let mut sched = ControlSchedule::new(col("t"), col("de_l"), col("de_r"), col("dr"), col("thr"));
     sched.between = input.between;
     let dt = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
     let h = dt / SUBSTEPS as f64;
