@@ -51,10 +51,13 @@ pub fn unidentifiable(
     data: &[Prepared],
     priors: &[TermPrior],
 ) -> Vec<Unidentifiable> {
-    Coef::ALL
-        .iter()
-        .flat_map(|&c| of_coef(ac, data, priors, c))
-        .collect()
+    use rayon::prelude::*;
+    // The coefficients in parallel, their findings in coefficient order.
+    let found: Vec<Vec<Unidentifiable>> = Coef::ALL
+        .par_iter()
+        .map(|&c| of_coef(ac, data, priors, c))
+        .collect();
+    found.concat()
 }
 
 /// [`unidentifiable`] for one coefficient.

@@ -442,6 +442,57 @@ pub fn prepare_all(
         .collect()
 }
 
+/// Rows per block of [`final_fit`]'s pass over the samples.
+const FINAL_FIT_ROWS: usize = 1 << 14;
+
+/// The terms of `c` in `model` and the R^2 they give on `data`: the prediction made block by
+/// block of [`FINAL_FIT_ROWS`] samples (no full-length column is made), the sums taken in
+/// sample order.
+fn final_fit(model: &Aircraft, data: &[Prepared], c: Coef) -> FinalFit {
+    let moment = matches!(c, Coef::Cl | Coef::Cm | Coef::Cn);
+    let model_terms: Vec<&crate::model::AeroTerm> = model.terms_of(c).collect();
+    let y_all = || data.iter().flat_map(|d| d.coefficients[c.index()].iter());
+    let n: usize = data.iter().map(|d| d.coefficients[c.index()].len()).sum();
+    let mean = y_all().sum::<f64>() / n as f64;
+    let ss_tot: f64 = y_all().map(|a| (a - mean).powi(2)).sum();
+    let mut ss_res = 0.0;
+    let (mut pred, mut col) = (vec![0.0; FINAL_FIT_ROWS], vec![0.0; FINAL_FIT_ROWS]);
+    for d in data {
+        let y = &d.coefficients[c.index()];
+        for start in (0..y.len()).step_by(FINAL_FIT_ROWS) {
+            let rows = start..(start + FINAL_FIT_ROWS).min(y.len());
+            let p = &mut pred[..rows.len()];
+            p.fill(0.0);
+            for t in &model_terms {
+                // The term's column as equation_error::term_column makes it.
+                let x = &mut col[..rows.len()];
+                x.fill(1.0);
+                for &(r, pw) in t.term.factors() {
+                    for (xi, v) in x.iter_mut().zip(&d.column(r, moment)[rows.clone()]) {
+                        *xi *= crate::model::term::ipow(*v, pw);
+                    }
+                }
+                for (pi, xi) in p.iter_mut().zip(x.iter()) {
+                    *pi += t.value * xi;
+                }
+            }
+            for (a, b) in y[rows].iter().zip(p.iter()) {
+                ss_res += (a - b).powi(2);
+            }
+        }
+    }
+    let r2 = if ss_tot > 0.0 {
+        1.0 - ss_res / ss_tot
+    } else {
+        1.0
+    };
+    let terms = model_terms
+        .iter()
+        .map(|t| (t.term.clone(), t.value, t.sigma.unwrap_or(f64::NAN)))
+        .collect();
+    FinalFit { coef: c, terms, r2 }
+}
+
 /// The refinement `method` runs from `model` on `params` (output error, the filter-error
 /// method or the frequency-domain output error) and the name the sources give it.
 fn refine(
@@ -648,31 +699,13 @@ pub fn run(
         model = m2;
         oe = Some(r);
     }
-    // R^2 of each coefficient under the final model, on the equation-error data.
+    // R^2 of each coefficient under the final model, on the equation-error data (the
+    // coefficients in parallel).
+    use rayon::prelude::*;
     let final_fits = Coef::ALL
-        .iter()
+        .par_iter()
         .filter(|c| model.terms_of(**c).next().is_some())
-        .map(|&c| {
-            let y = super::equation_error::measured(&data, c);
-            let mut pred = vec![0.0; y.len()];
-            let mut terms = Vec::new();
-            for t in model.terms_of(c) {
-                let col = super::equation_error::term_column(&data, c, &t.term);
-                for (p, x) in pred.iter_mut().zip(&col) {
-                    *p += t.value * x;
-                }
-                terms.push((t.term.clone(), t.value, t.sigma.unwrap_or(f64::NAN)));
-            }
-            let mean = y.iter().sum::<f64>() / y.len() as f64;
-            let ss_res: f64 = y.iter().zip(&pred).map(|(a, b)| (a - b).powi(2)).sum();
-            let ss_tot: f64 = y.iter().map(|a| (a - mean).powi(2)).sum();
-            let r2 = if ss_tot > 0.0 {
-                1.0 - ss_res / ss_tot
-            } else {
-                1.0
-            };
-            FinalFit { coef: c, terms, r2 }
-        })
+        .map(|&c| final_fit(&model, &data, c))
         .collect();
     // The new revision is a child of the model we started from, with the identified terms.
     let mut out = child_of(ac, command, sources, changes);

@@ -43,6 +43,13 @@ pub struct Findings {
 /// thresholds above (NaN values, which are missing ones, are skipped), and looks for isolated
 /// outliers in every channel.
 pub fn check(log: &FlightLog) -> Findings {
+    // The range checks and the outlier search over every channel at once.
+    let (errors, warnings) = rayon::join(|| range_errors(log), || outlier_warnings(log));
+    Findings { errors, warnings }
+}
+
+/// The range and sample-interval findings of [`check`].
+fn range_errors(log: &FlightLog) -> Vec<String> {
     let file = log.table.path.display().to_string();
     let mut f = Findings::default();
     let mut range = |name: &str, ok: &dyn Fn(f64) -> bool, why: &str| {
@@ -93,20 +100,27 @@ pub fn check(log: &FlightLog) -> Findings {
     if let Some(msg) = interval_finding(log) {
         f.errors.push(format!("{file}: {msg}"));
     }
+    f.errors
+}
+
+/// The isolated-outlier findings of [`check`], in column order.
+fn outlier_warnings(log: &FlightLog) -> Vec<String> {
     use rayon::prelude::*;
+    let file = log.table.path.display().to_string();
+    let mut warnings = Vec::new();
     let names: Vec<&String> = log.table.names().iter().filter(|n| *n != "t").collect();
     let found: Vec<(&String, Vec<usize>)> = names
         .par_iter()
         .map(|name| (*name, outliers(log.table.get(name).unwrap_or_default())))
         .collect();
     for (name, out) in found.into_iter().filter(|(_, o)| !o.is_empty()) {
-        f.warnings.push(format!(
+        warnings.push(format!(
             "{file}: {name}: {} isolated outlier(s) more than {OUTLIER_Z} robust sigmas from their neighbours ({})",
             out.len(),
             rows_text(&out)
         ));
     }
-    f
+    warnings
 }
 
 /// The median sample interval's finding, when it is longer than [`MAX_SAMPLE_INTERVAL`].
@@ -159,8 +173,10 @@ fn outliers(v: &[f64]) -> Vec<usize> {
         return Vec::new();
     }
     let med3 = |a: f64, b: f64, c: f64| a.max(b).min(a.min(b).max(c));
-    (1..v.len() - 1)
-        .filter(|&i| (v[i] - med3(v[i - 1], v[i], v[i + 1])).abs() > limit)
+    v.windows(3)
+        .enumerate()
+        .filter(|(_, w)| (w[1] - med3(w[0], w[1], w[2])).abs() > limit)
+        .map(|(i, _)| i + 1)
         .collect()
 }
 
