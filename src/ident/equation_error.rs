@@ -133,18 +133,22 @@ pub fn term_column(data: &[Prepared], coef: Coef, term: &Monomial) -> Vec<f64> {
         out[start..start + n]
             .par_chunks_mut(1 << 14)
             .enumerate()
-            .for_each(|(k, col)| {
-                let a = k << 14;
-                for &(r, p) in term.factors() {
-                    let x = &d.column(r, moment)[a..a + col.len()];
-                    for (c, v) in col.iter_mut().zip(x) {
-                        *c *= crate::model::term::ipow(*v, p);
-                    }
-                }
-            });
+            .for_each(|(k, col)| term_block(d, moment, term, k << 14, col));
         start += n;
     }
     out
+}
+
+/// Multiplies `out` by the term's regressor powers over the samples `start..start +
+/// out.len()` of `d` (`moment`: the surfaces averaged for the moment equations); `out` filled
+/// with 1 gives that block of [`term_column`].
+pub fn term_block(d: &Prepared, moment: bool, term: &Monomial, start: usize, out: &mut [f64]) {
+    for &(r, p) in term.factors() {
+        let x = &d.column(r, moment)[start..start + out.len()];
+        for (c, v) in out.iter_mut().zip(x) {
+            *c *= crate::model::term::ipow(*v, p);
+        }
+    }
 }
 
 /// The measured coefficient over all logs.

@@ -464,14 +464,9 @@ fn final_fit(model: &Aircraft, data: &[Prepared], c: Coef) -> FinalFit {
             let p = &mut pred[..rows.len()];
             p.fill(0.0);
             for t in &model_terms {
-                // The term's column as equation_error::term_column makes it.
                 let x = &mut col[..rows.len()];
                 x.fill(1.0);
-                for &(r, pw) in t.term.factors() {
-                    for (xi, v) in x.iter_mut().zip(&d.column(r, moment)[rows.clone()]) {
-                        *xi *= crate::model::term::ipow(*v, pw);
-                    }
-                }
+                super::equation_error::term_block(d, moment, &t.term, start, x);
                 for (pi, xi) in p.iter_mut().zip(x.iter()) {
                     *pi += t.value * xi;
                 }

@@ -502,27 +502,21 @@ fn mission_plan(
     start: (f64, f64),
     track: &[(f64, f64, f64, f64, f64)],
 ) -> DrawResult {
-    // Equal scales: one square span for east and north.
-    let east = track
-        .iter()
-        .map(|p| p.2)
-        .chain(
-            waypoints
-                .iter()
-                .flat_map(|w| [w.east - w.radius, w.east + w.radius]),
+    // Equal scales: one square span for east and north, over the track, the capture circles
+    // and the start.
+    let extent = |along: fn(&(f64, f64, f64, f64, f64)) -> f64,
+                  centre: fn(&WaypointMark) -> f64,
+                  at_start: f64| {
+        let circles = waypoints
+            .iter()
+            .flat_map(|w| [centre(w) - w.radius, centre(w) + w.radius]);
+        range(
+            track.iter().map(along).chain(circles).chain([at_start]),
+            0.05,
         )
-        .chain([start.1]);
-    let north = track
-        .iter()
-        .map(|p| p.1)
-        .chain(
-            waypoints
-                .iter()
-                .flat_map(|w| [w.north - w.radius, w.north + w.radius]),
-        )
-        .chain([start.0]);
-    let (e0, e1) = range(east, 0.05);
-    let (n0, n1) = range(north, 0.05);
+    };
+    let (e0, e1) = extent(|p| p.2, |w| w.east, start.1);
+    let (n0, n1) = extent(|p| p.1, |w| w.north, start.0);
     let half = 0.5 * (e1 - e0).max(n1 - n0);
     let (ec, nc) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
     let mut chart = ChartBuilder::on(left)
