@@ -251,15 +251,9 @@ fn choice_blocks(logs: &[FlightLog]) -> Result<Option<Vec<FlightLog>>, String> {
     Ok(Some(blocks))
 }
 
-/// The choice of [`choose_input_keeping_data`] on `logs` themselves. The candidates without a
-/// timing shift are prepared first and only the better one's data kept, then hold's: at most
-/// two candidates' data are held at once.
-fn choose_on(
-    ac: &Aircraft,
-    logs: &[FlightLog],
-    smoother: Smoother,
-    atm: Atmosphere,
-) -> Result<InputChoice, String> {
+/// The input reconstructions a choice tries: linear interpolation, and hold and
+/// each-sample-ends-its-interval (through the actuators when the model has a rate limit).
+fn input_candidates(ac: &Aircraft) -> Vec<InputModel> {
     let with_act = ac.actuators.rate_limit.is_some();
     let mut candidates = vec![
         InputModel {
@@ -276,6 +270,61 @@ fn choose_on(
         },
     ];
     candidates.dedup();
+    candidates
+}
+
+/// The choice of [`choose_input_keeping_data`] on `logs` themselves: every candidate scored
+/// ([`score_candidates`]), then hold taken only when significantly better than the
+/// reference ([`choice_of`]).
+fn choose_on(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    atm: Atmosphere,
+) -> Result<InputChoice, String> {
+    let scores = score_candidates(ac, logs, smoother, atm)?;
+    let (reference, r0, n0) = scores
+        .scored
+        .iter()
+        .copied()
+        .filter(|s| s.0.between != Between::Hold)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or(scores.scored[0]);
+    let report = candidate_report(&scores.scored, reference, r0, n0);
+    let (input, reason) = choice_of(&report, &scores.scored, reference, n0);
+    let data = match (scores.hold_data, scores.best_plain) {
+        (Some((h, d)), _) if h == input => d,
+        (_, Some((_, d))) => d,
+        _ => unreachable!("linear interpolation is always a candidate"),
+    };
+    Ok(InputChoice {
+        input,
+        candidates: report,
+        reason,
+        data,
+    })
+}
+
+/// What [`score_candidates`] found: each candidate with its moment residual and effective
+/// samples, in the candidates' order, and the data of the better candidate without a timing
+/// shift and of hold.
+struct Scores {
+    scored: Vec<(InputModel, f64, f64)>,
+    best_plain: Option<(InputModel, Vec<Prepared>)>,
+    hold_data: Option<(InputModel, Vec<Prepared>)>,
+}
+
+/// Prepares `logs` with each of [`input_candidates`] and scores it by [`moment_residual`].
+/// The candidates differ in the surfaces alone: the channels are smoothed once. The
+/// candidates without a timing shift are prepared first and only the better one's data kept,
+/// then hold's: at most two candidates' data are held at once.
+fn score_candidates(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    smoother: Smoother,
+    atm: Atmosphere,
+) -> Result<Scores, String> {
+    let candidates = input_candidates(ac);
     let is_hold = |m: &InputModel| m.between == Between::Hold;
     let order = (0..candidates.len())
         .filter(|&i| !is_hold(&candidates[i]))
@@ -283,7 +332,6 @@ fn choose_on(
     let mut slots = vec![None; candidates.len()];
     let mut best_plain: Option<(f64, InputModel, Vec<Prepared>)> = None;
     let mut hold_data = None;
-    // The candidates differ in the surfaces alone: the channels are smoothed once.
     let wanted = Wanted::of(ac);
     // The logs (a long log's blocks) are prepared in parallel: rebuilding the surfaces
     // through the actuators is a sequential pass over each.
@@ -312,17 +360,22 @@ fn choose_on(
             best_plain = Some((total, input, data));
         }
     }
-    let scored: Vec<(InputModel, f64, f64)> = slots.into_iter().flatten().collect();
-    // The reference: the better of the reconstructions without a timing shift (linear
-    // interpolation, each sample ends its interval); hold (a half-sample shift of every
-    // surface against them) has to beat it significantly.
-    let (reference, r0, n0) = scored
-        .iter()
-        .copied()
-        .filter(|s| s.0.between != Between::Hold)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap_or(scored[0]);
-    let report: Vec<InputCandidate> = scored
+    Ok(Scores {
+        scored: slots.into_iter().flatten().collect(),
+        best_plain: best_plain.map(|(_, i, d)| (i, d)),
+        hold_data,
+    })
+}
+
+/// Each scored candidate against the reference (the better of the reconstructions without a
+/// timing shift, residual `r0` on `n0` effective samples): F and its p value.
+fn candidate_report(
+    scored: &[(InputModel, f64, f64)],
+    reference: InputModel,
+    r0: f64,
+    n0: f64,
+) -> Vec<InputCandidate> {
+    scored
         .iter()
         .map(|&(i, r, n)| {
             // A residual that is not finite (a fit without excitation) proves nothing: F 1.
@@ -342,7 +395,18 @@ fn choose_on(
                 },
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The chosen reconstruction and the reason: hold (a half-sample shift of every surface
+/// against the reference) when it fits significantly better ([`INPUT_SIGNIFICANCE`]), the
+/// reference otherwise.
+fn choice_of(
+    report: &[InputCandidate],
+    scored: &[(InputModel, f64, f64)],
+    reference: InputModel,
+    n0: f64,
+) -> (InputModel, String) {
     let name = |m: InputModel| {
         format!(
             "{}{}",
@@ -356,9 +420,9 @@ fn choose_on(
     };
     let hold = report
         .iter()
-        .zip(&scored)
+        .zip(scored)
         .find(|(_, s)| s.0.between == Between::Hold && s.0 != reference);
-    let (best, reason) = match hold {
+    match hold {
         Some((c, s)) if c.p < INPUT_SIGNIFICANCE => (
             s.0,
             format!(
@@ -385,18 +449,7 @@ fn choose_on(
             reference,
             format!("{}: the smallest moment residual", name(reference)),
         ),
-    };
-    let data = match (hold_data, best_plain) {
-        (Some((h, d)), _) if h == best => d,
-        (_, Some((_, _, d))) => d,
-        _ => unreachable!("linear interpolation is always a candidate"),
-    };
-    Ok(InputChoice {
-        input: best,
-        candidates: report,
-        reason,
-        data,
-    })
+    }
 }
 
 /// The moment equations' relative residual summed over Cl, Cm, Cn, and the effective number
@@ -537,24 +590,7 @@ pub fn run(
     cfg: &IdentifyConfig,
     command: &str,
 ) -> Result<IdentifyResult, String> {
-    let (input, candidates, input_reason, chosen) = match cfg.input {
-        Some(i) => (i, Vec::new(), "given".to_string(), None),
-        None => {
-            let c = choose_input_keeping_data(ac, logs, cfg.smoother, cfg.atmosphere)?;
-            (c.input, c.candidates, c.reason, Some(c.data))
-        }
-    };
-    // The regressors of the model's terms and of the stepwise candidates; the choice's data
-    // serve when they are the same.
-    let wanted = Wanted::of(ac).or(Wanted::of_terms(
-        cfg.stepwise
-            .iter()
-            .flat_map(|s| s.candidates.iter().map(|(_, m)| m)),
-    ));
-    let data = match chosen {
-        Some(d) if wanted == Wanted::of(ac) => d,
-        _ => prepare_all(ac, logs, cfg.smoother, input, cfg.atmosphere, wanted)?,
-    };
+    let (choice, data) = input_and_data(ac, logs, cfg)?;
     let held = unidentifiable(ac, &data, &cfg.priors);
     if held.len() == ac.aero.len() {
         return Err(format!(
@@ -562,42 +598,7 @@ pub fn run(
             held_list(&held)
         ));
     }
-    let fitted = without_held(ac, &held);
-    let frequency = matches!(
-        cfg.method,
-        Method::FrequencyEquationError | Method::FrequencyOutputError
-    );
-    let mut ee = if frequency {
-        if !cfg.bounds.is_empty() || cfg.stepwise.is_some() {
-            return Err(
-                "the frequency-domain equation error takes neither bounds nor stepwise selection"
-                    .into(),
-            );
-        }
-        let band = cfg.band.unwrap_or(super::frequency_domain::DEFAULT_BAND);
-        super::frequency_domain::fit_all(&fitted, &data, &cfg.priors, band)?
-    } else {
-        identify_with(
-            &fitted,
-            &data,
-            &cfg.priors,
-            &cfg.bounds,
-            cfg.stepwise.as_ref(),
-        )?
-    };
-    let ee_name = if frequency {
-        "frequency-domain equation error"
-    } else {
-        "equation error"
-    };
-    for f in &mut ee {
-        let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
-        for (k, t) in f.terms.iter_mut().enumerate() {
-            let d = correct_for_held(&held, coef, &t.monomial);
-            t.value -= d;
-            f.fit.theta[k] -= d;
-        }
-    }
+    let (ee, ee_name) = equation_error_fits(ac, &data, cfg, &held)?;
     let mut changes = Vec::new();
     // Stepwise: the model's term list becomes the selected terms (new ones start at zero).
     let base = if cfg.stepwise.is_some() {
@@ -609,45 +610,15 @@ pub fn run(
     };
     let mut model = base.clone();
     let what = sources.join(" + ");
-    let set = |changes: &mut Vec<String>,
-               model: &mut Aircraft,
-               coef: Coef,
-               term: &Monomial,
-               value: f64,
-               sigma: f64,
-               method: &str| {
-        if let Some(t) = model
-            .aero
-            .iter_mut()
-            .find(|t| t.coef == coef && &t.term == term)
-        {
-            let spread = if sigma.is_finite() {
-                format!("{sigma:.2e}")
-            } else {
-                "unknown (singular information)".to_string()
-            };
-            changes.push(format!(
-                "{coef} {term}: {} -> {value:.6} +- {spread} ({method})",
-                t.value
-            ));
-            t.value = value;
-            // An unknown sigma is left out of the file, never written as NaN.
-            t.sigma = sigma.is_finite().then_some(sigma);
-            t.source = Some(format!("flight: {what}, {method}"));
-        }
-    };
     for f in &ee {
         let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
         for t in &f.terms {
-            set(
-                &mut changes,
-                &mut model,
-                coef,
-                &t.monomial,
-                t.value,
-                t.sigma,
-                ee_name,
-            );
+            let value = Estimate {
+                value: t.value,
+                sigma: t.sigma,
+                method: ee_name,
+            };
+            set_term(&mut changes, &mut model, coef, &t.monomial, value, &what);
         }
     }
     for h in &held {
@@ -662,36 +633,20 @@ pub fn run(
     };
     let mut oe = None;
     if method.refines() {
-        // Terms the equation error holds on a bound stay there.
-        let on_bound = |c: Coef, m: &Monomial| {
-            ee.iter().any(|f| {
-                f.coef == c.name()
-                    && f.terms
-                        .iter()
-                        .any(|t| t.monomial == *m && t.at_bound.is_some())
-            })
-        };
-        let params: Vec<(Coef, Monomial)> = base
-            .aero
-            .iter()
-            .filter(|t| !on_bound(t.coef, &t.term))
-            .filter(|t| {
-                !held
-                    .iter()
-                    .any(|h| h.coef == t.coef.name() && h.monomial == t.term)
-            })
-            .map(|t| (t.coef, t.term.clone()))
-            .collect();
-        let (r, how) = refine(method, &model, logs, &data, &params, cfg, input)?;
+        let params = refined_params(&base, &ee, &held);
+        let (r, how) = refine(method, &model, logs, &data, &params, cfg, choice.input)?;
         changes.retain(|c| c.contains("(stepwise)") || c.contains(": kept at "));
         // Held terms keep their equation-error values.
-        let mut m2 = model.clone();
         for e in &r.estimates {
             let coef = Coef::parse(&e.coef).expect("estimates are named by Coef");
             let term = Monomial::parse(&e.term).expect("estimates carry canonical terms");
-            set(&mut changes, &mut m2, coef, &term, e.value, e.sigma, how);
+            let value = Estimate {
+                value: e.value,
+                sigma: e.sigma,
+                method: how,
+            };
+            set_term(&mut changes, &mut model, coef, &term, value, &what);
         }
-        model = m2;
         oe = Some(r);
     }
     // R^2 of each coefficient under the final model, on the equation-error data (the
@@ -709,9 +664,9 @@ pub fn run(
         method,
         method_reason,
         aircraft: out,
-        input,
-        candidates,
-        input_reason,
+        input: choice.input,
+        candidates: choice.candidates,
+        input_reason: choice.reason,
         ee,
         oe,
         final_fits,
@@ -719,6 +674,151 @@ pub fn run(
         consider: Vec::new(),
         unidentifiable: held,
     })
+}
+
+/// The input reconstruction (`cfg`'s, or chosen from the data) and the logs prepared with
+/// it: the regressors of the model's terms and of the stepwise candidates (the choice's data
+/// serve when they are the same). The choice's `data` is left empty.
+fn input_and_data(
+    ac: &Aircraft,
+    logs: &[FlightLog],
+    cfg: &IdentifyConfig,
+) -> Result<(InputChoice, Vec<Prepared>), String> {
+    let mut choice = match cfg.input {
+        Some(input) => InputChoice {
+            input,
+            candidates: Vec::new(),
+            reason: "given".to_string(),
+            data: Vec::new(),
+        },
+        None => choose_input_keeping_data(ac, logs, cfg.smoother, cfg.atmosphere)?,
+    };
+    let chosen = (cfg.input.is_none()).then(|| std::mem::take(&mut choice.data));
+    let wanted = Wanted::of(ac).or(Wanted::of_terms(
+        cfg.stepwise
+            .iter()
+            .flat_map(|s| s.candidates.iter().map(|(_, m)| m)),
+    ));
+    let data = match chosen {
+        Some(d) if wanted == Wanted::of(ac) => d,
+        _ => prepare_all(ac, logs, cfg.smoother, choice.input, cfg.atmosphere, wanted)?,
+    };
+    Ok((choice, data))
+}
+
+/// The equation-error fits of the terms of `ac` not `held` (time or frequency domain, as
+/// `cfg.method` says), each corrected for the held terms' contribution, and the method's name.
+fn equation_error_fits(
+    ac: &Aircraft,
+    data: &[Prepared],
+    cfg: &IdentifyConfig,
+    held: &[Unidentifiable],
+) -> Result<(Vec<CoefFit>, &'static str), String> {
+    let fitted = without_held(ac, held);
+    let frequency = matches!(
+        cfg.method,
+        Method::FrequencyEquationError | Method::FrequencyOutputError
+    );
+    let (mut ee, name) = if frequency {
+        if !cfg.bounds.is_empty() || cfg.stepwise.is_some() {
+            return Err(
+                "the frequency-domain equation error takes neither bounds nor stepwise selection"
+                    .into(),
+            );
+        }
+        let band = cfg.band.unwrap_or(super::frequency_domain::DEFAULT_BAND);
+        (
+            super::frequency_domain::fit_all(&fitted, data, &cfg.priors, band)?,
+            "frequency-domain equation error",
+        )
+    } else {
+        (
+            identify_with(
+                &fitted,
+                data,
+                &cfg.priors,
+                &cfg.bounds,
+                cfg.stepwise.as_ref(),
+            )?,
+            "equation error",
+        )
+    };
+    for f in &mut ee {
+        let coef = Coef::parse(&f.coef).expect("fits are named by Coef");
+        for (k, t) in f.terms.iter_mut().enumerate() {
+            let d = correct_for_held(held, coef, &t.monomial);
+            t.value -= d;
+            f.fit.theta[k] -= d;
+        }
+    }
+    Ok((ee, name))
+}
+
+/// The terms of `base` output error (or its relatives) refines: all but those the equation
+/// error holds on a bound (they stay there) and the held ones.
+fn refined_params(
+    base: &Aircraft,
+    ee: &[CoefFit],
+    held: &[Unidentifiable],
+) -> Vec<(Coef, Monomial)> {
+    let on_bound = |c: Coef, m: &Monomial| {
+        ee.iter().any(|f| {
+            f.coef == c.name()
+                && f.terms
+                    .iter()
+                    .any(|t| t.monomial == *m && t.at_bound.is_some())
+        })
+    };
+    base.aero
+        .iter()
+        .filter(|t| !on_bound(t.coef, &t.term))
+        .filter(|t| {
+            !held
+                .iter()
+                .any(|h| h.coef == t.coef.name() && h.monomial == t.term)
+        })
+        .map(|t| (t.coef, t.term.clone()))
+        .collect()
+}
+
+/// A term's new value, its sigma and the method that gave them.
+#[derive(Clone, Copy)]
+struct Estimate<'a> {
+    value: f64,
+    sigma: f64,
+    method: &'a str,
+}
+
+/// Sets the term `coef` `term` of `model` (when it has it) to `e`, its source the flights
+/// `what`, and describes the change in `changes`. An unknown sigma is left out of the file,
+/// never written as NaN.
+fn set_term(
+    changes: &mut Vec<String>,
+    model: &mut Aircraft,
+    coef: Coef,
+    term: &Monomial,
+    e: Estimate,
+    what: &str,
+) {
+    let Some(t) = model
+        .aero
+        .iter_mut()
+        .find(|t| t.coef == coef && &t.term == term)
+    else {
+        return;
+    };
+    let spread = if e.sigma.is_finite() {
+        format!("{:.2e}", e.sigma)
+    } else {
+        "unknown (singular information)".to_string()
+    };
+    changes.push(format!(
+        "{coef} {term}: {} -> {:.6} +- {spread} ({})",
+        t.value, e.value, e.method
+    ));
+    t.value = e.value;
+    t.sigma = e.sigma.is_finite().then_some(e.sigma);
+    t.source = Some(format!("flight: {what}, {}", e.method));
 }
 
 /// "CY dr (its regressor is zero throughout the data); ..." for an error message.
