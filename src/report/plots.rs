@@ -5,6 +5,8 @@
 //! about 13 pt axis labels when the page is printed on A4.
 
 use super::{Figure, ReportError};
+use plotters::chart::MeshStyle;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -27,6 +29,83 @@ pub const COLORS: [RGBColor; 7] = [
     RGBColor(86, 180, 233),
     RGBColor(120, 120, 120),
 ];
+
+/// Text sizes (px) and grid colour of a chart's axes and legend, one per kind of panel.
+#[derive(Debug, Clone, Copy)]
+struct Look {
+    /// Tick labels.
+    tick: u32,
+    /// Axis descriptions.
+    desc: u32,
+    /// The light grid lines.
+    grid: RGBColor,
+    /// Legend entries.
+    legend: u32,
+}
+
+/// Light grey of the grid of single panels.
+const GRID: RGBColor = RGBColor(238, 238, 238);
+
+/// A figure's one or two large panels (wind-tunnel fits and residuals, the s-plane).
+const PANEL: Look = Look {
+    tick: TICK_PX,
+    desc: LABEL_PX,
+    grid: RGBColor(235, 235, 235),
+    legend: TICK_PX,
+};
+/// Panels stacked on a page (time histories, Bode magnitude, phase and coherence).
+const STACKED: Look = Look {
+    tick: 13,
+    desc: 15,
+    grid: GRID,
+    legend: 13,
+};
+/// The small panels of a grid of mode shapes.
+const PHASORS: Look = Look {
+    tick: 13,
+    desc: 14,
+    grid: GRID,
+    legend: 13,
+};
+/// The mission track's plan and altitude panels.
+const MISSION: Look = Look {
+    tick: TICK_PX,
+    desc: LABEL_PX,
+    grid: GRID,
+    legend: 13,
+};
+
+impl Look {
+    /// `m` with this look's tick and axis-description fonts and grid colour.
+    fn mesh<'m, 'a, 'b, X, Y, XT, YT, DB>(
+        &self,
+        m: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    ) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+    where
+        X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+        Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+        DB: DrawingBackend,
+    {
+        m.label_style((FONT, self.tick))
+            .axis_desc_style((FONT, self.desc))
+            .light_line_style(self.grid)
+    }
+
+    /// Draws `chart`'s legend at `at`: a framed, nearly opaque white box.
+    fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+        &self,
+        chart: &mut ChartContext<'a, DB, CT>,
+        at: SeriesLabelPosition,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        chart
+            .configure_series_labels()
+            .position(at)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, self.legend))
+            .draw()
+    }
+}
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -131,13 +210,10 @@ pub fn fit_figure(
             .x_label_area_size(44)
             .y_label_area_size(78)
             .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
+        PANEL
+            .mesh(&mut chart.configure_mesh())
             .x_desc("angle of attack α (deg)")
             .y_desc(y_desc)
-            .label_style((FONT, TICK_PX))
-            .axis_desc_style((FONT, LABEL_PX))
-            .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         for (i, g) in groups.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
@@ -156,13 +232,7 @@ pub fn fit_figure(
                 .label(format!("tunnel, {}", g.label))
                 .legend(move |(x, y)| Circle::new((x + 11, y), 4, c.stroke_width(1)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, TICK_PX))
-            .draw()?;
+        PANEL.legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         let rmax = groups
             .iter()
             .flat_map(|g| g.residuals.iter().map(|p| p.1.abs()))
@@ -177,13 +247,11 @@ pub fn fit_figure(
             .x_label_area_size(44)
             .y_label_area_size(78)
             .build_cartesian_2d(x0..x1, -rmax..rmax)?;
-        res.configure_mesh()
+        PANEL
+            .mesh(&mut res.configure_mesh())
             .x_desc("angle of attack α (deg)")
             .y_desc("residual (measured − fit)")
             .y_labels(7)
-            .label_style((FONT, TICK_PX))
-            .axis_desc_style((FONT, LABEL_PX))
-            .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         res.draw_series(LineSeries::new(
             [(x0, 0.0), (x1, 0.0)],
@@ -204,12 +272,7 @@ pub fn fit_figure(
             let c = COLORS[i % COLORS.len()];
             res.draw_series(g.residuals.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
         }
-        res.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, TICK_PX))
-            .draw()?;
+        PANEL.legend(&mut res, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
@@ -240,13 +303,10 @@ pub fn s_plane(name: &str, title: &str, poles: &[Pole]) -> Result<Figure, Report
             .x_label_area_size(48)
             .y_label_area_size(78)
             .build_cartesian_2d(x0..x1, -ym..ym)?;
-        chart
-            .configure_mesh()
+        PANEL
+            .mesh(&mut chart.configure_mesh())
             .x_desc("real part Re(λ) (1/s)")
             .y_desc("imaginary part Im(λ) (rad/s)")
-            .label_style((FONT, TICK_PX))
-            .axis_desc_style((FONT, LABEL_PX))
-            .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         chart.draw_series(LineSeries::new(
             [(0.0, -ym), (0.0, ym)],
@@ -280,13 +340,7 @@ pub fn s_plane(name: &str, title: &str, poles: &[Pole]) -> Result<Figure, Report
                 .label(n.to_string())
                 .legend(move |(x, y)| Cross::new((x + 10, y), 6, c.stroke_width(3)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, TICK_PX))
-            .draw()?;
+        PANEL.legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     })
 }
@@ -334,15 +388,12 @@ pub fn phasors(name: &str, title: &str, modes: &[Phasors]) -> Result<Figure, Rep
                 .x_label_area_size(34)
                 .y_label_area_size(46)
                 .build_cartesian_2d(-xr..xr, -yr..yr)?;
-            chart
-                .configure_mesh()
+            PHASORS
+                .mesh(&mut chart.configure_mesh())
                 .x_desc("real (relative)")
                 .y_desc("imaginary (relative)")
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 14))
                 .x_labels(5)
                 .y_labels(5)
-                .light_line_style(RGBColor(238, 238, 238))
                 .draw()?;
             let circle: Vec<(f64, f64)> = (0..=72)
                 .map(|k| {
@@ -404,15 +455,12 @@ pub fn time_histories(name: &str, title: &str, traces: &[Trace]) -> Result<Figur
                 .x_label_area_size(38)
                 .y_label_area_size(70)
                 .build_cartesian_2d(t0..t1, y0..y1)?;
-            chart
-                .configure_mesh()
+            STACKED
+                .mesh(&mut chart.configure_mesh())
                 .x_desc("time t (s)")
                 .y_desc(tr.y_desc.as_str())
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 15))
                 .x_labels(6)
                 .y_labels(5)
-                .light_line_style(RGBColor(238, 238, 238))
                 .draw()?;
             for (i, (label, pts)) in tr.series.iter().enumerate() {
                 let c = if i == 0 {
@@ -429,13 +477,7 @@ pub fn time_histories(name: &str, title: &str, traces: &[Trace]) -> Result<Figur
                     });
             }
             if k == 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .label_font((FONT, 13))
-                    .draw()?;
+                STACKED.legend(&mut chart, SeriesLabelPosition::UpperRight)?;
             }
         }
         Ok(())
@@ -524,13 +566,10 @@ fn mission_plan(
         .x_label_area_size(44)
         .y_label_area_size(70)
         .build_cartesian_2d(ec - half..ec + half, nc - half..nc + half)?;
-    chart
-        .configure_mesh()
+    MISSION
+        .mesh(&mut chart.configure_mesh())
         .x_desc("east (m)")
         .y_desc("north (m)")
-        .label_style((FONT, TICK_PX))
-        .axis_desc_style((FONT, LABEL_PX))
-        .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     chart
         .draw_series(LineSeries::new(
@@ -578,13 +617,7 @@ fn mission_plan(
         )])?
         .label("start")
         .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, COLORS[2].filled()));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
+    MISSION.legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     Ok(())
 }
 
@@ -600,12 +633,10 @@ fn mission_altitude(
         .x_label_area_size(44)
         .y_label_area_size(70)
         .build_cartesian_2d(t0..t1, h0..h1)?;
-    ch.configure_mesh()
+    MISSION
+        .mesh(&mut ch.configure_mesh())
         .x_desc("time t (s)")
         .y_desc("altitude h (m)")
-        .label_style((FONT, TICK_PX))
-        .axis_desc_style((FONT, LABEL_PX))
-        .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     ch.draw_series(LineSeries::new(
         track.iter().map(|p| (p.0, p.4)),
@@ -619,12 +650,7 @@ fn mission_altitude(
     ))?
     .label("flown altitude")
     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], COLORS[0].stroke_width(2)));
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
+    MISSION.legend(&mut ch, SeriesLabelPosition::LowerRight)?;
     Ok(())
 }
 
@@ -662,13 +688,10 @@ pub fn bode(name: &str, title: &str, curves: &[BodeCurve]) -> Result<Figure, Rep
                 .x_label_area_size(if k == 2 { 38 } else { 24 })
                 .y_label_area_size(70)
                 .build_cartesian_2d((f0..f1).log_scale(), y0..y1)?;
-            chart
-                .configure_mesh()
+            STACKED
+                .mesh(&mut chart.configure_mesh())
                 .x_desc(if k == 2 { "frequency (Hz)" } else { "" })
                 .y_desc(*desc)
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 15))
-                .light_line_style(RGBColor(238, 238, 238))
                 .draw()?;
             for (i, (label, pts)) in curves.iter().enumerate() {
                 let c = if i == 0 {
@@ -696,13 +719,7 @@ pub fn bode(name: &str, title: &str, curves: &[BodeCurve]) -> Result<Figure, Rep
                 }
             }
             if k == 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .label_font((FONT, 13))
-                    .draw()?;
+                STACKED.legend(&mut chart, SeriesLabelPosition::UpperRight)?;
             }
         }
         Ok(())
