@@ -598,7 +598,7 @@ pub fn replay_models(
     if log.is_empty() {
         return Err(err(&shown, "the log has no rows"));
     }
-    let inputs = ControlSchedule::read(log_path).map_err(|e| err(&shown, e))?;
+    let inputs = ControlSchedule::from_table(&log.table).map_err(|e| err(&shown, e))?;
     let init = InitialCondition::from_log(&log, 0, 100.0);
     let (t0, t1) = inputs.span();
     let span = t1 - t0;
