@@ -678,7 +678,7 @@ pub fn run(
 
 /// The input reconstruction (`cfg`'s, or chosen from the data) and the logs prepared with
 /// it: the regressors of the model's terms and of the stepwise candidates (the choice's data
-/// serve when they are the same). The choice's `data` is left empty.
+/// serve when they are the same). The returned choice's `data` is empty.
 fn input_and_data(
     ac: &Aircraft,
     logs: &[FlightLog],
@@ -693,15 +693,19 @@ fn input_and_data(
         },
         None => choose_input_keeping_data(ac, logs, cfg.smoother, cfg.atmosphere)?,
     };
-    let chosen = (cfg.input.is_none()).then(|| std::mem::take(&mut choice.data));
     let wanted = Wanted::of(ac).or(Wanted::of_terms(
         cfg.stepwise
             .iter()
             .flat_map(|s| s.candidates.iter().map(|(_, m)| m)),
     ));
-    let data = match chosen {
-        Some(d) if wanted == Wanted::of(ac) => d,
-        _ => prepare_all(ac, logs, cfg.smoother, choice.input, cfg.atmosphere, wanted)?,
+    // A given input has no choice's data; data of other regressors are dropped before the
+    // logs are prepared again.
+    let chosen = std::mem::take(&mut choice.data);
+    let data = if cfg.input.is_none() && wanted == Wanted::of(ac) {
+        chosen
+    } else {
+        drop(chosen);
+        prepare_all(ac, logs, cfg.smoother, choice.input, cfg.atmosphere, wanted)?
     };
     Ok((choice, data))
 }

@@ -43,7 +43,7 @@ struct Look {
     legend: u32,
 }
 
-/// Light grey of the grid of single panels.
+/// Light grey of the grid of the stacked, mode-shape and mission panels.
 const GRID: RGBColor = RGBColor(238, 238, 238);
 
 /// A figure's one or two large panels (wind-tunnel fits and residuals, the s-plane).
