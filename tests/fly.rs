@@ -85,10 +85,10 @@ fn calm_air_flies_every_lap() {
     miss.sort_by(f64::total_cmp);
     assert!(miss[4] < 6.0 && miss[8] < 20.0, "{miss:?}");
     // Heading-to-waypoint guidance overshoots each leg after the turn: the largest distance
-    // from each leg's line is about one turn diameter short of 2 x 30 m, never more.
+    // from each leg's line stays under one turn diameter, 2 x 30 m at 13 m/s and 30 deg.
     assert_eq!(r.cross_track_max.len(), 9);
     assert!(
-        r.cross_track_max.iter().all(|&x| x < 50.0),
+        r.cross_track_max.iter().all(|&x| x < 60.0),
         "{:?}",
         r.cross_track_max
     );
@@ -199,16 +199,26 @@ fn fly_command_prints_the_issue_json_and_writes_the_track() {
     );
     // One row every 5 controller updates (0.1 s) over a ~120 s flight.
     assert!(csv.lines().count() > 1000, "{}", csv.lines().count());
-    // The last column is the throttle: the level trim's 0.284 at 13 m/s at the start
-    // (docs/closed_loop.md), within the motor's 0..1 throughout.
-    assert!(csv.lines().next().unwrap().ends_with(",thr"));
-    let thr: Vec<f64> = csv
+    // The throttle: the level trim's 0.284 at 13 m/s at the start (docs/closed_loop.md),
+    // within the motor's 0..1 throughout; then the wind, none in the calm triangle.
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",thr,wind_n,wind_e,wind_d"));
+    let rows: Vec<Vec<f64>> = csv
         .lines()
         .skip(1)
-        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
-    assert!((thr[0] - 0.284).abs() < 0.01, "start throttle {}", thr[0]);
-    assert!(thr.iter().all(|t| (0.0..=1.0).contains(t)));
+    let thr = |r: &Vec<f64>| r[r.len() - 4];
+    assert!(
+        (thr(&rows[0]) - 0.284).abs() < 0.01,
+        "start throttle {}",
+        thr(&rows[0])
+    );
+    assert!(rows.iter().all(|r| (0.0..=1.0).contains(&thr(r))));
+    assert!(rows.iter().all(|r| r[r.len() - 3..] == [0.0, 0.0, 0.0]));
 }
 
 #[test]

@@ -14,7 +14,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Writes the track CSV
-/// (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance,thr`)
+/// (`t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance,thr,wind_n,wind_e,wind_d`)
 /// through [`crate::io::write_output`]: atomic (a failed write leaves the old file as it was),
 /// an existing file replaced only with `force`.
 pub fn write_track(
@@ -29,12 +29,12 @@ pub fn write_track(
 fn track_csv(f: &mut dyn Write, r: &FlightResult) -> std::io::Result<()> {
     writeln!(
         f,
-        "t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance,thr"
+        "t,n,e,h,V,phi,theta,psi,pitch_percentage,altimeter,de_l,de_r,waypoint,h_ref,path_distance,thr,wind_n,wind_e,wind_d"
     )?;
     for s in &r.track {
         writeln!(
             f,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.t,
             s.n,
             s.e,
@@ -50,7 +50,10 @@ fn track_csv(f: &mut dyn Write, r: &FlightResult) -> std::io::Result<()> {
             s.waypoint,
             s.h_ref,
             s.path_distance,
-            s.thr
+            s.thr,
+            s.wind[0],
+            s.wind[1],
+            s.wind[2]
         )?;
     }
     Ok(())

@@ -25,6 +25,14 @@
 //!   needs); `k_thr_h = k_thr_phi = 0` is the thesis' autopilot. A throttle command beyond
 //!   0..1 is passed to the pitch-percentage command as the flight-path angle it stands for
 //!   (`k_sigma_gamma / k_thr_gamma` per unit; none without climb feedforward gains).
+//! - Energy (not in the thesis; `energy_weight = k_thr_hdot = 0` is the altitude-only loop):
+//!   with the airspeed estimate of [`super::estimators::WindEstimator`] (GPS ground velocity
+//!   less a wind estimated from it: the AVCAAF has no pitot), the throttle acts on the
+//!   total-energy error e_h + w (V/g) e_V and the altitude PI on the balance e_h - w (V/g) e_V
+//!   (TECS, Lambregts 1983), w = `energy_weight`, e_V the trim airspeed less the estimate (0
+//!   until the wind is observable); the throttle adds `k_thr_hdot` per m/s of climb-rate error,
+//!   the altitude reference's rate less the altimeter's climb rate
+//!   ([`super::estimators::ClimbRate`]).
 //! - Climbs (path following only): the altitude reference ramps along the leg; its climb
 //!   gradient times the ground speed over the trim airspeed is a flight-path angle gamma that
 //!   is fed forward, `k_sigma_gamma` gamma into the pitch-percentage command and
@@ -35,6 +43,7 @@
 //!   aircraft can keep): a ramp steeper than the aircraft climbs with throttle in reserve is
 //!   flown at that rate, and reached later, so a downdraft still meets spare throttle.
 
+use super::estimators::{ClimbRate, WindEstimator};
 use super::guidance::{altitude_reference, keep_turn_direction, leg_position, PathMode, L1};
 use super::sensors::Measurements;
 use crate::dynamics::Surfaces;
@@ -76,7 +85,8 @@ pub struct Gains {
     pub pitch_percentage_min: f64,
     /// Highest pitch-percentage command the limiter lets through (0..1, above the minimum).
     pub pitch_percentage_max: f64,
-    /// Throttle per metre of altitude error (below target positive), about the trim throttle.
+    /// Throttle per metre of altitude error (below target positive), about the trim throttle;
+    /// per metre of total-energy error with `energy_weight`.
     /// Not in the thesis (its autopilot moves only the elevators; 0 is that autopilot): at the
     /// trim throttle the AVCAAF has almost no excess power (level flight needs 0.284 at
     /// 13 m/s, 0.274 at the minimum-power speed of 12.2 m/s), so altitude lost to a gust can
@@ -102,13 +112,24 @@ pub struct Gains {
     /// horizon roll's rate (its sign opposite to `k_phi`'s); 0 when absent (the thesis' PI).
     #[serde(default)]
     pub k_roll_rate: f64,
+    /// Weight of the airspeed error, as the kinetic energy it stands for (V/g times the speed
+    /// error, m), against the altitude error in the longitudinal loops (total-energy control,
+    /// Lambregts' TECS): the throttle acts on their sum (the total energy), the altitude PI
+    /// on their difference (the balance). Needs the wind estimate's airspeed; 0 when absent
+    /// (altitude alone).
+    #[serde(default)]
+    pub energy_weight: f64,
+    /// Throttle per m/s of climb-rate error (the altitude reference's rate less the
+    /// altimeter's climb-rate estimate); 0 when absent.
+    #[serde(default)]
+    pub k_thr_hdot: f64,
 }
 
 impl Gains {
     /// Reads a gains file (`format = "mavid-gains"`, a `[gains]` table, an optional
     /// `[design]` record that is ignored). Errors on another format, unknown or missing keys,
-    /// non-finite gains, a non-positive `roll_filter_tau`, `max_roll` or `altitude_band`, or
-    /// pitch-percentage limits outside 0 <= min < max <= 1.
+    /// non-finite gains, a non-positive `roll_filter_tau`, `max_roll` or `altitude_band`, a
+    /// negative `energy_weight`, or pitch-percentage limits outside 0 <= min < max <= 1.
     pub fn from_toml(text: &str) -> Result<Gains, String> {
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
@@ -146,6 +167,8 @@ impl Gains {
             g.k_sigma_gamma,
             g.k_thr_phi,
             g.k_roll_rate,
+            g.energy_weight,
+            g.k_thr_hdot,
             g.l1_period.unwrap_or(1.0),
         ];
         if all.iter().any(|v| !v.is_finite()) {
@@ -156,6 +179,9 @@ impl Gains {
         }
         if g.roll_filter_tau <= 0.0 || g.max_roll <= 0.0 || g.altitude_band <= 0.0 {
             return Err("roll_filter_tau, max_roll and altitude_band must be positive".into());
+        }
+        if g.energy_weight < 0.0 {
+            return Err("energy_weight must not be negative (0 is altitude alone)".into());
         }
         if !(0.0..1.0).contains(&g.pitch_percentage_min)
             || g.pitch_percentage_max <= g.pitch_percentage_min
@@ -283,6 +309,10 @@ pub struct Autopilot {
     last_eta: f64,
     /// The altitude reference of the last update (path following), m.
     h_ref: Option<f64>,
+    /// Wind and airspeed from the GPS ground velocity.
+    wind: WindEstimator,
+    /// Climb rate from the altimeter.
+    climb: ClimbRate,
 }
 
 impl Autopilot {
@@ -299,6 +329,8 @@ impl Autopilot {
             i_h: 0.0,
             last_eta: 0.0,
             h_ref: None,
+            wind: WindEstimator::new(reference.speed),
+            climb: ClimbRate::default(),
         }
     }
 
@@ -329,9 +361,13 @@ impl Autopilot {
     /// followed at no more than [`vertical_rates`] (closing on it with the time constant
     /// [`REFERENCE_CATCH_UP`] when held back), and feeds forward its rate over the trim
     /// airspeed; the thesis' law holds the waypoint's altitude and feeds forward nothing.
-    fn altitude_command(&mut self, m: &Measurements, target: &Target, dt: f64) -> (f64, f64) {
+    fn altitude_command(&mut self, m: &Measurements, target: &Target, dt: f64) -> Command {
         if self.l1.is_none() {
-            return (target.altitude, 0.0);
+            return Command {
+                altitude: target.altitude,
+                rate: 0.0,
+                gamma: 0.0,
+            };
         }
         let leg = leg_position(target.from(), target.to(), (m.north, m.east));
         let (ramp, grad) = altitude_reference(
@@ -342,13 +378,31 @@ impl Autopilot {
         );
         let Some(last) = self.h_ref else {
             self.h_ref = Some(ramp);
-            return (ramp, self.feedforward_gamma(grad * m.ground_speed));
+            let rate = grad * m.ground_speed;
+            return Command {
+                altitude: ramp,
+                rate,
+                gamma: self.feedforward_gamma(rate),
+            };
         };
         let (climb, sink) = vertical_rates(&self.gains, &self.reference);
         let rate = (grad * m.ground_speed + (ramp - last) / REFERENCE_CATCH_UP).clamp(-sink, climb);
         let h = last + rate * dt;
         self.h_ref = Some(h);
-        (h, self.feedforward_gamma(rate))
+        Command {
+            altitude: h,
+            rate,
+            gamma: self.feedforward_gamma(rate),
+        }
+    }
+
+    /// The kinetic-energy share of the energy errors (m): `energy_weight` times V/g times the
+    /// airspeed error (the trim airspeed less the wind estimate's airspeed), 0 while the wind
+    /// is not yet observable.
+    fn kinetic_error(&self) -> f64 {
+        self.wind.airspeed().map_or(0.0, |va| {
+            self.gains.energy_weight * va / crate::G0 * (self.reference.speed - va)
+        })
     }
 
     /// The flight-path angle (rad) of a climb at `rate` (m/s) at the trim airspeed, within
@@ -370,21 +424,29 @@ impl Autopilot {
     ) -> (f64, f64) {
         let g = self.gains;
         let r = self.reference;
-        let (h_c, gamma) = self.altitude_command(m, target, dt);
-        let e_h = h_c - m.altitude;
-        let gamma = gamma * feedforward_share(gamma, e_h, g.altitude_band);
+        let cmd = self.altitude_command(m, target, dt);
+        let e_h = cmd.altitude - m.altitude;
+        let e_hdot = cmd.rate - self.climb.update(m.altitude, dt);
+        // Total energy (throttle) and balance (pitch) errors, in metres of altitude.
+        let e_k = self.kinetic_error();
+        let (e_total, e_balance) = (e_h + e_k, e_h - e_k);
+        let gamma = cmd.gamma * feedforward_share(cmd.gamma, e_h, g.altitude_band);
         let sigma_ff = r.pitch_percentage + g.k_sigma_gamma * gamma;
         let limits = (g.pitch_percentage_min, g.pitch_percentage_max);
-        // Throttle: proportional on the altitude error (no integrator: the altitude PI
-        // removes the steady error), inside the motor's 0..1.
-        let thr_c = r.thr + g.k_thr_h * e_h + g.k_thr_gamma * gamma + g.k_thr_phi * bank;
+        // Throttle: proportional on the total-energy error and the climb-rate error (no
+        // integrator: the altitude PI removes the steady error), inside the motor's 0..1.
+        let thr_c = r.thr
+            + g.k_thr_h * e_total
+            + g.k_thr_hdot * e_hdot
+            + g.k_thr_gamma * gamma
+            + g.k_thr_phi * bank;
         let thr = thr_c.clamp(0.0, 1.0);
         // The flight-path angle the clamped throttle cannot give, asked of the elevator
         // instead (trading airspeed: idle in an updraft, full power in a downdraft).
         let transfer = throttle_transfer(&g, thr_c - thr);
         let sigma_c = if e_h.abs() <= g.altitude_band {
-            let pi = |i: f64| sigma_ff + transfer - (g.k_h * e_h + g.ki_h * i);
-            let next = self.i_h + e_h * dt;
+            let pi = |i: f64| sigma_ff + transfer - (g.k_h * e_balance + g.ki_h * i);
+            let next = self.i_h + e_balance * dt;
             if integrates(pi(self.i_h), pi(next), limits) {
                 self.i_h = next;
             }
@@ -396,6 +458,17 @@ impl Autopilot {
         let de_sym = r.de_sym + g.k_sigma * (sigma_c - m.pitch_percentage) + g.k_phi_de * bank;
         (de_sym, thr)
     }
+}
+
+/// What the altitude loops are asked to hold at one update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Command {
+    /// Altitude reference (m).
+    altitude: f64,
+    /// Its rate (m/s, up positive).
+    rate: f64,
+    /// Flight-path angle to feed forward (rad).
+    gamma: f64,
 }
 
 /// Pitch-percentage command that stands in for `unmet` throttle (the commanded throttle less
@@ -459,6 +532,9 @@ impl Controller for Autopilot {
     fn update(&mut self, m: &Measurements, target: &Target, dt: f64) -> Surfaces {
         let g = self.gains;
         let r = self.reference;
+        let vg = m.ground_speed;
+        self.wind
+            .update((vg * m.heading.cos(), vg * m.heading.sin()), dt);
         // Lateral: filter, guidance, roll PI with rate damping.
         let (rf, rate) = match self.roll_f {
             None => (m.roll, 0.0),
@@ -579,11 +655,13 @@ mod tests {
             lat: 0.0,
             lon: 0.0,
         };
-        let (h0, _) = ap.altitude_command(&m, &target, dt);
+        let h0 = ap.altitude_command(&m, &target, dt).altitude;
         assert_eq!(h0, 100.0);
         for k in 1..=250 {
             m.north = 13.0 * dt * k as f64;
-            let (h, gamma) = ap.altitude_command(&m, &target, dt);
+            let Command {
+                altitude: h, gamma, ..
+            } = ap.altitude_command(&m, &target, dt);
             assert!(
                 (h - (100.0 + climb * dt * k as f64)).abs() < 1e-9,
                 "step {k}: {h}"
@@ -592,6 +670,15 @@ mod tests {
         }
         let held = ap.altitude_reference().unwrap();
         assert!((held - (100.0 + climb * 5.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_negative_energy_weight_is_refused() {
+        let text = std::fs::read_to_string("gains/avcaaf.toml").unwrap();
+        let bad = text.replace("energy_weight = 1.000000e0", "energy_weight = -1");
+        assert_ne!(bad, text);
+        let e = Gains::from_toml(&bad).unwrap_err();
+        assert!(e.contains("energy_weight"), "{e}");
     }
 
     #[test]

@@ -22,6 +22,10 @@
 //! reaches full (or idle) at the edge of the altitude band, `throttle_share` (1 - thr0) /
 //! altitude_band, and the loop gains are then designed with it in the loop. It is the energy
 //! the elevators cannot supply: at the trim throttle the AVCAAF has almost no excess power.
+//! The energy terms are fixed as well: the weight of the airspeed error in the total-energy
+//! and balance errors (`energy_weight`, 1) and the throttle's climb-rate gain (`k_thr_hdot`,
+//! [`CLIMB_RATE_LEAD`] times k_thr_h), both in the linear loop (the airspeed error as rows on u
+//! and w, the climb rate as the altitude row of A; the estimators' dynamics left out).
 //! The roll-to-elevator coupling k_phi_de is not a loop gain: it is the symmetric elevator a
 //! coordinated turn needs per rad of bank, from two trims (level and banked at max_roll).
 
@@ -80,6 +84,14 @@ pub struct Choices {
     /// the altitude band: k_thr_h = share (1 - thr0) / altitude_band. 0 is the thesis'
     /// elevator-only autopilot.
     pub throttle_share: f64,
+    /// Weight of the airspeed error in the longitudinal loops (total-energy control),
+    /// copied into the gains: 1 counts the kinetic energy as the potential, 0 is altitude
+    /// alone.
+    pub energy_weight: f64,
+    /// Lead (s) of the climb-rate term of the throttle: k_thr_hdot = lead times k_thr_h,
+    /// the throttle a climb-rate error of 1 m/s asks being that of `lead` metres of
+    /// altitude error.
+    pub climb_rate_lead: f64,
 }
 
 impl Default for Choices {
@@ -93,8 +105,32 @@ impl Default for Choices {
             pitch_percentage_min: 0.1,
             pitch_percentage_max: 0.9,
             throttle_share: 1.0,
+            energy_weight: 1.0,
+            climb_rate_lead: CLIMB_RATE_LEAD,
         }
     }
+}
+
+/// Lead (s) of the throttle's climb-rate term, k_thr_hdot = lead x k_thr_h: a sink of 1 m/s
+/// asks the throttle of 2.2 m of altitude error, so a downdraft of light turbulence's vertical
+/// gust sigma (0.77 m/s at 100 m, MIL-F-8785C) adds about a fifth of the throttle's range
+/// before it has cost the 8 m at which the altitude error alone reaches full throttle. On the
+/// tight triangle's sweep (5 seeds, 8 wind directions at 3.2 m/s, altitude-only loops) 0.1-0.2
+/// per m/s (1.1-2.2 s) gave the smallest worst altitude error, 10.6-10.8 m against 11.1 m
+/// without, 0.4 per m/s 12.2 m.
+pub const CLIMB_RATE_LEAD: f64 = 2.2;
+
+/// The longitudinal terms of the closed loop that are not optimised.
+#[derive(Debug, Clone, Copy)]
+pub struct Fixed {
+    /// Throttle per metre of total-energy error (k_thr_h).
+    pub k_thr: f64,
+    /// Throttle per m/s of climb-rate error (k_thr_hdot).
+    pub k_thr_hdot: f64,
+    /// Metres of energy error per m/s of airspeed error: energy_weight V0 / g.
+    pub kinetic: f64,
+    /// Trim angle of attack (rad): the airspeed perturbation is cos(alpha) du + sin(alpha) dw.
+    pub alpha: f64,
 }
 
 /// The design's result.
@@ -128,26 +164,39 @@ fn gains_of(p: &[f64; NK], sign: &[f64; NK]) -> [f64; NK] {
 }
 
 /// Closed-loop matrix for K = (k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h, k_roll_rate) and the
-/// throttle gain `k_thr` (throttle per metre of altitude error).
-pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; NK], k_thr: f64) -> M {
+/// fixed longitudinal terms `fx`. The energy errors are taken at the true airspeed (the wind
+/// estimate's dynamics are left out) and the climb rate at the true one (the altimeter
+/// filter's lag left out): with e_h = -dh and e_V = -dV,
+/// thr = k_thr (e_h + c e_V) + k_thr_hdot (-dh/dt), sigma_c = -(k_h e_b + ki_h I_b),
+/// e_b = e_h - c e_V, c = `fx.kinetic`.
+pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; NK], fx: &Fixed) -> M {
     let [k_phi, ki_phi, k_psi, k_sigma, k_h, ki_h, k_rate] = *k;
+    let (u, w) = (0, 2);
+    let (dv_du, dv_dw) = (fx.alpha.cos(), fx.alpha.sin());
     let mut a = M::zeros();
-    for (i, &r) in KEEP.iter().enumerate() {
-        for (j, &c) in KEEP.iter().enumerate() {
-            a[(i, j)] = lin.a[(r, c)];
-        }
-    }
+    a.fixed_view_mut::<10, 10>(0, 0).copy_from(&kept_plant(lin));
     let (f, ip, ih) = (10, 11, 12);
     let (th, psi, h, phi) = (7, 8, 9, 6);
-    // de_sym = k_sigma (k_h dh - ki_h I_h - S dtheta)
+    // de_sym = k_sigma (sigma_c - S dtheta), sigma_c below
     // de_asy (aero) = 0.75 (k_phi (-k_psi dpsi - phi_f) + ki_phi I_phi
     //                       + k_rate (phi - phi_f) / tau)
+    // dh/dt as a row over the kept states (kinematic: no control enters it).
+    let climb: Vec<f64> = KEEP.iter().map(|&c| lin.a[(KEEP[h], c)]).collect();
     for (i, &r) in KEEP.iter().enumerate() {
         let bs = lin.b[(r, 0)];
         let ba = lin.b[(r, 1)] * ASYMMETRIC_MIX;
-        // thr = k_thr (h_c - h)
-        a[(i, h)] += -lin.b[(r, 3)] * k_thr;
+        let bt = lin.b[(r, 3)];
+        // thr = k_thr (-dh - c dV) - k_thr_hdot dh/dt
+        a[(i, h)] += -bt * fx.k_thr;
+        a[(i, u)] += -bt * fx.k_thr * fx.kinetic * dv_du;
+        a[(i, w)] += -bt * fx.k_thr * fx.kinetic * dv_dw;
+        for (j, c) in climb.iter().enumerate() {
+            a[(i, j)] += -bt * fx.k_thr_hdot * c;
+        }
+        // sigma_c = k_h (dh - c dV) - ki_h I_b
         a[(i, h)] += bs * k_sigma * k_h;
+        a[(i, u)] += -bs * k_sigma * k_h * fx.kinetic * dv_du;
+        a[(i, w)] += -bs * k_sigma * k_h * fx.kinetic * dv_dw;
         a[(i, ih)] += -bs * k_sigma * ki_h;
         a[(i, th)] += -bs * k_sigma * slope;
         a[(i, psi)] += -ba * k_phi * k_psi;
@@ -160,7 +209,10 @@ pub fn closed_loop(lin: &Linear, slope: f64, tau: f64, k: &[f64; NK], k_thr: f64
     a[(f, f)] = -1.0 / tau;
     a[(ip, psi)] = -k_psi;
     a[(ip, f)] = -1.0;
+    // I_b' = e_b = -dh + c dV
     a[(ih, h)] = -1.0;
+    a[(ih, u)] = fx.kinetic * dv_du;
+    a[(ih, w)] = fx.kinetic * dv_dw;
     a
 }
 
@@ -277,6 +329,12 @@ pub fn design(
     // Rate damping opposes the roll rate: the sign opposite to the roll gains'.
     let sign = [sp, sp, 1.0, sq, 1.0, 1.0, -sp];
     let k_thr = ch.throttle_share * (1.0 - tr.thr).max(0.0) / ch.altitude_band;
+    let fx = Fixed {
+        k_thr,
+        k_thr_hdot: ch.climb_rate_lead * k_thr,
+        kinetic: ch.energy_weight * speed / crate::G0,
+        alpha: tr.alpha,
+    };
     // Start: rough loop-closure magnitudes.
     let p0 = [
         0.2f64.ln(),
@@ -290,50 +348,18 @@ pub fn design(
     let f = |p: &[f64; NK]| {
         let k = gains_of(p, &sign);
         cost(
-            &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr)),
+            &eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, &fx)),
             p,
             &p0,
         )
     };
-    // Multi-start: 12 deterministic starts spread over two decades about p0, then a restart
-    // from the best (Nelder-Mead stalls on a max-type cost from a single start).
-    let mut rng = crate::numerics::rng::Rng::new(2026);
-    let (mut best, mut fb) = nelder_mead(f, p0, 0.7, 800);
-    for _ in 0..12 {
-        let mut s0 = p0;
-        for v in s0.iter_mut() {
-            *v += 4.6 * (rng.uniform() - 0.5) * 2.0;
-        }
-        let (b, v) = nelder_mead(f, s0, 0.7, 600);
-        if v < fb {
-            best = b;
-            fb = v;
-        }
-    }
-    for _ in 0..2 {
-        let (b, v) = nelder_mead(f, best, 0.3, 1000);
-        if v < fb {
-            best = b;
-            fb = v;
-        }
-    }
-    let mut k = gains_of(&best, &sign);
+    let mut k = gains_of(&multi_start(f, p0), &sign);
     k[5] = altitude_integral_floor(&k, |k| {
-        eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, k, k_thr))
+        eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, k, &fx))
     });
     let fb = f(&k.map(|x| x.abs().ln()));
-    let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, k_thr));
-    let mut a10 = SMatrix::<f64, 10, 10>::zeros();
-    for (i, &r) in KEEP.iter().enumerate() {
-        for (j, &c) in KEEP.iter().enumerate() {
-            a10[(i, j)] = lin.a[(r, c)];
-        }
-    }
-    let open: Vec<(f64, f64)> = a10
-        .complex_eigenvalues()
-        .iter()
-        .map(|c| (c.re, c.im))
-        .collect();
+    let ev = eigs(&closed_loop(&lin, slope, ch.roll_filter_tau, &k, &fx));
+    let open = open_loop_eigenvalues(&lin);
     // Coupling: symmetric elevator of a coordinated turn at max_roll over level.
     let mut bank = cond;
     bank.turn = Turn::Bank(ch.max_roll);
@@ -363,6 +389,8 @@ pub fn design(
         k_sigma_gamma,
         k_thr_phi,
         k_roll_rate: k[6],
+        energy_weight: ch.energy_weight,
+        k_thr_hdot: fx.k_thr_hdot,
     };
     Ok(Design {
         gains,
@@ -374,10 +402,52 @@ pub fn design(
     })
 }
 
+/// The minimum of `f` from `p0` by multi-start Nelder-Mead: 12 deterministic starts spread
+/// over two decades about p0, then two restarts from the best (Nelder-Mead stalls on a
+/// max-type cost from a single start).
+fn multi_start(f: impl Fn(&[f64; NK]) -> f64, p0: [f64; NK]) -> [f64; NK] {
+    let mut rng = crate::numerics::rng::Rng::new(2026);
+    let (mut best, mut fb) = nelder_mead(&f, p0, 0.7, 800);
+    for _ in 0..12 {
+        let mut s0 = p0;
+        for v in s0.iter_mut() {
+            *v += 4.6 * (rng.uniform() - 0.5) * 2.0;
+        }
+        let (b, v) = nelder_mead(&f, s0, 0.7, 600);
+        if v < fb {
+            best = b;
+            fb = v;
+        }
+    }
+    for _ in 0..2 {
+        let (b, v) = nelder_mead(&f, best, 0.3, 1000);
+        if v < fb {
+            best = b;
+            fb = v;
+        }
+    }
+    best
+}
+
+/// The plant's A over the 10 states the design keeps ([`KEEP`]).
+fn kept_plant(lin: &Linear) -> SMatrix<f64, 10, 10> {
+    SMatrix::<f64, 10, 10>::from_fn(|i, j| lin.a[(KEEP[i], KEEP[j])])
+}
+
+/// Open-loop eigenvalues (re, im) of the 10 plant states the design keeps.
+fn open_loop_eigenvalues(lin: &Linear) -> Vec<(f64, f64)> {
+    kept_plant(lin)
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect()
+}
+
 /// Slowest decay rate (1/s) the altitude integrator's closed-loop mode is given after the
-/// optimisation (a 67 s time constant), for gust rejection: the eigenvalue cost alone leaves it
-/// near -0.005 1/s, where light turbulence at 100 m takes the AVCAAF 14 m off a ramped
-/// altitude reference.
+/// optimisation (a 67 s time constant), for gust rejection: with the altitude-only loops
+/// (`energy_weight` and `climb_rate_lead` 0) the eigenvalue cost alone leaves it near
+/// -0.005 1/s, where light turbulence at 100 m takes the AVCAAF 14 m off a ramped altitude
+/// reference; with the energy terms the optimiser's own design decays faster (-0.35 1/s).
 pub const ALTITUDE_INTEGRATOR_DECAY: f64 = 0.015;
 /// Step factor of the search for the altitude integral gain.
 const KI_H_STEP: f64 = 1.1;
@@ -461,6 +531,8 @@ pub fn gains_toml(d: &Design, aircraft_name: &str) -> String {
         ("k_sigma_gamma", g.k_sigma_gamma),
         ("k_thr_phi", g.k_thr_phi),
         ("k_roll_rate", g.k_roll_rate),
+        ("energy_weight", g.energy_weight),
+        ("k_thr_hdot", g.k_thr_hdot),
     ];
     for (k, v) in rows {
         s.push_str(&format!("{k} = {v:.6e}\n"));

@@ -7,6 +7,7 @@ pub(crate) mod actuators;
 pub(crate) mod campaign;
 pub(crate) mod controller;
 pub(crate) mod design;
+pub(crate) mod estimators;
 pub(crate) mod guidance;
 pub(crate) mod mission;
 pub(crate) mod monte_carlo;
@@ -101,6 +102,8 @@ pub struct TrackRow {
     pub path_distance: f64,
     /// Throttle after the motor's limits (0..1).
     pub thr: f64,
+    /// Wind at the aircraft, steady plus gusts (m/s, NED: north, east, down).
+    pub wind: [f64; 3],
 }
 
 /// The outcome of a flight.
@@ -326,6 +329,7 @@ pub fn fly_with<C: Controller, S: Sensors, A: Actuators>(
                 h_ref,
                 path_distance: dp,
                 thr: pos.thr,
+                wind: [air.wind_ned[0], air.wind_ned[1], air.wind_ned[2]],
             });
         }
         k += 1;
