@@ -163,6 +163,128 @@ fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
     }
 }
 
+/// The same multisine at its own harmonics: its harmonics are multiples of 0.1 Hz, so it
+/// repeats every 10 s, three times over 45-75 s; the first period is left out (the
+/// response to the multisine's start) and the other two averaged, each input's response
+/// read at its own harmonics with what the others do taken out. Without the windows'
+/// resolution bias at the Dutch roll, every point with a coherence of at least 0.8 is within
+/// 1 dB and 5 deg of the truth's linear model, with no allowance for the random error.
+/// Measured: q / de_sym 9 points, 0.89 dB and 3.9 deg at worst; p / de_asy 9 points, 0.79 dB
+/// and 4.8 deg (2.1 Hz).
+#[test]
+fn jsbsim_multisine_at_its_own_harmonics_matches_the_truth_within_5_deg() {
+    use mavid::freq::{periodic_response, Periodic, Record};
+    let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
+    let rec = Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
+    let pairs = [
+        ("de_sym", "q", ["de_asy", "dr", "thr"]),
+        ("de_asy", "p", ["de_sym", "dr", "thr"]),
+    ];
+    for (input, output, others) in pairs {
+        let y = rec.channel(output).unwrap();
+        let u: Vec<Vec<f64>> = std::iter::once(input)
+            .chain(others)
+            .map(|c| rec.channel(c).unwrap())
+            .collect();
+        let inputs: Vec<&[f64]> = u.iter().map(|c| &c[..]).collect();
+        let periodic = Periodic {
+            period: 10.0,
+            transient_periods: 1,
+            band: (0.2, 3.0),
+        };
+        let r = periodic_response(&inputs, &y, rec.dt, &periodic).unwrap();
+        assert_eq!(r.periods_averaged, 2);
+        let f: Vec<f64> = r.points.iter().map(|p| p.f_hz).collect();
+        let truth = truth_response(&rec, (output, input), &f);
+        let (mut used, mut worst_db, mut worst_deg) = (0, 0.0f64, 0.0f64);
+        for (p, h) in r.points.iter().zip(&truth) {
+            // Each input's harmonics are 0.3 Hz apart, from 0.2 (de_sym) or 0.3 Hz (de_asy).
+            let k = (p.f_hz * 10.0).round() as usize;
+            assert_eq!(k % 3, if input == "de_sym" { 2 } else { 0 }, "{p:?}");
+            if p.coherence >= 0.8 {
+                used += 1;
+                worst_db = worst_db.max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
+                worst_deg = worst_deg.max((p.h / h).arg().to_degrees().abs());
+            }
+        }
+        println!(
+            "{output}/{input}: {used} of {} own harmonics with coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg",
+            r.points.len()
+        );
+        assert!(used >= 8, "{output}/{input}: {used} coherent points");
+        assert!(
+            worst_db < 1.0 && worst_deg < MAX_PHASE_DEG,
+            "{output}/{input}: {worst_db} dB, {worst_deg} deg"
+        );
+    }
+}
+
+/// `freqresp --period` says which estimator it used and how many periods it averaged, and
+/// refuses a period that is not a whole number of samples, one the record holds too few of,
+/// and windows beside it.
+#[test]
+fn freqresp_period_reports_its_estimator_and_refuses_what_it_cannot_use() {
+    use common::run_mavid;
+    let log = common::flight("noisy.csv.gz");
+    let log = log.to_str().unwrap();
+    let base = [
+        "freqresp",
+        log,
+        "--input",
+        "de_asy",
+        "--output",
+        "p",
+        "--others",
+        "de_sym,dr",
+        "--from",
+        "45",
+        "--to",
+        "75",
+        "--band",
+        "0.2,3",
+    ];
+    let with = |extra: &[&str]| {
+        let mut a = base.to_vec();
+        a.extend(extra);
+        run_mavid(&a)
+    };
+    let o = with(&["--period", "10", "--json"]);
+    assert!(o.status.success(), "{}", common::stderr_of(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["estimator"], "periodic");
+    assert_eq!(v["period"], 10.0);
+    assert_eq!(v["periods_averaged"], 2);
+    assert!(v["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["window_s"] == 10.0));
+    let o = with(&["--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["estimator"], "windows");
+    assert!(v["period"].is_null() && v["periods_averaged"].is_null());
+    for (extra, says) in [
+        (&["--period", "10.005"][..], "not a whole number of samples"),
+        (
+            &["--period", "10", "--transient-periods", "2"][..],
+            "holds 3 whole periods",
+        ),
+        (&["--period", "0"][..], "--period must be a positive length"),
+        (
+            &["--period", "10", "--windows", "5"][..],
+            "cannot be used with",
+        ),
+    ] {
+        let o = with(extra);
+        assert!(!o.status.success(), "{extra:?}");
+        assert!(
+            common::stderr_of(&o).contains(says),
+            "{extra:?}: {}",
+            common::stderr_of(&o)
+        );
+    }
+}
+
 /// LOES q / de_sym (numerator order 1, denominator 2, a delay) over the multisine of a
 /// clean testflight whose servos have a pure delay, the surface columns holding the commands:
 /// the equivalent delay is the servo delay plus what the second-order fit leaves of the
@@ -298,6 +420,42 @@ fn commands_report_the_documented_json_keys() {
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("t,de_l,de_r,dr,thr\n"));
     assert_eq!(text.lines().count(), 1 + 2001);
+    // --periods 3: the same period three times over, for `freqresp --period 20`.
+    let three = dir.path().join("ms3.csv");
+    let v3 = ok(&[
+        "design-input",
+        "--channels",
+        "de_sym,de_asy,dr",
+        "--band",
+        "0.2,2",
+        "--duration",
+        "20",
+        "--periods",
+        "3",
+        "--amplitude",
+        "0.03,0.03,0.05",
+        "--aircraft",
+        truth.to_str().unwrap(),
+        "--speed",
+        "13",
+        "--out",
+        three.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v3["periods"], 3);
+    // Each row's controls (the columns after t).
+    let controls = |t: &str| -> Vec<String> {
+        t.lines()
+            .skip(1)
+            .map(|l| l.split_once(',').unwrap().1.to_string())
+            .collect()
+    };
+    let rows3 = controls(&std::fs::read_to_string(&three).unwrap());
+    assert_eq!(rows3.len(), 3 * 2000 + 1);
+    let one = controls(&text);
+    for i in 0..6001 {
+        assert_eq!(rows3[i], one[i % 2000], "row {i}");
+    }
     let sim = dir.path().join("sim.csv");
     let o = run_mavid(&[
         "simulate",

@@ -32,6 +32,10 @@ pub struct DesignInputArgs {
     /// Length and period of the input (s).
     #[arg(long)]
     pub duration: f64,
+    /// Periods written one after the other (the first lets the response to the start die
+    /// out; `mavid freqresp --period DURATION` averages the others).
+    #[arg(long, default_value_t = 1)]
+    pub periods: usize,
     /// Peak amplitude of each channel (rad, or throttle), comma-separated, one per channel.
     #[arg(long, value_delimiter = ',', required = true)]
     pub amplitude: Vec<f64>,
@@ -69,6 +73,8 @@ struct ChannelSummary<'a> {
 #[derive(Debug, Serialize)]
 struct DesignSummary<'a> {
     duration: f64,
+    /// Periods written to --out.
+    periods: usize,
     dt: f64,
     band_hz: [f64; 2],
     trim: [f64; 4],
@@ -100,6 +106,11 @@ fn check(a: &DesignInputArgs) -> Result<(), String> {
     }
     if !(a.duration > 0.0 && a.duration <= 3600.0) {
         return Err("--duration must be positive (s, at most an hour)".into());
+    }
+    if a.periods == 0 || a.duration * a.periods as f64 > 3600.0 {
+        return Err(
+            "--periods must be at least 1, and --duration times --periods at most an hour".into(),
+        );
     }
     if !(a.speed > 0.0 && a.speed.is_finite()) {
         return Err("--speed must be positive (m/s)".into());
@@ -139,7 +150,7 @@ pub fn run(a: &DesignInputArgs) -> Status {
     };
     let trim_u = [t.de_sym, t.de_asy, t.dr, t.thr];
     if let Some(p) = &a.out {
-        let text = control_csv(&a.channels, &d, trim_u);
+        let text = control_csv(&a.channels, &d, trim_u, a.periods);
         if let Err(e) = mavid::io::write_output(p, text.as_bytes(), a.force) {
             return unusable(e);
         }
@@ -160,6 +171,7 @@ pub fn run(a: &DesignInputArgs) -> Status {
     if a.json {
         print_json(&DesignSummary {
             duration: d.duration,
+            periods: a.periods,
             dt: d.dt,
             band_hz: [band.0, band.1],
             trim: trim_u,
@@ -203,11 +215,16 @@ pub fn run(a: &DesignInputArgs) -> Status {
 }
 
 /// The control CSV: t, de_l, de_r, dr, thr, the designed signals added to the trim, one row
-/// per sample and one at T (the period's start value again).
-fn control_csv(names: &[String], d: &mavid::freq::Design, trim_u: [f64; 4]) -> String {
+/// per sample over `periods` periods and one at their end (the period's start value again).
+fn control_csv(
+    names: &[String],
+    d: &mavid::freq::Design,
+    trim_u: [f64; 4],
+    periods: usize,
+) -> String {
     let n = d.channels[0].signal.len();
     let mut s = String::from("t,de_l,de_r,dr,thr\n");
-    for i in 0..=n {
+    for i in 0..=n * periods {
         let mut u = trim_u;
         for (name, c) in names.iter().zip(&d.channels) {
             let k = CHANNELS.iter().position(|x| x == name).expect("checked");

@@ -6,7 +6,7 @@ use super::{g6, print_json, table, unusable, Status};
 use clap::Args;
 use mavid::freq::{
     bandwidth, held_model_response, log_grid, model_condition, model_points, multi_input_response,
-    Bandwidth, ModelPoint, ModelTrim, Options, Point, Record,
+    periodic_response, Bandwidth, ModelPoint, ModelTrim, Options, Periodic, Point, Record,
 };
 use mavid::ingest::LogSpec;
 use serde::Serialize;
@@ -94,8 +94,17 @@ pub struct FreqrespArgs {
     pub others: Vec<String>,
     /// Window lengths (s), comma-separated; default a composite of five (half the record,
     /// a quarter, ...).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with = "period")]
     pub windows: Vec<f64>,
+    /// The input is periodic with this period (s), a multisine flown for whole periods: the
+    /// response is estimated at the input's own harmonics of 1/PERIOD from whole periods,
+    /// without windows (`--points` is not used).
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// With --period: whole periods left out at the start, while the response to the input's
+    /// start dies out.
+    #[arg(long, default_value_t = mavid::freq::periodic::TRANSIENT_PERIODS, requires = "period")]
+    pub transient_periods: usize,
     /// Compare with this aircraft's linear model (12 states, at trim in straight level flight
     /// at --speed and --altitude): its response for the same input (de_sym, de_asy, dr, thr)
     /// and output (a state: u v w p q r phi theta psi) goes into the JSON and the plot.
@@ -137,6 +146,12 @@ struct FreqrespSummary<'a> {
     dt: f64,
     duration: f64,
     points: &'a [Point],
+    /// "windows" (the composite of overlapping windows) or "periodic" (--period).
+    estimator: &'static str,
+    /// --period (s), null with windows.
+    period: Option<f64>,
+    /// Whole periods averaged with --period, null with windows.
+    periods_averaged: Option<usize>,
     /// ADS-33 bandwidth and phase delay, for attitude outputs whose phase reaches -180 deg.
     bandwidth: Option<Bandwidth>,
     /// The --model's response at the same frequencies: f_hz, magnitude_db, phase_deg.
@@ -176,10 +191,9 @@ pub fn run(a: &FreqrespArgs) -> Status {
     if a.points < 2 || a.windows.iter().any(|w| !(*w > 0.0 && w.is_finite())) {
         return unusable("--points must be at least 2 and --windows positive lengths (s)");
     }
-    let opts = Options {
-        freqs: log_grid(band.0, band.1, a.points),
-        windows: a.windows.clone(),
-    };
+    if a.period.is_some_and(|p| !(p > 0.0 && p.is_finite())) {
+        return unusable("--period must be a positive length (s)");
+    }
     let mut others = Vec::new();
     for c in &a.others {
         match rec.channel(c) {
@@ -190,7 +204,10 @@ pub fn run(a: &FreqrespArgs) -> Status {
     let inputs: Vec<&[f64]> = std::iter::once(&x[..])
         .chain(others.iter().map(|c| &c[..]))
         .collect();
-    let points = multi_input_response(&inputs, &y, rec.dt, &opts);
+    let (points, periods_averaged) = match estimate(a, &inputs, &y, rec.dt, band) {
+        Ok(v) => v,
+        Err(e) => return unusable(format!("{}: {e}", rec.file)),
+    };
     if points.is_empty() {
         return unusable(format!(
             "{}: no frequency of the band is resolved by the record ({} s): lower the band or use longer windows",
@@ -221,6 +238,13 @@ pub fn run(a: &FreqrespArgs) -> Status {
             dt: rec.dt,
             duration: rec.duration(),
             points: &points,
+            estimator: if a.period.is_some() {
+                "periodic"
+            } else {
+                "windows"
+            },
+            period: a.period,
+            periods_averaged,
             bandwidth: bw,
             model,
             model_trim,
@@ -229,6 +253,36 @@ pub fn run(a: &FreqrespArgs) -> Status {
         print_human(&ch.output, &ch.input, &points, bw);
     }
     Status::Success
+}
+
+/// The points by the estimator asked for (the windows' composite on the log grid, or the
+/// periodic input's own harmonics) and, for the periodic one, the periods averaged.
+fn estimate(
+    a: &FreqrespArgs,
+    inputs: &[&[f64]],
+    y: &[f64],
+    dt: f64,
+    band: (f64, f64),
+) -> Result<(Vec<Point>, Option<usize>), String> {
+    match a.period {
+        Some(period) => {
+            let spec = Periodic {
+                period,
+                transient_periods: a.transient_periods,
+                band,
+            };
+            let r =
+                periodic_response(inputs, y, dt, &spec).map_err(|e| format!("--period: {e}"))?;
+            Ok((r.points, Some(r.periods_averaged)))
+        }
+        None => {
+            let opts = Options {
+                freqs: log_grid(band.0, band.1, a.points),
+                windows: a.windows.clone(),
+            };
+            Ok((multi_input_response(inputs, y, dt, &opts), None))
+        }
+    }
 }
 
 fn write_products(

@@ -239,7 +239,7 @@ pub fn model_response(
 }
 
 /// Removes the 360 deg jumps between successive points.
-fn unwrap_phase(points: &mut [Point]) {
+pub(super) fn unwrap_phase(points: &mut [Point]) {
     let mut offset = 0.0;
     for i in 1..points.len() {
         let d = points[i].phase_deg + offset - points[i - 1].phase_deg;
