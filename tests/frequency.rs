@@ -106,8 +106,90 @@ fn truth_response(
     h
 }
 
+/// One response of the noisy JSBSim flight's multisine: input and output channel, the
+/// output's samples and the inputs' (the primary first, then the three others the response
+/// is conditioned on).
+struct Pair {
+    input: &'static str,
+    output: &'static str,
+    y: Vec<f64>,
+    u: Vec<Vec<f64>>,
+}
+
+impl Pair {
+    /// The inputs' samples, the primary first.
+    fn inputs(&self) -> Vec<&[f64]> {
+        self.u.iter().map(|c| &c[..]).collect()
+    }
+}
+
+/// The noisy JSBSim flight over its multisine (45-75 s) and its q / de_sym and p / de_asy
+/// responses' channels.
+fn multisine_pairs() -> (mavid::freq::Record, Vec<Pair>) {
+    let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
+    let rec = mavid::freq::Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
+    let pairs = [
+        ("de_sym", "q", ["de_asy", "dr", "thr"]),
+        ("de_asy", "p", ["de_sym", "dr", "thr"]),
+    ]
+    .into_iter()
+    .map(|(input, output, others)| Pair {
+        input,
+        output,
+        y: rec.channel(output).unwrap(),
+        u: std::iter::once(input)
+            .chain(others)
+            .map(|c| rec.channel(c).unwrap())
+            .collect(),
+    })
+    .collect();
+    (rec, pairs)
+}
+
 /// The phase error (deg) allowed where the estimate's random error is small.
 const MAX_PHASE_DEG: f64 = 5.0;
+
+/// How measured points agree with the truth's linear response wherever their coherence is at
+/// least 0.8.
+struct Agreement {
+    /// Points with a coherence of at least 0.8.
+    used: usize,
+    /// Worst magnitude error (dB).
+    worst_db: f64,
+    /// Worst phase error (deg).
+    worst_deg: f64,
+    /// Worst phase error as a share of the allowed: [`MAX_PHASE_DEG`], or two random errors
+    /// where those are larger.
+    worst_ratio: f64,
+}
+
+fn agreement_with_truth(
+    rec: &mavid::freq::Record,
+    (output, input): (&str, &str),
+    pts: &[mavid::freq::Point],
+) -> Agreement {
+    let f: Vec<f64> = pts.iter().map(|p| p.f_hz).collect();
+    let truth = truth_response(rec, (output, input), &f);
+    let mut a = Agreement {
+        used: 0,
+        worst_db: 0.0,
+        worst_deg: 0.0,
+        worst_ratio: 0.0,
+    };
+    for (p, h) in pts.iter().zip(&truth) {
+        if p.coherence >= 0.8 {
+            a.used += 1;
+            let deg = (p.h / h).arg().to_degrees().abs();
+            let allowed = MAX_PHASE_DEG.max(2.0 * p.random_error.to_degrees());
+            a.worst_db = a
+                .worst_db
+                .max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
+            a.worst_deg = a.worst_deg.max(deg);
+            a.worst_ratio = a.worst_ratio.max(deg / allowed);
+        }
+    }
+    a
+}
 
 /// The frequency responses of q / de_sym and p / de_asy over the noisy JSBSim flight's
 /// multisine (45-75 s), each conditioned on the other three inputs, against the truth's
@@ -119,38 +201,22 @@ const MAX_PHASE_DEG: f64 = 5.0;
 /// (1.7 random errors; the clean flight gives the same). docs/frequency.md has the table.
 #[test]
 fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
-    use mavid::freq::{log_grid, multi_input_response, Options, Record};
-    let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
-    let rec = Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
-    let pairs = [
-        ("de_sym", "q", ["de_asy", "dr", "thr"]),
-        ("de_asy", "p", ["de_sym", "dr", "thr"]),
-    ];
-    for (input, output, others) in pairs {
-        let y = rec.channel(output).unwrap();
-        let u: Vec<Vec<f64>> = std::iter::once(input)
-            .chain(others)
-            .map(|c| rec.channel(c).unwrap())
-            .collect();
-        let inputs: Vec<&[f64]> = u.iter().map(|c| &c[..]).collect();
+    use mavid::freq::{log_grid, multi_input_response, Options};
+    let (rec, pairs) = multisine_pairs();
+    for pair in &pairs {
+        let (input, output, y) = (pair.input, pair.output, &pair.y);
+        let inputs = pair.inputs();
         let opts = Options {
             freqs: log_grid(0.2, 3.0, 60),
             windows: Vec::new(),
         };
-        let pts = multi_input_response(&inputs, &y, rec.dt, &opts);
-        let f: Vec<f64> = pts.iter().map(|p| p.f_hz).collect();
-        let truth = truth_response(&rec, (output, input), &f);
-        let (mut used, mut worst_db, mut worst_deg, mut worst_ratio) = (0, 0.0f64, 0.0f64, 0.0f64);
-        for (p, h) in pts.iter().zip(&truth) {
-            if p.coherence >= 0.8 {
-                used += 1;
-                let deg = (p.h / h).arg().to_degrees().abs();
-                let allowed = MAX_PHASE_DEG.max(2.0 * p.random_error.to_degrees());
-                worst_db = worst_db.max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
-                worst_deg = worst_deg.max(deg);
-                worst_ratio = worst_ratio.max(deg / allowed);
-            }
-        }
+        let pts = multi_input_response(&inputs, y, rec.dt, &opts);
+        let Agreement {
+            used,
+            worst_db,
+            worst_deg,
+            worst_ratio,
+        } = agreement_with_truth(&rec, (output, input), &pts);
         println!(
             "{output}/{input}: {used} of {} points with partial coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg, {worst_ratio:.2} of the allowed phase error",
             pts.len()
@@ -173,40 +239,29 @@ fn jsbsim_multisine_responses_match_the_truth_where_coherent() {
 /// and 4.8 deg (2.1 Hz).
 #[test]
 fn jsbsim_multisine_at_its_own_harmonics_matches_the_truth_within_5_deg() {
-    use mavid::freq::{periodic_response, Periodic, Record};
-    let spec = mavid::ingest::LogSpec::parse(common::flight("noisy.csv.gz").to_str().unwrap());
-    let rec = Record::read(&spec, Some(45.0), Some(75.0)).unwrap();
-    let pairs = [
-        ("de_sym", "q", ["de_asy", "dr", "thr"]),
-        ("de_asy", "p", ["de_sym", "dr", "thr"]),
-    ];
-    for (input, output, others) in pairs {
-        let y = rec.channel(output).unwrap();
-        let u: Vec<Vec<f64>> = std::iter::once(input)
-            .chain(others)
-            .map(|c| rec.channel(c).unwrap())
-            .collect();
-        let inputs: Vec<&[f64]> = u.iter().map(|c| &c[..]).collect();
+    use mavid::freq::{periodic_response, Periodic};
+    let (rec, pairs) = multisine_pairs();
+    for pair in &pairs {
+        let (input, output, y) = (pair.input, pair.output, &pair.y);
+        let inputs = pair.inputs();
         let periodic = Periodic {
             period: 10.0,
             transient_periods: 1,
             band: (0.2, 3.0),
         };
-        let r = periodic_response(&inputs, &y, rec.dt, &periodic).unwrap();
+        let r = periodic_response(&inputs, y, rec.dt, &periodic).unwrap();
         assert_eq!(r.periods_averaged, 2);
-        let f: Vec<f64> = r.points.iter().map(|p| p.f_hz).collect();
-        let truth = truth_response(&rec, (output, input), &f);
-        let (mut used, mut worst_db, mut worst_deg) = (0, 0.0f64, 0.0f64);
-        for (p, h) in r.points.iter().zip(&truth) {
+        for p in &r.points {
             // Each input's harmonics are 0.3 Hz apart, from 0.2 (de_sym) or 0.3 Hz (de_asy).
             let k = (p.f_hz * 10.0).round() as usize;
             assert_eq!(k % 3, if input == "de_sym" { 2 } else { 0 }, "{p:?}");
-            if p.coherence >= 0.8 {
-                used += 1;
-                worst_db = worst_db.max((p.magnitude_db - 20.0 * h.norm().log10()).abs());
-                worst_deg = worst_deg.max((p.h / h).arg().to_degrees().abs());
-            }
         }
+        let Agreement {
+            used,
+            worst_db,
+            worst_deg,
+            ..
+        } = agreement_with_truth(&rec, (output, input), &r.points);
         println!(
             "{output}/{input}: {used} of {} own harmonics with coherence >= 0.8; worst {worst_db:.3} dB, {worst_deg:.2} deg",
             r.points.len()
@@ -392,24 +447,29 @@ fn commands_report_the_documented_json_keys() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("ms.csv");
     let truth = common::flight("avcaaf_truth.toml");
-    let v = ok(&[
-        "design-input",
-        "--channels",
-        "de_sym,de_asy,dr",
-        "--band",
-        "0.2,2",
-        "--duration",
-        "20",
-        "--amplitude",
-        "0.03,0.03,0.05",
-        "--aircraft",
-        truth.to_str().unwrap(),
-        "--speed",
-        "13",
-        "--out",
-        csv.to_str().unwrap(),
-        "--json",
-    ]);
+    let design = |out: &std::path::Path, periods: &str| {
+        ok(&[
+            "design-input",
+            "--channels",
+            "de_sym,de_asy,dr",
+            "--band",
+            "0.2,2",
+            "--duration",
+            "20",
+            "--periods",
+            periods,
+            "--amplitude",
+            "0.03,0.03,0.05",
+            "--aircraft",
+            truth.to_str().unwrap(),
+            "--speed",
+            "13",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let v = design(&csv, "1");
     for c in v["channels"].as_array().unwrap() {
         let (rpf, schroeder) = (
             c["relative_peak_factor"].as_f64().unwrap(),
@@ -422,26 +482,7 @@ fn commands_report_the_documented_json_keys() {
     assert_eq!(text.lines().count(), 1 + 2001);
     // --periods 3: the same period three times over, for `freqresp --period 20`.
     let three = dir.path().join("ms3.csv");
-    let v3 = ok(&[
-        "design-input",
-        "--channels",
-        "de_sym,de_asy,dr",
-        "--band",
-        "0.2,2",
-        "--duration",
-        "20",
-        "--periods",
-        "3",
-        "--amplitude",
-        "0.03,0.03,0.05",
-        "--aircraft",
-        truth.to_str().unwrap(),
-        "--speed",
-        "13",
-        "--out",
-        three.to_str().unwrap(),
-        "--json",
-    ]);
+    let v3 = design(&three, "3");
     assert_eq!(v3["periods"], 3);
     // Each row's controls (the columns after t).
     let controls = |t: &str| -> Vec<String> {

@@ -227,18 +227,8 @@ fn point(f_hz: f64, period: f64, x: &[C64], y: &[C64]) -> Point {
     let gxy: C64 = x.iter().zip(y).map(|(a, b)| a.conj() * b).sum();
     let gxx: f64 = x.iter().map(|a| a.norm_sqr()).sum();
     let gyy: f64 = y.iter().map(|b| b.norm_sqr()).sum();
-    let h = gxy / gxx;
     let coh = (gxy.norm_sqr() / (gxx * gyy)).clamp(0.0, 1.0);
-    let err = (1.0 - coh).sqrt() / (coh.sqrt() * (2.0 * x.len() as f64).sqrt());
-    Point {
-        f_hz,
-        magnitude_db: 20.0 * h.norm().log10(),
-        phase_deg: h.arg().to_degrees(),
-        coherence: coh,
-        random_error: err,
-        window_s: period,
-        h,
-    }
+    Point::of(f_hz, period, gxy / gxx, coh, x.len())
 }
 
 #[cfg(test)]

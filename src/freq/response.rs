@@ -42,6 +42,24 @@ pub struct Point {
     pub h: C64,
 }
 
+impl Point {
+    /// The point of the response `h` at `f_hz` with coherence `coh` from `averages` averages
+    /// (segments, or periods) of `window_s`: its random error sqrt(1 - g^2) / (|g| sqrt(2
+    /// n_d)) (Bendat & Piersol eq. 9.90).
+    pub(super) fn of(f_hz: f64, window_s: f64, h: C64, coh: f64, averages: usize) -> Point {
+        let err = (1.0 - coh).sqrt() / (coh.sqrt() * (2.0 * averages as f64).sqrt());
+        Point {
+            f_hz,
+            magnitude_db: 20.0 * h.norm().log10(),
+            phase_deg: h.arg().to_degrees(),
+            coherence: coh,
+            random_error: err,
+            window_s,
+            h,
+        }
+    }
+}
+
 /// What a frequency response is computed with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
@@ -95,18 +113,8 @@ impl Spectra {
                 C64::new(self.gyy, 0.0) - yr[(0, 0)],
             )
         };
-        let h = g0y / g00;
         let coh = (g0y.norm_sqr() / (g00.re * gyy.re)).clamp(0.0, 1.0);
-        let err = (1.0 - coh).sqrt() / (coh.sqrt() * (2.0 * self.segments as f64).sqrt());
-        Point {
-            f_hz,
-            magnitude_db: 20.0 * h.norm().log10(),
-            phase_deg: h.arg().to_degrees(),
-            coherence: coh,
-            random_error: err,
-            window_s,
-            h,
-        }
+        Point::of(f_hz, window_s, g0y / g00, coh, self.segments)
     }
 }
 
