@@ -276,7 +276,7 @@ fn jsbsim_multisine_at_its_own_harmonics_matches_the_truth_within_5_deg() {
 
 /// `freqresp --period` says which estimator it used and how many periods it averaged, and
 /// refuses a period that is not a whole number of samples, one the record holds too few of,
-/// and windows beside it.
+/// and windows or a log grid beside it.
 #[test]
 fn freqresp_period_reports_its_estimator_and_refuses_what_it_cannot_use() {
     use common::run_mavid;
@@ -327,6 +327,10 @@ fn freqresp_period_reports_its_estimator_and_refuses_what_it_cannot_use() {
         (&["--period", "0"][..], "--period must be a positive length"),
         (
             &["--period", "10", "--windows", "5"][..],
+            "cannot be used with",
+        ),
+        (
+            &["--period", "10", "--points", "50"][..],
             "cannot be used with",
         ),
     ] {

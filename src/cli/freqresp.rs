@@ -85,7 +85,7 @@ pub struct FreqrespArgs {
     #[command(flatten)]
     pub channels: ChannelArgs,
     /// Frequencies on the log-spaced grid.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, conflicts_with = "period")]
     pub points: usize,
     /// Other inputs the response is conditioned on (comma-separated channels): what they do to
     /// the output is taken out, and the coherence is the input's partial coherence (a
@@ -98,7 +98,7 @@ pub struct FreqrespArgs {
     pub windows: Vec<f64>,
     /// The input is periodic with this period (s), a multisine flown for whole periods: the
     /// response is estimated at the input's own harmonics of 1/PERIOD from whole periods,
-    /// without windows (`--points` is not used).
+    /// without windows (so neither `--points` nor `--windows` with it).
     #[arg(long)]
     pub period: Option<f64>,
     /// With --period: whole periods left out at the start, while the response to the input's

@@ -19,7 +19,7 @@
 //! Piersol eq. 9.90 with the periods as the averages).
 
 use super::response::{multi_input_response, unwrap_phase, Options, Point};
-use super::transform::{dft, C64};
+use super::transform::{dft, harmonic_grid, C64};
 
 /// Periods left out at the start by default: the aircraft's response to the input's start is
 /// not yet periodic there.
@@ -105,7 +105,7 @@ pub fn periodic_response(
             transient: spec.transient_periods,
         });
     }
-    let harmonics = harmonics(spec.period, spec.band);
+    let harmonics = harmonic_grid(spec.period, spec.band.0, spec.band.1);
     let starts: Vec<usize> = (spec.transient_periods..periods).map(|p| p * per).collect();
     // Per input, per period, the transform at every harmonic.
     let transform = |c: &[f64]| -> Vec<Vec<C64>> {
@@ -156,15 +156,6 @@ fn period_samples(period: f64, dt: f64) -> Result<usize, PeriodicError> {
         return Err(PeriodicError::NotWholeSamples { period, dt });
     }
     Ok(whole as usize)
-}
-
-/// The harmonics k / period (k >= 1) within the band (Hz), its ends included to within
-/// rounding.
-fn harmonics(period: f64, (lo, hi): (f64, f64)) -> Vec<f64> {
-    let eps = 1e-9;
-    let k0 = ((lo * period) - eps).ceil().max(1.0) as usize;
-    let k1 = ((hi * period) + eps).floor() as usize;
-    (k0..=k1).map(|k| k as f64 / period).collect()
 }
 
 /// The indices of the harmonics that are the first input's own: its mean amplitude over the

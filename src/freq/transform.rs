@@ -129,10 +129,15 @@ pub fn log_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The harmonics k / T (Hz) of a record of length `t_s` within [lo, hi], k >= 1.
+/// How far (in harmonics) a band edge may miss a harmonic by rounding and still include it:
+/// 0.14 Hz x 50 s is 7.000000000000001 in floating point.
+const HARMONIC_EDGE_TOLERANCE: f64 = 1e-9;
+
+/// The harmonics k / T (Hz) of a record of length `t_s` within [lo, hi], k >= 1, an edge that
+/// is a harmonic included despite rounding.
 pub fn harmonic_grid(t_s: f64, lo: f64, hi: f64) -> Vec<f64> {
-    let k0 = (lo * t_s).ceil().max(1.0) as usize;
-    let k1 = (hi * t_s).floor() as usize;
+    let k0 = (lo * t_s - HARMONIC_EDGE_TOLERANCE).ceil().max(1.0) as usize;
+    let k1 = (hi * t_s + HARMONIC_EDGE_TOLERANCE).floor() as usize;
     (k0..=k1).map(|k| k as f64 / t_s).collect()
 }
 
@@ -251,5 +256,9 @@ mod tests {
             harmonic_grid(10.0, 0.25, 0.7),
             vec![0.3, 0.4, 0.5, 0.6, 0.7]
         );
+        // Band edges on harmonics are kept though 0.14 x 50 rounds to 7.000000000000001.
+        let lo: f64 = "0.14".parse().unwrap();
+        assert!(lo * 50.0 > 7.0);
+        assert_eq!(harmonic_grid(50.0, lo, 0.18), vec![0.14, 0.16, 0.18]);
     }
 }
