@@ -38,20 +38,23 @@ impl Surfaces {
     }
 }
 
+/// One control time history, shared (a flight log's own column serves without a copy).
+pub type Samples = std::sync::Arc<Vec<f64>>;
+
 /// Control time histories (t, de_l, de_r, dr, thr), linearly interpolated. Elevators may be
 /// given as de_l/de_r or as de_sym/de_asy.
 #[derive(Debug, Clone)]
 pub struct ControlSchedule {
     /// Sample times (s), increasing.
-    pub t: Vec<f64>,
+    pub t: Samples,
     /// Left elevator at each sample, trailing edge down positive (rad).
-    pub de_l: Vec<f64>,
+    pub de_l: Samples,
     /// Right elevator at each sample, trailing edge down positive (rad).
-    pub de_r: Vec<f64>,
+    pub de_r: Samples,
     /// Rudder at each sample, trailing edge left positive (rad).
-    pub dr: Vec<f64>,
+    pub dr: Samples,
     /// Throttle at each sample, 0..1.
-    pub thr: Vec<f64>,
+    pub thr: Samples,
     /// How values between samples are reconstructed.
     pub between: Between,
     cursor: Cursor,
@@ -86,13 +89,19 @@ impl Between {
 impl ControlSchedule {
     /// A schedule from its columns (all of one length, `t` increasing; s, rad, rad, rad, 0..1),
     /// linearly interpolated until [`ControlSchedule::between`] says otherwise.
-    pub fn new(t: Vec<f64>, de_l: Vec<f64>, de_r: Vec<f64>, dr: Vec<f64>, thr: Vec<f64>) -> Self {
+    pub fn new(
+        t: impl Into<Samples>,
+        de_l: impl Into<Samples>,
+        de_r: impl Into<Samples>,
+        dr: impl Into<Samples>,
+        thr: impl Into<Samples>,
+    ) -> Self {
         ControlSchedule {
-            t,
-            de_l,
-            de_r,
-            dr,
-            thr,
+            t: t.into(),
+            de_l: de_l.into(),
+            de_r: de_r.into(),
+            dr: dr.into(),
+            thr: thr.into(),
             between: Between::Linear,
             cursor: Cursor::default(),
         }

@@ -24,7 +24,8 @@ pub struct ActuatorModel {
     pos: Surfaces,
     /// Output of the lag (before the rate limit).
     lagged: Surfaces,
-    /// (time, command) pairs not yet older than the delay needs.
+    /// (time, command) pairs not yet older than the delay needs (with a delay; without one
+    /// only the initial command, never read).
     line: VecDeque<(f64, Surfaces)>,
 }
 
@@ -66,10 +67,7 @@ impl ActuatorModel {
     pub fn step(&mut self, t: f64, cmd: Surfaces, dt: f64) -> Surfaces {
         let delay = self.spec.delay.unwrap_or(0.0);
         let target = if delay == 0.0 {
-            // Without a delay the command in force is this one: the line keeps it alone, as
-            // the general path leaves it (every older entry is passed).
-            self.line.clear();
-            self.line.push_back((t, cmd));
+            // Without a delay the command in force is this one; the line is never read.
             cmd
         } else {
             self.line.push_back((t, cmd));

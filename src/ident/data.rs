@@ -122,7 +122,10 @@ pub fn surface_regressors(
     let n = t.len();
     // The log's own columns: its time was checked at reading, and missing surface values
     // come out as NaN regressors, which preparing refuses naming their lines.
-    let col = |c: &str| log.col(c).to_vec();
+    let col = |c: &str| match log.table.shared(c) {
+        Some(s) => s,
+        None => unreachable!("flight logs carry the time and control columns"),
+    };
     let mut sched = ControlSchedule::new(col("t"), col("de_l"), col("de_r"), col("dr"), col("thr"));
     sched.between = input.between;
     let dt = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;

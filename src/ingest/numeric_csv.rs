@@ -37,20 +37,35 @@ pub(crate) enum RowError {
 /// The header names and f64 columns of `bytes`, or None when the file is not plain numeric
 /// CSV as the module describes it (then the caller reads it another way). Blank lines are
 /// skipped; a `\r\n` line end is accepted.
+#[cfg(test)]
 pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
+    parse_keeping(bytes, &|_, _| true)
+}
+
+/// [`parse`] returning only the columns `keep` accepts (given a name and every header name),
+/// in file order. Every field of every column is still parsed, so a row's errors are the same
+/// whichever columns are kept; a column not kept is parsed and never stored.
+pub(crate) fn parse_keeping(
+    bytes: &[u8],
+    keep: &dyn Fn(&str, &[String]) -> bool,
+) -> Option<Result<Columns, RowError>> {
     let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
     let names = plain_header(&bytes[..header_end])?;
     let body = bytes.get(header_end + 1..).unwrap_or_default();
     if memchr::memchr(b'"', body).is_some() {
         return None;
     }
+    let kept: Vec<bool> = names.iter().map(|n| keep(n, &names)).collect();
     let chunks = split_at_lines(body);
     // Every chunk parses straight into its own rows of the final columns: a line holds at
     // most one row, so each chunk's region is its line count; blank lines leave gaps that
-    // are closed afterwards.
+    // are closed afterwards. A column not kept has no storage (an empty column).
     let lines: Vec<usize> = chunks.par_iter().map(|c| line_count(c)).collect();
     let total: usize = lines.iter().sum();
-    let mut cols: Vec<Vec<f64>> = (0..names.len()).map(|_| vec![0.0; total]).collect();
+    let mut cols: Vec<Vec<f64>> = kept
+        .iter()
+        .map(|&k| if k { vec![0.0; total] } else { Vec::new() })
+        .collect();
     let regions = chunk_regions(&mut cols, &lines);
     let rows: Vec<Result<usize, RowError>> = chunks
         .par_iter()
@@ -65,6 +80,12 @@ pub(crate) fn parse(bytes: &[u8]) -> Option<Result<Columns, RowError>> {
         }
     }
     close_gaps(&mut cols, &lines, &filled);
+    let (names, cols) = names
+        .into_iter()
+        .zip(cols)
+        .zip(kept)
+        .filter_map(|(c, k)| k.then_some(c))
+        .unzip();
     Some(Ok((names, cols)))
 }
 
@@ -80,7 +101,9 @@ fn chunk_regions<'a>(cols: &'a mut [Vec<f64>], lines: &[usize]) -> Vec<Vec<&'a m
     for col in cols.iter_mut() {
         let mut rest = col.as_mut_slice();
         for (region, &n) in regions.iter_mut().zip(lines) {
-            let (mine, after) = std::mem::take(&mut rest).split_at_mut(n);
+            // A column not kept (empty) gives every chunk an empty slice.
+            let here = n.min(rest.len());
+            let (mine, after) = std::mem::take(&mut rest).split_at_mut(here);
             region.push(mine);
             rest = after;
         }
@@ -95,7 +118,7 @@ fn close_gaps(cols: &mut [Vec<f64>], lines: &[usize], filled: &[usize]) {
     if rows == lines.iter().sum::<usize>() {
         return;
     }
-    for col in cols.iter_mut() {
+    for col in cols.iter_mut().filter(|c| !c.is_empty()) {
         let (mut from, mut to) = (0, 0);
         for (&n, &f) in lines.iter().zip(filled) {
             col.copy_within(from..from + f, to);
@@ -137,7 +160,8 @@ fn split_at_lines(body: &[u8]) -> Vec<&[u8]> {
 }
 
 /// The rows of one chunk of whole lines written into `cols` (one slice per column, at least
-/// as many rows as the chunk has lines), in one pass over its bytes; the number of rows.
+/// as many rows as the chunk has lines, or empty for a column not kept), in one pass over its
+/// bytes; the number of rows.
 /// Errors carry the line's index within the chunk (0-based, blank lines counted).
 fn parse_chunk(chunk: &[u8], names: &[String], cols: &mut [&mut [f64]]) -> Result<usize, RowError> {
     let ncols = names.len();
@@ -157,7 +181,9 @@ fn parse_chunk(chunk: &[u8], names: &[String], cols: &mut [&mut [f64]]) -> Resul
                 column: names[k].clone(),
                 text: cur.field_text(),
             })?;
-            col[row] = value;
+            if let Some(x) = col.get_mut(row) {
+                *x = value;
+            }
             let last = k + 1 == ncols;
             match (cur.peek(), last) {
                 (Some(b','), false) => cur.i += 1,
@@ -460,6 +486,37 @@ mod tests {
                 line: 3,
                 found: 3,
                 expected: 2
+            }
+        );
+    }
+
+    #[test]
+    fn a_column_not_kept_is_parsed_and_not_returned() {
+        let keep = |n: &str, _: &[String]| n != "u";
+        // Blank lines inside several chunks: the kept columns' gaps are closed.
+        let mut text = String::from("t,u,x\n");
+        for i in 0..300_000 {
+            text.push_str(&format!("{i},{},{}\n", i % 3, i % 7));
+            if i % 100_000 == 0 {
+                text.push('\n');
+            }
+        }
+        let (names, cols) = parse_keeping(text.as_bytes(), &keep).unwrap().unwrap();
+        assert_eq!(names, ["t", "x"]);
+        assert_eq!(cols[0].len(), 300_000);
+        assert_eq!(cols[0][299_999], 299_999.0);
+        assert_eq!(cols[1][299_999], (299_999 % 7) as f64);
+        // A field of the dropped column that is not a number is the same error as when the
+        // column is kept.
+        let bad = text.replace("\n5,2,5\n", "\n5,two,5\n");
+        let dropped = parse_keeping(bad.as_bytes(), &keep).unwrap().unwrap_err();
+        assert_eq!(dropped, parse(bad.as_bytes()).unwrap().unwrap_err());
+        assert_eq!(
+            dropped,
+            RowError::NotNumber {
+                line: 8,
+                column: "u".into(),
+                text: "two".into()
             }
         );
     }

@@ -346,9 +346,9 @@ impl Table {
             file: file.clone(),
             reason,
         })?;
-        let pp = super::numeric_csv::parse(&bytes);
+        let pp = super::numeric_csv::parse_keeping(&bytes, keep);
         match pp {
-            Some(Ok((names, cols))) => return Ok(kept_columns(names, cols, keep)),
+            Some(Ok(columns)) => return Ok(columns),
             Some(Err(e)) => return Err(row_error(e, &file)),
             None => {}
         }
