@@ -178,11 +178,12 @@ struct InputChoice {
     data: Vec<Prepared>,
 }
 
-/// Logs longer than this in all (samples) choose their input reconstruction on
-/// [`CHOICE_BLOCKS`] blocks of each log spread over its length, [`CHOICE_SAMPLES`] in all: how
-/// the logger held its surfaces between samples does not change along a log, and a third of
-/// a million samples decide it with effective samples to spare, at a fraction of the cost of
-/// preparing every candidate on every sample.
+/// Logs longer than this in all (samples) choose their input reconstruction on blocks of each
+/// log spread over its length, at most [`CHOICE_BLOCKS`] per log and [`CHOICE_SAMPLES`] in all
+/// (each log's first, middle and last block first, all of them only when those leave the
+/// choice open): how the logger held its surfaces between samples does not change along a
+/// log, and a third of a million samples decide it with effective samples to spare, at a
+/// fraction of the cost of preparing every candidate on every sample.
 pub const CHOICE_SAMPLES: usize = 300_000;
 
 /// Blocks per log that a long log's input choice is made on ([`CHOICE_SAMPLES`]).
@@ -191,31 +192,68 @@ pub const CHOICE_BLOCKS: usize = 10;
 /// Shortest block of a long log's input choice (samples): long against the smoother's edges.
 const MIN_CHOICE_BLOCK: usize = 2_000;
 
+/// The blocks of each log a long log set's choice is first made on (of [`CHOICE_BLOCKS`]):
+/// its first, middle and last. When they decide it ([`decisive`]) the other blocks are not
+/// prepared.
+const FIRST_CHOICE_BLOCKS: [usize; 3] = [0, CHOICE_BLOCKS / 2, CHOICE_BLOCKS - 1];
+
 /// [`choose_input_model`], keeping the chosen candidate's data so that it is not prepared
 /// again; logs longer than [`CHOICE_SAMPLES`] in all choose on blocks of themselves
-/// ([`choice_blocks`]), and the chosen reconstruction is then prepared on every sample.
+/// ([`choice_blocks`]), first on [`FIRST_CHOICE_BLOCKS`] of each and, unless those decide it,
+/// on all [`CHOICE_BLOCKS`]; the chosen reconstruction is then prepared on every sample.
 fn choose_input_keeping_data(
     ac: &Aircraft,
     logs: &[FlightLog],
     smoother: Smoother,
     atm: Atmosphere,
 ) -> Result<InputChoice, String> {
-    match choice_blocks(logs)? {
-        None => choose_on(ac, logs, smoother, atm),
-        Some(blocks) => {
-            let mut c = choose_on(ac, &blocks, smoother, atm)?;
-            drop(blocks);
-            drop(std::mem::take(&mut c.data));
-            c.data = prepare_all(ac, logs, smoother, c.input, atm, Wanted::of(ac))?;
-            c.reason = format!(
-                "{} (chosen on {} blocks of {} samples spread over the logs)",
-                c.reason,
-                CHOICE_BLOCKS * logs.len(),
-                block_len(logs)
-            );
-            Ok(c)
-        }
+    let Some(first) = choice_blocks(logs, &FIRST_CHOICE_BLOCKS)? else {
+        return choose_on(ac, logs, smoother, atm);
+    };
+    let mut c = choose_on(ac, &first, smoother, atm)?;
+    let mut on = first.len();
+    drop(first);
+    if !decisive(&c.candidates) {
+        drop(c);
+        let all: Vec<usize> = (0..CHOICE_BLOCKS).collect();
+        let blocks = choice_blocks(logs, &all)?.expect("a long log set has blocks");
+        on = blocks.len();
+        c = choose_on(ac, &blocks, smoother, atm)?;
     }
+    drop(std::mem::take(&mut c.data));
+    c.data = prepare_all(ac, logs, smoother, c.input, atm, Wanted::of(ac))?;
+    c.reason = format!(
+        "{} (chosen on {on} blocks of {} samples spread over the logs)",
+        c.reason,
+        block_len(logs)
+    );
+    Ok(c)
+}
+
+/// Whether a choice's candidates decide it beyond what more samples could change: the
+/// reference (the smaller residual without a timing shift) fits significantly better than
+/// every other candidate without one, and hold is significantly better than the reference
+/// or significantly worse (each by the F test on the effective samples, at
+/// [`INPUT_SIGNIFICANCE`]).
+fn decisive(candidates: &[InputCandidate]) -> bool {
+    let hold = Between::Hold.name();
+    let Some(reference) = candidates
+        .iter()
+        .filter(|c| c.between != hold)
+        .min_by(|a, b| a.residual.total_cmp(&b.residual))
+    else {
+        return false;
+    };
+    let worse = |c: &InputCandidate| {
+        let f = c.residual / reference.residual;
+        f.is_finite()
+            && f > 1.0
+            && crate::fit::stats::f_sf(f, c.effective_samples, reference.effective_samples)
+                < INPUT_SIGNIFICANCE
+    };
+    candidates.iter().all(|c| {
+        std::ptr::eq(c, reference) || worse(c) || (c.between == hold && c.p < INPUT_SIGNIFICANCE)
+    })
 }
 
 /// Samples per block of a long log's input choice.
@@ -223,10 +261,11 @@ fn block_len(logs: &[FlightLog]) -> usize {
     (CHOICE_SAMPLES / (CHOICE_BLOCKS * logs.len().max(1))).max(MIN_CHOICE_BLOCK)
 }
 
-/// The blocks a long log set's input choice is made on: [`CHOICE_BLOCKS`] per log, evenly
-/// spread from its start to its end (the whole log when it is shorter than the blocks); None
-/// when the logs hold at most [`CHOICE_SAMPLES`] samples in all.
-fn choice_blocks(logs: &[FlightLog]) -> Result<Option<Vec<FlightLog>>, String> {
+/// The blocks a long log set's input choice is made on: of [`CHOICE_BLOCKS`] per log, evenly
+/// spread from its start to its end, those numbered `which` (increasing), log after log
+/// (the whole log when it is shorter than the blocks); None when the logs hold at most
+/// [`CHOICE_SAMPLES`] samples in all.
+fn choice_blocks(logs: &[FlightLog], which: &[usize]) -> Result<Option<Vec<FlightLog>>, String> {
     let total: usize = logs.iter().map(FlightLog::len).sum();
     if total <= CHOICE_SAMPLES {
         return Ok(None);
@@ -240,7 +279,7 @@ fn choice_blocks(logs: &[FlightLog]) -> Result<Option<Vec<FlightLog>>, String> {
             continue;
         }
         let t = log.t();
-        for k in 0..CHOICE_BLOCKS {
+        for &k in which {
             let start = k * (n - len) / (CHOICE_BLOCKS - 1);
             let seg = log
                 .segment(t[start], t[start + len - 1])
@@ -942,11 +981,56 @@ mod tests {
         FlightLog::from_table(table).unwrap()
     }
 
+    fn candidate(between: Between, residual: f64, effective_samples: f64) -> InputCandidate {
+        InputCandidate {
+            between: between.name().into(),
+            actuators: false,
+            residual,
+            effective_samples,
+            f: 1.0,
+            p: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_choice_is_decisive_only_when_every_comparison_is_significant() {
+        let with_hold = |r_hold: f64, p_hold: f64| {
+            let mut hold = candidate(Between::Hold, r_hold, 20_000.0);
+            hold.p = p_hold;
+            [
+                candidate(Between::Linear, 0.0028, 800.0),
+                hold,
+                candidate(Between::Next, 0.00058, 20_000.0),
+            ]
+        };
+        // The tiled clean flight's figures: next 5 times better than linear, hold 90 times worse.
+        assert!(decisive(&with_hold(0.053, 1.0)));
+        // Hold significantly better: decided too.
+        assert!(decisive(&with_hold(0.0004, 1e-9)));
+        // Hold neither significantly better nor worse: the other blocks decide.
+        assert!(!decisive(&with_hold(0.00059, 0.3)));
+        // Linear and next within noise of each other on few effective samples.
+        let close = [
+            candidate(Between::Linear, 0.00060, 300.0),
+            candidate(Between::Next, 0.00058, 300.0),
+        ];
+        assert!(!decisive(&close));
+        // A residual that is not finite decides nothing.
+        let unfit = [
+            candidate(Between::Linear, f64::NAN, 300.0),
+            candidate(Between::Next, 0.00058, 300.0),
+        ];
+        assert!(!decisive(&unfit));
+    }
+
     #[test]
     fn a_long_log_chooses_on_ten_blocks_from_its_start_to_its_end_and_a_short_one_on_itself() {
-        assert!(choice_blocks(&[log_of(CHOICE_SAMPLES)]).unwrap().is_none());
+        let all: Vec<usize> = (0..CHOICE_BLOCKS).collect();
+        assert!(choice_blocks(&[log_of(CHOICE_SAMPLES)], &all)
+            .unwrap()
+            .is_none());
         let n = 400_000;
-        let blocks = choice_blocks(&[log_of(n)]).unwrap().expect("blocks");
+        let blocks = choice_blocks(&[log_of(n)], &all).unwrap().expect("blocks");
         assert_eq!(blocks.len(), CHOICE_BLOCKS);
         let len = CHOICE_SAMPLES / CHOICE_BLOCKS;
         assert!(blocks.iter().all(|b| b.len() == len));
