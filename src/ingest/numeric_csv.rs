@@ -55,7 +55,7 @@ pub(crate) fn parse_keeping(
     if memchr::memchr(b'"', body).is_some() {
         return None;
     }
-    let kept: Vec<bool> = names.iter().map(|n| keep(n, &names)).collect();
+    let kept = keep_mask(&names, keep);
     let chunks = split_at_lines(body);
     // Every chunk parses straight into its own rows of the final columns: a line holds at
     // most one row, so each chunk's region is its line count; blank lines leave gaps that
@@ -80,13 +80,22 @@ pub(crate) fn parse_keeping(
         }
     }
     close_gaps(&mut cols, &lines, &filled);
-    let (names, cols) = names
+    Some(Ok(only_kept(names, cols, &kept)))
+}
+
+/// Whether `keep` accepts each of `names` (given a name and every name).
+pub(crate) fn keep_mask(names: &[String], keep: &dyn Fn(&str, &[String]) -> bool) -> Vec<bool> {
+    names.iter().map(|n| keep(n, names)).collect()
+}
+
+/// The names and columns whose `kept` entry is true, in order; the others are freed.
+pub(crate) fn only_kept(names: Vec<String>, cols: Vec<Vec<f64>>, kept: &[bool]) -> Columns {
+    names
         .into_iter()
         .zip(cols)
         .zip(kept)
-        .filter_map(|(c, k)| k.then_some(c))
-        .unzip();
-    Some(Ok((names, cols)))
+        .filter_map(|(c, &k)| k.then_some(c))
+        .unzip()
 }
 
 /// Lines in a chunk (the last one counted without its line end).

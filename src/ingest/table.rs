@@ -229,13 +229,8 @@ fn kept_columns(
     cols: Vec<Vec<f64>>,
     keep: &dyn Fn(&str, &[String]) -> bool,
 ) -> (Vec<String>, Vec<Vec<f64>>) {
-    let kept: Vec<bool> = names.iter().map(|n| keep(n, &names)).collect();
-    names
-        .into_iter()
-        .zip(cols)
-        .zip(kept)
-        .filter_map(|(c, k)| k.then_some(c))
-        .unzip()
+    let kept = super::numeric_csv::keep_mask(&names, keep);
+    super::numeric_csv::only_kept(names, cols, &kept)
 }
 
 /// Why a column's values cannot be had.
